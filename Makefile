@@ -1,0 +1,149 @@
+# pcnl — the front door.  `make help` lists the targets.
+#
+# One plain GNU Makefile: a static library (src/ hal/ fsm/), the tools, the test suites and the
+# benchmarks, built out of tree into build/<conf>/ with automatic header dependencies.
+
+CONF ?= release
+CONFS := release debug asan
+ifeq ($(filter $(CONF),$(CONFS)),)
+  $(error CONF=$(CONF) is not a configuration; expected one of: $(CONFS))
+endif
+
+BUILD := build/$(CONF)
+CXX ?= g++
+ifeq ($(origin CXX),default)
+  CXX := g++
+endif
+
+# Debian packages the project needs; `make deps` installs the missing ones.
+DEB_PACKAGES := g++ make pkg-config \
+  libeigen3-dev libtomlplusplus-dev \
+  libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev
+
+# ---------------------------------------------------------------------------- flags
+WARN := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor \
+        -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion
+ifeq ($(CI),true)
+  WARN += -Werror
+endif
+
+OPT_release := -O2 -DNDEBUG -g
+OPT_debug   := -O0 -g3
+OPT_asan    := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+LDOPT_asan  := -fsanitize=address,undefined
+
+# pkg-config is only run when a recipe needs it, so `make deps` can install it first.
+PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus))
+PKG_LIBS   = $(shell pkg-config --libs tomlplusplus)
+
+# EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
+CPPFLAGS := -I. -DEIGEN_RUNTIME_NO_MALLOC -DEIGEN_MPL2_ONLY
+CXXFLAGS := -std=c++20 $(WARN) $(OPT_$(CONF)) -MMD -MP -pthread
+LDFLAGS  := $(LDOPT_$(CONF)) -pthread
+
+# System headers from test-only libraries are not ours to warn about.
+TEST_CPPFLAGS = -isystem /usr/include/kdl
+TEST_LIBS     = -lgmock -lgtest_main -lgtest -lorocos-kdl
+BENCH_LIBS    = -lbenchmark -lorocos-kdl
+
+# ---------------------------------------------------------------------------- sources
+LIB_SRCS   := $(shell find src hal fsm -name '*.cpp' 2>/dev/null | sort)
+LIB_OBJS   := $(LIB_SRCS:%.cpp=$(BUILD)/obj/%.o)
+LIB        := $(BUILD)/libpcnl.a
+
+# Code shared by the tools (argument parsing, printing): tools/common/*.cpp.
+TOOLCOMMON_SRCS := $(wildcard tools/common/*.cpp)
+TOOLCOMMON_OBJS := $(TOOLCOMMON_SRCS:%.cpp=$(BUILD)/obj/%.o)
+
+# Every directory tools/<name>/ with a main.cpp is a program build/<conf>/bin/<name>.
+TOOL_NAMES := $(patsubst tools/%/main.cpp,%,$(wildcard tools/*/main.cpp))
+TOOL_BINS  := $(TOOL_NAMES:%=$(BUILD)/bin/%)
+
+# Every directory test/<suite>/ (not support, data, bench) is one GoogleTest binary.
+TEST_SUITES := $(filter-out support data bench,$(notdir $(patsubst %/,%,$(wildcard test/*/))))
+TEST_BINS   := $(TEST_SUITES:%=$(BUILD)/test/%)
+TESTSUP_SRCS := $(wildcard test/support/*.cpp)
+TESTSUP_OBJS := $(TESTSUP_SRCS:%.cpp=$(BUILD)/obj/%.o)
+
+BENCH_SRCS := $(wildcard test/bench/*.cpp)
+BENCH_OBJS := $(BENCH_SRCS:%.cpp=$(BUILD)/obj/%.o)
+BENCH_BIN  := $(BUILD)/bench/pcnl-bench
+
+.DEFAULT_GOAL := all
+.PHONY: all build tools tests bench test run deps help clean
+
+all: build
+
+build: $(LIB) $(TOOL_BINS) $(TEST_BINS) $(BENCH_BIN)
+
+tools: $(TOOL_BINS)
+tests: $(TEST_BINS)
+
+# ---------------------------------------------------------------------------- rules
+$(BUILD)/obj/%.o: %.cpp
+	@mkdir -p $(@D)
+	$(CXX) $(CPPFLAGS) $(PKG_CFLAGS) $(CXXFLAGS) -c $< -o $@
+
+$(BUILD)/obj/test/%.o: test/%.cpp
+	@mkdir -p $(@D)
+	$(CXX) $(CPPFLAGS) $(TEST_CPPFLAGS) $(PKG_CFLAGS) $(CXXFLAGS) -c $< -o $@
+
+$(LIB): $(LIB_OBJS)
+	@mkdir -p $(@D)
+	rm -f $@ && ar rcs $@ $^
+
+# objs_of DIR: the objects of the .cpp files directly in DIR.
+objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
+
+.SECONDEXPANSION:
+$(BUILD)/bin/%: $$(call objs_of,tools/$$*) $(TOOLCOMMON_OBJS) $(LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) -o $@
+
+$(BUILD)/test/%: $$(call objs_of,test/$$*) $(TESTSUP_OBJS) $(LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TEST_LIBS) -o $@
+
+$(BENCH_BIN): $(BENCH_OBJS) $(TESTSUP_OBJS) $(LIB)
+	@mkdir -p $(@D)
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(BENCH_LIBS) -o $@
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
+
+# ---------------------------------------------------------------------------- front door
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+
+deps:
+	@sh tools/deps.sh $(DEB_PACKAGES)
+
+test:
+	@$(MAKE) --no-print-directory deps
+	@$(MAKE) --no-print-directory -j$(JOBS) tests tools
+	@sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+
+run:
+	@$(MAKE) --no-print-directory deps
+	@$(MAKE) --no-print-directory -j$(JOBS) tools
+	$(BUILD)/bin/pcnl-ik demo --config config/meca500.toml
+
+bench:
+	@$(MAKE) --no-print-directory deps
+	@$(MAKE) --no-print-directory -j$(JOBS) $(BENCH_BIN)
+	@mkdir -p build/bench
+	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/kinematics.json --benchmark_out_format=json
+
+help:
+	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
+	@echo
+	@echo "  make            build everything (library, tools, tests, benchmarks) into build/\$$CONF/"
+	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
+	@echo "  make test       install missing packages, build, run every test suite"
+	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
+	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
+	@echo "  make clean      remove build/"
+	@echo
+	@echo "  CONF=release|debug|asan   build configuration (default release); e.g. make CONF=asan test"
+	@echo "  CI=true                   warnings are errors"
+
+clean:
+	rm -rf build

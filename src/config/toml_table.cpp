@@ -1,0 +1,240 @@
+#include "src/config/toml_table.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace pcnl::config {
+
+namespace {
+
+std::string locate(const std::string& file, int line, int column) {
+  std::string s = file;
+  if (line > 0) s += ":" + std::to_string(line);
+  if (line > 0 && column > 0) s += ":" + std::to_string(column);
+  return s;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+ConfigError::ConfigError(std::string file, std::string key, int line, int column,
+                         const std::string& what)
+    : std::runtime_error(locate(file, line, column) + ": " + (key.empty() ? "" : key + ": ") +
+                         what),
+      file_(std::move(file)),
+      key_(std::move(key)),
+      detail_(what),
+      line_(line),
+      column_(column) {}
+
+std::string format_number(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string describe(const toml::node& n) {
+  if (n.is_string()) return "the string \"" + std::string(n.as_string()->get()) + "\"";
+  if (n.is_integer()) return "the integer " + std::to_string(n.as_integer()->get());
+  if (n.is_floating_point()) return "the number " + format_number(n.as_floating_point()->get());
+  if (n.is_boolean()) return n.as_boolean()->get() ? "true" : "false";
+  if (n.is_array()) {
+    const auto& a = *n.as_array();
+    if (a.empty()) return "an empty array";
+    return "an array of " + std::to_string(a.size()) + (a.size() == 1 ? " element" : " elements");
+  }
+  if (n.is_table()) return "a table";
+  return "a date or time";
+}
+
+// ------------------------------------------------------------------------------ documents
+
+TomlDocument TomlDocument::parse_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw ConfigError(path, "", 0, 0,
+                      std::string("cannot open the file: ") + std::strerror(errno));
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_string(text.str(), path);
+}
+
+TomlDocument TomlDocument::parse_string(std::string_view text, const std::string& name) {
+  try {
+    return TomlDocument(name, std::make_shared<toml::table>(toml::parse(text, name)));
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    throw ConfigError(name, "", static_cast<int>(b.line), static_cast<int>(b.column),
+                      "TOML syntax error: " + std::string(e.description()));
+  }
+}
+
+
+// ------------------------------------------------------------------------------ tables
+
+TomlTable::TomlTable(const toml::table& table, std::string file, std::string path)
+    : table_(&table), file_(std::move(file)), path_(std::move(path)) {}
+
+std::string TomlTable::dotted(std::string_view key) const {
+  return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+}
+
+bool TomlTable::has(std::string_view key) const { return table_->contains(key); }
+
+std::vector<std::string> TomlTable::keys() const {
+  std::vector<std::pair<toml::source_position, std::string>> ks;
+  for (auto&& [k, v] : *table_) ks.emplace_back(k.source().begin, std::string(k.str()));
+  std::stable_sort(ks.begin(), ks.end(), [](const auto& a, const auto& b) {
+    return a.first.line != b.first.line ? a.first.line < b.first.line
+                                        : a.first.column < b.first.column;
+  });
+  std::vector<std::string> out;
+  for (auto& k : ks) out.push_back(std::move(k.second));
+  return out;
+}
+
+void TomlTable::fail(std::string_view key, const std::string& message) const {
+  const toml::node* n = key.empty() ? nullptr : table_->get(key);
+  const auto& src = n ? n->source() : table_->source();
+  throw ConfigError(file_, key.empty() ? path_ : dotted(key), static_cast<int>(src.begin.line),
+                    static_cast<int>(src.begin.column), message);
+}
+
+const toml::node& TomlTable::get(std::string_view key, const char* expected) {
+  read_.emplace(key);
+  const toml::node* n = table_->get(key);
+  if (!n) {
+    const auto& src = table_->source();
+    throw ConfigError(file_, dotted(key), static_cast<int>(src.begin.line),
+                      static_cast<int>(src.begin.column),
+                      std::string("missing key; expected ") + expected);
+  }
+  return *n;
+}
+
+double TomlTable::number(std::string_view key) {
+  const toml::node& n = get(key, "a number");
+  if (n.is_integer()) return static_cast<double>(n.as_integer()->get());
+  if (n.is_floating_point()) {
+    const double v = n.as_floating_point()->get();
+    if (!std::isfinite(v)) fail(key, "expected a finite number, found " + describe(n));
+    return v;
+  }
+  fail(key, "expected a number, found " + describe(n));
+}
+
+double TomlTable::number_or(std::string_view key, double fallback) {
+  return has(key) ? number(key) : (read_.emplace(key), fallback);
+}
+
+std::int64_t TomlTable::integer(std::string_view key, std::int64_t lo, std::int64_t hi) {
+  const toml::node& n = get(key, "an integer");
+  if (!n.is_integer()) fail(key, "expected an integer, found " + describe(n));
+  const std::int64_t v = n.as_integer()->get();
+  if (v < lo || v > hi) {
+    fail(key, "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) +
+                  ", found " + std::to_string(v));
+  }
+  return v;
+}
+
+std::int64_t TomlTable::integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                                   std::int64_t hi) {
+  return has(key) ? integer(key, lo, hi) : (read_.emplace(key), fallback);
+}
+
+bool TomlTable::boolean_or(std::string_view key, bool fallback) {
+  if (!has(key)) return read_.emplace(key), fallback;
+  const toml::node& n = get(key, "true or false");
+  if (!n.is_boolean()) fail(key, "expected true or false, found " + describe(n));
+  return n.as_boolean()->get();
+}
+
+std::string TomlTable::string(std::string_view key) {
+  const toml::node& n = get(key, "a string");
+  if (!n.is_string()) fail(key, "expected a string, found " + describe(n));
+  return std::string(n.as_string()->get());
+}
+
+std::string TomlTable::string_or(std::string_view key, std::string fallback) {
+  return has(key) ? string(key) : (read_.emplace(key), std::move(fallback));
+}
+
+void TomlTable::read_numbers(std::string_view key, double* out, std::size_t count) {
+  const std::string expected = "an array of " + std::to_string(count) + " numbers";
+  const toml::node& n = get(key, expected.c_str());
+  if (!n.is_array()) fail(key, "expected " + expected + ", found " + describe(n));
+  const toml::array& a = *n.as_array();
+  if (a.size() != count) {
+    fail(key, "expected " + expected + ", found an array of " + std::to_string(a.size()));
+  }
+  for (std::size_t i = 0; i < count; ++i) {
+    const toml::node& e = *a.get(i);
+    const std::string where = "element " + std::to_string(i + 1) + " of " + std::to_string(count);
+    if (e.is_integer()) {
+      out[i] = static_cast<double>(e.as_integer()->get());
+    } else if (e.is_floating_point() && std::isfinite(e.as_floating_point()->get())) {
+      out[i] = e.as_floating_point()->get();
+    } else {
+      throw ConfigError(file_, dotted(key), static_cast<int>(e.source().begin.line),
+                        static_cast<int>(e.source().begin.column),
+                        where + ": expected a finite number, found " + describe(e));
+    }
+  }
+}
+
+TomlTable TomlTable::table(std::string_view key) {
+  const toml::node& n = get(key, "a table");
+  if (!n.is_table()) fail(key, "expected a table, found " + describe(n));
+  return TomlTable(*n.as_table(), file_, dotted(key));
+}
+
+void TomlTable::finish() const {
+  for (const std::string& k : keys()) {
+    if (read_.count(k)) continue;
+    std::string msg = "unknown key";
+    std::string accepted, nearest;
+    std::size_t best = 3;  // suggest only close matches
+    for (const std::string& r : read_) {
+      accepted += (accepted.empty() ? "" : ", ") + r;
+      const std::size_t d = edit_distance(k, r);
+      if (d < best) best = d, nearest = r;
+    }
+    if (!nearest.empty()) msg += " (did you mean '" + nearest + "'?)";
+    msg += accepted.empty() ? "; this table takes no keys" : "; expected one of: " + accepted;
+    fail(k, msg);
+  }
+}
+
+void TomlTable::require_positive(std::string_view key, double value) const {
+  if (!(value > 0.0)) fail(key, "expected a number > 0, found " + format_number(value));
+}
+
+void TomlTable::require_range(std::string_view key, double value, double lo, double hi) const {
+  if (!(value >= lo && value <= hi)) {
+    fail(key, "expected a number from " + format_number(lo) + " to " + format_number(hi) +
+                  ", found " + format_number(value));
+  }
+}
+
+}  // namespace pcnl::config

@@ -1,0 +1,97 @@
+// Strict, typed reading of TOML config files (toml++). Every error names the file, the dotted
+// key, its line and column, what was expected and what was found; keys a reader did not ask for
+// are errors (`finish()`), so a typo never falls back silently to a default.
+//
+// Config is read once, before the control loop starts; errors are thrown as ConfigError and the
+// caller's previous configuration is left untouched (loaders build a fresh struct and return it).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "src/config/config_error.hpp"
+
+namespace pcnl::config {
+
+/// A parsed file: keeps the document alive for the TomlTable views into it.
+class TomlDocument {
+ public:
+  /// Reads and parses `path`; throws ConfigError on I/O or syntax errors (with line:column).
+  static TomlDocument parse_file(const std::string& path);
+  /// Parses `text` as if read from `name` (tests, embedded defaults).
+  static TomlDocument parse_string(std::string_view text, const std::string& name);
+
+  const std::string& file() const { return file_; }
+  const toml::table& root() const { return *root_; }
+
+ private:
+  TomlDocument(std::string file, std::shared_ptr<toml::table> root)
+      : file_(std::move(file)), root_(std::move(root)) {}
+  std::string file_;
+  std::shared_ptr<toml::table> root_;
+};
+
+/// A view of one table with the keys read so far.
+class TomlTable {
+ public:
+  TomlTable(const toml::table& table, std::string file, std::string path);
+  static TomlTable root(const TomlDocument& doc) { return {doc.root(), doc.file(), ""}; }
+
+  bool has(std::string_view key) const;
+  std::vector<std::string> keys() const;  ///< in file order
+
+  double number(std::string_view key);  ///< integer or float
+  double number_or(std::string_view key, double fallback);
+  std::int64_t integer(std::string_view key, std::int64_t lo, std::int64_t hi);
+  std::int64_t integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                          std::int64_t hi);
+  bool boolean_or(std::string_view key, bool fallback);
+  std::string string(std::string_view key);
+  std::string string_or(std::string_view key, std::string fallback);
+  template <std::size_t N>
+  std::array<double, N> numbers(std::string_view key) {
+    std::array<double, N> out{};
+    read_numbers(key, out.data(), N);
+    return out;
+  }
+  TomlTable table(std::string_view key);
+
+  /// Throws "unknown key" for every key nobody read (the first one, in file order), listing the
+  /// keys this table accepts and the nearest one.
+  void finish() const;
+
+  /// Throws a ConfigError located at `key` (or at the table when it is absent).
+  [[noreturn]] void fail(std::string_view key, const std::string& message) const;
+
+  /// Range checks that throw "expected …, found …" at `key`.
+  void require_positive(std::string_view key, double value) const;
+  void require_range(std::string_view key, double value, double lo, double hi) const;
+
+  const std::string& file() const { return file_; }
+  std::string dotted(std::string_view key) const;
+
+ private:
+  const toml::node& get(std::string_view key, const char* expected);
+  void read_numbers(std::string_view key, double* out, std::size_t n);
+
+  const toml::table* table_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string, std::less<>> read_;
+};
+
+/// "a string \"x\"", "an array of 5 elements", …: what a node holds, for error messages.
+std::string describe(const toml::node& node);
+
+/// Formats a number the way the messages quote values (shortest round-trip form).
+std::string format_number(double v);
+
+}  // namespace pcnl::config

@@ -1,0 +1,60 @@
+#include "src/kinematics/chain.hpp"
+
+#include <cmath>
+
+namespace pcnl::kin {
+
+Chain::Chain(const ChainParams& params) : params_(params) {
+  for (int i = 0; i < kJoints; ++i) {
+    cos_alpha_[i] = std::cos(params_.joints[i].alpha);
+    sin_alpha_[i] = std::sin(params_.joints[i].alpha);
+  }
+  const ToolMount& t = params_.tool;
+  // Thesis eq. 2.4: origin of the tool frame at distance L along its z axis, in frame 6.
+  shaft_in_flange_ = Vec3(0.0, -std::sin(t.alpha), std::cos(t.alpha));
+  tip_in_flange_ = Vec3(t.a, 0.0, 0.0) + t.length * shaft_in_flange_;
+
+  // Frame 1's origin: RotX(α0)·[a0, 0, d1], independent of q1.
+  const DhRow& r1 = params_.joints[0];
+  shoulder_ = Vec3(r1.a, -sin_alpha_[0] * r1.d, cos_alpha_[0] * r1.d);
+  double reach = 0.0;
+  for (int i = 1; i < kJoints; ++i) reach += std::hypot(params_.joints[i].a, params_.joints[i].d);
+  reach_bound_ = reach + std::abs(t.a) + std::abs(t.length);
+}
+
+void Chain::forward(const Joints& q, double depth, ChainState& out) const {
+  Mat3 r = Mat3::Identity();
+  Vec3 p = Vec3::Zero();
+  for (int i = 0; i < kJoints; ++i) {
+    const DhRow& row = params_.joints[i];
+    double st, ct;
+    ::sincos(q[i] + row.theta_offset, &st, &ct);
+    const double ca = cos_alpha_[i], sa = sin_alpha_[i];
+    // Link transform of the spec: translation RotX(α)·[a, 0, d], rotation RotX(α)·RotZ(θ),
+    // applied column by column (cheaper than a 3×3 product).
+    const Vec3 x = r.col(0);
+    const Vec3 y = ca * r.col(1) + sa * r.col(2);
+    const Vec3 z = ca * r.col(2) - sa * r.col(1);
+    p += row.a * x + row.d * z;
+    r.col(0) = ct * x + st * y;
+    r.col(1) = ct * y - st * x;
+    r.col(2) = z;
+    out.axis[i] = r.col(2);
+    out.origin[i] = p;
+  }
+  out.flange_rotation = r;
+  out.flange_position = p;
+  out.shaft_direction.noalias() = r * shaft_in_flange_;
+  out.tip.noalias() = r * tip_in_flange_;
+  out.tip += p;
+  out.shaft_point = out.tip - depth * out.shaft_direction;
+}
+
+void Chain::jacobian(const ChainState& s, Jacobian& out) {
+  for (int i = 0; i < kJoints; ++i) {
+    out.block<3, 1>(0, i) = s.axis[i].cross(s.tip - s.origin[i]);
+    out.block<3, 1>(3, i) = s.axis[i].cross(s.shaft_point - s.origin[i]);
+  }
+}
+
+}  // namespace pcnl::kin

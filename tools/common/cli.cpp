@@ -1,0 +1,168 @@
+#include "tools/common/cli.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+
+namespace pcnl::cli {
+
+Args::Args(int argc, char** argv, int first, const std::vector<std::string>& valued,
+           const std::vector<std::string>& flags) {
+  auto is = [](const std::vector<std::string>& set, const std::string& s) {
+    return std::find(set.begin(), set.end(), s) != set.end();
+  };
+  for (int i = first; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + a + "'");
+    std::string name = a.substr(2), inline_value;
+    const auto eq = name.find('=');
+    const bool has_inline = eq != std::string::npos;
+    if (has_inline) {
+      inline_value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    if (is(flags, name)) {
+      if (has_inline) throw UsageError("option --" + name + " takes no value");
+      flags_[name] = true;
+    } else if (is(valued, name)) {
+      if (has_inline) {
+        values_[name] = inline_value;
+      } else {
+        if (i + 1 >= argc) throw UsageError("option --" + name + " needs a value");
+        values_[name] = argv[++i];
+      }
+    } else {
+      throw UsageError("unknown option --" + name);
+    }
+  }
+}
+
+std::optional<std::string> Args::value(const std::string& name) const {
+  auto it = values_.find(name);
+  if (it == values_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::string Args::value_or(const std::string& name, const std::string& fallback) const {
+  return value(name).value_or(fallback);
+}
+
+double Args::number_or(const std::string& name, double fallback) const {
+  auto v = value(name);
+  if (!v) return fallback;
+  return parse_numbers(*v, 1, "--" + name, "a number")[0];
+}
+
+std::vector<double> Args::numbers(const std::string& name, std::size_t n, const char* what) const {
+  auto v = value(name);
+  if (!v) throw UsageError("missing --" + name + " " + what);
+  return parse_numbers(*v, n, "--" + name, what);
+}
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != '\r') {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where,
+                                  const char* what) {
+  const std::vector<std::string> parts = split_csv(text);
+  std::vector<double> out;
+  auto bad = [&](const std::string& why) {
+    return UsageError(where + ": expected " + std::to_string(n) + (n == 1 ? " number " : " numbers ") +
+                      what + ", found '" + text + "' (" + why + ")");
+  };
+  if (parts.size() != n) throw bad(std::to_string(parts.size()) + " values");
+  for (const std::string& raw : parts) {
+    std::string p = raw;
+    p.erase(0, p.find_first_not_of(" \t"));
+    p.erase(p.find_last_not_of(" \t") + 1);
+    if (!p.empty() && p[0] == '+') p.erase(0, 1);
+    double v = 0.0;
+    const auto r = std::from_chars(p.data(), p.data() + p.size(), v);
+    if (p.empty() || r.ec != std::errc() || r.ptr != p.data() + p.size()) {
+      throw bad("'" + raw + "' is not a number");
+    }
+    if (!std::isfinite(v)) throw bad("'" + raw + "' is not finite");
+    out.push_back(v);
+  }
+  return out;
+}
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string json_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+void JsonObject::key(const std::string& k) {
+  if (!body_.empty()) body_ += ",";
+  body_ += "\"" + json_escape(k) + "\":";
+}
+
+JsonObject& JsonObject::field(const std::string& k, const std::string& text) {
+  key(k);
+  body_ += "\"" + json_escape(text) + "\"";
+  return *this;
+}
+
+JsonObject& JsonObject::field(const std::string& k, double v) {
+  key(k);
+  body_ += num(v);
+  return *this;
+}
+
+JsonObject& JsonObject::field(const std::string& k, int v) {
+  key(k);
+  body_ += std::to_string(v);
+  return *this;
+}
+
+JsonObject& JsonObject::field(const std::string& k, bool v) {
+  key(k);
+  body_ += v ? "true" : "false";
+  return *this;
+}
+
+JsonObject& JsonObject::array(const std::string& k, const double* v, std::size_t n) {
+  key(k);
+  body_ += "[";
+  for (std::size_t i = 0; i < n; ++i) body_ += (i ? "," : "") + num(v[i]);
+  body_ += "]";
+  return *this;
+}
+
+}  // namespace pcnl::cli

@@ -1,0 +1,71 @@
+// Small helpers shared by the command-line tools: strict argument parsing (every bad value is
+// named with what was expected), number lists, and a minimal JSON object writer.
+#pragma once
+
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace pcnl::cli {
+
+/// A usage error: the tool prints it with a hint to --help and exits with status 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// `--name value` and `--flag` options after a subcommand. Options listed in `flags` take no
+/// value; all others take exactly one. Unknown options are usage errors.
+class Args {
+ public:
+  Args(int argc, char** argv, int first, const std::vector<std::string>& valued,
+       const std::vector<std::string>& flags);
+
+  bool flag(const std::string& name) const { return flags_.count(name) != 0; }
+  std::optional<std::string> value(const std::string& name) const;
+  std::string value_or(const std::string& name, const std::string& fallback) const;
+  double number_or(const std::string& name, double fallback) const;
+  /// Exactly n comma-separated finite numbers, e.g. "0.1,0,-0.2".
+  std::vector<double> numbers(const std::string& name, std::size_t n, const char* what) const;
+
+ private:
+  std::map<std::string, std::string> values_;
+  std::map<std::string, bool> flags_;
+};
+
+/// Parses exactly n comma-separated finite numbers from `text`; throws UsageError naming
+/// `where` and `what` (e.g. "--tip", "x,y,z [m]").
+std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where,
+                                  const char* what);
+/// Splits one CSV line on commas (no quoting: the tools' CSV is numeric).
+std::vector<std::string> split_csv(const std::string& line);
+
+/// Shortest text that reads back as the same double.
+std::string num(double v);
+
+/// Writes one JSON object, keys in insertion order.
+class JsonObject {
+ public:
+  JsonObject& field(const std::string& key, const std::string& text);  ///< a JSON string
+  JsonObject& field(const std::string& key, double v);
+  JsonObject& field(const std::string& key, int v);
+  JsonObject& field(const std::string& key, bool v);
+  JsonObject& array(const std::string& key, const double* v, std::size_t n);
+  template <typename Vec>
+  JsonObject& vec(const std::string& key, const Vec& v) {
+    std::vector<double> tmp(v.data(), v.data() + v.size());
+    return array(key, tmp.data(), tmp.size());
+  }
+  std::string str() const { return "{" + body_ + "}"; }
+
+ private:
+  void key(const std::string& k);
+  std::string body_;
+};
+
+std::string json_escape(const std::string& s);
+
+}  // namespace pcnl::cli

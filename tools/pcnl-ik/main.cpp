@@ -1,0 +1,86 @@
+// pcnl-ik: check the kinematics of a tool mount. Forward kinematics of joint sets, the
+// RCM-constrained inverse kinematics of tip/entry targets, a CSV batch mode on stdin for both,
+// and a tracking demo (what `make run` shows until the controller exists).
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "src/config/robot_config.hpp"
+#include "tools/common/cli.hpp"
+#include "tools/pcnl-ik/ik_tool.hpp"
+
+namespace {
+
+const char* kUsage = R"(pcnl-ik — forward and RCM-constrained inverse kinematics of the Meca500 and its tool
+
+usage:
+  pcnl-ik fk   --joints q1,q2,q3,q4,q5,q6 [--depth l]            joints [rad], depth [m]
+  pcnl-ik ik   --tip x,y,z --entry x,y,z [--seed q1,...,q6]        base frame [m], seed [rad]
+  pcnl-ik fk   --batch  < joints.csv     rows: q1,...,q6[,depth]
+  pcnl-ik ik   --batch  < targets.csv    rows: tx,ty,tz,ex,ey,ez[,q1,...,q6]
+  pcnl-ik demo [--speed-mm-s 20] [--rate-hz 1000]
+
+options (all subcommands):
+  --config FILE     robot config (default config/meca500.toml)
+  --limits NAME     joint-limit set from the config: default | modified (default: default)
+  --json            fk/ik: print one JSON object (keys status, joints, flange, flange_rotation
+                    (3x3 row-major), tip, shaft_point, tip_error_m, rcm_error_m, ...)
+  -h, --help        this text
+
+ik: without --seed the solve is cold (mid-range seed, then the config's other seeds); with
+--seed it is warm-started from those joints. Batch ik rows without a seed warm-start from the
+previous row's solution, like the control loop. The shaft point of an ik target is the entry
+point; the insertion depth is |tip - entry|.
+
+exit status: 0 ok (ik: converged or degraded), 1 ik not solved, 2 bad usage or config.
+
+examples:
+  pcnl-ik fk --joints 0,0,0,0,0,0 --depth 0.02
+  pcnl-ik ik --tip 0.19,0.05,0.2 --entry 0.19,0.05,0.23 --json
+  pcnl-ik ik --limits modified --tip 0.19,0.05,0.2 --entry 0.19,0.05,0.23
+  echo 0.1,0.2,0.3,0,0.5,0,0.03 | pcnl-ik fk --batch
+)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace pcnl;
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "-h" || cmd == "--help" || cmd == "help") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  try {
+    const cli::Args args(argc, argv, 2,
+                         {"config", "limits", "joints", "depth", "tip", "entry", "seed",
+                          "speed-mm-s", "rate-hz"},
+                         {"json", "batch", "help"});
+    if (args.flag("help")) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    const config::RobotConfig cfg =
+        config::load_robot_config(args.value_or("config", "config/meca500.toml"));
+    const std::string limits_name = args.value_or("limits", "default");
+    const kin::JointLimits* limits = cfg.find_limits(limits_name);
+    if (!limits) {
+      throw cli::UsageError("--limits: no set '" + limits_name + "' in " + cfg.file +
+                            "; expected one of: " + cfg.limit_names());
+    }
+    const tools::IkTool tool(cfg, *limits, limits_name, args.flag("json"));
+    if (cmd == "fk") return args.flag("batch") ? tool.fk_batch(std::cin) : tool.fk(args);
+    if (cmd == "ik") return args.flag("batch") ? tool.ik_batch(std::cin) : tool.ik(args);
+    if (cmd == "demo") return tool.demo(args);
+    throw cli::UsageError("unknown subcommand '" + cmd + "'; expected fk, ik or demo");
+  } catch (const cli::UsageError& e) {
+    std::fprintf(stderr, "pcnl-ik: %s\n(see pcnl-ik --help)\n", e.what());
+    return 2;
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "pcnl-ik: %s\n", e.what());
+    return 2;
+  }
+}
