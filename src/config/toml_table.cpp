@@ -124,6 +124,15 @@ const toml::node& TomlTable::get(std::string_view key, const char* expected) {
   read_.emplace(key);
   const toml::node* n = table_->get(key);
   if (!n) {
+    // A key that is missing while a near-miss stands unread in its place is a typo: say so.
+    for (auto&& [k, v] : *table_) {
+      const std::string_view name = k.str();
+      if (!read_.count(name) && edit_distance(name, key) < 3) {
+        throw ConfigError(file_, dotted(name), static_cast<int>(k.source().begin.line),
+                          static_cast<int>(k.source().begin.column),
+                          "unknown key (did you mean '" + std::string(key) + "'?)");
+      }
+    }
     const auto& src = table_->source();
     throw ConfigError(file_, dotted(key), static_cast<int>(src.begin.line),
                       static_cast<int>(src.begin.column),
@@ -222,6 +231,11 @@ void TomlTable::finish() const {
     }
     if (!nearest.empty()) msg += " (did you mean '" + nearest + "'?)";
     msg += accepted.empty() ? "; this table takes no keys" : "; expected one of: " + accepted;
+    for (auto&& [key, v] : *table_) {  // point at the key itself, not its value
+      if (key.str() != k) continue;
+      throw ConfigError(file_, dotted(k), static_cast<int>(key.source().begin.line),
+                        static_cast<int>(key.source().begin.column), msg);
+    }
     fail(k, msg);
   }
 }
