@@ -18,7 +18,9 @@ usage:
   pcnl-ik ik   --tip x,y,z --entry x,y,z [--seed q1,...,q6]        base frame [m], seed [rad]
   pcnl-ik fk   --batch  < joints.csv     rows: q1,...,q6[,depth]
   pcnl-ik ik   --batch  < targets.csv    rows: tx,ty,tz,ex,ey,ez[,q1,...,q6]
-  pcnl-ik demo [--speed-mm-s 20] [--rate-hz 1000]
+  pcnl-ik demo [--speed-mm-s 20] [--rate-hz 1000] [--sweep-mm 80]
+                                    insert 40 mm, sweep the tip sideways about the
+                                    entry point, retract; every limit set
 
 options (all subcommands):
   --config FILE     robot config (default config/meca500.toml)
@@ -57,7 +59,7 @@ int main(int argc, char** argv) {
   try {
     const cli::Args args(argc, argv, 2,
                          {"config", "limits", "joints", "depth", "tip", "entry", "seed",
-                          "speed-mm-s", "rate-hz"},
+                          "speed-mm-s", "rate-hz", "sweep-mm"},
                          {"json", "batch", "help"});
     if (args.flag("help")) {
       std::fputs(kUsage, stdout);
