@@ -69,6 +69,9 @@ BENCH_SRCS := $(wildcard test/bench/*.cpp)
 BENCH_OBJS := $(BENCH_SRCS:%.cpp=$(BUILD)/obj/%.o)
 BENCH_BIN  := $(BUILD)/bench/pcnl-bench
 
+# Objects reached through the pattern rules are not intermediate files: keep them.
+.SECONDARY:
+
 .DEFAULT_GOAL := all
 .PHONY: all build tools tests bench test run deps help clean
 
@@ -119,7 +122,7 @@ deps:
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools
-	@sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+	@PCNL_BIN_DIR=$(BUILD)/bin sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 
 run:
 	@$(MAKE) --no-print-directory deps
