@@ -147,10 +147,10 @@ Stats summarise(std::vector<double>& us, int solved) {
   std::sort(us.begin(), us.end());
   double sum = 0;
   for (double v : us) sum += v;
-  s.mean_us = sum / us.size();
+  s.mean_us = sum / static_cast<double>(us.size());
   s.median_us = us[us.size() / 2];
   s.p99_us = us[std::min(us.size() - 1, us.size() * 99 / 100)];
-  s.rate = static_cast<double>(solved) / us.size();
+  s.rate = static_cast<double>(solved) / static_cast<double>(us.size());
   return s;
 }
 
