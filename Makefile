@@ -121,7 +121,7 @@ deps:
 
 test:
 	@$(MAKE) --no-print-directory deps
-	@$(MAKE) --no-print-directory -j$(JOBS) tests tools
+	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
 	@PCNL_BIN_DIR=$(BUILD)/bin sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 
 run:
