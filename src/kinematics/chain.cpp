@@ -22,7 +22,7 @@ Chain::Chain(const ChainParams& params) : params_(params) {
   reach_bound_ = reach + std::abs(t.a) + std::abs(t.length);
 }
 
-void Chain::forward(const Joints& q, double depth, ChainState& out) const {
+void Chain::forward(const Joints& q, double depth, ChainState& out) const noexcept {
   Mat3 r = Mat3::Identity();
   Vec3 p = Vec3::Zero();
   for (int i = 0; i < kJoints; ++i) {
@@ -50,7 +50,7 @@ void Chain::forward(const Joints& q, double depth, ChainState& out) const {
   out.shaft_point = out.tip - depth * out.shaft_direction;
 }
 
-void Chain::jacobian(const ChainState& s, Jacobian& out) {
+void Chain::jacobian(const ChainState& s, Jacobian& out) noexcept {
   for (int i = 0; i < kJoints; ++i) {
     out.block<3, 1>(0, i) = s.axis[i].cross(s.tip - s.origin[i]);
     out.block<3, 1>(3, i) = s.axis[i].cross(s.shaft_point - s.origin[i]);

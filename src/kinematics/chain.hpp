@@ -31,10 +31,10 @@ class Chain {
 
   /// Forward kinematics for joints q [rad] and insertion depth [m] (tip beyond the constrained
   /// point). Any finite input gives a finite output.
-  void forward(const Joints& q, double depth, ChainState& out) const;
+  void forward(const Joints& q, double depth, ChainState& out) const noexcept;
 
   /// The analytic Jacobian of [p_tip; p_c] at the configuration `state` was computed for.
-  static void jacobian(const ChainState& state, Jacobian& out);
+  static void jacobian(const ChainState& state, Jacobian& out) noexcept;
 
   /// Upper bound on |p − o_1| for any point p of the tool between the flange and the tip:
   /// o_1 (on joint 1's axis) does not move with q, so a target farther away is out of reach.

@@ -199,11 +199,11 @@ void RcmIk::attempt(const TwoPointTarget& t, const Joints& seed, IkResult& out) 
   }
 }
 
-IkResult RcmIk::solve(const TwoPointTarget& target, const Joints& seed) const {
+IkResult RcmIk::solve(const TwoPointTarget& target, const Joints& seed) const noexcept {
   IkResult r;
+  // A non-finite seed falls back to mid-range; any other is clamped into the limits.
   const Joints start = seed.allFinite() ? seed : limits_.mid_range();
-  r.q = psi_from_q(start, limits_).allFinite() ? start : limits_.mid_range();
-  r.q = r.q.cwiseMax(limits_.lower).cwiseMin(limits_.upper);
+  r.q = start.cwiseMax(limits_.lower).cwiseMin(limits_.upper);
   r.reason = check_target(target);
   if (r.reason != IkReason::none) {
     r.status = IkStatus::failed;
@@ -232,7 +232,7 @@ Joints RcmIk::cold_seed(int k, const TwoPointTarget& t) const {
   return q;
 }
 
-IkResult RcmIk::solve_cold(const TwoPointTarget& target) const {
+IkResult RcmIk::solve_cold(const TwoPointTarget& target) const noexcept {
   IkResult best;
   best.q = limits_.mid_range();
   best.reason = check_target(target);

@@ -3,10 +3,18 @@
 // inside the joint limits.
 //
 // The task is two points, x = [p_tip; p_c] (six equations, Jacobian of rank 5: the roll about
-// the shaft moves neither point). Each iteration maps the joints to ψ (joint_limits.hpp), takes
-// the damped least-squares step ψ += k·Jcᵀ(Jc·Jcᵀ + λI)⁻¹·e (eqs 2.16–2.18), caps the joint step,
-// and adapts λ Levenberg–Marquardt style: a step that lowers |e| is kept and λ shrinks, a step
-// that does not is refused and λ grows. Every loop is bounded by IkParams.
+// the shaft moves neither point). Each iteration maps the joints to ψ (joint_limits.hpp) and
+// takes the damped least-squares step Δψ = k·Jcᵀ(Jc·Jcᵀ + λI)⁻¹·e (eqs 2.16–2.18). Beyond the
+// thesis, as specs/kinematics.md suggests:
+//   - the step is applied to first order in q (dq = dq/dψ·Δψ) with a cap and a
+//     fraction-to-the-boundary rule, so q stays strictly inside the limits and converges fast;
+//   - λ adapts Levenberg–Marquardt style: a step that lowers |e| is kept and λ shrinks, one
+//     that does not is refused and λ grows; past damping_max the attempt has stalled;
+//   - an attempt far from its target that stops making progress gives up early;
+//   - solutions within a hair of a limit, which the barrier approaches slowly, are finished by
+//     a few box-projected steps in q (polish_iterations; 0 gives the thesis's method alone);
+//   - a cold solve tries the mid-range seed, then a fixed low-discrepancy set of seeds.
+// Every loop is bounded by IkParams.
 //
 // Fixed-size Eigen only; no heap, no exceptions, never NaN out: safe on the control tick.
 #pragma once
@@ -87,12 +95,12 @@ class RcmIk {
 
   /// Warm start from `seed` (normally the last solution). One attempt, at most
   /// max_iterations + polish_iterations forward evaluations.
-  IkResult solve(const TwoPointTarget& target, const Joints& seed) const;
+  IkResult solve(const TwoPointTarget& target, const Joints& seed) const noexcept;
 
   /// Cold start: the mid-range seed first, then a fixed, deterministic set of other seeds while
   /// the previous attempt was not converged; returns the best attempt. At most
   /// cold_attempts × (max_iterations + polish_iterations) forward evaluations.
-  IkResult solve_cold(const TwoPointTarget& target) const;
+  IkResult solve_cold(const TwoPointTarget& target) const noexcept;
 
  private:
   IkReason check_target(const TwoPointTarget& t) const;
