@@ -95,6 +95,7 @@ bool RcmIk::descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int
   Jacobian jc;
   Mat6 h;
   Joints g;
+  Joints w = Joints::Ones();  // column weights: dq/dψ in the barrier phase, 1 when projected
   ChainState trial;
   double checkpoint = it.err;
   for (int k = 0; k < budget && it.err > params_.tolerance; ++k) {
@@ -108,26 +109,24 @@ bool RcmIk::descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int
       Chain::jacobian(it.s, jc);
       if (phase == Phase::barrier) {
         // Jc(ψ) = J(q)·diag(dq/dψ), eqs 2.12–2.13: a joint's column fades near its limit.
-        jc = jc * dq_dpsi_at(psi_from_q(it.q, limits_), limits_).asDiagonal();
+        w = dq_dpsi_at(psi_from_q(it.q, limits_), limits_);
+        jc = jc * w.asDiagonal();
       }
       h.noalias() = jc.transpose() * jc;
       g.noalias() = jc.transpose() * it.e;
       fresh_jacobian = true;
     }
     // (Jcᵀ·Jc + λI)⁻¹·Jcᵀ·e equals Jcᵀ·(Jc·Jcᵀ + λI)⁻¹·e (eq. 2.16); λ > 0 keeps it SPD.
+    // The step is applied to first order in q, dq = diag(dq/dψ)·Δψ (the thesis's ψ̇ mapped
+    // through eq. 2.14): integrating ψ exactly converges slowly where atan is far from linear.
     Mat6 a = h;
     a.diagonal().array() += it.lambda;
-    Joints dq = params_.gain * a.llt().solve(g);
+    const Joints dq = (params_.gain * a.llt().solve(g)).cwiseProduct(w);
+    const double biggest = dq.cwiseAbs().maxCoeff();
+    double scale = biggest > params_.max_joint_step ? params_.max_joint_step / biggest : 1.0;
     Joints q_trial;
     if (phase == Phase::barrier) {
-      // Apply Δψ to first order in q, dq = diag(dq/dψ)·Δψ (the thesis's ψ̇ mapped through
-      // eq. 2.14), with a fraction-to-the-boundary rule so every joint stays strictly inside
-      // its limits; integrating ψ exactly converges slowly where atan is far from linear.
-      const Joints w = dq_dpsi_at(psi_from_q(it.q, limits_), limits_);
-      dq = dq.cwiseProduct(w);
-      double scale = 1.0;
-      const double biggest = dq.cwiseAbs().maxCoeff();
-      if (biggest > params_.max_joint_step) scale = params_.max_joint_step / biggest;
+      // Fraction to the boundary: every joint stays strictly inside its limits.
       for (int i = 0; i < kJoints; ++i) {
         const double room = dq[i] > 0.0 ? limits_.upper[i] - it.q[i] : it.q[i] - limits_.lower[i];
         if (std::abs(dq[i]) * scale > kBoundaryFraction * room) {
@@ -136,9 +135,7 @@ bool RcmIk::descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int
       }
       q_trial = it.q + scale * dq;
     } else {
-      const double biggest = dq.cwiseAbs().maxCoeff();
-      if (biggest > params_.max_joint_step) dq *= params_.max_joint_step / biggest;
-      q_trial = (it.q + dq).cwiseMax(limits_.lower).cwiseMin(limits_.upper);
+      q_trial = (it.q + scale * dq).cwiseMax(limits_.lower).cwiseMin(limits_.upper);
     }
     chain_.forward(q_trial, t.depth, trial);
     ++it.evals;

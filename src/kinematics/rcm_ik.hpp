@@ -110,7 +110,6 @@ class RcmIk {
   bool descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int budget,
                Iterate& it) const;
   void attempt(const TwoPointTarget& t, const Joints& seed, IkResult& out) const;
-  void finish(const TwoPointTarget& t, IkResult& out) const;
   Joints cold_seed(int k, const TwoPointTarget& t) const;
 
   Chain chain_;
