@@ -10,7 +10,6 @@ ifeq ($(filter $(CONF),$(CONFS)),)
 endif
 
 BUILD := build/$(CONF)
-CXX ?= g++
 ifeq ($(origin CXX),default)
   CXX := g++
 endif

@@ -137,12 +137,10 @@ BENCHMARK(BM_IkCold);
 
 struct Stats {
   double mean_us = 0, median_us = 0, p99_us = 0, rate = 0;
-  int n = 0;
 };
 
 Stats summarise(std::vector<double>& us, int solved) {
   Stats s;
-  s.n = static_cast<int>(us.size());
   if (us.empty()) return s;
   std::sort(us.begin(), us.end());
   double sum = 0;

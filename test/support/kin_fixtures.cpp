@@ -1,7 +1,6 @@
 #include "test/support/kin_fixtures.hpp"
 
 #include <cstdlib>
-#include <fstream>
 #include <random>
 
 #include <kdl/frames.hpp>

@@ -1,5 +1,6 @@
 #include "tools/pcnl-ik/ik_tool.hpp"
 
+#include <cctype>
 #include <cstdio>
 #include <istream>
 #include <vector>
@@ -30,21 +31,28 @@ std::vector<std::vector<double>> read_rows(std::istream& in, std::size_t min, st
                                            const char* what) {
   std::vector<std::vector<double>> rows;
   std::string line;
+  bool first = true;
   for (int no = 1; std::getline(in, line); ++no) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
-    const std::size_t n = cli::split_csv(line).size();
-    const std::size_t want = n == max ? max : min;
-    const std::string where = "stdin line " + std::to_string(no);
-    try {
-      rows.push_back(cli::parse_numbers(line, want, where, what));
-    } catch (const cli::UsageError&) {
-      const bool header = rows.empty() && line.find_first_of("abcdefghijklmnopqrstuvwxyz_") !=
-                                              std::string::npos &&
-                          line.find_first_of("0123456789.") > line.find_first_of("abcdefghijklmnopqrstuvwxyz_");
-      if (!header) throw;  // a first line that starts with a name is a header
-    }
+    const auto start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    // The first row may be a header: it starts with a name, not a number.
+    const bool header = first && std::isalpha(static_cast<unsigned char>(line[start]));
+    first = false;
+    if (header) continue;
+    const std::size_t want = cli::split_csv(line).size() == max ? max : min;
+    rows.push_back(cli::parse_numbers(line, want, "stdin line " + std::to_string(no), what));
   }
   return rows;
+}
+
+/// The pose keys both fk and ik print: flange position, rotation (row-major), tip, shaft point.
+void add_pose(cli::JsonObject& o, const kin::ChainState& s) {
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> r = s.flange_rotation;
+  o.vec("flange", s.flange_position)
+      .array("flange_rotation", r.data(), 9)
+      .vec("tip", s.tip)
+      .vec("shaft_point", s.shaft_point)
+      .vec("shaft_direction", s.shaft_direction);
 }
 
 }  // namespace
@@ -64,13 +72,9 @@ void IkTool::print_fk(const kin::Joints& q, double depth) const {
     o.field("status", std::string(inside ? "ok" : "outside_limits"))
         .field("limits", limits_name_)
         .vec("joints", q)
-        .field("depth_m", depth)
-        .vec("flange", s.flange_position)
-        .array("flange_rotation", r.data(), 9)
-        .vec("tip", s.tip)
-        .vec("shaft_point", s.shaft_point)
-        .vec("shaft_direction", s.shaft_direction)
-        .field("tip_error_m", 0.0)
+        .field("depth_m", depth);
+    add_pose(o, s);
+    o.field("tip_error_m", 0.0)
         .field("rcm_error_m", 0.0)
         .field("within_limits", inside);
     std::printf("%s\n", o.str().c_str());
@@ -103,7 +107,6 @@ int IkTool::fk(const cli::Args& args) const {
 void IkTool::print_ik(const kin::TwoPointTarget& t, const kin::IkResult& r) const {
   kin::ChainState s;
   ik_.chain().forward(r.q, t.depth, s);
-  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> rot = s.flange_rotation;
   if (json_) {
     cli::JsonObject o;
     o.field("status", std::string(kin::to_string(r.status)))
@@ -112,12 +115,9 @@ void IkTool::print_ik(const kin::TwoPointTarget& t, const kin::IkResult& r) cons
         .vec("joints", r.q)
         .field("iterations", r.iterations)
         .field("attempts", r.attempts)
-        .field("depth_m", t.depth)
-        .vec("flange", s.flange_position)
-        .array("flange_rotation", rot.data(), 9)
-        .vec("tip", s.tip)
-        .vec("shaft_point", s.shaft_point)
-        .vec("target_tip", t.tip)
+        .field("depth_m", t.depth);
+    add_pose(o, s);
+    o.vec("target_tip", t.tip)
         .vec("entry", t.shaft_point)
         .field("tip_error_m", r.tip_error)
         .field("shaft_error_m", r.shaft_error)
