@@ -16,7 +16,7 @@ endif
 
 # Debian packages the project needs; `make deps` installs the missing ones.
 DEB_PACKAGES := g++ make pkg-config \
-  libeigen3-dev libtomlplusplus-dev \
+  libeigen3-dev libtomlplusplus-dev libccd-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev
 
 # ---------------------------------------------------------------------------- flags
@@ -32,8 +32,8 @@ OPT_asan    := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-
 LDOPT_asan  := -fsanitize=address,undefined
 
 # pkg-config is only run when a recipe needs it, so `make deps` can install it first.
-PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus))
-PKG_LIBS   = $(shell pkg-config --libs tomlplusplus)
+PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus ccd))
+PKG_LIBS   = $(shell pkg-config --libs tomlplusplus ccd)
 
 # EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
 CPPFLAGS := -I. -DEIGEN_RUNTIME_NO_MALLOC -DEIGEN_MPL2_ONLY

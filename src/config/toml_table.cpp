@@ -218,6 +218,21 @@ TomlTable TomlTable::table(std::string_view key) {
   return TomlTable(*n.as_table(), file_, dotted(key));
 }
 
+std::vector<TomlTable> TomlTable::tables_or_empty(std::string_view key) {
+  std::vector<TomlTable> out;
+  if (!has(key)) return read_.emplace(key), out;
+  const toml::node& n = get(key, "an array of tables");
+  if (!n.is_array_of_tables()) fail(key, "expected an array of tables ([[" + dotted(key) + "]]), found " + describe(n));
+  const toml::array& a = *n.as_array();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const toml::node* e = a.get(i);
+    const toml::table* t = e ? e->as_table() : nullptr;
+    if (!t) fail(key, "element " + std::to_string(i + 1) + ": expected a table");
+    out.emplace_back(*t, file_, dotted(key) + "[" + std::to_string(i + 1) + "]");
+  }
+  return out;
+}
+
 void TomlTable::finish() const {
   for (const std::string& k : keys()) {
     if (read_.count(k)) continue;

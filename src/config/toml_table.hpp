@@ -63,6 +63,8 @@ class TomlTable {
     return out;
   }
   TomlTable table(std::string_view key);
+  /// An array of tables (`[[key]]`); an absent key reads as an empty array.
+  std::vector<TomlTable> tables_or_empty(std::string_view key);
 
   /// Throws "unknown key" for every key nobody read (the first one, in file order), listing the
   /// keys this table accepts and the nearest one.

@@ -1,4 +1,4 @@
-// Replaces the global allocation functions of the unit-test binary with counting ones that
+// Replaces the global allocation functions of every test and benchmark binary with counting ones that
 // forward to malloc/free (see test/support/alloc_counter.hpp).
 #include "test/support/alloc_counter.hpp"
 

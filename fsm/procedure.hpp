@@ -1,0 +1,180 @@
+// The procedure machine of DESIGN.md on the HSM engine: the states that sequence incision,
+// puncture, navigation and retraction, the safe states the interlocks trip into, and the
+// guards (with their "why not yet" text) that make every phase advance only by an explicit step.
+//
+//   root
+//   ├── Boot ── Connecting                   devices come up (device_up events)
+//   ├── Standby                              plan loaded + selected, entry registered; step
+//   ├── Procedure                            interlocks armed, pedal needed for motion
+//   │   ├── Incision   ── Approach → AwaitIncision          (goal_reached; step = incision made)
+//   │   ├── Puncture   ── [Aligning →] Inserting → AtCalyx   (teleop puncture aligns first)
+//   │   ├── Navigation ── Aligning → Teleop                  (aligned: teleop without a jump)
+//   │   └── Retraction ── Withdrawing → Complete             (step from Complete → Standby)
+//   ├── Paused                               hold; resume returns to the phase and sub-state
+//   └── Fault ── SafeHold · ControlledStop · EStop
+//
+// Resume uses two levels of shallow history (the phase, then its sub-state); a teleop sub-state
+// is re-entered through its Aligning sibling so that teleoperation never re-engages with a jump.
+// Trips come as one signal per interlock; each maps to its configured reaction and the machine
+// moves to that Fault sub-state (in Fault, only a more severe trip moves it). Leaving Fault
+// needs reset, refused while a latched interlock still trips: back to Paused when the fault
+// interrupted a procedure (resume or abort from there), otherwise to Standby or Connecting.
+// Abort retracts once the tool is inside, and goes to SafeHold before.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "fsm/hsm.hpp"
+#include "hal/device.hpp"
+#include "src/safety/interlocks.hpp"
+
+namespace pcnl::fsm {
+
+enum ProcedureSignal : Signal {
+  kStep = kFirstUserSignal,
+  kHold,
+  kResume,
+  kAbort,
+  kEstop,          ///< console e-stop (the hardware chain comes as the estop_chain trip)
+  kReset,
+  kDeviceUp,       ///< arg = hal::DeviceId
+  kDeviceDown,     ///< arg = hal::DeviceId
+  kGoalReached,    ///< the phase's motion reached its goal (stand-off, calyx, withdrawn)
+  kAligned,        ///< teleop alignment: small error and operator present
+  kPlanLoaded,     ///< arg = number of candidate paths
+  kPlanSelected,   ///< arg = candidate index
+  kRegistered,     ///< entry point and anatomy registered to the base frame
+  kTripFirst = 32, ///< kTripFirst + Interlock: that interlock tripped
+};
+constexpr Signal trip_signal(safety::Interlock i) {
+  return static_cast<Signal>(kTripFirst + static_cast<int>(i));
+}
+constexpr bool is_trip(Signal s) { return s >= kTripFirst && s < kTripFirst + safety::kInterlockCount; }
+
+/// What the arm and the Falcon may do in the active state.
+enum class MotionMode : std::uint8_t {
+  none,           ///< devices not up: no commands
+  hold,           ///< arm holds, zero force
+  approach,       ///< autonomous move to the stand-off pose on the entry axis
+  align,          ///< teleop clutch: arm holds, the Falcon is guided to match the tip
+  insert_auto,    ///< autonomous insertion along the selected path (bending compensated)
+  insert_teleop,  ///< guided teleop insertion through the entry point
+  teleop,         ///< RCM-constrained teleop with the guidance field
+  retract,        ///< autonomous withdrawal to the stand-off pose
+  stop,           ///< controlled or emergency stop: clear motion, then power off
+};
+const char* to_string(MotionMode m) noexcept;
+constexpr bool moves(MotionMode m) {
+  return m == MotionMode::approach || m == MotionMode::insert_auto ||
+         m == MotionMode::insert_teleop || m == MotionMode::teleop || m == MotionMode::retract;
+}
+constexpr bool renders_force(MotionMode m) {
+  return m == MotionMode::align || m == MotionMode::insert_teleop || m == MotionMode::teleop;
+}
+
+enum class PunctureMode : std::uint8_t { autonomous, teleop };
+
+/// Why the machine is in Fault.
+enum class FaultCause : std::uint8_t { none, interlock, console_estop, abort, device_down };
+
+class ProcedureMachine : public Hsm {
+ public:
+  explicit ProcedureMachine(const std::array<safety::Reaction, safety::kInterlockCount>& reactions);
+
+  // ------------------------------------------------------------------ inputs from the tick
+  /// One tick's interlock evaluation and pedal state: latches new trips and dispatches one
+  /// trip signal for each, most severe first. Returns the newly latched interlocks.
+  safety::InterlockMask observe(const safety::Evaluation& e, bool pedal_enabled,
+                                std::int64_t now_ns) noexcept;
+
+  /// Dispatches a console command or another event and reports whether the machine took it.
+  /// On refusal, refusal() holds the reason. Never allocates.
+  bool command(Signal sig, std::int32_t arg = 0) noexcept;
+  const char* refusal() const { return refusal_[0] ? refusal_.data() : nullptr; }
+
+  void set_puncture_mode(PunctureMode m) { puncture_mode_ = m; }
+
+  // ------------------------------------------------------------------ what the tick reads
+  MotionMode motion_mode() const noexcept;
+  /// The interlocks the active state arms.
+  safety::InterlockMask armed() const noexcept;
+  /// What the tick must evaluate: the armed ones and every latched one (to see it clear).
+  safety::InterlockMask checked() const noexcept { return armed() | latch_.latched(); }
+  const safety::InterlockLatch& latch() const { return latch_; }
+  safety::Reaction fault_reaction() const { return fault_reaction_; }
+  FaultCause fault_cause() const { return fault_cause_; }
+  bool tool_inside() const { return tool_inside_; }
+  bool device_up(hal::DeviceId d) const { return up_[static_cast<int>(d)]; }
+  bool all_devices_up() const { return up_[0] && up_[1] && up_[2]; }
+  int selected_plan() const { return selected_; }
+  std::uint32_t completed_procedures() const { return completed_; }
+
+  // ------------------------------------------------------------------ the console
+  /// Why `step` would be refused now, or nullptr when it would advance. Written into an
+  /// internal buffer, valid until the next call.
+  const char* why_not_step() const noexcept;
+  /// "Procedure/Navigation/Teleop" into out; returns the length.
+  std::size_t path_text(char* out, std::size_t size) const noexcept;
+  static const char* state_name(State s) noexcept;
+
+  // ------------------------------------------------------------------ the states
+  static Ret root(Hsm& h, const Event& e);
+  static Ret boot(Hsm& h, const Event& e);
+  static Ret connecting(Hsm& h, const Event& e);
+  static Ret standby(Hsm& h, const Event& e);
+  static Ret procedure(Hsm& h, const Event& e);
+  static Ret incision(Hsm& h, const Event& e);
+  static Ret approach(Hsm& h, const Event& e);
+  static Ret await_incision(Hsm& h, const Event& e);
+  static Ret puncture(Hsm& h, const Event& e);
+  static Ret puncture_aligning(Hsm& h, const Event& e);
+  static Ret inserting(Hsm& h, const Event& e);
+  static Ret at_calyx(Hsm& h, const Event& e);
+  static Ret navigation(Hsm& h, const Event& e);
+  static Ret navigation_aligning(Hsm& h, const Event& e);
+  static Ret teleop(Hsm& h, const Event& e);
+  static Ret retraction(Hsm& h, const Event& e);
+  static Ret withdrawing(Hsm& h, const Event& e);
+  static Ret complete(Hsm& h, const Event& e);
+  static Ret paused(Hsm& h, const Event& e);
+  static Ret fault(Hsm& h, const Event& e);
+  static Ret safe_hold(Hsm& h, const Event& e);
+  static Ret controlled_stop(Hsm& h, const Event& e);
+  static Ret estop(Hsm& h, const Event& e);
+
+ private:
+  static ProcedureMachine& me(Hsm& h) { return static_cast<ProcedureMachine&>(h); }
+  static Ret initial(Hsm& h, const Event& e);
+  Ret refuse(const char* why);
+  Ret refuse_fmt(const char* fmt, const char* arg);
+  Ret to_fault(FaultCause cause, safety::Reaction r);
+  Ret on_trip(const Event& e);
+  State fault_state(safety::Reaction r) const;
+  State resume_target() const;
+  const char* blocker_for_motion(State target) const;
+  static MotionMode mode_of(State leaf, PunctureMode pm) noexcept;
+  static safety::InterlockMask armed_in(State leaf, bool inside) noexcept;
+  void note_device(const Event& e);
+
+  std::array<safety::Reaction, safety::kInterlockCount> reactions_;
+  safety::InterlockLatch latch_;
+  safety::Evaluation current_{};
+  bool pedal_ = false;
+  std::array<bool, hal::kDeviceCount> up_{};
+  int plan_candidates_ = 0;
+  int selected_ = -1;
+  bool registered_ = false;
+  bool tool_inside_ = false;
+  bool fault_interrupted_procedure_ = false;
+  PunctureMode puncture_mode_ = PunctureMode::autonomous;
+  FaultCause fault_cause_ = FaultCause::none;
+  safety::Reaction fault_reaction_ = safety::Reaction::none;
+  std::uint32_t completed_ = 0;
+  bool refused_ = false;
+  std::array<char, 256> refusal_{};
+  mutable std::array<char, 192> why_{};
+};
+
+}  // namespace pcnl::fsm

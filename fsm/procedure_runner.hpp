@@ -1,0 +1,148 @@
+// One control tick around the procedure machine, on the HAL interfaces only: read the devices,
+// take one snapshot, run the interlocks, feed trips and device events to the machine, and write
+// the outputs the resulting state allows — the tick of DESIGN.md without the phase controllers,
+// which plug in as a MotionSource. Also the library's phase-stepping API (step, hold, resume,
+// abort, reset, status) that the console and tests drive.
+//
+// Output rules, checked after every event of the tick:
+//   - a servo setpoint goes out only in a moving mode, with no interlock latched, when the
+//     mode did not change during this tick and the motion source gave a usable target;
+//   - a guidance force goes out only in a force-rendering mode under the same conditions,
+//     clamped to the configured norm; otherwise the Falcon gets zero force every tick;
+//   - Fault's ControlledStop and EStop send `stop`; EStop drops the node's enable request at
+//     once, ControlledStop once the arm has stopped; everything else sends `hold`.
+// No heap, no exceptions, no blocking: tick() is safe on the real-time thread.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "fsm/procedure.hpp"
+#include "hal/arm.hpp"
+#include "hal/haptic_device.hpp"
+#include "hal/safety_node.hpp"
+#include "src/kinematics/chain.hpp"
+#include "src/safety/interlocks.hpp"
+
+namespace pcnl::fsm {
+
+struct MotionInput {
+  MotionMode mode;
+  const hal::HapticSample& haptic;
+  const hal::ArmSample& arm;
+  const kin::ChainState& fk;     ///< forward kinematics of the measured joints
+  const kin::Vec3& entry_point;  ///< [m] base frame, as registered
+};
+
+/// What a phase controller asks for in one tick.
+struct MotionDemand {
+  bool has_target = false;
+  kin::Joints q_target = kin::Joints::Zero();  ///< [rad] setpoint to stream
+  kin::Vec3 tip_target = kin::Vec3::Zero();    ///< [m] base frame, where q_target puts the tip
+  bool ik_failed = false;                      ///< no usable IK solution for this tick's target
+  kin::Vec3 force = kin::Vec3::Zero();         ///< [N] device frame, before the clamp
+  bool goal_reached = false;                   ///< the phase's motion is done
+  bool aligned = false;                        ///< teleop clutch may engage
+};
+
+/// The phase controllers (teleop, autonomous steering, retraction) behind one call per tick.
+class MotionSource {
+ public:
+  virtual ~MotionSource() = default;
+  /// Called every tick in a moving or aligning mode; must not block, allocate or throw.
+  virtual void update(const MotionInput& in, MotionDemand& out) noexcept = 0;
+};
+
+struct RunnerDevices {
+  hal::HapticDevice& haptic;
+  hal::Arm& arm;
+  hal::SafetyNode& node;
+};
+
+struct TickReport {
+  MotionMode mode = MotionMode::none;   ///< after this tick's events
+  safety::InterlockMask tripped = 0;    ///< newly latched this tick
+  bool setpoint_sent = false;
+  bool force_sent = false;              ///< a non-zero force was written
+};
+
+struct CommandResult {
+  bool accepted = false;
+  const char* message = "";  ///< the refusal, or "" (valid until the next command)
+};
+
+struct RunnerStatus {
+  std::array<char, 96> path{};       ///< "Procedure/Navigation/Teleop"
+  std::array<char, 192> why_not{};   ///< why step is refused now ("" when it would advance)
+  MotionMode mode = MotionMode::none;
+  safety::InterlockMask latched = 0;
+  std::uint32_t trips = 0;
+};
+
+class ProcedureRunner {
+ public:
+  ProcedureRunner(RunnerDevices devices, const kin::ChainParams& chain,
+                  const kin::JointLimits& joint_limits, const safety::SafetyLimits& limits,
+                  MotionSource& motion);
+
+  /// Enters Boot/Connecting. Call once, before the first tick.
+  void start();
+
+  /// One control tick at monotonic time now_ns; `last_tick_duration` [s] is how long the
+  /// previous tick took (for the overrun interlock).
+  TickReport tick(std::int64_t now_ns, double last_tick_duration) noexcept;
+
+  // ---------------------------------------------------------------- the stepping API
+  CommandResult step() noexcept { return command(kStep); }
+  CommandResult hold() noexcept { return command(kHold); }
+  CommandResult resume() noexcept { return command(kResume); }
+  CommandResult abort() noexcept { return command(kAbort); }
+  CommandResult estop() noexcept { return command(kEstop); }
+  /// Accepted only when no latched interlock still trips; then acknowledges the node's faults.
+  CommandResult reset() noexcept;
+  CommandResult load_plan(int candidates) noexcept { return command(kPlanLoaded, candidates); }
+  CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
+  /// The skin entry point [m, base frame] from registration.
+  CommandResult register_entry(const kin::Vec3& entry_point) noexcept;
+  void set_puncture_mode(PunctureMode m) { machine_.set_puncture_mode(m); }
+  RunnerStatus status() const noexcept;
+
+  const ProcedureMachine& machine() const { return machine_; }
+  const safety::Snapshot& snapshot() const { return snap_; }
+  const safety::Evaluation& evaluation() const { return eval_; }
+
+ private:
+  CommandResult command(Signal sig, std::int32_t arg = 0) noexcept;
+  void read_devices() noexcept;
+  void device_events() noexcept;
+  void write_outputs(MotionMode before, const MotionDemand& demand) noexcept;
+
+  RunnerDevices dev_;
+  kin::Chain chain_;
+  kin::JointLimits joint_limits_;
+  const safety::SafetyLimits& limits_;
+  MotionSource& motion_;
+  ProcedureMachine machine_;
+
+  hal::HapticSample haptic_{};
+  hal::ArmSample arm_{};
+  hal::SafetyNodeSample node_{};
+  std::array<bool, hal::kDeviceCount> read_ok_{};
+  kin::ChainState fk_{};
+  kin::Vec3 entry_point_ = kin::Vec3::Zero();
+  bool entry_registered_ = false;
+
+  safety::Snapshot snap_{};
+  safety::Evaluation eval_{};
+  std::int64_t now_ns_ = 0;
+  bool has_command_ = false;
+  kin::Joints q_command_ = kin::Joints::Zero();   ///< last setpoint sent, or the held position
+  MotionMode last_mode_ = MotionMode::none;
+  bool enable_request_ = false;
+  std::int64_t enable_since_ns_ = 0;
+  bool fault_ack_pending_ = false;
+  bool sent_setpoint_ = false;
+  bool sent_force_ = false;
+};
+
+}  // namespace pcnl::fsm

@@ -1,0 +1,86 @@
+// The lifecycle every device of the hardware abstraction layer shares (ros2_control's:
+// configure → activate ⇄ deactivate → cleanup, plus error) and the small statuses of the tick's
+// read() and write(). The lifecycle calls may block (firmware load, homing, TCP connect) and run
+// outside the tick; read() and write() never block, allocate or throw.
+//
+//   unconfigured ──configure──► inactive ──activate──► active
+//        ▲                        │  ▲                    │
+//        └───────cleanup──────────┘  └────deactivate──────┘
+//   any failure ──► error ──cleanup──► unconfigured
+//
+// No OS header here: backends beside this file own sockets, USB and CAN.
+#pragma once
+
+#include <cstdint>
+
+namespace pcnl::hal {
+
+enum class Lifecycle : std::uint8_t { unconfigured, inactive, active, error };
+
+/// What a lifecycle call returns.
+enum class HalStatus : std::uint8_t {
+  ok,
+  failed,            ///< the backend tried and failed; the device is now in `error`
+  invalid_state,     ///< the call is not allowed from the current lifecycle state; nothing changed
+  not_supported,     ///< this backend lacks the feature (contract tests skip the case)
+};
+
+/// What read() returns: the sample is only meaningful for `ok` and `no_new_sample`.
+enum class ReadStatus : std::uint8_t {
+  ok,             ///< a new sample since the last read
+  no_new_sample,  ///< the previous sample again; its stamp says how old it is
+  disconnected,   ///< the link is down; the sample is unchanged
+  error,          ///< the device reports an error; see last_error()
+};
+
+/// What write() returns.
+enum class WriteStatus : std::uint8_t {
+  ok,
+  dropped,       ///< not sent (queue full, not active); the next tick's write follows
+  disconnected,
+  error,
+};
+
+const char* to_string(Lifecycle s) noexcept;
+const char* to_string(HalStatus s) noexcept;
+const char* to_string(ReadStatus s) noexcept;
+const char* to_string(WriteStatus s) noexcept;
+
+/// The devices of the box, for events and messages.
+enum class DeviceId : std::uint8_t { haptic, arm, safety_node };
+inline constexpr int kDeviceCount = 3;
+const char* to_string(DeviceId d) noexcept;
+
+/// The lifecycle half of every device interface. Subclasses implement the on_*() hooks; this
+/// class enforces the allowed transitions so that no backend can get them wrong.
+class Device {
+ public:
+  virtual ~Device() = default;
+
+  /// unconfigured → inactive. Returns ok, failed or invalid_state.
+  HalStatus configure();
+  /// inactive → active (Falcon: firmware + homing; Meca500: activate + home). ok, failed, invalid_state.
+  HalStatus activate();
+  /// active → inactive (motion stopped, outputs safe). ok, failed, invalid_state.
+  HalStatus deactivate();
+  /// inactive or error → unconfigured (resources released). ok, invalid_state.
+  HalStatus cleanup();
+
+  Lifecycle lifecycle() const noexcept { return state_; }
+  /// Human-readable reason of the last failure ("" if none); stays valid until the next call.
+  virtual const char* last_error() const noexcept = 0;
+  virtual DeviceId id() const noexcept = 0;
+
+ protected:
+  virtual bool on_configure() = 0;
+  virtual bool on_activate() = 0;
+  virtual bool on_deactivate() = 0;
+  virtual void on_cleanup() = 0;
+  /// A backend that detects a fault in read()/write() moves itself to `error`.
+  void enter_error() noexcept { state_ = Lifecycle::error; }
+
+ private:
+  Lifecycle state_ = Lifecycle::unconfigured;
+};
+
+}  // namespace pcnl::hal
