@@ -43,7 +43,7 @@ LDFLAGS  := $(LDOPT_$(CONF)) -pthread
 # System headers from test-only libraries are not ours to warn about.
 TEST_CPPFLAGS = -isystem /usr/include/kdl
 TEST_LIBS     = -lgmock -lgtest_main -lgtest -lorocos-kdl
-BENCH_LIBS    = -lbenchmark -lorocos-kdl
+BENCH_LIBS    = -lbenchmark -lorocos-kdl -lgtest  # test/support uses gtest assertions
 
 # ---------------------------------------------------------------------------- sources
 LIB_SRCS   := $(shell find src hal fsm -name '*.cpp' 2>/dev/null | sort)
