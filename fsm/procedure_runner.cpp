@@ -85,11 +85,12 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   TickReport report;
   report.tripped = machine_.observe(eval_, node_.pedal_enable && !node_.pedal_panic, now_ns);
   device_events();
+  write_outputs(before, demand);
+  // The demand that reached its goal has been sent; the next phase starts next tick.
   if (report.tripped == 0 && machine_.motion_mode() == before) {
     if (demand.goal_reached) machine_.command(kGoalReached);
     if (demand.aligned) machine_.command(kAligned);
   }
-  write_outputs(before, demand);
   report.mode = machine_.motion_mode();
   report.setpoint_sent = sent_setpoint_;
   report.force_sent = sent_force_;

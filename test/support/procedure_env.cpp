@@ -33,6 +33,9 @@ void ScriptedMotion::update(const fsm::MotionInput& in, fsm::MotionDemand& out) 
     tip_cmd_ = in.fk.tip;
     q_last_ = in.arm.measured_js;
     ticks_in_mode_ = 0;
+    // Withdrawal first brings the tip back onto the entry axis at its depth, then out along it.
+    via_ = entry_ + std::max(0.0, (tip_cmd_ - entry_).dot(axis_)) * axis_;
+    via_reached_ = in.mode != MotionMode::retract;
   }
   ++ticks_in_mode_;
   if (fsm::renders_force(in.mode)) out.force = force;
@@ -44,8 +47,12 @@ void ScriptedMotion::update(const fsm::MotionInput& in, fsm::MotionDemand& out) 
   kin::Vec3 goal = tip_cmd_;
   bool has_goal = true;
   switch (in.mode) {
-    case MotionMode::approach:
-    case MotionMode::retract: goal = entry_ - standoff * axis_; break;
+    case MotionMode::approach: goal = entry_ - standoff * axis_; break;
+    case MotionMode::retract:
+      if (!via_reached_ && (tip_cmd_ - via_).norm() < 1e-12) via_reached_ = true;
+      goal = via_reached_ ? kin::Vec3(entry_ - standoff * axis_) : via_;
+      has_goal = via_reached_;
+      break;
     case MotionMode::insert_auto:
     case MotionMode::insert_teleop: goal = entry_ + calyx_depth * axis_; break;
     case MotionMode::teleop: {  // a slow side-to-side wiggle about the calyx point
@@ -122,7 +129,7 @@ void ProcedureEnv::bring_up() {
   hal::SafetyNodeSample& n = node.sample();
   n.operational = n.estop_ok = n.power_feedback = n.pedal_enable = true;
   n.tool_present = n.tool_sensor_ok = true;
-  runner.start();
+  if (runner.machine().state() == &fsm::Hsm::top) runner.start();
   const int k = tick_until([&] { return in(&ProcedureMachine::standby); }, 5);
   ASSERT_GT(k, 0) << "not in Standby after bring-up";
 }

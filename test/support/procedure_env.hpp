@@ -53,6 +53,8 @@ class ScriptedMotion : public fsm::MotionSource {
   kin::Vec3 tip_cmd_ = kin::Vec3::Zero();
   kin::Joints q_last_ = kin::Joints::Zero();
   int ticks_in_mode_ = 0;
+  kin::Vec3 via_ = kin::Vec3::Zero();
+  bool via_reached_ = true;
 };
 
 /// Named places a test can walk the machine to.
