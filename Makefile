@@ -132,7 +132,7 @@ bench:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BENCH_BIN)
 	@mkdir -p build/bench
-	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/kinematics.json --benchmark_out_format=json
+	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"

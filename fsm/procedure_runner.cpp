@@ -48,7 +48,7 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   const MotionMode before = machine_.motion_mode();
   MotionDemand demand{};
   if (moves(before) || before == MotionMode::align) {
-    motion_.update(MotionInput{before, haptic_, arm_, fk_, entry_point_}, demand);
+    motion_.update(MotionInput{before, before != last_mode_, haptic_, arm_, fk_, entry_point_}, demand);
   }
 
   // One snapshot, every check the state arms (and every latched one, to see it clear).
@@ -112,8 +112,9 @@ void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& deman
     has_command_ = true;
     sent_setpoint_ = true;
   } else if (mode == MotionMode::stop) {
+    // The last command (setpoint or held position) stays the reference: an arm that runs
+    // away while stopping diverges from it.
     arm_cmd.mode = hal::ArmMode::stop;
-    has_command_ = false;
   } else {
     arm_cmd.mode = hal::ArmMode::hold;
     // Holding means staying where the arm was when the hold began: that is the command now.

@@ -28,6 +28,7 @@ namespace pcnl::fsm {
 
 struct MotionInput {
   MotionMode mode;
+  bool entered;                  ///< first tick of this mode since its state was (re)entered
   const hal::HapticSample& haptic;
   const hal::ArmSample& arm;
   const kin::ChainState& fk;     ///< forward kinematics of the measured joints

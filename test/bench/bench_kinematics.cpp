@@ -20,6 +20,7 @@
 #include <kdl/chainjnttojacsolver.hpp>
 
 #include "src/kinematics/rcm_ik.hpp"
+#include "test/bench/bench_fsm.hpp"
 #include "test/support/kin_fixtures.hpp"
 
 namespace {
@@ -232,7 +233,8 @@ int main(int argc, char** argv) {
       config_path = argv[++i];
     } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       std::printf("pcnl-bench [--config FILE] [Google Benchmark options]\n"
-                  "  kinematics benchmarks, ours beside Orocos KDL; see make bench\n");
+                  "  kinematics benchmarks (ours beside Orocos KDL) and procedure-machine\n"
+                  "  benchmarks (dispatch, interlocks, tick); see make bench\n");
       benchmark::PrintDefaultHelp();
       return 0;
     } else {
@@ -286,6 +288,7 @@ int main(int argc, char** argv) {
   std::printf("  ours/KDL mean:   warm %.2f, cold default %.2f, cold modified %.2f\n",
               warm.mean_us / kwarm.mean_us, cold.mean_us / kcold.mean_us,
               coldm.mean_us / kcoldm.mean_us);
+  pcnl::bench::print_fsm_summary(rec.ns);
   benchmark::Shutdown();
   return 0;
 }

@@ -28,7 +28,7 @@ kin::Joints ScriptedMotion::pose_above_entry(double height) const {
 }
 
 void ScriptedMotion::update(const fsm::MotionInput& in, fsm::MotionDemand& out) noexcept {
-  if (in.mode != mode_) {
+  if (in.entered || in.mode != mode_) {  // start from where the arm is
     mode_ = in.mode;
     tip_cmd_ = in.fk.tip;
     q_last_ = in.arm.measured_js;
