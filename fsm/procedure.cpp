@@ -57,6 +57,7 @@ ProcedureMachine::ProcedureMachine(const std::array<Reaction, safety::kInterlock
 InterlockMask ProcedureMachine::observe(const safety::Evaluation& e, bool pedal_enabled,
                                         std::int64_t now_ns) noexcept {
   current_ = e;
+  if (pedal_enabled && !pedal_) pedal_needs_press_ = false;  // a fresh press
   pedal_ = pedal_enabled;
   const InterlockMask fresh = latch_.update(e, now_ns);
   // Most severe first, so that the first transition already lands in the final safe state.
@@ -93,6 +94,32 @@ void ProcedureMachine::note_device(const Event& e) {
   if (e.arg >= 0 && e.arg < hal::kDeviceCount) up_[e.arg] = e.sig == kDeviceUp;
 }
 
+Reaction ProcedureMachine::device_reaction(std::int32_t device) const {
+  switch (static_cast<hal::DeviceId>(device)) {
+    case hal::DeviceId::haptic: return reactions_[static_cast<int>(Interlock::heartbeat_haptic)];
+    case hal::DeviceId::arm: return reactions_[static_cast<int>(Interlock::heartbeat_arm)];
+    case hal::DeviceId::safety_node: return reactions_[static_cast<int>(Interlock::heartbeat_can_node)];
+  }
+  return Reaction::controlled_stop;
+}
+
+/// A device lost during a procedure (or while paused) trips its heartbeat's reaction.
+Ret ProcedureMachine::on_device_down(const Event& e) {
+  note_device(e);
+  return to_fault(FaultCause::device_down, device_reaction(e.arg));
+}
+
+bool ProcedureMachine::set_puncture_mode(PunctureMode m) noexcept {
+  refused_ = false;
+  refusal_[0] = 0;
+  if (state() != &Hsm::top && !is_in(&boot) && !is_in(&standby)) {
+    refuse("puncture mode: changes only in Boot or Standby");
+    return false;
+  }
+  puncture_mode_ = m;
+  return true;
+}
+
 // ======================================================================== what the tick reads
 
 MotionMode ProcedureMachine::mode_of(State s, PunctureMode pm) noexcept {
@@ -110,16 +137,31 @@ MotionMode ProcedureMachine::motion_mode() const noexcept { return mode_of(state
 
 InterlockMask ProcedureMachine::armed() const noexcept {
   const MotionMode m = motion_mode();
-  if (m == MotionMode::none) return 0;
+  if (m == MotionMode::none) {  // Boot: only the chain, once the node reports it
+    return device_up(hal::DeviceId::safety_node) ? bit(Interlock::estop_chain) : 0;
+  }
   InterlockMask a = moves(m) ? kMotion : kGeneral;
   if (renders_force(m)) a |= bit(Interlock::force_clamp);
-  if (tool_inside_ && (is_in(&procedure) || is_in(&paused))) a |= bit(Interlock::rcm_deviation);
-  return a;
+  if (tool_inside_) a |= bit(Interlock::rcm_deviation);  // also in Fault: the needle is in
+  return a & ~silent_heartbeats();
+}
+
+InterlockMask ProcedureMachine::silent_heartbeats() const noexcept {
+  // A device that is down has no heartbeat to watch; going down tripped its reaction already,
+  // and resume and step wait for it to come back.
+  InterlockMask m = 0;
+  if (!device_up(hal::DeviceId::haptic)) m |= bit(Interlock::heartbeat_haptic);
+  if (!device_up(hal::DeviceId::arm)) m |= bit(Interlock::heartbeat_arm);
+  if (!device_up(hal::DeviceId::safety_node)) m |= bit(Interlock::heartbeat_can_node);
+  return m;
 }
 
 const char* ProcedureMachine::blocker_for_motion(State target) const {
-  if (moves(mode_of(target, puncture_mode_)) && !pedal_) {
-    return "press the enable pedal: the next step moves the robot";
+  if (!moves(mode_of(target, puncture_mode_))) return nullptr;
+  if (!pedal_) return "press the enable pedal: the next step moves the robot";
+  if (pedal_needs_press_) {
+    return "release and press the enable pedal again: after a fault, motion re-engages only on a "
+           "fresh press";
   }
   return nullptr;
 }
@@ -157,7 +199,11 @@ const char* ProcedureMachine::why_not_step() const noexcept {
                                                                          : State(&puncture_aligning));
   }
   if (s == &puncture_aligning || s == &navigation_aligning) {
-    return say("aligning: bring the handle to the tool tip and press the enable pedal");
+    if (const char* b = blocker_for_motion(s == &puncture_aligning ? State(&inserting) : State(&teleop))) {
+      std::snprintf(why_.data(), why_.size(), "aligning: %s", b);
+      return why_.data();
+    }
+    return say("aligning: bring the handle to the tool tip");
   }
   if (s == &inserting) return say("the tool has not reached the calyx yet");
   if (s == &at_calyx || s == &complete) return nullptr;
@@ -334,12 +380,13 @@ Ret ProcedureMachine::procedure(Hsm& h, const Event& e) {
     case kHold: return m.tran(&paused);
     case kAbort:
       if (m.is_in(&retraction)) return m.refuse("abort: already retracting");
-      if (!m.tool_inside_) return m.to_fault(FaultCause::abort, Reaction::safe_hold);
+      if (!m.tool_inside_) {
+        m.aborted_ = true;
+        return m.to_fault(FaultCause::abort, Reaction::safe_hold);
+      }
       if (const char* why = m.blocker_for_motion(&withdrawing)) return m.refuse(why);
       return m.tran(&withdrawing);
-    case kDeviceDown:
-      m.note_device(e);
-      return m.to_fault(FaultCause::device_down, Reaction::controlled_stop);
+    case kDeviceDown: return m.on_device_down(e);
   }
   return m.super(&root);
 }
@@ -493,13 +540,14 @@ Ret ProcedureMachine::paused(Hsm& h, const Event& e) {
       return m.tran(target);
     }
     case kAbort:
-      if (!m.tool_inside_) return m.to_fault(FaultCause::abort, Reaction::safe_hold);
+      if (!m.tool_inside_) {
+        m.aborted_ = true;
+        return m.to_fault(FaultCause::abort, Reaction::safe_hold);
+      }
       if (const char* why = m.blocker_for_motion(&withdrawing)) return m.refuse(why);
       return m.tran(&withdrawing);
     case kHold: return m.handled();  // already holding
-    case kDeviceDown:
-      m.note_device(e);
-      return m.to_fault(FaultCause::device_down, Reaction::controlled_stop);
+    case kDeviceDown: return m.on_device_down(e);
   }
   return m.super(&root);
 }
@@ -514,7 +562,8 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
     return m.tran(m.fault_state(r));
   }
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal: m.pedal_needs_press_ = true; return m.handled();
+    case kExitSignal: return m.handled();
     case kEstop:
       if (m.fault_reaction_ == Reaction::estop) return m.handled();
       m.fault_reaction_ = Reaction::estop;
@@ -531,13 +580,22 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
           return m.refuse_fmt("reset refused, the cause persists: %s", what);
         }
       }
-      const FaultCause cause = m.fault_cause_;
+      const bool aborted = m.aborted_;
+      m.aborted_ = false;
       m.fault_cause_ = FaultCause::none;
       m.fault_reaction_ = Reaction::none;
-      if (cause != FaultCause::abort && m.fault_interrupted_procedure_) return m.tran(&paused);
+      if (!aborted && m.fault_interrupted_procedure_) return m.tran(&paused);
       return m.tran(m.all_devices_up() ? State(&standby) : State(&connecting));
     }
-    case kDeviceDown: case kDeviceUp: m.note_device(e); return m.handled();
+    case kDeviceUp: m.note_device(e); return m.handled();
+    case kDeviceDown: {  // escalate when the device's reaction is more severe
+      m.note_device(e);
+      const Reaction r = m.device_reaction(e.arg);
+      if (!safety::more_severe(r, m.fault_reaction_)) return m.handled();
+      m.fault_reaction_ = r;
+      m.fault_cause_ = FaultCause::device_down;
+      return m.tran(m.fault_state(r));
+    }
   }
   return m.super(&root);
 }

@@ -19,7 +19,11 @@
 // moves to that Fault sub-state (in Fault, only a more severe trip moves it). Leaving Fault
 // needs reset, refused while a latched interlock still trips: back to Paused when the fault
 // interrupted a procedure (resume or abort from there), otherwise to Standby or Connecting.
-// Abort retracts once the tool is inside, and goes to SafeHold before.
+// Reset does not need the devices up (after an e-stop the arm must be re-activated, which needs
+// power, which needs the reset); resume and step do. Abort retracts once the tool is inside,
+// and goes to SafeHold before; a procedure aborted that way never resumes.
+// A device going down trips its heartbeat interlock's reaction. After any Fault, motion
+// re-engages only on a fresh press of the enable pedal (a 0 → 1 edge after the fault).
 #pragma once
 
 #include <array>
@@ -94,14 +98,20 @@ class ProcedureMachine : public Hsm {
   bool command(Signal sig, std::int32_t arg = 0) noexcept;
   const char* refusal() const { return refusal_[0] ? refusal_.data() : nullptr; }
 
-  void set_puncture_mode(PunctureMode m) { puncture_mode_ = m; }
+  /// Autonomous or guided-teleop puncture; only in Boot or Standby (false and refusal() otherwise).
+  bool set_puncture_mode(PunctureMode m) noexcept;
+  PunctureMode puncture_mode() const { return puncture_mode_; }
 
   // ------------------------------------------------------------------ what the tick reads
   MotionMode motion_mode() const noexcept;
   /// The interlocks the active state arms.
   safety::InterlockMask armed() const noexcept;
   /// What the tick must evaluate: the armed ones and every latched one (to see it clear).
-  safety::InterlockMask checked() const noexcept { return armed() | latch_.latched(); }
+  safety::InterlockMask checked() const noexcept {
+    return (armed() | latch_.latched()) & ~silent_heartbeats();
+  }
+  /// Heartbeats of devices that are down: not watched (their loss was a device-down event).
+  safety::InterlockMask silent_heartbeats() const noexcept;
   const safety::InterlockLatch& latch() const { return latch_; }
   safety::Reaction fault_reaction() const { return fault_reaction_; }
   FaultCause fault_cause() const { return fault_cause_; }
@@ -157,11 +167,15 @@ class ProcedureMachine : public Hsm {
   static MotionMode mode_of(State leaf, PunctureMode pm) noexcept;
   static safety::InterlockMask armed_in(State leaf, bool inside) noexcept;
   void note_device(const Event& e);
+  Ret on_device_down(const Event& e);
+  safety::Reaction device_reaction(std::int32_t device) const;
 
   std::array<safety::Reaction, safety::kInterlockCount> reactions_;
   safety::InterlockLatch latch_;
   safety::Evaluation current_{};
   bool pedal_ = false;
+  bool pedal_needs_press_ = false;  ///< set on entering Fault, cleared by a 0 → 1 pedal edge
+  bool aborted_ = false;
   std::array<bool, hal::kDeviceCount> up_{};
   int plan_candidates_ = 0;
   int selected_ = -1;

@@ -112,9 +112,11 @@ void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& deman
     has_command_ = true;
     sent_setpoint_ = true;
   } else if (mode == MotionMode::stop) {
-    // The last command (setpoint or held position) stays the reference: an arm that runs
-    // away while stopping diverges from it.
+    // The last command stays the reference while the arm decelerates (a runaway diverges from
+    // it); once at rest, where it stopped is the reference.
     arm_cmd.mode = hal::ArmMode::stop;
+    if (arm_.measured_jv.cwiseAbs().maxCoeff() < kStoppedSpeed) q_command_ = arm_.measured_js;
+    has_command_ = true;
   } else {
     arm_cmd.mode = hal::ArmMode::hold;
     // Holding means staying where the arm was when the hold began: that is the command now.
@@ -134,12 +136,14 @@ void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& deman
   sent_force_ = !force.servo_cf.isZero();
 
   // CAN node: enable request (power) and the reset's fault acknowledge.
-  bool want_power = mode != MotionMode::none;
-  if (machine_.is_in(&ProcedureMachine::estop)) want_power = false;
+  if (machine_.is_in(&ProcedureMachine::estop)) power_cut_ = true;
   if (machine_.is_in(&ProcedureMachine::controlled_stop) &&
       arm_.measured_jv.cwiseAbs().maxCoeff() < kStoppedSpeed) {
-    want_power = false;
+    power_cut_ = true;
   }
+  if (!machine_.is_in(&ProcedureMachine::fault)) power_cut_ = false;
+  const bool want_power =
+      read_ok_[static_cast<int>(hal::DeviceId::safety_node)] && node_.estop_ok && !power_cut_;
   if (want_power && !enable_request_) enable_since_ns_ = now_ns_;
   enable_request_ = want_power;
   dev_.node.write(hal::SafetyNodeCommand{enable_request_, fault_ack_pending_});
@@ -147,19 +151,34 @@ void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& deman
   last_mode_ = mode;
 }
 
+namespace {
+CommandResult result(bool ok, const char* refusal) {
+  CommandResult r;
+  r.accepted = ok;
+  if (!ok && refusal) std::snprintf(r.text.data(), r.text.size(), "%s", refusal);
+  return r;
+}
+}  // namespace
+
 CommandResult ProcedureRunner::command(Signal sig, std::int32_t arg) noexcept {
   const bool ok = machine_.command(sig, arg);
-  return {ok, ok ? "" : machine_.refusal()};
+  return result(ok, machine_.refusal());
 }
 
 CommandResult ProcedureRunner::reset() noexcept {
-  const CommandResult r = command(kReset);
-  if (r.accepted) fault_ack_pending_ = true;
-  return r;
+  // Every reset request acknowledges the node's faults: the node clears FAULT_LATCHED only on
+  // that edge, and a latched node fault would otherwise refuse the reset forever.
+  if (machine_.is_in(&ProcedureMachine::fault)) fault_ack_pending_ = true;
+  return command(kReset);
+}
+
+CommandResult ProcedureRunner::set_puncture_mode(PunctureMode m) noexcept {
+  const bool ok = machine_.set_puncture_mode(m);
+  return result(ok, machine_.refusal());
 }
 
 CommandResult ProcedureRunner::register_entry(const kin::Vec3& entry_point) noexcept {
-  if (!entry_point.allFinite()) return {false, "register: the entry point is not finite"};
+  if (!entry_point.allFinite()) return result(false, "register: the entry point is not finite");
   const CommandResult r = command(kRegistered);
   if (r.accepted) {
     entry_point_ = entry_point;

@@ -10,8 +10,14 @@
 //   - a guidance force goes out only in a force-rendering mode under the same conditions,
 //     clamped to the configured norm; otherwise the Falcon gets zero force every tick;
 //   - Fault's ControlledStop and EStop send `stop`; EStop drops the node's enable request at
-//     once, ControlledStop once the arm has stopped; everything else sends `hold`.
-// No heap, no exceptions, no blocking: tick() is safe on the real-time thread.
+//     once, ControlledStop once the arm has stopped, and power stays off until reset;
+//     everything else sends `hold`. Power is requested (also while connecting, so that the arm
+//     can activate) whenever the node is up with the e-stop chain closed.
+//   - while stopping, the last command stays the divergence reference until the arm is at
+//     rest; then the position it stopped at is.
+// No heap, no exceptions, no blocking: tick() is safe on the real-time thread. Not thread-safe:
+// the stepping API is called from the thread that ticks, between ticks (the daemon queues
+// console commands into its loop).
 #pragma once
 
 #include <array>
@@ -69,7 +75,8 @@ struct TickReport {
 
 struct CommandResult {
   bool accepted = false;
-  const char* message = "";  ///< the refusal, or "" (valid until the next command)
+  std::array<char, 256> text{};  ///< the refusal, or ""
+  const char* message() const { return text.data(); }
 };
 
 struct RunnerStatus {
@@ -105,7 +112,8 @@ class ProcedureRunner {
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
   /// The skin entry point [m, base frame] from registration.
   CommandResult register_entry(const kin::Vec3& entry_point) noexcept;
-  void set_puncture_mode(PunctureMode m) { machine_.set_puncture_mode(m); }
+  /// Only in Boot or Standby.
+  CommandResult set_puncture_mode(PunctureMode m) noexcept;
   RunnerStatus status() const noexcept;
 
   const ProcedureMachine& machine() const { return machine_; }
@@ -142,6 +150,7 @@ class ProcedureRunner {
   bool enable_request_ = false;
   std::int64_t enable_since_ns_ = 0;
   bool fault_ack_pending_ = false;
+  bool power_cut_ = false;   ///< dropped by a stop; stays off until the Fault is left
   bool sent_setpoint_ = false;
   bool sent_force_ = false;
 };

@@ -46,17 +46,28 @@ const Injection kInjections[] = {
      [](ProcedureEnv& e) { e.node.sample().estop_ok = true, e.node.sample().power_feedback = true; }},
     {Interlock::enable_pedal, false, [](ProcedureEnv& e) { e.node.sample().pedal_enable = false; },
      [](ProcedureEnv& e) { e.node.sample().pedal_enable = true; }},
+    // The node clears FAULT_LATCHED only on the host's FAULT_ACK (checked in run_cell).
     {Interlock::safety_node_fault, false, [](ProcedureEnv& e) { e.node.sample().fault_latched = true; },
-     [](ProcedureEnv& e) { e.node.sample().fault_latched = false; }},
+     [](ProcedureEnv& e) { e.node.sample().fault_latched = !e.node.command().fault_ack; }},
     {Interlock::heartbeat_haptic, false, [](ProcedureEnv& e) { e.freeze_haptic = true; },
      [](ProcedureEnv& e) { e.freeze_haptic = false; }},
     {Interlock::heartbeat_arm, false, [](ProcedureEnv& e) { e.freeze_arm = true; },
      [](ProcedureEnv& e) { e.freeze_arm = false; }},
     {Interlock::heartbeat_can_node, false, [](ProcedureEnv& e) { e.freeze_node = true; },
      [](ProcedureEnv& e) { e.freeze_node = false; }},
+    // The arm runs away from its command and keeps creeping (below the speed limit): the
+    // divergence persists until it is at rest again, back where it was commanded.
     {Interlock::joint_divergence, false,
-     [](ProcedureEnv& e) { e.arm.sample().measured_js[0] += kin::deg_to_rad(3.0); },
-     [](ProcedureEnv& e) { e.arm.sample().measured_js[0] -= kin::deg_to_rad(3.0); }},
+     [](ProcedureEnv& e) {
+       e.arm.follow_setpoints(false);
+       e.arm.sample().measured_js[0] += kin::deg_to_rad(3.0);
+       e.arm.sample().measured_jv[0] = 0.1;
+     },
+     [](ProcedureEnv& e) {
+       e.arm.sample().measured_js[0] -= kin::deg_to_rad(3.0);
+       e.arm.sample().measured_jv[0] = 0.0;
+       e.arm.follow_setpoints(true);
+     }},
     {Interlock::joint_limit_margin, true,
      [](ProcedureEnv& e) {
        kin::Joints q = e.arm.sample().measured_js;
@@ -120,10 +131,13 @@ void expect_no_motion(const ProcedureEnv& e, Reaction r, const std::string& wher
   }
 }
 
-struct Cell {
-  int cases = 0;
-  char mark = '.';
-};
+/// After a Fault, motion re-engages only on a fresh pedal press.
+void fresh_press(ProcedureEnv& e) {
+  e.node.sample().pedal_enable = false;
+  e.tick();
+  e.node.sample().pedal_enable = true;
+  e.tick();
+}
 
 /// One cell of the matrix; returns the reaction the machine landed in.
 Reaction run_cell(Place place, const Injection& inj, const std::string& where) {
@@ -170,13 +184,15 @@ Reaction run_cell(Place place, const Injection& inj, const std::string& where) {
   if (!inj.demand_side) {
     const CommandResult refused = env.runner.reset();
     EXPECT_FALSE(refused.accepted) << where << ": reset accepted while the cause persists";
-    EXPECT_NE(std::string(refused.message).find("reset refused, the cause persists"), std::string::npos)
-        << where << ": " << refused.message;
+    EXPECT_NE(std::string(refused.message()).find("reset refused, the cause persists"), std::string::npos)
+        << where << ": " << refused.message();
     EXPECT_TRUE(env.in(&M::fault)) << where;
+    env.tick();
+    EXPECT_TRUE(env.node.command().fault_ack) << where << ": a reset request acknowledges the node";
     inj.clear(env);
     env.tick();
     const CommandResult ok = env.runner.reset();
-    EXPECT_TRUE(ok.accepted) << where << ": reset refused after the cause cleared: " << ok.message;
+    EXPECT_TRUE(ok.accepted) << where << ": reset refused after the cause cleared: " << ok.message();
     EXPECT_FALSE(env.in(&M::fault)) << where;
     for (int k = 0; k < 5; ++k) EXPECT_EQ(env.tick().tripped, 0u) << where << ": trips after reset";
     return expect;
@@ -184,8 +200,9 @@ Reaction run_cell(Place place, const Injection& inj, const std::string& where) {
 
   // Demand side: the reset is accepted; resuming with the cause trips again, without it runs.
   const CommandResult ok = env.runner.reset();
-  EXPECT_TRUE(ok.accepted) << where << ": " << ok.message;
+  EXPECT_TRUE(ok.accepted) << where << ": " << ok.message();
   EXPECT_TRUE(env.in(&M::paused)) << where << ": in " << env.runner.status().path.data();
+  fresh_press(env);
   EXPECT_TRUE(env.runner.resume().accepted) << where;
   const int again = env.tick_until([&] { return env.in(&M::fault); }, 20);
   EXPECT_GT(again, 0) << where << ": resuming with the cause did not trip again";
@@ -193,6 +210,7 @@ Reaction run_cell(Place place, const Injection& inj, const std::string& where) {
   inj.clear(env);
   env.tick();
   EXPECT_TRUE(env.runner.reset().accepted) << where;
+  fresh_press(env);
   EXPECT_TRUE(env.runner.resume().accepted) << where;
   bool moved = false;
   for (int k = 0; k < 50; ++k) {

@@ -2,6 +2,7 @@
 // API: a full walk from Boot to the end of Retraction with every "why not yet" on the way,
 // pause and resume with history, abort before and after the tool is inside, device loss,
 // console e-stop, and zero heap allocations per dispatch and per tick.
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,7 @@ std::string why(const ProcedureEnv& env) { return env.runner.status().why_not.da
 
 void expect_refused(const CommandResult& r, const std::string& text) {
   EXPECT_FALSE(r.accepted);
-  EXPECT_NE(std::string(r.message).find(text), std::string::npos) << "message: " << r.message;
+  EXPECT_NE(std::string(r.message()).find(text), std::string::npos) << "message: " << r.message();
 }
 
 TEST(ProcedureWalk, StepsFromBootToTheEndOfRetraction) {
@@ -208,10 +209,100 @@ TEST(Devices, LosingOneInStandbyReturnsToConnectingAndInAProcedureStopsTheArm) {
   ASSERT_EQ(env2.arm.configure(), hal::HalStatus::ok);
   ASSERT_EQ(env2.arm.activate(), hal::HalStatus::ok);
   env2.tick();
-  ASSERT_TRUE(env2.runner.reset().accepted) << env2.runner.reset().message;
+  ASSERT_TRUE(env2.runner.reset().accepted) << env2.runner.reset().message();
   EXPECT_EQ(path(env2), "Paused");
   ASSERT_TRUE(env2.runner.resume().accepted);
   EXPECT_EQ(path(env2), "Procedure/Navigation/Aligning");
+  // The clutch does not engage with the pedal held through the fault: a fresh press is needed.
+  for (int k = 0; k < 20; ++k) env2.tick();
+  EXPECT_EQ(path(env2), "Procedure/Navigation/Aligning");
+  EXPECT_NE(why(env2).find("release and press the enable pedal again"), std::string::npos) << why(env2);
+  env2.node.sample().pedal_enable = false;
+  env2.tick();
+  env2.node.sample().pedal_enable = true;
+  ASSERT_GT(env2.tick_until([&] { return env2.in(&M::teleop); }, 20), 0);
+}
+
+TEST(Devices, AFalconLostMidProcedureTakesItsHeartbeatsReactionAndResumeWaitsForIt) {
+  ProcedureEnv env;
+  ASSERT_TRUE(env.walk_to(Place::teleop));
+  ASSERT_EQ(env.haptic.deactivate(), hal::HalStatus::ok);
+  env.tick();
+  EXPECT_EQ(path(env), "Fault/SafeHold") << "heartbeat_haptic is configured safe_hold";
+  EXPECT_EQ(env.runner.machine().fault_cause(), FaultCause::device_down);
+  // Reset does not need the device (power may be needed to bring it back); resume does.
+  ASSERT_TRUE(env.runner.reset().accepted);
+  EXPECT_EQ(path(env), "Paused");
+  expect_refused(env.runner.resume(), "resume: devices not up: haptic");
+  // GIVEN a fault in progress WHEN a device with a more severe reaction goes down THEN escalate
+  ProcedureEnv env2;
+  ASSERT_TRUE(env2.walk_to(Place::safe_hold));
+  env2.arm.inject_error("joint 3 encoder");
+  env2.tick();
+  EXPECT_EQ(path(env2), "Fault/ControlledStop");
+}
+
+TEST(Power, RequestedWhileConnectingSoTheArmCanActivateAndCutUntilResetAfterAStop) {
+  ProcedureEnv env;
+  // GIVEN only the node up with the chain closed THEN power is requested (the Meca500 needs it)
+  ASSERT_EQ(env.node.configure(), hal::HalStatus::ok);
+  ASSERT_EQ(env.node.activate(), hal::HalStatus::ok);
+  hal::SafetyNodeSample& n = env.node.sample();
+  n.operational = n.estop_ok = n.power_feedback = n.pedal_enable = true;
+  env.runner.start();
+  env.tick();
+  EXPECT_EQ(path(env), "Boot/Connecting");
+  EXPECT_TRUE(env.node.command().enable_request);
+  // WHEN the chain opens while connecting THEN EStop, power off
+  n.estop_ok = false;
+  env.tick();
+  EXPECT_EQ(path(env), "Fault/EStop");
+  EXPECT_FALSE(env.node.command().enable_request);
+  n.estop_ok = true;
+  env.tick();
+  ASSERT_TRUE(env.runner.reset().accepted);
+  EXPECT_EQ(path(env), "Boot/Connecting");
+
+  // GIVEN a controlled stop that has stopped WHEN the arm creeps afterwards THEN power stays off
+  ProcedureEnv stop;
+  ASSERT_TRUE(stop.walk_to(Place::teleop));
+  stop.tick_duration = 2e-3;  // tick_overrun: controlled_stop
+  stop.tick();
+  EXPECT_EQ(path(stop), "Fault/ControlledStop");
+  stop.tick();
+  EXPECT_FALSE(stop.node.command().enable_request);
+  stop.arm.follow_setpoints(false);
+  stop.arm.sample().measured_jv[4] = 0.01;
+  for (int k = 0; k < 10; ++k) {
+    stop.tick();
+    EXPECT_FALSE(stop.node.command().enable_request) << "tick " << k;
+  }
+  stop.arm.sample().measured_jv[4] = 0.0;
+  stop.tick_duration = 100e-6;
+  stop.tick();
+  ASSERT_TRUE(stop.runner.reset().accepted);
+  stop.tick();
+  EXPECT_TRUE(stop.node.command().enable_request) << "power returns after the reset";
+}
+
+TEST(Abort, AnAbortedProcedureNeverResumesEvenAfterTheFaultEscalates) {
+  ProcedureEnv env;
+  ASSERT_TRUE(env.walk_to(Place::safe_hold));
+  ASSERT_TRUE(env.runner.estop().accepted);
+  EXPECT_EQ(path(env), "Fault/EStop");
+  ASSERT_TRUE(env.runner.reset().accepted);
+  EXPECT_EQ(path(env), "Standby");
+}
+
+TEST(Console, PunctureModeChangesOnlyInStandby) {
+  ProcedureEnv env;
+  ASSERT_TRUE(env.walk_to(Place::standby));
+  ASSERT_TRUE(env.runner.set_puncture_mode(PunctureMode::teleop).accepted);
+  ASSERT_TRUE(env.runner.set_puncture_mode(PunctureMode::autonomous).accepted);
+  ASSERT_TRUE(env.runner.step().accepted);
+  env.tick();
+  expect_refused(env.runner.set_puncture_mode(PunctureMode::teleop), "only in Boot or Standby");
+  EXPECT_EQ(env.runner.machine().puncture_mode(), PunctureMode::autonomous);
 }
 
 TEST(Console, EstopFromAnyStateDropsPowerAndResetReturns) {
@@ -245,13 +336,39 @@ TEST(ProcedureRealTime, DispatchAndTickPerformZeroHeapAllocations) {
   ASSERT_TRUE(env.walk_to(Place::teleop));
   pcnl::testing::AllocationScope scope;
   for (int k = 0; k < 200; ++k) {
+    // transitions with history, refusals with their texts, status
     ASSERT_TRUE(env.runner.hold().accepted);
+    const CommandResult r = env.runner.step();
+    ASSERT_TRUE(!r.accepted && std::strstr(r.message(), "paused"));  // no std::string: no heap
     ASSERT_TRUE(env.runner.resume().accepted);
     env.tick();
     (void)env.runner.status();
   }
   for (int k = 0; k < 1000; ++k) env.tick();
+  for (int k = 0; k < 20; ++k) {
+    // a trip, its escalation, a refused and an accepted reset, a device lost and back
+    env.node.sample().pedal_enable = false;
+    env.tick();
+    env.tick_duration = 2e-3;
+    env.tick();
+    EXPECT_FALSE(env.runner.reset().accepted);
+    env.node.sample().pedal_enable = true;
+    env.tick_duration = 100e-6;
+    env.tick();
+    ASSERT_EQ(env.haptic.deactivate(), hal::HalStatus::ok);
+    env.tick();
+    ASSERT_EQ(env.haptic.activate(), hal::HalStatus::ok);
+    env.tick();
+    ASSERT_TRUE(env.runner.reset().accepted) << env.runner.status().path.data();
+    env.node.sample().pedal_enable = false;
+    env.tick();
+    env.node.sample().pedal_enable = true;
+    env.tick();
+    ASSERT_TRUE(env.runner.resume().accepted) << env.runner.status().path.data();
+    for (int j = 0; j < 20; ++j) env.tick();
+  }
   EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(env.in(&M::teleop)) << env.runner.status().path.data();
 }
 
 }  // namespace

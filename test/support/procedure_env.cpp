@@ -145,7 +145,7 @@ fsm::TickReport ProcedureEnv::tick() {
 bool ProcedureEnv::walk_to(Place p) {
   bring_up();
   auto ok = [&](const fsm::CommandResult& r, const char* what) {
-    EXPECT_TRUE(r.accepted) << what << " refused: " << r.message;
+    EXPECT_TRUE(r.accepted) << what << " refused: " << r.message();
     return r.accepted;
   };
   auto run_to = [&](fsm::State s, int max_ticks, const char* what) {

@@ -295,9 +295,8 @@ TEST(ForbiddenRegion, IterationBoundHoldsAndAnUndecidedQueryCountsAsInside) {
   Snapshot s = healthy();
   s.has_target = false;
   s.tip_measured = p;
-  if (query(box, p, lim.region_query) == RegionHit::undecided) {
-    EXPECT_TRUE(evaluate(s, lim, joints(), kAllInterlocks).trips(Interlock::forbidden_region));
-  }
+  ASSERT_EQ(query(box, p, lim.region_query), RegionHit::undecided);
+  EXPECT_TRUE(evaluate(s, lim, joints(), kAllInterlocks).trips(Interlock::forbidden_region));
 }
 
 // -------------------------------------------------------------------------------- config
