@@ -1,0 +1,43 @@
+// Expert demonstrations for the guidance field (specs/haptic-field.md, thesis eq. 2.19): the CSV
+// format they are recorded in, its strict reader, and arc-length resampling.
+//
+// CSV: a header line `t_s,x_m,y_m,z_m`, then one sample per line — time [s], strictly
+// increasing, and the tool-tip position [m] in the robot base frame. Blank lines and lines
+// starting with '#' are skipped. Every error names the file, line and column and what was
+// expected (config::ConfigError); nothing is returned from a file with an error.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/kinematics/types.hpp"
+
+namespace pcnl::field {
+
+struct Demonstration {
+  std::string source;                 ///< file name, for messages
+  std::vector<double> t;              ///< [s] per sample (empty after resampling)
+  std::vector<kin::Vec3> points;      ///< [m] base frame; the last one is the goal
+};
+
+inline constexpr const char* kDemoHeader = "t_s,x_m,y_m,z_m";
+
+/// Reads one demonstration; throws config::ConfigError.
+Demonstration read_demonstration(const std::string& path);
+Demonstration parse_demonstration(const std::string& text, const std::string& name);
+/// Writes the CSV format (for recording and tests).
+std::string format_demonstration(const Demonstration& d);
+
+/// Points at equal arc-length spacing `spacing` [m] along the polyline, from its first point to
+/// its last (which is kept exactly, so the last interval may be shorter). Repeated samples
+/// (the expert holding still) contribute nothing. Needs a path longer than zero.
+Demonstration resample(const Demonstration& d, double spacing);
+
+/// Path length [m].
+double arc_length(const std::vector<kin::Vec3>& points);
+
+/// A 64-bit FNV-1a hash of the points' bytes, in order (the field file records it).
+std::uint64_t hash_points(const std::vector<Demonstration>& demos);
+
+}  // namespace pcnl::field
