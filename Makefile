@@ -17,7 +17,8 @@ endif
 # Debian packages the project needs; `make deps` installs the missing ones.
 DEB_PACKAGES := g++ make pkg-config \
   libeigen3-dev libtomlplusplus-dev libccd-dev \
-  libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev
+  libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
+  python3-matplotlib
 
 # ---------------------------------------------------------------------------- flags
 WARN := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor \

@@ -218,7 +218,8 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
   const bool dense = !(params.cutoff_weight > 0.0);
   const double L = dense ? 0.0 : -std::log(params.cutoff_weight);
   const Extremes ex = extremes(pts);
-  const KdTree tree(dense ? std::vector<KernelPoint>{} : pts);
+  const std::vector<KernelPoint> none;
+  const KdTree tree(dense ? none : pts);  // the tree keeps a reference: never a temporary
   const double K = 2.0 * ex.s_max * ex.sigma_max + 4.0 * ex.phi_range * ex.sigma_max / (ex.sigma_min * ex.sigma_min);
 
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

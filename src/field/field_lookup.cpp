@@ -40,7 +40,7 @@ bool FieldLookup::sample(const kin::Vec3& x, kin::Vec3& g, double& psi) const no
     const int bx = corner & 1, by = (corner >> 1) & 1, bz = (corner >> 2) & 1;
     const double w = (bx ? t[0] : 1 - t[0]) * (by ? t[1] : 1 - t[1]) * (bz ? t[2] : 1 - t[2]);
     const float* p = c + bx * dx + by * dy + bz * dz;
-    for (int k = 0; k < 4; ++k) acc[k] += w * p[k];
+    for (int k = 0; k < 4; ++k) acc[k] += w * static_cast<double>(p[k]);
   }
   g = kin::Vec3(acc[0], acc[1], acc[2]);
   psi = acc[3];

@@ -1,0 +1,24 @@
+// config/field.toml: the guidance field's build parameters, grid defaults and rendering clamp.
+#pragma once
+
+#include <string>
+
+#include "src/field/field.hpp"
+#include "src/field/field_lookup.hpp"
+
+namespace pcnl::field {
+
+struct FieldConfig {
+  std::string file;
+  FieldParams params;
+  double margin = 0.02;     ///< [m] around the demonstrations when no box is given
+  int resolution = 128;     ///< nodes along the longest box edge
+  double max_force = 8.0;   ///< [N] device clamp
+  OutsidePolicy outside = OutsidePolicy::zero_force;
+};
+
+/// Throws config::ConfigError naming file, key and line.
+FieldConfig load_field_config(const std::string& path);
+FieldConfig parse_field_config(const std::string& text, const std::string& name);
+
+}  // namespace pcnl::field

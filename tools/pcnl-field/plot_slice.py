@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""Draw one slice of a pcnl guidance field: force magnitude as an image, force arrows, and the
+demonstration paths projected onto the slice. Called by `pcnl-field plot`, which writes the
+slice and the paths as CSV; run it directly only to restyle a plot."""
+import argparse
+import csv
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("slice_csv", help="rows: u_m,v_m,fu_n,fv_n,fmag_n (u fastest)")
+    ap.add_argument("out_png")
+    ap.add_argument("--paths", help="rows: demo,u_m,v_m", default=None)
+    ap.add_argument("--title", default="guidance field")
+    ap.add_argument("--labels", default="x,y", help="axis names of u,v")
+    ap.add_argument("--stride", type=int, default=6, help="arrow every N nodes")
+    a = ap.parse_args()
+
+    data = np.loadtxt(a.slice_csv, delimiter=",", skiprows=1, ndmin=2)
+    if data.size == 0:
+        print("plot_slice: empty slice", file=sys.stderr)
+        return 1
+    u, v, fu, fv, fm = data.T
+    us, vs = np.unique(u), np.unique(v)
+    nu, nv = len(us), len(vs)
+    shape = (nv, nu)
+    mag = fm.reshape(shape)
+    fig, ax = plt.subplots(figsize=(8, 7), dpi=120)
+    extent = [us[0] * 1e3, us[-1] * 1e3, vs[0] * 1e3, vs[-1] * 1e3]
+    im = ax.imshow(mag, origin="lower", extent=extent, cmap="viridis", aspect="equal")
+    fig.colorbar(im, ax=ax, label="|F| [N] (v = 0)")
+    s = max(1, a.stride)
+    U = u.reshape(shape)[::s, ::s] * 1e3
+    V = v.reshape(shape)[::s, ::s] * 1e3
+    FU = fu.reshape(shape)[::s, ::s]
+    FV = fv.reshape(shape)[::s, ::s]
+    ax.quiver(U, V, FU, FV, color="white", alpha=0.8, angles="xy", scale_units="xy",
+              scale=np.max(np.hypot(FU, FV)) / (s * (us[1] - us[0]) * 1e3 + 1e-12) if nu > 1 else 1)
+    if a.paths:
+        paths = {}
+        with open(a.paths) as fh:
+            rd = csv.reader(fh)
+            next(rd, None)
+            for row in rd:
+                paths.setdefault(row[0], []).append((float(row[1]) * 1e3, float(row[2]) * 1e3))
+        for name, pts in paths.items():
+            p = np.array(pts)
+            ax.plot(p[:, 0], p[:, 1], "r-", lw=1.2, label=name)
+            ax.plot(p[-1, 0], p[-1, 1], "r*", ms=10)
+        if paths:
+            ax.legend(loc="upper right", fontsize=7)
+    lu, lv = a.labels.split(",")
+    ax.set_xlabel(f"{lu} [mm]")
+    ax.set_ylabel(f"{lv} [mm]")
+    ax.set_title(a.title)
+    fig.tight_layout()
+    fig.savefig(a.out_png)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
