@@ -51,7 +51,7 @@ Demonstration parse_demonstration(const std::string& text, const std::string& na
     for (int c = 0; c < 4; ++c) {
       const std::size_t comma = s.find(',', pos);
       if (c < 3 && comma == std::string_view::npos) {
-        fail(name, line, static_cast<int>(s.size()) + 1, kColumns[c],
+        fail(name, line, static_cast<int>(s.size()) + 1, kColumns[c + 1],
              "expected 4 comma-separated numbers, found " + std::to_string(c + 1));
       }
       if (c == 3 && comma != std::string_view::npos) {
