@@ -125,6 +125,9 @@ Demonstration resample(const Demonstration& d, double spacing) {
     }
     s0 += len;
   }
+  // Keep the goal exact without a sliver of a last interval (its σ would be tiny): the last
+  // interval lies in [spacing/2, 3·spacing/2).
+  if (out.points.size() > 1 && (d.points.back() - out.points.back()).norm() < 0.5 * spacing) out.points.pop_back();
   out.points.push_back(d.points.back());
   return out;
 }

@@ -30,7 +30,8 @@ Demonstration parse_demonstration(const std::string& text, const std::string& na
 std::string format_demonstration(const Demonstration& d);
 
 /// Points at equal arc-length spacing `spacing` [m] along the polyline, from its first point to
-/// its last (which is kept exactly, so the last interval may be shorter). Repeated samples
+/// its last (which is kept exactly, so the last interval is between spacing/2 and
+/// 3·spacing/2). Repeated samples
 /// (the expert holding still) contribute nothing. Needs a path longer than zero.
 Demonstration resample(const Demonstration& d, double spacing);
 

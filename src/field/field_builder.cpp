@@ -4,6 +4,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <numeric>
 #include <thread>
 
@@ -41,7 +43,8 @@ std::vector<KernelPoint> kernel_points(const std::vector<Demonstration>& demos, 
     for (std::size_t i = 0; i < n; ++i) {
       const double prev = i > 0 ? (d.points[i] - d.points[i - 1]).norm() : 0.0;
       const double next = i + 1 < n ? (d.points[i + 1] - d.points[i]).norm() : 0.0;
-      const double local = (i == 0 || i + 1 == n) ? std::max(prev, next) : 0.5 * (prev + next);
+      // The ends take the nominal spacing: the last interval may be up to 1.5 × longer.
+      const double local = (i == 0 || i + 1 == n) ? p.resample_spacing : 0.5 * (prev + next);
       KernelPoint k;
       k.p = d.points[i];
       k.sigma = p.sigma_factor * std::max(local, 1e-9);
@@ -72,7 +75,11 @@ struct Accumulator {
       W *= r, Wphi *= r, Wpsi *= r, A *= r, B *= r, C *= r;
       m = e;
     }
-    const double w = std::exp(e - m);
+    add_weighted(k, x, std::exp(e - m));
+  }
+
+  /// When the maximum is known beforehand (w = exp(e − m) ≤ 1): no rescaling.
+  void add_weighted(const KernelPoint& k, const kin::Vec3& x, double w) {
     const kin::Vec3 dx = x - k.p;
     const double phi = k.phi0 + 0.5 * k.stiffness * dx.squaredNorm();
     const double inv_s2 = 1.0 / (k.sigma * k.sigma);
@@ -95,6 +102,48 @@ struct Accumulator {
   }
 };
 
+}  // namespace
+
+namespace {
+
+/// e^x for x ≤ 0: 2^n · e^r with n = round(x / ln 2), |r| ≤ ln 2 / 2, Taylor to r^13 (error
+/// < 1e-16). n is rounded with the 1.5·2^52 trick, whose low mantissa bits then hold n, so
+/// 2^n is built from integer adds and shifts: no branch, no libm call, and loops over it
+/// vectorise with plain SSE2.
+inline double exp_np(double x) {
+  x = x < -700.0 ? -700.0 : (x > 0.0 ? 0.0 : x);
+  constexpr double kShift = 6755399441055744.0;  // 1.5 · 2^52
+  const double t = x * 1.4426950408889634 + kShift;
+  const double n = t - kShift;
+  const double r = (x - n * 0.6931471803691238) - n * 1.9082149292705877e-10;
+  double p = 1.0 / 6227020800.0;
+  p = p * r + 1.0 / 479001600.0;
+  p = p * r + 1.0 / 39916800.0;
+  p = p * r + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  std::uint64_t bits;
+  std::memcpy(&bits, &t, sizeof bits);
+  bits = (bits + 1023) << 52;  // n + 1023 in the exponent field
+  double scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+
+}  // namespace
+
+double exp_nonpositive(double x) noexcept { return exp_np(x); }
+
+namespace {
+
 double log_weight(const KernelPoint& k, const kin::Vec3& x) {
   return -(x - k.p).squaredNorm() / (2.0 * k.sigma * k.sigma);
 }
@@ -108,21 +157,24 @@ class KdTree {
     if (!pts.empty()) build(0, static_cast<std::uint32_t>(pts.size()));
   }
 
+  /// Visits every point p with |p − x| ≤ a + b·σ_p (a radius that grows with each point's
+  /// own σ, so that a few wide kernels do not widen the search for all).
   template <class F>
-  void within(const kin::Vec3& x, double r, F&& visit) const {
+  void within(const kin::Vec3& x, double a, double b, F&& visit) const {
     if (nodes_.empty()) return;
-    const double r2 = r * r;
     std::uint32_t stack[96];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
       const Node& n = nodes_[stack[--top]];
       const kin::Vec3 d = (n.lo - x).cwiseMax(x - n.hi).cwiseMax(0.0);
-      if (d.squaredNorm() > r2) continue;
+      const double rn = a + b * n.sigma_max;
+      if (d.squaredNorm() > rn * rn) continue;
       if (n.leaf) {
         for (std::uint32_t i = n.begin; i < n.end; ++i) {
           const std::uint32_t k = index_[i];
-          if ((pts_[k].p - x).squaredNorm() <= r2) visit(k);
+          const double r = a + b * pts_[k].sigma;
+          if ((pts_[k].p - x).squaredNorm() <= r * r) visit(k);
         }
       } else if (top + 2 <= 96) {
         stack[top++] = n.left;
@@ -134,6 +186,7 @@ class KdTree {
  private:
   struct Node {
     kin::Vec3 lo = kin::Vec3::Zero(), hi = kin::Vec3::Zero();
+    double sigma_max = 0.0;
     std::uint32_t begin, end, left = 0, right = 0;
     bool leaf = false;
   };
@@ -142,11 +195,13 @@ class KdTree {
     const auto id = static_cast<std::uint32_t>(nodes_.size());
     nodes_.push_back({});
     kin::Vec3 lo = kin::Vec3::Constant(INFINITY), hi = kin::Vec3::Constant(-INFINITY);
+    double sigma_max = 0.0;
     for (std::uint32_t i = begin; i < end; ++i) {
       lo = lo.cwiseMin(pts_[index_[i]].p);
       hi = hi.cwiseMax(pts_[index_[i]].p);
+      sigma_max = std::max(sigma_max, pts_[index_[i]].sigma);
     }
-    Node n{lo, hi, begin, end};
+    Node n{lo, hi, sigma_max, begin, end};
     if (end - begin <= 8) {
       n.leaf = true;
       nodes_[id] = n;
@@ -227,52 +282,99 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
   std::atomic<int> next_slice{0}, done_slices{0};
   std::vector<double> bound(static_cast<std::size_t>(threads), 0.0);
   std::vector<double> contributions(static_cast<std::size_t>(threads), 0.0);
+  std::vector<double> candidates(static_cast<std::size_t>(threads), 0.0);
 
+  // Work comes in slabs of kBlock z-slices; inside a slab, blocks of kBlock³ nodes share one
+  // k-d tree query (their candidate set), and each node then scans the candidates.
+  constexpr int kBlock = 2;
+  const int slabs = (nz + kBlock - 1) / kBlock;
   auto work = [&](int t) {
-    struct Cand {
-      std::uint32_t k;
-      double e;
-    };
-    std::vector<Cand> cand;
-    cand.reserve(4096);
+    std::vector<std::uint32_t> cidx, sel;
+    std::vector<double> se;  // selected log-weights relative to the maximum, then weights
+    std::vector<double> cx, cy, cz, cw, ce;  // candidates, structure of arrays
+    for (auto* v : {&cx, &cy, &cz, &cw, &ce}) v->reserve(8192);
+    cidx.reserve(8192);
     std::uint32_t hint = 0;
-    for (int k = next_slice++; k < nz; k = next_slice++) {
-      for (int j = 0; j < ny; ++j) {
-        for (int i = 0; i < nx; ++i) {
-          const kin::Vec3 x = grid.node(i, j, k);
-          float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
+    double my_contributions = 0, my_bound = 0, my_candidates = 0;  // per thread: no shared cache lines per node
+    for (int slab = next_slice++; slab < slabs; slab = next_slice++) {
+      const int k0 = slab * kBlock, k1 = std::min(nz, k0 + kBlock);
+      for (int j0 = 0; j0 < ny; j0 += kBlock) {
+        const int j1 = std::min(ny, j0 + kBlock);
+        for (int i0 = 0; i0 < nx; i0 += kBlock) {
+          const int i1 = std::min(nx, i0 + kBlock);
+          const kin::Vec3 lo = grid.node(i0, j0, k0), hi = grid.node(i1 - 1, j1 - 1, k1 - 1);
           if (dense) {
-            store(evaluate(pts, x), cell);
-            contributions[t] += static_cast<double>(pts.size());
+            for (int k = k0; k < k1; ++k)
+              for (int j = j0; j < j1; ++j)
+                for (int i = i0; i < i1; ++i) {
+                  float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
+                  store(evaluate(pts, grid.node(i, j, k)), cell);
+                  my_contributions += static_cast<double>(pts.size());
+                }
             continue;
           }
-          // The previous node's strongest point bounds the largest log-weight from below,
-          // which bounds the radius that holds every point within the cut.
-          const double m_lb = log_weight(pts[hint], x);
-          const double r = ex.sigma_max * std::sqrt(2.0 * (L - m_lb));
-          cand.clear();
-          double m = -INFINITY;
-          tree.within(x, r, [&](std::uint32_t idx) {
-            const double e = log_weight(pts[idx], x);
-            if (e >= m_lb - L) cand.push_back({idx, e});
-            if (e > m) m = e, hint = idx;
+          // A lower bound on every node's largest log-weight (from the hint point at the far
+          // corner of the block) bounds the radius that holds every point within the cut.
+          const kin::Vec3 c = 0.5 * (lo + hi);
+          const double half_diag = 0.5 * (hi - lo).norm();
+          const KernelPoint& h = pts[hint];
+          const double dh = (c - h.p).norm() + half_diag;
+          const double m_lb = -dh * dh / (2.0 * h.sigma * h.sigma);
+          cidx.clear(), cx.clear(), cy.clear(), cz.clear(), cw.clear();
+          tree.within(c, half_diag, std::sqrt(2.0 * (L - m_lb)), [&](std::uint32_t idx) {
+            const KernelPoint& q = pts[idx];
+            cidx.push_back(idx), cx.push_back(q.p.x()), cy.push_back(q.p.y()), cz.push_back(q.p.z());
+            cw.push_back(1.0 / (2.0 * q.sigma * q.sigma));
           });
-          Accumulator acc;
-          std::size_t used = 0;
-          for (const Cand& c : cand) {
-            if (c.e >= m - L) acc.add(pts[c.k], x, c.e), ++used;
-          }
-          store(acc.value(), cell);
-          contributions[t] += static_cast<double>(used);
-          const double n_out = static_cast<double>(pts.size() - used);
-          bound[t] = std::max(bound[t], n_out * params.cutoff_weight * std::sqrt(2.0 * (L - m)) * K);
+          const std::size_t nc = cidx.size();
+          my_candidates += static_cast<double>(nc) * (k1 - k0) * (j1 - j0) * (i1 - i0);
+          ce.resize(nc);
+          if (se.size() < nc) se.resize(nc), sel.resize(nc);
+          for (int k = k0; k < k1; ++k)
+            for (int j = j0; j < j1; ++j)
+              for (int i = i0; i < i1; ++i) {
+                const kin::Vec3 x = grid.node(i, j, k);
+                const double xx = x.x(), xy = x.y(), xz = x.z();
+                // Eigen maps: SIMD over the candidates, no allocation.
+                using Arr = Eigen::Map<Eigen::ArrayXd>;
+                const auto n = static_cast<Eigen::Index>(nc);
+                Arr e(ce.data(), n);
+                e = -((xx - Arr(cx.data(), n)).square() + (xy - Arr(cy.data(), n)).square() +
+                      (xz - Arr(cz.data(), n)).square()) * Arr(cw.data(), n);
+                const double m = nc > 0 ? e.maxCoeff() : -std::numeric_limits<double>::infinity();
+                // The points within the cut (and the strongest, the next block's hint), then
+                // their weights.
+                std::size_t used = 0;
+                const double cut = m - L;
+                const double* ep = ce.data();
+                std::uint32_t* selp = sel.data();
+                double* sep = se.data();
+                for (std::size_t q = 0; q < nc; ++q) {
+                  if (ep[q] >= cut) {
+                    if (ep[q] == m) hint = cidx[q];
+                    selp[used] = cidx[q], sep[used++] = ep[q] - m;
+                  }
+                }
+                for (std::size_t q = 0; q < used; ++q) sep[q] = exp_np(sep[q]);
+                Accumulator acc;
+                acc.m = m;
+                for (std::size_t q = 0; q < used; ++q) acc.add_weighted(pts[sel[q]], x, se[q]);
+                float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
+                store(acc.value(), cell);
+                my_contributions += static_cast<double>(used);
+                const double n_out = static_cast<double>(pts.size() - used);
+                my_bound = std::max(my_bound, n_out * params.cutoff_weight * std::sqrt(2.0 * (L - m)) * K);
+              }
         }
       }
-      ++done_slices;
+      done_slices += k1 - k0;
     }
+    contributions[t] = my_contributions;
+    candidates[t] = my_candidates;
+    bound[t] = my_bound;
   };
 
-  // `threads` workers take z-slices; the calling thread only reports progress.
+  // `threads` workers take slabs; the calling thread only reports progress.
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
   for (int tick = 0; progress && done_slices.load() < nz; ++tick) {
@@ -287,6 +389,8 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
     report->threads = threads;
     report->force_error_bound = dense ? 0.0 : *std::max_element(bound.begin(), bound.end());
     report->damping_error_bound = dense ? 0.0 : 2.0 * static_cast<double>(pts.size()) * params.cutoff_weight * ex.d_range;
+    report->mean_candidates = std::accumulate(candidates.begin(), candidates.end(), 0.0) /
+                              static_cast<double>(grid.nodes());
     report->mean_contributions = std::accumulate(contributions.begin(), contributions.end(), 0.0) /
                                  static_cast<double>(grid.nodes());
   }

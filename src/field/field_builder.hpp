@@ -1,7 +1,9 @@
 // Builds the sampled guidance field on a grid: dense (every kernel point at every node, the
-// reference) or cut off (a k-d tree finds, per node, exactly the points whose kernel weighs at
-// least cutoff_weight × the largest one there). Parallel over the available cores, with
-// progress reports.
+// reference) or cut off (exactly the points whose kernel weighs at least cutoff_weight × the
+// largest one at the node). The cut-off asks a k-d tree once per block of 2×2×2 nodes for a
+// superset (radius from a lower bound on the block's largest log-weight, per-point σ), then
+// scans it per node with SIMD. Parallel over slabs of the grid on every core, with progress
+// reports.
 //
 // The cut-off's error is bounded per node and the build reports the largest bound. With
 // ε = cutoff_weight, m the largest log-weight at the node, L = −ln ε, N_X the points left out,
@@ -25,7 +27,11 @@ struct BuildReport {
   double force_error_bound = 0.0;    ///< [N] the largest per-node bound (0 for dense)
   double damping_error_bound = 0.0;  ///< [N·s/m]
   double mean_contributions = 0.0;   ///< kernel points summed per node
+  double mean_candidates = 0.0;      ///< kernel points examined per node (cut-off)
 };
+
+/// e^x for x ≤ 0 (clamped below at −700), relative error < 1e-15: the builder's kernel weight.
+double exp_nonpositive(double x) noexcept;
 
 /// Called from the building thread with the fraction done (0..1), about every 100 ms.
 using Progress = std::function<void(double)>;

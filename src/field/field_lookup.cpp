@@ -11,39 +11,43 @@ FieldLookup::FieldLookup(const FieldGrid& g, OutsidePolicy policy, double max_fo
       sy_(g.grid.dims[0]), sz_(std::int64_t{g.grid.dims[0]} * g.grid.dims[1]), policy_(policy),
       max_force_(max_force) {}
 
+namespace {
+inline void lerp4(const float* a, const float* b, float t, float* out) {
+  for (int c = 0; c < 4; ++c) out[c] = a[c] + t * (b[c] - a[c]);
+}
+}  // namespace
+
 bool FieldLookup::sample(const kin::Vec3& x, kin::Vec3& g, double& psi) const noexcept {
-  g.setZero();
-  psi = 0.0;
-  if (!x.allFinite()) return false;
   double u[3] = {(x.x() - origin_.x()) * inv_spacing_, (x.y() - origin_.y()) * inv_spacing_,
                  (x.z() - origin_.z()) * inv_spacing_};
   const int n[3] = {nx_, ny_, nz_};
-  bool inside = true;
-  for (int a = 0; a < 3; ++a) {
-    const double hi = n[a] - 1;
-    if (u[a] < 0.0 || u[a] > hi) {
-      inside = false;
-      u[a] = std::clamp(u[a], 0.0, hi);
-    }
+  // One comparison chain decides inside; NaN compares false and lands outside.
+  bool inside = u[0] >= 0.0 && u[0] <= n[0] - 1 && u[1] >= 0.0 && u[1] <= n[1] - 1 && u[2] >= 0.0 &&
+                u[2] <= n[2] - 1;
+  if (!inside) {
+    g.setZero();
+    psi = 0.0;
+    if (policy_ == OutsidePolicy::zero_force || !x.allFinite()) return false;
+    for (int a = 0; a < 3; ++a) u[a] = std::clamp(u[a], 0.0, double(n[a] - 1));
   }
-  if (!inside && policy_ == OutsidePolicy::zero_force) return false;
   int i[3];
-  double t[3];
+  float t[3];
   for (int a = 0; a < 3; ++a) {
     i[a] = std::min(static_cast<int>(u[a]), n[a] - 2);
-    t[a] = u[a] - i[a];
+    t[a] = static_cast<float>(u[a] - i[a]);
   }
   const float* c = data_ + 4 * (i[0] + sy_ * i[1] + sz_ * i[2]);
-  const std::int64_t dx = 4, dy = 4 * sy_, dz = 4 * sz_;
-  double acc[4] = {0, 0, 0, 0};
-  for (int corner = 0; corner < 8; ++corner) {
-    const int bx = corner & 1, by = (corner >> 1) & 1, bz = (corner >> 2) & 1;
-    const double w = (bx ? t[0] : 1 - t[0]) * (by ? t[1] : 1 - t[1]) * (bz ? t[2] : 1 - t[2]);
-    const float* p = c + bx * dx + by * dy + bz * dz;
-    for (int k = 0; k < 4; ++k) acc[k] += w * static_cast<double>(p[k]);
-  }
-  g = kin::Vec3(acc[0], acc[1], acc[2]);
-  psi = acc[3];
+  const std::int64_t dy = 4 * sy_, dz = 4 * sz_;
+  float x00[4], x10[4], x01[4], x11[4], y0[4], y1[4], r[4];
+  lerp4(c, c + 4, t[0], x00);
+  lerp4(c + dy, c + dy + 4, t[0], x10);
+  lerp4(c + dz, c + dz + 4, t[0], x01);
+  lerp4(c + dy + dz, c + dy + dz + 4, t[0], x11);
+  lerp4(x00, x10, t[1], y0);
+  lerp4(x01, x11, t[1], y1);
+  lerp4(y0, y1, t[2], r);
+  g = kin::Vec3(double(r[0]), double(r[1]), double(r[2]));
+  psi = double(r[3]);
   return inside;
 }
 

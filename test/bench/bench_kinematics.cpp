@@ -20,6 +20,7 @@
 #include <kdl/chainjnttojacsolver.hpp>
 
 #include "src/kinematics/rcm_ik.hpp"
+#include "test/bench/bench_field.hpp"
 #include "test/bench/bench_fsm.hpp"
 #include "test/support/kin_fixtures.hpp"
 
@@ -258,6 +259,8 @@ int main(int argc, char** argv) {
   w.warm_steps = testing::tracking_steps(ik, w.samples_default, 0.020, 0.001, 44);
   w.kdl_tip = testing::kdl_chain(w.cfg.chain, w.cfg.chain.tool.length);
 
+  std::fprintf(stderr, "pcnl-bench: building the guidance fields (a few seconds)...\n");
+  pcnl::bench::run_field_builds();
   Recorder rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
 
@@ -289,6 +292,7 @@ int main(int argc, char** argv) {
               warm.mean_us / kwarm.mean_us, cold.mean_us / kcold.mean_us,
               coldm.mean_us / kcoldm.mean_us);
   pcnl::bench::print_fsm_summary(rec.ns);
+  pcnl::bench::print_field_summary(rec.ns);
   benchmark::Shutdown();
   return 0;
 }

@@ -88,22 +88,34 @@ TEST(Demonstrations, ResamplingGivesEqualArcLengthSpacingAndKeepsTheEnds) {
   Demonstration d;
   d.points = {Vec3(0, 0, 0), Vec3(0.0003, 0, 0), Vec3(0.0003, 0, 0), Vec3(0.01, 0, 0), Vec3(0.01, 0.0105, 0)};
   const Demonstration r = resample(d, 1e-3);
-  // THEN every step is 1 mm but the last, the ends are exact, the length is kept
+  // THEN every step is 1 mm but the last (between 0.5 and 1.5 mm), the ends are exact, the
+  // length is kept
   ASSERT_GE(r.points.size(), 20u);
   EXPECT_EQ(r.points.front(), d.points.front());
   EXPECT_EQ(r.points.back(), d.points.back());
-  for (std::size_t i = 1; i + 1 < r.points.size(); ++i) {
+  for (std::size_t i = 1; i + 1 < r.points.size(); ++i) {  // all but the last interval
     const Vec3 a = r.points[i - 1], b = r.points[i];
     // along the polyline; straight-line distance is shorter only across the corner
     EXPECT_LE((b - a).norm(), 1e-3 + 1e-12) << i;
     if (a.x() < 0.0099 || b.x() < 0.0099) continue;
     EXPECT_NEAR((b - a).norm(), 1e-3, 1e-12) << i;
   }
-  EXPECT_LE((r.points.back() - r.points[r.points.size() - 2]).norm(), 1e-3);
+  const double last = (r.points.back() - r.points[r.points.size() - 2]).norm();
+  EXPECT_GE(last, 0.5e-3);
+  EXPECT_LT(last, 1.5e-3);
   EXPECT_NEAR(arc_length(r.points), arc_length(d.points), 3e-4);  // corner cut ≤ one spacing
 }
 
 // ------------------------------------------------------------------------- the physics
+
+TEST(FieldPhysics, TheBuildersExpIsExact) {
+  double worst = 0;
+  for (double x = -700; x <= 0; x += 0.0173) worst = std::max(worst, std::abs(exp_nonpositive(x) / std::exp(x) - 1));
+  EXPECT_LT(worst, 1e-15);
+  EXPECT_EQ(exp_nonpositive(0.0), 1.0);
+  EXPECT_EQ(exp_nonpositive(5.0), 1.0) << "clamped to x <= 0";
+  EXPECT_GT(exp_nonpositive(-1e9), 0.0) << "clamped at -700: no underflow to 0/0";
+}
 
 TEST(FieldPhysics, AnalyticGradientMatchesCentralDifferences) {
   FieldParams p = params();
