@@ -60,7 +60,7 @@ TOOL_NAMES := $(patsubst tools/%/main.cpp,%,$(wildcard tools/*/main.cpp))
 TOOL_BINS  := $(TOOL_NAMES:%=$(BUILD)/bin/%)
 
 # Every directory test/<suite>/ (not support, data, bench) is one GoogleTest binary.
-TEST_SUITES := $(filter-out support data bench,$(notdir $(patsubst %/,%,$(wildcard test/*/))))
+TEST_SUITES := $(filter-out support data bench fuzz,$(notdir $(patsubst %/,%,$(wildcard test/*/))))
 TEST_BINS   := $(TEST_SUITES:%=$(BUILD)/test/%)
 TESTSUP_SRCS := $(wildcard test/support/*.cpp)
 TESTSUP_OBJS := $(TESTSUP_SRCS:%.cpp=$(BUILD)/obj/%.o)
@@ -73,7 +73,7 @@ BENCH_BIN  := $(BUILD)/bench/pcnl-bench
 .SECONDARY:
 
 .DEFAULT_GOAL := all
-.PHONY: all build tools tests bench test run deps help clean
+.PHONY: all build tools tests bench test run deps help clean fuzz
 
 all: build
 
@@ -135,6 +135,19 @@ bench:
 	@mkdir -p build/bench
 	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
+# The field-file loader under libFuzzer (needs clang, installed on demand). FUZZ_TIME seconds.
+FUZZ_TIME ?= 60
+FUZZ_DIR  := build/fuzz
+fuzz:
+	@sh tools/deps.sh clang $(DEB_PACKAGES)
+	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/pcnl-field
+	@mkdir -p $(FUZZ_DIR)/corpus
+	clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. $(PKG_CFLAGS) \
+	  test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
+	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/seed.csv
+	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/corpus/seed.field --resolution 6 >/dev/null 2>&1
+	$(FUZZ_DIR)/field-loader -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/corpus
+
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
 	@echo
@@ -142,6 +155,7 @@ help:
 	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
+	@echo "  make fuzz       fuzz the field-file loader with libFuzzer for FUZZ_TIME=60 s (installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
 	@echo "  make clean      remove build/"
 	@echo

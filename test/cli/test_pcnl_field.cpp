@@ -1,0 +1,124 @@
+// pcnl-field as a user runs it: build from demonstration CSVs (with its progress bar and error
+// bound), info, probe (exit 1 outside the grid), plot (a PNG, when matplotlib is there), and
+// the refusals of bad demonstrations, options and field files.
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+struct ToolRun {
+  int status;
+  std::string out;  ///< stdout and stderr
+};
+
+ToolRun field(const std::string& args) {
+  const char* dir = std::getenv("PCNL_BIN_DIR");
+  const std::string cmd = std::string(dir ? dir : "build/release/bin") + "/pcnl-field " + args + " 2>&1";
+  ToolRun r{-1, ""};
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+class PcnlField : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = ::testing::TempDir() + "/pcnl-field-cli";
+    std::system(("mkdir -p " + dir_).c_str());
+    std::ofstream d(dir_ + "/expert.csv");
+    d << "t_s,x_m,y_m,z_m\n";
+    for (int i = 0; i <= 600; ++i) {  // 70 mm down, with a bend
+      const double s = i / 600.0;
+      d << s * 30 << ',' << 0.2 + 0.01 * std::sin(3 * s) << ',' << 0.02 * s << ',' << 0.16 - 0.07 * s << '\n';
+    }
+    d.close();
+    build_ = field("build --demos " + dir_ + "/expert.csv --out " + dir_ + "/expert.field --resolution 48");
+  }
+  static std::string dir_;
+  static ToolRun build_;
+};
+std::string PcnlField::dir_;
+ToolRun PcnlField::build_;
+
+TEST_F(PcnlField, HelpExitsZeroAndShowsEverySubcommand) {
+  const ToolRun r = field("--help");
+  EXPECT_EQ(r.status, 0);
+  for (const char* s : {"pcnl-field build", "pcnl-field info", "pcnl-field probe", "pcnl-field plot", "t_s,x_m,y_m,z_m"}) {
+    EXPECT_TRUE(has(r.out, s)) << s;
+  }
+}
+
+TEST_F(PcnlField, BuildInfoProbeAndPlot) {
+  const std::string f = dir_ + "/expert.field";
+  ToolRun r = build_;
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "building [")) << "no progress bar: " << r.out;
+  EXPECT_TRUE(has(r.out, "cut-off error bound")) << r.out;
+
+  r = field("info " + f + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* k : {"\"dims\":[", "\"kernel_points\":", "\"demo_hash\":", "\"push_n\":1"}) EXPECT_TRUE(has(r.out, k)) << k;
+
+  // On the path near its start: pulled along it, toward the goal (down in z).
+  r = field("probe " + f + " 0.2015 0.001 0.155 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "\"inside\":true")) << r.out;
+  const auto at = r.out.find("\"force_n\":[");
+  ASSERT_NE(at, std::string::npos);
+  double fx, fy, fz;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + at + 11, "%lf,%lf,%lf", &fx, &fy, &fz), 3) << r.out;
+  EXPECT_LT(fz, -0.5) << r.out;
+
+  r = field("probe " + f + " 1 1 1");
+  EXPECT_EQ(r.status, 1) << "outside the grid";
+  EXPECT_TRUE(has(r.out, "outside the grid")) << r.out;
+
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plot not tested";
+  }
+  const std::string png = dir_ + "/slice.png";
+  r = field("plot " + f + " --out " + png + " --axis x --demos " + dir_ + "/expert.csv");
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(png, std::ios::binary);
+  char sig[8] = {};
+  in.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+}
+
+TEST_F(PcnlField, BadInputIsRefusedWithExitTwoAndAReason) {
+  std::ofstream(dir_ + "/bad.csv") << "t_s,x_m,y_m,z_m\n0,0.1,0,0\n0.1,0.1,oops,0\n";
+  std::ofstream(dir_ + "/junk.field") << "not a field";
+  struct Bad { std::string args, expect; };
+  const Bad cases[] = {
+      {"build --demos " + dir_ + "/bad.csv --out " + dir_ + "/x.field", "bad.csv:3:9: y_m: expected a finite number"},
+      {"build --demos " + dir_ + "/expert.csv", "--out FILE is required"},
+      {"build --demos " + dir_ + "/expert.csv --out " + dir_ + "/x.field --resolution 1", "--resolution: expected an integer"},
+      {"build --demos " + dir_ + "/expert.csv --out " + dir_ + "/x.field --box 0,0,0,1,1", "--box"},
+      {"info " + dir_ + "/junk.field", "junk.field: not a pcnl field file"},
+      {"info /nonexistent.field", "/nonexistent.field: cannot open"},
+      {"probe " + dir_ + "/expert.field 0.2 0", "expected x y z [vx vy vz]"},
+      {"plot " + dir_ + "/expert.field --out " + dir_ + "/p.png --axis w", "--axis: expected x, y or z"},
+      {"frobnicate", "unknown subcommand 'frobnicate'"},
+  };
+  for (const Bad& b : cases) {
+    const ToolRun r = field(b.args);
+    EXPECT_EQ(r.status, 2) << b.args << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, b.expect)) << b.args << "\n" << r.out;
+  }
+}
+
+}  // namespace
