@@ -291,9 +291,9 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
   auto work = [&](int t) {
     std::vector<std::uint32_t> cidx, sel;
     std::vector<double> se;  // selected log-weights relative to the maximum, then weights
-    std::vector<double> cx, cy, cz, cw, ce;  // candidates, structure of arrays
-    for (auto* v : {&cx, &cy, &cz, &cw, &ce}) v->reserve(8192);
-    cidx.reserve(8192);
+    std::vector<double> cx, cy, cz, cw, ce, cs, cphi, cd;  // candidates, structure of arrays
+    for (auto* v : {&cx, &cy, &cz, &cw, &ce, &cs, &cphi, &cd, &se}) v->resize(pts.size());
+    cidx.resize(pts.size()), sel.resize(pts.size());
     std::uint32_t hint = 0;
     double my_contributions = 0, my_bound = 0, my_candidates = 0;  // per thread: no shared cache lines per node
     for (int slab = next_slice++; slab < slabs; slab = next_slice++) {
@@ -320,16 +320,16 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
           const KernelPoint& h = pts[hint];
           const double dh = (c - h.p).norm() + half_diag;
           const double m_lb = -dh * dh / (2.0 * h.sigma * h.sigma);
-          cidx.clear(), cx.clear(), cy.clear(), cz.clear(), cw.clear();
+          std::size_t nc = 0;  // the arrays hold every point: no growth, no checks
           tree.within(c, half_diag, std::sqrt(2.0 * (L - m_lb)), [&](std::uint32_t idx) {
             const KernelPoint& q = pts[idx];
-            cidx.push_back(idx), cx.push_back(q.p.x()), cy.push_back(q.p.y()), cz.push_back(q.p.z());
-            cw.push_back(1.0 / (2.0 * q.sigma * q.sigma));
+            cidx[nc] = idx, cx[nc] = q.p.x(), cy[nc] = q.p.y(), cz[nc] = q.p.z();
+            cw[nc] = 1.0 / (2.0 * q.sigma * q.sigma);
+            cs[nc] = q.stiffness, cphi[nc] = q.phi0, cd[nc] = q.damping;
+            ++nc;
           });
-          const std::size_t nc = cidx.size();
           my_candidates += static_cast<double>(nc) * (k1 - k0) * (j1 - j0) * (i1 - i0);
-          ce.resize(nc);
-          if (se.size() < nc) se.resize(nc), sel.resize(nc);
+
           for (int k = k0; k < k1; ++k)
             for (int j = j0; j < j1; ++j)
               for (int i = i0; i < i1; ++i) {
@@ -352,13 +352,30 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
                 for (std::size_t q = 0; q < nc; ++q) {
                   if (ep[q] >= cut) {
                     if (ep[q] == m) hint = cidx[q];
-                    selp[used] = cidx[q], sep[used++] = ep[q] - m;
+                    selp[used] = static_cast<std::uint32_t>(q), sep[used++] = ep[q] - m;
                   }
                 }
                 for (std::size_t q = 0; q < used; ++q) sep[q] = exp_np(sep[q]);
+                // The sums of eqs 2.22–2.24 and of the gradient, on the block's arrays.
+                double W = 0, Wphi = 0, Wpsi = 0, ax = 0, ay = 0, az = 0, bx = 0, by = 0, bz = 0,
+                       cx_ = 0, cy_ = 0, cz_ = 0;
+                const double *px = cx.data(), *py = cy.data(), *pz = cz.data(), *pw = cw.data(),
+                             *ps = cs.data(), *pphi = cphi.data(), *pd = cd.data();
+                for (std::size_t s = 0; s < used; ++s) {
+                  const std::uint32_t q = selp[s];
+                  const double w = sep[s];
+                  const double dx = xx - px[q], dy = xy - py[q], dz = xz - pz[q];
+                  const double inv_s2 = 2.0 * pw[q];
+                  const double phi = pphi[q] + 0.5 * ps[q] * (dx * dx + dy * dy + dz * dz);
+                  const double ws = w * ps[q], wb = w * phi * inv_s2, wc = w * inv_s2;
+                  W += w, Wphi += w * phi, Wpsi += w * pd[q];
+                  ax += ws * dx, ay += ws * dy, az += ws * dz;
+                  bx += wb * dx, by += wb * dy, bz += wb * dz;
+                  cx_ += wc * dx, cy_ += wc * dy, cz_ += wc * dz;
+                }
                 Accumulator acc;
-                acc.m = m;
-                for (std::size_t q = 0; q < used; ++q) acc.add_weighted(pts[sel[q]], x, se[q]);
+                acc.m = m, acc.W = W, acc.Wphi = Wphi, acc.Wpsi = Wpsi;
+                acc.A = kin::Vec3(ax, ay, az), acc.B = kin::Vec3(bx, by, bz), acc.C = kin::Vec3(cx_, cy_, cz_);
                 float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
                 store(acc.value(), cell);
                 my_contributions += static_cast<double>(used);
