@@ -144,6 +144,30 @@ TEST(FieldPhysics, AnalyticGradientMatchesCentralDifferences) {
   EXPECT_LT(worst, 1e-5);
 }
 
+TEST(FieldPhysics, StiffnessIsHigherInsideTheTissue) {
+  // GIVEN a tissue half-space below z = 0.05 m, 300 N/m outside, 900 N/m inside, 10 mm blend
+  Stiffness s;
+  s.kind = Stiffness::Kind::tissue_plane;
+  s.outside = 300, s.inside = 900, s.transition = 0.01;
+  s.center = Vec3(0, 0, 0.05);
+  s.normal = Vec3(0, 0, 1);
+  EXPECT_DOUBLE_EQ(s.at(Vec3(0, 0, 0.08)), 300);
+  EXPECT_DOUBLE_EQ(s.at(Vec3(0, 0, 0.02)), 900);
+  EXPECT_DOUBLE_EQ(s.at(Vec3(0, 0, 0.05)), 600);
+  // THEN the restoring force along a vertical demonstration triples inside
+  FieldParams p = params(0.0);
+  p.stiffness = s;
+  const std::vector<KernelPoint> pts = kernel_points({line(Vec3(0, 0, 0.1), Vec3(0, 0, 0), 400)}, p);
+  const double out = -evaluate(pts, Vec3(0.0005, 0, 0.08)).force().x();
+  const double in = -evaluate(pts, Vec3(0.0005, 0, 0.02)).force().x();
+  EXPECT_NEAR(out, 300 * 0.0005, 0.05 * 300 * 0.0005);
+  EXPECT_NEAR(in, 900 * 0.0005, 0.05 * 900 * 0.0005);
+  s.kind = Stiffness::Kind::tissue_sphere;
+  s.center = Vec3::Zero(), s.radius = 0.03;
+  EXPECT_DOUBLE_EQ(s.at(Vec3(0, 0, 0.0)), 900);
+  EXPECT_DOUBLE_EQ(s.at(Vec3(0.1, 0, 0.0)), 300);
+}
+
 TEST(FieldPhysics, TransverseRestoringForceIsTheStiffnessTimesTheOffset) {
   // GIVEN a straight 100 mm demonstration, no push, 400 N/m
   const std::vector<KernelPoint> pts = kernel_points({line(Vec3(0, 0, 0.1), Vec3(0, 0, 0), 400)}, params(0.0, 400));
