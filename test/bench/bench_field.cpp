@@ -64,7 +64,6 @@ field::FieldParams params(double cutoff, double spacing) {
   field::FieldParams p;
   p.resample_spacing = spacing;
   p.cutoff_weight = cutoff;
-  if (const char* e = std::getenv("PCNL_CUTOFF")) p.cutoff_weight = cutoff > 0 ? std::atof(e) : 0.0;
   return p;
 }
 
