@@ -1,0 +1,521 @@
+#include "src/meca500/robot_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "src/meca500/codec.hpp"
+
+namespace pcnl::meca500 {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+void append_joints(std::string& s, const Joints6& q) {
+  for (int i = 0; i < 6; ++i) {
+    if (i) s.push_back(',');
+    append_fixed(s, q[i]);
+  }
+}
+
+}  // namespace
+
+void flange_pose(const Joints6& qd, double pose[6]) {
+  // Modified DH (Craig), spec §8.1: alpha(i-1), a(i-1), d(i), theta offset; mm and degrees.
+  static const double dh[6][4] = {{0, 0, 135, 0},   {-90, 0, 0, -90}, {0, 135, 0, 0},
+                                  {-90, 38, 120, 0}, {90, 0, 0, 0},    {-90, 0, 70, 180}};
+  double T[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+  for (int i = 0; i < 6; ++i) {
+    const double ca = std::cos(dh[i][0] * kDeg), sa = std::sin(dh[i][0] * kDeg);
+    const double th = (qd[i] + dh[i][3]) * kDeg, ct = std::cos(th), st = std::sin(th);
+    const double a = dh[i][1], d = dh[i][2];
+    const double A[4][4] = {{ct, -st, 0, a}, {st * ca, ct * ca, -sa, -sa * d}, {st * sa, ct * sa, ca, ca * d}, {0, 0, 0, 1}};
+    double R[4][4];
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) {
+        R[r][c] = 0;
+        for (int k = 0; k < 4; ++k) R[r][c] += T[r][k] * A[k][c];
+      }
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) T[r][c] = R[r][c];
+  }
+  pose[0] = T[0][3], pose[1] = T[1][3], pose[2] = T[2][3];
+  // R = Rx(α)·Ry(β)·Rz(γ): R02 = sin β, R12 = −sin α cos β, R22 = cos α cos β, R01 = −cos β sin γ, R00 = cos β cos γ.
+  const double sb = std::clamp(T[0][2], -1.0, 1.0);
+  const double b = std::asin(sb);
+  double a, g;
+  if (std::abs(sb) > 1.0 - 1e-12) {  // gimbal lock: only α ± γ is defined; put it all in α
+    g = 0.0;
+    a = std::atan2(T[2][1], T[1][1]);
+  } else {
+    a = std::atan2(-T[1][2], T[2][2]);
+    g = std::atan2(-T[0][1], T[0][0]);
+  }
+  pose[3] = a / kDeg, pose[4] = b / kDeg, pose[5] = g / kDeg;
+}
+
+RobotModel::RobotModel(RobotConfig cfg) : cfg_(std::move(cfg)) {}
+
+void RobotModel::reply(std::string& out, int code, std::string_view text) { append_reply(out, code, text); }
+
+void RobotModel::status(std::string& out) {
+  const StatusFlags& f = flags_;
+  char b[32];
+  std::snprintf(b, sizeof b, "%d,%d,%d,%d,%d,%d,%d", f.activated, f.homed, f.sim, f.error, f.paused, f.eob, f.eom);
+  append_reply(out, 2007, b);
+  sent_ = flags_;
+  sent_valid_ = true;
+}
+
+void RobotModel::status_if_changed(std::string& out) {
+  // Unsolicited [2007]s go where monitoring goes: the control port only once it is enabled.
+  if (monitoring_ && (!sent_valid_ || !(sent_ == flags_))) status(out);
+}
+
+void RobotModel::restore_defaults() {
+  vel_timeout_ = 0.05, joint_vel_ = 25, joint_acc_ = 80, blending_ = 100, joint_vel_limit_ = 100;
+}
+
+void RobotModel::flush_queue() { queue_head_ = queue_count_ = 0; }
+
+void RobotModel::enter_error(int code, std::string_view text, std::string& out) {
+  reply(out, code, text);
+  flags_.error = true;
+  flags_.paused = true;
+  flush_queue();
+  motion_ = Motion::none;
+  qd_ = {};
+  flags_.eob = flags_.eom = true;
+  status(out);
+}
+
+bool RobotModel::precondition(std::string& out, bool need_homed) {
+  if (flags_.error) return reply(out, 1011, "The robot is already in error."), false;
+  if (!flags_.activated) return reply(out, 1005, "The robot is not activated."), false;
+  if (need_homed && !flags_.homed) return reply(out, 1006, "The robot is not homed."), false;
+  return true;
+}
+
+void RobotModel::queue_push(const Entry& e, std::string& out) {
+  if (queue_count_ == kQueueCapacity) return reply(out, 1000, "Command buffer is full.");
+  queue_[(queue_head_ + queue_count_) % kQueueCapacity] = e;
+  ++queue_count_;
+  flags_.eob = false;
+}
+
+void RobotModel::connect(std::int64_t now_us, std::string& out) {
+  epoch_us_ = now_us;
+  last_us_ = now_us;
+  monitoring_ = false;
+  sent_valid_ = false;
+  reply(out, 3000, "Connected to " + cfg_.model + " v" + cfg_.version);
+}
+
+void RobotModel::disconnect(std::int64_t now_us) {
+  std::string sink;
+  advance(now_us, sink);
+  // A dropped control connection pauses motion (spec §1.4); the queue is kept.
+  if (motion_ != Motion::none || queue_count_ > 0) {
+    flags_.paused = true;
+    qd_ = {};
+    if (motion_ == Motion::vel) motion_ = Motion::none;
+  }
+  monitoring_ = false;
+}
+
+void RobotModel::inject_error(std::int64_t now_us, std::string& out) {
+  advance(now_us, out);
+  enter_error(3005, "Motion error (injected).", out);
+}
+
+// ------------------------------------------------------------------------------ commands
+
+void RobotModel::get(std::string_view n, int, std::string& out, std::int64_t now_us, bool& handled) {
+  handled = true;
+  std::string p;
+  const auto t = [&] { return std::to_string(clock_us(now_us)); };
+  double pose[6];
+  if (n == "getstatusrobot") return status(out);
+  if (n == "getrttargetjointpos" || n == "getrtjointpos") {
+    p = t() + ",";
+    append_joints(p, q_);
+    return reply(out, n == "getrtjointpos" ? 2210 : 2200, p);
+  }
+  if (n == "getrttargetcartpos" || n == "getrtcartpos") {
+    flange_pose(q_, pose);
+    p = t() + ",";
+    append_joints(p, {pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]});
+    return reply(out, n == "getrtcartpos" ? 2211 : 2201, p);
+  }
+  if (n == "getjoints") return append_joints(p, q_), reply(out, 2026, p);
+  if (n == "getpose") {
+    flange_pose(q_, pose);
+    append_joints(p, {pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]});
+    return reply(out, 2027, p);
+  }
+  if (n == "getfwversion") return reply(out, 2081, "v" + cfg_.version);
+  if (n == "getfwversionfull") return reply(out, 2082, cfg_.version + ".0-emulator");
+  if (n == "getrobotserial") return reply(out, 2083, cfg_.serial);
+  if (n == "getproducttype") return reply(out, 2084, cfg_.model.substr(0, cfg_.model.find(' ')));
+  if (n == "getrobotname") return reply(out, 2095, cfg_.model);
+  if (n == "getcmdpendingcount") return reply(out, 2080, std::to_string(queue_count_));
+  if (n == "getmonitoringinterval") return p.clear(), append_fixed(p, cfg_.monitoring_interval), reply(out, 2116, p);
+  if (n == "getrealtimemonitoring") return reply(out, 2117, rt_joint_pos_ ? "2210" : "");
+  if (n == "getcheckpoint") return reply(out, 2157, std::to_string(last_checkpoint_));
+  if (n == "getjointlimitscfg") return reply(out, 2094, "0");
+  if (n == "getconf") return reply(out, 2029, "1,1,1");
+  if (n == "getconfturn") return reply(out, 2036, "0");
+  if (n == "getwrf" || n == "gettrf") return reply(out, n == "getwrf" ? 2013 : 2014, "0.000000,0.000000,0.000000,0.000000,0.000000,0.000000");
+  const struct { const char* name; int code; double v; } params[] = {
+      {"getblending", 2150, blending_}, {"getveltimeout", 2151, vel_timeout_}, {"getjointvel", 2152, joint_vel_},
+      {"getjointacc", 2153, joint_acc_}, {"getjointvellimit", 2169, joint_vel_limit_}};
+  for (const auto& pr : params) {
+    if (n == pr.name) return append_fixed(p, pr.v), reply(out, pr.code, p);
+  }
+  handled = false;
+}
+
+void RobotModel::command(std::string_view frame, std::int64_t now_us, std::string& out) {
+  advance(now_us, out);
+  Command c;
+  const ParseStatus ps = parse_command(frame, c);
+  if (ps == ParseStatus::empty) return;
+  if (ps == ParseStatus::syntax) {
+    return reply(out, 1002, "Syntax error, symbol missing. - Command: '" + std::string(frame.substr(0, 80)) + "'");
+  }
+  const std::string_view n(c.name.data());
+  auto unknown = [&] {
+    reply(out, 1001, "Empty command or command unrecognized. - Command: '" + std::string(frame.substr(0, 80)) + "'");
+  };
+  auto bad_args = [&](int want) {
+    if (!c.args_ok || c.argc != want) {
+      enter_error(1003, "Argument error. - Command: '" + std::string(frame.substr(0, 80)) + "'", out);
+      return true;
+    }
+    return false;
+  };
+
+  // -- connection, monitoring and silent settings
+  if (n == "synccmdqueue") return reply(out, 2097, c.argc > 0 ? std::to_string(static_cast<long long>(c.args[0])) : "0");
+  if (n == "setrtc" || n == "enablejsonmode" || n == "setvariablesmonitoring" || n == "setdictmonitoring" ||
+      n == "connectionwatchdog") {
+    return;
+  }
+  if (n == "setctrlportmonitoring") {
+    monitoring_ = c.argc > 0 && c.args[0] != 0.0;
+    reply(out, 2096, "Monitoring on control port enabled/disabled");
+    status(out);
+    next_cycle_us_ = now_us;
+    if (monitoring_) monitoring_cycle(now_us, out);
+    return;
+  }
+  if (n == "setmonitoringinterval") {
+    if (!c.args_ok || c.argc != 1 || c.args[0] < 0.001 || c.args[0] > 1.0) return reply(out, 1003, "Argument error.");
+    cfg_.monitoring_interval = c.args[0];
+    return;
+  }
+  if (n == "setrealtimemonitoring") {
+    rt_joint_pos_ = c.raw_args.find("2210") != std::string_view::npos || c.raw_args.find("all") != std::string_view::npos;
+    return reply(out, 2117, rt_joint_pos_ ? "2210" : "");
+  }
+  if (n == "logtrace") return reply(out, 2012, std::string(c.raw_args.substr(0, 200)));
+  if (n.rfind("get", 0) == 0) {
+    bool handled = false;
+    get(n, 0, out, now_us, handled);
+    if (!handled) unknown();
+    return;
+  }
+
+  // -- state commands: immediate reply, then [2007]
+  if (n == "activaterobot") {
+    if (flags_.error) return reply(out, 1011, "The robot is already in error.");
+    if (!flags_.activated) {
+      flags_.activated = true;
+      restore_defaults();
+    }
+    reply(out, 2000, "Motors activated.");
+    return status_if_changed(out), void();
+  }
+  if (n == "deactivaterobot") {
+    flags_ = StatusFlags{false, false, flags_.sim, false, false, true, true};
+    flush_queue();
+    motion_ = Motion::none;
+    qd_ = {};
+    reply(out, 2004, "Motors deactivated.");
+    return status_if_changed(out);
+  }
+  if (n == "home") {
+    if (!precondition(out, false)) return;
+    if (flags_.homed) return reply(out, 2003, "Homing already done.");
+    motion_ = Motion::homing;
+    homing_end_us_ = now_us + static_cast<std::int64_t>(cfg_.homing_time * 1e6);
+    flags_.eob = flags_.eom = false;
+    return status_if_changed(out);
+  }
+  if (n == "reseterror") {
+    if (!flags_.error) return reply(out, 2006, "There was no error to reset.");
+    flags_.error = false;  // pm stays 1 until ResumeMotion
+    reply(out, 2005, "The error was reset.");
+    return status_if_changed(out);
+  }
+  if (n == "pausemotion") {
+    if (!precondition(out, false)) return;
+    flags_.paused = true;
+    qd_ = {};
+    reply(out, 2042, "Motion paused.");
+    return status_if_changed(out);
+  }
+  if (n == "resumemotion") {
+    if (!precondition(out, false)) return;
+    flags_.paused = false;
+    reply(out, 2043, "Motion resumed.");
+    return status_if_changed(out);
+  }
+  if (n == "clearmotion") {
+    flush_queue();
+    if (motion_ != Motion::homing) motion_ = Motion::none;
+    qd_ = {};
+    flags_.paused = true;
+    flags_.eob = flags_.eom = true;
+    reply(out, 2044, "The motion was cleared.");
+    return status(out);
+  }
+  if (n == "seteob" || n == "seteom") {
+    const bool on = c.argc > 0 && c.args[0] != 0.0;
+    if (n == "seteob") eob_events_ = on, reply(out, on ? 2054 : 2055, on ? "End of block is enabled." : "End of block is disabled.");
+    else eom_events_ = on, reply(out, on ? 2052 : 2053, on ? "End of movement is enabled." : "End of movement is disabled.");
+    return;
+  }
+  if (n == "activatesim" || n == "deactivatesim") {
+    if (flags_.activated) return reply(out, 1027, "Simulation mode can only be changed while the robot is deactivated.");
+    flags_.sim = n == "activatesim";
+    reply(out, flags_.sim ? 2045 : 2046, flags_.sim ? "The simulation mode is enabled." : "The simulation mode is disabled.");
+    return status_if_changed(out);
+  }
+  if (n == "brakeson" || n == "brakesoff") {
+    if (flags_.activated) return reply(out, 1026, "The robot must be deactivated.");
+    return reply(out, n == "brakeson" ? 2010 : 2008, n == "brakeson" ? "All brakes set." : "All brakes released.");
+  }
+
+  // -- queued commands: silent on success
+  Entry e{Kind::checkpoint, {}, 0};
+  if (n == "movejoints" || n == "movejointsrel" || n == "movejointsvel") {
+    if (!precondition(out, true) || bad_args(6)) return;
+    for (int i = 0; i < 6; ++i) e.v[i] = c.args[i];
+    e.kind = n == "movejointsvel" ? Kind::move_vel : Kind::move_joints;
+    if (n == "movejointsrel") {  // relative to where the queue will be: approximate with the last target
+      Joints6 base = motion_ == Motion::joints ? to_ : q_;
+      for (int i = queue_count_ - 1; i >= 0; --i) {
+        const Entry& q = queue_[(queue_head_ + i) % kQueueCapacity];
+        if (q.kind == Kind::move_joints) {
+          base = q.v;
+          break;
+        }
+      }
+      for (int i = 0; i < 6; ++i) e.v[i] += base[i];
+    }
+    if (e.kind == Kind::move_joints) {
+      for (int i = 0; i < 6; ++i) {
+        if (e.v[i] < cfg_.lower[i] || e.v[i] > cfg_.upper[i]) {
+          char msg[96];
+          std::snprintf(msg, sizeof msg, "A joint angle is out of limits (joint %d).", i + 1);
+          return enter_error(1007, msg, out);
+        }
+      }
+    }
+    queue_push(e, out);
+    return status_if_changed(out);
+  }
+  const struct { const char* name; Kind kind; double lo, hi; } params[] = {
+      {"setcheckpoint", Kind::checkpoint, 1, 8191},      {"delay", Kind::delay, 0, 3600},
+      {"setveltimeout", Kind::set_vel_timeout, 0.001, 1}, {"setjointvel", Kind::set_joint_vel, 0.001, 100},
+      {"setjointacc", Kind::set_joint_acc, 0.001, 150},   {"setblending", Kind::set_blending, 0, 100},
+      {"setjointvellimit", Kind::set_joint_vel_limit, 0.001, 150}};
+  for (const auto& pr : params) {
+    if (n != pr.name) continue;
+    if (!precondition(out, false)) return;
+    if (bad_args(1)) return;
+    if (c.args[0] < pr.lo || c.args[0] > pr.hi) return enter_error(1003, "Argument error (out of range).", out);
+    e.kind = pr.kind;
+    e.x = c.args[0];
+    queue_push(e, out);
+    return status_if_changed(out);
+  }
+  const char* cartesian[] = {"movepose", "movelin", "movelinreltrf", "movelinrelwrf", "movelinveltrf", "movelinvelwrf",
+                             "setcartlinvel", "setcartangvel", "setcartacc", "settrf", "setwrf", "setconf",
+                             "setautoconf", "setconfturn", "setautoconfturn"};
+  for (const char* k : cartesian) {
+    if (n == k) return reply(out, 1040, "Command failed: not supported by this emulator (joint-space only).");
+  }
+  unknown();
+}
+
+// ------------------------------------------------------------------------------ motion
+
+void RobotModel::start_next(std::int64_t now_us, std::string& out) {
+  // Parameters and checkpoints run as soon as they reach the head with no motion active; a
+  // MoveJointsVel at the head replaces an active velocity command.
+  for (int guard = 0; queue_count_ > 0 && guard < kQueueCapacity; ++guard) {
+    Entry& e = queue_[queue_head_];
+    if (motion_ == Motion::vel && e.kind != Kind::move_vel) {
+      if (now_us < vel_deadline_us_) return;
+    } else if (motion_ != Motion::none && motion_ != Motion::vel) {
+      return;
+    }
+    queue_head_ = (queue_head_ + 1) % kQueueCapacity;
+    --queue_count_;
+    switch (e.kind) {
+      case Kind::checkpoint:
+        last_checkpoint_ = static_cast<int>(e.x);
+        reply(out, 3030, std::to_string(last_checkpoint_));
+        break;
+      case Kind::set_vel_timeout: vel_timeout_ = e.x; break;
+      case Kind::set_joint_vel: joint_vel_ = e.x; break;
+      case Kind::set_joint_acc: joint_acc_ = e.x; break;
+      case Kind::set_blending: blending_ = e.x; break;
+      case Kind::set_joint_vel_limit: joint_vel_limit_ = e.x; break;
+      case Kind::delay:
+        motion_ = Motion::delay;
+        delay_end_us_ = now_us + static_cast<std::int64_t>(e.x * 1e6);
+        return;
+      case Kind::move_vel:
+        motion_ = Motion::vel;
+        for (int i = 0; i < 6; ++i) {
+          const double m = cfg_.max_speed[i] * joint_vel_limit_ / 100.0;
+          vel_target_[i] = std::clamp(e.v[i], -m, m);
+        }
+        vel_deadline_us_ = now_us + static_cast<std::int64_t>(vel_timeout_ * 1e6);
+        break;
+      case Kind::move_joints: {
+        from_ = q_;
+        to_ = e.v;
+        // Synchronised joint interpolation along s ∈ [0, 1] with a trapezoidal profile.
+        double T = 0, amin = 1e300;
+        for (int i = 0; i < 6; ++i) {
+          const double d = std::abs(to_[i] - from_[i]);
+          const double v = cfg_.max_speed[i] * joint_vel_ / 100.0 * joint_vel_limit_ / 100.0;
+          const double a = cfg_.max_speed[i] * cfg_.max_acc_factor * joint_acc_ / 100.0;
+          T = std::max(T, d / v);
+          if (d > 0) amin = std::min(amin, a / d);
+        }
+        if (T <= 0) break;  // already there
+        motion_ = Motion::joints;
+        progress_ = 0;
+        progress_rate_ = 0;
+        rate_max_ = 1.0 / T;
+        acc_ = amin;
+        return;
+      }
+    }
+  }
+}
+
+void RobotModel::step(double dt, std::int64_t now_us, std::string& out) {
+  if (motion_ == Motion::homing) {
+    if (now_us >= homing_end_us_) {
+      motion_ = Motion::none;
+      flags_.homed = true;
+      reply(out, 2002, "Homing done.");
+    }
+    return;
+  }
+  if (flags_.paused || flags_.error || !flags_.activated) {
+    qd_ = {};
+    return;
+  }
+  start_next(now_us, out);
+  if (motion_ == Motion::delay && now_us >= delay_end_us_) motion_ = Motion::none;
+  if (motion_ == Motion::joints) {
+    const double remaining = 1.0 - progress_;
+    const double stop_dist = progress_rate_ * progress_rate_ / (2.0 * acc_);
+    progress_rate_ = remaining <= stop_dist ? std::max(progress_rate_ - acc_ * dt, acc_ * dt)
+                                            : std::min(progress_rate_ + acc_ * dt, rate_max_);
+    progress_ = std::min(1.0, progress_ + progress_rate_ * dt);
+    for (int i = 0; i < 6; ++i) {
+      if (i == stuck_) continue;
+      const double next = from_[i] + (to_[i] - from_[i]) * progress_;
+      qd_[i] = (next - q_[i]) / dt;
+      q_[i] = next;
+    }
+    if (progress_ >= 1.0) {
+      motion_ = Motion::none;
+      qd_ = {};
+      start_next(now_us, out);
+    }
+  } else if (motion_ == Motion::vel) {
+    const bool expired = now_us >= vel_deadline_us_;
+    bool moving = false;
+    for (int i = 0; i < 6; ++i) {
+      const double target = expired ? 0.0 : vel_target_[i];
+      const double a = cfg_.max_speed[i] * cfg_.max_acc_factor * joint_acc_ / 100.0;
+      qd_[i] = qd_[i] < target ? std::min(target, qd_[i] + a * dt) : std::max(target, qd_[i] - a * dt);
+      if (i == stuck_) qd_[i] = 0;
+      double next = q_[i] + qd_[i] * dt;
+      // Velocity mode stops just short of the limits instead of raising an error.
+      const double margin = 0.01;
+      if (next > cfg_.upper[i] - margin || next < cfg_.lower[i] + margin) {
+        next = std::clamp(next, cfg_.lower[i] + margin, cfg_.upper[i] - margin);
+        qd_[i] = 0;
+      }
+      q_[i] = next;
+      moving = moving || qd_[i] != 0.0;
+    }
+    if (expired && !moving) {
+      motion_ = Motion::none;
+      start_next(now_us, out);
+    }
+  } else {
+    qd_ = {};
+  }
+}
+
+void RobotModel::advance(std::int64_t now_us, std::string& out) {
+  // Fixed 1 ms integration steps (or the remainder), so that motion is the same in real and
+  // virtual time.
+  for (int guard = 0; last_us_ < now_us && guard < 100000; ++guard) {
+    const std::int64_t t = std::min(now_us, last_us_ + 1000);
+    const double dt = static_cast<double>(t - last_us_) * 1e-6;
+    last_us_ = t;
+    const bool was_moving = motion_ == Motion::joints || motion_ == Motion::vel || motion_ == Motion::homing;
+    step(dt, t, out);
+    const bool moving = motion_ != Motion::none && motion_ != Motion::delay;
+    flags_.eom = !moving;
+    const bool eob = !moving && queue_count_ == 0 && motion_ == Motion::none;
+    if (eob && !flags_.eob && eob_events_ && was_moving) reply(out, 3012, "End of block.");
+    if (!moving && was_moving && eom_events_) reply(out, 3004, "End of movement.");
+    flags_.eob = eob;
+    status_if_changed(out);
+    if (monitoring_ && !frozen_ && t >= next_cycle_us_) monitoring_cycle(t, out);
+  }
+  last_us_ = std::max(last_us_, now_us);
+}
+
+void RobotModel::monitoring_cycle(std::int64_t now_us, std::string& out) {
+  next_cycle_us_ = now_us + static_cast<std::int64_t>(cfg_.monitoring_interval * 1e6);
+  const std::string t = std::to_string(clock_us(now_us));
+  double pose[6];
+  flange_pose(q_, pose);
+  const Joints6 p{pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]};
+  std::string s;
+  append_joints(s, q_);
+  reply(out, 2026, s);
+  s.clear();
+  append_joints(s, p);
+  reply(out, 2027, s);
+  s = t + ",";
+  append_joints(s, q_);
+  reply(out, 2200, s);
+  s = t + ",";
+  append_joints(s, p);
+  reply(out, 2201, s);
+  if (rt_joint_pos_) {
+    s = t + ",";
+    append_joints(s, q_);
+    reply(out, 2210, s);
+  }
+  reply(out, 2230, t);
+}
+
+}  // namespace pcnl::meca500
