@@ -478,9 +478,13 @@ void RobotModel::advance(std::int64_t now_us, std::string& out) {
     const std::int64_t t = std::min(now_us, last_us_ + 1000);
     const double dt = static_cast<double>(t - last_us_) * 1e-6;
     last_us_ = t;
-    const bool was_moving = motion_ == Motion::joints || motion_ == Motion::vel || motion_ == Motion::homing;
+    const auto in_motion = [this] {
+      if (motion_ == Motion::homing) return true;
+      return (motion_ == Motion::joints || motion_ == Motion::vel) && !flags_.paused && !flags_.error;
+    };
+    const bool was_moving = in_motion();
     step(dt, t, out);
-    const bool moving = motion_ != Motion::none && motion_ != Motion::delay;
+    const bool moving = in_motion();
     flags_.eom = !moving;
     const bool eob = !moving && queue_count_ == 0 && motion_ == Motion::none;
     if (eob && !flags_.eob && eob_events_ && was_moving) reply(out, 3012, "End of block.");
