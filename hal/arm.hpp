@@ -36,6 +36,9 @@ class Arm : public Device {
   virtual ReadStatus read(ArmSample& out) noexcept = 0;
   /// ok, dropped, disconnected or error. Never blocks.
   virtual WriteStatus write(const ArmCommand& cmd) noexcept = 0;
+  /// Operator-confirmed recovery from the arm's own error state (Meca500: ResetError, then
+  /// ResumeMotion). Blocks; outside the tick. ok, failed, or not_supported.
+  virtual HalStatus reset_fault() { return HalStatus::not_supported; }
 };
 
 }  // namespace pcnl::hal

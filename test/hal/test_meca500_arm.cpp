@@ -1,0 +1,234 @@
+// The arm contract, run against every Meca500 backend: the in-process simulation (virtual
+// time) and the TCP driver talking to the meca500-sim emulator over loopback (real time). The
+// same cases on both: lifecycle, servoing by streamed joint velocities, hold, stop, the robot's
+// error state and its reset, a lost link, frozen monitoring, and a second client refused.
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <arpa/inet.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "hal/meca500/meca500_arm.hpp"
+#include "hal/meca500/sim_transport.hpp"
+#include "hal/meca500/tcp_transport.hpp"
+#include "test/support/process.hpp"
+
+namespace pcnl::hal::meca500 {
+namespace {
+
+using pcnl::testing::ChildProcess;
+
+/// One backend under test, with its way of letting time pass and of injecting faults.
+class Rig {
+ public:
+  virtual ~Rig() = default;
+  virtual std::unique_ptr<Meca500Arm> make_arm() = 0;
+  virtual void pass(double seconds) = 0;
+  virtual void fault(const std::string& what) = 0;  ///< drop | freeze on | error | stick 3 | busy
+  virtual bool ready() const { return true; }
+};
+
+class SimRig : public Rig {
+ public:
+  std::unique_ptr<Meca500Arm> make_arm() override {
+    pcnl::meca500::RobotConfig cfg;
+    cfg.homing_time = 0.05;
+    cfg.monitoring_interval = 0.004;
+    auto t = std::make_unique<SimTransport>(cfg);
+    sim_ = t.get();
+    return std::make_unique<Meca500Arm>(std::move(t));
+  }
+  void pass(double s) override {
+    for (double t = 0; t < s; t += 0.001) sim_->advance(1'000'000);
+  }
+  void fault(const std::string& w) override {
+    if (w == "drop") sim_->drop();
+    else if (w == "freeze on") sim_->robot().freeze_monitoring(true);
+    else if (w == "freeze off") sim_->robot().freeze_monitoring(false);
+    else if (w == "error") sim_->inject_error();
+    else if (w == "busy") sim_->refuse_next_connect();
+  }
+
+ private:
+  SimTransport* sim_ = nullptr;
+};
+
+class TcpRig : public Rig {
+ public:
+  TcpRig() {
+    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{
+        pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0", "--fault-port", "0", "--interval-s", "0.004",
+        "--homing-s", "0.05"});
+    const std::string a = sim_->read_line(), b = sim_->read_line();
+    if (a.rfind("port ", 0) == 0) port_ = std::stoi(a.substr(5));
+    if (b.rfind("fault-port ", 0) == 0) fault_port_ = std::stoi(b.substr(11));
+  }
+  bool ready() const override { return port_ > 0 && fault_port_ > 0; }
+  std::unique_ptr<Meca500Arm> make_arm() override {
+    return std::make_unique<Meca500Arm>(std::make_unique<TcpTransport>("127.0.0.1", port_, 2.0));
+  }
+  void pass(double s) override { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+  void fault(const std::string& w) override {
+    if (w == "busy") {  // hold the robot with another client
+      squatter_ = socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_port = htons(static_cast<std::uint16_t>(port_));
+      inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+      connect(squatter_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+      pass(0.05);
+      return;
+    }
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(fault_port_));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+      const std::string line = w + "\n";
+      (void)!write(fd, line.data(), line.size());
+      char ok[64];
+      (void)!read(fd, ok, sizeof ok);
+    }
+    close(fd);
+  }
+  ~TcpRig() override {
+    if (squatter_ >= 0) close(squatter_);
+  }
+
+ private:
+  std::unique_ptr<ChildProcess> sim_;
+  int port_ = 0, fault_port_ = 0, squatter_ = -1;
+};
+
+class ArmContract : public ::testing::TestWithParam<const char*> {
+ protected:
+  void SetUp() override {
+    if (std::string(GetParam()) == "sim") rig_ = std::make_unique<SimRig>();
+    else rig_ = std::make_unique<TcpRig>();
+    ASSERT_TRUE(rig_->ready()) << "the meca500-sim emulator did not start";
+    arm_ = rig_->make_arm();
+  }
+  /// Ticks at 1 kHz for `seconds`, sending `cmd`; returns the last read status.
+  ReadStatus tick(double seconds, const ArmCommand& cmd) {
+    for (double t = 0; t < seconds; t += 0.001) {
+      arm_->read(sample_);
+      arm_->write(cmd);
+      rig_->pass(0.001);
+    }
+    return arm_->read(sample_);
+  }
+  void bring_up() {
+    ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
+    ASSERT_EQ(arm_->activate(), HalStatus::ok) << arm_->last_error();
+  }
+  std::unique_ptr<Rig> rig_;
+  std::unique_ptr<Meca500Arm> arm_;
+  ArmSample sample_;
+};
+
+TEST_P(ArmContract, LifecycleConnectsActivatesHomesAndDeactivates) {
+  ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
+  EXPECT_NE(arm_->read(sample_), ReadStatus::disconnected);
+  EXPECT_FALSE(sample_.activated);
+  ASSERT_EQ(arm_->activate(), HalStatus::ok) << arm_->last_error();
+  rig_->pass(0.02);
+  EXPECT_EQ(arm_->read(sample_) == ReadStatus::ok || arm_->read(sample_) == ReadStatus::no_new_sample, true);
+  EXPECT_TRUE(sample_.activated);
+  EXPECT_TRUE(sample_.homed);
+  EXPECT_GT(sample_.stamp_ns, 0);
+  ASSERT_EQ(arm_->deactivate(), HalStatus::ok) << arm_->last_error();
+  rig_->pass(0.02);
+  arm_->read(sample_);
+  EXPECT_FALSE(sample_.activated);
+  EXPECT_EQ(arm_->cleanup(), HalStatus::ok);
+  EXPECT_EQ(arm_->read(sample_), ReadStatus::disconnected);
+}
+
+TEST_P(ArmContract, ServoesToAJointTargetByStreamedVelocitiesAndHolds) {
+  bring_up();
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  c.servo_jp[0] = 0.1;   // rad
+  c.servo_jp[4] = -0.05;
+  tick(1.0, c);
+  EXPECT_NEAR(sample_.measured_js[0], 0.1, 0.003) << "J1 did not reach its target";
+  EXPECT_NEAR(sample_.measured_js[4], -0.05, 0.003);
+  ArmCommand hold;
+  tick(0.3, hold);
+  const double at = sample_.measured_js[0];
+  tick(0.2, hold);
+  EXPECT_NEAR(sample_.measured_js[0], at, 1e-4) << "hold moved the arm";
+  EXPECT_NEAR(sample_.measured_jv.norm(), 0.0, 1e-3);
+}
+
+TEST_P(ArmContract, StopClearsMotionAndALostStreamStopsTheRobot) {
+  bring_up();
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  c.servo_jp[0] = 1.0;
+  tick(0.2, c);
+  ArmCommand stop;
+  stop.mode = ArmMode::stop;
+  tick(0.2, stop);
+  const double at = sample_.measured_js[0];
+  tick(0.3, stop);
+  EXPECT_NEAR(sample_.measured_js[0], at, 1e-4) << "still moving after stop";
+  EXPECT_TRUE(arm_->state().flags().paused) << "ClearMotion pauses the robot";
+  EXPECT_EQ(arm_->reset_fault(), HalStatus::ok) << arm_->last_error();  // ResumeMotion
+  EXPECT_FALSE(arm_->state().flags().paused);
+}
+
+TEST_P(ArmContract, TheRobotsErrorStateIsReportedAndResetRecovers) {
+  bring_up();
+  rig_->fault("error");
+  rig_->pass(0.05);
+  EXPECT_EQ(arm_->read(sample_), ReadStatus::error);
+  EXPECT_TRUE(sample_.in_error);
+  ASSERT_EQ(arm_->reset_fault(), HalStatus::ok) << arm_->last_error();
+  rig_->pass(0.02);
+  EXPECT_NE(arm_->read(sample_), ReadStatus::error);
+  EXPECT_FALSE(sample_.in_error);
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  c.servo_jp[1] = 0.05;
+  tick(0.8, c);
+  EXPECT_NEAR(sample_.measured_js[1], 0.05, 0.003) << "no motion after the reset";
+}
+
+TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
+  bring_up();
+  rig_->fault("freeze on");
+  ArmCommand hold;
+  EXPECT_EQ(tick(0.4, hold), ReadStatus::disconnected) << "no monitoring for 0.25 s";
+  rig_->fault("freeze off");
+  auto arm2 = rig_->make_arm();  // a fresh robot for the drop case
+  arm_.reset();
+  arm_ = std::move(arm2);
+  bring_up();
+  rig_->fault("drop");
+  EXPECT_EQ(tick(0.05, hold), ReadStatus::disconnected);
+  EXPECT_NE(arm_->write(hold), WriteStatus::ok);
+}
+
+TEST_P(ArmContract, ASecondClientIsRefused) {
+  rig_->fault("busy");
+  EXPECT_EQ(arm_->configure(), HalStatus::failed);
+  EXPECT_NE(std::string(arm_->last_error()).find("another client"), std::string::npos) << arm_->last_error();
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, ArmContract, ::testing::Values("sim", "tcp"),
+                         [](const auto& p) { return std::string(p.param); });
+
+}  // namespace
+}  // namespace pcnl::hal::meca500
