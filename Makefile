@@ -135,18 +135,22 @@ bench:
 	@mkdir -p build/bench
 	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
-# The field-file loader under libFuzzer (needs clang, installed on demand). FUZZ_TIME seconds.
+# The parsers under libFuzzer (needs clang, installed on demand): the field-file loader and the
+# Meca500 protocol parsers, FUZZ_TIME seconds each.
 FUZZ_TIME ?= 60
 FUZZ_DIR  := build/fuzz
+FUZZ_FLAGS = -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. $(PKG_CFLAGS)
 fuzz:
 	@sh tools/deps.sh clang $(DEB_PACKAGES)
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/pcnl-field
-	@mkdir -p $(FUZZ_DIR)/corpus
-	clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. $(PKG_CFLAGS) \
-	  test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
+	@mkdir -p $(FUZZ_DIR)/field-corpus $(FUZZ_DIR)/meca500-corpus
+	clang++ $(FUZZ_FLAGS) test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
+	clang++ $(FUZZ_FLAGS) test/fuzz/meca500_parser.cpp src/meca500/codec.cpp src/meca500/client.cpp -o $(FUZZ_DIR)/meca500-parser
 	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/seed.csv
-	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/corpus/seed.field --resolution 6 >/dev/null 2>&1
-	$(FUZZ_DIR)/field-loader -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/corpus
+	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/field-corpus/seed.field --resolution 6 >/dev/null 2>&1
+	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/meca500-corpus/seed
+	$(FUZZ_DIR)/field-loader -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/field-corpus
+	$(FUZZ_DIR)/meca500-parser -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/meca500-corpus
 
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
@@ -155,7 +159,7 @@ help:
 	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
-	@echo "  make fuzz       fuzz the field-file loader with libFuzzer for FUZZ_TIME=60 s (installs clang)"
+	@echo "  make fuzz       fuzz the field loader and the Meca500 parsers, FUZZ_TIME=60 s each (installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
 	@echo "  make clean      remove build/"
 	@echo

@@ -31,7 +31,8 @@ class Rig {
   virtual ~Rig() = default;
   virtual std::unique_ptr<Meca500Arm> make_arm() = 0;
   virtual void pass(double seconds) = 0;
-  virtual void fault(const std::string& what) = 0;  ///< drop | freeze on | error | stick 3 | busy
+  virtual void fault(const std::string& what) = 0;  ///< drop | freeze on|off | error | stick J | delay MS | busy
+  virtual bool supports(const std::string&) const { return true; }
   virtual bool ready() const { return true; }
 };
 
@@ -54,7 +55,9 @@ class SimRig : public Rig {
     else if (w == "freeze off") sim_->robot().freeze_monitoring(false);
     else if (w == "error") sim_->inject_error();
     else if (w == "busy") sim_->refuse_next_connect();
+    else if (w.rfind("stick ", 0) == 0) sim_->robot().stick_joint(std::stoi(w.substr(6)) - 1);
   }
+  bool supports(const std::string& w) const override { return w.rfind("delay", 0) != 0; }
 
  private:
   SimTransport* sim_ = nullptr;
@@ -219,6 +222,30 @@ TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
   rig_->fault("drop");
   EXPECT_EQ(tick(0.05, hold), ReadStatus::disconnected);
   EXPECT_NE(arm_->write(hold), WriteStatus::ok);
+}
+
+TEST_P(ArmContract, AStuckJointKeepsReportingWhereItIs) {
+  // The HAL reports the truth; the joint-divergence interlock above it decides.
+  bring_up();
+  rig_->fault("stick 1");
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  c.servo_jp[0] = 0.1;
+  c.servo_jp[1] = 0.05;
+  EXPECT_NE(tick(0.8, c), ReadStatus::disconnected);
+  EXPECT_NEAR(sample_.measured_js[0], 0.0, 1e-6) << "the stuck joint moved";
+  EXPECT_NEAR(sample_.measured_js[1], 0.05, 0.003) << "the others follow";
+}
+
+TEST_P(ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectThenRecover) {
+  if (!rig_->supports("delay")) GTEST_SKIP() << "reply delay is not supported by the in-process backend";
+  bring_up();
+  rig_->fault("delay 400");
+  ArmCommand hold;
+  EXPECT_EQ(tick(0.35, hold), ReadStatus::disconnected) << "no cycle for 350 ms";
+  rig_->fault("delay 0");
+  EXPECT_NE(tick(0.5, hold), ReadStatus::disconnected) << "the stream came back";
 }
 
 TEST_P(ArmContract, ASecondClientIsRefused) {
