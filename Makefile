@@ -133,7 +133,8 @@ bench:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BENCH_BIN)
 	@mkdir -p build/bench
-	$(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
+	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/meca500-sim
+	PCNL_BIN_DIR=$(BUILD)/bin $(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
 # The parsers under libFuzzer (needs clang, installed on demand): the field-file loader and the
 # Meca500 protocol parsers, FUZZ_TIME seconds each.

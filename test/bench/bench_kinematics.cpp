@@ -22,6 +22,7 @@
 #include "src/kinematics/rcm_ik.hpp"
 #include "test/bench/bench_field.hpp"
 #include "test/bench/bench_fsm.hpp"
+#include "test/bench/bench_meca500.hpp"
 #include "test/support/kin_fixtures.hpp"
 
 namespace {
@@ -235,7 +236,8 @@ int main(int argc, char** argv) {
     } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       std::printf("pcnl-bench [--config FILE] [Google Benchmark options]\n"
                   "  kinematics benchmarks (ours beside Orocos KDL) and procedure-machine\n"
-                  "  benchmarks (dispatch, interlocks, tick); see make bench\n");
+                  "  benchmarks (dispatch, interlocks, tick), the guidance field, and the Meca500\n"
+                  "  link against meca500-sim (PCNL_BIN_DIR); see make bench\n");
       benchmark::PrintDefaultHelp();
       return 0;
     } else {
@@ -293,6 +295,7 @@ int main(int argc, char** argv) {
               coldm.mean_us / kcoldm.mean_us);
   pcnl::bench::print_fsm_summary(rec.ns);
   pcnl::bench::print_field_summary(rec.ns);
+  pcnl::bench::run_meca500();
   benchmark::Shutdown();
   return 0;
 }
