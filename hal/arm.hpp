@@ -17,16 +17,21 @@ struct ArmSample {
   bool activated = false;                           ///< motors powered
   bool homed = false;
   bool in_error = false;                            ///< the controller reports an error
+  bool paused = false;                              ///< motion paused (robot-side hold)
+  std::uint32_t checkpoint = 0;                     ///< the last move_jp checkpoint reached
 };
 
 /// What the arm is told each tick. `hold` keeps the current position with power on (stop
 /// category 2); `stop` decelerates and clears queued motion (category 1, the caller removes
-/// power once stopped); `servo_jp` streams a new setpoint.
-enum class ArmMode : std::uint8_t { hold, servo_jp, stop };
+/// power once stopped); `servo_jp` streams a new setpoint; `move_jp` queues one point-to-point
+/// move to `goal` (once per new `checkpoint` id), reported reached through ArmSample::checkpoint.
+enum class ArmMode : std::uint8_t { hold, servo_jp, stop, move_jp };
 
 struct ArmCommand {
   ArmMode mode = ArmMode::hold;
-  kin::Joints servo_jp = kin::Joints::Zero();       ///< [rad] only for servo_jp
+  kin::Joints servo_jp = kin::Joints::Zero();       ///< [rad] for servo_jp
+  kin::Joints goal = kin::Joints::Zero();           ///< [rad] for move_jp
+  std::uint32_t checkpoint = 0;                     ///< move_jp: a new id queues a new move
 };
 
 class Arm : public Device {

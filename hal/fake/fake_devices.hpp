@@ -28,6 +28,10 @@ class FakeArm : public ScriptedDevice<Arm, ArmSample, ArmCommand> {
     if (cmd.mode == ArmMode::servo_jp) {
       s.measured_jv = (cmd.servo_jp - s.measured_js) / period_;
       s.measured_js = cmd.servo_jp;
+    } else if (cmd.mode == ArmMode::move_jp) {
+      s.measured_jv.setZero();
+      s.measured_js = cmd.goal;
+      s.checkpoint = cmd.checkpoint;
     } else {
       s.measured_jv.setZero();
     }

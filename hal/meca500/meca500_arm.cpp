@@ -90,9 +90,11 @@ bool Meca500Arm::on_activate() {
     if (!rx_.flags().homed) return fail("homing failed ([" + std::to_string(rx_.last_error()) + "])");
   }
   if (rx_.flags().paused) {
-    if (!send(z("ResumeMotion"))) return fail("connection lost");
+    // After a dropped connection the old queue may survive (uncertain): clear it, then resume.
+    if (!send(z("ClearMotion")) || !send(z("ResumeMotion"))) return fail("connection lost");
     if (!wait_for([&] { return !rx_.flags().paused; }, opt_.connect_timeout, "resume")) return false;
   }
+  queued_checkpoint_ = 0;
   char b[64];
   std::snprintf(b, sizeof b, "SetVelTimeout(%.6f)", opt_.vel_timeout);
   if (!send(z(b))) return fail("connection lost");
@@ -107,6 +109,14 @@ bool Meca500Arm::on_deactivate() {
 }
 
 void Meca500Arm::on_cleanup() { tx_->close(); }
+
+WriteStatus Meca500Arm::pause_motion() noexcept {
+  return tx_->is_open() ? queue_frame("PauseMotion", sizeof "PauseMotion") : WriteStatus::disconnected;
+}
+
+WriteStatus Meca500Arm::resume_motion() noexcept {
+  return tx_->is_open() ? queue_frame("ResumeMotion", sizeof "ResumeMotion") : WriteStatus::disconnected;
+}
 
 HalStatus Meca500Arm::reset_fault() {
   if (!tx_->is_open()) return why_ = "not connected", HalStatus::failed;
@@ -124,7 +134,12 @@ HalStatus Meca500Arm::reset_fault() {
 ReadStatus Meca500Arm::read(ArmSample& out) noexcept {
   if (lifecycle() == Lifecycle::unconfigured) return ReadStatus::disconnected;
   pump();
-  if (!tx_->is_open()) return ReadStatus::disconnected;
+  if (!tx_->is_open()) {
+    // A lost link is a fault of the device: cleanup, configure and activate reconnect.
+    if (lifecycle() != Lifecycle::error) enter_error();
+    why_ = "the connection to the robot was lost";
+    return ReadStatus::disconnected;
+  }
   const std::int64_t now = tx_->now_ns();
   if (rx_.cycles() == 0 || now - rx_.cycle_stamp_ns() > static_cast<std::int64_t>(opt_.monitoring_timeout * 1e9)) {
     return ReadStatus::disconnected;  // the stream stopped: the device is down
@@ -147,6 +162,8 @@ ReadStatus Meca500Arm::read(ArmSample& out) noexcept {
   out.activated = rx_.flags().activated;
   out.homed = rx_.flags().homed;
   out.in_error = rx_.flags().error;
+  out.paused = rx_.flags().paused;
+  out.checkpoint = static_cast<std::uint32_t>(rx_.last_checkpoint());
   if (rx_.flags().error) return ReadStatus::error;
   return fresh ? ReadStatus::ok : ReadStatus::no_new_sample;
 }
@@ -169,6 +186,15 @@ WriteStatus Meca500Arm::write(const ArmCommand& cmd) noexcept {
     return queue_frame("ClearMotion", sizeof "ClearMotion");
   }
   stop_sent_ = false;
+  if (cmd.mode == ArmMode::move_jp) {
+    if (cmd.checkpoint == queued_checkpoint_) return WriteStatus::ok;  // already queued
+    if (cmd.checkpoint < 1 || cmd.checkpoint > 8000) return WriteStatus::error;  // user ids 1–8000
+    const int n = std::snprintf(cmd_.data(), cmd_.size(), "MoveJoints(%.6f,%.6f,%.6f,%.6f,%.6f,%.6f)%cSetCheckpoint(%u)",
+                                cmd.goal[0] / kDeg, cmd.goal[1] / kDeg, cmd.goal[2] / kDeg, cmd.goal[3] / kDeg,
+                                cmd.goal[4] / kDeg, cmd.goal[5] / kDeg, '\0', cmd.checkpoint);
+    queued_checkpoint_ = cmd.checkpoint;
+    return queue_frame(cmd_.data(), static_cast<std::size_t>(n) + 1);
+  }
   if (now - last_send_ns_ < static_cast<std::int64_t>(opt_.stream_period * 1e9)) return WriteStatus::ok;
   double w[6] = {0, 0, 0, 0, 0, 0};
   if (cmd.mode == ArmMode::servo_jp) {

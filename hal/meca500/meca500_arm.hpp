@@ -9,7 +9,10 @@
 //   read()      drains the socket; the sample is the newest complete monitoring cycle
 //               (encoders [2210]); no cycle for monitoring_timeout → disconnected
 //   write()     servo_jp → MoveJointsVel(gain·(q* − q), clamped to the joint speeds) every
-//               stream_period; hold → MoveJointsVel(0…); stop → ClearMotion once
+//               stream_period; hold → MoveJointsVel(0…); stop → ClearMotion once;
+//               move_jp → MoveJoints(goal) + SetCheckpoint(id) once per new id ([3030] → sample)
+//   a lost link moves the device to `error`: cleanup, configure, activate reconnect (activate
+//   clears a surviving queue and resumes a paused robot)
 //   reset_fault ResetError, then ResumeMotion
 // Lifecycle calls block with the timeouts below; read() and write() never block.
 #pragma once
@@ -41,6 +44,9 @@ class Meca500Arm final : public Arm {
   ReadStatus read(ArmSample& out) noexcept override;
   WriteStatus write(const ArmCommand& cmd) noexcept override;
   HalStatus reset_fault() override;
+  /// PauseMotion / ResumeMotion (robot-side pause with the queue kept). Never block.
+  WriteStatus pause_motion() noexcept;
+  WriteStatus resume_motion() noexcept;
   const char* last_error() const noexcept override { return why_.c_str(); }
 
   Transport& transport() { return *tx_; }
@@ -68,6 +74,7 @@ class Meca500Arm final : public Arm {
   kin::Joints last_q_ = kin::Joints::Zero();
   std::int64_t last_robot_us_ = 0, last_send_ns_ = 0;
   bool stop_sent_ = false;
+  std::uint32_t queued_checkpoint_ = 0;
   int sync_ = 0;
   WriteStatus queue_frame(const char* f, std::size_t len) noexcept;
   std::array<char, 256> cmd_{};

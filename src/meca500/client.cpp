@@ -54,6 +54,11 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
       }
       pending_valid_ = false;
       return;
+    case 3030: {
+      const int k = parse_numbers(p, v, 1);
+      if (k == 1) last_checkpoint_ = static_cast<int>(v[0]);
+      return;
+    }
     case 2097: {
       const int k = parse_numbers(p, v, 1);
       if (k == 1) last_sync_ = static_cast<int>(v[0]);

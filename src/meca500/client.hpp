@@ -35,6 +35,7 @@ class ClientState {
   int last_error() const { return last_error_; }  ///< newest 1xxx or error-like 3xxx (0: none)
   std::uint32_t malformed() const { return malformed_; }  ///< frames that did not parse
   int last_sync() const { return last_sync_; }
+  int last_checkpoint() const { return last_checkpoint_; }
 
  private:
   void frame(std::string_view f, std::int64_t now_ns) noexcept;
@@ -48,7 +49,7 @@ class ClientState {
   std::int64_t robot_us_ = 0, pending_us_ = 0, cycle_ns_ = 0;
   std::uint64_t cycles_ = 0;
   std::array<std::uint32_t, 4000> seen_{};
-  int last_error_ = 0, last_sync_ = -1;
+  int last_error_ = 0, last_sync_ = -1, last_checkpoint_ = 0;
   std::uint32_t malformed_ = 0;
 };
 

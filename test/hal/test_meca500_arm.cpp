@@ -215,9 +215,9 @@ TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
   ArmCommand hold;
   EXPECT_EQ(tick(0.4, hold), ReadStatus::disconnected) << "no monitoring for 0.25 s";
   rig_->fault("freeze off");
-  auto arm2 = rig_->make_arm();  // a fresh robot for the drop case
-  arm_.reset();
-  arm_ = std::move(arm2);
+  arm_.reset();      // closes the link; give the emulator a moment to see it go
+  rig_->pass(0.05);
+  arm_ = rig_->make_arm();  // a fresh robot for the drop case
   bring_up();
   rig_->fault("drop");
   EXPECT_EQ(tick(0.05, hold), ReadStatus::disconnected);
@@ -246,6 +246,62 @@ TEST_P(ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectTh
   EXPECT_EQ(tick(0.35, hold), ReadStatus::disconnected) << "no cycle for 350 ms";
   rig_->fault("delay 0");
   EXPECT_NE(tick(0.5, hold), ReadStatus::disconnected) << "the stream came back";
+}
+
+TEST_P(ArmContract, QueuedMovesReportTheirCheckpoints) {
+  bring_up();
+  ArmCommand m;
+  m.mode = ArmMode::move_jp;
+  m.goal = kin::Joints::Zero();
+  m.goal[0] = 0.2;
+  m.checkpoint = 7;
+  tick(0.05, m);  // written every tick, queued once
+  EXPECT_NE(sample_.checkpoint, 7u) << "reached before it could move";
+  m.goal[0] = 0.25;  // same id: ignored
+  tick(2.0, m);
+  EXPECT_EQ(sample_.checkpoint, 7u);
+  EXPECT_NEAR(sample_.measured_js[0], 0.2, 1e-5);
+  m.checkpoint = 8;
+  tick(2.0, m);
+  EXPECT_EQ(sample_.checkpoint, 8u);
+  EXPECT_NEAR(sample_.measured_js[0], 0.25, 1e-5);
+}
+
+TEST_P(ArmContract, PauseKeepsTheQueueAndResumeFinishesIt) {
+  bring_up();
+  ArmCommand m;
+  m.mode = ArmMode::move_jp;
+  m.goal = kin::Joints::Zero();
+  m.goal[1] = 0.3;
+  m.checkpoint = 1;
+  tick(0.1, m);
+  ASSERT_EQ(arm_->pause_motion(), WriteStatus::ok);
+  tick(0.1, m);
+  const double at = sample_.measured_js[1];
+  tick(0.3, m);
+  EXPECT_TRUE(sample_.paused);
+  EXPECT_NEAR(sample_.measured_js[1], at, 1e-6) << "moved while paused";
+  ASSERT_EQ(arm_->resume_motion(), WriteStatus::ok);
+  tick(2.5, m);
+  EXPECT_EQ(sample_.checkpoint, 1u);
+  EXPECT_NEAR(sample_.measured_js[1], 0.3, 1e-5);
+}
+
+TEST_P(ArmContract, ALostLinkIsADeviceErrorAndTheLifecycleReconnects) {
+  bring_up();
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  c.servo_jp[0] = 0.3;
+  tick(0.1, c);  // moving when the link drops
+  rig_->fault("drop");
+  EXPECT_EQ(tick(0.05, c), ReadStatus::disconnected);
+  EXPECT_EQ(arm_->lifecycle(), Lifecycle::error);
+  ASSERT_EQ(arm_->cleanup(), HalStatus::ok);
+  ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
+  ASSERT_EQ(arm_->activate(), HalStatus::ok) << arm_->last_error();  // ClearMotion + ResumeMotion
+  tick(1.5, c);
+  EXPECT_NEAR(sample_.measured_js[0], 0.3, 0.003) << "no servoing after reconnecting";
 }
 
 TEST_P(ArmContract, ASecondClientIsRefused) {
