@@ -215,7 +215,7 @@ TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
   ArmCommand hold;
   EXPECT_EQ(tick(0.4, hold), ReadStatus::disconnected) << "no monitoring for 0.25 s";
   rig_->fault("freeze off");
-  arm_.reset();      // closes the link; give the emulator a moment to see it go
+  arm_->transport().close();  // give the emulator a moment to see this client go
   rig_->pass(0.05);
   arm_ = rig_->make_arm();  // a fresh robot for the drop case
   bring_up();
