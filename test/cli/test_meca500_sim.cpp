@@ -162,6 +162,7 @@ TEST_F(Meca500Sim, ASecondClientIsRefusedAndADroppedClientPausesMotion) {
   first->send("MoveJoints(90,0,0,0,0,0)");
   first->until("[2007][1,1,0,0,0,0,0]");  // moving
   first.reset();                          // the client drops mid-move
+  usleep(100000);                         // until the emulator has seen it go
   Link next(port_);
   EXPECT_EQ(next.until("[3000]"), "[3000][Connected to Meca500 R3 v9.1.0]");
   next.send("SetCtrlPortMonitoring(1)");
