@@ -1,0 +1,37 @@
+// The monotonic clock the HAL's timeouts read, injectable so that tests drive time exactly
+// (59 ms: no fault, 61 ms: fault) and never sleep.
+#pragma once
+
+#include <cstdint>
+#include <ctime>
+
+namespace pcnl::hal {
+
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual std::int64_t now_ns() const noexcept = 0;
+};
+
+/// CLOCK_MONOTONIC.
+class SteadyClock final : public Clock {
+ public:
+  std::int64_t now_ns() const noexcept override {
+    timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+  }
+};
+
+/// Time that moves only when told to.
+class ManualClock final : public Clock {
+ public:
+  explicit ManualClock(std::int64_t start_ns = 1'000'000'000) : now_(start_ns) {}
+  std::int64_t now_ns() const noexcept override { return now_; }
+  void advance(std::int64_t ns) noexcept { now_ += ns; }
+
+ private:
+  std::int64_t now_;
+};
+
+}  // namespace pcnl::hal
