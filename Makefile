@@ -152,6 +152,9 @@ fuzz:
 	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/meca500-corpus/seed
 	$(FUZZ_DIR)/field-loader -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/field-corpus
 	$(FUZZ_DIR)/meca500-parser -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/meca500-corpus
+	clang++ $(FUZZ_FLAGS) test/fuzz/can_frames.cpp src/can/safety_protocol.cpp -o $(FUZZ_DIR)/can-frames
+	@mkdir -p $(FUZZ_DIR)/can-corpus
+	$(FUZZ_DIR)/can-frames -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/can-corpus
 
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
@@ -160,7 +163,7 @@ help:
 	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
-	@echo "  make fuzz       fuzz the field loader and the Meca500 parsers, FUZZ_TIME=60 s each (installs clang)"
+	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN decoders; FUZZ_TIME=60 s each (installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
 	@echo "  make clean      remove build/"
 	@echo
