@@ -16,7 +16,7 @@ endif
 
 # Debian packages the project needs; `make deps` installs the missing ones.
 DEB_PACKAGES := g++ make pkg-config \
-  libeigen3-dev libtomlplusplus-dev libccd-dev \
+  libeigen3-dev libtomlplusplus-dev libccd-dev libftdi1-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
   python3-matplotlib
 
@@ -33,8 +33,8 @@ OPT_asan    := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-
 LDOPT_asan  := -fsanitize=address,undefined
 
 # pkg-config is only run when a recipe needs it, so `make deps` can install it first.
-PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus ccd))
-PKG_LIBS   = $(shell pkg-config --libs tomlplusplus ccd)
+PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus ccd libftdi1))
+PKG_LIBS   = $(shell pkg-config --libs tomlplusplus ccd libftdi1)
 
 # EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
 CPPFLAGS := -I. -DEIGEN_RUNTIME_NO_MALLOC -DEIGEN_MPL2_ONLY

@@ -1,0 +1,96 @@
+// The Novint Falcon backend (specs/falcon-protocol.md §3, §5, §11) on any FtdiLink.
+//
+//   configure   open; normal mode; firmware check (10 rounds); if none, load the user's image
+//               (options.firmware_path, never bundled) with up to `load_attempts` tries,
+//               tolerating the stray NUL; confirm
+//   activate    start the ~1 kHz I/O thread; wait until all three arms report homed (the user
+//               pulls the grip out, then pushes it in); red LED until then, green after
+//   read()      the newest state from the I/O thread (lock-free): position by FK [m, device
+//               frame], buttons, homed; no_new_sample, or disconnected after a link fault
+//   write()     the force to render [N, device frame]; the I/O thread converts it at the newest
+//               position (zero until homed; clamped) — never blocks
+//   deactivate  zero torque, stop the thread; cleanup closes
+// Faults: no valid reply for 100 ms (resend after 5 ms), a USB error, or encoders that stop
+// changing while a force is rendered (stuck) → zero torque and the device reports disconnected.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "hal/falcon/ftdi_link.hpp"
+#include "hal/haptic_device.hpp"
+#include "hal/triple_buffer.hpp"
+#include "src/falcon/kinematics.hpp"
+#include "src/falcon/packet.hpp"
+
+namespace pcnl::hal::falcon {
+
+struct FalconOptions {
+  std::string firmware_path;          ///< the user's nVent image; required only if not loaded
+  int load_attempts = 10;
+  double homing_timeout = 60.0;       ///< [s] for activate()
+  double reply_timeout = 0.005;       ///< [s] resend after
+  double link_timeout = 0.100;        ///< [s] no valid reply: fault
+  double stuck_timeout = 0.5;         ///< [s] force > stuck_force but encoders frozen: fault
+  double stuck_force = 2.0;           ///< [N]
+  pcnl::falcon::ForceToCommand force{};
+};
+
+struct FalconCounters {
+  std::uint64_t loops = 0, resends = 0, bad_bytes = 0, fk_failures = 0;
+};
+
+class FalconDevice final : public HapticDevice {
+ public:
+  FalconDevice(std::shared_ptr<FtdiLink> link, FalconOptions opt = {});
+  ~FalconDevice() override;
+
+  ReadStatus read(HapticSample& out) noexcept override;
+  WriteStatus write(const HapticCommand& cmd) noexcept override;
+  const char* last_error() const noexcept override {
+    // The I/O thread reports its faults as a code: no string is shared across threads.
+    switch (fault_reason_.load()) {
+      case 1: return "the Falcon stopped answering (100 ms without a valid reply)";
+      case 2: return "the Falcon's encoders stopped changing under force (stuck)";
+      default: return why_.c_str();
+    }
+  }
+  FalconCounters counters() const;
+  bool firmware_was_loaded() const { return loaded_firmware_; }
+
+ protected:
+  bool on_configure() override;
+  bool on_activate() override;
+  bool on_deactivate() override;
+  void on_cleanup() override;
+
+ private:
+  bool normal_mode();
+  bool has_firmware();
+  bool load_firmware();
+  bool exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status& s, int timeout_us);
+  void loop();
+  void stop_thread();
+
+  struct State {
+    HapticSample sample{};
+    bool fault = false;
+  };
+  std::shared_ptr<FtdiLink> link_;
+  FalconOptions opt_;
+  std::string why_;
+  bool loaded_firmware_ = false;
+  std::thread io_;
+  std::atomic<bool> run_{false};
+  std::atomic<bool> fault_{false};
+  std::atomic<int> fault_reason_{0};
+  TripleBuffer<State> state_;
+  TripleBuffer<kin::Vec3> force_;
+  State last_{};
+  std::atomic<std::uint64_t> loops_{0}, resends_{0}, bad_{0}, fk_fail_{0};
+  std::uint8_t rx_[64]{};
+};
+
+}  // namespace pcnl::hal::falcon

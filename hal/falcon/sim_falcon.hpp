@@ -1,0 +1,78 @@
+// A simulated Novint Falcon at the byte level, behind the FTDI seam (specs/falcon-protocol.md
+// §13): no firmware after power-up; the bootloader handshake (DTR edge at 9600 baud, `LF C CR`
+// → `LF D , CR`, optionally with a stray NUL), the `A` sync and the echoed upload; then the
+// runtime protocol, one 16-byte status per 16-byte command, encoders from the grip position by
+// IK, homing by pulling out and pushing in (or a hook), and the force the commands render.
+// Faults: unplug, stuck encoders, corrupted bytes, dropped replies. Thread-safe: the driver's
+// I/O thread and the test share it.
+#pragma once
+
+#include <deque>
+#include <mutex>
+#include <random>
+
+#include "hal/falcon/ftdi_link.hpp"
+#include "src/falcon/kinematics.hpp"
+#include "src/falcon/packet.hpp"
+
+namespace pcnl::hal::falcon {
+
+class SimFalcon final : public FtdiLink {
+ public:
+  enum class Mode { no_firmware, boot_armed, boot_sync, uploading, running };
+  struct Options {
+    bool firmware_loaded = false;  ///< start with firmware (as after a previous load)
+    double p_stray_nul = 0.0;      ///< probability of a 00 before the handshake reply
+    double p_corrupt = 0.0;        ///< probability a runtime reply has a corrupted byte
+    double p_drop = 0.0;           ///< probability a runtime reply is lost
+    std::size_t min_upload = 64;   ///< echoed bytes before the switch to runtime counts
+    double gain = 10000.0;         ///< counts per N·m (for the rendered force)
+  };
+  explicit SimFalcon(Options o) : opt_(o), mode_(o.firmware_loaded ? Mode::running : Mode::no_firmware) {}
+  SimFalcon() : SimFalcon(Options{}) {}
+
+  bool open(std::string& why) override;
+  void close() noexcept override {}
+  bool set_baud(int baud) override;
+  bool set_latency_ms(int) override { return !unplugged_; }
+  bool set_line_8n1_no_flow() override { return !unplugged_; }
+  bool set_dtr(bool high) override;
+  bool set_rts(bool) override { return !unplugged_; }
+  bool purge() override;
+  int write(const std::uint8_t* p, std::size_t n) noexcept override;
+  int read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept override;
+
+  // ---- the test's side
+  void set_grip(const pcnl::falcon::Vec3& p);  ///< device frame [m]
+  void force_homed();
+  void set_buttons(std::uint8_t b);
+  void unplug(bool on = true);
+  void stick_encoders(bool on);
+  pcnl::falcon::Vec3 rendered_force() const;  ///< F from the last command, at the grip [N]
+  std::array<int, 3> last_command() const;
+  std::uint8_t last_leds() const;
+  Mode mode() const;
+  std::uint64_t commands() const;
+  std::size_t uploaded() const;
+
+ private:
+  void runtime_packet(const pcnl::falcon::Packet& cmd);
+
+  mutable std::mutex m_;
+  Options opt_;
+  Mode mode_;
+  int baud_ = 0;
+  bool dtr_ = false, unplugged_ = false, stuck_ = false;
+  std::deque<std::uint8_t> rx_;  // bytes the host will read
+  std::vector<std::uint8_t> in_;
+  std::size_t uploaded_ = 0;
+  pcnl::falcon::Vec3 grip_{0, 0, 0.125};
+  std::uint8_t homed_ = 0, buttons_ = 0, leds_ = 0;
+  std::array<std::int16_t, 3> frozen_{};
+  std::array<int, 3> cmd_{};
+  std::uint64_t commands_ = 0;
+  bool was_out_[3] = {false, false, false};
+  std::mt19937_64 rng_{12345};
+};
+
+}  // namespace pcnl::hal::falcon

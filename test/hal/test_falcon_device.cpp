@@ -1,0 +1,160 @@
+// The Falcon backend on the simulated Falcon (byte level, behind the FTDI seam): firmware
+// detection without a reload, the bootloader upload (with the stray NUL) from a user-supplied
+// image and the refusal without one, homing by pulling out and pushing in, position by FK,
+// rendered force, zero torque until homed and on the way out, and the faults — unplug, stuck
+// encoders, corrupted and dropped replies.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "hal/falcon/falcon_device.hpp"
+#include "hal/falcon/sim_falcon.hpp"
+
+namespace pcnl::hal::falcon {
+namespace {
+
+using pcnl::falcon::Vec3;
+
+template <class F>
+bool eventually(F ok, double seconds = 3.0) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return ok();
+}
+
+std::string fake_image(std::size_t n) {
+  const std::string path = ::testing::TempDir() + "/stand-in-firmware.bin";
+  std::ofstream out(path, std::ios::binary);
+  std::mt19937 rng(1);
+  for (std::size_t i = 0; i < n; ++i) out.put(static_cast<char>(rng()));
+  return path;  // any bytes: the simulator never needs Novint's image
+}
+
+TEST(FalconDevice, FindsLoadedFirmwareWithoutReloading) {
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok) << dev.last_error();
+  EXPECT_FALSE(dev.firmware_was_loaded());
+}
+
+TEST(FalconDevice, WithoutFirmwareAndWithoutAnImageItSaysWhatToConfigure) {
+  auto sim = std::make_shared<SimFalcon>();
+  FalconDevice dev(sim);
+  EXPECT_EQ(dev.configure(), HalStatus::failed);
+  EXPECT_NE(std::string(dev.last_error()).find("falcon.firmware_path"), std::string::npos) << dev.last_error();
+}
+
+TEST(FalconDevice, LoadsTheUsersImageThroughTheBootloaderEvenWithStrayNuls) {
+  for (double nul : {0.0, 1.0}) {
+    auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.p_stray_nul = nul});
+    FalconOptions o;
+    o.firmware_path = fake_image(1500);
+    FalconDevice dev(sim, o);
+    ASSERT_EQ(dev.configure(), HalStatus::ok) << dev.last_error() << " (stray NUL p=" << nul << ")";
+    EXPECT_TRUE(dev.firmware_was_loaded());
+    EXPECT_GE(sim->uploaded(), 1500u);
+    EXPECT_EQ(sim->mode(), SimFalcon::Mode::running);
+  }
+}
+
+TEST(FalconDevice, HomesByPullingOutAndPushingInThenTracksTheGrip) {
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  std::thread user([&] {  // the user's homing gesture
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    sim->set_grip(Vec3(0, 0, 0.172));
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    sim->set_grip(Vec3(0, 0, 0.083));
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    sim->set_grip(Vec3(0.01, -0.02, 0.13));
+  });
+  EXPECT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
+  user.join();
+  EXPECT_EQ(sim->last_leds() & pcnl::falcon::kLedGreen, pcnl::falcon::kLedGreen) << "green once homed";
+  HapticSample s;
+  ASSERT_TRUE(eventually([&] { dev.read(s); return (s.measured_cp - kin::Vec3(0.01, -0.02, 0.13)).norm() < 1e-4; }))
+      << s.measured_cp.transpose();
+  EXPECT_TRUE(s.homed);
+  sim->set_buttons(0x4);
+  ASSERT_TRUE(eventually([&] { dev.read(s); return s.buttons == 0x4; }));
+  EXPECT_GT(dev.counters().loops, 10u);
+}
+
+TEST(FalconDevice, RendersTheRequestedForceAndNothingUntilHomed) {
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  std::thread homing([&] { std::this_thread::sleep_for(std::chrono::milliseconds(100)); sim->force_homed(); });
+  // written before homing: must not reach the motors
+  std::thread early([&] {
+    for (int k = 0; k < 50; ++k) {
+      dev.write(HapticCommand{kin::Vec3(2, 0, 0)});
+      EXPECT_EQ(sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "torque before homing";
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  EXPECT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
+  homing.join();
+  early.join();
+  ASSERT_EQ(dev.write(HapticCommand{kin::Vec3(1.0, 0.5, -2.0)}), WriteStatus::ok);
+  ASSERT_TRUE(eventually([&] { return (sim->rendered_force() - Vec3(1.0, 0.5, -2.0)).norm() < 0.02; }))
+      << sim->rendered_force().transpose();
+  dev.write(HapticCommand{kin::Vec3(0, 0, -30)});  // beyond the 8 N limit: clamped
+  ASSERT_TRUE(eventually([&] { return std::abs(sim->rendered_force().norm() - 8.0) < 0.05; }));
+  ASSERT_EQ(dev.deactivate(), HalStatus::ok);
+  EXPECT_EQ(sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "zero torque on the way out";
+}
+
+TEST(FalconDevice, FaultsEndInTheRightStatus) {
+  {  // unplug: no reply for 100 ms → disconnected, with the reason
+    auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+    sim->force_homed();
+    FalconDevice dev(sim);
+    ASSERT_EQ(dev.configure(), HalStatus::ok);
+    ASSERT_EQ(dev.activate(), HalStatus::ok);
+    sim->unplug();
+    HapticSample s;
+    EXPECT_TRUE(eventually([&] { return dev.read(s) == ReadStatus::disconnected; }));
+    EXPECT_NE(std::string(dev.last_error()).find("stopped answering"), std::string::npos);
+    EXPECT_EQ(dev.write(HapticCommand{}), WriteStatus::disconnected);
+  }
+  {  // stuck encoders under force
+    auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+    sim->force_homed();
+    FalconOptions o;
+    o.stuck_timeout = 0.1;
+    FalconDevice dev(sim, o);
+    ASSERT_EQ(dev.configure(), HalStatus::ok);
+    ASSERT_EQ(dev.activate(), HalStatus::ok);
+    sim->stick_encoders(true);
+    dev.write(HapticCommand{kin::Vec3(0, 0, -5)});
+    HapticSample s;
+    EXPECT_TRUE(eventually([&] { return dev.read(s) == ReadStatus::disconnected; }));
+    EXPECT_NE(std::string(dev.last_error()).find("stuck"), std::string::npos);
+  }
+  {  // corrupted and dropped replies: resent, still tracking
+    auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true, .p_corrupt = 0.1, .p_drop = 0.1});
+    sim->force_homed();
+    FalconDevice dev(sim);
+    ASSERT_EQ(dev.configure(), HalStatus::ok) << dev.last_error();
+    ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
+    sim->set_grip(Vec3(-0.01, 0.01, 0.12));
+    HapticSample s;
+    ASSERT_TRUE(eventually([&] { dev.read(s); return (s.measured_cp - kin::Vec3(-0.01, 0.01, 0.12)).norm() < 1e-4; }));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_NE(dev.read(s), ReadStatus::disconnected);
+    EXPECT_GT(dev.counters().resends, 0u);
+  }
+}
+
+}  // namespace
+}  // namespace pcnl::hal::falcon
