@@ -155,6 +155,10 @@ fuzz:
 	clang++ $(FUZZ_FLAGS) test/fuzz/can_frames.cpp src/can/safety_protocol.cpp -o $(FUZZ_DIR)/can-frames
 	@mkdir -p $(FUZZ_DIR)/can-corpus
 	$(FUZZ_DIR)/can-frames -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/can-corpus
+	clang++ $(FUZZ_FLAGS) test/fuzz/falcon_packets.cpp src/falcon/packet.cpp -o $(FUZZ_DIR)/falcon-packets
+	@mkdir -p $(FUZZ_DIR)/falcon-corpus
+	@printf '<MPAAMPAAMPAADA><AAAAAAAAAAAAAA>' > $(FUZZ_DIR)/falcon-corpus/seed
+	$(FUZZ_DIR)/falcon-packets -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/falcon-corpus
 
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
@@ -163,7 +167,7 @@ help:
 	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
-	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN decoders; FUZZ_TIME=60 s each (installs clang)"
+	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN and Falcon decoders; FUZZ_TIME=60 s each (installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
 	@echo "  make clean      remove build/"
 	@echo

@@ -1,6 +1,14 @@
 #include "src/meca500/client.hpp"
 
+#include <cmath>
+
 namespace pcnl::meca500 {
+
+namespace {
+/// A robot number that must be an integer in [lo, hi] (timestamps, ids): false otherwise, so
+/// that a hostile or garbled value never reaches an out-of-range conversion.
+bool whole(double v, double lo, double hi) { return v >= lo && v <= hi && v == std::floor(v); }
+}  // namespace
 
 void ClientState::feed(const char* data, std::size_t n, std::int64_t now_ns) noexcept {
   std::size_t off = 0;
@@ -37,7 +45,10 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
     case 2210: case 2200: {
       if (code == 2200 && have_encoders_) return;  // encoders win when enabled
       const int k = parse_numbers(p, v, 8);
-      if (k < 7) return void(++malformed_);
+      if (k < 7 || !whole(v[0], 0, 9.0e15)) return void(++malformed_);
+      for (int i = 1; i < 7; ++i) {
+        if (!std::isfinite(v[i])) return void(++malformed_);
+      }
       if (code == 2210) have_encoders_ = true;
       pending_us_ = static_cast<std::int64_t>(v[0]);
       for (int i = 0; i < 6; ++i) pending_[i] = v[i + 1];
@@ -56,12 +67,12 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
       return;
     case 3030: {
       const int k = parse_numbers(p, v, 1);
-      if (k == 1) last_checkpoint_ = static_cast<int>(v[0]);
+      if (k == 1 && whole(v[0], 0, 1e9)) last_checkpoint_ = static_cast<int>(v[0]);
       return;
     }
     case 2097: {
       const int k = parse_numbers(p, v, 1);
-      if (k == 1) last_sync_ = static_cast<int>(v[0]);
+      if (k == 1 && whole(v[0], -1e9, 1e9)) last_sync_ = static_cast<int>(v[0]);
       return;
     }
     default:

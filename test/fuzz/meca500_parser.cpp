@@ -21,7 +21,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         off += s.feed(a + off, n - off);
         std::string_view f;
         for (auto st = s.next(f); st != FrameSplitter::Status::need_more; st = s.next(f)) {
-          if (f.size() > kMaxFrame) std::abort();
+          if (st == FrameSplitter::Status::frame && f.size() > kMaxFrame) std::abort();  // a dropped frame may be long
           Command c;
           parse_command(f, c);
           if (c.argc > kMaxArgs) std::abort();
