@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "hal/falcon/falcon_device.hpp"
+#include "hal/falcon/libftdi_link.hpp"
 #include "hal/falcon/sim_falcon.hpp"
 
 namespace pcnl::hal::falcon {
@@ -154,6 +155,64 @@ TEST(FalconDevice, FaultsEndInTheRightStatus) {
     EXPECT_NE(dev.read(s), ReadStatus::disconnected);
     EXPECT_GT(dev.counters().resends, 0u);
   }
+}
+
+}  // namespace
+}  // namespace pcnl::hal::falcon
+
+#include "hal/falcon/operator_hand.hpp"
+
+namespace pcnl::hal::falcon {
+namespace {
+
+TEST(OperatorHand, FollowsTheReferenceWithItsSkillAndYieldsToTheRenderedForce) {
+  // GIVEN a steady reference WHEN an expert and a novice hold it for 2 s THEN the novice is farther off
+  const Vec3 ref(0, 0, 0.125);
+  HandSkill expert{8.0, 0.0001, 9.0, 0.00005, 0.0, 0.004};
+  HandSkill novice{2.0, 0.001, 9.0, 0.0005, 0.004, 0.004};
+  OperatorHand a(expert, ref, 3), b(novice, ref, 3);
+  double ea = 0, eb = 0;
+  for (int k = 0; k < 2000; ++k) {
+    a.step(1e-3, ref, Vec3::Zero());
+    b.step(1e-3, ref, Vec3::Zero());
+    ea = std::max(ea, (a.position() - ref).norm());
+    eb = std::max(eb, (b.position() - ref).norm());
+  }
+  EXPECT_LT(ea, 0.001);
+  EXPECT_GT(eb, 2 * ea);
+  // a rendered force of 1 N pulls the hand by about the compliance
+  OperatorHand c(HandSkill{8.0, 0, 9.0, 0, 0, 0.004}, ref);
+  for (int k = 0; k < 3000; ++k) c.step(1e-3, ref, Vec3(1, 0, 0));
+  EXPECT_NEAR(c.position().x(), 0.004, 2e-4);
+}
+
+TEST(FalconDevice, TheHandOnTheSimulatedGripClosesTheLoopThroughTheDriver) {
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  sim->force_homed();
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok);
+  OperatorHand hand(HandSkill{}, Vec3(0, 0, 0.125), 5);
+  HapticSample s;
+  for (int k = 0; k < 200; ++k) {  // the hand pushed toward +y by a 1 N guidance force
+    dev.read(s);
+    dev.write(HapticCommand{kin::Vec3(0, 1, 0)});
+    hand.step(1e-3, Vec3(0, 0, 0.125), sim->rendered_force());
+    sim->set_grip(hand.position());
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  dev.read(s);
+  EXPECT_GT(s.measured_cp.y(), 0.0005) << "the rendered force did not move the simulated hand";
+  EXPECT_LT((s.measured_cp - kin::Vec3(hand.position().x(), hand.position().y(), hand.position().z())).norm(), 0.002);
+}
+
+TEST(FalconOnRealHardware, OpensAFalconWhenOneIsPlugged) {
+  auto link = std::make_shared<LibFtdiLink>();
+  std::string why;
+  if (!link->open(why)) GTEST_SKIP() << why;
+  link->close();
+  FalconDevice dev(link);
+  EXPECT_EQ(dev.configure(), HalStatus::ok) << dev.last_error();
 }
 
 }  // namespace
