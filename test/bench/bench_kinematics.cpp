@@ -296,6 +296,9 @@ int main(int argc, char** argv) {
   pcnl::bench::print_fsm_summary(rec.ns);
   pcnl::bench::print_field_summary(rec.ns);
   pcnl::bench::run_meca500();
+  std::printf("\nDevices (Google Benchmark, real time):\n");
+  std::printf("  Falcon sample: decode + warm-started FK   %8.1f ns\n", rec.ns["BM_FalconDecodeFk"]);
+  std::printf("  CAN TPDO1 decode (DLC, CRC, bits, checks) %8.1f ns\n", rec.ns["BM_CanTpdo1Decode"]);
   benchmark::Shutdown();
   return 0;
 }

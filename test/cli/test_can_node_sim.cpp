@@ -1,0 +1,40 @@
+// can-node-sim as a user runs it: help, bad options, and a clear refusal on a machine without
+// kernel CAN support (or without the interface).
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+#include "test/support/process.hpp"
+
+namespace {
+
+std::pair<int, std::string> run(const std::string& args) {
+  const std::string cmd = pcnl::testing::bin_dir() + "/can-node-sim " + args + " 2>&1 </dev/null";
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 512> b{};
+  std::size_t n;
+  while ((n = fread(b.data(), 1, b.size(), p)) > 0) out.append(b.data(), n);
+  const int raw = pclose(p);
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, out};
+}
+
+TEST(CanNodeSim, HelpBadOptionsAndAClearRefusalWithoutCan) {
+  auto [rc, out] = run("--help");
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(out.find("estop press"), std::string::npos);
+  std::tie(rc, out) = run("");
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("--interface NAME is required"), std::string::npos) << out;
+  std::tie(rc, out) = run("--interface vcan0 --node-id 300");
+  EXPECT_EQ(rc, 2);
+  std::tie(rc, out) = run("--interface pcnl-no-such-can9");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_TRUE(out.find("no kernel CAN support") != std::string::npos || out.find("no CAN interface") != std::string::npos) << out;
+}
+
+}  // namespace
