@@ -46,6 +46,8 @@ void CanSafetyNode::on_cleanup() {
 void CanSafetyNode::handle(const Frame& f, std::int64_t now) noexcept {
   if (f.id & pcnl::can::kErrFlag) {
     ++counters_.error_frames;
+    if (f.id & pcnl::can::kErrBusOff) bus_off_ = true;
+    if (f.id & pcnl::can::kErrRestarted) bus_off_ = false;
     return;
   }
   const std::uint32_t id = f.id & pcnl::can::kSffMask;
@@ -116,6 +118,10 @@ ReadStatus CanSafetyNode::read(SafetyNodeSample& out) noexcept {
   out.tool_force = status_.tool_value_valid && status_.tool_raw != static_cast<std::int16_t>(0x8000)
                        ? status_.tool_raw * 0.01 : std::numeric_limits<double>::quiet_NaN();
   out.fault_latched = status_.fault_latched || inconsistent_;
+  if (bus_off_) {
+    why_ = "the CAN controller is bus-off (ip link set can0 type can restart-ms 100)";
+    return ReadStatus::disconnected;
+  }
   if (!seen_hb_) {
     if (now - opened_ns_ > t_.first_heartbeat_ns) why_ = "no heartbeat from the safety node within 1 s of opening the bus";
     return now - opened_ns_ > t_.first_heartbeat_ns ? ReadStatus::disconnected : ReadStatus::no_new_sample;

@@ -65,6 +65,7 @@ class CanSafetyNode final : public SafetyNode {
   bool bus_up_ = false;
   std::int64_t opened_ns_ = 0, hb_ns_ = 0, tpdo_ns_ = 0, next_hb_ = 0, next_rpdo_ = 0;
   std::uint8_t hb_state_ = 0xFF;
+  bool bus_off_ = false;
   bool seen_hb_ = false, seen_tpdo_ = false, fresh_ = false, restarted_ = false, inconsistent_ = false;
   pcnl::can::SafetyStatus status_{};
   bool ack_pending_ = false, last_ack_in_ = false;

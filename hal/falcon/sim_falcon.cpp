@@ -119,6 +119,7 @@ void SimFalcon::runtime_packet(const Packet& pk) {
   if (opt_.p_drop > 0 && u(rng_) < opt_.p_drop) return;
   if (opt_.p_corrupt > 0 && u(rng_) < opt_.p_corrupt) reply[1 + rng_() % 14] = '>';
   for (std::uint8_t b : reply) rx_.push_back(b);
+  not_before_ = std::chrono::steady_clock::now() + std::chrono::microseconds(opt_.reply_delay_us);
 }
 
 int SimFalcon::read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept {
@@ -127,7 +128,7 @@ int SimFalcon::read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept {
     {
       std::lock_guard<std::mutex> l(m_);
       if (unplugged_) return -1;
-      if (!rx_.empty()) {
+      if (!rx_.empty() && (mode_ != Mode::running || std::chrono::steady_clock::now() >= not_before_)) {
         std::size_t k = 0;
         while (k < n && !rx_.empty()) p[k++] = rx_.front(), rx_.pop_front();
         return static_cast<int>(k);
@@ -142,6 +143,7 @@ void SimFalcon::set_grip(const pcnl::falcon::Vec3& p) { std::lock_guard<std::mut
 void SimFalcon::force_homed() { std::lock_guard<std::mutex> l(m_); homed_ = 7; }
 void SimFalcon::set_buttons(std::uint8_t b) { std::lock_guard<std::mutex> l(m_); buttons_ = b; }
 void SimFalcon::unplug(bool on) { std::lock_guard<std::mutex> l(m_); unplugged_ = on; if (on) mode_ = Mode::no_firmware, homed_ = 0; }
+void SimFalcon::set_reply_delay_us(int us) { std::lock_guard<std::mutex> l(m_); opt_.reply_delay_us = us; }
 void SimFalcon::stick_encoders(bool on) { std::lock_guard<std::mutex> l(m_); stuck_ = on; }
 pcnl::falcon::Vec3 SimFalcon::rendered_force() const {
   std::lock_guard<std::mutex> l(m_);

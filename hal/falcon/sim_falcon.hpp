@@ -7,6 +7,7 @@
 // I/O thread and the test share it.
 #pragma once
 
+#include <chrono>
 #include <deque>
 #include <mutex>
 #include <random>
@@ -27,6 +28,7 @@ class SimFalcon final : public FtdiLink {
     double p_drop = 0.0;           ///< probability a runtime reply is lost
     std::size_t min_upload = 64;   ///< echoed bytes before the switch to runtime counts
     double gain = 10000.0;         ///< counts per N·m (for the rendered force)
+    int reply_delay_us = 0;        ///< hold every runtime reply this long (slow replies)
   };
   explicit SimFalcon(Options o) : opt_(o), mode_(o.firmware_loaded ? Mode::running : Mode::no_firmware) {}
   SimFalcon() : SimFalcon(Options{}) {}
@@ -48,6 +50,7 @@ class SimFalcon final : public FtdiLink {
   void set_buttons(std::uint8_t b);
   void unplug(bool on = true);
   void stick_encoders(bool on);
+  void set_reply_delay_us(int us);
   pcnl::falcon::Vec3 rendered_force() const;  ///< F from the last command, at the grip [N]
   std::array<int, 3> last_command() const;
   std::uint8_t last_leds() const;
@@ -71,6 +74,7 @@ class SimFalcon final : public FtdiLink {
   std::array<std::int16_t, 3> frozen_{};
   std::array<int, 3> cmd_{};
   std::uint64_t commands_ = 0;
+  std::chrono::steady_clock::time_point not_before_{};
   bool was_out_[3] = {false, false, false};
   std::mt19937_64 rng_{12345};
 };

@@ -17,5 +17,8 @@ inline constexpr std::uint32_t kEffFlag = 0x80000000u;  ///< extended frame (nev
 inline constexpr std::uint32_t kRtrFlag = 0x40000000u;  ///< remote request (never used here)
 inline constexpr std::uint32_t kErrFlag = 0x20000000u;  ///< controller error frame
 inline constexpr std::uint32_t kSffMask = 0x000007FFu;
+/// Error-frame classes in the identifier of an error frame (linux/can/error.h).
+inline constexpr std::uint32_t kErrBusOff = 0x00000040u;
+inline constexpr std::uint32_t kErrRestarted = 0x00000100u;
 
 }  // namespace pcnl::can

@@ -96,6 +96,24 @@ void SimNode::on_frame(const Frame& f, std::int64_t now, std::vector<Frame>& out
 
 void SimNode::step(std::int64_t now, std::vector<Frame>& out) {
   if (!powered_) return;
+  if (faults.bus_restarted) {
+    Frame e;
+    e.id = kErrFlag | kErrRestarted;
+    e.len = 8;
+    out.push_back(e);
+    faults.bus_restarted = faults.bus_off = false;
+    bus_off_sent_ = false;
+  }
+  if (faults.bus_off) {
+    if (!bus_off_sent_) {
+      Frame e;
+      e.id = kErrFlag | kErrBusOff;
+      e.len = 8;
+      out.push_back(e);
+      bus_off_sent_ = true;
+    }
+    return;  // bus-off: nothing goes out
+  }
   if (!faults.stuck_pedal) pedal_a_ = inputs.pedal_a, pedal_b_ = inputs.pedal_b;
   // E-stop discrepancy: A ≠ B for more than 100 ms latches until both open, then close.
   if (inputs.estop_a != inputs.estop_b) {

@@ -31,6 +31,8 @@ struct NodeFaults {
   bool wrong_id = false;         ///< TPDO1 on COB-ID + 1
   int counter_jump = 0;          ///< add this to the next counter once
   bool stuck_pedal = false;      ///< pedal channels keep their value whatever the inputs say
+  bool bus_off = false;          ///< the controller goes bus-off: one error frame, then silence
+  bool bus_restarted = false;    ///< recovery: one "restarted" error frame, then normal again
 };
 
 class SimNode {
@@ -69,6 +71,7 @@ class SimNode {
   bool pedal_a_ = true, pedal_b_ = true;
   std::int64_t estop_disc_since_ = -1;
   bool estop_disc_ = false;
+  bool bus_off_sent_ = false;
 };
 
 }  // namespace pcnl::can

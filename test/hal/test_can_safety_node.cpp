@@ -200,6 +200,18 @@ TEST_F(NodeRig, ABusThatGoesAwayIsDisconnected) {
   EXPECT_EQ(backend_->lifecycle(), Lifecycle::error);
 }
 
+TEST_F(NodeRig, BusOffIsDisconnectedUntilTheControllerRestarts) {
+  bring_up();
+  sim_.faults.bus_off = true;
+  ticks(2);
+  EXPECT_EQ(tick(), ReadStatus::disconnected);
+  EXPECT_NE(std::string(backend_->last_error()).find("bus-off"), std::string::npos);
+  EXPECT_GE(backend_->counters().error_frames, 1u);
+  sim_.faults.bus_restarted = true;
+  ticks(30);
+  EXPECT_NE(tick(), ReadStatus::disconnected) << "back after the restart";
+}
+
 TEST_F(NodeRig, AFullTxQueueDropsAndCountsButNeverBlocks) {
   bring_up();
   // Nobody reads the node's end: the socketpair fills up.

@@ -142,6 +142,16 @@ TEST(FalconDevice, FaultsEndInTheRightStatus) {
     EXPECT_TRUE(eventually([&] { return dev.read(s) == ReadStatus::disconnected; }));
     EXPECT_NE(std::string(dev.last_error()).find("stuck"), std::string::npos);
   }
+  {  // slow replies beyond the link timeout: a fault, not a hang
+    auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+    sim->force_homed();
+    FalconDevice dev(sim);
+    ASSERT_EQ(dev.configure(), HalStatus::ok);
+    ASSERT_EQ(dev.activate(), HalStatus::ok);
+    sim->set_reply_delay_us(300000);
+    HapticSample s;
+    EXPECT_TRUE(eventually([&] { return dev.read(s) == ReadStatus::disconnected; }));
+  }
   {  // corrupted and dropped replies: resent, still tracking
     auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true, .p_corrupt = 0.1, .p_drop = 0.1});
     sim->force_homed();
