@@ -13,6 +13,7 @@
 #include "hal/can/can_safety_node.hpp"
 #include "hal/can/socketcan_bus.hpp"
 #include "src/can/sim_node.hpp"
+#include "test/support/alloc_counter.hpp"
 
 namespace pcnl::hal::can {
 namespace {
@@ -210,6 +211,25 @@ TEST_F(NodeRig, BusOffIsDisconnectedUntilTheControllerRestarts) {
   sim_.faults.bus_restarted = true;
   ticks(30);
   EXPECT_NE(tick(), ReadStatus::disconnected) << "back after the restart";
+}
+
+TEST_F(NodeRig, ReadAndWriteNeverAllocate) {
+  bring_up();
+  std::size_t allocs = 0;
+  for (int k = 0; k < 2000; ++k) {
+    clock_.advance(kMs);
+    Frame f;
+    while (node_bus_->read(f) == 1) sim_.on_frame(f, clock_.now_ns(), out_);
+    sim_.step(clock_.now_ns(), out_);
+    for (const Frame& o : out_) node_bus_->write(o);
+    out_.clear();
+    pcnl::testing::AllocationScope scope;  // only the backend's tick calls are counted
+    backend_->read(sample_);
+    backend_->write(cmd_);
+    allocs += scope.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_TRUE(sample_.operational);
 }
 
 TEST_F(NodeRig, AFullTxQueueDropsAndCountsButNeverBlocks) {

@@ -15,6 +15,7 @@
 #include "hal/falcon/falcon_device.hpp"
 #include "hal/falcon/libftdi_link.hpp"
 #include "hal/falcon/sim_falcon.hpp"
+#include "test/support/alloc_counter.hpp"
 
 namespace pcnl::hal::falcon {
 namespace {
@@ -113,6 +114,28 @@ TEST(FalconDevice, RendersTheRequestedForceAndNothingUntilHomed) {
   ASSERT_TRUE(eventually([&] { return std::abs(sim->rendered_force().norm() - 8.0) < 0.05; }));
   ASSERT_EQ(dev.deactivate(), HalStatus::ok);
   EXPECT_EQ(sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "zero torque on the way out";
+}
+
+TEST(FalconDevice, TheTicksReadAndWriteNeverAllocateNorBlock) {
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  sim->force_homed();
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok);
+  HapticSample s;
+  std::uint64_t allocs = 0;
+  int fresh = 0;
+  for (int k = 0; k < 500; ++k) {
+    {
+      pcnl::testing::ThreadAllocationScope scope;  // the tick's thread only
+      fresh += dev.read(s) == ReadStatus::ok;
+      dev.write(HapticCommand{kin::Vec3(0.5, 0, 0)});
+      allocs += scope.count();
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  EXPECT_EQ(allocs, 0u) << "the tick's read and write only copy out of and into the triple buffers";
+  EXPECT_GT(fresh, 50);
 }
 
 TEST(FalconDevice, FaultsEndInTheRightStatus) {

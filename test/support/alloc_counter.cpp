@@ -8,20 +8,25 @@
 
 namespace {
 std::atomic<std::uint64_t> g_allocations{0};
+thread_local std::uint64_t t_allocations = 0;
 
 void* counted(std::size_t n) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 
 void* counted_aligned(std::size_t n, std::align_val_t al) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
   const std::size_t a = static_cast<std::size_t>(al);
   if (void* p = std::aligned_alloc(a, (n + a - 1) / a * a)) return p;
   throw std::bad_alloc();
 }
 }  // namespace
+
+std::uint64_t pcnl::testing::heap_allocations_this_thread() { return t_allocations; }
 
 std::uint64_t pcnl::testing::heap_allocations() {
   return g_allocations.load(std::memory_order_relaxed);
