@@ -13,6 +13,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
+/// As append_fixed: no −0, no non-finite values on the wire.
+double clean(double v) { return std::isfinite(v) && std::abs(v) >= 5e-7 ? v : 0.0; }
+
 void append_joints(std::string& s, const Joints6& q) {
   for (int i = 0; i < 6; ++i) {
     if (i) s.push_back(',');
@@ -369,7 +372,11 @@ void RobotModel::start_next(std::int64_t now_us, std::string& out) {
     switch (e.kind) {
       case Kind::checkpoint:
         last_checkpoint_ = static_cast<int>(e.x);
-        reply(out, 3030, std::to_string(last_checkpoint_));
+        {
+          char id[16];
+          const int n = std::snprintf(id, sizeof id, "%d", last_checkpoint_);
+          reply(out, 3030, std::string_view(id, static_cast<std::size_t>(n)));
+        }
         break;
       case Kind::set_vel_timeout: vel_timeout_ = e.x; break;
       case Kind::set_joint_vel: joint_vel_ = e.x; break;
@@ -497,29 +504,26 @@ void RobotModel::advance(std::int64_t now_us, std::string& out) {
 }
 
 void RobotModel::monitoring_cycle(std::int64_t now_us, std::string& out) {
+  // Fixed buffers only: the simulated arm runs this inside the control tick.
   next_cycle_us_ = now_us + static_cast<std::int64_t>(cfg_.monitoring_interval * 1e6);
-  const std::string t = std::to_string(clock_us(now_us));
+  const long long t = static_cast<long long>(clock_us(now_us));
   double pose[6];
   flange_pose(q_, pose);
-  const Joints6 p{pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]};
-  std::string s;
-  append_joints(s, q_);
-  reply(out, 2026, s);
-  s.clear();
-  append_joints(s, p);
-  reply(out, 2027, s);
-  s = t + ",";
-  append_joints(s, q_);
-  reply(out, 2200, s);
-  s = t + ",";
-  append_joints(s, p);
-  reply(out, 2201, s);
-  if (rt_joint_pos_) {
-    s = t + ",";
-    append_joints(s, q_);
-    reply(out, 2210, s);
-  }
-  reply(out, 2230, t);
+  char b[256];
+  auto six = [&](const char* head, const double* v) {
+    const int n = std::snprintf(b, sizeof b, "%s%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", head, clean(v[0]), clean(v[1]), clean(v[2]),
+                                clean(v[3]), clean(v[4]), clean(v[5]));
+    return std::string_view(b, static_cast<std::size_t>(n));
+  };
+  char th[32];
+  std::snprintf(th, sizeof th, "%lld,", t);
+  reply(out, 2026, six("", q_.data()));
+  reply(out, 2027, six("", pose));
+  reply(out, 2200, six(th, q_.data()));
+  reply(out, 2201, six(th, pose));
+  if (rt_joint_pos_) reply(out, 2210, six(th, q_.data()));
+  std::snprintf(th, sizeof th, "%lld", t);
+  reply(out, 2230, th);
 }
 
 }  // namespace pcnl::meca500

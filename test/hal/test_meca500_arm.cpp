@@ -18,6 +18,7 @@
 #include "hal/meca500/meca500_arm.hpp"
 #include "hal/meca500/sim_transport.hpp"
 #include "hal/meca500/tcp_transport.hpp"
+#include "test/support/alloc_counter.hpp"
 #include "test/support/process.hpp"
 
 namespace pcnl::hal::meca500 {
@@ -304,12 +305,33 @@ TEST_P(ArmContract, ALostLinkIsADeviceErrorAndTheLifecycleReconnects) {
   EXPECT_NEAR(sample_.measured_js[0], 0.3, 0.003) << "no servoing after reconnecting";
 }
 
+/// Cases only the in-process backend can show (allocation counting needs one thread).
+class SimulatedArm : public ArmContract {};
+
+TEST_P(SimulatedArm, TheTickNeverAllocates) {
+  bring_up();
+  ArmCommand c;
+  c.mode = ArmMode::servo_jp;
+  c.servo_jp = kin::Joints::Zero();
+  tick(0.2, c);  // warm up: buffers reach their working size
+  pcnl::testing::ThreadAllocationScope scope;
+  for (int k = 0; k < 2000; ++k) {
+    c.servo_jp[0] = 0.1 * std::sin(k * 0.003);
+    arm_->read(sample_);
+    arm_->write(c);
+    rig_->pass(0.001);  // the simulated robot and its monitoring stream run here too
+  }
+  EXPECT_EQ(scope.count(), 0u);
+}
+
 TEST_P(ArmContract, ASecondClientIsRefused) {
   rig_->fault("busy");
   EXPECT_EQ(arm_->configure(), HalStatus::failed);
   EXPECT_NE(std::string(arm_->last_error()).find("another client"), std::string::npos) << arm_->last_error();
 }
 
+INSTANTIATE_TEST_SUITE_P(InProcess, SimulatedArm, ::testing::Values("sim"),
+                         [](const auto& p) { return std::string(p.param); });
 INSTANTIATE_TEST_SUITE_P(Backends, ArmContract, ::testing::Values("sim", "tcp"),
                          [](const auto& p) { return std::string(p.param); });
 
