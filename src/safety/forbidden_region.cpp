@@ -2,6 +2,10 @@
 
 #include <ccd/ccd.h>
 
+#include <cmath>
+
+#include <Eigen/LU>
+
 namespace pcnl::safety {
 
 namespace {
@@ -37,37 +41,130 @@ void support_tip(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
 }
 
 void support_region(const void* obj, const ccd_vec3_t* dir_c, ccd_vec3_t* out) {
-  const auto* r = static_cast<const ConvexRegion*>(obj);
-  const kin::Vec3 dir = to_eigen(dir_c);
-  kin::Vec3 p = r->center;
-  switch (r->shape) {
-    case Shape::sphere:
-      p = r->center + r->radius * unit_or_zero(dir);
-      break;
-    case Shape::box: {
-      const kin::Vec3 local = r->rotation.transpose() * dir;
-      const kin::Vec3 corner(local.x() >= 0 ? r->half_extents.x() : -r->half_extents.x(),
-                             local.y() >= 0 ? r->half_extents.y() : -r->half_extents.y(),
-                             local.z() >= 0 ? r->half_extents.z() : -r->half_extents.z());
-      p = r->center + r->rotation * corner;
-      break;
-    }
-    case Shape::capsule: {
-      const kin::Vec3& end = dir.dot(r->p1 - r->p0) >= 0 ? r->p1 : r->p0;
-      p = end + r->radius * unit_or_zero(dir);
-      break;
-    }
-    case Shape::cylinder: {
-      const kin::Vec3 axis = unit_or_zero(r->p1 - r->p0);
-      const kin::Vec3& end = dir.dot(axis) >= 0 ? r->p1 : r->p0;
-      p = end + r->radius * unit_or_zero(dir - dir.dot(axis) * axis);
-      break;
-    }
+  to_ccd(support(*static_cast<const ConvexRegion*>(obj), to_eigen(dir_c)), out);
+}
+
+/// The point of the affine hull of y[0..k) nearest the origin, if it lies strictly inside
+/// their convex hull (barycentric weights > 0); false otherwise.
+bool project_affine(const kin::Vec3* y, int k, kin::Vec3& v, double* lambda) {
+  // Fixed-size algebra only (k ≤ 3): no allocation.
+  if (k == 1) return v = y[0], lambda[0] = 1, true;
+  if (k == 2) {
+    const kin::Vec3 e = y[1] - y[0];
+    const double ee = e.squaredNorm();
+    if (ee < 1e-30) return false;
+    const double t = -y[0].dot(e) / ee;
+    lambda[0] = 1 - t, lambda[1] = t;
+    if (!(t > 1e-12 && t < 1 - 1e-12)) return false;
+    v = y[0] + t * e;
+    return true;
   }
-  to_ccd(p, out);
+  const kin::Vec3 e1 = y[1] - y[0], e2 = y[2] - y[0];
+  Eigen::Matrix2d A;
+  A << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
+  const double det = A.determinant();
+  if (std::abs(det) < 1e-30) return false;
+  const Eigen::Vector2d mu = A.inverse() * Eigen::Vector2d(-y[0].dot(e1), -y[0].dot(e2));
+  lambda[0] = 1 - mu.sum(), lambda[1] = mu[0], lambda[2] = mu[1];
+  for (int i = 0; i < 3; ++i) {
+    if (!(lambda[i] > 1e-12)) return false;
+  }
+  v = y[0] + mu[0] * e1 + mu[1] * e2;
+  return true;
 }
 
 }  // namespace
+
+kin::Vec3 support(const ConvexRegion& r, const kin::Vec3& dir) noexcept {
+  switch (r.shape) {
+    case Shape::sphere: return r.center + r.radius * unit_or_zero(dir);
+    case Shape::box: {
+      const kin::Vec3 local = r.rotation.transpose() * dir;
+      const kin::Vec3 corner(local.x() >= 0 ? r.half_extents.x() : -r.half_extents.x(),
+                             local.y() >= 0 ? r.half_extents.y() : -r.half_extents.y(),
+                             local.z() >= 0 ? r.half_extents.z() : -r.half_extents.z());
+      return r.center + r.rotation * corner;
+    }
+    case Shape::capsule: {
+      const kin::Vec3& end = dir.dot(r.p1 - r.p0) >= 0 ? r.p1 : r.p0;
+      return end + r.radius * unit_or_zero(dir);
+    }
+    case Shape::cylinder: {
+      const kin::Vec3 axis = unit_or_zero(r.p1 - r.p0);
+      const kin::Vec3& end = dir.dot(axis) >= 0 ? r.p1 : r.p0;
+      // Along the axis the radial part is rounding noise, not a direction: any cap point is
+      // a support point then, and the centre is the safe one.
+      kin::Vec3 radial = dir - dir.dot(axis) * axis;
+      radial -= radial.dot(axis) * axis;
+      if (radial.norm() <= 1e-9 * dir.norm()) return end;
+      return end + r.radius * radial.normalized();
+    }
+    case Shape::ellipsoid: {  // x = c + R·diag(a)·u with u the unit vector along diag(a)·Rᵀ·d
+      const kin::Vec3 local = r.half_extents.cwiseProduct(r.rotation.transpose() * dir);
+      return r.center + r.rotation * r.half_extents.cwiseProduct(unit_or_zero(local));
+    }
+    case Shape::hull: {
+      int best = 0;
+      double bd = -1e300;
+      for (int i = 0; i < r.hull_count; ++i) {
+        const double d = r.hull[i][0] * dir.x() + r.hull[i][1] * dir.y() + r.hull[i][2] * dir.z();
+        if (d > bd) bd = d, best = i;
+      }
+      return r.hull_count > 0 ? kin::Vec3(r.hull[best][0], r.hull[best][1], r.hull[best][2]) : r.center;
+    }
+  }
+  return r.center;
+}
+
+double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations) noexcept {
+  // GJK on the Minkowski difference C − {p}: the simplex's nearest point to the origin by
+  // trying every sub-simplex (at most 15), a new support point opposite it, until it stops
+  // improving. Positions are shifted to p, so the origin is the query point.
+  kin::Vec3 W[4];
+  int n = 1;
+  W[0] = support(region, kin::Vec3(1, 0, 0)) - p;
+  kin::Vec3 v = W[0];
+  for (int it = 0; it < max_iterations; ++it) {
+    const double vv = v.squaredNorm();
+    if (vv < 1e-24) return 0.0;  // the point is on or in the region
+    const kin::Vec3 w = support(region, -v) - p;
+    if (vv - v.dot(w) <= 1e-12 * vv + 1e-20) return std::sqrt(vv);  // no progress: v is it
+    W[n++] = w;
+    // Nearest point over all non-empty subsets containing the new point (Johnson's idea).
+    double best = 1e300;
+    kin::Vec3 bv = v;
+    int bmask = 0;
+    for (int mask = 1; mask < (1 << n); ++mask) {
+      if (!(mask & (1 << (n - 1)))) continue;
+      kin::Vec3 y[4];
+      int k = 0;
+      for (int i = 0; i < n; ++i) {
+        if (mask & (1 << i)) y[k++] = W[i];
+      }
+      double lam[4];
+      kin::Vec3 c;
+      if (k == 4) {  // the tetrahedron itself: does it contain the origin?
+        Eigen::Matrix3d M;
+        M << y[1] - y[0], y[2] - y[0], y[3] - y[0];
+        if (std::abs(M.determinant()) > 1e-30) {
+          const kin::Vec3 mu = M.inverse() * (-y[0]);
+          if ((mu.array() >= 0).all() && mu.sum() <= 1) return 0.0;
+        }
+        continue;
+      }
+      if (!project_affine(y, k, c, lam)) continue;
+      if (c.squaredNorm() < best) best = c.squaredNorm(), bv = c, bmask = mask;
+    }
+    if (bmask == 0) return std::sqrt(vv);  // degenerate: keep the last answer
+    int k = 0;
+    for (int i = 0; i < n; ++i) {
+      if (bmask & (1 << i)) W[k++] = W[i];
+    }
+    n = k;
+    v = bv;
+  }
+  return v.norm();
+}
 
 RegionHit query(const ConvexRegion& region, const kin::Vec3& tip, const RegionQuery& q) noexcept {
   ccd_t ccd;

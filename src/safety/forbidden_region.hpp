@@ -17,18 +17,28 @@
 
 namespace pcnl::safety {
 
-enum class Shape : std::uint8_t { sphere, box, capsule, cylinder };
+enum class Shape : std::uint8_t { sphere, box, capsule, cylinder, ellipsoid, hull };
+inline constexpr int kMaxHullPoints = 32;
 
 struct ConvexRegion {
   std::array<char, 32> name{};                  ///< from config, for messages
   Shape shape = Shape::sphere;
   kin::Vec3 center = kin::Vec3::Zero();          ///< [m] base frame (sphere, box)
   kin::Mat3 rotation = kin::Mat3::Identity();    ///< box axes in the base frame
-  kin::Vec3 half_extents = kin::Vec3::Zero();    ///< [m] box
+  kin::Vec3 half_extents = kin::Vec3::Zero();    ///< [m] box half sizes, ellipsoid semi-axes
   kin::Vec3 p0 = kin::Vec3::Zero();              ///< [m] base frame, capsule / cylinder axis start
   kin::Vec3 p1 = kin::Vec3::Zero();              ///< [m] axis end
   double radius = 0.0;                           ///< [m] sphere, capsule, cylinder
+  std::array<std::array<double, 3>, kMaxHullPoints> hull{};  ///< [m] base frame, convex hull of these
+  int hull_count = 0;
 };
+
+/// The region's point farthest along `dir` (its support function), base frame [m].
+kin::Vec3 support(const ConvexRegion& region, const kin::Vec3& dir) noexcept;
+
+/// Distance [m] from point p to the region (0 when p is on or inside it), by GJK with at most
+/// `max_iterations` support evaluations; no allocation. For planning and clearance figures.
+double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations = 64) noexcept;
 
 struct RegionQuery {
   int max_iterations = 32;   ///< GJK iteration bound (libccd's default is unbounded)

@@ -220,6 +220,9 @@ double closed_form_distance(const ConvexRegion& r, const Vec3& p) {
       const double t = std::clamp((p - r.p0).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
       return (p - (r.p0 + t * ab)).norm() - r.radius;
     }
+    case Shape::ellipsoid:
+    case Shape::hull:
+      return NAN;  // no closed form used here
     case Shape::cylinder: {
       const Vec3 ab = r.p1 - r.p0;
       const double len = ab.norm();
@@ -270,6 +273,76 @@ TEST(ForbiddenRegion, AgreesWithClosedFormDistancesForEveryShape) {
   }
   EXPECT_GT(inside, 1000);
   EXPECT_GT(outside, 4000);
+}
+
+TEST(ForbiddenRegion, ACylinderSupportAlongItsAxisStaysOnTheCap) {
+  // Regression: a direction parallel to the axis left rounding noise as the "radial" part,
+  // normalised into a point off the cylinder (and GJK then under-estimated distances).
+  ConvexRegion c;
+  c.shape = Shape::cylinder;
+  c.p0 = Vec3(0.15, -0.05, 0.05);
+  c.p1 = Vec3(0.25, 0.05, 0.12);
+  c.radius = 0.015;
+  const Vec3 axis = (c.p1 - c.p0).normalized();
+  const Vec3 s = support(c, Vec3(0.00966646, 0.00966646, 0.00676652));
+  EXPECT_NEAR((s - c.p0).dot(axis), (c.p1 - c.p0).norm(), 1e-12);
+  EXPECT_NEAR(distance(c, Vec3(0.26268102309801433, 0.050208194976873483, 0.13597181180421805)), 0.0152534, 1e-6);
+}
+
+TEST(ForbiddenRegion, DistanceMatchesClosedFormsToWellUnderATenthOfAMillimetre) {
+  ConvexRegion sphere;
+  sphere.shape = Shape::sphere;
+  sphere.center = Vec3(0.1, 0.0, 0.1);
+  sphere.radius = 0.03;
+  ConvexRegion box;
+  box.shape = Shape::box;
+  box.center = Vec3(0.2, 0.05, 0.1);
+  box.half_extents = Vec3(0.04, 0.02, 0.01);
+  box.rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  ConvexRegion capsule;
+  capsule.shape = Shape::capsule;
+  capsule.p0 = Vec3(0.15, -0.05, 0.05);
+  capsule.p1 = Vec3(0.25, 0.05, 0.12);
+  capsule.radius = 0.015;
+  ConvexRegion cylinder = capsule;
+  cylinder.shape = Shape::cylinder;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-0.12, 0.12);
+  double worst = 0;
+  int outside = 0, worst_shape = -1;
+  Vec3 worst_p = Vec3::Zero();
+  pcnl::testing::AllocationScope scope;
+  for (const ConvexRegion* r : {&sphere, &box, &capsule, &cylinder}) {
+    const Vec3 mid = r->shape == Shape::sphere || r->shape == Shape::box ? r->center : 0.5 * (r->p0 + r->p1);
+    for (int k = 0; k < 3000; ++k) {
+      const Vec3 p = mid + Vec3(u(rng), u(rng), u(rng));
+      const double exact = std::max(0.0, closed_form_distance(*r, p));
+      const double err = std::abs(distance(*r, p) - exact);
+      if (err > worst) worst = err, worst_shape = static_cast<int>(r->shape), worst_p = p;
+      outside += exact > 0;
+    }
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_LT(worst, 1e-6) << "spec: 0.1 mm; worst on shape " << worst_shape << " at " << worst_p.transpose();
+  EXPECT_GT(outside, 8000);
+}
+
+TEST(ForbiddenRegion, EllipsoidAndHullSupportsAgreeWithTheirShapes) {
+  ConvexRegion e;
+  e.shape = Shape::ellipsoid;
+  e.center = Vec3(0.1, 0, 0);
+  e.half_extents = Vec3(0.03, 0.02, 0.01);
+  EXPECT_NEAR(distance(e, Vec3(0.2, 0, 0)), 0.07, 1e-9);   // along a semi-axis
+  EXPECT_NEAR(distance(e, Vec3(0.1, 0, 0.05)), 0.04, 1e-9);
+  EXPECT_EQ(distance(e, Vec3(0.11, 0.005, 0)), 0.0) << "inside";
+  ConvexRegion h;  // the unit-ish tetrahedron
+  h.shape = Shape::hull;
+  h.hull_count = 4;
+  h.hull[0] = {0, 0, 0}, h.hull[1] = {0.1, 0, 0}, h.hull[2] = {0, 0.1, 0}, h.hull[3] = {0, 0, 0.1};
+  EXPECT_NEAR(distance(h, Vec3(-0.05, 0.02, 0.02)), 0.05, 1e-9);
+  // from (0.1, 0.1, 0.1) to the slanted face x + y + z = 0.1
+  EXPECT_NEAR(distance(h, Vec3(0.1, 0.1, 0.1)), (0.3 - 0.1) / std::sqrt(3.0), 1e-9);
+  EXPECT_EQ(distance(h, Vec3(0.01, 0.01, 0.01)), 0.0);
 }
 
 TEST(ForbiddenRegion, IterationBoundHoldsAndAnUndecidedQueryCountsAsInside) {
