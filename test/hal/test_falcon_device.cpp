@@ -95,18 +95,18 @@ TEST(FalconDevice, RendersTheRequestedForceAndNothingUntilHomed) {
   auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
   FalconDevice dev(sim);
   ASSERT_EQ(dev.configure(), HalStatus::ok);
-  std::thread homing([&] { std::this_thread::sleep_for(std::chrono::milliseconds(100)); sim->force_homed(); });
-  // written before homing: must not reach the motors
-  std::thread early([&] {
-    for (int k = 0; k < 50; ++k) {
-      dev.write(HapticCommand{kin::Vec3(2, 0, 0)});
-      EXPECT_EQ(sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "torque before homing";
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-  });
-  EXPECT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
-  homing.join();
-  early.join();
+  // activate() waits for homing; meanwhile a force written before homing must not reach the
+  // motors. Homing happens only after those checks, whatever the host's speed.
+  HalStatus activated = HalStatus::failed;
+  std::thread act([&] { activated = dev.activate(); });
+  for (int k = 0; k < 50; ++k) {
+    dev.write(HapticCommand{kin::Vec3(2, 0, 0)});
+    EXPECT_EQ(sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "torque before homing";
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  sim->force_homed();
+  act.join();
+  EXPECT_EQ(activated, HalStatus::ok) << dev.last_error();
   ASSERT_EQ(dev.write(HapticCommand{kin::Vec3(1.0, 0.5, -2.0)}), WriteStatus::ok);
   ASSERT_TRUE(eventually([&] { return (sim->rendered_force() - Vec3(1.0, 0.5, -2.0)).norm() < 0.02; }))
       << sim->rendered_force().transpose();

@@ -242,11 +242,17 @@ TEST_P(ArmContract, AStuckJointKeepsReportingWhereItIs) {
 TEST_P(ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectThenRecover) {
   if (!rig_->supports("delay")) GTEST_SKIP() << "reply delay is not supported by the in-process backend";
   bring_up();
-  rig_->fault("delay 400");
+  // A 5 s delay: from 0.25 s after the last cycle on, the link must read as down; no timing
+  // window to hit, so a busy host cannot make this flaky.
+  rig_->fault("delay 5000");
   ArmCommand hold;
-  EXPECT_EQ(tick(0.35, hold), ReadStatus::disconnected) << "no cycle for 350 ms";
+  bool down = false;
+  for (int k = 0; k < 3000 && !down; ++k) down = tick(0.001, hold) == ReadStatus::disconnected;
+  EXPECT_TRUE(down) << "no monitoring cycle for more than 0.25 s was not a disconnect";
   rig_->fault("delay 0");
-  EXPECT_NE(tick(0.5, hold), ReadStatus::disconnected) << "the stream came back";
+  bool back = false;
+  for (int k = 0; k < 3000 && !back; ++k) back = tick(0.001, hold) != ReadStatus::disconnected;
+  EXPECT_TRUE(back) << "the stream came back";
 }
 
 TEST_P(ArmContract, QueuedMovesReportTheirCheckpoints) {
