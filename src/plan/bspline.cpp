@@ -72,21 +72,21 @@ double BSpline::length(double tol) const {
     if (b <= a) continue;
     // bounded bisection: up to 2^8 pieces per span
     double whole = gauss(a, b), acc = 0;
-    std::vector<std::pair<double, double>> todo{{a, b}};
+    std::vector<std::pair<double, double>> pending{{a, b}};
     std::vector<double> est{whole};
-    for (int guard = 0; !todo.empty() && guard < 512; ++guard) {
-      auto [l, r] = todo.back();
+    for (int guard = 0; !pending.empty() && guard < 512; ++guard) {
+      auto [l, r] = pending.back();
       const double e = est.back();
-      todo.pop_back(), est.pop_back();
+      pending.pop_back(), est.pop_back();
       const double m = 0.5 * (l + r), left = gauss(l, m), right = gauss(m, r);
       if (std::abs(left + right - e) <= tol || r - l < 1e-6) {
         acc += left + right;
       } else {
-        todo.push_back({l, m}), est.push_back(left);
-        todo.push_back({m, r}), est.push_back(right);
+        pending.push_back({l, m}), est.push_back(left);
+        pending.push_back({m, r}), est.push_back(right);
       }
     }
-    for (std::size_t i = 0; i < todo.size(); ++i) acc += est[i];
+    for (std::size_t i = 0; i < pending.size(); ++i) acc += est[i];
     total += acc;
   }
   return total;

@@ -13,14 +13,8 @@
 namespace {
 
 std::pair<int, std::string> run(const std::string& args) {
-  const std::string cmd = pcnl::testing::bin_dir() + "/can-node-sim " + args + " 2>&1 </dev/null";
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 512> b{};
-  std::size_t n;
-  while ((n = fread(b.data(), 1, b.size(), p)) > 0) out.append(b.data(), n);
-  const int raw = pclose(p);
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, out};
+  const pcnl::testing::ToolRun r = pcnl::testing::run_tool("can-node-sim", args);
+  return {r.status, r.out};
 }
 
 TEST(CanNodeSim, HelpBadOptionsAndAClearRefusalWithoutCan) {

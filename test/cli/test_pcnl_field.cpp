@@ -11,26 +11,13 @@
 
 #include <gtest/gtest.h>
 
+#include "test/support/process.hpp"
+
 namespace {
 
-struct ToolRun {
-  int status;
-  std::string out;  ///< stdout and stderr
-};
+using pcnl::testing::ToolRun;
 
-ToolRun field(const std::string& args) {
-  const char* dir = std::getenv("PCNL_BIN_DIR");
-  const std::string cmd = std::string(dir ? dir : "build/release/bin") + "/pcnl-field " + args + " 2>&1";
-  ToolRun r{-1, ""};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int raw = pclose(p);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return r;
-}
+ToolRun field(const std::string& args) { return pcnl::testing::run_tool("pcnl-field", args); }
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 

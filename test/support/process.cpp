@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 
 namespace pcnl::testing {
@@ -60,6 +61,20 @@ std::string ChildProcess::read_line(double timeout_s) {
     }
   }
   return "";
+}
+
+ToolRun run_tool(const std::string& tool, const std::string& args, const std::string& stdin_text) {
+  std::string cmd = bin_dir() + "/" + tool + " " + args + " 2>&1";
+  cmd = stdin_text.empty() ? cmd + " </dev/null" : "printf '" + stdin_text + "' | " + cmd;
+  ToolRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
 }
 
 std::string bin_dir() {

@@ -27,4 +27,11 @@ class ChildProcess {
 /// Where `make test` put the tools (PCNL_BIN_DIR), else build/release/bin.
 std::string bin_dir();
 
+struct ToolRun {
+  int status = -1;
+  std::string out;  ///< stdout and stderr
+};
+/// Runs bin_dir()/tool with `args` (shell words), feeding `stdin_text` when given.
+ToolRun run_tool(const std::string& tool, const std::string& args, const std::string& stdin_text = "");
+
 }  // namespace pcnl::testing

@@ -236,23 +236,27 @@ double closed_form_distance(const ConvexRegion& r, const Vec3& p) {
   return 0;
 }
 
+/// One region of each closed-form shape, placed and turned arbitrarily.
+std::array<ConvexRegion, 4> sample_shapes() {
+  std::array<ConvexRegion, 4> r;
+  r[0].shape = Shape::sphere;
+  r[0].center = Vec3(0.1, 0.0, 0.1);
+  r[0].radius = 0.03;
+  r[1].shape = Shape::box;
+  r[1].center = Vec3(0.2, 0.05, 0.1);
+  r[1].half_extents = Vec3(0.04, 0.02, 0.01);
+  r[1].rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  r[2].shape = Shape::capsule;
+  r[2].p0 = Vec3(0.15, -0.05, 0.05);
+  r[2].p1 = Vec3(0.25, 0.05, 0.12);
+  r[2].radius = 0.015;
+  r[3] = r[2];
+  r[3].shape = Shape::cylinder;
+  return r;
+}
+
 TEST(ForbiddenRegion, AgreesWithClosedFormDistancesForEveryShape) {
-  ConvexRegion sphere;
-  sphere.shape = Shape::sphere;
-  sphere.center = Vec3(0.1, 0.0, 0.1);
-  sphere.radius = 0.03;
-  ConvexRegion box;
-  box.shape = Shape::box;
-  box.center = Vec3(0.2, 0.05, 0.1);
-  box.half_extents = Vec3(0.04, 0.02, 0.01);
-  box.rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
-  ConvexRegion capsule;
-  capsule.shape = Shape::capsule;
-  capsule.p0 = Vec3(0.15, -0.05, 0.05);
-  capsule.p1 = Vec3(0.25, 0.05, 0.12);
-  capsule.radius = 0.015;
-  ConvexRegion cylinder = capsule;
-  cylinder.shape = Shape::cylinder;
+  const auto [sphere, box, capsule, cylinder] = sample_shapes();
 
   const RegionQuery q{64, 0.001};
   std::mt19937_64 rng(11);
@@ -290,22 +294,7 @@ TEST(ForbiddenRegion, ACylinderSupportAlongItsAxisStaysOnTheCap) {
 }
 
 TEST(ForbiddenRegion, DistanceMatchesClosedFormsToWellUnderATenthOfAMillimetre) {
-  ConvexRegion sphere;
-  sphere.shape = Shape::sphere;
-  sphere.center = Vec3(0.1, 0.0, 0.1);
-  sphere.radius = 0.03;
-  ConvexRegion box;
-  box.shape = Shape::box;
-  box.center = Vec3(0.2, 0.05, 0.1);
-  box.half_extents = Vec3(0.04, 0.02, 0.01);
-  box.rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
-  ConvexRegion capsule;
-  capsule.shape = Shape::capsule;
-  capsule.p0 = Vec3(0.15, -0.05, 0.05);
-  capsule.p1 = Vec3(0.25, 0.05, 0.12);
-  capsule.radius = 0.015;
-  ConvexRegion cylinder = capsule;
-  cylinder.shape = Shape::cylinder;
+  const auto [sphere, box, capsule, cylinder] = sample_shapes();
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> u(-0.12, 0.12);
   double worst = 0;
