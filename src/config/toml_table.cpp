@@ -197,9 +197,14 @@ void TomlTable::read_numbers(std::string_view key, double* out, std::size_t coun
   if (a.size() != count) {
     fail(key, "expected " + expected + ", found an array of " + std::to_string(a.size()));
   }
+  read_elements(key, a, "", out, count);
+}
+
+void TomlTable::read_elements(std::string_view key, const toml::array& a, const std::string& prefix,
+                              double* out, std::size_t count) {
   for (std::size_t i = 0; i < count; ++i) {
     const toml::node& e = *a.get(i);
-    const std::string where = "element " + std::to_string(i + 1) + " of " + std::to_string(count);
+    const std::string where = prefix + "element " + std::to_string(i + 1) + " of " + std::to_string(count);
     if (e.is_integer()) {
       out[i] = static_cast<double>(e.as_integer()->get());
     } else if (e.is_floating_point() && std::isfinite(e.as_floating_point()->get())) {
@@ -210,6 +215,30 @@ void TomlTable::read_numbers(std::string_view key, double* out, std::size_t coun
                         where + ": expected a finite number, found " + describe(e));
     }
   }
+}
+
+std::size_t TomlTable::count_rows(std::string_view key, std::size_t n, std::size_t lo, std::size_t hi) {
+  const std::string expected = "an array of " + std::to_string(lo) + " to " + std::to_string(hi) +
+                               " rows of " + std::to_string(n) + " numbers";
+  const toml::node& node = get(key, expected.c_str());
+  if (!node.is_array()) fail(key, "expected " + expected + ", found " + describe(node));
+  const toml::array& a = *node.as_array();
+  if (a.size() < lo || a.size() > hi) {
+    fail(key, "expected " + expected + ", found " + std::to_string(a.size()) + " rows");
+  }
+  return a.size();
+}
+
+void TomlTable::read_row(std::string_view key, std::size_t row, double* out, std::size_t n) {
+  const toml::array& a = *table_->get(key)->as_array();
+  const toml::node& r = *a.get(row);
+  const std::string where = "row " + std::to_string(row + 1) + ": ";
+  if (!r.is_array() || r.as_array()->size() != n) {
+    throw ConfigError(file_, dotted(key), static_cast<int>(r.source().begin.line),
+                      static_cast<int>(r.source().begin.column),
+                      where + "expected an array of " + std::to_string(n) + " numbers, found " + describe(r));
+  }
+  read_elements(key, *r.as_array(), where, out, n);
 }
 
 TomlTable TomlTable::table(std::string_view key) {

@@ -62,6 +62,14 @@ class TomlTable {
     read_numbers(key, out.data(), N);
     return out;
   }
+  /// An array of rows of N numbers each, e.g. `points_mm = [[0, 0, 0], [1, 0, 0]]`, with
+  /// `lo` to `hi` rows.
+  template <std::size_t N>
+  std::vector<std::array<double, N>> rows(std::string_view key, std::size_t lo, std::size_t hi) {
+    std::vector<std::array<double, N>> out(count_rows(key, N, lo, hi));
+    for (std::size_t i = 0; i < out.size(); ++i) read_row(key, i, out[i].data(), N);
+    return out;
+  }
   TomlTable table(std::string_view key);
   /// An array of tables (`[[key]]`); an absent key reads as an empty array.
   std::vector<TomlTable> tables_or_empty(std::string_view key);
@@ -83,6 +91,10 @@ class TomlTable {
  private:
   const toml::node& get(std::string_view key, const char* expected);
   void read_numbers(std::string_view key, double* out, std::size_t n);
+  std::size_t count_rows(std::string_view key, std::size_t n, std::size_t lo, std::size_t hi);
+  void read_row(std::string_view key, std::size_t row, double* out, std::size_t n);
+  void read_elements(std::string_view key, const toml::array& a, const std::string& prefix, double* out,
+                     std::size_t n);
 
   const toml::table* table_;
   std::string file_;

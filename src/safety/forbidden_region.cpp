@@ -2,6 +2,7 @@
 
 #include <ccd/ccd.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/LU>
@@ -164,6 +165,76 @@ double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iteratio
     v = bv;
   }
   return v.norm();
+}
+
+RegionHit intersect(const ConvexRegion& a, const ConvexRegion& b, double inflate, int max_iterations,
+                    int* support_calls) noexcept {
+  // Everything happens in the Minkowski difference D = (a ⊕ sphere(inflate)) − b: the regions
+  // meet exactly when D contains the origin.
+  using V = kin::Vec3;
+  int calls = 0;
+  auto s = [&](const V& d) {
+    ++calls;
+    return V(support(a, d) + inflate * unit_or_zero(d) - support(b, -d));
+  };
+  auto done = [&](RegionHit h) {
+    if (support_calls) *support_calls = calls;
+    return h;
+  };
+  const int bound = max_iterations > 0 ? max_iterations : 1;
+  // A point deep inside D: the difference of interior points.
+  auto interior = [](const ConvexRegion& r) {
+    if (r.shape == Shape::capsule || r.shape == Shape::cylinder) return V(0.5 * (r.p0 + r.p1));
+    return r.center;
+  };
+  V v0 = interior(a) - interior(b);
+  const double scale = std::max({v0.norm(), a.radius + b.radius + inflate, a.half_extents.norm() + b.half_extents.norm(), 1e-3});
+  const double eps = 1e-12 * scale;
+  if (v0.norm() < eps) v0 = V(eps, 0, 0);  // the origin is (almost) the interior point: the test below decides
+  // Phase 1: find a portal (v1, v2, v3) that the ray from v0 through the origin passes through.
+  V v1 = s(-v0);
+  if (v1.dot(-v0) < 0) return done(RegionHit::outside);  // D lies entirely beyond the origin
+  V n = v1.cross(v0);
+  if (n.squaredNorm() < eps * eps * scale * scale) return done(RegionHit::inside);  // origin on segment v0 v1
+  V v2 = s(n);
+  if (v2.dot(n) < 0) return done(RegionHit::outside);
+  n = (v1 - v0).cross(v2 - v0);
+  if (n.dot(v0) > 0) std::swap(v1, v2), n = -n;
+  V v3;
+  bool portal = false;
+  for (int it = 0; it < bound; ++it) {
+    v3 = s(n);
+    if (v3.dot(n) < 0) return done(RegionHit::outside);
+    if (v1.cross(v3).dot(v0) < 0) {
+      v2 = v3, n = (v1 - v0).cross(v3 - v0);
+      continue;
+    }
+    if (v3.cross(v2).dot(v0) < 0) {
+      v1 = v3, n = (v3 - v0).cross(v2 - v0);
+      continue;
+    }
+    portal = true;
+    break;
+  }
+  if (!portal) return done(RegionHit::undecided);
+  // Phase 2: refine the portal toward the surface of D along the ray.
+  for (int it = 0; it < bound; ++it) {
+    n = (v2 - v1).cross(v3 - v1);
+    const double nn = n.norm();
+    if (nn < eps * eps) return done(RegionHit::inside);  // degenerate portal through the origin
+    n /= nn;
+    if (n.dot(v1) >= 0) return done(RegionHit::inside);  // the origin is inside the portal
+    const V v4 = s(n);
+    if (v4.dot(n) < 0) return done(RegionHit::outside);       // beyond D's support plane
+    if ((v4 - v3).dot(n) <= eps) return done(RegionHit::outside);  // surface reached, origin outside
+    const V t = v4.cross(v0);
+    if (v1.dot(t) > 0) {
+      if (v2.dot(t) > 0) v1 = v4; else v3 = v4;
+    } else {
+      if (v3.dot(t) > 0) v2 = v4; else v1 = v4;
+    }
+  }
+  return done(RegionHit::undecided);
 }
 
 RegionHit query(const ConvexRegion& region, const kin::Vec3& tip, const RegionQuery& q) noexcept {

@@ -40,12 +40,20 @@ kin::Vec3 support(const ConvexRegion& region, const kin::Vec3& dir) noexcept;
 /// `max_iterations` support evaluations; no allocation. For planning and clearance figures.
 double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations = 64) noexcept;
 
+/// Whether `a`, grown by a sphere of radius `inflate` [m], and `b` intersect (touching counts),
+/// by Minkowski portal refinement (MPR, Snethen's XenoCollide) on the support functions above.
+/// Unlike libccd's ccdMPRIntersect, whose portal loops run until a tolerance is met, both the
+/// discovery and the refinement loop stop after `max_iterations` steps each: a pair not decided
+/// by then is `undecided`. Never allocates. `support_calls`, if given, receives the count.
+/// Since dist(a, b) ≤ r exactly when a grown by r meets b, it also brackets distances.
+enum class RegionHit : std::uint8_t { outside, inside, undecided };
+RegionHit intersect(const ConvexRegion& a, const ConvexRegion& b, double inflate = 0.0, int max_iterations = 64,
+                    int* support_calls = nullptr) noexcept;
+
 struct RegionQuery {
   int max_iterations = 32;   ///< GJK iteration bound (libccd's default is unbounded)
   double tip_radius = 0.0;   ///< [m] the tip as a sphere of this radius
 };
-
-enum class RegionHit : std::uint8_t { outside, inside, undecided };
 
 /// Whether a tip at `tip` [m, base frame] intersects `region`. Bounded by q.max_iterations
 /// support evaluations plus one; no allocation.

@@ -1,8 +1,7 @@
 #include "src/safety/safety_config.hpp"
 
-#include <cstring>
-
 #include "src/config/toml_table.hpp"
+#include "src/safety/region_config.hpp"
 
 namespace pcnl::safety {
 
@@ -38,48 +37,6 @@ void read_reactions(TomlTable t, SafetyLimits& s) {
 kin::Vec3 vec_mm(TomlTable& t, std::string_view key) {
   const auto a = t.numbers<3>(key);
   return kin::Vec3(a[0], a[1], a[2]) * kMm;
-}
-
-ConvexRegion read_region(TomlTable t) {
-  ConvexRegion r;
-  const std::string nm = t.string("name");
-  if (nm.empty() || nm.size() >= r.name.size()) {
-    t.fail("name", "expected a name of 1 to " + std::to_string(r.name.size() - 1) +
-                       " characters, found " + std::to_string(nm.size()));
-  }
-  std::memcpy(r.name.data(), nm.data(), nm.size());
-  const std::string shape = t.string("shape");
-  if (shape == "sphere") {
-    r.shape = Shape::sphere;
-    r.center = vec_mm(t, "center_mm");
-    r.radius = positive(t, "radius_mm", kMm);
-  } else if (shape == "box") {
-    r.shape = Shape::box;
-    r.center = vec_mm(t, "center_mm");
-    r.half_extents = vec_mm(t, "half_extents_mm");
-    for (int i = 0; i < 3; ++i) {
-      if (!(r.half_extents[i] > 0)) {
-        t.fail("half_extents_mm", "expected three positive numbers, found " +
-                                      format_number(r.half_extents[i] / kMm) + " at element " +
-                                      std::to_string(i + 1));
-      }
-    }
-    const auto rpy = t.numbers<3>("rpy_deg");  // roll, pitch, yaw about fixed x, y, z
-    r.rotation = (Eigen::AngleAxisd(kin::deg_to_rad(rpy[2]), kin::Vec3::UnitZ()) *
-                  Eigen::AngleAxisd(kin::deg_to_rad(rpy[1]), kin::Vec3::UnitY()) *
-                  Eigen::AngleAxisd(kin::deg_to_rad(rpy[0]), kin::Vec3::UnitX()))
-                     .toRotationMatrix();
-  } else if (shape == "capsule" || shape == "cylinder") {
-    r.shape = shape == "capsule" ? Shape::capsule : Shape::cylinder;
-    r.p0 = vec_mm(t, "from_mm");
-    r.p1 = vec_mm(t, "to_mm");
-    r.radius = positive(t, "radius_mm", kMm);
-    if ((r.p1 - r.p0).norm() < 1e-6) t.fail("to_mm", "expected an axis end different from from_mm");
-  } else {
-    t.fail("shape", "expected \"sphere\", \"box\", \"capsule\" or \"cylinder\", found \"" + shape + "\"");
-  }
-  t.finish();
-  return r;
 }
 
 SafetyLimits read(const config::TomlDocument& doc) {
@@ -138,7 +95,10 @@ SafetyLimits read(const config::TomlDocument& doc) {
     root.fail("forbidden", "expected at most " + std::to_string(kMaxRegions) +
                                " forbidden regions, found " + std::to_string(regions.size()));
   }
-  for (TomlTable& r : regions) s.regions[s.region_count++] = read_region(r);
+  for (TomlTable& r : regions) {
+    s.regions[s.region_count++] = read_region(r);
+    r.finish();
+  }
 
   TomlTable force = root.table("force");
   s.guidance_force_max = positive(force, "guidance_max_n", 1.0);

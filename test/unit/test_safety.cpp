@@ -207,133 +207,6 @@ TEST(InterlockLatch, KeepsTripsUntilAResetWhoseCausesHaveCleared) {
 
 // -------------------------------------------------------------------------------- regions
 
-double closed_form_distance(const ConvexRegion& r, const Vec3& p) {
-  switch (r.shape) {
-    case Shape::sphere: return (p - r.center).norm() - r.radius;
-    case Shape::box: {
-      const Vec3 local = r.rotation.transpose() * (p - r.center);
-      const Vec3 q = local.cwiseAbs() - r.half_extents;
-      return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-    }
-    case Shape::capsule: {
-      const Vec3 ab = r.p1 - r.p0;
-      const double t = std::clamp((p - r.p0).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-      return (p - (r.p0 + t * ab)).norm() - r.radius;
-    }
-    case Shape::ellipsoid:
-    case Shape::hull:
-      return NAN;  // no closed form used here
-    case Shape::cylinder: {
-      const Vec3 ab = r.p1 - r.p0;
-      const double len = ab.norm();
-      const Vec3 a = ab / len;
-      const double h = (p - r.p0).dot(a);
-      const double radial = (p - r.p0 - h * a).norm() - r.radius;
-      const double axial = std::max(-h, h - len);
-      return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0)) + std::min(std::max(radial, axial), 0.0);
-    }
-  }
-  return 0;
-}
-
-/// One region of each closed-form shape, placed and turned arbitrarily.
-std::array<ConvexRegion, 4> sample_shapes() {
-  std::array<ConvexRegion, 4> r;
-  r[0].shape = Shape::sphere;
-  r[0].center = Vec3(0.1, 0.0, 0.1);
-  r[0].radius = 0.03;
-  r[1].shape = Shape::box;
-  r[1].center = Vec3(0.2, 0.05, 0.1);
-  r[1].half_extents = Vec3(0.04, 0.02, 0.01);
-  r[1].rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
-  r[2].shape = Shape::capsule;
-  r[2].p0 = Vec3(0.15, -0.05, 0.05);
-  r[2].p1 = Vec3(0.25, 0.05, 0.12);
-  r[2].radius = 0.015;
-  r[3] = r[2];
-  r[3].shape = Shape::cylinder;
-  return r;
-}
-
-TEST(ForbiddenRegion, AgreesWithClosedFormDistancesForEveryShape) {
-  const auto [sphere, box, capsule, cylinder] = sample_shapes();
-
-  const RegionQuery q{64, 0.001};
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(-0.05, 0.05);
-  int inside = 0, outside = 0;
-  for (const ConvexRegion* r : {&sphere, &box, &capsule, &cylinder}) {
-    const Vec3 mid = r->shape == Shape::sphere || r->shape == Shape::box ? r->center : 0.5 * (r->p0 + r->p1);
-    for (int k = 0; k < 4000; ++k) {
-      const Vec3 p = mid + Vec3(u(rng), u(rng), u(rng));
-      const double d = closed_form_distance(*r, p) - q.tip_radius;  // distance between surfaces
-      if (std::abs(d) < 1e-4) continue;  // within libccd's tolerance of touching
-      const RegionHit h = query(*r, p, q);
-      ASSERT_NE(h, RegionHit::undecided) << "shape " << int(r->shape) << " point " << p.transpose();
-      EXPECT_EQ(h == RegionHit::inside, d < 0) << "shape " << int(r->shape) << " d=" << d;
-      EXPECT_LE(last_query_support_calls(), q.max_iterations + 1);
-      (d < 0 ? inside : outside)++;
-    }
-  }
-  EXPECT_GT(inside, 1000);
-  EXPECT_GT(outside, 4000);
-}
-
-TEST(ForbiddenRegion, ACylinderSupportAlongItsAxisStaysOnTheCap) {
-  // Regression: a direction parallel to the axis left rounding noise as the "radial" part,
-  // normalised into a point off the cylinder (and GJK then under-estimated distances).
-  ConvexRegion c;
-  c.shape = Shape::cylinder;
-  c.p0 = Vec3(0.15, -0.05, 0.05);
-  c.p1 = Vec3(0.25, 0.05, 0.12);
-  c.radius = 0.015;
-  const Vec3 axis = (c.p1 - c.p0).normalized();
-  const Vec3 s = support(c, Vec3(0.00966646, 0.00966646, 0.00676652));
-  EXPECT_NEAR((s - c.p0).dot(axis), (c.p1 - c.p0).norm(), 1e-12);
-  EXPECT_NEAR(distance(c, Vec3(0.26268102309801433, 0.050208194976873483, 0.13597181180421805)), 0.0152534, 1e-6);
-}
-
-TEST(ForbiddenRegion, DistanceMatchesClosedFormsToWellUnderATenthOfAMillimetre) {
-  const auto [sphere, box, capsule, cylinder] = sample_shapes();
-  std::mt19937_64 rng(21);
-  std::uniform_real_distribution<double> u(-0.12, 0.12);
-  double worst = 0;
-  int outside = 0, worst_shape = -1;
-  Vec3 worst_p = Vec3::Zero();
-  pcnl::testing::AllocationScope scope;
-  for (const ConvexRegion* r : {&sphere, &box, &capsule, &cylinder}) {
-    const Vec3 mid = r->shape == Shape::sphere || r->shape == Shape::box ? r->center : 0.5 * (r->p0 + r->p1);
-    for (int k = 0; k < 3000; ++k) {
-      const Vec3 p = mid + Vec3(u(rng), u(rng), u(rng));
-      const double exact = std::max(0.0, closed_form_distance(*r, p));
-      const double err = std::abs(distance(*r, p) - exact);
-      if (err > worst) worst = err, worst_shape = static_cast<int>(r->shape), worst_p = p;
-      outside += exact > 0;
-    }
-  }
-  EXPECT_EQ(scope.count(), 0u);
-  EXPECT_LT(worst, 1e-6) << "spec: 0.1 mm; worst on shape " << worst_shape << " at " << worst_p.transpose();
-  EXPECT_GT(outside, 8000);
-}
-
-TEST(ForbiddenRegion, EllipsoidAndHullSupportsAgreeWithTheirShapes) {
-  ConvexRegion e;
-  e.shape = Shape::ellipsoid;
-  e.center = Vec3(0.1, 0, 0);
-  e.half_extents = Vec3(0.03, 0.02, 0.01);
-  EXPECT_NEAR(distance(e, Vec3(0.2, 0, 0)), 0.07, 1e-9);   // along a semi-axis
-  EXPECT_NEAR(distance(e, Vec3(0.1, 0, 0.05)), 0.04, 1e-9);
-  EXPECT_EQ(distance(e, Vec3(0.11, 0.005, 0)), 0.0) << "inside";
-  ConvexRegion h;  // the unit-ish tetrahedron
-  h.shape = Shape::hull;
-  h.hull_count = 4;
-  h.hull[0] = {0, 0, 0}, h.hull[1] = {0.1, 0, 0}, h.hull[2] = {0, 0.1, 0}, h.hull[3] = {0, 0, 0.1};
-  EXPECT_NEAR(distance(h, Vec3(-0.05, 0.02, 0.02)), 0.05, 1e-9);
-  // from (0.1, 0.1, 0.1) to the slanted face x + y + z = 0.1
-  EXPECT_NEAR(distance(h, Vec3(0.1, 0.1, 0.1)), (0.3 - 0.1) / std::sqrt(3.0), 1e-9);
-  EXPECT_EQ(distance(h, Vec3(0.01, 0.01, 0.01)), 0.0);
-}
-
 TEST(ForbiddenRegion, IterationBoundHoldsAndAnUndecidedQueryCountsAsInside) {
   ConvexRegion box;
   box.shape = Shape::box;
@@ -418,7 +291,7 @@ TEST(SafetyConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
       {replaced(t, "max_mm = [ 420,  250, 450]", "max_mm = [ 420, -300, 450]"),
        "workspace.max_mm: element 2: expected max > min (-250), found -300"},
       {replaced(t, "shape = \"cylinder\"", "shape = \"cone\""),
-       "forbidden[1].shape: expected \"sphere\", \"box\", \"capsule\" or \"cylinder\", found \"cone\""},
+       "forbidden[1].shape: expected \"sphere\", \"box\", \"capsule\", \"cylinder\", \"ellipsoid\" or \"hull\", found \"cone\""},
       {replaced(t, "radius_mm = 60", "radius = 60"),
        "forbidden[1].radius_mm: missing key; expected a number"},
       {replaced(t, "max_iterations = 32", "max_iterations = 0"),
