@@ -106,6 +106,10 @@ Nsga2Result nsga2(const Problem& p, const Nsga2Params& prm) {
   if (!p.evaluate) throw std::invalid_argument("nsga2: no evaluation function");
   if (prm.population < 4 || prm.population % 2 != 0) throw std::invalid_argument("nsga2: population must be even and >= 4");
   if (prm.generations < 0) throw std::invalid_argument("nsga2: generations must be >= 0");
+  if (static_cast<int>(prm.seeds.size()) > prm.population) throw std::invalid_argument("nsga2: more seeds than the population");
+  for (const auto& s : prm.seeds) {
+    if (static_cast<int>(s.size()) != p.variables) throw std::invalid_argument("nsga2: a seed must have one value per variable");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const int threads = prm.threads > 0 ? prm.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int n = prm.population, nv = p.variables;
@@ -118,6 +122,9 @@ Nsga2Result nsga2(const Problem& p, const Nsga2Params& prm) {
   for (Individual& ind : pop) {
     ind.x.resize(static_cast<std::size_t>(nv));
     for (int i = 0; i < nv; ++i) ind.x[i] = p.lower[i] + u01(rng) * (p.upper[i] - p.lower[i]);
+  }
+  for (std::size_t k = 0; k < prm.seeds.size(); ++k) {
+    for (int i = 0; i < nv; ++i) pop[k].x[i] = std::clamp(prm.seeds[k][i], p.lower[i], p.upper[i]);
   }
   evaluate_all(p, pop, 0, threads);
   res.evaluations += n;

@@ -29,6 +29,9 @@ struct Nsga2Params {
   std::uint64_t seed = 1;
   int threads = 0;               ///< 0: every core
   std::function<void(int generation, int of)> progress;  ///< after each generation
+  /// Known good points to start from (each clamped to the bounds), replacing the first random
+  /// members of the initial population; at most `population`.
+  std::vector<std::vector<double>> seeds;
 };
 
 struct Individual {

@@ -117,7 +117,7 @@ kin::Vec3 support(const ConvexRegion& r, const kin::Vec3& dir) noexcept {
   return r.center;
 }
 
-double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations) noexcept {
+double gjk_distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations) noexcept {
   // GJK on the Minkowski difference C − {p}: the simplex's nearest point to the origin by
   // trying every sub-simplex (at most 15), a new support point opposite it, until it stops
   // improving. Positions are shifted to p, so the origin is the query point.
@@ -165,6 +165,32 @@ double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iteratio
     v = bv;
   }
   return v.norm();
+}
+
+double distance(const ConvexRegion& r, const kin::Vec3& p, int max_iterations) noexcept {
+  switch (r.shape) {
+    case Shape::sphere: return std::max(0.0, (p - r.center).norm() - r.radius);
+    case Shape::box: {
+      const kin::Vec3 q = (r.rotation.transpose() * (p - r.center)).cwiseAbs() - r.half_extents;
+      return q.cwiseMax(0.0).norm();
+    }
+    case Shape::capsule: {
+      const kin::Vec3 ab = r.p1 - r.p0;
+      const double t = std::clamp((p - r.p0).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      return std::max(0.0, (p - (r.p0 + t * ab)).norm() - r.radius);
+    }
+    case Shape::cylinder: {
+      const kin::Vec3 ab = r.p1 - r.p0;
+      const double len = ab.norm();
+      const double h = (p - r.p0).dot(ab) / len;
+      const double radial = (p - r.p0 - (h / len) * ab).norm() - r.radius;
+      const double axial = std::max(-h, h - len);
+      return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0));
+    }
+    case Shape::ellipsoid:
+    case Shape::hull: break;
+  }
+  return gjk_distance(r, p, max_iterations);
 }
 
 RegionHit intersect(const ConvexRegion& a, const ConvexRegion& b, double inflate, int max_iterations,

@@ -36,9 +36,14 @@ struct ConvexRegion {
 /// The region's point farthest along `dir` (its support function), base frame [m].
 kin::Vec3 support(const ConvexRegion& region, const kin::Vec3& dir) noexcept;
 
-/// Distance [m] from point p to the region (0 when p is on or inside it), by GJK with at most
-/// `max_iterations` support evaluations; no allocation. For planning and clearance figures.
+/// Distance [m] from point p to the region (0 when p is on or inside it): closed forms for the
+/// sphere, box, capsule and cylinder, GJK for the ellipsoid and the hull; no allocation. For
+/// planning and clearance figures.
 double distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations = 64) noexcept;
+
+/// The same by GJK alone for every shape, with at most `max_iterations` support evaluations
+/// (validated against the closed forms; the reference for the shapes without one).
+double gjk_distance(const ConvexRegion& region, const kin::Vec3& p, int max_iterations = 64) noexcept;
 
 /// Whether `a`, grown by a sphere of radius `inflate` [m], and `b` intersect (touching counts),
 /// by Minkowski portal refinement (MPR, Snethen's XenoCollide) on the support functions above.

@@ -57,7 +57,7 @@ TEST(ForbiddenRegion, ACylinderSupportAlongItsAxisStaysOnTheCap) {
   const Vec3 axis = (c.p1 - c.p0).normalized();
   const Vec3 s = support(c, Vec3(0.00966646, 0.00966646, 0.00676652));
   EXPECT_NEAR((s - c.p0).dot(axis), (c.p1 - c.p0).norm(), 1e-12);
-  EXPECT_NEAR(distance(c, Vec3(0.26268102309801433, 0.050208194976873483, 0.13597181180421805)), 0.0152534, 1e-6);
+  EXPECT_NEAR(gjk_distance(c, Vec3(0.26268102309801433, 0.050208194976873483, 0.13597181180421805)), 0.0152534, 1e-6);
 }
 
 TEST(ForbiddenRegion, DistanceMatchesClosedFormsToWellUnderATenthOfAMillimetre) {
@@ -73,7 +73,7 @@ TEST(ForbiddenRegion, DistanceMatchesClosedFormsToWellUnderATenthOfAMillimetre) 
     for (int k = 0; k < 3000; ++k) {
       const Vec3 p = mid + Vec3(u(rng), u(rng), u(rng));
       const double exact = std::max(0.0, closed_form_distance(*r, p));
-      const double err = std::abs(distance(*r, p) - exact);
+      const double err = std::max(std::abs(gjk_distance(*r, p) - exact), std::abs(distance(*r, p) - exact));
       if (err > worst) worst = err, worst_shape = static_cast<int>(r->shape), worst_p = p;
       outside += exact > 0;
     }

@@ -1,9 +1,12 @@
 #include "tools/common/cli.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 
 namespace pcnl::cli {
 
@@ -164,5 +167,22 @@ JsonObject& JsonObject::array(const std::string& k, const double* v, std::size_t
   body_ += "]";
   return *this;
 }
+
+std::string script_path(const std::string& repo_relative) {
+  const std::string name = repo_relative.substr(repo_relative.rfind('/') + 1);
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n > 0) {
+    self[n] = 0;
+    std::string dir(self);
+    dir = dir.substr(0, dir.rfind('/'));
+    for (const std::string& c : {dir + "/../../../" + repo_relative, dir + "/../share/pcnl/" + name}) {
+      if (std::ifstream(c).good()) return c;
+    }
+  }
+  return repo_relative;
+}
+
+std::string python3() { return std::ifstream("/usr/bin/python3").good() ? "/usr/bin/python3" : "python3"; }
 
 }  // namespace pcnl::cli

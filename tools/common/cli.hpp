@@ -68,4 +68,11 @@ class JsonObject {
 
 std::string json_escape(const std::string& s);
 
+/// A helper script shipped with the tools: found next to the repository's build tree
+/// (tools/<tool>/<name>) or installed under share/pcnl/; `repo_relative` is e.g.
+/// "tools/pcnl-field/plot_slice.py".
+std::string script_path(const std::string& repo_relative);
+/// Debian's matplotlib belongs to /usr/bin/python3, whatever else is first on PATH.
+std::string python3();
+
 }  // namespace pcnl::cli

@@ -196,20 +196,6 @@ int probe(const field::FieldGrid& f, const Positional& pos, const field::FieldCo
   return g.inside ? 0 : 1;
 }
 
-std::string script_path() {
-  char self[4096];
-  const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
-  if (n > 0) {
-    self[n] = 0;
-    std::string dir(self);
-    dir = dir.substr(0, dir.rfind('/'));
-    for (const char* rel : {"/../../../tools/pcnl-field/plot_slice.py", "/../share/pcnl/plot_slice.py"}) {
-      if (std::ifstream(dir + rel).good()) return dir + rel;
-    }
-  }
-  return "tools/pcnl-field/plot_slice.py";
-}
-
 int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& args) {
   const auto out = args.value("out");
   if (!out) throw cli::UsageError("plot: --out PNG is required");
@@ -242,9 +228,7 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
       }
     }
   }
-  // Debian's matplotlib belongs to /usr/bin/python3, whatever else is first on PATH.
-  const char* python = std::ifstream("/usr/bin/python3").good() ? "/usr/bin/python3" : "python3";
-  std::string cmd = std::string(python) + " '" + script_path() + "' '" + slice + "' '" + *out + "' --stride " + cli::num(stride) +
+  std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-field/plot_slice.py") + "' '" + slice + "' '" + *out + "' --stride " + cli::num(stride) +
                     " --labels " + "xyz"[ua] + "," + "xyz"[va] + " --title '" + file + ": slice " + axis + " = " +
                     cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m'";
   if (args.value("demos")) {

@@ -1,0 +1,104 @@
+// A planning scenario (specs/path-planning.md): the anatomy as named convex structures with a
+// tissue class, the skin patch, the entry points and the targets, in the robot base frame, and
+// the tool and planner settings. Read from TOML, validated with errors naming file, key and line;
+// a scenario that loads is self-consistent (entries on the skin, targets inside the body and
+// clear of every obstacle). Whether the Meca500 reaches it is a separate check (reach.hpp) since
+// it needs the robot's config.
+//
+// The hash covers what a path depends on (anatomy, skin, entries, targets, tool), not comments,
+// description or planner settings: a path file carries it, and is refused against any scenario
+// whose hash differs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/kinematics/types.hpp"
+#include "src/safety/forbidden_region.hpp"
+
+namespace pcnl::plan {
+
+using Vec3 = kin::Vec3;
+
+enum class TissueClass : std::uint8_t { bone, organ, vessel, tissue_surface };
+inline constexpr int kTissueClasses = 4;
+const char* name(TissueClass c);
+
+struct Structure {
+  std::string name;
+  TissueClass tissue = TissueClass::organ;
+  bool obstacle = true;          ///< false: shown, never avoided (the kidney the path enters)
+  safety::ConvexRegion region;   ///< base frame [m]
+  double margin = 0.0;           ///< [m] required clearance beyond the tool's radius
+};
+
+struct Entry {
+  std::string name;
+  Vec3 position = Vec3::Zero();  ///< [m] on the skin patch
+};
+
+struct Target {
+  std::string name;
+  std::string kind;                   ///< "stone" or "calyx"
+  Vec3 position = Vec3::Zero();       ///< [m]
+  bool has_approach = false;          ///< a calyx's axis constrains the arrival direction
+  Vec3 approach_axis = Vec3::Zero();  ///< unit, the direction of travel into the calyx
+  double max_approach_angle = 0.0;    ///< [rad]
+};
+
+/// The skin around the entries as a planar patch; the planner may choose the entry inside it.
+struct SkinPatch {
+  Vec3 center = Vec3::Zero();   ///< [m]
+  Vec3 normal = Vec3::UnitZ();  ///< unit, outward (away from the body)
+  Vec3 u_axis = Vec3::UnitX();  ///< unit, in the plane
+  Vec3 v_axis = Vec3::UnitY();  ///< normal × u_axis
+  double half_u = 0.0, half_v = 0.0;  ///< [m] extent along u_axis and v_axis
+  double stiffness = 0.0;             ///< [N/m] k_s of the entry stretch energy ½·k_s·δ²
+  double max_stretch = 0.0;           ///< [m] constraint on δ
+  double max_entry_angle = 0.0;       ///< [rad] between the path's first direction and −normal
+};
+
+struct ToolSpec {
+  std::string name;
+  double radius = 0.0;         ///< [m]
+  double max_curvature = 0.0;  ///< [1/m] the path's κ limit for this tool
+};
+
+struct PlannerSettings {
+  int control_points = 3;         ///< free interior control points, 3..5
+  double corridor_radius = 0.03;  ///< [m] lateral bound of those points around EG
+  int samples = 100;              ///< along u (multiple of 4: Gauss–Legendre groups)
+  double influence = 0.015;       ///< [m] clearance beyond which the proximity cost is zero
+  int population = 200;
+  int generations = 250;
+  std::uint64_t seed = 1;
+};
+
+struct Scenario {
+  std::string file;
+  std::string name, description;
+  ToolSpec tool;
+  SkinPatch skin;
+  std::vector<Entry> entries;
+  std::vector<Target> targets;
+  std::vector<Structure> structures;
+  std::array<double, kTissueClasses> margins{};  ///< [m] per class
+  PlannerSettings planner;
+  std::uint64_t hash = 0;
+
+  int entry_index(const std::string& name) const;   ///< -1 if absent
+  int target_index(const std::string& name) const;  ///< -1 if absent
+};
+
+/// Throws config::ConfigError (file:line:col: key: message) for anything malformed or
+/// inconsistent; nothing is returned then.
+Scenario load_scenario(const std::string& path);
+Scenario parse_scenario(const std::string& text, const std::string& name);
+
+/// FNV-1a over the canonical text of what a path depends on.
+std::uint64_t scenario_hash(const Scenario& s);
+std::string hash_hex(std::uint64_t h);  ///< 16 hex digits
+
+}  // namespace pcnl::plan

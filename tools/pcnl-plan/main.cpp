@@ -1,0 +1,508 @@
+// pcnl-plan: multi-objective access-path planning (specs/path-planning.md). Plans the Pareto set
+// of paths from an entry to a target of a scenario, lets the surgeon's rule choose one, writes
+// the Pareto and path files and plots; checks scenarios and path files; runs NSGA-II on the
+// standard test problems.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "src/config/config_error.hpp"
+#include "src/config/robot_config.hpp"
+#include "src/opt/hypervolume.hpp"
+#include "src/opt/test_problems.hpp"
+#include "src/plan/planner.hpp"
+#include "src/safety/region_config.hpp"
+#include "tools/common/cli.hpp"
+
+namespace {
+
+using namespace pcnl;
+using plan::Vec3;
+
+const char* kUsage = R"(pcnl-plan — multi-objective access paths from the skin to the stone (NSGA-II over a B-spline)
+
+usage:
+  pcnl-plan plan SCENARIO [--target NAME] [--entry NAME|free] [--pick MODE] [--out DIR]
+                          [--pop N] [--generations G] [--seed S] [--threads N] [--no-plot] [--json]
+  pcnl-plan check SCENARIO              validate the scenario and the arm's reach; print it
+  pcnl-plan show PATH --scenario SCENARIO
+                                        load a path file against its scenario (hash checked)
+  pcnl-plan benchmark --problem zdt1|zdt2|zdt3|zdt4|zdt6|dtlz2 [--pop N] [--generations G]
+                      [--seed S] [--threads N] [--json]
+
+plan options:
+  --target NAME     the scenario's target (default: the first)
+  --entry NAME      the scenario's entry, or "free" to let the planner choose it on the skin
+                    patch (default: the first entry)
+  --pick MODE       how the path is chosen from the Pareto set (default knee):
+                      knee                nearest the ideal point, objectives normalised
+                      weights w1,w2,w3,w4 least weighted sum (smoothness, proximity, entry
+                                          strain, length), normalised
+                      safest | shortest   largest closest approach | shortest path
+                      index N             candidate N of the table
+  --out DIR         where pareto.toml, path.toml, anatomy.png and front.png go
+                    (default out/plan-<scenario>)
+  --pop, --generations, --seed
+                    NSGA-II settings (default: the scenario's [planner] table)
+  --threads N       evaluation threads (default: every core)
+  --robot FILE      robot config for the reach check (default config/meca500.toml)
+  --no-plot         skip the PNG plots
+  --json            print a JSON summary instead of the table
+  -h, --help        this text
+
+Objectives (all minimised): smoothness ∫κ²ds, proximity ∫φ(clearance)ds, entry strain
+½·k·δ² (skin stretch at the entry), length. Constraints: clearance ≥ margin of each
+structure's class, curvature ≤ the tool's, entry stretch and angle, under the skin, calyx
+approach angle. Units in tables: mm, 1/m, mJ.
+
+exit status: 0 ok, 1 no feasible path or the chosen path is out of the arm's reach,
+2 bad usage, scenario, path file or refused path.
+
+examples:
+  pcnl-plan plan config/scenarios/phantom.toml
+  pcnl-plan plan config/scenarios/patient.toml --target "lower pole stone" --pick safest
+  pcnl-plan plan config/scenarios/phantom.toml --pick weights 1,2,1,1 --out /tmp/p
+  pcnl-plan check config/scenarios/patient.toml
+  pcnl-plan show out/plan-phantom/path.toml --scenario config/scenarios/phantom.toml
+  pcnl-plan benchmark --problem zdt1 --pop 100 --generations 250 --seed 1 --json
+)";
+
+constexpr double kMm = 1e-3, kDeg = 3.14159265358979323846 / 180.0;
+
+void progress_bar(int gen, int of) {
+  // On a terminal: one line redrawn at each percent; in a log: a line every 10 %.
+  static const bool tty = isatty(2) != 0;
+  static int last = -1;
+  const int pct = of > 0 ? 100 * gen / of : 100;
+  if (gen <= 1) last = -1;
+  if (pct == last || (!tty && pct % 10 != 0 && gen < of)) return;
+  last = pct;
+  if (!tty) {
+    std::fprintf(stderr, "  planning %3d %%  generation %d/%d\n", pct, gen, of);
+    return;
+  }
+  const double f = of > 0 ? static_cast<double>(gen) / of : 1.0;
+  const int width = 40, done = static_cast<int>(f * width + 0.5);
+  std::fprintf(stderr, "\r  planning [%.*s%*s] %3.0f %%  generation %d/%d", done, "########################################",
+               width - done, "", 100.0 * f, gen, of);
+  if (gen >= of) std::fputc('\n', stderr);
+  std::fflush(stderr);
+}
+
+int threads_of(const cli::Args& a) {
+  const double t = a.number_or("threads", 0);
+  if (!(t >= 0 && t <= 256 && t == std::floor(t))) throw cli::UsageError("--threads: expected 0 to 256");
+  return static_cast<int>(t);
+}
+
+int int_option(const cli::Args& a, const char* name, int fallback, int lo, int hi) {
+  const double v = a.number_or(name, fallback);
+  if (!(v >= lo && v <= hi && v == std::floor(v))) {
+    throw cli::UsageError(std::string("--") + name + ": expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+  }
+  return static_cast<int>(v);
+}
+
+kin::RcmIk robot_ik(const cli::Args& a) {
+  const config::RobotConfig rc = config::load_robot_config(a.value_or("robot", "config/meca500.toml"));
+  return kin::RcmIk(rc.chain, *rc.find_limits("default"), rc.ik);
+}
+
+std::string mm(double m, int prec = 1) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", prec, m / kMm);
+  return b;
+}
+
+// ------------------------------------------------------------------------------ plots
+
+/// Outlines of each structure in three orthographic views (the projection of a convex body is
+/// traced by its support points in directions of the view plane), the candidate paths, the
+/// front; then the plotting script.
+int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
+         const std::string& dir) {
+  char tmpl[] = "/tmp/pcnl-plan-XXXXXX";
+  if (!mkdtemp(tmpl)) throw std::runtime_error("plot: cannot create a temporary directory");
+  const std::string tmp = tmpl;
+  {
+    std::ofstream o(tmp + "/outlines.csv");
+    o << "structure,class,obstacle,view,a_mm,b_mm\n";
+    const int views[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+    for (const plan::Structure& st : s.structures) {
+      for (int v = 0; v < 3; ++v) {
+        for (int k = 0; k <= 96; ++k) {
+          const double th = 2 * M_PI * k / 96;
+          Vec3 d = Vec3::Zero();
+          d[views[v][0]] = std::cos(th), d[views[v][1]] = std::sin(th);
+          const Vec3 p = safety::support(st.region, d);
+          o << st.name << ',' << plan::name(st.tissue) << ',' << (st.obstacle ? 1 : 0) << ',' << v << ','
+            << cli::num(p[views[v][0]] / kMm) << ',' << cli::num(p[views[v][1]] / kMm) << '\n';
+        }
+      }
+    }
+    const plan::SkinPatch& k = s.skin;  // the skin patch's outline in each view
+    for (int v = 0; v < 3; ++v) {
+      for (int c = 0; c <= 4; ++c) {
+        const double su = (c == 0 || c == 3 || c == 4) ? -1 : 1, sv = (c >= 2 && c <= 3) ? 1 : -1;
+        const Vec3 p = k.center + su * k.half_u * k.u_axis + sv * k.half_v * k.v_axis;
+        o << "skin patch,skin,0," << v << ',' << cli::num(p[views[v][0]] / kMm) << ',' << cli::num(p[views[v][1]] / kMm) << '\n';
+      }
+    }
+    std::ofstream t(tmp + "/targets.csv");
+    t << "name,kind,x_mm,y_mm,z_mm\n";
+    for (const plan::Target& g : s.targets) {
+      t << g.name << ',' << g.kind << ',' << cli::num(g.position.x() / kMm) << ',' << cli::num(g.position.y() / kMm) << ','
+        << cli::num(g.position.z() / kMm) << '\n';
+    }
+    for (const plan::Entry& e : s.entries) {
+      t << e.name << ",entry," << cli::num(e.position.x() / kMm) << ',' << cli::num(e.position.y() / kMm) << ','
+        << cli::num(e.position.z() / kMm) << '\n';
+    }
+    std::ofstream p(tmp + "/paths.csv");
+    p << "candidate,x_mm,y_mm,z_mm\n";
+    std::ofstream f(tmp + "/front.csv");
+    f << "candidate,smoothness_per_m,proximity_mm,entry_strain_mj,length_mm,closest_mm,mark\n";
+    for (std::size_t i = 0; i < r.front.size(); ++i) {
+      for (const Vec3& q : plan::sample_path(r.front[i].control, 80)) {
+        p << i << ',' << cli::num(q.x() / kMm) << ',' << cli::num(q.y() / kMm) << ',' << cli::num(q.z() / kMm) << '\n';
+      }
+      const plan::PathMetrics& m = r.front[i].m;
+      std::string mark = static_cast<int>(i) == chosen ? "chosen" : "";
+      const char* names[3] = {"knee", "safest", "shortest"};
+      for (int q = 0; q < 3; ++q) {
+        if (marks[static_cast<std::size_t>(q)] == static_cast<int>(i)) mark += std::string(mark.empty() ? "" : "+") + names[q];
+      }
+      f << i << ',' << cli::num(m.bending_energy) << ',' << cli::num(m.proximity / kMm) << ',' << cli::num(m.entry_strain * 1e3)
+        << ',' << cli::num(m.length / kMm) << ',' << cli::num(m.closest_approach / kMm) << ',' << mark << '\n';
+    }
+  }
+  const std::string title = s.name + ": " + r.entry_name + " to " + r.target_name + " (" + std::to_string(r.front.size()) +
+                            " Pareto paths, " + s.tool.name + ")";
+  const std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-plan/plot_plan.py") + "' '" + tmp + "' '" +
+                          dir + "' --title '" + title + "'";
+  const int rc = std::system(cmd.c_str());
+  for (const char* f : {"outlines.csv", "targets.csv", "paths.csv", "front.csv"}) std::remove((tmp + "/" + f).c_str());
+  rmdir(tmp.c_str());
+  if (rc != 0) {
+    std::fprintf(stderr, "pcnl-plan: plotting failed (python3 with matplotlib is needed: make deps)\n");
+    return 2;
+  }
+  std::printf("wrote %s/anatomy.png and %s/front.png\n", dir.c_str(), dir.c_str());
+  return 0;
+}
+
+// ------------------------------------------------------------------------------ plan
+
+struct Pick {
+  plan::PickMode mode = plan::PickMode::knee;
+  std::array<double, plan::kPathObjectives> weights{};
+  int index = 0;
+  std::string text = "knee";
+};
+
+Pick parse_pick(const std::string& v) {
+  Pick p;
+  p.text = v;
+  const std::string head = v.substr(0, v.find('='));
+  const std::string arg = v.find('=') == std::string::npos ? "" : v.substr(v.find('=') + 1);
+  if (head == "knee") p.mode = plan::PickMode::knee;
+  else if (head == "safest") p.mode = plan::PickMode::safest;
+  else if (head == "shortest") p.mode = plan::PickMode::shortest;
+  else if (head == "weights") {
+    p.mode = plan::PickMode::weights;
+    const std::vector<double> w = cli::parse_numbers(arg, 4, "--pick weights", "w1,w2,w3,w4 (smoothness, proximity, entry strain, length)");
+    for (int k = 0; k < 4; ++k) {
+      if (w[static_cast<std::size_t>(k)] < 0) throw cli::UsageError("--pick weights: expected weights >= 0");
+      p.weights[static_cast<std::size_t>(k)] = w[static_cast<std::size_t>(k)];
+    }
+    if (w[0] + w[1] + w[2] + w[3] <= 0) throw cli::UsageError("--pick weights: expected at least one weight > 0");
+    p.text = "weights " + arg;
+  } else if (head == "index") {
+    p.mode = plan::PickMode::index;
+    const double i = cli::parse_numbers(arg, 1, "--pick index", "a candidate number")[0];
+    if (!(i >= 0 && i == std::floor(i))) throw cli::UsageError("--pick index: expected a candidate number >= 0");
+    p.index = static_cast<int>(i);
+    p.text = "index " + arg;
+  } else {
+    throw cli::UsageError("--pick: expected knee, weights w1,w2,w3,w4, safest, shortest or index N, found '" + v + "'");
+  }
+  return p;
+}
+
+void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks) {
+  std::printf("\n  %3s  %-9s %8s %-18s %7s %8s %8s %8s %8s %6s\n", "#", "", "closest", "(structure)", "length", "bend r",
+              "energy", "strain", "stretch", "entry");
+  std::printf("  %3s  %-9s %8s %-18s %7s %8s %8s %8s %8s %6s\n", "", "", "mm", "", "mm", "mm", "1/m", "mJ", "mm", "deg");
+  const int n = static_cast<int>(r.front.size());
+  std::vector<int> rows;
+  for (int i = 0; i < n; ++i) {
+    const bool marked = i == chosen || i == marks[0] || i == marks[1] || i == marks[2];
+    if (n <= 24 || marked || i % ((n + 19) / 20) == 0) rows.push_back(i);
+  }
+  for (int i : rows) {
+    const plan::Candidate& c = r.front[static_cast<std::size_t>(i)];
+    std::string tag;
+    if (i == marks[0]) tag += "knee ";
+    if (i == marks[1]) tag += "safest ";
+    if (i == marks[2]) tag += "shortest";
+    const std::string who = c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name : "-";
+    const double bend = c.m.max_curvature > 1e-9 ? 1.0 / c.m.max_curvature / kMm : HUGE_VAL;
+    char bend_text[16];
+    if (bend > 99999) std::snprintf(bend_text, sizeof bend_text, "%s", "straight");
+    else std::snprintf(bend_text, sizeof bend_text, "%.0f", bend);
+    std::printf("%s %3d  %-9.9s %8.2f %-18.18s %7.1f %8s %8.3f %8.4f %8.2f %6.1f\n", i == chosen ? " *" : "  ", i,
+                tag.c_str(), c.m.closest_approach / kMm, ("(" + who + ")").c_str(), c.m.length / kMm, bend_text,
+                c.m.bending_energy, c.m.entry_strain * 1e3, c.m.entry_stretch / kMm, c.m.entry_angle / kDeg);
+  }
+  if (static_cast<int>(rows.size()) < n) std::printf("  (%d of %d candidates shown; all are in pareto.toml)\n", static_cast<int>(rows.size()), n);
+}
+
+int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
+  const plan::Scenario s = plan::load_scenario(file);
+  plan::PlannerSettings set = s.planner;
+  set.population = int_option(a, "pop", set.population, 8, 100000);
+  if (set.population % 2) throw cli::UsageError("--pop: expected an even number");
+  set.generations = int_option(a, "generations", set.generations, 0, 1000000);
+  set.seed = static_cast<std::uint64_t>(int_option(a, "seed", static_cast<int>(set.seed), 0, 2147483647));
+  const std::string target_name = a.value_or("target", s.targets.front().name);
+  const int target = s.target_index(target_name);
+  if (target < 0) {
+    std::string list;
+    for (const auto& t : s.targets) list += (list.empty() ? "\"" : ", \"") + t.name + "\"";
+    throw cli::UsageError("--target: no target \"" + target_name + "\" in " + file + " (it has " + list + ")");
+  }
+  const std::string entry_name = a.value_or("entry", s.entries.front().name);
+  const int entry = entry_name == "free" ? -1 : s.entry_index(entry_name);
+  if (entry_name != "free" && entry < 0) {
+    std::string list;
+    for (const auto& e : s.entries) list += (list.empty() ? "\"" : ", \"") + e.name + "\"";
+    throw cli::UsageError("--entry: no entry \"" + entry_name + "\" in " + file + " (it has " + list + ", or \"free\")");
+  }
+  const kin::RcmIk ik = robot_ik(a);
+  const Vec3 e0 = entry < 0 ? s.skin.center : s.entries[static_cast<std::size_t>(entry)].position;
+  std::string why;
+  if (plan::first_unreachable(ik, e0, {s.targets[static_cast<std::size_t>(target)].position}, &why) >= 0) {
+    std::fprintf(stderr, "pcnl-plan: %s: the arm cannot reach target \"%s\" through \"%s\": IK %s\n", file.c_str(),
+                 target_name.c_str(), entry_name.c_str(), why.c_str());
+    return 1;
+  }
+  const bool json = a.flag("json");
+  if (!json) {
+    std::printf("%s: %s, %s to %s, tool %s\n", file.c_str(), s.name.c_str(), entry_name.c_str(), target_name.c_str(),
+                s.tool.name.c_str());
+    std::printf("  NSGA-II: population %d, %d generations, seed %llu, %d free control points\n", set.population,
+                set.generations, static_cast<unsigned long long>(set.seed), set.control_points);
+  }
+  const plan::PlanResult r = plan::plan(s, entry, target, set, threads_of(a), json ? std::function<void(int, int)>{} : progress_bar);
+  if (r.front.empty()) {
+    std::string worst;
+    const char* units[plan::kPathConstraints] = {"mm", "x kappa_max", "mm", "deg", "mm", "deg"};
+    for (int k = 0; k < plan::kPathConstraints; ++k) {
+      if (r.least_violation[static_cast<std::size_t>(k)] > 0) {
+        char b[96];
+        std::snprintf(b, sizeof b, "%s%s by %.2f %s", worst.empty() ? "" : ", ", plan::constraint_name(k),
+                      r.least_violation[static_cast<std::size_t>(k)], units[k]);
+        worst += b;
+      }
+    }
+    std::fprintf(stderr, "pcnl-plan: no feasible path from \"%s\" to \"%s\"; the best candidate still violates: %s "
+                         "(try another entry, --entry free, or more generations)\n", entry_name.c_str(), target_name.c_str(),
+                 worst.c_str());
+    return 1;
+  }
+  int chosen = 0;
+  try {
+    chosen = plan::pick(r.front, pick.mode, pick.weights, pick.index);
+  } catch (const std::invalid_argument& e) {
+    throw cli::UsageError(std::string("--pick: ") + e.what());
+  }
+  const std::array<int, 3> marks = {plan::pick(r.front, plan::PickMode::knee), plan::pick(r.front, plan::PickMode::safest),
+                                    plan::pick(r.front, plan::PickMode::shortest)};
+  const std::string dir = a.value_or("out", "out/plan-" + s.name);
+  std::string mk = "mkdir -p '" + dir + "'";
+  if (std::system(mk.c_str()) != 0) throw std::runtime_error(dir + ": cannot create the directory");
+  plan::write_pareto_file(dir + "/pareto.toml", s, r, chosen);
+  const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
+  const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
+  plan::write_path_file(dir + "/path.toml", s, r, chosen, pick.text);
+  if (json) {
+    cli::JsonObject o;
+    o.field("scenario", s.name).field("scenario_hash", plan::hash_hex(s.hash)).field("entry", r.entry_name);
+    o.field("target", r.target_name).field("population", set.population).field("generations", set.generations);
+    o.field("evaluations", static_cast<double>(r.evaluations)).field("seconds", r.seconds);
+    o.field("candidates", static_cast<int>(r.front.size())).field("hypervolume_normalised", r.hypervolume);
+    o.field("chosen", chosen).field("pick", pick.text).field("reachable", bad < 0);
+    o.field("closest_approach_mm", c.m.closest_approach / kMm).field("length_mm", c.m.length / kMm);
+    o.field("smoothness_per_m", c.m.bending_energy).field("entry_strain_mj", c.m.entry_strain * 1e3);
+    o.field("max_curvature_per_m", c.m.max_curvature).field("entry_stretch_mm", c.m.entry_stretch / kMm);
+    o.vec("entry_mm", Vec3(c.control.front() / kMm));
+    o.field("path_file", dir + "/path.toml").field("pareto_file", dir + "/pareto.toml");
+    std::printf("%s\n", o.str().c_str());
+  } else {
+    std::printf("  %ld evaluations in %.2f s; %zu feasible Pareto paths (normalised hypervolume %.3f)\n", r.evaluations,
+                r.seconds, r.front.size(), r.hypervolume);
+    print_table(s, r, chosen, marks);
+    std::printf("\nchosen: #%d by %s: closest approach %s mm (%s), length %s mm, entry strain %.4f mJ\n", chosen,
+                pick.text.c_str(), mm(c.m.closest_approach, 2).c_str(),
+                c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name.c_str() : "-",
+                mm(c.m.length).c_str(), c.m.entry_strain * 1e3);
+    std::printf("wrote %s/pareto.toml and %s/path.toml (scenario hash %s)\n", dir.c_str(), dir.c_str(),
+                plan::hash_hex(s.hash).c_str());
+  }
+  int rc = 0;
+  if (!a.flag("no-plot")) rc = plot(s, r, chosen, marks, dir);
+  if (bad >= 0) {
+    std::fprintf(stderr, "pcnl-plan: the chosen path leaves the arm's reach at %d %% of its length (IK %s)\n", bad * 100 / 24,
+                 why.c_str());
+    return 1;
+  }
+  return rc;
+}
+
+// ------------------------------------------------------------------------------ check, show
+
+int check_cmd(const std::string& file, const cli::Args& a) {
+  const plan::Scenario s = plan::load_scenario(file);
+  const kin::RcmIk ik = robot_ik(a);
+  std::printf("%s: scenario \"%s\" (hash %s)\n  %s\n", file.c_str(), s.name.c_str(), plan::hash_hex(s.hash).c_str(),
+              s.description.c_str());
+  std::printf("  tool: %s, radius %s mm, bend radius >= %s mm\n", s.tool.name.c_str(), mm(s.tool.radius, 2).c_str(),
+              mm(1.0 / s.tool.max_curvature, 0).c_str());
+  std::printf("  %zu structures:\n", s.structures.size());
+  for (const plan::Structure& st : s.structures) {
+    std::printf("    %-22s %-14s %-9s %s\n", st.name.c_str(), plan::name(st.tissue), safety::shape_name(st.region.shape),
+                st.obstacle ? ("margin " + mm(st.margin) + " mm").c_str() : "not an obstacle");
+  }
+  int bad = 0;
+  for (const plan::Entry& e : s.entries) {
+    for (const plan::Target& t : s.targets) {
+      std::string why;
+      const bool ok = plan::first_unreachable(ik, e.position, {t.position}, &why) < 0;
+      std::printf("  %-18s -> %-20s %5s mm deep   %s\n", e.name.c_str(), t.name.c_str(),
+                  mm(-(t.position - s.skin.center).dot(s.skin.normal), 0).c_str(), ok ? "reachable" : ("NOT reachable: IK " + why).c_str());
+      bad += !ok;
+    }
+  }
+  return bad ? 1 : 0;
+}
+
+int show_cmd(const std::string& file, const cli::Args& a) {
+  const auto sf = a.value("scenario");
+  if (!sf) throw cli::UsageError("show: --scenario SCENARIO is required (the path is checked against it)");
+  const plan::Scenario s = plan::load_scenario(*sf);
+  const plan::PlannedPath p = plan::load_path_file(file, s);
+  std::printf("%s: %s to %s in \"%s\" (hash %s), %s, picked by %s (candidate %d)\n", file.c_str(), p.entry.c_str(),
+              p.target.c_str(), p.scenario.c_str(), p.scenario_hash.c_str(), p.tool.c_str(), p.pick.c_str(), p.candidate);
+  std::printf("  closest approach %s mm, length %s mm, bend radius %s mm, entry strain %.4f mJ\n",
+              mm(p.m.closest_approach, 2).c_str(), mm(p.m.length).c_str(),
+              p.m.max_curvature > 1e-9 ? mm(1 / p.m.max_curvature, 0).c_str() : "inf", p.m.entry_strain * 1e3);
+  for (std::size_t i = 0; i < p.control.size(); ++i) {
+    std::printf("  P%zu = (%s, %s, %s) mm\n", i, mm(p.control[i].x()).c_str(), mm(p.control[i].y()).c_str(),
+                mm(p.control[i].z()).c_str());
+  }
+  return 0;
+}
+
+// ------------------------------------------------------------------------------ benchmark
+
+int benchmark_cmd(const cli::Args& a) {
+  const std::string name = a.value_or("problem", "zdt1");
+  opt::Problem p;
+  try {
+    p = opt::test_problem(name);
+  } catch (const std::invalid_argument&) {
+    throw cli::UsageError("--problem: expected zdt1, zdt2, zdt3, zdt4, zdt6 or dtlz2, found '" + name + "'");
+  }
+  opt::Nsga2Params prm;
+  prm.population = int_option(a, "pop", 100, 4, 100000);
+  if (prm.population % 2) throw cli::UsageError("--pop: expected an even number");
+  prm.generations = int_option(a, "generations", 250, 0, 1000000);
+  prm.seed = static_cast<std::uint64_t>(int_option(a, "seed", 1, 0, 2147483647));
+  prm.threads = threads_of(a);
+  const opt::Nsga2Result r = opt::nsga2(p, prm);
+  std::vector<std::vector<double>> front;
+  for (const opt::Individual& i : r.front) front.push_back(i.f);
+  const std::vector<double> ref = opt::reference_point(name);
+  const double hv = opt::hypervolume(front, ref);
+  if (a.flag("json")) {
+    std::string o = "{\"problem\":\"" + name + "\",\"population\":" + std::to_string(prm.population) +
+                    ",\"generations\":" + std::to_string(prm.generations) + ",\"seed\":" + std::to_string(prm.seed) +
+                    ",\"evaluations\":" + std::to_string(r.evaluations) + ",\"seconds\":" + cli::num(r.seconds) +
+                    ",\"hypervolume\":" + cli::num(hv) + ",\"reference\":[";
+    for (std::size_t k = 0; k < ref.size(); ++k) o += (k ? "," : "") + cli::num(ref[k]);
+    o += "],\"front\":[";
+    for (std::size_t i = 0; i < front.size(); ++i) {
+      o += i ? ",[" : "[";
+      for (std::size_t k = 0; k < front[i].size(); ++k) o += (k ? "," : "") + cli::num(front[i][k]);
+      o += "]";
+    }
+    std::printf("%s]}\n", o.c_str());
+  } else {
+    std::printf("%s: population %d, %d generations, seed %llu: %zu points on the first front, hypervolume %.4f "
+                "(reference", name.c_str(), prm.population, prm.generations, static_cast<unsigned long long>(prm.seed),
+                front.size(), hv);
+    for (double v : ref) std::printf(" %g", v);
+    std::printf("), %.3f s, %ld evaluations\n", r.seconds, r.evaluations);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "-h" || s == "--help" || s == "help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+  }
+  try {
+    // "--pick weights 1,2,3,4" and "--pick index 3" take two words: join them.
+    std::vector<std::string> words(argv, argv + argc);
+    for (std::size_t i = 0; i + 2 < words.size(); ++i) {
+      if (words[i] == "--pick" && (words[i + 1] == "weights" || words[i + 1] == "index") && words[i + 2].rfind("--", 0) != 0) {
+        words[i + 1] += "=" + words[i + 2];
+        words.erase(words.begin() + static_cast<long>(i) + 2);
+      }
+    }
+    std::vector<char*> av;
+    for (std::string& w : words) av.push_back(w.data());
+    const int ac = static_cast<int>(av.size());
+    const std::vector<std::string> valued = {"target", "entry", "pick", "out", "pop", "generations", "seed", "threads",
+                                             "robot", "scenario", "problem"};
+    const std::vector<std::string> flags = {"no-plot", "json"};
+    if (cmd == "benchmark") return benchmark_cmd(cli::Args(ac, av.data(), 2, valued, flags));
+    if (cmd == "plan" || cmd == "check" || cmd == "show") {
+      if (ac < 3 || std::string(av[2]).rfind("--", 0) == 0) {
+        throw cli::UsageError(cmd + ": " + (cmd == "show" ? "PATH" : "SCENARIO") + " is required");
+      }
+      const cli::Args args(ac, av.data(), 3, valued, flags);
+      if (cmd == "plan") return plan_cmd(av[2], args, parse_pick(args.value_or("pick", "knee")));
+      if (cmd == "check") return check_cmd(av[2], args);
+      return show_cmd(av[2], args);
+    }
+    throw cli::UsageError("unknown subcommand '" + cmd + "'; expected plan, check, show or benchmark");
+  } catch (const cli::UsageError& e) {
+    std::fprintf(stderr, "pcnl-plan: %s (see pcnl-plan --help)\n", e.what());
+    return 2;
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "pcnl-plan: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pcnl-plan: %s\n", e.what());
+    return 2;
+  }
+}
