@@ -12,18 +12,6 @@ namespace pcnl::opt {
 
 namespace {
 
-/// a constraint-dominates b: feasible beats infeasible, less violation beats more, then Pareto.
-bool dominates(const Individual& a, const Individual& b) {
-  if (a.violation < b.violation) return true;
-  if (a.violation > b.violation) return false;
-  bool strictly = false;
-  for (std::size_t k = 0; k < a.f.size(); ++k) {
-    if (a.f[k] > b.f[k]) return false;
-    if (a.f[k] < b.f[k]) strictly = true;
-  }
-  return strictly;
-}
-
 bool crowded_better(const Individual& a, const Individual& b) {
   return a.rank < b.rank || (a.rank == b.rank && a.crowding > b.crowding);
 }
@@ -54,24 +42,47 @@ void evaluate_all(const Problem& p, std::vector<Individual>& pop, std::size_t fr
 }  // namespace
 
 std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop) {
+  // Each pair is compared once, in one pass over its objectives, on a flat copy of them; the
+  // domination relation goes into an n × n byte matrix rather than n growing lists.
   const int n = static_cast<int>(pop.size());
-  std::vector<std::vector<int>> dominated(static_cast<std::size_t>(n));
+  const std::size_t m = n > 0 ? pop[0].f.size() : 0;
+  std::vector<double> F(static_cast<std::size_t>(n) * m);
+  for (int i = 0; i < n; ++i) std::copy(pop[i].f.begin(), pop[i].f.end(), F.begin() + static_cast<long>(i * m));
+  std::vector<unsigned char> dom(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), 0);
   std::vector<int> count(static_cast<std::size_t>(n), 0);
-  std::vector<std::vector<int>> fronts(1);
   for (int i = 0; i < n; ++i) {
+    const double* fi = &F[static_cast<std::size_t>(i) * m];
+    const double vi = pop[i].violation;
     for (int j = i + 1; j < n; ++j) {
-      if (dominates(pop[i], pop[j])) dominated[i].push_back(j), ++count[j];
-      else if (dominates(pop[j], pop[i])) dominated[j].push_back(i), ++count[i];
+      const double vj = pop[j].violation;
+      int rel = 0;  // +1: i dominates j, -1: j dominates i
+      if (vi < vj) {
+        rel = 1;
+      } else if (vi > vj) {
+        rel = -1;
+      } else {
+        const double* fj = &F[static_cast<std::size_t>(j) * m];
+        bool better = false, worse = false;
+        for (std::size_t k = 0; k < m && !(better && worse); ++k) {
+          better |= fi[k] < fj[k];
+          worse |= fi[k] > fj[k];
+        }
+        rel = better && !worse ? 1 : worse && !better ? -1 : 0;
+      }
+      if (rel > 0) dom[static_cast<std::size_t>(i) * n + j] = 1, ++count[j];
+      else if (rel < 0) dom[static_cast<std::size_t>(j) * n + i] = 1, ++count[i];
     }
   }
+  std::vector<std::vector<int>> fronts(1);
   for (int i = 0; i < n; ++i) {
     if (count[i] == 0) pop[i].rank = 0, fronts[0].push_back(i);
   }
   for (std::size_t r = 0; r < fronts.size() && !fronts[r].empty(); ++r) {
     std::vector<int> next;
     for (int i : fronts[r]) {
-      for (int j : dominated[i]) {
-        if (--count[j] == 0) pop[j].rank = static_cast<int>(r + 1), next.push_back(j);
+      const unsigned char* row = &dom[static_cast<std::size_t>(i) * n];
+      for (int j = 0; j < n; ++j) {
+        if (row[j] && --count[j] == 0) pop[j].rank = static_cast<int>(r + 1), next.push_back(j);
       }
     }
     if (!next.empty()) fronts.push_back(std::move(next));

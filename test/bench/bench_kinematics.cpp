@@ -21,6 +21,7 @@
 
 #include "src/kinematics/rcm_ik.hpp"
 #include "test/bench/bench_field.hpp"
+#include "test/bench/bench_plan.hpp"
 #include "test/bench/bench_fsm.hpp"
 #include "test/bench/bench_meca500.hpp"
 #include "test/support/kin_fixtures.hpp"
@@ -263,6 +264,8 @@ int main(int argc, char** argv) {
 
   std::fprintf(stderr, "pcnl-bench: building the guidance fields (a few seconds)...\n");
   pcnl::bench::run_field_builds();
+  std::fprintf(stderr, "pcnl-bench: planning (test problems, phantom and patient plans)...\n");
+  pcnl::bench::run_plans();
   Recorder rec;
   benchmark::RunSpecifiedBenchmarks(&rec);
 
@@ -295,6 +298,7 @@ int main(int argc, char** argv) {
               coldm.mean_us / kcoldm.mean_us);
   pcnl::bench::print_fsm_summary(rec.ns);
   pcnl::bench::print_field_summary(rec.ns);
+  pcnl::bench::print_plan_summary(rec.ns);
   pcnl::bench::run_meca500();
   std::printf("\nDevices (Google Benchmark, real time):\n");
   std::printf("  Falcon sample: decode + warm-started FK   %8.1f ns\n", rec.ns["BM_FalconDecodeFk"]);
