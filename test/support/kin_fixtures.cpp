@@ -1,7 +1,11 @@
 #include "test/support/kin_fixtures.hpp"
 
 #include <cstdlib>
+#include <fstream>
 #include <random>
+#include <sstream>
+
+#include <gtest/gtest.h>
 
 #include <kdl/frames.hpp>
 #include <kdl/segment.hpp>
@@ -11,6 +15,21 @@ namespace pcnl::testing {
 std::string repo_path(const std::string& relative) {
   if (const char* root = std::getenv("PCNL_ROOT")) return std::string(root) + "/" + relative;
   return relative;
+}
+
+std::string repo_text(const std::string& relative) {
+  std::ifstream in(repo_path(relative));
+  EXPECT_TRUE(in.good()) << repo_path(relative);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
 }
 
 const config::RobotConfig& robot_config() {

@@ -18,6 +18,10 @@ namespace pcnl::testing {
 /// with PCNL_ROOT set to it).
 const config::RobotConfig& robot_config();
 std::string repo_path(const std::string& relative);
+/// The text of a repository file (e.g. a shipped config, to break in tests).
+std::string repo_text(const std::string& relative);
+/// `text` with the first `from` replaced by `to`; a test failure if `from` is absent.
+std::string replaced(std::string text, const std::string& from, const std::string& to);
 
 /// A joint set drawn uniformly inside `limits` and the target it reaches.
 struct Sample {

@@ -19,20 +19,8 @@ namespace pcnl::plan {
 namespace {
 
 using pcnl::testing::repo_path;
-
-std::string text_of(const std::string& rel) {
-  std::ifstream in(repo_path(rel));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
-}
+using pcnl::testing::repo_text;
+using pcnl::testing::replaced;
 
 std::string error_of(const std::string& text) {
   try {
@@ -145,7 +133,7 @@ TEST(Scenario, EveryEntryAndTargetIsWithinTheArmsReach) {
 }
 
 TEST(Scenario, TheHashFollowsTheAnatomyNotTheComments) {
-  const std::string t = text_of("config/scenarios/phantom.toml");
+  const std::string t = repo_text("config/scenarios/phantom.toml");
   const std::uint64_t h = parse_scenario(t, "a.toml").hash;
   EXPECT_EQ(parse_scenario("# another comment\n" + t, "b.toml").hash, h);
   EXPECT_EQ(parse_scenario(replaced(t, "generations = 250", "generations = 10"), "c.toml").hash, h)
@@ -403,7 +391,7 @@ TEST(PathFile, RoundTripsAndIsRefusedForAnotherAnatomy) {
 
   // Another anatomy: the patient, and the phantom with its rod moved by a millimetre.
   const Scenario other = load_scenario(repo_path("config/scenarios/patient.toml"));
-  const Scenario moved = parse_scenario(replaced(text_of("config/scenarios/phantom.toml"), "from_mm = [150, -16, 126]",
+  const Scenario moved = parse_scenario(replaced(repo_text("config/scenarios/phantom.toml"), "from_mm = [150, -16, 126]",
                                                  "from_mm = [150, -16, 127]"),
                                         "moved.toml");
   for (const Scenario* o : {&other, &moved}) {

@@ -21,6 +21,8 @@ namespace {
 
 using kin::Vec3;
 using pcnl::testing::repo_path;
+using pcnl::testing::repo_text;
+using pcnl::testing::replaced;
 using pcnl::testing::safety_limits;
 
 const kin::JointLimits& joints() { return *pcnl::testing::robot_config().find_limits("default"); }
@@ -236,20 +238,6 @@ TEST(ForbiddenRegion, IterationBoundHoldsAndAnUndecidedQueryCountsAsInside) {
 
 // -------------------------------------------------------------------------------- config
 
-std::string safety_text() {
-  std::ifstream in(repo_path("config/safety.toml"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
-}
-
 std::string error_of(const std::string& text) {
   try {
     parse_safety_limits(text, "safety.toml");
@@ -275,7 +263,7 @@ TEST(SafetyConfig, LoadsTheShippedFileInSiUnits) {
 }
 
 TEST(SafetyConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
-  const std::string t = safety_text();
+  const std::string t = repo_text("config/safety.toml");
   struct Broken { std::string text; const char* expect; };
   const Broken cases[] = {
       {replaced(t, "joint_speed        = \"controlled_stop\"", "joint_speed = \"stop\""),
