@@ -107,7 +107,14 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
   for (const Structure& st : s.structures) {
     if (!st.obstacle) continue;
     const Vec3 c = middle(st.region);
-    obstacles_.push_back({&st.region, c, bounding_radius(st.region, c) + s.tool.radius + set_.influence, st.margin});
+    Obstacle o{&st.region, c, bounding_radius(st.region, c) + s.tool.radius + set_.influence, st.margin, false,
+               Eigen::Matrix3d::Identity(), 0.0};
+    if (st.region.shape == safety::Shape::ellipsoid) {
+      o.ellipsoid = true;
+      o.to_unit = st.region.half_extents.cwiseInverse().asDiagonal() * st.region.rotation.transpose();
+      o.a_min = st.region.half_extents.minCoeff();
+    }
+    obstacles_.push_back(o);
   }
   // The basis functions at the quadrature nodes, from the B-spline itself (linearity).
   const int ns = set_.samples, groups = ns / 4;
@@ -189,6 +196,12 @@ double PathProblem::clearance(const Obstacle& o, const Vec3& p) const {
   const double dc = (p - o.center).norm();
   const double lower = dc - (o.cull - set_.influence);  // − bounding radius − tool radius
   if (dc >= o.cull) return lower;                       // ≥ influence: beyond any margin and φ
+  if (o.ellipsoid) {
+    // For q on the ellipsoid |A⁻¹(q − c)| = 1, so |p − q| ≥ a_min·(|A⁻¹(p − c)| − 1): a much
+    // tighter bound than the bounding sphere's for an elongated organ.
+    const double e = o.a_min * ((o.to_unit * (p - o.center)).norm() - 1.0) - s_.tool.radius;
+    if (e >= set_.influence) return e;
+  }
   return safety::distance(*o.region, p) - s_.tool.radius;
 }
 

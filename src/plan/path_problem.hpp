@@ -84,6 +84,9 @@ class PathProblem {
     Vec3 center;
     double cull;    ///< beyond this distance from center no sample can matter
     double margin;  ///< [m]
+    bool ellipsoid;
+    Eigen::Matrix3d to_unit;  ///< ellipsoid: diag(1/a)·Rᵀ, maps it onto the unit sphere
+    double a_min;             ///< ellipsoid: its smallest semi-axis
   };
   static constexpr int kMaxCtrl = 7;
   using Ctrl = Eigen::Matrix<double, kMaxCtrl, 3>;
