@@ -299,6 +299,11 @@ int main(int argc, char** argv) {
   pcnl::bench::print_fsm_summary(rec.ns);
   pcnl::bench::print_field_summary(rec.ns);
   pcnl::bench::print_plan_summary(rec.ns);
+  std::printf("\nTool bending (Google Benchmark, real time):\n");
+  std::printf("  one forward solve, 40 elements, layered tissue, tract   %8.2f us   budget <= 20 us\n",
+              rec.ns["BM_BeamForwardSolve"] / 1e3);
+  std::printf("  compensation of one waypoint (warm, fast solve)        %8.1f us   budget <= 1000 us\n",
+              rec.ns["BM_CompensateWaypoint"] / 1e3);
   pcnl::bench::run_meca500();
   std::printf("\nDevices (Google Benchmark, real time):\n");
   std::printf("  Falcon sample: decode + warm-started FK   %8.1f ns\n", rec.ns["BM_FalconDecodeFk"]);

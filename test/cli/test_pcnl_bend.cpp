@@ -1,0 +1,89 @@
+// pcnl-bend as a user runs it: one forward solve (table and JSON), the simulation study's table,
+// JSON and plots, and the refusals of bad options and configs.
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "test/support/process.hpp"
+
+namespace {
+
+using pcnl::testing::ToolRun;
+
+ToolRun tool(const std::string& args) { return pcnl::testing::run_tool("pcnl-bend", args); }
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+double json_number(const std::string& json, const std::string& key, std::size_t from = 0) {
+  const auto at = json.find("\"" + key + "\":", from);
+  if (at == std::string::npos) return NAN;
+  return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
+}
+
+TEST(PcnlBend, HelpNamesBothSubcommands) {
+  const ToolRun r = tool("--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_TRUE(has(r.out, "pcnl-bend forward"));
+  EXPECT_TRUE(has(r.out, "pcnl-bend study"));
+  EXPECT_TRUE(has(r.out, "examples:"));
+}
+
+TEST(PcnlBend, ForwardMatchesTheCantileverInAir) {
+  // Depth 0: nothing inserted, a pure cantilever: 150 mm, 1 N → PL³/3EI.
+  const ToolRun r = tool("forward --tool needle --depth-mm 0 --tip-force-n 1 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const double ei = json_number(r.out, "ei_nm2");
+  EXPECT_NEAR(json_number(r.out, "tip_deflection_mm"), 0.15 * 0.15 * 0.15 / (3 * ei) * 1e3, 0.01);
+  const ToolRun t = tool("forward --tool needle --depth-mm 80 --offset-mm 2");
+  EXPECT_EQ(t.status, 0);
+  EXPECT_TRUE(has(t.out, "entry stretch")) << t.out;
+  EXPECT_TRUE(has(t.out, "peak stress")) << t.out;
+}
+
+TEST(PcnlBend, StudyTableJsonAndPlots) {
+  const std::string dir = ::testing::TempDir() + "/pcnl-bend-cli";
+  const ToolRun r = tool("study --tools needle --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* w : {"uncompensated", "compensated (plant nominal)", "compensated (plant K -50 %)",
+                        "compensated (plant K +50 %)", "curved R250", "straight"}) {
+    EXPECT_TRUE(has(r.out, w)) << w << "\n" << r.out;
+  }
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0) {
+    EXPECT_TRUE(std::ifstream(dir + "/errors.png").good());
+    EXPECT_TRUE(std::ifstream(dir + "/shapes.png").good());
+  }
+  const ToolRun j = tool("study --tools nephroscope --json --no-plot");
+  ASSERT_EQ(j.status, 0) << j.out;
+  // Runs in order: straight ×4, curved ×4 (uncompensated, nominal, -50 %, +50 %).
+  std::size_t at = 0;
+  double max[8];
+  for (double& m : max) {
+    at = j.out.find("{\"tool\"", at + 1);
+    m = json_number(j.out, "max_mm", at);
+  }
+  EXPECT_GT(max[4], 1.0) << "curved, uncompensated: millimetres";
+  EXPECT_LT(max[5], 0.1) << "curved, compensated";
+  EXPECT_GT(max[6], max[5]) << "a mismatched plant degrades it";
+}
+
+TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
+  const std::string broken = ::testing::TempDir() + "/broken-bending.toml";
+  std::ofstream(broken) << "[model]\nelements = 0\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {"forward --tool laser", "--tool: no tool \"laser\""},
+      {"forward --depth-mm 500", "--depth-mm: expected 0 to the tool's length (150 mm)"},
+      {"forward --angle-deg 80", "--angle-deg: expected -45 to 45"},
+      {"study --tools needle,laser --no-plot", "--tool: no tool \"laser\""},
+      {"forward --config " + broken, "broken-bending.toml:2:12: model.elements: expected an integer from 1 to 160, found 0"},
+      {"twist", "unknown subcommand 'twist'"},
+  };
+  for (const auto& [args, expect] : cases) {
+    const ToolRun r = tool(args);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, expect)) << args << "\n" << r.out;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,240 @@
+// pcnl-bend: the tool/tissue bending model (specs/tool-bending.md): one forward solve, and the
+// simulation study of trajectory tracking without and with compensation and with a mismatched
+// plant, as a table and PNG plots.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "src/bend/bend_config.hpp"
+#include "src/bend/study.hpp"
+#include "src/config/config_error.hpp"
+#include "tools/common/cli.hpp"
+
+namespace {
+
+using namespace pcnl;
+using bend::Vec3;
+
+const char* kUsage = R"(pcnl-bend — how thin tools bend in tissue, and how the robot compensates
+
+usage:
+  pcnl-bend forward [--tool KEY] [--depth-mm D] [--angle-deg A] [--offset-mm O] [--tip-force-n F]
+                    [--pivot] [--scale K] [--json]
+  pcnl-bend study   [--tools KEY,KEY] [--out DIR] [--pareto] [--no-plot] [--json]
+
+forward: the tool inserted D mm (default 80) through the skin along the entry direction, tilted
+  by A degrees, its pivot O mm beside the puncture point, with an extra lateral tip force F;
+  prints the tip deflection, the entry stretch and strain energy, and the peak bending stress.
+study: for each tool (default: every tool of the config), a straight and a curved (radius
+  250 mm) path from 10 to 90 mm deep through the layered tissue; the tip error per waypoint
+  without compensation (the rigid-tool pose), with compensation, and with compensation against
+  a plant whose tissue stiffness is off by -50 % and +50 %; a table of mean, RMS and max error
+  and, under --out (default out/bend), errors.png and shapes.png. --pareto uses the
+  multi-objective compensation (NSGA-II per waypoint; slower) instead of the fast solve.
+
+options:
+  --config FILE   bending config (default config/bending.toml)
+  --tool KEY      a tool of the config (default: the first)
+  --scale K       multiply the tissue stiffness (forward)
+  --pivot         the skin as a hard pivot instead of a spring (forward)
+  -h, --help      this text
+
+exit status: 0 ok, 2 bad usage or config.
+
+examples:
+  pcnl-bend forward --tool needle --depth-mm 80 --offset-mm 2
+  pcnl-bend forward --tool nephroscope --angle-deg 5 --json
+  pcnl-bend study
+  pcnl-bend study --tools needle --pareto --out /tmp/bend
+)";
+
+constexpr double kMm = 1e-3;
+
+bend::EntryFrame entry_frame() {
+  bend::EntryFrame e;
+  e.puncture = Vec3(0.200, 0.0, 0.140);  // the phantom's opening, robot base frame
+  e.skin_normal = Vec3::UnitZ();
+  e.direction = -Vec3::UnitZ();
+  e.u1 = Vec3::UnitX();
+  return e;
+}
+
+const bend::ToolParams& tool_of(const bend::BendConfig& c, const std::string& key) {
+  const bend::ToolParams* t = c.find_tool(key);
+  if (!t) throw cli::UsageError("--tool: no tool \"" + key + "\" in " + c.file + " (it has " + c.tool_keys() + ")");
+  return *t;
+}
+
+int forward(const cli::Args& a, const bend::BendConfig& cfg) {
+  const bend::ToolParams& tool = tool_of(cfg, a.value_or("tool", cfg.tools.front().key));
+  bend::TissueParams tissue = cfg.tissue;
+  tissue.pivot = tissue.pivot || a.flag("pivot");
+  tissue.stiffness_scale = a.number_or("scale", 1.0);
+  if (!(tissue.stiffness_scale >= 0 && tissue.stiffness_scale <= 100)) throw cli::UsageError("--scale: expected 0 to 100");
+  const double depth = a.number_or("depth-mm", 80) * kMm;
+  if (!(depth >= 0 && depth < tool.length)) throw cli::UsageError("--depth-mm: expected 0 to the tool's length (" + cli::num(tool.length / kMm) + " mm)");
+  const double angle = a.number_or("angle-deg", 0);
+  if (!(std::abs(angle) <= 45)) throw cli::UsageError("--angle-deg: expected -45 to 45");
+  const double offset = a.number_or("offset-mm", 0) * kMm;
+  if (!(std::abs(offset) <= 0.02)) throw cli::UsageError("--offset-mm: expected -20 to 20");
+  const double force = a.number_or("tip-force-n", 0);
+  if (!(std::abs(force) <= 10)) throw cli::UsageError("--tip-force-n: expected -10 to 10");
+  const bend::BeamModel m(tool, tissue, cfg.elements);
+  const bend::Compensator comp(m, entry_frame(), cfg.compensation);
+  bend::BasePose p;
+  p.alpha = kin::deg_to_rad(angle), p.depth = depth, p.o1 = offset;
+  bend::BeamCase c = comp.make_case(p, nullptr, 0);
+  c.tip_force = bend::Vec2(force, 0);
+  const bend::BeamResult r = m.solve(c);
+  if (a.flag("json")) {
+    cli::JsonObject o;
+    o.field("tool", tool.name).field("ei_nm2", tool.ei()).field("depth_mm", r.depth / kMm);
+    o.field("tip_deflection_mm", r.tip_deflection.norm() / kMm).vec("tip_deflection_xy_mm", bend::Vec2(r.tip_deflection / kMm));
+    o.vec("tip_m", r.tip).field("entry_stretch_mm", r.entry_stretch / kMm).field("entry_energy_mj", r.entry_energy * 1e3);
+    o.field("peak_stress_mpa", r.peak_stress / 1e6).field("yield_mpa", tool.yield_stress / 1e6).field("ok", r.ok);
+    std::printf("%s\n", o.str().c_str());
+  } else {
+    std::printf("%s (EI %.4f N·m², %d elements), %.1f mm inserted, tilt %.1f°, pivot offset %.1f mm, tip force %.2f N%s\n",
+                tool.name.c_str(), tool.ei(), cfg.elements, r.depth / kMm, angle, offset / kMm, force,
+                tissue.pivot ? ", skin as a pivot" : "");
+    std::printf("  tip deflection   %8.3f mm  (%.3f, %.3f)\n", r.tip_deflection.norm() / kMm, r.tip_deflection.x() / kMm,
+                r.tip_deflection.y() / kMm);
+    std::printf("  entry stretch    %8.3f mm  strain energy %.4f mJ\n", r.entry_stretch / kMm, r.entry_energy * 1e3);
+    std::printf("  peak stress      %8.1f MPa (yield %.0f MPa)\n", r.peak_stress / 1e6, tool.yield_stress / 1e6);
+  }
+  return r.ok ? 0 : 2;
+}
+
+int plot(const std::vector<bend::StudyRun>& runs, const std::string& dir, const bend::EntryFrame& e) {
+  char tmpl[] = "/tmp/pcnl-bend-XXXXXX";
+  if (!mkdtemp(tmpl)) throw std::runtime_error("plot: cannot create a temporary directory");
+  const std::string tmp = tmpl;
+  {
+    std::ofstream err(tmp + "/errors.csv"), sh(tmp + "/shapes.csv");
+    err << "tool,path,case,depth_mm,error_mm\n";
+    sh << "tool,path,case,shape,lateral_mm,depth_mm\n";
+    for (const bend::StudyRun& r : runs) {
+      const std::string cs = r.compensated ? "compensated (plant " + r.plant + ")" : "uncompensated";
+      for (std::size_t i = 0; i < r.error.size(); ++i) {
+        err << r.tool << ',' << r.path << ',' << cs << ',' << cli::num(r.depth[i] / kMm) << ',' << cli::num(r.error[i] / kMm) << '\n';
+      }
+      if (r.plant != "nominal") continue;
+      for (std::size_t k = 0; k < r.shapes.size(); ++k) {
+        for (const Vec3& p : r.shapes[k]) {
+          const Vec3 v = p - e.puncture;
+          sh << r.tool << ',' << r.path << ',' << cs << ',' << k << ',' << cli::num(v.dot(e.u1) / kMm) << ','
+             << cli::num(v.dot(e.direction) / kMm) << '\n';
+        }
+      }
+    }
+  }
+  const std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-bend/plot_study.py") + "' '" + tmp + "' '" + dir + "'";
+  const int rc = std::system(cmd.c_str());
+  std::remove((tmp + "/errors.csv").c_str());
+  std::remove((tmp + "/shapes.csv").c_str());
+  rmdir(tmp.c_str());
+  if (rc != 0) {
+    std::fprintf(stderr, "pcnl-bend: plotting failed (python3 with matplotlib is needed: make deps)\n");
+    return 2;
+  }
+  std::printf("wrote %s/errors.png and %s/shapes.png\n", dir.c_str(), dir.c_str());
+  return 0;
+}
+
+int study(const cli::Args& a, const bend::BendConfig& cfg) {
+  std::vector<std::string> keys;
+  for (const std::string& k : cli::split_csv(a.value_or("tools", ""))) {
+    if (!k.empty()) keys.push_back(k);
+  }
+  if (keys.empty()) {
+    for (const bend::NamedTool& t : cfg.tools) keys.push_back(t.key);
+  }
+  const bend::EntryFrame e = entry_frame();
+  std::vector<bend::StudyRun> runs;
+  const bool json = a.flag("json");
+  for (const std::string& key : keys) {
+    const bend::BeamModel m(tool_of(cfg, key), cfg.tissue, cfg.elements);
+    for (const auto& [pname, radius] : {std::pair<const char*, double>{"straight", 0.0}, {"curved R250", 0.25}}) {
+      const std::vector<Vec3> path = bend::study_path(e, 0.010, 0.090, 0.002, radius);
+      for (int k = 0; k < 4; ++k) {
+        bend::StudyOptions o;
+        o.compensate = k > 0;
+        o.plant_scale = k == 2 ? 0.5 : k == 3 ? 1.5 : 1.0;
+        o.pareto = a.flag("pareto");
+        bend::StudyRun r = bend::simulate(m, e, cfg.compensation, path, o);
+        r.path = pname;
+        r.tool = key;
+        if (!json) std::fprintf(stderr, "  %s, %s path, %s ...\n", key.c_str(), pname, o.compensate ? ("compensated (plant " + r.plant + ")").c_str() : "uncompensated");
+        runs.push_back(std::move(r));
+      }
+    }
+  }
+  if (json) {
+    std::string out = "{\"runs\":[";
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const bend::StudyRun& r = runs[i];
+      cli::JsonObject o;
+      o.field("tool", r.tool).field("path", r.path).field("compensated", r.compensated).field("plant", r.plant);
+      o.field("mean_mm", r.mean / kMm).field("rms_mm", r.rms / kMm).field("max_mm", r.max / kMm);
+      o.field("unusable", r.unusable).field("solve_us_mean", r.solve_us_mean).field("solve_us_max", r.solve_us_max);
+      out += (i ? "," : "") + o.str();
+    }
+    std::printf("%s]}\n", out.c_str());
+  } else {
+    std::printf("\nTracking error of the tip, waypoints every 2 mm from 10 to 90 mm deep (%s, %d elements, %s entry):\n\n",
+                cfg.file.c_str(), cfg.elements, cfg.tissue.pivot ? "pivot" : "spring");
+    std::printf("  %-12s %-12s %-30s %8s %8s %8s  %s\n", "tool", "path", "", "mean mm", "RMS mm", "max mm", "solve us (mean/max)");
+    for (const bend::StudyRun& r : runs) {
+      const std::string cs = r.compensated ? "compensated (plant " + r.plant + ")" : "uncompensated";
+      char us[48] = "";
+      if (r.compensated) std::snprintf(us, sizeof us, "%.0f / %.0f", r.solve_us_mean, r.solve_us_max);
+      std::printf("  %-12s %-12s %-30s %8.3f %8.3f %8.3f  %s%s\n", r.tool.c_str(), r.path.c_str(), cs.c_str(), r.mean / kMm,
+                  r.rms / kMm, r.max / kMm, us, r.unusable ? (" (" + std::to_string(r.unusable) + " not usable)").c_str() : "");
+    }
+  }
+  if (a.flag("no-plot")) return 0;
+  const std::string dir = a.value_or("out", "out/bend");
+  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) throw std::runtime_error(dir + ": cannot create the directory");
+  return plot(runs, dir, e);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "-h" || s == "--help" || s == "help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+  }
+  try {
+    const std::vector<std::string> valued = {"config", "tool", "tools", "depth-mm", "angle-deg", "offset-mm", "tip-force-n",
+                                             "scale", "out"};
+    const std::vector<std::string> flags = {"pivot", "json", "pareto", "no-plot"};
+    if (cmd != "forward" && cmd != "study") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected forward or study");
+    const cli::Args args(argc, argv, 2, valued, flags);
+    const bend::BendConfig cfg = bend::load_bend_config(args.value_or("config", "config/bending.toml"));
+    return cmd == "forward" ? forward(args, cfg) : study(args, cfg);
+  } catch (const cli::UsageError& e) {
+    std::fprintf(stderr, "pcnl-bend: %s (see pcnl-bend --help)\n", e.what());
+    return 2;
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "pcnl-bend: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pcnl-bend: %s\n", e.what());
+    return 2;
+  }
+}
