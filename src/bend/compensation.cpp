@@ -12,8 +12,10 @@ namespace pcnl::bend {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kVars = 5;       // α, β, depth, o1, o2 (the fast solve keeps the roll)
-constexpr int kResiduals = 10;  // tip (3), offset (2), motion (5)
+constexpr int kVars = 6;        // α, β, depth, o1, o2, roll
+constexpr int kResiduals = 11;  // tip (3), offset (2), motion (6)
+
+constexpr double kRollLever = 1e-3;  // [m/rad] roll costs like 1 mm of motion per radian
 
 bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 
@@ -105,7 +107,7 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
   const double scale = std::max(start.depth, 0.01);  // angles as lateral motion at the tip
   auto to_pose = [&](const VecV& v) {
     BasePose p = start;
-    p.alpha = v[0], p.beta = v[1], p.depth = v[2], p.o1 = v[3], p.o2 = v[4];
+    p.alpha = v[0], p.beta = v[1], p.depth = v[2], p.o1 = v[3], p.o2 = v[4], p.roll = v[5];
     clamp(p);
     return p;
   };
@@ -117,14 +119,15 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
     const Vec3 d = r.tip - target;
     const double wo = params_.offset_weight, ws = params_.smoothness_weight;
     e << d, wo * p.o1, wo * p.o2, ws * scale * (p.alpha - start.alpha), ws * scale * (p.beta - start.beta),
-        ws * (p.depth - start.depth), ws * (p.o1 - start.o1), ws * (p.o2 - start.o2);
+        ws * (p.depth - start.depth), ws * (p.o1 - start.o1), ws * (p.o2 - start.o2),
+        ws * kRollLever * (p.roll - start.roll);
     return std::pair<VecR, bool>(e, r.ok);
   };
   VecV v;
   {
     BasePose s = start;
     clamp(s);
-    v << s.alpha, s.beta, s.depth, s.o1, s.o2;
+    v << s.alpha, s.beta, s.depth, s.o1, s.o2, s.roll;
   }
   auto [e, ok] = residual(v, &out.beam);
   if (!ok) {
@@ -133,7 +136,7 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
     return out;
   }
   double cost = e.squaredNorm(), lambda = 1e-3;
-  const double step[kVars] = {1e-6, 1e-6, 1e-7, 1e-7, 1e-7};
+  const double step[kVars] = {1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-5};
   int it = 0;
   for (; it < params_.max_iterations; ++it) {
     if ((out.beam.tip - target).norm() <= params_.tolerance * 0.25) break;  // well inside: stop early
@@ -152,7 +155,7 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
       const VecV dv = -M.ldlt().solve(g);
       VecV vn = v + dv;
       const BasePose pn = to_pose(vn);  // project onto the bounds
-      vn << pn.alpha, pn.beta, pn.depth, pn.o1, pn.o2;
+      vn << pn.alpha, pn.beta, pn.depth, pn.o1, pn.o2, pn.roll;
       BeamResult rn;
       auto [en, okn] = residual(vn, &rn);
       if (okn && en.squaredNorm() < cost) {

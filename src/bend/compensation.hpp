@@ -9,8 +9,9 @@
 // nominal tip pivot + l·d, which is what the constrained IK is asked for (ik_target()).
 //
 // Two solvers:
-//  - solve(): Levenberg–Marquardt on the model, Jacobian by forward differences (6 beam solves
-//    per step), box-projected onto the bounds; minimises the tip error plus small costs on the
+//  - solve(): Levenberg–Marquardt on the model over all six variables (the roll matters only
+//    with a bevel: it turns the tip force), Jacobian by forward differences (7 beam solves per
+//    step), box-projected onto the bounds; minimises the tip error plus small costs on the
 //    offset and on the motion from the previous waypoint. Bounded iterations, no heap: for the
 //    loop.
 //  - solve_pareto(): NSGA-II (the planner's) over all six variables with the objectives tip
