@@ -35,16 +35,21 @@ void BM_CompensateWaypoint(benchmark::State& st) {
   const bend::BeamModel m(*cfg().find_tool("needle"), cfg().tissue, cfg().elements);
   const bend::Compensator c(m, entry(), cfg().compensation);
   const std::vector<kin::Vec3> path = bend::study_path(entry(), 0.01, 0.09, 0.002, 0.25);
-  // The pose at each waypoint, from the previous one (as in the loop).
+  // As in the loop: the tract is the puncture and the waypoints so far, and each waypoint is
+  // warm-started from the previous one's pose.
+  std::vector<kin::Vec3> tract{entry().puncture};
+  tract.insert(tract.end(), path.begin(), path.end());
   std::vector<bend::BasePose> warm{bend::BasePose{}};
-  for (std::size_t i = 0; i + 1 < path.size(); ++i) warm.push_back(c.solve(path[i], warm.back(), path.data(), static_cast<int>(i + 1)).pose);
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+    warm.push_back(c.solve(path[i], warm.back(), tract.data(), static_cast<int>(i + 2)).pose);
+  }
   std::size_t k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(c.solve(path[k], warm[k], path.data(), static_cast<int>(k + 1)));
+    benchmark::DoNotOptimize(c.solve(path[k], warm[k], tract.data(), static_cast<int>(k + 2)));
     k = (k + 1) % path.size();
   }
 }
-BENCHMARK(BM_CompensateWaypoint)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CompensateWaypoint);
 
 }  // namespace
 }  // namespace pcnl::bench

@@ -1,6 +1,7 @@
 #include "test/bench/bench_plan.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -105,7 +106,8 @@ void run_plans() {
   g_plans.push_back(time_plan("config/scenarios/patient.toml", "upper pole stone", "subcostal"));
 }
 
-void print_plan_summary(const std::map<std::string, double>& ns) {
+void print_plan_summary(const std::map<std::string, double>& all) {
+  auto ns = [&](const char* k) { return all.count(k) ? all.at(k) : std::nan(""); };
   std::printf("\nNSGA-II on the test problems (population 100, 250 generations, seed 1, %d threads):\n", g_threads);
   for (const ProblemFigure& p : g_problems) {
     std::printf("  %-6s hypervolume %.4f  (%3d points)  %6.3f s%s\n", p.name.c_str(), p.hv, p.front, p.seconds,
@@ -117,8 +119,8 @@ void print_plan_summary(const std::map<std::string, double>& ns) {
                 f.what.c_str(), f.median_s, f.max_s, f.candidates, f.closest_mm, f.hv);
   }
   std::printf("  one path evaluation: phantom %.1f us, patient %.1f us; MPR pair %.0f ns; distance hull %.0f ns, box %.0f ns\n",
-              ns.at("BM_PathEvaluate/phantom") / 1e3, ns.at("BM_PathEvaluate/patient") / 1e3, ns.at("BM_MprIntersect"),
-              ns.at("BM_DistanceHull"), ns.at("BM_DistanceBox"));
+              ns("BM_PathEvaluate/phantom") / 1e3, ns("BM_PathEvaluate/patient") / 1e3, ns("BM_MprIntersect"),
+              ns("BM_DistanceHull"), ns("BM_DistanceBox"));
 }
 
 }  // namespace pcnl::bench
