@@ -183,6 +183,28 @@ std::string script_path(const std::string& repo_relative) {
   return repo_relative;
 }
 
+int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body) {
+  if (argc < 2) {
+    std::fputs(usage, stderr);
+    return 2;
+  }
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help" || a == "help") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
+  }
+  try {
+    return body();
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s: %s (see %s --help)\n", name, e.what(), name);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+  }
+  return 2;
+}
+
 std::string python3() { return std::ifstream("/usr/bin/python3").good() ? "/usr/bin/python3" : "python3"; }
 
 }  // namespace pcnl::cli

@@ -207,19 +207,8 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fputs(kUsage, stderr);
-    return 2;
-  }
-  const std::string cmd = argv[1];
-  for (int i = 1; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (s == "-h" || s == "--help" || s == "help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-  }
-  try {
+  return pcnl::cli::run_main("pcnl-bend", kUsage, argc, argv, [&]() -> int {
+    const std::string cmd = argv[1];
     const std::vector<std::string> valued = {"config", "tool", "tools", "depth-mm", "angle-deg", "offset-mm", "tip-force-n",
                                              "scale", "out"};
     const std::vector<std::string> flags = {"pivot", "json", "pareto", "no-plot"};
@@ -227,14 +216,5 @@ int main(int argc, char** argv) {
     const cli::Args args(argc, argv, 2, valued, flags);
     const bend::BendConfig cfg = bend::load_bend_config(args.value_or("config", "config/bending.toml"));
     return cmd == "forward" ? forward(args, cfg) : study(args, cfg);
-  } catch (const cli::UsageError& e) {
-    std::fprintf(stderr, "pcnl-bend: %s (see pcnl-bend --help)\n", e.what());
-    return 2;
-  } catch (const config::ConfigError& e) {
-    std::fprintf(stderr, "pcnl-bend: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "pcnl-bend: %s\n", e.what());
-    return 2;
-  }
+  });
 }

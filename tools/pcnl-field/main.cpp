@@ -255,25 +255,11 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fputs(kUsage, stderr);
-    return 2;
-  }
-  const std::string cmd = argv[1];
-  if (cmd == "-h" || cmd == "--help" || cmd == "help") {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  try {
+  return pcnl::cli::run_main("pcnl-field", kUsage, argc, argv, [&]() -> int {
+    const std::string cmd = argv[1];
     const std::vector<std::string> valued = {"config", "demos", "out", "box", "resolution", "push-n", "sigma-factor",
                                              "spacing-mm", "threads", "axis", "at", "stride"};
     const std::vector<std::string> flags = {"json", "dense", "help"};
-    for (int i = 2; i < argc; ++i) {
-      if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
-        std::fputs(kUsage, stdout);
-        return 0;
-      }
-    }
     if (cmd == "build") {
       const cli::Args args(argc, argv, 2, valued, flags);
       return build(args, field::load_field_config(args.value_or("config", "config/field.toml")));
@@ -290,14 +276,5 @@ int main(int argc, char** argv) {
       return plot(f, pos.file, args);
     }
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected build, info, probe or plot");
-  } catch (const cli::UsageError& e) {
-    std::fprintf(stderr, "pcnl-field: %s (see pcnl-field --help)\n", e.what());
-    return 2;
-  } catch (const config::ConfigError& e) {
-    std::fprintf(stderr, "pcnl-field: %s\n", e.what());
-    return 2;
-  } catch (const field::FieldFileError& e) {
-    std::fprintf(stderr, "pcnl-field: %s\n", e.what());
-    return 2;
-  }
+  });
 }

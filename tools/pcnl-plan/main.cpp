@@ -457,19 +457,8 @@ int benchmark_cmd(const cli::Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fputs(kUsage, stderr);
-    return 2;
-  }
-  const std::string cmd = argv[1];
-  for (int i = 1; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (s == "-h" || s == "--help" || s == "help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-  }
-  try {
+  return pcnl::cli::run_main("pcnl-plan", kUsage, argc, argv, [&]() -> int {
+    const std::string cmd = argv[1];
     // "--pick weights 1,2,3,4" and "--pick index 3" take two words: join them.
     std::vector<std::string> words(argv, argv + argc);
     for (std::size_t i = 0; i + 2 < words.size(); ++i) {
@@ -495,14 +484,5 @@ int main(int argc, char** argv) {
       return show_cmd(av[2], args);
     }
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected plan, check, show or benchmark");
-  } catch (const cli::UsageError& e) {
-    std::fprintf(stderr, "pcnl-plan: %s (see pcnl-plan --help)\n", e.what());
-    return 2;
-  } catch (const config::ConfigError& e) {
-    std::fprintf(stderr, "pcnl-plan: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "pcnl-plan: %s\n", e.what());
-    return 2;
-  }
+  });
 }
