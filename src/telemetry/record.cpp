@@ -1,0 +1,209 @@
+#include "src/telemetry/record.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+namespace pcnl::telemetry {
+
+namespace {
+
+constexpr char kFileMagic[8] = {'P', 'C', 'N', 'L', 'L', 'O', 'G', '\0'};
+
+struct CrcTable {
+  std::uint32_t t[256];
+  constexpr CrcTable() : t() {
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+  }
+};
+constexpr CrcTable kCrc;
+
+/// Little-endian writer and reader over a byte buffer.
+struct Put {
+  std::uint8_t* p;
+  template <typename U>
+  void u(U v) {
+    for (std::size_t i = 0; i < sizeof(U); ++i) *p++ = static_cast<std::uint8_t>(static_cast<std::uint64_t>(v) >> (8 * i));
+  }
+  void d(double v) {
+    std::uint64_t b;
+    std::memcpy(&b, &v, 8);
+    u(b);
+  }
+};
+struct Get {
+  const std::uint8_t* p;
+  template <typename U>
+  U u() {
+    std::uint64_t v = 0;
+    for (std::size_t i = 0; i < sizeof(U); ++i) v |= static_cast<std::uint64_t>(*p++) << (8 * i);
+    return static_cast<U>(v);
+  }
+  double d() {
+    const std::uint64_t b = u<std::uint64_t>();
+    double v;
+    std::memcpy(&v, &b, 8);
+    return v;
+  }
+};
+
+void decode_payload(const std::uint8_t* in, TickRecord& r) {
+  Get g{in};
+  r.t_ns = g.u<std::int64_t>();
+  r.tick = g.u<std::uint64_t>();
+  r.state = g.u<std::uint32_t>();
+  r.interlocks = g.u<std::uint32_t>();
+  r.tick_ns = g.u<std::uint32_t>();
+  r.flags = g.u<std::uint16_t>();
+  r.phase = g.u<std::uint8_t>();
+  r.ik_status = g.u<std::uint8_t>();
+  for (double& v : r.q_measured) v = g.d();
+  for (double& v : r.q_command) v = g.d();
+  for (double& v : r.tip) v = g.d();
+  for (double& v : r.tip_target) v = g.d();
+  for (double& v : r.device) v = g.d();
+  for (double& v : r.force) v = g.d();
+  r.rcm_deviation = g.d();
+  r.tip_error = g.d();
+  r.path_deviation = g.d();
+  r.depth = g.d();
+}
+
+}  // namespace
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t n, std::uint32_t crc) noexcept {
+  crc = ~crc;
+  for (std::size_t i = 0; i < n; ++i) crc = kCrc.t[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+void encode_header(std::int64_t start_ns, std::uint8_t* out) noexcept {
+  std::memcpy(out, kFileMagic, 8);
+  Put p{out + 8};
+  p.u(kVersion);
+  p.u(static_cast<std::uint32_t>(kRecordBytes));
+  p.u(start_ns);
+  p.u(std::uint32_t{0});
+  p.u(crc32(out, 28));
+}
+
+void encode(const TickRecord& r, std::uint32_t sequence, std::uint8_t* out) noexcept {
+  Put p{out};
+  p.u(kRecordMagic);
+  p.u(sequence);
+  p.u(r.t_ns);
+  p.u(r.tick);
+  p.u(r.state);
+  p.u(r.interlocks);
+  p.u(r.tick_ns);
+  p.u(r.flags);
+  p.u(r.phase);
+  p.u(r.ik_status);
+  for (double v : r.q_measured) p.d(v);
+  for (double v : r.q_command) p.d(v);
+  for (double v : r.tip) p.d(v);
+  for (double v : r.tip_target) p.d(v);
+  for (double v : r.device) p.d(v);
+  for (double v : r.force) p.d(v);
+  p.d(r.rcm_deviation);
+  p.d(r.tip_error);
+  p.d(r.path_deviation);
+  p.d(r.depth);
+  p.u(crc32(out + 4, 4 + kPayloadBytes));
+}
+
+LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name) {
+  LogContents c;
+  if (n < kHeaderBytes) throw std::runtime_error(name + ": not a pcnl log (" + std::to_string(n) + " bytes, shorter than the 32-byte header)");
+  if (std::memcmp(data, kFileMagic, 8) != 0) throw std::runtime_error(name + ": not a pcnl log (bytes 0-7: expected \"PCNLLOG\")");
+  Get g{data + 8};
+  const auto version = g.u<std::uint32_t>(), rec = g.u<std::uint32_t>();
+  c.start_ns = g.u<std::int64_t>();
+  (void)g.u<std::uint32_t>();
+  const auto crc = g.u<std::uint32_t>();
+  if (crc != crc32(data, 28)) throw std::runtime_error(name + ": header checksum mismatch (bytes 28-31)");
+  if (version != kVersion) {
+    throw std::runtime_error(name + ": log version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
+  }
+  if (rec != kRecordBytes) {
+    throw std::runtime_error(name + ": record size " + std::to_string(rec) + " bytes, expected " + std::to_string(kRecordBytes));
+  }
+  std::size_t at = kHeaderBytes;
+  std::uint32_t expect_seq = 0;
+  while (at < n) {
+    if (n - at < kRecordBytes) {
+      c.end = LogEnd::torn_tail;
+      c.problem = "torn last record at byte " + std::to_string(at) + " (" + std::to_string(n - at) + " of " +
+                  std::to_string(kRecordBytes) + " bytes): the writer stopped mid-record";
+      break;
+    }
+    const std::uint8_t* r = data + at;
+    Get h{r};
+    const auto magic = h.u<std::uint32_t>(), seq = h.u<std::uint32_t>();
+    Get t{r + 8 + kPayloadBytes};
+    const auto rcrc = t.u<std::uint32_t>();
+    const bool last = n - at == kRecordBytes;
+    if (magic != kRecordMagic || rcrc != crc32(r + 4, 4 + kPayloadBytes) || seq != expect_seq) {
+      // A bad last record is what a power loss leaves when the file system kept its length but
+      // not all of its bytes: torn. Anywhere else it is corruption.
+      c.end = last ? LogEnd::torn_tail : LogEnd::corrupt;
+      c.problem = std::string(last ? "torn" : "corrupt") + " record " + std::to_string(expect_seq) + " at byte " +
+                  std::to_string(at) + ": " +
+                  (magic != kRecordMagic ? "bad magic" : seq != expect_seq ? "sequence " + std::to_string(seq) + ", expected " + std::to_string(expect_seq)
+                                                                           : "checksum mismatch");
+      break;
+    }
+    TickRecord tr;
+    decode_payload(r + 8, tr);
+    c.records.push_back(tr);
+    ++expect_seq;
+    at += kRecordBytes;
+  }
+  c.good_bytes = kHeaderBytes + c.records.size() * kRecordBytes;
+  return c;
+}
+
+LogContents read_log(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file + ": cannot open");
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_log(bytes.data(), bytes.size(), file);
+}
+
+std::string csv_header() {
+  return "t_s,tick,state,phase,flags,interlocks,tick_us,ik_status,"
+         "q1,q2,q3,q4,q5,q6,qc1,qc2,qc3,qc4,qc5,qc6,"
+         "tip_x,tip_y,tip_z,target_x,target_y,target_z,dev_x,dev_y,dev_z,f_x,f_y,f_z,"
+         "rcm_deviation_m,tip_error_m,path_deviation_m,depth_m";
+}
+
+std::string csv_row(const TickRecord& r) {
+  std::string s;
+  char b[64];
+  auto num = [&](double v) {
+    std::snprintf(b, sizeof b, ",%.9g", v);
+    s += b;
+  };
+  std::snprintf(b, sizeof b, "%.9f", static_cast<double>(r.t_ns) * 1e-9);
+  s += b;
+  s += "," + std::to_string(r.tick) + "," + std::to_string(r.state) + "," + std::to_string(r.phase) + "," +
+       std::to_string(r.flags) + "," + std::to_string(r.interlocks);
+  num(r.tick_ns * 1e-3);
+  s += "," + std::to_string(r.ik_status);
+  for (double v : r.q_measured) num(v);
+  for (double v : r.q_command) num(v);
+  for (double v : r.tip) num(v);
+  for (double v : r.tip_target) num(v);
+  for (double v : r.device) num(v);
+  for (double v : r.force) num(v);
+  num(r.rcm_deviation), num(r.tip_error), num(r.path_deviation), num(r.depth);
+  return s;
+}
+
+}  // namespace pcnl::telemetry

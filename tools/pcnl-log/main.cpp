@@ -1,0 +1,85 @@
+// pcnl-log: read a controller's telemetry log — a summary, or CSV for plotting and analysis.
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "src/telemetry/record.hpp"
+#include "tools/common/cli.hpp"
+
+namespace {
+
+using namespace pcnl;
+
+const char* kUsage = R"(pcnl-log — read a pcnld telemetry log (one record per control tick)
+
+usage:
+  pcnl-log info LOG [--json]          records, duration, phases, interlock trips, how it ends
+  pcnl-log csv  LOG [--out FILE.csv]  one CSV row per tick (to stdout without --out)
+
+A log that ends in a torn record (the controller was killed mid-write) reads cleanly up to it;
+a record with a bad checksum or sequence ends the read there. Both are reported on stderr.
+
+exit status: 0 clean, 1 read up to a torn or corrupt record, 2 bad usage or not a log.
+
+examples:
+  pcnl-log info out/run.log
+  pcnl-log csv out/run.log --out out/run.csv
+)";
+
+const char* end_name(telemetry::LogEnd e) {
+  return e == telemetry::LogEnd::clean ? "clean" : e == telemetry::LogEnd::torn_tail ? "torn_tail" : "corrupt";
+}
+
+int info(const telemetry::LogContents& c, const std::string& file, bool json) {
+  const auto& r = c.records;
+  const double secs = r.empty() ? 0.0 : static_cast<double>(r.back().t_ns - r.front().t_ns) * 1e-9;
+  int phase_changes = 0, trips = 0;
+  double max_tick_us = 0;
+  for (std::size_t i = 1; i < r.size(); ++i) {
+    phase_changes += r[i].phase != r[i - 1].phase;
+    trips += (r[i].interlocks & ~r[i - 1].interlocks) != 0;
+    max_tick_us = std::max(max_tick_us, r[i].tick_ns * 1e-3);
+  }
+  if (json) {
+    cli::JsonObject o;
+    o.field("file", file).field("records", static_cast<int>(r.size())).field("seconds", secs);
+    o.field("phase_changes", phase_changes).field("interlock_trips", trips).field("max_tick_us", max_tick_us);
+    o.field("end", end_name(c.end)).field("problem", c.problem);
+    std::printf("%s\n", o.str().c_str());
+  } else {
+    std::printf("%s: %zu records over %.3f s, %d phase changes, %d interlock trips, longest tick %.1f us, ends %s\n",
+                file.c_str(), r.size(), secs, phase_changes, trips, max_tick_us, end_name(c.end));
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return cli::run_main("pcnl-log", kUsage, argc, argv, [&]() -> int {
+    const std::string cmd = argv[1];
+    if (cmd != "info" && cmd != "csv") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info or csv");
+    if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(cmd + ": LOG is required");
+    const cli::Args args(argc, argv, 3, {"out"}, {"json"});
+    const std::string file = argv[2];
+    const telemetry::LogContents c = telemetry::read_log(file);
+    if (cmd == "info") {
+      info(c, file, args.flag("json"));
+    } else {
+      const auto out = args.value("out");
+      std::FILE* f = out ? std::fopen(out->c_str(), "w") : stdout;
+      if (!f) throw std::runtime_error(*out + ": cannot write");
+      std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
+      for (const telemetry::TickRecord& r : c.records) std::fprintf(f, "%s\n", telemetry::csv_row(r).c_str());
+      if (out) {
+        std::fclose(f);
+        std::printf("wrote %s (%zu rows)\n", out->c_str(), c.records.size());
+      }
+    }
+    if (c.end != telemetry::LogEnd::clean) {
+      std::fprintf(stderr, "pcnl-log: %s: %s; read %zu records up to it\n", file.c_str(), c.problem.c_str(), c.records.size());
+      return 1;
+    }
+    return 0;
+  });
+}
