@@ -1,0 +1,81 @@
+#include "src/control/command.hpp"
+
+#include <cstdio>
+
+namespace pcnl::control {
+
+namespace {
+
+constexpr const char* kNames[] = {"status", "step", "hold", "resume", "abort", "estop", "reset", "select-path",
+                                  "record start", "record stop"};
+constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop";
+
+template <typename... A>
+Parsed fail(const char* fmt, A... a) {
+  Parsed p;
+  std::snprintf(p.error.data(), p.error.size(), fmt, a...);
+  return p;
+}
+
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+
+/// The next space-separated token of `s` from `at`, or an empty view.
+std::string_view token(std::string_view s, std::size_t& at) {
+  while (at < s.size() && is_space(s[at])) ++at;
+  const std::size_t b = at;
+  while (at < s.size() && !is_space(s[at])) ++at;
+  return s.substr(b, at - b);
+}
+
+}  // namespace
+
+const char* name(CommandKind k) { return kNames[static_cast<int>(k)]; }
+
+Parsed parse_command(std::string_view line) noexcept {
+  if (line.size() > kMaxLine) return fail("error: line of %zu characters; expected at most %zu", line.size(), kMaxLine);
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(line[i]);
+    if ((c < 0x20 && !is_space(line[i])) || c > 0x7E) return fail("error: byte 0x%02X at column %zu; expected printable ASCII", c, i + 1);
+  }
+  std::size_t at = 0;
+  const std::string_view word = token(line, at);
+  if (word.empty()) return fail("error: empty command; expected one of: %s", kList);
+  const std::string_view arg = token(line, at);
+  const std::string_view extra = token(line, at);
+  Parsed p;
+  p.ok = true;
+  auto no_arg = [&](CommandKind k) {
+    if (!arg.empty()) return fail("error: '%s' takes no argument, found '%.*s'", name(k), static_cast<int>(arg.size()), arg.data());
+    p.command.kind = k;
+    return p;
+  };
+  if (word == "status") return no_arg(CommandKind::status);
+  if (word == "step") return no_arg(CommandKind::step);
+  if (word == "hold") return no_arg(CommandKind::hold);
+  if (word == "resume") return no_arg(CommandKind::resume);
+  if (word == "abort") return no_arg(CommandKind::abort);
+  if (word == "estop") return no_arg(CommandKind::estop);
+  if (word == "reset") return no_arg(CommandKind::reset);
+  if (word == "select-path") {
+    if (arg.empty()) return fail("error: 'select-path' needs the candidate index, e.g. select-path 3");
+    if (!extra.empty()) return fail("error: 'select-path' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
+    std::int32_t v = 0;
+    for (char c : arg) {
+      if (c < '0' || c > '9' || v > 99999) {
+        return fail("error: select-path: expected an index from 0 to 99999, found '%.*s'", static_cast<int>(arg.size()), arg.data());
+      }
+      v = v * 10 + (c - '0');
+    }
+    p.command = {CommandKind::select_path, v};
+    return p;
+  }
+  if (word == "record") {
+    if (!extra.empty()) return fail("error: 'record' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
+    if (arg == "start") return p.command.kind = CommandKind::record_start, p;
+    if (arg == "stop") return p.command.kind = CommandKind::record_stop, p;
+    return fail("error: record: expected 'start' or 'stop', found '%.*s'", static_cast<int>(arg.size()), arg.data());
+  }
+  return fail("error: unknown command '%.*s'; expected one of: %s", static_cast<int>(word.size()), word.data(), kList);
+}
+
+}  // namespace pcnl::control
