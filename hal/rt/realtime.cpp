@@ -1,0 +1,90 @@
+#include "hal/rt/realtime.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+namespace pcnl::hal {
+
+namespace {
+
+std::int64_t monotonic_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::string why(int err) {
+  return std::string(std::strerror(err)) + (err == EPERM ? " (needs root or CAP_SYS_NICE / CAP_IPC_LOCK, or limits in /etc/security/limits.d)" : "");
+}
+
+}  // namespace
+
+RealtimeReport apply_realtime(const RealtimeRequest& r) {
+  RealtimeReport rep;
+  if (r.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      rep.memory_locked = true;
+    } else {
+      rep.notes.push_back("memory not locked: mlockall: " + why(errno) + "; page faults may delay ticks");
+    }
+  }
+  if (r.priority > 0) {
+    sched_param p{};
+    p.sched_priority = r.priority;
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
+    if (e == 0) {
+      rep.fifo = true;
+    } else {
+      rep.notes.push_back("SCHED_FIFO " + std::to_string(r.priority) + " refused: " + why(e) + "; running with normal scheduling");
+    }
+  }
+  if (r.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<unsigned>(r.cpu), &set);
+    const int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    if (e == 0) {
+      rep.pinned = true;
+    } else {
+      rep.notes.push_back("not pinned to CPU " + std::to_string(r.cpu) + ": " + why(e));
+    }
+  }
+  return rep;
+}
+
+Pacer::Pacer(double period, bool virtual_time, std::size_t record)
+    : period_ns_(static_cast<std::int64_t>(std::llround(period * 1e9))), next_ns_(0), virtual_(virtual_time), record_(record) {
+  next_ns_ = virtual_ ? 0 : monotonic_ns();
+  stats_.lateness.reserve(record_);
+}
+
+std::int64_t Pacer::now() const noexcept { return virtual_ ? next_ns_ : monotonic_ns(); }
+
+std::int64_t Pacer::wait() noexcept {
+  next_ns_ += period_ns_;
+  ++stats_.ticks;
+  if (virtual_) return next_ns_;
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(next_ns_ / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(next_ns_ % 1'000'000'000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+  const std::int64_t woke = monotonic_ns();
+  const double late = static_cast<double>(woke - next_ns_) * 1e-9;
+  if (late > stats_.max_lateness) stats_.max_lateness = late;
+  if (stats_.lateness.size() < record_) stats_.lateness.push_back(late);
+  if (woke > next_ns_ + period_ns_) {
+    // Missed a whole period: count it and re-anchor, rather than firing a burst of late ticks.
+    ++stats_.overruns;
+    next_ns_ = woke;
+  }
+  return next_ns_;
+}
+
+}  // namespace pcnl::hal

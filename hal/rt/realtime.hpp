@@ -1,0 +1,53 @@
+// Real-time set-up of the control box and the tick's pacing.
+//
+// On the box the controller locks its memory (mlockall), asks for SCHED_FIFO at a priority and
+// pins itself to a CPU; on a host without those rights each step says why it was refused and
+// the controller carries on with normal scheduling. The pacer runs the tick at absolute
+// deadlines (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC, so lateness never accumulates)
+// or, on a virtual clock, back to back as fast as the CPU allows.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace pcnl::hal {
+
+struct RealtimeRequest {
+  bool lock_memory = true;
+  int priority = 80;  ///< SCHED_FIFO 1..99; 0: leave the scheduler alone
+  int cpu = -1;       ///< pin to this CPU; -1: no pinning
+};
+
+struct RealtimeReport {
+  bool memory_locked = false, fifo = false, pinned = false;
+  std::vector<std::string> notes;  ///< one line per step that was refused, and why
+};
+
+/// Applies what it can; never fails the caller.
+RealtimeReport apply_realtime(const RealtimeRequest& r);
+
+struct PacerStats {
+  std::uint64_t ticks = 0, overruns = 0;  ///< overrun: woke after the next deadline had passed
+  double max_lateness = 0;                ///< [s] wake-up after the deadline, worst
+  std::vector<double> lateness;           ///< [s] per tick when recording (bounded)
+};
+
+class Pacer {
+ public:
+  /// period [s]; virtual_time: no sleeping, now() advances by one period per tick.
+  Pacer(double period, bool virtual_time, std::size_t record = 0);
+  /// Waits for the next deadline (real time) and returns its time [ns].
+  std::int64_t wait() noexcept;
+  std::int64_t now() const noexcept;
+  const PacerStats& stats() const { return stats_; }
+  bool is_virtual() const { return virtual_; }
+
+ private:
+  std::int64_t period_ns_, next_ns_;
+  bool virtual_;
+  std::size_t record_;
+  PacerStats stats_;
+};
+
+}  // namespace pcnl::hal

@@ -1,0 +1,47 @@
+// Real-time set-up and pacing: refusals are reported, not fatal; virtual time runs back to back;
+// real time keeps absolute deadlines (no timing window is asserted: the host may be busy).
+#include <pthread.h>
+#include <sys/mman.h>
+
+#include <gtest/gtest.h>
+
+#include "hal/rt/realtime.hpp"
+
+namespace pcnl::hal {
+namespace {
+
+TEST(Realtime, EachStepEitherTakesEffectOrSaysWhyNot) {
+  // Memory locking is left out here: under AddressSanitizer MCL_FUTURE would lock its shadow.
+  const RealtimeReport r = apply_realtime({false, 10, 0});
+  EXPECT_FALSE(r.memory_locked);
+  EXPECT_EQ(r.notes.size(), static_cast<std::size_t>(!r.fifo + !r.pinned));
+  for (const std::string& n : r.notes) EXPECT_FALSE(n.empty());
+  // Back to normal scheduling for the rest of the tests.
+  sched_param p{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &p);
+}
+
+TEST(Pacer, VirtualTimeAdvancesOnePeriodPerTickWithoutSleeping) {
+  Pacer p(1e-3, true);
+  std::int64_t t = 0;
+  for (int i = 0; i < 100000; ++i) t = p.wait();
+  EXPECT_EQ(t, 100000LL * 1'000'000);
+  EXPECT_EQ(p.stats().overruns, 0u);
+  EXPECT_EQ(p.now(), t);
+}
+
+TEST(Pacer, RealTimeKeepsAbsoluteDeadlines) {
+  Pacer p(1e-3, false, 200);
+  const std::int64_t start = p.now();
+  std::int64_t last = 0;
+  for (int i = 0; i < 200; ++i) last = p.wait();
+  // Deadlines are start + k·period unless a whole period was missed (then re-anchored later).
+  EXPECT_GE(last - start, 200LL * 1'000'000 - 1'000'000);
+  EXPECT_GE(p.now(), last);
+  EXPECT_EQ(p.stats().ticks, 200u);
+  EXPECT_EQ(p.stats().lateness.size(), 200u);
+  for (double l : p.stats().lateness) EXPECT_GE(l, 0.0) << "never woken before its deadline";
+}
+
+}  // namespace
+}  // namespace pcnl::hal
