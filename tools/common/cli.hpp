@@ -51,6 +51,8 @@ std::string num(double v);
 class JsonObject {
  public:
   JsonObject& field(const std::string& key, const std::string& text);  ///< a JSON string
+  /// Also a JSON string (without this overload a string literal would pick the bool one).
+  JsonObject& field(const std::string& key, const char* text) { return field(key, std::string(text)); }
   JsonObject& field(const std::string& key, double v);
   JsonObject& field(const std::string& key, int v);
   JsonObject& field(const std::string& key, bool v);
