@@ -1,0 +1,85 @@
+// pcnl-assess: the skill metrics of specs/skill-metrics.md for one run's telemetry log, against
+// the planned path the run followed.
+#include <cstdio>
+#include <string>
+
+#include "src/assess/metrics.hpp"
+#include "src/config/robot_config.hpp"
+#include "src/plan/planner.hpp"
+#include "src/telemetry/record.hpp"
+#include "tools/common/cli.hpp"
+
+namespace {
+
+using namespace pcnl;
+
+const char* kUsage = R"(pcnl-assess — skill metrics of a run, from its telemetry log
+
+usage:
+  pcnl-assess trial LOG --path PATH.toml --scenario SCENARIO.toml [--robot FILE] [--json]
+
+The reference is the planned path (the path file the run followed, checked against its
+scenario's hash); the goal is its target. Metrics: RCM deviation (mean, RMS, max), path
+deviation, target error, completion time, path length and economy, smoothness (log
+dimensionless jerk), guidance force and the field's work, interlock trips, time within 5° of a
+joint limit (limits from the robot config).
+
+exit status: 0 ok, 1 the log ends torn or corrupt (scored up to there), 2 bad usage or files.
+
+examples:
+  pcnl-assess trial out/run.log --path out/plan-phantom/path.toml --scenario config/scenarios/phantom.toml
+)";
+
+int trial(const std::string& log, const cli::Args& a) {
+  const auto pf = a.value("path"), sf = a.value("scenario");
+  if (!pf || !sf) throw cli::UsageError("trial: --path PATH.toml and --scenario SCENARIO.toml are required");
+  const plan::Scenario s = plan::load_scenario(*sf);
+  const plan::PlannedPath p = plan::load_path_file(*pf, s);
+  const telemetry::LogContents c = telemetry::read_log(log);
+  const config::RobotConfig rc = config::load_robot_config(a.value_or("robot", "config/meca500.toml"));
+  assess::AssessOptions o;
+  const kin::JointLimits& lim = *rc.find_limits("default");
+  o.lower = lim.lower, o.upper = lim.upper;
+  const std::vector<kin::Vec3> ref = plan::sample_path(p.control, 200);
+  const assess::TrialMetrics m = assess::evaluate_trial(c.records, ref, p.control.back(), o);
+  if (a.flag("json")) {
+    cli::JsonObject j;
+    j.field("log", log).field("samples", m.samples).field("rcm_mean_mm", m.rcm_deviation.mean * 1e3);
+    j.field("rcm_rms_mm", m.rcm_deviation.rms * 1e3).field("rcm_max_mm", m.rcm_deviation.max * 1e3);
+    j.field("path_dev_mean_mm", m.path_deviation.mean * 1e3).field("path_dev_rms_mm", m.path_deviation.rms * 1e3);
+    j.field("path_dev_max_mm", m.path_deviation.max * 1e3).field("target_error_mm", m.target_error * 1e3);
+    j.field("goal_reached", m.goal_reached).field("completion_s", m.completion_time).field("path_length_mm", m.path_length * 1e3);
+    j.field("economy", m.economy).field("log_dimensionless_jerk", m.log_dimensionless_jerk);
+    j.field("mean_force_n", m.mean_force).field("peak_force_n", m.peak_force).field("field_work_mj", m.field_work * 1e3);
+    j.field("interlock_trips", m.interlock_trips).field("near_limits_s", m.time_near_limits);
+    std::printf("%s\n", j.str().c_str());
+  } else {
+    std::printf("%s: %d ticks, %s to %s in \"%s\"\n", log.c_str(), m.samples, p.entry.c_str(), p.target.c_str(), p.scenario.c_str());
+    std::printf("  RCM deviation      mean %.3f  RMS %.3f  max %.3f mm\n", m.rcm_deviation.mean * 1e3, m.rcm_deviation.rms * 1e3,
+                m.rcm_deviation.max * 1e3);
+    std::printf("  path deviation     mean %.3f  RMS %.3f  max %.3f mm\n", m.path_deviation.mean * 1e3, m.path_deviation.rms * 1e3,
+                m.path_deviation.max * 1e3);
+    std::printf("  target error       %.3f mm (%s)\n", m.target_error * 1e3, m.goal_reached ? "goal reached" : "goal not reached");
+    std::printf("  completion time    %.2f s\n", m.completion_time);
+    std::printf("  path length        %.1f mm, economy %.3f\n", m.path_length * 1e3, m.economy);
+    std::printf("  smoothness         log dimensionless jerk %.2f\n", m.log_dimensionless_jerk);
+    std::printf("  guidance           mean %.3f N, peak %.3f N, field work %.3f mJ\n", m.mean_force, m.peak_force, m.field_work * 1e3);
+    std::printf("  safety events      %d interlock trips, %.2f s near a joint limit\n", m.interlock_trips, m.time_near_limits);
+  }
+  if (c.end != telemetry::LogEnd::clean) {
+    std::fprintf(stderr, "pcnl-assess: %s: %s; scored the %zu records before it\n", log.c_str(), c.problem.c_str(), c.records.size());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return cli::run_main("pcnl-assess", kUsage, argc, argv, [&]() -> int {
+    const std::string cmd = argv[1];
+    if (cmd != "trial") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected trial");
+    if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError("trial: LOG is required");
+    return trial(argv[2], cli::Args(argc, argv, 3, {"path", "scenario", "robot"}, {"json"}));
+  });
+}
