@@ -49,7 +49,7 @@ exit status: 0 ok, 2 bad usage or config.
 
 examples:
   pcnl-bend forward --tool needle --depth-mm 80 --offset-mm 2
-  pcnl-bend forward --tool nephroscope --angle-deg 5 --json
+  pcnl-bend forward --tool nephroscope --offset-mm 2 --json
   pcnl-bend study
   pcnl-bend study --tools needle --pareto --out /tmp/bend
 )";

@@ -67,7 +67,7 @@ exit status: 0 ok, 1 no feasible path or the chosen path is out of the arm's rea
 
 examples:
   pcnl-plan plan config/scenarios/phantom.toml
-  pcnl-plan plan config/scenarios/patient.toml --target "lower pole stone" --pick safest
+  pcnl-plan plan config/scenarios/patient.toml --entry subcostal --target "lower pole calyx" --pick safest
   pcnl-plan plan config/scenarios/phantom.toml --pick weights 1,2,1,1 --out /tmp/p
   pcnl-plan check config/scenarios/patient.toml
   pcnl-plan show out/plan-phantom/path.toml --scenario config/scenarios/phantom.toml
