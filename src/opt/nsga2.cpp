@@ -41,37 +41,54 @@ void evaluate_all(const Problem& p, std::vector<Individual>& pop, std::size_t fr
 
 }  // namespace
 
-std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop) {
+std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop, int threads) {
   // Each pair is compared once, in one pass over its objectives, on a flat copy of them; the
-  // domination relation goes into an n × n byte matrix rather than n growing lists.
+  // domination relation goes into an n × n byte matrix rather than n growing lists. Rows are
+  // shared out among the threads (interleaved, since row i holds n − i − 1 pairs); each thread
+  // writes only its rows' pairs (a byte each) and counts into its own array.
   const int n = static_cast<int>(pop.size());
   const std::size_t m = n > 0 ? pop[0].f.size() : 0;
   std::vector<double> F(static_cast<std::size_t>(n) * m);
   for (int i = 0; i < n; ++i) std::copy(pop[i].f.begin(), pop[i].f.end(), F.begin() + static_cast<long>(i * m));
   std::vector<unsigned char> dom(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), 0);
-  std::vector<int> count(static_cast<std::size_t>(n), 0);
-  for (int i = 0; i < n; ++i) {
-    const double* fi = &F[static_cast<std::size_t>(i) * m];
-    const double vi = pop[i].violation;
-    for (int j = i + 1; j < n; ++j) {
-      const double vj = pop[j].violation;
-      int rel = 0;  // +1: i dominates j, -1: j dominates i
-      if (vi < vj) {
-        rel = 1;
-      } else if (vi > vj) {
-        rel = -1;
-      } else {
-        const double* fj = &F[static_cast<std::size_t>(j) * m];
-        bool better = false, worse = false;
-        for (std::size_t k = 0; k < m && !(better && worse); ++k) {
-          better |= fi[k] < fj[k];
-          worse |= fi[k] > fj[k];
+  const int t = std::clamp(n >= 256 ? threads : 1, 1, 64);
+  std::vector<std::vector<int>> counts(static_cast<std::size_t>(t), std::vector<int>(static_cast<std::size_t>(n), 0));
+  auto rows = [&](int first) {
+    std::vector<int>& count = counts[static_cast<std::size_t>(first)];
+    for (int i = first; i < n; i += t) {
+      const double* fi = &F[static_cast<std::size_t>(i) * m];
+      const double vi = pop[i].violation;
+      for (int j = i + 1; j < n; ++j) {
+        const double vj = pop[j].violation;
+        int rel = 0;  // +1: i dominates j, -1: j dominates i
+        if (vi < vj) {
+          rel = 1;
+        } else if (vi > vj) {
+          rel = -1;
+        } else {
+          const double* fj = &F[static_cast<std::size_t>(j) * m];
+          bool better = false, worse = false;
+          for (std::size_t k = 0; k < m && !(better && worse); ++k) {
+            better |= fi[k] < fj[k];
+            worse |= fi[k] > fj[k];
+          }
+          rel = better && !worse ? 1 : worse && !better ? -1 : 0;
         }
-        rel = better && !worse ? 1 : worse && !better ? -1 : 0;
+        if (rel > 0) dom[static_cast<std::size_t>(i) * n + j] = 1, ++count[j];
+        else if (rel < 0) dom[static_cast<std::size_t>(j) * n + i] = 1, ++count[i];
       }
-      if (rel > 0) dom[static_cast<std::size_t>(i) * n + j] = 1, ++count[j];
-      else if (rel < 0) dom[static_cast<std::size_t>(j) * n + i] = 1, ++count[i];
     }
+  };
+  if (t == 1) {
+    rows(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int k = 0; k < t; ++k) pool.emplace_back(rows, k);
+    for (std::thread& th : pool) th.join();
+  }
+  std::vector<int> count(static_cast<std::size_t>(n), 0);
+  for (const std::vector<int>& c : counts) {
+    for (int i = 0; i < n; ++i) count[static_cast<std::size_t>(i)] += c[static_cast<std::size_t>(i)];
   }
   std::vector<std::vector<int>> fronts(1);
   for (int i = 0; i < n; ++i) {
@@ -192,7 +209,7 @@ Nsga2Result nsga2(const Problem& p, const Nsga2Params& prm) {
     }
     evaluate_all(p, pop, static_cast<std::size_t>(n), threads);
     res.evaluations += n;
-    const auto fronts = non_dominated_sort(pop);
+    const auto fronts = non_dominated_sort(pop, threads);
     std::vector<Individual> next;
     next.reserve(static_cast<std::size_t>(n));
     for (const auto& f : fronts) {

@@ -52,8 +52,9 @@ struct Nsga2Result {
 Nsga2Result nsga2(const Problem& p, const Nsga2Params& params);
 
 /// Fast non-dominated sorting with constraint-domination; sets rank (0 = first front) and
-/// returns the fronts as index lists. Exposed for tests.
-std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop);
+/// returns the fronts as index lists. The pairwise comparisons run on `threads` threads (the
+/// result does not depend on it). Exposed for tests.
+std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop, int threads = 1);
 void crowding_distance(std::vector<Individual>& pop, const std::vector<int>& front);
 
 }  // namespace pcnl::opt

@@ -1,6 +1,7 @@
 // NSGA-II on the standard problems, the hypervolume against closed forms, the sort and the
 // crowding distance on hand-made populations, constraint-domination, and determinism.
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -44,6 +45,21 @@ TEST(Nsga2, SortsFrontsAndCrowdsThemWithConstraintDomination) {
   crowding_distance(pop, fronts[0]);
   EXPECT_TRUE(std::isinf(pop[0].crowding) && std::isinf(pop[1].crowding));
   EXPECT_DOUBLE_EQ(pop[2].crowding, 2.0);
+}
+
+TEST(Nsga2, TheSortIsTheSameOnAnyNumberOfThreads) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Individual> pop(400);
+  for (std::size_t i = 0; i < pop.size(); ++i) {
+    pop[i].f = {u(rng), u(rng), std::floor(4 * u(rng)) / 4, u(rng)};  // ties in one objective
+    pop[i].violation = i % 7 == 0 ? std::floor(3 * u(rng)) : 0.0;
+  }
+  std::vector<Individual> a = pop, b = pop;
+  const auto fa = non_dominated_sort(a, 1), fb = non_dominated_sort(b, 3);
+  ASSERT_GT(fa.size(), 3u);
+  EXPECT_EQ(fa, fb);
+  for (std::size_t i = 0; i < pop.size(); ++i) EXPECT_EQ(a[i].rank, b[i].rank);
 }
 
 TEST(Nsga2, Zdt1ReachesTheBestHypervolumeOf100PointsWithin1Percent) {
