@@ -31,13 +31,22 @@ TEST(Pacer, VirtualTimeAdvancesOnePeriodPerTickWithoutSleeping) {
 }
 
 TEST(Pacer, RealTimeKeepsAbsoluteDeadlines) {
+  // No timing window is asserted (the host may be busy): each deadline is exactly one period
+  // after the previous one, unless that wait overran a whole period (then it is re-anchored
+  // later, never earlier), and no wake-up ever comes before its deadline.
   Pacer p(1e-3, false, 200);
-  const std::int64_t start = p.now();
-  std::int64_t last = 0;
-  for (int i = 0; i < 200; ++i) last = p.wait();
-  // Deadlines are start + k·period unless a whole period was missed (then re-anchored later).
-  EXPECT_GE(last - start, 200LL * 1'000'000 - 1'000'000);
-  EXPECT_GE(p.now(), last);
+  std::int64_t prev = p.wait();
+  for (int i = 1; i < 200; ++i) {
+    const std::uint64_t overruns = p.stats().overruns;
+    const std::int64_t d = p.wait();
+    if (p.stats().overruns == overruns) {
+      EXPECT_EQ(d - prev, 1'000'000) << "tick " << i;
+    } else {
+      EXPECT_GT(d - prev, 1'000'000) << "tick " << i;
+    }
+    EXPECT_GE(p.now(), d);
+    prev = d;
+  }
   EXPECT_EQ(p.stats().ticks, 200u);
   EXPECT_EQ(p.stats().lateness.size(), 200u);
   for (double l : p.stats().lateness) EXPECT_GE(l, 0.0) << "never woken before its deadline";
