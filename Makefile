@@ -18,7 +18,7 @@ endif
 DEB_PACKAGES := g++ make pkg-config \
   libeigen3-dev libtomlplusplus-dev libccd-dev libftdi1-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
-  python3-matplotlib
+  libreadline-dev python3-matplotlib
 
 # ---------------------------------------------------------------------------- flags
 WARN := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor \
@@ -99,9 +99,12 @@ $(LIB): $(LIB_OBJS)
 objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
 
 .SECONDEXPANSION:
+# Libraries only one tool needs: TOOL_LIBS_<name>.
+TOOL_LIBS_pcnl-step := -lreadline
+
 $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $(TOOLCOMMON_OBJS) $(LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) -o $@
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TOOL_LIBS_$*) -o $@
 
 $(BUILD)/test/%: $$(call objs_of,test/$$*) $(TESTSUP_OBJS) $(LIB)
 	@mkdir -p $(@D)
