@@ -122,6 +122,21 @@ bool FalconDevice::on_activate() {
   fault_ = false;
   fault_reason_ = 0;
   run_ = true;
+  if (opt_.external_io) {
+    ext_ = Loop{};
+    ext_.last_valid = now();
+    const int cycles = static_cast<int>(opt_.homing_timeout * 1000);
+    for (int k = 0; k < cycles && !fault_; ++k) {
+      service();
+      HapticSample s;
+      read(s);
+      if (last_.sample.homed) return true;
+      if (opt_.homing_wait) opt_.homing_wait();
+    }
+    run_ = false;
+    if (!fault_) why_ = "the Falcon did not home: pull the grip all the way out, then push it straight all the way in";
+    return false;
+  }
   io_ = std::thread([this] { loop(); });
   const auto end = clock_type::now() + std::chrono::duration<double>(opt_.homing_timeout);
   while (clock_type::now() < end) {
@@ -153,69 +168,81 @@ void FalconDevice::stop_thread() {
   exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque on the way out
 }
 
+std::int64_t FalconDevice::now() const noexcept { return opt_.clock ? opt_.clock->now_ns() : now_ns(); }
+
 void FalconDevice::loop() {
-  pcnl::falcon::Vec3 p(0, 0, 0.125);
-  bool have_p = false, homed_before = false;
-  std::int64_t last_valid = now_ns(), stuck_since = -1;
-  std::array<std::int16_t, 3> last_enc{};
-  kin::Vec3 force = kin::Vec3::Zero();
-  while (run_) {
-    force_.take(force);
-    pcnl::falcon::Command c;
-    c.homing = true;
-    c.leds = homed_before ? pcnl::falcon::kLedGreen : pcnl::falcon::kLedRed;
-    if (homed_before && have_p) {
-      std::array<int, 3> m;
-      if (pcnl::falcon::motor_commands(p, force, opt_.force, m)) c.motor = m;
-    }
-    pcnl::falcon::Status s;
-    bool got = false;
-    for (int tries = 0; tries < 20 && run_ && !got; ++tries) {  // resend every reply_timeout
-      got = exchange(c, s, static_cast<int>(opt_.reply_timeout * 1e6));
-      if (!got) ++resends_;
-      if (now_ns() - last_valid > static_cast<std::int64_t>(opt_.link_timeout * 1e9)) break;
-    }
-    const std::int64_t t = now_ns();
-    if (!got) {
-      if (t - last_valid > static_cast<std::int64_t>(opt_.link_timeout * 1e9)) {
-        fault_reason_ = 1;
-        fault_ = true;
-        break;
-      }
-      continue;
-    }
-    last_valid = t;
-    ++loops_;
-    const bool homed = s.all_homed();
-    if (homed != homed_before) have_p = false;  // the encoders jump at homing: no warm start
-    homed_before = homed;
-    pcnl::falcon::Vec3 th;
-    for (int i = 0; i < 3; ++i) th[i] = pcnl::falcon::thigh_deg_from_counts(s.encoder[i]) * kDeg;
-    const pcnl::falcon::FkResult fk = pcnl::falcon::forward(th, have_p ? p : pcnl::falcon::Vec3(0, 0, 0.125));
-    if (fk.ok) p = fk.p, have_p = true;
-    else ++fk_fail_;
-    // Encoders frozen while a real force is rendered: a stuck device (spec §12).
-    if (s.encoder == last_enc && force.norm() > opt_.stuck_force && homed) {
-      if (stuck_since < 0) stuck_since = t;
-      if (t - stuck_since > static_cast<std::int64_t>(opt_.stuck_timeout * 1e9)) {
-        fault_reason_ = 2;
-        fault_ = true;
-        break;
-      }
-    } else {
-      stuck_since = -1;
-    }
-    last_enc = s.encoder;
-    State& st = state_.write_slot();
-    st.sample.stamp_ns = t;
-    st.sample.measured_cp = kin::Vec3(p.x(), p.y(), p.z());
-    st.sample.buttons = s.buttons;
-    st.sample.homed = homed && have_p;
-    st.fault = false;
-    state_.publish();
+  Loop l;
+  l.last_valid = now();
+  while (run_ && cycle(l)) {
   }
   pcnl::falcon::Status s;
   exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque
+}
+
+void FalconDevice::service() noexcept {
+  if (!opt_.external_io || !run_ || fault_) return;
+  if (!cycle(ext_)) {
+    pcnl::falcon::Status s;
+    exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque
+  }
+}
+
+bool FalconDevice::cycle(Loop& l) {
+  force_.take(l.force);
+  pcnl::falcon::Command c;
+  c.homing = true;
+  c.leds = l.homed_before ? pcnl::falcon::kLedGreen : pcnl::falcon::kLedRed;
+  if (l.homed_before && l.have_p) {
+    std::array<int, 3> m;
+    if (pcnl::falcon::motor_commands(l.p, l.force, opt_.force, m)) c.motor = m;
+  }
+  const std::int64_t link_timeout = static_cast<std::int64_t>(opt_.link_timeout * 1e9);
+  pcnl::falcon::Status s;
+  bool got = false;
+  for (int tries = 0; tries < 20 && run_ && !got; ++tries) {  // resend every reply_timeout
+    got = exchange(c, s, static_cast<int>(opt_.reply_timeout * 1e6));
+    if (!got) ++resends_;
+    if (now() - l.last_valid > link_timeout) break;
+  }
+  const std::int64_t t = now();
+  if (!got) {
+    if (t - l.last_valid > link_timeout) {
+      fault_reason_ = 1;
+      fault_ = true;
+      return false;
+    }
+    return true;
+  }
+  l.last_valid = t;
+  ++loops_;
+  const bool homed = s.all_homed();
+  if (homed != l.homed_before) l.have_p = false;  // the encoders jump at homing: no warm start
+  l.homed_before = homed;
+  pcnl::falcon::Vec3 th;
+  for (int i = 0; i < 3; ++i) th[i] = pcnl::falcon::thigh_deg_from_counts(s.encoder[i]) * kDeg;
+  const pcnl::falcon::FkResult fk = pcnl::falcon::forward(th, l.have_p ? l.p : pcnl::falcon::Vec3(0, 0, 0.125));
+  if (fk.ok) l.p = fk.p, l.have_p = true;
+  else ++fk_fail_;
+  // Encoders frozen while a real force is rendered: a stuck device (spec §12).
+  if (s.encoder == l.last_enc && l.force.norm() > opt_.stuck_force && homed) {
+    if (l.stuck_since < 0) l.stuck_since = t;
+    if (t - l.stuck_since > static_cast<std::int64_t>(opt_.stuck_timeout * 1e9)) {
+      fault_reason_ = 2;
+      fault_ = true;
+      return false;
+    }
+  } else {
+    l.stuck_since = -1;
+  }
+  l.last_enc = s.encoder;
+  State& st = state_.write_slot();
+  st.sample.stamp_ns = t;
+  st.sample.measured_cp = kin::Vec3(l.p.x(), l.p.y(), l.p.z());
+  st.sample.buttons = s.buttons;
+  st.sample.homed = homed && l.have_p;
+  st.fault = false;
+  state_.publish();
+  return true;
 }
 
 ReadStatus FalconDevice::read(HapticSample& out) noexcept {

@@ -15,10 +15,12 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 #include <thread>
 
+#include "hal/clock.hpp"
 #include "hal/falcon/ftdi_link.hpp"
 #include "hal/haptic_device.hpp"
 #include "hal/triple_buffer.hpp"
@@ -36,6 +38,13 @@ struct FalconOptions {
   double stuck_timeout = 0.5;         ///< [s] force > stuck_force but encoders frozen: fault
   double stuck_force = 2.0;           ///< [N]
   pcnl::falcon::ForceToCommand force{};
+  /// Stamps and the link/stuck timeouts on this clock (null: CLOCK_MONOTONIC).
+  const Clock* clock = nullptr;
+  /// No I/O thread: the owner calls service() once per cycle (a simulated box on a virtual
+  /// clock steps the device with its world). activate() then cycles until homed, calling
+  /// `homing_wait` between cycles (at most homing_timeout / 1 ms cycles).
+  bool external_io = false;
+  std::function<void()> homing_wait;
 };
 
 struct FalconCounters {
@@ -58,6 +67,9 @@ class FalconDevice final : public HapticDevice {
     }
   }
   FalconCounters counters() const;
+  /// With external_io: one I/O cycle (command out, status in, sample published). Does nothing
+  /// when not running or after a fault.
+  void service() noexcept;
   bool firmware_was_loaded() const { return loaded_firmware_; }
 
  protected:
@@ -71,8 +83,18 @@ class FalconDevice final : public HapticDevice {
   bool has_firmware();
   bool load_firmware();
   bool exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status& s, int timeout_us);
+  struct Loop {
+    pcnl::falcon::Vec3 p{0, 0, 0.125};
+    bool have_p = false, homed_before = false;
+    std::int64_t last_valid = 0, stuck_since = -1;
+    std::array<std::int16_t, 3> last_enc{};
+    kin::Vec3 force = kin::Vec3::Zero();
+  };
   void loop();
+  /// One cycle of the I/O loop; false when the link has faulted (the loop ends).
+  bool cycle(Loop& l);
   void stop_thread();
+  std::int64_t now() const noexcept;
 
   struct State {
     HapticSample sample{};
@@ -89,6 +111,7 @@ class FalconDevice final : public HapticDevice {
   TripleBuffer<State> state_;
   TripleBuffer<kin::Vec3> force_;
   State last_{};
+  Loop ext_{};
   std::atomic<std::uint64_t> loops_{0}, resends_{0}, bad_{0}, fk_fail_{0};
   std::uint8_t rx_[64]{};
 };

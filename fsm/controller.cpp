@@ -1,0 +1,317 @@
+#include "fsm/controller.hpp"
+
+#include <time.h>
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+
+namespace pcnl::fsm {
+
+namespace {
+
+using PM = ProcedureMachine;
+
+struct Leaf {
+  State s;
+  const char* path;
+};
+const Leaf kLeaves[] = {
+    {&PM::connecting, "Boot/Connecting"},
+    {&PM::standby, "Standby"},
+    {&PM::approach, "Procedure/Incision/Approach"},
+    {&PM::await_incision, "Procedure/Incision/AwaitIncision"},
+    {&PM::puncture_aligning, "Procedure/Puncture/Aligning"},
+    {&PM::inserting, "Procedure/Puncture/Inserting"},
+    {&PM::at_calyx, "Procedure/Puncture/AtCalyx"},
+    {&PM::navigation_aligning, "Procedure/Navigation/Aligning"},
+    {&PM::teleop, "Procedure/Navigation/Teleop"},
+    {&PM::withdrawing, "Procedure/Retraction/Withdrawing"},
+    {&PM::complete, "Procedure/Retraction/Complete"},
+    {&PM::paused, "Paused"},
+    {&PM::safe_hold, "Fault/SafeHold"},
+    {&PM::controlled_stop, "Fault/ControlledStop"},
+    {&PM::estop, "Fault/EStop"},
+    {&PM::boot, "Boot"},
+};
+
+std::int64_t clock_ns(bool cpu) noexcept {
+  timespec ts;
+  clock_gettime(cpu ? CLOCK_THREAD_CPUTIME_ID : CLOCK_MONOTONIC, &ts);
+  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+
+void copy3(std::array<double, 3>& out, const kin::Vec3& v) {
+  for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = v[i];
+}
+
+// Appends to a fixed buffer; never overflows, truncates.
+struct Writer {
+  char* p;
+  std::size_t size, len = 0;
+  void put(const char* fmt, ...) __attribute__((format(printf, 2, 3))) {
+    if (len + 1 >= size) return;
+    va_list ap;
+    va_start(ap, fmt);
+    const int n = std::vsnprintf(p + len, size - len, fmt, ap);
+    va_end(ap);
+    if (n > 0) len = std::min(size - 1, len + static_cast<std::size_t>(n));
+  }
+  void str(const char* s) {  // a JSON string
+    put("\"");
+    for (; *s && len + 8 < size; ++s) {
+      const unsigned char c = static_cast<unsigned char>(*s);
+      if (c == '"' || c == '\\') put("\\%c", c);
+      else if (c < 0x20) put("\\u%04x", c);
+      else put("%c", c);
+    }
+    put("\"");
+  }
+  void num(double v, const char* fmt = "%.3f") {
+    if (std::isfinite(v)) put(fmt, v);
+    else put("null");
+  }
+};
+
+}  // namespace
+
+std::uint32_t state_id(State leaf) noexcept {
+  for (std::size_t i = 0; i < std::size(kLeaves); ++i)
+    if (kLeaves[i].s == leaf) return static_cast<std::uint32_t>(i + 1);
+  return 0;
+}
+
+const char* state_path_of_id(std::uint32_t id) noexcept {
+  if (id == 0 || id > std::size(kLeaves)) return "?";
+  return kLeaves[id - 1].path;
+}
+
+Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
+                       const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
+                       const config::PhaseConfig& phases, double period, TelemetrySink* sink)
+    : devices_(devices),
+      phases_(chain, joint_limits, ik, teleop, phases, period),
+      runner_(devices, chain, joint_limits, limits, phases_),
+      limits_(limits),
+      sink_(sink),
+      period_(period),
+      demo_(std::make_unique<hal::SpscRing<DemoSample, 16384>>()) {
+  phases_.set_force_limit(0.9 * limits.guidance_force_max);
+}
+
+void Controller::set_route(const plan::AccessRoute* route, int candidate) noexcept {
+  route_ = route;
+  candidate_ = candidate;
+  phases_.set_route(route);
+}
+
+void Controller::start() {
+  runner_.start();
+  if (route_) {
+    runner_.load_plan(candidate_ + 1);
+    runner_.register_entry(route_->entry);
+  }
+}
+
+std::uint8_t Controller::phase() const noexcept {
+  const ProcedureMachine& m = runner_.machine();
+  if (m.is_in(&PM::incision)) return 1;
+  if (m.is_in(&PM::puncture)) return 2;
+  if (m.is_in(&PM::navigation)) return 3;
+  if (m.is_in(&PM::retraction)) return 4;
+  return 0;
+}
+
+TickReport Controller::tick(std::int64_t now_ns) noexcept {
+  const std::int64_t t0 = clock_ns(cpu_time_);
+  if (ticks_ == 0) start_ns_ = now_ns;
+  now_ns_ = now_ns;
+  // On virtual time there is no deadline to overrun: the interlock sees 0 (the figures are kept).
+  const TickReport r = runner_.tick(now_ns, cpu_time_ ? 0.0 : last_duration_);
+  if (!moves(r.mode) && r.mode != MotionMode::align) {
+    phases_.observe(runner_.snapshot().tip_measured, route_ ? route_->entry : kin::Vec3::Zero());
+  }
+  fill_record(r, now_ns);
+  if (sink_) {
+    if (!sink_->record(rec_)) ++dropped_;
+    const safety::InterlockMask latched = runner_.machine().latch().latched();
+    if (rec_.state != last_state_ || (latched & ~last_latched_) != 0) sink_->request_flush();
+    last_latched_ = latched;
+  }
+  last_state_ = rec_.state;
+  if (recording_ && !demo_->push(DemoSample{now_ns, live().tip})) ++dropped_;
+  ++ticks_;
+  const double took = static_cast<double>(clock_ns(cpu_time_) - t0) * 1e-9;
+  last_duration_ = took;
+  if (took > max_duration_) max_duration_ = took;
+  if (took > limits_.tick_budget) ++overruns_;
+  return r;
+}
+
+void Controller::fill_record(const TickReport& r, std::int64_t now_ns) noexcept {
+  const ProcedureMachine& m = runner_.machine();
+  const safety::Snapshot& s = runner_.snapshot();
+  const PhaseLive& l = phases_.live();
+  telemetry::TickRecord& t = rec_;
+  t.t_ns = now_ns;
+  t.tick = ticks_;
+  t.state = state_id(m.state());
+  t.interlocks = m.latch().latched();
+  t.tick_ns = static_cast<std::uint32_t>(std::min(4.0e9, last_duration_ * 1e9));
+  std::uint16_t f = 0;
+  if (s.pedal_enable) f |= telemetry::kPedal;
+  if (!s.estop_ok) f |= telemetry::kEstop;
+  if (l.clutch) f |= telemetry::kClutch;
+  if (recording_) f |= telemetry::kRecording;
+  if (m.is_in(&PM::fault)) f |= telemetry::kFault;
+  if (m.tool_inside()) f |= telemetry::kInside;
+  if (l.autonomous && moves(r.mode)) f |= telemetry::kAutonomous;
+  if (l.guidance && fsm::renders_force(r.mode)) f |= telemetry::kGuidance;
+  t.flags = f;
+  t.phase = phase();
+  t.ik_status = 0;
+  for (int i = 0; i < 6; ++i) {
+    t.q_measured[static_cast<std::size_t>(i)] = s.q_measured[i];
+    t.q_command[static_cast<std::size_t>(i)] = s.q_commanded[i];
+  }
+  copy3(t.tip, l.tip);
+  const bool tracking = moves(r.mode) && s.has_target;
+  copy3(t.tip_target, tracking ? l.planned : l.tip);
+  copy3(t.device, s.device_position);
+  copy3(t.force, r.force_sent ? l.force : kin::Vec3::Zero());
+  t.rcm_deviation = s.rcm_deviation;
+  t.tip_error = tracking ? (l.tip - l.planned).norm() : 0.0;
+  t.path_deviation = l.path_deviation;
+  t.depth = l.depth;
+}
+
+DeviceInfo Controller::device_info(int d) const noexcept {
+  const safety::Snapshot& s = runner_.snapshot();
+  const auto id = static_cast<hal::DeviceId>(d);
+  DeviceInfo i;
+  (void)id;
+  std::int64_t stamp = d == 0 ? s.haptic_stamp_ns : d == 1 ? s.arm_stamp_ns : s.node_stamp_ns;
+  i.age_ms = stamp > 0 ? static_cast<double>(now_ns_ - stamp) * 1e-6 : std::nan("");
+  i.read = runner_.machine().device_up(id) ? "up" : "down";
+  return i;
+}
+
+void Controller::status_json(char* out, std::size_t size) const noexcept {
+  Writer w{out, size};
+  const RunnerStatus st = runner_.status();
+  const ProcedureMachine& m = runner_.machine();
+  const safety::Snapshot& s = runner_.snapshot();
+  const PhaseLive& l = phases_.live();
+  w.put("{\"state\":");
+  w.str(st.path.data());
+  w.put(",\"mode\":");
+  w.str(to_string(st.mode));
+  w.put(",\"phase\":");
+  w.str(kPhaseNames[phase()]);
+  w.put(",\"why_not\":");
+  w.str(st.why_not.data());
+  w.put(",\"latched\":[");
+  bool first = true;
+  for (int i = 0; i < safety::kInterlockCount; ++i) {
+    if (!(st.latched & (safety::InterlockMask{1} << i))) continue;
+    const std::string_view n = safety::name(static_cast<safety::Interlock>(i));
+    char b[48];
+    std::snprintf(b, sizeof b, "%.*s", static_cast<int>(n.size()), n.data());
+    if (!first) w.put(",");
+    w.str(b);
+    first = false;
+  }
+  w.put("],\"trips\":%u,\"t_s\":", st.trips);
+  w.num(static_cast<double>(now_ns_ - start_ns_) * 1e-9);
+  w.put(",\"ticks\":%llu,\"puncture_mode\":", static_cast<unsigned long long>(ticks_));
+  w.str(m.puncture_mode() == PunctureMode::autonomous ? "autonomous" : "teleop");
+  w.put(",\"selected_path\":%d,\"recording\":%s,\"completed\":%u,\"devices\":{", m.selected_plan(),
+        recording_ ? "true" : "false", m.completed_procedures());
+  const char* names[] = {"haptic", "arm", "safety_node"};
+  const hal::Device* devs[] = {&devices_.haptic, &devices_.arm, &devices_.node};
+  for (int d = 0; d < 3; ++d) {
+    const DeviceInfo i = device_info(d);
+    w.put("%s\"%s\":{\"lifecycle\":", d ? "," : "", names[d]);
+    w.str(hal::to_string(devs[d]->lifecycle()));
+    w.put(",\"read\":");
+    w.str(i.read);
+    w.put(",\"age_ms\":");
+    w.num(i.age_ms, "%.1f");
+    w.put(",\"error\":");
+    w.str(devs[d]->last_error());
+    if (d == 0) w.put(",\"clutch\":%s", l.clutch ? "true" : "false");
+    if (d == 2) w.put(",\"estop_ok\":%s,\"pedal\":%s", s.estop_ok ? "true" : "false", s.pedal_enable ? "true" : "false");
+    w.put("}");
+  }
+  w.put("},\"live\":{\"tip_error_mm\":");
+  w.num(rec_.tip_error * 1e3);
+  w.put(",\"rcm_deviation_mm\":");
+  w.num(s.rcm_deviation * 1e3);
+  w.put(",\"guidance_force_n\":");
+  w.num(kin::Vec3(rec_.force[0], rec_.force[1], rec_.force[2]).norm());
+  w.put(",\"depth_mm\":");
+  w.num(l.depth * 1e3, "%.2f");
+  w.put(",\"path_deviation_mm\":");
+  w.num(l.path_deviation * 1e3);
+  w.put(",\"at_stone\":%s},\"loop\":{\"overruns\":%llu,\"tick_us_max\":", l.at_stone ? "true" : "false",
+        static_cast<unsigned long long>(overruns_));
+  w.num(max_duration_ * 1e6, "%.1f");
+  w.put(",\"log_dropped\":%llu}}", static_cast<unsigned long long>(dropped_));
+}
+
+void Controller::command(const control::Command& c, Reply& out) noexcept {
+  CommandResult r;
+  const char* what = control::name(c.kind);
+  switch (c.kind) {
+    case control::CommandKind::status: {
+      std::memcpy(out.data(), "ok ", 3);
+      status_json(out.data() + 3, out.size() - 3);
+      return;
+    }
+    case control::CommandKind::step: r = runner_.step(); break;
+    case control::CommandKind::hold: r = runner_.hold(); break;
+    case control::CommandKind::resume: r = runner_.resume(); break;
+    case control::CommandKind::abort: r = runner_.abort(); break;
+    case control::CommandKind::estop: r = runner_.estop(); break;
+    case control::CommandKind::reset: r = runner_.reset(); break;
+    case control::CommandKind::select_path:
+      if (!route_) {
+        std::snprintf(out.data(), out.size(), "refused: select-path: no path is loaded (set box.path to a pcnl-plan path file)");
+        return;
+      }
+      if (c.arg != candidate_) {
+        std::snprintf(out.data(), out.size(), "refused: select-path %d: the loaded path file holds candidate %d only",
+                      c.arg, candidate_);
+        return;
+      }
+      r = runner_.select_plan(c.arg);
+      break;
+    case control::CommandKind::record_start:
+      if (recording_) {
+        std::snprintf(out.data(), out.size(), "refused: record start: already recording");
+        return;
+      }
+      recording_ = true;
+      epoch_.fetch_add(1, std::memory_order_release);
+      std::snprintf(out.data(), out.size(), "ok record start: recording the tool tip as a demonstration");
+      return;
+    case control::CommandKind::record_stop:
+      if (!recording_) {
+        std::snprintf(out.data(), out.size(), "refused: record stop: not recording");
+        return;
+      }
+      recording_ = false;
+      epoch_.fetch_add(1, std::memory_order_release);
+      std::snprintf(out.data(), out.size(), "ok record stop");
+      return;
+  }
+  if (r.accepted) {
+    const RunnerStatus st = runner_.status();
+    std::snprintf(out.data(), out.size(), "ok %s: %s", what, st.path.data());
+  } else {
+    std::snprintf(out.data(), out.size(), "refused: %s", r.message());
+  }
+}
+
+}  // namespace pcnl::fsm

@@ -1,0 +1,118 @@
+// The controller of the box: the procedure runner with the phase controllers plugged in, the
+// telemetry record of every tick, the console's commands and status, and the recording of
+// demonstrations. One object, driven from the loop thread:
+//
+//   tick(now)     one control tick (the runner's: devices, interlocks, machine, outputs), then
+//                 one TickRecord into the telemetry sink, a flush request on every phase change
+//                 and every new fault, and a demonstration sample while recording. Never blocks,
+//                 allocates or throws; measures its own duration for the overrun interlock.
+//   command(c)    a console command between ticks: the reply text into a fixed buffer
+//                 ("ok …", "refused: …", "error: …"; status is "ok {json}").
+// The daemon queues socket commands into its loop; tests call both directly on virtual time.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include "fsm/phase_controllers.hpp"
+#include "fsm/procedure_runner.hpp"
+#include "hal/spsc_ring.hpp"
+#include "src/control/command.hpp"
+#include "src/telemetry/record.hpp"
+
+namespace pcnl::fsm {
+
+/// Where the tick's records go (hal::TelemetryLog on the box; a vector in tests).
+class TelemetrySink {
+ public:
+  virtual ~TelemetrySink() = default;
+  virtual bool record(const telemetry::TickRecord& r) noexcept = 0;
+  virtual void request_flush() noexcept = 0;
+};
+
+/// The leaf states as ids for the telemetry (0: none) and back to their path text.
+std::uint32_t state_id(State leaf) noexcept;
+const char* state_path_of_id(std::uint32_t id) noexcept;
+inline constexpr const char* kPhaseNames[] = {"none", "incision", "puncture", "navigation", "retraction"};
+
+struct DemoSample {
+  std::int64_t t_ns = 0;
+  kin::Vec3 tip = kin::Vec3::Zero();
+};
+
+using Reply = std::array<char, 2048>;
+
+struct DeviceInfo {
+  const char* lifecycle = "";
+  const char* read = "";
+  double age_ms = 0;
+  const char* error = "";
+};
+
+class Controller {
+ public:
+  Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
+             const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
+             const config::PhaseConfig& phases, double period, TelemetrySink* sink);
+
+  /// Before start(): the route to follow (prepared off the loop) and its candidate index, the
+  /// guidance field (null: none), the registered entry point.
+  void set_route(const plan::AccessRoute* route, int candidate) noexcept;
+  void set_field(const field::FieldLookup* field) noexcept { phases_.set_field(field); }
+  void start();
+  /// Virtual time: measure the tick on the thread's CPU clock instead of the wall clock, and
+  /// give the overrun interlock nothing to trip on — simulated time has no deadline, and a
+  /// busy host's preemption says nothing about the tick (the benchmarks measure it).
+  void measure_cpu_time(bool on) noexcept { cpu_time_ = on; }
+
+  /// One control tick at now_ns.
+  TickReport tick(std::int64_t now_ns) noexcept;
+  /// A console command between ticks; the reply goes into `out`.
+  void command(const control::Command& c, Reply& out) noexcept;
+  /// The status line's JSON (the reply to `status` without "ok ").
+  void status_json(char* out, std::size_t size) const noexcept;
+
+  const ProcedureRunner& runner() const { return runner_; }
+  ProcedureRunner& runner() { return runner_; }
+  const PhaseLive& live() const { return phases_.live(); }
+  std::uint8_t phase() const noexcept;
+  bool recording() const { return recording_; }
+  double last_tick_seconds() const { return last_duration_; }
+  double max_tick_seconds() const { return max_duration_; }
+  std::uint64_t ticks() const { return ticks_; }
+  std::uint64_t overruns() const { return overruns_; }
+  const telemetry::TickRecord& last_record() const { return rec_; }
+  std::uint64_t records_dropped() const { return dropped_; }
+
+  /// Demonstration samples recorded since `record start`; drained by the daemon's service
+  /// thread into the CSV file (an SPSC ring: the tick pushes, one consumer pops).
+  hal::SpscRing<DemoSample, 16384>& demo_ring() { return *demo_; }
+  /// Incremented on every `record start` and `record stop` (the consumer opens/closes files).
+  std::uint32_t recording_epoch() const { return epoch_.load(std::memory_order_acquire); }
+
+ private:
+  void fill_record(const TickReport& r, std::int64_t now_ns) noexcept;
+  DeviceInfo device_info(int d) const noexcept;
+
+  RunnerDevices devices_;
+  PhaseControllers phases_;
+  ProcedureRunner runner_;
+  const safety::SafetyLimits& limits_;
+  TelemetrySink* sink_;
+  double period_;
+  const plan::AccessRoute* route_ = nullptr;
+  int candidate_ = -1;
+  telemetry::TickRecord rec_{};
+  std::uint64_t ticks_ = 0, overruns_ = 0, dropped_ = 0;
+  double last_duration_ = 0, max_duration_ = 0;
+  std::uint32_t last_state_ = 0;
+  safety::InterlockMask last_latched_ = 0;
+  bool recording_ = false, cpu_time_ = false;
+  std::atomic<std::uint32_t> epoch_{0};
+  std::unique_ptr<hal::SpscRing<DemoSample, 16384>> demo_;
+  std::int64_t now_ns_ = 0, start_ns_ = 0;
+};
+
+}  // namespace pcnl::fsm

@@ -1,0 +1,278 @@
+#include "fsm/phase_controllers.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pcnl::fsm {
+
+namespace {
+constexpr double kShaft = 0.03;            // [m] outside the body: shaft point behind the tip on the axis
+constexpr double kInsideDepth = 1e-3;      // [m] beyond this the shaft passes through the entry point
+constexpr double kTeleopSpeed = 0.03;      // [m/s] the teleoperated tip's speed limit
+constexpr double kMinNavDepth = 0.005;     // [m] teleoperation never pulls the tip out of the body
+constexpr double kSettledJoint = 0.004;    // [rad] approach done: every joint this close
+constexpr int kStillTicks = 50;            // aligned: still for this many ticks
+constexpr std::size_t kWindow = 40;        // route points searched around the last nearest one
+
+double min_jerk(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * x * (10 - 15 * x + 6 * x * x);
+}
+
+double segment_distance(const kin::Vec3& p, const kin::Vec3& a, const kin::Vec3& b) {
+  const kin::Vec3 d = b - a;
+  const double l2 = d.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * d - p).norm();
+}
+}  // namespace
+
+PhaseControllers::PhaseControllers(const kin::ChainParams& chain, const kin::JointLimits& limits, const kin::IkParams& ik,
+                                   const config::TeleopConfig& teleop, const config::PhaseConfig& phases, double period)
+    : chain_(chain), ik_(chain, limits, ik), map_(teleop), ph_(phases), dt_(period) {}
+
+void PhaseControllers::observe(const kin::Vec3& tip, const kin::Vec3& entry) noexcept {
+  live_.tip = tip;
+  if (route_) {
+    live_.depth = (tip - entry).dot(route_->axis);
+    live_.path_deviation = deviation(tip);
+    live_.at_stone = (tip - route_->stone).norm() <= ph_.goal_radius;
+  }
+  live_.force = kin::Vec3::Zero();
+  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = false;
+}
+
+void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept {
+  live_.tip = in.fk.tip;
+  live_.force = kin::Vec3::Zero();
+  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = false;
+  live_.clutch = (in.haptic.buttons >> map_.clutch_button) & 1u;
+  handle_velocity(in.haptic);
+  if (in.entered) {
+    q_last_ = in.arm.measured_js;
+    t_ = 0.0;
+  }
+  if (!route_) {  // nothing to follow: hold (the machine does not start a procedure without a plan)
+    out.has_target = false;
+    return;
+  }
+  switch (in.mode) {
+    case MotionMode::approach: approach(in, out); break;
+    case MotionMode::insert_auto: follow_route(in, out, true); break;
+    case MotionMode::retract: follow_route(in, out, false); break;
+    case MotionMode::align: align(in, out); break;
+    case MotionMode::insert_teleop:
+    case MotionMode::teleop: teleoperate(in, out); break;
+    default: out.has_target = false; break;
+  }
+  live_.depth = (live_.tip - in.entry_point).dot(route_->axis);
+  live_.path_deviation = deviation(live_.tip);
+  live_.at_stone = (live_.tip - route_->stone).norm() <= ph_.goal_radius;
+  const double n = out.force.norm();
+  if (!(n <= force_limit_)) out.force = n > 0 && std::isfinite(n) ? kin::Vec3(out.force * (force_limit_ / n)) : kin::Vec3::Zero();
+  live_.force = out.force;
+}
+
+void PhaseControllers::solve(const kin::TwoPointTarget& t, const kin::Vec3& planned, MotionDemand& out) noexcept {
+  const kin::IkResult r = ik_.solve(t, q_last_);
+  out.ik_failed = !r.usable();
+  out.has_target = r.usable();
+  if (r.usable()) q_last_ = r.q;
+  out.q_target = q_last_;
+  out.tip_target = planned;
+  live_.planned = planned;
+}
+
+// ----------------------------------------------------------------------------- approach
+
+void PhaseControllers::approach(const MotionInput& in, MotionDemand& out) noexcept {
+  const kin::Joints& goal = route_->q_standoff;
+  if (in.entered) {
+    q_from_ = in.arm.measured_js;
+    const double span = (goal - q_from_).cwiseAbs().maxCoeff();
+    duration_ = std::max(0.5, 1.875 * span / ph_.approach_speed);  // min-jerk peak speed = 1.875 × mean
+  }
+  t_ += dt_;
+  const double x = min_jerk(t_ / duration_);
+  const kin::Joints q = q_from_ + x * (goal - q_from_);
+  chain_.forward(q, kShaft, fk_);
+  out.has_target = true;
+  out.q_target = q;
+  out.tip_target = fk_.tip;
+  q_last_ = q;
+  live_.planned = fk_.tip;
+  live_.aim = route_->standoff;
+  live_.autonomous = true;
+  out.goal_reached = t_ >= duration_ && (in.arm.measured_js - goal).cwiseAbs().maxCoeff() < kSettledJoint;
+}
+
+// ----------------------------------------------------------------------------- the route
+
+kin::TwoPointTarget PhaseControllers::route_target(double s, kin::Vec3& tip, kin::Vec3& deflection) noexcept {
+  const auto& r = route_->route;
+  const std::size_t n = r.size();
+  cursor_ = std::min(cursor_, n - 1);
+  while (cursor_ + 1 < n && r[cursor_ + 1].s <= s) ++cursor_;  // bounded by n, moves ≤ a few per tick
+  while (cursor_ > 0 && r[cursor_].s > s) --cursor_;
+  if (cursor_ + 1 >= n) {
+    tip = r.back().tip;
+    deflection = r.back().deflection;
+    return r.back().target;
+  }
+  const plan::RoutePoint& a = r[cursor_];
+  const plan::RoutePoint& b = r[cursor_ + 1];
+  const double u = std::clamp((s - a.s) / std::max(1e-12, b.s - a.s), 0.0, 1.0);
+  tip = a.tip + u * (b.tip - a.tip);
+  deflection = a.deflection + u * (b.deflection - a.deflection);
+  kin::TwoPointTarget t;
+  t.tip = a.target.tip + u * (b.target.tip - a.target.tip);
+  t.shaft_point = a.target.shaft_point + u * (b.target.shaft_point - a.target.shaft_point);
+  t.depth = (t.tip - t.shaft_point).norm();
+  return t;
+}
+
+void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept {
+  const auto& r = route_->route;
+  const double s_end = r.back().s;
+  if (in.entered) {
+    // Start from the route point nearest the measured tip.
+    std::size_t best = 0;
+    double best_d = 1e300;
+    for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
+      const double d = (r[i].tip - in.fk.tip).norm();
+      if (d < best_d) best_d = d, best = i;
+    }
+    cursor_ = best;
+    s_ = r[best].s;
+    // Withdrawal from the kidney first comes straight back to the calyx end of the route (the
+    // arm's rigid tip there: the IK target, not the planned, deflected, tip).
+    via_ = r.back().target.tip;
+    via_done_ = forward || (in.fk.tip - via_).norm() < 1e-4;
+    if (!via_done_) s_ = s_end, cursor_ = r.size() - 1, tip_cmd_ = in.fk.tip;
+  }
+  live_.autonomous = true;
+  if (!via_done_) {
+    const kin::Vec3 d = via_ - tip_cmd_;
+    const double step = ph_.retract_speed * dt_;
+    tip_cmd_ = d.norm() <= step ? via_ : kin::Vec3(tip_cmd_ + step * d.normalized());
+    via_done_ = (tip_cmd_ - via_).norm() < 1e-9;
+    live_.aim = via_;
+    solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_, out);
+    return;
+  }
+  s_ = forward ? std::min(s_end, s_ + ph_.insert_speed * dt_) : std::max(0.0, s_ - ph_.retract_speed * dt_);
+  kin::Vec3 planned, deflection;
+  const kin::TwoPointTarget t = route_target(s_, planned, deflection);
+  live_.tip = in.fk.tip + (route_->compensated ? deflection : kin::Vec3::Zero());
+  live_.aim = forward ? r.back().tip : r.front().tip;
+  solve(t, planned, out);
+  const bool at_end = forward ? s_ >= s_end : s_ <= 0.0;
+  out.goal_reached = out.has_target && at_end && (in.fk.tip - t.tip).norm() < ph_.settle;
+}
+
+// ----------------------------------------------------------------------------- teleoperation
+
+void PhaseControllers::handle_velocity(const hal::HapticSample& h) noexcept {
+  if (!have_handle_) last_handle_ = h.measured_cp, have_handle_ = true;
+  const kin::Vec3 v = (h.measured_cp - last_handle_) / dt_;
+  handle_velocity_ += 0.02 * (v - handle_velocity_);  // ~50 ms low-pass: tremor is not motion
+  last_handle_ = h.measured_cp;
+}
+
+void PhaseControllers::align(const MotionInput& in, MotionDemand& out) noexcept {
+  const kin::Vec3 e = map_.handle_home - in.haptic.measured_cp;
+  out.force = map_.align_stiffness * e - 4.0 * handle_velocity_;
+  out.has_target = false;
+  live_.aligning = true;
+  live_.aim = in.fk.tip;
+  const bool still = e.norm() < map_.align_tolerance && handle_velocity_.norm() < map_.align_speed;
+  still_ticks_ = still ? still_ticks_ + 1 : 0;
+  out.aligned = still_ticks_ >= kStillTicks && in.haptic.homed;
+  if (in.entered) still_ticks_ = 0;
+}
+
+kin::TwoPointTarget PhaseControllers::teleop_target(const kin::Vec3& tip, const kin::Vec3& entry) const noexcept {
+  const double depth = (tip - entry).dot(route_->axis);
+  if (depth > kInsideDepth) return kin::TwoPointTarget::through_entry(tip, entry);
+  return {tip, tip - kShaft * route_->axis, kShaft};
+}
+
+void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noexcept {
+  const bool insertion = in.mode == MotionMode::insert_teleop;
+  const kin::Vec3& hand = in.haptic.measured_cp;
+  if (in.entered) {
+    tip_cmd_ = in.fk.tip;
+    dev_anchor_ = hand;
+    tip_anchor_ = tip_cmd_;
+    last_tip_ = in.fk.tip;
+    tip_velocity_.setZero();
+  }
+  live_.teleop = true;
+  if (live_.clutch) {  // decoupled: the tip holds, the anchors follow the hand
+    dev_anchor_ = hand;
+    tip_anchor_ = tip_cmd_;
+  } else {
+    kin::Vec3 want = tip_anchor_ + map_.scale * (map_.device_to_base * (hand - dev_anchor_));
+    const double depth = (want - in.entry_point).dot(route_->axis);
+    if (insertion && depth <= kInsideDepth) {
+      // Outside the body the tool stays on the entry axis.
+      want = in.entry_point + depth * route_->axis;
+    } else if (!insertion && depth < kMinNavDepth) {
+      want += (kMinNavDepth - depth) * route_->axis;
+    }
+    const kin::Vec3 d = want - tip_cmd_;
+    const double step = kTeleopSpeed * dt_;
+    tip_cmd_ = d.norm() <= step ? want : kin::Vec3(tip_cmd_ + step * d.normalized());
+    if (d.norm() > step) {  // the hand ran ahead: re-anchor so that the tip does not lurch later
+      tip_anchor_ += (tip_cmd_ - want);
+    }
+  }
+  solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_, out);
+
+  tip_velocity_ += 0.05 * ((in.fk.tip - last_tip_) / dt_ - tip_velocity_);
+  last_tip_ = in.fk.tip;
+  kin::Vec3 f_base = kin::Vec3::Zero();
+  if (insertion) {
+    // A spring toward the nearest point of the route.
+    const auto& r = route_->route;
+    deviation(in.fk.tip);
+    const kin::Vec3 nearest = r[std::min(nearest_, r.size() - 1)].tip;
+    f_base = map_.path_stiffness * (nearest - in.fk.tip);
+    live_.aim = r.back().tip;
+    live_.guidance = true;
+    out.goal_reached = (in.fk.tip - r.back().tip).norm() <= ph_.goal_radius;
+  } else {
+    live_.aim = route_->stone;
+    if (field_) {
+      const field::GuidanceForce g = field_->force(in.fk.tip, tip_velocity_);
+      f_base = g.force;
+      live_.guidance = g.inside;
+    }
+  }
+  out.force = map_.device_to_base.transpose() * f_base;
+}
+
+double PhaseControllers::deviation(const kin::Vec3& p) noexcept {
+  // The reference path: the route inside the body, then the navigation reference to the stone.
+  const auto& r = route_->route;
+  const auto& nav = route_->nav;
+  double best = 1e300;
+  const std::size_t n = r.size();
+  const std::size_t lo = nearest_ > kWindow ? nearest_ - kWindow : 0, hi = std::min(n, nearest_ + kWindow);
+  for (std::size_t i = lo; i + 1 < hi; ++i) {
+    const double d = segment_distance(p, r[i].tip, r[i + 1].tip);
+    if (d < best) best = d, nearest_ = i;
+  }
+  if (hi + 1 >= n && !nav.empty()) {
+    for (std::size_t i = 0; i + 1 < nav.size() && i < 256; ++i) best = std::min(best, segment_distance(p, nav[i], nav[i + 1]));
+  }
+  if (best > 1e299) {  // the window fell off the route (a jump): search it all once
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double d = segment_distance(p, r[i].tip, r[i + 1].tip);
+      if (d < best) best = d, nearest_ = i;
+    }
+  }
+  return best;
+}
+
+}  // namespace pcnl::fsm

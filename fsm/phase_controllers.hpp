@@ -1,0 +1,104 @@
+// The phase controllers behind the runner's MotionSource: what the arm and the Falcon do in
+// each moving mode of the procedure machine, one call per tick.
+//
+//   approach      joint-space minimum-jerk move from where the arm is to the stand-off pose on
+//                 the entry axis (cold IK solved when the route was prepared), at a bounded
+//                 peak joint speed; done when the arm has settled there
+//   insert_auto   along the prepared route (stand-off → entry → calyx) at the insertion speed:
+//                 each tick the two-point IK target is interpolated between route points — the
+//                 bending-compensated poses inside the body — and solved warm; done at the calyx
+//   align         the arm holds; a spring pulls the Falcon's handle to its home so that the
+//                 teleoperation starts centred and without a jump; aligned once it is there and still
+//   insert_teleop guided teleoperation along the axis and through the entry point, with a spring
+//                 force toward the planned route; done at the calyx
+//   teleop        RCM-constrained teleoperation inside the kidney with the guidance field's force
+//   retract       straight back to the calyx, then back along the route to the stand-off pose,
+//                 where the RCM is released; done there
+// Teleoperation: tip = anchor + scale · R · (handle − handle anchor), rate-limited; the clutch
+// button decouples (the tip holds, the anchors follow the hand). Outside the body the tip is
+// kept on the entry axis; inside, the shaft passes through the registered entry point.
+// No heap, no exceptions, bounded loops; route and field are set between ticks.
+#pragma once
+
+#include "fsm/procedure_runner.hpp"
+#include "src/config/box_config.hpp"
+#include "src/field/field_lookup.hpp"
+#include "src/kinematics/chain.hpp"
+#include "src/kinematics/rcm_ik.hpp"
+#include "src/plan/access.hpp"
+
+namespace pcnl::fsm {
+
+/// What the controllers computed this tick, for the telemetry, the console and the operator.
+struct PhaseLive {
+  kin::Vec3 tip = kin::Vec3::Zero();         ///< [m] estimated tool tip: FK + the model's deflection
+  kin::Vec3 planned = kin::Vec3::Zero();     ///< [m] where the tip should be now
+  double path_deviation = 0.0;               ///< [m] tip to the reference path
+  double depth = 0.0;                        ///< [m] tip beyond the entry point, along the axis
+  kin::Vec3 force = kin::Vec3::Zero();       ///< [N] device frame, requested
+  kin::Vec3 aim = kin::Vec3::Zero();         ///< [m] where the task wants the tip (the operator's goal)
+  bool clutch = false, guidance = false, autonomous = false, at_stone = false, aligning = false;
+  bool teleop = false;                       ///< the operator drives the tip now
+};
+
+class PhaseControllers final : public MotionSource {
+ public:
+  PhaseControllers(const kin::ChainParams& chain, const kin::JointLimits& limits, const kin::IkParams& ik,
+                   const config::TeleopConfig& teleop, const config::PhaseConfig& phases, double period);
+
+  /// Between ticks. The route and field must outlive their use; null: none.
+  void set_route(const plan::AccessRoute* route) noexcept { route_ = route; }
+  void set_field(const field::FieldLookup* field) noexcept { field_ = field; }
+  /// [N] every force the controllers ask for stays under this (below the interlock's clamp).
+  void set_force_limit(double n) noexcept { force_limit_ = n; }
+  const plan::AccessRoute* route() const { return route_; }
+  bool has_field() const { return field_ != nullptr; }
+
+  void update(const MotionInput& in, MotionDemand& out) noexcept override;
+  /// Outside the moving modes: keeps the live figures current (tip, depth, deviation).
+  void observe(const kin::Vec3& tip, const kin::Vec3& entry) noexcept;
+  const PhaseLive& live() const { return live_; }
+
+ private:
+  void approach(const MotionInput& in, MotionDemand& out) noexcept;
+  void follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept;
+  void align(const MotionInput& in, MotionDemand& out) noexcept;
+  void teleoperate(const MotionInput& in, MotionDemand& out) noexcept;
+  void solve(const kin::TwoPointTarget& t, const kin::Vec3& planned, MotionDemand& out) noexcept;
+  kin::TwoPointTarget route_target(double s, kin::Vec3& tip, kin::Vec3& deflection) noexcept;
+  kin::TwoPointTarget teleop_target(const kin::Vec3& tip, const kin::Vec3& entry) const noexcept;
+  double deviation(const kin::Vec3& p) noexcept;
+  void handle_velocity(const hal::HapticSample& h) noexcept;
+
+  kin::Chain chain_;
+  kin::RcmIk ik_;
+  config::TeleopConfig map_;
+  config::PhaseConfig ph_;
+  double dt_;
+  const plan::AccessRoute* route_ = nullptr;
+  const field::FieldLookup* field_ = nullptr;
+  double force_limit_ = 2.5;
+  PhaseLive live_{};
+
+  kin::Joints q_last_ = kin::Joints::Zero();
+  kin::ChainState fk_{};
+  // approach
+  kin::Joints q_from_ = kin::Joints::Zero();
+  double t_ = 0.0, duration_ = 0.0;
+  // route following
+  double s_ = 0.0;
+  std::size_t cursor_ = 0;
+  bool via_done_ = true;
+  kin::Vec3 via_ = kin::Vec3::Zero();
+  // teleoperation
+  kin::Vec3 dev_anchor_ = kin::Vec3::Zero(), tip_anchor_ = kin::Vec3::Zero(), tip_cmd_ = kin::Vec3::Zero();
+  kin::Vec3 last_tip_ = kin::Vec3::Zero(), tip_velocity_ = kin::Vec3::Zero();
+  bool was_clutched_ = false;
+  // the handle
+  kin::Vec3 last_handle_ = kin::Vec3::Zero(), handle_velocity_ = kin::Vec3::Zero();
+  bool have_handle_ = false;
+  int still_ticks_ = 0;
+  std::size_t nearest_ = 0;
+};
+
+}  // namespace pcnl::fsm

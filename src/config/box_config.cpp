@@ -1,0 +1,160 @@
+#include "src/config/box_config.hpp"
+
+#include <filesystem>
+
+#include "src/config/toml_table.hpp"
+
+namespace pcnl::config {
+
+namespace {
+
+constexpr double kMm = 1e-3;
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+std::string resolve(const std::string& file, const std::string& rel) {
+  if (rel.empty()) return rel;
+  const std::filesystem::path p(rel);
+  if (p.is_absolute()) return rel;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+double ranged_or(TomlTable& t, std::string_view key, double fallback, double lo, double hi, double scale = 1.0) {
+  const double v = t.number_or(key, fallback / scale);
+  t.require_range(key, v, lo, hi);
+  return v * scale;
+}
+
+template <class E>
+E choice(TomlTable& t, std::string_view key, const char* fallback, std::initializer_list<std::pair<const char*, E>> options) {
+  const std::string v = t.string_or(key, fallback);
+  std::string list;
+  for (const auto& [name, value] : options) {
+    if (v == name) return value;
+    list += list.empty() ? "" : " or ";
+    list += std::string("\"") + name + "\"";
+  }
+  t.fail(key, "expected " + list + ", found \"" + v + "\"");
+}
+
+BoxConfig read(const TomlDocument& doc) {
+  BoxConfig c;
+  c.file = doc.file();
+  TomlTable root = TomlTable::root(doc);
+  {
+    TomlTable t = root.table("box");
+    c.name = t.string_or("name", "control box");
+    c.robot = resolve(c.file, t.string("robot"));
+    c.limits = t.string_or("limits", "default");
+    c.safety = resolve(c.file, t.string("safety"));
+    c.bending = resolve(c.file, t.string("bending"));
+    c.scenario = resolve(c.file, t.string_or("scenario", ""));
+    c.path = resolve(c.file, t.string_or("path", ""));
+    c.field = resolve(c.file, t.string_or("field", ""));
+    t.finish();
+  }
+  if (root.has("loop")) {
+    TomlTable t = root.table("loop");
+    c.loop.period = ranged_or(t, "period_ms", 1.0, 0.25, 20, kMm);
+    c.loop.virtual_time = t.boolean_or("virtual_time", false);
+    c.loop.lock_memory = t.boolean_or("lock_memory", true);
+    c.loop.priority = static_cast<int>(t.integer_or("priority", 80, 0, 99));
+    c.loop.cpu = static_cast<int>(t.integer_or("cpu", -1, -1, 1023));
+    t.finish();
+  }
+  {
+    TomlTable t = root.table("arm");
+    c.arm.backend = choice<ArmBackend>(t, "backend", "sim", {{"sim", ArmBackend::sim}, {"tcp", ArmBackend::tcp}});
+    c.arm.host = t.string_or("host", c.arm.host);
+    c.arm.port = static_cast<int>(t.integer_or("port", 10000, 1, 65535));
+    t.finish();
+  }
+  {
+    TomlTable t = root.table("haptic");
+    c.haptic.backend = choice<HapticBackend>(t, "backend", "sim", {{"sim", HapticBackend::sim}, {"falcon", HapticBackend::falcon}});
+    c.haptic.firmware = resolve(c.file, t.string_or("firmware", ""));
+    c.haptic.index = static_cast<int>(t.integer_or("index", 0, 0, 15));
+    t.finish();
+  }
+  {
+    TomlTable t = root.table("safety_node");
+    c.node.backend = choice<NodeBackend>(t, "backend", "sim", {{"sim", NodeBackend::sim}, {"socketcan", NodeBackend::socketcan}});
+    c.node.interface = t.string_or("interface", c.node.interface);
+    c.node.node_id = static_cast<int>(t.integer_or("node_id", 16, 1, 127));
+    c.node.host_id = static_cast<int>(t.integer_or("host_id", 1, 1, 127));
+    if (c.node.node_id == c.node.host_id) t.fail("host_id", "expected an id different from node_id");
+    t.finish();
+  }
+  if (root.has("teleop")) {
+    TomlTable t = root.table("teleop");
+    TeleopConfig& m = c.teleop;
+    m.scale = ranged_or(t, "scale", m.scale, 0.05, 5);
+    if (t.has("device_to_base")) {
+      const auto rows = t.rows<3>("device_to_base", 3, 3);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) m.device_to_base(i, j) = rows[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+      const double orth = (m.device_to_base * m.device_to_base.transpose() - kin::Mat3::Identity()).norm();
+      if (orth > 1e-6 || m.device_to_base.determinant() < 0)
+        t.fail("device_to_base", "expected a rotation matrix (orthonormal rows, determinant +1)");
+    }
+    m.clutch_button = static_cast<int>(t.integer_or("clutch_button", 0, 0, 7));
+    if (t.has("handle_home_mm")) {
+      const auto h = t.numbers<3>("handle_home_mm");
+      m.handle_home = kin::Vec3(h[0], h[1], h[2]) * kMm;
+    }
+    m.align_stiffness = ranged_or(t, "align_stiffness_n_m", m.align_stiffness, 0, 2000);
+    m.align_tolerance = ranged_or(t, "align_tolerance_mm", m.align_tolerance, 0.1, 50, kMm);
+    m.align_speed = ranged_or(t, "align_speed_mm_s", m.align_speed, 0.1, 500, kMm);
+    m.path_stiffness = ranged_or(t, "path_stiffness_n_m", m.path_stiffness, 0, 2000);
+    t.finish();
+  }
+  if (root.has("phases")) {
+    TomlTable t = root.table("phases");
+    PhaseConfig& p = c.phases;
+    p.standoff = ranged_or(t, "standoff_mm", p.standoff, 2, 100, kMm);
+    p.approach_speed = ranged_or(t, "approach_speed_deg_s", p.approach_speed, 1, 40, kDeg);
+    p.insert_speed = ranged_or(t, "insert_speed_mm_s", p.insert_speed, 0.5, 30, kMm);
+    p.retract_speed = ranged_or(t, "retract_speed_mm_s", p.retract_speed, 0.5, 30, kMm);
+    p.calyx_back_off = ranged_or(t, "calyx_back_off_mm", p.calyx_back_off, 0, 50, kMm);
+    p.goal_radius = ranged_or(t, "goal_radius_mm", p.goal_radius, 0.2, 10, kMm);
+    p.settle = ranged_or(t, "settle_mm", p.settle, 0.05, 5, kMm);
+    p.compensate = t.boolean_or("compensate", true);
+    p.tool = t.string_or("tool", p.tool);
+    t.finish();
+  }
+  if (root.has("operator")) {
+    TomlTable t = root.table("operator");
+    c.op.skill = t.string_or("skill", c.op.skill);
+    if (c.op.skill != "expert" && c.op.skill != "novice") t.fail("skill", "expected \"expert\" or \"novice\", found \"" + c.op.skill + "\"");
+    c.op.seed = static_cast<unsigned>(t.integer_or("seed", 1, 0, 1'000'000'000));
+    c.op.pace = ranged_or(t, "pace_mm_s", c.op.pace, 0.5, 50, kMm);
+    t.finish();
+  }
+  if (root.has("control")) {
+    TomlTable t = root.table("control");
+    c.socket = resolve(c.file, t.string_or("socket", c.socket));
+    c.socket_group = t.string_or("group", "");
+    t.finish();
+  }
+  if (root.has("log")) {
+    TomlTable t = root.table("log");
+    c.log_dir = resolve(c.file, t.string_or("dir", c.log_dir));
+    t.finish();
+  }
+  if (c.loop.virtual_time && (c.arm.backend != ArmBackend::sim || c.haptic.backend != HapticBackend::sim ||
+                              c.node.backend != NodeBackend::sim)) {
+    TomlTable t = root.table("loop");
+    t.fail("virtual_time", "expected false: virtual time needs every device simulated in-process (arm, haptic and "
+                           "safety_node backends \"sim\")");
+  }
+  root.finish();
+  return c;
+}
+
+}  // namespace
+
+BoxConfig load_box_config(const std::string& path) { return read(TomlDocument::parse_file(path)); }
+BoxConfig parse_box_config(const std::string& text, const std::string& name) {
+  return read(TomlDocument::parse_string(text, name));
+}
+
+}  // namespace pcnl::config

@@ -1,0 +1,102 @@
+// The control box's config (config/box.toml on the box, config/sim.toml on a host): which
+// backend drives each device (real or simulated, chosen here and nowhere else), the other
+// config files the controller loads, the loop's real-time settings, the teleoperation mapping,
+// the phase controllers' speeds and tolerances, the simulated operator, the control socket and
+// the log. Paths in the file are relative to the file itself. Errors: config::ConfigError
+// (file:line:col: key: expected …, found …); unknown keys are errors.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "src/kinematics/types.hpp"
+
+namespace pcnl::config {
+
+enum class ArmBackend : std::uint8_t { sim, tcp };
+enum class HapticBackend : std::uint8_t { sim, falcon };
+enum class NodeBackend : std::uint8_t { sim, socketcan };
+
+struct LoopConfig {
+  double period = 0.001;     ///< [s]
+  bool virtual_time = false; ///< no sleeping: time advances one period per tick (sim only)
+  bool lock_memory = true;
+  int priority = 80;         ///< SCHED_FIFO; 0 leaves the scheduler alone
+  int cpu = -1;              ///< pin the loop thread; -1: no pinning
+};
+
+struct ArmConfig {
+  ArmBackend backend = ArmBackend::sim;
+  std::string host = "192.168.0.100";
+  int port = 10000;
+};
+
+struct HapticConfig {
+  HapticBackend backend = HapticBackend::sim;
+  std::string firmware;  ///< the user's nVent image (real Falcon only)
+  int index = 0;         ///< which Falcon when several are plugged in
+};
+
+struct NodeConfig {
+  NodeBackend backend = NodeBackend::sim;
+  std::string interface = "can0";
+  int node_id = 16;
+  int host_id = 1;
+};
+
+/// The teleoperation mapping: tip displacement = scale · R · handle displacement, where R
+/// turns the device frame into the base frame; holding the clutch button decouples the two.
+struct TeleopConfig {
+  double scale = 0.5;
+  kin::Mat3 device_to_base = kin::Mat3::Identity();
+  int clutch_button = 0;       ///< bit of HapticSample::buttons
+  kin::Vec3 handle_home = kin::Vec3(0, 0, 0.125);  ///< [m] device frame, where alignment centres the handle
+  double align_stiffness = 150;  ///< [N/m] pulls the handle home while aligning
+  double align_tolerance = 0.003;///< [m]
+  double align_speed = 0.01;     ///< [m/s] the handle must be this still to engage
+  double path_stiffness = 200;   ///< [N/m] guided teleop puncture: pull toward the planned path
+};
+
+struct PhaseConfig {
+  double standoff = 0.020;          ///< [m] stand-off above the entry point, on the entry axis
+  double approach_speed = 0.17;     ///< [rad/s] largest joint speed of the approach
+  double insert_speed = 0.010;      ///< [m/s] autonomous insertion along the path
+  double retract_speed = 0.010;     ///< [m/s]
+  double calyx_back_off = 0.012;    ///< [m] the puncture stops this far before the target, along the path
+  double goal_radius = 0.002;       ///< [m] the stone is reached within this
+  double settle = 0.0005;           ///< [m] measured tip to the end of a move: goal reached
+  bool compensate = true;           ///< bending compensation along the path
+  std::string tool = "needle";      ///< the bending.toml tool
+};
+
+struct OperatorConfig {
+  std::string skill = "novice";     ///< "expert" or "novice"
+  unsigned seed = 1;
+  double pace = 0.006;              ///< [m/s] how fast the operator advances along the task
+};
+
+struct BoxConfig {
+  std::string file;
+  std::string name;                 ///< "simulated box", "OR 3 box"
+  std::string robot, safety, bending, scenario, field, path;  ///< resolved paths ("" = none)
+  std::string limits = "default";   ///< joint-limit set of robot
+  LoopConfig loop;
+  ArmConfig arm;
+  HapticConfig haptic;
+  NodeConfig node;
+  TeleopConfig teleop;
+  PhaseConfig phases;
+  OperatorConfig op;
+  std::string socket = "/run/pcnl/pcnld.sock";
+  std::string socket_group;         ///< "" = the process's group
+  std::string log_dir = "out";
+  bool any_simulated() const {
+    return arm.backend == ArmBackend::sim || haptic.backend == HapticBackend::sim || node.backend == NodeBackend::sim;
+  }
+};
+
+BoxConfig load_box_config(const std::string& path);
+BoxConfig parse_box_config(const std::string& text, const std::string& name);
+
+}  // namespace pcnl::config
