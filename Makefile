@@ -3,6 +3,9 @@
 # One plain GNU Makefile: a static library (src/ hal/ fsm/), the tools, the test suites and the
 # benchmarks, built out of tree into build/<conf>/ with automatic header dependencies.
 
+# The one place the version is written (pcnl.pc of `make install`).
+PCNL_VERSION := 0.9.0
+
 CONF ?= release
 CONFS := release debug asan
 ifeq ($(filter $(CONF),$(CONFS)),)
@@ -125,7 +128,7 @@ deps:
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
-	@PCNL_BIN_DIR=$(BUILD)/bin sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+	@PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 
 run:
 	@$(MAKE) --no-print-directory deps
@@ -163,6 +166,9 @@ fuzz:
 	@printf '<MPAAMPAAMPAADA><AAAAAAAAAAAAAA>' > $(FUZZ_DIR)/falcon-corpus/seed
 	$(FUZZ_DIR)/falcon-packets -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/falcon-corpus
 
+# `make install` and `make uninstall` (PREFIX, DESTDIR, ...): tools/install/install.mk.
+include tools/install/install.mk
+
 help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
 	@echo
@@ -172,6 +178,9 @@ help:
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
 	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN and Falcon decoders; FUZZ_TIME=60 s each (installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
+	@echo "  make install    build \$$CONF and install under PREFIX=/usr/local (DESTDIR, BINDIR, LIBDIR, INCLUDEDIR,"
+	@echo "                  SYSCONFDIR, UNITDIR, UDEVDIR, SYSUSERSDIR: see tools/install/install.mk)"
+	@echo "  make uninstall  remove what make install put there (same variables); edited configs are kept"
 	@echo "  make clean      remove build/"
 	@echo
 	@echo "  CONF=release|debug|asan   build configuration (default release); e.g. make CONF=asan test"

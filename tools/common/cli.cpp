@@ -169,14 +169,16 @@ JsonObject& JsonObject::array(const std::string& k, const double* v, std::size_t
 }
 
 std::string script_path(const std::string& repo_relative) {
-  const std::string name = repo_relative.substr(repo_relative.rfind('/') + 1);
+  // tools/<tool>/<file> installs as share/pcnl/<tool>/<file> (tools/install/install.mk); found
+  // relative to the executable, so an install under any PREFIX or DESTDIR needs no rebuild.
+  const std::string installed = repo_relative.rfind("tools/", 0) == 0 ? repo_relative.substr(6) : repo_relative;
   char self[4096];
   const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
   if (n > 0) {
     self[n] = 0;
     std::string dir(self);
     dir = dir.substr(0, dir.rfind('/'));
-    for (const std::string& c : {dir + "/../../../" + repo_relative, dir + "/../share/pcnl/" + name}) {
+    for (const std::string& c : {dir + "/../../../" + repo_relative, dir + "/../share/pcnl/" + installed}) {
       if (std::ifstream(c).good()) return c;
     }
   }

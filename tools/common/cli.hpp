@@ -77,9 +77,10 @@ std::string json_escape(const std::string& s);
 /// both with status 2.
 int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body);
 
-/// A helper script shipped with the tools: found next to the repository's build tree
-/// (tools/<tool>/<name>) or installed under share/pcnl/; `repo_relative` is e.g.
-/// "tools/pcnl-field/plot_slice.py".
+/// A helper script shipped with the tools, `repo_relative` e.g. "tools/pcnl-field/plot_slice.py":
+/// found beside the repository's build tree (build/<conf>/bin/../../../tools/<tool>/<name>), or
+/// installed (<bindir>/../share/pcnl/<tool>/<name>), else `repo_relative` from the working
+/// directory.
 std::string script_path(const std::string& repo_relative);
 /// Debian's matplotlib belongs to /usr/bin/python3, whatever else is first on PATH.
 std::string python3();
