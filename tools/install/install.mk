@@ -77,7 +77,7 @@ conf_dest      = $(1:config/%=$(SYSCONFDIR)/pcnl/%)
 under_prefix = $(patsubst $(PREFIX)/%,$${prefix}/%,$(1))
 SUBST = sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(call under_prefix,$(LIBDIR))|g' \
   -e 's|@INCLUDEDIR@|$(call under_prefix,$(INCLUDEDIR))|g' -e 's|@BINDIR@|$(BINDIR)|g' \
-  -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@VERSION@|$(PCNL_VERSION)|g' -e 's|@LDOPT@|$(strip $(LDOPT_$(CONF)))|g'
+  -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@VERSION@|$(PCNL_VERSION)|g' -e 's|@LDOPT@|$(if $(LDOPT_$(CONF)), $(strip $(LDOPT_$(CONF))))|g'
 
 define newline
 
