@@ -34,9 +34,11 @@ PhaseControllers::PhaseControllers(const kin::ChainParams& chain, const kin::Joi
 void PhaseControllers::observe(const kin::Vec3& tip, const kin::Vec3& entry) noexcept {
   live_.tip = tip;
   if (route_) {
-    live_.depth = (tip - entry).dot(route_->axis);
-    live_.path_deviation = deviation(tip);
-    live_.at_stone = (tip - route_->stone).norm() <= ph_.goal_radius;
+    if ((tip - entry).dot(route_->axis) > 0) live_.tip += offset_;  // the bend the tissue holds
+    const kin::Vec3 t = live_.tip;
+    live_.depth = (t - entry).dot(route_->axis);
+    live_.path_deviation = deviation(t);
+    live_.at_stone = (t - route_->stone).norm() <= ph_.goal_radius;
   }
   live_.force = kin::Vec3::Zero();
   live_.teleop = live_.autonomous = live_.aligning = live_.guidance = false;
@@ -68,6 +70,7 @@ void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept
   live_.depth = (live_.tip - in.entry_point).dot(route_->axis);
   live_.path_deviation = deviation(live_.tip);
   live_.at_stone = (live_.tip - route_->stone).norm() <= ph_.goal_radius;
+  offset_ = live_.tip - in.fk.tip;
   const double n = out.force.norm();
   if (!(n <= force_limit_)) out.force = n > 0 && std::isfinite(n) ? kin::Vec3(out.force * (force_limit_ / n)) : kin::Vec3::Zero();
   live_.force = out.force;
@@ -139,7 +142,7 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
     std::size_t best = 0;
     double best_d = 1e300;
     for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
-      const double d = (r[i].tip - in.fk.tip).norm();
+      const double d = (r[i].target.tip - in.fk.tip).norm();
       if (d < best_d) best_d = d, best = i;
     }
     cursor_ = best;
@@ -157,7 +160,8 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
     tip_cmd_ = d.norm() <= step ? via_ : kin::Vec3(tip_cmd_ + step * d.normalized());
     via_done_ = (tip_cmd_ - via_).norm() < 1e-9;
     live_.aim = via_;
-    solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_, out);
+    if (route_->compensated) live_.tip = in.fk.tip + r.back().deflection;
+    solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_ + bend, out);
     return;
   }
   s_ = forward ? std::min(s_end, s_ + ph_.insert_speed * dt_) : std::max(0.0, s_ - ph_.retract_speed * dt_);
@@ -208,6 +212,10 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
     tip_velocity_.setZero();
   }
   live_.teleop = true;
+  // Beyond the calyx the tissue holds the tool's bend: the tip is the rigid tip plus the
+  // deflection the model predicted at the end of the route.
+  const kin::Vec3 bend = !insertion && route_->compensated ? route_->route.back().deflection : kin::Vec3::Zero();
+  live_.tip = in.fk.tip + bend;
   if (live_.clutch) {  // decoupled: the tip holds, the anchors follow the hand
     dev_anchor_ = hand;
     tip_anchor_ = tip_cmd_;
@@ -227,7 +235,7 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
       tip_anchor_ += (tip_cmd_ - want);
     }
   }
-  solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_, out);
+  solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_ + bend, out);
 
   tip_velocity_ += 0.05 * ((in.fk.tip - last_tip_) / dt_ - tip_velocity_);
   last_tip_ = in.fk.tip;
@@ -244,7 +252,7 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
   } else {
     live_.aim = route_->stone;
     if (field_) {
-      const field::GuidanceForce g = field_->force(in.fk.tip, tip_velocity_);
+      const field::GuidanceForce g = field_->force(live_.tip, tip_velocity_);
       f_base = g.force;
       live_.guidance = g.inside;
     }

@@ -99,6 +99,7 @@ class PhaseControllers final : public MotionSource {
   bool have_handle_ = false;
   int still_ticks_ = 0;
   std::size_t nearest_ = 0;
+  kin::Vec3 offset_ = kin::Vec3::Zero();  ///< estimated − rigid tip at the last moving tick
 };
 
 }  // namespace pcnl::fsm

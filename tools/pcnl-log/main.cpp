@@ -4,6 +4,11 @@
 #include <string>
 
 #include "src/telemetry/record.hpp"
+#include "src/telemetry/report.hpp"
+#include "src/plan/planner.hpp"
+#include "src/plan/scenario.hpp"
+#include <cstdlib>
+#include <filesystem>
 #include "tools/common/cli.hpp"
 
 namespace {
@@ -15,6 +20,14 @@ const char* kUsage = R"(pcnl-log — read a pcnld telemetry log (one record per 
 usage:
   pcnl-log info LOG [--json]          records, duration, phases, interlock trips, how it ends
   pcnl-log csv  LOG [--out FILE.csv]  one CSV row per tick (to stdout without --out)
+  pcnl-log report LOG [--path PATH --scenario SCENARIO | --stone-mm X,Y,Z]
+                      [--route FILE.csv] [--plot DIR]
+                                      the per-phase report: time, tip travel, tip error,
+                                      RCM deviation, path deviation, guidance force, depth,
+                                      trips; the closest approach to the stone; with --plot,
+                                      PNGs of the tip against the planned route (pcnld
+                                      --route-out), the forces, the RCM deviation and the
+                                      phase timeline
 
 A log that ends in a torn record (the controller was killed mid-write) reads cleanly up to it;
 a record with a bad checksum or sequence ends the read there. Both are reported on stderr.
@@ -24,6 +37,8 @@ exit status: 0 clean, 1 read up to a torn or corrupt record, 2 bad usage or not 
 examples:
   pcnl-log info out/run.log
   pcnl-log csv out/run.log --out out/run.csv
+  pcnl-log report out/run/procedure.log --path out/run/path.toml \
+      --scenario config/scenarios/phantom.toml --route out/run/route.csv --plot out/run
 )";
 
 const char* end_name(telemetry::LogEnd e) {
@@ -58,13 +73,48 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
 int main(int argc, char** argv) {
   return cli::run_main("pcnl-log", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    if (cmd != "info" && cmd != "csv") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info or csv");
+    if (cmd != "info" && cmd != "csv" && cmd != "report")
+      throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info, csv or report");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(cmd + ": LOG is required");
-    const cli::Args args(argc, argv, 3, {"out"}, {"json"});
+    const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario"}, {"json"});
     const std::string file = argv[2];
     const telemetry::LogContents c = telemetry::read_log(file);
     if (cmd == "info") {
       info(c, file, args.flag("json"));
+    } else if (cmd == "report") {
+      double stone[3];
+      const auto st = args.value("stone-mm");
+      if (st && std::sscanf(st->c_str(), "%lf,%lf,%lf", &stone[0], &stone[1], &stone[2]) != 3)
+        throw cli::UsageError("--stone-mm " + *st + ": expected X,Y,Z in millimetres");
+      for (double& v : stone) v *= 1e-3;
+      bool have_stone = st.has_value();
+      if (const auto pf = args.value("path")) {
+        const auto sc = args.value("scenario");
+        if (!sc) throw cli::UsageError("--path needs --scenario (the path is checked against its anatomy)");
+        const plan::PlannedPath path = plan::load_path_file(*pf, plan::load_scenario(*sc));
+        for (int i = 0; i < 3; ++i) stone[i] = path.control.back()[i];
+        have_stone = true;
+      }
+      const telemetry::RunReport rep = telemetry::run_report(c.records, have_stone ? stone : nullptr);
+      std::fputs(telemetry::format_report(rep).c_str(), stdout);
+      std::fflush(stdout);
+      if (const auto dir = args.value("plot")) {
+        std::filesystem::create_directories(*dir);
+        const std::string csv = (std::filesystem::path(*dir) / "ticks.csv").string();
+        std::FILE* f = std::fopen(csv.c_str(), "w");
+        if (!f) throw std::runtime_error(csv + ": cannot write");
+        std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
+        for (const telemetry::TickRecord& r : c.records) std::fprintf(f, "%s\n", telemetry::csv_row(r).c_str());
+        std::fclose(f);
+        std::string cmdline = cli::python3() + " " + cli::script_path("tools/pcnl-log/plot_run.py") + " '" + csv + "' '" + *dir + "'";
+        if (const auto route = args.value("route")) cmdline += " --route '" + *route + "'";
+        if (have_stone) {
+          char b[96];
+          std::snprintf(b, sizeof b, " --stone %.3f,%.3f,%.3f", stone[0] * 1e3, stone[1] * 1e3, stone[2] * 1e3);
+          cmdline += b;
+        }
+        if (std::system(cmdline.c_str()) != 0) std::fprintf(stderr, "pcnl-log: the plots failed (is python3-matplotlib installed?)\n");
+      }
     } else {
       const auto out = args.value("out");
       std::FILE* f = out ? std::fopen(out->c_str(), "w") : stdout;

@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Plots of one pcnld run (called by `pcnl-log report --plot DIR`): the tool tip against the
+planned route, the guidance force, the RCM deviation, and the phase timeline, as PNGs in DIR."""
+import argparse, csv, os, sys
+
+try:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+except ImportError:
+    sys.exit("plot_run.py: matplotlib is missing (apt-get install python3-matplotlib)")
+
+PHASES = ["outside", "incision", "puncture", "navigation", "retraction"]
+COLOURS = ["#bbbbbb", "#4c72b0", "#dd8452", "#55a868", "#c44e52"]
+
+
+def read(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: [float(r[k]) for r in rows] for k in rows[0]} if rows else {}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("ticks")
+    ap.add_argument("out")
+    ap.add_argument("--route")
+    ap.add_argument("--stone")
+    a = ap.parse_args()
+    d = read(a.ticks)
+    if not d:
+        sys.exit("plot_run.py: no ticks in " + a.ticks)
+    t = d["t_s"]
+    t0 = t[0]
+    t = [x - t0 for x in t]
+    mm = lambda v: [x * 1e3 for x in v]
+    route = read(a.route) if a.route else None
+    stone = [float(x) for x in a.stone.split(",")] if a.stone else None
+    written = []
+
+    # tip path against the planned route, three views
+    fig, ax = plt.subplots(1, 3, figsize=(15, 5))
+    inside = [i for i, p in enumerate(d["phase"]) if p > 0]
+    for k, (i, j, name) in enumerate([(0, 1, "top (x, y)"), (0, 2, "side (x, z)"), (1, 2, "front (y, z)")]):
+        keys = ["tip_x", "tip_y", "tip_z"]
+        if route:
+            ax[k].plot(mm(route[keys[i]]), mm(route[keys[j]]), "g-", lw=3, alpha=0.5, label="planned route")
+        for ph in range(1, 5):
+            idx = [n for n in inside if d["phase"][n] == ph]
+            if idx:
+                ax[k].plot([d[keys[i]][n] * 1e3 for n in idx], [d[keys[j]][n] * 1e3 for n in idx], ".", ms=1.5,
+                           color=COLOURS[ph], label=PHASES[ph])
+        if stone:
+            ax[k].plot([stone[i]], [stone[j]], "k*", ms=14, label="stone")
+        ax[k].set_title(name)
+        ax[k].set_xlabel("xyz"[i] + " [mm]")
+        ax[k].set_ylabel("xyz"[j] + " [mm]")
+        ax[k].axis("equal")
+        ax[k].grid(alpha=0.3)
+    ax[0].legend(fontsize=8, markerscale=6)
+    fig.suptitle("tool tip (estimated, with the bending model inside the body) against the planned route")
+    fig.tight_layout()
+    written.append(os.path.join(a.out, "tip_path.png"))
+    fig.savefig(written[-1], dpi=110)
+
+    # guidance force
+    fig, ax = plt.subplots(figsize=(12, 4))
+    for key, c in (("f_x", "r"), ("f_y", "g"), ("f_z", "b")):
+        ax.plot(t, d[key], c, lw=0.8, label=key)
+    norm = [(x * x + y * y + z * z) ** 0.5 for x, y, z in zip(d["f_x"], d["f_y"], d["f_z"])]
+    ax.plot(t, norm, "k", lw=1.2, label="|F|")
+    ax.set_xlabel("t [s]"); ax.set_ylabel("force on the handle [N], device frame")
+    ax.set_title("guidance force rendered on the Falcon"); ax.grid(alpha=0.3); ax.legend()
+    fig.tight_layout(); written.append(os.path.join(a.out, "forces.png")); fig.savefig(written[-1], dpi=110)
+
+    # RCM deviation, tip error, path deviation
+    fig, ax = plt.subplots(figsize=(12, 4))
+    ax.plot(t, mm(d["rcm_deviation_m"]), "k", lw=1, label="RCM deviation")
+    ax.plot(t, mm(d["tip_error_m"]), "r", lw=0.8, label="tip error (to its target)")
+    ax.plot(t, mm(d["path_deviation_m"]), "b", lw=0.8, label="path deviation")
+    ax.set_xlabel("t [s]"); ax.set_ylabel("[mm]"); ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_title("RCM deviation (interlock at 2 mm), tip error and path deviation"); ax.grid(alpha=0.3); ax.legend()
+    fig.tight_layout(); written.append(os.path.join(a.out, "rcm.png")); fig.savefig(written[-1], dpi=110)
+
+    # phase timeline with depth
+    fig, ax = plt.subplots(2, 1, figsize=(12, 4.5), sharex=True, gridspec_kw={"height_ratios": [1, 3]})
+    start = 0
+    for n in range(1, len(t) + 1):
+        if n == len(t) or d["phase"][n] != d["phase"][start]:
+            ph = int(d["phase"][start])
+            ax[0].axvspan(t[start], t[n - 1], color=COLOURS[ph], alpha=0.8)
+            if t[n - 1] - t[start] > 0.03 * t[-1]:
+                ax[0].text((t[start] + t[n - 1]) / 2, 0.5, PHASES[ph], ha="center", va="center", fontsize=9)
+            start = n
+    faults = [t[i] for i in range(len(t)) if int(d["flags"][i]) & (1 << 4)]
+    if faults:
+        ax[0].plot(faults, [0.1] * len(faults), "k|", ms=8)
+    ax[0].set_yticks([]); ax[0].set_title("phase timeline")
+    ax[1].plot(t, mm(d["depth_m"]), "k", lw=1)
+    ax[1].set_ylabel("tip depth [mm]"); ax[1].set_xlabel("t [s]"); ax[1].grid(alpha=0.3)
+    fig.tight_layout(); written.append(os.path.join(a.out, "timeline.png")); fig.savefig(written[-1], dpi=110)
+    print("wrote " + ", ".join(written))
+
+
+if __name__ == "__main__":
+    main()
