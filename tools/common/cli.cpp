@@ -183,8 +183,9 @@ std::string script_path(const std::string& repo_relative) {
   return repo_relative;
 }
 
-int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body) {
-  if (argc < 2) {
+int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body,
+             bool arguments_required) {
+  if (argc < 2 && arguments_required) {
     std::fputs(usage, stderr);
     return 2;
   }

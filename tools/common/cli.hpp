@@ -71,11 +71,13 @@ class JsonObject {
 
 std::string json_escape(const std::string& s);
 
-/// A tool's main: the usage on stderr and status 2 without arguments, on stdout and status 0 for
-/// -h, --help or help anywhere; otherwise `body`, whose UsageError prints as
+/// A tool's main: the usage on stderr and status 2 without arguments (unless
+/// `arguments_required` is false: a tool that has something to do without any), on stdout and
+/// status 0 for -h, --help or help anywhere; otherwise `body`, whose UsageError prints as
 /// "name: message (see name --help)" and any other exception (config, file) as "name: message",
 /// both with status 2.
-int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body);
+int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body,
+             bool arguments_required = true);
 
 /// A helper script shipped with the tools: found next to the repository's build tree
 /// (tools/<tool>/<name>) or installed under share/pcnl/; `repo_relative` is e.g.
