@@ -1,0 +1,267 @@
+#include "tools/pcnl-step/console.hpp"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+
+#include "src/control/command.hpp"
+
+namespace pcnl::step {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+int left_ms(Clock::time_point deadline) {
+  const auto d = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+  return d > 0 ? static_cast<int>(d) : 0;
+}
+
+Clock::time_point after(double s) { return Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6)); }
+
+/// A positive, finite number of seconds up to a day.
+bool parse_seconds(const std::string& text, double& v) {
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+  return r.ec == std::errc() && r.ptr == text.data() + text.size() && std::isfinite(v) && v > 0.0 && v <= 86400.0;
+}
+
+std::string secs(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f s", s);
+  return buf;
+}
+
+bool starts(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+std::string blocked(const Status& s) { return s.why_not.empty() ? "next step ready" : "next step blocked: " + s.why_not; }
+
+}  // namespace
+
+const std::vector<std::string>& console_commands() {
+  static const std::vector<std::string> k = {"status", "step",  "hold", "resume", "abort", "estop", "reset", "select-path",
+                                             "record", "watch", "wait", "help",   "quit",  "exit"};
+  return k;
+}
+
+std::vector<std::string> words(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+      if (!cur.empty()) out.push_back(cur), cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  if (!cur.empty()) out.push_back(cur);
+  return out;
+}
+
+std::string console_help() {
+  return "commands sent to pcnld (checked here first):\n"
+         "  step                  advance to the next phase (refused with the reason when blocked)\n"
+         "  hold | resume         hold the robot where it is / carry on\n"
+         "  abort                 abort the procedure\n"
+         "  estop | reset         software emergency stop / reset after one\n"
+         "  select-path N         choose planned candidate path N\n"
+         "  record start|stop     telemetry recording\n"
+         "console commands:\n"
+         "  status                state, why the next step is blocked, interlocks, devices, live figures\n"
+         "  watch [SECONDS]       redraw the live status every 0.2 s until Enter, Ctrl-C or SECONDS\n"
+         "  wait STATE [TIMEOUT]  poll every 50 ms until the state path contains STATE (default 60 s)\n"
+         "  help, quit, exit (or Ctrl-D)\n";
+}
+
+Console::Console(Transport& link, ConsoleOptions opt, std::FILE* out, std::FILE* err)
+    : link_(link), opt_(std::move(opt)), out_(out), err_(err) {}
+
+void Console::say(const std::string& line) {
+  std::fprintf(out_, "%s\n", line.c_str());
+  std::fflush(out_);
+}
+
+void Console::problem(const std::string& line) {
+  std::fflush(out_);
+  std::fprintf(err_, "pcnl-step: %s\n", line.c_str());
+  std::fflush(err_);
+}
+
+Outcome Console::run(const std::string& line) {
+  const std::vector<std::string> w = words(line);
+  if (w.empty() || w[0][0] == '#') return Outcome::ok;
+  const std::vector<std::string> args(w.begin() + 1, w.end());
+  if (w[0] == "quit" || w[0] == "exit") return Outcome::quit;
+  if (w[0] == "help") return help();
+  if (w[0] == "watch") return watch(args);
+  if (w[0] == "wait") return wait(args);
+  if (w[0] == "status" && args.empty()) return show_status();
+  return send(line);
+}
+
+Outcome Console::help() {
+  std::fputs(console_help().c_str(), out_);
+  std::fflush(out_);
+  return Outcome::ok;
+}
+
+Outcome Console::send(const std::string& line) {
+  const control::Parsed p = control::parse_command(line);
+  if (!p.ok) {
+    say(p.error.data());
+    return Outcome::failed;
+  }
+  const std::vector<std::string> w = words(line);
+  std::string clean;
+  for (const std::string& s : w) clean += (clean.empty() ? "" : " ") + s;
+  const Exchange x = link_.request(clean);
+  if (x.delivery != Delivery::replied) {
+    problem(x.problem);
+    return Outcome::unreachable;
+  }
+  say(x.reply);
+  if (x.reply == "ok" || starts(x.reply, "ok ")) return Outcome::ok;
+  if (starts(x.reply, "error: not authorised")) {
+    problem("this user may not command the robot: ask for it to be added to the group of " + opt_.socket_path +
+            " (ls -l shows it), then log in again");
+  } else if (!starts(x.reply, "refused:") && !starts(x.reply, "error:")) {
+    problem("unexpected reply; expected 'ok ...', 'refused: ...' or 'error: ...'");
+  }
+  return Outcome::failed;
+}
+
+Outcome Console::fetch(Status& s, std::string& raw) {
+  const Exchange x = link_.request("status");
+  if (x.delivery != Delivery::replied) {
+    problem(x.problem);
+    return Outcome::unreachable;
+  }
+  raw = x.reply;
+  StatusResult r = parse_status_reply(x.reply);
+  if (!r.ok) {
+    say(r.refused ? r.error : "error: " + r.error);
+    return Outcome::failed;
+  }
+  s = std::move(r.status);
+  return Outcome::ok;
+}
+
+std::string Console::probe_state() {
+  const Exchange x = link_.request("status");
+  if (x.delivery != Delivery::replied) return "disconnected";
+  const StatusResult r = parse_status_reply(x.reply);
+  return r.ok ? r.status.state : "status unreadable";
+}
+
+Outcome Console::show_status() {
+  Status s;
+  std::string raw;
+  const Outcome o = fetch(s, raw);
+  if (o != Outcome::ok) return o;
+  if (opt_.json) {
+    say(raw);
+  } else {
+    std::fputs(format_status(s, {opt_.color}).c_str(), out_);
+    std::fflush(out_);
+  }
+  return Outcome::ok;
+}
+
+bool Console::pause(int ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(ms);
+  for (;;) {
+    if (interrupted()) {
+      std::fputs("\n", out_);  // after the terminal's "^C"
+      return true;
+    }
+    const int left = left_ms(deadline);
+    if (left <= 0) return false;
+    pollfd p{opt_.stop_fd, POLLIN, 0};
+    const int r = ::poll(&p, opt_.stop_fd >= 0 ? 1 : 0, left);
+    if (r <= 0) continue;  // timed out (the deadline check ends it) or a signal (the flag check)
+    char b[256];
+    if (::read(opt_.stop_fd, b, sizeof b) > 0) return true;
+    opt_.stop_fd = -1;  // end of input: there is no stop key any more
+  }
+}
+
+Outcome Console::watch(const std::vector<std::string>& args) {
+  double duration = 0.0;
+  if (args.size() > 1 || (args.size() == 1 && !parse_seconds(args[0], duration))) {
+    say("error: watch: expected an optional duration in seconds (up to 86400), e.g. watch 10; found '" +
+        (args.empty() ? "" : args[0]) + (args.size() > 1 ? " ..." : "") + "'");
+    return Outcome::failed;
+  }
+  if (duration == 0.0 && opt_.stop_fd < 0 && !opt_.interrupt) {
+    say("error: watch: give a duration (watch SECONDS): there is no terminal to press Enter on");
+    return Outcome::failed;
+  }
+  const auto end = duration > 0.0 ? after(duration) : Clock::time_point::max();
+  int drawn = 0;  // lines of the last redraw, to move back over
+  for (;;) {
+    Status s;
+    std::string raw;
+    const Outcome o = fetch(s, raw);
+    if (o != Outcome::ok) return o;
+    if (opt_.json) {
+      say(raw);
+    } else if (opt_.redraw) {
+      std::string view = format_status(s, {opt_.color}) + "watching every 0.2 s: Enter or Ctrl-C stops";
+      if (duration > 0.0) view += " (" + secs(std::max(0.0, left_ms(end) / 1000.0)) + " left)";
+      view += "\n";
+      if (drawn > 0) std::fprintf(out_, "\033[%dA\r\033[J", drawn);
+      std::fputs(view.c_str(), out_);
+      std::fflush(out_);
+      drawn = count_lines(view);
+    } else {
+      say(format_live_line(s));
+    }
+    if (Clock::now() >= end) return Outcome::ok;
+    const int period = duration > 0.0 ? std::min(kWatchPeriodMs, std::max(1, left_ms(end))) : kWatchPeriodMs;
+    if (pause(period)) return Outcome::ok;
+  }
+}
+
+Outcome Console::wait(const std::vector<std::string>& args) {
+  double timeout = kDefaultWaitS;
+  if (args.empty() || args.size() > 2 || (args.size() == 2 && !parse_seconds(args[1], timeout))) {
+    say("error: wait: expected a state (or part of its path) and an optional timeout in seconds, e.g. wait AwaitIncision 30");
+    return Outcome::failed;
+  }
+  const std::string& want = args[0];
+  const auto t0 = Clock::now();
+  const auto deadline = after(timeout);
+  std::string seen;
+  for (;;) {
+    Status s;
+    std::string raw;
+    const Outcome o = fetch(s, raw);
+    if (o != Outcome::ok) return o;
+    if (s.state.find(want) != std::string::npos) {
+      if (opt_.json) say(raw);
+      else say("ok wait: " + s.state + " after " + secs(since(t0)));
+      return Outcome::ok;
+    }
+    if (opt_.narrate && s.state != seen) say("  ... " + s.state + (s.why_not.empty() ? "" : " (" + s.why_not + ")"));
+    seen = s.state;
+    const bool stop = Clock::now() >= deadline || pause(std::min(kWaitPeriodMs, std::max(1, left_ms(deadline))));
+    if (stop) {
+      const std::string why = Clock::now() >= deadline ? "'" + want + "' not reached within " + secs(timeout) : "stopped";
+      say("error: wait: " + why + "; last state " + s.state + ", " + blocked(s));
+      return Outcome::failed;
+    }
+  }
+}
+
+}  // namespace pcnl::step
