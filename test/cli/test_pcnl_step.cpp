@@ -226,6 +226,10 @@ TEST(PcnlStep, WatchPrintsLiveLinesForItsDuration) {
   EXPECT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(has(r.out, "t 12.345 s  Setup/Ready  tip 0.12 mm  RCM 0.01 mm  force 1.20 N  depth 40.1 mm  path dev - mm  | step ready\n"))
       << r.out;
+  int samples = 0;
+  for (std::size_t at = 0; (at = r.out.find("| step ready\n", at)) != std::string::npos; ++at) ++samples;
+  EXPECT_GE(samples, 1);
+  EXPECT_LE(samples, 3) << "one sample per 0.2 s (at 0, 0.2 and 0.4 s), however fast the daemon answers:\n" << r.out;
   const ToolRun forever = step("--socket " + d.path() + " watch");
   EXPECT_EQ(forever.status, 1) << "no terminal to press Enter on: " << forever.out;
   EXPECT_TRUE(has(forever.out, "error: watch: give a duration (watch SECONDS)")) << forever.out;

@@ -18,9 +18,11 @@ using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+/// Milliseconds until `deadline`, rounded up: a sleep of that long never ends before it (a
+/// rounded-down 0 would make the last millisecond a busy loop).
 int left_ms(Clock::time_point deadline) {
-  const auto d = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
-  return d > 0 ? static_cast<int>(d) : 0;
+  const auto us = std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now()).count();
+  return us > 0 ? static_cast<int>((us + 999) / 1000) : 0;
 }
 
 Clock::time_point after(double s) { return Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6)); }
@@ -207,9 +209,11 @@ Outcome Console::watch(const std::vector<std::string>& args) {
     say("error: watch: give a duration (watch SECONDS): there is no terminal to press Enter on");
     return Outcome::failed;
   }
+  const auto t0 = Clock::now();
   const auto end = duration > 0.0 ? after(duration) : Clock::time_point::max();
+  const auto period = std::chrono::milliseconds(kWatchPeriodMs);
   int drawn = 0;  // lines of the last redraw, to move back over
-  for (;;) {
+  for (int k = 1;; ++k) {
     Status s;
     std::string raw;
     const Outcome o = fetch(s, raw);
@@ -218,7 +222,7 @@ Outcome Console::watch(const std::vector<std::string>& args) {
       say(raw);
     } else if (opt_.redraw) {
       std::string view = format_status(s, {opt_.color}) + "watching every 0.2 s: Enter or Ctrl-C stops";
-      if (duration > 0.0) view += " (" + secs(std::max(0.0, left_ms(end) / 1000.0)) + " left)";
+      if (duration > 0.0) view += " (" + secs(left_ms(end) / 1000.0) + " left)";
       view += "\n";
       if (drawn > 0) std::fprintf(out_, "\033[%dA\r\033[J", drawn);
       std::fputs(view.c_str(), out_);
@@ -227,9 +231,9 @@ Outcome Console::watch(const std::vector<std::string>& args) {
     } else {
       say(format_live_line(s));
     }
-    if (Clock::now() >= end) return Outcome::ok;
-    const int period = duration > 0.0 ? std::min(kWatchPeriodMs, std::max(1, left_ms(end))) : kWatchPeriodMs;
-    if (pause(period)) return Outcome::ok;
+    // Samples on a fixed grid from the start (no drift from the time a request takes).
+    const auto next = t0 + k * period;
+    if (next > end || pause(left_ms(next))) return Outcome::ok;
   }
 }
 
