@@ -133,7 +133,7 @@ test:
 run:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tools
-	$(BUILD)/bin/pcnl-ik demo --config config/meca500.toml
+	@sh tools/pcnld/run-sim.sh $(BUILD)/bin
 
 bench:
 	@$(MAKE) --no-print-directory deps
@@ -173,7 +173,7 @@ help:
 	@echo "pcnl — controller library and control-box firmware for robot-assisted PCNL"
 	@echo
 	@echo "  make            build everything (library, tools, tests, benchmarks) into build/\$$CONF/"
-	@echo "  make run        install missing packages, build, run the simulated job (kinematics demo)"
+	@echo "  make run        install missing packages, build, run the whole simulated procedure (out/run/)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
 	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN and Falcon decoders; FUZZ_TIME=60 s each (installs clang)"

@@ -161,7 +161,7 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
     via_done_ = (tip_cmd_ - via_).norm() < 1e-9;
     live_.aim = via_;
     if (route_->compensated) live_.tip = in.fk.tip + r.back().deflection;
-    solve(teleop_target(tip_cmd_, in.entry_point), tip_cmd_ + bend, out);
+    solve(teleop_target(tip_cmd_, in.entry_point), route_->compensated ? kin::Vec3(tip_cmd_ + r.back().deflection) : tip_cmd_, out);
     return;
   }
   s_ = forward ? std::min(s_end, s_ + ph_.insert_speed * dt_) : std::max(0.0, s_ - ph_.retract_speed * dt_);
