@@ -199,8 +199,12 @@ bool FalconDevice::cycle(Loop& l) {
   const std::int64_t link_timeout = static_cast<std::int64_t>(opt_.link_timeout * 1e9);
   pcnl::falcon::Status s;
   bool got = false;
-  for (int tries = 0; tries < 20 && run_ && !got; ++tries) {  // resend every reply_timeout
-    got = exchange(c, s, static_cast<int>(opt_.reply_timeout * 1e6));
+  // Threaded: resend every reply_timeout until the link timeout. External (stepped by a
+  // simulated world): one short attempt per cycle, so that the caller's loop never stalls.
+  const int max_tries = opt_.external_io ? 1 : 20;
+  const int timeout_us = opt_.external_io ? 200 : static_cast<int>(opt_.reply_timeout * 1e6);
+  for (int tries = 0; tries < max_tries && run_ && !got; ++tries) {
+    got = exchange(c, s, timeout_us);
     if (!got) ++resends_;
     if (now() - l.last_valid > link_timeout) break;
   }

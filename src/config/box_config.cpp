@@ -59,6 +59,7 @@ BoxConfig read(const TomlDocument& doc) {
     c.loop.lock_memory = t.boolean_or("lock_memory", true);
     c.loop.priority = static_cast<int>(t.integer_or("priority", 80, 0, 99));
     c.loop.cpu = static_cast<int>(t.integer_or("cpu", -1, -1, 1023));
+    c.loop.tick_budget = ranged_or(t, "tick_budget_ms", 0.0, 0.0, 100, kMm);
     t.finish();
   }
   {

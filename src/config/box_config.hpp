@@ -24,6 +24,9 @@ struct LoopConfig {
   bool lock_memory = true;
   int priority = 80;         ///< SCHED_FIFO; 0 leaves the scheduler alone
   int cpu = -1;              ///< pin the loop thread; -1: no pinning
+  /// [s] overrides safety.toml's tick budget (0: keep it) — for hosts without real-time
+  /// guarantees (a shared VM stalls for milliseconds); never on the box.
+  double tick_budget = 0.0;
 };
 
 struct ArmConfig {

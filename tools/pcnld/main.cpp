@@ -332,7 +332,12 @@ int run(int argc, char** argv) {
   const config::RobotConfig robot = config::load_robot_config(cfg.robot);
   const kin::JointLimits* limits = robot.find_limits(cfg.limits);
   if (!limits) throw cli::UsageError(cfg.file + ": box.limits: no set \"" + cfg.limits + "\" in " + robot.file + " (it has " + robot.limit_names() + ")");
-  const safety::SafetyLimits safety = safety::load_safety_limits(cfg.safety);
+  safety::SafetyLimits safety = safety::load_safety_limits(cfg.safety);
+  if (cfg.loop.tick_budget > 0) {
+    std::fprintf(stderr, "pcnld: tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees\n",
+                 cfg.loop.tick_budget * 1e3, cfg.file.c_str(), safety.tick_budget * 1e3);
+    safety.tick_budget = cfg.loop.tick_budget;
+  }
   const bend::BendConfig bend_cfg = bend::load_bend_config(cfg.bending);
   const bend::ToolParams* tool = bend_cfg.find_tool(cfg.phases.tool);
   if (!tool) throw cli::UsageError(cfg.file + ": phases.tool: no tool \"" + cfg.phases.tool + "\" in " + bend_cfg.file + " (it has " + bend_cfg.tool_keys() + ")");
