@@ -1,10 +1,14 @@
 // pcnl-assess as a user runs it: a run that followed its planned path scores (almost) zero path
-// deviation and reaches the goal; a path for another anatomy is refused.
+// deviation and reaches the goal; a path for another anatomy is refused; a small training study
+// prints its table, repeats for a seed and writes its plots; bad study options are refused.
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -58,6 +62,86 @@ TEST(PcnlAssess, ARunAlongItsPlannedPathScoresZeroDeviationAndReachesTheGoal) {
   EXPECT_EQ(other.status, 2);
   EXPECT_TRUE(has(other.out, "refusing a path planned for another anatomy")) << other.out;
   EXPECT_EQ(pcnl::testing::run_tool("pcnl-assess", "trial " + log).status, 2);
+}
+
+TEST(PcnlAssess, HelpNamesBothSubcommands) {
+  const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_TRUE(has(r.out, "pcnl-assess trial")) << r.out;
+  EXPECT_TRUE(has(r.out, "pcnl-assess study")) << r.out;
+  EXPECT_TRUE(has(r.out, "--rates")) << r.out;
+}
+
+TEST(PcnlAssess, StudyPrintsItsTableAndWritesThePlots) {
+  const std::string dir = ::testing::TempDir() + "/pcnl-assess-study";
+  const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --novices 4 --trials 2 --seed 3 --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.out;
+  for (const char* w : {"2 guided / 2 unguided", "completion s", "path dev mm", "RCM RMS um", "target err mm", "log DLJ", "force N",
+                        "guided    1", "unguided  2", "guided    retention", "unguided  retention", "Welch", "training 2",
+                        "trials  12 / 12"}) {
+    EXPECT_TRUE(has(r.out, w)) << w << "\n" << r.out;
+  }
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
+    EXPECT_TRUE(has(r.out, "matplotlib is not installed")) << r.out;
+    GTEST_SKIP() << "python3 matplotlib is not installed: the PNG plots were not written (make deps installs it)";
+  }
+  for (const char* png : {"learning_curves.png", "retention.png", "example_paths.png"}) {
+    std::ifstream f(dir + "/" + png, std::ios::binary);
+    EXPECT_TRUE(f.good()) << png;
+    char magic[4] = {};
+    f.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG") << png;
+  }
+}
+
+TEST(PcnlAssess, StudyWithoutMatplotlibStillPrintsTheTable) {
+  // A matplotlib module that fails to import, first on python's path, stands in for its absence.
+  const std::string fake = ::testing::TempDir() + "/pcnl-assess-no-matplotlib";
+  ASSERT_EQ(std::system(("mkdir -p '" + fake + "'").c_str()), 0);
+  std::ofstream(fake + "/matplotlib.py") << "raise ImportError('hidden by the test')\n";
+  const std::string dir = ::testing::TempDir() + "/pcnl-assess-study-no-plots";
+  std::system(("rm -rf '" + dir + "'").c_str());
+  setenv("PYTHONPATH", fake.c_str(), 1);
+  const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --novices 2 --trials 1 --out " + dir);
+  unsetenv("PYTHONPATH");
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "unguided  retention")) << r.out;
+  EXPECT_TRUE(has(r.out, "no plots: python3 with matplotlib is not installed")) << r.out;
+  EXPECT_FALSE(std::ifstream(dir + "/learning_curves.png").good());
+}
+
+TEST(PcnlAssess, StudyRepeatsForASeed) {
+  auto cells = [](const std::string& args) {
+    const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --novices 4 --trials 2 --no-plot --json " + args);
+    EXPECT_EQ(r.status, 0) << r.out;
+    const auto at = r.out.find("\"cells\":");
+    EXPECT_NE(at, std::string::npos) << r.out;
+    return at == std::string::npos ? std::string() : r.out.substr(at, r.out.find('\n', at) - at);
+  };
+  const std::string a = cells("--seed 4 --threads 1"), b = cells("--seed 4 --threads 2"), c = cells("--seed 5");
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  EXPECT_TRUE(has(a, "\"group\":\"guided\",\"trial\":3,\"retention\":true")) << a;
+  EXPECT_TRUE(has(a, "\"metric\":\"path_dev_mean_mm\"")) << a;
+}
+
+TEST(PcnlAssess, StudyRefusesBadOptions) {
+  for (const auto& [args, says] : std::vector<std::pair<std::string, std::string>>{
+           {"--novices 3", "--novices: expected an even number"},
+           {"--novices 0", "--novices: expected an integer from 2 to 200"},
+           {"--novices x", "--novices"},
+           {"--trials 0", "--trials: expected an integer from 1 to 50"},
+           {"--trials 2.5", "--trials"},
+           {"--seed -1", "--seed"},
+           {"--rates 0.2,0.2,0.2", "--rates"},
+           {"--rates 0.2,0.2,1.5,0.2", "--rates: expected KR,HAPTIC,USE,MOTOR each from 0 to 1"},
+           {"--threads 999", "--threads"},
+           {"--bogus 1", "bogus"},
+           {"--scenario /nonexistent.toml", "/nonexistent.toml"}}) {
+    const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --no-plot " + args);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, says)) << args << "\n" << r.out;
+  }
 }
 
 }  // namespace

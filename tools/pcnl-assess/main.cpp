@@ -1,5 +1,6 @@
 // pcnl-assess: the skill metrics of specs/skill-metrics.md for one run's telemetry log, against
-// the planned path the run followed.
+// the planned path the run followed; and the simulated training study of thesis §2.4
+// (study_cmd.hpp).
 #include <cstdio>
 #include <string>
 
@@ -8,26 +9,50 @@
 #include "src/plan/planner.hpp"
 #include "src/telemetry/record.hpp"
 #include "tools/common/cli.hpp"
+#include "tools/pcnl-assess/study_cmd.hpp"
 
 namespace {
 
 using namespace pcnl;
 
-const char* kUsage = R"(pcnl-assess — skill metrics of a run, from its telemetry log
+const char* kUsage = R"(pcnl-assess — skill metrics of a run, and a simulated training study
 
 usage:
   pcnl-assess trial LOG --path PATH.toml --scenario SCENARIO.toml [--robot FILE] [--json]
+  pcnl-assess study [--novices 16] [--trials 5] [--seed 1] [--out DIR] [--rates KR,HAPTIC,USE,MOTOR]
+                    [--threads N] [--scenario FILE] [--robot FILE] [--field-config FILE]
+                    [--no-plot] [--json]
 
-The reference is the planned path (the path file the run followed, checked against its
-scenario's hash); the goal is its target. Metrics: RCM deviation (mean, RMS, max), path
-deviation, target error, completion time, path length and economy, smoothness (log
-dimensionless jerk), guidance force and the field's work, interlock trips, time within 5° of a
-joint limit (limits from the robot config).
+trial: the reference is the planned path (the path file the run followed, checked against its
+  scenario's hash); the goal is its target. Metrics: RCM deviation (mean, RMS, max), path
+  deviation, target error, completion time, path length and economy, smoothness (log
+  dimensionless jerk), guidance force and the field's work, interlock trips, time within 5° of
+  a joint limit (limits from the robot config).
 
-exit status: 0 ok, 1 the log ends torn or corrupt (scored up to there), 2 bad usage or files.
+study: the thesis's training protocol, simulated at 1 kHz. The scenario's path (first entry to
+  first target, NSGA-II with its [planner] settings, the knee) is planned once; an expert
+  operator demonstrates it 3 times through the RCM-constrained teleoperation; the guidance field
+  is built from the demonstrations (--field-config). Then N novices (even; seeded draws of hand
+  skill and a mental path), half guided and half unguided, each do T training trials — the
+  guided ones with the field's force on their hand — and one retention trial without guidance.
+  Between trials they learn: motor skill by practice, the path from what their tip did, from
+  seeing it over the planned path afterwards, and (guided) from the force they felt; the rates
+  are --rates (default 0.25,0.25,0.15,0.15; tools/pcnl-assess/study.hpp explains the model).
+  Prints mean ± sd per group and trial of completion time, mean path deviation, RMS RCM
+  deviation, target error, log dimensionless jerk and mean guidance force, then Welch's t
+  (Hedges' g) and Mann-Whitney U (rank-biserial r) between the groups for the last training
+  trial and the retention trial. Writes DIR/learning_curves.png, DIR/retention.png and
+  DIR/example_paths.png (default DIR out/assess; needs python3 with matplotlib, else a note).
+  Deterministic for a seed, on any thread count. Progress goes to stderr.
+
+exit status: 0 ok, 1 the log ends torn or corrupt (scored up to there) or a plot failed,
+2 bad usage or files.
 
 examples:
   pcnl-assess trial out/run.log --path out/plan-phantom/path.toml --scenario config/scenarios/phantom.toml
+  pcnl-assess study
+  pcnl-assess study --novices 8 --trials 3 --seed 7 --out /tmp/study
+  pcnl-assess study --rates 0.25,0,0.15,0.15 --no-plot --json
 )";
 
 int trial(const std::string& log, const cli::Args& a) {
@@ -78,7 +103,11 @@ int trial(const std::string& log, const cli::Args& a) {
 int main(int argc, char** argv) {
   return cli::run_main("pcnl-assess", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    if (cmd != "trial") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected trial");
+    if (cmd == "study") {
+      return assess::study::study_command(cli::Args(argc, argv, 2, {"novices", "trials", "seed", "out", "rates", "threads", "scenario",
+                                                                    "robot", "field-config"}, {"json", "no-plot"}));
+    }
+    if (cmd != "trial") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected trial or study");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError("trial: LOG is required");
     return trial(argv[2], cli::Args(argc, argv, 3, {"path", "scenario", "robot"}, {"json"}));
   });

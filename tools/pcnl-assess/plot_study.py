@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Plots of the pcnl-assess training study: learning curves per metric and group with error bars
+(learning_curves.png), the last training trial against the retention trial per participant
+(retention.png), and one guided and one unguided participant's tip paths against the planned
+path (example_paths.png).
+
+usage: plot_study.py DATA_DIR OUT_DIR   (DATA_DIR holds trials.csv and paths.csv)"""
+import argparse
+import csv
+import os
+import statistics
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+COLOUR = {"guided": "#2980b9", "unguided": "#c0392b"}
+METRICS = [("completion_s", "completion time [s]"), ("path_dev_mean_mm", "mean path deviation [mm]"),
+           ("rcm_rms_um", "RMS RCM deviation [µm]"), ("target_error_mm", "target error [mm]"),
+           ("log_dlj", "log dimensionless jerk"), ("mean_force_n", "mean guidance force [N]")]
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def mean_sd(v):
+    return (statistics.fmean(v), statistics.stdev(v) if len(v) > 1 else 0.0) if v else (float("nan"), 0.0)
+
+
+def learning_curves(rows, out):
+    n = max(int(r["trial"]) for r in rows)
+    fig, axs = plt.subplots(2, 3, figsize=(14, 7.5))
+    for ax, (key, label) in zip(axs.flat, METRICS):
+        for k, group in enumerate(("guided", "unguided")):
+            xs, ms, sds = [], [], []
+            for t in range(1, n + 1):
+                v = [float(r[key]) for r in rows if r["group"] == group and int(r["trial"]) == t]
+                m, sd = mean_sd(v)
+                xs.append(t + (0.5 if t == n else 0.0) + (k - 0.5) * 0.12)
+                ms.append(m)
+                sds.append(sd)
+            ax.errorbar(xs[:-1], ms[:-1], yerr=sds[:-1], color=COLOUR[group], marker="o", capsize=3, lw=1.6, label=group)
+            ax.errorbar(xs[-1:], ms[-1:], yerr=sds[-1:], color=COLOUR[group], marker="s", capsize=3, ls="none")
+        ax.axvline(n - 0.25, color="#7f8c8d", lw=0.8, ls=":")
+        ax.set_xticks(list(range(1, n)) + [n + 0.5])
+        ax.set_xticklabels([str(t) for t in range(1, n)] + ["R"])
+        ax.set_xlabel("training trial (R: retention, no guidance)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axs[0][0].legend(fontsize=8)
+    fig.suptitle("Learning curves: mean ± sd per group")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "learning_curves.png"), dpi=100)
+    plt.close(fig)
+
+
+def retention(rows, out):
+    n = max(int(r["trial"]) for r in rows)
+    fig, axs = plt.subplots(2, 3, figsize=(14, 7.5))
+    for ax, (key, label) in zip(axs.flat, METRICS):
+        for k, group in enumerate(("guided", "unguided")):
+            for j, t in enumerate((n - 1, n)):
+                v = [float(r[key]) for r in rows if r["group"] == group and int(r["trial"]) == t]
+                x = k * 2.5 + j
+                ax.scatter([x + 0.06 * (i - len(v) / 2) for i in range(len(v))], v, s=14, color=COLOUR[group],
+                           alpha=0.45 if j == 0 else 0.9)
+                m, sd = mean_sd(v)
+                ax.errorbar([x + 0.35], [m], yerr=[sd], color=COLOUR[group], marker="D", capsize=4)
+        ax.set_xticks([0, 1, 2.5, 3.5])
+        ax.set_xticklabels([f"guided\ntrial {n - 1}", "guided\nretention", f"unguided\ntrial {n - 1}", "unguided\nretention"],
+                           fontsize=8)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("Last training trial and retention trial (no guidance for anyone), per participant")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "retention.png"), dpi=100)
+    plt.close(fig)
+
+
+def example_paths(paths, out):
+    fig, axs = plt.subplots(1, 2, figsize=(12, 6))
+    views = [("y_mm", "z_mm", "front view (y, z)"), ("x_mm", "z_mm", "side view (x, z)")]
+    series = {}
+    for r in paths:
+        series.setdefault((r["kind"], r["trial"]), []).append(r)
+    for ax, (a, b, title) in zip(axs, views):
+        for (kind, trial), pts in sorted(series.items()):
+            if kind == "planned":
+                ax.plot([float(p[a]) for p in pts], [float(p[b]) for p in pts], color="k", lw=2.2, label="planned path")
+                continue
+            ls = "-" if trial != "retention" else "--"
+            name = f"{kind}, trial {trial}" if trial != "retention" else f"{kind}, retention"
+            ax.plot([float(p[a]) for p in pts], [float(p[b]) for p in pts], color=COLOUR.get(kind, "g"), ls=ls, lw=1.0,
+                    label=name)
+        ax.set_xlabel(a.replace("_mm", " [mm]"))
+        ax.set_ylabel("z [mm]")
+        ax.set_title(title)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=8)
+    fig.suptitle("Tip paths of one guided and one unguided novice against the planned path")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "example_paths.png"), dpi=100)
+    plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("data")
+    ap.add_argument("out")
+    a = ap.parse_args()
+    rows = read(os.path.join(a.data, "trials.csv"))
+    learning_curves(rows, a.out)
+    retention(rows, a.out)
+    example_paths(read(os.path.join(a.data, "paths.csv")), a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
