@@ -24,13 +24,17 @@
 //                                                across the path, as an offset f = F⊥/stiffness
 //                                                (felt with noise ν, 1 mm)
 //                 e = the executed path's offset (TrialOutcome::executed).
-// The guided condition changes nothing in these rules: its effect comes only from the trial's
-// physics — the force moved the hand (e is nearer P, which both helps the use-dependent term and,
+// The rules are the same for both groups (f is zero without a force, and nothing else looks at
+// the group): the guided condition's effect comes only from the trial's physics — the force moved the hand (e is nearer P, which both helps the use-dependent term and,
 // as in the "guidance hypothesis", shrinks the visible error the kr term learns from) and the
 // force was felt (f). Whether guided training ends up better at retention therefore depends on
-// the rates and on how far the force moves a compliant hand; with the defaults (kr 0.25, haptic
-// 0.25, use 0.15) it does, and `--rates` lets anyone check the other cases. These rates are our
-// assumptions, not measurements: the thesis's numbers are not available.
+// the rates and on how far the force moves a compliant hand. What the model gives (16 novices):
+// during training the guided group always deviates much less (the force holds the hand); at
+// retention, with the defaults (kr 0.25, haptic 0.25, use 0.15), the difference is small next to
+// the spread between novices and its sign depends on the seed (Hedges' g from −1.2 to +1.0 over
+// seeds 1–8, mostly favouring guided); with haptic 0 the guided group retains worse (the guidance
+// hypothesis). `--rates` lets anyone check such cases. The rates are our assumptions, not
+// measurements: the thesis's numbers are not available.
 #pragma once
 
 #include <cstdint>
