@@ -1,7 +1,8 @@
 // One simulated training trial of thesis §2.4, at 1 kHz: an operator's hand on the Falcon
 // (hal/falcon/operator_hand.hpp) teleoperates the tool tip from kStartDepth along the planned
-// path (through the skin) to the scenario's stone, the arm keeping the shaft through the entry point; in the guided
-// condition the guidance field, built from simulated expert demonstrations, pushes the hand.
+// path (through the skin) to the scenario's stone, the arm keeping the shaft through the entry
+// point; in the guided condition the guidance field, built from simulated expert
+// demonstrations, pushes the hand.
 //
 // The loop, per tick (dt = 1 ms):
 //   operator   intends the point r(s) = P(s) + o(s) of its mental path: P the planned path (by
