@@ -23,6 +23,7 @@
 #include "test/bench/bench_field.hpp"
 #include "test/bench/bench_plan.hpp"
 #include "test/bench/bench_fsm.hpp"
+#include "test/bench/bench_controller.hpp"
 #include "test/bench/bench_meca500.hpp"
 #include "test/support/kin_fixtures.hpp"
 
@@ -308,6 +309,7 @@ int main(int argc, char** argv) {
   std::printf("\nDevices (Google Benchmark, real time):\n");
   std::printf("  Falcon sample: decode + warm-started FK   %8.1f ns\n", rec.ns["BM_FalconDecodeFk"]);
   std::printf("  CAN TPDO1 decode (DLC, CRC, bits, checks) %8.1f ns\n", rec.ns["BM_CanTpdo1Decode"]);
+  pcnl::bench::run_controller();
   benchmark::Shutdown();
   return 0;
 }

@@ -4,157 +4,18 @@
 // controllers along a planned phantom path with bending compensation, and the telemetry log.
 // The procedure reaches the stone and retracts; faults injected mid-phase end in the right
 // safe state with the log intact; the tick allocates nothing over 10 000 ticks.
-#include <unistd.h>
-
-#include <cstring>
-#include <filesystem>
-#include <memory>
-
 #include <gtest/gtest.h>
 
-#include "fsm/controller.hpp"
-#include "hal/box.hpp"
-#include "hal/telemetry/log_writer.hpp"
-#include "src/bend/bend_config.hpp"
-#include "src/config/box_config.hpp"
-#include "src/config/robot_config.hpp"
-#include "src/plan/access.hpp"
-#include "src/plan/planner.hpp"
-#include "src/plan/scenario.hpp"
-#include "src/safety/safety_config.hpp"
 #include "src/telemetry/report.hpp"
 #include "test/support/alloc_counter.hpp"
-#include "test/support/kin_fixtures.hpp"
+#include "test/support/sim_box.hpp"
 
 namespace pcnl::fsm {
 namespace {
 
-using namespace std::string_literals;
-
-class LogSink final : public TelemetrySink {
- public:
-  explicit LogSink(hal::TelemetryLog& l) : l_(l) {}
-  bool record(const telemetry::TickRecord& r) noexcept override { return l_.record(r); }
-  void request_flush() noexcept override { l_.request_flush(); }
-  hal::TelemetryLog& l_;
-};
-
-// The phantom path, planned once for the whole suite (a small population: this is about the
-// controller, not the planner).
-const std::vector<kin::Vec3>& phantom_path() {
-  static const std::vector<kin::Vec3> path = [] {
-    const plan::Scenario s = plan::load_scenario(testing::repo_path("config/scenarios/phantom.toml"));
-    plan::PlannerSettings o = s.planner;
-    o.population = 60, o.generations = 60, o.seed = 3;
-    const plan::PlanResult r = plan::plan(s, 0, 0, o, 2);
-    const int k = plan::pick(r.front, plan::PickMode::knee);
-    return plan::sample_path(r.front[static_cast<std::size_t>(k)].control, 400);
-  }();
-  return path;
-}
-
-struct Rig {
-  explicit Rig(const std::string& name, bool compensate = true) {
-    cfg = config::load_box_config(testing::repo_path("config/sim.toml"));
-    cfg.loop.virtual_time = true;
-    robot = config::load_robot_config(cfg.robot);
-    safety = safety::load_safety_limits(cfg.safety);
-    const bend::BendConfig bc = bend::load_bend_config(cfg.bending);
-    model = std::make_unique<bend::BeamModel>(*bc.find_tool("needle"), bc.tissue, bc.elements);
-    plan::AccessOptions ao;
-    if (compensate) {
-      ao.model = model.get();
-      ao.comp = bc.compensation;
-      ao.comp.max_offset = 0.5 * safety.rcm_max_deviation;
-    }
-    const kin::RcmIk ik(robot.chain, *robot.find_limits("default"), robot.ik);
-    route = plan::prepare_access(phantom_path(), kin::Vec3::UnitZ(), ik, ao);
-    box = hal::make_box(cfg);
-    dir = std::filesystem::temp_directory_path() / ("pcnl-ctrl-" + name + "-" + std::to_string(getpid()));
-    std::filesystem::create_directories(dir);
-    std::string why;
-    EXPECT_TRUE(log.open((dir / "run.log").string(), box.clock->now_ns(), why)) << why;
-    ctrl = std::make_unique<Controller>(RunnerDevices{*box.haptic, *box.arm, *box.node}, robot.chain,
-                                        *robot.find_limits("default"), robot.ik, safety, cfg.teleop, cfg.phases,
-                                        cfg.loop.period, &sink);
-    ctrl->measure_cpu_time(true);
-    ctrl->set_route(&route, 7);
-    for (hal::Device* d : {static_cast<hal::Device*>(box.arm.get()), static_cast<hal::Device*>(box.haptic.get()),
-                           static_cast<hal::Device*>(box.node.get())}) {
-      EXPECT_EQ(d->configure(), hal::HalStatus::ok) << d->last_error();
-      EXPECT_EQ(d->activate(), hal::HalStatus::ok) << d->last_error();
-      box.sim->sync_clock();
-    }
-    ctrl->start();
-  }
-  ~Rig() {
-    log.close();
-    std::filesystem::remove_all(dir);
-  }
-  /// One loop iteration: the world, then the tick.
-  void tick() {
-    box.clock->set(box.clock->now_ns() + 1'000'000);
-    hal::OperatorView v;
-    const PhaseLive& l = ctrl->live();
-    v.tip = l.tip;
-    const MotionMode m = ctrl->runner().machine().motion_mode();
-    if (m == MotionMode::align) v.task = hal::OperatorView::Task::centre_handle;
-    if (m == MotionMode::teleop) {  // the operator steers toward the stone
-      v.task = hal::OperatorView::Task::follow;
-      const kin::Vec3 d = route.stone - aim;
-      aim = d.norm() < 6e-6 ? route.stone : kin::Vec3(aim + 6e-6 * d.normalized());
-      v.aim = aim;
-    } else {
-      aim = l.tip;
-    }
-    box.sim->step(v);
-    ctrl->tick(box.clock->now_ns());
-  }
-  bool run_until(const char* state, int max_ticks) {
-    for (int k = 0; k < max_ticks; ++k) {
-      tick();
-      if (std::strstr(ctrl->runner().status().path.data(), state)) return true;
-    }
-    return false;
-  }
-  std::string command(control::CommandKind k, int arg = 0) {
-    Reply r{};
-    ctrl->command(control::Command{k, arg}, r);
-    return r.data();
-  }
-  std::string state() const { return ctrl->runner().status().path.data(); }
-  /// Standby → select → step to the given place.
-  void walk_to_teleop() {
-    ASSERT_TRUE(run_until("Standby", 3000)) << state();
-    ASSERT_EQ(command(control::CommandKind::select_path, 7).rfind("ok", 0), 0u);
-    ASSERT_EQ(command(control::CommandKind::step), "ok step: Procedure/Incision/Approach");
-    ASSERT_TRUE(run_until("AwaitIncision", 30000)) << state();
-    ASSERT_EQ(command(control::CommandKind::step).rfind("ok", 0), 0u);
-    ASSERT_TRUE(run_until("AtCalyx", 30000)) << state();
-    ASSERT_EQ(command(control::CommandKind::step).rfind("ok", 0), 0u);
-    ASSERT_TRUE(run_until("Navigation/Teleop", 20000)) << state();
-  }
-  telemetry::LogContents close_and_read() {
-    log.close();
-    return telemetry::read_log((dir / "run.log").string());
-  }
-
-  config::BoxConfig cfg;
-  config::RobotConfig robot;
-  safety::SafetyLimits safety;
-  std::unique_ptr<bend::BeamModel> model;
-  plan::AccessRoute route;
-  hal::Box box;
-  std::filesystem::path dir;
-  hal::TelemetryLog log;
-  LogSink sink{log};
-  std::unique_ptr<Controller> ctrl;
-  kin::Vec3 aim = kin::Vec3::Zero();
-};
-
 TEST(Controller, TheSimulatedProcedureReachesTheStoneAndRetracts) {
-  Rig rig("procedure");
-  rig.walk_to_teleop();
+  testing::SimRig rig("procedure");
+  ASSERT_TRUE(rig.walk_to_teleop());
   for (int k = 0; k < 6000; ++k) rig.tick();  // the operator steers to the stone
   EXPECT_TRUE(rig.ctrl->live().at_stone) << "tip " << (rig.ctrl->live().tip - rig.route.stone).norm() * 1e3
                                          << " mm from the stone";
@@ -186,9 +47,9 @@ class ControllerFault : public ::testing::TestWithParam<Fault> {};
 
 TEST_P(ControllerFault, MidPhaseEndsInTheSafeStateWithTheLogIntact) {
   const Fault& f = GetParam();
-  Rig rig(f.name);
+  testing::SimRig rig(f.name);
   ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
-  ASSERT_EQ(rig.command(control::CommandKind::select_path, 7).rfind("ok", 0), 0u);
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
   rig.command(control::CommandKind::step);
   ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
   rig.command(control::CommandKind::step);
@@ -209,7 +70,9 @@ TEST_P(ControllerFault, MidPhaseEndsInTheSafeStateWithTheLogIntact) {
   ASSERT_EQ(c.end, telemetry::LogEnd::clean) << c.problem;
   ASSERT_EQ(c.records.size(), rig.ctrl->ticks());
   EXPECT_TRUE(c.records.back().flags & telemetry::kFault);
-  if (!f.device_down) EXPECT_TRUE(c.records.back().interlocks & safety::bit(f.why));
+  if (!f.device_down) {
+    EXPECT_TRUE(c.records.back().interlocks & safety::bit(f.why));
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -225,9 +88,9 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<Fault>& i) { return std::string(i.param.name); });
 
 TEST(Controller, TenThousandTicksWithEverySimulatedBackendAllocateNothing) {
-  Rig rig("alloc");
+  testing::SimRig rig("alloc");
   ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
-  rig.command(control::CommandKind::select_path, 7);
+  rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate);
   rig.command(control::CommandKind::step);
   ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
   rig.command(control::CommandKind::step);

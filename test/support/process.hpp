@@ -15,6 +15,7 @@ class ChildProcess {
   ChildProcess& operator=(const ChildProcess&) = delete;
 
   bool running() const { return pid_ > 0; }
+  int pid() const { return pid_; }
   /// The next line of its stdout (without the newline), or "" after `timeout_s`.
   std::string read_line(double timeout_s = 5.0);
 

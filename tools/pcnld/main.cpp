@@ -61,6 +61,7 @@ usage:
                        press|release`, `sim estop press|release`, `sim drop-arm`,
                        `sim unplug-haptic`, `sim can-silence on|off`
   --duration S         stop after S seconds (box time)
+  --no-realtime        do not lock memory or ask for SCHED_FIFO (a development host)
   --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
                        deflection per point) as CSV
   -h, --help           this text
@@ -299,7 +300,7 @@ int run(int argc, char** argv) {
   const cli::Args args(argc, argv, 1,
                        {"config", "path", "field", "arm", "operator", "seed", "puncture", "socket", "log", "demo-dir", "script",
                         "duration", "route-out"},
-                       {"virtual-time"});
+                       {"virtual-time", "no-realtime"});
   const auto config_file = args.value("config");
   if (!config_file) throw cli::UsageError("--config FILE is required (config/sim.toml on a host)");
   config::BoxConfig cfg = config::load_box_config(*config_file);
@@ -462,7 +463,9 @@ int run(int argc, char** argv) {
   });
 
   // ---- real time
-  if (!cfg.loop.virtual_time) {
+  if (!cfg.loop.virtual_time && args.flag("no-realtime")) {
+    std::fprintf(stderr, "pcnld: real time: not requested (--no-realtime): normal scheduling, memory not locked\n");
+  } else if (!cfg.loop.virtual_time) {
     hal::RealtimeRequest rq{cfg.loop.lock_memory, cfg.loop.priority, cfg.loop.cpu};
     const hal::RealtimeReport rr = hal::apply_realtime(rq);
     for (const std::string& n : rr.notes) std::fprintf(stderr, "pcnld: real time: %s; carrying on\n", n.c_str());

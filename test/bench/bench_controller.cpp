@@ -1,0 +1,98 @@
+#include "test/bench/bench_controller.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <vector>
+
+#include "hal/rt/realtime.hpp"
+#include "test/support/sim_box.hpp"
+
+namespace pcnl::bench {
+
+namespace {
+
+struct Dist {
+  double median = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
+  std::size_t n = 0;
+};
+
+Dist dist(std::vector<double> v) {
+  Dist d;
+  if (v.empty()) return d;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]; };
+  d.n = v.size();
+  d.median = at(0.5), d.p99 = at(0.99), d.p999 = at(0.999), d.max = v.back();
+  for (double x : v) d.mean += x / static_cast<double>(v.size());
+  return d;
+}
+
+void row(const char* what, const Dist& d, const char* budget) {
+  std::printf("  %-34s %7zu  %7.2f %7.2f %7.2f %8.2f %8.1f   %s\n", what, d.n, d.mean * 1e6, d.median * 1e6, d.p99 * 1e6,
+              d.p999 * 1e6, d.max * 1e6, budget);
+}
+
+}  // namespace
+
+void run_controller() {
+  std::printf("\nThe controller tick, every backend simulated (virtual time, a full procedure):\n");
+  std::printf("  %-34s %7s  %7s %7s %7s %8s %8s\n", "", "ticks", "mean", "median", "p99", "p99.9", "max");
+  std::printf("  %-34s %7s  %7s %7s %7s %8s %8s\n", "", "", "us", "us", "us", "us", "us");
+  std::vector<double> all, phase[5];
+  {
+    testing::SimRig rig("bench");
+    rig.tick_times = &all;
+    auto cut = [&](int p, std::size_t from) {
+      phase[p].insert(phase[p].end(), all.begin() + static_cast<long>(from), all.end());
+    };
+    std::size_t mark = 0;
+    rig.run_until("Standby", 3000);
+    rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate);
+    mark = all.size();
+    rig.command(control::CommandKind::step);
+    rig.run_until("AwaitIncision", 30000);
+    cut(1, mark), mark = all.size();
+    rig.command(control::CommandKind::step);
+    rig.run_until("AtCalyx", 30000);
+    cut(2, mark), mark = all.size();
+    rig.command(control::CommandKind::step);
+    rig.run_until("Navigation/Teleop", 20000);
+    for (int k = 0; k < 6000; ++k) rig.tick();
+    cut(3, mark), mark = all.size();
+    rig.command(control::CommandKind::step);
+    rig.run_until("Complete", 40000);
+    cut(4, mark);
+    std::printf("  (ended in %s)\n", rig.state().c_str());
+  }
+  row("whole run", dist(all), "budget median <= 10 us, p99.9 <= 50 us");
+  const char* names[] = {"", "incision (approach)", "puncture (compensated route)", "navigation (teleop + field)",
+                         "retraction"};
+  for (int p = 1; p <= 4; ++p) row(names[p], dist(phase[p]), "");
+
+  // The loop on real time: absolute deadlines at 1 kHz with the simulated tick inside.
+  std::printf("\nThe loop's jitter on this host (1 kHz, absolute deadlines, simulated tick inside):\n");
+  hal::RealtimeRequest rq;
+  rq.lock_memory = false;  // not in a benchmark process that also runs Google Benchmark's heap
+  const hal::RealtimeReport rr = hal::apply_realtime(rq);
+  std::printf("  scheduler %s, cpu %s%s\n", rr.fifo ? "SCHED_FIFO" : "normal (no rights)", rr.pinned ? "pinned" : "not pinned",
+              rr.notes.empty() ? "" : "; refused steps:");
+  for (const std::string& n : rr.notes) std::printf("    %s\n", n.c_str());
+  constexpr int kTicks = 5000;
+  hal::Pacer pacer(0.001, false, kTicks);
+  {
+    testing::SimRig rig("jitter");
+    rig.run_until("Standby", 3000);
+    for (int k = 0; k < kTicks; ++k) {
+      pacer.wait();
+      rig.tick();
+    }
+  }
+  const hal::PacerStats& st = pacer.stats();
+  const Dist late = dist(st.lateness);
+  std::printf("  %-34s %7s  %7s %7s %7s %8s %8s\n", "", "ticks", "mean", "median", "p99", "p99.9", "max");
+  row("wake-up after the deadline", late, "");
+  std::printf("  overruns (woke after the next deadline): %llu of %llu\n", static_cast<unsigned long long>(st.overruns),
+              static_cast<unsigned long long>(st.ticks));
+}
+
+}  // namespace pcnl::bench

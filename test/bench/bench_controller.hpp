@@ -1,0 +1,10 @@
+// The controller's benchmarks (bench_controller.cpp): the whole tick's time distribution with
+// every simulated backend over a full procedure, and the real-time loop's jitter on this host.
+// They run once, outside Google Benchmark, and print their figures.
+#pragma once
+
+namespace pcnl::bench {
+
+void run_controller();
+
+}  // namespace pcnl::bench
