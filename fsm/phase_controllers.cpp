@@ -58,6 +58,8 @@ void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept
     out.has_target = false;
     return;
   }
+  // Inside the body the tip keeps the bend last estimated until a mode says better.
+  if ((in.fk.tip - in.entry_point).dot(route_->axis) > 0) live_.tip = in.fk.tip + offset_;
   switch (in.mode) {
     case MotionMode::approach: approach(in, out); break;
     case MotionMode::insert_auto: follow_route(in, out, true); break;

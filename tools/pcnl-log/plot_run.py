@@ -38,27 +38,37 @@ def main():
     stone = [float(x) for x in a.stone.split(",")] if a.stone else None
     written = []
 
-    # tip path against the planned route, three views
+    # tip path against the planned route, three views around the route
+    from matplotlib.lines import Line2D
     fig, ax = plt.subplots(1, 3, figsize=(15, 5))
-    inside = [i for i, p in enumerate(d["phase"]) if p > 0]
+    keys = ["tip_x", "tip_y", "tip_z"]
+    near = list(range(len(t)))
+    if route:
+        lo = [min(route[k]) - 0.015 for k in keys]
+        hi = [max(route[k]) + 0.015 for k in keys]
+        near = [n for n in near if all(lo[i] <= d[keys[i]][n] <= hi[i] for i in range(3))]
+    handles = []
     for k, (i, j, name) in enumerate([(0, 1, "top (x, y)"), (0, 2, "side (x, z)"), (1, 2, "front (y, z)")]):
-        keys = ["tip_x", "tip_y", "tip_z"]
         if route:
-            ax[k].plot(mm(route[keys[i]]), mm(route[keys[j]]), "g-", lw=3, alpha=0.5, label="planned route")
+            ax[k].plot(mm(route[keys[i]]), mm(route[keys[j]]), "-", color="#2ca02c", lw=4, alpha=0.35)
         for ph in range(1, 5):
-            idx = [n for n in inside if d["phase"][n] == ph]
+            idx = [n for n in near if d["phase"][n] == ph]
             if idx:
-                ax[k].plot([d[keys[i]][n] * 1e3 for n in idx], [d[keys[j]][n] * 1e3 for n in idx], ".", ms=1.5,
-                           color=COLOURS[ph], label=PHASES[ph])
+                ax[k].plot([d[keys[i]][n] * 1e3 for n in idx], [d[keys[j]][n] * 1e3 for n in idx], ".", ms=1.2,
+                           color=COLOURS[ph], rasterized=True)
         if stone:
-            ax[k].plot([stone[i]], [stone[j]], "k*", ms=14, label="stone")
+            ax[k].plot([stone[i]], [stone[j]], "k*", ms=12)
         ax[k].set_title(name)
         ax[k].set_xlabel("xyz"[i] + " [mm]")
         ax[k].set_ylabel("xyz"[j] + " [mm]")
-        ax[k].axis("equal")
+        ax[k].set_aspect("equal", adjustable="datalim")
         ax[k].grid(alpha=0.3)
-    ax[0].legend(fontsize=8, markerscale=6)
-    fig.suptitle("tool tip (estimated, with the bending model inside the body) against the planned route")
+    handles = [Line2D([], [], color="#2ca02c", lw=4, alpha=0.35, label="planned route")]
+    handles += [Line2D([], [], color=COLOURS[p], marker=".", ls="", ms=8, label=PHASES[p]) for p in range(1, 5)]
+    if stone:
+        handles.append(Line2D([], [], color="k", marker="*", ls="", ms=10, label="stone"))
+    ax[0].legend(handles=handles, fontsize=8)
+    fig.suptitle("tool tip (estimated: the arm's kinematics plus the bending model inside the body) against the planned route")
     fig.tight_layout()
     written.append(os.path.join(a.out, "tip_path.png"))
     fig.savefig(written[-1], dpi=110)
