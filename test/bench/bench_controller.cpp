@@ -35,7 +35,13 @@ void row(const char* what, const Dist& d, const char* budget) {
 }  // namespace
 
 void run_controller() {
-  std::printf("\nThe controller tick, every backend simulated (virtual time, a full procedure):\n");
+  // As on the box: the loop thread under SCHED_FIFO when this host grants it (memory is not
+  // locked in a benchmark process).
+  hal::RealtimeRequest rq;
+  rq.lock_memory = false;
+  const hal::RealtimeReport rr = hal::apply_realtime(rq);
+  std::printf("\nThe controller tick, every backend simulated (virtual time, a full procedure; %s):\n",
+              rr.fifo ? "SCHED_FIFO" : "normal scheduling: no rights for SCHED_FIFO");
   std::printf("  %-34s %7s  %7s %7s %7s %8s %8s\n", "", "ticks", "mean", "median", "p99", "p99.9", "max");
   std::printf("  %-34s %7s  %7s %7s %7s %8s %8s\n", "", "", "us", "us", "us", "us", "us");
   std::vector<double> all, phase[5];
@@ -71,9 +77,6 @@ void run_controller() {
 
   // The loop on real time: absolute deadlines at 1 kHz with the simulated tick inside.
   std::printf("\nThe loop's jitter on this host (1 kHz, absolute deadlines, simulated tick inside):\n");
-  hal::RealtimeRequest rq;
-  rq.lock_memory = false;  // not in a benchmark process that also runs Google Benchmark's heap
-  const hal::RealtimeReport rr = hal::apply_realtime(rq);
   std::printf("  scheduler %s, cpu %s%s\n", rr.fifo ? "SCHED_FIFO" : "normal (no rights)", rr.pinned ? "pinned" : "not pinned",
               rr.notes.empty() ? "" : "; refused steps:");
   for (const std::string& n : rr.notes) std::printf("    %s\n", n.c_str());
