@@ -204,7 +204,7 @@ kin::TwoPointTarget PhaseControllers::teleop_target(const kin::Vec3& tip, const 
 }
 
 void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noexcept {
-  const bool insertion = in.mode == MotionMode::insert_teleop;
+  if (in.mode == MotionMode::insert_teleop) return guided_insertion(in, out);
   const kin::Vec3& hand = in.haptic.measured_cp;
   if (in.entered) {
     tip_cmd_ = in.fk.tip;
@@ -216,7 +216,7 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
   live_.teleop = true;
   // Beyond the calyx the tissue holds the tool's bend: the tip is the rigid tip plus the
   // deflection the model predicted at the end of the route.
-  const kin::Vec3 bend = !insertion && route_->compensated ? route_->route.back().deflection : kin::Vec3::Zero();
+  const kin::Vec3 bend = route_->compensated ? route_->route.back().deflection : kin::Vec3::Zero();
   live_.tip = in.fk.tip + bend;
   if (live_.clutch) {  // decoupled: the tip holds, the anchors follow the hand
     dev_anchor_ = hand;
@@ -224,12 +224,7 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
   } else {
     kin::Vec3 want = tip_anchor_ + map_.scale * (map_.device_to_base * (hand - dev_anchor_));
     const double depth = (want - in.entry_point).dot(route_->axis);
-    if (insertion && depth <= kInsideDepth) {
-      // Outside the body the tool stays on the entry axis.
-      want = in.entry_point + depth * route_->axis;
-    } else if (!insertion && depth < kMinNavDepth) {
-      want += (kMinNavDepth - depth) * route_->axis;
-    }
+    if (depth < kMinNavDepth) want += (kMinNavDepth - depth) * route_->axis;  // never out through the skin
     const kin::Vec3 d = want - tip_cmd_;
     const double step = kTeleopSpeed * dt_;
     tip_cmd_ = d.norm() <= step ? want : kin::Vec3(tip_cmd_ + step * d.normalized());
@@ -242,24 +237,57 @@ void PhaseControllers::teleoperate(const MotionInput& in, MotionDemand& out) noe
   tip_velocity_ += 0.05 * ((in.fk.tip - last_tip_) / dt_ - tip_velocity_);
   last_tip_ = in.fk.tip;
   kin::Vec3 f_base = kin::Vec3::Zero();
-  if (insertion) {
-    // A spring toward the nearest point of the route.
-    const auto& r = route_->route;
-    deviation(in.fk.tip);
-    const kin::Vec3 nearest = r[std::min(nearest_, r.size() - 1)].tip;
-    f_base = map_.path_stiffness * (nearest - in.fk.tip);
-    live_.aim = r.back().tip;
-    live_.guidance = true;
-    out.goal_reached = (in.fk.tip - r.back().tip).norm() <= ph_.goal_radius;
-  } else {
-    live_.aim = route_->stone;
-    if (field_) {
-      const field::GuidanceForce g = field_->force(live_.tip, tip_velocity_);
-      f_base = g.force;
-      live_.guidance = g.inside;
-    }
+  live_.aim = route_->stone;
+  if (field_) {
+    const field::GuidanceForce g = field_->force(live_.tip, tip_velocity_);
+    f_base = g.force;
+    live_.guidance = g.inside;
   }
   out.force = map_.device_to_base.transpose() * f_base;
+}
+
+// Guided teleoperated puncture: a virtual fixture on the route. The operator's hand, through
+// the teleop mapping, says where the tip should go; only its progress along the route is taken
+// (the route's own IK targets — bending-compensated — do the steering, so the RCM and the plan
+// hold), and a spring renders the rest as a force pulling the hand back onto the route.
+void PhaseControllers::guided_insertion(const MotionInput& in, MotionDemand& out) noexcept {
+  const auto& r = route_->route;
+  const kin::Vec3& hand = in.haptic.measured_cp;
+  kin::Vec3 planned, deflection;
+  if (in.entered) {
+    std::size_t best = 0;
+    double best_d = 1e300;
+    for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
+      const double d = (r[i].target.tip - in.fk.tip).norm();
+      if (d < best_d) best_d = d, best = i;
+    }
+    cursor_ = best;
+    s_ = r[best].s;
+    dev_anchor_ = hand;
+    tip_anchor_ = r[best].tip;
+  }
+  live_.teleop = true;
+  live_.guidance = true;
+  route_target(s_, planned, deflection);
+  const kin::Vec3 want = tip_anchor_ + map_.scale * (map_.device_to_base * (hand - dev_anchor_));
+  if (live_.clutch) {  // decoupled: the tip holds, the anchors follow the hand
+    dev_anchor_ = hand;
+    tip_anchor_ = planned;
+  } else {
+    // Progress along the local tangent, rate-limited, within the route.
+    const std::size_t i = std::min(cursor_ + 1, r.size() - 1), j = i > 0 ? i - 1 : 0;
+    const kin::Vec3 tangent = i > j ? kin::Vec3((r[i].tip - r[j].tip).normalized()) : route_->axis;
+    const double ds = std::clamp((want - planned).dot(tangent), -kTeleopSpeed * dt_, kTeleopSpeed * dt_);
+    s_ = std::clamp(s_ + ds, 0.0, r.back().s);
+  }
+  const kin::TwoPointTarget t = route_target(s_, planned, deflection);
+  live_.tip = in.fk.tip + (route_->compensated ? deflection : kin::Vec3::Zero());
+  live_.aim = r.back().tip;
+  solve(t, planned, out);
+  // The fixture: the hand is pulled toward the place that maps onto the route point.
+  const kin::Vec3 f_base = map_.path_stiffness * (planned - want);
+  out.force = map_.device_to_base.transpose() * f_base;
+  out.goal_reached = out.has_target && s_ >= r.back().s && (in.fk.tip - t.tip).norm() < ph_.settle;
 }
 
 double PhaseControllers::deviation(const kin::Vec3& p) noexcept {

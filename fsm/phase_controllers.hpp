@@ -9,8 +9,9 @@
 //                 bending-compensated poses inside the body — and solved warm; done at the calyx
 //   align         the arm holds; a spring pulls the Falcon's handle to its home so that the
 //                 teleoperation starts centred and without a jump; aligned once it is there and still
-//   insert_teleop guided teleoperation along the axis and through the entry point, with a spring
-//                 force toward the planned route; done at the calyx
+//   insert_teleop guided teleoperation: a virtual fixture on the route — the hand sets the progress
+//                 along it (the route's compensated IK targets steer), a spring pulls the hand
+//                 back onto it; done at the calyx
 //   teleop        RCM-constrained teleoperation inside the kidney with the guidance field's force
 //   retract       straight back to the calyx, then back along the route to the stand-off pose,
 //                 where the RCM is released; done there
@@ -64,6 +65,7 @@ class PhaseControllers final : public MotionSource {
   void follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept;
   void align(const MotionInput& in, MotionDemand& out) noexcept;
   void teleoperate(const MotionInput& in, MotionDemand& out) noexcept;
+  void guided_insertion(const MotionInput& in, MotionDemand& out) noexcept;
   void solve(const kin::TwoPointTarget& t, const kin::Vec3& planned, MotionDemand& out) noexcept;
   kin::TwoPointTarget route_target(double s, kin::Vec3& tip, kin::Vec3& deflection) noexcept;
   kin::TwoPointTarget teleop_target(const kin::Vec3& tip, const kin::Vec3& entry) const noexcept;

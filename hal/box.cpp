@@ -149,10 +149,14 @@ void SimWorld::step_operator(const OperatorView& view, double dt) noexcept {
     case OperatorView::Task::centre_handle: hand_ref_ = m.handle_home; break;
     case OperatorView::Task::follow: {
       const double reach = (hand_now - m.handle_home).norm();
-      if (!auto_clutch_ && reach > 0.035) auto_clutch_ = true;
+      if (!auto_clutch_ && reach > 0.035) {  // near the workspace's edge: clutch and re-centre
+        auto_clutch_ = true;
+        clutch_since_ = last_ns_;
+        hand_->reset(hand_->position());  // a deliberate move: the slow drift starts afresh
+      }
       if (auto_clutch_) {
         hand_ref_ = m.handle_home;
-        if (reach < 0.004) auto_clutch_ = false;
+        if (reach < 0.004 || last_ns_ - clutch_since_ > 1'500'000'000) auto_clutch_ = false;
       } else {
         const kin::Vec3 err_base = view.aim - view.tip;
         const double gain = 4.0;  // [1/s] how fast the operator corrects what they see

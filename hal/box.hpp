@@ -116,6 +116,7 @@ class SimWorld {
   int gesture_ = 0;
   OperatorView::Task last_task_ = OperatorView::Task::idle;
   bool clutch_ = false, auto_clutch_ = false;
+  std::int64_t clutch_since_ = 0;
   std::unique_ptr<pcnl::can::SimNode> node_;
   std::unique_ptr<can::SocketCanBus> node_bus_;
   std::vector<pcnl::can::Frame> frames_;

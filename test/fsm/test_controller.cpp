@@ -35,6 +35,60 @@ TEST(Controller, TheSimulatedProcedureReachesTheStoneAndRetracts) {
   EXPECT_LT(rep.phase[2].rcm_max, rig.safety.rcm_max_deviation);
 }
 
+TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
+  testing::SimRig rig("teleop");
+  ASSERT_TRUE(rig.ctrl->runner().set_puncture_mode(PunctureMode::teleop).accepted);
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  rig.command(control::CommandKind::step);
+  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::step), "ok step: Procedure/Puncture/Aligning");
+  ASSERT_TRUE(rig.run_until("Puncture/Inserting", 10000)) << "the handle is centred and still: " << rig.state();
+  for (int k = 0; k < 8000; ++k) rig.tick();  // guided insertion, with the operator clutching to re-centre
+  const double depth = rig.ctrl->live().depth;
+  EXPECT_GT(depth, 0.005) << "the operator has pushed the needle in";
+  EXPECT_LT(rig.ctrl->live().path_deviation, 0.002) << "the path spring keeps the tip near the route";
+  EXPECT_GT(rig.ctrl->last_record().force[0] * rig.ctrl->last_record().force[0] +
+                rig.ctrl->last_record().force[1] * rig.ctrl->last_record().force[1] +
+                rig.ctrl->last_record().force[2] * rig.ctrl->last_record().force[2], 0.0)
+      << "guidance toward the route is rendered";
+
+  // Clutched, the hand moves (the operator re-centres) but the tip holds.
+  rig.box.sim->press_clutch(true);
+  for (int k = 0; k < 20; ++k) rig.tick();
+  const kin::Vec3 held = rig.ctrl->live().planned;
+  const kin::Vec3 hand = rig.box.sim->hand();
+  for (int k = 0; k < 500; ++k) rig.tick();
+  EXPECT_TRUE(rig.ctrl->live().clutch);
+  EXPECT_LT((rig.ctrl->live().planned - held).norm(), 1e-6) << "the commanded tip holds while clutched";
+  EXPECT_GT((rig.box.sim->hand() - hand).norm(), 1e-4) << "while the hand moved";
+  rig.box.sim->press_clutch(false);
+  ASSERT_TRUE(rig.run_until("AtCalyx", 30000)) << "the guided insertion reaches the calyx: " << rig.state() << ", depth "
+                                               << rig.ctrl->live().depth * 1e3 << " mm";
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().trip_count(), 0u);
+}
+
+TEST(Controller, ConsoleCommandsReplyAndBadOnesChangeNothing) {
+  testing::SimRig rig("console");
+  ASSERT_TRUE(rig.run_until("Standby", 3000));
+  EXPECT_EQ(rig.command(control::CommandKind::select_path, 3),
+            "refused: select-path 3: the loaded path file holds candidate 7 only");
+  EXPECT_EQ(rig.command(control::CommandKind::record_stop), "refused: record stop: not recording");
+  EXPECT_EQ(rig.command(control::CommandKind::step).rfind("refused: ", 0), 0u) << "no path selected yet";
+  EXPECT_EQ(rig.state(), "Standby");
+  EXPECT_EQ(rig.command(control::CommandKind::record_start).rfind("ok record start", 0), 0u);
+  EXPECT_EQ(rig.command(control::CommandKind::record_start), "refused: record start: already recording");
+  for (int k = 0; k < 10; ++k) rig.tick();
+  EXPECT_TRUE(rig.ctrl->last_record().flags & telemetry::kRecording);
+  const std::string st = rig.command(control::CommandKind::status);
+  ASSERT_EQ(st.rfind("ok {\"state\":\"Standby\"", 0), 0u) << st;
+  EXPECT_NE(st.find("\"recording\":true"), std::string::npos) << st;
+  EXPECT_NE(st.find("\"safety_node\":{\"lifecycle\":\"active\""), std::string::npos) << st;
+  EXPECT_EQ(st.back(), '}') << "not truncated: " << st.size() << " bytes";
+  fsm::DemoSample sample;
+  EXPECT_TRUE(rig.ctrl->demo_ring().pop(sample)) << "the tick recorded the tip";
+}
+
 struct Fault {
   const char* name;
   void (*inject)(hal::SimWorld&);

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <ctime>
 
@@ -76,6 +77,17 @@ void SimRig::tick() {
     v.task = hal::OperatorView::Task::follow;
     const kin::Vec3 d = route.stone - aim;
     aim = d.norm() < 6e-6 ? route.stone : kin::Vec3(aim + 6e-6 * d.normalized());
+    v.aim = aim;
+  } else if (m == fsm::MotionMode::insert_teleop) {  // along the planned route at 6 mm/s
+    v.task = hal::OperatorView::Task::follow;
+    if (!inserting) inserting = true, aim_s = 0;
+    aim_s = std::min(route.route.back().s, aim_s + 6e-6);
+    std::size_t i = 0;
+    while (i + 1 < route.route.size() && route.route[i + 1].s <= aim_s) ++i;
+    const plan::RoutePoint& a = route.route[i];
+    const plan::RoutePoint& b = route.route[std::min(i + 1, route.route.size() - 1)];
+    const double u = b.s > a.s ? (aim_s - a.s) / (b.s - a.s) : 0.0;
+    aim = a.tip + u * (b.tip - a.tip);
     v.aim = aim;
   } else {
     aim = l.tip;

@@ -56,6 +56,8 @@ struct SimRig {
   LogSink sink{log};
   std::unique_ptr<fsm::Controller> ctrl;
   kin::Vec3 aim = kin::Vec3::Zero();
+  bool inserting = false;
+  double aim_s = 0;
   /// When set, tick() appends each controller tick's wall time [s] (the world step excluded).
   std::vector<double>* tick_times = nullptr;
 };
