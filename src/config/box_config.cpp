@@ -54,7 +54,7 @@ BoxConfig read(const TomlDocument& doc) {
   }
   if (root.has("loop")) {
     TomlTable t = root.table("loop");
-    c.loop.period = ranged_or(t, "period_ms", 1.0, 0.25, 20, kMm);
+    c.loop.period = ranged_or(t, "period_ms", c.loop.period, 0.25, 20, kMm);
     c.loop.virtual_time = t.boolean_or("virtual_time", false);
     c.loop.lock_memory = t.boolean_or("lock_memory", true);
     c.loop.priority = static_cast<int>(t.integer_or("priority", 80, 0, 99));
