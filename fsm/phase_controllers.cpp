@@ -136,17 +136,22 @@ kin::TwoPointTarget PhaseControllers::route_target(double s, kin::Vec3& tip, kin
   return t;
 }
 
+std::size_t PhaseControllers::nearest_target(const kin::Vec3& rigid_tip) const noexcept {
+  const auto& r = route_->route;
+  std::size_t best = 0;
+  double best_d = 1e300;
+  for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
+    const double d = (r[i].target.tip - rigid_tip).norm();
+    if (d < best_d) best_d = d, best = i;
+  }
+  return best;
+}
+
 void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept {
   const auto& r = route_->route;
   const double s_end = r.back().s;
   if (in.entered) {
-    // Start from the route point nearest the measured tip.
-    std::size_t best = 0;
-    double best_d = 1e300;
-    for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
-      const double d = (r[i].target.tip - in.fk.tip).norm();
-      if (d < best_d) best_d = d, best = i;
-    }
+    const std::size_t best = nearest_target(in.fk.tip);  // start where the arm is
     cursor_ = best;
     s_ = r[best].s;
     // Withdrawal from the kidney first comes straight back to the calyx end of the route (the
@@ -255,12 +260,7 @@ void PhaseControllers::guided_insertion(const MotionInput& in, MotionDemand& out
   const kin::Vec3& hand = in.haptic.measured_cp;
   kin::Vec3 planned, deflection;
   if (in.entered) {
-    std::size_t best = 0;
-    double best_d = 1e300;
-    for (std::size_t i = 0; i < r.size(); ++i) {  // once per phase entry, bounded by the route
-      const double d = (r[i].target.tip - in.fk.tip).norm();
-      if (d < best_d) best_d = d, best = i;
-    }
+    const std::size_t best = nearest_target(in.fk.tip);
     cursor_ = best;
     s_ = r[best].s;
     dev_anchor_ = hand;

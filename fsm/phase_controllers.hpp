@@ -70,6 +70,8 @@ class PhaseControllers final : public MotionSource {
   kin::TwoPointTarget route_target(double s, kin::Vec3& tip, kin::Vec3& deflection) noexcept;
   kin::TwoPointTarget teleop_target(const kin::Vec3& tip, const kin::Vec3& entry) const noexcept;
   double deviation(const kin::Vec3& p) noexcept;
+  /// The route point whose IK target tip is nearest the arm's rigid tip.
+  std::size_t nearest_target(const kin::Vec3& rigid_tip) const noexcept;
   void handle_velocity(const hal::HapticSample& h) noexcept;
 
   kin::Chain chain_;
