@@ -192,7 +192,8 @@ DeviceInfo Controller::device_info(int d) const noexcept {
   DeviceInfo i;
   (void)id;
   std::int64_t stamp = d == 0 ? s.haptic_stamp_ns : d == 1 ? s.arm_stamp_ns : s.node_stamp_ns;
-  i.age_ms = stamp > 0 ? static_cast<double>(now_ns_ - stamp) * 1e-6 : std::nan("");
+  // A sample stamped after the tick read its clock (the device thread ran between) is fresh: 0.
+  i.age_ms = stamp > 0 ? std::max(0.0, static_cast<double>(now_ns_ - stamp) * 1e-6) : std::nan("");
   i.read = runner_.machine().device_up(id) ? "up" : "down";
   return i;
 }
