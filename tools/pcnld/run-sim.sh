@@ -64,4 +64,5 @@ grep -E "stopped|real time|up \(" "$OUT/pcnld.out" || true
 step "6/6 the per-phase report (pcnl-log report $OUT/procedure.log)"
 "$BIN/pcnl-log" report "$OUT/procedure.log" --path "$PATH_FILE" --scenario "$SCEN" --route "$OUT/route.csv" --plot "$OUT"
 end=$(date +%s.%N)
-printf '\nmake run: done in %.0f s; log, report plots and plan under %s/\n' "$(echo "$end - $start" | bc 2>/dev/null || echo 0)" "$OUT"
+secs=$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.0f", b - a }')
+printf '\nmake run: done in %s s; log, report plots and plan under %s/\n' "$secs" "$OUT"
