@@ -87,8 +87,13 @@ std::unique_ptr<SafetyNode> SimWorld::make_node() {
   host->set_filter({ids.node_heartbeat(), ids.tpdo1(), ids.emcy()});
   node_bus_ = std::make_unique<can::SocketCanBus>(can::SocketCanBus::adopt(fds[1]));
   node_ = std::make_unique<pcnl::can::SimNode>(ids);
+  can::NodeTimeouts timeouts;
+  const auto tol = static_cast<std::int64_t>(cfg_.loop.stall_tolerance * 1e9);
+  node_->host_heartbeat_timeout_ns = std::max(node_->host_heartbeat_timeout_ns, tol);
+  node_->rpdo_deadline_ns = std::max(node_->rpdo_deadline_ns, tol);
+  timeouts.heartbeat_ns = std::max(timeouts.heartbeat_ns, tol);
   node_->power_on(clock_.now_ns(), frames_);
-  return std::make_unique<can::CanSafetyNode>(std::move(host), clock_, ids);
+  return std::make_unique<can::CanSafetyNode>(std::move(host), clock_, ids, timeouts);
 }
 
 // The user's homing gesture while the Falcon driver waits for it: pull the grip out, push it

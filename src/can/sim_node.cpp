@@ -127,11 +127,11 @@ void SimNode::step(std::int64_t now, std::vector<Frame>& out) {
     if (!inputs.estop_a && !inputs.estop_b) estop_disc_ = false;  // both open: the release sequence
   }
   // Host watches, from the first heartbeat / RPDO1 on.
-  if (host_hb_seen_ >= 0 && now - host_hb_seen_ > 60 * kMs) {
+  if (host_hb_seen_ >= 0 && now - host_hb_seen_ > host_heartbeat_timeout_ns) {
     host_ready_ = false;
     raise(0x01, 0x8130, 0x11, now, out);
   }
-  if (state_ == kOperational && rpdo_seen_ >= 0 && now - rpdo_seen_ > 30 * kMs) raise(0x02, 0x8250, 0x11, now, out);
+  if (state_ == kOperational && rpdo_seen_ >= 0 && now - rpdo_seen_ > rpdo_deadline_ns) raise(0x02, 0x8250, 0x11, now, out);
   const SafetyStatus s = status(now);
   enable_out_ = state_ == kOperational && host_ready_ && s.host_cmd_ok && host_enable_ && s.estop_ok && latched_ == 0;
   if (!faults.no_heartbeat && now >= next_hb_) {

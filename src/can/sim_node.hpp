@@ -49,6 +49,10 @@ class SimNode {
 
   NodeInputs inputs;
   NodeFaults faults;
+  /// The host watches (spec: heartbeat consumer 60 ms, RPDO1 deadline 30 ms). A simulated box on
+  /// a host without real-time guarantees may lengthen them (config: loop.stall_tolerance_ms).
+  std::int64_t host_heartbeat_timeout_ns = 60'000'000;
+  std::int64_t rpdo_deadline_ns = 30'000'000;
   std::uint8_t nmt_state() const { return state_; }
   bool enable_output() const { return enable_out_; }
   bool fault_latched() const { return latched_ != 0; }

@@ -60,6 +60,7 @@ BoxConfig read(const TomlDocument& doc) {
     c.loop.priority = static_cast<int>(t.integer_or("priority", 80, 0, 99));
     c.loop.cpu = static_cast<int>(t.integer_or("cpu", -1, -1, 1023));
     c.loop.tick_budget = ranged_or(t, "tick_budget_ms", 0.0, 0.0, 100, kMm);
+    c.loop.stall_tolerance = ranged_or(t, "stall_tolerance_ms", 0.0, 0.0, 500, kMm);
     t.finish();
   }
   {
@@ -146,6 +147,11 @@ BoxConfig read(const TomlDocument& doc) {
     TomlTable t = root.table("loop");
     t.fail("virtual_time", "expected false: virtual time needs every device simulated in-process (arm, haptic and "
                            "safety_node backends \"sim\")");
+  }
+  if (c.loop.stall_tolerance > 0 && !(c.arm.backend == ArmBackend::sim || c.haptic.backend == HapticBackend::sim ||
+                                      c.node.backend == NodeBackend::sim)) {
+    TomlTable t = root.table("loop");
+    t.fail("stall_tolerance_ms", "expected 0 with every device real: the tolerance is for simulated boxes on shared hosts");
   }
   root.finish();
   return c;

@@ -27,6 +27,11 @@ struct LoopConfig {
   /// [s] overrides safety.toml's tick budget (0: keep it) — for hosts without real-time
   /// guarantees (a shared VM stalls for milliseconds); never on the box.
   double tick_budget = 0.0;
+  /// [s] simulated boxes only: every device deadline (the heartbeat interlocks' ages, the
+  /// simulated CAN node's host watches and the node backend's heartbeat timeout) is at least
+  /// this long, so that a shared host's stall of the whole loop is not a device fault (0: the
+  /// real deadlines). Refused with real devices.
+  double stall_tolerance = 0.0;
 };
 
 struct ArmConfig {

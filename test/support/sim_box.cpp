@@ -30,6 +30,7 @@ const std::vector<kin::Vec3>& phantom_path() {
 SimRig::SimRig(const std::string& name, bool compensate) {
   cfg = config::load_box_config(repo_path("config/sim.toml"));
   cfg.loop.virtual_time = true;
+  cfg.loop.stall_tolerance = 0;  // the real deadlines: virtual time never stalls
   robot = config::load_robot_config(cfg.robot);
   safety = safety::load_safety_limits(cfg.safety);
   const bend::BendConfig bc = bend::load_bend_config(cfg.bending);

@@ -71,6 +71,8 @@ TEST(BoxConfig, BrokenFilesAreRefusedNamingTheKey) {
       {std::string(kHead) + "[arm]\nbackend = \"tcp\"\n[haptic]\n[safety_node]\n[loop]\nvirtual_time = true\n",
        "virtual time needs every device simulated"},
       {std::string(kHead) + dev + "[phases]\nstandof_mm = 20\n", "standof_mm"},
+      {std::string(kHead) + "[arm]\nbackend = \"tcp\"\n[haptic]\nbackend = \"falcon\"\n[safety_node]\nbackend = \"socketcan\"\n"
+       "[loop]\nstall_tolerance_ms = 50\n", "the tolerance is for simulated boxes"},
       {std::string(kHead) + dev + "[camera]\n", "camera"},
   };
   for (const Case& c : cases) {

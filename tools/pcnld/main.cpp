@@ -316,6 +316,7 @@ int run(int argc, char** argv) {
     cfg.arm.port = static_cast<int>(port);
   }
   if (args.flag("virtual-time")) cfg.loop.virtual_time = true;
+  if (cfg.loop.virtual_time) cfg.loop.stall_tolerance = 0;  // simulated time never stalls: the real deadlines
   if (auto v = args.value("operator")) {
     if (*v != "expert" && *v != "novice") throw cli::UsageError("--operator " + *v + ": expected expert or novice");
     cfg.op.skill = *v;
@@ -338,6 +339,16 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "pcnld: tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees\n",
                  cfg.loop.tick_budget * 1e3, cfg.file.c_str(), safety.tick_budget * 1e3);
     safety.tick_budget = cfg.loop.tick_budget;
+  }
+  if (cfg.loop.stall_tolerance > 0) {
+    const double t = cfg.loop.stall_tolerance;
+    std::fprintf(stderr,
+                 "pcnld: device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
+                 "a simulated box on a host without real-time guarantees\n",
+                 t * 1e3, cfg.file.c_str(), safety.haptic_max_age * 1e3, safety.arm_max_age * 1e3, safety.can_node_max_age * 1e3);
+    safety.haptic_max_age = std::max(safety.haptic_max_age, t);
+    safety.arm_max_age = std::max(safety.arm_max_age, t);
+    safety.can_node_max_age = std::max(safety.can_node_max_age, t);
   }
   const bend::BendConfig bend_cfg = bend::load_bend_config(cfg.bending);
   const bend::ToolParams* tool = bend_cfg.find_tool(cfg.phases.tool);
