@@ -170,7 +170,7 @@ void Controller::fill_record(const TickReport& r, std::int64_t now_ns) noexcept 
   if (l.guidance && fsm::renders_force(r.mode)) f |= telemetry::kGuidance;
   t.flags = f;
   t.phase = phase();
-  t.ik_status = 0;
+  t.ik_status = l.solved ? static_cast<std::uint8_t>(l.ik) : std::uint8_t{0};
   for (int i = 0; i < 6; ++i) {
     t.q_measured[static_cast<std::size_t>(i)] = s.q_measured[i];
     t.q_command[static_cast<std::size_t>(i)] = s.q_commanded[i];
@@ -190,7 +190,6 @@ DeviceInfo Controller::device_info(int d) const noexcept {
   const safety::Snapshot& s = runner_.snapshot();
   const auto id = static_cast<hal::DeviceId>(d);
   DeviceInfo i;
-  (void)id;
   std::int64_t stamp = d == 0 ? s.haptic_stamp_ns : d == 1 ? s.arm_stamp_ns : s.node_stamp_ns;
   // A sample stamped after the tick read its clock (the device thread ran between) is fresh: 0.
   i.age_ms = stamp > 0 ? std::max(0.0, static_cast<double>(now_ns_ - stamp) * 1e-6) : std::nan("");

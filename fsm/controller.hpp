@@ -45,10 +45,8 @@ struct DemoSample {
 using Reply = std::array<char, 2048>;
 
 struct DeviceInfo {
-  const char* lifecycle = "";
-  const char* read = "";
-  double age_ms = 0;
-  const char* error = "";
+  const char* read = "";  ///< "up" or "down", as the machine saw it
+  double age_ms = 0;      ///< of the newest sample, NaN before the first
 };
 
 class Controller {

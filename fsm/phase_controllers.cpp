@@ -41,13 +41,13 @@ void PhaseControllers::observe(const kin::Vec3& tip, const kin::Vec3& entry) noe
     live_.at_stone = (t - route_->stone).norm() <= ph_.goal_radius;
   }
   live_.force = kin::Vec3::Zero();
-  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = false;
+  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = live_.solved = false;
 }
 
 void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept {
   live_.tip = in.fk.tip;
   live_.force = kin::Vec3::Zero();
-  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = false;
+  live_.teleop = live_.autonomous = live_.aligning = live_.guidance = live_.solved = false;
   live_.clutch = (in.haptic.buttons >> map_.clutch_button) & 1u;
   handle_velocity(in.haptic);
   if (in.entered) {
@@ -80,6 +80,8 @@ void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept
 
 void PhaseControllers::solve(const kin::TwoPointTarget& t, const kin::Vec3& planned, MotionDemand& out) noexcept {
   const kin::IkResult r = ik_.solve(t, q_last_);
+  live_.ik = r.status;
+  live_.solved = true;
   out.ik_failed = !r.usable();
   out.has_target = r.usable();
   if (r.usable()) q_last_ = r.q;

@@ -40,6 +40,8 @@ struct PhaseLive {
   kin::Vec3 aim = kin::Vec3::Zero();         ///< [m] where the task wants the tip (the operator's goal)
   bool clutch = false, guidance = false, autonomous = false, at_stone = false, aligning = false;
   bool teleop = false;                       ///< the operator drives the tip now
+  kin::IkStatus ik = kin::IkStatus::converged;  ///< this tick's solve (when one ran)
+  bool solved = false;                       ///< an IK solve ran this tick
 };
 
 class PhaseControllers final : public MotionSource {

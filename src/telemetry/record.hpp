@@ -39,7 +39,7 @@ struct TickRecord {
   std::uint32_t tick_ns = 0;      ///< the previous tick's duration [ns]
   std::uint16_t flags = 0;
   std::uint8_t phase = 0;         ///< 0 none, 1 incision, 2 puncture, 3 navigation, 4 retraction
-  std::uint8_t ik_status = 0;     ///< kin::IkStatus of this tick's solve
+  std::uint8_t ik_status = 0;     ///< kin::IkStatus of this tick's solve (0 = converged, also when none ran)
   std::array<double, 6> q_measured{}, q_command{};  ///< [rad]
   std::array<double, 3> tip{}, tip_target{};        ///< [m] base frame
   std::array<double, 3> device{};                   ///< [m] Falcon, device frame

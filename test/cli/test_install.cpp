@@ -28,22 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int status = -1;
-  std::string out;  ///< stdout and stderr
-};
+using Result = pcnl::testing::ToolRun;
 
-Result sh(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1 </dev/null").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int raw = pclose(p);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return r;
-}
+Result sh(const std::string& cmd) { return pcnl::testing::run_shell(cmd + " </dev/null"); }
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 

@@ -64,10 +64,13 @@ std::string ChildProcess::read_line(double timeout_s) {
 }
 
 ToolRun run_tool(const std::string& tool, const std::string& args, const std::string& stdin_text) {
-  std::string cmd = bin_dir() + "/" + tool + " " + args + " 2>&1";
-  cmd = stdin_text.empty() ? cmd + " </dev/null" : "printf '" + stdin_text + "' | " + cmd;
+  const std::string cmd = bin_dir() + "/" + tool + " " + args;
+  return stdin_text.empty() ? run_shell(cmd + " </dev/null") : run_shell("printf '" + stdin_text + "' | " + cmd);
+}
+
+ToolRun run_shell(const std::string& command) {
   ToolRun r;
-  FILE* p = popen(cmd.c_str(), "r");
+  FILE* p = popen(("(" + command + ") 2>&1").c_str(), "r");
   if (!p) return r;
   char buf[4096];
   std::size_t n;

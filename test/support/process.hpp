@@ -32,6 +32,8 @@ struct ToolRun {
   int status = -1;
   std::string out;  ///< stdout and stderr
 };
+/// Runs a shell command line; its stdout and stderr together, and its exit status.
+ToolRun run_shell(const std::string& command);
 /// Runs bin_dir()/tool with `args` (shell words), feeding `stdin_text` when given.
 ToolRun run_tool(const std::string& tool, const std::string& args, const std::string& stdin_text = "");
 

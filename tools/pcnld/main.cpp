@@ -251,6 +251,11 @@ class Script {
 // The simulated surgeon's intent: a point moving along the task's reference at the operator's pace.
 class Intent {
  public:
+  /// The route's tips, gathered here so that the loop never allocates for the operator.
+  explicit Intent(const plan::AccessRoute* route) {
+    if (route)
+      for (const auto& p : route->route) tips_.push_back(p.tip);
+  }
   hal::OperatorView view(const fsm::Controller& c, const plan::AccessRoute* route, double pace, double dt) {
     hal::OperatorView v;
     const fsm::PhaseLive& l = c.live();
@@ -266,7 +271,7 @@ class Intent {
       return v;
     }
     v.task = hal::OperatorView::Task::follow;
-    const std::vector<kin::Vec3>& ref = mode == fsm::MotionMode::teleop ? route->nav : tips(route);
+    const std::vector<kin::Vec3>& ref = mode == fsm::MotionMode::teleop ? route->nav : tips_;
     if (!active_ || mode != mode_) {
       active_ = true, mode_ = mode, seg_ = 0, u_ = 0;
       double best = 1e300;
@@ -285,10 +290,6 @@ class Intent {
   }
 
  private:
-  const std::vector<kin::Vec3>& tips(const plan::AccessRoute* r) {
-    if (tips_.empty()) for (const auto& p : r->route) tips_.push_back(p.tip);
-    return tips_;
-  }
   bool active_ = false;
   fsm::MotionMode mode_ = fsm::MotionMode::none;
   std::size_t seg_ = 0;
@@ -489,7 +490,7 @@ int run(int argc, char** argv) {
                cfg.loop.virtual_time ? "virtual" : "real", log_file.c_str());
 
   hal::Pacer pacer(cfg.loop.period, cfg.loop.virtual_time);
-  Intent intent;
+  Intent intent(route.get());
   const std::int64_t period_ns = static_cast<std::int64_t>(cfg.loop.period * 1e9);
   const std::int64_t t_start = box.clock->now_ns();
   int rc = 0;
