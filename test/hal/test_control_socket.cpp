@@ -165,8 +165,10 @@ TEST(ControlSocket, AnUnauthorisedPeerIsRefusedBeforeItsCommandsAreRead) {
     if (setgroups(0, nullptr) != 0 || setgid(65534) != 0 || setuid(65534) != 0) _exit(3);
     const int fd = connect_to(path);
     if (fd < 0) _exit(4);
+    // The daemon may refuse and close before this line arrives (it checks the credentials on
+    // accept): then the send fails with EPIPE, which is fine — the refusal is still to be read.
     const char cmd[] = "estop\n";
-    if (write(fd, cmd, sizeof cmd - 1) < 0) _exit(5);
+    (void)send(fd, cmd, sizeof cmd - 1, MSG_NOSIGNAL);
     char b[256] = {};
     ssize_t n = 0;
     for (int i = 0; i < 500 && n <= 0; ++i) n = recv(fd, b, sizeof b - 1, MSG_DONTWAIT), usleep(10000);
