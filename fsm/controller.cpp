@@ -7,34 +7,13 @@
 #include <cstdio>
 #include <cstring>
 
+#include "fsm/states.hpp"
+
 namespace pcnl::fsm {
 
 namespace {
 
 using PM = ProcedureMachine;
-
-struct Leaf {
-  State s;
-  const char* path;
-};
-const Leaf kLeaves[] = {
-    {&PM::connecting, "Boot/Connecting"},
-    {&PM::standby, "Standby"},
-    {&PM::approach, "Procedure/Incision/Approach"},
-    {&PM::await_incision, "Procedure/Incision/AwaitIncision"},
-    {&PM::puncture_aligning, "Procedure/Puncture/Aligning"},
-    {&PM::inserting, "Procedure/Puncture/Inserting"},
-    {&PM::at_calyx, "Procedure/Puncture/AtCalyx"},
-    {&PM::navigation_aligning, "Procedure/Navigation/Aligning"},
-    {&PM::teleop, "Procedure/Navigation/Teleop"},
-    {&PM::withdrawing, "Procedure/Retraction/Withdrawing"},
-    {&PM::complete, "Procedure/Retraction/Complete"},
-    {&PM::paused, "Paused"},
-    {&PM::safe_hold, "Fault/SafeHold"},
-    {&PM::controlled_stop, "Fault/ControlledStop"},
-    {&PM::estop, "Fault/EStop"},
-    {&PM::boot, "Boot"},
-};
 
 std::int64_t clock_ns(bool cpu) noexcept {
   timespec ts;
@@ -76,17 +55,6 @@ struct Writer {
 
 }  // namespace
 
-std::uint32_t state_id(State leaf) noexcept {
-  for (std::size_t i = 0; i < std::size(kLeaves); ++i)
-    if (kLeaves[i].s == leaf) return static_cast<std::uint32_t>(i + 1);
-  return 0;
-}
-
-const char* state_path_of_id(std::uint32_t id) noexcept {
-  if (id == 0 || id > std::size(kLeaves)) return "?";
-  return kLeaves[id - 1].path;
-}
-
 Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
                        const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
                        const config::PhaseConfig& phases, double period, TelemetrySink* sink)
@@ -115,12 +83,8 @@ void Controller::start() {
 }
 
 std::uint8_t Controller::phase() const noexcept {
-  const ProcedureMachine& m = runner_.machine();
-  if (m.is_in(&PM::incision)) return 1;
-  if (m.is_in(&PM::puncture)) return 2;
-  if (m.is_in(&PM::navigation)) return 3;
-  if (m.is_in(&PM::retraction)) return 4;
-  return 0;
+  const StateInfo* s = state_info(runner_.machine().state());
+  return static_cast<std::uint8_t>(s ? s->phase : telemetry::Phase::none);
 }
 
 TickReport Controller::tick(std::int64_t now_ns) noexcept {
@@ -208,7 +172,7 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.put(",\"mode\":");
   w.str(to_string(st.mode));
   w.put(",\"phase\":");
-  w.str(kPhaseNames[phase()]);
+  w.str(telemetry::phase_name(phase()));
   w.put(",\"why_not\":");
   w.str(st.why_not.data());
   w.put(",\"latched\":[");

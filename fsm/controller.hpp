@@ -32,11 +32,6 @@ class TelemetrySink {
   virtual void request_flush() noexcept = 0;
 };
 
-/// The leaf states as ids for the telemetry (0: none) and back to their path text.
-std::uint32_t state_id(State leaf) noexcept;
-const char* state_path_of_id(std::uint32_t id) noexcept;
-inline constexpr const char* kPhaseNames[] = {"none", "incision", "puncture", "navigation", "retraction"};
-
 struct DemoSample {
   std::int64_t t_ns = 0;
   kin::Vec3 tip = kin::Vec3::Zero();

@@ -37,6 +37,14 @@ bool Hsm::is_in(State s) const {
   return found;
 }
 
+State Hsm::super_of(State s) const {
+  Hsm& self = const_cast<Hsm&>(*this);  // parent lookups only touch temp_
+  const State saved = self.temp_;
+  const State p = self.parent_of(s);
+  self.temp_ = saved;
+  return p;
+}
+
 int Hsm::active_path(std::array<State, kMaxDepth>& out) const {
   Hsm& self = const_cast<Hsm&>(*this);
   std::array<State, kMaxDepth + 1> up{};

@@ -68,6 +68,9 @@ class Hsm {
   int active_path(std::array<State, kMaxDepth>& out) const;
   /// Shallow history of `composite`, or `fallback` if it was never exited.
   State history(State composite, State fallback) const;
+  /// The state `s`'s handler names with super() (nullptr for top): how a test checks a table
+  /// of states against the handlers.
+  State super_of(State s) const;
 
   void set_trace(TraceHook hook, void* ctx) { trace_ = hook, trace_ctx_ = ctx; }
   int queue_high_water() const { return queue_high_water_; }

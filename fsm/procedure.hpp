@@ -125,11 +125,11 @@ class ProcedureMachine : public Hsm {
   /// Why `step` would be refused now, or nullptr when it would advance. Written into an
   /// internal buffer, valid until the next call.
   const char* why_not_step() const noexcept;
-  /// "Procedure/Navigation/Teleop" into out; returns the length.
+  /// "Procedure/Navigation/Teleop" (the active leaf's path in states.hpp) into out; returns
+  /// the length.
   std::size_t path_text(char* out, std::size_t size) const noexcept;
-  static const char* state_name(State s) noexcept;
 
-  // ------------------------------------------------------------------ the states
+  // ------------------------------------------------------------------ the states (states.hpp lists them)
   static Ret root(Hsm& h, const Event& e);
   static Ret boot(Hsm& h, const Event& e);
   static Ret connecting(Hsm& h, const Event& e);
@@ -164,11 +164,11 @@ class ProcedureMachine : public Hsm {
   State fault_state(safety::Reaction r) const;
   State resume_target() const;
   const char* blocker_for_motion(State target) const;
-  static MotionMode mode_of(State leaf, PunctureMode pm) noexcept;
-  static safety::InterlockMask armed_in(State leaf, bool inside) noexcept;
   void note_device(const Event& e);
   Ret on_device_down(const Event& e);
   safety::Reaction device_reaction(std::int32_t device) const;
+  /// "haptic, arm" (the devices that are down) into buf.
+  const char* missing_devices(char* buf, std::size_t n) const;
 
   std::array<safety::Reaction, safety::kInterlockCount> reactions_;
   safety::InterlockLatch latch_;

@@ -6,6 +6,8 @@
 #include <iterator>
 #include <stdexcept>
 
+#include "src/safety/interlock.hpp"
+
 namespace pcnl::telemetry {
 
 namespace {
@@ -176,14 +178,30 @@ LogContents read_log(const std::string& file) {
   return parse_log(bytes.data(), bytes.size(), file);
 }
 
+const char* phase_name(std::uint8_t phase) noexcept {
+  static constexpr const char* kNames[kPhaseCount] = {"none", "incision", "puncture", "navigation", "retraction"};
+  return phase < kPhaseCount ? kNames[phase] : "?";
+}
+
+std::string interlock_names(std::uint32_t mask, const char* sep) {
+  std::string s;
+  for (int k = 0; k < 32; ++k) {
+    if (!(mask & (std::uint32_t{1} << k))) continue;
+    if (!s.empty()) s += sep;
+    if (k < safety::kInterlockCount) s += safety::name(static_cast<safety::Interlock>(k));
+    else s += "bit" + std::to_string(k);  // from a newer build: say which bit
+  }
+  return s;
+}
+
 std::string csv_header() {
   return "t_s,tick,state,phase,flags,interlocks,tick_us,ik_status,"
          "q1,q2,q3,q4,q5,q6,qc1,qc2,qc3,qc4,qc5,qc6,"
          "tip_x,tip_y,tip_z,target_x,target_y,target_z,dev_x,dev_y,dev_z,f_x,f_y,f_z,"
-         "rcm_deviation_m,tip_error_m,path_deviation_m,depth_m";
+         "rcm_deviation_m,tip_error_m,path_deviation_m,depth_m,state_id,interlock_mask";
 }
 
-std::string csv_row(const TickRecord& r) {
+std::string csv_row(const TickRecord& r, StateNames names) {
   std::string s;
   char b[64];
   auto num = [&](double v) {
@@ -192,8 +210,8 @@ std::string csv_row(const TickRecord& r) {
   };
   std::snprintf(b, sizeof b, "%.9f", static_cast<double>(r.t_ns) * 1e-9);
   s += b;
-  s += "," + std::to_string(r.tick) + "," + std::to_string(r.state) + "," + std::to_string(r.phase) + "," +
-       std::to_string(r.flags) + "," + std::to_string(r.interlocks);
+  s += "," + std::to_string(r.tick) + "," + names(r.state) + "," + phase_name(r.phase) + "," + std::to_string(r.flags) +
+       "," + interlock_names(r.interlocks);
   num(r.tick_ns * 1e-3);
   s += "," + std::to_string(r.ik_status);
   for (double v : r.q_measured) num(v);
@@ -203,6 +221,7 @@ std::string csv_row(const TickRecord& r) {
   for (double v : r.device) num(v);
   for (double v : r.force) num(v);
   num(r.rcm_deviation), num(r.tip_error), num(r.path_deviation), num(r.depth);
+  s += "," + std::to_string(r.state) + "," + std::to_string(r.interlocks);
   return s;
 }
 

@@ -7,6 +7,24 @@
 //   record: u32 magic "PCNR" · u32 sequence · payload (kPayloadBytes) · u32 CRC-32 of sequence
 //           and payload
 // Encoding and decoding are explicit field by field (no struct memcpy, no padding in the file).
+//
+// What the numbers of a record mean is part of the format, so that old logs read the same:
+//   state       the procedure state's id. Their one table is fsm/states.hpp (src/ does not see
+//               fsm/; a reader gets the names from it, as pcnl-log does through StateNames), and
+//               test/fsm/test_states.cpp pins every id to its path:
+//                  0 none (machine not started)         8 Procedure/Navigation/Aligning
+//                  1 Boot/Connecting                    9 Procedure/Navigation/Teleop
+//                  2 Standby                           10 Procedure/Retraction/Withdrawing
+//                  3 Procedure/Incision/Approach       11 Procedure/Retraction/Complete
+//                  4 Procedure/Incision/AwaitIncision  12 Paused
+//                  5 Procedure/Puncture/Aligning       13 Fault/SafeHold
+//                  6 Procedure/Puncture/Inserting      14 Fault/ControlledStop
+//                  7 Procedure/Puncture/AtCalyx        15 Fault/EStop
+//                 16 Boot; 17..23 the composite states Root, Procedure, Incision, Puncture,
+//                 Navigation, Retraction, Fault (never the active leaf)
+//   interlocks  bit k = safety::Interlock k (src/safety/interlock.hpp, names by safety::name:
+//               bit 0 estop_chain … bit 15 non_finite); pinned by test/unit/test_telemetry.cpp
+//   phase       Phase below (0 none … 4 retraction)
 #pragma once
 
 #include <array>
@@ -18,6 +36,16 @@
 namespace pcnl::telemetry {
 
 inline constexpr std::uint32_t kVersion = 1;
+
+/// TickRecord::phase: the procedure phase the state belongs to.
+enum class Phase : std::uint8_t { none, incision, puncture, navigation, retraction };
+inline constexpr int kPhaseCount = 5;
+/// "none", "incision", … ("?" beyond retraction).
+const char* phase_name(std::uint8_t phase) noexcept;
+
+/// The names of the interlocks set in a TickRecord::interlocks mask, joined by `sep`
+/// ("estop_chain|safety_node_fault"); "" for none.
+std::string interlock_names(std::uint32_t mask, const char* sep = "|");
 
 /// Flag bits of TickRecord::flags.
 enum Flag : std::uint16_t {
@@ -34,11 +62,11 @@ enum Flag : std::uint16_t {
 struct TickRecord {
   std::int64_t t_ns = 0;          ///< tick time [ns] on the controller's clock
   std::uint64_t tick = 0;
-  std::uint32_t state = 0;        ///< procedure state id (fsm::ProcedureMachine)
-  std::uint32_t interlocks = 0;   ///< latched interlock mask
+  std::uint32_t state = 0;        ///< procedure state id (fsm/states.hpp; listed above)
+  std::uint32_t interlocks = 0;   ///< latched interlock mask (bit k: safety::Interlock k)
   std::uint32_t tick_ns = 0;      ///< the previous tick's duration [ns]
   std::uint16_t flags = 0;
-  std::uint8_t phase = 0;         ///< 0 none, 1 incision, 2 puncture, 3 navigation, 4 retraction
+  std::uint8_t phase = 0;         ///< Phase: 0 none, 1 incision, 2 puncture, 3 navigation, 4 retraction
   std::uint8_t ik_status = 0;     ///< kin::IkStatus of this tick's solve (0 = converged, also when none ran)
   std::array<double, 6> q_measured{}, q_command{};  ///< [rad]
   std::array<double, 3> tip{}, tip_target{};        ///< [m] base frame
@@ -77,8 +105,15 @@ struct LogContents {
 LogContents read_log(const std::string& file);
 LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name);
 
-/// The CSV header and one row (for pcnl-log).
+/// A state id's path text ("Procedure/Navigation/Teleop"): fsm::state_path_of_id, passed in by
+/// the reader because src/ does not see fsm/.
+using StateNames = const char* (*)(std::uint32_t state_id) noexcept;
+
+/// The CSV header and one row (for pcnl-log). What a person reads is a name: `state` is the
+/// state's path (from `names`), `phase` its name, `interlocks` the latched ones' names joined
+/// by '|' (empty for none). The numbers stay at the end for programs: `state_id`,
+/// `interlock_mask`.
 std::string csv_header();
-std::string csv_row(const TickRecord& r);
+std::string csv_row(const TickRecord& r, StateNames names);
 
 }  // namespace pcnl::telemetry

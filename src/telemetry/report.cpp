@@ -10,7 +10,6 @@ double dist(const std::array<double, 3>& a, const std::array<double, 3>& b) {
   return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
 }
 double norm(const std::array<double, 3>& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
-constexpr const char* kNames[] = {"outside", "incision", "puncture", "navigation", "retraction"};
 }  // namespace
 
 RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
@@ -34,7 +33,7 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
     if (i > 0) {
       p.travel += dist(x.tip, r[i - 1].tip);
       const std::uint32_t fresh = x.interlocks & ~r[i - 1].interlocks;
-      if (fresh) ++p.trips, ++rep.trips, p.tripped |= fresh;
+      if (fresh) ++p.trips, ++rep.trips, p.tripped |= fresh, rep.tripped |= fresh;
     }
     if (x.tip_error > 0 || (x.flags & kAutonomous)) {
       p.tip_error_mean += x.tip_error, p.tip_error_max = std::max(p.tip_error_max, x.tip_error);
@@ -63,12 +62,13 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
     if (inside[static_cast<std::size_t>(k)]) p.rcm_rms = std::sqrt(rcm_sq[static_cast<std::size_t>(k)] / inside[static_cast<std::size_t>(k)]);
     if (n[static_cast<std::size_t>(k)]) p.path_dev_mean /= n[static_cast<std::size_t>(k)];
   }
+  rep.last_state = r.back().state;
   rep.retracted = seen_retraction && !(r.back().flags & kInside) && r.back().depth < 0;
   if (!stone) rep.stone_closest = 0;
   return rep;
 }
 
-std::string format_report(const RunReport& rep) {
+std::string format_report(const RunReport& rep, StateNames names) {
   std::string s;
   char b[256];
   std::snprintf(b, sizeof b, "%-11s %8s %9s %17s %15s %17s %8s %7s %6s\n", "phase", "time", "travel", "tip error", "RCM dev",
@@ -80,11 +80,12 @@ std::string format_report(const RunReport& rep) {
   for (int k = 1; k < 5; ++k) {
     const PhaseFigures& p = rep.phase[static_cast<std::size_t>(k)];
     if (!p.present) {
-      std::snprintf(b, sizeof b, "%-11s %8s\n", kNames[k], "—");
+      std::snprintf(b, sizeof b, "%-11s %8s\n", phase_name(static_cast<std::uint8_t>(k)), "—");
       s += b;
       continue;
     }
-    std::snprintf(b, sizeof b, "%-11s %8.2f %9.1f %8.3f / %6.3f %7.3f / %5.3f %8.3f / %6.3f %8.2f %7.1f %6d\n", kNames[k],
+    std::snprintf(b, sizeof b, "%-11s %8.2f %9.1f %8.3f / %6.3f %7.3f / %5.3f %8.3f / %6.3f %8.2f %7.1f %6d\n",
+                  phase_name(static_cast<std::uint8_t>(k)),
                   p.seconds, p.travel * 1e3, p.tip_error_mean * 1e3, p.tip_error_max * 1e3, p.rcm_rms * 1e3, p.rcm_max * 1e3,
                   p.path_dev_mean * 1e3, p.path_dev_max * 1e3, p.force_max, p.depth_max * 1e3, p.trips);
     s += b;
@@ -92,6 +93,8 @@ std::string format_report(const RunReport& rep) {
   std::snprintf(b, sizeof b, "run: %.2f s, %zu ticks, %d interlock trips, longest tick %.1f us\n", rep.seconds, rep.records,
                 rep.trips, rep.tick_max_us);
   s += b;
+  if (rep.tripped) s += "interlocks tripped: " + interlock_names(rep.tripped, ", ") + "\n";
+  s += std::string("ends in: ") + names(rep.last_state) + "\n";
   if (rep.has_stone) {
     std::snprintf(b, sizeof b, "stone: closest approach %.2f mm at t = %.2f s\n", rep.stone_closest * 1e3, rep.stone_closest_t);
     s += b;

@@ -2,7 +2,7 @@
 // log contains (incision, puncture, navigation, retraction), how long it took, how far the tip
 // travelled, how well it tracked (tip error), how well the RCM held, how far the tip strayed
 // from the planned path, the guidance force, and the interlock trips; with the closest approach
-// to the stone when its position is given.
+// to the stone when its position is given. Interlocks and states are printed by name.
 #pragma once
 
 #include <array>
@@ -36,11 +36,14 @@ struct RunReport {
   double stone_closest_t = 0;           ///< [s] when
   bool retracted = false;               ///< the run ended with the tool outside after a retraction
   int trips = 0;
+  std::uint32_t tripped = 0;            ///< every interlock that latched during the run
+  std::uint32_t last_state = 0;         ///< the state id of the last record
   double tick_max_us = 0;
 };
 
 RunReport run_report(const std::vector<TickRecord>& r, const double* stone_xyz = nullptr);
-/// The report as an aligned table (what `pcnl-log report` prints).
-std::string format_report(const RunReport& rep);
+/// The report as an aligned table (what `pcnl-log report` prints); `names` gives the path of
+/// a state id (fsm::state_path_of_id).
+std::string format_report(const RunReport& rep, StateNames names);
 
 }  // namespace pcnl::telemetry

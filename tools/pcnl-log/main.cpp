@@ -3,6 +3,7 @@
 #include <fstream>
 #include <string>
 
+#include "fsm/states.hpp"
 #include "src/telemetry/record.hpp"
 #include "src/telemetry/report.hpp"
 #include "src/plan/planner.hpp"
@@ -18,8 +19,12 @@ using namespace pcnl;
 const char* kUsage = R"(pcnl-log — read a pcnld telemetry log (one record per control tick)
 
 usage:
-  pcnl-log info LOG [--json]          records, duration, phases, interlock trips, how it ends
-  pcnl-log csv  LOG [--out FILE.csv]  one CSV row per tick (to stdout without --out)
+  pcnl-log info LOG [--json]          records, duration, phases, interlock trips (by name), the
+                                      last state, how it ends
+  pcnl-log csv  LOG [--out FILE.csv]  one CSV row per tick (to stdout without --out); state,
+                                      phase and interlocks by name ("Fault/EStop",
+                                      "estop_chain|safety_node_fault"), the numbers at the end
+                                      (state_id, interlock_mask)
   pcnl-log report LOG [--path PATH --scenario SCENARIO | --stone-mm X,Y,Z]
                       [--route FILE.csv] [--plot DIR]
                                       the per-phase report: time, tip travel, tip error,
@@ -49,23 +54,35 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
   const auto& r = c.records;
   const double secs = r.empty() ? 0.0 : static_cast<double>(r.back().t_ns - r.front().t_ns) * 1e-9;
   int phase_changes = 0, trips = 0;
+  std::uint32_t tripped = 0;
   double max_tick_us = 0;
   for (std::size_t i = 1; i < r.size(); ++i) {
     phase_changes += r[i].phase != r[i - 1].phase;
-    trips += (r[i].interlocks & ~r[i - 1].interlocks) != 0;
+    const std::uint32_t fresh = r[i].interlocks & ~r[i - 1].interlocks;
+    trips += fresh != 0;
+    tripped |= fresh;
     max_tick_us = std::max(max_tick_us, r[i].tick_ns * 1e-3);
   }
+  const std::string last = r.empty() ? "none" : fsm::state_path_of_id(r.back().state);
+  const std::string names = telemetry::interlock_names(tripped);
   if (json) {
     cli::JsonObject o;
     o.field("file", file).field("records", static_cast<int>(r.size())).field("seconds", secs);
-    o.field("phase_changes", phase_changes).field("interlock_trips", trips).field("max_tick_us", max_tick_us);
+    o.field("phase_changes", phase_changes).field("interlock_trips", trips).field("tripped", names);
+    o.field("last_state", last).field("max_tick_us", max_tick_us);
     o.field("end", end_name(c.end)).field("problem", c.problem);
     std::printf("%s\n", o.str().c_str());
   } else {
     std::printf("%s: %zu records over %.3f s, %d phase changes, %d interlock trips, longest tick %.1f us, ends %s\n",
                 file.c_str(), r.size(), secs, phase_changes, trips, max_tick_us, end_name(c.end));
+    std::printf("  last state %s; interlocks tripped: %s\n", last.c_str(), names.empty() ? "none" : names.c_str());
   }
   return 0;
+}
+
+void write_csv(std::FILE* f, const std::vector<telemetry::TickRecord>& records) {
+  std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
+  for (const telemetry::TickRecord& r : records) std::fprintf(f, "%s\n", telemetry::csv_row(r, &fsm::state_path_of_id).c_str());
 }
 
 }  // namespace
@@ -96,15 +113,14 @@ int main(int argc, char** argv) {
         have_stone = true;
       }
       const telemetry::RunReport rep = telemetry::run_report(c.records, have_stone ? stone : nullptr);
-      std::fputs(telemetry::format_report(rep).c_str(), stdout);
+      std::fputs(telemetry::format_report(rep, &fsm::state_path_of_id).c_str(), stdout);
       std::fflush(stdout);
       if (const auto dir = args.value("plot")) {
         std::filesystem::create_directories(*dir);
         const std::string csv = (std::filesystem::path(*dir) / "ticks.csv").string();
         std::FILE* f = std::fopen(csv.c_str(), "w");
         if (!f) throw std::runtime_error(csv + ": cannot write");
-        std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
-        for (const telemetry::TickRecord& r : c.records) std::fprintf(f, "%s\n", telemetry::csv_row(r).c_str());
+        write_csv(f, c.records);
         std::fclose(f);
         std::string cmdline = cli::python3() + " " + cli::script_path("tools/pcnl-log/plot_run.py") + " '" + csv + "' '" + *dir + "'";
         if (const auto route = args.value("route")) cmdline += " --route '" + *route + "'";
@@ -119,8 +135,7 @@ int main(int argc, char** argv) {
       const auto out = args.value("out");
       std::FILE* f = out ? std::fopen(out->c_str(), "w") : stdout;
       if (!f) throw std::runtime_error(*out + ": cannot write");
-      std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
-      for (const telemetry::TickRecord& r : c.records) std::fprintf(f, "%s\n", telemetry::csv_row(r).c_str());
+      write_csv(f, c.records);
       if (out) {
         std::fclose(f);
         std::printf("wrote %s (%zu rows)\n", out->c_str(), c.records.size());

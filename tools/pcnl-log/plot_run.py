@@ -12,12 +12,20 @@ except ImportError:
 
 PHASES = ["outside", "incision", "puncture", "navigation", "retraction"]
 COLOURS = ["#bbbbbb", "#4c72b0", "#dd8452", "#55a868", "#c44e52"]
+# pcnl-log writes the phase by name (src/telemetry/record.cpp's phase_name); its index here
+PHASE_INDEX = {"none": 0, "incision": 1, "puncture": 2, "navigation": 3, "retraction": 4}
+TEXT_COLUMNS = {"state", "phase", "interlocks"}  # names, for a person; the rest are numbers
 
 
 def read(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows] for k in rows[0]} if rows else {}
+    if not rows:
+        return {}
+    d = {k: [r[k] if k in TEXT_COLUMNS else float(r[k]) for r in rows] for k in rows[0]}
+    if "phase" in d:
+        d["phase"] = [PHASE_INDEX.get(p, 0) for p in d["phase"]]
+    return d
 
 
 def main():

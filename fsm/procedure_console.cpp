@@ -1,0 +1,105 @@
+// The procedure machine as the console reads it: why `step` would be refused ("why not yet"),
+// the active state's path text (from the table in states.hpp) and the motion modes' names.
+#include <cstdio>
+#include <cstring>
+
+#include "fsm/procedure.hpp"
+#include "fsm/states.hpp"
+
+namespace pcnl::fsm {
+
+const char* to_string(MotionMode m) noexcept {
+  switch (m) {
+    case MotionMode::none: return "none";
+    case MotionMode::hold: return "hold";
+    case MotionMode::approach: return "approach";
+    case MotionMode::align: return "align";
+    case MotionMode::insert_auto: return "insert_auto";
+    case MotionMode::insert_teleop: return "insert_teleop";
+    case MotionMode::teleop: return "teleop";
+    case MotionMode::retract: return "retract";
+    case MotionMode::stop: return "stop";
+  }
+  return "?";
+}
+
+const char* ProcedureMachine::missing_devices(char* buf, std::size_t n) const {
+  buf[0] = 0;
+  for (int d = 0; d < hal::kDeviceCount; ++d) {
+    if (up_[d]) continue;
+    const std::size_t len = std::strlen(buf);
+    std::snprintf(buf + len, n - len, "%s%s", len ? ", " : "", hal::to_string(static_cast<hal::DeviceId>(d)));
+  }
+  return buf;
+}
+
+const char* ProcedureMachine::blocker_for_motion(State target) const {
+  if (!moves(mode_in(target, puncture_mode_))) return nullptr;
+  if (!pedal_) return "press the enable pedal: the next step moves the robot";
+  if (pedal_needs_press_) {
+    return "release and press the enable pedal again: after a fault, motion re-engages only on a "
+           "fresh press";
+  }
+  return nullptr;
+}
+
+const char* ProcedureMachine::why_not_step() const noexcept {
+  const State s = state();
+  char devices[64];
+  auto say = [this](const char* text) {
+    std::snprintf(why_.data(), why_.size(), "%s", text);
+    return why_.data();
+  };
+  if (s == &connecting) {
+    std::snprintf(why_.data(), why_.size(), "waiting for devices to come up: %s",
+                  missing_devices(devices, sizeof devices));
+    return why_.data();
+  }
+  if (s == &standby) {
+    if (!all_devices_up()) {
+      std::snprintf(why_.data(), why_.size(), "devices not up: %s", missing_devices(devices, sizeof devices));
+      return why_.data();
+    }
+    if (plan_candidates_ == 0) return say("no plan loaded: load the planner's candidate paths");
+    if (selected_ < 0) {
+      std::snprintf(why_.data(), why_.size(), "no path selected: pick one of the %d candidates",
+                    plan_candidates_);
+      return why_.data();
+    }
+    if (!registered_) return say("entry point not registered to the robot base frame");
+    if (latch_.latched()) return say("an interlock is latched: reset first");
+    return blocker_for_motion(&approach);
+  }
+  if (s == &approach) return say("the robot is still moving to the stand-off pose");
+  if (s == &await_incision) {
+    return blocker_for_motion(puncture_mode_ == PunctureMode::autonomous ? State(&inserting)
+                                                                         : State(&puncture_aligning));
+  }
+  if (s == &puncture_aligning || s == &navigation_aligning) {
+    if (const char* b = blocker_for_motion(s == &puncture_aligning ? State(&inserting) : State(&teleop))) {
+      std::snprintf(why_.data(), why_.size(), "aligning: %s", b);
+      return why_.data();
+    }
+    return say("aligning: bring the handle to the tool tip");
+  }
+  if (s == &inserting) return say("the tool has not reached the calyx yet");
+  if (s == &at_calyx || s == &complete) return nullptr;
+  if (s == &teleop) return blocker_for_motion(&withdrawing);
+  if (s == &withdrawing) return say("the tool is still being withdrawn");
+  if (s == &paused) return say("paused: resume (or abort) first");
+  if (is_in(&fault)) {
+    std::snprintf(why_.data(), why_.size(), "in Fault (%.*s): reset first",
+                  static_cast<int>(safety::name(fault_reaction_).size()), safety::name(fault_reaction_).data());
+    return why_.data();
+  }
+  return say("no step from here");
+}
+
+std::size_t ProcedureMachine::path_text(char* out, std::size_t size) const noexcept {
+  if (size == 0) return 0;
+  const StateInfo* s = state_info(state());
+  std::snprintf(out, size, "%s", s ? s->path : "");
+  return std::strlen(out);
+}
+
+}  // namespace pcnl::fsm
