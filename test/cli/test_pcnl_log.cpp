@@ -1,5 +1,6 @@
-// pcnl-log as a user runs it: info and csv of a log written by the telemetry writer, a log cut
-// mid-record (exit 1, read up to the cut), and a file that is not a log (exit 2).
+// pcnl-log as a user runs it: info, csv and report of a log written by the telemetry writer
+// (states and interlocks by name), a log cut mid-record (exit 1, read up to the cut), and a file
+// that is not a log (exit 2).
 #include <unistd.h>
 
 #include <fstream>
@@ -27,7 +28,8 @@ std::string write_log(const std::string& name, int n) {
     r.t_ns = static_cast<std::int64_t>(k) * 1'000'000;
     r.tick = static_cast<std::uint64_t>(k);
     r.phase = static_cast<std::uint8_t>(k < n / 2 ? 1 : 2);
-    r.interlocks = k >= n - 10 ? 0x8u : 0u;
+    r.state = k < n / 2 ? 3u : k < n - 10 ? 6u : 13u;  // Approach, Inserting, then SafeHold
+    r.interlocks = k >= n - 10 ? 0x8u : 0u;            // heartbeat_haptic
     while (!log.record(r)) usleep(100);
   }
   log.close();
@@ -42,6 +44,10 @@ TEST(PcnlLog, InfoAndCsvOfAWrittenLog) {
   EXPECT_TRUE(has(info.out, "\"phase_changes\":1"));
   EXPECT_TRUE(has(info.out, "\"interlock_trips\":1"));
   EXPECT_TRUE(has(info.out, "\"end\":\"clean\""));
+  EXPECT_TRUE(has(info.out, "\"tripped\":\"heartbeat_haptic\"")) << info.out;
+  EXPECT_TRUE(has(info.out, "\"last_state\":\"Fault/SafeHold\"")) << info.out;
+  const ToolRun text = tool("info " + file);
+  EXPECT_TRUE(has(text.out, "last state Fault/SafeHold; interlocks tripped: heartbeat_haptic")) << text.out;
   const std::string csv = ::testing::TempDir() + "/cli-run.csv";
   const ToolRun c = tool("csv " + file + " --out " + csv);
   ASSERT_EQ(c.status, 0) << c.out;
@@ -50,8 +56,25 @@ TEST(PcnlLog, InfoAndCsvOfAWrittenLog) {
   std::getline(in, head);
   EXPECT_EQ(head.rfind("t_s,tick,state,phase", 0), 0u);
   int rows = 0;
-  while (std::getline(in, line)) ++rows;
+  std::string first, last;
+  while (std::getline(in, line)) {
+    if (rows++ == 0) first = line;
+    last = line;
+  }
   EXPECT_EQ(rows, 1000);
+  // The state, phase and interlocks by name; their numbers at the end of the row
+  EXPECT_TRUE(has(first, ",0,Procedure/Incision/Approach,incision,0,,")) << first;
+  EXPECT_TRUE(has(last, ",999,Fault/SafeHold,puncture,0,heartbeat_haptic,")) << last;
+  EXPECT_TRUE(last.ends_with(",13,8")) << last;
+}
+
+TEST(PcnlLog, TheReportNamesTheInterlocksTrippedAndTheLastState) {
+  const std::string file = write_log("cli-report.log", 1000);
+  const ToolRun r = tool("report " + file);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "incision")) << r.out;
+  EXPECT_TRUE(has(r.out, "interlocks tripped: heartbeat_haptic")) << r.out;
+  EXPECT_TRUE(has(r.out, "ends in: Fault/SafeHold")) << r.out;
 }
 
 TEST(PcnlLog, ACutLogReadsUpToTheCutAndABadFileIsRefused) {

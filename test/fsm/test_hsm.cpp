@@ -192,6 +192,25 @@ TEST(HsmConformance, HistoryFallsBackBeforeTheCompositeWasEverExited) {
   EXPECT_EQ(m.history(&Torture::s, &Torture::s1), &Torture::s1);
 }
 
+TEST(HsmConformance, SuperOfNamesTheParentEachHandlerReturnsWithoutDisturbingTheMachine) {
+  // GIVEN a started machine in s211
+  Torture m;
+  m.start();
+  ASSERT_EQ(m.state(), &Torture::s211);
+  // WHEN asking for parents, of the active leaf and of states that are not active
+  // THEN each is what the handler's super() names, and top has none
+  EXPECT_EQ(m.super_of(&Torture::s211), &Torture::s21);
+  EXPECT_EQ(m.super_of(&Torture::s21), &Torture::s2);
+  EXPECT_EQ(m.super_of(&Torture::s11), &Torture::s1);
+  EXPECT_EQ(m.super_of(&Torture::s), &Hsm::top);
+  EXPECT_EQ(m.super_of(&Torture::paused), &Hsm::top);
+  EXPECT_EQ(m.super_of(&Hsm::top), nullptr);
+  // AND the machine is where it was and still takes transitions (G: s21 → s11 in the trace test)
+  EXPECT_EQ(m.state(), &Torture::s211);
+  m.dispatch({G, 0});
+  EXPECT_EQ(m.state(), &Torture::s11);
+}
+
 TEST(HsmRealTime, DispatchPerformsZeroHeapAllocations) {
   Torture m;
   m.start();

@@ -1,6 +1,7 @@
 // The telemetry log: records round-trip, every damage is told apart (torn tail, corruption, bad
 // header), the ring never blocks or allocates on the tick's side, and a writer killed mid-run
-// leaves a log that reads cleanly up to its last flush.
+// leaves a log that reads cleanly up to its last flush. The CSV names what a person reads, and
+// the interlock bits of the record are pinned to their names (a log-format contract).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -14,6 +15,7 @@
 
 #include "hal/spsc_ring.hpp"
 #include "hal/telemetry/log_writer.hpp"
+#include "src/safety/interlock.hpp"
 #include "src/telemetry/record.hpp"
 #include "test/support/alloc_counter.hpp"
 
@@ -36,6 +38,9 @@ TickRecord sample(std::uint64_t k) {
   r.rcm_deviation = 1e-4, r.tip_error = 2e-4, r.path_deviation = 3e-4, r.depth = 0.05;
   return r;
 }
+
+/// A stand-in for fsm::state_path_of_id (src/ does not see fsm/; test/fsm pins the real one).
+const char* fake_state_names(std::uint32_t id) noexcept { return id == 9 ? "Procedure/Navigation/Teleop" : "Other"; }
 
 std::vector<std::uint8_t> log_bytes(int n) {
   std::vector<std::uint8_t> b(kHeaderBytes + n * kRecordBytes);
@@ -61,9 +66,44 @@ TEST(TelemetryRecord, RoundTripsEveryField) {
   EXPECT_EQ(r.force, a.force);
   EXPECT_EQ(r.depth, a.depth);
   EXPECT_EQ(crc32(reinterpret_cast<const std::uint8_t*>("123456789"), 9), 0xCBF43926u) << "CRC-32/IEEE check value";
-  EXPECT_NE(csv_row(r).find("0.031000017,31,"), std::string::npos) << csv_row(r);
-  const std::string head = csv_header(), row = csv_row(r);
+  EXPECT_NE(csv_row(r, &fake_state_names).find("0.031000017,31,"), std::string::npos) << csv_row(r, &fake_state_names);
+  const std::string head = csv_header(), row = csv_row(r, &fake_state_names);
   EXPECT_EQ(std::count(head.begin(), head.end(), ','), std::count(row.begin(), row.end(), ','));
+}
+
+TEST(TelemetryCsv, NamesTheStatePhaseAndInterlocksAndKeepsTheNumbersAtTheEnd) {
+  // GIVEN a record in Teleop (id 9), navigation, with e-stop chain and node fault latched
+  TickRecord r = sample(4);
+  r.state = 9;
+  r.phase = 3;
+  r.interlocks = safety::bit(safety::Interlock::estop_chain) | safety::bit(safety::Interlock::safety_node_fault);
+  // WHEN written as CSV
+  const std::string row = csv_row(r, &fake_state_names), head = csv_header();
+  // THEN the columns a person reads are names, and the numbers follow at the end
+  EXPECT_EQ(head.rfind("t_s,tick,state,phase,flags,interlocks,", 0), 0u) << head;
+  EXPECT_NE(row.find(",4,Procedure/Navigation/Teleop,navigation,1,estop_chain|safety_node_fault,"), std::string::npos)
+      << row;
+  EXPECT_TRUE(head.ends_with(",depth_m,state_id,interlock_mask")) << head;
+  EXPECT_TRUE(row.ends_with(",9,5")) << row;
+  // AND nothing latched is an empty field, not a number
+  r.interlocks = 0;
+  EXPECT_NE(csv_row(r, &fake_state_names).find(",navigation,1,,"), std::string::npos) << csv_row(r, &fake_state_names);
+}
+
+TEST(TelemetryFormat, InterlockBitsAndPhasesArePinnedToTheirNames) {
+  // The record's interlock mask is bit k = safety::Interlock k: old logs must read the same.
+  const char* const bits[] = {"estop_chain",       "enable_pedal",     "safety_node_fault", "heartbeat_haptic",
+                              "heartbeat_arm",     "heartbeat_can_node", "joint_divergence", "joint_limit_margin",
+                              "joint_speed",       "rcm_deviation",    "forbidden_region",  "workspace_box",
+                              "force_clamp",       "ik_failure",       "tick_overrun",      "non_finite"};
+  ASSERT_EQ(std::size(bits), static_cast<std::size_t>(safety::kInterlockCount));
+  for (int k = 0; k < safety::kInterlockCount; ++k) EXPECT_EQ(interlock_names(1u << k), bits[k]) << "bit " << k;
+  EXPECT_EQ(interlock_names(0), "");
+  EXPECT_EQ(interlock_names(0x1u | 0x4000u, ", "), "estop_chain, tick_overrun");
+  EXPECT_EQ(interlock_names(1u << 20), "bit20") << "a bit from a newer build is still shown";
+  const char* const phases[] = {"none", "incision", "puncture", "navigation", "retraction"};
+  for (int k = 0; k < kPhaseCount; ++k) EXPECT_STREQ(phase_name(static_cast<std::uint8_t>(k)), phases[k]);
+  EXPECT_STREQ(phase_name(5), "?");
 }
 
 TEST(TelemetryRecord, ATornTailCorruptionAndABadHeaderAreToldApart) {
