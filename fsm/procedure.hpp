@@ -1,6 +1,7 @@
 // The procedure machine of DESIGN.md on the HSM engine: the states that sequence incision,
 // puncture, navigation and retraction, the safe states the interlocks trip into, and the
 // guards (with their "why not yet" text) that make every phase advance only by an explicit step.
+// The states (ids, names, parents, modes) are listed once, in states.hpp; the outline:
 //
 //   root
 //   ├── Boot ── Connecting                   devices come up (device_up events)

@@ -97,8 +97,6 @@ inline constexpr StateInfo kStateTable[] = {
 /// In id order: kStates[i].id == i + 1.
 inline constexpr const auto& kStates = detail::kStateTable;
 inline constexpr std::size_t kStateCount = std::size(kStates);
-/// The highest telemetry id of a leaf (ids above it are composite states).
-inline constexpr std::uint32_t kLastLeafId = static_cast<std::uint32_t>(StateId::boot);
 
 /// The entry of `id`, or nullptr for none and unknown ids (a log from a newer build).
 constexpr const StateInfo* state_info(std::uint32_t id) noexcept {
