@@ -8,8 +8,6 @@
 namespace pcnl::fsm {
 
 namespace {
-using safety::bit;
-using safety::Interlock;
 using safety::InterlockMask;
 using safety::Reaction;
 }  // namespace
@@ -296,7 +294,7 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
         for (int k = 0; k < safety::kInterlockCount; ++k) {
           if (!(still & (InterlockMask{1} << k))) continue;
           char what[160];
-          safety::describe(static_cast<Interlock>(k), m.current_.info[k], what, sizeof what);
+          safety::describe(static_cast<safety::Interlock>(k), m.current_.info[k], what, sizeof what);
           return m.refuse_fmt("reset refused, the cause persists: %s", what);
         }
       }
