@@ -109,7 +109,18 @@ $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $(TOOLCOMMON_OBJS) $(LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TOOL_LIBS_$*) -o $@
 
-$(BUILD)/test/%: $$(call objs_of,test/$$*) $(TESTSUP_OBJS) $(LIB)
+# Objects from outside test/ one suite links (the tools are not a library): TEST_OBJS_<suite>.
+TEST_OBJS_unit := $(addprefix $(BUILD)/obj/tools/pcnl-assess/,teleop_sim.o study.o)
+TEST_OBJS_cli  := $(addprefix $(BUILD)/obj/tools/pcnl-step/,console.o json.o status.o)
+# The fuzz targets, each with its entry point renamed pcnl_fuzz_<target>, for the replay suite.
+FUZZ_TARGETS := $(patsubst test/fuzz/%.cpp,%,$(wildcard test/fuzz/*.cpp))
+TEST_OBJS_fuzz-replay := $(FUZZ_TARGETS:%=$(BUILD)/obj/fuzz-replay/%.o)
+
+$(BUILD)/obj/fuzz-replay/%.o: test/fuzz/%.cpp
+	@mkdir -p $(@D)
+	$(CXX) $(CPPFLAGS) $(PKG_CFLAGS) $(CXXFLAGS) -DLLVMFuzzerTestOneInput=pcnl_fuzz_$* -c $< -o $@
+
+$(BUILD)/test/%: $$(call objs_of,test/$$*) $$(TEST_OBJS_$$*) $(TESTSUP_OBJS) $(LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TEST_LIBS) -o $@
 
@@ -142,29 +153,33 @@ bench:
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/meca500-sim
 	PCNL_BIN_DIR=$(BUILD)/bin $(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
-# The parsers under libFuzzer (needs clang, installed on demand): the field-file loader and the
-# Meca500 protocol parsers, FUZZ_TIME seconds each.
+# The parsers under libFuzzer (needs clang, installed on demand): the field-file loader, the
+# Meca500 protocol parsers, the CAN and Falcon decoders, FUZZ_TIME seconds each.
 FUZZ_TIME ?= 60
 FUZZ_DIR  := build/fuzz
 FUZZ_FLAGS = -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. $(PKG_CFLAGS)
+# New crash-*, leak-*, timeout-* and oom-* inputs land in test/fuzz/regressions/<target>/, where
+# `make test` replays them (test/fuzz-replay); commit the ones worth keeping.
+FUZZ_REGRESSIONS := test/fuzz/regressions
+fuzz_args = -max_total_time=$(FUZZ_TIME) -artifact_prefix=$(FUZZ_REGRESSIONS)/$(1)/
 fuzz:
 	@sh tools/deps.sh clang $(DEB_PACKAGES)
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/pcnl-field
-	@mkdir -p $(FUZZ_DIR)/field-corpus $(FUZZ_DIR)/meca500-corpus
+	@mkdir -p $(FUZZ_DIR)/field-corpus $(FUZZ_DIR)/meca500-corpus $(FUZZ_TARGETS:%=$(FUZZ_REGRESSIONS)/%)
 	clang++ $(FUZZ_FLAGS) test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
 	clang++ $(FUZZ_FLAGS) test/fuzz/meca500_parser.cpp src/meca500/codec.cpp src/meca500/client.cpp -o $(FUZZ_DIR)/meca500-parser
 	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/seed.csv
 	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/field-corpus/seed.field --resolution 6 >/dev/null 2>&1
 	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/meca500-corpus/seed
-	$(FUZZ_DIR)/field-loader -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/field-corpus
-	$(FUZZ_DIR)/meca500-parser -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/meca500-corpus
+	$(FUZZ_DIR)/field-loader $(call fuzz_args,field_loader) $(FUZZ_DIR)/field-corpus
+	$(FUZZ_DIR)/meca500-parser $(call fuzz_args,meca500_parser) $(FUZZ_DIR)/meca500-corpus
 	clang++ $(FUZZ_FLAGS) test/fuzz/can_frames.cpp src/can/safety_protocol.cpp -o $(FUZZ_DIR)/can-frames
 	@mkdir -p $(FUZZ_DIR)/can-corpus
-	$(FUZZ_DIR)/can-frames -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/can-corpus
+	$(FUZZ_DIR)/can-frames $(call fuzz_args,can_frames) $(FUZZ_DIR)/can-corpus
 	clang++ $(FUZZ_FLAGS) test/fuzz/falcon_packets.cpp src/falcon/packet.cpp -o $(FUZZ_DIR)/falcon-packets
 	@mkdir -p $(FUZZ_DIR)/falcon-corpus
 	@printf '<MPAAMPAAMPAADA><AAAAAAAAAAAAAA>' > $(FUZZ_DIR)/falcon-corpus/seed
-	$(FUZZ_DIR)/falcon-packets -max_total_time=$(FUZZ_TIME) $(FUZZ_DIR)/falcon-corpus
+	$(FUZZ_DIR)/falcon-packets $(call fuzz_args,falcon_packets) $(FUZZ_DIR)/falcon-corpus
 
 # `make install` and `make uninstall` (PREFIX, DESTDIR, ...): tools/install/install.mk.
 include tools/install/install.mk

@@ -2,8 +2,8 @@
 // field (each problem named), the operator's status view, and the console's commands against a
 // scripted link (a typo never reaches the daemon; wait polls until the state comes).
 //
-// The tool's sources are compiled into this test directly (the tools are not a library); no
-// other test file may include them.
+// The tool's console, JSON and status objects are linked into this suite (the Makefile's
+// TEST_OBJS_cli: the tools are not a library).
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
@@ -12,9 +12,9 @@
 
 #include <gtest/gtest.h>
 
-#include "tools/pcnl-step/console.cpp"
-#include "tools/pcnl-step/json.cpp"
-#include "tools/pcnl-step/status.cpp"
+#include "tools/pcnl-step/console.hpp"
+#include "tools/pcnl-step/json.hpp"
+#include "tools/pcnl-step/status.hpp"
 
 namespace {
 

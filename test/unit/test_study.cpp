@@ -3,10 +3,10 @@
 // any thread count, the guidance force keeps a novice nearer the planned path, and the learning
 // rules do what study.hpp says.
 //
-// The Makefile links a tool's sources into that tool only, so this suite compiles the study's
-// two sources itself (they depend on the library and hal/ headers, nothing of the CLI).
-#include "tools/pcnl-assess/teleop_sim.cpp"
-#include "tools/pcnl-assess/study.cpp"     
+// The study's two sources are linked into this suite (the Makefile's TEST_OBJS_unit); they
+// depend on the library and hal/ headers, nothing of the CLI.
+#include "tools/pcnl-assess/study.hpp"
+#include "tools/pcnl-assess/teleop_sim.hpp"
 
 #include <gtest/gtest.h>
 
