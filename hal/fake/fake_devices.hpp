@@ -15,7 +15,9 @@ using FakeSafetyNode = ScriptedDevice<SafetyNode, SafetyNodeSample, SafetyNodeCo
 class FakeArm : public ScriptedDevice<Arm, ArmSample, ArmCommand> {
  public:
   /// When following, a servo_jp write moves measured_js to the setpoint and sets measured_jv
-  /// to the step over `period` [s]; hold and stop set measured_jv to zero.
+  /// to the step over `period` [s]; a move_jp with a new checkpoint id jumps to its goal and
+  /// reports the id (the same id again is ignored, as a real arm queues it once); hold and stop
+  /// set measured_jv to zero.
   void follow_setpoints(bool on, double period = 1e-3) {
     follow_ = on;
     period_ = period;
@@ -30,6 +32,7 @@ class FakeArm : public ScriptedDevice<Arm, ArmSample, ArmCommand> {
       s.measured_js = cmd.servo_jp;
     } else if (cmd.mode == ArmMode::move_jp) {
       s.measured_jv.setZero();
+      if (cmd.checkpoint == s.checkpoint) return;  // queued once per new id (hal/arm.hpp)
       s.measured_js = cmd.goal;
       s.checkpoint = cmd.checkpoint;
     } else {

@@ -253,7 +253,11 @@ ReadStatus FalconDevice::read(HapticSample& out) noexcept {
   if (lifecycle() == Lifecycle::unconfigured) return ReadStatus::disconnected;
   const bool fresh = state_.take(last_);
   out = last_.sample;
-  if (fault_) return ReadStatus::disconnected;
+  if (fault_) {
+    // The I/O has stopped on a link fault: the device is in error until cleanup (hal/device.hpp).
+    if (lifecycle() == Lifecycle::active) enter_error();
+    return ReadStatus::disconnected;
+  }
   if (!run_) return ReadStatus::no_new_sample;
   return fresh ? ReadStatus::ok : ReadStatus::no_new_sample;
 }

@@ -142,6 +142,7 @@ ReadStatus Meca500Arm::read(ArmSample& out) noexcept {
   }
   const std::int64_t now = tx_->now_ns();
   if (rx_.cycles() == 0 || now - rx_.cycle_stamp_ns() > static_cast<std::int64_t>(opt_.monitoring_timeout * 1e9)) {
+    why_ = "no monitoring cycle from the robot within the monitoring timeout";  // same text again: no allocation
     return ReadStatus::disconnected;  // the stream stopped: the device is down
   }
   const bool fresh = rx_.cycles() != read_cycles_;

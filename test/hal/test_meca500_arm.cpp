@@ -1,118 +1,26 @@
-// The arm contract, run against every Meca500 backend: the in-process simulation (virtual
-// time) and the TCP driver talking to the meca500-sim emulator over loopback (real time). The
-// same cases on both: lifecycle, servoing by streamed joint velocities, hold, stop, the robot's
-// error state and its reset, a lost link, frozen monitoring, and a second client refused.
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <arpa/inet.h>
-#include <unistd.h>
-
-#include <chrono>
+// The Meca500 backend's own contract, run against both its transports: the in-process
+// simulation (virtual time) and the TCP driver talking to the meca500-sim emulator over loopback
+// (real time; rigs in meca500_rigs.hpp). The same cases on both: lifecycle, servoing by streamed
+// joint velocities, hold, stop, the robot's error state and its reset, a lost link, frozen
+// monitoring, and a second client refused. What every arm backend owes (the fake too) is the
+// arm interface's suite, test_arm_contract.cpp.
 #include <cmath>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include <gtest/gtest.h>
 
-#include "hal/meca500/meca500_arm.hpp"
-#include "hal/meca500/sim_transport.hpp"
-#include "hal/meca500/tcp_transport.hpp"
+#include "test/hal/meca500_rigs.hpp"
 #include "test/support/alloc_counter.hpp"
-#include "test/support/process.hpp"
 
 namespace pcnl::hal::meca500 {
 namespace {
 
-using pcnl::testing::ChildProcess;
+using rigs::Rig;
+using rigs::SimRig;
+using rigs::TcpRig;
 
-/// One backend under test, with its way of letting time pass and of injecting faults.
-class Rig {
- public:
-  virtual ~Rig() = default;
-  virtual std::unique_ptr<Meca500Arm> make_arm() = 0;
-  virtual void pass(double seconds) = 0;
-  virtual void fault(const std::string& what) = 0;  ///< drop | freeze on|off | error | stick J | delay MS | busy
-  virtual bool supports(const std::string&) const { return true; }
-  virtual bool ready() const { return true; }
-};
-
-class SimRig : public Rig {
- public:
-  std::unique_ptr<Meca500Arm> make_arm() override {
-    pcnl::meca500::RobotConfig cfg;
-    cfg.homing_time = 0.05;
-    cfg.monitoring_interval = 0.004;
-    auto t = std::make_unique<SimTransport>(cfg);
-    sim_ = t.get();
-    return std::make_unique<Meca500Arm>(std::move(t));
-  }
-  void pass(double s) override {
-    for (double t = 0; t < s; t += 0.001) sim_->advance(1'000'000);
-  }
-  void fault(const std::string& w) override {
-    if (w == "drop") sim_->drop();
-    else if (w == "freeze on") sim_->robot().freeze_monitoring(true);
-    else if (w == "freeze off") sim_->robot().freeze_monitoring(false);
-    else if (w == "error") sim_->inject_error();
-    else if (w == "busy") sim_->refuse_next_connect();
-    else if (w.rfind("stick ", 0) == 0) sim_->robot().stick_joint(std::stoi(w.substr(6)) - 1);
-  }
-  bool supports(const std::string& w) const override { return w.rfind("delay", 0) != 0; }
-
- private:
-  SimTransport* sim_ = nullptr;
-};
-
-class TcpRig : public Rig {
- public:
-  TcpRig() {
-    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{
-        pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0", "--fault-port", "0", "--interval-s", "0.004",
-        "--homing-s", "0.05"});
-    const std::string a = sim_->read_line(), b = sim_->read_line();
-    if (a.rfind("port ", 0) == 0) port_ = std::stoi(a.substr(5));
-    if (b.rfind("fault-port ", 0) == 0) fault_port_ = std::stoi(b.substr(11));
-  }
-  bool ready() const override { return port_ > 0 && fault_port_ > 0; }
-  std::unique_ptr<Meca500Arm> make_arm() override {
-    return std::make_unique<Meca500Arm>(std::make_unique<TcpTransport>("127.0.0.1", port_, 2.0));
-  }
-  void pass(double s) override { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
-  void fault(const std::string& w) override {
-    if (w == "busy") {  // hold the robot with another client
-      squatter_ = socket(AF_INET, SOCK_STREAM, 0);
-      sockaddr_in a{};
-      a.sin_family = AF_INET;
-      a.sin_port = htons(static_cast<std::uint16_t>(port_));
-      inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
-      connect(squatter_, reinterpret_cast<sockaddr*>(&a), sizeof a);
-      pass(0.05);
-      return;
-    }
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(fault_port_));
-    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
-    if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
-      const std::string line = w + "\n";
-      (void)!write(fd, line.data(), line.size());
-      char ok[64];
-      (void)!read(fd, ok, sizeof ok);
-    }
-    close(fd);
-  }
-  ~TcpRig() override {
-    if (squatter_ >= 0) close(squatter_);
-  }
-
- private:
-  std::unique_ptr<ChildProcess> sim_;
-  int port_ = 0, fault_port_ = 0, squatter_ = -1;
-};
-
-class ArmContract : public ::testing::TestWithParam<const char*> {
+class Meca500ArmContract : public ::testing::TestWithParam<const char*> {
  protected:
   void SetUp() override {
     if (std::string(GetParam()) == "sim") rig_ = std::make_unique<SimRig>();
@@ -138,7 +46,7 @@ class ArmContract : public ::testing::TestWithParam<const char*> {
   ArmSample sample_;
 };
 
-TEST_P(ArmContract, LifecycleConnectsActivatesHomesAndDeactivates) {
+TEST_P(Meca500ArmContract, LifecycleConnectsActivatesHomesAndDeactivates) {
   ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
   EXPECT_NE(arm_->read(sample_), ReadStatus::disconnected);
   EXPECT_FALSE(sample_.activated);
@@ -156,25 +64,7 @@ TEST_P(ArmContract, LifecycleConnectsActivatesHomesAndDeactivates) {
   EXPECT_EQ(arm_->read(sample_), ReadStatus::disconnected);
 }
 
-TEST_P(ArmContract, ServoesToAJointTargetByStreamedVelocitiesAndHolds) {
-  bring_up();
-  ArmCommand c;
-  c.mode = ArmMode::servo_jp;
-  c.servo_jp = kin::Joints::Zero();
-  c.servo_jp[0] = 0.1;   // rad
-  c.servo_jp[4] = -0.05;
-  tick(1.0, c);
-  EXPECT_NEAR(sample_.measured_js[0], 0.1, 0.003) << "J1 did not reach its target";
-  EXPECT_NEAR(sample_.measured_js[4], -0.05, 0.003);
-  ArmCommand hold;
-  tick(0.3, hold);
-  const double at = sample_.measured_js[0];
-  tick(0.2, hold);
-  EXPECT_NEAR(sample_.measured_js[0], at, 1e-4) << "hold moved the arm";
-  EXPECT_NEAR(sample_.measured_jv.norm(), 0.0, 1e-3);
-}
-
-TEST_P(ArmContract, StopClearsMotionAndALostStreamStopsTheRobot) {
+TEST_P(Meca500ArmContract, StopClearsMotionAndALostStreamStopsTheRobot) {
   bring_up();
   ArmCommand c;
   c.mode = ArmMode::servo_jp;
@@ -192,7 +82,7 @@ TEST_P(ArmContract, StopClearsMotionAndALostStreamStopsTheRobot) {
   EXPECT_FALSE(arm_->state().flags().paused);
 }
 
-TEST_P(ArmContract, TheRobotsErrorStateIsReportedAndResetRecovers) {
+TEST_P(Meca500ArmContract, TheRobotsErrorStateIsReportedAndResetRecovers) {
   bring_up();
   rig_->fault("error");
   rig_->pass(0.05);
@@ -210,7 +100,7 @@ TEST_P(ArmContract, TheRobotsErrorStateIsReportedAndResetRecovers) {
   EXPECT_NEAR(sample_.measured_js[1], 0.05, 0.003) << "no motion after the reset";
 }
 
-TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
+TEST_P(Meca500ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
   bring_up();
   rig_->fault("freeze on");
   ArmCommand hold;
@@ -225,7 +115,7 @@ TEST_P(ArmContract, ALostLinkOrFrozenMonitoringIsDisconnected) {
   EXPECT_NE(arm_->write(hold), WriteStatus::ok);
 }
 
-TEST_P(ArmContract, AStuckJointKeepsReportingWhereItIs) {
+TEST_P(Meca500ArmContract, AStuckJointKeepsReportingWhereItIs) {
   // The HAL reports the truth; the joint-divergence interlock above it decides.
   bring_up();
   rig_->fault("stick 1");
@@ -239,7 +129,7 @@ TEST_P(ArmContract, AStuckJointKeepsReportingWhereItIs) {
   EXPECT_NEAR(sample_.measured_js[1], 0.05, 0.003) << "the others follow";
 }
 
-TEST_P(ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectThenRecover) {
+TEST_P(Meca500ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectThenRecover) {
   if (!rig_->supports("delay")) GTEST_SKIP() << "reply delay is not supported by the in-process backend";
   bring_up();
   // A 5 s delay: from 0.25 s after the last cycle on, the link must read as down; no timing
@@ -255,7 +145,7 @@ TEST_P(ArmContract, DelayedRepliesLongerThanTheMonitoringTimeoutAreADisconnectTh
   EXPECT_TRUE(back) << "the stream came back";
 }
 
-TEST_P(ArmContract, QueuedMovesReportTheirCheckpoints) {
+TEST_P(Meca500ArmContract, QueuedMovesReportTheirCheckpoints) {
   bring_up();
   ArmCommand m;
   m.mode = ArmMode::move_jp;
@@ -274,7 +164,7 @@ TEST_P(ArmContract, QueuedMovesReportTheirCheckpoints) {
   EXPECT_NEAR(sample_.measured_js[0], 0.25, 1e-5);
 }
 
-TEST_P(ArmContract, PauseKeepsTheQueueAndResumeFinishesIt) {
+TEST_P(Meca500ArmContract, PauseKeepsTheQueueAndResumeFinishesIt) {
   bring_up();
   ArmCommand m;
   m.mode = ArmMode::move_jp;
@@ -294,7 +184,7 @@ TEST_P(ArmContract, PauseKeepsTheQueueAndResumeFinishesIt) {
   EXPECT_NEAR(sample_.measured_js[1], 0.3, 1e-5);
 }
 
-TEST_P(ArmContract, ALostLinkIsADeviceErrorAndTheLifecycleReconnects) {
+TEST_P(Meca500ArmContract, ALostLinkIsADeviceErrorAndTheLifecycleReconnects) {
   bring_up();
   ArmCommand c;
   c.mode = ArmMode::servo_jp;
@@ -312,7 +202,7 @@ TEST_P(ArmContract, ALostLinkIsADeviceErrorAndTheLifecycleReconnects) {
 }
 
 /// Cases only the in-process backend can show (allocation counting needs one thread).
-class SimulatedArm : public ArmContract {};
+class SimulatedArm : public Meca500ArmContract {};
 
 TEST_P(SimulatedArm, TheTickNeverAllocates) {
   bring_up();
@@ -330,7 +220,7 @@ TEST_P(SimulatedArm, TheTickNeverAllocates) {
   EXPECT_EQ(scope.count(), 0u);
 }
 
-TEST_P(ArmContract, ASecondClientIsRefused) {
+TEST_P(Meca500ArmContract, ASecondClientIsRefused) {
   rig_->fault("busy");
   EXPECT_EQ(arm_->configure(), HalStatus::failed);
   EXPECT_NE(std::string(arm_->last_error()).find("another client"), std::string::npos) << arm_->last_error();
@@ -338,7 +228,7 @@ TEST_P(ArmContract, ASecondClientIsRefused) {
 
 INSTANTIATE_TEST_SUITE_P(InProcess, SimulatedArm, ::testing::Values("sim"),
                          [](const auto& p) { return std::string(p.param); });
-INSTANTIATE_TEST_SUITE_P(Backends, ArmContract, ::testing::Values("sim", "tcp"),
+INSTANTIATE_TEST_SUITE_P(Backends, Meca500ArmContract, ::testing::Values("sim", "tcp"),
                          [](const auto& p) { return std::string(p.param); });
 
 }  // namespace
