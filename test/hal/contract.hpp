@@ -63,6 +63,9 @@ class Rig {
   virtual void heal() {}
   /// How long silence may last before read() must say disconnected [s].
   virtual double silence_timeout() const { return 0.0; }
+  /// Whether pass() moves a manual clock (exact timeout boundaries) rather than the wall clock
+  /// (where a loaded host may stretch a tick, so only "after the timeout" can be asserted).
+  virtual bool manual_clock() const { return true; }
 
   /// Ticks at 1 kHz for `seconds` (read, neutral write, pass 1 ms); the last read's status.
   ReadStatus ticks(double seconds) {

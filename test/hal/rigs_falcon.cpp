@@ -62,6 +62,7 @@ class SimFalconRig final : public HapticRig {
     sim_->set_reply_delay_us(0);
   }
   double silence_timeout() const override { return 0.100; }  // FalconOptions::link_timeout
+  bool manual_clock() const override { return stepped_; }
   HalStatus hold_handle(const kin::Vec3& p, std::uint8_t buttons) override {
     sim_->set_grip(pcnl::falcon::Vec3(p.x(), p.y(), p.z()));
     sim_->set_buttons(buttons);
@@ -92,6 +93,7 @@ class UsbFalconRig final : public HapticRig {
   }
   FalconDevice& dev() override { return dev_; }
   void pass(double seconds) override { std::this_thread::sleep_for(std::chrono::duration<double>(seconds)); }
+  bool manual_clock() const override { return false; }
   HalStatus hold_handle(const kin::Vec3&, std::uint8_t) override { return HalStatus::not_supported; }
   HalStatus rendered_force(kin::Vec3&) override { return HalStatus::not_supported; }
 

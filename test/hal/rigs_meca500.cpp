@@ -30,6 +30,7 @@ class Meca500Rig final : public ArmRig {
     }
   }
   double silence_timeout() const override { return meca500::Meca500Options{}.monitoring_timeout; }
+  bool manual_clock() const override { return dynamic_cast<meca500::rigs::SimRig*>(rig_.get()) != nullptr; }
   HalStatus robot_error() override {
     rig_->fault("error");
     return HalStatus::ok;

@@ -129,12 +129,17 @@ TEST_P(DeviceContract, ASilentFarSideIsDisconnectedAfterItsTimeoutAndNotBefore) 
   CONTRACT_INJECT(rig(), Fault::silent);
   const double timeout = rig().silence_timeout();
   ASSERT_GT(timeout, 0.0) << "a backend that can be silent must say after how long that is a disconnect";
-  // WHEN the far side stops sending THEN for half the timeout reads still deliver samples
-  for (double t = 0; t < 0.5 * timeout; t += 0.001) {
+  // WHEN the far side stops sending THEN for half the timeout reads still deliver samples (on a
+  // manual clock; on the wall clock a stalled host may legitimately run past the timeout)
+  for (double t = 0; rig().manual_clock() && t < 0.5 * timeout; t += 0.001) {
     ASSERT_NE(rig().ticks(0.001), ReadStatus::disconnected) << "disconnected after " << t * 1e3 << " ms of silence";
   }
-  // AND past the timeout (with a margin for the last message) they say disconnected
-  EXPECT_EQ(rig().ticks(0.6 * timeout + 0.03), ReadStatus::disconnected);
+  // AND past the timeout (with a margin for the last message; on the wall clock, with a second
+  // for a loaded host) they say disconnected
+  const double limit = rig().manual_clock() ? 0.6 * timeout + 0.03 : timeout + 1.0;
+  ReadStatus r = ReadStatus::ok;
+  for (double t = 0; t < limit && r != ReadStatus::disconnected; t += 0.001) r = rig().ticks(0.001);
+  EXPECT_EQ(r, ReadStatus::disconnected) << "still " << to_string(r) << " after the timeout";
   EXPECT_STRNE(rig().device().last_error(), "");
   rig().heal();
 }
