@@ -87,7 +87,7 @@ class UsbFalconRig final : public HapticRig {
   UsbFalconRig() : link_(std::make_shared<falcon::LibFtdiLink>()), dev_(link_) {}
   std::string missing() override {
     std::string why;
-    if (!link_->open(why)) return "no Novint Falcon on USB (" + why + ")";
+    if (!link_->open(why)) return why;  // names the device it looked for and what to check
     link_->close();
     return "";
   }

@@ -1,9 +1,9 @@
 // The Meca500 backend's own contract, run against both its transports: the in-process
 // simulation (virtual time) and the TCP driver talking to the meca500-sim emulator over loopback
-// (real time; rigs in meca500_rigs.hpp). The same cases on both: lifecycle, servoing by streamed
-// joint velocities, hold, stop, the robot's error state and its reset, a lost link, frozen
-// monitoring, and a second client refused. What every arm backend owes (the fake too) is the
-// arm interface's suite, test_arm_contract.cpp.
+// (real time; rigs in meca500_rigs.hpp). The same cases on both: lifecycle, stop and the paused
+// robot, the robot's error state and its reset, a lost link, frozen monitoring, queued moves,
+// and a second client refused. What every arm backend owes (the fake too) is the arm
+// interface's suite, test_arm_contract.cpp (servoing and hold moved there).
 #include <cmath>
 #include <memory>
 #include <string>
