@@ -10,7 +10,6 @@
 #include <string_view>
 
 #include "src/meca500/codec.hpp"
-#include "src/meca500/robot_model.hpp"
 
 namespace pcnl::meca500 {
 

@@ -1,7 +1,8 @@
 // The Meca500 TCP text protocol's framing and messages (specs/meca500-protocol.md §1.2, §2):
 // NUL-terminated frames (newline also ends a command), commands `[-]Name[(a1, a2, ...)]`,
-// replies `[code][payload]`, and the number formats each direction requires. Pure: no sockets,
-// no allocation after construction in the splitter (fixed buffer), no exceptions.
+// replies `[code][payload]`, the number formats each direction requires, and the values both
+// sides of the wire share (joint sextuples, the [2007] status flags). Pure: no sockets, no
+// allocation after construction in the splitter (fixed buffer), no exceptions.
 #pragma once
 
 #include <array>
@@ -14,6 +15,14 @@ namespace pcnl::meca500 {
 
 inline constexpr std::size_t kMaxFrame = 1024;  ///< longer frames are refused ([3003])
 inline constexpr int kMaxArgs = 16;
+
+using Joints6 = std::array<double, 6>;  ///< [deg] or [deg/s]
+
+/// The seven flags of [2007]: what the robot reports and what the client reads back.
+struct StatusFlags {
+  bool activated = false, homed = false, sim = false, error = false, paused = false, eob = true, eom = true;
+  bool operator==(const StatusFlags&) const = default;
+};
 
 /// Splits a byte stream into frames. Feed whatever recv() returned; take frames until none.
 class FrameSplitter {

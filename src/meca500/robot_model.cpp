@@ -1,10 +1,13 @@
+// The emulated Meca500's motion model: state flags and their [2007] reports, the motion queue,
+// joint and velocity motion integrated in fixed 1 ms steps, homing, events, the monitoring
+// stream, and the flange pose of spec §8.1. The commands that drive it are a table
+// (robot_commands.cpp).
 #include "src/meca500/robot_model.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-#include "src/meca500/codec.hpp"
 
 namespace pcnl::meca500 {
 
@@ -15,13 +18,6 @@ constexpr double kDeg = kPi / 180.0;
 
 /// As append_fixed: no −0, no non-finite values on the wire.
 double clean(double v) { return std::isfinite(v) && std::abs(v) >= 5e-7 ? v : 0.0; }
-
-void append_joints(std::string& s, const Joints6& q) {
-  for (int i = 0; i < 6; ++i) {
-    if (i) s.push_back(',');
-    append_fixed(s, q[i]);
-  }
-}
 
 }  // namespace
 
@@ -131,228 +127,6 @@ void RobotModel::disconnect(std::int64_t now_us) {
 void RobotModel::inject_error(std::int64_t now_us, std::string& out) {
   advance(now_us, out);
   enter_error(3005, "Motion error (injected).", out);
-}
-
-// ------------------------------------------------------------------------------ commands
-
-void RobotModel::get(std::string_view n, int, std::string& out, std::int64_t now_us, bool& handled) {
-  handled = true;
-  std::string p;
-  const auto t = [&] { return std::to_string(clock_us(now_us)); };
-  double pose[6];
-  if (n == "getstatusrobot") return status(out);
-  if (n == "getrttargetjointpos" || n == "getrtjointpos") {
-    p = t() + ",";
-    append_joints(p, q_);
-    return reply(out, n == "getrtjointpos" ? 2210 : 2200, p);
-  }
-  if (n == "getrttargetcartpos" || n == "getrtcartpos") {
-    flange_pose(q_, pose);
-    p = t() + ",";
-    append_joints(p, {pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]});
-    return reply(out, n == "getrtcartpos" ? 2211 : 2201, p);
-  }
-  if (n == "getjoints") return append_joints(p, q_), reply(out, 2026, p);
-  if (n == "getpose") {
-    flange_pose(q_, pose);
-    append_joints(p, {pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]});
-    return reply(out, 2027, p);
-  }
-  if (n == "getfwversion") return reply(out, 2081, "v" + cfg_.version);
-  if (n == "getfwversionfull") return reply(out, 2082, cfg_.version + ".0-emulator");
-  if (n == "getrobotserial") return reply(out, 2083, cfg_.serial);
-  if (n == "getproducttype") return reply(out, 2084, cfg_.model.substr(0, cfg_.model.find(' ')));
-  if (n == "getrobotname") return reply(out, 2095, cfg_.model);
-  if (n == "getcmdpendingcount") return reply(out, 2080, std::to_string(queue_count_));
-  if (n == "getmonitoringinterval") return p.clear(), append_fixed(p, cfg_.monitoring_interval), reply(out, 2116, p);
-  if (n == "getrealtimemonitoring") return reply(out, 2117, rt_joint_pos_ ? "2210" : "");
-  if (n == "getcheckpoint") return reply(out, 2157, std::to_string(last_checkpoint_));
-  if (n == "getjointlimitscfg") return reply(out, 2094, "0");
-  if (n == "getconf") return reply(out, 2029, "1,1,1");
-  if (n == "getconfturn") return reply(out, 2036, "0");
-  if (n == "getwrf" || n == "gettrf") return reply(out, n == "getwrf" ? 2013 : 2014, "0.000000,0.000000,0.000000,0.000000,0.000000,0.000000");
-  const struct { const char* name; int code; double v; } params[] = {
-      {"getblending", 2150, blending_}, {"getveltimeout", 2151, vel_timeout_}, {"getjointvel", 2152, joint_vel_},
-      {"getjointacc", 2153, joint_acc_}, {"getjointvellimit", 2169, joint_vel_limit_}};
-  for (const auto& pr : params) {
-    if (n == pr.name) return append_fixed(p, pr.v), reply(out, pr.code, p);
-  }
-  handled = false;
-}
-
-void RobotModel::command(std::string_view frame, std::int64_t now_us, std::string& out) {
-  advance(now_us, out);
-  Command c;
-  const ParseStatus ps = parse_command(frame, c);
-  if (ps == ParseStatus::empty) return;
-  if (ps == ParseStatus::syntax) {
-    return reply(out, 1002, "Syntax error, symbol missing. - Command: '" + std::string(frame.substr(0, 80)) + "'");
-  }
-  const std::string_view n(c.name.data());
-  auto unknown = [&] {
-    reply(out, 1001, "Empty command or command unrecognized. - Command: '" + std::string(frame.substr(0, 80)) + "'");
-  };
-  auto bad_args = [&](int want) {
-    if (!c.args_ok || c.argc != want) {
-      enter_error(1003, "Argument error. - Command: '" + std::string(frame.substr(0, 80)) + "'", out);
-      return true;
-    }
-    return false;
-  };
-
-  // -- connection, monitoring and silent settings
-  if (n == "synccmdqueue") return reply(out, 2097, c.argc > 0 ? std::to_string(static_cast<long long>(c.args[0])) : "0");
-  if (n == "setrtc" || n == "enablejsonmode" || n == "setvariablesmonitoring" || n == "setdictmonitoring" ||
-      n == "connectionwatchdog") {
-    return;
-  }
-  if (n == "setctrlportmonitoring") {
-    monitoring_ = c.argc > 0 && c.args[0] != 0.0;
-    reply(out, 2096, "Monitoring on control port enabled/disabled");
-    status(out);
-    next_cycle_us_ = now_us;
-    if (monitoring_) monitoring_cycle(now_us, out);
-    return;
-  }
-  if (n == "setmonitoringinterval") {
-    if (!c.args_ok || c.argc != 1 || c.args[0] < 0.001 || c.args[0] > 1.0) return reply(out, 1003, "Argument error.");
-    cfg_.monitoring_interval = c.args[0];
-    return;
-  }
-  if (n == "setrealtimemonitoring") {
-    rt_joint_pos_ = c.raw_args.find("2210") != std::string_view::npos || c.raw_args.find("all") != std::string_view::npos;
-    return reply(out, 2117, rt_joint_pos_ ? "2210" : "");
-  }
-  if (n == "logtrace") return reply(out, 2012, std::string(c.raw_args.substr(0, 200)));
-  if (n.rfind("get", 0) == 0) {
-    bool handled = false;
-    get(n, 0, out, now_us, handled);
-    if (!handled) unknown();
-    return;
-  }
-
-  // -- state commands: immediate reply, then [2007]
-  if (n == "activaterobot") {
-    if (flags_.error) return reply(out, 1011, "The robot is already in error.");
-    if (!flags_.activated) {
-      flags_.activated = true;
-      restore_defaults();
-    }
-    reply(out, 2000, "Motors activated.");
-    return status_if_changed(out), void();
-  }
-  if (n == "deactivaterobot") {
-    flags_ = StatusFlags{false, false, flags_.sim, false, false, true, true};
-    flush_queue();
-    motion_ = Motion::none;
-    qd_ = {};
-    reply(out, 2004, "Motors deactivated.");
-    return status_if_changed(out);
-  }
-  if (n == "home") {
-    if (!precondition(out, false)) return;
-    if (flags_.homed) return reply(out, 2003, "Homing already done.");
-    motion_ = Motion::homing;
-    homing_end_us_ = now_us + static_cast<std::int64_t>(cfg_.homing_time * 1e6);
-    flags_.eob = flags_.eom = false;
-    return status_if_changed(out);
-  }
-  if (n == "reseterror") {
-    if (!flags_.error) return reply(out, 2006, "There was no error to reset.");
-    flags_.error = false;  // pm stays 1 until ResumeMotion
-    reply(out, 2005, "The error was reset.");
-    return status_if_changed(out);
-  }
-  if (n == "pausemotion") {
-    if (!precondition(out, false)) return;
-    flags_.paused = true;
-    qd_ = {};
-    reply(out, 2042, "Motion paused.");
-    return status_if_changed(out);
-  }
-  if (n == "resumemotion") {
-    if (!precondition(out, false)) return;
-    flags_.paused = false;
-    reply(out, 2043, "Motion resumed.");
-    return status_if_changed(out);
-  }
-  if (n == "clearmotion") {
-    flush_queue();
-    if (motion_ != Motion::homing) motion_ = Motion::none;
-    qd_ = {};
-    flags_.paused = true;
-    flags_.eob = flags_.eom = true;
-    reply(out, 2044, "The motion was cleared.");
-    return status(out);
-  }
-  if (n == "seteob" || n == "seteom") {
-    const bool on = c.argc > 0 && c.args[0] != 0.0;
-    if (n == "seteob") eob_events_ = on, reply(out, on ? 2054 : 2055, on ? "End of block is enabled." : "End of block is disabled.");
-    else eom_events_ = on, reply(out, on ? 2052 : 2053, on ? "End of movement is enabled." : "End of movement is disabled.");
-    return;
-  }
-  if (n == "activatesim" || n == "deactivatesim") {
-    if (flags_.activated) return reply(out, 1027, "Simulation mode can only be changed while the robot is deactivated.");
-    flags_.sim = n == "activatesim";
-    reply(out, flags_.sim ? 2045 : 2046, flags_.sim ? "The simulation mode is enabled." : "The simulation mode is disabled.");
-    return status_if_changed(out);
-  }
-  if (n == "brakeson" || n == "brakesoff") {
-    if (flags_.activated) return reply(out, 1026, "The robot must be deactivated.");
-    return reply(out, n == "brakeson" ? 2010 : 2008, n == "brakeson" ? "All brakes set." : "All brakes released.");
-  }
-
-  // -- queued commands: silent on success
-  Entry e{Kind::checkpoint, {}, 0};
-  if (n == "movejoints" || n == "movejointsrel" || n == "movejointsvel") {
-    if (!precondition(out, true) || bad_args(6)) return;
-    for (int i = 0; i < 6; ++i) e.v[i] = c.args[i];
-    e.kind = n == "movejointsvel" ? Kind::move_vel : Kind::move_joints;
-    if (n == "movejointsrel") {  // relative to where the queue will be: approximate with the last target
-      Joints6 base = motion_ == Motion::joints ? to_ : q_;
-      for (int i = queue_count_ - 1; i >= 0; --i) {
-        const Entry& q = queue_[(queue_head_ + i) % kQueueCapacity];
-        if (q.kind == Kind::move_joints) {
-          base = q.v;
-          break;
-        }
-      }
-      for (int i = 0; i < 6; ++i) e.v[i] += base[i];
-    }
-    if (e.kind == Kind::move_joints) {
-      for (int i = 0; i < 6; ++i) {
-        if (e.v[i] < cfg_.lower[i] || e.v[i] > cfg_.upper[i]) {
-          char msg[96];
-          std::snprintf(msg, sizeof msg, "A joint angle is out of limits (joint %d).", i + 1);
-          return enter_error(1007, msg, out);
-        }
-      }
-    }
-    queue_push(e, out);
-    return status_if_changed(out);
-  }
-  const struct { const char* name; Kind kind; double lo, hi; } params[] = {
-      {"setcheckpoint", Kind::checkpoint, 1, 8191},      {"delay", Kind::delay, 0, 3600},
-      {"setveltimeout", Kind::set_vel_timeout, 0.001, 1}, {"setjointvel", Kind::set_joint_vel, 0.001, 100},
-      {"setjointacc", Kind::set_joint_acc, 0.001, 150},   {"setblending", Kind::set_blending, 0, 100},
-      {"setjointvellimit", Kind::set_joint_vel_limit, 0.001, 150}};
-  for (const auto& pr : params) {
-    if (n != pr.name) continue;
-    if (!precondition(out, false)) return;
-    if (bad_args(1)) return;
-    if (c.args[0] < pr.lo || c.args[0] > pr.hi) return enter_error(1003, "Argument error (out of range).", out);
-    e.kind = pr.kind;
-    e.x = c.args[0];
-    queue_push(e, out);
-    return status_if_changed(out);
-  }
-  const char* cartesian[] = {"movepose", "movelin", "movelinreltrf", "movelinrelwrf", "movelinveltrf", "movelinvelwrf",
-                             "setcartlinvel", "setcartangvel", "setcartacc", "settrf", "setwrf", "setconf",
-                             "setautoconf", "setconfturn", "setautoconfturn"};
-  for (const char* k : cartesian) {
-    if (n == k) return reply(out, 1040, "Command failed: not supported by this emulator (joint-space only).");
-  }
-  unknown();
 }
 
 // ------------------------------------------------------------------------------ motion

@@ -15,12 +15,13 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 
-namespace pcnl::meca500 {
+#include "src/meca500/codec.hpp"
 
-using Joints6 = std::array<double, 6>;  ///< [deg] or [deg/s]
+namespace pcnl::meca500 {
 
 struct RobotConfig {
   std::string model = "Meca500 R3";
@@ -34,12 +35,6 @@ struct RobotConfig {
   double max_acc_factor = 10.0;           ///< max joint acceleration = factor × max speed [1/s]
 };
 
-/// The seven flags of [2007].
-struct StatusFlags {
-  bool activated = false, homed = false, sim = false, error = false, paused = false, eob = true, eom = true;
-  bool operator==(const StatusFlags&) const = default;
-};
-
 class RobotModel {
  public:
   static constexpr int kQueueCapacity = 256;
@@ -50,8 +45,11 @@ class RobotModel {
   void connect(std::int64_t now_us, std::string& out);
   /// The client went away: motion pauses, monitoring stops.
   void disconnect(std::int64_t now_us);
-  /// One command frame (without its terminator).
+  /// One command frame (without its terminator): looked up in the command table
+  /// (robot_commands.cpp); a name not in it gets [1001].
   void command(std::string_view frame, std::int64_t now_us, std::string& out);
+  /// The lower-case names of every command the table answers, in table order.
+  static std::span<const std::string_view> command_names();
   /// Integrates motion up to now_us; appends events and the monitoring cycles that fell due.
   void advance(std::int64_t now_us, std::string& out);
 
@@ -81,6 +79,43 @@ class RobotModel {
     double x;
   };
 
+  // ---- the command table (robot_commands.cpp)
+  /// What must hold before a command's arguments are looked at: [1011] in error, [1005] not
+  /// activated, [1006] not homed.
+  enum class Need : std::uint8_t { nothing, activated, homed };
+  static constexpr int kAnyArgs = -1;
+  /// One command being handled: the parsed command, its frame (quoted in errors), the time.
+  struct Call {
+    const Command& c;
+    std::string_view frame;
+    std::int64_t now_us;
+    std::string& out;
+  };
+  /// One row: the name, the precondition, the exact count of numeric arguments (else [1003] and
+  /// the error state; kAnyArgs: the handler reads what it needs), the handler.
+  struct CommandSpec {
+    std::string_view name;
+    Need need;
+    int arity;
+    void (*run)(RobotModel&, const Call&);
+  };
+  static const CommandSpec kCommands[];
+  static const CommandSpec* find_command(std::string_view name);
+  void set_ctrl_port_monitoring(const Call& k);
+  void activate(const Call& k);
+  void deactivate(const Call& k);
+  void home(const Call& k);
+  void clear_motion(const Call& k);
+  void set_sim(const Call& k, bool on);
+  void get_joints_at(const Call& k, int code);
+  void get_pose_at(const Call& k, int code);
+  void get_number(const Call& k, int code, double v);
+  void queue_move(const Call& k, Kind kind, bool relative);
+  void queue_parameter(const Call& k, Kind kind, double lo, double hi);
+  static void joint_space_only(RobotModel& m, const Call& k);
+  Joints6 queue_end_target() const;
+
+  // ---- the motion model (robot_model.cpp)
   void reply(std::string& out, int code, std::string_view text);
   void status(std::string& out);          // [2007] with the current flags
   void status_if_changed(std::string& out);
@@ -92,7 +127,6 @@ class RobotModel {
   void step(double dt, std::int64_t now_us, std::string& out);
   void start_next(std::int64_t now_us, std::string& out);
   void monitoring_cycle(std::int64_t now_us, std::string& out);
-  void get(std::string_view name, int code, std::string& out, std::int64_t now_us, bool& handled);
 
   RobotConfig cfg_;
   StatusFlags flags_, sent_{};

@@ -4,6 +4,7 @@
 // their reset, pause on a dropped client, the monitoring stream and its clock, the check
 // values of the flange pose, and the injected faults.
 #include <cmath>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -293,6 +294,45 @@ TEST(Meca500Model, InjectedFaults) {
   s.run(1.0);
   EXPECT_NEAR(s.robot.joints()[0], 10, 1e-9);
   EXPECT_EQ(s.robot.joints()[2], 0.0) << "the stuck joint never moved";
+}
+
+TEST(Meca500Model, EveryCommandOfTheTableIsKnown) {
+  // GIVEN the names of the command table (each once)
+  const auto names = RobotModel::command_names();
+  ASSERT_GE(names.size(), 70u);
+  std::set<std::string_view> unique(names.begin(), names.end());
+  EXPECT_EQ(unique.size(), names.size()) << "a name appears twice in the table";
+  for (const char* n : {"activaterobot", "home", "movejoints", "movejointsvel", "getrtjointpos", "synccmdqueue", "movelin"}) {
+    EXPECT_EQ(unique.count(n), 1u) << n;
+  }
+  for (const std::string_view n : names) {
+    // WHEN a ready robot gets each, without arguments and with one
+    for (const std::string args : {"", "(1)"}) {
+      Session s;
+      s.ready();
+      s.send(std::string(n) + args);
+      s.run(0.01);
+      // THEN none is refused as unrecognized
+      for (const std::string& f : s.take()) EXPECT_NE(f.rfind("[1001]", 0), 0u) << n << args << ": " << f;
+    }
+  }
+}
+
+TEST(Meca500Model, AnUnknownCommandIsRefusedAndChangesNothing) {
+  // GIVEN a ready robot
+  Session s;
+  s.ready();
+  const StatusFlags before = s.robot.flags();
+  // WHEN it gets names outside the table (one looks like a Get query)
+  s.send("Foo(1)");
+  s.send("GetNothing");
+  s.send("MoveJointsPlease(1,2,3,4,5,6)");
+  // THEN each gets [1001] quoting the frame, and the state is as it was
+  EXPECT_EQ(s.take(), (Frames{"[1001][Empty command or command unrecognized. - Command: 'Foo(1)']",
+                              "[1001][Empty command or command unrecognized. - Command: 'GetNothing']",
+                              "[1001][Empty command or command unrecognized. - Command: 'MoveJointsPlease(1,2,3,4,5,6)']"}));
+  EXPECT_EQ(s.robot.flags(), before);
+  EXPECT_EQ(s.robot.queued(), 0);
 }
 
 }  // namespace
