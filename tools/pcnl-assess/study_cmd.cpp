@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "src/assess/stats.hpp"
+#include "tools/common/plot.hpp"
 #include "tools/pcnl-assess/study.hpp"
 
 namespace pcnl::assess::study {
@@ -185,24 +186,12 @@ void write_plot_data(const World& w, const StudyResult& r, const std::string& tm
 }
 
 int plot(const World& w, const StudyResult& r, const std::string& dir) {
-  if (std::system((cli::python3() + " -c 'import matplotlib' 2>/dev/null").c_str()) != 0) {
-    std::fprintf(stderr, "pcnl-assess: no plots: python3 with matplotlib is not installed (make deps); the table is above\n");
-    return 0;
-  }
-  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) throw std::runtime_error(dir + ": cannot create the directory");
-  char tmpl[] = "/tmp/pcnl-assess-XXXXXX";
-  if (!mkdtemp(tmpl)) throw std::runtime_error("plot: cannot create a temporary directory");
-  const std::string tmp = tmpl;
-  write_plot_data(w, r, tmp);
-  const std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-assess/plot_study.py") + "' '" + tmp + "' '" + dir + "'";
-  const int rc = std::system(cmd.c_str());
-  std::remove((tmp + "/trials.csv").c_str());
-  std::remove((tmp + "/paths.csv").c_str());
-  rmdir(tmp.c_str());
-  if (rc != 0) {
-    std::fprintf(stderr, "pcnl-assess: the plot script failed (status %d)\n", rc);
-    return 1;
-  }
+  // Plots are a bonus here: without matplotlib the table above is the result (status 0).
+  cli::Plot plot("pcnl-assess", "tools/pcnl-assess/plot_study.py");
+  if (!plot.available()) return 0;
+  cli::make_directories(dir);
+  write_plot_data(w, r, plot.data_dir());
+  if (plot.run({plot.data_dir(), dir}) != cli::Plot::Outcome::drawn) return 1;
   std::fprintf(stderr, "wrote %s/learning_curves.png, %s/retention.png and %s/example_paths.png\n", dir.c_str(), dir.c_str(), dir.c_str());
   return 0;
 }

@@ -1,9 +1,6 @@
 // pcnl-bend: the tool/tissue bending model (specs/tool-bending.md): one forward solve, and the
 // simulation study of trajectory tracking without and with compensation and with a mismatched
 // plant, as a table and PNG plots.
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +12,7 @@
 #include "src/bend/study.hpp"
 #include "src/config/config_error.hpp"
 #include "tools/common/cli.hpp"
+#include "tools/common/plot.hpp"
 
 namespace {
 
@@ -112,11 +110,10 @@ int forward(const cli::Args& a, const bend::BendConfig& cfg) {
 }
 
 int plot(const std::vector<bend::StudyRun>& runs, const std::string& dir, const bend::EntryFrame& e) {
-  char tmpl[] = "/tmp/pcnl-bend-XXXXXX";
-  if (!mkdtemp(tmpl)) throw std::runtime_error("plot: cannot create a temporary directory");
-  const std::string tmp = tmpl;
+  cli::Plot plot("pcnl-bend", "tools/pcnl-bend/plot_study.py");
+  if (!plot.available()) return 2;
   {
-    std::ofstream err(tmp + "/errors.csv"), sh(tmp + "/shapes.csv");
+    std::ofstream err(plot.data_file("errors.csv")), sh(plot.data_file("shapes.csv"));
     err << "tool,path,case,depth_mm,error_mm\n";
     sh << "tool,path,case,shape,lateral_mm,depth_mm\n";
     for (const bend::StudyRun& r : runs) {
@@ -134,15 +131,7 @@ int plot(const std::vector<bend::StudyRun>& runs, const std::string& dir, const 
       }
     }
   }
-  const std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-bend/plot_study.py") + "' '" + tmp + "' '" + dir + "'";
-  const int rc = std::system(cmd.c_str());
-  std::remove((tmp + "/errors.csv").c_str());
-  std::remove((tmp + "/shapes.csv").c_str());
-  rmdir(tmp.c_str());
-  if (rc != 0) {
-    std::fprintf(stderr, "pcnl-bend: plotting failed (python3 with matplotlib is needed: make deps)\n");
-    return 2;
-  }
+  if (plot.run({plot.data_dir(), dir}) != cli::Plot::Outcome::drawn) return 2;
   std::printf("wrote %s/errors.png and %s/shapes.png\n", dir.c_str(), dir.c_str());
   return 0;
 }
@@ -200,7 +189,7 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
   }
   if (a.flag("no-plot")) return 0;
   const std::string dir = a.value_or("out", "out/bend");
-  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) throw std::runtime_error(dir + ": cannot create the directory");
+  cli::make_directories(dir);
   return plot(runs, dir, e);
 }
 

@@ -16,6 +16,7 @@
 #include "src/field/field_file.hpp"
 #include "src/field/field_lookup.hpp"
 #include "tools/common/cli.hpp"
+#include "tools/common/plot.hpp"
 
 namespace {
 
@@ -210,9 +211,9 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
                           cli::num(f.grid.origin[a]) + " to " + cli::num(f.grid.origin[a] + f.grid.spacing * (f.grid.dims[a] - 1)) + ")");
   }
   const double stride = args.number_or("stride", 6);
-  char tmpl[] = "/tmp/pcnl-field-XXXXXX";
-  if (!mkdtemp(tmpl)) throw cli::UsageError("plot: cannot create a temporary directory");
-  const std::string dir = tmpl, slice = dir + "/slice.csv", paths = dir + "/paths.csv";
+  cli::Plot plot("pcnl-field", "tools/pcnl-field/plot_slice.py");
+  if (!plot.available()) return 2;
+  const std::string slice = plot.data_file("slice.csv"), paths = plot.data_file("paths.csv");
   {
     std::ofstream s(slice);
     s << "u_m,v_m,fu_n,fv_n,fmag_n\n";
@@ -228,9 +229,9 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
       }
     }
   }
-  std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-field/plot_slice.py") + "' '" + slice + "' '" + *out + "' --stride " + cli::num(stride) +
-                    " --labels " + "xyz"[ua] + "," + "xyz"[va] + " --title '" + file + ": slice " + axis + " = " +
-                    cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m'";
+  std::vector<std::string> script_args = {slice, *out, "--stride", cli::num(stride), "--labels",
+                                          std::string(1, "xyz"[ua]) + "," + "xyz"[va], "--title",
+                                          file + ": slice " + axis + " = " + cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m"};
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
@@ -238,16 +239,9 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
       const std::string name = d.source.substr(d.source.rfind('/') + 1);
       for (const kin::Vec3& p : d.points) pf << name << ',' << cli::num(p[ua]) << ',' << cli::num(p[va]) << '\n';
     }
-    cmd += " --paths '" + paths + "'";
+    script_args.insert(script_args.end(), {"--paths", paths});
   }
-  const int rc = std::system(cmd.c_str());
-  std::remove(slice.c_str());
-  std::remove(paths.c_str());
-  rmdir(dir.c_str());
-  if (rc != 0) {
-    std::fprintf(stderr, "pcnl-field: plotting failed (python3 with matplotlib is needed: make deps)\n");
-    return 2;
-  }
+  if (plot.run(script_args) != cli::Plot::Outcome::drawn) return 2;
   std::printf("wrote %s\n", out->c_str());
   return 0;
 }

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "src/telemetry/record.hpp"
 #include "src/telemetry/report.hpp"
@@ -10,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include "tools/common/cli.hpp"
+#include "tools/common/plot.hpp"
 
 namespace {
 
@@ -106,14 +108,14 @@ int main(int argc, char** argv) {
         std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
         for (const telemetry::TickRecord& r : c.records) std::fprintf(f, "%s\n", telemetry::csv_row(r).c_str());
         std::fclose(f);
-        std::string cmdline = cli::python3() + " " + cli::script_path("tools/pcnl-log/plot_run.py") + " '" + csv + "' '" + *dir + "'";
-        if (const auto route = args.value("route")) cmdline += " --route '" + *route + "'";
+        std::vector<std::string> plot_args = {csv, *dir};
+        if (const auto route = args.value("route")) plot_args.insert(plot_args.end(), {"--route", *route});
         if (have_stone) {
           char b[96];
-          std::snprintf(b, sizeof b, " --stone %.3f,%.3f,%.3f", stone[0] * 1e3, stone[1] * 1e3, stone[2] * 1e3);
-          cmdline += b;
+          std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f", stone[0] * 1e3, stone[1] * 1e3, stone[2] * 1e3);
+          plot_args.insert(plot_args.end(), {"--stone", b});
         }
-        if (std::system(cmdline.c_str()) != 0) std::fprintf(stderr, "pcnl-log: the plots failed (is python3-matplotlib installed?)\n");
+        cli::Plot("pcnl-log", "tools/pcnl-log/plot_run.py").run(plot_args);  // says on stderr what went wrong
       }
     } else {
       const auto out = args.value("out");

@@ -20,6 +20,7 @@
 #include "src/plan/planner.hpp"
 #include "src/safety/region_config.hpp"
 #include "tools/common/cli.hpp"
+#include "tools/common/plot.hpp"
 
 namespace {
 
@@ -128,11 +129,10 @@ std::string mm(double m, int prec = 1) {
 /// front; then the plotting script.
 int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
          const std::string& dir) {
-  char tmpl[] = "/tmp/pcnl-plan-XXXXXX";
-  if (!mkdtemp(tmpl)) throw std::runtime_error("plot: cannot create a temporary directory");
-  const std::string tmp = tmpl;
+  cli::Plot plot("pcnl-plan", "tools/pcnl-plan/plot_plan.py");
+  if (!plot.available()) return 2;
   {
-    std::ofstream o(tmp + "/outlines.csv");
+    std::ofstream o(plot.data_file("outlines.csv"));
     o << "structure,class,obstacle,view,a_mm,b_mm\n";
     const int views[3][2] = {{0, 1}, {0, 2}, {1, 2}};
     for (const plan::Structure& st : s.structures) {
@@ -155,7 +155,7 @@ int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const s
         o << "skin patch,skin,0," << v << ',' << cli::num(p[views[v][0]] / kMm) << ',' << cli::num(p[views[v][1]] / kMm) << '\n';
       }
     }
-    std::ofstream t(tmp + "/targets.csv");
+    std::ofstream t(plot.data_file("targets.csv"));
     t << "name,kind,x_mm,y_mm,z_mm\n";
     for (const plan::Target& g : s.targets) {
       t << g.name << ',' << g.kind << ',' << cli::num(g.position.x() / kMm) << ',' << cli::num(g.position.y() / kMm) << ','
@@ -165,9 +165,9 @@ int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const s
       t << e.name << ",entry," << cli::num(e.position.x() / kMm) << ',' << cli::num(e.position.y() / kMm) << ','
         << cli::num(e.position.z() / kMm) << '\n';
     }
-    std::ofstream p(tmp + "/paths.csv");
+    std::ofstream p(plot.data_file("paths.csv"));
     p << "candidate,x_mm,y_mm,z_mm\n";
-    std::ofstream f(tmp + "/front.csv");
+    std::ofstream f(plot.data_file("front.csv"));
     f << "candidate,smoothness_per_m,proximity_mm,entry_strain_mj,length_mm,closest_mm,mark\n";
     for (std::size_t i = 0; i < r.front.size(); ++i) {
       for (const Vec3& q : plan::sample_path(r.front[i].control, 80)) {
@@ -185,15 +185,7 @@ int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const s
   }
   const std::string title = s.name + ": " + r.entry_name + " to " + r.target_name + " (" + std::to_string(r.front.size()) +
                             " Pareto paths, " + s.tool.name + ")";
-  const std::string cmd = cli::python3() + " '" + cli::script_path("tools/pcnl-plan/plot_plan.py") + "' '" + tmp + "' '" +
-                          dir + "' --title '" + title + "'";
-  const int rc = std::system(cmd.c_str());
-  for (const char* f : {"outlines.csv", "targets.csv", "paths.csv", "front.csv"}) std::remove((tmp + "/" + f).c_str());
-  rmdir(tmp.c_str());
-  if (rc != 0) {
-    std::fprintf(stderr, "pcnl-plan: plotting failed (python3 with matplotlib is needed: make deps)\n");
-    return 2;
-  }
+  if (plot.run({plot.data_dir(), dir, "--title", title}) != cli::Plot::Outcome::drawn) return 2;
   std::printf("wrote %s/anatomy.png and %s/front.png\n", dir.c_str(), dir.c_str());
   return 0;
 }
@@ -326,8 +318,7 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const std::array<int, 3> marks = {plan::pick(r.front, plan::PickMode::knee), plan::pick(r.front, plan::PickMode::safest),
                                     plan::pick(r.front, plan::PickMode::shortest)};
   const std::string dir = a.value_or("out", "out/plan-" + s.name);
-  std::string mk = "mkdir -p '" + dir + "'";
-  if (std::system(mk.c_str()) != 0) throw std::runtime_error(dir + ": cannot create the directory");
+  cli::make_directories(dir);
   plan::write_pareto_file(dir + "/pareto.toml", s, r, chosen);
   const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
   const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
