@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <utility>
@@ -97,10 +98,11 @@ TEST(PcnlAssess, StudyPrintsItsTableAndWritesThePlots) {
 TEST(PcnlAssess, StudyWithoutMatplotlibStillPrintsTheTable) {
   // A matplotlib module that fails to import, first on python's path, stands in for its absence.
   const std::string fake = ::testing::TempDir() + "/pcnl-assess-no-matplotlib";
-  ASSERT_EQ(std::system(("mkdir -p '" + fake + "'").c_str()), 0);
+  std::filesystem::create_directories(fake);
+  ASSERT_TRUE(std::filesystem::is_directory(fake)) << fake;
   std::ofstream(fake + "/matplotlib.py") << "raise ImportError('hidden by the test')\n";
   const std::string dir = ::testing::TempDir() + "/pcnl-assess-study-no-plots";
-  std::system(("rm -rf '" + dir + "'").c_str());
+  std::filesystem::remove_all(dir);
   setenv("PYTHONPATH", fake.c_str(), 1);
   const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --novices 2 --trials 1 --out " + dir);
   unsetenv("PYTHONPATH");

@@ -2,6 +2,7 @@
 // JSON and plots, and the refusals of bad options and configs.
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -84,6 +85,46 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
     EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
     EXPECT_TRUE(has(r.out, expect)) << args << "\n" << r.out;
   }
+}
+
+// The plotting helper every tool uses (tools/common/plot.*), seen through pcnl-bend.
+TEST(PcnlBend, WithoutMatplotlibTheStudySaysWhatIsMissingAndHowToInstallIt) {
+  // GIVEN a matplotlib that fails to import, first on python's path
+  const std::string fake = ::testing::TempDir() + "/pcnl-bend-no-matplotlib";
+  std::filesystem::create_directories(fake);
+  std::ofstream(fake + "/matplotlib.py") << "raise ImportError('hidden by the test')\n";
+  const std::string dir = ::testing::TempDir() + "/pcnl-bend-no-plots";
+  std::filesystem::remove_all(dir);
+  // WHEN the study runs with its plots
+  setenv("PYTHONPATH", fake.c_str(), 1);
+  const ToolRun r = tool("study --tools needle --out " + dir);
+  unsetenv("PYTHONPATH");
+  // THEN the table is there, the missing module is named with the way to install it, and the
+  // status says the plots were not drawn
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "compensated (plant nominal)")) << r.out;
+  EXPECT_TRUE(has(r.out, "pcnl-bend: no plots: python3 with matplotlib is not installed (make deps, or apt-get install "
+                         "python3-matplotlib)")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/errors.png"));
+}
+
+TEST(PcnlBend, PlottingLeavesNoTemporaryFilesBehind) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plots not drawn";
+  }
+  // GIVEN an empty temporary directory for the tool
+  const std::string tmp = ::testing::TempDir() + "/pcnl-bend-tmpdir";
+  std::filesystem::remove_all(tmp);
+  std::filesystem::create_directories(tmp);
+  const std::string out = ::testing::TempDir() + "/pcnl-bend-plots";  // TempDir() reads TMPDIR too
+  // WHEN the study draws its plots
+  setenv("TMPDIR", tmp.c_str(), 1);
+  const ToolRun r = tool("study --tools needle --out " + out);
+  unsetenv("TMPDIR");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(out + "/errors.png"));
+  // THEN the script's input files and their directory are gone
+  EXPECT_TRUE(std::filesystem::is_empty(tmp)) << "left in " << tmp;
 }
 
 }  // namespace

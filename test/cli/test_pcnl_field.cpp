@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <sys/wait.h>
@@ -25,7 +26,7 @@ class PcnlField : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = ::testing::TempDir() + "/pcnl-field-cli";
-    std::system(("mkdir -p " + dir_).c_str());
+    std::filesystem::create_directories(dir_);
     std::ofstream d(dir_ + "/expert.csv");
     d << "t_s,x_m,y_m,z_m\n";
     for (int i = 0; i <= 600; ++i) {  // 70 mm down, with a bend

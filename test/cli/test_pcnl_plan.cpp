@@ -3,6 +3,7 @@
 // the NSGA-II benchmark's JSON, and the refusals of bad options and files.
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -31,7 +32,8 @@ class PcnlPlan : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = ::testing::TempDir() + "/pcnl-plan-cli";
-    std::system(("rm -rf " + dir_ + " && mkdir -p " + dir_).c_str());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
     run_ = tool("plan " + kPhantom + " --pop 60 --generations 40 --out " + dir_ + "/phantom");
   }
   static std::string dir_;
