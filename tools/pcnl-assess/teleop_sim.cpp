@@ -61,6 +61,53 @@ class OffsetBins {
   std::array<int, kBins> count_{};
 };
 
+/// The operator's view, `delay` ticks late: the tip and the point it intended then, per slot
+/// of a ring indexed by the tick.
+class DelayedView {
+ public:
+  DelayedView(int delay, const Vec3& tip0)
+      : tip_(static_cast<std::size_t>(delay), tip0), aim_(static_cast<std::size_t>(delay), tip0),
+        s_(static_cast<std::size_t>(delay), 0.0) {}
+  std::size_t slot(std::uint64_t k) const { return k % tip_.size(); }
+  /// The error the operator sees in `slot`; while moving, only its part across the path.
+  Vec3 error(std::size_t slot, bool moving, const World& w) const {
+    Vec3 e = aim_[slot] - tip_[slot];
+    if (moving) {
+      const Vec3 dir = w.tangent(s_[slot]);
+      e -= e.dot(dir) * dir;
+    }
+    return e;
+  }
+  void see(std::size_t slot, const Vec3& tip, const Vec3& aim, double s) {
+    tip_[slot] = tip;
+    aim_[slot] = aim;
+    s_[slot] = s;
+  }
+
+ private:
+  std::vector<Vec3> tip_, aim_;
+  std::vector<double> s_;
+};
+
+/// The telemetry record of simulated tick k (1 ms apart, puncture phase, pedal and clutch held)
+/// without its positions, which the caller fills in.
+telemetry::TickRecord trial_record(std::uint64_t k, bool guided, bool inside, const kin::IkResult& ik, const kin::Joints& q,
+                                   const kin::Joints& q_cmd) {
+  telemetry::TickRecord r;
+  r.t_ns = static_cast<std::int64_t>(k) * 1'000'000;
+  r.tick = k;
+  r.tick_ns = 1'000'000;
+  r.flags = static_cast<std::uint16_t>(telemetry::kPedal | telemetry::kClutch | (inside ? telemetry::kInside : 0) |
+                                       (guided ? telemetry::kGuidance : 0));
+  r.phase = 2;  // puncture
+  r.ik_status = static_cast<std::uint8_t>(ik.status);
+  for (int j = 0; j < kin::kJoints; ++j) {
+    r.q_measured[static_cast<std::size_t>(j)] = q[j];
+    r.q_command[static_cast<std::size_t>(j)] = q_cmd[j];
+  }
+  return r;
+}
+
 }  // namespace
 
 Vec3 PathOffset::at(double s) const {
@@ -211,9 +258,7 @@ TrialOutcome run_trial(const World& w, const Operator& op, bool guided, std::uin
   hal::falcon::OperatorHand hand(op.hand, kHandAnchor, static_cast<unsigned>(seed ^ (seed >> 32)));
   kin::Joints q_cmd = w.start_joints(), q = q_cmd;
   kin::ChainState cs;
-  // What the operator saw `delay` ticks ago: the tip and the point it intended then.
-  std::vector<Vec3> seen_tip(static_cast<std::size_t>(delay), tip0), seen_goal(static_cast<std::size_t>(delay), tip0);
-  std::vector<double> seen_s(static_cast<std::size_t>(delay), 0.0);
+  DelayedView seen(delay, tip0);
   Vec3 correction = Vec3::Zero(), force = Vec3::Zero(), prev_tip = tip0;
   std::vector<telemetry::TickRecord> records;
   records.reserve(static_cast<std::size_t>(t_end / kDt) + 2);
@@ -225,12 +270,8 @@ TrialOutcome run_trial(const World& w, const Operator& op, bool guided, std::uin
     const bool moving = t < op.movement_time;
     const double s = min_jerk(t / op.movement_time);
     const Vec3 intended = w.planned(s) + op.knowledge.at(s);
-    const std::size_t slot = k % static_cast<std::size_t>(delay);
-    Vec3 error = seen_goal[slot] - seen_tip[slot];
-    if (moving) {
-      const Vec3 dir = w.tangent(seen_s[slot]);
-      error -= error.dot(dir) * dir;
-    }
+    const std::size_t slot = seen.slot(k);
+    const Vec3 error = seen.error(slot, moving, w);
     correction += kDt * (op.visual_gain * error - (moving ? op.visual_leak : 0.0) * correction);
     hand.step(kDt, kHandAnchor + (intended + correction - tip0) / kScale, force);
     const Vec3 tip_target = tip0 + kScale * (hand.position() - kHandAnchor);
@@ -249,19 +290,8 @@ TrialOutcome run_trial(const World& w, const Operator& op, bool guided, std::uin
     executed.add(pr.s, dev - dev.dot(pr.tangent) * pr.tangent);
     if (guided) felt.add(pr.s, (force - force.dot(pr.tangent) * pr.tangent) / w.stiffness_at(tip));
 
-    telemetry::TickRecord r;
-    r.t_ns = static_cast<std::int64_t>(k) * 1'000'000;
-    r.tick = k;
-    r.tick_ns = 1'000'000;
     const bool inside = (tip - entry).dot(skin_normal) < 0;
-    r.flags = static_cast<std::uint16_t>(telemetry::kPedal | telemetry::kClutch | (inside ? telemetry::kInside : 0) |
-                                         (guided ? telemetry::kGuidance : 0));
-    r.phase = 2;  // puncture
-    r.ik_status = static_cast<std::uint8_t>(ik.status);
-    for (int j = 0; j < kin::kJoints; ++j) {
-      r.q_measured[static_cast<std::size_t>(j)] = q[j];
-      r.q_command[static_cast<std::size_t>(j)] = q_cmd[j];
-    }
+    telemetry::TickRecord r = trial_record(k, guided, inside, ik, q, q_cmd);
     r.tip = arr(tip);
     r.tip_target = arr(tip_target);
     r.device = arr(hand.position());
@@ -273,9 +303,7 @@ TrialOutcome run_trial(const World& w, const Operator& op, bool guided, std::uin
     records.push_back(r);
     if (keep_every > 0 && k % static_cast<std::uint64_t>(keep_every) == 0) out.tip_path.push_back(tip);
 
-    seen_tip[slot] = tip;
-    seen_goal[slot] = moving ? intended : goal;
-    seen_s[slot] = s;
+    seen.see(slot, tip, moving ? intended : goal, s);
     prev_tip = tip;
     if (reached_at < 0 && (tip - goal).norm() <= goal_radius) reached_at = t;
     if ((reached_at >= 0 && t >= reached_at + kHold) || t >= t_end) break;
