@@ -256,27 +256,91 @@ void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen,
   if (static_cast<int>(rows.size()) < n) std::printf("  (%d of %d candidates shown; all are in pareto.toml)\n", static_cast<int>(rows.size()), n);
 }
 
-int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
-  const plan::Scenario s = plan::load_scenario(file);
+plan::PlannerSettings planner_settings(const plan::Scenario& s, const cli::Args& a) {
   plan::PlannerSettings set = s.planner;
   set.population = int_option(a, "pop", set.population, 8, 100000);
   if (set.population % 2) throw cli::UsageError("--pop: expected an even number");
   set.generations = int_option(a, "generations", set.generations, 0, 1000000);
   set.seed = static_cast<std::uint64_t>(int_option(a, "seed", static_cast<int>(set.seed), 0, 2147483647));
-  const std::string target_name = a.value_or("target", s.targets.front().name);
+  return set;
+}
+
+/// The target named by --target (default the first), by index; a name not in the scenario is
+/// a usage error listing the ones it has.
+int target_option(const plan::Scenario& s, const std::string& file, const std::string& target_name) {
   const int target = s.target_index(target_name);
   if (target < 0) {
     std::string list;
     for (const auto& t : s.targets) list += (list.empty() ? "\"" : ", \"") + t.name + "\"";
     throw cli::UsageError("--target: no target \"" + target_name + "\" in " + file + " (it has " + list + ")");
   }
-  const std::string entry_name = a.value_or("entry", s.entries.front().name);
+  return target;
+}
+
+/// The entry named by --entry (default the first; "free": -1, anywhere on the skin patch).
+int entry_option(const plan::Scenario& s, const std::string& file, const std::string& entry_name) {
   const int entry = entry_name == "free" ? -1 : s.entry_index(entry_name);
   if (entry_name != "free" && entry < 0) {
     std::string list;
     for (const auto& e : s.entries) list += (list.empty() ? "\"" : ", \"") + e.name + "\"";
     throw cli::UsageError("--entry: no entry \"" + entry_name + "\" in " + file + " (it has " + list + ", or \"free\")");
   }
+  return entry;
+}
+
+/// What the least-violating candidate still violates, e.g. "clearance by 1.20 mm, …".
+std::string least_violations(const plan::PlanResult& r) {
+  std::string worst;
+  const char* units[plan::kPathConstraints] = {"mm", "x kappa_max", "mm", "deg", "mm", "deg"};
+  for (int k = 0; k < plan::kPathConstraints; ++k) {
+    if (r.least_violation[static_cast<std::size_t>(k)] > 0) {
+      char b[96];
+      std::snprintf(b, sizeof b, "%s%s by %.2f %s", worst.empty() ? "" : ", ", plan::constraint_name(k),
+                    r.least_violation[static_cast<std::size_t>(k)], units[k]);
+      worst += b;
+    }
+  }
+  return worst;
+}
+
+void print_plan_json(const plan::Scenario& s, const plan::PlannerSettings& set, const plan::PlanResult& r, int chosen,
+                     const Pick& pick, bool reachable, const std::string& dir) {
+  const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
+  cli::JsonObject o;
+  o.field("scenario", s.name).field("scenario_hash", plan::hash_hex(s.hash)).field("entry", r.entry_name);
+  o.field("target", r.target_name).field("population", set.population).field("generations", set.generations);
+  o.field("evaluations", static_cast<double>(r.evaluations)).field("seconds", r.seconds);
+  o.field("candidates", static_cast<int>(r.front.size())).field("hypervolume_normalised", r.hypervolume);
+  o.field("chosen", chosen).field("pick", pick.text).field("reachable", reachable);
+  o.field("closest_approach_mm", c.m.closest_approach / kMm).field("length_mm", c.m.length / kMm);
+  o.field("smoothness_per_m", c.m.bending_energy).field("entry_strain_mj", c.m.entry_strain * 1e3);
+  o.field("max_curvature_per_m", c.m.max_curvature).field("entry_stretch_mm", c.m.entry_stretch / kMm);
+  o.vec("entry_mm", Vec3(c.control.front() / kMm));
+  o.field("path_file", dir + "/path.toml").field("pareto_file", dir + "/pareto.toml");
+  std::printf("%s\n", o.str().c_str());
+}
+
+void print_plan_text(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
+                     const Pick& pick, const std::string& dir) {
+  const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
+  std::printf("  %ld evaluations in %.2f s; %zu feasible Pareto paths (normalised hypervolume %.3f)\n", r.evaluations,
+              r.seconds, r.front.size(), r.hypervolume);
+  print_table(s, r, chosen, marks);
+  std::printf("\nchosen: #%d by %s: closest approach %s mm (%s), length %s mm, entry strain %.4f mJ\n", chosen,
+              pick.text.c_str(), mm(c.m.closest_approach, 2).c_str(),
+              c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name.c_str() : "-",
+              mm(c.m.length).c_str(), c.m.entry_strain * 1e3);
+  std::printf("wrote %s/pareto.toml and %s/path.toml (scenario hash %s)\n", dir.c_str(), dir.c_str(),
+              plan::hash_hex(s.hash).c_str());
+}
+
+int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
+  const plan::Scenario s = plan::load_scenario(file);
+  const plan::PlannerSettings set = planner_settings(s, a);
+  const std::string target_name = a.value_or("target", s.targets.front().name);
+  const int target = target_option(s, file, target_name);
+  const std::string entry_name = a.value_or("entry", s.entries.front().name);
+  const int entry = entry_option(s, file, entry_name);
   const kin::RcmIk ik = robot_ik(a);
   const Vec3 e0 = entry < 0 ? s.skin.center : s.entries[static_cast<std::size_t>(entry)].position;
   std::string why;
@@ -294,19 +358,9 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   }
   const plan::PlanResult r = plan::plan(s, entry, target, set, threads_of(a), json ? std::function<void(int, int)>{} : progress_bar);
   if (r.front.empty()) {
-    std::string worst;
-    const char* units[plan::kPathConstraints] = {"mm", "x kappa_max", "mm", "deg", "mm", "deg"};
-    for (int k = 0; k < plan::kPathConstraints; ++k) {
-      if (r.least_violation[static_cast<std::size_t>(k)] > 0) {
-        char b[96];
-        std::snprintf(b, sizeof b, "%s%s by %.2f %s", worst.empty() ? "" : ", ", plan::constraint_name(k),
-                      r.least_violation[static_cast<std::size_t>(k)], units[k]);
-        worst += b;
-      }
-    }
     std::fprintf(stderr, "pcnl-plan: no feasible path from \"%s\" to \"%s\"; the best candidate still violates: %s "
                          "(try another entry, --entry free, or more generations)\n", entry_name.c_str(), target_name.c_str(),
-                 worst.c_str());
+                 least_violations(r).c_str());
     return 1;
   }
   int chosen = 0;
@@ -323,30 +377,8 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
   const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
   plan::write_path_file(dir + "/path.toml", s, r, chosen, pick.text);
-  if (json) {
-    cli::JsonObject o;
-    o.field("scenario", s.name).field("scenario_hash", plan::hash_hex(s.hash)).field("entry", r.entry_name);
-    o.field("target", r.target_name).field("population", set.population).field("generations", set.generations);
-    o.field("evaluations", static_cast<double>(r.evaluations)).field("seconds", r.seconds);
-    o.field("candidates", static_cast<int>(r.front.size())).field("hypervolume_normalised", r.hypervolume);
-    o.field("chosen", chosen).field("pick", pick.text).field("reachable", bad < 0);
-    o.field("closest_approach_mm", c.m.closest_approach / kMm).field("length_mm", c.m.length / kMm);
-    o.field("smoothness_per_m", c.m.bending_energy).field("entry_strain_mj", c.m.entry_strain * 1e3);
-    o.field("max_curvature_per_m", c.m.max_curvature).field("entry_stretch_mm", c.m.entry_stretch / kMm);
-    o.vec("entry_mm", Vec3(c.control.front() / kMm));
-    o.field("path_file", dir + "/path.toml").field("pareto_file", dir + "/pareto.toml");
-    std::printf("%s\n", o.str().c_str());
-  } else {
-    std::printf("  %ld evaluations in %.2f s; %zu feasible Pareto paths (normalised hypervolume %.3f)\n", r.evaluations,
-                r.seconds, r.front.size(), r.hypervolume);
-    print_table(s, r, chosen, marks);
-    std::printf("\nchosen: #%d by %s: closest approach %s mm (%s), length %s mm, entry strain %.4f mJ\n", chosen,
-                pick.text.c_str(), mm(c.m.closest_approach, 2).c_str(),
-                c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name.c_str() : "-",
-                mm(c.m.length).c_str(), c.m.entry_strain * 1e3);
-    std::printf("wrote %s/pareto.toml and %s/path.toml (scenario hash %s)\n", dir.c_str(), dir.c_str(),
-                plan::hash_hex(s.hash).c_str());
-  }
+  if (json) print_plan_json(s, set, r, chosen, pick, bad < 0, dir);
+  else print_plan_text(s, r, chosen, marks, pick, dir);
   int rc = 0;
   if (!a.flag("no-plot")) rc = plot(s, r, chosen, marks, dir);
   if (bad >= 0) {
