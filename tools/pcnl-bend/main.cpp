@@ -3,7 +3,6 @@
 // plant, as a table and PNG plots.
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <string>
 #include <vector>
