@@ -3,7 +3,10 @@
 // MoveJointsVel with its timeout, checkpoints and end-of-block, SyncCmdQueue, the Get queries,
 // the monitoring stream, errors and their reset. Time is whatever the caller says (µs), so the
 // same model runs the `meca500-sim` emulator in real time and the in-process simulated arm
-// in virtual time. Fault injection: enter an error, stick a joint, freeze monitoring.
+// in virtual time. Fault injection: enter an error, stick a joint, freeze monitoring. The
+// commands are one table of name, precondition, argument count and handler
+// (robot_commands.cpp); the motion model they drive is robot_model.cpp; the values both ends of
+// the wire share (Joints6, StatusFlags) are the codec's.
 //
 // Choices where the spec is uncertain: a MoveJoints beyond the limits is refused with [1007]
 // and puts the robot in error; MoveJointsVel beyond the maximum speed is clamped, not refused;
