@@ -92,7 +92,6 @@ int SimFalcon::write(const std::uint8_t* p, std::size_t n) noexcept {
 void SimFalcon::runtime_packet(const Packet& pk) {
   pcnl::falcon::Command c;
   if (!pcnl::falcon::decode_command(pk, c)) return;
-  ++commands_;
   cmd_ = c.motor;
   leds_ = c.leds;
   pcnl::falcon::Vec3 th;
@@ -152,7 +151,6 @@ pcnl::falcon::Vec3 SimFalcon::rendered_force() const {
 std::array<int, 3> SimFalcon::last_command() const { std::lock_guard<std::mutex> l(m_); return cmd_; }
 std::uint8_t SimFalcon::last_leds() const { std::lock_guard<std::mutex> l(m_); return leds_; }
 SimFalcon::Mode SimFalcon::mode() const { std::lock_guard<std::mutex> l(m_); return mode_; }
-std::uint64_t SimFalcon::commands() const { std::lock_guard<std::mutex> l(m_); return commands_; }
 std::size_t SimFalcon::uploaded() const { std::lock_guard<std::mutex> l(m_); return uploaded_; }
 
 }  // namespace pcnl::hal::falcon

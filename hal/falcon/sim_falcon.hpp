@@ -55,7 +55,6 @@ class SimFalcon final : public FtdiLink {
   std::array<int, 3> last_command() const;
   std::uint8_t last_leds() const;
   Mode mode() const;
-  std::uint64_t commands() const;
   std::size_t uploaded() const;
 
  private:
@@ -73,7 +72,6 @@ class SimFalcon final : public FtdiLink {
   std::uint8_t homed_ = 0, buttons_ = 0, leds_ = 0;
   std::array<std::int16_t, 3> frozen_{};
   std::array<int, 3> cmd_{};
-  std::uint64_t commands_ = 0;
   std::chrono::steady_clock::time_point not_before_{};
   bool was_out_[3] = {false, false, false};
   std::mt19937_64 rng_{12345};

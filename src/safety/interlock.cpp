@@ -25,16 +25,6 @@ std::string_view name(Reaction r) noexcept {
   return k < kReactions.size() ? kReactions[k] : "?";
 }
 
-bool interlock_from_name(std::string_view s, Interlock& out) noexcept {
-  for (std::size_t k = 0; k < kNames.size(); ++k) {
-    if (kNames[k] == s) {
-      out = static_cast<Interlock>(k);
-      return true;
-    }
-  }
-  return false;
-}
-
 bool reaction_from_name(std::string_view s, Reaction& out) noexcept {
   for (std::size_t k = 1; k < kReactions.size(); ++k) {  // "none" is not a reaction to configure
     if (kReactions[k] == s) {

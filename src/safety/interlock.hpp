@@ -47,8 +47,7 @@ constexpr bool more_severe(Reaction a, Reaction b) {
 /// The config / log name of an interlock ("joint_speed").
 std::string_view name(Interlock i) noexcept;
 std::string_view name(Reaction r) noexcept;
-/// Reverse lookups for the config loader; false when `s` names nothing.
-bool interlock_from_name(std::string_view s, Interlock& out) noexcept;
+/// The reverse lookup for the config loader; false when `s` names no reaction.
 bool reaction_from_name(std::string_view s, Reaction& out) noexcept;
 
 }  // namespace pcnl::safety
