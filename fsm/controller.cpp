@@ -1,7 +1,5 @@
 #include "fsm/controller.hpp"
 
-#include <time.h>
-
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -35,12 +33,6 @@ const Leaf kLeaves[] = {
     {&PM::estop, "Fault/EStop"},
     {&PM::boot, "Boot"},
 };
-
-std::int64_t clock_ns(bool cpu) noexcept {
-  timespec ts;
-  clock_gettime(cpu ? CLOCK_THREAD_CPUTIME_ID : CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
-}
 
 void copy3(std::array<double, 3>& out, const kin::Vec3& v) {
   for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = v[i];
@@ -89,11 +81,13 @@ const char* state_path_of_id(std::uint32_t id) noexcept {
 
 Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
                        const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
-                       const config::PhaseConfig& phases, double period, TelemetrySink* sink)
+                       const config::PhaseConfig& phases, double period, const hal::Clock& tick_clock,
+                       TelemetrySink* sink)
     : devices_(devices),
       phases_(chain, joint_limits, ik, teleop, phases, period),
       runner_(devices, chain, joint_limits, limits, phases_),
       limits_(limits),
+      tick_clock_(tick_clock),
       sink_(sink),
       period_(period),
       demo_(std::make_unique<hal::SpscRing<DemoSample, 16384>>()) {
@@ -124,11 +118,10 @@ std::uint8_t Controller::phase() const noexcept {
 }
 
 TickReport Controller::tick(std::int64_t now_ns) noexcept {
-  const std::int64_t t0 = clock_ns(cpu_time_);
+  const std::int64_t t0 = tick_clock_.now_ns();
   if (ticks_ == 0) start_ns_ = now_ns;
   now_ns_ = now_ns;
-  // On virtual time there is no deadline to overrun: the interlock sees 0 (the figures are kept).
-  const TickReport r = runner_.tick(now_ns, cpu_time_ ? 0.0 : last_duration_);
+  const TickReport r = runner_.tick(now_ns, last_duration_);
   if (!moves(r.mode) && r.mode != MotionMode::align) {
     phases_.observe(runner_.snapshot().tip_measured, route_ ? route_->entry : kin::Vec3::Zero());
   }
@@ -142,11 +135,22 @@ TickReport Controller::tick(std::int64_t now_ns) noexcept {
   last_state_ = rec_.state;
   if (recording_ && !demo_->push(DemoSample{now_ns, live().tip})) ++dropped_;
   ++ticks_;
-  const double took = static_cast<double>(clock_ns(cpu_time_) - t0) * 1e-9;
+  const double took = static_cast<double>(tick_clock_.now_ns() - t0) * 1e-9;
   last_duration_ = took;
   if (took > max_duration_) max_duration_ = took;
   if (took > limits_.tick_budget) ++overruns_;
   return r;
+}
+
+hal::OperatorCue Controller::cue() const noexcept {
+  hal::OperatorCue c;
+  const PhaseLive& l = phases_.live();
+  c.tip = l.tip;
+  const MotionMode mode = runner_.machine().motion_mode();
+  if (l.aligning || mode == MotionMode::align) c.task = hal::OperatorCue::Task::centre_handle;
+  else if (route_ && mode == MotionMode::insert_teleop) c.task = hal::OperatorCue::Task::insert;
+  else if (route_ && mode == MotionMode::teleop) c.task = hal::OperatorCue::Task::navigate;
+  return c;
 }
 
 void Controller::fill_record(const TickReport& r, std::int64_t now_ns) noexcept {

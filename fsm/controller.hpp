@@ -5,7 +5,9 @@
 //   tick(now)     one control tick (the runner's: devices, interlocks, machine, outputs), then
 //                 one TickRecord into the telemetry sink, a flush request on every phase change
 //                 and every new fault, and a demonstration sample while recording. Never blocks,
-//                 allocates or throws; measures its own duration for the overrun interlock.
+//                 allocates or throws; measures its own duration on the injected tick clock
+//                 for the overrun interlock (the box picks the clock: hal/box.hpp).
+//   cue()         what the console shows the surgeon now (task and tip), for the world.
 //   command(c)    a console command between ticks: the reply text into a fixed buffer
 //                 ("ok …", "refused: …", "error: …"; status is "ok {json}").
 // The daemon queues socket commands into its loop; tests call both directly on virtual time.
@@ -18,7 +20,9 @@
 
 #include "fsm/phase_controllers.hpp"
 #include "fsm/procedure_runner.hpp"
+#include "hal/clock.hpp"
 #include "hal/spsc_ring.hpp"
+#include "hal/world.hpp"
 #include "src/control/command.hpp"
 #include "src/telemetry/record.hpp"
 
@@ -53,17 +57,13 @@ class Controller {
  public:
   Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
              const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
-             const config::PhaseConfig& phases, double period, TelemetrySink* sink);
+             const config::PhaseConfig& phases, double period, const hal::Clock& tick_clock, TelemetrySink* sink);
 
   /// Before start(): the route to follow (prepared off the loop) and its candidate index, the
   /// guidance field (null: none), the registered entry point.
   void set_route(const plan::AccessRoute* route, int candidate) noexcept;
   void set_field(const field::FieldLookup* field) noexcept { phases_.set_field(field); }
   void start();
-  /// Virtual time: measure the tick on the thread's CPU clock instead of the wall clock, and
-  /// give the overrun interlock nothing to trip on — simulated time has no deadline, and a
-  /// busy host's preemption says nothing about the tick (the benchmarks measure it).
-  void measure_cpu_time(bool on) noexcept { cpu_time_ = on; }
 
   /// One control tick at now_ns.
   TickReport tick(std::int64_t now_ns) noexcept;
@@ -75,6 +75,10 @@ class Controller {
   const ProcedureRunner& runner() const { return runner_; }
   ProcedureRunner& runner() { return runner_; }
   const PhaseLive& live() const { return phases_.live(); }
+  /// What the console shows a surgeon now: the task the motion mode asks of the hand (centre
+  /// the handle while aligning; follow the insertion route in a guided puncture; navigate to
+  /// the stone) and the measured tip. Idle without a route.
+  hal::OperatorCue cue() const noexcept;
   std::uint8_t phase() const noexcept;
   bool recording() const { return recording_; }
   double last_tick_seconds() const { return last_duration_; }
@@ -98,6 +102,7 @@ class Controller {
   PhaseControllers phases_;
   ProcedureRunner runner_;
   const safety::SafetyLimits& limits_;
+  const hal::Clock& tick_clock_;
   TelemetrySink* sink_;
   double period_;
   const plan::AccessRoute* route_ = nullptr;
@@ -107,7 +112,7 @@ class Controller {
   double last_duration_ = 0, max_duration_ = 0;
   std::uint32_t last_state_ = 0;
   safety::InterlockMask last_latched_ = 0;
-  bool recording_ = false, cpu_time_ = false;
+  bool recording_ = false;
   std::atomic<std::uint32_t> epoch_{0};
   std::unique_ptr<hal::SpscRing<DemoSample, 16384>> demo_;
   std::int64_t now_ns_ = 0, start_ns_ = 0;

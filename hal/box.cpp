@@ -1,215 +1,53 @@
 #include "hal/box.hpp"
 
-#include <sys/socket.h>
-#include <time.h>
-
-#include <algorithm>
 #include <cstdio>
-#include <stdexcept>
-#include <thread>
 
 #include "hal/can/can_safety_node.hpp"
 #include "hal/can/socketcan_bus.hpp"
 #include "hal/falcon/falcon_device.hpp"
 #include "hal/falcon/libftdi_link.hpp"
-#include "hal/falcon/operator_hand.hpp"
-#include "hal/falcon/sim_falcon.hpp"
 #include "hal/meca500/meca500_arm.hpp"
-#include "hal/meca500/sim_transport.hpp"
 #include "hal/meca500/tcp_transport.hpp"
-#include "src/can/sim_node.hpp"
+#include "hal/rt/realtime.hpp"
+#include "hal/sim/sim_world.hpp"
+#include "hal/sim/virtual_time.hpp"
 
 namespace pcnl::hal {
 
 namespace {
-std::int64_t monotonic_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
-}
 
-falcon::HandSkill skill_of(const std::string& name) {
-  falcon::HandSkill s;
-  if (name == "expert") {
-    s.bandwidth = 12.0, s.tremor = 0.00005, s.noise = 0.00002, s.drift = 0.0, s.compliance = 0.001;
-  } else {  // a novice: slower, shakier, drifting
-    s.bandwidth = 5.0, s.tremor = 0.0003, s.noise = 0.0002, s.drift = 0.0005, s.compliance = 0.004;
-  }
-  return s;
-}
-}  // namespace
-
-// ------------------------------------------------------------------------------- BoxClock
-
-BoxClock::BoxClock(bool virtual_time, std::int64_t start_ns)
-    : virtual_(virtual_time), now_(virtual_time ? start_ns : 0) {}
-
-std::int64_t BoxClock::now_ns() const noexcept { return virtual_ ? now_ : monotonic_ns(); }
-
-// ------------------------------------------------------------------------------- SimWorld
-
-SimWorld::SimWorld(const config::BoxConfig& cfg, BoxClock& clock) : cfg_(cfg), clock_(clock) {
-  frames_.reserve(64);
-  last_ns_ = clock_.now_ns();
-}
-
-SimWorld::~SimWorld() = default;
-
-std::unique_ptr<Arm> SimWorld::make_arm() {
-  pcnl::meca500::RobotConfig rc;
-  auto tx = std::make_unique<meca500::SimTransport>(rc, clock_.now_ns());
-  arm_ = tx.get();
-  return std::make_unique<meca500::Meca500Arm>(std::move(tx));
-}
-
-std::unique_ptr<HapticDevice> SimWorld::make_haptic() {
-  falcon_ = std::make_shared<falcon::SimFalcon>(falcon::SimFalcon::Options{.firmware_loaded = true});
-  hand_ = std::make_unique<falcon::OperatorHand>(skill_of(cfg_.op.skill),
-                                                 pcnl::falcon::Vec3(cfg_.teleop.handle_home.x(), cfg_.teleop.handle_home.y(),
-                                                                    cfg_.teleop.handle_home.z()),
-                                                 cfg_.op.seed);
-  hand_ref_ = cfg_.teleop.handle_home;
-  falcon::FalconOptions o;
-  o.clock = &clock_;
-  o.external_io = true;
-  o.homing_wait = [this] { homing_gesture(); };
-  auto dev = std::make_unique<falcon::FalconDevice>(falcon_, o);
-  falcon_dev_ = dev.get();
-  return dev;
-}
-
-std::unique_ptr<SafetyNode> SimWorld::make_node() {
-  int fds[2];
-  if (socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, fds) != 0)
-    throw std::runtime_error("the simulated CAN bus: socketpair failed");
-  const pcnl::can::NodeIds ids{static_cast<std::uint8_t>(cfg_.node.node_id), static_cast<std::uint8_t>(cfg_.node.host_id)};
-  auto host = std::make_unique<can::SocketCanBus>(can::SocketCanBus::adopt(fds[0]));
-  host->set_filter({ids.node_heartbeat(), ids.tpdo1(), ids.emcy()});
-  node_bus_ = std::make_unique<can::SocketCanBus>(can::SocketCanBus::adopt(fds[1]));
-  node_ = std::make_unique<pcnl::can::SimNode>(ids);
-  can::NodeTimeouts timeouts;
-  const auto tol = static_cast<std::int64_t>(cfg_.loop.stall_tolerance * 1e9);
-  node_->host_heartbeat_timeout_ns = std::max(node_->host_heartbeat_timeout_ns, tol);
-  node_->rpdo_deadline_ns = std::max(node_->rpdo_deadline_ns, tol);
-  timeouts.heartbeat_ns = std::max(timeouts.heartbeat_ns, tol);
-  node_->power_on(clock_.now_ns(), frames_);
-  return std::make_unique<can::CanSafetyNode>(std::move(host), clock_, ids, timeouts);
-}
-
-// The user's homing gesture while the Falcon driver waits for it: pull the grip out, push it
-// in, let go at the handle's home. One call per I/O cycle of activate().
-void SimWorld::homing_gesture() {
-  ++gesture_;
-  const kin::Vec3& h = cfg_.teleop.handle_home;
-  if (gesture_ == 3) falcon_->set_grip(pcnl::falcon::Vec3(0, 0, 0.172));
-  if (gesture_ == 6) falcon_->set_grip(pcnl::falcon::Vec3(0, 0, 0.083));
-  if (gesture_ == 9) falcon_->set_grip(pcnl::falcon::Vec3(h.x(), h.y(), h.z()));
-  if (clock_.is_virtual()) {
-    clock_.set(clock_.now_ns() + 1'000'000);
+// Virtual time (every device simulated in-process: config loading checks it) or real time.
+void time_base(const config::BoxConfig& cfg, Box& b) {
+  if (cfg.loop.virtual_time) {
+    auto clock = std::make_unique<sim::VirtualClock>();
+    b.pacer = std::make_unique<sim::VirtualPacer>(*clock, cfg.loop.period);
+    b.clock = std::move(clock);
+    b.tick_clock = std::make_unique<ThreadCpuClock>();
   } else {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    b.clock = std::make_unique<SteadyClock>();
+    b.pacer = std::make_unique<Pacer>(cfg.loop.period, false);
+    b.tick_clock = std::make_unique<SteadyClock>();
   }
 }
 
-void SimWorld::sync_clock() noexcept {
-  if (arm_ && clock_.is_virtual()) clock_.set(arm_->now_ns());
-  if (arm_ && !clock_.is_virtual()) {
-    // The arm's bring-up ran its model ahead on simulated waits; let real time catch up.
-    while (clock_.now_ns() < arm_->now_ns()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  last_ns_ = clock_.now_ns();
-}
-
-void SimWorld::step(const OperatorView& view) noexcept {
-  const std::int64_t now = clock_.now_ns();
-  const double dt = std::clamp(static_cast<double>(now - last_ns_) * 1e-9, 0.0, 0.05);
-  last_ns_ = now;
-  if (arm_ && now > arm_->now_ns()) arm_->advance(now - arm_->now_ns());
-  if (node_) {
-    pcnl::can::Frame f;
-    while (node_bus_->read(f) == 1) node_->on_frame(f, now, frames_);
-    node_->step(now, frames_);
-    for (const pcnl::can::Frame& o : frames_) node_bus_->write(o);
-    frames_.clear();
-  }
-  if (falcon_ && falcon_dev_) {
-    step_operator(view, dt);
-    falcon_dev_->service();
-  }
-}
-
-// The simulated surgeon: looks at the tip on the console and moves the handle to bring it to
-// the aim point (an integrating visual correction through the teleop mapping), with the hand's
-// own lag, tremor, drift and compliance to the rendered force; re-centres the handle with the
-// clutch when it nears the edge of the Falcon's workspace.
-void SimWorld::step_operator(const OperatorView& view, double dt) noexcept {
-  const config::TeleopConfig& m = cfg_.teleop;
-  const kin::Vec3 hand_now = hand();
-  if (view.task != last_task_) {  // a new task: the hand's slow drift starts afresh
-    hand_->reset(hand_->position());
-    last_task_ = view.task;
-  }
-  switch (view.task) {
-    case OperatorView::Task::idle: break;
-    case OperatorView::Task::centre_handle: hand_ref_ = m.handle_home; break;
-    case OperatorView::Task::follow: {
-      const double reach = (hand_now - m.handle_home).norm();
-      if (!auto_clutch_ && reach > 0.035) {  // near the workspace's edge: clutch and re-centre
-        auto_clutch_ = true;
-        clutch_since_ = last_ns_;
-        hand_->reset(hand_->position());  // a deliberate move: the slow drift starts afresh
-      }
-      if (auto_clutch_) {
-        hand_ref_ = m.handle_home;
-        if (reach < 0.004 || last_ns_ - clutch_since_ > 1'500'000'000) auto_clutch_ = false;
-      } else {
-        const kin::Vec3 err_base = view.aim - view.tip;
-        const double gain = 4.0;  // [1/s] how fast the operator corrects what they see
-        hand_ref_ += dt * gain * (m.device_to_base.transpose() * err_base) / m.scale;
-      }
-      break;
-    }
-  }
-  const bool clutch = clutch_ || auto_clutch_;
-  falcon_->set_buttons(clutch ? static_cast<std::uint8_t>(1u << m.clutch_button) : std::uint8_t{0});
-  const pcnl::falcon::Vec3 f = falcon_->rendered_force();
-  hand_->step(dt, pcnl::falcon::Vec3(hand_ref_.x(), hand_ref_.y(), hand_ref_.z()), f);
-  const pcnl::falcon::Vec3& p = hand_->position();
-  falcon_->set_grip(p);
-}
-
-kin::Vec3 SimWorld::hand() const {
-  if (!hand_) return kin::Vec3::Zero();
-  const pcnl::falcon::Vec3& p = hand_->position();
-  return {p.x(), p.y(), p.z()};
-}
-
-void SimWorld::drop_arm_link() {
-  if (arm_) arm_->drop();
-}
-void SimWorld::unplug_haptic() {
-  if (falcon_) falcon_->unplug(true);
-}
-void SimWorld::silence_node_heartbeat(bool on) {
-  if (node_) node_->faults.no_heartbeat = on, node_->faults.no_tpdo = on;
-}
-void SimWorld::press_estop(bool pressed) {
-  if (node_) node_->inputs.estop_a = node_->inputs.estop_b = !pressed;
-}
-void SimWorld::press_pedal(bool pressed) {
-  if (node_) node_->inputs.pedal_a = node_->inputs.pedal_b = pressed, node_->inputs.pedal_panic = false;
-}
-void SimWorld::press_clutch(bool pressed) { clutch_ = pressed; }
+}  // namespace
 
 // ------------------------------------------------------------------------------- factory
 
 Box make_box(const config::BoxConfig& cfg) {
   Box b;
-  b.clock = std::make_unique<BoxClock>(cfg.loop.virtual_time);
-  if (cfg.any_simulated()) b.sim = std::make_unique<SimWorld>(cfg, *b.clock);
+  sim::SimWorld* sim = nullptr;
+  time_base(cfg, b);
+  if (cfg.any_simulated()) {
+    auto w = std::make_unique<sim::SimWorld>(cfg, *b.clock, dynamic_cast<sim::VirtualClock*>(b.clock.get()));
+    sim = w.get();
+    b.world = std::move(w);
+  } else {
+    b.world = std::make_unique<NullWorld>();
+  }
 
   if (cfg.haptic.backend == config::HapticBackend::sim) {
-    b.haptic = b.sim->make_haptic();
+    b.haptic = sim->make_haptic();
     b.backends.push_back("haptic: simulated Falcon (byte-level) with a simulated " + cfg.op.skill + " operator");
   } else {
     falcon::FalconOptions o;
@@ -218,14 +56,14 @@ Box make_box(const config::BoxConfig& cfg) {
     b.backends.push_back("haptic: Novint Falcon #" + std::to_string(cfg.haptic.index) + " over libftdi1");
   }
   if (cfg.arm.backend == config::ArmBackend::sim) {
-    b.arm = b.sim->make_arm();
+    b.arm = sim->make_arm();
     b.backends.push_back("arm: simulated Meca500 (in-process robot model)");
   } else {
     b.arm = std::make_unique<meca500::Meca500Arm>(std::make_unique<meca500::TcpTransport>(cfg.arm.host, cfg.arm.port));
     b.backends.push_back("arm: Meca500 over TCP " + cfg.arm.host + ":" + std::to_string(cfg.arm.port));
   }
   if (cfg.node.backend == config::NodeBackend::sim) {
-    b.node = b.sim->make_node();
+    b.node = sim->make_node();
     b.backends.push_back("safety node: simulated CAN node over a socketpair");
   } else {
     const pcnl::can::NodeIds ids{static_cast<std::uint8_t>(cfg.node.node_id), static_cast<std::uint8_t>(cfg.node.host_id)};

@@ -1,5 +1,6 @@
-// The monotonic clock the HAL's timeouts read, injectable so that tests drive time exactly
-// (59 ms: no fault, 61 ms: fault) and never sleep.
+// The clocks of the box, injectable so that tests drive time exactly (59 ms: no fault, 61 ms:
+// fault) and never sleep: the monotonic clock the HAL's timeouts read, and the clock the
+// controller measures its tick's duration on (the box picks which, hal/box.hpp).
 #pragma once
 
 #include <cstdint>
@@ -19,6 +20,17 @@ class SteadyClock final : public Clock {
   std::int64_t now_ns() const noexcept override {
     timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+  }
+};
+
+/// The calling thread's CPU time: a tick's duration without the host's preemption (virtual time
+/// has no deadline, so a stall of the host says nothing about the tick).
+class ThreadCpuClock final : public Clock {
+ public:
+  std::int64_t now_ns() const noexcept override {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
   }
 };

@@ -64,6 +64,18 @@ Pacer::Pacer(double period, bool virtual_time, std::size_t record)
   stats_.lateness.reserve(record_);
 }
 
+void Pacer::start() noexcept { next_ns_ = virtual_ ? next_ns_ : monotonic_ns(); }
+
+std::vector<std::string> Pacer::prepare_thread(const RealtimeRequest& r, bool requested) {
+  if (!requested) return {"real time: not requested (--no-realtime): normal scheduling, memory not locked"};
+  const RealtimeReport rr = apply_realtime(r);
+  std::vector<std::string> lines;
+  for (const std::string& n : rr.notes) lines.push_back("real time: " + n + "; carrying on");
+  lines.push_back(std::string("real time: memory ") + (rr.memory_locked ? "locked" : "not locked") + ", scheduler " +
+                  (rr.fifo ? "SCHED_FIFO" : "normal") + ", cpu " + (rr.pinned ? "pinned" : "not pinned"));
+  return lines;
+}
+
 std::int64_t Pacer::now() const noexcept { return virtual_ ? next_ns_ : monotonic_ns(); }
 
 std::int64_t Pacer::wait() noexcept {

@@ -4,20 +4,17 @@
 // pins itself to a CPU; on a host without those rights each step says why it was refused and
 // the controller carries on with normal scheduling. The pacer runs the tick at absolute
 // deadlines (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC, so lateness never accumulates)
-// or, on a virtual clock, back to back as fast as the CPU allows.
+// (the box's hal::LoopPacer on real time; hal/box.hpp). Its `virtual_time` mode (back to back,
+// no sleeping) is kept for the pacer's own tests; a virtual-time box paces with hal/sim's.
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
-namespace pcnl::hal {
+#include "hal/pacer.hpp"
 
-struct RealtimeRequest {
-  bool lock_memory = true;
-  int priority = 80;  ///< SCHED_FIFO 1..99; 0: leave the scheduler alone
-  int cpu = -1;       ///< pin to this CPU; -1: no pinning
-};
+namespace pcnl::hal {
 
 struct RealtimeReport {
   bool memory_locked = false, fifo = false, pinned = false;
@@ -33,12 +30,16 @@ struct PacerStats {
   std::vector<double> lateness;           ///< [s] per tick when recording (bounded)
 };
 
-class Pacer {
+class Pacer final : public LoopPacer {
  public:
   /// period [s]; virtual_time: no sleeping, now() advances by one period per tick.
   Pacer(double period, bool virtual_time, std::size_t record = 0);
+  void start() noexcept override;
   /// Waits for the next deadline (real time) and returns its time [ns].
-  std::int64_t wait() noexcept;
+  std::int64_t wait() noexcept override;
+  /// apply_realtime(r) when requested, as report lines.
+  std::vector<std::string> prepare_thread(const RealtimeRequest& r, bool requested) override;
+  const char* time_base() const noexcept override { return virtual_ ? "virtual" : "real"; }
   std::int64_t now() const noexcept;
   const PacerStats& stats() const { return stats_; }
   bool is_virtual() const { return virtual_; }

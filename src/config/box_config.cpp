@@ -1,5 +1,7 @@
 #include "src/config/box_config.hpp"
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 
 #include "src/config/toml_table.hpp"
@@ -34,6 +36,10 @@ E choice(TomlTable& t, std::string_view key, const char* fallback, std::initiali
     list += std::string("\"") + name + "\"";
   }
   t.fail(key, "expected " + list + ", found \"" + v + "\"");
+}
+
+bool all_in_process(const BoxConfig& c) {
+  return c.arm.backend == ArmBackend::sim && c.haptic.backend == HapticBackend::sim && c.node.backend == NodeBackend::sim;
 }
 
 BoxConfig read(const TomlDocument& doc) {
@@ -142,8 +148,7 @@ BoxConfig read(const TomlDocument& doc) {
     c.log_dir = resolve(c.file, t.string_or("dir", c.log_dir));
     t.finish();
   }
-  if (c.loop.virtual_time && (c.arm.backend != ArmBackend::sim || c.haptic.backend != HapticBackend::sim ||
-                              c.node.backend != NodeBackend::sim)) {
+  if (c.loop.virtual_time && !all_in_process(c)) {
     TomlTable t = root.table("loop");
     t.fail("virtual_time", "expected false: virtual time needs every device simulated in-process (arm, haptic and "
                            "safety_node backends \"sim\")");
@@ -153,11 +158,51 @@ BoxConfig read(const TomlDocument& doc) {
     TomlTable t = root.table("loop");
     t.fail("stall_tolerance_ms", "expected 0 with every device real: the tolerance is for simulated boxes on shared hosts");
   }
+  if (c.loop.virtual_time) c.loop.stall_tolerance = 0;
   root.finish();
   return c;
 }
 
+std::string override_arm(BoxConfig& c, const std::string& v) {
+  const auto colon = v.rfind(':');
+  if (colon == std::string::npos) return "--arm " + v + ": expected HOST:PORT";
+  const double port = std::atof(v.c_str() + colon + 1);
+  if (!(port >= 1 && port <= 65535)) return "--arm " + v + ": expected a port 1 to 65535";
+  c.arm.backend = ArmBackend::tcp;
+  c.arm.host = v.substr(0, colon);
+  c.arm.port = static_cast<int>(port);
+  return "";
+}
+
 }  // namespace
+
+std::string override_box_config(BoxConfig& c, const std::string& flag, const std::string& v) {
+  if (flag == "path") c.path = v;
+  else if (flag == "field") c.field = v;
+  else if (flag == "socket") c.socket = v;
+  else if (flag == "arm") return override_arm(c, v);
+  else if (flag == "virtual-time") c.loop.virtual_time = true;
+  else if (flag == "operator") {
+    if (v != "expert" && v != "novice") return "--operator " + v + ": expected expert or novice";
+    c.op.skill = v;
+  } else if (flag == "seed") {
+    char* end = nullptr;
+    const double n = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || !(n >= 0 && n <= 1e9) || n != std::floor(n))
+      return "--seed " + v + ": expected a whole number 0 to 1000000000";
+    c.op.seed = static_cast<unsigned>(n);
+  } else {
+    return "--" + flag + ": not a config override";
+  }
+  return "";
+}
+
+std::string check_box_overrides(BoxConfig& c) {
+  if (c.loop.virtual_time && !all_in_process(c))
+    return "--virtual-time needs every device simulated in-process (the arm too: drop --arm)";
+  if (c.loop.virtual_time) c.loop.stall_tolerance = 0;
+  return "";
+}
 
 BoxConfig load_box_config(const std::string& path) { return read(TomlDocument::parse_file(path)); }
 BoxConfig parse_box_config(const std::string& text, const std::string& name) {

@@ -104,7 +104,20 @@ struct BoxConfig {
   }
 };
 
+/// Loads and checks the file. Rules that tie keys together hold after loading: virtual time
+/// needs every device simulated, the stall tolerance needs a simulated device, and on virtual
+/// time the stall tolerance is 0 (simulated time never stalls: the real deadlines).
 BoxConfig load_box_config(const std::string& path);
 BoxConfig parse_box_config(const std::string& text, const std::string& name);
+
+/// The command-line overrides of a loaded config (pcnld's flags), by flag name: "path",
+/// "field", "arm" (HOST:PORT: the Meca500 over TCP), "virtual-time" (no value), "operator"
+/// (expert or novice), "seed", "socket". Returns "" or the message naming the flag and value
+/// ("--arm nohost: expected HOST:PORT"); a bad value changes nothing.
+std::string override_box_config(BoxConfig& c, const std::string& flag, const std::string& value);
+inline constexpr const char* kOverrideValues[] = {"path", "field", "arm", "operator", "seed", "socket"};
+inline constexpr const char* kOverrideFlags[] = {"virtual-time"};
+/// After the overrides: the rules of load_box_config() again; "" or the message.
+std::string check_box_overrides(BoxConfig& c);
 
 }  // namespace pcnl::config

@@ -1,4 +1,5 @@
-// The whole controller on the simulated box, on virtual time: the HAL factory's simulated
+// The whole controller on the simulated box, on virtual time, as the composition root builds
+// it (fsm/system.hpp): the HAL factory's simulated
 // backends behind their real drivers (the Meca500 model behind the TCP protocol code, the
 // byte-level Falcon with a simulated operator, the CAN node over a socketpair), the phase
 // controllers along a planned phantom path with bending compensation, and the telemetry log.
@@ -54,15 +55,15 @@ TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
       << "guidance toward the route is rendered";
 
   // Clutched, the hand moves (the operator re-centres) but the tip holds.
-  rig.box.sim->press_clutch(true);
+  ASSERT_EQ(rig.sys->world().act("clutch press"), hal::WorldStatus::ok);
   for (int k = 0; k < 20; ++k) rig.tick();
   const kin::Vec3 held = rig.ctrl->live().planned;
-  const kin::Vec3 hand = rig.box.sim->hand();
+  const kin::Vec3 hand = rig.sim().hand();
   for (int k = 0; k < 500; ++k) rig.tick();
   EXPECT_TRUE(rig.ctrl->live().clutch);
   EXPECT_LT((rig.ctrl->live().planned - held).norm(), 1e-6) << "the commanded tip holds while clutched";
-  EXPECT_GT((rig.box.sim->hand() - hand).norm(), 1e-4) << "while the hand moved";
-  rig.box.sim->press_clutch(false);
+  EXPECT_GT((rig.sim().hand() - hand).norm(), 1e-4) << "while the hand moved";
+  ASSERT_EQ(rig.sys->world().act("clutch release"), hal::WorldStatus::ok);
   ASSERT_TRUE(rig.run_until("AtCalyx", 30000)) << "the guided insertion reaches the calyx: " << rig.state() << ", depth "
                                                << rig.ctrl->live().depth * 1e3 << " mm";
   EXPECT_EQ(rig.ctrl->runner().machine().latch().trip_count(), 0u);
@@ -91,7 +92,7 @@ TEST(Controller, ConsoleCommandsReplyAndBadOnesChangeNothing) {
 
 struct Fault {
   const char* name;
-  void (*inject)(hal::SimWorld&);
+  const char* action;  ///< the world's action (hal/world.hpp), as `pcnld --script` says `sim …`
   const char* safe_state;
   safety::Interlock why;
   bool device_down = false;  ///< seen as the device going down (its heartbeat's reaction), not a latch
@@ -110,7 +111,7 @@ TEST_P(ControllerFault, MidPhaseEndsInTheSafeStateWithTheLogIntact) {
   for (int k = 0; k < 4000; ++k) rig.tick();  // mid-puncture: the needle is in the tissue
   ASSERT_TRUE(rig.state().find("Puncture/Inserting") != std::string::npos) << rig.state();
   const std::uint64_t before = rig.ctrl->ticks();
-  f.inject(*rig.box.sim);
+  ASSERT_EQ(rig.sys->world().act(f.action), hal::WorldStatus::ok) << f.action;
   ASSERT_TRUE(rig.run_until(f.safe_state, 500)) << f.name << ": " << rig.state();
   EXPECT_LE(rig.ctrl->ticks() - before, 200u) << "the fault is seen within the heartbeat limits";
   if (f.device_down) {
@@ -131,13 +132,12 @@ TEST_P(ControllerFault, MidPhaseEndsInTheSafeStateWithTheLogIntact) {
 
 INSTANTIATE_TEST_SUITE_P(
     Sim, ControllerFault,
-    ::testing::Values(Fault{"emulator_drop", [](hal::SimWorld& w) { w.drop_arm_link(); }, "Fault/ControlledStop",
+    ::testing::Values(Fault{"emulator_drop", "drop-arm", "Fault/ControlledStop",
                             safety::Interlock::heartbeat_arm, true},
-                      Fault{"falcon_unplug", [](hal::SimWorld& w) { w.unplug_haptic(); }, "Fault/SafeHold",
+                      Fault{"falcon_unplug", "unplug-haptic", "Fault/SafeHold",
                             safety::Interlock::heartbeat_haptic},
-                      Fault{"can_heartbeat_loss", [](hal::SimWorld& w) { w.silence_node_heartbeat(true); },
-                            "Fault/ControlledStop", safety::Interlock::heartbeat_can_node},
-                      Fault{"estop", [](hal::SimWorld& w) { w.press_estop(true); }, "Fault/EStop",
+                      Fault{"can_heartbeat_loss", "can-silence on", "Fault/ControlledStop", safety::Interlock::heartbeat_can_node},
+                      Fault{"estop", "estop press", "Fault/EStop",
                             safety::Interlock::estop_chain}),
     [](const ::testing::TestParamInfo<Fault>& i) { return std::string(i.param.name); });
 
@@ -153,10 +153,9 @@ TEST(Controller, TenThousandTicksWithEverySimulatedBackendAllocateNothing) {
   // the simulated world is the devices' side, like the real backends' I/O threads.
   std::uint64_t allocations = 0;
   for (int k = 0; k < 10000; ++k) {
-    rig.box.clock->set(rig.box.clock->now_ns() + 1'000'000);
-    rig.box.sim->step({});
+    const std::int64_t now = rig.sys->advance();
     testing::ThreadAllocationScope scope;
-    rig.ctrl->tick(rig.box.clock->now_ns());
+    rig.sys->tick(now);
     allocations += scope.count();
   }
   EXPECT_EQ(allocations, 0u);

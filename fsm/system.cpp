@@ -1,0 +1,214 @@
+#include "fsm/system.hpp"
+
+#include <cstdarg>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+#include "src/config/config_error.hpp"
+#include "src/field/field_file.hpp"
+#include "src/plan/scenario.hpp"
+#include "src/safety/box_rules.hpp"
+
+namespace pcnl::fsm {
+
+namespace {
+
+std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string format(const char* fmt, ...) {
+  char b[512];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(b, sizeof b, fmt, ap);
+  va_end(ap);
+  return b;
+}
+
+double seconds_since(const hal::Clock& c, std::int64_t t0) { return static_cast<double>(c.now_ns() - t0) * 1e-9; }
+
+}  // namespace
+
+class System::Sink final : public TelemetrySink {
+ public:
+  explicit Sink(hal::TelemetryLog& log) : log_(log) {}
+  bool record(const telemetry::TickRecord& r) noexcept override { return log_.record(r); }
+  void request_flush() noexcept override { log_.request_flush(); }
+
+ private:
+  hal::TelemetryLog& log_;
+};
+
+System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cfg)), opt_(std::move(options)) {
+  load_limits();
+  prepare_route(opt_.planned);
+  load_field();
+  box_ = hal::make_box(cfg_);
+  for (const std::string& b : box_.backends) note(b);
+  open_log(opt_.log_file.empty() ? (std::filesystem::path(cfg_.log_dir) / "pcnld.log").string() : opt_.log_file);
+  sink_ = std::make_unique<Sink>(log_);
+  ctrl_ = std::make_unique<Controller>(RunnerDevices{*box_.haptic, *box_.arm, *box_.node}, robot_.chain, *limits_, robot_.ik,
+                                       safety_, cfg_.teleop, cfg_.phases, cfg_.loop.period, *box_.tick_clock, sink_.get());
+  ctrl_->set_route(route_.get(), candidate_);
+  ctrl_->set_field(lookup_.get());
+  if (opt_.puncture == PunctureMode::teleop) ctrl_->runner().set_puncture_mode(PunctureMode::teleop);
+  if (route_) {
+    std::vector<kin::Vec3> tips;
+    tips.reserve(route_->route.size());
+    for (const plan::RoutePoint& p : route_->route) tips.push_back(p.tip);
+    box_.world->set_reference({tips, route_->nav});
+  }
+}
+
+System::~System() { shutdown(); }
+
+void System::note(const std::string& line) const {
+  if (opt_.report) opt_.report(line);
+}
+
+// The robot, its joint-limit set, the safety limits with the box's allowances, the tool.
+void System::load_limits() {
+  robot_ = config::load_robot_config(cfg_.robot);
+  limits_ = robot_.find_limits(cfg_.limits);
+  if (!limits_)
+    throw config::ConfigError(cfg_.file, "box.limits", 0, 0,
+                              "no set \"" + cfg_.limits + "\" in " + robot_.file + " (it has " + robot_.limit_names() + ")");
+  safety_ = safety::load_safety_limits(cfg_.safety);
+  const safety::SafetyLimits file = safety_;
+  if (safety::apply_tick_budget(safety_, cfg_.loop.tick_budget))
+    note(format("tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees",
+                safety_.tick_budget * 1e3, cfg_.file.c_str(), file.tick_budget * 1e3));
+  if (safety::apply_stall_tolerance(safety_, cfg_.loop.stall_tolerance))
+    note(format("device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
+                "a simulated box on a host without real-time guarantees",
+                cfg_.loop.stall_tolerance * 1e3, cfg_.file.c_str(), file.haptic_max_age * 1e3, file.arm_max_age * 1e3,
+                file.can_node_max_age * 1e3));
+  bend_ = bend::load_bend_config(cfg_.bending);
+  tool_ = bend_.find_tool(cfg_.phases.tool);
+  if (!tool_)
+    throw config::ConfigError(cfg_.file, "phases.tool", 0, 0,
+                              "no tool \"" + cfg_.phases.tool + "\" in " + bend_.file + " (it has " + bend_.tool_keys() + ")");
+}
+
+// The planned path, checked against its scenario, and the access route along it (timed here:
+// preparation is numerics and reads no clock).
+void System::prepare_route(const plan::PlannedPath* planned) {
+  if (cfg_.path.empty() && !planned) {
+    note("no path loaded (box.path or --path): the procedure cannot start");
+    return;
+  }
+  if (cfg_.scenario.empty())
+    throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
+  const plan::Scenario scenario = plan::load_scenario(cfg_.scenario);
+  const plan::PlannedPath path = planned ? *planned : plan::load_path_file(cfg_.path, scenario);
+  candidate_ = path.candidate;
+  plan::AccessOptions ao;
+  ao.standoff = cfg_.phases.standoff;
+  ao.calyx_back_off = cfg_.phases.calyx_back_off;
+  const bend::BeamModel model(*tool_, bend_.tissue, bend_.elements);
+  if (cfg_.phases.compensate) {
+    ao.model = &model;
+    ao.comp = bend_.compensation;
+    ao.comp.max_offset = safety::pivot_offset_limit(ao.comp.max_offset, safety_);
+  }
+  const kin::RcmIk ik(robot_.chain, *limits_, robot_.ik);
+  const hal::SteadyClock wall;
+  const std::int64_t t0 = wall.now_ns();
+  route_ = std::make_unique<plan::AccessRoute>(
+      plan::prepare_access(plan::sample_path(path.control, 400), scenario.skin.normal, ik, ao));
+  note(format("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", candidate_,
+              path.entry.c_str(), path.target.c_str(), route_->route.size(), route_->route.back().s * 1e3,
+              route_->compensated ? "bending-compensated" : "rigid tool", seconds_since(wall, t0)));
+  if (route_->compensated)
+    note(format("  compensation: largest predicted deflection %.2f mm, pivot offset %.2f mm, model error %.3f mm",
+                route_->max_deflection * 1e3, route_->max_offset * 1e3, route_->max_model_error * 1e3));
+}
+
+void System::load_field() {
+  if (cfg_.field.empty()) return;
+  grid_ = field::load_field(cfg_.field);
+  lookup_ = std::make_unique<field::FieldLookup>(grid_, field::OutsidePolicy::zero_force, 0.9 * safety_.guidance_force_max);
+  note("guidance field " + cfg_.field);
+}
+
+void System::open_log(const std::string& file) {
+  log_file_ = file;
+  const std::filesystem::path dir = std::filesystem::path(file).parent_path();
+  std::filesystem::create_directories(dir.empty() ? "." : dir);
+  std::string why;
+  if (!log_.open(file, box_.clock->now_ns(), why)) throw std::runtime_error(why);
+}
+
+bool System::bring_up() {
+  const struct {
+    hal::Device* d;
+    const char* what;
+  } devices[] = {{box_.arm.get(), "arm"}, {box_.haptic.get(), "haptic"}, {box_.node.get(), "safety node"}};
+  const hal::SteadyClock wall;
+  for (const auto& [d, what] : devices) {
+    const std::int64_t t0 = wall.now_ns();
+    if (d->configure() != hal::HalStatus::ok || d->activate() != hal::HalStatus::ok) {
+      note(format("%s did not come up: %s", what, d->last_error()));
+      return false;
+    }
+    box_.world->settle();
+    note(format("%s up (%.2f s)", what, seconds_since(wall, t0)));
+  }
+  box_.world->settle();
+  ctrl_->start();
+  started_ = true;
+  return true;
+}
+
+std::vector<std::string> System::prepare_loop_thread(bool requested) {
+  const hal::RealtimeRequest rq{cfg_.loop.lock_memory, cfg_.loop.priority, cfg_.loop.cpu};
+  return box_.pacer->prepare_thread(rq, requested);
+}
+
+void System::begin_loop() noexcept {
+  box_.pacer->start();
+  t_start_ = box_.clock->now_ns();
+}
+
+std::int64_t System::advance() noexcept {
+  box_.pacer->wait();
+  const std::int64_t now = box_.clock->now_ns();
+  box_.world->step(ctrl_->cue());
+  return now;
+}
+
+std::int64_t System::iterate() noexcept {
+  const std::int64_t now = advance();
+  tick(now);
+  return now;
+}
+
+void System::shutdown() {
+  if (shut_) return;
+  shut_ = true;
+  if (started_) {
+    ctrl_->runner().hold();
+    for (int k = 0; k < 20; ++k) {
+      box_.pacer->wait();
+      box_.world->step({});
+      ctrl_->tick(box_.clock->now_ns());
+    }
+    box_.haptic->deactivate();
+    box_.arm->deactivate();
+    box_.node->deactivate();
+  }
+  log_.close();
+}
+
+std::string System::loop_line() const {
+  return format("loop at %.0f Hz on %s time; log %s", 1.0 / cfg_.loop.period, box_.pacer->time_base(), log_file_.c_str());
+}
+
+std::string System::summary() const {
+  const RunnerStatus st = ctrl_->runner().status();
+  return format("stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped)",
+                st.path.data(), static_cast<unsigned long long>(ctrl_->ticks()), seconds_since(*box_.clock, t_start_),
+                ctrl_->max_tick_seconds() * 1e6, static_cast<unsigned long long>(ctrl_->overruns()), log_file_.c_str(),
+                static_cast<unsigned long long>(log_.written()), static_cast<unsigned long long>(log_.dropped()));
+}
+
+}  // namespace pcnl::fsm

@@ -1,0 +1,115 @@
+// The composition root: the whole box made from its config, in one place, for the daemon, the
+// controller tests and the benchmarks alike. From a config::BoxConfig and a few options it
+// loads and checks the robot, its joint-limit set, the safety limits (with the box's
+// allowances: src/safety/box_rules.hpp), the bending model and tool, the scenario and the
+// planned path; prepares the access route (timed here); loads the guidance field; builds the
+// devices, the world and the box's time through the HAL factory (hal/box.hpp); opens the
+// telemetry log; makes the controller; and offers the bring-up with a per-device report, the
+// loop's iteration and the shutdown sequence, so that no caller writes them again. It neither
+// knows nor asks whether the box is simulated: the HAL's clock, pacer and world answer for it.
+// Report lines go to the options' callback (the tool prints them); errors throw
+// config::ConfigError or std::runtime_error naming the file, key and value.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fsm/controller.hpp"
+#include "hal/box.hpp"
+#include "hal/telemetry/log_writer.hpp"
+#include "src/bend/bend_config.hpp"
+#include "src/config/box_config.hpp"
+#include "src/config/robot_config.hpp"
+#include "src/field/field_lookup.hpp"
+#include "src/plan/access.hpp"
+#include "src/plan/planner.hpp"
+#include "src/safety/safety_config.hpp"
+
+namespace pcnl::fsm {
+
+struct SystemOptions {
+  std::string log_file;  ///< the telemetry log; "" → <log.dir>/pcnld.log
+  PunctureMode puncture = PunctureMode::autonomous;
+  /// A path planned in-process (tests), used instead of box.path; checked the same way.
+  const plan::PlannedPath* planned = nullptr;
+  /// One line per step of loading, building and bring-up ("path #7 …", "arm up (0.52 s)").
+  std::function<void(const std::string&)> report;
+};
+
+class System {
+ public:
+  /// Loads, checks and builds everything; the devices are not up yet.
+  System(config::BoxConfig cfg, SystemOptions options);
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  /// Configures and activates the arm, the haptic device and the safety node in turn, one
+  /// report line each; then starts the controller. False at the first device that failed.
+  bool bring_up();
+  /// Prepares the calling thread for the loop (real-time scheduling where the box's time has
+  /// deadlines; `requested` false declines it); returns the lines to show.
+  std::vector<std::string> prepare_loop_thread(bool requested);
+  /// Just before the first iteration: anchors the pacer and the run's start time.
+  void begin_loop() noexcept;
+  /// The world's half of an iteration: waits for the pacer, steps the world with the
+  /// controller's cue; returns the tick's time [ns]. Never blocks beyond the pacer.
+  std::int64_t advance() noexcept;
+  /// The controller's half: one tick at now_ns.
+  void tick(std::int64_t now_ns) noexcept { ctrl_->tick(now_ns); }
+  /// advance() then tick(); returns the tick's time.
+  std::int64_t iterate() noexcept;
+  /// After a bring_up(): holds the arm for 20 ticks (it stops, the haptic device renders
+  /// nothing), deactivates the devices; always: closes the log. Once; idempotent.
+  void shutdown();
+
+  /// Closes the telemetry log now (a test reads it back mid-run); idempotent.
+  void close_log() { log_.close(); }
+  /// "loop at 1000 Hz on real time; log out/pcnld.log"
+  std::string loop_line() const;
+  /// "stopped in Standby after 1200 ticks (1.2 s); tick max …; log … (1200 records, 0 dropped)"
+  std::string summary() const;
+
+  Controller& controller() { return *ctrl_; }
+  const Controller& controller() const { return *ctrl_; }
+  hal::World& world() { return *box_.world; }
+  const hal::Box& box() const { return box_; }
+  const config::BoxConfig& config() const { return cfg_; }
+  const config::RobotConfig& robot() const { return robot_; }
+  const safety::SafetyLimits& safety() const { return safety_; }
+  const plan::AccessRoute* route() const { return route_.get(); }
+  const std::string& log_file() const { return log_file_; }
+  const hal::TelemetryLog& log() const { return log_; }
+
+ private:
+  class Sink;
+  void note(const std::string& line) const;
+  void load_limits();
+  void prepare_route(const plan::PlannedPath* planned);
+  void load_field();
+  void open_log(const std::string& file);
+
+  config::BoxConfig cfg_;
+  SystemOptions opt_;
+  config::RobotConfig robot_;
+  const kin::JointLimits* limits_ = nullptr;
+  safety::SafetyLimits safety_;
+  bend::BendConfig bend_;
+  const bend::ToolParams* tool_ = nullptr;
+  std::unique_ptr<plan::AccessRoute> route_;
+  int candidate_ = -1;
+  field::FieldGrid grid_;
+  std::unique_ptr<field::FieldLookup> lookup_;
+  hal::Box box_;
+  std::string log_file_;
+  hal::TelemetryLog log_;
+  std::unique_ptr<Sink> sink_;
+  std::unique_ptr<Controller> ctrl_;
+  std::int64_t t_start_ = 0;
+  bool started_ = false, shut_ = false;
+};
+
+}  // namespace pcnl::fsm

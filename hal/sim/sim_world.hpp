@@ -1,0 +1,102 @@
+// The simulated world around a simulated box's devices, built by the HAL factory (hal/box.hpp)
+// when any device is simulated:
+//
+//   arm "sim"          the Meca500 robot model in-process behind SimTransport (the arm driver's
+//                      real code, the robot's bytes), on the box clock
+//   haptic "sim"       the byte-level SimFalcon behind the real Falcon driver, stepped by the
+//                      world (no I/O thread), with a simulated operator's hand on its grip,
+//                      steered by the operator's aim (hal/sim/operator_aim.hpp)
+//   safety_node "sim"  the simulated CAN node (src/can/sim_node) on the far end of a socketpair
+//                      carrying `struct can_frame` images, behind the real SocketCAN backend
+//
+// step() runs before each tick, outside it, like the device threads of the real backends.
+// Fault injection for tests and the console's simulation (act()): drop the arm's link, unplug
+// the Falcon, silence the node's heartbeat, press the e-stop, the pedal or the clutch.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "hal/arm.hpp"
+#include "hal/haptic_device.hpp"
+#include "hal/safety_node.hpp"
+#include "hal/sim/operator_aim.hpp"
+#include "hal/sim/virtual_time.hpp"
+#include "hal/world.hpp"
+#include "src/can/frame.hpp"
+#include "src/config/box_config.hpp"
+
+namespace pcnl::can {
+class SimNode;
+}
+namespace pcnl::hal::meca500 {
+class SimTransport;
+}
+namespace pcnl::hal::falcon {
+class SimFalcon;
+class FalconDevice;
+class OperatorHand;
+}  // namespace pcnl::hal::falcon
+namespace pcnl::hal::can {
+class SocketCanBus;
+}
+
+namespace pcnl::hal::sim {
+
+class SimWorld final : public World {
+ public:
+  /// clock: the box clock; virtual_clock: the same clock when the box runs on virtual time
+  /// (null on real time). cfg must outlive the world.
+  SimWorld(const config::BoxConfig& cfg, Clock& clock, VirtualClock* virtual_clock);
+  ~SimWorld() override;
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  void set_reference(const RouteReference& r) override { aim_.set_reference(r); }
+  /// Advances every simulated part to the box clock's now: the robot model, the CAN node's
+  /// frames both ways, the operator's aim and hand and the Falcon's I/O cycle. Not the tick.
+  void step(const OperatorCue& cue) noexcept override;
+  /// After a blocking bring-up advanced a simulated device's own clock: the box clock catches up.
+  void settle() noexcept override;
+  WorldStatus act(std::string_view action) override;
+
+  // ---- fault injection and the operator's hands and feet (act() by name)
+  void drop_arm_link();
+  void unplug_haptic();
+  void silence_node_heartbeat(bool on);
+  void press_estop(bool pressed);
+  void press_pedal(bool pressed);
+  void press_clutch(bool pressed);
+  bool clutch_pressed() const { return clutch_; }
+  /// The handle position the simulated hand holds [m, device frame].
+  kin::Vec3 hand() const;
+
+  // The factory wires these.
+  std::unique_ptr<Arm> make_arm();
+  std::unique_ptr<HapticDevice> make_haptic();
+  std::unique_ptr<SafetyNode> make_node();
+
+ private:
+  void homing_gesture();
+  void step_operator(const OperatorView& view, double dt) noexcept;
+
+  const config::BoxConfig& cfg_;
+  Clock& clock_;
+  VirtualClock* virtual_ = nullptr;
+  OperatorAim aim_;
+  meca500::SimTransport* arm_ = nullptr;              // owned by the arm device
+  std::shared_ptr<falcon::SimFalcon> falcon_;
+  falcon::FalconDevice* falcon_dev_ = nullptr;        // owned by the box
+  std::unique_ptr<falcon::OperatorHand> hand_;
+  kin::Vec3 hand_ref_ = kin::Vec3::Zero();
+  int gesture_ = 0;
+  OperatorView::Task last_task_ = OperatorView::Task::idle;
+  bool clutch_ = false, auto_clutch_ = false;
+  std::int64_t clutch_since_ = 0;
+  std::unique_ptr<pcnl::can::SimNode> node_;
+  std::unique_ptr<can::SocketCanBus> node_bus_;
+  std::vector<pcnl::can::Frame> frames_;
+  std::int64_t last_ns_ = 0;
+};
+
+}  // namespace pcnl::hal::sim

@@ -1,0 +1,72 @@
+// What surrounds the devices: on a simulated box the simulated world (the robot model's
+// physics, the CAN node's frames, the operator's hand on the Falcon, fault injection); on a
+// real box nothing (a null world whose every action is "not supported on this box"). The loop
+// steps the world before each tick, outside the tick (as the real backends' device threads run
+// beside it), with the cue of what the console shows the surgeon; it never asks what kind of
+// world it has.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+
+#include "src/kinematics/types.hpp"
+
+namespace pcnl::hal {
+
+/// What the console shows a surgeon this tick: the task the procedure expects of the hand, and
+/// where the tool tip is. Made by the controller from its motion mode.
+struct OperatorCue {
+  enum class Task : std::uint8_t {
+    idle,           ///< nothing to do with the handle
+    centre_handle,  ///< teleop is aligning: bring the handle to its home
+    insert,         ///< guided puncture: follow the insertion route
+    navigate,       ///< navigation: steer the tip to the stone
+  };
+  Task task = Task::idle;
+  kin::Vec3 tip = kin::Vec3::Zero();  ///< [m] base frame, measured
+};
+
+/// The route's reference geometry a surgeon sees on the planning screen (plain points, base
+/// frame): given to the world once before the loop, copied there.
+struct RouteReference {
+  std::span<const kin::Vec3> insertion;   ///< [m] planned tips, stand-off → entry → calyx
+  std::span<const kin::Vec3> navigation;  ///< [m] calyx → stone
+};
+
+enum class WorldStatus : std::uint8_t {
+  ok,
+  not_supported,  ///< this box has no such part to act on (a real box: every action)
+  unknown,        ///< not an action's name
+};
+
+class World {
+ public:
+  virtual ~World() = default;
+  /// Before the loop (may allocate).
+  virtual void set_reference(const RouteReference& r) = 0;
+  /// Before each tick: moves every simulated part to the box clock's now. Never blocks,
+  /// allocates or throws.
+  virtual void step(const OperatorCue& cue) noexcept = 0;
+  /// After a blocking bring-up that advanced a device's own time: lines the box clock up.
+  virtual void settle() noexcept = 0;
+  /// The operator's hands and feet and fault injection, by name: "pedal press|release",
+  /// "estop press|release", "clutch press|release", "drop-arm", "unplug-haptic",
+  /// "can-silence on|off". Between ticks.
+  virtual WorldStatus act(std::string_view action) = 0;
+};
+
+/// The names act() knows, for messages.
+inline constexpr const char* kWorldActions =
+    "pedal press|release, estop press|release, clutch press|release, drop-arm, unplug-haptic, can-silence on|off";
+
+/// A real box: nothing around the devices to step or act on.
+class NullWorld final : public World {
+ public:
+  void set_reference(const RouteReference&) override {}
+  void step(const OperatorCue&) noexcept override {}
+  void settle() noexcept override {}
+  WorldStatus act(std::string_view) override { return WorldStatus::not_supported; }
+};
+
+}  // namespace pcnl::hal

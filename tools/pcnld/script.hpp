@@ -1,0 +1,39 @@
+// pcnld --script: console lines run between ticks, one when its wait is over — the control
+// socket's commands, `wait TEXT [TIMEOUT_S]` (until the state path contains TEXT), `sleep S`,
+// and `sim ACTION` for the world's actions (hal/world.hpp; "not supported" on a real box).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "fsm/controller.hpp"
+#include "hal/world.hpp"
+
+namespace pcnl::pcnld {
+
+class Script {
+ public:
+  /// Reads the file; throws cli::UsageError when it cannot.
+  explicit Script(const std::string& file);
+  bool done() const { return next_ >= lines_.size() && !waiting_; }
+  bool failed() const { return failed_; }
+
+  /// Called after each tick at box time now [ns]; returns false when the script failed (the
+  /// reason is on stderr, "FILE:LINE: …").
+  bool step(fsm::Controller& c, hal::World& world, std::int64_t now);
+
+ private:
+  bool wait_over(const fsm::Controller& c, std::int64_t now, bool& ok);
+  bool simulate(hal::World& world, const std::string& line);
+  bool fail(const char* why = nullptr);
+
+  std::string file_;
+  std::vector<std::string> lines_;
+  std::size_t next_ = 0;
+  bool waiting_ = false, failed_ = false;
+  std::string wait_for_;
+  std::int64_t deadline_ = 0, sleep_until_ = 0;
+};
+
+}  // namespace pcnl::pcnld
