@@ -141,6 +141,20 @@ INSTANTIATE_TEST_SUITE_P(
                             safety::Interlock::estop_chain}),
     [](const ::testing::TestParamInfo<Fault>& i) { return std::string(i.param.name); });
 
+TEST(Controller, OnVirtualTimeTheOverrunInterlockSeesTheTickMeasuredOnTheInjectedClock) {
+  // GIVEN a box whose tick budget (1 µs) no real tick meets
+  testing::SimRig rig("overrun", true, [](config::BoxConfig& c) { c.loop.tick_budget = 1e-6; });
+  ASSERT_DOUBLE_EQ(rig.safety.tick_budget, 1e-6);
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  // WHEN the procedure starts (the interlocks armed)
+  rig.command(control::CommandKind::step);
+  // THEN the tick's duration on the thread's CPU clock trips the overrun interlock
+  ASSERT_TRUE(rig.run_until("Fault", 100)) << rig.state();
+  EXPECT_GT(rig.ctrl->last_tick_seconds(), 1e-6);
+  EXPECT_TRUE(rig.ctrl->runner().machine().latch().latched() & safety::bit(safety::Interlock::tick_overrun));
+}
+
 TEST(Controller, TenThousandTicksWithEverySimulatedBackendAllocateNothing) {
   testing::SimRig rig("alloc");
   ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();

@@ -20,11 +20,12 @@ std::filesystem::path rig_dir(const std::string& name) {
   return d;
 }
 
-std::unique_ptr<fsm::System> build(bool compensate, const std::filesystem::path& dir) {
+std::unique_ptr<fsm::System> build(bool compensate, void (*edit)(config::BoxConfig&), const std::filesystem::path& dir) {
   config::BoxConfig cfg = config::load_box_config(repo_path("config/sim.toml"));
   EXPECT_EQ(config::override_box_config(cfg, "virtual-time", ""), "");
   EXPECT_EQ(config::check_box_overrides(cfg), "");
   cfg.phases.compensate = compensate;
+  if (edit) edit(cfg);
   fsm::SystemOptions o;
   o.log_file = (dir / "run.log").string();
   o.planned = &phantom_path();
@@ -50,9 +51,9 @@ const plan::PlannedPath& phantom_path() {
   return path;
 }
 
-SimRig::SimRig(const std::string& name, bool compensate)
+SimRig::SimRig(const std::string& name, bool compensate, void (*edit)(config::BoxConfig&))
     : dir(rig_dir(name)),
-      sys(build(compensate, dir)),
+      sys(build(compensate, edit, dir)),
       ctrl(&sys->controller()),
       cfg(sys->config()),
       safety(sys->safety()),

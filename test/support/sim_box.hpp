@@ -23,7 +23,8 @@ const plan::PlannedPath& phantom_path();
 
 struct SimRig {
   static constexpr int kCandidate = 7;
-  explicit SimRig(const std::string& name, bool compensate = true);
+  /// edit: changes to config/sim.toml (after --virtual-time) before the box is built.
+  explicit SimRig(const std::string& name, bool compensate = true, void (*edit)(config::BoxConfig&) = nullptr);
   ~SimRig();
   /// One loop iteration: the world (with the simulated operator), then the tick.
   void tick();
