@@ -14,26 +14,22 @@ class Clock {
   virtual std::int64_t now_ns() const noexcept = 0;
 };
 
-/// CLOCK_MONOTONIC.
-class SteadyClock final : public Clock {
+/// A POSIX clock: CLOCK_MONOTONIC, or the calling thread's CPU time.
+template <clockid_t Id>
+class PosixClock final : public Clock {
  public:
   std::int64_t now_ns() const noexcept override {
     timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(Id, &ts);
     return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
   }
 };
 
+/// CLOCK_MONOTONIC.
+using SteadyClock = PosixClock<CLOCK_MONOTONIC>;
 /// The calling thread's CPU time: a tick's duration without the host's preemption (virtual time
 /// has no deadline, so a stall of the host says nothing about the tick).
-class ThreadCpuClock final : public Clock {
- public:
-  std::int64_t now_ns() const noexcept override {
-    timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
-  }
-};
+using ThreadCpuClock = PosixClock<CLOCK_THREAD_CPUTIME_ID>;
 
 /// Time that moves only when told to.
 class ManualClock final : public Clock {
