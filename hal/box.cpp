@@ -25,7 +25,7 @@ void time_base(const config::BoxConfig& cfg, Box& b) {
     b.tick_clock = std::make_unique<ThreadCpuClock>();
   } else {
     b.clock = std::make_unique<SteadyClock>();
-    b.pacer = std::make_unique<Pacer>(cfg.loop.period, false);
+    b.pacer = std::make_unique<Pacer>(cfg.loop.period);
     b.tick_clock = std::make_unique<SteadyClock>();
   }
 }

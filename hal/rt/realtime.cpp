@@ -58,13 +58,12 @@ RealtimeReport apply_realtime(const RealtimeRequest& r) {
   return rep;
 }
 
-Pacer::Pacer(double period, bool virtual_time, std::size_t record)
-    : period_ns_(static_cast<std::int64_t>(std::llround(period * 1e9))), next_ns_(0), virtual_(virtual_time), record_(record) {
-  next_ns_ = virtual_ ? 0 : monotonic_ns();
+Pacer::Pacer(double period, std::size_t record)
+    : period_ns_(static_cast<std::int64_t>(std::llround(period * 1e9))), next_ns_(monotonic_ns()), record_(record) {
   stats_.lateness.reserve(record_);
 }
 
-void Pacer::start() noexcept { next_ns_ = virtual_ ? next_ns_ : monotonic_ns(); }
+void Pacer::start() noexcept { next_ns_ = monotonic_ns(); }
 
 std::vector<std::string> Pacer::prepare_thread(const RealtimeRequest& r, bool requested) {
   if (!requested) return {"real time: not requested (--no-realtime): normal scheduling, memory not locked"};
@@ -76,12 +75,11 @@ std::vector<std::string> Pacer::prepare_thread(const RealtimeRequest& r, bool re
   return lines;
 }
 
-std::int64_t Pacer::now() const noexcept { return virtual_ ? next_ns_ : monotonic_ns(); }
+std::int64_t Pacer::now() const noexcept { return monotonic_ns(); }
 
 std::int64_t Pacer::wait() noexcept {
   next_ns_ += period_ns_;
   ++stats_.ticks;
-  if (virtual_) return next_ns_;
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(next_ns_ / 1'000'000'000);
   ts.tv_nsec = static_cast<long>(next_ns_ % 1'000'000'000);

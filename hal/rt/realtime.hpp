@@ -4,8 +4,8 @@
 // pins itself to a CPU; on a host without those rights each step says why it was refused and
 // the controller carries on with normal scheduling. The pacer runs the tick at absolute
 // deadlines (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC, so lateness never accumulates)
-// (the box's hal::LoopPacer on real time; hal/box.hpp). Its `virtual_time` mode (back to back,
-// no sleeping) is kept for the pacer's own tests; a virtual-time box paces with hal/sim's.
+// (the box's hal::LoopPacer on real time; hal/box.hpp). A virtual-time box paces with hal/sim's
+// VirtualPacer instead.
 #pragma once
 
 #include <cstdint>
@@ -32,21 +32,19 @@ struct PacerStats {
 
 class Pacer final : public LoopPacer {
  public:
-  /// period [s]; virtual_time: no sleeping, now() advances by one period per tick.
-  Pacer(double period, bool virtual_time, std::size_t record = 0);
+  /// period [s]; `record` ticks' lateness are kept in stats() (reserved here, not in the loop).
+  explicit Pacer(double period, std::size_t record = 0);
   void start() noexcept override;
   /// Waits for the next deadline (real time) and returns its time [ns].
   std::int64_t wait() noexcept override;
   /// apply_realtime(r) when requested, as report lines.
   std::vector<std::string> prepare_thread(const RealtimeRequest& r, bool requested) override;
-  const char* time_base() const noexcept override { return virtual_ ? "virtual" : "real"; }
+  const char* time_base() const noexcept override { return "real"; }
   std::int64_t now() const noexcept;
   const PacerStats& stats() const { return stats_; }
-  bool is_virtual() const { return virtual_; }
 
  private:
   std::int64_t period_ns_, next_ns_;
-  bool virtual_;
   std::size_t record_;
   PacerStats stats_;
 };

@@ -81,7 +81,7 @@ void run_controller() {
               rr.notes.empty() ? "" : "; refused steps:");
   for (const std::string& n : rr.notes) std::printf("    %s\n", n.c_str());
   constexpr int kTicks = 5000;
-  hal::Pacer pacer(0.001, false, kTicks);
+  hal::Pacer pacer(0.001, kTicks);
   {
     testing::SimRig rig("jitter");
     rig.run_until("Standby", 3000);

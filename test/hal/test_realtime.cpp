@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "hal/rt/realtime.hpp"
+#include "hal/sim/virtual_time.hpp"
 
 namespace pcnl::hal {
 namespace {
@@ -22,19 +23,23 @@ TEST(Realtime, EachStepEitherTakesEffectOrSaysWhyNot) {
 }
 
 TEST(Pacer, VirtualTimeAdvancesOnePeriodPerTickWithoutSleeping) {
-  Pacer p(1e-3, true);
+  // GIVEN the simulated box's virtual clock and pacer, WHEN it waits 100 000 times, THEN the
+  // clock has moved exactly 100 s, and no wall time was slept (100 s would time the test out).
+  sim::VirtualClock clock(0);
+  sim::VirtualPacer p(clock, 1e-3);
+  p.start();
   std::int64_t t = 0;
   for (int i = 0; i < 100000; ++i) t = p.wait();
   EXPECT_EQ(t, 100000LL * 1'000'000);
-  EXPECT_EQ(p.stats().overruns, 0u);
-  EXPECT_EQ(p.now(), t);
+  EXPECT_EQ(clock.now_ns(), t);
+  EXPECT_STREQ(p.time_base(), "virtual");
 }
 
 TEST(Pacer, RealTimeKeepsAbsoluteDeadlines) {
   // No timing window is asserted (the host may be busy): each deadline is exactly one period
   // after the previous one, unless that wait overran a whole period (then it is re-anchored
   // later, never earlier), and no wake-up ever comes before its deadline.
-  Pacer p(1e-3, false, 200);
+  Pacer p(1e-3, 200);
   std::int64_t prev = p.wait();
   for (int i = 1; i < 200; ++i) {
     const std::uint64_t overruns = p.stats().overruns;
