@@ -83,6 +83,135 @@ struct TractWalker {
 
 bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 
+/// The linear system of one solve: the banded stiffness and the two lateral load vectors.
+struct System {
+  Band K;
+  std::array<double, kMaxDof> f1{}, f2{};
+  void add_load(int i, double v1, double v2) {
+    f1[static_cast<std::size_t>(i)] += v1;
+    f2[static_cast<std::size_t>(i)] += v2;
+  }
+};
+
+/// The solve's geometry: element length, the lateral frame and where the axis crosses the skin.
+struct Geometry {
+  int n = 1;
+  double L = 0, h = 0;
+  Vec3 e1 = Vec3::UnitX(), e2 = Vec3::UnitY();
+  double s_skin = 0;
+  bool inserted = false;
+};
+
+/// Layer boundaries along s (absolute arc), for the piecewise-exact foundation integral.
+int layer_bounds(const TissueParams& tissue, const Geometry& g, std::array<double, kMaxLayers + 1>& bounds) {
+  int nb = 0;
+  if (!g.inserted) return nb;
+  double top = g.s_skin;
+  bounds[static_cast<std::size_t>(nb++)] = top;
+  for (int k = 0; k + 1 < tissue.layer_count; ++k) {
+    top += tissue.layers[static_cast<std::size_t>(k)].thickness;
+    bounds[static_cast<std::size_t>(nb++)] = top;
+  }
+  return nb;
+}
+
+using Matrix4 = std::array<std::array<double, 4>, 4>;
+
+/// One element's bending stiffness: EI/h³ [12 6h −12 6h; 6h 4h² −6h 2h²; −12 −6h 12 −6h; 6h 2h² −6h 4h²].
+Matrix4 bending_stiffness(double ei, double h) {
+  const double b = ei / (h * h * h);
+  return {{{12 * b, 6 * h * b, -12 * b, 6 * h * b},
+           {6 * h * b, 4 * h * h * b, -6 * h * b, 2 * h * h * b},
+           {-12 * b, -6 * h * b, 12 * b, -6 * h * b},
+           {6 * h * b, 2 * h * h * b, -6 * h * b, 4 * h * h * b}}};
+}
+
+/// Element e's bending stiffness ke and its share of the uniform load.
+void add_element(System& sys, const Geometry& g, int e, const Matrix4& ke, const BeamCase& c) {
+  const double h = g.h;
+  const int d0 = 2 * e;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = i; j < 4; ++j) sys.K.add(d0 + i, d0 + j, ke[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)]);
+  }
+  // Uniform load: [qh/2, qh²/12, qh/2, −qh²/12].
+  const double ql[4] = {h / 2, h * h / 12, h / 2, -h * h / 12};
+  for (int i = 0; i < 4; ++i) sys.add_load(d0 + i, c.uniform_load.x() * ql[i], c.uniform_load.y() * ql[i]);
+}
+
+/// The tissue foundation over the inserted part of element e, split at the layer boundaries,
+/// each piece by 4-point Gauss on the tissue's rest line (the tract).
+void add_foundation(System& sys, const Geometry& g, int e, const TissueParams& tissue,
+                    const std::array<double, kMaxLayers + 1>& bounds, int nb, TractWalker& tract, const BeamCase& c) {
+  const int d0 = 2 * e;
+  const double h = g.h, sa = e * h, sb = sa + h;
+  if (!g.inserted || sb <= g.s_skin) return;
+  std::array<double, kMaxLayers + 3> cuts{};
+  int nc = 0;
+  cuts[static_cast<std::size_t>(nc++)] = std::max(sa, g.s_skin);
+  for (int k = 0; k < nb; ++k) {
+    if (bounds[static_cast<std::size_t>(k)] > cuts[0] && bounds[static_cast<std::size_t>(k)] < sb) {
+      cuts[static_cast<std::size_t>(nc++)] = bounds[static_cast<std::size_t>(k)];
+    }
+  }
+  cuts[static_cast<std::size_t>(nc++)] = sb;
+  for (int q = 0; q + 1 < nc; ++q) {
+    const double a = cuts[static_cast<std::size_t>(q)], bb = cuts[static_cast<std::size_t>(q + 1)];
+    if (bb - a <= 0) continue;
+    const double k_tissue = tissue.stiffness_at(0.5 * (a + bb) - g.s_skin);
+    if (!(k_tissue > 0)) continue;
+    for (int gp = 0; gp < 4; ++gp) {
+      const double s = 0.5 * (a + bb) + 0.5 * (bb - a) * kGx[gp], w = 0.5 * (bb - a) * kGw[gp] * k_tissue;
+      double N[4];
+      shape((s - sa) / h, h, N);
+      const Vec3 rest = tract.at(s - g.s_skin) - (c.base + s * c.axis);
+      const double r1 = rest.dot(g.e1), r2 = rest.dot(g.e2);
+      for (int i = 0; i < 4; ++i) {
+        for (int j = i; j < 4; ++j) sys.K.add(d0 + i, d0 + j, w * N[i] * N[j]);
+        sys.add_load(d0 + i, w * N[i] * r1, w * N[i] * r2);
+      }
+    }
+  }
+}
+
+/// The skin: a lateral spring toward the puncture point at s_skin (stiffness ks, on element
+/// ee with shape values Ne; re: the puncture's offset from the straight axis there).
+struct SkinSpring {
+  double ks = 0, re1 = 0, re2 = 0, Ne[4] = {0, 0, 0, 0};
+  int ee = 0;
+};
+
+SkinSpring add_skin(System& sys, const Geometry& g, const TissueParams& tissue, const BeamCase& c) {
+  SkinSpring sk;
+  if (!g.inserted) return sk;
+  sk.ks = tissue.pivot ? kPivotStiffness : tissue.entry_stiffness;
+  sk.ee = std::min(static_cast<int>(g.s_skin / g.h), g.n - 1);
+  shape((g.s_skin - sk.ee * g.h) / g.h, g.h, sk.Ne);
+  const Vec3 off = c.puncture - (c.base + g.s_skin * c.axis);
+  sk.re1 = off.dot(g.e1), sk.re2 = off.dot(g.e2);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = i; j < 4; ++j) sys.K.add(2 * sk.ee + i, 2 * sk.ee + j, sk.ks * sk.Ne[i] * sk.Ne[j]);
+    sys.add_load(2 * sk.ee + i, sk.ks * sk.Ne[i] * sk.re1, sk.ks * sk.Ne[i] * sk.re2);
+  }
+  return sk;
+}
+
+/// The largest |w''| (curvature w'' is linear along each element: its extremes are at the nodes).
+double peak_curvature(const System& sys, const Geometry& g) {
+  double peak = 0.0;
+  const double h = g.h;
+  for (int e = 0; e < g.n; ++e) {
+    const double* a1 = &sys.f1[static_cast<std::size_t>(2 * e)];
+    const double* a2 = &sys.f2[static_cast<std::size_t>(2 * e)];
+    for (double t : {0.0, 1.0}) {
+      const double N2[4] = {(-6 + 12 * t) / (h * h), (-4 + 6 * t) / h, (6 - 12 * t) / (h * h), (-2 + 6 * t) / h};
+      double k1 = 0, k2 = 0;
+      for (int i = 0; i < 4; ++i) k1 += N2[i] * a1[i], k2 += N2[i] * a2[i];
+      peak = std::max(peak, std::hypot(k1, k2));
+    }
+  }
+  return peak;
+}
+
 }  // namespace
 
 double ToolParams::ei() const {
@@ -107,135 +236,59 @@ BeamModel::BeamModel(const ToolParams& tool, const TissueParams& tissue, int ele
 BeamResult BeamModel::solve(const BeamCase& c) const noexcept {
   BeamResult r;
   r.elements = n_;
-  const double L = tool_.length, h = L / n_;
+  Geometry g;
+  g.n = n_, g.L = tool_.length, g.h = g.L / n_;
   if (!finite(c.base) || !finite(c.axis) || !finite(c.e1) || !finite(c.skin_point) || !finite(c.puncture) ||
       std::abs(c.axis.norm() - 1.0) > 1e-6 || !(ei_ > 0)) {
     return r;
   }
-  const Vec3 e1 = (c.e1 - c.e1.dot(c.axis) * c.axis).normalized();
-  const Vec3 e2 = c.axis.cross(e1);
+  g.e1 = (c.e1 - c.e1.dot(c.axis) * c.axis).normalized();
+  g.e2 = c.axis.cross(g.e1);
   // Where the axis crosses the skin.
   const double an = c.axis.dot(c.skin_normal);
-  double s_skin = L;
-  if (an < -1e-9) s_skin = std::clamp((c.skin_point - c.base).dot(c.skin_normal) / an, 0.0, L);
-  r.skin_s = s_skin;
-  r.depth = L - s_skin;
-  const bool inserted = r.depth > 1e-9;
+  g.s_skin = g.L;
+  if (an < -1e-9) g.s_skin = std::clamp((c.skin_point - c.base).dot(c.skin_normal) / an, 0.0, g.L);
+  r.skin_s = g.s_skin;
+  r.depth = g.L - g.s_skin;
+  g.inserted = r.depth > 1e-9;
 
-  Band K;
-  K.n = 2 * (n_ + 1);
-  std::array<double, kMaxDof> f1{}, f2{};
-  // Bending: EI/h³ [12 6h −12 6h; 6h 4h² −6h 2h²; −12 −6h 12 −6h; 6h 2h² −6h 4h²].
-  const double b = ei_ / (h * h * h);
-  const double ke[4][4] = {{12 * b, 6 * h * b, -12 * b, 6 * h * b},
-                           {6 * h * b, 4 * h * h * b, -6 * h * b, 2 * h * h * b},
-                           {-12 * b, -6 * h * b, 12 * b, -6 * h * b},
-                           {6 * h * b, 2 * h * h * b, -6 * h * b, 4 * h * h * b}};
+  System sys;
+  sys.K.n = 2 * (n_ + 1);
   TractWalker tract{c};
-  // Layer boundaries along s (absolute arc), for the piecewise-exact foundation integral.
   std::array<double, kMaxLayers + 1> bounds{};
-  int nb = 0;
-  if (inserted) {
-    double top = s_skin;
-    bounds[static_cast<std::size_t>(nb++)] = top;
-    for (int k = 0; k + 1 < tissue_.layer_count; ++k) {
-      top += tissue_.layers[static_cast<std::size_t>(k)].thickness;
-      bounds[static_cast<std::size_t>(nb++)] = top;
-    }
-  }
+  const int nb = layer_bounds(tissue_, g, bounds);
+  const Matrix4 ke = bending_stiffness(ei_, g.h);
   for (int e = 0; e < n_; ++e) {
-    const int d0 = 2 * e;
-    const double sa = e * h, sb = sa + h;
-    for (int i = 0; i < 4; ++i) {
-      for (int j = i; j < 4; ++j) K.add(d0 + i, d0 + j, ke[i][j]);
-    }
-    // Uniform load: [qh/2, qh²/12, qh/2, −qh²/12].
-    const double ql[4] = {h / 2, h * h / 12, h / 2, -h * h / 12};
-    for (int i = 0; i < 4; ++i) {
-      f1[static_cast<std::size_t>(d0 + i)] += c.uniform_load.x() * ql[i];
-      f2[static_cast<std::size_t>(d0 + i)] += c.uniform_load.y() * ql[i];
-    }
-    if (!inserted || sb <= s_skin) continue;
-    // Foundation over the inserted part of the element, split at layer boundaries.
-    std::array<double, kMaxLayers + 3> cuts{};
-    int nc = 0;
-    cuts[static_cast<std::size_t>(nc++)] = std::max(sa, s_skin);
-    for (int k = 0; k < nb; ++k) {
-      if (bounds[static_cast<std::size_t>(k)] > cuts[0] && bounds[static_cast<std::size_t>(k)] < sb) {
-        cuts[static_cast<std::size_t>(nc++)] = bounds[static_cast<std::size_t>(k)];
-      }
-    }
-    cuts[static_cast<std::size_t>(nc++)] = sb;
-    for (int q = 0; q + 1 < nc; ++q) {
-      const double a = cuts[static_cast<std::size_t>(q)], bb = cuts[static_cast<std::size_t>(q + 1)];
-      if (bb - a <= 0) continue;
-      const double k_tissue = tissue_.stiffness_at(0.5 * (a + bb) - s_skin);
-      if (!(k_tissue > 0)) continue;
-      for (int g = 0; g < 4; ++g) {
-        const double s = 0.5 * (a + bb) + 0.5 * (bb - a) * kGx[g], w = 0.5 * (bb - a) * kGw[g] * k_tissue;
-        double N[4];
-        shape((s - sa) / h, h, N);
-        const Vec3 rest = tract.at(s - s_skin) - (c.base + s * c.axis);
-        const double r1 = rest.dot(e1), r2 = rest.dot(e2);
-        for (int i = 0; i < 4; ++i) {
-          for (int j = i; j < 4; ++j) K.add(d0 + i, d0 + j, w * N[i] * N[j]);
-          f1[static_cast<std::size_t>(d0 + i)] += w * N[i] * r1;
-          f2[static_cast<std::size_t>(d0 + i)] += w * N[i] * r2;
-        }
-      }
-    }
+    add_element(sys, g, e, ke, c);
+    add_foundation(sys, g, e, tissue_, bounds, nb, tract, c);
   }
-  // The skin: a lateral spring toward the puncture point at s_skin.
-  double ks = 0, re1 = 0, re2 = 0, Ne[4] = {0, 0, 0, 0};
-  int ee = 0;
-  if (inserted) {
-    ks = tissue_.pivot ? kPivotStiffness : tissue_.entry_stiffness;
-    ee = std::min(static_cast<int>(s_skin / h), n_ - 1);
-    shape((s_skin - ee * h) / h, h, Ne);
-    const Vec3 off = c.puncture - (c.base + s_skin * c.axis);
-    re1 = off.dot(e1), re2 = off.dot(e2);
-    for (int i = 0; i < 4; ++i) {
-      for (int j = i; j < 4; ++j) K.add(2 * ee + i, 2 * ee + j, ks * Ne[i] * Ne[j]);
-      f1[static_cast<std::size_t>(2 * ee + i)] += ks * Ne[i] * re1;
-      f2[static_cast<std::size_t>(2 * ee + i)] += ks * Ne[i] * re2;
-    }
-  }
+  const SkinSpring sk = add_skin(sys, g, tissue_, c);
   // Tip force and moment (the bevel's force only acts in tissue).
   const int tw = 2 * n_, tt = 2 * n_ + 1;
-  f1[static_cast<std::size_t>(tw)] += c.tip_force.x() + (inserted ? tool_.bevel_force : 0.0);
-  f2[static_cast<std::size_t>(tw)] += c.tip_force.y();
-  f1[static_cast<std::size_t>(tt)] += c.tip_moment.x();
-  f2[static_cast<std::size_t>(tt)] += c.tip_moment.y();
+  sys.add_load(tw, c.tip_force.x() + (g.inserted ? tool_.bevel_force : 0.0), c.tip_force.y());
+  sys.add_load(tt, c.tip_moment.x(), c.tip_moment.y());
   // Clamp at the flange: w = θ = 0 at node 0.
   for (int i = 0; i < 2; ++i) {
-    K.a[static_cast<std::size_t>(i)] = {1.0, 0.0, 0.0, 0.0};
-    f1[static_cast<std::size_t>(i)] = f2[static_cast<std::size_t>(i)] = 0.0;
+    sys.K.a[static_cast<std::size_t>(i)] = {1.0, 0.0, 0.0, 0.0};
+    sys.f1[static_cast<std::size_t>(i)] = sys.f2[static_cast<std::size_t>(i)] = 0.0;
   }
-  if (!K.factor()) return r;
-  K.solve(f1.data());
-  K.solve(f2.data());
-  r.w1 = f1, r.w2 = f2;
+  if (!sys.K.factor()) return r;
+  sys.K.solve(sys.f1.data());
+  sys.K.solve(sys.f2.data());
+  r.w1 = sys.f1, r.w2 = sys.f2;
 
-  r.nominal_tip = c.base + L * c.axis;
-  r.tip_deflection = Vec2(f1[static_cast<std::size_t>(tw)], f2[static_cast<std::size_t>(tw)]);
-  r.tip = r.nominal_tip + r.tip_deflection.x() * e1 + r.tip_deflection.y() * e2;
-  if (inserted) {
+  r.nominal_tip = c.base + g.L * c.axis;
+  r.tip_deflection = Vec2(sys.f1[static_cast<std::size_t>(tw)], sys.f2[static_cast<std::size_t>(tw)]);
+  r.tip = r.nominal_tip + r.tip_deflection.x() * g.e1 + r.tip_deflection.y() * g.e2;
+  if (g.inserted) {
     double w1 = 0, w2 = 0;
-    for (int i = 0; i < 4; ++i) w1 += Ne[i] * f1[static_cast<std::size_t>(2 * ee + i)], w2 += Ne[i] * f2[static_cast<std::size_t>(2 * ee + i)];
-    r.entry_stretch = std::hypot(w1 - re1, w2 - re2);
-    r.entry_energy = 0.5 * (tissue_.pivot ? 0.0 : ks) * r.entry_stretch * r.entry_stretch;
-  }
-  // Curvature w'' is linear along each element: its extremes are at the nodes.
-  for (int e = 0; e < n_; ++e) {
-    const double* a1 = &f1[static_cast<std::size_t>(2 * e)];
-    const double* a2 = &f2[static_cast<std::size_t>(2 * e)];
-    for (double t : {0.0, 1.0}) {
-      const double N2[4] = {(-6 + 12 * t) / (h * h), (-4 + 6 * t) / h, (6 - 12 * t) / (h * h), (-2 + 6 * t) / h};
-      double k1 = 0, k2 = 0;
-      for (int i = 0; i < 4; ++i) k1 += N2[i] * a1[i], k2 += N2[i] * a2[i];
-      r.peak_curvature = std::max(r.peak_curvature, std::hypot(k1, k2));
+    for (int i = 0; i < 4; ++i) {
+      w1 += sk.Ne[i] * sys.f1[static_cast<std::size_t>(2 * sk.ee + i)], w2 += sk.Ne[i] * sys.f2[static_cast<std::size_t>(2 * sk.ee + i)];
     }
+    r.entry_stretch = std::hypot(w1 - sk.re1, w2 - sk.re2);
+    r.entry_energy = 0.5 * (tissue_.pivot ? 0.0 : sk.ks) * r.entry_stretch * r.entry_stretch;
   }
+  r.peak_curvature = peak_curvature(sys, g);
   r.peak_stress = tool_.youngs_modulus * 0.5 * tool_.outer_diameter * r.peak_curvature;
   r.ok = std::isfinite(r.tip.x()) && std::isfinite(r.tip.y()) && std::isfinite(r.tip.z());
   return r;

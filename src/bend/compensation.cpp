@@ -19,6 +19,60 @@ constexpr double kRollLever = 1e-3;  // [m/rad] roll costs like 1 mm of motion p
 
 bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 
+using VecV = Eigen::Matrix<double, kVars, 1>;
+using VecR = Eigen::Matrix<double, kResiduals, 1>;
+
+/// One Levenberg–Marquardt iteration at v (residual e, cost |e|²): a forward-difference
+/// Jacobian, then up to six damped steps, each projected onto the bounds by to_pose; the first
+/// that lowers the cost is taken (v, e, cost, beam updated, λ relaxed). False when none does.
+template <class Residual, class ToPose>
+bool lm_iteration(VecV& v, VecR& e, double& cost, double& lambda, BeamResult& beam, Residual&& residual, ToPose&& to_pose) {
+  const double step[kVars] = {1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-5};
+  Eigen::Matrix<double, kResiduals, kVars> J;
+  for (int k = 0; k < kVars; ++k) {
+    VecV vk = v;
+    vk[k] += step[k];
+    J.col(k) = (residual(vk, nullptr).first - e) / step[k];
+  }
+  const Eigen::Matrix<double, kVars, kVars> A = J.transpose() * J;
+  const VecV g = J.transpose() * e;
+  for (int tries = 0; tries < 6; ++tries) {
+    Eigen::Matrix<double, kVars, kVars> M = A;
+    for (int k = 0; k < kVars; ++k) M(k, k) += lambda * (A(k, k) + 1e-12);
+    const VecV dv = -M.ldlt().solve(g);
+    VecV vn = v + dv;
+    const BasePose pn = to_pose(vn);  // project onto the bounds
+    vn << pn.alpha, pn.beta, pn.depth, pn.o1, pn.o2, pn.roll;
+    BeamResult rn;
+    auto [en, okn] = residual(vn, &rn);
+    if (okn && en.squaredNorm() < cost) {
+      v = vn, e = en, cost = en.squaredNorm(), beam = rn;
+      lambda = std::max(lambda / 3, 1e-9);
+      return true;
+    }
+    lambda *= 8;
+  }
+  return false;
+}
+
+/// The status of a finished solve from its tip error; out_of_range when it failed with the
+/// pose on a bound.
+void classify(Compensation& out, const CompParams& params, double tool_length) {
+  if (out.tip_error <= params.tolerance) {
+    out.status = CompStatus::converged;
+  } else if (out.tip_error <= params.degraded_tolerance) {
+    out.status = CompStatus::degraded;
+  } else {
+    out.status = CompStatus::max_iterations;
+    const BasePose& p = out.pose;
+    const double a = params.max_pivot_angle - 1e-9, o = params.max_offset - 1e-12;
+    if (std::abs(p.alpha) >= a || std::abs(p.beta) >= a || std::abs(p.o1) >= o || std::abs(p.o2) >= o ||
+        p.depth >= std::min(params.max_depth, tool_length) - 1e-12) {
+      out.reason = CompReason::out_of_range;
+    }
+  }
+}
+
 }  // namespace
 
 const char* to_string(CompStatus s) {
@@ -101,8 +155,6 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
     out.reason = CompReason::non_finite_input;
     return out;
   }
-  using VecV = Eigen::Matrix<double, kVars, 1>;
-  using VecR = Eigen::Matrix<double, kResiduals, 1>;
   const BasePose start = warm.depth > 0 ? warm : rigid(target);
   const double scale = std::max(start.depth, 0.01);  // angles as lateral motion at the tip
   auto to_pose = [&](const VecV& v) {
@@ -136,54 +188,16 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
     return out;
   }
   double cost = e.squaredNorm(), lambda = 1e-3;
-  const double step[kVars] = {1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-5};
   int it = 0;
   for (; it < params_.max_iterations; ++it) {
     if ((out.beam.tip - target).norm() <= params_.tolerance * 0.25) break;  // well inside: stop early
-    Eigen::Matrix<double, kResiduals, kVars> J;
-    for (int k = 0; k < kVars; ++k) {
-      VecV vk = v;
-      vk[k] += step[k];
-      J.col(k) = (residual(vk, nullptr).first - e) / step[k];
-    }
-    const Eigen::Matrix<double, kVars, kVars> A = J.transpose() * J;
-    const VecV g = J.transpose() * e;
-    bool accepted = false;
-    for (int tries = 0; tries < 6 && !accepted; ++tries) {
-      Eigen::Matrix<double, kVars, kVars> M = A;
-      for (int k = 0; k < kVars; ++k) M(k, k) += lambda * (A(k, k) + 1e-12);
-      const VecV dv = -M.ldlt().solve(g);
-      VecV vn = v + dv;
-      const BasePose pn = to_pose(vn);  // project onto the bounds
-      vn << pn.alpha, pn.beta, pn.depth, pn.o1, pn.o2, pn.roll;
-      BeamResult rn;
-      auto [en, okn] = residual(vn, &rn);
-      if (okn && en.squaredNorm() < cost) {
-        v = vn, e = en, cost = en.squaredNorm(), out.beam = rn;
-        lambda = std::max(lambda / 3, 1e-9);
-        accepted = true;
-      } else {
-        lambda *= 8;
-      }
-    }
-    if (!accepted) break;  // no step lowers the cost: at a (constrained) minimum
+    // No step lowers the cost: at a (constrained) minimum.
+    if (!lm_iteration(v, e, cost, lambda, out.beam, residual, to_pose)) break;
   }
   out.pose = to_pose(v);
   out.iterations = it;
   out.tip_error = (out.beam.tip - target).norm();
-  if (out.tip_error <= params_.tolerance) {
-    out.status = CompStatus::converged;
-  } else if (out.tip_error <= params_.degraded_tolerance) {
-    out.status = CompStatus::degraded;
-  } else {
-    out.status = CompStatus::max_iterations;
-    const BasePose& p = out.pose;
-    const double a = params_.max_pivot_angle - 1e-9, o = params_.max_offset - 1e-12;
-    if (std::abs(p.alpha) >= a || std::abs(p.beta) >= a || std::abs(p.o1) >= o || std::abs(p.o2) >= o ||
-        p.depth >= std::min(params_.max_depth, model_.tool().length) - 1e-12) {
-      out.reason = CompReason::out_of_range;
-    }
-  }
+  classify(out, params_, model_.tool().length);
   return out;
 }
 

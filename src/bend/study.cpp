@@ -1,7 +1,6 @@
 #include "src/bend/study.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 namespace pcnl::bend {
@@ -40,10 +39,10 @@ StudyRun simulate(const BeamModel& model, const EntryFrame& entry, const CompPar
     const Vec3& w = path[static_cast<std::size_t>(i)];
     planned.push_back(w);
     if (o.compensate) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const std::int64_t t0 = o.clock_ns ? o.clock_ns() : 0;
       const Compensation c = o.pareto ? comp.solve_pareto(w, pose, planned.data(), static_cast<int>(planned.size()))
                                       : comp.solve(w, pose, planned.data(), static_cast<int>(planned.size()));
-      const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+      const double us = o.clock_ns ? static_cast<double>(o.clock_ns() - t0) * 1e-3 : 0.0;
       us_sum += us, run.solve_us_max = std::max(run.solve_us_max, us);
       run.unusable += !c.usable();
       pose = c.pose;

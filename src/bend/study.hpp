@@ -5,6 +5,8 @@
 // tissue rests on. Tracking error = plant tip to waypoint.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,7 +26,7 @@ struct StudyRun {
   std::vector<Vec3> tips;
   double mean = 0, rms = 0, max = 0;   ///< [m]
   int unusable = 0;                    ///< waypoints whose compensation was not usable
-  double solve_us_mean = 0, solve_us_max = 0;
+  double solve_us_mean = 0, solve_us_max = 0;  ///< [µs] with StudyOptions::clock_ns
 };
 
 struct StudyOptions {
@@ -32,6 +34,9 @@ struct StudyOptions {
   bool compensate = true;
   bool pareto = false;       ///< the multi-objective solver instead of the fast one
   int shapes = 5;            ///< how many tool shapes to keep
+  /// [ns] a monotonic clock to time each compensation solve by (the caller's: src/ reads no
+  /// clock); empty: the solve times stay 0.
+  std::function<std::int64_t()> clock_ns;
 };
 
 StudyRun simulate(const BeamModel& model, const EntryFrame& entry, const CompParams& params, const std::vector<Vec3>& path,

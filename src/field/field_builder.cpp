@@ -1,15 +1,14 @@
 #include "src/field/field_builder.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <numeric>
-#include <thread>
 
 #include "src/config/config_error.hpp"
+#include "src/field/kd_tree.hpp"
+#include "src/parallel/parallel_for.hpp"
 
 namespace pcnl::field {
 
@@ -148,81 +147,6 @@ double log_weight(const KernelPoint& k, const kin::Vec3& x) {
   return -(x - k.p).squaredNorm() / (2.0 * k.sigma * k.sigma);
 }
 
-/// A static k-d tree over the kernel points: leaves of up to 8 points, bounding boxes per
-/// node, radius queries with an explicit fixed stack.
-class KdTree {
- public:
-  explicit KdTree(const std::vector<KernelPoint>& pts) : pts_(pts), index_(pts.size()) {
-    std::iota(index_.begin(), index_.end(), 0u);
-    if (!pts.empty()) build(0, static_cast<std::uint32_t>(pts.size()));
-  }
-
-  /// Visits every point p with |p − x| ≤ a + b·σ_p (a radius that grows with each point's
-  /// own σ, so that a few wide kernels do not widen the search for all).
-  template <class F>
-  void within(const kin::Vec3& x, double a, double b, F&& visit) const {
-    if (nodes_.empty()) return;
-    std::uint32_t stack[96];
-    int top = 0;
-    stack[top++] = 0;
-    while (top > 0) {
-      const Node& n = nodes_[stack[--top]];
-      const kin::Vec3 d = (n.lo - x).cwiseMax(x - n.hi).cwiseMax(0.0);
-      const double rn = a + b * n.sigma_max;
-      if (d.squaredNorm() > rn * rn) continue;
-      if (n.leaf) {
-        for (std::uint32_t i = n.begin; i < n.end; ++i) {
-          const std::uint32_t k = index_[i];
-          const double r = a + b * pts_[k].sigma;
-          if ((pts_[k].p - x).squaredNorm() <= r * r) visit(k);
-        }
-      } else if (top + 2 <= 96) {
-        stack[top++] = n.left;
-        stack[top++] = n.right;
-      }
-    }
-  }
-
- private:
-  struct Node {
-    kin::Vec3 lo = kin::Vec3::Zero(), hi = kin::Vec3::Zero();
-    double sigma_max = 0.0;
-    std::uint32_t begin, end, left = 0, right = 0;
-    bool leaf = false;
-  };
-
-  std::uint32_t build(std::uint32_t begin, std::uint32_t end) {
-    const auto id = static_cast<std::uint32_t>(nodes_.size());
-    nodes_.push_back({});
-    kin::Vec3 lo = kin::Vec3::Constant(INFINITY), hi = kin::Vec3::Constant(-INFINITY);
-    double sigma_max = 0.0;
-    for (std::uint32_t i = begin; i < end; ++i) {
-      lo = lo.cwiseMin(pts_[index_[i]].p);
-      hi = hi.cwiseMax(pts_[index_[i]].p);
-      sigma_max = std::max(sigma_max, pts_[index_[i]].sigma);
-    }
-    Node n{lo, hi, sigma_max, begin, end};
-    if (end - begin <= 8) {
-      n.leaf = true;
-      nodes_[id] = n;
-      return id;
-    }
-    int axis;
-    (hi - lo).maxCoeff(&axis);
-    const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
-                     [&](std::uint32_t a, std::uint32_t b) { return pts_[a].p[axis] < pts_[b].p[axis]; });
-    n.left = build(begin, mid);
-    n.right = build(mid, end);
-    nodes_[id] = n;
-    return id;
-  }
-
-  const std::vector<KernelPoint>& pts_;
-  std::vector<std::uint32_t> index_;
-  std::vector<Node> nodes_;
-};
-
 struct Extremes {
   double s_max = 0, sigma_max = 0, sigma_min = INFINITY, phi_range = 0, d_range = 0;
 };
@@ -260,10 +184,173 @@ FieldValue evaluate(const std::vector<KernelPoint>& pts, const kin::Vec3& x) {
 
 // ------------------------------------------------------------------------------ the build
 
-FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
-                      const FieldParams& params, int threads, const Progress& progress,
-                      BuildReport* report) {
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+using detail::KdTree;
+
+/// What every worker reads: the points, the grid and the cut-off's constants.
+struct BuildSetup {
+  const std::vector<KernelPoint>& pts;
+  const GridSpec& grid;
+  const FieldParams& params;
+  bool dense = true;
+  double L = 0.0;  ///< −ln ε: the cut in log-weight below a node's largest
+  double K = 0.0;  ///< the bound's point-independent factor, 2·s_max·σ_max + 4·Δφ·σ_max/σ_min²
+  const KdTree& tree;
+};
+
+/// One worker's state: the candidate arrays (structure of arrays, sized for every point, so
+/// a block never grows them), the hint point and its tallies (order-free sums of counts and a
+/// maximum, so their totals do not depend on which worker built which slab).
+struct Worker {
+  std::vector<std::uint32_t> cidx, sel;
+  std::vector<double> se;  // selected log-weights relative to the maximum, then weights
+  std::vector<double> cx, cy, cz, cw, ce, cs, cphi, cd;
+  std::uint32_t hint = 0;  // the strongest point of the last node: the next block's hint
+  double contributions = 0, candidates = 0, bound = 0;
+
+  void allocate(std::size_t n) {
+    if (cidx.size() == n) return;
+    for (auto* v : {&cx, &cy, &cz, &cw, &ce, &cs, &cphi, &cd, &se}) v->resize(n);
+    cidx.resize(n), sel.resize(n);
+  }
+};
+
+/// A block of at most kBlock³ nodes, [i0, i1) × [j0, j1) × [k0, k1).
+struct Block {
+  int i0, i1, j0, j1, k0, k1;
+  std::int64_t nodes() const { return std::int64_t{i1 - i0} * (j1 - j0) * (k1 - k0); }
+};
+
+float* cell_of(FieldGrid& out, int i, int j, int k) {
+  const std::int64_t nx = out.grid.dims[0], ny = out.grid.dims[1];
+  return &out.data[4 * static_cast<std::size_t>(i + nx * (j + ny * k))];
+}
+
+/// The block's candidates into the worker's arrays: a superset of the points within the cut
+/// of every node. A lower bound on every node's largest log-weight (from the hint point at the
+/// far corner of the block) bounds the radius that holds them. Returns how many.
+std::size_t gather_candidates(const BuildSetup& b, const Block& blk, Worker& w) {
+  const kin::Vec3 lo = b.grid.node(blk.i0, blk.j0, blk.k0), hi = b.grid.node(blk.i1 - 1, blk.j1 - 1, blk.k1 - 1);
+  const kin::Vec3 c = 0.5 * (lo + hi);
+  const double half_diag = 0.5 * (hi - lo).norm();
+  const KernelPoint& h = b.pts[w.hint];
+  const double dh = (c - h.p).norm() + half_diag;
+  const double m_lb = -dh * dh / (2.0 * h.sigma * h.sigma);
+  std::size_t nc = 0;  // the arrays hold every point: no growth, no checks
+  b.tree.within(c, half_diag, std::sqrt(2.0 * (b.L - m_lb)), [&](std::uint32_t idx) {
+    const KernelPoint& q = b.pts[idx];
+    w.cidx[nc] = idx, w.cx[nc] = q.p.x(), w.cy[nc] = q.p.y(), w.cz[nc] = q.p.z();
+    w.cw[nc] = 1.0 / (2.0 * q.sigma * q.sigma);
+    w.cs[nc] = q.stiffness, w.cphi[nc] = q.phi0, w.cd[nc] = q.damping;
+    ++nc;
+  });
+  return nc;
+}
+
+/// The kernel: the cut-off field at node x from the block's nc candidates — the points within
+/// the cut (log-weight ≥ m − L), summed with weights relative to the largest — and the node's
+/// error bound N_X · ε · sqrt(2(L − m)) · K. Updates the worker's hint and tallies.
+FieldValue cutoff_node(const BuildSetup& b, Worker& wk, std::size_t nc, const kin::Vec3& x) {
+  const double xx = x.x(), xy = x.y(), xz = x.z();
+  // Eigen maps: SIMD over the candidates, no allocation.
+  using Arr = Eigen::Map<Eigen::ArrayXd>;
+  const auto n = static_cast<Eigen::Index>(nc);
+  Arr e(wk.ce.data(), n);
+  e = -((xx - Arr(wk.cx.data(), n)).square() + (xy - Arr(wk.cy.data(), n)).square() +
+        (xz - Arr(wk.cz.data(), n)).square()) * Arr(wk.cw.data(), n);
+  const double m = nc > 0 ? e.maxCoeff() : -std::numeric_limits<double>::infinity();
+  // The points within the cut (and the strongest, the next block's hint), then their weights.
+  std::size_t used = 0;
+  const double cut = m - b.L;
+  const double* ep = wk.ce.data();
+  std::uint32_t* selp = wk.sel.data();
+  double* sep = wk.se.data();
+  for (std::size_t q = 0; q < nc; ++q) {
+    if (ep[q] >= cut) {
+      if (ep[q] == m) wk.hint = wk.cidx[q];
+      selp[used] = static_cast<std::uint32_t>(q), sep[used++] = ep[q] - m;
+    }
+  }
+  for (std::size_t q = 0; q < used; ++q) sep[q] = exp_np(sep[q]);
+  // The sums of eqs 2.22–2.24 and of the gradient, on the block's arrays.
+  double W = 0, Wphi = 0, Wpsi = 0, ax = 0, ay = 0, az = 0, bx = 0, by = 0, bz = 0, cx_ = 0, cy_ = 0, cz_ = 0;
+  const double *px = wk.cx.data(), *py = wk.cy.data(), *pz = wk.cz.data(), *pw = wk.cw.data(), *ps = wk.cs.data(),
+               *pphi = wk.cphi.data(), *pd = wk.cd.data();
+  for (std::size_t s = 0; s < used; ++s) {
+    const std::uint32_t q = selp[s];
+    const double w = sep[s];
+    const double dx = xx - px[q], dy = xy - py[q], dz = xz - pz[q];
+    const double inv_s2 = 2.0 * pw[q];
+    const double phi = pphi[q] + 0.5 * ps[q] * (dx * dx + dy * dy + dz * dz);
+    const double ws = w * ps[q], wb = w * phi * inv_s2, wc = w * inv_s2;
+    W += w, Wphi += w * phi, Wpsi += w * pd[q];
+    ax += ws * dx, ay += ws * dy, az += ws * dz;
+    bx += wb * dx, by += wb * dy, bz += wb * dz;
+    cx_ += wc * dx, cy_ += wc * dy, cz_ += wc * dz;
+  }
+  Accumulator acc;
+  acc.m = m, acc.W = W, acc.Wphi = Wphi, acc.Wpsi = Wpsi;
+  acc.A = kin::Vec3(ax, ay, az), acc.B = kin::Vec3(bx, by, bz), acc.C = kin::Vec3(cx_, cy_, cz_);
+  wk.contributions += static_cast<double>(used);
+  const double n_out = static_cast<double>(b.pts.size() - used);
+  wk.bound = std::max(wk.bound, n_out * b.params.cutoff_weight * std::sqrt(2.0 * (b.L - m)) * b.K);
+  return acc.value();
+}
+
+/// One block: every node dense (every point), or cut off from the block's shared candidates.
+void build_block(const BuildSetup& b, const Block& blk, Worker& w, FieldGrid& out) {
+  if (b.dense) {
+    for (int k = blk.k0; k < blk.k1; ++k)
+      for (int j = blk.j0; j < blk.j1; ++j)
+        for (int i = blk.i0; i < blk.i1; ++i) {
+          store(evaluate(b.pts, b.grid.node(i, j, k)), cell_of(out, i, j, k));
+          w.contributions += static_cast<double>(b.pts.size());
+        }
+    return;
+  }
+  const std::size_t nc = gather_candidates(b, blk, w);
+  w.candidates += static_cast<double>(nc) * static_cast<double>(blk.nodes());
+  for (int k = blk.k0; k < blk.k1; ++k)
+    for (int j = blk.j0; j < blk.j1; ++j)
+      for (int i = blk.i0; i < blk.i1; ++i) store(cutoff_node(b, w, nc, b.grid.node(i, j, k)), cell_of(out, i, j, k));
+}
+
+// Work comes in slabs of kBlock z-slices; inside a slab, blocks of kBlock³ nodes share one
+// k-d tree query (their candidate set), and each node then scans the candidates.
+constexpr int kBlock = 2;
+
+void build_slab(const BuildSetup& b, int slab, Worker& w, FieldGrid& out) {
+  const int nx = b.grid.dims[0], ny = b.grid.dims[1], nz = b.grid.dims[2];
+  const int k0 = slab * kBlock, k1 = std::min(nz, k0 + kBlock);
+  for (int j0 = 0; j0 < ny; j0 += kBlock) {
+    for (int i0 = 0; i0 < nx; i0 += kBlock) {
+      build_block(b, {i0, std::min(nx, i0 + kBlock), j0, std::min(ny, j0 + kBlock), k0, k1}, w, out);
+    }
+  }
+}
+
+/// The report: the largest per-node bound, the damping bound and the per-node means.
+BuildReport make_report(const BuildSetup& b, const Extremes& ex, const std::vector<Worker>& workers, int threads) {
+  BuildReport r;
+  r.threads = threads;
+  double bound = 0, candidates = 0, contributions = 0;
+  for (const Worker& w : workers) {
+    bound = std::max(bound, w.bound);
+    candidates += w.candidates, contributions += w.contributions;
+  }
+  const auto nodes = static_cast<double>(b.grid.nodes());
+  r.force_error_bound = b.dense ? 0.0 : bound;
+  r.damping_error_bound = b.dense ? 0.0 : 2.0 * static_cast<double>(b.pts.size()) * b.params.cutoff_weight * ex.d_range;
+  r.mean_candidates = candidates / nodes;
+  r.mean_contributions = contributions / nodes;
+  return r;
+}
+
+}  // namespace
+
+FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid, const FieldParams& params, int threads,
+                      const Progress& progress, BuildReport* report) {
   FieldGrid out;
   out.grid = grid;
   out.params = params;
@@ -271,146 +358,26 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
   out.data.assign(static_cast<std::size_t>(grid.nodes()) * 4, 0.0f);
 
   const bool dense = !(params.cutoff_weight > 0.0);
-  const double L = dense ? 0.0 : -std::log(params.cutoff_weight);
   const Extremes ex = extremes(pts);
   const std::vector<KernelPoint> none;
   const KdTree tree(dense ? none : pts);  // the tree keeps a reference: never a temporary
-  const double K = 2.0 * ex.s_max * ex.sigma_max + 4.0 * ex.phi_range * ex.sigma_max / (ex.sigma_min * ex.sigma_min);
+  const BuildSetup setup{pts, grid, params, dense, dense ? 0.0 : -std::log(params.cutoff_weight),
+                         2.0 * ex.s_max * ex.sigma_max + 4.0 * ex.phi_range * ex.sigma_max / (ex.sigma_min * ex.sigma_min),
+                         tree};
 
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int nz = grid.dims[2], ny = grid.dims[1], nx = grid.dims[0];
-  std::atomic<int> next_slice{0}, done_slices{0};
-  std::vector<double> bound(static_cast<std::size_t>(threads), 0.0);
-  std::vector<double> contributions(static_cast<std::size_t>(threads), 0.0);
-  std::vector<double> candidates(static_cast<std::size_t>(threads), 0.0);
-
-  // Work comes in slabs of kBlock z-slices; inside a slab, blocks of kBlock³ nodes share one
-  // k-d tree query (their candidate set), and each node then scans the candidates.
-  constexpr int kBlock = 2;
-  const int slabs = (nz + kBlock - 1) / kBlock;
-  auto work = [&](int t) {
-    std::vector<std::uint32_t> cidx, sel;
-    std::vector<double> se;  // selected log-weights relative to the maximum, then weights
-    std::vector<double> cx, cy, cz, cw, ce, cs, cphi, cd;  // candidates, structure of arrays
-    for (auto* v : {&cx, &cy, &cz, &cw, &ce, &cs, &cphi, &cd, &se}) v->resize(pts.size());
-    cidx.resize(pts.size()), sel.resize(pts.size());
-    std::uint32_t hint = 0;
-    double my_contributions = 0, my_bound = 0, my_candidates = 0;  // per thread: no shared cache lines per node
-    for (int slab = next_slice++; slab < slabs; slab = next_slice++) {
-      const int k0 = slab * kBlock, k1 = std::min(nz, k0 + kBlock);
-      for (int j0 = 0; j0 < ny; j0 += kBlock) {
-        const int j1 = std::min(ny, j0 + kBlock);
-        for (int i0 = 0; i0 < nx; i0 += kBlock) {
-          const int i1 = std::min(nx, i0 + kBlock);
-          const kin::Vec3 lo = grid.node(i0, j0, k0), hi = grid.node(i1 - 1, j1 - 1, k1 - 1);
-          if (dense) {
-            for (int k = k0; k < k1; ++k)
-              for (int j = j0; j < j1; ++j)
-                for (int i = i0; i < i1; ++i) {
-                  float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
-                  store(evaluate(pts, grid.node(i, j, k)), cell);
-                  my_contributions += static_cast<double>(pts.size());
-                }
-            continue;
-          }
-          // A lower bound on every node's largest log-weight (from the hint point at the far
-          // corner of the block) bounds the radius that holds every point within the cut.
-          const kin::Vec3 c = 0.5 * (lo + hi);
-          const double half_diag = 0.5 * (hi - lo).norm();
-          const KernelPoint& h = pts[hint];
-          const double dh = (c - h.p).norm() + half_diag;
-          const double m_lb = -dh * dh / (2.0 * h.sigma * h.sigma);
-          std::size_t nc = 0;  // the arrays hold every point: no growth, no checks
-          tree.within(c, half_diag, std::sqrt(2.0 * (L - m_lb)), [&](std::uint32_t idx) {
-            const KernelPoint& q = pts[idx];
-            cidx[nc] = idx, cx[nc] = q.p.x(), cy[nc] = q.p.y(), cz[nc] = q.p.z();
-            cw[nc] = 1.0 / (2.0 * q.sigma * q.sigma);
-            cs[nc] = q.stiffness, cphi[nc] = q.phi0, cd[nc] = q.damping;
-            ++nc;
-          });
-          my_candidates += static_cast<double>(nc) * (k1 - k0) * (j1 - j0) * (i1 - i0);
-
-          for (int k = k0; k < k1; ++k)
-            for (int j = j0; j < j1; ++j)
-              for (int i = i0; i < i1; ++i) {
-                const kin::Vec3 x = grid.node(i, j, k);
-                const double xx = x.x(), xy = x.y(), xz = x.z();
-                // Eigen maps: SIMD over the candidates, no allocation.
-                using Arr = Eigen::Map<Eigen::ArrayXd>;
-                const auto n = static_cast<Eigen::Index>(nc);
-                Arr e(ce.data(), n);
-                e = -((xx - Arr(cx.data(), n)).square() + (xy - Arr(cy.data(), n)).square() +
-                      (xz - Arr(cz.data(), n)).square()) * Arr(cw.data(), n);
-                const double m = nc > 0 ? e.maxCoeff() : -std::numeric_limits<double>::infinity();
-                // The points within the cut (and the strongest, the next block's hint), then
-                // their weights.
-                std::size_t used = 0;
-                const double cut = m - L;
-                const double* ep = ce.data();
-                std::uint32_t* selp = sel.data();
-                double* sep = se.data();
-                for (std::size_t q = 0; q < nc; ++q) {
-                  if (ep[q] >= cut) {
-                    if (ep[q] == m) hint = cidx[q];
-                    selp[used] = static_cast<std::uint32_t>(q), sep[used++] = ep[q] - m;
-                  }
-                }
-                for (std::size_t q = 0; q < used; ++q) sep[q] = exp_np(sep[q]);
-                // The sums of eqs 2.22–2.24 and of the gradient, on the block's arrays.
-                double W = 0, Wphi = 0, Wpsi = 0, ax = 0, ay = 0, az = 0, bx = 0, by = 0, bz = 0,
-                       cx_ = 0, cy_ = 0, cz_ = 0;
-                const double *px = cx.data(), *py = cy.data(), *pz = cz.data(), *pw = cw.data(),
-                             *ps = cs.data(), *pphi = cphi.data(), *pd = cd.data();
-                for (std::size_t s = 0; s < used; ++s) {
-                  const std::uint32_t q = selp[s];
-                  const double w = sep[s];
-                  const double dx = xx - px[q], dy = xy - py[q], dz = xz - pz[q];
-                  const double inv_s2 = 2.0 * pw[q];
-                  const double phi = pphi[q] + 0.5 * ps[q] * (dx * dx + dy * dy + dz * dz);
-                  const double ws = w * ps[q], wb = w * phi * inv_s2, wc = w * inv_s2;
-                  W += w, Wphi += w * phi, Wpsi += w * pd[q];
-                  ax += ws * dx, ay += ws * dy, az += ws * dz;
-                  bx += wb * dx, by += wb * dy, bz += wb * dz;
-                  cx_ += wc * dx, cy_ += wc * dy, cz_ += wc * dz;
-                }
-                Accumulator acc;
-                acc.m = m, acc.W = W, acc.Wphi = Wphi, acc.Wpsi = Wpsi;
-                acc.A = kin::Vec3(ax, ay, az), acc.B = kin::Vec3(bx, by, bz), acc.C = kin::Vec3(cx_, cy_, cz_);
-                float* cell = &out.data[4 * static_cast<std::size_t>(i + std::int64_t{nx} * (j + std::int64_t{ny} * k))];
-                store(acc.value(), cell);
-                my_contributions += static_cast<double>(used);
-                const double n_out = static_cast<double>(pts.size() - used);
-                my_bound = std::max(my_bound, n_out * params.cutoff_weight * std::sqrt(2.0 * (L - m)) * K);
-              }
-        }
-      }
-      done_slices += k1 - k0;
-    }
-    contributions[t] = my_contributions;
-    candidates[t] = my_candidates;
-    bound[t] = my_bound;
-  };
-
-  // `threads` workers take slabs; the calling thread only reports progress.
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
-  for (int tick = 0; progress && done_slices.load() < nz; ++tick) {
-    if (tick % 10 == 0) progress(static_cast<double>(done_slices.load()) / nz);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  for (std::thread& th : pool) th.join();
-  if (progress) progress(1.0);
-
-  if (report) {
-    report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    report->threads = threads;
-    report->force_error_bound = dense ? 0.0 : *std::max_element(bound.begin(), bound.end());
-    report->damping_error_bound = dense ? 0.0 : 2.0 * static_cast<double>(pts.size()) * params.cutoff_weight * ex.d_range;
-    report->mean_candidates = std::accumulate(candidates.begin(), candidates.end(), 0.0) /
-                              static_cast<double>(grid.nodes());
-    report->mean_contributions = std::accumulate(contributions.begin(), contributions.end(), 0.0) /
-                                 static_cast<double>(grid.nodes());
-  }
+  // Slabs are handed out one at a time (their cost varies with the points near them); each
+  // worker keeps its arrays and hint from slab to slab.
+  const int workers = parallel::worker_count(threads);
+  std::vector<Worker> state(static_cast<std::size_t>(workers));
+  parallel::ForOptions o;
+  o.threads = workers, o.chunk = 1, o.progress = progress;
+  const auto slabs = static_cast<std::size_t>((grid.dims[2] + kBlock - 1) / kBlock);
+  parallel::parallel_for(slabs, o, [&](std::size_t begin, std::size_t end, int k) {
+    Worker& w = state[static_cast<std::size_t>(k)];
+    if (!dense) w.allocate(pts.size());
+    for (std::size_t slab = begin; slab < end; ++slab) build_slab(setup, static_cast<int>(slab), w, out);
+  });
+  if (report) *report = make_report(setup, ex, state, workers);
   return out;
 }
 

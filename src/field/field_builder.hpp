@@ -2,8 +2,8 @@
 // reference) or cut off (exactly the points whose kernel weighs at least cutoff_weight × the
 // largest one at the node). The cut-off asks a k-d tree once per block of 2×2×2 nodes for a
 // superset (radius from a lower bound on the block's largest log-weight, per-point σ), then
-// scans it per node with SIMD. Parallel over slabs of the grid on every core, with progress
-// reports.
+// scans it per node with SIMD. Parallel over slabs of the grid (src/parallel), with progress
+// reported on the calling thread; the caller times the build if it wants to.
 //
 // The cut-off's error is bounded per node and the build reports the largest bound. With
 // ε = cutoff_weight, m the largest log-weight at the node, L = −ln ε, N_X the points left out,
@@ -22,8 +22,7 @@
 namespace pcnl::field {
 
 struct BuildReport {
-  double seconds = 0.0;
-  int threads = 0;
+  int threads = 0;                   ///< workers used
   double force_error_bound = 0.0;    ///< [N] the largest per-node bound (0 for dense)
   double damping_error_bound = 0.0;  ///< [N·s/m]
   double mean_contributions = 0.0;   ///< kernel points summed per node
@@ -33,7 +32,8 @@ struct BuildReport {
 /// e^x for x ≤ 0 (clamped below at −700), relative error < 1e-15: the builder's kernel weight.
 double exp_nonpositive(double x) noexcept;
 
-/// Called from the building thread with the fraction done (0..1), about every 100 ms.
+/// Called on the thread that called build_field with the fraction of the grid done (0..1,
+/// non-decreasing, ending with 1.0), each time a slab of the grid completes.
 using Progress = std::function<void(double)>;
 
 /// Samples the field of `pts` on `grid`; threads = 0 uses every core. Dense when

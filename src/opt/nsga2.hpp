@@ -2,7 +2,9 @@
 // bending optimiser: real variables in bounds, minimised objectives, inequality constraints
 // handled by constraint-domination; SBX crossover, polynomial mutation, binary tournaments on
 // the crowded comparison, fast non-dominated sorting, crowding distance. Deterministic for a
-// seed: every random draw happens on the calling thread; only evaluations run in parallel.
+// seed: every random draw happens on the calling thread; only the evaluations and the
+// pairwise comparisons of the sort run in parallel (src/parallel), and neither result depends
+// on the thread count. No clock: a caller that wants the run time measures the call.
 #pragma once
 
 #include <cstdint>
@@ -45,7 +47,6 @@ struct Nsga2Result {
   std::vector<Individual> population;  ///< the last population
   std::vector<Individual> front;       ///< its feasible first front
   long evaluations = 0;
-  double seconds = 0.0;
 };
 
 /// Throws std::invalid_argument for an inconsistent problem or parameters.

@@ -6,6 +6,8 @@
 // point otherwise — and the model's predicted tip deflection there. The route ends at the
 // calyx (the path's end less a back-off); the rest of the path, to the stone, is the
 // navigation reference. Every point is checked reachable by warm IK from the stand-off pose.
+// Sequential by nature (each compensation and IK solve warm-starts from the previous point);
+// a caller that wants the preparation time measures the call.
 #pragma once
 
 #include <string>
@@ -48,7 +50,6 @@ struct AccessRoute {
   double max_offset = 0.0;                ///< [m] largest pivot offset of the compensation
   double max_deflection = 0.0;            ///< [m] largest predicted |bent − rigid| tip
   double max_model_error = 0.0;           ///< [m] largest compensated tip error of the model
-  double prepare_seconds = 0.0;
 };
 
 /// Builds the route for a planned path (its sampled centre line, entry first, stone last).

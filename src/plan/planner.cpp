@@ -92,7 +92,6 @@ PlanResult plan(const Scenario& s, int entry, int target, const PlannerSettings&
   out.entry_name = entry < 0 ? "free" : s.entries[static_cast<std::size_t>(entry)].name;
   out.target_name = s.targets[static_cast<std::size_t>(target)].name;
   out.evaluations = res.evaluations;
-  out.seconds = res.seconds;
   out.generations = settings.generations;
   out.population = settings.population;
   for (const opt::Individual& ind : res.front) {

@@ -25,7 +25,7 @@ struct PlanResult {
   std::string target_name;
   std::vector<Candidate> front;  ///< feasible, non-dominated, distinct; sorted by length
   long evaluations = 0;
-  double seconds = 0;
+  double seconds = 0;       ///< [s] the run time, set by the caller that timed plan() (pareto.toml records it)
   int generations = 0, population = 0;
   double hypervolume = 0;   ///< of the front normalised to its own ranges, reference 1.1 per axis
   /// When nothing is feasible: the constraint values of the least-violating path (> 0 is

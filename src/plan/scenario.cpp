@@ -108,6 +108,88 @@ void unique(TomlTable& t, std::set<std::string>& seen, const std::string& name, 
   if (!seen.insert(name).second) t.fail("name", std::string("expected a unique ") + what + " name, found \"" + name + "\" twice");
 }
 
+void read_structures(TomlTable& root, Scenario& s) {
+  std::set<std::string> names;
+  std::vector<TomlTable> structures = root.tables_or_empty("structure");
+  for (TomlTable& t : structures) {
+    Structure st;
+    st.region = safety::read_region(t);
+    st.name = st.region.name.data();
+    unique(t, names, st.name, "structure");
+    st.tissue = read_class(t);
+    st.obstacle = t.boolean_or("obstacle", true);
+    st.margin = s.margins[static_cast<int>(st.tissue)];
+    if (t.has("margin_mm")) st.margin = mm_in(t, "margin_mm", 0.0, 50.0);
+    t.finish();
+    s.structures.push_back(st);
+  }
+}
+
+/// Fails `key` of t unless p is clear of every obstacle by its margin (the tool's radius
+/// included).
+void check_clear(const Scenario& s, TomlTable& t, const char* key, const Vec3& p) {
+  for (const Structure& st : s.structures) {
+    if (!st.obstacle) continue;
+    const double d = safety::distance(st.region, p) - s.tool.radius;
+    if (d < st.margin) {
+      t.fail(key, "expected a point clear of every obstacle by its margin, found it " +
+                      (d <= -s.tool.radius ? std::string("inside") : mm(std::max(d, 0.0)) + " from") + " \"" +
+                      st.name + "\" (" + name(st.tissue) + ", margin " + mm(st.margin) + ")");
+    }
+  }
+}
+
+void read_entries(TomlTable& root, Scenario& s) {
+  const SkinPatch& k = s.skin;
+  std::set<std::string> entry_names;
+  std::vector<TomlTable> entries = root.tables_or_empty("entry");
+  if (entries.empty()) root.fail("entry", "expected at least one [[entry]]");
+  for (TomlTable& t : entries) {
+    Entry e;
+    e.name = t.string("name");
+    unique(t, entry_names, e.name, "entry");
+    e.position = vec_mm(t, "position_mm");
+    const Vec3 r = e.position - k.center;
+    const double off = r.dot(k.normal);
+    if (std::abs(off) > 1e-3) t.fail("position_mm", "expected a point on the skin plane (within 1 mm), found it " + mm(off) + " off");
+    if (std::abs(r.dot(k.u_axis)) > k.half_u + 1e-9 || std::abs(r.dot(k.v_axis)) > k.half_v + 1e-9) {
+      t.fail("position_mm", "expected a point inside the skin patch (half_size_mm), found it at u = " + mm(r.dot(k.u_axis)) +
+                                ", v = " + mm(r.dot(k.v_axis)));
+    }
+    e.position -= off * k.normal;  // exactly on the plane
+    check_clear(s, t, "position_mm", e.position);
+    t.finish();
+    s.entries.push_back(e);
+  }
+}
+
+void read_targets(TomlTable& root, Scenario& s) {
+  const SkinPatch& k = s.skin;
+  std::set<std::string> target_names;
+  std::vector<TomlTable> targets = root.tables_or_empty("target");
+  if (targets.empty()) root.fail("target", "expected at least one [[target]]");
+  for (TomlTable& t : targets) {
+    Target g;
+    g.name = t.string("name");
+    unique(t, target_names, g.name, "target");
+    g.kind = t.string("kind");
+    if (g.kind != "stone" && g.kind != "calyx") t.fail("kind", "expected \"stone\" or \"calyx\", found \"" + g.kind + "\"");
+    g.position = vec_mm(t, "position_mm");
+    const double depth = -(g.position - k.center).dot(k.normal);
+    if (depth < 5e-3) t.fail("position_mm", "expected a point at least 5 mm under the skin, found it " + mm(depth) + " under");
+    check_clear(s, t, "position_mm", g.position);
+    if (t.has("approach_axis")) {
+      g.has_approach = true;
+      g.approach_axis = unit(t, "approach_axis");
+      const double a = t.number("max_approach_deg");
+      t.require_range("max_approach_deg", a, 1.0, 90.0);
+      g.max_approach_angle = kin::deg_to_rad(a);
+    }
+    t.finish();
+    s.targets.push_back(g);
+  }
+}
+
 Scenario read(const config::TomlDocument& doc) {
   Scenario s;
   s.file = doc.file();
@@ -127,79 +209,9 @@ Scenario read(const config::TomlDocument& doc) {
     p.fail("influence_mm", "expected at least the largest margin + 1 mm (" +
                                mm(*std::max_element(s.margins.begin(), s.margins.end()) + 1e-3) + ")");
   }
-
-  std::set<std::string> names;
-  std::vector<TomlTable> structures = root.tables_or_empty("structure");
-  for (TomlTable& t : structures) {
-    Structure st;
-    st.region = safety::read_region(t);
-    st.name = st.region.name.data();
-    unique(t, names, st.name, "structure");
-    st.tissue = read_class(t);
-    st.obstacle = t.boolean_or("obstacle", true);
-    st.margin = s.margins[static_cast<int>(st.tissue)];
-    if (t.has("margin_mm")) st.margin = mm_in(t, "margin_mm", 0.0, 50.0);
-    t.finish();
-    s.structures.push_back(st);
-  }
-
-  const SkinPatch& k = s.skin;
-  auto check_clear = [&](TomlTable& t, const char* key, const Vec3& p) {
-    for (const Structure& st : s.structures) {
-      if (!st.obstacle) continue;
-      const double d = safety::distance(st.region, p) - s.tool.radius;
-      if (d < st.margin) {
-        t.fail(key, "expected a point clear of every obstacle by its margin, found it " +
-                        (d <= -s.tool.radius ? std::string("inside") : mm(std::max(d, 0.0)) + " from") + " \"" +
-                        st.name + "\" (" + name(st.tissue) + ", margin " + mm(st.margin) + ")");
-      }
-    }
-  };
-
-  std::set<std::string> entry_names;
-  std::vector<TomlTable> entries = root.tables_or_empty("entry");
-  if (entries.empty()) root.fail("entry", "expected at least one [[entry]]");
-  for (TomlTable& t : entries) {
-    Entry e;
-    e.name = t.string("name");
-    unique(t, entry_names, e.name, "entry");
-    e.position = vec_mm(t, "position_mm");
-    const Vec3 r = e.position - k.center;
-    const double off = r.dot(k.normal);
-    if (std::abs(off) > 1e-3) t.fail("position_mm", "expected a point on the skin plane (within 1 mm), found it " + mm(off) + " off");
-    if (std::abs(r.dot(k.u_axis)) > k.half_u + 1e-9 || std::abs(r.dot(k.v_axis)) > k.half_v + 1e-9) {
-      t.fail("position_mm", "expected a point inside the skin patch (half_size_mm), found it at u = " + mm(r.dot(k.u_axis)) +
-                                ", v = " + mm(r.dot(k.v_axis)));
-    }
-    e.position -= off * k.normal;  // exactly on the plane
-    check_clear(t, "position_mm", e.position);
-    t.finish();
-    s.entries.push_back(e);
-  }
-
-  std::set<std::string> target_names;
-  std::vector<TomlTable> targets = root.tables_or_empty("target");
-  if (targets.empty()) root.fail("target", "expected at least one [[target]]");
-  for (TomlTable& t : targets) {
-    Target g;
-    g.name = t.string("name");
-    unique(t, target_names, g.name, "target");
-    g.kind = t.string("kind");
-    if (g.kind != "stone" && g.kind != "calyx") t.fail("kind", "expected \"stone\" or \"calyx\", found \"" + g.kind + "\"");
-    g.position = vec_mm(t, "position_mm");
-    const double depth = -(g.position - k.center).dot(k.normal);
-    if (depth < 5e-3) t.fail("position_mm", "expected a point at least 5 mm under the skin, found it " + mm(depth) + " under");
-    check_clear(t, "position_mm", g.position);
-    if (t.has("approach_axis")) {
-      g.has_approach = true;
-      g.approach_axis = unit(t, "approach_axis");
-      const double a = t.number("max_approach_deg");
-      t.require_range("max_approach_deg", a, 1.0, 90.0);
-      g.max_approach_angle = kin::deg_to_rad(a);
-    }
-    t.finish();
-    s.targets.push_back(g);
-  }
+  read_structures(root, s);
+  read_entries(root, s);
+  read_targets(root, s);
   root.finish();
   s.hash = scenario_hash(s);
   return s;

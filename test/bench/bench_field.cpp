@@ -87,6 +87,15 @@ struct FieldFigures {
 FieldFigures g_fig;
 field::FieldGrid g_lookup_grid;
 
+/// One build, timed here: the builder reads no clock.
+field::FieldGrid timed_build(const std::vector<field::KernelPoint>& pts, const field::GridSpec& g, double cutoff,
+                             field::BuildReport& report, double& seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  field::FieldGrid f = field::build_field(pts, g, params(cutoff, 1e-3), 0, {}, &report);
+  seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return f;
+}
+
 /// The tick's case: the tip moves 20 µm per tick (20 mm/s at 1 kHz) along a path, so
 /// consecutive lookups fall in the same or a neighbouring cell.
 void BM_FieldLookup(benchmark::State& state) {
@@ -129,15 +138,15 @@ void run_field_builds() {
   const auto p64 = field::kernel_points(d64, params(1e-13, 1e-3));
   const field::GridSpec g64 = grid_around(p64, 64);
   field::BuildReport rd, rc;
-  const field::FieldGrid dense = field::build_field(p64, g64, params(0.0, 1e-3), 0, {}, &rd);
-  const field::FieldGrid cut = field::build_field(p64, g64, params(1e-13, 1e-3), 0, {}, &rc);
+  const field::FieldGrid dense = timed_build(p64, g64, 0.0, rd, g_fig.dense64);
+  const field::FieldGrid cut = timed_build(p64, g64, 1e-13, rc, g_fig.cut64);
   double diff = 0;
   for (std::size_t i = 0; i < dense.data.size(); i += 4) {
     const Vec3 a(double(dense.data[i]), double(dense.data[i + 1]), double(dense.data[i + 2]));
     const Vec3 b(double(cut.data[i]), double(cut.data[i + 1]), double(cut.data[i + 2]));
     diff = std::max(diff, (a - b).norm());
   }
-  g_fig.dense64 = rd.seconds, g_fig.cut64 = rc.seconds, g_fig.bound64 = rc.force_error_bound, g_fig.diff64 = diff;
+  g_fig.bound64 = rc.force_error_bound, g_fig.diff64 = diff;
   g_fig.pts64 = static_cast<int>(p64.size()), g_fig.dims64 = g64.dims, g_fig.threads = rc.threads;
 
   // 128³-class grid, 10 000 points: the budget case.
@@ -145,8 +154,8 @@ void run_field_builds() {
   const auto p128 = field::kernel_points(d128, params(1e-13, 1e-3));
   const field::GridSpec g128 = grid_around(p128, 128);
   field::BuildReport r128;
-  g_lookup_grid = field::build_field(p128, g128, params(1e-13, 1e-3), 0, {}, &r128);
-  g_fig.cut128 = r128.seconds, g_fig.bound128 = r128.force_error_bound, g_fig.contributions128 = r128.mean_contributions;
+  g_lookup_grid = timed_build(p128, g128, 1e-13, r128, g_fig.cut128);
+  g_fig.bound128 = r128.force_error_bound, g_fig.contributions128 = r128.mean_contributions;
   g_fig.pts128 = static_cast<int>(p128.size()), g_fig.dims128 = g128.dims;
 }
 

@@ -1,6 +1,7 @@
 #include "test/bench/bench_plan.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <thread>
@@ -33,6 +34,14 @@ std::vector<ProblemFigure> g_problems;
 std::vector<PlanFigure> g_plans;
 int g_threads = 0;
 
+/// The run time of f(), measured here: the planner reads no clock.
+template <class F>
+double seconds_of(F&& f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 PlanFigure time_plan(const std::string& file, const std::string& target, const std::string& entry) {
   const plan::Scenario s = plan::load_scenario(testing::repo_path(file));
   plan::PlannerSettings set = s.planner;
@@ -41,8 +50,8 @@ PlanFigure time_plan(const std::string& file, const std::string& target, const s
   f.what = s.name + ": " + entry + " -> " + target;
   std::vector<double> t;
   for (int run = 0; run < 3; ++run) {
-    const plan::PlanResult r = plan::plan(s, s.entry_index(entry), s.target_index(target), set, 0);
-    t.push_back(r.seconds);
+    plan::PlanResult r;
+    t.push_back(seconds_of([&] { r = plan::plan(s, s.entry_index(entry), s.target_index(target), set, 0); }));
     f.hv = r.hypervolume, f.candidates = static_cast<int>(r.front.size());
     if (!r.front.empty()) f.closest_mm = r.front[static_cast<std::size_t>(plan::pick(r.front, plan::PickMode::knee))].m.closest_approach * 1e3;
   }
@@ -96,10 +105,12 @@ void run_plans() {
   for (const char* name : {"zdt1", "zdt2", "zdt3", "zdt4", "zdt6", "dtlz2"}) {
     opt::Nsga2Params prm;
     prm.population = 100, prm.generations = 250, prm.seed = 1;
-    const opt::Nsga2Result r = opt::nsga2(opt::test_problem(name), prm);
+    const opt::Problem problem = opt::test_problem(name);
+    opt::Nsga2Result r;
+    const double seconds = seconds_of([&] { r = opt::nsga2(problem, prm); });
     std::vector<std::vector<double>> front;
     for (const auto& i : r.front) front.push_back(i.f);
-    g_problems.push_back({name, opt::hypervolume(front, opt::reference_point(name)), r.seconds, static_cast<int>(front.size())});
+    g_problems.push_back({name, opt::hypervolume(front, opt::reference_point(name)), seconds, static_cast<int>(front.size())});
   }
   g_plans.push_back(time_plan("config/scenarios/phantom.toml", "lower pole stone", "opening centre"));
   g_plans.push_back(time_plan("config/scenarios/patient.toml", "upper pole stone", "intercostal"));

@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -167,6 +168,7 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
         o.compensate = k > 0;
         o.plant_scale = k == 2 ? 0.5 : k == 3 ? 1.5 : 1.0;
         o.pareto = a.flag("pareto");
+        o.clock_ns = [] { return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count(); };
         bend::StudyRun r = bend::simulate(m, e, cfg.compensation, path, o);
         r.path = pname;
         r.tool = key;

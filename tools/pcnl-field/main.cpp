@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -112,11 +113,13 @@ int build(const cli::Args& args, const field::FieldConfig& cfg) {
                demos.size(), pts.size(), grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing * 1e3,
                p.cutoff_weight > 0 ? "cut-off" : "dense");
   field::BuildReport rep;
+  const auto t0 = std::chrono::steady_clock::now();  // the caller times the build: src/ reads no clock
   field::FieldGrid f = field::build_field(pts, grid, p, static_cast<int>(threads), progress_bar, &rep);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   f.demo_hash = field::hash_points(demos);
   field::save_field(f, *out);
   std::printf("wrote %s: %lld nodes, %.2f s on %d threads, %.0f kernels per node", out->c_str(),
-              static_cast<long long>(grid.nodes()), rep.seconds, rep.threads, rep.mean_contributions);
+              static_cast<long long>(grid.nodes()), seconds, rep.threads, rep.mean_contributions);
   if (p.cutoff_weight > 0) std::printf(", cut-off error bound %.2g N", rep.force_error_bound);
   std::printf("\n");
   return 0;

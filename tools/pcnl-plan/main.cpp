@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -300,7 +301,9 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
     std::printf("  NSGA-II: population %d, %d generations, seed %llu, %d free control points\n", set.population,
                 set.generations, static_cast<unsigned long long>(set.seed), set.control_points);
   }
-  const plan::PlanResult r = plan::plan(s, entry, target, set, threads_of(a), json ? std::function<void(int, int)>{} : progress_bar);
+  const auto t0 = std::chrono::steady_clock::now();  // the caller times the plan: src/ reads no clock
+  plan::PlanResult r = plan::plan(s, entry, target, set, threads_of(a), json ? std::function<void(int, int)>{} : progress_bar);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (r.front.empty()) {
     std::string worst;
     const char* units[plan::kPathConstraints] = {"mm", "x kappa_max", "mm", "deg", "mm", "deg"};
@@ -426,7 +429,9 @@ int benchmark_cmd(const cli::Args& a) {
   prm.generations = int_option(a, "generations", 250, 0, 1000000);
   prm.seed = static_cast<std::uint64_t>(int_option(a, "seed", 1, 0, 2147483647));
   prm.threads = threads_of(a);
+  const auto t0 = std::chrono::steady_clock::now();
   const opt::Nsga2Result r = opt::nsga2(p, prm);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<std::vector<double>> front;
   for (const opt::Individual& i : r.front) front.push_back(i.f);
   const std::vector<double> ref = opt::reference_point(name);
@@ -434,7 +439,7 @@ int benchmark_cmd(const cli::Args& a) {
   if (a.flag("json")) {
     std::string o = "{\"problem\":\"" + name + "\",\"population\":" + std::to_string(prm.population) +
                     ",\"generations\":" + std::to_string(prm.generations) + ",\"seed\":" + std::to_string(prm.seed) +
-                    ",\"evaluations\":" + std::to_string(r.evaluations) + ",\"seconds\":" + cli::num(r.seconds) +
+                    ",\"evaluations\":" + std::to_string(r.evaluations) + ",\"seconds\":" + cli::num(seconds) +
                     ",\"hypervolume\":" + cli::num(hv) + ",\"reference\":[";
     for (std::size_t k = 0; k < ref.size(); ++k) o += (k ? "," : "") + cli::num(ref[k]);
     o += "],\"front\":[";
@@ -449,7 +454,7 @@ int benchmark_cmd(const cli::Args& a) {
                 "(reference", name.c_str(), prm.population, prm.generations, static_cast<unsigned long long>(prm.seed),
                 front.size(), hv);
     for (double v : ref) std::printf(" %g", v);
-    std::printf("), %.3f s, %ld evaluations\n", r.seconds, r.evaluations);
+    std::printf("), %.3f s, %ld evaluations\n", seconds, r.evaluations);
   }
   return 0;
 }

@@ -375,9 +375,9 @@ int run(int argc, char** argv) {
     route = std::make_unique<plan::AccessRoute>(
         plan::prepare_access(plan::sample_path(path.control, 400), scenario.skin.normal, ik, ao));
     std::fprintf(stderr,
-                 "pcnld: path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s\n",
+                 "pcnld: path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s\n",
                  candidate, path.entry.c_str(), path.target.c_str(), route->route.size(), route->route.back().s * 1e3,
-                 route->compensated ? "bending-compensated" : "rigid tool", route->prepare_seconds);
+                 route->compensated ? "bending-compensated" : "rigid tool");
     if (auto dump = args.value("route-out")) {
       std::FILE* f = std::fopen(dump->c_str(), "w");
       if (!f) throw std::runtime_error("--route-out " + *dump + ": " + std::strerror(errno));
