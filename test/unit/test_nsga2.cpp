@@ -2,6 +2,7 @@
 // crowding distance on hand-made populations, constraint-domination, and determinism.
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -101,6 +102,20 @@ TEST(Nsga2, IsDeterministicForASeedWhateverTheThreads) {
   const Nsga2Result ra = nsga2(test_problem("zdt2"), a), rb = nsga2(test_problem("zdt2"), b);
   ASSERT_EQ(ra.population.size(), rb.population.size());
   for (std::size_t i = 0; i < ra.population.size(); ++i) EXPECT_EQ(ra.population[i].x, rb.population[i].x);
+}
+
+TEST(Nsga2, GivenAnEvaluationThatThrowsOnAWorkerWhenRunThenTheCallerGetsTheException) {
+  // The evaluations run on worker threads (src/parallel): a failure there must reach the
+  // caller rather than end the process.
+  Problem p = test_problem("zdt1");
+  const auto inner = p.evaluate;
+  p.evaluate = [inner](const double* x, double* f, double* g) {
+    if (x[0] > 0.9) throw std::runtime_error("evaluation failed");
+    inner(x, f, g);
+  };
+  Nsga2Params prm;
+  prm.population = 200, prm.generations = 5, prm.threads = 2;
+  EXPECT_THROW(nsga2(p, prm), std::runtime_error);
 }
 
 TEST(Nsga2, RespectsConstraintsAndRefusesBadInput) {
