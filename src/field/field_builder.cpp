@@ -251,7 +251,9 @@ std::size_t gather_candidates(const BuildSetup& b, const Block& blk, Worker& w) 
 /// The kernel: the cut-off field at node x from the block's nc candidates — the points within
 /// the cut (log-weight ≥ m − L), summed with weights relative to the largest — and the node's
 /// error bound N_X · ε · sqrt(2(L − m)) · K. Updates the worker's hint and tallies.
-FieldValue cutoff_node(const BuildSetup& b, Worker& wk, std::size_t nc, const kin::Vec3& x) {
+// Flattened: GCC would otherwise call Eigen's assignment loop out of line (it is inlined in
+// one big loop body, not here), where its stores may alias the expression's operands.
+[[gnu::flatten]] FieldValue cutoff_node(const BuildSetup& b, Worker& wk, std::size_t nc, const kin::Vec3& x) {
   const double xx = x.x(), xy = x.y(), xz = x.z();
   // Eigen maps: SIMD over the candidates, no allocation.
   using Arr = Eigen::Map<Eigen::ArrayXd>;
@@ -264,14 +266,17 @@ FieldValue cutoff_node(const BuildSetup& b, Worker& wk, std::size_t nc, const ki
   std::size_t used = 0;
   const double cut = m - b.L;
   const double* ep = wk.ce.data();
+  const std::uint32_t* cidx = wk.cidx.data();
   std::uint32_t* selp = wk.sel.data();
   double* sep = wk.se.data();
+  std::uint32_t hint = wk.hint;  // a local: the stores to selp could alias the member
   for (std::size_t q = 0; q < nc; ++q) {
     if (ep[q] >= cut) {
-      if (ep[q] == m) wk.hint = wk.cidx[q];
+      if (ep[q] == m) hint = cidx[q];
       selp[used] = static_cast<std::uint32_t>(q), sep[used++] = ep[q] - m;
     }
   }
+  wk.hint = hint;
   for (std::size_t q = 0; q < used; ++q) sep[q] = exp_np(sep[q]);
   // The sums of eqs 2.22–2.24 and of the gradient, on the block's arrays.
   double W = 0, Wphi = 0, Wpsi = 0, ax = 0, ay = 0, az = 0, bx = 0, by = 0, bz = 0, cx_ = 0, cy_ = 0, cz_ = 0;
