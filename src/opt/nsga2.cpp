@@ -88,14 +88,22 @@ std::vector<std::vector<int>> non_dominated_sort(std::vector<Individual>& pop, i
   o.threads = std::clamp(n >= 256 ? threads : 1, 1, 64);
   o.chunk = 8;
   std::vector<std::vector<int>> counts(static_cast<std::size_t>(o.threads), std::vector<int>(static_cast<std::size_t>(n), 0));
+  std::vector<double> V(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) V[static_cast<std::size_t>(i)] = pop[i].violation;
   parallel::parallel_for(static_cast<std::size_t>(n), o, [&](std::size_t begin, std::size_t end, int worker) {
-    std::vector<int>& count = counts[static_cast<std::size_t>(worker)];
-    for (int i = static_cast<int>(begin); i < static_cast<int>(end); ++i) {
-      const double* fi = &F[static_cast<std::size_t>(i) * m];
-      for (int j = i + 1; j < n; ++j) {
-        const int rel = domination(fi, pop[i].violation, &F[static_cast<std::size_t>(j) * m], pop[j].violation, m);
-        if (rel > 0) dom[static_cast<std::size_t>(i) * n + j] = 1, ++count[j];
-        else if (rel < 0) dom[static_cast<std::size_t>(j) * n + i] = 1, ++count[i];
+    // Plain pointers: the byte stores into dom may alias anything, so members and vectors
+    // would be reloaded for every pair.
+    int* count = counts[static_cast<std::size_t>(worker)].data();
+    unsigned char* d = dom.data();
+    const double *f = F.data(), *v = V.data();
+    const auto nn = static_cast<std::size_t>(n);
+    for (std::size_t i = begin; i < end; ++i) {
+      const double* fi = f + i * m;
+      const double vi = v[i];
+      for (std::size_t j = i + 1; j < nn; ++j) {
+        const int rel = domination(fi, vi, f + j * m, v[j], m);
+        if (rel > 0) d[i * nn + j] = 1, ++count[j];
+        else if (rel < 0) d[j * nn + i] = 1, ++count[i];
       }
     }
   });
