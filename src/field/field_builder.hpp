@@ -22,7 +22,7 @@
 namespace pcnl::field {
 
 struct BuildReport {
-  int threads = 0;                   ///< workers used
+  int threads = 0;                   ///< worker threads asked for (0 resolved to every core)
   double force_error_bound = 0.0;    ///< [N] the largest per-node bound (0 for dense)
   double damping_error_bound = 0.0;  ///< [N·s/m]
   double mean_contributions = 0.0;   ///< kernel points summed per node
