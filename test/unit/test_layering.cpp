@@ -11,7 +11,6 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
-#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -40,11 +39,6 @@ const std::regex kSimulation(
 const std::regex kThreadOrClock(
     R"re(\bstd::(j?thread|async)\b|#\s*include\s*<(thread|chrono)>|\b(steady_clock|system_clock|high_resolution_clock|clock_gettime|gettimeofday)\b|\bstd::time\s*\()re");
 
-// The files the numerics work (issue 15, point 4) is moving onto src/parallel/ and out of the
-// numerics' timing: tolerated by rule 4 until then, and named in the test's output.
-const std::set<std::string> kPendingNumerics = {"src/field/field_builder.cpp", "src/opt/nsga2.cpp", "src/plan/access.cpp",
-                                                "src/bend/study.cpp"};
-
 const char* kRule1 = "fsm/ may include only hal/'s interface headers and its factory (hal/*.hpp), not a device backend";
 const char* kRule2 = "src/ is numerics and parsing: it includes neither hal/ nor fsm/";
 const char* kRule3 = "fsm/, src/ and tools/pcnld/ never ask whether the box is simulated (only hal/ and src/config may)";
@@ -55,11 +49,11 @@ std::string code_of(const std::string& line) {
   return c == std::string::npos ? line : line.substr(0, c);
 }
 
-std::vector<Violation> check(const std::string& file, const std::string& text, bool tolerate_pending = true) {
+std::vector<Violation> check(const std::string& file, const std::string& text) {
   std::vector<Violation> out;
   const bool in_fsm = under(file, "fsm/"), in_src = under(file, "src/"), in_pcnld = under(file, "tools/pcnld/");
   const bool sim_rule = in_fsm || in_pcnld || (in_src && !under(file, "src/config/"));
-  const bool clock_rule = in_src && !under(file, "src/parallel/") && !(tolerate_pending && kPendingNumerics.count(file));
+  const bool clock_rule = in_src && !under(file, "src/parallel/");
   std::istringstream in(text);
   int n = 0;
   for (std::string line; std::getline(in, line);) {
@@ -107,10 +101,6 @@ TEST(Layering, TheTreeKeepsTheLayersAndSimulationBelowHal) {
   }
   EXPECT_GT(files, 50) << "the scan found the sources";
   EXPECT_TRUE(all.empty()) << all.size() << " layering violation(s):\n" << describe(all);
-  for (const std::string& f : kPendingNumerics) {
-    const std::vector<Violation> v = check(f, read(pcnl::testing::repo_path(f)), false);
-    if (!v.empty()) std::printf("[   NOTE   ] %s: %zu thread/clock line(s) pending the move to src/parallel/\n", f.c_str(), v.size());
-  }
 }
 
 TEST(Layering, FsmIncludingADeviceBackendIsCaught) {

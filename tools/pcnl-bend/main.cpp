@@ -1,6 +1,7 @@
 // pcnl-bend: the tool/tissue bending model (specs/tool-bending.md): one forward solve, and the
 // simulation study of trajectory tracking without and with compensation and with a mismatched
 // plant, as a table and PNG plots.
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -155,6 +156,7 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
         o.compensate = k > 0;
         o.plant_scale = k == 2 ? 0.5 : k == 3 ? 1.5 : 1.0;
         o.pareto = a.flag("pareto");
+        o.clock_ns = [] { return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count(); };
         bend::StudyRun r = bend::simulate(m, e, cfg.compensation, path, o);
         r.path = pname;
         r.tool = key;
