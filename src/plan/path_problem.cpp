@@ -18,7 +18,6 @@ constexpr double kMinClearance = 1e-4;     // [m] φ's pole is clipped here
 constexpr double kGx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
 constexpr double kGw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
 
-const char* kObjectives[kPathObjectives] = {"smoothness", "proximity", "entry strain", "length"};
 const char* kConstraints[kPathConstraints] = {"clearance", "curvature", "entry stretch",
                                               "entry angle", "under the skin", "calyx approach"};
 
@@ -92,7 +91,6 @@ struct Sweep {
 
 }  // namespace
 
-const char* objective_name(int k) { return k >= 0 && k < kPathObjectives ? kObjectives[k] : "?"; }
 const char* constraint_name(int k) { return k >= 0 && k < kPathConstraints ? kConstraints[k] : "?"; }
 
 PathProblem::PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings)
@@ -177,11 +175,6 @@ Vec3 PathProblem::decode(const double* x, Ctrl& P) const {
   }
   P.row(m_ + 1) = goal_.transpose();
   return E;
-}
-
-Vec3 PathProblem::entry_point(const double* x) const {
-  Ctrl P;
-  return decode(x, P);
 }
 
 std::vector<Vec3> PathProblem::control_points(const double* x) const {

@@ -34,7 +34,6 @@ namespace pcnl::plan {
 
 inline constexpr int kPathObjectives = 4;
 inline constexpr int kPathConstraints = 6;
-const char* objective_name(int k);   ///< "smoothness", "proximity", "entry strain", "length"
 const char* constraint_name(int k);  ///< "clearance", "curvature", ...
 
 struct PathMetrics {
@@ -65,7 +64,6 @@ class PathProblem {
 
   /// E, P1..Pm, G [m].
   std::vector<Vec3> control_points(const double* x) const;
-  Vec3 entry_point(const double* x) const;
   const Vec3& target_point() const { return goal_; }
 
   /// Thread-safe; no allocation after a thread's first call.
