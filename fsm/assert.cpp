@@ -8,17 +8,13 @@ namespace pcnl::fsm {
 
 namespace {
 
-void default_handler(const char* module, int id) {
-  std::fprintf(stderr, "pcnl: fatal: assertion %s:%d failed\n", module, id);
-}
+void default_handler(const char* module, int id) { std::fprintf(stderr, "pcnl: fatal: assertion %s:%d failed\n", module, id); }
 
 std::atomic<FatalHandler> g_handler{&default_handler};
 
 }  // namespace
 
-FatalHandler set_fatal_handler(FatalHandler h) noexcept {
-  return g_handler.exchange(h ? h : &default_handler);
-}
+FatalHandler set_fatal_handler(FatalHandler h) noexcept { return g_handler.exchange(h ? h : &default_handler); }
 
 void fatal(const char* module, int id) noexcept {
   g_handler.load()(module, id);

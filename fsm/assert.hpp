@@ -15,5 +15,4 @@ FatalHandler set_fatal_handler(FatalHandler h) noexcept;
 
 }  // namespace pcnl::fsm
 
-#define PCNL_ASSERT_ID(module, id, cond) \
-  ((cond) ? static_cast<void>(0) : ::pcnl::fsm::fatal((module), (id)))
+#define PCNL_ASSERT_ID(module, id, cond) ((cond) ? static_cast<void>(0) : ::pcnl::fsm::fatal((module), (id)))

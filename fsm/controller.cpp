@@ -13,7 +13,6 @@ namespace {
 
 using PM = ProcedureMachine;
 
-
 void copy3(std::array<double, 3>& out, const kin::Vec3& v) {
   for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = v[i];
 }
@@ -50,8 +49,7 @@ struct Writer {
 
 Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
                        const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
-                       const config::PhaseConfig& phases, double period, const hal::Clock& tick_clock,
-                       TelemetrySink* sink)
+                       const config::PhaseConfig& phases, double period, const hal::Clock& tick_clock, TelemetrySink* sink)
     : devices_(devices),
       phases_(chain, joint_limits, ik, teleop, phases, period),
       runner_(devices, chain, joint_limits, limits, phases_),
@@ -195,8 +193,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.num(static_cast<double>(now_ns_ - start_ns_) * 1e-9);
   w.put(",\"ticks\":%llu,\"puncture_mode\":", static_cast<unsigned long long>(ticks_));
   w.str(m.puncture_mode() == PunctureMode::autonomous ? "autonomous" : "teleop");
-  w.put(",\"selected_path\":%d,\"recording\":%s,\"completed\":%u,\"devices\":{", m.selected_plan(),
-        recording_ ? "true" : "false", m.completed_procedures());
+  w.put(",\"selected_path\":%d,\"recording\":%s,\"completed\":%u,\"devices\":{", m.selected_plan(), recording_ ? "true" : "false",
+        m.completed_procedures());
   const char* names[] = {"haptic", "arm", "safety_node"};
   const hal::Device* devs[] = {&devices_.haptic, &devices_.arm, &devices_.node};
   for (int d = 0; d < 3; ++d) {
@@ -250,8 +248,8 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
         return;
       }
       if (c.arg != candidate_) {
-        std::snprintf(out.data(), out.size(), "refused: select-path %d: the loaded path file holds candidate %d only",
-                      c.arg, candidate_);
+        std::snprintf(out.data(), out.size(), "refused: select-path %d: the loaded path file holds candidate %d only", c.arg,
+                      candidate_);
         return;
       }
       r = runner_.select_plan(c.arg);

@@ -50,9 +50,9 @@ struct DeviceInfo {
 
 class Controller {
  public:
-  Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
-             const kin::IkParams& ik, const safety::SafetyLimits& limits, const config::TeleopConfig& teleop,
-             const config::PhaseConfig& phases, double period, const hal::Clock& tick_clock, TelemetrySink* sink);
+  Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits, const kin::IkParams& ik,
+             const safety::SafetyLimits& limits, const config::TeleopConfig& teleop, const config::PhaseConfig& phases,
+             double period, const hal::Clock& tick_clock, TelemetrySink* sink);
 
   /// Before start(): the route to follow (prepared off the loop) and its candidate index, the
   /// guidance field (null: none), the registered entry point.

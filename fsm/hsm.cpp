@@ -160,20 +160,13 @@ void Hsm::run(const Event& e) {
   for (int d = 0; d <= kMaxDepth + 1; ++d) {
     const Ret r = s(*this, e);
     switch (r) {
-      case Ret::super:
-        s = temp_;
-        continue;
+      case Ret::super: s = temp_; continue;
       case Ret::unhandled:  // a guard failed: offer the event to the parent
         s = parent_of(s);
         continue;
-      case Ret::transition:
-        transition(s, temp_);
-        return;
-      case Ret::ignored:
-        trace(TraceKind::ignored, state_, e.sig);
-        return;
-      case Ret::handled:
-        return;
+      case Ret::transition: transition(s, temp_); return;
+      case Ret::ignored: trace(TraceKind::ignored, state_, e.sig); return;
+      case Ret::handled: return;
     }
   }
   PCNL_ASSERT_ID(kModule, 11, false);  // deeper than kMaxDepth
@@ -188,7 +181,7 @@ void Hsm::post(const Event& e) {
 
 void Hsm::dispatch(const Event& e) {
   PCNL_ASSERT_ID(kModule, 13, state_ != &Hsm::top);  // not started
-  if (busy_ || in_entry_exit_) {  // from inside a handler: run to completion first
+  if (busy_ || in_entry_exit_) {                     // from inside a handler: run to completion first
     post(e);
     return;
   }

@@ -48,9 +48,9 @@ using TraceHook = void (*)(void* ctx, TraceKind kind, State state, Signal sig);
 
 class Hsm {
  public:
-  static constexpr int kMaxDepth = 8;         ///< nesting levels below top
-  static constexpr int kQueueCapacity = 16;   ///< events posted during one dispatch
-  static constexpr int kHistorySlots = 16;    ///< composite states with shallow history
+  static constexpr int kMaxDepth = 8;        ///< nesting levels below top
+  static constexpr int kQueueCapacity = 16;  ///< events posted during one dispatch
+  static constexpr int kHistorySlots = 16;   ///< composite states with shallow history
 
   /// `initial` is the top-level initial transition's handler: it must return tran(...).
   explicit Hsm(State initial) : state_(&Hsm::top), initial_(initial) {}
@@ -81,8 +81,14 @@ class Hsm {
  protected:
   Ret handled() { return Ret::handled; }
   Ret unhandled() { return Ret::unhandled; }
-  Ret tran(State target) { temp_ = target; return Ret::transition; }
-  Ret super(State parent) { temp_ = parent; return Ret::super; }
+  Ret tran(State target) {
+    temp_ = target;
+    return Ret::transition;
+  }
+  Ret super(State parent) {
+    temp_ = parent;
+    return Ret::super;
+  }
 
  private:
   Ret call(State s, Signal sig);

@@ -6,13 +6,13 @@
 namespace pcnl::fsm {
 
 namespace {
-constexpr double kShaft = 0.03;            // [m] outside the body: shaft point behind the tip on the axis
-constexpr double kInsideDepth = 1e-3;      // [m] beyond this the shaft passes through the entry point
-constexpr double kTeleopSpeed = 0.03;      // [m/s] the teleoperated tip's speed limit
-constexpr double kMinNavDepth = 0.005;     // [m] teleoperation never pulls the tip out of the body
-constexpr double kSettledJoint = 0.004;    // [rad] approach done: every joint this close
-constexpr int kStillTicks = 50;            // aligned: still for this many ticks
-constexpr std::size_t kWindow = 40;        // route points searched around the last nearest one
+constexpr double kShaft = 0.03;          // [m] outside the body: shaft point behind the tip on the axis
+constexpr double kInsideDepth = 1e-3;    // [m] beyond this the shaft passes through the entry point
+constexpr double kTeleopSpeed = 0.03;    // [m/s] the teleoperated tip's speed limit
+constexpr double kMinNavDepth = 0.005;   // [m] teleoperation never pulls the tip out of the body
+constexpr double kSettledJoint = 0.004;  // [rad] approach done: every joint this close
+constexpr int kStillTicks = 50;          // aligned: still for this many ticks
+constexpr std::size_t kWindow = 40;      // route points searched around the last nearest one
 
 double min_jerk(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -170,7 +170,8 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
     via_done_ = (tip_cmd_ - via_).norm() < 1e-9;
     live_.aim = via_;
     if (route_->compensated) live_.tip = in.fk.tip + r.back().deflection;
-    solve(teleop_target(tip_cmd_, in.entry_point), route_->compensated ? kin::Vec3(tip_cmd_ + r.back().deflection) : tip_cmd_, out);
+    solve(teleop_target(tip_cmd_, in.entry_point), route_->compensated ? kin::Vec3(tip_cmd_ + r.back().deflection) : tip_cmd_,
+          out);
     return;
   }
   s_ = forward ? std::min(s_end, s_ + ph_.insert_speed * dt_) : std::max(0.0, s_ - ph_.retract_speed * dt_);

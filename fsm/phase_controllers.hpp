@@ -32,16 +32,16 @@ namespace pcnl::fsm {
 
 /// What the controllers computed this tick, for the telemetry, the console and the operator.
 struct PhaseLive {
-  kin::Vec3 tip = kin::Vec3::Zero();         ///< [m] estimated tool tip: FK + the model's deflection
-  kin::Vec3 planned = kin::Vec3::Zero();     ///< [m] where the tip should be now
-  double path_deviation = 0.0;               ///< [m] tip to the reference path
-  double depth = 0.0;                        ///< [m] tip beyond the entry point, along the axis
-  kin::Vec3 force = kin::Vec3::Zero();       ///< [N] device frame, requested
-  kin::Vec3 aim = kin::Vec3::Zero();         ///< [m] where the task wants the tip (the operator's goal)
+  kin::Vec3 tip = kin::Vec3::Zero();      ///< [m] estimated tool tip: FK + the model's deflection
+  kin::Vec3 planned = kin::Vec3::Zero();  ///< [m] where the tip should be now
+  double path_deviation = 0.0;            ///< [m] tip to the reference path
+  double depth = 0.0;                     ///< [m] tip beyond the entry point, along the axis
+  kin::Vec3 force = kin::Vec3::Zero();    ///< [N] device frame, requested
+  kin::Vec3 aim = kin::Vec3::Zero();      ///< [m] where the task wants the tip (the operator's goal)
   bool clutch = false, guidance = false, autonomous = false, at_stone = false, aligning = false;
-  bool teleop = false;                       ///< the operator drives the tip now
+  bool teleop = false;                          ///< the operator drives the tip now
   kin::IkStatus ik = kin::IkStatus::converged;  ///< this tick's solve (when one ran)
-  bool solved = false;                       ///< an IK solve ran this tick
+  bool solved = false;                          ///< an IK solve ran this tick
 };
 
 class PhaseControllers final : public MotionSource {

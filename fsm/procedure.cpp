@@ -18,15 +18,12 @@ using safety::Interlock;
 using safety::InterlockMask;
 using safety::Reaction;
 
-constexpr InterlockMask kGeneral =
-    bit(Interlock::estop_chain) | bit(Interlock::safety_node_fault) |
-    bit(Interlock::heartbeat_haptic) | bit(Interlock::heartbeat_arm) |
-    bit(Interlock::heartbeat_can_node) | bit(Interlock::joint_divergence) |
-    bit(Interlock::joint_speed) | bit(Interlock::non_finite) | bit(Interlock::tick_overrun);
-constexpr InterlockMask kMotion = kGeneral | bit(Interlock::enable_pedal) |
-                                  bit(Interlock::joint_limit_margin) |
-                                  bit(Interlock::workspace_box) |
-                                  bit(Interlock::forbidden_region) | bit(Interlock::ik_failure);
+constexpr InterlockMask kGeneral = bit(Interlock::estop_chain) | bit(Interlock::safety_node_fault) |
+                                   bit(Interlock::heartbeat_haptic) | bit(Interlock::heartbeat_arm) |
+                                   bit(Interlock::heartbeat_can_node) | bit(Interlock::joint_divergence) |
+                                   bit(Interlock::joint_speed) | bit(Interlock::non_finite) | bit(Interlock::tick_overrun);
+constexpr InterlockMask kMotion = kGeneral | bit(Interlock::enable_pedal) | bit(Interlock::joint_limit_margin) |
+                                  bit(Interlock::workspace_box) | bit(Interlock::forbidden_region) | bit(Interlock::ik_failure);
 
 }  // namespace
 
@@ -35,8 +32,7 @@ ProcedureMachine::ProcedureMachine(const std::array<Reaction, safety::kInterlock
 
 // ======================================================================== inputs
 
-InterlockMask ProcedureMachine::observe(const safety::Evaluation& e, bool pedal_enabled,
-                                        std::int64_t now_ns) noexcept {
+InterlockMask ProcedureMachine::observe(const safety::Evaluation& e, bool pedal_enabled, std::int64_t now_ns) noexcept {
   current_ = e;
   if (pedal_enabled && !pedal_) pedal_needs_press_ = false;  // a fresh press
   pedal_ = pedal_enabled;

@@ -42,20 +42,18 @@ enum ProcedureSignal : Signal {
   kHold,
   kResume,
   kAbort,
-  kEstop,          ///< console e-stop (the hardware chain comes as the estop_chain trip)
+  kEstop,  ///< console e-stop (the hardware chain comes as the estop_chain trip)
   kReset,
-  kDeviceUp,       ///< arg = hal::DeviceId
-  kDeviceDown,     ///< arg = hal::DeviceId
-  kGoalReached,    ///< the phase's motion reached its goal (stand-off, calyx, withdrawn)
-  kAligned,        ///< teleop alignment: small error and operator present
-  kPlanLoaded,     ///< arg = number of candidate paths
-  kPlanSelected,   ///< arg = candidate index
-  kRegistered,     ///< entry point and anatomy registered to the base frame
-  kTripFirst = 32, ///< kTripFirst + Interlock: that interlock tripped
+  kDeviceUp,        ///< arg = hal::DeviceId
+  kDeviceDown,      ///< arg = hal::DeviceId
+  kGoalReached,     ///< the phase's motion reached its goal (stand-off, calyx, withdrawn)
+  kAligned,         ///< teleop alignment: small error and operator present
+  kPlanLoaded,      ///< arg = number of candidate paths
+  kPlanSelected,    ///< arg = candidate index
+  kRegistered,      ///< entry point and anatomy registered to the base frame
+  kTripFirst = 32,  ///< kTripFirst + Interlock: that interlock tripped
 };
-constexpr Signal trip_signal(safety::Interlock i) {
-  return static_cast<Signal>(kTripFirst + static_cast<int>(i));
-}
+constexpr Signal trip_signal(safety::Interlock i) { return static_cast<Signal>(kTripFirst + static_cast<int>(i)); }
 constexpr bool is_trip(Signal s) { return s >= kTripFirst && s < kTripFirst + safety::kInterlockCount; }
 
 /// What the arm and the Falcon may do in the active state.
@@ -72,8 +70,8 @@ enum class MotionMode : std::uint8_t {
 };
 const char* to_string(MotionMode m) noexcept;
 constexpr bool moves(MotionMode m) {
-  return m == MotionMode::approach || m == MotionMode::insert_auto ||
-         m == MotionMode::insert_teleop || m == MotionMode::teleop || m == MotionMode::retract;
+  return m == MotionMode::approach || m == MotionMode::insert_auto || m == MotionMode::insert_teleop || m == MotionMode::teleop ||
+         m == MotionMode::retract;
 }
 constexpr bool renders_force(MotionMode m) {
   return m == MotionMode::align || m == MotionMode::insert_teleop || m == MotionMode::teleop;
@@ -91,8 +89,7 @@ class ProcedureMachine : public Hsm {
   // ------------------------------------------------------------------ inputs from the tick
   /// One tick's interlock evaluation and pedal state: latches new trips and dispatches one
   /// trip signal for each, most severe first. Returns the newly latched interlocks.
-  safety::InterlockMask observe(const safety::Evaluation& e, bool pedal_enabled,
-                                std::int64_t now_ns) noexcept;
+  safety::InterlockMask observe(const safety::Evaluation& e, bool pedal_enabled, std::int64_t now_ns) noexcept;
 
   /// Dispatches a console command or another event and reports whether the machine took it.
   /// On refusal, refusal() holds the reason. Never allocates.
@@ -108,9 +105,7 @@ class ProcedureMachine : public Hsm {
   /// The interlocks the active state arms.
   safety::InterlockMask armed() const noexcept;
   /// What the tick must evaluate: the armed ones and every latched one (to see it clear).
-  safety::InterlockMask checked() const noexcept {
-    return (armed() | latch_.latched()) & ~silent_heartbeats();
-  }
+  safety::InterlockMask checked() const noexcept { return (armed() | latch_.latched()) & ~silent_heartbeats(); }
   /// Heartbeats of devices that are down: not watched (their loss was a device-down event).
   safety::InterlockMask silent_heartbeats() const noexcept;
   const safety::InterlockLatch& latch() const { return latch_; }

@@ -51,8 +51,7 @@ const char* ProcedureMachine::why_not_step() const noexcept {
     return why_.data();
   };
   if (s == &connecting) {
-    std::snprintf(why_.data(), why_.size(), "waiting for devices to come up: %s",
-                  missing_devices(devices, sizeof devices));
+    std::snprintf(why_.data(), why_.size(), "waiting for devices to come up: %s", missing_devices(devices, sizeof devices));
     return why_.data();
   }
   if (s == &standby) {
@@ -62,8 +61,7 @@ const char* ProcedureMachine::why_not_step() const noexcept {
     }
     if (plan_candidates_ == 0) return say("no plan loaded: load the planner's candidate paths");
     if (selected_ < 0) {
-      std::snprintf(why_.data(), why_.size(), "no path selected: pick one of the %d candidates",
-                    plan_candidates_);
+      std::snprintf(why_.data(), why_.size(), "no path selected: pick one of the %d candidates", plan_candidates_);
       return why_.data();
     }
     if (!registered_) return say("entry point not registered to the robot base frame");
@@ -72,8 +70,7 @@ const char* ProcedureMachine::why_not_step() const noexcept {
   }
   if (s == &approach) return say("the robot is still moving to the stand-off pose");
   if (s == &await_incision) {
-    return blocker_for_motion(puncture_mode_ == PunctureMode::autonomous ? State(&inserting)
-                                                                         : State(&puncture_aligning));
+    return blocker_for_motion(puncture_mode_ == PunctureMode::autonomous ? State(&inserting) : State(&puncture_aligning));
   }
   if (s == &puncture_aligning || s == &navigation_aligning) {
     if (const char* b = blocker_for_motion(s == &puncture_aligning ? State(&inserting) : State(&teleop))) {

@@ -12,23 +12,17 @@ constexpr std::int64_t kPowerGraceNs = 100'000'000;
 constexpr double kStoppedSpeed = 1e-3;
 }  // namespace
 
-ProcedureRunner::ProcedureRunner(RunnerDevices devices, const kin::ChainParams& chain,
-                                 const kin::JointLimits& joint_limits,
+ProcedureRunner::ProcedureRunner(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
                                  const safety::SafetyLimits& limits, MotionSource& motion)
-    : dev_(devices), chain_(chain), joint_limits_(joint_limits), limits_(limits),
-      motion_(motion), machine_(limits.reaction) {}
+    : dev_(devices), chain_(chain), joint_limits_(joint_limits), limits_(limits), motion_(motion), machine_(limits.reaction) {}
 
 void ProcedureRunner::start() { machine_.start(); }
 
 void ProcedureRunner::read_devices() noexcept {
-  auto usable = [](hal::ReadStatus s) {
-    return s == hal::ReadStatus::ok || s == hal::ReadStatus::no_new_sample;
-  };
+  auto usable = [](hal::ReadStatus s) { return s == hal::ReadStatus::ok || s == hal::ReadStatus::no_new_sample; };
   read_ok_[static_cast<int>(hal::DeviceId::haptic)] = usable(dev_.haptic.read(haptic_));
-  read_ok_[static_cast<int>(hal::DeviceId::arm)] =
-      usable(dev_.arm.read(arm_)) && arm_.activated && !arm_.in_error;
-  read_ok_[static_cast<int>(hal::DeviceId::safety_node)] =
-      usable(dev_.node.read(node_)) && node_.operational;
+  read_ok_[static_cast<int>(hal::DeviceId::arm)] = usable(dev_.arm.read(arm_)) && arm_.activated && !arm_.in_error;
+  read_ok_[static_cast<int>(hal::DeviceId::safety_node)] = usable(dev_.node.read(node_)) && node_.operational;
 }
 
 void ProcedureRunner::device_events() noexcept {
@@ -137,13 +131,11 @@ void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& deman
 
   // CAN node: enable request (power) and the reset's fault acknowledge.
   if (machine_.is_in(&ProcedureMachine::estop)) power_cut_ = true;
-  if (machine_.is_in(&ProcedureMachine::controlled_stop) &&
-      arm_.measured_jv.cwiseAbs().maxCoeff() < kStoppedSpeed) {
+  if (machine_.is_in(&ProcedureMachine::controlled_stop) && arm_.measured_jv.cwiseAbs().maxCoeff() < kStoppedSpeed) {
     power_cut_ = true;
   }
   if (!machine_.is_in(&ProcedureMachine::fault)) power_cut_ = false;
-  const bool want_power =
-      read_ok_[static_cast<int>(hal::DeviceId::safety_node)] && node_.estop_ok && !power_cut_;
+  const bool want_power = read_ok_[static_cast<int>(hal::DeviceId::safety_node)] && node_.estop_ok && !power_cut_;
   if (want_power && !enable_request_) enable_since_ns_ = now_ns_;
   enable_request_ = want_power;
   dev_.node.write(hal::SafetyNodeCommand{enable_request_, fault_ack_pending_});

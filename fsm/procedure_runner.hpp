@@ -34,7 +34,7 @@ namespace pcnl::fsm {
 
 struct MotionInput {
   MotionMode mode;
-  bool entered;                  ///< first tick of this mode since its state was (re)entered
+  bool entered;  ///< first tick of this mode since its state was (re)entered
   const hal::HapticSample& haptic;
   const hal::ArmSample& arm;
   const kin::ChainState& fk;     ///< forward kinematics of the measured joints
@@ -67,10 +67,10 @@ struct RunnerDevices {
 };
 
 struct TickReport {
-  MotionMode mode = MotionMode::none;   ///< after this tick's events
-  safety::InterlockMask tripped = 0;    ///< newly latched this tick
+  MotionMode mode = MotionMode::none;  ///< after this tick's events
+  safety::InterlockMask tripped = 0;   ///< newly latched this tick
   bool setpoint_sent = false;
-  bool force_sent = false;              ///< a non-zero force was written
+  bool force_sent = false;  ///< a non-zero force was written
 };
 
 struct CommandResult {
@@ -80,8 +80,8 @@ struct CommandResult {
 };
 
 struct RunnerStatus {
-  std::array<char, 96> path{};       ///< "Procedure/Navigation/Teleop"
-  std::array<char, 192> why_not{};   ///< why step is refused now ("" when it would advance)
+  std::array<char, 96> path{};      ///< "Procedure/Navigation/Teleop"
+  std::array<char, 192> why_not{};  ///< why step is refused now ("" when it would advance)
   MotionMode mode = MotionMode::none;
   safety::InterlockMask latched = 0;
   std::uint32_t trips = 0;
@@ -89,9 +89,8 @@ struct RunnerStatus {
 
 class ProcedureRunner {
  public:
-  ProcedureRunner(RunnerDevices devices, const kin::ChainParams& chain,
-                  const kin::JointLimits& joint_limits, const safety::SafetyLimits& limits,
-                  MotionSource& motion);
+  ProcedureRunner(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
+                  const safety::SafetyLimits& limits, MotionSource& motion);
 
   /// Enters Boot/Connecting. Call once, before the first tick.
   void start();
@@ -145,12 +144,12 @@ class ProcedureRunner {
   safety::Evaluation eval_{};
   std::int64_t now_ns_ = 0;
   bool has_command_ = false;
-  kin::Joints q_command_ = kin::Joints::Zero();   ///< last setpoint sent, or the held position
+  kin::Joints q_command_ = kin::Joints::Zero();  ///< last setpoint sent, or the held position
   MotionMode last_mode_ = MotionMode::none;
   bool enable_request_ = false;
   std::int64_t enable_since_ns_ = 0;
   bool fault_ack_pending_ = false;
-  bool power_cut_ = false;   ///< dropped by a stop; stays off until the Fault is left
+  bool power_cut_ = false;  ///< dropped by a stop; stays off until the Fault is left
   bool sent_setpoint_ = false;
   bool sent_force_ = false;
 };

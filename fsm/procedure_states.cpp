@@ -20,17 +20,21 @@ Ret ProcedureMachine::root(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   if (is_trip(e.sig)) return m.on_trip(e);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kEstop: return m.to_fault(FaultCause::console_estop, Reaction::estop);
-    case kDeviceUp: case kDeviceDown: m.note_device(e); return m.handled();
-    case kGoalReached: case kAligned: return m.handled();  // stale: the phase has moved on
+    case kDeviceUp:
+    case kDeviceDown: m.note_device(e); return m.handled();
+    case kGoalReached:
+    case kAligned: return m.handled();  // stale: the phase has moved on
     case kStep: return m.refuse(m.why_not_step());
     case kHold: return m.refuse("hold: only during a procedure");
     case kResume: return m.refuse("resume: nothing is paused");
     case kAbort: return m.refuse("abort: no procedure is running");
     case kReset: return m.refuse("reset: not in Fault");
-    case kPlanLoaded: case kPlanSelected: case kRegistered:
-      return m.refuse("plans and registration change only in Boot or Standby");
+    case kPlanLoaded:
+    case kPlanSelected:
+    case kRegistered: return m.refuse("plans and registration change only in Boot or Standby");
   }
   return m.super(&Hsm::top);
 }
@@ -38,10 +42,12 @@ Ret ProcedureMachine::root(Hsm& h, const Event& e) {
 Ret ProcedureMachine::boot(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kInitSignal: return m.tran(&connecting);
-    case kPlanLoaded: case kPlanSelected: case kRegistered:
-      return standby(h, e);  // the same rules as in Standby (no transition involved)
+    case kPlanLoaded:
+    case kPlanSelected:
+    case kRegistered: return standby(h, e);  // the same rules as in Standby (no transition involved)
   }
   return m.super(&root);
 }
@@ -49,10 +55,9 @@ Ret ProcedureMachine::boot(Hsm& h, const Event& e) {
 Ret ProcedureMachine::connecting(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
-    case kDeviceUp:
-      m.note_device(e);
-      return m.all_devices_up() ? m.tran(&standby) : m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kDeviceUp: m.note_device(e); return m.all_devices_up() ? m.tran(&standby) : m.handled();
   }
   return m.super(&boot);
 }
@@ -60,14 +65,13 @@ Ret ProcedureMachine::connecting(Hsm& h, const Event& e) {
 Ret ProcedureMachine::standby(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kStep: {
       if (const char* why = m.why_not_step()) return m.refuse(why);
       return m.tran(&procedure);
     }
-    case kDeviceDown:
-      m.note_device(e);
-      return m.tran(&connecting);
+    case kDeviceDown: m.note_device(e); return m.tran(&connecting);
     case kPlanLoaded:
       if (e.arg < 1) return m.refuse("plan: expected at least one candidate path");
       m.plan_candidates_ = e.arg;
@@ -76,16 +80,14 @@ Ret ProcedureMachine::standby(Hsm& h, const Event& e) {
     case kPlanSelected:
       if (m.plan_candidates_ == 0) return m.refuse("select: no plan loaded");
       if (e.arg < 0 || e.arg >= m.plan_candidates_) {
-        std::snprintf(m.refusal_.data(), m.refusal_.size(),
-                      "select: expected a candidate from 0 to %d, found %d", m.plan_candidates_ - 1, e.arg);
+        std::snprintf(m.refusal_.data(), m.refusal_.size(), "select: expected a candidate from 0 to %d, found %d",
+                      m.plan_candidates_ - 1, e.arg);
         m.refused_ = true;
         return m.handled();
       }
       m.selected_ = e.arg;
       return m.handled();
-    case kRegistered:
-      m.registered_ = true;
-      return m.handled();
+    case kRegistered: m.registered_ = true; return m.handled();
   }
   return m.super(&root);
 }
@@ -93,7 +95,8 @@ Ret ProcedureMachine::standby(Hsm& h, const Event& e) {
 Ret ProcedureMachine::procedure(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kInitSignal: return m.tran(&incision);
     case kHold: return m.tran(&paused);
     case kAbort:
@@ -112,7 +115,8 @@ Ret ProcedureMachine::procedure(Hsm& h, const Event& e) {
 Ret ProcedureMachine::incision(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kInitSignal: return m.tran(&approach);
   }
   return m.super(&procedure);
@@ -121,7 +125,8 @@ Ret ProcedureMachine::incision(Hsm& h, const Event& e) {
 Ret ProcedureMachine::approach(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kGoalReached: return m.tran(&await_incision);
   }
   return m.super(&incision);
@@ -130,7 +135,8 @@ Ret ProcedureMachine::approach(Hsm& h, const Event& e) {
 Ret ProcedureMachine::await_incision(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kStep:  // the surgeon confirms the incision
       if (const char* why = m.why_not_step()) return m.refuse(why);
       return m.tran(&puncture);
@@ -141,10 +147,9 @@ Ret ProcedureMachine::await_incision(Hsm& h, const Event& e) {
 Ret ProcedureMachine::puncture(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
-    case kInitSignal:
-      return m.tran(m.puncture_mode_ == PunctureMode::autonomous ? State(&inserting)
-                                                                 : State(&puncture_aligning));
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kInitSignal: return m.tran(m.puncture_mode_ == PunctureMode::autonomous ? State(&inserting) : State(&puncture_aligning));
   }
   return m.super(&procedure);
 }
@@ -152,7 +157,8 @@ Ret ProcedureMachine::puncture(Hsm& h, const Event& e) {
 Ret ProcedureMachine::puncture_aligning(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kAligned:
       if (const char* why = m.blocker_for_motion(&inserting)) return m.refuse(why);
       return m.tran(&inserting);
@@ -173,7 +179,8 @@ Ret ProcedureMachine::inserting(Hsm& h, const Event& e) {
 Ret ProcedureMachine::at_calyx(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kStep:
       if (const char* why = m.why_not_step()) return m.refuse(why);
       return m.tran(&navigation);
@@ -184,7 +191,8 @@ Ret ProcedureMachine::at_calyx(Hsm& h, const Event& e) {
 Ret ProcedureMachine::navigation(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kInitSignal: return m.tran(&navigation_aligning);
   }
   return m.super(&procedure);
@@ -193,7 +201,8 @@ Ret ProcedureMachine::navigation(Hsm& h, const Event& e) {
 Ret ProcedureMachine::navigation_aligning(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kAligned:
       if (const char* why = m.blocker_for_motion(&teleop)) return m.refuse(why);
       return m.tran(&teleop);
@@ -204,7 +213,8 @@ Ret ProcedureMachine::navigation_aligning(Hsm& h, const Event& e) {
 Ret ProcedureMachine::teleop(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kStep:
       if (const char* why = m.why_not_step()) return m.refuse(why);
       return m.tran(&retraction);
@@ -215,7 +225,8 @@ Ret ProcedureMachine::teleop(Hsm& h, const Event& e) {
 Ret ProcedureMachine::retraction(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kInitSignal: return m.tran(&withdrawing);
   }
   return m.super(&procedure);
@@ -224,7 +235,8 @@ Ret ProcedureMachine::retraction(Hsm& h, const Event& e) {
 Ret ProcedureMachine::withdrawing(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kGoalReached: return m.tran(&complete);
   }
   return m.super(&retraction);
@@ -246,7 +258,8 @@ Ret ProcedureMachine::complete(Hsm& h, const Event& e) {
 Ret ProcedureMachine::paused(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
     case kResume: {
       if (!m.all_devices_up()) {
         char devices[64];
@@ -321,7 +334,8 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
 Ret ProcedureMachine::safe_hold(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
   }
   return m.super(&fault);
 }
@@ -329,7 +343,8 @@ Ret ProcedureMachine::safe_hold(Hsm& h, const Event& e) {
 Ret ProcedureMachine::controlled_stop(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
   }
   return m.super(&fault);
 }
@@ -337,7 +352,8 @@ Ret ProcedureMachine::controlled_stop(Hsm& h, const Event& e) {
 Ret ProcedureMachine::estop(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal: case kExitSignal: return m.handled();
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
   }
   return m.super(&fault);
 }

@@ -49,12 +49,12 @@ enum class StateId : std::uint32_t {
 
 struct StateInfo {
   StateId id;
-  const char* name;         ///< the state's own name ("Aligning" twice: Puncture's and Navigation's)
-  const char* path;         ///< from below Root down to it: what status, logs and the console show
-  StateId parent;           ///< what the handler's super() returns (none: Hsm::top)
-  MotionMode mode;          ///< what the arm and the Falcon may do, with an autonomous puncture
-  MotionMode mode_teleop;   ///< the same with a guided-teleop puncture (only Inserting differs)
-  telemetry::Phase phase;   ///< TickRecord::phase of the state and of everything below it
+  const char* name;        ///< the state's own name ("Aligning" twice: Puncture's and Navigation's)
+  const char* path;        ///< from below Root down to it: what status, logs and the console show
+  StateId parent;          ///< what the handler's super() returns (none: Hsm::top)
+  MotionMode mode;         ///< what the arm and the Falcon may do, with an autonomous puncture
+  MotionMode mode_teleop;  ///< the same with a guided-teleop puncture (only Inserting differs)
+  telemetry::Phase phase;  ///< TickRecord::phase of the state and of everything below it
   State handler;
 };
 
@@ -133,8 +133,7 @@ constexpr MotionMode mode_in(State s, PunctureMode pm) noexcept {
 // ------------------------------------------------------------------ the table checks itself
 namespace detail {
 constexpr bool same(const char* a, const char* b) {
-  for (; *a && *a == *b; ++a, ++b) {
-  }
+  for (; *a && *a == *b; ++a, ++b) {}
   return *a == *b;
 }
 /// path == parent's path + "/" + name (Root's children start the path), ids in order.

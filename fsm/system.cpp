@@ -78,10 +78,11 @@ void System::load_limits() {
     note(format("tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees",
                 safety_.tick_budget * 1e3, cfg_.file.c_str(), file.tick_budget * 1e3));
   if (safety::apply_stall_tolerance(safety_, cfg_.loop.stall_tolerance))
-    note(format("device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
-                "a simulated box on a host without real-time guarantees",
-                cfg_.loop.stall_tolerance * 1e3, cfg_.file.c_str(), file.haptic_max_age * 1e3, file.arm_max_age * 1e3,
-                file.can_node_max_age * 1e3));
+    note(
+        format("device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
+               "a simulated box on a host without real-time guarantees",
+               cfg_.loop.stall_tolerance * 1e3, cfg_.file.c_str(), file.haptic_max_age * 1e3, file.arm_max_age * 1e3,
+               file.can_node_max_age * 1e3));
   bend_ = bend::load_bend_config(cfg_.bending);
   tool_ = bend_.find_tool(cfg_.phases.tool);
   if (!tool_)
@@ -96,8 +97,7 @@ void System::prepare_route(const plan::PlannedPath* planned) {
     note("no path loaded (box.path or --path): the procedure cannot start");
     return;
   }
-  if (cfg_.scenario.empty())
-    throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
+  if (cfg_.scenario.empty()) throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
   const plan::Scenario scenario = plan::load_scenario(cfg_.scenario);
   const plan::PlannedPath path = planned ? *planned : plan::load_path_file(cfg_.path, scenario);
   candidate_ = path.candidate;
@@ -205,10 +205,11 @@ std::string System::loop_line() const {
 
 std::string System::summary() const {
   const RunnerStatus st = ctrl_->runner().status();
-  return format("stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped)",
-                st.path.data(), static_cast<unsigned long long>(ctrl_->ticks()), seconds_since(*box_.clock, t_start_),
-                ctrl_->max_tick_seconds() * 1e6, static_cast<unsigned long long>(ctrl_->overruns()), log_file_.c_str(),
-                static_cast<unsigned long long>(log_.written()), static_cast<unsigned long long>(log_.dropped()));
+  return format(
+      "stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped)",
+      st.path.data(), static_cast<unsigned long long>(ctrl_->ticks()), seconds_since(*box_.clock, t_start_),
+      ctrl_->max_tick_seconds() * 1e6, static_cast<unsigned long long>(ctrl_->overruns()), log_file_.c_str(),
+      static_cast<unsigned long long>(log_.written()), static_cast<unsigned long long>(log_.dropped()));
 }
 
 }  // namespace pcnl::fsm

@@ -11,14 +11,14 @@
 namespace pcnl::hal {
 
 struct ArmSample {
-  std::int64_t stamp_ns = 0;                        ///< [ns] monotonic clock, when measured
-  kin::Joints measured_js = kin::Joints::Zero();    ///< [rad]
-  kin::Joints measured_jv = kin::Joints::Zero();    ///< [rad/s]
-  bool activated = false;                           ///< motors powered
+  std::int64_t stamp_ns = 0;                      ///< [ns] monotonic clock, when measured
+  kin::Joints measured_js = kin::Joints::Zero();  ///< [rad]
+  kin::Joints measured_jv = kin::Joints::Zero();  ///< [rad/s]
+  bool activated = false;                         ///< motors powered
   bool homed = false;
-  bool in_error = false;                            ///< the controller reports an error
-  bool paused = false;                              ///< motion paused (robot-side hold)
-  std::uint32_t checkpoint = 0;                     ///< the last move_jp checkpoint reached
+  bool in_error = false;         ///< the controller reports an error
+  bool paused = false;           ///< motion paused (robot-side hold)
+  std::uint32_t checkpoint = 0;  ///< the last move_jp checkpoint reached
 };
 
 /// What the arm is told each tick. `hold` keeps the current position with power on (stop
@@ -29,9 +29,9 @@ enum class ArmMode : std::uint8_t { hold, servo_jp, stop, move_jp };
 
 struct ArmCommand {
   ArmMode mode = ArmMode::hold;
-  kin::Joints servo_jp = kin::Joints::Zero();       ///< [rad] for servo_jp
-  kin::Joints goal = kin::Joints::Zero();           ///< [rad] for move_jp
-  std::uint32_t checkpoint = 0;                     ///< move_jp: a new id queues a new move
+  kin::Joints servo_jp = kin::Joints::Zero();  ///< [rad] for servo_jp
+  kin::Joints goal = kin::Joints::Zero();      ///< [rad] for move_jp
+  std::uint32_t checkpoint = 0;                ///< move_jp: a new id queues a new move
 };
 
 class Arm : public Device {

@@ -20,9 +20,9 @@ enum class Lifecycle : std::uint8_t { unconfigured, inactive, active, error };
 /// What a lifecycle call returns.
 enum class HalStatus : std::uint8_t {
   ok,
-  failed,            ///< the backend tried and failed; the device is now in `error`
-  invalid_state,     ///< the call is not allowed from the current lifecycle state; nothing changed
-  not_supported,     ///< this backend lacks the feature (contract tests skip the case)
+  failed,         ///< the backend tried and failed; the device is now in `error`
+  invalid_state,  ///< the call is not allowed from the current lifecycle state; nothing changed
+  not_supported,  ///< this backend lacks the feature (contract tests skip the case)
 };
 
 /// What read() returns: the sample is only meaningful for `ok` and `no_new_sample`.
@@ -36,7 +36,7 @@ enum class ReadStatus : std::uint8_t {
 /// What write() returns.
 enum class WriteStatus : std::uint8_t {
   ok,
-  dropped,       ///< not sent (queue full, not active); the next tick's write follows
+  dropped,  ///< not sent (queue full, not active); the next tick's write follows
   disconnected,
   error,
 };

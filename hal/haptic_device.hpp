@@ -11,14 +11,14 @@
 namespace pcnl::hal {
 
 struct HapticSample {
-  std::int64_t stamp_ns = 0;                     ///< [ns] monotonic clock, when the device reported it
-  kin::Vec3 measured_cp = kin::Vec3::Zero();     ///< [m] handle position, device frame
-  std::uint8_t buttons = 0;                      ///< bit i = button i pressed
-  bool homed = false;                            ///< encoders referenced
+  std::int64_t stamp_ns = 0;                  ///< [ns] monotonic clock, when the device reported it
+  kin::Vec3 measured_cp = kin::Vec3::Zero();  ///< [m] handle position, device frame
+  std::uint8_t buttons = 0;                   ///< bit i = button i pressed
+  bool homed = false;                         ///< encoders referenced
 };
 
 struct HapticCommand {
-  kin::Vec3 servo_cf = kin::Vec3::Zero();        ///< [N] force, device frame
+  kin::Vec3 servo_cf = kin::Vec3::Zero();  ///< [N] force, device frame
 };
 
 class HapticDevice : public Device {

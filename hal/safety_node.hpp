@@ -17,14 +17,14 @@ struct SafetyNodeSample {
   bool operational = false;             ///< heartbeat state 0x05
   bool estop_ok = false;                ///< ESTOP_OK: both channels closed, no discrepancy
   bool estop_discrepancy = false;
-  bool power_feedback = false;          ///< robot power contactor closed
-  bool pedal_enable = false;            ///< PEDAL_ENABLE (dead-man in the middle position)
-  bool pedal_panic = false;             ///< pressed through to position 3
+  bool power_feedback = false;  ///< robot power contactor closed
+  bool pedal_enable = false;    ///< PEDAL_ENABLE (dead-man in the middle position)
+  bool pedal_panic = false;     ///< pressed through to position 3
   bool tool_present = false;
   bool tool_sensor_ok = false;
-  bool tool_limit = false;              ///< tool force beyond the node's threshold
-  double tool_force = 0.0;              ///< [N] axial, NaN when no value
-  bool fault_latched = false;           ///< FAULT_LATCHED in the node
+  bool tool_limit = false;     ///< tool force beyond the node's threshold
+  double tool_force = 0.0;     ///< [N] axial, NaN when no value
+  bool fault_latched = false;  ///< FAULT_LATCHED in the node
 };
 
 struct SafetyNodeCommand {

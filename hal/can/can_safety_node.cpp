@@ -64,7 +64,10 @@ void CanSafetyNode::handle(const Frame& f, std::int64_t now) noexcept {
       case DecodeStatus::ok: break;
       case DecodeStatus::wrong_dlc: ++counters_.wrong_dlc; return;
       case DecodeStatus::bad_crc: ++counters_.crc_errors; return;
-      case DecodeStatus::inconsistent: ++counters_.inconsistent; inconsistent_ = true; return;
+      case DecodeStatus::inconsistent:
+        ++counters_.inconsistent;
+        inconsistent_ = true;
+        return;
       case DecodeStatus::wrong_id: return;
     }
     if (seen_tpdo_ && s.counter == status_.counter) {  // stale: the timeout is not refreshed
@@ -116,7 +119,8 @@ ReadStatus CanSafetyNode::read(SafetyNodeSample& out) noexcept {
   out.tool_sensor_ok = status_.tool_sensor_ok;
   out.tool_limit = status_.tool_limit;
   out.tool_force = status_.tool_value_valid && status_.tool_raw != static_cast<std::int16_t>(0x8000)
-                       ? status_.tool_raw * 0.01 : std::numeric_limits<double>::quiet_NaN();
+                       ? status_.tool_raw * 0.01
+                       : std::numeric_limits<double>::quiet_NaN();
   out.fault_latched = status_.fault_latched || inconsistent_;
   if (bus_off_) {
     why_ = "the CAN controller is bus-off (ip link set can0 type can restart-ms 100)";

@@ -25,7 +25,7 @@
 namespace pcnl::hal::can {
 
 struct NodeTimeouts {
-  std::int64_t heartbeat_ns = 60'000'000;      ///< 3 × 20 ms
+  std::int64_t heartbeat_ns = 60'000'000;  ///< 3 × 20 ms
   std::int64_t first_heartbeat_ns = 1'000'000'000;
   std::int64_t host_heartbeat_period_ns = 20'000'000;
   std::int64_t rpdo_period_ns = 10'000'000;

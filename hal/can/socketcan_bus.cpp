@@ -73,15 +73,14 @@ int SocketCanBus::read(pcnl::can::Frame& out) noexcept {
     can_frame cf;
     const ssize_t r = recv(fd_, &cf, sizeof cf, MSG_DONTWAIT);
     if (r < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
-    if (r == 0) return -1;                                   // the other end closed
-    if (r != static_cast<ssize_t>(sizeof cf)) continue;      // not a classic frame: discard
+    if (r == 0) return -1;                               // the other end closed
+    if (r != static_cast<ssize_t>(sizeof cf)) continue;  // not a classic frame: discard
     if (cf.len > 8) continue;
     out.id = cf.can_id;
     out.len = cf.len;
     std::memcpy(out.data.data(), cf.data, 8);
     const bool err = (cf.can_id & CAN_ERR_FLAG) != 0;
-    if (!err && !accept_.empty() &&
-        std::find(accept_.begin(), accept_.end(), cf.can_id & CAN_SFF_MASK) == accept_.end()) {
+    if (!err && !accept_.empty() && std::find(accept_.begin(), accept_.end(), cf.can_id & CAN_SFF_MASK) == accept_.end()) {
       continue;
     }
     if (!err && (cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG))) continue;  // data frames, standard ids only

@@ -19,7 +19,10 @@ class SocketCanBus final : public CanBus {
   /// Adopts an open descriptor that carries 16-byte `struct can_frame` images (takes ownership).
   static SocketCanBus adopt(int fd);
   ~SocketCanBus() override { close(); }
-  SocketCanBus(SocketCanBus&& o) noexcept : ifname_(std::move(o.ifname_)), fd_(o.fd_), adopted_(o.adopted_), accept_(std::move(o.accept_)) { o.fd_ = -1; }
+  SocketCanBus(SocketCanBus&& o) noexcept
+      : ifname_(std::move(o.ifname_)), fd_(o.fd_), adopted_(o.adopted_), accept_(std::move(o.accept_)) {
+    o.fd_ = -1;
+  }
 
   /// Only these identifiers (and error frames) are delivered; empty: everything.
   void set_filter(std::vector<std::uint32_t> ids) { accept_ = std::move(ids); }

@@ -49,7 +49,7 @@ bool ControlSocket::open(const ControlSocketConfig& cfg, std::string& error) {
   std::memcpy(addr.sun_path, cfg.path.c_str(), cfg.path.size() + 1);
   listen_fd_ = socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (listen_fd_ < 0) return error = sys("control socket: socket()"), false;
-  struct stat st{};
+  struct stat st {};
   if (lstat(cfg.path.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) {
       error = cfg.path + ": exists and is not a socket; refusing to replace it";

@@ -19,9 +19,9 @@
 namespace pcnl::hal {
 
 struct ControlSocketConfig {
-  std::string path;         ///< e.g. /run/pcnl/pcnld.sock
+  std::string path;                      ///< e.g. /run/pcnl/pcnld.sock
   gid_t group = static_cast<gid_t>(-1);  ///< owner group of the socket file; -1: the process's
-  unsigned mode = 0660;     ///< file mode of the socket
+  unsigned mode = 0660;                  ///< file mode of the socket
 };
 
 struct Peer {

@@ -52,8 +52,9 @@ bool FalconDevice::has_firmware() {
 
 bool FalconDevice::load_firmware() {
   if (opt_.firmware_path.empty()) {
-    why_ = "the Falcon has no firmware loaded and no image is configured: set falcon.firmware_path to your copy of "
-           "Novint's firmware (it is not shipped with pcnl)";
+    why_ =
+        "the Falcon has no firmware loaded and no image is configured: set falcon.firmware_path to your copy of "
+        "Novint's firmware (it is not shipped with pcnl)";
     return false;
   }
   std::ifstream in(opt_.firmware_path, std::ios::binary);
@@ -173,8 +174,7 @@ std::int64_t FalconDevice::now() const noexcept { return opt_.clock ? opt_.clock
 void FalconDevice::loop() {
   Loop l;
   l.last_valid = now();
-  while (run_ && cycle(l)) {
-  }
+  while (run_ && cycle(l)) {}
   pcnl::falcon::Status s;
   exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque
 }

@@ -30,13 +30,13 @@
 namespace pcnl::hal::falcon {
 
 struct FalconOptions {
-  std::string firmware_path;          ///< the user's nVent image; required only if not loaded
+  std::string firmware_path;  ///< the user's nVent image; required only if not loaded
   int load_attempts = 10;
-  double homing_timeout = 60.0;       ///< [s] for activate()
-  double reply_timeout = 0.005;       ///< [s] resend after
-  double link_timeout = 0.100;        ///< [s] no valid reply: fault
-  double stuck_timeout = 0.5;         ///< [s] force > stuck_force but encoders frozen: fault
-  double stuck_force = 2.0;           ///< [N]
+  double homing_timeout = 60.0;  ///< [s] for activate()
+  double reply_timeout = 0.005;  ///< [s] resend after
+  double link_timeout = 0.100;   ///< [s] no valid reply: fault
+  double stuck_timeout = 0.5;    ///< [s] force > stuck_force but encoders frozen: fault
+  double stuck_force = 2.0;      ///< [N]
   pcnl::falcon::ForceToCommand force{};
   /// Stamps and the link/stuck timeouts on this clock (null: CLOCK_MONOTONIC).
   const Clock* clock = nullptr;

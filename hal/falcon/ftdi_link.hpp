@@ -14,7 +14,7 @@ class FtdiLink {
   virtual ~FtdiLink() = default;
   virtual bool open(std::string& why) = 0;
   virtual void close() noexcept = 0;
-  virtual bool set_baud(int baud) = 0;          ///< 9600, 140000 or 1456312 (→ 1.5 Mbaud)
+  virtual bool set_baud(int baud) = 0;  ///< 9600, 140000 or 1456312 (→ 1.5 Mbaud)
   virtual bool set_latency_ms(int ms) = 0;
   virtual bool set_line_8n1_no_flow() = 0;
   virtual bool set_dtr(bool high) = 0;

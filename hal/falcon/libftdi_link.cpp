@@ -40,7 +40,8 @@ void LibFtdiLink::close() noexcept {
 bool LibFtdiLink::set_baud(int baud) { return ctx_ && ftdi_set_baudrate(ctx_, baud) == 0; }
 bool LibFtdiLink::set_latency_ms(int ms) { return ctx_ && ftdi_set_latency_timer(ctx_, static_cast<unsigned char>(ms)) == 0; }
 bool LibFtdiLink::set_line_8n1_no_flow() {
-  return ctx_ && ftdi_set_line_property(ctx_, BITS_8, STOP_BIT_1, NONE) == 0 && ftdi_setflowctrl(ctx_, SIO_DISABLE_FLOW_CTRL) == 0;
+  return ctx_ && ftdi_set_line_property(ctx_, BITS_8, STOP_BIT_1, NONE) == 0 &&
+         ftdi_setflowctrl(ctx_, SIO_DISABLE_FLOW_CTRL) == 0;
 }
 bool LibFtdiLink::set_dtr(bool high) { return ctx_ && ftdi_setdtr(ctx_, high ? 1 : 0) == 0; }
 bool LibFtdiLink::set_rts(bool high) { return ctx_ && ftdi_setrts(ctx_, high ? 1 : 0) == 0; }

@@ -12,12 +12,12 @@
 namespace pcnl::hal::falcon {
 
 struct HandSkill {
-  double bandwidth = 4.0;      ///< [1/s] how fast the hand closes on the reference
-  double tremor = 0.0004;      ///< [m] amplitude of the physiological tremor
+  double bandwidth = 4.0;  ///< [1/s] how fast the hand closes on the reference
+  double tremor = 0.0004;  ///< [m] amplitude of the physiological tremor
   double tremor_hz = 9.0;
-  double noise = 0.0002;       ///< [m/√s] random walk of the hand
-  double drift = 0.002;        ///< [m/s] slow bias toward +x (a novice's habit)
-  double compliance = 0.004;   ///< [m/N] how far the rendered force pushes the hand
+  double noise = 0.0002;      ///< [m/√s] random walk of the hand
+  double drift = 0.002;       ///< [m/s] slow bias toward +x (a novice's habit)
+  double compliance = 0.004;  ///< [m/N] how far the rendered force pushes the hand
 };
 
 class OperatorHand {

@@ -47,7 +47,8 @@ int SimFalcon::write(const std::uint8_t* p, std::size_t n) noexcept {
     case Mode::no_firmware: return static_cast<int>(n);  // nothing answers
     case Mode::boot_armed:
       in_.insert(in_.end(), p, p + n);
-      if (baud_ == kBaudBoot && in_.size() >= 3 && in_[in_.size() - 3] == 0x0A && in_[in_.size() - 2] == 'C' && in_.back() == 0x0D) {
+      if (baud_ == kBaudBoot && in_.size() >= 3 && in_[in_.size() - 3] == 0x0A && in_[in_.size() - 2] == 'C' &&
+          in_.back() == 0x0D) {
         if (opt_.p_stray_nul > 0 && std::uniform_real_distribution<double>(0, 1)(rng_) < opt_.p_stray_nul) rx_.push_back(0);
         for (std::uint8_t b : {std::uint8_t{0x0A}, std::uint8_t{'D'}, std::uint8_t{','}, std::uint8_t{0x0D}}) rx_.push_back(b);
         in_.clear();
@@ -138,19 +139,50 @@ int SimFalcon::read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept {
   }
 }
 
-void SimFalcon::set_grip(const pcnl::falcon::Vec3& p) { std::lock_guard<std::mutex> l(m_); grip_ = p; }
-void SimFalcon::force_homed() { std::lock_guard<std::mutex> l(m_); homed_ = 7; }
-void SimFalcon::set_buttons(std::uint8_t b) { std::lock_guard<std::mutex> l(m_); buttons_ = b; }
-void SimFalcon::unplug(bool on) { std::lock_guard<std::mutex> l(m_); unplugged_ = on; if (on) mode_ = Mode::no_firmware, homed_ = 0; }
-void SimFalcon::set_reply_delay_us(int us) { std::lock_guard<std::mutex> l(m_); opt_.reply_delay_us = us; }
-void SimFalcon::stick_encoders(bool on) { std::lock_guard<std::mutex> l(m_); stuck_ = on; }
+void SimFalcon::set_grip(const pcnl::falcon::Vec3& p) {
+  std::lock_guard<std::mutex> l(m_);
+  grip_ = p;
+}
+void SimFalcon::force_homed() {
+  std::lock_guard<std::mutex> l(m_);
+  homed_ = 7;
+}
+void SimFalcon::set_buttons(std::uint8_t b) {
+  std::lock_guard<std::mutex> l(m_);
+  buttons_ = b;
+}
+void SimFalcon::unplug(bool on) {
+  std::lock_guard<std::mutex> l(m_);
+  unplugged_ = on;
+  if (on) mode_ = Mode::no_firmware, homed_ = 0;
+}
+void SimFalcon::set_reply_delay_us(int us) {
+  std::lock_guard<std::mutex> l(m_);
+  opt_.reply_delay_us = us;
+}
+void SimFalcon::stick_encoders(bool on) {
+  std::lock_guard<std::mutex> l(m_);
+  stuck_ = on;
+}
 pcnl::falcon::Vec3 SimFalcon::rendered_force() const {
   std::lock_guard<std::mutex> l(m_);
   return pcnl::falcon::force_from_commands(grip_, cmd_, opt_.gain);
 }
-std::array<int, 3> SimFalcon::last_command() const { std::lock_guard<std::mutex> l(m_); return cmd_; }
-std::uint8_t SimFalcon::last_leds() const { std::lock_guard<std::mutex> l(m_); return leds_; }
-SimFalcon::Mode SimFalcon::mode() const { std::lock_guard<std::mutex> l(m_); return mode_; }
-std::size_t SimFalcon::uploaded() const { std::lock_guard<std::mutex> l(m_); return uploaded_; }
+std::array<int, 3> SimFalcon::last_command() const {
+  std::lock_guard<std::mutex> l(m_);
+  return cmd_;
+}
+std::uint8_t SimFalcon::last_leds() const {
+  std::lock_guard<std::mutex> l(m_);
+  return leds_;
+}
+SimFalcon::Mode SimFalcon::mode() const {
+  std::lock_guard<std::mutex> l(m_);
+  return mode_;
+}
+std::size_t SimFalcon::uploaded() const {
+  std::lock_guard<std::mutex> l(m_);
+  return uploaded_;
+}
 
 }  // namespace pcnl::hal::falcon

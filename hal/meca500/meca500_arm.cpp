@@ -12,8 +12,7 @@ constexpr double kDeg = M_PI / 180.0;
 std::string z(const char* s) { return std::string(s) + '\0'; }
 }  // namespace
 
-Meca500Arm::Meca500Arm(std::unique_ptr<Transport> transport, Meca500Options opt)
-    : tx_(std::move(transport)), opt_(opt) {}
+Meca500Arm::Meca500Arm(std::unique_ptr<Transport> transport, Meca500Options opt) : tx_(std::move(transport)), opt_(opt) {}
 
 bool Meca500Arm::send(const std::string& frame) noexcept {
   std::size_t off = 0;
@@ -65,12 +64,14 @@ bool Meca500Arm::on_configure() {
   if (!send(std::string(1, '\0')) || !send(z("GetRobotSerial")) || !send(z("GetFwVersionFull"))) {
     return fail("connection lost while sending the connect queries");
   }
-  if (!wait_for([&] { return rx_.seen(2083) > n2083 && rx_.seen(2082) > n2082; }, opt_.connect_timeout, "serial and firmware version")) {
+  if (!wait_for([&] { return rx_.seen(2083) > n2083 && rx_.seen(2082) > n2082; }, opt_.connect_timeout,
+                "serial and firmware version")) {
     return false;
   }
   const auto n2007 = rx_.seen(2007);
   if (!send(z("SetRealTimeMonitoring(2210)")) || !send(z("SetCtrlPortMonitoring(1)"))) return fail("connection lost");
-  if (!wait_for([&] { return rx_.seen(2096) > 0 && rx_.seen(2007) > n2007; }, opt_.connect_timeout, "monitoring on the control port")) {
+  if (!wait_for([&] { return rx_.seen(2096) > 0 && rx_.seen(2007) > n2007; }, opt_.connect_timeout,
+                "monitoring on the control port")) {
     return false;
   }
   return wait_for([&] { return rx_.cycles() > 0; }, opt_.connect_timeout, "a first monitoring cycle");
@@ -81,7 +82,8 @@ bool Meca500Arm::on_activate() {
   const int err0 = rx_.last_error();
   if (!rx_.flags().activated) {
     if (!send(z("ActivateRobot"))) return fail("connection lost");
-    if (!wait_for([&] { return rx_.flags().activated || rx_.last_error() != err0; }, opt_.activate_timeout, "activation")) return false;
+    if (!wait_for([&] { return rx_.flags().activated || rx_.last_error() != err0; }, opt_.activate_timeout, "activation"))
+      return false;
     if (!rx_.flags().activated) return fail("activation failed ([" + std::to_string(rx_.last_error()) + "])");
   }
   if (!rx_.flags().homed) {
@@ -143,7 +145,7 @@ ReadStatus Meca500Arm::read(ArmSample& out) noexcept {
   const std::int64_t now = tx_->now_ns();
   if (rx_.cycles() == 0 || now - rx_.cycle_stamp_ns() > static_cast<std::int64_t>(opt_.monitoring_timeout * 1e9)) {
     why_ = "no monitoring cycle from the robot within the monitoring timeout";  // same text again: no allocation
-    return ReadStatus::disconnected;  // the stream stopped: the device is down
+    return ReadStatus::disconnected;                                            // the stream stopped: the device is down
   }
   const bool fresh = rx_.cycles() != read_cycles_;
   kin::Joints q;
@@ -188,7 +190,7 @@ WriteStatus Meca500Arm::write(const ArmCommand& cmd) noexcept {
   }
   stop_sent_ = false;
   if (cmd.mode == ArmMode::move_jp) {
-    if (cmd.checkpoint == queued_checkpoint_) return WriteStatus::ok;  // already queued
+    if (cmd.checkpoint == queued_checkpoint_) return WriteStatus::ok;            // already queued
     if (cmd.checkpoint < 1 || cmd.checkpoint > 8000) return WriteStatus::error;  // user ids 1–8000
     const int n = std::snprintf(cmd_.data(), cmd_.size(), "MoveJoints(%.6f,%.6f,%.6f,%.6f,%.6f,%.6f)%cSetCheckpoint(%u)",
                                 cmd.goal[0] / kDeg, cmd.goal[1] / kDeg, cmd.goal[2] / kDeg, cmd.goal[3] / kDeg,
@@ -205,8 +207,8 @@ WriteStatus Meca500Arm::write(const ArmCommand& cmd) noexcept {
       if (!std::isfinite(w[i])) w[i] = 0;
     }
   }
-  const int n = std::snprintf(cmd_.data(), cmd_.size(), "MoveJointsVel(%.6f,%.6f,%.6f,%.6f,%.6f,%.6f)", w[0], w[1], w[2],
-                              w[3], w[4], w[5]);
+  const int n =
+      std::snprintf(cmd_.data(), cmd_.size(), "MoveJointsVel(%.6f,%.6f,%.6f,%.6f,%.6f,%.6f)", w[0], w[1], w[2], w[3], w[4], w[5]);
   last_send_ns_ = now;
   return queue_frame(cmd_.data(), static_cast<std::size_t>(n) + 1);  // with the NUL
 }

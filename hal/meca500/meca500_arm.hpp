@@ -27,13 +27,13 @@
 namespace pcnl::hal::meca500 {
 
 struct Meca500Options {
-  double connect_timeout = 10.0;      ///< [s] greeting and connect queries
-  double activate_timeout = 30.0;     ///< [s]
-  double home_timeout = 40.0;         ///< [s]
-  double vel_timeout = 0.05;          ///< [s] SetVelTimeout: a lost stream stops the robot
-  double stream_period = 0.004;       ///< [s] between MoveJointsVel commands
-  double gain = 20.0;                 ///< [1/s] joint velocity = gain × position error
-  double monitoring_timeout = 0.25;   ///< [s] without a monitoring cycle: disconnected
+  double connect_timeout = 10.0;                                   ///< [s] greeting and connect queries
+  double activate_timeout = 30.0;                                  ///< [s]
+  double home_timeout = 40.0;                                      ///< [s]
+  double vel_timeout = 0.05;                                       ///< [s] SetVelTimeout: a lost stream stops the robot
+  double stream_period = 0.004;                                    ///< [s] between MoveJointsVel commands
+  double gain = 20.0;                                              ///< [1/s] joint velocity = gain × position error
+  double monitoring_timeout = 0.25;                                ///< [s] without a monitoring cycle: disconnected
   pcnl::meca500::Joints6 max_speed{150, 150, 180, 300, 300, 500};  ///< [deg/s] R3
 };
 
@@ -64,7 +64,10 @@ class Meca500Arm final : public Arm {
   /// Waits until pred() or the timeout, pumping; false with why_ set on timeout or error.
   template <class Pred>
   bool wait_for(Pred pred, double timeout_s, const char* what);
-  bool fail(const std::string& why) { why_ = why; return false; }
+  bool fail(const std::string& why) {
+    why_ = why;
+    return false;
+  }
 
   std::unique_ptr<Transport> tx_;
   Meca500Options opt_;

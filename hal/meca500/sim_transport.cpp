@@ -5,8 +5,7 @@
 
 namespace pcnl::hal::meca500 {
 
-SimTransport::SimTransport(pcnl::meca500::RobotConfig cfg, std::int64_t start_ns)
-    : robot_(std::move(cfg)), now_ns_(start_ns) {
+SimTransport::SimTransport(pcnl::meca500::RobotConfig cfg, std::int64_t start_ns) : robot_(std::move(cfg)), now_ns_(start_ns) {
   out_.reserve(1 << 16);
 }
 

@@ -29,9 +29,9 @@ class SimTransport final : public Transport {
   pcnl::meca500::RobotModel& robot() { return robot_; }
 
   // faults
-  void drop() noexcept;                      ///< the link breaks (recv/send report −1)
+  void drop() noexcept;                                               ///< the link breaks (recv/send report −1)
   void inject_error() { robot_.inject_error(now_ns_ / 1000, out_); }  ///< a motion error ([3005])
-  void refuse_next_connect() { busy_ = true; }  ///< as if another client held the robot
+  void refuse_next_connect() { busy_ = true; }                        ///< as if another client held the robot
 
  private:
   pcnl::meca500::RobotModel robot_;

@@ -20,7 +20,8 @@ std::int64_t monotonic_ns() {
 }
 
 std::string why(int err) {
-  return std::string(std::strerror(err)) + (err == EPERM ? " (needs root or CAP_SYS_NICE / CAP_IPC_LOCK, or limits in /etc/security/limits.d)" : "");
+  return std::string(std::strerror(err)) +
+         (err == EPERM ? " (needs root or CAP_SYS_NICE / CAP_IPC_LOCK, or limits in /etc/security/limits.d)" : "");
 }
 
 }  // namespace
@@ -41,7 +42,8 @@ RealtimeReport apply_realtime(const RealtimeRequest& r) {
     if (e == 0) {
       rep.fifo = true;
     } else {
-      rep.notes.push_back("SCHED_FIFO " + std::to_string(r.priority) + " refused: " + why(e) + "; running with normal scheduling");
+      rep.notes.push_back("SCHED_FIFO " + std::to_string(r.priority) + " refused: " + why(e) +
+                          "; running with normal scheduling");
     }
   }
   if (r.cpu >= 0) {
@@ -83,8 +85,7 @@ std::int64_t Pacer::wait() noexcept {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(next_ns_ / 1'000'000'000);
   ts.tv_nsec = static_cast<long>(next_ns_ % 1'000'000'000);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {}
   const std::int64_t woke = monotonic_ns();
   const double late = static_cast<double>(woke - next_ns_) * 1e-9;
   if (late > stats_.max_lateness) stats_.max_lateness = late;

@@ -47,10 +47,9 @@ std::unique_ptr<Arm> SimWorld::make_arm() {
 
 std::unique_ptr<HapticDevice> SimWorld::make_haptic() {
   falcon_ = std::make_shared<falcon::SimFalcon>(falcon::SimFalcon::Options{.firmware_loaded = true});
-  hand_ = std::make_unique<falcon::OperatorHand>(skill_of(cfg_.op.skill),
-                                                 pcnl::falcon::Vec3(cfg_.teleop.handle_home.x(), cfg_.teleop.handle_home.y(),
-                                                                    cfg_.teleop.handle_home.z()),
-                                                 cfg_.op.seed);
+  hand_ = std::make_unique<falcon::OperatorHand>(
+      skill_of(cfg_.op.skill),
+      pcnl::falcon::Vec3(cfg_.teleop.handle_home.x(), cfg_.teleop.handle_home.y(), cfg_.teleop.handle_home.z()), cfg_.op.seed);
   hand_ref_ = cfg_.teleop.handle_home;
   falcon::FalconOptions o;
   o.clock = &clock_;

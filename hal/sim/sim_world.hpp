@@ -84,9 +84,9 @@ class SimWorld final : public World {
   Clock& clock_;
   VirtualClock* virtual_ = nullptr;
   OperatorAim aim_;
-  meca500::SimTransport* arm_ = nullptr;              // owned by the arm device
+  meca500::SimTransport* arm_ = nullptr;  // owned by the arm device
   std::shared_ptr<falcon::SimFalcon> falcon_;
-  falcon::FalconDevice* falcon_dev_ = nullptr;        // owned by the box
+  falcon::FalconDevice* falcon_dev_ = nullptr;  // owned by the box
   std::unique_ptr<falcon::OperatorHand> hand_;
   kin::Vec3 hand_ref_ = kin::Vec3::Zero();
   int gesture_ = 0;

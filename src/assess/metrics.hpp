@@ -24,13 +24,14 @@ struct TrialMetrics {
   double target_error = 0;     ///< [m] tip to the goal at the end
   double completion_time = 0;  ///< [s] first motion to goal reached (or the end)
   bool goal_reached = false;
-  double path_length = 0;      ///< [m] ∫|ṗ| dt
-  double economy = 0;          ///< path length / reference length (≥ 1 is longer)
-  double log_dimensionless_jerk = 0;  ///< ln((T⁵/L²)∫|d³p/dt³|² dt) from onset to offset (onset_fraction of peak speed); lower is smoother
+  double path_length = 0;  ///< [m] ∫|ṗ| dt
+  double economy = 0;      ///< path length / reference length (≥ 1 is longer)
+  double log_dimensionless_jerk =
+      0;  ///< ln((T⁵/L²)∫|d³p/dt³|² dt) from onset to offset (onset_fraction of peak speed); lower is smoother
   double mean_force = 0, peak_force = 0;  ///< [N] guidance
-  double field_work = 0;       ///< [J] ∫F·v dt, device frame (positive: the field helped)
+  double field_work = 0;                  ///< [J] ∫F·v dt, device frame (positive: the field helped)
   int interlock_trips = 0;
-  double time_near_limits = 0; ///< [s] with any joint within `limit_margin` of a limit
+  double time_near_limits = 0;  ///< [s] with any joint within `limit_margin` of a limit
 };
 
 struct AssessOptions {

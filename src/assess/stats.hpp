@@ -19,20 +19,20 @@ struct Summary {
 Summary summarize(const std::vector<double>& v);
 
 struct WelchResult {
-  bool valid = false;   ///< false: a group has fewer than 2 values, or both variances are 0
-  double t = 0.0;       ///< (mean_a − mean_b) / sqrt(var_a/n_a + var_b/n_b)
-  double df = 0.0;      ///< Welch–Satterthwaite degrees of freedom
-  double p = 1.0;       ///< two-sided
+  bool valid = false;     ///< false: a group has fewer than 2 values, or both variances are 0
+  double t = 0.0;         ///< (mean_a − mean_b) / sqrt(var_a/n_a + var_b/n_b)
+  double df = 0.0;        ///< Welch–Satterthwaite degrees of freedom
+  double p = 1.0;         ///< two-sided
   double hedges_g = 0.0;  ///< (mean_a − mean_b) / pooled SD, small-sample corrected
 };
 
 WelchResult welch_t(const std::vector<double>& a, const std::vector<double>& b);
 
 struct MannWhitneyResult {
-  bool valid = false;   ///< false: a group is empty
-  double u = 0.0;       ///< U of group a: pairs (x in a, y in b) with x > y, ties count ½
-  double p = 1.0;       ///< two-sided
-  bool exact = false;   ///< p from the exact null distribution (no ties, n_a·n_b ≤ 10⁴)
+  bool valid = false;          ///< false: a group is empty
+  double u = 0.0;              ///< U of group a: pairs (x in a, y in b) with x > y, ties count ½
+  double p = 1.0;              ///< two-sided
+  bool exact = false;          ///< p from the exact null distribution (no ties, n_a·n_b ≤ 10⁴)
   double rank_biserial = 0.0;  ///< 2U/(n_a·n_b) − 1: +1 when every a exceeds every b
 };
 

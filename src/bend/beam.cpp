@@ -283,7 +283,8 @@ BeamResult BeamModel::solve(const BeamCase& c) const noexcept {
   if (g.inserted) {
     double w1 = 0, w2 = 0;
     for (int i = 0; i < 4; ++i) {
-      w1 += sk.Ne[i] * sys.f1[static_cast<std::size_t>(2 * sk.ee + i)], w2 += sk.Ne[i] * sys.f2[static_cast<std::size_t>(2 * sk.ee + i)];
+      w1 += sk.Ne[i] * sys.f1[static_cast<std::size_t>(2 * sk.ee + i)],
+          w2 += sk.Ne[i] * sys.f2[static_cast<std::size_t>(2 * sk.ee + i)];
     }
     r.entry_stretch = std::hypot(w1 - sk.re1, w2 - sk.re2);
     r.entry_energy = 0.5 * (tissue_.pivot ? 0.0 : sk.ks) * r.entry_stretch * r.entry_stretch;

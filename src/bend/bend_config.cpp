@@ -59,7 +59,8 @@ BendConfig read(const config::TomlDocument& doc) {
     c.tissue.entry_stiffness = in(t, "entry_stiffness_n_per_mm", 0, 1000, 1e3);
     std::vector<TomlTable> layers = t.tables_or_empty("layer");
     if (layers.empty() || layers.size() > static_cast<std::size_t>(kMaxLayers)) {
-      t.fail("layer", "expected 1 to " + std::to_string(kMaxLayers) + " [[tissue.layer]], found " + std::to_string(layers.size()));
+      t.fail("layer",
+             "expected 1 to " + std::to_string(kMaxLayers) + " [[tissue.layer]], found " + std::to_string(layers.size()));
     }
     for (TomlTable& l : layers) {
       Layer& y = c.tissue.layers[static_cast<std::size_t>(c.tissue.layer_count++)];

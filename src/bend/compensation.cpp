@@ -171,8 +171,7 @@ Compensation Compensator::solve(const Vec3& target, const BasePose& warm, const 
     const Vec3 d = r.tip - target;
     const double wo = params_.offset_weight, ws = params_.smoothness_weight;
     e << d, wo * p.o1, wo * p.o2, ws * scale * (p.alpha - start.alpha), ws * scale * (p.beta - start.beta),
-        ws * (p.depth - start.depth), ws * (p.o1 - start.o1), ws * (p.o2 - start.o2),
-        ws * kRollLever * (p.roll - start.roll);
+        ws * (p.depth - start.depth), ws * (p.o1 - start.o1), ws * (p.o2 - start.o2), ws * kRollLever * (p.roll - start.roll);
     return std::pair<VecR, bool>(e, r.ok);
   };
   VecV v;
@@ -249,9 +248,9 @@ Compensation Compensator::solve_pareto(const Vec3& target, const BasePose& previ
   out.tip_error = (out.beam.tip - target).norm();
   out.iterations = generations;
   out.reason = CompReason::none;
-  out.status = out.tip_error <= params_.tolerance           ? CompStatus::converged
+  out.status = out.tip_error <= params_.tolerance            ? CompStatus::converged
                : out.tip_error <= params_.degraded_tolerance ? CompStatus::degraded
-                                                              : CompStatus::max_iterations;
+                                                             : CompStatus::max_iterations;
   return out;
 }
 

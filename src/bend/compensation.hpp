@@ -89,8 +89,8 @@ class Compensator {
   Compensation solve(const Vec3& target, const BasePose& warm, const Vec3* tract, int tract_count) const noexcept;
 
   /// The multi-objective solve; `threads` for the evaluations (0: every core).
-  Compensation solve_pareto(const Vec3& target, const BasePose& previous, const Vec3* tract, int tract_count,
-                            int population = 40, int generations = 40, int threads = 1) const;
+  Compensation solve_pareto(const Vec3& target, const BasePose& previous, const Vec3* tract, int tract_count, int population = 40,
+                            int generations = 40, int threads = 1) const;
 
   const BeamModel& model() const { return model_; }
   const CompParams& params() const { return params_; }

@@ -29,8 +29,8 @@ StudyRun simulate(const BeamModel& model, const EntryFrame& entry, const CompPar
   plant_tissue.stiffness_scale *= o.plant_scale;
   const BeamModel plant(model.tool(), plant_tissue, model.elements());
   const Compensator comp(model, entry, params);
-  std::vector<Vec3> cut{entry.puncture};       // the tract the plant's tip has cut
-  std::vector<Vec3> planned{entry.puncture};   // the tract the compensator assumes
+  std::vector<Vec3> cut{entry.puncture};      // the tract the plant's tip has cut
+  std::vector<Vec3> planned{entry.puncture};  // the tract the compensator assumes
   BasePose pose;
   double sq = 0, us_sum = 0;
   const int n = static_cast<int>(path.size());
@@ -67,8 +67,9 @@ StudyRun simulate(const BeamModel& model, const EntryFrame& entry, const CompPar
   }
   run.rms = n > 0 ? std::sqrt(sq / n) : 0.0;
   run.solve_us_mean = o.compensate && n > 0 ? us_sum / n : 0.0;
-  run.plant = o.plant_scale == 1.0 ? "nominal" : (o.plant_scale < 1 ? "K -" : "K +") +
-                                                     std::to_string(static_cast<int>(std::lround(std::abs(o.plant_scale - 1) * 100))) + " %";
+  run.plant = o.plant_scale == 1.0 ? "nominal"
+                                   : (o.plant_scale < 1 ? "K -" : "K +") +
+                                         std::to_string(static_cast<int>(std::lround(std::abs(o.plant_scale - 1) * 100))) + " %";
   return run;
 }
 

@@ -8,8 +8,8 @@
 namespace pcnl::can {
 
 struct Frame {
-  std::uint32_t id = 0;     ///< 11-bit identifier; flags below in the top bits, as in can_id
-  std::uint8_t len = 0;     ///< DLC 0..8
+  std::uint32_t id = 0;  ///< 11-bit identifier; flags below in the top bits, as in can_id
+  std::uint8_t len = 0;  ///< DLC 0..8
   std::array<std::uint8_t, 8> data{};
 };
 

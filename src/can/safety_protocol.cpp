@@ -6,7 +6,8 @@ std::uint8_t crc8_j1850(const std::uint8_t* p, std::size_t n) noexcept {
   std::uint8_t crc = 0xFF;
   for (std::size_t i = 0; i < n; ++i) {
     crc ^= p[i];
-    for (int b = 0; b < 8; ++b) crc = (crc & 0x80) ? static_cast<std::uint8_t>((crc << 1) ^ 0x1D) : static_cast<std::uint8_t>(crc << 1);
+    for (int b = 0; b < 8; ++b)
+      crc = (crc & 0x80) ? static_cast<std::uint8_t>((crc << 1) ^ 0x1D) : static_cast<std::uint8_t>(crc << 1);
   }
   return static_cast<std::uint8_t>(crc ^ 0xFF);
 }
@@ -28,8 +29,8 @@ Frame encode_tpdo1(const NodeIds& ids, const SafetyStatus& s) noexcept {
   f.len = 8;
   f.data[0] = bit(s.estop_ch_a, 0) | bit(s.estop_ch_b, 1) | bit(s.estop_ok, 2) | bit(s.estop_discrepancy, 3) |
               bit(s.power_feedback, 4) | bit(s.node_enable_out, 5) | bit(s.reset_button, 6);
-  f.data[1] = bit(s.pedal_ch_a, 0) | bit(s.pedal_ch_b, 1) | bit(s.pedal_enable, 2) | bit(s.pedal_panic, 3) |
-              bit(s.pedal_discrepancy, 4);
+  f.data[1] =
+      bit(s.pedal_ch_a, 0) | bit(s.pedal_ch_b, 1) | bit(s.pedal_enable, 2) | bit(s.pedal_panic, 3) | bit(s.pedal_discrepancy, 4);
   f.data[2] = bit(s.tool_present, 0) | bit(s.tool_sensor_ok, 1) | bit(s.tool_limit, 2) | bit(s.tool_value_valid, 3);
   const auto raw = static_cast<std::uint16_t>(s.tool_raw);
   f.data[3] = static_cast<std::uint8_t>(raw & 0xFF);
@@ -103,8 +104,14 @@ Frame encode_emcy(const NodeIds& ids, const Emcy& e) noexcept {
   Frame f;
   f.id = ids.emcy();
   f.len = 8;
-  f.data = {static_cast<std::uint8_t>(e.error_code & 0xFF), static_cast<std::uint8_t>(e.error_code >> 8), e.error_register,
-            e.fault_id, e.byte0, e.byte1, e.byte5, 0};
+  f.data = {static_cast<std::uint8_t>(e.error_code & 0xFF),
+            static_cast<std::uint8_t>(e.error_code >> 8),
+            e.error_register,
+            e.fault_id,
+            e.byte0,
+            e.byte1,
+            e.byte5,
+            0};
   return f;
 }
 

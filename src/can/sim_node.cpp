@@ -33,7 +33,8 @@ SafetyStatus SimNode::status(std::int64_t) const {
   s.pedal_enable = pedal_a_ && pedal_b_ && !inputs.pedal_panic;
   s.tool_present = inputs.tool_present, s.tool_sensor_ok = inputs.tool_ok;
   s.tool_value_valid = inputs.tool_present && inputs.tool_ok;
-  s.tool_raw = s.tool_value_valid ? static_cast<std::int16_t>(std::lround(inputs.tool_force * 100)) : static_cast<std::int16_t>(0x8000);
+  s.tool_raw =
+      s.tool_value_valid ? static_cast<std::int16_t>(std::lround(inputs.tool_force * 100)) : static_cast<std::int16_t>(0x8000);
   s.host_hb_ok = host_ready_;
   s.host_cmd_ok = rpdo_seen_ >= 0;
   s.fault_latched = latched_ != 0;
@@ -68,10 +69,14 @@ void SimNode::on_frame(const Frame& f, std::int64_t now, std::vector<Frame>& out
   if (!powered_) return;
   if (f.id == 0x000 && f.len == 2 && (f.data[1] == 0 || f.data[1] == ids_.node)) {
     switch (f.data[0]) {
-      case kStart: state_ = kOperational; next_tpdo_ = now; break;
+      case kStart:
+        state_ = kOperational;
+        next_tpdo_ = now;
+        break;
       case kStop: state_ = kStopped; break;
       case kEnterPreOp: state_ = kPreOperational; break;
-      case kResetNode: case kResetComm: power_on(now, out); break;
+      case kResetNode:
+      case kResetComm: power_on(now, out); break;
     }
     return;
   }

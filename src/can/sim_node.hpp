@@ -13,26 +13,26 @@
 namespace pcnl::can {
 
 struct NodeInputs {
-  bool estop_a = true, estop_b = true;   ///< contacts closed (not pressed)
-  bool pedal_a = true, pedal_b = true;   ///< middle position
+  bool estop_a = true, estop_b = true;  ///< contacts closed (not pressed)
+  bool pedal_a = true, pedal_b = true;  ///< middle position
   bool pedal_panic = false;
   bool power_feedback = true;
   bool reset_button = false;
   bool tool_present = true, tool_ok = true;
-  double tool_force = 0.0;               ///< [N]
+  double tool_force = 0.0;  ///< [N]
 };
 
 struct NodeFaults {
-  bool no_heartbeat = false;     ///< stop sending heartbeats
-  bool no_tpdo = false;          ///< stop TPDO1 while heartbeats go on
+  bool no_heartbeat = false;  ///< stop sending heartbeats
+  bool no_tpdo = false;       ///< stop TPDO1 while heartbeats go on
   bool freeze_counter = false;
   bool bad_crc = false;
   bool wrong_dlc = false;
-  bool wrong_id = false;         ///< TPDO1 on COB-ID + 1
-  int counter_jump = 0;          ///< add this to the next counter once
-  bool stuck_pedal = false;      ///< pedal channels keep their value whatever the inputs say
-  bool bus_off = false;          ///< the controller goes bus-off: one error frame, then silence
-  bool bus_restarted = false;    ///< recovery: one "restarted" error frame, then normal again
+  bool wrong_id = false;       ///< TPDO1 on COB-ID + 1
+  int counter_jump = 0;        ///< add this to the next counter once
+  bool stuck_pedal = false;    ///< pedal channels keep their value whatever the inputs say
+  bool bus_off = false;        ///< the controller goes bus-off: one error frame, then silence
+  bool bus_restarted = false;  ///< recovery: one "restarted" error frame, then normal again
 };
 
 class SimNode {

@@ -78,7 +78,8 @@ BoxConfig read(const TomlDocument& doc) {
   }
   {
     TomlTable t = root.table("haptic");
-    c.haptic.backend = choice<HapticBackend>(t, "backend", "sim", {{"sim", HapticBackend::sim}, {"falcon", HapticBackend::falcon}});
+    c.haptic.backend =
+        choice<HapticBackend>(t, "backend", "sim", {{"sim", HapticBackend::sim}, {"falcon", HapticBackend::falcon}});
     c.haptic.firmware = resolve(c.file, t.string_or("firmware", ""));
     c.haptic.index = static_cast<int>(t.integer_or("index", 0, 0, 15));
     t.finish();
@@ -132,7 +133,8 @@ BoxConfig read(const TomlDocument& doc) {
   if (root.has("operator")) {
     TomlTable t = root.table("operator");
     c.op.skill = t.string_or("skill", c.op.skill);
-    if (c.op.skill != "expert" && c.op.skill != "novice") t.fail("skill", "expected \"expert\" or \"novice\", found \"" + c.op.skill + "\"");
+    if (c.op.skill != "expert" && c.op.skill != "novice")
+      t.fail("skill", "expected \"expert\" or \"novice\", found \"" + c.op.skill + "\"");
     c.op.seed = static_cast<unsigned>(t.integer_or("seed", 1, 0, 1'000'000'000));
     c.op.pace = ranged_or(t, "pace_mm_s", c.op.pace, 0.5, 50, kMm);
     t.finish();
@@ -150,11 +152,12 @@ BoxConfig read(const TomlDocument& doc) {
   }
   if (c.loop.virtual_time && !all_in_process(c)) {
     TomlTable t = root.table("loop");
-    t.fail("virtual_time", "expected false: virtual time needs every device simulated in-process (arm, haptic and "
-                           "safety_node backends \"sim\")");
+    t.fail("virtual_time",
+           "expected false: virtual time needs every device simulated in-process (arm, haptic and "
+           "safety_node backends \"sim\")");
   }
-  if (c.loop.stall_tolerance > 0 && !(c.arm.backend == ArmBackend::sim || c.haptic.backend == HapticBackend::sim ||
-                                      c.node.backend == NodeBackend::sim)) {
+  if (c.loop.stall_tolerance > 0 &&
+      !(c.arm.backend == ArmBackend::sim || c.haptic.backend == HapticBackend::sim || c.node.backend == NodeBackend::sim)) {
     TomlTable t = root.table("loop");
     t.fail("stall_tolerance_ms", "expected 0 with every device real: the tolerance is for simulated boxes on shared hosts");
   }

@@ -19,11 +19,11 @@ enum class HapticBackend : std::uint8_t { sim, falcon };
 enum class NodeBackend : std::uint8_t { sim, socketcan };
 
 struct LoopConfig {
-  double period = 0.001;     ///< [s]
-  bool virtual_time = false; ///< no sleeping: time advances one period per tick (sim only)
+  double period = 0.001;      ///< [s]
+  bool virtual_time = false;  ///< no sleeping: time advances one period per tick (sim only)
   bool lock_memory = true;
-  int priority = 80;         ///< SCHED_FIFO; 0 leaves the scheduler alone
-  int cpu = -1;              ///< pin the loop thread; -1: no pinning
+  int priority = 80;  ///< SCHED_FIFO; 0 leaves the scheduler alone
+  int cpu = -1;       ///< pin the loop thread; -1: no pinning
   /// [s] overrides safety.toml's tick budget (0: keep it) — for hosts without real-time
   /// guarantees (a shared VM stalls for milliseconds); never on the box.
   double tick_budget = 0.0;
@@ -58,37 +58,37 @@ struct NodeConfig {
 struct TeleopConfig {
   double scale = 0.5;
   kin::Mat3 device_to_base = kin::Mat3::Identity();
-  int clutch_button = 0;       ///< bit of HapticSample::buttons
+  int clutch_button = 0;                           ///< bit of HapticSample::buttons
   kin::Vec3 handle_home = kin::Vec3(0, 0, 0.125);  ///< [m] device frame, where alignment centres the handle
-  double align_stiffness = 150;  ///< [N/m] pulls the handle home while aligning
-  double align_tolerance = 0.003;///< [m]
-  double align_speed = 0.01;     ///< [m/s] the handle must be this still to engage
-  double path_stiffness = 200;   ///< [N/m] guided teleop puncture: pull toward the planned path
+  double align_stiffness = 150;                    ///< [N/m] pulls the handle home while aligning
+  double align_tolerance = 0.003;                  ///< [m]
+  double align_speed = 0.01;                       ///< [m/s] the handle must be this still to engage
+  double path_stiffness = 200;                     ///< [N/m] guided teleop puncture: pull toward the planned path
 };
 
 struct PhaseConfig {
-  double standoff = 0.020;          ///< [m] stand-off above the entry point, on the entry axis
-  double approach_speed = 0.17;     ///< [rad/s] largest joint speed of the approach
-  double insert_speed = 0.010;      ///< [m/s] autonomous insertion along the path
-  double retract_speed = 0.010;     ///< [m/s]
-  double calyx_back_off = 0.012;    ///< [m] the puncture stops this far before the target, along the path
-  double goal_radius = 0.002;       ///< [m] the stone is reached within this
-  double settle = 0.0005;           ///< [m] measured tip to the end of a move: goal reached
-  bool compensate = true;           ///< bending compensation along the path
-  std::string tool = "needle";      ///< the bending.toml tool
+  double standoff = 0.020;        ///< [m] stand-off above the entry point, on the entry axis
+  double approach_speed = 0.17;   ///< [rad/s] largest joint speed of the approach
+  double insert_speed = 0.010;    ///< [m/s] autonomous insertion along the path
+  double retract_speed = 0.010;   ///< [m/s]
+  double calyx_back_off = 0.012;  ///< [m] the puncture stops this far before the target, along the path
+  double goal_radius = 0.002;     ///< [m] the stone is reached within this
+  double settle = 0.0005;         ///< [m] measured tip to the end of a move: goal reached
+  bool compensate = true;         ///< bending compensation along the path
+  std::string tool = "needle";    ///< the bending.toml tool
 };
 
 struct OperatorConfig {
-  std::string skill = "novice";     ///< "expert" or "novice"
+  std::string skill = "novice";  ///< "expert" or "novice"
   unsigned seed = 1;
-  double pace = 0.006;              ///< [m/s] how fast the operator advances along the task
+  double pace = 0.006;  ///< [m/s] how fast the operator advances along the task
 };
 
 struct BoxConfig {
   std::string file;
-  std::string name;                 ///< "simulated box", "OR 3 box"
+  std::string name;                                           ///< "simulated box", "OR 3 box"
   std::string robot, safety, bending, scenario, field, path;  ///< resolved paths ("" = none)
-  std::string limits = "default";   ///< joint-limit set of robot
+  std::string limits = "default";                             ///< joint-limit set of robot
   LoopConfig loop;
   ArmConfig arm;
   HapticConfig haptic;
@@ -97,7 +97,7 @@ struct BoxConfig {
   PhaseConfig phases;
   OperatorConfig op;
   std::string socket = "/run/pcnl/pcnld.sock";
-  std::string socket_group;         ///< "" = the process's group
+  std::string socket_group;  ///< "" = the process's group
   std::string log_dir = "out";
   bool any_simulated() const {
     return arm.backend == ArmBackend::sim || haptic.backend == HapticBackend::sim || node.backend == NodeBackend::sim;

@@ -13,7 +13,7 @@ class ConfigError : public std::runtime_error {
   ConfigError(std::string file, std::string key, int line, int column, const std::string& what);
   const std::string& file() const { return file_; }
   const std::string& key() const { return key_; }  ///< dotted; empty for whole-file errors
-  int line() const { return line_; }                ///< 1-based; 0 when unknown
+  int line() const { return line_; }               ///< 1-based; 0 when unknown
   int column() const { return column_; }
   const std::string& detail() const { return detail_; }  ///< the message without the location
 

@@ -43,12 +43,14 @@ void read_tool(TomlTable t, kin::ChainParams& chain) {
   if (c.alpha_deg != tip.alpha_deg) {
     constrained.fail("alpha_deg", "expected " + format_number(tip.alpha_deg) +
                                       " (tool.tip.alpha_deg: the constrained point lies on the "
-                                      "shaft), found " + format_number(c.alpha_deg));
+                                      "shaft), found " +
+                                      format_number(c.alpha_deg));
   }
   if (c.a_mm != tip.a_mm) {
     constrained.fail("a_mm", "expected " + format_number(tip.a_mm) +
                                  " (tool.tip.a_mm: the constrained point lies on the shaft), "
-                                 "found " + format_number(c.a_mm));
+                                 "found " +
+                                 format_number(c.a_mm));
   }
   t.finish();
   chain.tool = {deg_to_rad(tip.alpha_deg), tip.a_mm * kMm, length_mm * kMm};
@@ -67,8 +69,8 @@ kin::JointLimits read_limit_set(TomlTable t) {
   kin::JointLimits lim;
   for (int i = 0; i < kin::kJoints; ++i) {
     if (!(lower[i] < upper[i])) {
-      t.fail(upper_key, "joint " + std::to_string(i + 1) + ": expected upper > lower (" +
-                            format_number(lower[i]) + "), found " + format_number(upper[i]));
+      t.fail(upper_key, "joint " + std::to_string(i + 1) + ": expected upper > lower (" + format_number(lower[i]) + "), found " +
+                            format_number(upper[i]));
     }
     lim.lower[i] = lower[i] * scale;
     lim.upper[i] = upper[i] * scale;
@@ -141,9 +143,7 @@ std::string RobotConfig::limit_names() const {
   return out;
 }
 
-RobotConfig load_robot_config(const std::string& path) {
-  return read(TomlDocument::parse_file(path));
-}
+RobotConfig load_robot_config(const std::string& path) { return read(TomlDocument::parse_file(path)); }
 
 RobotConfig parse_robot_config(const std::string& text, const std::string& name) {
   return read(TomlDocument::parse_string(text, name));

@@ -36,10 +36,8 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
 
 }  // namespace
 
-ConfigError::ConfigError(std::string file, std::string key, int line, int column,
-                         const std::string& what)
-    : std::runtime_error(locate(file, line, column) + ": " + (key.empty() ? "" : key + ": ") +
-                         what),
+ConfigError::ConfigError(std::string file, std::string key, int line, int column, const std::string& what)
+    : std::runtime_error(locate(file, line, column) + ": " + (key.empty() ? "" : key + ": ") + what),
       file_(std::move(file)),
       key_(std::move(key)),
       detail_(what),
@@ -71,8 +69,7 @@ std::string describe(const toml::node& n) {
 TomlDocument TomlDocument::parse_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    throw ConfigError(path, "", 0, 0,
-                      std::string("cannot open the file: ") + std::strerror(errno));
+    throw ConfigError(path, "", 0, 0, std::string("cannot open the file: ") + std::strerror(errno));
   }
   std::stringstream text;
   text << in.rdbuf();
@@ -89,7 +86,6 @@ TomlDocument TomlDocument::parse_string(std::string_view text, const std::string
   }
 }
 
-
 // ------------------------------------------------------------------------------ tables
 
 TomlTable::TomlTable(const toml::table& table, std::string file, std::string path)
@@ -105,8 +101,7 @@ std::vector<std::string> TomlTable::keys() const {
   std::vector<std::pair<toml::source_position, std::string>> ks;
   for (auto&& [k, v] : *table_) ks.emplace_back(k.source().begin, std::string(k.str()));
   std::stable_sort(ks.begin(), ks.end(), [](const auto& a, const auto& b) {
-    return a.first.line != b.first.line ? a.first.line < b.first.line
-                                        : a.first.column < b.first.column;
+    return a.first.line != b.first.line ? a.first.line < b.first.line : a.first.column < b.first.column;
   });
   std::vector<std::string> out;
   for (auto& k : ks) out.push_back(std::move(k.second));
@@ -128,14 +123,12 @@ const toml::node& TomlTable::get(std::string_view key, const char* expected) {
     for (auto&& [k, v] : *table_) {
       const std::string_view name = k.str();
       if (!read_.count(name) && edit_distance(name, key) < 3) {
-        throw ConfigError(file_, dotted(name), static_cast<int>(k.source().begin.line),
-                          static_cast<int>(k.source().begin.column),
+        throw ConfigError(file_, dotted(name), static_cast<int>(k.source().begin.line), static_cast<int>(k.source().begin.column),
                           "unknown key (did you mean '" + std::string(key) + "'?)");
       }
     }
     const auto& src = table_->source();
-    throw ConfigError(file_, dotted(key), static_cast<int>(src.begin.line),
-                      static_cast<int>(src.begin.column),
+    throw ConfigError(file_, dotted(key), static_cast<int>(src.begin.line), static_cast<int>(src.begin.column),
                       std::string("missing key; expected ") + expected);
   }
   return *n;
@@ -161,14 +154,12 @@ std::int64_t TomlTable::integer(std::string_view key, std::int64_t lo, std::int6
   if (!n.is_integer()) fail(key, "expected an integer, found " + describe(n));
   const std::int64_t v = n.as_integer()->get();
   if (v < lo || v > hi) {
-    fail(key, "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) +
-                  ", found " + std::to_string(v));
+    fail(key, "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", found " + std::to_string(v));
   }
   return v;
 }
 
-std::int64_t TomlTable::integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo,
-                                   std::int64_t hi) {
+std::int64_t TomlTable::integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) {
   return has(key) ? integer(key, lo, hi) : (read_.emplace(key), fallback);
 }
 
@@ -200,8 +191,8 @@ void TomlTable::read_numbers(std::string_view key, double* out, std::size_t coun
   read_elements(key, a, "", out, count);
 }
 
-void TomlTable::read_elements(std::string_view key, const toml::array& a, const std::string& prefix,
-                              double* out, std::size_t count) {
+void TomlTable::read_elements(std::string_view key, const toml::array& a, const std::string& prefix, double* out,
+                              std::size_t count) {
   for (std::size_t i = 0; i < count; ++i) {
     const toml::node& e = *a.get(i);
     const std::string where = prefix + "element " + std::to_string(i + 1) + " of " + std::to_string(count);
@@ -210,16 +201,15 @@ void TomlTable::read_elements(std::string_view key, const toml::array& a, const 
     } else if (e.is_floating_point() && std::isfinite(e.as_floating_point()->get())) {
       out[i] = e.as_floating_point()->get();
     } else {
-      throw ConfigError(file_, dotted(key), static_cast<int>(e.source().begin.line),
-                        static_cast<int>(e.source().begin.column),
+      throw ConfigError(file_, dotted(key), static_cast<int>(e.source().begin.line), static_cast<int>(e.source().begin.column),
                         where + ": expected a finite number, found " + describe(e));
     }
   }
 }
 
 std::size_t TomlTable::count_rows(std::string_view key, std::size_t n, std::size_t lo, std::size_t hi) {
-  const std::string expected = "an array of " + std::to_string(lo) + " to " + std::to_string(hi) +
-                               " rows of " + std::to_string(n) + " numbers";
+  const std::string expected =
+      "an array of " + std::to_string(lo) + " to " + std::to_string(hi) + " rows of " + std::to_string(n) + " numbers";
   const toml::node& node = get(key, expected.c_str());
   if (!node.is_array()) fail(key, "expected " + expected + ", found " + describe(node));
   const toml::array& a = *node.as_array();
@@ -234,8 +224,7 @@ void TomlTable::read_row(std::string_view key, std::size_t row, double* out, std
   const toml::node& r = *a.get(row);
   const std::string where = "row " + std::to_string(row + 1) + ": ";
   if (!r.is_array() || r.as_array()->size() != n) {
-    throw ConfigError(file_, dotted(key), static_cast<int>(r.source().begin.line),
-                      static_cast<int>(r.source().begin.column),
+    throw ConfigError(file_, dotted(key), static_cast<int>(r.source().begin.line), static_cast<int>(r.source().begin.column),
                       where + "expected an array of " + std::to_string(n) + " numbers, found " + describe(r));
   }
   read_elements(key, *r.as_array(), where, out, n);
@@ -277,8 +266,8 @@ void TomlTable::finish() const {
     msg += accepted.empty() ? "; this table takes no keys" : "; expected one of: " + accepted;
     for (auto&& [key, v] : *table_) {  // point at the key itself, not its value
       if (key.str() != k) continue;
-      throw ConfigError(file_, dotted(k), static_cast<int>(key.source().begin.line),
-                        static_cast<int>(key.source().begin.column), msg);
+      throw ConfigError(file_, dotted(k), static_cast<int>(key.source().begin.line), static_cast<int>(key.source().begin.column),
+                        msg);
     }
     fail(k, msg);
   }
@@ -290,8 +279,7 @@ void TomlTable::require_positive(std::string_view key, double value) const {
 
 void TomlTable::require_range(std::string_view key, double value, double lo, double hi) const {
   if (!(value >= lo && value <= hi)) {
-    fail(key, "expected a number from " + format_number(lo) + " to " + format_number(hi) +
-                  ", found " + format_number(value));
+    fail(key, "expected a number from " + format_number(lo) + " to " + format_number(hi) + ", found " + format_number(value));
   }
 }
 

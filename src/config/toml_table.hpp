@@ -33,8 +33,7 @@ class TomlDocument {
   const toml::table& root() const { return *root_; }
 
  private:
-  TomlDocument(std::string file, std::shared_ptr<toml::table> root)
-      : file_(std::move(file)), root_(std::move(root)) {}
+  TomlDocument(std::string file, std::shared_ptr<toml::table> root) : file_(std::move(file)), root_(std::move(root)) {}
   std::string file_;
   std::shared_ptr<toml::table> root_;
 };
@@ -51,8 +50,7 @@ class TomlTable {
   double number(std::string_view key);  ///< integer or float
   double number_or(std::string_view key, double fallback);
   std::int64_t integer(std::string_view key, std::int64_t lo, std::int64_t hi);
-  std::int64_t integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo,
-                          std::int64_t hi);
+  std::int64_t integer_or(std::string_view key, std::int64_t fallback, std::int64_t lo, std::int64_t hi);
   bool boolean_or(std::string_view key, bool fallback);
   std::string string(std::string_view key);
   std::string string_or(std::string_view key, std::string fallback);
@@ -93,8 +91,7 @@ class TomlTable {
   void read_numbers(std::string_view key, double* out, std::size_t n);
   std::size_t count_rows(std::string_view key, std::size_t n, std::size_t lo, std::size_t hi);
   void read_row(std::string_view key, std::size_t row, double* out, std::size_t n);
-  void read_elements(std::string_view key, const toml::array& a, const std::string& prefix, double* out,
-                     std::size_t n);
+  void read_elements(std::string_view key, const toml::array& a, const std::string& prefix, double* out, std::size_t n);
 
   const toml::table* table_;
   std::string file_;

@@ -6,8 +6,8 @@ namespace pcnl::control {
 
 namespace {
 
-constexpr const char* kNames[] = {"status", "step", "hold", "resume", "abort", "estop", "reset", "select-path",
-                                  "record start", "record stop"};
+constexpr const char* kNames[] = {"status", "step",  "hold",        "resume",       "abort",
+                                  "estop",  "reset", "select-path", "record start", "record stop"};
 constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop";
 
 template <typename... A>
@@ -35,7 +35,8 @@ Parsed parse_command(std::string_view line) noexcept {
   if (line.size() > kMaxLine) return fail("error: line of %zu characters; expected at most %zu", line.size(), kMaxLine);
   for (std::size_t i = 0; i < line.size(); ++i) {
     const unsigned char c = static_cast<unsigned char>(line[i]);
-    if ((c < 0x20 && !is_space(line[i])) || c > 0x7E) return fail("error: byte 0x%02X at column %zu; expected printable ASCII", c, i + 1);
+    if ((c < 0x20 && !is_space(line[i])) || c > 0x7E)
+      return fail("error: byte 0x%02X at column %zu; expected printable ASCII", c, i + 1);
   }
   std::size_t at = 0;
   const std::string_view word = token(line, at);
@@ -45,7 +46,8 @@ Parsed parse_command(std::string_view line) noexcept {
   Parsed p;
   p.ok = true;
   auto no_arg = [&](CommandKind k) {
-    if (!arg.empty()) return fail("error: '%s' takes no argument, found '%.*s'", name(k), static_cast<int>(arg.size()), arg.data());
+    if (!arg.empty())
+      return fail("error: '%s' takes no argument, found '%.*s'", name(k), static_cast<int>(arg.size()), arg.data());
     p.command.kind = k;
     return p;
   };
@@ -58,11 +60,13 @@ Parsed parse_command(std::string_view line) noexcept {
   if (word == "reset") return no_arg(CommandKind::reset);
   if (word == "select-path") {
     if (arg.empty()) return fail("error: 'select-path' needs the candidate index, e.g. select-path 3");
-    if (!extra.empty()) return fail("error: 'select-path' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
+    if (!extra.empty())
+      return fail("error: 'select-path' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
     std::int32_t v = 0;
     for (char c : arg) {
       if (c < '0' || c > '9' || v > 99999) {
-        return fail("error: select-path: expected an index from 0 to 99999, found '%.*s'", static_cast<int>(arg.size()), arg.data());
+        return fail("error: select-path: expected an index from 0 to 99999, found '%.*s'", static_cast<int>(arg.size()),
+                    arg.data());
       }
       v = v * 10 + (c - '0');
     }
@@ -70,7 +74,8 @@ Parsed parse_command(std::string_view line) noexcept {
     return p;
   }
   if (word == "record") {
-    if (!extra.empty()) return fail("error: 'record' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
+    if (!extra.empty())
+      return fail("error: 'record' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());
     if (arg == "start") return p.command.kind = CommandKind::record_start, p;
     if (arg == "stop") return p.command.kind = CommandKind::record_stop, p;
     return fail("error: record: expected 'start' or 'stop', found '%.*s'", static_cast<int>(arg.size()), arg.data());

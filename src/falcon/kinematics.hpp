@@ -35,8 +35,8 @@ struct FkResult {
 FkResult forward(const Vec3& theta1, const Vec3& start) noexcept;
 
 struct ForceToCommand {
-  double gain = 10000.0;     ///< counts per N·m
-  double max_force = 8.0;    ///< [N] software limit on |F| before the conversion
+  double gain = 10000.0;   ///< counts per N·m
+  double max_force = 8.0;  ///< [N] software limit on |F| before the conversion
 };
 /// Motor commands for force F [N] at p; false (and zero commands) out of reach.
 bool motor_commands(const Vec3& p, const Vec3& force, const ForceToCommand& cfg, std::array<int, 3>& out) noexcept;

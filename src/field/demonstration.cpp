@@ -14,8 +14,7 @@ namespace {
 
 const char* const kColumns[] = {"t_s", "x_m", "y_m", "z_m"};
 
-[[noreturn]] void fail(const std::string& file, int line, int column, const std::string& key,
-                       const std::string& msg) {
+[[noreturn]] void fail(const std::string& file, int line, int column, const std::string& key, const std::string& msg) {
   throw config::ConfigError(file, key, line, column, msg);
 }
 
@@ -40,8 +39,8 @@ Demonstration parse_demonstration(const std::string& text, const std::string& na
     if (s.empty() || s.front() == '#') continue;
     if (!header) {
       if (s != kDemoHeader) {
-        fail(name, line, 1, "", std::string("expected the header \"") + kDemoHeader + "\", found \"" +
-                                    std::string(s.substr(0, 60)) + "\"");
+        fail(name, line, 1, "",
+             std::string("expected the header \"") + kDemoHeader + "\", found \"" + std::string(s.substr(0, 60)) + "\"");
       }
       header = true;
       continue;
@@ -67,8 +66,8 @@ Demonstration parse_demonstration(const std::string& text, const std::string& na
       pos = end + 1;
     }
     if (!d.t.empty() && !(v[0] > d.t.back())) {
-      fail(name, line, 1, "t_s", "expected a time after the previous sample's " +
-                                     std::to_string(d.t.back()) + " s, found " + std::to_string(v[0]));
+      fail(name, line, 1, "t_s",
+           "expected a time after the previous sample's " + std::to_string(d.t.back()) + " s, found " + std::to_string(v[0]));
     }
     d.t.push_back(v[0]);
     d.points.emplace_back(v[1], v[2], v[3]);

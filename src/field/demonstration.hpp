@@ -16,9 +16,9 @@
 namespace pcnl::field {
 
 struct Demonstration {
-  std::string source;                 ///< file name, for messages
-  std::vector<double> t;              ///< [s] per sample (empty after resampling)
-  std::vector<kin::Vec3> points;      ///< [m] base frame; the last one is the goal
+  std::string source;             ///< file name, for messages
+  std::vector<double> t;          ///< [s] per sample (empty after resampling)
+  std::vector<kin::Vec3> points;  ///< [m] base frame; the last one is the goal
 };
 
 inline constexpr const char* kDemoHeader = "t_s,x_m,y_m,z_m";

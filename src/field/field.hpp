@@ -19,12 +19,12 @@ namespace pcnl::field {
 struct Stiffness {
   enum class Kind : std::uint8_t { constant, tissue_sphere, tissue_plane };
   Kind kind = Kind::constant;
-  double outside = 400.0;     ///< [N/m] the constant, or far outside the tissue
-  double inside = 800.0;      ///< [N/m] inside the tissue
-  double transition = 0.01;   ///< [m] blend width, centred on the surface
-  kin::Vec3 center = kin::Vec3::Zero();  ///< [m] sphere centre, or a point of the plane
-  double radius = 0.0;                   ///< [m] sphere
-  kin::Vec3 normal = kin::Vec3::UnitZ(); ///< plane, pointing out of the tissue
+  double outside = 400.0;                 ///< [N/m] the constant, or far outside the tissue
+  double inside = 800.0;                  ///< [N/m] inside the tissue
+  double transition = 0.01;               ///< [m] blend width, centred on the surface
+  kin::Vec3 center = kin::Vec3::Zero();   ///< [m] sphere centre, or a point of the plane
+  double radius = 0.0;                    ///< [m] sphere
+  kin::Vec3 normal = kin::Vec3::UnitZ();  ///< plane, pointing out of the tissue
 
   double at(const kin::Vec3& p) const;
   double max() const { return kind == Kind::constant ? outside : std::max(outside, inside); }
@@ -35,7 +35,7 @@ struct FieldParams {
   double sigma_factor = 1.2;       ///< σn = factor × local spacing (1–1.5 recommended)
   double push = 1.0;               ///< [N] F_t, constant push along the path toward the goal
   Stiffness stiffness{};
-  double damping = 5.0;            ///< [N·s/m] Dⁿ = d·I
+  double damping = 5.0;  ///< [N·s/m] Dⁿ = d·I
   /// Cut-off: points whose kernel weighs less than this fraction of the largest one at a node
   /// are left out. 0 = the dense build.
   double cutoff_weight = 1e-13;
@@ -67,8 +67,8 @@ FieldValue evaluate(const std::vector<KernelPoint>& pts, const kin::Vec3& x);
 
 /// A regular grid in the base frame: node (i, j, k) at origin + spacing·(i, j, k), x fastest.
 struct GridSpec {
-  kin::Vec3 origin = kin::Vec3::Zero();   ///< [m]
-  double spacing = 1e-3;                  ///< [m]
+  kin::Vec3 origin = kin::Vec3::Zero();  ///< [m]
+  double spacing = 1e-3;                 ///< [m]
   std::array<std::int32_t, 3> dims{2, 2, 2};
   std::int64_t nodes() const { return std::int64_t{dims[0]} * dims[1] * dims[2]; }
   kin::Vec3 node(std::int64_t i, std::int64_t j, std::int64_t k) const {

@@ -17,8 +17,7 @@ namespace pcnl::field {
 double Stiffness::at(const kin::Vec3& p) const {
   if (kind == Kind::constant) return outside;
   // Signed distance to the tissue surface, negative inside.
-  const double d = kind == Kind::tissue_sphere ? (p - center).norm() - radius
-                                                : (p - center).dot(normal.normalized());
+  const double d = kind == Kind::tissue_sphere ? (p - center).norm() - radius : (p - center).dot(normal.normalized());
   const double u = std::clamp(0.5 - d / std::max(transition, 1e-12), 0.0, 1.0);
   const double smooth = u * u * (3.0 - 2.0 * u);
   return outside + (inside - outside) * smooth;
@@ -31,9 +30,9 @@ std::vector<KernelPoint> kernel_points(const std::vector<Demonstration>& demos, 
   for (const Demonstration& raw : demos) {
     const Demonstration d = resample(raw, p.resample_spacing);
     if (d.points.size() < 3) {
-      throw config::ConfigError(raw.source, "", 0, 0,
-                                "the path is shorter than two resampling spacings (" +
-                                    std::to_string(p.resample_spacing * 1e3) + " mm)");
+      throw config::ConfigError(
+          raw.source, "", 0, 0,
+          "the path is shorter than two resampling spacings (" + std::to_string(p.resample_spacing * 1e3) + " mm)");
     }
     const std::size_t n = d.points.size();
     // Arc length from each point to the goal (the last point).
@@ -64,9 +63,9 @@ namespace {
 struct Accumulator {
   double m = -INFINITY;  // largest log-weight so far
   double W = 0, Wphi = 0, Wpsi = 0;
-  kin::Vec3 A = kin::Vec3::Zero();   // Σ w S (ξ − ξⁿ)
-  kin::Vec3 B = kin::Vec3::Zero();   // Σ w φ (ξ − ξⁿ)/σ²
-  kin::Vec3 C = kin::Vec3::Zero();   // Σ w (ξ − ξⁿ)/σ²
+  kin::Vec3 A = kin::Vec3::Zero();  // Σ w S (ξ − ξⁿ)
+  kin::Vec3 B = kin::Vec3::Zero();  // Σ w φ (ξ − ξⁿ)/σ²
+  kin::Vec3 C = kin::Vec3::Zero();  // Σ w (ξ − ξⁿ)/σ²
 
   void add(const KernelPoint& k, const kin::Vec3& x, double e) {
     if (e > m) {  // rescale what was summed relative to the new maximum
@@ -143,9 +142,7 @@ double exp_nonpositive(double x) noexcept { return exp_np(x); }
 
 namespace {
 
-double log_weight(const KernelPoint& k, const kin::Vec3& x) {
-  return -(x - k.p).squaredNorm() / (2.0 * k.sigma * k.sigma);
-}
+double log_weight(const KernelPoint& k, const kin::Vec3& x) { return -(x - k.p).squaredNorm() / (2.0 * k.sigma * k.sigma); }
 
 struct Extremes {
   double s_max = 0, sigma_max = 0, sigma_min = INFINITY, phi_range = 0, d_range = 0;
@@ -259,8 +256,8 @@ std::size_t gather_candidates(const BuildSetup& b, const Block& blk, Worker& w) 
   using Arr = Eigen::Map<Eigen::ArrayXd>;
   const auto n = static_cast<Eigen::Index>(nc);
   Arr e(wk.ce.data(), n);
-  e = -((xx - Arr(wk.cx.data(), n)).square() + (xy - Arr(wk.cy.data(), n)).square() +
-        (xz - Arr(wk.cz.data(), n)).square()) * Arr(wk.cw.data(), n);
+  e = -((xx - Arr(wk.cx.data(), n)).square() + (xy - Arr(wk.cy.data(), n)).square() + (xz - Arr(wk.cz.data(), n)).square()) *
+      Arr(wk.cw.data(), n);
   const double m = nc > 0 ? e.maxCoeff() : -std::numeric_limits<double>::infinity();
   // The points within the cut (and the strongest, the next block's hint), then their weights.
   std::size_t used = 0;
@@ -366,7 +363,11 @@ FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
   const Extremes ex = extremes(pts);
   const std::vector<KernelPoint> none;
   const KdTree tree(dense ? none : pts);  // the tree keeps a reference: never a temporary
-  const BuildSetup setup{pts, grid, params, dense, dense ? 0.0 : -std::log(params.cutoff_weight),
+  const BuildSetup setup{pts,
+                         grid,
+                         params,
+                         dense,
+                         dense ? 0.0 : -std::log(params.cutoff_weight),
                          2.0 * ex.s_max * ex.sigma_max + 4.0 * ex.phi_range * ex.sigma_max / (ex.sigma_min * ex.sigma_min),
                          tree};
 

@@ -38,8 +38,7 @@ using Progress = std::function<void(double)>;
 
 /// Samples the field of `pts` on `grid`; threads = 0 uses every core. Dense when
 /// params.cutoff_weight == 0.
-FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid,
-                      const FieldParams& params, int threads = 0, const Progress& progress = {},
-                      BuildReport* report = nullptr);
+FieldGrid build_field(const std::vector<KernelPoint>& pts, const GridSpec& grid, const FieldParams& params, int threads = 0,
+                      const Progress& progress = {}, BuildReport* report = nullptr);
 
 }  // namespace pcnl::field

@@ -11,9 +11,9 @@ namespace pcnl::field {
 struct FieldConfig {
   std::string file;
   FieldParams params;
-  double margin = 0.02;     ///< [m] around the demonstrations when no box is given
-  int resolution = 128;     ///< nodes along the longest box edge
-  double max_force = 8.0;   ///< [N] device clamp
+  double margin = 0.02;    ///< [m] around the demonstrations when no box is given
+  int resolution = 128;    ///< nodes along the longest box edge
+  double max_force = 8.0;  ///< [N] device clamp
   OutsidePolicy outside = OutsidePolicy::zero_force;
 };
 

@@ -78,8 +78,8 @@ std::vector<std::uint8_t> serialize(const FieldGrid& f) {
   for (int i = 0; i < 3; ++i) w.put<std::int32_t>(f.grid.dims[i]);
   const FieldParams& p = f.params;
   const Stiffness& s = p.stiffness;
-  for (double v : {p.resample_spacing, p.sigma_factor, p.push, p.damping, p.cutoff_weight, s.outside,
-                   s.inside, s.transition, s.radius, s.center.x(), s.center.y()}) {
+  for (double v : {p.resample_spacing, p.sigma_factor, p.push, p.damping, p.cutoff_weight, s.outside, s.inside, s.transition,
+                   s.radius, s.center.x(), s.center.y()}) {
     w.put<double>(v);
   }
   w.put<std::uint32_t>(static_cast<std::uint32_t>(s.kind));
@@ -109,8 +109,7 @@ FieldGrid parse_field(const std::uint8_t* bytes, std::size_t size, const std::st
     r.fail("header size " + std::to_string(header) + ", expected " + std::to_string(kHeaderSize));
   }
   if (size < kHeaderSize) {
-    r.fail("truncated: " + std::to_string(size) + " bytes, shorter than the " + std::to_string(kHeaderSize) +
-           "-byte header");
+    r.fail("truncated: " + std::to_string(size) + " bytes, shorter than the " + std::to_string(kHeaderSize) + "-byte header");
   }
   const std::uint32_t header_crc = crc32(bytes, kHeaderSize - 4);
   std::uint32_t stored_header_crc;
@@ -124,14 +123,14 @@ FieldGrid parse_field(const std::uint8_t* bytes, std::size_t size, const std::st
   for (int i = 0; i < 3; ++i) {
     f.grid.dims[i] = r.get<std::int32_t>("grid dimensions");
     if (f.grid.dims[i] < 2 || f.grid.dims[i] > kMaxDim) {
-      r.fail("grid dimension " + std::to_string(i + 1) + ": expected 2 to " + std::to_string(kMaxDim) +
-             " nodes, found " + std::to_string(f.grid.dims[i]));
+      r.fail("grid dimension " + std::to_string(i + 1) + ": expected 2 to " + std::to_string(kMaxDim) + " nodes, found " +
+             std::to_string(f.grid.dims[i]));
     }
   }
   FieldParams& p = f.params;
   Stiffness& s = p.stiffness;
-  double* fields[] = {&p.resample_spacing, &p.sigma_factor, &p.push, &p.damping, &p.cutoff_weight, &s.outside,
-                      &s.inside, &s.transition, &s.radius, &s.center.x(), &s.center.y()};
+  double* fields[] = {&p.resample_spacing, &p.sigma_factor, &p.push,   &p.damping,    &p.cutoff_weight, &s.outside,
+                      &s.inside,           &s.transition,   &s.radius, &s.center.x(), &s.center.y()};
   for (double* v : fields) *v = r.finite("build parameters");
   const auto kind = r.get<std::uint32_t>("stiffness kind");
   if (kind > 2) r.fail("stiffness kind " + std::to_string(kind) + ", expected 0 to 2");
@@ -143,13 +142,13 @@ FieldGrid parse_field(const std::uint8_t* bytes, std::size_t size, const std::st
   const std::uint64_t expect = static_cast<std::uint64_t>(f.grid.nodes()) * 4 * sizeof(float);
   if (payload != expect) {
     r.fail("payload of " + std::to_string(payload) + " bytes, expected " + std::to_string(expect) + " for a " +
-           std::to_string(f.grid.dims[0]) + "x" + std::to_string(f.grid.dims[1]) + "x" +
-           std::to_string(f.grid.dims[2]) + " grid");
+           std::to_string(f.grid.dims[0]) + "x" + std::to_string(f.grid.dims[1]) + "x" + std::to_string(f.grid.dims[2]) +
+           " grid");
   }
   const std::uint64_t total = kHeaderSize + payload + 4;
   if (size != total) {
-    r.fail(std::string(size < total ? "truncated" : "trailing bytes") + ": " + std::to_string(size) +
-           " bytes, expected " + std::to_string(total));
+    r.fail(std::string(size < total ? "truncated" : "trailing bytes") + ": " + std::to_string(size) + " bytes, expected " +
+           std::to_string(total));
   }
   const std::uint8_t* pay = bytes + kHeaderSize;
   std::uint32_t stored;

@@ -6,9 +6,15 @@
 namespace pcnl::field {
 
 FieldLookup::FieldLookup(const FieldGrid& g, OutsidePolicy policy, double max_force)
-    : data_(g.data.data()), origin_(g.grid.origin), inv_spacing_(1.0 / g.grid.spacing),
-      nx_(g.grid.dims[0]), ny_(g.grid.dims[1]), nz_(g.grid.dims[2]),
-      sy_(g.grid.dims[0]), sz_(std::int64_t{g.grid.dims[0]} * g.grid.dims[1]), policy_(policy),
+    : data_(g.data.data()),
+      origin_(g.grid.origin),
+      inv_spacing_(1.0 / g.grid.spacing),
+      nx_(g.grid.dims[0]),
+      ny_(g.grid.dims[1]),
+      nz_(g.grid.dims[2]),
+      sy_(g.grid.dims[0]),
+      sz_(std::int64_t{g.grid.dims[0]} * g.grid.dims[1]),
+      policy_(policy),
       max_force_(max_force) {}
 
 namespace {
@@ -22,8 +28,7 @@ bool FieldLookup::sample(const kin::Vec3& x, kin::Vec3& g, double& psi) const no
                  (x.z() - origin_.z()) * inv_spacing_};
   const int n[3] = {nx_, ny_, nz_};
   // One comparison chain decides inside; NaN compares false and lands outside.
-  bool inside = u[0] >= 0.0 && u[0] <= n[0] - 1 && u[1] >= 0.0 && u[1] <= n[1] - 1 && u[2] >= 0.0 &&
-                u[2] <= n[2] - 1;
+  bool inside = u[0] >= 0.0 && u[0] <= n[0] - 1 && u[1] >= 0.0 && u[1] <= n[1] - 1 && u[2] >= 0.0 && u[2] <= n[2] - 1;
   if (!inside) {
     g.setZero();
     psi = 0.0;

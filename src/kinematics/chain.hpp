@@ -44,8 +44,8 @@ class Chain {
  private:
   ChainParams params_;
   std::array<double, kJoints> cos_alpha_{}, sin_alpha_{};
-  Vec3 tip_in_flange_ = Vec3::Zero();    ///< p_tip(6)
-  Vec3 shaft_in_flange_ = Vec3::UnitZ(); ///< unit shaft direction in frame 6
+  Vec3 tip_in_flange_ = Vec3::Zero();     ///< p_tip(6)
+  Vec3 shaft_in_flange_ = Vec3::UnitZ();  ///< unit shaft direction in frame 6
   Vec3 shoulder_ = Vec3::Zero();
   double reach_bound_ = 0.0;
 };

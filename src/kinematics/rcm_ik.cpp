@@ -68,14 +68,11 @@ RcmIk::RcmIk(const ChainParams& chain, const JointLimits& limits, const IkParams
     : chain_(chain), limits_(limits), params_(params) {}
 
 IkReason RcmIk::check_target(const TwoPointTarget& t) const {
-  if (!finite(t.tip) || !finite(t.shaft_point) || !std::isfinite(t.depth))
-    return IkReason::non_finite_input;
+  if (!finite(t.tip) || !finite(t.shaft_point) || !std::isfinite(t.depth)) return IkReason::non_finite_input;
   if (t.depth < 0.0 || t.depth > chain_.tool_length()) return IkReason::depth_out_of_range;
-  if (std::abs((t.tip - t.shaft_point).norm() - t.depth) > params_.depth_tolerance)
-    return IkReason::inconsistent_depth;
+  if (std::abs((t.tip - t.shaft_point).norm() - t.depth) > params_.depth_tolerance) return IkReason::inconsistent_depth;
   const double reach = chain_.reach_bound();
-  if ((t.tip - chain_.shoulder()).norm() > reach ||
-      (t.shaft_point - chain_.shoulder()).norm() > reach)
+  if ((t.tip - chain_.shoulder()).norm() > reach || (t.shaft_point - chain_.shoulder()).norm() > reach)
     return IkReason::out_of_reach;
   return IkReason::none;
 }
@@ -89,8 +86,7 @@ struct RcmIk::Iterate {
   double lambda = 0.0;
 };
 
-bool RcmIk::descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int budget,
-                    Iterate& it) const {
+bool RcmIk::descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int budget, Iterate& it) const {
   bool fresh_jacobian = false;
   Jacobian jc;
   Mat6 h;

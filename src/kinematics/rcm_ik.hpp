@@ -26,17 +26,17 @@
 namespace pcnl::kin {
 
 struct IkParams {
-  int max_iterations = 60;          ///< forward evaluations per attempt, 1..10000
-  int polish_iterations = 20;       ///< box-projected steps after the barrier phase, 0..1000
-  int cold_attempts = 64;           ///< seeds a cold solve may try, 1..256 (first: mid-range)
-  double tolerance = 1e-7;          ///< [m] |e| (both points) for `converged`
-  double degraded_tolerance = 1e-4; ///< [m] |e| still usable: `degraded`
-  double gain = 1.0;                ///< k of eq. 2.18, per iteration, in (0, 1]
-  double damping = 1e-6;            ///< [m²] λ at the start of a solve
-  double damping_min = 1e-12;       ///< [m²]
-  double damping_max = 1e-1;        ///< [m²] past this the solve has stalled
-  double max_joint_step = 0.35;     ///< [rad] largest joint change per iteration
-  double depth_tolerance = 1e-6;    ///< [m] allowed | |p_tip − p_c| − depth |
+  int max_iterations = 60;           ///< forward evaluations per attempt, 1..10000
+  int polish_iterations = 20;        ///< box-projected steps after the barrier phase, 0..1000
+  int cold_attempts = 64;            ///< seeds a cold solve may try, 1..256 (first: mid-range)
+  double tolerance = 1e-7;           ///< [m] |e| (both points) for `converged`
+  double degraded_tolerance = 1e-4;  ///< [m] |e| still usable: `degraded`
+  double gain = 1.0;                 ///< k of eq. 2.18, per iteration, in (0, 1]
+  double damping = 1e-6;             ///< [m²] λ at the start of a solve
+  double damping_min = 1e-12;        ///< [m²]
+  double damping_max = 1e-1;         ///< [m²] past this the solve has stalled
+  double max_joint_step = 0.35;      ///< [rad] largest joint change per iteration
+  double depth_tolerance = 1e-6;     ///< [m] allowed | |p_tip − p_c| − depth |
 };
 
 enum class IkStatus : std::uint8_t {
@@ -66,9 +66,7 @@ struct TwoPointTarget {
 
   /// The usual target: the shaft point is the entry point, depth = |tip − entry|
   /// (the "tool of variable length").
-  static TwoPointTarget through_entry(const Vec3& tip, const Vec3& entry) {
-    return {tip, entry, (tip - entry).norm()};
-  }
+  static TwoPointTarget through_entry(const Vec3& tip, const Vec3& entry) { return {tip, entry, (tip - entry).norm()}; }
 };
 
 struct IkResult {
@@ -107,8 +105,7 @@ class RcmIk {
   struct Iterate;
   enum class Phase { barrier, projected };
   /// Levenberg–Marquardt steps from `it` for at most `budget` evaluations; true if stalled.
-  bool descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int budget,
-               Iterate& it) const;
+  bool descend(const TwoPointTarget& t, const TaskVec& xd, Phase phase, int budget, Iterate& it) const;
   void attempt(const TwoPointTarget& t, const Joints& seed, IkResult& out) const;
   Joints cold_seed(int k, const TwoPointTarget& t) const;
 

@@ -16,9 +16,9 @@ constexpr int kJoints = 6;
 
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
-using Joints = Eigen::Matrix<double, kJoints, 1>;   ///< [rad] q1..q6
-using TaskVec = Eigen::Matrix<double, 6, 1>;        ///< [m] base frame: tip (0..2), shaft point (3..5)
-using Jacobian = Eigen::Matrix<double, 6, kJoints>; ///< [m/rad] d(task)/dq
+using Joints = Eigen::Matrix<double, kJoints, 1>;    ///< [rad] q1..q6
+using TaskVec = Eigen::Matrix<double, 6, 1>;         ///< [m] base frame: tip (0..2), shaft point (3..5)
+using Jacobian = Eigen::Matrix<double, 6, kJoints>;  ///< [m/rad] d(task)/dq
 
 /// One row of the modified-DH table: T(i) = RotX(alpha) · TransX(a) · RotZ(theta) · TransZ(d),
 /// theta = q_i + theta_offset. alpha and a belong to the previous axis (Craig's α(i−1), a(i−1)).
@@ -49,9 +49,7 @@ struct JointLimits {
   Joints upper = Joints::Zero();  ///< [rad]
 
   Joints mid_range() const { return 0.5 * (lower + upper); }
-  bool contains(const Joints& q) const {
-    return (q.array() >= lower.array()).all() && (q.array() <= upper.array()).all();
-  }
+  bool contains(const Joints& q) const { return (q.array() >= lower.array()).all() && (q.array() <= upper.array()).all(); }
 };
 
 inline constexpr double deg_to_rad(double deg) { return deg * (M_PI / 180.0); }

@@ -32,7 +32,10 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
   ++seen_[code];
   double v[8];
   switch (code) {
-    case 3000: case 3001: case 3002: case 3053:
+    case 3000:
+    case 3001:
+    case 3002:
+    case 3053:
       if (greeting_ == 0) greeting_ = code;
       return;
     case 2007: {
@@ -42,7 +45,8 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
       has_status_ = true;
       return;
     }
-    case 2210: case 2200: {
+    case 2210:
+    case 2200: {
       if (code == 2200 && have_encoders_) return;  // encoders win when enabled
       const int k = parse_numbers(p, v, 8);
       if (k < 7 || !whole(v[0], 0, 9.0e15)) return void(++malformed_);
@@ -76,8 +80,8 @@ void ClientState::frame(std::string_view f, std::int64_t now_ns) noexcept {
       return;
     }
     default:
-      if ((code >= 1000 && code < 2000) || code == 3005 || code == 3006 || code == 3009 || code == 3029 ||
-          code == 3041 || code == 3049) {
+      if ((code >= 1000 && code < 2000) || code == 3005 || code == 3006 || code == 3009 || code == 3029 || code == 3041 ||
+          code == 3049) {
         last_error_ = code;
       }
       return;

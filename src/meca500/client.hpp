@@ -19,7 +19,7 @@ class ClientState {
   void feed(const char* data, std::size_t n, std::int64_t now_ns) noexcept;
 
   bool greeted() const { return greeting_ == 3000; }
-  int greeting_code() const { return greeting_; }   ///< 3000 ok, 3001 busy, … (0: none yet)
+  int greeting_code() const { return greeting_; }  ///< 3000 ok, 3001 busy, … (0: none yet)
   bool has_status() const { return has_status_; }
   const StatusFlags& flags() const { return flags_; }
 
@@ -31,7 +31,7 @@ class ClientState {
 
   /// Counts of each reply code seen (codes 0..3999), to wait for acknowledgements.
   std::uint32_t seen(int code) const { return code >= 0 && code < 4000 ? seen_[code] : 0; }
-  int last_error() const { return last_error_; }  ///< newest 1xxx or error-like 3xxx (0: none)
+  int last_error() const { return last_error_; }          ///< newest 1xxx or error-like 3xxx (0: none)
   std::uint32_t malformed() const { return malformed_; }  ///< frames that did not parse
   int last_sync() const { return last_sync_; }
   int last_checkpoint() const { return last_checkpoint_; }

@@ -53,10 +53,10 @@ struct Command {
   std::array<char, 48> name{};  ///< lower case, NUL-terminated
   bool silent = false;          ///< had the `-` prefix
   bool has_parens = false;
-  int argc = 0;                 ///< numeric arguments parsed
+  int argc = 0;  ///< numeric arguments parsed
   std::array<double, kMaxArgs> args{};
-  bool args_ok = true;          ///< every argument was a finite number (else: [1003] where numbers are due)
-  std::string_view raw_args;    ///< between the first '(' and the last ')', into the frame
+  bool args_ok = true;        ///< every argument was a finite number (else: [1003] where numbers are due)
+  std::string_view raw_args;  ///< between the first '(' and the last ')', into the frame
   bool is(std::string_view lower_name) const { return std::string_view(name.data()) == lower_name; }
 };
 

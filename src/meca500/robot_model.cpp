@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 
-
 namespace pcnl::meca500 {
 
 namespace {
@@ -23,7 +22,7 @@ double clean(double v) { return std::isfinite(v) && std::abs(v) >= 5e-7 ? v : 0.
 
 void flange_pose(const Joints6& qd, double pose[6]) {
   // Modified DH (Craig), spec §8.1: alpha(i-1), a(i-1), d(i), theta offset; mm and degrees.
-  static const double dh[6][4] = {{0, 0, 135, 0},   {-90, 0, 0, -90}, {0, 135, 0, 0},
+  static const double dh[6][4] = {{0, 0, 135, 0},    {-90, 0, 0, -90}, {0, 135, 0, 0},
                                   {-90, 38, 120, 0}, {90, 0, 0, 0},    {-90, 0, 70, 180}};
   double T[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
   for (int i = 0; i < 6; ++i) {

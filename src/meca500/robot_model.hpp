@@ -28,14 +28,14 @@ namespace pcnl::meca500 {
 
 struct RobotConfig {
   std::string model = "Meca500 R3";
-  std::string version = "9.1.0";          ///< greeting version; keep in the 9.x band (spec §5)
+  std::string version = "9.1.0";  ///< greeting version; keep in the 9.x band (spec §5)
   std::string serial = "m500-emul";
-  double monitoring_interval = 0.016666;  ///< [s]
-  double homing_time = 0.5;               ///< [s]
+  double monitoring_interval = 0.016666;               ///< [s]
+  double homing_time = 0.5;                            ///< [s]
   Joints6 lower{-175, -70, -135, -170, -115, -36000};  ///< [deg]
   Joints6 upper{175, 90, 70, 170, 115, 36000};
-  Joints6 max_speed{150, 150, 180, 300, 300, 500};     ///< [deg/s] R3
-  double max_acc_factor = 10.0;           ///< max joint acceleration = factor × max speed [1/s]
+  Joints6 max_speed{150, 150, 180, 300, 300, 500};  ///< [deg/s] R3
+  double max_acc_factor = 10.0;                     ///< max joint acceleration = factor × max speed [1/s]
 };
 
 class RobotModel {
@@ -58,8 +58,8 @@ class RobotModel {
 
   // ---- what the simulated backend and tests look at
   const StatusFlags& flags() const { return flags_; }
-  const Joints6& joints() const { return q_; }        ///< [deg]
-  const Joints6& velocity() const { return qd_; }     ///< [deg/s]
+  const Joints6& joints() const { return q_; }     ///< [deg]
+  const Joints6& velocity() const { return qd_; }  ///< [deg/s]
   int queued() const { return queue_count_; }
   bool monitoring() const { return monitoring_; }
   const RobotConfig& config() const { return cfg_; }
@@ -74,8 +74,17 @@ class RobotModel {
   void freeze_monitoring(bool on) { frozen_ = on; }
 
  private:
-  enum class Kind : std::uint8_t { move_joints, move_vel, checkpoint, delay, set_vel_timeout, set_joint_vel,
-                                   set_joint_acc, set_blending, set_joint_vel_limit };
+  enum class Kind : std::uint8_t {
+    move_joints,
+    move_vel,
+    checkpoint,
+    delay,
+    set_vel_timeout,
+    set_joint_vel,
+    set_joint_acc,
+    set_blending,
+    set_joint_vel_limit
+  };
   struct Entry {
     Kind kind;
     Joints6 v;
@@ -120,7 +129,7 @@ class RobotModel {
 
   // ---- the motion model (robot_model.cpp)
   void reply(std::string& out, int code, std::string_view text);
-  void status(std::string& out);          // [2007] with the current flags
+  void status(std::string& out);  // [2007] with the current flags
   void status_if_changed(std::string& out);
   void enter_error(int code, std::string_view text, std::string& out);
   bool precondition(std::string& out, bool need_homed);

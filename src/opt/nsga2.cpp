@@ -154,7 +154,10 @@ void check(const Problem& p, const Nsga2Params& prm) {
 class Variation {
  public:
   Variation(const Problem& p, const Nsga2Params& prm)
-      : p_(p), prm_(prm), nv_(p.variables), pm_(prm.mutation_probability >= 0 ? prm.mutation_probability : 1.0 / nv_),
+      : p_(p),
+        prm_(prm),
+        nv_(p.variables),
+        pm_(prm.mutation_probability >= 0 ? prm.mutation_probability : 1.0 / nv_),
         rng_(prm.seed) {}
 
   /// n uniform random members, the first ones replaced by the (clamped) seeds.

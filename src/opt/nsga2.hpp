@@ -22,14 +22,14 @@ struct Problem {
 };
 
 struct Nsga2Params {
-  int population = 100;        ///< even
+  int population = 100;  ///< even
   int generations = 250;
   double crossover_probability = 0.9;
-  double crossover_eta = 15.0;   ///< SBX distribution index
+  double crossover_eta = 15.0;         ///< SBX distribution index
   double mutation_probability = -1.0;  ///< per variable; < 0 means 1 / variables
   double mutation_eta = 20.0;
   std::uint64_t seed = 1;
-  int threads = 0;               ///< 0: every core
+  int threads = 0;                                       ///< 0: every core
   std::function<void(int generation, int of)> progress;  ///< after each generation
   /// Known good points to start from (each clamped to the bounds), replacing the first random
   /// members of the initial population; at most `population`.

@@ -28,7 +28,9 @@ Problem test_problem(const std::string& name) {
       const double g = 1 + 9 * s / 29;
       const double r = x[0] / g;
       f[0] = x[0];
-      f[1] = kind == 1 ? g * (1 - std::sqrt(r)) : kind == 2 ? g * (1 - r * r) : g * (1 - std::sqrt(r) - r * std::sin(10 * kPi * x[0]));
+      f[1] = kind == 1   ? g * (1 - std::sqrt(r))
+             : kind == 2 ? g * (1 - r * r)
+                         : g * (1 - std::sqrt(r) - r * std::sin(10 * kPi * x[0]));
     };
     return p;
   }

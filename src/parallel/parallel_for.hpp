@@ -25,12 +25,12 @@ int worker_count(int threads) noexcept;
 using Progress = std::function<void(double fraction)>;
 
 struct ForOptions {
-  int threads = 0;         ///< workers; ≤ 0: every core. Never more workers than chunks.
+  int threads = 0;  ///< workers; ≤ 0: every core. Never more workers than chunks.
   /// 0: static partition, one contiguous block per worker (block w = [n·w/W, n·(w+1)/W)).
   /// c ≥ 1: chunks of c indices handed out in order to whichever worker is free (balances
   /// uneven work; which worker runs an index is then not fixed).
   std::size_t chunk = 0;
-  Progress progress;       ///< optional
+  Progress progress;  ///< optional
 };
 
 /// body(begin, end, worker) runs the indices [begin, end) on worker `worker` ∈ [0, W), where

@@ -129,8 +129,8 @@ void check_reach(AccessRoute& r, const kin::RcmIk& ik, const AccessOptions& o) {
 
 }  // namespace
 
-AccessRoute prepare_access(const std::vector<kin::Vec3>& path, const kin::Vec3& skin_normal,
-                           const kin::RcmIk& ik, const AccessOptions& o) {
+AccessRoute prepare_access(const std::vector<kin::Vec3>& path, const kin::Vec3& skin_normal, const kin::RcmIk& ik,
+                           const AccessOptions& o) {
   if (path.size() < 2) throw std::runtime_error("the access path needs at least two points");
   AccessRoute r;
   r.entry = path.front();

@@ -21,8 +21,8 @@ class BSpline {
   Vec3 point(double u) const { return eval(u, 0); }
   Vec3 d1(double u) const { return eval(u, 1); }  ///< dC/du
   Vec3 d2(double u) const { return eval(u, 2); }  ///< d²C/du²
-  double curvature(double u) const;                ///< |C' × C''| / |C'|³ [1/m]
-  double length(double tolerance = 1e-9) const;    ///< [m]
+  double curvature(double u) const;               ///< |C' × C''| / |C'|³ [1/m]
+  double length(double tolerance = 1e-9) const;   ///< [m]
   const std::vector<Vec3>& control() const { return ctrl_; }
   const std::vector<double>& knots() const { return knots_; }
 

@@ -12,13 +12,13 @@ namespace {
 
 constexpr double kMm = 1e-3;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
-constexpr double kStretchCap = 0.1;        // [m] a tangent (nearly) parallel to the skin
-constexpr double kMinClearance = 1e-4;     // [m] φ's pole is clipped here
+constexpr double kStretchCap = 0.1;     // [m] a tangent (nearly) parallel to the skin
+constexpr double kMinClearance = 1e-4;  // [m] φ's pole is clipped here
 // 4-point Gauss–Legendre on [-1, 1].
 constexpr double kGx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
 constexpr double kGw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
 
-const char* kConstraints[kPathConstraints] = {"clearance", "curvature", "entry stretch",
+const char* kConstraints[kPathConstraints] = {"clearance",   "curvature",      "entry stretch",
                                               "entry angle", "under the skin", "calyx approach"};
 
 double bounding_radius(const safety::ConvexRegion& r, const Vec3& c) {
@@ -105,8 +105,9 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
   for (const Structure& st : s.structures) {
     if (!st.obstacle) continue;
     const Vec3 c = middle(st.region);
-    Obstacle o{&st.region, c, bounding_radius(st.region, c) + s.tool.radius + set_.influence, st.margin, false,
-               Eigen::Matrix3d::Identity(), 0.0};
+    Obstacle o{&st.region, c,     bounding_radius(st.region, c) + s.tool.radius + set_.influence,
+               st.margin,  false, Eigen::Matrix3d::Identity(),
+               0.0};
     if (st.region.shape == safety::Shape::ellipsoid) {
       o.ellipsoid = true;
       o.to_unit = st.region.half_extents.cwiseInverse().asDiagonal() * st.region.rotation.transpose();
@@ -272,13 +273,12 @@ PathMetrics PathProblem::metrics(const double* x, int dense) const {
   m.entry_angle = angle(ctrl[1] - ctrl[0], -s_.skin.normal);
   const Target& tg = s_.targets[static_cast<std::size_t>(target_)];
   m.approach_angle = tg.has_approach ? angle(ctrl.back() - ctrl[ctrl.size() - 2], tg.approach_axis) : 0.0;
-  const double g[kPathConstraints] = {
-      sw.closest_k >= 0 ? -sw.slack / kMm : -1.0,
-      sw.kappa_max / s_.tool.max_curvature - 1.0,
-      (sw.stretch - s_.skin.max_stretch) / kMm,
-      (m.entry_angle - s_.skin.max_entry_angle) / kDeg,
-      sw.above / kMm,
-      tg.has_approach ? (m.approach_angle - tg.max_approach_angle) / kDeg : -1.0};
+  const double g[kPathConstraints] = {sw.closest_k >= 0 ? -sw.slack / kMm : -1.0,
+                                      sw.kappa_max / s_.tool.max_curvature - 1.0,
+                                      (sw.stretch - s_.skin.max_stretch) / kMm,
+                                      (m.entry_angle - s_.skin.max_entry_angle) / kDeg,
+                                      sw.above / kMm,
+                                      tg.has_approach ? (m.approach_angle - tg.max_approach_angle) / kDeg : -1.0};
   for (double v : g) m.violation += std::max(0.0, v);
   m.feasible = m.violation == 0.0;
   return m;

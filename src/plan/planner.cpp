@@ -47,8 +47,7 @@ void write_candidate(std::ostream& o, const Scenario& s, const Candidate& c) {
   o << "length_mm = " << num(c.m.length / kMm) << "\n";
   o << "closest_approach_mm = " << num(c.m.closest_approach / kMm) << "\n";
   o << "closest_structure = "
-    << quoted(c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name : "")
-    << "\n";
+    << quoted(c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name : "") << "\n";
   o << "max_curvature_per_m = " << num(c.m.max_curvature) << "\n";
   o << "entry_stretch_mm = " << num(c.m.entry_stretch / kMm) << "\n";
   o << "entry_angle_deg = " << num(c.m.entry_angle / kDeg) << "\n";
@@ -110,8 +109,9 @@ PlanResult plan(const Scenario& s, int entry, int target, const PlannerSettings&
     out.front.push_back(std::move(c));
   }
   if (out.front.empty() && !res.population.empty()) {
-    const auto best = std::min_element(res.population.begin(), res.population.end(),
-                                       [](const opt::Individual& a, const opt::Individual& b) { return a.violation < b.violation; });
+    const auto best =
+        std::min_element(res.population.begin(), res.population.end(),
+                         [](const opt::Individual& a, const opt::Individual& b) { return a.violation < b.violation; });
     double f[kPathObjectives];
     pp.evaluate(best->x.data(), f, out.least_violation.data());
   }
@@ -126,7 +126,8 @@ PlanResult plan(const Scenario& s, int entry, int target, const PlannerSettings&
     std::vector<std::vector<double>> pts;
     for (const Candidate& c : out.front) {
       std::vector<double> p(kPathObjectives);
-      for (int k = 0; k < kPathObjectives; ++k) p[static_cast<std::size_t>(k)] = hi[k] > lo[k] ? (c.f[k] - lo[k]) / (hi[k] - lo[k]) : 0.0;
+      for (int k = 0; k < kPathObjectives; ++k)
+        p[static_cast<std::size_t>(k)] = hi[k] > lo[k] ? (c.f[k] - lo[k]) / (hi[k] - lo[k]) : 0.0;
       pts.push_back(p);
     }
     out.hypervolume = opt::hypervolume(pts, std::vector<double>(kPathObjectives, 1.1));
@@ -178,8 +179,7 @@ int pick(const std::vector<Candidate>& front, PickMode mode, const std::array<do
   return best;
 }
 
-void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen,
-                     const std::string& pick_text) {
+void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen, const std::string& pick_text) {
   if (chosen < 0 || chosen >= static_cast<int>(r.front.size())) throw std::invalid_argument("no such candidate");
   std::ostringstream o;
   write_header(o, s, r, "A planned access path");

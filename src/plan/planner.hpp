@@ -14,20 +14,20 @@
 namespace pcnl::plan {
 
 struct Candidate {
-  std::vector<double> x;                      ///< decision variables
-  std::array<double, kPathObjectives> f{};    ///< objectives as optimised (sparse samples)
-  PathMetrics m;                              ///< re-checked densely
-  std::vector<Vec3> control;                  ///< E, P1..Pm, G [m]
+  std::vector<double> x;                    ///< decision variables
+  std::array<double, kPathObjectives> f{};  ///< objectives as optimised (sparse samples)
+  PathMetrics m;                            ///< re-checked densely
+  std::vector<Vec3> control;                ///< E, P1..Pm, G [m]
 };
 
 struct PlanResult {
-  std::string entry_name;   ///< the scenario's entry, or "free" (chosen on the skin patch)
+  std::string entry_name;  ///< the scenario's entry, or "free" (chosen on the skin patch)
   std::string target_name;
   std::vector<Candidate> front;  ///< feasible, non-dominated, distinct; sorted by length
   long evaluations = 0;
-  double seconds = 0;       ///< [s] the run time, set by the caller that timed plan() (pareto.toml records it)
+  double seconds = 0;  ///< [s] the run time, set by the caller that timed plan() (pareto.toml records it)
   int generations = 0, population = 0;
-  double hypervolume = 0;   ///< of the front normalised to its own ranges, reference 1.1 per axis
+  double hypervolume = 0;  ///< of the front normalised to its own ranges, reference 1.1 per axis
   /// When nothing is feasible: the constraint values of the least-violating path (> 0 is
   /// violated, in mm, degrees or fractions of κ_max; see path_problem.hpp).
   std::array<double, kPathConstraints> least_violation{};
@@ -56,8 +56,7 @@ struct PlannedPath {
 };
 
 /// Writes the chosen path / the whole Pareto set as TOML. Throws std::runtime_error on I/O.
-void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen,
-                     const std::string& pick_text);
+void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen, const std::string& pick_text);
 void write_pareto_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen);
 
 /// Reads a path file and checks it belongs to `s` (same hash) and is well formed; throws

@@ -87,7 +87,8 @@ void read_planner(TomlTable t, Scenario& s) {
   p.control_points = static_cast<int>(t.integer_or("control_points", p.control_points, 3, 5));
   p.corridor_radius = mm_or(t, "corridor_radius_mm", p.corridor_radius / kMm, 1.0, 200.0);
   p.samples = static_cast<int>(t.integer_or("samples", p.samples, 20, 400));
-  if (p.samples % 4 != 0) t.fail("samples", "expected a multiple of 4 (Gauss–Legendre groups of 4), found " + std::to_string(p.samples));
+  if (p.samples % 4 != 0)
+    t.fail("samples", "expected a multiple of 4 (Gauss–Legendre groups of 4), found " + std::to_string(p.samples));
   p.influence = mm_or(t, "influence_mm", p.influence / kMm, 1.0, 100.0);
   p.population = static_cast<int>(t.integer_or("population", p.population, 8, 10000));
   if (p.population % 2 != 0) t.fail("population", "expected an even number, found " + std::to_string(p.population));
@@ -133,8 +134,8 @@ void check_clear(const Scenario& s, TomlTable& t, const char* key, const Vec3& p
     const double d = safety::distance(st.region, p) - s.tool.radius;
     if (d < st.margin) {
       t.fail(key, "expected a point clear of every obstacle by its margin, found it " +
-                      (d <= -s.tool.radius ? std::string("inside") : mm(std::max(d, 0.0)) + " from") + " \"" +
-                      st.name + "\" (" + name(st.tissue) + ", margin " + mm(st.margin) + ")");
+                      (d <= -s.tool.radius ? std::string("inside") : mm(std::max(d, 0.0)) + " from") + " \"" + st.name + "\" (" +
+                      name(st.tissue) + ", margin " + mm(st.margin) + ")");
     }
   }
 }
@@ -151,7 +152,8 @@ void read_entries(TomlTable& root, Scenario& s) {
     e.position = vec_mm(t, "position_mm");
     const Vec3 r = e.position - k.center;
     const double off = r.dot(k.normal);
-    if (std::abs(off) > 1e-3) t.fail("position_mm", "expected a point on the skin plane (within 1 mm), found it " + mm(off) + " off");
+    if (std::abs(off) > 1e-3)
+      t.fail("position_mm", "expected a point on the skin plane (within 1 mm), found it " + mm(off) + " off");
     if (std::abs(r.dot(k.u_axis)) > k.half_u + 1e-9 || std::abs(r.dot(k.v_axis)) > k.half_v + 1e-9) {
       t.fail("position_mm", "expected a point inside the skin patch (half_size_mm), found it at u = " + mm(r.dot(k.u_axis)) +
                                 ", v = " + mm(r.dot(k.v_axis)));

@@ -29,9 +29,9 @@ const char* name(TissueClass c);
 struct Structure {
   std::string name;
   TissueClass tissue = TissueClass::organ;
-  bool obstacle = true;          ///< false: shown, never avoided (the kidney the path enters)
-  safety::ConvexRegion region;   ///< base frame [m]
-  double margin = 0.0;           ///< [m] required clearance beyond the tool's radius
+  bool obstacle = true;         ///< false: shown, never avoided (the kidney the path enters)
+  safety::ConvexRegion region;  ///< base frame [m]
+  double margin = 0.0;          ///< [m] required clearance beyond the tool's radius
 };
 
 struct Entry {
@@ -50,10 +50,10 @@ struct Target {
 
 /// The skin around the entries as a planar patch; the planner may choose the entry inside it.
 struct SkinPatch {
-  Vec3 center = Vec3::Zero();   ///< [m]
-  Vec3 normal = Vec3::UnitZ();  ///< unit, outward (away from the body)
-  Vec3 u_axis = Vec3::UnitX();  ///< unit, in the plane
-  Vec3 v_axis = Vec3::UnitY();  ///< normal × u_axis
+  Vec3 center = Vec3::Zero();         ///< [m]
+  Vec3 normal = Vec3::UnitZ();        ///< unit, outward (away from the body)
+  Vec3 u_axis = Vec3::UnitX();        ///< unit, in the plane
+  Vec3 v_axis = Vec3::UnitY();        ///< normal × u_axis
   double half_u = 0.0, half_v = 0.0;  ///< [m] extent along u_axis and v_axis
   double stiffness = 0.0;             ///< [N/m] k_s of the entry stretch energy ½·k_s·δ²
   double max_stretch = 0.0;           ///< [m] constraint on δ

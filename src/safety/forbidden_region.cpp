@@ -251,13 +251,15 @@ RegionHit intersect(const ConvexRegion& a, const ConvexRegion& b, double inflate
     n /= nn;
     if (n.dot(v1) >= 0) return done(RegionHit::inside);  // the origin is inside the portal
     const V v4 = s(n);
-    if (v4.dot(n) < 0) return done(RegionHit::outside);       // beyond D's support plane
+    if (v4.dot(n) < 0) return done(RegionHit::outside);            // beyond D's support plane
     if ((v4 - v3).dot(n) <= eps) return done(RegionHit::outside);  // surface reached, origin outside
     const V t = v4.cross(v0);
     if (v1.dot(t) > 0) {
-      if (v2.dot(t) > 0) v1 = v4; else v3 = v4;
+      if (v2.dot(t) > 0) v1 = v4;
+      else v3 = v4;
     } else {
-      if (v3.dot(t) > 0) v2 = v4; else v1 = v4;
+      if (v3.dot(t) > 0) v2 = v4;
+      else v1 = v4;
     }
   }
   return done(RegionHit::undecided);

@@ -21,14 +21,14 @@ enum class Shape : std::uint8_t { sphere, box, capsule, cylinder, ellipsoid, hul
 inline constexpr int kMaxHullPoints = 32;
 
 struct ConvexRegion {
-  std::array<char, 32> name{};                  ///< from config, for messages
+  std::array<char, 32> name{};  ///< from config, for messages
   Shape shape = Shape::sphere;
-  kin::Vec3 center = kin::Vec3::Zero();          ///< [m] base frame (sphere, box)
-  kin::Mat3 rotation = kin::Mat3::Identity();    ///< box axes in the base frame
-  kin::Vec3 half_extents = kin::Vec3::Zero();    ///< [m] box half sizes, ellipsoid semi-axes
-  kin::Vec3 p0 = kin::Vec3::Zero();              ///< [m] base frame, capsule / cylinder axis start
-  kin::Vec3 p1 = kin::Vec3::Zero();              ///< [m] axis end
-  double radius = 0.0;                           ///< [m] sphere, capsule, cylinder
+  kin::Vec3 center = kin::Vec3::Zero();                      ///< [m] base frame (sphere, box)
+  kin::Mat3 rotation = kin::Mat3::Identity();                ///< box axes in the base frame
+  kin::Vec3 half_extents = kin::Vec3::Zero();                ///< [m] box half sizes, ellipsoid semi-axes
+  kin::Vec3 p0 = kin::Vec3::Zero();                          ///< [m] base frame, capsule / cylinder axis start
+  kin::Vec3 p1 = kin::Vec3::Zero();                          ///< [m] axis end
+  double radius = 0.0;                                       ///< [m] sphere, capsule, cylinder
   std::array<std::array<double, 3>, kMaxHullPoints> hull{};  ///< [m] base frame, convex hull of these
   int hull_count = 0;
 };
@@ -56,8 +56,8 @@ RegionHit intersect(const ConvexRegion& a, const ConvexRegion& b, double inflate
                     int* support_calls = nullptr) noexcept;
 
 struct RegionQuery {
-  int max_iterations = 32;   ///< GJK iteration bound (libccd's default is unbounded)
-  double tip_radius = 0.0;   ///< [m] the tip as a sphere of this radius
+  int max_iterations = 32;  ///< GJK iteration bound (libccd's default is unbounded)
+  double tip_radius = 0.0;  ///< [m] the tip as a sphere of this radius
 };
 
 /// Whether a tip at `tip` [m, base frame] intersects `region`. Bounded by q.max_iterations

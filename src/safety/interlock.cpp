@@ -6,13 +6,11 @@ namespace pcnl::safety {
 
 namespace {
 constexpr std::array<std::string_view, kInterlockCount> kNames = {
-    "estop_chain",        "enable_pedal",     "safety_node_fault", "heartbeat_haptic",
-    "heartbeat_arm",      "heartbeat_can_node", "joint_divergence", "joint_limit_margin",
-    "joint_speed",        "rcm_deviation",    "forbidden_region",  "workspace_box",
-    "force_clamp",        "ik_failure",       "tick_overrun",      "non_finite",
+    "estop_chain",      "enable_pedal",       "safety_node_fault", "heartbeat_haptic", "heartbeat_arm",    "heartbeat_can_node",
+    "joint_divergence", "joint_limit_margin", "joint_speed",       "rcm_deviation",    "forbidden_region", "workspace_box",
+    "force_clamp",      "ik_failure",         "tick_overrun",      "non_finite",
 };
-constexpr std::array<std::string_view, 4> kReactions = {"none", "safe_hold", "controlled_stop",
-                                                        "estop"};
+constexpr std::array<std::string_view, 4> kReactions = {"none", "safe_hold", "controlled_stop", "estop"};
 }  // namespace
 
 std::string_view name(Interlock i) noexcept {

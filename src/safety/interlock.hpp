@@ -40,9 +40,7 @@ enum class Reaction : std::uint8_t {
   estop,            ///< category 0: remove power at once
 };
 
-constexpr bool more_severe(Reaction a, Reaction b) {
-  return static_cast<int>(a) > static_cast<int>(b);
-}
+constexpr bool more_severe(Reaction a, Reaction b) { return static_cast<int>(a) > static_cast<int>(b); }
 
 /// The config / log name of an interlock ("joint_speed").
 std::string_view name(Interlock i) noexcept;

@@ -17,8 +17,7 @@ bool finite(const M& m) {
 
 bool all_finite(const Snapshot& s) {
   return finite(s.device_position) && finite(s.q_measured) && finite(s.qd_measured) &&
-         (!s.has_command || finite(s.q_commanded)) &&
-         (!s.has_target || (finite(s.q_target) && finite(s.tip_target))) &&
+         (!s.has_command || finite(s.q_commanded)) && (!s.has_target || (finite(s.q_target) && finite(s.tip_target))) &&
          finite(s.tip_measured) && std::isfinite(s.rcm_deviation) && finite(s.guidance_force) &&
          std::isfinite(s.last_tick_duration);
 }
@@ -136,8 +135,7 @@ class Checker {
 
 }  // namespace
 
-Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints,
-                    InterlockMask armed) noexcept {
+Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed) noexcept {
   return Checker(s, lim, joints, armed).run();
 }
 
@@ -164,9 +162,7 @@ void describe(Interlock i, const TripInfo& t, char* out, std::size_t size) noexc
     case Interlock::enable_pedal:
       std::snprintf(p, left, t.value >= 3.0 ? "pedal pressed through (panic)" : "enable pedal released");
       break;
-    case Interlock::safety_node_fault:
-      std::snprintf(p, left, "the CAN safety node reports a latched fault");
-      break;
+    case Interlock::safety_node_fault: std::snprintf(p, left, "the CAN safety node reports a latched fault"); break;
     case Interlock::heartbeat_haptic:
     case Interlock::heartbeat_arm:
     case Interlock::heartbeat_can_node:
@@ -174,41 +170,32 @@ void describe(Interlock i, const TripInfo& t, char* out, std::size_t size) noexc
       else std::snprintf(p, left, "newest sample %.1f ms old, limit %.1f ms", t.value * 1e3, t.limit * 1e3);
       break;
     case Interlock::joint_divergence:
-      std::snprintf(p, left, "joint %d commanded vs measured %.2f deg, limit %.2f deg", joint,
-                    t.value * deg, t.limit * deg);
+      std::snprintf(p, left, "joint %d commanded vs measured %.2f deg, limit %.2f deg", joint, t.value * deg, t.limit * deg);
       break;
     case Interlock::joint_limit_margin:
-      std::snprintf(p, left, "joint %d %.2f deg from its limit, margin %.2f deg", joint,
-                    t.value * deg, t.limit * deg);
+      std::snprintf(p, left, "joint %d %.2f deg from its limit, margin %.2f deg", joint, t.value * deg, t.limit * deg);
       break;
     case Interlock::joint_speed:
-      std::snprintf(p, left, "joint %d at %.1f deg/s, limit %.1f deg/s", joint, t.value * deg,
-                    t.limit * deg);
+      std::snprintf(p, left, "joint %d at %.1f deg/s, limit %.1f deg/s", joint, t.value * deg, t.limit * deg);
       break;
     case Interlock::rcm_deviation:
-      std::snprintf(p, left, "shaft %.2f mm from the entry point, limit %.2f mm", t.value * 1e3,
-                    t.limit * 1e3);
+      std::snprintf(p, left, "shaft %.2f mm from the entry point, limit %.2f mm", t.value * 1e3, t.limit * 1e3);
       break;
     case Interlock::forbidden_region:
-      std::snprintf(p, left, t.value < 1.0 ? "tip query undecided for region %d (treated as inside)"
-                                           : "tip inside forbidden region %d", joint);
+      std::snprintf(p, left,
+                    t.value < 1.0 ? "tip query undecided for region %d (treated as inside)" : "tip inside forbidden region %d",
+                    joint);
       break;
     case Interlock::workspace_box:
-      std::snprintf(p, left, "tip %c = %.1f mm beyond the workspace bound %.1f mm", "xyz"[t.index % 3],
-                    t.value * 1e3, t.limit * 1e3);
+      std::snprintf(p, left, "tip %c = %.1f mm beyond the workspace bound %.1f mm", "xyz"[t.index % 3], t.value * 1e3,
+                    t.limit * 1e3);
       break;
-    case Interlock::force_clamp:
-      std::snprintf(p, left, "guidance force %.2f N requested, clamp %.2f N", t.value, t.limit);
-      break;
-    case Interlock::ik_failure:
-      std::snprintf(p, left, "no usable IK solution for the target");
-      break;
+    case Interlock::force_clamp: std::snprintf(p, left, "guidance force %.2f N requested, clamp %.2f N", t.value, t.limit); break;
+    case Interlock::ik_failure: std::snprintf(p, left, "no usable IK solution for the target"); break;
     case Interlock::tick_overrun:
       std::snprintf(p, left, "tick took %.0f us, budget %.0f us", t.value * 1e6, t.limit * 1e6);
       break;
-    case Interlock::non_finite:
-      std::snprintf(p, left, "NaN or inf in the tick's inputs");
-      break;
+    case Interlock::non_finite: std::snprintf(p, left, "NaN or inf in the tick's inputs"); break;
   }
 }
 

@@ -24,7 +24,7 @@ struct Snapshot {
   // CAN safety node (decoded TPDO1)
   std::int64_t node_stamp_ns = 0;
   bool estop_ok = false;
-  bool power_expected = false;    ///< the host has asked for robot power
+  bool power_expected = false;  ///< the host has asked for robot power
   bool power_feedback = false;
   bool pedal_enable = false;
   bool pedal_panic = false;
@@ -32,33 +32,33 @@ struct Snapshot {
 
   // Falcon
   std::int64_t haptic_stamp_ns = 0;
-  kin::Vec3 device_position = kin::Vec3::Zero();   ///< [m] device frame
+  kin::Vec3 device_position = kin::Vec3::Zero();  ///< [m] device frame
 
   // Meca500
   std::int64_t arm_stamp_ns = 0;
-  kin::Joints q_measured = kin::Joints::Zero();    ///< [rad]
-  kin::Joints qd_measured = kin::Joints::Zero();   ///< [rad/s]
-  bool has_command = false;                        ///< a servo setpoint was sent last tick
-  kin::Joints q_commanded = kin::Joints::Zero();   ///< [rad] that setpoint
+  kin::Joints q_measured = kin::Joints::Zero();   ///< [rad]
+  kin::Joints qd_measured = kin::Joints::Zero();  ///< [rad/s]
+  bool has_command = false;                       ///< a servo setpoint was sent last tick
+  kin::Joints q_commanded = kin::Joints::Zero();  ///< [rad] that setpoint
 
   // This tick's candidate motion (checked before it is sent)
   bool has_target = false;
-  kin::Joints q_target = kin::Joints::Zero();      ///< [rad]
-  kin::Vec3 tip_target = kin::Vec3::Zero();        ///< [m] base frame
-  bool ik_failed = false;                          ///< the IK gave no usable solution
+  kin::Joints q_target = kin::Joints::Zero();  ///< [rad]
+  kin::Vec3 tip_target = kin::Vec3::Zero();    ///< [m] base frame
+  bool ik_failed = false;                      ///< the IK gave no usable solution
 
-  kin::Vec3 tip_measured = kin::Vec3::Zero();      ///< [m] base frame, FK of q_measured
-  double rcm_deviation = 0.0;                      ///< [m] shaft line to entry point
-  kin::Vec3 guidance_force = kin::Vec3::Zero();    ///< [N] device frame, requested (pre-clamp)
+  kin::Vec3 tip_measured = kin::Vec3::Zero();    ///< [m] base frame, FK of q_measured
+  double rcm_deviation = 0.0;                    ///< [m] shaft line to entry point
+  kin::Vec3 guidance_force = kin::Vec3::Zero();  ///< [N] device frame, requested (pre-clamp)
 
-  double last_tick_duration = 0.0;                 ///< [s]
+  double last_tick_duration = 0.0;  ///< [s]
 };
 
 /// What a tripped check measured, for the record and the console.
 struct TripInfo {
-  double value = 0.0;   ///< SI, in the check's own unit (s, rad, rad/s, m, N)
+  double value = 0.0;  ///< SI, in the check's own unit (s, rad, rad/s, m, N)
   double limit = 0.0;
-  int index = -1;       ///< joint (0..5), region, or axis (0..2) when it applies
+  int index = -1;  ///< joint (0..5), region, or axis (0..2) when it applies
 };
 
 struct Evaluation {
@@ -69,8 +69,7 @@ struct Evaluation {
 };
 
 /// Runs every check of `armed`; a check not armed never trips.
-Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints,
-                    InterlockMask armed) noexcept;
+Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed) noexcept;
 
 /// The most severe reaction of the interlocks in `m` (Reaction::none for an empty mask).
 Reaction worst_reaction(InterlockMask m, const SafetyLimits& lim) noexcept;

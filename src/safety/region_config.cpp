@@ -25,8 +25,7 @@ kin::Vec3 positive3(TomlTable& t, std::string_view key) {
   const kin::Vec3 v = vec_mm(t, key);
   for (int i = 0; i < 3; ++i) {
     if (!(v[i] > 0)) {
-      t.fail(key, "expected three positive numbers, found " + format_number(v[i] / kMm) + " at element " +
-                      std::to_string(i + 1));
+      t.fail(key, "expected three positive numbers, found " + format_number(v[i] / kMm) + " at element " + std::to_string(i + 1));
     }
   }
   return v;
@@ -69,8 +68,8 @@ void read_hull(TomlTable& t, ConvexRegion& r) {
     for (int i = 0; i < r.hull_count; ++i) thick = std::max(thick, std::abs((at(i) - at(a)).dot(n.normalized())));
   }
   if (thick < 1e-4) {
-    t.fail("points_mm", "expected points spanning a volume, found them " +
-                            std::string(n.norm() > 1e-12 ? "in one plane" : "on one line"));
+    t.fail("points_mm",
+           "expected points spanning a volume, found them " + std::string(n.norm() > 1e-12 ? "in one plane" : "on one line"));
   }
 }
 
@@ -92,8 +91,8 @@ ConvexRegion read_region(TomlTable& t) {
   ConvexRegion r;
   const std::string nm = t.string("name");
   if (nm.empty() || nm.size() >= r.name.size()) {
-    t.fail("name", "expected a name of 1 to " + std::to_string(r.name.size() - 1) + " characters, found " +
-                       std::to_string(nm.size()));
+    t.fail("name",
+           "expected a name of 1 to " + std::to_string(r.name.size() - 1) + " characters, found " + std::to_string(nm.size()));
   }
   std::memcpy(r.name.data(), nm.data(), nm.size());
   const std::string shape = t.string("shape");
@@ -122,8 +121,8 @@ ConvexRegion read_region(TomlTable& t) {
     r.shape = Shape::hull;
     read_hull(t, r);
   } else {
-    t.fail("shape", "expected \"sphere\", \"box\", \"capsule\", \"cylinder\", \"ellipsoid\" or \"hull\", found \"" +
-                        shape + "\"");
+    t.fail("shape",
+           "expected \"sphere\", \"box\", \"capsule\", \"cylinder\", \"ellipsoid\" or \"hull\", found \"" + shape + "\"");
   }
   return r;
 }

@@ -60,8 +60,8 @@ SafetyLimits read(const config::TomlDocument& doc) {
   const auto speed = j.numbers<kin::kJoints>("speed_max_deg_s");
   for (int i = 0; i < kin::kJoints; ++i) {
     if (!(speed[i] > 0)) {
-      j.fail("speed_max_deg_s", "joint " + std::to_string(i + 1) + ": expected a positive speed, found " +
-                                    format_number(speed[i]));
+      j.fail("speed_max_deg_s",
+             "joint " + std::to_string(i + 1) + ": expected a positive speed, found " + format_number(speed[i]));
     }
     s.joint_speed_max[i] = kin::deg_to_rad(speed[i]);
   }
@@ -76,9 +76,8 @@ SafetyLimits read(const config::TomlDocument& doc) {
   s.workspace_max = vec_mm(ws, "max_mm");
   for (int i = 0; i < 3; ++i) {
     if (!(s.workspace_min[i] < s.workspace_max[i])) {
-      ws.fail("max_mm", "element " + std::to_string(i + 1) + ": expected max > min (" +
-                            format_number(s.workspace_min[i] / kMm) + "), found " +
-                            format_number(s.workspace_max[i] / kMm));
+      ws.fail("max_mm", "element " + std::to_string(i + 1) + ": expected max > min (" + format_number(s.workspace_min[i] / kMm) +
+                            "), found " + format_number(s.workspace_max[i] / kMm));
     }
   }
   ws.finish();
@@ -92,8 +91,8 @@ SafetyLimits read(const config::TomlDocument& doc) {
 
   std::vector<TomlTable> regions = root.tables_or_empty("forbidden");
   if (regions.size() > static_cast<std::size_t>(kMaxRegions)) {
-    root.fail("forbidden", "expected at most " + std::to_string(kMaxRegions) +
-                               " forbidden regions, found " + std::to_string(regions.size()));
+    root.fail("forbidden",
+              "expected at most " + std::to_string(kMaxRegions) + " forbidden regions, found " + std::to_string(regions.size()));
   }
   for (TomlTable& r : regions) {
     s.regions[s.region_count++] = read_region(r);
@@ -114,9 +113,7 @@ SafetyLimits read(const config::TomlDocument& doc) {
 
 }  // namespace
 
-SafetyLimits load_safety_limits(const std::string& path) {
-  return read(config::TomlDocument::parse_file(path));
-}
+SafetyLimits load_safety_limits(const std::string& path) { return read(config::TomlDocument::parse_file(path)); }
 
 SafetyLimits parse_safety_limits(const std::string& text, const std::string& name) {
   return read(config::TomlDocument::parse_string(text, name));

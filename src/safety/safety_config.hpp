@@ -18,20 +18,20 @@ struct SafetyLimits {
   std::string file;                                  ///< where it came from, for messages
   std::array<Reaction, kInterlockCount> reaction{};  ///< per interlock, never `none`
 
-  double haptic_max_age = 0.0;     ///< [s] newest Falcon sample may be this old
-  double arm_max_age = 0.0;        ///< [s] newest Meca500 sample
-  double can_node_max_age = 0.0;   ///< [s] last valid TPDO1 (spec: 3 × 10 ms)
+  double haptic_max_age = 0.0;    ///< [s] newest Falcon sample may be this old
+  double arm_max_age = 0.0;       ///< [s] newest Meca500 sample
+  double can_node_max_age = 0.0;  ///< [s] last valid TPDO1 (spec: 3 × 10 ms)
 
-  double joint_divergence = 0.0;                         ///< [rad] |q_cmd − q_meas| per joint
-  double joint_limit_margin = 0.0;                       ///< [rad] to the active limit set
-  kin::Joints joint_speed_max = kin::Joints::Zero();     ///< [rad/s] per joint
+  double joint_divergence = 0.0;                      ///< [rad] |q_cmd − q_meas| per joint
+  double joint_limit_margin = 0.0;                    ///< [rad] to the active limit set
+  kin::Joints joint_speed_max = kin::Joints::Zero();  ///< [rad/s] per joint
 
-  double rcm_max_deviation = 0.0;                        ///< [m] shaft line to entry point
+  double rcm_max_deviation = 0.0;  ///< [m] shaft line to entry point
 
-  kin::Vec3 workspace_min = kin::Vec3::Zero();           ///< [m] base frame
-  kin::Vec3 workspace_max = kin::Vec3::Zero();           ///< [m] base frame
+  kin::Vec3 workspace_min = kin::Vec3::Zero();  ///< [m] base frame
+  kin::Vec3 workspace_max = kin::Vec3::Zero();  ///< [m] base frame
 
-  std::array<ConvexRegion, kMaxRegions> regions{};       ///< base frame
+  std::array<ConvexRegion, kMaxRegions> regions{};  ///< base frame
   int region_count = 0;
   RegionQuery region_query{};
 

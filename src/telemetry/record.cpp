@@ -122,8 +122,10 @@ void encode(const TickRecord& r, std::uint32_t sequence, std::uint8_t* out) noex
 
 LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name) {
   LogContents c;
-  if (n < kHeaderBytes) throw std::runtime_error(name + ": not a pcnl log (" + std::to_string(n) + " bytes, shorter than the 32-byte header)");
-  if (std::memcmp(data, kFileMagic, 8) != 0) throw std::runtime_error(name + ": not a pcnl log (bytes 0-7: expected \"PCNLLOG\")");
+  if (n < kHeaderBytes)
+    throw std::runtime_error(name + ": not a pcnl log (" + std::to_string(n) + " bytes, shorter than the 32-byte header)");
+  if (std::memcmp(data, kFileMagic, 8) != 0)
+    throw std::runtime_error(name + ": not a pcnl log (bytes 0-7: expected \"PCNLLOG\")");
   Get g{data + 8};
   const auto version = g.u<std::uint32_t>(), rec = g.u<std::uint32_t>();
   c.start_ns = g.u<std::int64_t>();
@@ -157,8 +159,9 @@ LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string
       c.end = last ? LogEnd::torn_tail : LogEnd::corrupt;
       c.problem = std::string(last ? "torn" : "corrupt") + " record " + std::to_string(expect_seq) + " at byte " +
                   std::to_string(at) + ": " +
-                  (magic != kRecordMagic ? "bad magic" : seq != expect_seq ? "sequence " + std::to_string(seq) + ", expected " + std::to_string(expect_seq)
-                                                                           : "checksum mismatch");
+                  (magic != kRecordMagic ? "bad magic"
+                   : seq != expect_seq   ? "sequence " + std::to_string(seq) + ", expected " + std::to_string(expect_seq)
+                                         : "checksum mismatch");
       break;
     }
     TickRecord tr;
@@ -210,8 +213,8 @@ std::string csv_row(const TickRecord& r, StateNames names) {
   };
   std::snprintf(b, sizeof b, "%.9f", static_cast<double>(r.t_ns) * 1e-9);
   s += b;
-  s += "," + std::to_string(r.tick) + "," + names(r.state) + "," + phase_name(r.phase) + "," + std::to_string(r.flags) +
-       "," + interlock_names(r.interlocks);
+  s += "," + std::to_string(r.tick) + "," + names(r.state) + "," + phase_name(r.phase) + "," + std::to_string(r.flags) + "," +
+       interlock_names(r.interlocks);
   num(r.tick_ns * 1e-3);
   s += "," + std::to_string(r.ik_status);
   for (double v : r.q_measured) num(v);

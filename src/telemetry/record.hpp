@@ -60,22 +60,22 @@ enum Flag : std::uint16_t {
 };
 
 struct TickRecord {
-  std::int64_t t_ns = 0;          ///< tick time [ns] on the controller's clock
+  std::int64_t t_ns = 0;  ///< tick time [ns] on the controller's clock
   std::uint64_t tick = 0;
-  std::uint32_t state = 0;        ///< procedure state id (fsm/states.hpp; listed above)
-  std::uint32_t interlocks = 0;   ///< latched interlock mask (bit k: safety::Interlock k)
-  std::uint32_t tick_ns = 0;      ///< the previous tick's duration [ns]
+  std::uint32_t state = 0;       ///< procedure state id (fsm/states.hpp; listed above)
+  std::uint32_t interlocks = 0;  ///< latched interlock mask (bit k: safety::Interlock k)
+  std::uint32_t tick_ns = 0;     ///< the previous tick's duration [ns]
   std::uint16_t flags = 0;
-  std::uint8_t phase = 0;         ///< Phase: 0 none, 1 incision, 2 puncture, 3 navigation, 4 retraction
-  std::uint8_t ik_status = 0;     ///< kin::IkStatus of this tick's solve (0 = converged, also when none ran)
+  std::uint8_t phase = 0;                           ///< Phase: 0 none, 1 incision, 2 puncture, 3 navigation, 4 retraction
+  std::uint8_t ik_status = 0;                       ///< kin::IkStatus of this tick's solve (0 = converged, also when none ran)
   std::array<double, 6> q_measured{}, q_command{};  ///< [rad]
   std::array<double, 3> tip{}, tip_target{};        ///< [m] base frame
   std::array<double, 3> device{};                   ///< [m] Falcon, device frame
   std::array<double, 3> force{};                    ///< [N] guidance, device frame
-  double rcm_deviation = 0;   ///< [m] entry point to the shaft line
-  double tip_error = 0;       ///< [m] tip to its target
-  double path_deviation = 0;  ///< [m] tip to the selected path
-  double depth = 0;           ///< [m] insertion depth
+  double rcm_deviation = 0;                         ///< [m] entry point to the shaft line
+  double tip_error = 0;                             ///< [m] tip to its target
+  double path_deviation = 0;                        ///< [m] tip to the selected path
+  double depth = 0;                                 ///< [m] insertion depth
 };
 
 inline constexpr std::size_t kHeaderBytes = 32;
@@ -96,7 +96,7 @@ struct LogContents {
   std::int64_t start_ns = 0;
   std::vector<TickRecord> records;
   LogEnd end = LogEnd::clean;
-  std::string problem;      ///< for torn_tail / corrupt: what and where (byte offset)
+  std::string problem;  ///< for torn_tail / corrupt: what and where (byte offset)
   std::size_t good_bytes = 0;
 };
 

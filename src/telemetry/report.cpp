@@ -59,7 +59,8 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
   for (int k = 0; k < 5; ++k) {
     PhaseFigures& p = rep.phase[static_cast<std::size_t>(k)];
     if (tracked[static_cast<std::size_t>(k)]) p.tip_error_mean /= tracked[static_cast<std::size_t>(k)];
-    if (inside[static_cast<std::size_t>(k)]) p.rcm_rms = std::sqrt(rcm_sq[static_cast<std::size_t>(k)] / inside[static_cast<std::size_t>(k)]);
+    if (inside[static_cast<std::size_t>(k)])
+      p.rcm_rms = std::sqrt(rcm_sq[static_cast<std::size_t>(k)] / inside[static_cast<std::size_t>(k)]);
     if (n[static_cast<std::size_t>(k)]) p.path_dev_mean /= n[static_cast<std::size_t>(k)];
   }
   rep.last_state = r.back().state;
@@ -85,9 +86,9 @@ std::string format_report(const RunReport& rep, StateNames names) {
       continue;
     }
     std::snprintf(b, sizeof b, "%-11s %8.2f %9.1f %8.3f / %6.3f %7.3f / %5.3f %8.3f / %6.3f %8.2f %7.1f %6d\n",
-                  phase_name(static_cast<std::uint8_t>(k)),
-                  p.seconds, p.travel * 1e3, p.tip_error_mean * 1e3, p.tip_error_max * 1e3, p.rcm_rms * 1e3, p.rcm_max * 1e3,
-                  p.path_dev_mean * 1e3, p.path_dev_max * 1e3, p.force_max, p.depth_max * 1e3, p.trips);
+                  phase_name(static_cast<std::uint8_t>(k)), p.seconds, p.travel * 1e3, p.tip_error_mean * 1e3,
+                  p.tip_error_max * 1e3, p.rcm_rms * 1e3, p.rcm_max * 1e3, p.path_dev_mean * 1e3, p.path_dev_max * 1e3,
+                  p.force_max, p.depth_max * 1e3, p.trips);
     s += b;
   }
   std::snprintf(b, sizeof b, "run: %.2f s, %zu ticks, %d interlock trips, longest tick %.1f us\n", rep.seconds, rep.records,

@@ -16,15 +16,15 @@ namespace pcnl::telemetry {
 
 struct PhaseFigures {
   bool present = false;
-  double start_s = 0, seconds = 0;     ///< from the log's first record
-  double travel = 0;                   ///< [m] tip path length
-  double tip_error_mean = 0, tip_error_max = 0;   ///< [m] while tracking a target
-  double rcm_max = 0, rcm_rms = 0;     ///< [m] while the tool is inside
-  double path_dev_mean = 0, path_dev_max = 0;     ///< [m]
-  double force_max = 0;                ///< [N] guidance rendered
-  double depth_max = 0;                ///< [m]
-  int trips = 0;                       ///< newly latched interlocks
-  std::uint32_t tripped = 0;           ///< their mask
+  double start_s = 0, seconds = 0;               ///< from the log's first record
+  double travel = 0;                             ///< [m] tip path length
+  double tip_error_mean = 0, tip_error_max = 0;  ///< [m] while tracking a target
+  double rcm_max = 0, rcm_rms = 0;               ///< [m] while the tool is inside
+  double path_dev_mean = 0, path_dev_max = 0;    ///< [m]
+  double force_max = 0;                          ///< [N] guidance rendered
+  double depth_max = 0;                          ///< [m]
+  int trips = 0;                                 ///< newly latched interlocks
+  std::uint32_t tripped = 0;                     ///< their mask
 };
 
 struct RunReport {
@@ -32,12 +32,12 @@ struct RunReport {
   double seconds = 0;
   std::size_t records = 0;
   bool has_stone = false;
-  double stone_closest = 0;             ///< [m] closest tip approach to the stone
-  double stone_closest_t = 0;           ///< [s] when
-  bool retracted = false;               ///< the run ended with the tool outside after a retraction
+  double stone_closest = 0;    ///< [m] closest tip approach to the stone
+  double stone_closest_t = 0;  ///< [s] when
+  bool retracted = false;      ///< the run ended with the tool outside after a retraction
   int trips = 0;
-  std::uint32_t tripped = 0;            ///< every interlock that latched during the run
-  std::uint32_t last_state = 0;         ///< the state id of the last record
+  std::uint32_t tripped = 0;     ///< every interlock that latched during the run
+  std::uint32_t last_state = 0;  ///< the state id of the last record
   double tick_max_us = 0;
 };
 

@@ -71,8 +71,7 @@ void run_controller() {
     std::printf("  (ended in %s)\n", rig.state().c_str());
   }
   row("whole run", dist(all), "budget median <= 10 us, p99.9 <= 50 us");
-  const char* names[] = {"", "incision (approach)", "puncture (compensated route)", "navigation (teleop + field)",
-                         "retraction"};
+  const char* names[] = {"", "incision (approach)", "puncture (compensated route)", "navigation (teleop + field)", "retraction"};
   for (int p = 1; p <= 4; ++p) row(names[p], dist(phase[p]), "");
 
   // The loop on real time: absolute deadlines at 1 kHz with the simulated tick inside.

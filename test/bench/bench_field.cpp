@@ -34,7 +34,8 @@ std::vector<Vec3> route(double f, double ph, const Vec3& off, int samples) {
     const double a = std::min(s / 0.2, 1.0), b = std::max(0.0, (s - 0.2) / 0.8);
     r.push_back(Vec3(0.20 + 0.025 * std::sin(0.9 * f * b) * b + 0.001 * std::sin(9 * s + ph),
                      0.025 * std::sin(0.6 * f * b + 0.3) * b + 0.001 * std::cos(7 * s + ph),
-                     0.16 - 0.05 * a - 0.02 * std::sin(0.45 * f * b) * b) + off);
+                     0.16 - 0.05 * a - 0.02 * std::sin(0.45 * f * b) * b) +
+                off);
   }
   return r;
 }
@@ -100,8 +101,9 @@ field::FieldGrid timed_build(const std::vector<field::KernelPoint>& pts, const f
 /// consecutive lookups fall in the same or a neighbouring cell.
 void BM_FieldLookup(benchmark::State& state) {
   const field::FieldLookup look(g_lookup_grid, field::OutsidePolicy::zero_force, 8.0);
-  const Vec3 c = g_lookup_grid.grid.origin + 0.5 * g_lookup_grid.grid.spacing *
-                 Vec3(g_lookup_grid.grid.dims[0] - 1, g_lookup_grid.grid.dims[1] - 1, g_lookup_grid.grid.dims[2] - 1);
+  const Vec3 c = g_lookup_grid.grid.origin +
+                 0.5 * g_lookup_grid.grid.spacing *
+                     Vec3(g_lookup_grid.grid.dims[0] - 1, g_lookup_grid.grid.dims[1] - 1, g_lookup_grid.grid.dims[2] - 1);
   std::vector<Vec3> xs;
   for (int k = 0; k < 4096; ++k) {
     const double s = k * 2e-5;
@@ -163,10 +165,11 @@ void print_field_summary(const std::map<std::string, double>& ns) {
   const FieldFigures& f = g_fig;
   std::printf("\nGuidance field (%d threads):\n", f.threads);
   std::printf("  dense build    %dx%dx%d, %d points   %8.3f s\n", f.dims64[0], f.dims64[1], f.dims64[2], f.pts64, f.dense64);
-  std::printf("  cut-off build  %dx%dx%d, %d points   %8.3f s   speed-up %.1fx; stated bound %.2g N, measured max difference %.2g N\n",
-              f.dims64[0], f.dims64[1], f.dims64[2], f.pts64, f.cut64, f.dense64 / f.cut64, f.bound64, f.diff64);
-  std::printf("  cut-off build  %dx%dx%d, %d points %8.3f s   budget <= 1 s; %.0f kernels per node, bound %.2g N\n",
-              f.dims128[0], f.dims128[1], f.dims128[2], f.pts128, f.cut128, f.contributions128, f.bound128);
+  std::printf(
+      "  cut-off build  %dx%dx%d, %d points   %8.3f s   speed-up %.1fx; stated bound %.2g N, measured max difference %.2g N\n",
+      f.dims64[0], f.dims64[1], f.dims64[2], f.pts64, f.cut64, f.dense64 / f.cut64, f.bound64, f.diff64);
+  std::printf("  cut-off build  %dx%dx%d, %d points %8.3f s   budget <= 1 s; %.0f kernels per node, bound %.2g N\n", f.dims128[0],
+              f.dims128[1], f.dims128[2], f.pts128, f.cut128, f.contributions128, f.bound128);
   auto at = [&](const char* k) {
     const auto it = ns.find(k);
     return it == ns.end() ? 0.0 : it->second;

@@ -20,11 +20,11 @@
 #include <kdl/chainjnttojacsolver.hpp>
 
 #include "src/kinematics/rcm_ik.hpp"
-#include "test/bench/bench_field.hpp"
-#include "test/bench/bench_plan.hpp"
-#include "test/bench/bench_fsm.hpp"
 #include "test/bench/bench_controller.hpp"
+#include "test/bench/bench_field.hpp"
+#include "test/bench/bench_fsm.hpp"
 #include "test/bench/bench_meca500.hpp"
+#include "test/bench/bench_plan.hpp"
 #include "test/support/kin_fixtures.hpp"
 
 namespace {
@@ -174,17 +174,15 @@ Stats time_each(int n, F&& solve_one) {
 
 Stats ours_cold(const std::string& limits, const std::vector<testing::Sample>& s) {
   const kin::RcmIk ik(world().cfg.chain, *world().cfg.find_limits(limits), world().cfg.ik);
-  return time_each(static_cast<int>(s.size()), [&](int k) {
-    return ik.solve_cold(s[k].target).status == kin::IkStatus::converged;
-  });
+  return time_each(static_cast<int>(s.size()),
+                   [&](int k) { return ik.solve_cold(s[k].target).status == kin::IkStatus::converged; });
 }
 
 Stats ours_warm() {
   const kin::RcmIk ik(world().cfg.chain, *world().cfg.find_limits("default"), world().cfg.ik);
   const auto& s = world().warm_steps;
-  return time_each(static_cast<int>(s.size()), [&](int k) {
-    return ik.solve(s[k].target, s[k].q).status == kin::IkStatus::converged;
-  });
+  return time_each(static_cast<int>(s.size()),
+                   [&](int k) { return ik.solve(s[k].target, s[k].q).status == kin::IkStatus::converged; });
 }
 
 /// KDL NR_JL on the full tool pose, with the same limits, iteration bound and tolerance as ours.
@@ -195,8 +193,8 @@ Stats kdl_nrjl(const std::string& limits, const std::vector<testing::Sample>& s,
   KDL::ChainIkSolverVel_pinv vel(chain);
   const kin::IkParams& p = world().cfg.ik;
   const int max_iter = p.max_iterations + p.polish_iterations;
-  KDL::ChainIkSolverPos_NR_JL ik(chain, to_kdl(lim.lower), to_kdl(lim.upper), fk, vel,
-                                 static_cast<unsigned>(max_iter), p.tolerance);
+  KDL::ChainIkSolverPos_NR_JL ik(chain, to_kdl(lim.lower), to_kdl(lim.upper), fk, vel, static_cast<unsigned>(max_iter),
+                                 p.tolerance);
   std::vector<KDL::Frame> targets;
   for (const auto& smp : s) targets.push_back(pose_target(fk, smp.q));
   if (warm) {  // the same 20 µm tip step, as a pose: translate the tool frame
@@ -223,8 +221,8 @@ class Recorder : public benchmark::ConsoleReporter {
 };
 
 void print_row(const char* what, const Stats& s, const char* budget) {
-  std::printf("  %-34s %8.2f %%  mean %8.2f us  median %8.2f us  p99 %8.2f us   %s\n", what,
-              100.0 * s.rate, s.mean_us, s.median_us, s.p99_us, budget);
+  std::printf("  %-34s %8.2f %%  mean %8.2f us  median %8.2f us  p99 %8.2f us   %s\n", what, 100.0 * s.rate, s.mean_us,
+              s.median_us, s.p99_us, budget);
 }
 
 }  // namespace
@@ -236,10 +234,11 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--config") == 0 && i + 1 < argc) {
       config_path = argv[++i];
     } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::printf("pcnl-bench [--config FILE] [Google Benchmark options]\n"
-                  "  kinematics benchmarks (ours beside Orocos KDL) and procedure-machine\n"
-                  "  benchmarks (dispatch, interlocks, tick), the guidance field, and the Meca500\n"
-                  "  link against meca500-sim (PCNL_BIN_DIR); see make bench\n");
+      std::printf(
+          "pcnl-bench [--config FILE] [Google Benchmark options]\n"
+          "  kinematics benchmarks (ours beside Orocos KDL) and procedure-machine\n"
+          "  benchmarks (dispatch, interlocks, tick), the guidance field, and the Meca500\n"
+          "  link against meca500-sim (PCNL_BIN_DIR); see make bench\n");
       benchmark::PrintDefaultHelp();
       return 0;
     } else {
@@ -273,8 +272,7 @@ int main(int argc, char** argv) {
   std::printf("\nPer call (Google Benchmark, real time):\n");
   auto ratio = [&](const char* ours, const char* kdl, const char* budget) {
     const double a = rec.ns[ours], b = rec.ns[kdl];
-    std::printf("  %-16s %8.1f ns   KDL %-18s %8.1f ns   ours/KDL %.2f   %s\n", ours, a, kdl, b,
-                b > 0 ? a / b : 0.0, budget);
+    std::printf("  %-16s %8.1f ns   KDL %-18s %8.1f ns   ours/KDL %.2f   %s\n", ours, a, kdl, b, b > 0 ? a / b : 0.0, budget);
   };
   ratio("BM_Fk", "BM_KdlFk", "");
   ratio("BM_FkJacobian", "BM_KdlFkJacobian", "budget FK + Jacobian <= 300 ns");
@@ -291,12 +289,10 @@ int main(int argc, char** argv) {
   print_row("KDL NR_JL cold, default limits", kcold, "");
   print_row("ours cold, modified limits", coldm, "");
   print_row("KDL NR_JL cold, modified limits", kcoldm, "");
-  std::printf("\n  ours/KDL median: warm %.2f, cold default %.2f, cold modified %.2f\n",
-              warm.median_us / kwarm.median_us, cold.median_us / kcold.median_us,
-              coldm.median_us / kcoldm.median_us);
-  std::printf("  ours/KDL mean:   warm %.2f, cold default %.2f, cold modified %.2f\n",
-              warm.mean_us / kwarm.mean_us, cold.mean_us / kcold.mean_us,
-              coldm.mean_us / kcoldm.mean_us);
+  std::printf("\n  ours/KDL median: warm %.2f, cold default %.2f, cold modified %.2f\n", warm.median_us / kwarm.median_us,
+              cold.median_us / kcold.median_us, coldm.median_us / kcoldm.median_us);
+  std::printf("  ours/KDL mean:   warm %.2f, cold default %.2f, cold modified %.2f\n", warm.mean_us / kwarm.mean_us,
+              cold.mean_us / kcold.mean_us, coldm.mean_us / kcoldm.mean_us);
   pcnl::bench::print_fsm_summary(rec.ns);
   pcnl::bench::print_field_summary(rec.ns);
   pcnl::bench::print_plan_summary(rec.ns);

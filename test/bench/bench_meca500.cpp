@@ -67,8 +67,8 @@ void run_meca500() {
 
   std::printf("\nMeca500 over loopback (meca500-sim):\n");
   if (!rt.empty()) {
-    std::printf("  round trip SyncCmdQueue -> [2097]   median %6.1f us   p99 %6.1f us   (%zu round trips)\n",
-                rt[rt.size() / 2], rt[rt.size() * 99 / 100], rt.size());
+    std::printf("  round trip SyncCmdQueue -> [2097]   median %6.1f us   p99 %6.1f us   (%zu round trips)\n", rt[rt.size() / 2],
+                rt[rt.size() * 99 / 100], rt.size());
   }
   std::printf("  MoveJointsVel streaming              %8.0f commands/s sustained (%ld in %.2f s%s)\n",
               static_cast<double>(sent) / secs, sent, secs, synced ? "" : ", NOT all processed");

@@ -59,7 +59,8 @@ PlanFigure time_plan(const std::string& file, const std::string& target, const s
     });
     t.push_back(std::chrono::duration<double>(last - t0).count());
     f.hv = r.hypervolume, f.candidates = static_cast<int>(r.front.size());
-    if (!r.front.empty()) f.closest_mm = r.front[static_cast<std::size_t>(plan::pick(r.front, plan::PickMode::knee))].m.closest_approach * 1e3;
+    if (!r.front.empty())
+      f.closest_mm = r.front[static_cast<std::size_t>(plan::pick(r.front, plan::PickMode::knee))].m.closest_approach * 1e3;
   }
   std::sort(t.begin(), t.end());
   f.median_s = t[1], f.max_s = t[2];

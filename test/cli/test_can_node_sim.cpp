@@ -1,10 +1,10 @@
 // can-node-sim as a user runs it: help, bad options, and a clear refusal on a machine without
 // kernel CAN support (or without the interface).
+#include <sys/wait.h>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 

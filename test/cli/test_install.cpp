@@ -69,8 +69,8 @@ std::string build_vars() {
 
 /// make in the repository, without the MAKEFLAGS of the `make test` that runs this test.
 Result make(const std::string& args) {
-  return sh("env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make --no-print-directory -C '" + root().string() + "' " +
-            build_vars() + " " + args);
+  return sh("env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make --no-print-directory -C '" + root().string() + "' " + build_vars() +
+            " " + args);
 }
 
 /// Every regular file under `dir`, relative to it.
@@ -188,8 +188,8 @@ TEST_F(MakeInstall, PkgConfigFileNamesThePrefixAndTheMakefilesVersion) {
 TEST_F(MakeInstall, UnitStartsTheInstalledDaemonWithTheInstalledConfig) {
   const std::string unit = text(dest() / "usr/lib/systemd/system/pcnld.service");
   EXPECT_TRUE(has(unit, "\nExecStart=/usr/bin/pcnld --config /etc/pcnl/box.toml\n")) << unit;
-  for (const char* line : {"Type=simple", "User=pcnl", "Group=pcnl", "RuntimeDirectory=pcnl", "Restart=no",
-                           "KillSignal=SIGTERM", "TimeoutStopSec=5", "LimitRTPRIO=99", "LimitMEMLOCK=infinity",
+  for (const char* line : {"Type=simple", "User=pcnl", "Group=pcnl", "RuntimeDirectory=pcnl", "Restart=no", "KillSignal=SIGTERM",
+                           "TimeoutStopSec=5", "LimitRTPRIO=99", "LimitMEMLOCK=infinity",
                            "AmbientCapabilities=CAP_SYS_NICE CAP_IPC_LOCK", "SupplementaryGroups=plugdev"}) {
     EXPECT_TRUE(has(unit, std::string("\n") + line + "\n")) << line;
   }
@@ -229,7 +229,7 @@ int main(int, char** argv) {
   ASSERT_EQ(lib.out, "/usr/lib\n");
   const std::string staged = "-I'" + dest().string() + "/usr/include/pcnl' -L'" + dest().string() + "/usr/lib' ";
   const Result cc = sh("cd '" + work().string() + "' && g++ -std=c++20 consumer.cpp " + staged + "$(" + pc +
-                    "--cflags --libs pcnl) -o consumer");
+                       "--cflags --libs pcnl) -o consumer");
   ASSERT_EQ(cc.status, 0) << cc.out;
   const Result run = sh("'" + (work() / "consumer").string() + "' '" + (dest() / "etc/pcnl/meca500.toml").string() + "'");
   EXPECT_EQ(run.status, 0) << run.out;
@@ -244,8 +244,9 @@ TEST_F(MakeInstall, AnInstalledToolRunsAndFindsItsScriptOutsideTheRepository) {
   demo << "t_s,x_m,y_m,z_m\n";
   for (int i = 0; i <= 100; ++i) demo << i << ",0.2,0," << 0.1 - i * 0.0005 << '\n';
   demo.close();
-  const Result built = sh("cd '" + w + "' && '" + bin + "/pcnl-field' build --demos demo.csv --out demo.field --resolution 6 --config '" +
-                       (dest() / "etc/pcnl/field.toml").string() + "'");
+  const Result built =
+      sh("cd '" + w + "' && '" + bin + "/pcnl-field' build --demos demo.csv --out demo.field --resolution 6 --config '" +
+         (dest() / "etc/pcnl/field.toml").string() + "'");
   ASSERT_EQ(built.status, 0) << built.out;
   if (sh("test -x /usr/bin/python3 || command -v python3").status != 0) GTEST_SKIP() << "no python3: the plot script not run";
   // Result from a directory without tools/: only the installed copy can be found.

@@ -78,8 +78,8 @@ class Link {
 class Meca500Sim : public ::testing::Test {
  protected:
   void SetUp() override {
-    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{
-        pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0", "--interval-s", "0.01", "--homing-s", "0.1"});
+    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0",
+                                                                   "--interval-s", "0.01", "--homing-s", "0.1"});
     const std::string l = sim_->read_line();
     ASSERT_EQ(l.rfind("port ", 0), 0u) << "meca500-sim did not start: '" << l << "'";
     port_ = std::stoi(l.substr(5));
@@ -92,14 +92,14 @@ TEST_F(Meca500Sim, TheReferenceClientsConnectSequence) {
   Link c(port_);
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c.until("[3000]"), "[3000][Connected to Meca500 R3 v9.1.0]");
-  c.send_raw(std::string(1, '\0'));                    // the lone NUL
+  c.send_raw(std::string(1, '\0'));                                  // the lone NUL
   c.send_raw(std::string("-GetRobotSerial") + '\0' + "-GetFwVers");  // two frames, one split
   c.send_raw(std::string("ionFull") + '\0');
   EXPECT_EQ(c.until("[2083]"), "[2083][m500-emul]");
   EXPECT_EQ(c.until("[2082]"), "[2082][9.1.0.0-emulator]");
   c.send("-GetRealTimeMonitoring", 3);
   EXPECT_EQ(c.until("[2117]"), "[2117][]");
-  c.send("-GetMonitoringInterval\n");                  // newline terminates too
+  c.send("-GetMonitoringInterval\n");  // newline terminates too
   EXPECT_EQ(c.until("[2116]"), "[2116][0.010000]");
   c.send("-SetRtc(1797179433)");
   c.send("-SetCtrlPortMonitoring(1)");

@@ -31,7 +31,8 @@ double json_number(const std::string& json, const std::string& key) {
 TEST(PcnlAssess, ARunAlongItsPlannedPathScoresZeroDeviationAndReachesTheGoal) {
   const std::string dir = ::testing::TempDir() + "/pcnl-assess-cli";
   const std::string phantom = "config/scenarios/phantom.toml";
-  const ToolRun plan = pcnl::testing::run_tool("pcnl-plan", "plan " + phantom + " --pop 40 --generations 30 --no-plot --json --out " + dir);
+  const ToolRun plan =
+      pcnl::testing::run_tool("pcnl-plan", "plan " + phantom + " --pop 40 --generations 30 --no-plot --json --out " + dir);
   ASSERT_EQ(plan.status, 0) << plan.out;
   const pcnl::plan::Scenario s = pcnl::plan::load_scenario(pcnl::testing::repo_path(phantom));
   const pcnl::plan::PlannedPath p = pcnl::plan::load_path_file(dir + "/path.toml", s);
@@ -51,15 +52,18 @@ TEST(PcnlAssess, ARunAlongItsPlannedPathScoresZeroDeviationAndReachesTheGoal) {
       while (!w.record(r)) usleep(100);
     }
   }
-  const ToolRun a = pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom + " --json");
+  const ToolRun a =
+      pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom + " --json");
   ASSERT_EQ(a.status, 0) << a.out;
   EXPECT_LT(json_number(a.out, "path_dev_max_mm"), 0.05) << a.out;
   EXPECT_NEAR(json_number(a.out, "rcm_rms_mm"), 0.2, 1e-9);
   EXPECT_TRUE(has(a.out, "\"goal_reached\":true"));
   EXPECT_NEAR(json_number(a.out, "economy"), 1.0, 0.01);
-  const ToolRun text = pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom);
+  const ToolRun text =
+      pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom);
   EXPECT_TRUE(has(text.out, "RCM deviation")) << text.out;
-  const ToolRun other = pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario config/scenarios/patient.toml");
+  const ToolRun other = pcnl::testing::run_tool(
+      "pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario config/scenarios/patient.toml");
   EXPECT_EQ(other.status, 2);
   EXPECT_TRUE(has(other.out, "refusing a path planned for another anatomy")) << other.out;
   EXPECT_EQ(pcnl::testing::run_tool("pcnl-assess", "trial " + log).status, 2);
@@ -77,9 +81,9 @@ TEST(PcnlAssess, StudyPrintsItsTableAndWritesThePlots) {
   const std::string dir = ::testing::TempDir() + "/pcnl-assess-study";
   const ToolRun r = pcnl::testing::run_tool("pcnl-assess", "study --novices 4 --trials 2 --seed 3 --out " + dir);
   ASSERT_EQ(r.status, 0) << r.out;
-  for (const char* w : {"2 guided / 2 unguided", "completion s", "path dev mm", "RCM RMS um", "target err mm", "log DLJ", "force N",
-                        "guided    1", "unguided  2", "guided    retention", "unguided  retention", "Welch", "training 2",
-                        "trials  12 / 12"}) {
+  for (const char* w :
+       {"2 guided / 2 unguided", "completion s", "path dev mm", "RCM RMS um", "target err mm", "log DLJ", "force N",
+        "guided    1", "unguided  2", "guided    retention", "unguided  retention", "Welch", "training 2", "trials  12 / 12"}) {
     EXPECT_TRUE(has(r.out, w)) << w << "\n" << r.out;
   }
   if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {

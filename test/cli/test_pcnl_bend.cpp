@@ -103,8 +103,10 @@ TEST(PcnlBend, WithoutMatplotlibTheStudySaysWhatIsMissingAndHowToInstallIt) {
   // status says the plots were not drawn
   EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_TRUE(has(r.out, "compensated (plant nominal)")) << r.out;
-  EXPECT_TRUE(has(r.out, "pcnl-bend: no plots: python3 with matplotlib is not installed (make deps, or apt-get install "
-                         "python3-matplotlib)")) << r.out;
+  EXPECT_TRUE(has(r.out,
+                  "pcnl-bend: no plots: python3 with matplotlib is not installed (make deps, or apt-get install "
+                  "python3-matplotlib)"))
+      << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir + "/errors.png"));
 }
 

@@ -1,6 +1,7 @@
 // pcnl-field as a user runs it: build from demonstration CSVs (with its progress bar and error
 // bound), info, probe (exit 1 outside the grid), plot (a PNG, when matplotlib is there), and
 // the refusals of bad demonstrations, options and field files.
+#include <sys/wait.h>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -8,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 
@@ -90,7 +90,9 @@ TEST_F(PcnlField, BuildInfoProbeAndPlot) {
 TEST_F(PcnlField, BadInputIsRefusedWithExitTwoAndAReason) {
   std::ofstream(dir_ + "/bad.csv") << "t_s,x_m,y_m,z_m\n0,0.1,0,0\n0.1,0.1,oops,0\n";
   std::ofstream(dir_ + "/junk.field") << "not a field";
-  struct Bad { std::string args, expect; };
+  struct Bad {
+    std::string args, expect;
+  };
   const Bad cases[] = {
       {"build --demos " + dir_ + "/bad.csv --out " + dir_ + "/x.field", "bad.csv:3:9: y_m: expected a finite number"},
       {"build --demos " + dir_ + "/expert.csv", "--out FILE is required"},

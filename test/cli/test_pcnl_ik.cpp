@@ -1,11 +1,11 @@
 // pcnl-ik as a user runs it: the binary built beside this suite (PCNL_BIN_DIR, set by
 // `make test`), its JSON keys, its exit statuses and its refusals of bad input.
+#include <sys/wait.h>
 #include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 
@@ -32,8 +32,8 @@ TEST(PcnlIk, HelpExitsZeroAndShowsEverySubcommand) {
 TEST(PcnlIk, FkJsonHasTheDocumentedKeysAndTheCheckValue) {
   const ToolRun r = run("fk --joints 0,0,0,0,0,0 --depth 0.02 --json");
   ASSERT_EQ(r.status, 0) << r.out;
-  for (const char* key : {"\"status\"", "\"joints\"", "\"flange\":[0.19,", "\"flange_rotation\"",
-                          "\"tip\"", "\"shaft_point\"", "\"tip_error_m\"", "\"rcm_error_m\""}) {
+  for (const char* key : {"\"status\"", "\"joints\"", "\"flange\":[0.19,", "\"flange_rotation\"", "\"tip\"", "\"shaft_point\"",
+                          "\"tip_error_m\"", "\"rcm_error_m\""}) {
     EXPECT_TRUE(has(r.out, key)) << key << " in " << r.out;
   }
   EXPECT_TRUE(has(r.out, "0.308]")) << r.out;

@@ -136,7 +136,8 @@ TEST_F(PcnlPlan, RefusesBadOptionsAndFilesWithClearMessages) {
     std::ofstream(broken) << t;
   }
   const Case cases[] = {
-      {"plan " + kPhantom + " --pick best", "--pick: expected knee, weights w1,w2,w3,w4, safest, shortest or index N, found 'best'"},
+      {"plan " + kPhantom + " --pick best",
+       "--pick: expected knee, weights w1,w2,w3,w4, safest, shortest or index N, found 'best'"},
       {"plan " + kPhantom + " --pick weights 1,2", "--pick weights: expected 4 numbers"},
       {"plan " + kPhantom + " --target kidney", "--target: no target \"kidney\""},
       {"plan " + kPhantom + " --entry back", "--entry: no entry \"back\""},

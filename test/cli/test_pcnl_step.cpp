@@ -15,9 +15,9 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
-#include <cstring>
 #include <string>
 #include <thread>
 
@@ -70,16 +70,17 @@ class FakeDaemon {
     if (state_ == 1 && ++polls_ >= 3) state_ = 2;
     if (malformed) return R"(ok {"state":"Setup/Ready","mode":"idle" "phase":"setup"})";
     char buf[1024];
-    std::snprintf(buf, sizeof buf,
-                  R"(ok {"state":"%s","mode":"%s","phase":"%s","why_not":"%s","latched":[%s],"trips":0,"t_s":12.345,)"
-                  R"("ticks":12345,"puncture_mode":"autonomous","selected_path":%d,"recording":false,"completed":0,)"
-                  R"("devices":{"haptic":{"lifecycle":"active","read":"ok","age_ms":0.9,"error":"","clutch":false},)"
-                  R"("arm":{"lifecycle":"active","read":"ok","age_ms":4.1,"error":""},)"
-                  R"("safety_node":{"lifecycle":"active","read":"ok","age_ms":2.0,"error":"","estop_ok":true,"pedal":%s}},)"
-                  R"("live":{"tip_error_mm":0.12,"rcm_deviation_mm":0.01,"guidance_force_n":1.2,"depth_mm":40.1,"path_deviation_mm":null},)"
-                  R"("loop":{"overruns":0,"tick_us_max":12.5,"log_dropped":0}})",
-                  kStates[state_], state_ == 3 ? "teleop" : "hold", state_ == 0 ? "setup" : "incision", why_not().c_str(),
-                  pedal ? "" : R"("pedal_enable")", path_index_, pedal ? "true" : "false");
+    std::snprintf(
+        buf, sizeof buf,
+        R"(ok {"state":"%s","mode":"%s","phase":"%s","why_not":"%s","latched":[%s],"trips":0,"t_s":12.345,)"
+        R"("ticks":12345,"puncture_mode":"autonomous","selected_path":%d,"recording":false,"completed":0,)"
+        R"("devices":{"haptic":{"lifecycle":"active","read":"ok","age_ms":0.9,"error":"","clutch":false},)"
+        R"("arm":{"lifecycle":"active","read":"ok","age_ms":4.1,"error":""},)"
+        R"("safety_node":{"lifecycle":"active","read":"ok","age_ms":2.0,"error":"","estop_ok":true,"pedal":%s}},)"
+        R"("live":{"tip_error_mm":0.12,"rcm_deviation_mm":0.01,"guidance_force_n":1.2,"depth_mm":40.1,"path_deviation_mm":null},)"
+        R"("loop":{"overruns":0,"tick_us_max":12.5,"log_dropped":0}})",
+        kStates[state_], state_ == 3 ? "teleop" : "hold", state_ == 0 ? "setup" : "incision", why_not().c_str(),
+        pedal ? "" : R"("pedal_enable")", path_index_, pedal ? "true" : "false");
     return buf;
   }
 
@@ -193,7 +194,8 @@ TEST(PcnlStep, AMalformedStatusReplyIsNamed) {
   d.malformed = true;
   const ToolRun r = step("--socket " + d.path() + " status");
   EXPECT_EQ(r.status, 1) << r.out;
-  EXPECT_TRUE(has(r.out, "error: malformed status reply: JSON column 38: expected ',' or '}' after the value of \"mode\", found '\"'"))
+  EXPECT_TRUE(
+      has(r.out, "error: malformed status reply: JSON column 38: expected ',' or '}' after the value of \"mode\", found '\"'"))
       << r.out;
   const ToolRun w = step("--socket " + d.path() + " 'wait Teleop 30'");
   EXPECT_EQ(w.status, 1) << w.out;
@@ -205,15 +207,18 @@ TEST(PcnlStep, WaitTimesOutWithTheLastStateAndWhyNot) {
   d.pedal = false;
   const ToolRun r = step("--socket " + d.path() + " step 'wait Teleop 0.3'");
   EXPECT_EQ(r.status, 1) << r.out;
-  EXPECT_TRUE(has(r.out, "error: wait: 'Teleop' not reached within 0.3 s; last state Procedure/Incision/AwaitIncision, "
-                         "next step blocked: the enable pedal is not pressed")) << r.out;
+  EXPECT_TRUE(has(r.out,
+                  "error: wait: 'Teleop' not reached within 0.3 s; last state Procedure/Incision/AwaitIncision, "
+                  "next step blocked: the enable pedal is not pressed"))
+      << r.out;
 }
 
 TEST(PcnlStep, CommandsFromStdinAndRawReplies) {
   FakeDaemon d("step-stdin.sock");
   const ToolRun r = step("--socket " + d.path(), "# a procedure script\\n\\nselect-path 3\\n  step\\nstatus\\n");
   EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_TRUE(has(r.out, "ok select-path: 3\nok step: Procedure/Incision/Approach\nstate      Procedure/Incision/Approach\n")) << r.out;
+  EXPECT_TRUE(has(r.out, "ok select-path: 3\nok step: Procedure/Incision/Approach\nstate      Procedure/Incision/Approach\n"))
+      << r.out;
   EXPECT_TRUE(has(r.out, "path       3 selected")) << r.out;
   const ToolRun j = step("--socket " + d.path() + " --json status");
   EXPECT_EQ(j.status, 0) << j.out;
@@ -224,7 +229,8 @@ TEST(PcnlStep, WatchPrintsLiveLinesForItsDuration) {
   FakeDaemon d("step-watch.sock");
   const ToolRun r = step("--socket " + d.path() + " 'watch 0.5'");
   EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_TRUE(has(r.out, "t 12.345 s  Setup/Ready  tip 0.12 mm  RCM 0.01 mm  force 1.20 N  depth 40.1 mm  path dev - mm  | step ready\n"))
+  EXPECT_TRUE(
+      has(r.out, "t 12.345 s  Setup/Ready  tip 0.12 mm  RCM 0.01 mm  force 1.20 N  depth 40.1 mm  path dev - mm  | step ready\n"))
       << r.out;
   int samples = 0;
   for (std::size_t at = 0; (at = r.out.find("| step ready\n", at)) != std::string::npos; ++at) ++samples;

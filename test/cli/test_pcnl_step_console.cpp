@@ -117,12 +117,14 @@ TEST(PcnlStepStatus, NullNumbersAreUnknownAndAddedMembersAreIgnored) {
 TEST(PcnlStepStatus, AMalformedReplyNamesTheField) {
   const std::pair<std::string, const char*> bad[] = {
       {replace(kExample, "\"why_not\":\"\",", ""), "malformed status reply: field 'why_not': missing; expected a string"},
-      {replace(kExample, "\"age_ms\":4.1", "\"age_ms\":\"4.1\""), "field 'devices.arm.age_ms': expected a number or null, found a string"},
-      {replace(kExample, "\"ticks\":12345", "\"ticks\":12.5"), "field 'ticks': expected an integer or null, found the number 12.5"},
+      {replace(kExample, "\"age_ms\":4.1", "\"age_ms\":\"4.1\""),
+       "field 'devices.arm.age_ms': expected a number or null, found a string"},
+      {replace(kExample, "\"ticks\":12345", "\"ticks\":12.5"),
+       "field 'ticks': expected an integer or null, found the number 12.5"},
       {replace(kExample, "[\"pedal_enable\"]", "[\"pedal_enable\",3]"), "field 'latched[1]': expected a string, found a number"},
       {replace(kExample, "\"recording\":false", "\"recording\":null"), "field 'recording': expected true or false, found null"},
       {replace(kExample, "\"tip_error_mm\":0.12,", ""), "field 'live.tip_error_mm': missing"},
-      {replace(kExample, "\"arm\":{", "\"arm\":[{") , "malformed status reply: JSON column"},
+      {replace(kExample, "\"arm\":{", "\"arm\":[{"), "malformed status reply: JSON column"},
       {"[1,2]", "expected a JSON object, found an array"},
   };
   for (const auto& [json, expect] : bad) {
@@ -134,7 +136,8 @@ TEST(PcnlStepStatus, AMalformedReplyNamesTheField) {
   const StatusResult refused = parse_status_reply("error: not authorised: uid 7");
   EXPECT_TRUE(refused.refused);
   EXPECT_EQ(refused.error, "error: not authorised: uid 7");
-  EXPECT_TRUE(has(parse_status_reply("hello there").error, "expected 'ok {...}', 'refused: ...' or 'error: ...', found 'hello there'"));
+  EXPECT_TRUE(
+      has(parse_status_reply("hello there").error, "expected 'ok {...}', 'refused: ...' or 'error: ...', found 'hello there'"));
 }
 
 TEST(PcnlStepStatus, TheViewShowsWhatBlocksTheNextStepAndTheDevices) {

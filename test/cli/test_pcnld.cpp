@@ -36,7 +36,8 @@ const Planned& planned() {
     Planned q;
     q.dir = ::testing::TempDir() + "/pcnld-cli-" + std::to_string(getpid());
     fs::create_directories(q.dir);
-    const ToolRun r = run_tool("pcnl-plan", "plan config/scenarios/phantom.toml --pop 40 --generations 30 --no-plot --out " + q.dir + "/plan");
+    const ToolRun r =
+        run_tool("pcnl-plan", "plan config/scenarios/phantom.toml --pop 40 --generations 30 --no-plot --out " + q.dir + "/plan");
     EXPECT_EQ(r.status, 0) << r.out;
     q.path = q.dir + "/plan/path.toml";
     std::ifstream in(q.path);
@@ -84,8 +85,8 @@ TEST(Pcnld, RunsTheProcedureFromAScriptOnVirtualTimeAndRecordsADemonstration) {
 TEST(Pcnld, SteppedThroughItsSocketThenKilledLeavesALogThatReadsCleanly) {
   const Planned& p = planned();
   const std::string sock = p.dir + "/pcnld.sock", log = p.dir + "/killed.log";
-  pcnl::testing::ChildProcess d({pcnl::testing::bin_dir() + "/pcnld", "--config", "config/sim.toml", "--no-realtime",
-                                 "--path", p.path, "--socket", sock, "--log", log});
+  pcnl::testing::ChildProcess d({pcnl::testing::bin_dir() + "/pcnld", "--config", "config/sim.toml", "--no-realtime", "--path",
+                                 p.path, "--socket", sock, "--log", log});
   for (int k = 0; k < 300 && !fs::exists(sock); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(fs::exists(sock)) << "pcnld did not open its socket";
   const std::string st = "--socket " + sock + " --timeout 10 ";
@@ -124,7 +125,8 @@ TEST(Pcnld, RefusesBadInputWithAClearMessage) {
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(has(r.out, "expected expert or novice")) << r.out;
 
-  const std::string bad_cfg = write("bad.toml", "[box]\nrobot = \"x\"\nsafety = \"y\"\nbending = \"z\"\n[arm]\nbackend = \"ethercat\"\n");
+  const std::string bad_cfg =
+      write("bad.toml", "[box]\nrobot = \"x\"\nsafety = \"y\"\nbending = \"z\"\n[arm]\nbackend = \"ethercat\"\n");
   r = run_tool("pcnld", "--config " + bad_cfg);
   EXPECT_NE(r.status, 0);
   EXPECT_TRUE(has(r.out, "arm.backend")) << r.out;

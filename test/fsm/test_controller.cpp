@@ -51,7 +51,8 @@ TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
   EXPECT_LT(rig.ctrl->live().path_deviation, 0.002) << "the path spring keeps the tip near the route";
   EXPECT_GT(rig.ctrl->last_record().force[0] * rig.ctrl->last_record().force[0] +
                 rig.ctrl->last_record().force[1] * rig.ctrl->last_record().force[1] +
-                rig.ctrl->last_record().force[2] * rig.ctrl->last_record().force[2], 0.0)
+                rig.ctrl->last_record().force[2] * rig.ctrl->last_record().force[2],
+            0.0)
       << "guidance toward the route is rendered";
 
   // Clutched, the hand moves (the operator re-centres) but the tip holds.
@@ -64,8 +65,8 @@ TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
   EXPECT_LT((rig.ctrl->live().planned - held).norm(), 1e-6) << "the commanded tip holds while clutched";
   EXPECT_GT((rig.sim().hand() - hand).norm(), 1e-4) << "while the hand moved";
   ASSERT_EQ(rig.sys->world().act("clutch release"), hal::WorldStatus::ok);
-  ASSERT_TRUE(rig.run_until("AtCalyx", 30000)) << "the guided insertion reaches the calyx: " << rig.state() << ", depth "
-                                               << rig.ctrl->live().depth * 1e3 << " mm";
+  ASSERT_TRUE(rig.run_until("AtCalyx", 30000))
+      << "the guided insertion reaches the calyx: " << rig.state() << ", depth " << rig.ctrl->live().depth * 1e3 << " mm";
   EXPECT_EQ(rig.ctrl->runner().machine().latch().trip_count(), 0u);
 }
 
@@ -132,13 +133,11 @@ TEST_P(ControllerFault, MidPhaseEndsInTheSafeStateWithTheLogIntact) {
 
 INSTANTIATE_TEST_SUITE_P(
     Sim, ControllerFault,
-    ::testing::Values(Fault{"emulator_drop", "drop-arm", "Fault/ControlledStop",
-                            safety::Interlock::heartbeat_arm, true},
-                      Fault{"falcon_unplug", "unplug-haptic", "Fault/SafeHold",
-                            safety::Interlock::heartbeat_haptic},
-                      Fault{"can_heartbeat_loss", "can-silence on", "Fault/ControlledStop", safety::Interlock::heartbeat_can_node},
-                      Fault{"estop", "estop press", "Fault/EStop",
-                            safety::Interlock::estop_chain}),
+    ::testing::Values(Fault{"emulator_drop", "drop-arm", "Fault/ControlledStop", safety::Interlock::heartbeat_arm, true},
+                      Fault{"falcon_unplug", "unplug-haptic", "Fault/SafeHold", safety::Interlock::heartbeat_haptic},
+                      Fault{"can_heartbeat_loss", "can-silence on", "Fault/ControlledStop",
+                            safety::Interlock::heartbeat_can_node},
+                      Fault{"estop", "estop press", "Fault/EStop", safety::Interlock::estop_chain}),
     [](const ::testing::TestParamInfo<Fault>& i) { return std::string(i.param.name); });
 
 TEST(Controller, OnVirtualTimeTheOverrunInterlockSeesTheTickMeasuredOnTheInjectedClock) {

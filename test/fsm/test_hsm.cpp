@@ -33,10 +33,16 @@ struct Torture : Hsm {
   static Ret s(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case kInitSignal: return m.tran(&s11);
       case E: return m.tran(&s11);
-      case I: if (m.foo) { m.foo = false; return m.handled(); } break;
+      case I:
+        if (m.foo) {
+          m.foo = false;
+          return m.handled();
+        }
+        break;
       case P: return m.tran(&paused);
     }
     return m.super(&Hsm::top);
@@ -44,12 +50,18 @@ struct Torture : Hsm {
   static Ret s1(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case kInitSignal: return m.tran(&s11);
       case A: return m.tran(&s1);
       case B: return m.tran(&s11);
       case C: return m.tran(&s2);
-      case D: if (!m.foo) { m.foo = true; return m.tran(&s); } break;
+      case D:
+        if (!m.foo) {
+          m.foo = true;
+          return m.tran(&s);
+        }
+        break;
       case F: return m.tran(&s211);
       case I: return m.handled();
     }
@@ -58,8 +70,14 @@ struct Torture : Hsm {
   static Ret s11(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
-      case D: if (m.foo) { m.foo = false; return m.tran(&s1); } return m.unhandled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
+      case D:
+        if (m.foo) {
+          m.foo = false;
+          return m.tran(&s1);
+        }
+        return m.unhandled();
       case G: return m.tran(&s211);
       case H: return m.tran(&s);
     }
@@ -68,18 +86,25 @@ struct Torture : Hsm {
   static Ret s2(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case kInitSignal: return m.tran(&s211);
       case C: return m.tran(&s1);
       case F: return m.tran(&s11);
-      case I: if (!m.foo) { m.foo = true; return m.handled(); } break;
+      case I:
+        if (!m.foo) {
+          m.foo = true;
+          return m.handled();
+        }
+        break;
     }
     return m.super(&s);
   }
   static Ret s21(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case kInitSignal: return m.tran(&s211);
       case A: return m.tran(&s21);
       case B: return m.tran(&s211);
@@ -90,18 +115,25 @@ struct Torture : Hsm {
   static Ret s211(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case D: return m.tran(&s21);
       case H: return m.tran(&s);
-      case Q: m.post({A, 0}); m.post({B, 0}); return m.handled();
-      case O: for (int k = 0; k <= kQueueCapacity; ++k) m.post({Z, 0}); return m.handled();
+      case Q:
+        m.post({A, 0});
+        m.post({B, 0});
+        return m.handled();
+      case O:
+        for (int k = 0; k <= kQueueCapacity; ++k) m.post({Z, 0});
+        return m.handled();
     }
     return m.super(&s21);
   }
   static Ret paused(Hsm& h, const Event& e) {
     Torture& m = me(h);
     switch (e.sig) {
-      case kEntrySignal: case kExitSignal: return m.handled();
+      case kEntrySignal:
+      case kExitSignal: return m.handled();
       case R: return m.tran(m.history(&s, &s1));
     }
     return m.super(&Hsm::top);
@@ -110,9 +142,8 @@ struct Torture : Hsm {
 
 std::string name_of(State st) {
   static const std::map<State, std::string> names = {
-      {&Torture::s, "s"},     {&Torture::s1, "s1"},   {&Torture::s11, "s11"},
-      {&Torture::s2, "s2"},   {&Torture::s21, "s21"}, {&Torture::s211, "s211"},
-      {&Torture::paused, "paused"}, {&Hsm::top, "top"}};
+      {&Torture::s, "s"},     {&Torture::s1, "s1"},     {&Torture::s11, "s11"},       {&Torture::s2, "s2"},
+      {&Torture::s21, "s21"}, {&Torture::s211, "s211"}, {&Torture::paused, "paused"}, {&Hsm::top, "top"}};
   auto it = names.find(st);
   return it == names.end() ? "?" : it->second;
 }
@@ -137,7 +168,10 @@ TEST(HsmConformance, TortureMachineTracesEveryRuleEventByEvent) {
   m.start();
   EXPECT_EQ(t, "init:s2 entry:s entry:s2 init:s211 entry:s21 entry:s211");
 
-  struct Step { Signal sig; const char* trace; };
+  struct Step {
+    Signal sig;
+    const char* trace;
+  };
   const Step steps[] = {
       // exit to the LCA (s), enter the target, follow its initial transition
       {G, "dispatch:G@s211 tran:s1 exit:s211 exit:s21 exit:s2 entry:s1 init:s11 entry:s11"},
@@ -165,8 +199,9 @@ TEST(HsmConformance, TortureMachineTracesEveryRuleEventByEvent) {
       {P, "dispatch:P@s211 tran:paused exit:s211 exit:s21 exit:s2 exit:s entry:paused"},
       {R, "dispatch:R@paused tran:s2 exit:paused entry:s entry:s2 init:s211 entry:s21 entry:s211"},
       // events posted by a handler run to completion after it, in order
-      {Q, "dispatch:Q@s211 dispatch:A@s211 tran:s21 exit:s211 exit:s21 entry:s21 init:s211 "
-          "entry:s211 dispatch:B@s211 tran:s211 exit:s211 entry:s211"},
+      {Q,
+       "dispatch:Q@s211 dispatch:A@s211 tran:s21 exit:s211 exit:s21 entry:s21 init:s211 "
+       "entry:s211 dispatch:B@s211 tran:s211 exit:s211 entry:s211"},
       // an event nobody handles reaches top and is ignored
       {Z, "dispatch:Z@s211 ignored:Z"},
   };

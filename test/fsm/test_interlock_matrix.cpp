@@ -29,8 +29,7 @@ using safety::Reaction;
 using M = ProcedureMachine;
 
 PunctureMode mode_for(Place p) {
-  return p == Place::puncture_aligning || p == Place::inserting_teleop ? PunctureMode::teleop
-                                                                      : PunctureMode::autonomous;
+  return p == Place::puncture_aligning || p == Place::inserting_teleop ? PunctureMode::teleop : PunctureMode::autonomous;
 }
 
 struct Injection {
@@ -75,17 +74,14 @@ const Injection kInjections[] = {
        e.motion.q_override = q;
      },
      [](ProcedureEnv& e) { e.motion.q_override.reset(); }},
-    {Interlock::joint_speed, false,
-     [](ProcedureEnv& e) { e.arm.follow_setpoints(false), e.arm.sample().measured_jv[2] = 1.0; },
+    {Interlock::joint_speed, false, [](ProcedureEnv& e) { e.arm.follow_setpoints(false), e.arm.sample().measured_jv[2] = 1.0; },
      [](ProcedureEnv& e) { e.arm.sample().measured_jv[2] = 0.0, e.arm.follow_setpoints(true); }},
-    {Interlock::rcm_deviation, false,
-     [](ProcedureEnv& e) { e.arm.sample().measured_js[0] += kin::deg_to_rad(1.0); },
+    {Interlock::rcm_deviation, false, [](ProcedureEnv& e) { e.arm.sample().measured_js[0] += kin::deg_to_rad(1.0); },
      [](ProcedureEnv& e) { e.arm.sample().measured_js[0] -= kin::deg_to_rad(1.0); }},
     {Interlock::forbidden_region, true,
      [](ProcedureEnv& e) { e.motion.tip_override = kin::Vec3(0.055, 0.0, 0.1); },  // robot column
      [](ProcedureEnv& e) { e.motion.tip_override.reset(); }},
-    {Interlock::workspace_box, true,
-     [](ProcedureEnv& e) { e.motion.tip_override = kin::Vec3(0.2, 0.0, 0.47); },
+    {Interlock::workspace_box, true, [](ProcedureEnv& e) { e.motion.tip_override = kin::Vec3(0.2, 0.0, 0.47); },
      [](ProcedureEnv& e) { e.motion.tip_override.reset(); }},
     {Interlock::force_clamp, true, [](ProcedureEnv& e) { e.motion.force = kin::Vec3(0.0, 4.0, 0.0); },
      [](ProcedureEnv& e) { e.motion.force = kin::Vec3(0.4, 0.0, 0.0); }},
@@ -110,13 +106,12 @@ int due_tick(const ProcedureEnv& e, Interlock i) {
 }
 
 State fault_state(Reaction r) {
-  return r == Reaction::estop ? State(&M::estop)
-         : r == Reaction::controlled_stop ? State(&M::controlled_stop) : State(&M::safe_hold);
+  return r == Reaction::estop             ? State(&M::estop)
+         : r == Reaction::controlled_stop ? State(&M::controlled_stop)
+                                          : State(&M::safe_hold);
 }
 
-Reaction reaction_of(const ProcedureEnv& e, Interlock i) {
-  return e.limits.reaction[static_cast<int>(i)];
-}
+Reaction reaction_of(const ProcedureEnv& e, Interlock i) { return e.limits.reaction[static_cast<int>(i)]; }
 
 /// Nothing moves: no servo setpoint in the last command, zero force, stop for cat. 0/1.
 void expect_no_motion(const ProcedureEnv& e, Reaction r, const std::string& where) {
@@ -163,8 +158,8 @@ Reaction run_cell(Place place, const Injection& inj, const std::string& where) {
   // THEN the designed safe state: the most severe of what tripped and where it already was.
   Reaction expect = safety::worst_reaction(r.tripped, env.limits);
   if (safety::more_severe(before, expect)) expect = before;
-  EXPECT_TRUE(env.in(fault_state(expect))) << where << ": in " << env.runner.status().path.data()
-                                           << ", expected " << safety::name(expect);
+  EXPECT_TRUE(env.in(fault_state(expect))) << where << ": in " << env.runner.status().path.data() << ", expected "
+                                           << safety::name(expect);
   EXPECT_FALSE(safety::more_severe(reaction_of(env, inj.interlock), expect)) << where;
   EXPECT_FALSE(r.setpoint_sent) << where;
   EXPECT_FALSE(r.force_sent) << where;
@@ -260,8 +255,7 @@ TEST(InterlockMatrix, EveryInterlockInEveryStateWhereItIsArmed) {
     std::printf("\n");
   }
   for (int i = 0; i < safety::kInterlockCount; ++i) {
-    std::printf("  %2d %.*s\n", i + 1, static_cast<int>(safety::name(Interlock(i)).size()),
-                safety::name(Interlock(i)).data());
+    std::printf("  %2d %.*s\n", i + 1, static_cast<int>(safety::name(Interlock(i)).size()), safety::name(Interlock(i)).data());
   }
   RecordProperty("cells", cells);
   EXPECT_EQ(interlocks_covered, safety::kInterlockCount) << "an interlock is armed nowhere";
@@ -315,14 +309,19 @@ TEST(InterlockMatrix, SimultaneousTripsTakeTheMostSevereReaction) {
 }
 
 TEST(InterlockMatrix, LosingEachDevicesHeartbeatInEachPhase) {
-  struct Device { const char* name; bool ProcedureEnv::*freeze; Interlock interlock; Reaction expect; };
+  struct Device {
+    const char* name;
+    bool ProcedureEnv::*freeze;
+    Interlock interlock;
+    Reaction expect;
+  };
   const Device devices[] = {
       {"haptic", &ProcedureEnv::freeze_haptic, Interlock::heartbeat_haptic, Reaction::safe_hold},
       {"arm", &ProcedureEnv::freeze_arm, Interlock::heartbeat_arm, Reaction::controlled_stop},
       {"safety node", &ProcedureEnv::freeze_node, Interlock::heartbeat_can_node, Reaction::controlled_stop},
   };
-  const Place phases[] = {Place::standby, Place::approach, Place::await_incision, Place::puncture_aligning,
-                          Place::inserting, Place::at_calyx, Place::navigation_aligning, Place::teleop,
+  const Place phases[] = {Place::standby,     Place::approach, Place::await_incision,      Place::puncture_aligning,
+                          Place::inserting,   Place::at_calyx, Place::navigation_aligning, Place::teleop,
                           Place::withdrawing, Place::complete, Place::paused_inside};
   int cases = 0;
   for (const Device& d : devices) {
@@ -336,8 +335,8 @@ TEST(InterlockMatrix, LosingEachDevicesHeartbeatInEachPhase) {
         if (env.tick().tripped & bit(d.interlock)) tripped_at = k;
       }
       EXPECT_EQ(tripped_at, due) << d.name << " in " << to_string(place);
-      EXPECT_TRUE(env.in(fault_state(d.expect))) << d.name << " in " << to_string(place) << ": in "
-                                                 << env.runner.status().path.data();
+      EXPECT_TRUE(env.in(fault_state(d.expect)))
+          << d.name << " in " << to_string(place) << ": in " << env.runner.status().path.data();
       expect_no_motion(env, d.expect, std::string(d.name) + " in " + to_string(place));
       ++cases;
     }

@@ -123,8 +123,8 @@ TEST(ProcedureWalk, TeleopPunctureAlignsBeforeInsertingAndNeedsThePedal) {
 }
 
 TEST(PauseResume, ResumeReturnsToThePhaseAndSubStateItLeft) {
-  for (Place p : {Place::approach, Place::await_incision, Place::inserting, Place::at_calyx,
-                  Place::withdrawing, Place::complete}) {
+  for (Place p :
+       {Place::approach, Place::await_incision, Place::inserting, Place::at_calyx, Place::withdrawing, Place::complete}) {
     ProcedureEnv env;
     ASSERT_TRUE(env.walk_to(p));
     const std::string before = path(env);
@@ -174,8 +174,7 @@ TEST(Abort, BeforeTheToolIsInsideGoesToSafeHoldThenStandby) {
 }
 
 TEST(Abort, OnceInsideRetractsFromAnyPhaseOrFromPaused) {
-  for (Place p : {Place::inserting, Place::at_calyx, Place::navigation_aligning, Place::teleop,
-                  Place::paused_inside}) {
+  for (Place p : {Place::inserting, Place::at_calyx, Place::navigation_aligning, Place::teleop, Place::paused_inside}) {
     ProcedureEnv env;
     ASSERT_TRUE(env.walk_to(p));
     ASSERT_TRUE(env.runner.abort().accepted) << to_string(p);

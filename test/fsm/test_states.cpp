@@ -115,7 +115,8 @@ Leaf expected(Place p) {
     case Place::teleop: return {"Procedure/Navigation/Teleop", MotionMode::teleop};
     case Place::withdrawing: return {"Procedure/Retraction/Withdrawing", MotionMode::retract};
     case Place::complete: return {"Procedure/Retraction/Complete", MotionMode::hold};
-    case Place::paused_outside: case Place::paused_inside: return {"Paused", MotionMode::hold};
+    case Place::paused_outside:
+    case Place::paused_inside: return {"Paused", MotionMode::hold};
     case Place::safe_hold: return {"Fault/SafeHold", MotionMode::hold};
     case Place::estop: return {"Fault/EStop", MotionMode::stop};
   }
@@ -136,7 +137,7 @@ TEST(StateTable, EveryLeafShowsItsPathAndModeWhenTheMachineIsInIt) {
   for (Place p : pcnl::testing::kAllPlaces) {
     // GIVEN a machine walked to the place WHEN it is there THEN path and mode are as written
     ProcedureEnv env(p == Place::puncture_aligning || p == Place::inserting_teleop ? PunctureMode::teleop
-                                                                                     : PunctureMode::autonomous);
+                                                                                   : PunctureMode::autonomous);
     ASSERT_TRUE(env.walk_to(p)) << pcnl::testing::to_string(p);
     expect_leaf(env, expected(p), pcnl::testing::to_string(p));
   }

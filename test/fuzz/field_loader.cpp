@@ -13,7 +13,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const pcnl::field::FieldGrid f = pcnl::field::parse_field(data, size, "fuzz");
     if (f.data.size() != static_cast<std::size_t>(f.grid.nodes()) * 4) std::abort();
-  } catch (const pcnl::field::FieldFileError&) {
-  }
+  } catch (const pcnl::field::FieldFileError&) {}
   return 0;
 }

@@ -86,9 +86,7 @@ class Rig {
   }
 
  private:
-  void add_failure(const char* what) {
-    ADD_FAILURE() << what << " failed: " << device().last_error();
-  }
+  void add_failure(const char* what) { ADD_FAILURE() << what << " failed: " << device().last_error(); }
 };
 
 /// One backend as a test parameter: its name (the case name's suffix) and its factory.
@@ -126,10 +124,10 @@ class ContractTest : public ::testing::TestWithParam<Backend<R>> {
 }  // namespace pcnl::hal::contract
 
 /// Injects `fault` into `rig`, or skips the case saying why the backend cannot.
-#define CONTRACT_INJECT(rig, fault)                                                                     \
-  do {                                                                                                  \
-    if ((rig).inject(fault) == ::pcnl::hal::HalStatus::not_supported) {                                 \
+#define CONTRACT_INJECT(rig, fault)                                                                        \
+  do {                                                                                                     \
+    if ((rig).inject(fault) == ::pcnl::hal::HalStatus::not_supported) {                                    \
       GTEST_SKIP() << "not supported by this backend: " << ::pcnl::hal::contract::to_string(fault) << " (" \
-                   << (rig).why_not(fault) << ")";                                                      \
-    }                                                                                                   \
+                   << (rig).why_not(fault) << ")";                                                         \
+    }                                                                                                      \
   } while (0)

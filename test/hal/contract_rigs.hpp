@@ -61,9 +61,15 @@ class SafetyNodeRig : public TypedRig<SafetyNode, SafetyNodeSample, SafetyNodeCo
   /// The operator's inputs at the node: e-stop pressed, enabling pedal in its middle position.
   virtual HalStatus set_inputs(bool estop_pressed, bool pedal_enable) = 0;
   /// Whether the node energises its enable output (only a backend with the node in reach).
-  virtual HalStatus node_enable_output(bool& out) { (void)out; return HalStatus::not_supported; }
+  virtual HalStatus node_enable_output(bool& out) {
+    (void)out;
+    return HalStatus::not_supported;
+  }
   /// Whether the node has latched a fault.
-  virtual HalStatus node_fault_latched(bool& out) { (void)out; return HalStatus::not_supported; }
+  virtual HalStatus node_fault_latched(bool& out) {
+    (void)out;
+    return HalStatus::not_supported;
+  }
 };
 
 // The families of backends (rigs_<family>.cpp), gathered into one list per interface.

@@ -66,9 +66,9 @@ class SimRig : public Rig {
 class TcpRig : public Rig {
  public:
   TcpRig() {
-    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{
-        pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0", "--fault-port", "0", "--interval-s", "0.004",
-        "--homing-s", "0.05"});
+    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0",
+                                                                   "--fault-port", "0", "--interval-s", "0.004", "--homing-s",
+                                                                   "0.05"});
     const std::string a = sim_->read_line(), b = sim_->read_line();
     if (a.rfind("port ", 0) == 0) port_ = std::stoi(a.substr(5));
     if (b.rfind("fault-port ", 0) == 0) fault_port_ = std::stoi(b.substr(11));

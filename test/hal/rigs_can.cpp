@@ -90,7 +90,7 @@ class SimNodeRig final : public SafetyNodeRig {
   HalStatus inject(Fault f) override {
     if (f == Fault::configure_fails) bus_->fail_next_open = true;
     else if (f == Fault::link_lost) node_end_.reset();  // the other end closes
-    else sim_.faults.no_heartbeat = true;  // the node keeps listening, says nothing
+    else sim_.faults.no_heartbeat = true;               // the node keeps listening, says nothing
     return HalStatus::ok;
   }
   void heal() override { sim_.faults = {}; }

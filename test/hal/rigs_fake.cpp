@@ -66,9 +66,7 @@ class FakeArmRig final : public FakeRig<ArmRig, fake::FakeArm> {
 
 class FakeSafetyNodeRig final : public FakeRig<SafetyNodeRig, fake::FakeSafetyNode> {
  public:
-  FakeSafetyNodeRig() {
-    fake_.sample().operational = fake_.sample().estop_ok = fake_.sample().pedal_enable = true;
-  }
+  FakeSafetyNodeRig() { fake_.sample().operational = fake_.sample().estop_ok = fake_.sample().pedal_enable = true; }
   HalStatus set_inputs(bool estop_pressed, bool pedal_enable) override {
     fake_.sample().estop_ok = !estop_pressed;
     fake_.sample().pedal_enable = pedal_enable;
@@ -78,8 +76,14 @@ class FakeSafetyNodeRig final : public FakeRig<SafetyNodeRig, fake::FakeSafetyNo
 
 }  // namespace
 
-Backend<HapticRig> fake_haptic() { return {"fake", [] { return std::make_unique<FakeHapticRig>(); }}; }
-Backend<ArmRig> fake_arm() { return {"fake", [] { return std::make_unique<FakeArmRig>(); }}; }
-Backend<SafetyNodeRig> fake_safety_node() { return {"fake", [] { return std::make_unique<FakeSafetyNodeRig>(); }}; }
+Backend<HapticRig> fake_haptic() {
+  return {"fake", [] { return std::make_unique<FakeHapticRig>(); }};
+}
+Backend<ArmRig> fake_arm() {
+  return {"fake", [] { return std::make_unique<FakeArmRig>(); }};
+}
+Backend<SafetyNodeRig> fake_safety_node() {
+  return {"fake", [] { return std::make_unique<FakeSafetyNodeRig>(); }};
+}
 
 }  // namespace pcnl::hal::contract

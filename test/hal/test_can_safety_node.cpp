@@ -125,7 +125,11 @@ TEST_F(NodeRig, TheNodeWatchesTheHostHeartbeatAndFaultAckClearsOnceItIsBack) {
 
 TEST_F(NodeRig, Tpdo1FaultsAreCountedAndNeverRefreshTheStamp) {
   bring_up();
-  struct Case { const char* name; bool pcnl::can::NodeFaults::*fault; std::uint32_t NodeCounters::*counter; };
+  struct Case {
+    const char* name;
+    bool pcnl::can::NodeFaults::*fault;
+    std::uint32_t NodeCounters::*counter;
+  };
   const Case cases[] = {{"bad CRC", &pcnl::can::NodeFaults::bad_crc, &NodeCounters::crc_errors},
                         {"wrong DLC", &pcnl::can::NodeFaults::wrong_dlc, &NodeCounters::wrong_dlc},
                         {"stale counter", &pcnl::can::NodeFaults::freeze_counter, &NodeCounters::stale},
@@ -244,9 +248,11 @@ TEST_F(NodeRig, AFullTxQueueDropsAndCountsButNeverBlocks) {
 
 TEST(CanOnARealInterface, BringsTheNodeUpOnVcan0) {
   std::string why;
-  if (!SocketCanBus::kernel_supports_can(why)) GTEST_SKIP() << "no kernel CAN support here (" << why << "); runs where PF_CAN and vcan0 exist";
+  if (!SocketCanBus::kernel_supports_can(why))
+    GTEST_SKIP() << "no kernel CAN support here (" << why << "); runs where PF_CAN and vcan0 exist";
   SocketCanBus probe("vcan0");
-  if (!probe.open(why)) GTEST_SKIP() << "no vcan0 interface (" << why << "); create it with: ip link add dev vcan0 type vcan && ip link set up vcan0";
+  if (!probe.open(why))
+    GTEST_SKIP() << "no vcan0 interface (" << why << "); create it with: ip link add dev vcan0 type vcan && ip link set up vcan0";
   probe.close();
   ManualClock clock;
   auto host = std::make_unique<SocketCanBus>("vcan0");

@@ -27,10 +27,15 @@ using control::CommandKind;
 using control::parse_command;
 
 TEST(ControlCommand, ParsesEveryCommand) {
-  const std::pair<const char*, CommandKind> ok[] = {
-      {"status", CommandKind::status}, {"step", CommandKind::step},   {"  hold  ", CommandKind::hold},
-      {"resume\r", CommandKind::resume}, {"abort", CommandKind::abort}, {"estop", CommandKind::estop},
-      {"reset", CommandKind::reset},   {"record start", CommandKind::record_start}, {"record stop", CommandKind::record_stop}};
+  const std::pair<const char*, CommandKind> ok[] = {{"status", CommandKind::status},
+                                                    {"step", CommandKind::step},
+                                                    {"  hold  ", CommandKind::hold},
+                                                    {"resume\r", CommandKind::resume},
+                                                    {"abort", CommandKind::abort},
+                                                    {"estop", CommandKind::estop},
+                                                    {"reset", CommandKind::reset},
+                                                    {"record start", CommandKind::record_start},
+                                                    {"record stop", CommandKind::record_stop}};
   for (const auto& [line, kind] : ok) {
     const control::Parsed p = parse_command(line);
     EXPECT_TRUE(p.ok) << line << ": " << p.error.data();
@@ -51,7 +56,9 @@ TEST(ControlCommand, EveryBadLineGetsAnErrorThatSaysWhatWasExpected) {
       {"select-path -1", "error: select-path: expected an index from 0 to 99999, found '-1'"},
       {"select-path 3 4", "error: 'select-path' takes one argument, found '4' too"},
       {"record pause", "error: record: expected 'start' or 'stop', found 'pause'"},
-      {"st\x01" "ep", "error: byte 0x01 at column 3; expected printable ASCII"},
+      {"st\x01"
+       "ep",
+       "error: byte 0x01 at column 3; expected printable ASCII"},
       {std::string("st\xC3\xA9p"), "error: byte 0xC3 at column 3"},
       {std::string(200, 'a'), "error: line of 200 characters; expected at most 128"},
   };
@@ -84,10 +91,12 @@ std::vector<std::string> exchange(hal::ControlSocket& s, int fd, const std::stri
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<std::string> out;
   while (out.size() < lines && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
-    s.poll([&](const control::Command& c, const hal::Peer&) {
-      if (seen) seen->push_back(c);
-      return std::string("ok ") + control::name(c.kind);
-    }, 10);
+    s.poll(
+        [&](const control::Command& c, const hal::Peer&) {
+          if (seen) seen->push_back(c);
+          return std::string("ok ") + control::name(c.kind);
+        },
+        10);
     char b[512];
     const ssize_t n = recv(fd, b, sizeof b, MSG_DONTWAIT);
     if (n > 0) got.append(b, static_cast<std::size_t>(n));
@@ -105,7 +114,7 @@ TEST(ControlSocket, RepliesLineByLineAndBadLinesChangeNothing) {
   hal::ControlSocket s;
   std::string err;
   ASSERT_TRUE(s.open({path, static_cast<gid_t>(-1), 0660}, err)) << err;
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(stat(path.c_str(), &st), 0);
   EXPECT_TRUE(S_ISSOCK(st.st_mode));
   EXPECT_EQ(st.st_mode & 0777, 0660u);

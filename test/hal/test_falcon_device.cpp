@@ -83,11 +83,16 @@ TEST(FalconDevice, HomesByPullingOutAndPushingInThenTracksTheGrip) {
   user.join();
   EXPECT_EQ(sim->last_leds() & pcnl::falcon::kLedGreen, pcnl::falcon::kLedGreen) << "green once homed";
   HapticSample s;
-  ASSERT_TRUE(eventually([&] { dev.read(s); return (s.measured_cp - kin::Vec3(0.01, -0.02, 0.13)).norm() < 1e-4; }))
-      << s.measured_cp.transpose();
+  ASSERT_TRUE(eventually([&] {
+    dev.read(s);
+    return (s.measured_cp - kin::Vec3(0.01, -0.02, 0.13)).norm() < 1e-4;
+  })) << s.measured_cp.transpose();
   EXPECT_TRUE(s.homed);
   sim->set_buttons(0x4);
-  ASSERT_TRUE(eventually([&] { dev.read(s); return s.buttons == 0x4; }));
+  ASSERT_TRUE(eventually([&] {
+    dev.read(s);
+    return s.buttons == 0x4;
+  }));
   EXPECT_GT(dev.counters().loops, 10u);
 }
 
@@ -183,7 +188,10 @@ TEST(FalconDevice, FaultsEndInTheRightStatus) {
     ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
     sim->set_grip(Vec3(-0.01, 0.01, 0.12));
     HapticSample s;
-    ASSERT_TRUE(eventually([&] { dev.read(s); return (s.measured_cp - kin::Vec3(-0.01, 0.01, 0.12)).norm() < 1e-4; }));
+    ASSERT_TRUE(eventually([&] {
+      dev.read(s);
+      return (s.measured_cp - kin::Vec3(-0.01, 0.01, 0.12)).norm() < 1e-4;
+    }));
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     EXPECT_NE(dev.read(s), ReadStatus::disconnected);
     EXPECT_GT(dev.counters().resends, 0u);

@@ -226,8 +226,7 @@ TEST_P(Meca500ArmContract, ASecondClientIsRefused) {
   EXPECT_NE(std::string(arm_->last_error()).find("another client"), std::string::npos) << arm_->last_error();
 }
 
-INSTANTIATE_TEST_SUITE_P(InProcess, SimulatedArm, ::testing::Values("sim"),
-                         [](const auto& p) { return std::string(p.param); });
+INSTANTIATE_TEST_SUITE_P(InProcess, SimulatedArm, ::testing::Values("sim"), [](const auto& p) { return std::string(p.param); });
 INSTANTIATE_TEST_SUITE_P(Backends, Meca500ArmContract, ::testing::Values("sim", "tcp"),
                          [](const auto& p) { return std::string(p.param); });
 

@@ -52,8 +52,7 @@ TEST_P(SafetyNodeContract, TheHostsWritesAreItsHeartbeatTheNodeWatches) {
   EXPECT_FALSE(enabled);
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, SafetyNodeContract, ::testing::ValuesIn(safety_node_backends()),
-                         backend_name<SafetyNodeRig>);
+INSTANTIATE_TEST_SUITE_P(Backends, SafetyNodeContract, ::testing::ValuesIn(safety_node_backends()), backend_name<SafetyNodeRig>);
 
 }  // namespace
 }  // namespace pcnl::hal::contract

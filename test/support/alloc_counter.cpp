@@ -28,17 +28,23 @@ void* counted_aligned(std::size_t n, std::align_val_t al) {
 
 std::uint64_t pcnl::testing::heap_allocations_this_thread() { return t_allocations; }
 
-std::uint64_t pcnl::testing::heap_allocations() {
-  return g_allocations.load(std::memory_order_relaxed);
-}
+std::uint64_t pcnl::testing::heap_allocations() { return g_allocations.load(std::memory_order_relaxed); }
 
 void* operator new(std::size_t n) { return counted(n); }
 void* operator new[](std::size_t n) { return counted(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try { return counted(n); } catch (...) { return nullptr; }
+  try {
+    return counted(n);
+  } catch (...) {
+    return nullptr;
+  }
 }
 void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  try { return counted(n); } catch (...) { return nullptr; }
+  try {
+    return counted(n);
+  } catch (...) {
+    return nullptr;
+  }
 }
 void* operator new(std::size_t n, std::align_val_t a) { return counted_aligned(n, a); }
 void* operator new[](std::size_t n, std::align_val_t a) { return counted_aligned(n, a); }

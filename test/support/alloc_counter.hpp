@@ -6,7 +6,7 @@
 
 namespace pcnl::testing {
 
-std::uint64_t heap_allocations();  ///< operator new calls so far, all threads
+std::uint64_t heap_allocations();              ///< operator new calls so far, all threads
 std::uint64_t heap_allocations_this_thread();  ///< operator new calls so far, this thread
 
 /// Allocations made while it lived: `AllocationScope s; run(); EXPECT_EQ(s.count(), 0u);`

@@ -37,8 +37,7 @@ const config::RobotConfig& robot_config() {
   return cfg;
 }
 
-std::vector<Sample> random_samples(const kin::Chain& chain, const kin::JointLimits& limits,
-                                   int n, std::uint64_t seed) {
+std::vector<Sample> random_samples(const kin::Chain& chain, const kin::JointLimits& limits, int n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double L = chain.tool_length();
@@ -58,8 +57,8 @@ std::vector<Sample> random_samples(const kin::Chain& chain, const kin::JointLimi
   return out;
 }
 
-std::vector<Sample> tracking_steps(const kin::RcmIk& ik, const std::vector<Sample>& from,
-                                   double speed, double dt, std::uint64_t seed) {
+std::vector<Sample> tracking_steps(const kin::RcmIk& ik, const std::vector<Sample>& from, double speed, double dt,
+                                   std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::vector<Sample> out;
@@ -82,21 +81,15 @@ KDL::Chain kdl_chain(const kin::ChainParams& p, double tool_d) {
   KDL::Chain chain;
   // T(i) = RotX(α(i−1))·TransX(a(i−1)) · RotZ(q_i)·RotZ(offset_i)·TransZ(d_i): each KDL joint
   // segment carries its own offset and d, then the next link's fixed twist and length.
-  auto twist = [](double alpha, double a) {
-    return Frame(Rotation::RotX(alpha)) * Frame(Vector(a, 0.0, 0.0));
-  };
-  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None),
-                                twist(p.joints[0].alpha, p.joints[0].a)));
+  auto twist = [](double alpha, double a) { return Frame(Rotation::RotX(alpha)) * Frame(Vector(a, 0.0, 0.0)); };
+  chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), twist(p.joints[0].alpha, p.joints[0].a)));
   for (int i = 0; i < kin::kJoints; ++i) {
-    Frame tip = Frame(Rotation::RotZ(p.joints[i].theta_offset)) *
-                Frame(Vector(0.0, 0.0, p.joints[i].d));
+    Frame tip = Frame(Rotation::RotZ(p.joints[i].theta_offset)) * Frame(Vector(0.0, 0.0, p.joints[i].d));
     if (i + 1 < kin::kJoints) tip = tip * twist(p.joints[i + 1].alpha, p.joints[i + 1].a);
     chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotZ), tip));
   }
   if (tool_d >= 0.0) {
-    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None),
-                                  twist(p.tool.alpha, p.tool.a) *
-                                      Frame(Vector(0.0, 0.0, tool_d))));
+    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), twist(p.tool.alpha, p.tool.a) * Frame(Vector(0.0, 0.0, tool_d))));
   }
   return chain;
 }

@@ -30,13 +30,12 @@ struct Sample {
 };
 
 /// n samples; depth uniform in [2 mm, L − 2 mm]. Deterministic for a seed.
-std::vector<Sample> random_samples(const kin::Chain& chain, const kin::JointLimits& limits,
-                                   int n, std::uint64_t seed);
+std::vector<Sample> random_samples(const kin::Chain& chain, const kin::JointLimits& limits, int n, std::uint64_t seed);
 
 /// The warm-start case of the 1 kHz loop: each sample's tip moved by speed·dt in a random
 /// direction with the entry point kept; `q` is the solution of the previous tick.
-std::vector<Sample> tracking_steps(const kin::RcmIk& ik, const std::vector<Sample>& from,
-                                   double speed, double dt, std::uint64_t seed);
+std::vector<Sample> tracking_steps(const kin::RcmIk& ik, const std::vector<Sample>& from, double speed, double dt,
+                                   std::uint64_t seed);
 
 /// The modified-DH chain as KDL segments, ending in a fixed segment at distance `tool_d` along
 /// the shaft (L for the tip, L − depth for the constrained point); tool_d < 0 ends at the flange.

@@ -16,8 +16,8 @@ const safety::SafetyLimits& safety_limits() {
 
 // ------------------------------------------------------------------------- ScriptedMotion
 
-ScriptedMotion::ScriptedMotion(const config::RobotConfig& cfg, const kin::JointLimits& limits,
-                               const kin::Vec3& entry, const kin::Vec3& axis)
+ScriptedMotion::ScriptedMotion(const config::RobotConfig& cfg, const kin::JointLimits& limits, const kin::Vec3& entry,
+                               const kin::Vec3& axis)
     : ik_(cfg.chain, limits, cfg.ik), entry_(entry), axis_(axis.normalized()) {}
 
 kin::Joints ScriptedMotion::pose_above_entry(double height) const {
@@ -69,9 +69,8 @@ void ScriptedMotion::update(const fsm::MotionInput& in, fsm::MotionDemand& out) 
 
   // Outside the body the shaft is kept on the entry axis; inside it pivots about the entry.
   const double depth = (tip_cmd_ - entry_).dot(axis_);
-  const kin::TwoPointTarget target =
-      depth > 1e-3 ? kin::TwoPointTarget::through_entry(tip_cmd_, entry_)
-                   : kin::TwoPointTarget{tip_cmd_, tip_cmd_ - 0.03 * axis_, 0.03};
+  const kin::TwoPointTarget target = depth > 1e-3 ? kin::TwoPointTarget::through_entry(tip_cmd_, entry_)
+                                                  : kin::TwoPointTarget{tip_cmd_, tip_cmd_ - 0.03 * axis_, 0.03};
   const kin::IkResult r = ik_.solve(target, q_last_);
   out.ik_failed = fail_ik || !r.usable();
   out.has_target = !out.ik_failed;
@@ -114,8 +113,7 @@ ProcedureEnv::ProcedureEnv(fsm::PunctureMode mode)
 }
 
 void ProcedureEnv::bring_up() {
-  for (hal::Device* d : {static_cast<hal::Device*>(&haptic), static_cast<hal::Device*>(&arm),
-                         static_cast<hal::Device*>(&node)}) {
+  for (hal::Device* d : {static_cast<hal::Device*>(&haptic), static_cast<hal::Device*>(&arm), static_cast<hal::Device*>(&node)}) {
     ASSERT_EQ(d->configure(), hal::HalStatus::ok);
     ASSERT_EQ(d->activate(), hal::HalStatus::ok);
   }

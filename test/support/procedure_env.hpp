@@ -25,19 +25,18 @@ const safety::SafetyLimits& safety_limits();
 /// knobs make it produce the demand-side faults.
 class ScriptedMotion : public fsm::MotionSource {
  public:
-  ScriptedMotion(const config::RobotConfig& cfg, const kin::JointLimits& limits,
-                 const kin::Vec3& entry, const kin::Vec3& axis);
+  ScriptedMotion(const config::RobotConfig& cfg, const kin::JointLimits& limits, const kin::Vec3& entry, const kin::Vec3& axis);
 
   void update(const fsm::MotionInput& in, fsm::MotionDemand& out) noexcept override;
 
   /// Joints that put the tip `height` [m] above the entry point on its axis.
   kin::Joints pose_above_entry(double height) const;
 
-  double speed = 0.05;          ///< [m/s] tip speed
-  double dt = 1e-3;             ///< [s] tick period
-  double standoff = 0.020;      ///< [m] stand-off height above the entry point
-  double calyx_depth = 0.045;   ///< [m] tip depth below the entry point at the calyx
-  bool auto_align = true;       ///< report aligned after align_ticks in an aligning mode
+  double speed = 0.05;         ///< [m/s] tip speed
+  double dt = 1e-3;            ///< [s] tick period
+  double standoff = 0.020;     ///< [m] stand-off height above the entry point
+  double calyx_depth = 0.045;  ///< [m] tip depth below the entry point at the calyx
+  bool auto_align = true;      ///< report aligned after align_ticks in an aligning mode
   int align_ticks = 5;
   kin::Vec3 force = kin::Vec3(0.4, 0.0, 0.0);  ///< [N] requested while rendering
 
@@ -59,16 +58,28 @@ class ScriptedMotion : public fsm::MotionSource {
 
 /// Named places a test can walk the machine to.
 enum class Place {
-  standby, approach, await_incision, puncture_aligning, inserting, inserting_teleop, at_calyx,
-  navigation_aligning, teleop, withdrawing, complete, paused_outside, paused_inside, safe_hold,
+  standby,
+  approach,
+  await_incision,
+  puncture_aligning,
+  inserting,
+  inserting_teleop,
+  at_calyx,
+  navigation_aligning,
+  teleop,
+  withdrawing,
+  complete,
+  paused_outside,
+  paused_inside,
+  safe_hold,
   estop,
 };
 const char* to_string(Place p);
 inline constexpr Place kAllPlaces[] = {
-    Place::standby, Place::approach, Place::await_incision, Place::puncture_aligning,
-    Place::inserting, Place::inserting_teleop, Place::at_calyx, Place::navigation_aligning,
-    Place::teleop, Place::withdrawing, Place::complete, Place::paused_outside,
-    Place::paused_inside, Place::safe_hold, Place::estop};
+    Place::standby,       Place::approach,         Place::await_incision, Place::puncture_aligning,
+    Place::inserting,     Place::inserting_teleop, Place::at_calyx,       Place::navigation_aligning,
+    Place::teleop,        Place::withdrawing,      Place::complete,       Place::paused_outside,
+    Place::paused_inside, Place::safe_hold,        Place::estop};
 
 struct ProcedureEnv {
   explicit ProcedureEnv(fsm::PunctureMode mode = fsm::PunctureMode::autonomous);

@@ -25,8 +25,7 @@ double closed_form_distance(const ConvexRegion& r, const Vec3& p) {
       return (p - (r.p0 + t * ab)).norm() - r.radius;
     }
     case Shape::ellipsoid:
-    case Shape::hull:
-      return NAN;  // no closed form used here
+    case Shape::hull: return NAN;  // no closed form used here
     case Shape::cylinder: {
       const Vec3 ab = r.p1 - r.p0;
       const double len = ab.norm();
@@ -65,7 +64,7 @@ std::array<ConvexRegion, 2> sample_curved_shapes() {
   r[0].half_extents = Vec3(0.04, 0.025, 0.015);
   r[0].rotation = Eigen::AngleAxisd(0.9, Vec3(-1, 1, 2).normalized()).toRotationMatrix();
   r[1].shape = Shape::hull;
-  const double pts[8][3] = {{0.20, 0.00, 0.05}, {0.26, 0.01, 0.06}, {0.21, 0.06, 0.04}, {0.25, 0.05, 0.09},
+  const double pts[8][3] = {{0.20, 0.00, 0.05}, {0.26, 0.01, 0.06}, {0.21, 0.06, 0.04},  {0.25, 0.05, 0.09},
                             {0.22, 0.02, 0.11}, {0.19, 0.04, 0.08}, {0.24, -0.01, 0.10}, {0.23, 0.03, 0.07}};
   r[1].hull_count = 8;
   Vec3 mean = Vec3::Zero();

@@ -85,7 +85,8 @@ struct Embedded {
 };
 
 double hetenyi(double K, double lambda, double P, double M0, double x) {
-  return 2 * lambda / K * std::exp(-lambda * x) * (P * std::cos(lambda * x) - lambda * M0 * (std::cos(lambda * x) - std::sin(lambda * x)));
+  return 2 * lambda / K * std::exp(-lambda * x) *
+         (P * std::cos(lambda * x) - lambda * M0 * (std::cos(lambda * x) - std::sin(lambda * x)));
 }
 
 TEST(Beam, SemiInfiniteBeamOnAFoundationMatchesHetenyi) {
@@ -146,7 +147,7 @@ TEST(Beam, SkinSpringPivotTractAndLayers) {
   ts.layers[1] = {"kidney", 1.0, 1e4};
   ts.entry_stiffness = 500;
   BeamCase c = in_air();
-  c.skin_point = Vec3(0, 0, 0.22);  // 70 mm inserted
+  c.skin_point = Vec3(0, 0, 0.22);    // 70 mm inserted
   c.puncture = Vec3(0.203, 0, 0.22);  // the skin was pierced 3 mm to the side
   const BeamModel spring(t, ts, 40);
   const BeamResult rs = spring.solve(c);

@@ -57,10 +57,12 @@ TEST(BoxConfig, BrokenFilesAreRefusedNamingTheKey) {
   const Case cases[] = {
       {"[arm]\n[haptic]\n[safety_node]\n", "box"},
       {std::string(kHead) + "[arm]\nbackend = \"ethercat\"\n[haptic]\n[safety_node]\n", "arm.backend"},
-      {std::string(kHead) + "[arm]\nbackend = \"ethercat\"\n[haptic]\n[safety_node]\n", "expected \"sim\" or \"tcp\", found \"ethercat\""},
+      {std::string(kHead) + "[arm]\nbackend = \"ethercat\"\n[haptic]\n[safety_node]\n",
+       "expected \"sim\" or \"tcp\", found \"ethercat\""},
       {std::string(kHead) + "[arm]\nport = 70000\n[haptic]\n[safety_node]\n", "arm.port"},
       {std::string(kHead) + "[arm]\n[haptic]\nbackend = \"usb\"\n[safety_node]\n", "haptic.backend"},
-      {std::string(kHead) + "[arm]\n[haptic]\n[safety_node]\nnode_id = 1\nhost_id = 1\n", "expected an id different from node_id"},
+      {std::string(kHead) + "[arm]\n[haptic]\n[safety_node]\nnode_id = 1\nhost_id = 1\n",
+       "expected an id different from node_id"},
       {std::string(kHead) + dev + "[teleop]\ndevice_to_base = [[1, 0, 0], [0, 1, 0], [0, 0, 2]]\n", "expected a rotation matrix"},
       {std::string(kHead) + dev + "[teleop]\ndevice_to_base = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]\n", "determinant +1"},
       {std::string(kHead) + dev + "[teleop]\nscale = 0\n", "teleop.scale"},
@@ -72,7 +74,8 @@ TEST(BoxConfig, BrokenFilesAreRefusedNamingTheKey) {
        "virtual time needs every device simulated"},
       {std::string(kHead) + dev + "[phases]\nstandof_mm = 20\n", "standof_mm"},
       {std::string(kHead) + "[arm]\nbackend = \"tcp\"\n[haptic]\nbackend = \"falcon\"\n[safety_node]\nbackend = \"socketcan\"\n"
-       "[loop]\nstall_tolerance_ms = 50\n", "the tolerance is for simulated boxes"},
+                            "[loop]\nstall_tolerance_ms = 50\n",
+       "the tolerance is for simulated boxes"},
       {std::string(kHead) + dev + "[camera]\n", "camera"},
   };
   for (const Case& c : cases) {

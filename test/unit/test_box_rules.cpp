@@ -57,8 +57,9 @@ TEST(BoxOverrides, VirtualTimeMeansNoStallTolerance) {
   EXPECT_TRUE(c.loop.virtual_time);
   EXPECT_EQ(c.loop.stall_tolerance, 0.0);
   // and so does a file that says virtual_time itself
-  const std::string text = "[box]\nrobot = \"r\"\nsafety = \"s\"\nbending = \"b\"\n[loop]\nvirtual_time = true\n"
-                           "stall_tolerance_ms = 50\n[arm]\n[haptic]\n[safety_node]\n";
+  const std::string text =
+      "[box]\nrobot = \"r\"\nsafety = \"s\"\nbending = \"b\"\n[loop]\nvirtual_time = true\n"
+      "stall_tolerance_ms = 50\n[arm]\n[haptic]\n[safety_node]\n";
   EXPECT_EQ(config::parse_box_config(text, "v.toml").loop.stall_tolerance, 0.0);
 }
 

@@ -40,7 +40,8 @@ TEST(BSpline, DerivativesMatchCentralDifferences) {
 }
 
 TEST(BSpline, CurvatureAndLengthOfALineAndOfACurve) {
-  const BSpline line({Vec3(0, 0, 0), Vec3(0.01, 0.01, 0.01), Vec3(0.03, 0.03, 0.03), Vec3(0.05, 0.05, 0.05), Vec3(0.06, 0.06, 0.06)});
+  const BSpline line(
+      {Vec3(0, 0, 0), Vec3(0.01, 0.01, 0.01), Vec3(0.03, 0.03, 0.03), Vec3(0.05, 0.05, 0.05), Vec3(0.06, 0.06, 0.06)});
   EXPECT_NEAR(line.length(), std::sqrt(3.0) * 0.06, 1e-10);
   for (double u = 0; u <= 1; u += 0.1) EXPECT_NEAR(line.curvature(u), 0.0, 1e-9);
   // A spline through points of a circle of radius 0.05 hugs it: curvature ≈ 20 1/m mid-way.

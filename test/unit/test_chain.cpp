@@ -53,8 +53,7 @@ TEST(ForwardKinematics, ToolPointsFollowEquations24And25) {
   const Vec3 u(0.0, -std::sin(p.tool.alpha), std::cos(p.tool.alpha));
   const Vec3 tip6 = Vec3(p.tool.a, 0.0, 0.0) + p.tool.length * u;
   EXPECT_LT((s.tip - (s.flange_rotation * tip6 + s.flange_position)).norm(), 1e-15);
-  EXPECT_LT((s.shaft_point - (s.flange_rotation * (tip6 - depth * u) + s.flange_position)).norm(),
-            1e-15);
+  EXPECT_LT((s.shaft_point - (s.flange_rotation * (tip6 - depth * u) + s.flange_position)).norm(), 1e-15);
   EXPECT_NEAR((s.tip - s.shaft_point).norm(), depth, 1e-15);
 }
 
@@ -91,8 +90,7 @@ TEST(ForwardKinematics, AgreesWithOrocosKdlOnTenThousandRandomJointSets) {
     }
   }
   RecordProperty("worst_position_difference_m", std::to_string(worst_pos));
-  std::printf("FK vs KDL over 10000 joint sets: worst position difference %.3g m, rotation %.3g\n",
-              worst_pos, worst_rot);
+  std::printf("FK vs KDL over 10000 joint sets: worst position difference %.3g m, rotation %.3g\n", worst_pos, worst_rot);
   EXPECT_LT(worst_pos, 1e-9);
   EXPECT_LT(worst_rot, 1e-9);
 }

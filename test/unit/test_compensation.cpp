@@ -14,9 +14,9 @@
 namespace pcnl::bend {
 namespace {
 
+using pcnl::testing::replaced;
 using pcnl::testing::repo_path;
 using pcnl::testing::repo_text;
-using pcnl::testing::replaced;
 
 const BendConfig& config() {
   static const BendConfig c = load_bend_config(repo_path("config/bending.toml"));
@@ -50,12 +50,16 @@ TEST(BendConfig, LoadsTheShippedToolsAndLayersInSi) {
 TEST(BendConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
   const std::string t = repo_text("config/bending.toml");
   const std::pair<std::string, std::string> cases[] = {
-      {replaced(t, "inner_diameter_mm = 0.84", "inner_diameter_mm = 1.5"), "tool[1].inner_diameter_mm: expected less than outer_diameter_mm (1.27)"},
+      {replaced(t, "inner_diameter_mm = 0.84", "inner_diameter_mm = 1.5"),
+       "tool[1].inner_diameter_mm: expected less than outer_diameter_mm (1.27)"},
       {replaced(t, "entry = \"spring\"", "entry = \"glue\""), "tissue.entry: expected \"spring\" or \"pivot\", found \"glue\""},
-      {replaced(t, "stiffness_n_per_m2 = 5.0e4", "stiffness_n_per_m2 = -1"), "tissue.layer[1].stiffness_n_per_m2: expected a number from 0 to"},
-      {replaced(t, "key = \"nephroscope\"", "key = \"needle\""), "tool[2].key: expected a unique tool key, found \"needle\" twice"},
+      {replaced(t, "stiffness_n_per_m2 = 5.0e4", "stiffness_n_per_m2 = -1"),
+       "tissue.layer[1].stiffness_n_per_m2: expected a number from 0 to"},
+      {replaced(t, "key = \"nephroscope\"", "key = \"needle\""),
+       "tool[2].key: expected a unique tool key, found \"needle\" twice"},
       {replaced(t, "elements = 40", "elements = 400"), "model.elements: expected an integer from 1 to 160, found 400"},
-      {replaced(t, "degraded_tolerance_mm = 0.2", "degraded_tolerance_mm = 0.01"), "compensation.degraded_tolerance_mm: expected at least tolerance_mm"},
+      {replaced(t, "degraded_tolerance_mm = 0.2", "degraded_tolerance_mm = 0.01"),
+       "compensation.degraded_tolerance_mm: expected at least tolerance_mm"},
   };
   for (const auto& [text, expect] : cases) {
     try {

@@ -103,7 +103,7 @@ struct BrokenCase {
   const char* to;
   const char* located_at;  ///< text of the line the error must point at
   int column;
-  const char* message;     ///< everything after "broken.toml:LINE:COL: "
+  const char* message;  ///< everything after "broken.toml:LINE:COL: "
 };
 
 class BrokenFile : public ::testing::TestWithParam<BrokenCase> {};
@@ -111,29 +111,23 @@ class BrokenFile : public ::testing::TestWithParam<BrokenCase> {};
 TEST_P(BrokenFile, GivesItsPreciseMessage) {
   const BrokenCase& c = GetParam();
   const std::string text = edited(c.from, c.to);
-  const std::string expected = "broken.toml:" + std::to_string(line_of(text, c.located_at)) + ":" +
-                               std::to_string(c.column) + ": " + c.message;
+  const std::string expected =
+      "broken.toml:" + std::to_string(line_of(text, c.located_at)) + ":" + std::to_string(c.column) + ": " + c.message;
   EXPECT_EQ(error_of(text), expected);
 }
 
 const BrokenCase kBroken[] = {
-    {"typo_in_key", "a_mm             = [", "a_m              = [", "a_m ", 1,
-     "dh.a_m: unknown key (did you mean 'a_mm'?)"},
-    {"unknown_key_at_end", "theta_offset_deg = [", "offset_typo = 1\ntheta_offset_deg = [",
-     "offset_typo", 1,
+    {"typo_in_key", "a_mm             = [", "a_m              = [", "a_m ", 1, "dh.a_m: unknown key (did you mean 'a_mm'?)"},
+    {"unknown_key_at_end", "theta_offset_deg = [", "offset_typo = 1\ntheta_offset_deg = [", "offset_typo", 1,
      "dh.offset_typo: unknown key; expected one of: a_mm, alpha_deg, d_mm, theta_offset_deg"},
-    {"short_array", "d_mm             = [135,    0,    0,  120,    0,   70]",
-     "d_mm             = [135,    0,    0,  120,    0]", "d_mm ", 20,
-     "dh.d_mm: expected an array of 6 numbers, found an array of 5"},
-    {"string_element", "alpha_deg        = [  0,  -90,    0,",
-     "alpha_deg        = [  0,  -90, \"x\",", "alpha_deg        =", 32,
+    {"short_array", "d_mm             = [135,    0,    0,  120,    0,   70]", "d_mm             = [135,    0,    0,  120,    0]",
+     "d_mm ", 20, "dh.d_mm: expected an array of 6 numbers, found an array of 5"},
+    {"string_element", "alpha_deg        = [  0,  -90,    0,", "alpha_deg        = [  0,  -90, \"x\",", "alpha_deg        =", 32,
      "dh.alpha_deg: element 3 of 6: expected a finite number, found the string \"x\""},
-    {"missing_key", "length_mm = 150", "# no length", "[tool]", 1,
-     "tool.length_mm: missing key; expected a number"},
+    {"missing_key", "length_mm = 150", "# no length", "[tool]", 1, "tool.length_mm: missing key; expected a number"},
     {"negative_length", "length_mm = 150", "length_mm = -5", "length_mm = -5", 13,
      "tool.length_mm: expected a number > 0, found -5"},
-    {"wrong_type", "model = \"Meca500 R3\"", "model = 5", "model = 5", 9,
-     "robot.model: expected a string, found the integer 5"},
+    {"wrong_type", "model = \"Meca500 R3\"", "model = 5", "model = 5", 9, "robot.model: expected a string, found the integer 5"},
     {"limits_crossed", "upper_deg = [ 175,   90,", "upper_deg = [ 175,  -80,", "upper_deg = [", 13,
      "limits.default.upper_deg: joint 2: expected upper > lower (-70), found -80"},
     {"constrained_off_shaft", "[tool.constrained]  # column c: the same shaft line, d = l_c\nalpha_deg = -90",
@@ -142,12 +136,10 @@ const BrokenCase kBroken[] = {
      "the shaft), found -80"},
     {"iterations_zero", "max_iterations = 60 ", "max_iterations = 0  ", "max_iterations = 0", 18,
      "ik.max_iterations: expected an integer from 1 to 10000, found 0"},
-    {"gain_too_big", "gain = 1.0 ", "gain = 1.5 ", "gain = 1.5", 8,
-     "ik.gain: expected a number in (0, 1], found 1.5"},
+    {"gain_too_big", "gain = 1.0 ", "gain = 1.5 ", "gain = 1.5", 8, "ik.gain: expected a number in (0, 1], found 1.5"},
     {"unknown_table", "[robot]\n", "[robto]\nmodel = \"x\"\n[robot]\n", "[robto]", 2,
      "robto: unknown key (did you mean 'robot'?); expected one of: dh, ik, limits, robot, tool"},
-    {"degraded_below_tolerance", "degraded_tolerance_m = 1e-4", "degraded_tolerance_m = 1e-9",
-     "degraded_tolerance_m = 1e-9", 24,
+    {"degraded_below_tolerance", "degraded_tolerance_m = 1e-4", "degraded_tolerance_m = 1e-9", "degraded_tolerance_m = 1e-9", 24,
      "ik.degraded_tolerance_m: expected a number from 1e-07 to 0.1, found 1e-09"},
 };
 
@@ -156,10 +148,9 @@ INSTANTIATE_TEST_SUITE_P(EachMistake, BrokenFile, ::testing::ValuesIn(kBroken),
 
 TEST(RobotConfig, BothUnitsInOneLimitSetIsRefused) {
   const std::string text = edited("[limits.modified]\n", "[limits.modified]\nlower_deg = [0,0,0,0,0,0]\n");
-  EXPECT_EQ(error_of(text),
-            "broken.toml:" + std::to_string(line_of(text, "[limits.modified]")) +
-                ":1: limits.modified: expected lower/upper in one unit, found both _deg and "
-                "_rad keys");
+  EXPECT_EQ(error_of(text), "broken.toml:" + std::to_string(line_of(text, "[limits.modified]")) +
+                                ":1: limits.modified: expected lower/upper in one unit, found both _deg and "
+                                "_rad keys");
 }
 
 TEST(RobotConfig, NoDefaultLimitSetIsRefused) {
@@ -176,8 +167,7 @@ TEST(RobotConfig, AnErrorLeavesTheCallersConfigUntouched) {
   const double before = cfg.chain.tool.length;
   try {
     cfg = parse_robot_config(edited("length_mm = 150", "length_mm = -1"), "broken.toml");
-  } catch (const ConfigError&) {
-  }
+  } catch (const ConfigError&) {}
   EXPECT_EQ(cfg.chain.tool.length, before);
 }
 

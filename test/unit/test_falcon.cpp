@@ -81,7 +81,11 @@ TEST(FalconPacket, TheReaderResynchronisesOnGarbageAndMisalignment) {
 }
 
 TEST(FalconKinematics, InverseMatchesTheSpecsTable) {
-  struct Row { Vec3 p; double deg[3]; int enc[3]; };
+  struct Row {
+    Vec3 p;
+    double deg[3];
+    int enc[3];
+  };
   const Row rows[] = {
       {{0, 0, 0.080}, {-11.800, -11.800, -11.800}, {-1284, -1284, -1284}},
       {{0, 0, 0.110}, {16.188, 16.188, 16.188}, {-516, -516, -516}},
@@ -105,10 +109,16 @@ TEST(FalconKinematics, InverseMatchesTheSpecsTable) {
 }
 
 TEST(FalconKinematics, ForwardMatchesTheSpecsTableFromAColdStart) {
-  struct Row { int enc[3]; Vec3 p; };
-  const Row rows[] = {{{0, 0, 0}, {0, 0, 0.13460}},          {{-200, -200, -200}, {0, 0, 0.12500}},
-                      {{336, 336, 336}, {0, 0, 0.15000}},    {{60, -617, 232}, {0.03000, -0.00001, 0.12499}},
-                      {{-157, -114, -1609}, {-0.03001, -0.03001, 0.09499}}, {{399, -178, 273}, {0.02002, -0.01002, 0.13999}}};
+  struct Row {
+    int enc[3];
+    Vec3 p;
+  };
+  const Row rows[] = {{{0, 0, 0}, {0, 0, 0.13460}},
+                      {{-200, -200, -200}, {0, 0, 0.12500}},
+                      {{336, 336, 336}, {0, 0, 0.15000}},
+                      {{60, -617, 232}, {0.03000, -0.00001, 0.12499}},
+                      {{-157, -114, -1609}, {-0.03001, -0.03001, 0.09499}},
+                      {{399, -178, 273}, {0.02002, -0.01002, 0.13999}}};
   for (const Row& r : rows) {
     Vec3 th;
     for (int i = 0; i < 3; ++i) th[i] = thigh_deg_from_counts(r.enc[i]) * kDeg;
@@ -173,15 +183,14 @@ TEST(FalconKinematics, ForwardOfInverseRoundTripsOverTheWorkspace) {
 
 TEST(FalconKinematics, ForceToCommandsAsTheTableWithProportionalScaling) {
   const ForceToCommand cfg{10000.0, 100.0};  // the table's forces go up to 20 N: no software limit here
-  struct Row { Vec3 p, F; std::array<int, 3> cmd; };
-  const Row rows[] = {{{0, 0, 0.125}, {0, 0, -1}, {252, 252, 252}},
-                      {{0, 0, 0.125}, {1, 0, 0}, {-179, 606, -427}},
-                      {{0, 0, 0.125}, {0, 1, 0}, {596, -143, -453}},
-                      {{0, 0, 0.125}, {10, 0, -10}, {351, 4095, -833}},
-                      {{0, 0, 0.125}, {0, 0, -20}, {4095, 4095, 4095}},
-                      {{0.02, -0.01, 0.14}, {1, 0, 0}, {-185, 585, -473}},
-                      {{0.02, -0.01, 0.14}, {0, 0, -1}, {141, 367, 205}},
-                      {{0.02, -0.01, 0.14}, {0, 0, -20}, {1568, 4095, 2283}}};
+  struct Row {
+    Vec3 p, F;
+    std::array<int, 3> cmd;
+  };
+  const Row rows[] = {{{0, 0, 0.125}, {0, 0, -1}, {252, 252, 252}},       {{0, 0, 0.125}, {1, 0, 0}, {-179, 606, -427}},
+                      {{0, 0, 0.125}, {0, 1, 0}, {596, -143, -453}},      {{0, 0, 0.125}, {10, 0, -10}, {351, 4095, -833}},
+                      {{0, 0, 0.125}, {0, 0, -20}, {4095, 4095, 4095}},   {{0.02, -0.01, 0.14}, {1, 0, 0}, {-185, 585, -473}},
+                      {{0.02, -0.01, 0.14}, {0, 0, -1}, {141, 367, 205}}, {{0.02, -0.01, 0.14}, {0, 0, -20}, {1568, 4095, 2283}}};
   for (const Row& r : rows) {
     std::array<int, 3> c;
     ASSERT_TRUE(motor_commands(r.p, r.F, cfg, c));

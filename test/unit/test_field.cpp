@@ -55,8 +55,8 @@ FieldParams params(double push = 1.0, double s = 400.0) {
 // ------------------------------------------------------------------------- demonstrations
 
 TEST(Demonstrations, ParseTheCsvFormatAndRoundTrip) {
-  const Demonstration d = parse_demonstration(
-      "# expert 1\nt_s,x_m,y_m,z_m\n0,0.1,0,0.2\n\n0.01,0.1,0.001,0.2\r\n0.02,0.1,0.002,0.199\n", "d.csv");
+  const Demonstration d =
+      parse_demonstration("# expert 1\nt_s,x_m,y_m,z_m\n0,0.1,0,0.2\n\n0.01,0.1,0.001,0.2\r\n0.02,0.1,0.002,0.199\n", "d.csv");
   ASSERT_EQ(d.points.size(), 3u);
   EXPECT_DOUBLE_EQ(d.points[2].z(), 0.199);
   const Demonstration again = parse_demonstration(format_demonstration(d), "again.csv");
@@ -65,7 +65,10 @@ TEST(Demonstrations, ParseTheCsvFormatAndRoundTrip) {
 
 TEST(Demonstrations, EveryBadFileIsRefusedWithFileLineAndColumn) {
   const std::string h = "t_s,x_m,y_m,z_m\n";
-  struct Bad { std::string csv; const char* expect; };
+  struct Bad {
+    std::string csv;
+    const char* expect;
+  };
   const Bad cases[] = {
       {"", "demo.csv: empty file; expected the header \"t_s,x_m,y_m,z_m\""},
       {"time,x,y,z\n0,0,0,0\n", "demo.csv:1:1: expected the header \"t_s,x_m,y_m,z_m\", found \"time,x,y,z\""},
@@ -384,7 +387,9 @@ TEST(FieldFile, RandomDamageIsAlwaysRefusedCleanly) {
     switch (k % 4) {
       case 0: b[rng() % b.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8)); break;
       case 1: b.resize(rng() % b.size()); break;
-      case 2: for (int j = 0; j < 8; ++j) b[rng() % kHeader] = static_cast<std::uint8_t>(rng()); break;
+      case 2:
+        for (int j = 0; j < 8; ++j) b[rng() % kHeader] = static_cast<std::uint8_t>(rng());
+        break;
       case 3: b.assign(rng() % 400, static_cast<std::uint8_t>(rng())); break;
     }
     try {

@@ -34,7 +34,7 @@ TEST(ForbiddenRegion, AgreesWithClosedFormDistancesForEveryShape) {
     for (int k = 0; k < 4000; ++k) {
       const Vec3 p = mid + Vec3(u(rng), u(rng), u(rng));
       const double d = closed_form_distance(*r, p) - q.tip_radius;  // distance between surfaces
-      if (std::abs(d) < 1e-4) continue;  // within libccd's tolerance of touching
+      if (std::abs(d) < 1e-4) continue;                             // within libccd's tolerance of touching
       const RegionHit h = query(*r, p, q);
       ASSERT_NE(h, RegionHit::undecided) << "shape " << int(r->shape) << " point " << p.transpose();
       EXPECT_EQ(h == RegionHit::inside, d < 0) << "shape " << int(r->shape) << " d=" << d;
@@ -88,7 +88,7 @@ TEST(ForbiddenRegion, EllipsoidAndHullSupportsAgreeWithTheirShapes) {
   e.shape = Shape::ellipsoid;
   e.center = Vec3(0.1, 0, 0);
   e.half_extents = Vec3(0.03, 0.02, 0.01);
-  EXPECT_NEAR(distance(e, Vec3(0.2, 0, 0)), 0.07, 1e-9);   // along a semi-axis
+  EXPECT_NEAR(distance(e, Vec3(0.2, 0, 0)), 0.07, 1e-9);  // along a semi-axis
   EXPECT_NEAR(distance(e, Vec3(0.1, 0, 0.05)), 0.04, 1e-9);
   EXPECT_EQ(distance(e, Vec3(0.11, 0.005, 0)), 0.0) << "inside";
   ConvexRegion h;  // the unit-ish tetrahedron

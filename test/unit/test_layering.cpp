@@ -104,7 +104,8 @@ TEST(Layering, TheTreeKeepsTheLayersAndSimulationBelowHal) {
 }
 
 TEST(Layering, FsmIncludingADeviceBackendIsCaught) {
-  const auto v = check("fsm/x.cpp", "#include \"hal/box.hpp\"\n#include \"hal/world.hpp\"\n#include \"hal/falcon/sim_falcon.hpp\"\n");
+  const auto v =
+      check("fsm/x.cpp", "#include \"hal/box.hpp\"\n#include \"hal/world.hpp\"\n#include \"hal/falcon/sim_falcon.hpp\"\n");
   ASSERT_EQ(v.size(), 1u) << describe(v);
   EXPECT_EQ(v[0].line, 3);
   EXPECT_EQ(v[0].rule, kRule1);
@@ -113,7 +114,8 @@ TEST(Layering, FsmIncludingADeviceBackendIsCaught) {
 }
 
 TEST(Layering, SrcIncludingHalOrFsmIsCaught) {
-  const auto v = check("src/plan/x.cpp", "#include \"src/kinematics/types.hpp\"\n#include \"hal/clock.hpp\"\n#include \"fsm/hsm.hpp\"\n");
+  const auto v =
+      check("src/plan/x.cpp", "#include \"src/kinematics/types.hpp\"\n#include \"hal/clock.hpp\"\n#include \"fsm/hsm.hpp\"\n");
   ASSERT_EQ(v.size(), 2u) << describe(v);
   EXPECT_EQ(v[0].rule, kRule2);
   EXPECT_EQ(v[1].line, 3);

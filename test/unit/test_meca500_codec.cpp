@@ -49,7 +49,8 @@ TEST(Meca500Codec, CommandsMayEndWithNewlineOrNulAndBadFramesAreReported) {
   FrameSplitter s(true);
   std::vector<FrameSplitter::Status> st;
   const std::string big(kMaxFrame + 10, 'A');
-  const auto frames = split_all(s, std::string("ActivateRobot\nHome\r\n") + '\0' + big + '\0' + "Get\xc2\xb0" + '\0' + "Home" + '\0', 5, &st);
+  const auto frames =
+      split_all(s, std::string("ActivateRobot\nHome\r\n") + '\0' + big + '\0' + "Get\xc2\xb0" + '\0' + "Home" + '\0', 5, &st);
   ASSERT_EQ(frames.size(), 4u);
   EXPECT_EQ(frames[0], "ActivateRobot");
   EXPECT_EQ(frames[1], "Home");

@@ -264,7 +264,10 @@ TEST(Meca500Model, MonitoringStreamsCyclesWithAMonotonicMicrosecondClock) {
 }
 
 TEST(Meca500Model, FlangePoseCheckValuesOfTheSpec) {
-  struct Row { Joints6 q; double p[6]; };
+  struct Row {
+    Joints6 q;
+    double p[6];
+  };
   const Row rows[] = {{{0, 0, 0, 0, 0, 0}, {190, 0, 308, 0, 90, 0}},
                       {{0, -60, 60, 0, 0, 0}, {73.087, 0, 240.5, 0, 90, 0}},
                       {{30, 20, -10, 40, 50, 60}, {163.009, 133.914, 230.177, -134.898, 12.343, -137.046}}};

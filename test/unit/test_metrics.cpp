@@ -64,7 +64,8 @@ TEST(SkillMetrics, ATremorIsLessSmoothTripsAndLimitsAreCounted) {
   auto rec = reach(0.05, 2.0, 0.0, 0.0, 0.0);
   const std::vector<Vec3> ref = {Vec3(0.2, 0, 0.1), Vec3(0.25, 0, 0.1)};
   const double smooth = evaluate_trial(rec, ref, Vec3(0.25, 0, 0.1)).log_dimensionless_jerk;
-  for (std::size_t i = 0; i < rec.size(); ++i) rec[i].tip[1] += 0.0003 * std::sin(2 * M_PI * 8 * static_cast<double>(i) * 1e-3);  // 8 Hz tremor
+  for (std::size_t i = 0; i < rec.size(); ++i)
+    rec[i].tip[1] += 0.0003 * std::sin(2 * M_PI * 8 * static_cast<double>(i) * 1e-3);  // 8 Hz tremor
   rec[500].interlocks = 0x4, rec[501].interlocks = 0x4, rec[900].interlocks = 0x6;
   for (std::size_t i = 1000; i < 1200; ++i) rec[i].q_measured[2] = 1.19;
   AssessOptions o;

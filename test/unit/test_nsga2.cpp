@@ -77,7 +77,11 @@ TEST(Nsga2, Zdt1ReachesTheBestHypervolumeOf100PointsWithin1Percent) {
 }
 
 TEST(Nsga2, SolvesTheOtherStandardProblems) {
-  struct Case { const char* name; int generations; double min_hv; };
+  struct Case {
+    const char* name;
+    int generations;
+    double min_hv;
+  };
   // Minimums under the true fronts' hypervolumes: ZDT2 1/3, ZDT3 about 1.04 (its front reaches
   // f2 < 0), ZDT4 2/3 (once its many local fronts are escaped), ZDT6 (1 − 0.2808³)/3 = 0.326,
   // DTLZ2 1 − π/6 = 0.476 for the continuous front (100 points reach less).

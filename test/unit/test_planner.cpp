@@ -18,9 +18,9 @@
 namespace pcnl::plan {
 namespace {
 
+using pcnl::testing::replaced;
 using pcnl::testing::repo_path;
 using pcnl::testing::repo_text;
-using pcnl::testing::replaced;
 
 std::string error_of(const std::string& text) {
   try {
@@ -60,7 +60,8 @@ position_mm = [200, 0, 140]
 [[target]]
 name = "G"
 kind = "stone"
-position_mm = )" + target + "\n" + structures;
+position_mm = )" +
+         target + "\n" + structures;
 }
 
 PlannerSettings quick(const Scenario& s, int pop = 60, int gens = 60) {
@@ -117,10 +118,11 @@ TEST(Scenario, EveryEntryAndTargetIsWithinTheArmsReach) {
     for (const Entry& e : s.entries) {
       for (const Target& t : s.targets) {
         std::string why;
-        EXPECT_EQ(first_unreachable(ik, e.position, sample_path({e.position, e.position + 0.25 * (t.position - e.position),
-                                                                 e.position + 0.5 * (t.position - e.position),
-                                                                 e.position + 0.75 * (t.position - e.position), t.position},
-                                                                10),
+        EXPECT_EQ(first_unreachable(ik, e.position,
+                                    sample_path({e.position, e.position + 0.25 * (t.position - e.position),
+                                                 e.position + 0.5 * (t.position - e.position),
+                                                 e.position + 0.75 * (t.position - e.position), t.position},
+                                                10),
                                     &why),
                   -1)
             << f << ": " << e.name << " -> " << t.name << ": " << why;
@@ -167,7 +169,8 @@ radius_mm = 5
       {replaced(ok, "position_mm = [200, 0, 140]", "position_mm = [240, 0, 140]"),
        "entry[1].position_mm: expected a point inside the skin patch (half_size_mm), found it at u = 40 mm"},
       {replaced(ok, "position_mm = [200, 0, 60]", "position_mm = [200, 30, 110]"),
-       "target[1].position_mm: expected a point clear of every obstacle by its margin, found it inside \"rib\" (bone, margin 5 mm)"},
+       "target[1].position_mm: expected a point clear of every obstacle by its margin, found it inside \"rib\" (bone, margin 5 "
+       "mm)"},
       {replaced(ok, "position_mm = [200, 0, 60]", "position_mm = [200, 22, 110]"),
        "found it 2.5 mm from \"rib\" (bone, margin 5 mm)"},
       {replaced(ok, "position_mm = [200, 0, 60]", "position_mm = [200, 0, 138]"),
@@ -186,12 +189,14 @@ radius_mm = 5
       {ok + "[[structure]]\nname = \"flat\"\nclass = \"bone\"\nshape = \"hull\"\n"
             "points_mm = [[0, 0, 0], [10, 0, 0], [0, 10, 0], [10, 10, 0]]\n",
        "structure[2].points_mm: expected points spanning a volume, found them in one plane"},
-      {ok + "[[structure]]\nname = \"few\"\nclass = \"bone\"\nshape = \"hull\"\npoints_mm = [[0, 0, 0], [10, 0, 0], [0, 10, 0]]\n",
+      {ok +
+           "[[structure]]\nname = \"few\"\nclass = \"bone\"\nshape = \"hull\"\npoints_mm = [[0, 0, 0], [10, 0, 0], [0, 10, 0]]\n",
        "structure[2].points_mm: expected an array of 4 to 32 rows of 3 numbers, found 3 rows"},
       {ok + "[[structure]]\nname = \"bad\"\nclass = \"bone\"\nshape = \"hull\"\n"
             "points_mm = [[0, 0, 0], [10, 0, 0], [0, 10], [0, 0, 10]]\n",
        "structure[2].points_mm: row 3: expected an array of 3 numbers, found an array of 2 elements"},
-      {ok + "[[structure]]\nname = \"egg\"\nclass = \"organ\"\nshape = \"ellipsoid\"\ncenter_mm = [0, 0, 0]\nsemi_axes_mm = [1, -2, 3]\n",
+      {ok + "[[structure]]\nname = \"egg\"\nclass = \"organ\"\nshape = \"ellipsoid\"\ncenter_mm = [0, 0, 0]\nsemi_axes_mm = [1, "
+            "-2, 3]\n",
        "structure[2].semi_axes_mm: expected three positive numbers, found -2 at element 2"},
   };
   for (const Broken& b : cases) {
@@ -391,9 +396,9 @@ TEST(PathFile, RoundTripsAndIsRefusedForAnotherAnatomy) {
 
   // Another anatomy: the patient, and the phantom with its rod moved by a millimetre.
   const Scenario other = load_scenario(repo_path("config/scenarios/patient.toml"));
-  const Scenario moved = parse_scenario(replaced(repo_text("config/scenarios/phantom.toml"), "from_mm = [150, -16, 126]",
-                                                 "from_mm = [150, -16, 127]"),
-                                        "moved.toml");
+  const Scenario moved = parse_scenario(
+      replaced(repo_text("config/scenarios/phantom.toml"), "from_mm = [150, -16, 126]", "from_mm = [150, -16, 127]"),
+      "moved.toml");
   for (const Scenario* o : {&other, &moved}) {
     try {
       load_path_file(file, *o);
@@ -419,7 +424,8 @@ TEST(PathFile, RoundTripsAndIsRefusedForAnotherAnatomy) {
     ADD_FAILURE() << "an edited path was accepted";
   } catch (const config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("control_points_mm: expected the last point on target"), std::string::npos)
-        << e.what() << "\n" << t;
+        << e.what() << "\n"
+        << t;
   }
 }
 

@@ -50,8 +50,7 @@ class RoundTrip : public ::testing::TestWithParam<const char*> {};
 TEST_P(RoundTrip, ColdSolvesOfTenThousandReachableTargetsConvergeInsideTheLimits) {
   // GIVEN 10 000 targets reached by random joints inside the limit set
   const RcmIk ik = make_ik(GetParam());
-  const auto samples =
-      pcnl::testing::random_samples(ik.chain(), ik.limits(), 10000, 42);
+  const auto samples = pcnl::testing::random_samples(ik.chain(), ik.limits(), 10000, 42);
   int converged = 0, degraded = 0, other = 0;
   double worst_tip = 0.0, worst_shaft = 0.0, worst_rcm = 0.0;
   double evals = 0;
@@ -73,10 +72,10 @@ TEST_P(RoundTrip, ColdSolvesOfTenThousandReachableTargetsConvergeInsideTheLimits
     }
   }
   const double rate = converged / 10000.0;
-  std::printf("cold IK, %s limits: %.2f %% converged, %d degraded, %d not solved, "
-              "%.1f evaluations/solve, worst tip %.2g m, shaft %.2g m, RCM %.2g m\n",
-              GetParam(), 100.0 * rate, degraded, other, evals / 10000.0, worst_tip,
-              worst_shaft, worst_rcm);
+  std::printf(
+      "cold IK, %s limits: %.2f %% converged, %d degraded, %d not solved, "
+      "%.1f evaluations/solve, worst tip %.2g m, shaft %.2g m, RCM %.2g m\n",
+      GetParam(), 100.0 * rate, degraded, other, evals / 10000.0, worst_tip, worst_shaft, worst_rcm);
   RecordProperty("solve_rate", std::to_string(rate));
   EXPECT_LE(worst_tip, 1e-6);
   EXPECT_LE(worst_shaft, 1e-6);
@@ -103,8 +102,8 @@ TEST_P(RoundTrip, WarmStartedTrackingAtTwentyMillimetresPerSecondConvergesEveryT
     }
   }
   const double n = static_cast<double>(steps.size());
-  std::printf("warm IK, %s limits: %.2f %% converged, %.2f %% usable, %.2f evaluations/solve\n",
-              GetParam(), 100.0 * converged / n, 100.0 * usable / n, evals / n);
+  std::printf("warm IK, %s limits: %.2f %% converged, %.2f %% usable, %.2f evaluations/solve\n", GetParam(),
+              100.0 * converged / n, 100.0 * usable / n, evals / n);
   // Near a singularity a 20 µm tip step can need 0.1 rad of joint motion; those ticks may
   // end `degraded` (still within degraded_tolerance), never unusable.
   EXPECT_GE(converged / n, 0.99);
@@ -119,9 +118,8 @@ TEST(BadInput, NanOrInfinityGivesFailedAndFiniteJoints) {
   const double inf = std::numeric_limits<double>::infinity();
   const Vec3 tip(0.19, 0.05, 0.2), entry(0.19, 0.05, 0.23);
   for (const TwoPointTarget& t :
-       {TwoPointTarget{Vec3(nan, 0.05, 0.2), entry, 0.03},
-        TwoPointTarget{tip, Vec3(0.19, inf, 0.23), 0.03}, TwoPointTarget{tip, entry, nan},
-        TwoPointTarget::through_entry(Vec3(-inf, 0.0, 0.0), entry)}) {
+       {TwoPointTarget{Vec3(nan, 0.05, 0.2), entry, 0.03}, TwoPointTarget{tip, Vec3(0.19, inf, 0.23), 0.03},
+        TwoPointTarget{tip, entry, nan}, TwoPointTarget::through_entry(Vec3(-inf, 0.0, 0.0), entry)}) {
     for (const IkResult& r : {ik.solve_cold(t), ik.solve(t, ik.limits().mid_range())}) {
       EXPECT_EQ(r.status, IkStatus::failed);
       EXPECT_EQ(r.reason, IkReason::non_finite_input);
@@ -190,8 +188,8 @@ TEST(Bounds, IterationBoundFromConfigIsRespected) {
     const IkResult r = ik.solve_cold(s.target);
     EXPECT_LE(r.iterations, 2 * (3 + 2));
     EXPECT_LE(r.attempts, 2);
-    const bool bounded_out = r.status == IkStatus::max_iterations ||
-                             r.status == IkStatus::degraded || r.reason == IkReason::stalled;
+    const bool bounded_out =
+        r.status == IkStatus::max_iterations || r.status == IkStatus::degraded || r.reason == IkReason::stalled;
     EXPECT_TRUE(r.status == IkStatus::converged || bounded_out) << to_string(r.status);
   }
 }

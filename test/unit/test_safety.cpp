@@ -20,9 +20,9 @@ namespace pcnl::safety {
 namespace {
 
 using kin::Vec3;
+using pcnl::testing::replaced;
 using pcnl::testing::repo_path;
 using pcnl::testing::repo_text;
-using pcnl::testing::replaced;
 using pcnl::testing::safety_limits;
 
 const kin::JointLimits& joints() { return *pcnl::testing::robot_config().find_limits("default"); }
@@ -44,15 +44,11 @@ Snapshot healthy() {
   return s;
 }
 
-Evaluation eval(const Snapshot& s, InterlockMask armed = kAllInterlocks) {
-  return evaluate(s, safety_limits(), joints(), armed);
-}
+Evaluation eval(const Snapshot& s, InterlockMask armed = kAllInterlocks) { return evaluate(s, safety_limits(), joints(), armed); }
 
 // -------------------------------------------------------------------------------- checks
 
-TEST(InterlockChecks, AHealthySnapshotTripsNothing) {
-  EXPECT_EQ(eval(healthy()).tripped, 0u);
-}
+TEST(InterlockChecks, AHealthySnapshotTripsNothing) { EXPECT_EQ(eval(healthy()).tripped, 0u); }
 
 struct Case {
   Interlock interlock;
@@ -86,15 +82,18 @@ TEST(InterlockChecks, EachTripsOnItsOwnConditionAndOnlyWhenArmed) {
     const Evaluation all = eval(s);
     EXPECT_TRUE(all.trips(c.interlock)) << name(c.interlock);
     EXPECT_EQ(all.tripped & ~bit(c.interlock), 0u) << name(c.interlock) << " tripped others too";
-    EXPECT_EQ(eval(s, kAllInterlocks & ~bit(c.interlock)).tripped, 0u)
-        << name(c.interlock) << " tripped while not armed";
+    EXPECT_EQ(eval(s, kAllInterlocks & ~bit(c.interlock)).tripped, 0u) << name(c.interlock) << " tripped while not armed";
   }
 }
 
 TEST(InterlockChecks, HeartbeatBoundaryIsExactPerDevice) {
   // GIVEN each device's limit WHEN its sample is exactly that old THEN no trip; 1 µs more trips.
   const SafetyLimits& lim = safety_limits();
-  struct Hb { Interlock i; std::int64_t Snapshot::*stamp; double limit; };
+  struct Hb {
+    Interlock i;
+    std::int64_t Snapshot::*stamp;
+    double limit;
+  };
   const Hb hbs[] = {{Interlock::heartbeat_haptic, &Snapshot::haptic_stamp_ns, lim.haptic_max_age},
                     {Interlock::heartbeat_arm, &Snapshot::arm_stamp_ns, lim.arm_max_age},
                     {Interlock::heartbeat_can_node, &Snapshot::node_stamp_ns, lim.can_node_max_age}};
@@ -169,8 +168,7 @@ TEST(InterlockChecks, WorstReactionOfASet) {
   const SafetyLimits& lim = safety_limits();
   EXPECT_EQ(worst_reaction(0, lim), Reaction::none);
   EXPECT_EQ(worst_reaction(bit(Interlock::ik_failure), lim), Reaction::safe_hold);
-  EXPECT_EQ(worst_reaction(bit(Interlock::ik_failure) | bit(Interlock::joint_speed), lim),
-            Reaction::controlled_stop);
+  EXPECT_EQ(worst_reaction(bit(Interlock::ik_failure) | bit(Interlock::joint_speed), lim), Reaction::controlled_stop);
   EXPECT_EQ(worst_reaction(bit(Interlock::joint_speed) | bit(Interlock::estop_chain), lim), Reaction::estop);
 }
 
@@ -264,14 +262,16 @@ TEST(SafetyConfig, LoadsTheShippedFileInSiUnits) {
 
 TEST(SafetyConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
   const std::string t = repo_text("config/safety.toml");
-  struct Broken { std::string text; const char* expect; };
+  struct Broken {
+    std::string text;
+    const char* expect;
+  };
   const Broken cases[] = {
       {replaced(t, "joint_speed        = \"controlled_stop\"", "joint_speed = \"stop\""),
        "reactions.joint_speed: expected \"safe_hold\", \"controlled_stop\" or \"estop\", found \"stop\""},
       {replaced(t, "estop_chain        = \"estop\"", "estop_chain = \"safe_hold\""),
        "reactions.estop_chain: expected \"estop\" (the hardware chain removes power)"},
-      {replaced(t, "tick_overrun       = \"controlled_stop\"\n", ""),
-       "reactions.tick_overrun: missing key; expected a string"},
+      {replaced(t, "tick_overrun       = \"controlled_stop\"\n", ""), "reactions.tick_overrun: missing key; expected a string"},
       {replaced(t, "haptic_max_age_ms   = 10", "haptic_max_age_ms = -1"),
        "heartbeat.haptic_max_age_ms: expected a number > 0, found -1"},
       {replaced(t, "speed_max_deg_s  = [45, 45, 45, 90, 90, 120]", "speed_max_deg_s = [45, 45, 45, 90, 90]"),
@@ -280,8 +280,7 @@ TEST(SafetyConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
        "workspace.max_mm: element 2: expected max > min (-250), found -300"},
       {replaced(t, "shape = \"cylinder\"", "shape = \"cone\""),
        "forbidden[1].shape: expected \"sphere\", \"box\", \"capsule\", \"cylinder\", \"ellipsoid\" or \"hull\", found \"cone\""},
-      {replaced(t, "radius_mm = 60", "radius = 60"),
-       "forbidden[1].radius_mm: missing key; expected a number"},
+      {replaced(t, "radius_mm = 60", "radius = 60"), "forbidden[1].radius_mm: missing key; expected a number"},
       {replaced(t, "max_iterations = 32", "max_iterations = 0"),
        "forbidden_query.max_iterations: expected an integer from 4 to 1000, found 0"},
       {replaced(t, "[tick]", "[tik]"), "tik: unknown key (did you mean 'tick'?)"},

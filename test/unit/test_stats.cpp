@@ -21,8 +21,8 @@ TEST(Stats, SummaryIsTheMeanAndTheSampleSd) {
 
 TEST(Stats, IncompleteBetaMatchesItsClosedForms) {
   for (double x : {0.01, 0.2, 0.5, 0.77, 0.99}) {
-    EXPECT_NEAR(incomplete_beta(2.5, 1.0, x), std::pow(x, 2.5), 1e-12) << x;      // I_x(a, 1) = x^a
-    EXPECT_NEAR(incomplete_beta(1.0, 3.5, x), 1.0 - std::pow(1 - x, 3.5), 1e-12) << x;  // I_x(1, b)
+    EXPECT_NEAR(incomplete_beta(2.5, 1.0, x), std::pow(x, 2.5), 1e-12) << x;                      // I_x(a, 1) = x^a
+    EXPECT_NEAR(incomplete_beta(1.0, 3.5, x), 1.0 - std::pow(1 - x, 3.5), 1e-12) << x;            // I_x(1, b)
     EXPECT_NEAR(incomplete_beta(0.5, 0.5, x), 2.0 / M_PI * std::asin(std::sqrt(x)), 1e-10) << x;  // arcsine law
     EXPECT_NEAR(incomplete_beta(3.2, 4.7, x), 1.0 - incomplete_beta(4.7, 3.2, 1 - x), 1e-12) << x;
   }

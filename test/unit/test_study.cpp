@@ -118,7 +118,8 @@ TEST(StudyProtocol, RepeatsExactlyForASeedOnAnyThreadCount) {
     }
   }
   const StudyResult other = run_study(world(), small_study(6, 2));
-  EXPECT_NE(one.participants[0].trials[0].metrics.path_deviation.mean, other.participants[0].trials[0].metrics.path_deviation.mean);
+  EXPECT_NE(one.participants[0].trials[0].metrics.path_deviation.mean,
+            other.participants[0].trials[0].metrics.path_deviation.mean);
 }
 
 TEST(StudyProtocol, PracticeMovesTheMotorSkillTowardTheExpertAndLeavesTheMentalPathAlone) {

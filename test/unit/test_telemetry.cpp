@@ -81,8 +81,7 @@ TEST(TelemetryCsv, NamesTheStatePhaseAndInterlocksAndKeepsTheNumbersAtTheEnd) {
   const std::string row = csv_row(r, &fake_state_names), head = csv_header();
   // THEN the columns a person reads are names, and the numbers follow at the end
   EXPECT_EQ(head.rfind("t_s,tick,state,phase,flags,interlocks,", 0), 0u) << head;
-  EXPECT_NE(row.find(",4,Procedure/Navigation/Teleop,navigation,1,estop_chain|safety_node_fault,"), std::string::npos)
-      << row;
+  EXPECT_NE(row.find(",4,Procedure/Navigation/Teleop,navigation,1,estop_chain|safety_node_fault,"), std::string::npos) << row;
   EXPECT_TRUE(head.ends_with(",depth_m,state_id,interlock_mask")) << head;
   EXPECT_TRUE(row.ends_with(",9,5")) << row;
   // AND nothing latched is an empty field, not a number
@@ -92,10 +91,10 @@ TEST(TelemetryCsv, NamesTheStatePhaseAndInterlocksAndKeepsTheNumbersAtTheEnd) {
 
 TEST(TelemetryFormat, InterlockBitsAndPhasesArePinnedToTheirNames) {
   // The record's interlock mask is bit k = safety::Interlock k: old logs must read the same.
-  const char* const bits[] = {"estop_chain",       "enable_pedal",     "safety_node_fault", "heartbeat_haptic",
-                              "heartbeat_arm",     "heartbeat_can_node", "joint_divergence", "joint_limit_margin",
-                              "joint_speed",       "rcm_deviation",    "forbidden_region",  "workspace_box",
-                              "force_clamp",       "ik_failure",       "tick_overrun",      "non_finite"};
+  const char* const bits[] = {"estop_chain",   "enable_pedal",       "safety_node_fault", "heartbeat_haptic",
+                              "heartbeat_arm", "heartbeat_can_node", "joint_divergence",  "joint_limit_margin",
+                              "joint_speed",   "rcm_deviation",      "forbidden_region",  "workspace_box",
+                              "force_clamp",   "ik_failure",         "tick_overrun",      "non_finite"};
   ASSERT_EQ(std::size(bits), static_cast<std::size_t>(safety::kInterlockCount));
   for (int k = 0; k < safety::kInterlockCount; ++k) EXPECT_EQ(interlock_names(1u << k), bits[k]) << "bit " << k;
   EXPECT_EQ(interlock_names(0), "");
@@ -125,7 +124,8 @@ TEST(TelemetryRecord, ATornTailCorruptionAndABadHeaderAreToldApart) {
   EXPECT_EQ(c.end, LogEnd::corrupt);
   EXPECT_EQ(c.records.size(), 5u);
   EXPECT_NE(c.problem.find("corrupt record 5 at byte " + std::to_string(kHeaderBytes + 5 * kRecordBytes) + ": checksum mismatch"),
-            std::string::npos) << c.problem;
+            std::string::npos)
+      << c.problem;
   auto hdr = b;
   hdr[12] ^= 1;
   EXPECT_THROW(parse_log(hdr.data(), hdr.size(), "t.log"), std::runtime_error);

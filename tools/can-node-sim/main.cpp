@@ -83,8 +83,10 @@ int main(int argc, char** argv) {
     const auto ifname = args.value("interface");
     if (!ifname) throw pcnl::cli::UsageError("--interface NAME is required");
     const double node_id = args.number_or("node-id", 16), host_id = args.number_or("host-id", 1);
-    if (!(node_id >= 1 && node_id <= 127 && node_id == static_cast<int>(node_id))) throw pcnl::cli::UsageError("--node-id: expected 1 to 127");
-    if (!(host_id >= 1 && host_id <= 127 && host_id == static_cast<int>(host_id))) throw pcnl::cli::UsageError("--host-id: expected 1 to 127");
+    if (!(node_id >= 1 && node_id <= 127 && node_id == static_cast<int>(node_id)))
+      throw pcnl::cli::UsageError("--node-id: expected 1 to 127");
+    if (!(host_id >= 1 && host_id <= 127 && host_id == static_cast<int>(host_id)))
+      throw pcnl::cli::UsageError("--host-id: expected 1 to 127");
     std::string why;
     if (!pcnl::hal::can::SocketCanBus::kernel_supports_can(why)) {
       std::fprintf(stderr, "can-node-sim: this machine has no kernel CAN support: %s\n", why.c_str());
@@ -111,7 +113,8 @@ int main(int argc, char** argv) {
         if (r > 0) line.append(b, static_cast<std::size_t>(r));
         for (std::size_t nl; (nl = line.find('\n')) != std::string::npos; line.erase(0, nl + 1)) {
           const std::string cmd = line.substr(0, nl);
-          if (!apply(cmd, node, now_ns(), out)) std::fprintf(stderr, "can-node-sim: unknown command '%s' (see --help)\n", cmd.c_str());
+          if (!apply(cmd, node, now_ns(), out))
+            std::fprintf(stderr, "can-node-sim: unknown command '%s' (see --help)\n", cmd.c_str());
         }
       }
       pcnl::can::Frame f;

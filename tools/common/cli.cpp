@@ -10,8 +10,7 @@
 
 namespace pcnl::cli {
 
-Args::Args(int argc, char** argv, int first, const std::vector<std::string>& valued,
-           const std::vector<std::string>& flags) {
+Args::Args(int argc, char** argv, int first, const std::vector<std::string>& valued, const std::vector<std::string>& flags) {
   auto is = [](const std::vector<std::string>& set, const std::string& s) {
     return std::find(set.begin(), set.end(), s) != set.end();
   };
@@ -47,9 +46,7 @@ std::optional<std::string> Args::value(const std::string& name) const {
   return it->second;
 }
 
-std::string Args::value_or(const std::string& name, const std::string& fallback) const {
-  return value(name).value_or(fallback);
-}
+std::string Args::value_or(const std::string& name, const std::string& fallback) const { return value(name).value_or(fallback); }
 
 double Args::number_or(const std::string& name, double fallback) const {
   auto v = value(name);
@@ -78,13 +75,12 @@ std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 
-std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where,
-                                  const char* what) {
+std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where, const char* what) {
   const std::vector<std::string> parts = split_csv(text);
   std::vector<double> out;
   auto bad = [&](const std::string& why) {
-    return UsageError(where + ": expected " + std::to_string(n) + (n == 1 ? " number " : " numbers ") +
-                      what + ", found '" + text + "' (" + why + ")");
+    return UsageError(where + ": expected " + std::to_string(n) + (n == 1 ? " number " : " numbers ") + what + ", found '" +
+                      text + "' (" + why + ")");
   };
   if (parts.size() != n) throw bad(std::to_string(parts.size()) + " values");
   for (const std::string& raw : parts) {

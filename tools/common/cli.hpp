@@ -22,8 +22,7 @@ class UsageError : public std::runtime_error {
 /// value; all others take exactly one. Unknown options are usage errors.
 class Args {
  public:
-  Args(int argc, char** argv, int first, const std::vector<std::string>& valued,
-       const std::vector<std::string>& flags);
+  Args(int argc, char** argv, int first, const std::vector<std::string>& valued, const std::vector<std::string>& flags);
 
   bool flag(const std::string& name) const { return flags_.count(name) != 0; }
   std::optional<std::string> value(const std::string& name) const;
@@ -39,8 +38,7 @@ class Args {
 
 /// Parses exactly n comma-separated finite numbers from `text`; throws UsageError naming
 /// `where` and `what` (e.g. "--tip", "x,y,z [m]").
-std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where,
-                                  const char* what);
+std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& where, const char* what);
 /// Splits one CSV line on commas (no quoting: the tools' CSV is numeric).
 std::vector<std::string> split_csv(const std::string& line);
 

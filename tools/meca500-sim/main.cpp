@@ -91,7 +91,7 @@ int listen_on(const std::string& host, int port, int* bound_port) {
 struct Client {
   int fd = -1;
   meca500::FrameSplitter in{true};
-  std::string out;                                   // ready to send
+  std::string out;                                        // ready to send
   std::deque<std::pair<std::int64_t, std::string>> held;  // delayed frames
 };
 
@@ -125,7 +125,8 @@ Options parse_options(int argc, char** argv) {
   meca500::RobotConfig& cfg = o.robot;
   cfg.version = args.value_or("version", cfg.version);
   cfg.monitoring_interval = args.number_or("interval-s", cfg.monitoring_interval);
-  if (!(cfg.monitoring_interval >= 0.001 && cfg.monitoring_interval <= 1)) throw cli::UsageError("--interval-s: expected 0.001 to 1");
+  if (!(cfg.monitoring_interval >= 0.001 && cfg.monitoring_interval <= 1))
+    throw cli::UsageError("--interval-s: expected 0.001 to 1");
   cfg.homing_time = args.number_or("homing-s", cfg.homing_time);
   if (!(cfg.homing_time >= 0 && cfg.homing_time <= 60)) throw cli::UsageError("--homing-s: expected 0 to 60");
   o.delay_ms = args.number_or("reply-delay-ms", 0);
@@ -208,7 +209,8 @@ class Server {
       std::string_view f;
       for (auto st = client_.in.next(f); st != meca500::FrameSplitter::Status::need_more; st = client_.in.next(f)) {
         if (st == meca500::FrameSplitter::Status::too_long) meca500::append_reply(out_, 3003, "Command too long.");
-        else if (st == meca500::FrameSplitter::Status::non_ascii) meca500::append_reply(out_, 1001, "Empty command or command unrecognized. - Command: '(non-ASCII)'");
+        else if (st == meca500::FrameSplitter::Status::non_ascii)
+          meca500::append_reply(out_, 1001, "Empty command or command unrecognized. - Command: '(non-ASCII)'");
         else robot_.command(f, t, out_);
       }
     }

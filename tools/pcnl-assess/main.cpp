@@ -79,20 +79,24 @@ int trial(const std::string& log, const cli::Args& a) {
     j.field("interlock_trips", m.interlock_trips).field("near_limits_s", m.time_near_limits);
     std::printf("%s\n", j.str().c_str());
   } else {
-    std::printf("%s: %d ticks, %s to %s in \"%s\"\n", log.c_str(), m.samples, p.entry.c_str(), p.target.c_str(), p.scenario.c_str());
+    std::printf("%s: %d ticks, %s to %s in \"%s\"\n", log.c_str(), m.samples, p.entry.c_str(), p.target.c_str(),
+                p.scenario.c_str());
     std::printf("  RCM deviation      mean %.3f  RMS %.3f  max %.3f mm\n", m.rcm_deviation.mean * 1e3, m.rcm_deviation.rms * 1e3,
                 m.rcm_deviation.max * 1e3);
-    std::printf("  path deviation     mean %.3f  RMS %.3f  max %.3f mm\n", m.path_deviation.mean * 1e3, m.path_deviation.rms * 1e3,
-                m.path_deviation.max * 1e3);
-    std::printf("  target error       %.3f mm (%s)\n", m.target_error * 1e3, m.goal_reached ? "goal reached" : "goal not reached");
+    std::printf("  path deviation     mean %.3f  RMS %.3f  max %.3f mm\n", m.path_deviation.mean * 1e3,
+                m.path_deviation.rms * 1e3, m.path_deviation.max * 1e3);
+    std::printf("  target error       %.3f mm (%s)\n", m.target_error * 1e3,
+                m.goal_reached ? "goal reached" : "goal not reached");
     std::printf("  completion time    %.2f s\n", m.completion_time);
     std::printf("  path length        %.1f mm, economy %.3f\n", m.path_length * 1e3, m.economy);
     std::printf("  smoothness         log dimensionless jerk %.2f\n", m.log_dimensionless_jerk);
-    std::printf("  guidance           mean %.3f N, peak %.3f N, field work %.3f mJ\n", m.mean_force, m.peak_force, m.field_work * 1e3);
+    std::printf("  guidance           mean %.3f N, peak %.3f N, field work %.3f mJ\n", m.mean_force, m.peak_force,
+                m.field_work * 1e3);
     std::printf("  safety events      %d interlock trips, %.2f s near a joint limit\n", m.interlock_trips, m.time_near_limits);
   }
   if (c.end != telemetry::LogEnd::clean) {
-    std::fprintf(stderr, "pcnl-assess: %s: %s; scored the %zu records before it\n", log.c_str(), c.problem.c_str(), c.records.size());
+    std::fprintf(stderr, "pcnl-assess: %s: %s; scored the %zu records before it\n", log.c_str(), c.problem.c_str(),
+                 c.records.size());
     return 1;
   }
   return 0;
@@ -104,8 +108,9 @@ int main(int argc, char** argv) {
   return cli::run_main("pcnl-assess", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
     if (cmd == "study") {
-      return assess::study::study_command(cli::Args(argc, argv, 2, {"novices", "trials", "seed", "out", "rates", "threads", "scenario",
-                                                                    "robot", "field-config"}, {"json", "no-plot"}));
+      return assess::study::study_command(
+          cli::Args(argc, argv, 2, {"novices", "trials", "seed", "out", "rates", "threads", "scenario", "robot", "field-config"},
+                    {"json", "no-plot"}));
     }
     if (cmd != "trial") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected trial or study");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError("trial: LOG is required");

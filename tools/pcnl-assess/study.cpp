@@ -85,7 +85,8 @@ void learn(Operator& op, const TrialOutcome& trial, const LearningRates& k, std:
 StudyResult run_study(const World& w, const StudyOptions& o, const std::function<void(int, int)>& progress) {
   check(o.novices >= 2 && o.novices <= 200 && o.novices % 2 == 0, "novices: expected an even number from 2 to 200");
   check(o.trials >= 1 && o.trials <= 50, "trials: expected 1 to 50");
-  for (double r : {o.rates.kr, o.rates.haptic, o.rates.use, o.rates.motor}) check(r >= 0 && r <= 1, "rates: expected 0 to 1 each");
+  for (double r : {o.rates.kr, o.rates.haptic, o.rates.use, o.rates.motor})
+    check(r >= 0 && r <= 1, "rates: expected 0 to 1 each");
   check(o.threads >= 0 && o.threads <= 256, "threads: expected 0 to 256");
 
   StudyResult res;
@@ -121,8 +122,10 @@ StudyResult run_study(const World& w, const StudyOptions& o, const std::function
       for (int k = 0; k <= o.trials; ++k) {
         const bool guided = p.group == Group::guided && k < o.trials;
         const int keep_every = keep && (k == 0 || k == o.trials) ? 10 : 0;
-        p.trials.push_back(run_trial(w, op, guided, mix(o.seed, static_cast<std::uint64_t>(p.id), static_cast<std::uint64_t>(k)), keep_every));
-        if (k < o.trials) learn(op, p.trials.back(), o.rates, mix(o.seed, static_cast<std::uint64_t>(p.id), static_cast<std::uint64_t>(k), 0x4c));
+        p.trials.push_back(
+            run_trial(w, op, guided, mix(o.seed, static_cast<std::uint64_t>(p.id), static_cast<std::uint64_t>(k)), keep_every));
+        if (k < o.trials)
+          learn(op, p.trials.back(), o.rates, mix(o.seed, static_cast<std::uint64_t>(p.id), static_cast<std::uint64_t>(k), 0x4c));
         if (progress) {
           const std::lock_guard<std::mutex> lock(mu);
           progress(++done, total);
@@ -155,7 +158,8 @@ const std::vector<Column>& columns() {
 std::vector<double> values(const StudyResult& r, Group g, int index, const Column& c) {
   std::vector<double> v;
   for (const Participant& p : r.participants) {
-    if (p.group == g && index >= 0 && index < static_cast<int>(p.trials.size())) v.push_back(c.get(p.trials[static_cast<std::size_t>(index)].metrics));
+    if (p.group == g && index >= 0 && index < static_cast<int>(p.trials.size()))
+      v.push_back(c.get(p.trials[static_cast<std::size_t>(index)].metrics));
   }
   return v;
 }

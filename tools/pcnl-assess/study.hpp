@@ -54,11 +54,11 @@ struct LearningRates {
 };
 
 struct StudyOptions {
-  int novices = 16;        ///< even, ≥ 2: half guided, half unguided
-  int trials = 5;          ///< training trials, then one retention trial
+  int novices = 16;  ///< even, ≥ 2: half guided, half unguided
+  int trials = 5;    ///< training trials, then one retention trial
   std::uint64_t seed = 1;
   LearningRates rates;
-  int threads = 0;         ///< participants simulated in parallel (0: every core)
+  int threads = 0;  ///< participants simulated in parallel (0: every core)
 };
 
 enum class Group { guided, unguided };
@@ -67,8 +67,8 @@ const char* name(Group g);
 struct Participant {
   int id = 0;
   Group group = Group::unguided;
-  Operator initial;                   ///< as drawn, before training
-  std::vector<TrialOutcome> trials;   ///< trials + 1: the training trials, then retention
+  Operator initial;                  ///< as drawn, before training
+  std::vector<TrialOutcome> trials;  ///< trials + 1: the training trials, then retention
 };
 
 struct StudyResult {

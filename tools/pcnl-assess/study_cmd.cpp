@@ -89,8 +89,8 @@ std::vector<Comparison> compare(const StudyResult& r) {
 
 void print_comparisons(const std::vector<Comparison>& cs) {
   std::printf("\nGuided vs unguided (Welch's t, Hedges' g; Mann-Whitney U, rank-biserial r; two-sided p):\n\n");
-  std::printf("%-12s %-14s %9s %9s %7s %6s %8s %7s %5s %8s %6s\n", "trial", "metric", "guided", "unguided", "t", "df", "p",
-              "g", "U", "p(U)", "r");
+  std::printf("%-12s %-14s %9s %9s %7s %6s %8s %7s %5s %8s %6s\n", "trial", "metric", "guided", "unguided", "t", "df", "p", "g",
+              "U", "p(U)", "r");
   for (const Comparison& c : cs) {
     std::printf("%-12s %-14s %9.*f %9.*f", c.label.c_str(), c.column->label, c.column->precision, c.guided.mean,
                 c.column->precision, c.unguided.mean);
@@ -133,7 +133,10 @@ std::string json(const World& w, const StudyResult& r, const std::vector<Compari
   for (std::size_t i = 0; i < cs.size(); ++i) {
     const Comparison& c = cs[i];
     cli::JsonObject o;
-    o.field("trial", c.label).field("metric", c.column->key).field("guided_mean", c.guided.mean).field("unguided_mean", c.unguided.mean);
+    o.field("trial", c.label)
+        .field("metric", c.column->key)
+        .field("guided_mean", c.guided.mean)
+        .field("unguided_mean", c.unguided.mean);
     o.field("welch_valid", c.welch.valid).field("welch_t", c.welch.t).field("welch_df", c.welch.df).field("welch_p", c.welch.p);
     o.field("hedges_g", c.welch.hedges_g).field("mw_u", c.mw.u).field("mw_p", c.mw.p).field("mw_exact", c.mw.exact);
     o.field("rank_biserial", c.mw.rank_biserial);
@@ -169,7 +172,8 @@ void write_plot_data(const World& w, const StudyResult& r, const std::string& tm
   paths << "kind,trial,x_mm,y_mm,z_mm\n";
   auto put = [&](const std::string& kind, const std::string& trial, const std::vector<kin::Vec3>& pts) {
     for (const kin::Vec3& p : pts) {
-      paths << kind << ',' << trial << ',' << cli::num(p.x() * 1e3) << ',' << cli::num(p.y() * 1e3) << ',' << cli::num(p.z() * 1e3) << '\n';
+      paths << kind << ',' << trial << ',' << cli::num(p.x() * 1e3) << ',' << cli::num(p.y() * 1e3) << ','
+            << cli::num(p.z() * 1e3) << '\n';
     }
   };
   put("planned", "-", w.reference());
@@ -188,7 +192,8 @@ int plot(const World& w, const StudyResult& r, const std::string& dir) {
   cli::make_directories(dir);
   write_plot_data(w, r, plot.data_dir());
   if (plot.run({plot.data_dir(), dir}) != cli::Plot::Outcome::drawn) return 1;
-  std::fprintf(stderr, "wrote %s/learning_curves.png, %s/retention.png and %s/example_paths.png\n", dir.c_str(), dir.c_str(), dir.c_str());
+  std::fprintf(stderr, "wrote %s/learning_curves.png, %s/retention.png and %s/example_paths.png\n", dir.c_str(), dir.c_str(),
+               dir.c_str());
   return 0;
 }
 
@@ -222,12 +227,15 @@ int study_command(const cli::Args& a) {
     std::printf("%s\n", json(w, r, cs, world_s).c_str());
   } else {
     const plan::Scenario& s = w.scenario();
-    std::printf("Simulated training study (%s): %d novices, %d guided / %d unguided, %d training trials + 1 retention "
-                "trial without guidance, seed %llu\n", s.name.c_str(), o.novices, o.novices / 2, o.novices / 2, o.trials,
-                static_cast<unsigned long long>(o.seed));
-    std::printf("  %s to %s, planned path %.1f mm; field from %zu expert demonstrations; learning rates kr %.2f, "
-                "haptic %.2f, use %.2f, motor %.2f\n", s.entries.front().name.c_str(), s.targets.front().name.c_str(),
-                w.path_length() * 1e3, w.demonstrations().size(), o.rates.kr, o.rates.haptic, o.rates.use, o.rates.motor);
+    std::printf(
+        "Simulated training study (%s): %d novices, %d guided / %d unguided, %d training trials + 1 retention "
+        "trial without guidance, seed %llu\n",
+        s.name.c_str(), o.novices, o.novices / 2, o.novices / 2, o.trials, static_cast<unsigned long long>(o.seed));
+    std::printf(
+        "  %s to %s, planned path %.1f mm; field from %zu expert demonstrations; learning rates kr %.2f, "
+        "haptic %.2f, use %.2f, motor %.2f\n",
+        s.entries.front().name.c_str(), s.targets.front().name.c_str(), w.path_length() * 1e3, w.demonstrations().size(),
+        o.rates.kr, o.rates.haptic, o.rates.use, o.rates.motor);
     std::printf("  expert demonstrations:");
     for (const Column& c : columns()) {
       std::vector<double> v;

@@ -16,8 +16,8 @@ using kin::Vec3;
 
 namespace {
 
-constexpr int kBins = 40;                       // of s, for an offset's modes
-const Vec3 kHandAnchor(0.0, 0.0, 0.165);        // [m] device frame: the grip at the top of the workspace
+constexpr int kBins = 40;                 // of s, for an offset's modes
+const Vec3 kHandAnchor(0.0, 0.0, 0.165);  // [m] device frame: the grip at the top of the workspace
 
 double min_jerk(double sigma) {
   const double x = std::clamp(sigma, 0.0, 1.0);
@@ -66,7 +66,8 @@ class OffsetBins {
 class DelayedView {
  public:
   DelayedView(int delay, const Vec3& tip0)
-      : tip_(static_cast<std::size_t>(delay), tip0), aim_(static_cast<std::size_t>(delay), tip0),
+      : tip_(static_cast<std::size_t>(delay), tip0),
+        aim_(static_cast<std::size_t>(delay), tip0),
         s_(static_cast<std::size_t>(delay), 0.0) {}
   std::size_t slot(std::uint64_t k) const { return k % tip_.size(); }
   /// The error the operator sees in `slot`; while moving, only its part across the path.
@@ -189,7 +190,9 @@ PathOffset World::offset_of(const std::vector<Vec3>& points) const {
 }
 
 World::World(const WorldOptions& o, const std::function<void(const std::string&)>& log) {
-  auto say = [&](const std::string& m) { if (log) log(m); };
+  auto say = [&](const std::string& m) {
+    if (log) log(m);
+  };
   scenario_ = plan::load_scenario(o.scenario_file);
   const config::RobotConfig rc = config::load_robot_config(o.robot_file);
   field_cfg_ = field::load_field_config(o.field_file);

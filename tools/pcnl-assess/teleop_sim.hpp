@@ -51,13 +51,13 @@ namespace pcnl::assess::study {
 
 using hal::falcon::HandSkill;
 
-inline constexpr double kDt = 1e-3;             ///< [s] the control tick
-inline constexpr double kStartDepth = 0.010;    ///< [m] the trial starts this far along the path (through the skin)
-inline constexpr double kArmBandwidth = 60.0;   ///< [1/s] joint servo: q̇ = ω·(q_cmd − q)
-inline constexpr double kHold = 0.3;            ///< [s] the trial ends this long after reaching the goal
-inline constexpr double kOvertime = 10.0;       ///< [s] ... or this long after the movement time
-inline constexpr double kScale = 1.0;           ///< tip displacement per hand displacement
-inline constexpr int kModes = 3;                ///< sine modes of a PathOffset
+inline constexpr double kDt = 1e-3;            ///< [s] the control tick
+inline constexpr double kStartDepth = 0.010;   ///< [m] the trial starts this far along the path (through the skin)
+inline constexpr double kArmBandwidth = 60.0;  ///< [1/s] joint servo: q̇ = ω·(q_cmd − q)
+inline constexpr double kHold = 0.3;           ///< [s] the trial ends this long after reaching the goal
+inline constexpr double kOvertime = 10.0;      ///< [s] ... or this long after the movement time
+inline constexpr double kScale = 1.0;          ///< tip displacement per hand displacement
+inline constexpr int kModes = 3;               ///< sine modes of a PathOffset
 
 /// A smooth offset along the path, o(s) = Σⱼ aⱼ·sin(jπs) for s in [0, 1] from the start to the
 /// goal: zero at both ends (the operator knows where it starts and sees the stone).
@@ -78,12 +78,12 @@ struct PathOffset {
 
 /// What an operator brings to a trial.
 struct Operator {
-  HandSkill hand;               ///< lag, tremor, noise, drift, compliance
-  double visual_gain = 1.5;     ///< [1/s] k_v of the visual correction
-  double visual_leak = 1.0;     ///< [1/s] λ during the movement
-  double visual_delay = 0.15;   ///< [s] τ
-  double movement_time = 7.0;   ///< [s] T of the planned movement
-  PathOffset knowledge;         ///< o: its mental path's offset from the planned one
+  HandSkill hand;              ///< lag, tremor, noise, drift, compliance
+  double visual_gain = 1.5;    ///< [1/s] k_v of the visual correction
+  double visual_leak = 1.0;    ///< [1/s] λ during the movement
+  double visual_delay = 0.15;  ///< [s] τ
+  double movement_time = 7.0;  ///< [s] T of the planned movement
+  PathOffset knowledge;        ///< o: its mental path's offset from the planned one
 };
 
 /// The operator who demonstrates: fast, steady, no drift, knows the path.
@@ -109,10 +109,10 @@ struct Projection {
 struct TrialOutcome {
   bool guided = false;
   TrialMetrics metrics;
-  PathOffset executed;  ///< the tip path's deviation from P across it, as modes
-  PathOffset felt;      ///< the rendered force across P divided by the field's stiffness (0 unguided)
+  PathOffset executed;              ///< the tip path's deviation from P across it, as modes
+  PathOffset felt;                  ///< the rendered force across P divided by the field's stiffness (0 unguided)
   std::vector<kin::Vec3> tip_path;  ///< measured tips, every keep_every-th tick (if asked)
-  int ik_unusable = 0;  ///< ticks whose solve was not usable (the command was held)
+  int ik_unusable = 0;              ///< ticks whose solve was not usable (the command was held)
   int ticks = 0;
 };
 

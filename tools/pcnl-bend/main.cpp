@@ -76,7 +76,8 @@ int forward(const cli::Args& a, const bend::BendConfig& cfg) {
   tissue.stiffness_scale = a.number_or("scale", 1.0);
   if (!(tissue.stiffness_scale >= 0 && tissue.stiffness_scale <= 100)) throw cli::UsageError("--scale: expected 0 to 100");
   const double depth = a.number_or("depth-mm", 80) * kMm;
-  if (!(depth >= 0 && depth < tool.length)) throw cli::UsageError("--depth-mm: expected 0 to the tool's length (" + cli::num(tool.length / kMm) + " mm)");
+  if (!(depth >= 0 && depth < tool.length))
+    throw cli::UsageError("--depth-mm: expected 0 to the tool's length (" + cli::num(tool.length / kMm) + " mm)");
   const double angle = a.number_or("angle-deg", 0);
   if (!(std::abs(angle) <= 45)) throw cli::UsageError("--angle-deg: expected -45 to 45");
   const double offset = a.number_or("offset-mm", 0) * kMm;
@@ -119,7 +120,8 @@ int plot(const std::vector<bend::StudyRun>& runs, const std::string& dir, const 
     for (const bend::StudyRun& r : runs) {
       const std::string cs = r.compensated ? "compensated (plant " + r.plant + ")" : "uncompensated";
       for (std::size_t i = 0; i < r.error.size(); ++i) {
-        err << r.tool << ',' << r.path << ',' << cs << ',' << cli::num(r.depth[i] / kMm) << ',' << cli::num(r.error[i] / kMm) << '\n';
+        err << r.tool << ',' << r.path << ',' << cs << ',' << cli::num(r.depth[i] / kMm) << ',' << cli::num(r.error[i] / kMm)
+            << '\n';
       }
       if (r.plant != "nominal") continue;
       for (std::size_t k = 0; k < r.shapes.size(); ++k) {
@@ -156,11 +158,16 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
         o.compensate = k > 0;
         o.plant_scale = k == 2 ? 0.5 : k == 3 ? 1.5 : 1.0;
         o.pareto = a.flag("pareto");
-        o.clock_ns = [] { return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count(); };
+        o.clock_ns = [] {
+          return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+              .count();
+        };
         bend::StudyRun r = bend::simulate(m, e, cfg.compensation, path, o);
         r.path = pname;
         r.tool = key;
-        if (!json) std::fprintf(stderr, "  %s, %s path, %s ...\n", key.c_str(), pname, o.compensate ? ("compensated (plant " + r.plant + ")").c_str() : "uncompensated");
+        if (!json)
+          std::fprintf(stderr, "  %s, %s path, %s ...\n", key.c_str(), pname,
+                       o.compensate ? ("compensated (plant " + r.plant + ")").c_str() : "uncompensated");
         runs.push_back(std::move(r));
       }
     }
@@ -179,7 +186,8 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
   } else {
     std::printf("\nTracking error of the tip, waypoints every 2 mm from 10 to 90 mm deep (%s, %d elements, %s entry):\n\n",
                 cfg.file.c_str(), cfg.elements, cfg.tissue.pivot ? "pivot" : "spring");
-    std::printf("  %-12s %-12s %-30s %8s %8s %8s  %s\n", "tool", "path", "", "mean mm", "RMS mm", "max mm", "solve us (mean/max)");
+    std::printf("  %-12s %-12s %-30s %8s %8s %8s  %s\n", "tool", "path", "", "mean mm", "RMS mm", "max mm",
+                "solve us (mean/max)");
     for (const bend::StudyRun& r : runs) {
       const std::string cs = r.compensated ? "compensated (plant " + r.plant + ")" : "uncompensated";
       char us[48] = "";
@@ -199,8 +207,8 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
 int main(int argc, char** argv) {
   return pcnl::cli::run_main("pcnl-bend", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    const std::vector<std::string> valued = {"config", "tool", "tools", "depth-mm", "angle-deg", "offset-mm", "tip-force-n",
-                                             "scale", "out"};
+    const std::vector<std::string> valued = {"config",    "tool",        "tools", "depth-mm", "angle-deg",
+                                             "offset-mm", "tip-force-n", "scale", "out"};
     const std::vector<std::string> flags = {"pivot", "json", "pareto", "no-plot"};
     if (cmd != "forward" && cmd != "study") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected forward or study");
     const cli::Args args(argc, argv, 2, valued, flags);

@@ -66,8 +66,8 @@ std::vector<field::Demonstration> read_demos(const std::string& list) {
 
 void progress_bar(double f) {
   const int width = 40, done = static_cast<int>(f * width + 0.5);
-  std::fprintf(stderr, "\r  building [%.*s%*s] %3.0f %%", done, "########################################",
-               width - done, "", 100.0 * f);
+  std::fprintf(stderr, "\r  building [%.*s%*s] %3.0f %%", done, "########################################", width - done, "",
+               100.0 * f);
   if (f >= 1.0) std::fputc('\n', stderr);
   std::fflush(stderr);
 }
@@ -110,8 +110,8 @@ int build(const cli::Args& args, const field::FieldConfig& cfg) {
   for (int a = 0; a < 3; ++a) {
     grid.dims[a] = std::max(2, static_cast<int>(std::ceil((hi[a] - lo[a]) / grid.spacing - 1e-9)) + 1);
   }
-  std::fprintf(stderr, "pcnl-field: %zu demonstration(s), %zu kernel points, grid %dx%dx%d (%.2f mm), %s build\n",
-               demos.size(), pts.size(), grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing * 1e3,
+  std::fprintf(stderr, "pcnl-field: %zu demonstration(s), %zu kernel points, grid %dx%dx%d (%.2f mm), %s build\n", demos.size(),
+               pts.size(), grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing * 1e3,
                p.cutoff_weight > 0 ? "cut-off" : "dense");
   field::BuildReport rep;
   const auto t0 = std::chrono::steady_clock::now();  // the caller times the build: src/ reads no clock
@@ -138,7 +138,8 @@ Positional positional(int argc, char** argv, const char* cmd) {
   if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(std::string(cmd) + ": FILE is required");
   p.file = argv[2];
   for (p.next = 3; p.next < argc && std::string(argv[p.next]).rfind("--", 0) != 0; ++p.next) {
-    p.numbers.push_back(cli::parse_numbers(argv[p.next], 1, std::string(cmd) + " argument " + std::to_string(p.next - 2), "a number")[0]);
+    p.numbers.push_back(
+        cli::parse_numbers(argv[p.next], 1, std::string(cmd) + " argument " + std::to_string(p.next - 2), "a number")[0]);
   }
   return p;
 }
@@ -160,15 +161,18 @@ int info(const field::FieldGrid& f, const std::string& file, bool json) {
     const double dims[3] = {double(f.grid.dims[0]), double(f.grid.dims[1]), double(f.grid.dims[2])};
     o.array("dims", dims, 3).field("kernel_points", int(f.demo_points)).field("demo_hash", std::string(hash));
     o.field("resample_spacing_m", p.resample_spacing).field("sigma_factor", p.sigma_factor).field("push_n", p.push);
-    o.field("damping_n_s_m", p.damping).field("cutoff_weight", p.cutoff_weight).field("stiffness_outside_n_m", p.stiffness.outside);
+    o.field("damping_n_s_m", p.damping)
+        .field("cutoff_weight", p.cutoff_weight)
+        .field("stiffness_outside_n_m", p.stiffness.outside);
     o.field("max_force_n", max_f).field("max_psi_n_s_m", max_psi);
     std::printf("%s\n", o.str().c_str());
     return 0;
   }
   std::printf("%s\n", file.c_str());
-  std::printf("  grid        %d x %d x %d nodes, spacing %.3f mm\n", f.grid.dims[0], f.grid.dims[1], f.grid.dims[2], f.grid.spacing * 1e3);
-  std::printf("  box [m]     (%.4f, %.4f, %.4f) .. (%.4f, %.4f, %.4f)\n", f.grid.origin.x(), f.grid.origin.y(),
-              f.grid.origin.z(), hi.x(), hi.y(), hi.z());
+  std::printf("  grid        %d x %d x %d nodes, spacing %.3f mm\n", f.grid.dims[0], f.grid.dims[1], f.grid.dims[2],
+              f.grid.spacing * 1e3);
+  std::printf("  box [m]     (%.4f, %.4f, %.4f) .. (%.4f, %.4f, %.4f)\n", f.grid.origin.x(), f.grid.origin.y(), f.grid.origin.z(),
+              hi.x(), hi.y(), hi.z());
   std::printf("  kernels     %u points, demonstrations hash %s\n", f.demo_points, hash);
   std::printf("  parameters  spacing %.2f mm, sigma %.2f x spacing, push %.2f N, damping %.2f N s/m, %s\n",
               p.resample_spacing * 1e3, p.sigma_factor, p.push, p.damping,
@@ -182,7 +186,8 @@ int info(const field::FieldGrid& f, const std::string& file, bool json) {
 
 int probe(const field::FieldGrid& f, const Positional& pos, const field::FieldConfig& cfg, bool json) {
   if (pos.numbers.size() != 3 && pos.numbers.size() != 6) {
-    throw cli::UsageError("probe: expected x y z [vx vy vz] after FILE, found " + std::to_string(pos.numbers.size()) + " numbers");
+    throw cli::UsageError("probe: expected x y z [vx vy vz] after FILE, found " + std::to_string(pos.numbers.size()) +
+                          " numbers");
   }
   const kin::Vec3 x(pos.numbers[0], pos.numbers[1], pos.numbers[2]);
   const kin::Vec3 v = pos.numbers.size() == 6 ? kin::Vec3(pos.numbers[3], pos.numbers[4], pos.numbers[5]) : kin::Vec3::Zero();
@@ -210,8 +215,8 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
   const double at = args.number_or("at", mid);
   const int k = static_cast<int>(std::lround((at - f.grid.origin[a]) / f.grid.spacing));
   if (k < 0 || k >= f.grid.dims[a]) {
-    throw cli::UsageError("--at: " + cli::num(at) + " m is outside the grid along " + axis + " (" +
-                          cli::num(f.grid.origin[a]) + " to " + cli::num(f.grid.origin[a] + f.grid.spacing * (f.grid.dims[a] - 1)) + ")");
+    throw cli::UsageError("--at: " + cli::num(at) + " m is outside the grid along " + axis + " (" + cli::num(f.grid.origin[a]) +
+                          " to " + cli::num(f.grid.origin[a] + f.grid.spacing * (f.grid.dims[a] - 1)) + ")");
   }
   const double stride = args.number_or("stride", 6);
   cli::Plot plot("pcnl-field", "tools/pcnl-field/plot_slice.py");
@@ -225,16 +230,19 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
     for (int j = 0; j < f.grid.dims[va]; ++j) {
       for (int i = 0; i < f.grid.dims[ua]; ++i) {
         idx[ua] = i, idx[va] = j;
-        const float* c = &f.data[4 * static_cast<std::size_t>(idx[0] + std::int64_t{f.grid.dims[0]} * (idx[1] + std::int64_t{f.grid.dims[1]} * idx[2]))];
+        const float* c = &f.data[4 * static_cast<std::size_t>(idx[0] + std::int64_t{f.grid.dims[0]} *
+                                                                           (idx[1] + std::int64_t{f.grid.dims[1]} * idx[2]))];
         const kin::Vec3 x = f.grid.node(idx[0], idx[1], idx[2]);
         const double fm = kin::Vec3(double(c[0]), double(c[1]), double(c[2])).norm();
         s << cli::num(x[ua]) << ',' << cli::num(x[va]) << ',' << c[ua] << ',' << c[va] << ',' << fm << '\n';
       }
     }
   }
-  std::vector<std::string> script_args = {slice, *out, "--stride", cli::num(stride), "--labels",
-                                          std::string(1, "xyz"[ua]) + "," + "xyz"[va], "--title",
-                                          file + ": slice " + axis + " = " + cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m"};
+  std::vector<std::string> script_args = {
+      slice,      *out,
+      "--stride", cli::num(stride),
+      "--labels", std::string(1, "xyz"[ua]) + "," + "xyz"[va],
+      "--title",  file + ": slice " + axis + " = " + cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m"};
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
@@ -254,8 +262,8 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
 int main(int argc, char** argv) {
   return pcnl::cli::run_main("pcnl-field", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    const std::vector<std::string> valued = {"config", "demos", "out", "box", "resolution", "push-n", "sigma-factor",
-                                             "spacing-mm", "threads", "axis", "at", "stride"};
+    const std::vector<std::string> valued = {"config",       "demos",      "out",     "box",  "resolution", "push-n",
+                                             "sigma-factor", "spacing-mm", "threads", "axis", "at",         "stride"};
     const std::vector<std::string> flags = {"json", "dense", "help"};
     if (cmd == "build") {
       const cli::Args args(argc, argv, 2, valued, flags);

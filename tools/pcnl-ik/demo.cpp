@@ -56,9 +56,10 @@ int IkTool::demo(const cli::Args& args) const {
       {"retract", entry + 0.005 * down},
   };
 
-  std::printf("pcnl-ik demo: tip path through the entry point (%.0f, %.0f, %.0f) mm, %.0f mm/s, "
-              "%.0f Hz; warm-started IK every tick\n",
-              entry.x() * 1e3, entry.y() * 1e3, entry.z() * 1e3, speed * 1e3, rate);
+  std::printf(
+      "pcnl-ik demo: tip path through the entry point (%.0f, %.0f, %.0f) mm, %.0f mm/s, "
+      "%.0f Hz; warm-started IK every tick\n",
+      entry.x() * 1e3, entry.y() * 1e3, entry.z() * 1e3, speed * 1e3, rate);
   std::printf("config %s, tool length %.0f mm\n\n", cfg_.file.c_str(), cfg_.chain.tool.length * 1e3);
 
   for (const config::NamedLimits& set : cfg_.limit_sets) {
@@ -75,8 +76,7 @@ int IkTool::demo(const cli::Args& args) const {
         const kin::Vec3 tip = a + (b - a) * (static_cast<double>(k) / ticks);
         const auto t0 = std::chrono::steady_clock::now();
         r = ik.solve(kin::TwoPointTarget::through_entry(tip, entry), q);
-        const double us =
-            std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+        const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
         if (r.usable()) q = r.q;  // hold the last good joints otherwise, as the loop will
         ++st.ticks;
         st.converged += r.status == kin::IkStatus::converged;
@@ -95,23 +95,22 @@ int IkTool::demo(const cli::Args& args) const {
       stats.push_back(st);
     }
 
-    std::printf("limits '%s' (J1 %.2f .. %.2f rad)\n", set.name.c_str(), set.limits.lower[0],
-                set.limits.upper[0]);
-    std::printf("  %-9s %6s %9s %5s %5s %11s %11s %6s %15s %11s %13s\n", "segment", "ticks",
-                "converged", "degr", "lost", "tip err um", "rcm err um", "iter", "J1 range rad",
-                "margin deg", "solve us avg");
+    std::printf("limits '%s' (J1 %.2f .. %.2f rad)\n", set.name.c_str(), set.limits.lower[0], set.limits.upper[0]);
+    std::printf("  %-9s %6s %9s %5s %5s %11s %11s %6s %15s %11s %13s\n", "segment", "ticks", "converged", "degr", "lost",
+                "tip err um", "rcm err um", "iter", "J1 range rad", "margin deg", "solve us avg");
     for (const SegmentStats& s : stats) {
-      std::printf("  %-9s %6d %8.1f%% %5d %5d %11.3f %11.3f %6.1f %7.3f..%-7.3f %11.2f %6.2f/%-6.1f\n",
-                  s.name, s.ticks, 100.0 * s.converged / s.ticks, s.degraded, s.unusable,
-                  s.max_tip_error * 1e6, s.max_rcm_error * 1e6, s.iterations / s.ticks, s.q1_min,
-                  s.q1_max, kin::rad_to_deg(s.min_margin), s.solve_us / s.ticks, s.max_solve_us);
+      std::printf("  %-9s %6d %8.1f%% %5d %5d %11.3f %11.3f %6.1f %7.3f..%-7.3f %11.2f %6.2f/%-6.1f\n", s.name, s.ticks,
+                  100.0 * s.converged / s.ticks, s.degraded, s.unusable, s.max_tip_error * 1e6, s.max_rcm_error * 1e6,
+                  s.iterations / s.ticks, s.q1_min, s.q1_max, kin::rad_to_deg(s.min_margin), s.solve_us / s.ticks,
+                  s.max_solve_us);
     }
     std::printf("\n");
   }
-  std::printf("columns: converged = ticks within %.0e m on both points; degr = usable but looser "
-              "(<= %.0e m);\nlost = not usable (joints held); margin = closest any joint came to "
-              "a limit; solve us = mean/max wall time (host, not a benchmark)\n",
-              cfg_.ik.tolerance, cfg_.ik.degraded_tolerance);
+  std::printf(
+      "columns: converged = ticks within %.0e m on both points; degr = usable but looser "
+      "(<= %.0e m);\nlost = not usable (joints held); margin = closest any joint came to "
+      "a limit; solve us = mean/max wall time (host, not a benchmark)\n",
+      cfg_.ik.tolerance, cfg_.ik.degraded_tolerance);
   return 0;
 }
 

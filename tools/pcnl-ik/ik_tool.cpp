@@ -9,9 +9,7 @@ namespace pcnl::tools {
 
 namespace {
 
-kin::Vec3 vec3(const std::vector<double>& v, std::size_t at = 0) {
-  return {v[at], v[at + 1], v[at + 2]};
-}
+kin::Vec3 vec3(const std::vector<double>& v, std::size_t at = 0) { return {v[at], v[at + 1], v[at + 2]}; }
 
 kin::Joints joints(const std::vector<double>& v, std::size_t at = 0) {
   kin::Joints q;
@@ -27,8 +25,7 @@ std::string row(const double* v, int n, const char* sep = " ") {
 
 /// Reads every non-empty, non-comment line of `in` as `min` or `max` numbers. Throws
 /// UsageError naming the line, before anything is computed, so bad input prints nothing.
-std::vector<std::vector<double>> read_rows(std::istream& in, std::size_t min, std::size_t max,
-                                           const char* what) {
+std::vector<std::vector<double>> read_rows(std::istream& in, std::size_t min, std::size_t max, const char* what) {
   std::vector<std::vector<double>> rows;
   std::string line;
   bool first = true;
@@ -57,10 +54,8 @@ void add_pose(cli::JsonObject& o, const kin::ChainState& s) {
 
 }  // namespace
 
-IkTool::IkTool(const config::RobotConfig& cfg, const kin::JointLimits& limits,
-               std::string limits_name, bool json)
-    : cfg_(cfg), limits_(limits), limits_name_(std::move(limits_name)), json_(json),
-      ik_(cfg.chain, limits, cfg.ik) {}
+IkTool::IkTool(const config::RobotConfig& cfg, const kin::JointLimits& limits, std::string limits_name, bool json)
+    : cfg_(cfg), limits_(limits), limits_name_(std::move(limits_name)), json_(json), ik_(cfg.chain, limits, cfg.ik) {}
 
 void IkTool::print_fk(const kin::Joints& q, double depth) const {
   kin::ChainState s;
@@ -74,9 +69,7 @@ void IkTool::print_fk(const kin::Joints& q, double depth) const {
         .vec("joints", q)
         .field("depth_m", depth);
     add_pose(o, s);
-    o.field("tip_error_m", 0.0)
-        .field("rcm_error_m", 0.0)
-        .field("within_limits", inside);
+    o.field("tip_error_m", 0.0).field("rcm_error_m", 0.0).field("within_limits", inside);
     std::printf("%s\n", o.str().c_str());
     return;
   }
@@ -84,8 +77,7 @@ void IkTool::print_fk(const kin::Joints& q, double depth) const {
   std::printf("depth [m]          %s\n", cli::num(depth).c_str());
   std::printf("flange [m]         %s\n", row(s.flange_position.data(), 3).c_str());
   for (int i = 0; i < 3; ++i) {
-    std::printf("%s%s\n", i == 0 ? "flange rotation    " : "                   ",
-                row(r.data() + 3 * i, 3).c_str());
+    std::printf("%s%s\n", i == 0 ? "flange rotation    " : "                   ", row(r.data() + 3 * i, 3).c_str());
   }
   std::printf("tip [m]            %s\n", row(s.tip.data(), 3).c_str());
   std::printf("shaft point [m]    %s\n", row(s.shaft_point.data(), 3).c_str());
@@ -97,8 +89,8 @@ int IkTool::fk(const cli::Args& args) const {
   const kin::Joints q = joints(args.numbers("joints", 6, "q1,...,q6 [rad]"));
   const double depth = args.number_or("depth", 0.0);
   if (depth < 0.0 || depth > ik_.chain().tool_length()) {
-    throw cli::UsageError("--depth: expected a depth from 0 to the tool length " +
-                          cli::num(ik_.chain().tool_length()) + " m, found " + cli::num(depth));
+    throw cli::UsageError("--depth: expected a depth from 0 to the tool length " + cli::num(ik_.chain().tool_length()) +
+                          " m, found " + cli::num(depth));
   }
   print_fk(q, depth);
   return 0;
@@ -129,8 +121,7 @@ void IkTool::print_ik(const kin::TwoPointTarget& t, const kin::IkResult& r) cons
   if (r.reason != kin::IkReason::none) std::printf(" (%s)", kin::to_string(r.reason));
   std::printf("\nlimits             %s\n", limits_name_.c_str());
   std::printf("joints [rad]       %s\n", row(r.q.data(), 6).c_str());
-  std::printf("iterations         %d (%d attempt%s)\n", r.iterations, r.attempts,
-              r.attempts == 1 ? "" : "s");
+  std::printf("iterations         %d (%d attempt%s)\n", r.iterations, r.attempts, r.attempts == 1 ? "" : "s");
   std::printf("depth [m]          %s\n", cli::num(t.depth).c_str());
   std::printf("tip [m]            %s\n", row(s.tip.data(), 3).c_str());
   std::printf("shaft point [m]    %s\n", row(s.shaft_point.data(), 3).c_str());
@@ -143,17 +134,17 @@ int IkTool::ik(const cli::Args& args) const {
   const kin::Vec3 tip = vec3(args.numbers("tip", 3, "x,y,z [m]"));
   const kin::Vec3 entry = vec3(args.numbers("entry", 3, "x,y,z [m]"));
   const auto t = kin::TwoPointTarget::through_entry(tip, entry);
-  const kin::IkResult r = args.value("seed")
-                              ? ik_.solve(t, joints(args.numbers("seed", 6, "q1,...,q6 [rad]")))
-                              : ik_.solve_cold(t);
+  const kin::IkResult r =
+      args.value("seed") ? ik_.solve(t, joints(args.numbers("seed", 6, "q1,...,q6 [rad]"))) : ik_.solve_cold(t);
   print_ik(t, r);
   return r.usable() ? 0 : 1;
 }
 
 int IkTool::fk_batch(std::istream& in) const {
   const auto rows = read_rows(in, 6, 7, "q1,...,q6[,depth]");
-  std::printf("q1,q2,q3,q4,q5,q6,depth_m,flange_x,flange_y,flange_z,tip_x,tip_y,tip_z,"
-              "shaft_x,shaft_y,shaft_z,within_limits\n");
+  std::printf(
+      "q1,q2,q3,q4,q5,q6,depth_m,flange_x,flange_y,flange_z,tip_x,tip_y,tip_z,"
+      "shaft_x,shaft_y,shaft_z,within_limits\n");
   kin::ChainState s;
   for (const auto& v : rows) {
     const kin::Joints q = joints(v);
@@ -185,8 +176,8 @@ int IkTool::ik_batch(std::istream& in) const {
     }
     if (r.usable()) last = r.q, have_last = true;
     all_ok = all_ok && r.usable();
-    std::printf("%s,%s,%s,%d,%.6g,%.6g\n", kin::to_string(r.status), kin::to_string(r.reason),
-                row(r.q.data(), 6, ",").c_str(), r.iterations, r.tip_error, r.rcm_error);
+    std::printf("%s,%s,%s,%d,%.6g,%.6g\n", kin::to_string(r.status), kin::to_string(r.reason), row(r.q.data(), 6, ",").c_str(),
+                r.iterations, r.tip_error, r.rcm_error);
   }
   return all_ok ? 0 : 1;
 }

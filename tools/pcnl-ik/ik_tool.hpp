@@ -12,8 +12,7 @@ namespace pcnl::tools {
 
 class IkTool {
  public:
-  IkTool(const config::RobotConfig& cfg, const kin::JointLimits& limits, std::string limits_name,
-         bool json);
+  IkTool(const config::RobotConfig& cfg, const kin::JointLimits& limits, std::string limits_name, bool json);
 
   int fk(const cli::Args& args) const;
   int ik(const cli::Args& args) const;

@@ -58,20 +58,17 @@ int main(int argc, char** argv) {
   }
   try {
     const cli::Args args(argc, argv, 2,
-                         {"config", "limits", "joints", "depth", "tip", "entry", "seed",
-                          "speed-mm-s", "rate-hz", "sweep-mm"},
+                         {"config", "limits", "joints", "depth", "tip", "entry", "seed", "speed-mm-s", "rate-hz", "sweep-mm"},
                          {"json", "batch", "help"});
     if (args.flag("help")) {
       std::fputs(kUsage, stdout);
       return 0;
     }
-    const config::RobotConfig cfg =
-        config::load_robot_config(args.value_or("config", "config/meca500.toml"));
+    const config::RobotConfig cfg = config::load_robot_config(args.value_or("config", "config/meca500.toml"));
     const std::string limits_name = args.value_or("limits", "default");
     const kin::JointLimits* limits = cfg.find_limits(limits_name);
     if (!limits) {
-      throw cli::UsageError("--limits: no set '" + limits_name + "' in " + cfg.file +
-                            "; expected one of: " + cfg.limit_names());
+      throw cli::UsageError("--limits: no set '" + limits_name + "' in " + cfg.file + "; expected one of: " + cfg.limit_names());
     }
     const tools::IkTool tool(cfg, *limits, limits_name, args.flag("json"));
     if (cmd == "fk") return args.flag("batch") ? tool.fk_batch(std::cin) : tool.fk(args);

@@ -4,13 +4,13 @@
 #include <string>
 #include <vector>
 
-#include "fsm/states.hpp"
-#include "src/telemetry/record.hpp"
-#include "src/telemetry/report.hpp"
-#include "src/plan/planner.hpp"
-#include "src/plan/scenario.hpp"
 #include <cstdlib>
 #include <filesystem>
+#include "fsm/states.hpp"
+#include "src/plan/planner.hpp"
+#include "src/plan/scenario.hpp"
+#include "src/telemetry/record.hpp"
+#include "src/telemetry/report.hpp"
 #include "tools/common/cli.hpp"
 #include "tools/common/plot.hpp"
 

@@ -107,7 +107,8 @@ int threads_of(const cli::Args& a) {
 int int_option(const cli::Args& a, const char* name, int fallback, int lo, int hi) {
   const double v = a.number_or(name, fallback);
   if (!(v >= lo && v <= hi && v == std::floor(v))) {
-    throw cli::UsageError(std::string("--") + name + ": expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi));
+    throw cli::UsageError(std::string("--") + name + ": expected an integer from " + std::to_string(lo) + " to " +
+                          std::to_string(hi));
   }
   return static_cast<int>(v);
 }
@@ -210,7 +211,8 @@ Pick parse_pick(const std::string& v) {
   else if (head == "shortest") p.mode = plan::PickMode::shortest;
   else if (head == "weights") {
     p.mode = plan::PickMode::weights;
-    const std::vector<double> w = cli::parse_numbers(arg, 4, "--pick weights", "w1,w2,w3,w4 (smoothness, proximity, entry strain, length)");
+    const std::vector<double> w =
+        cli::parse_numbers(arg, 4, "--pick weights", "w1,w2,w3,w4 (smoothness, proximity, entry strain, length)");
     for (int k = 0; k < 4; ++k) {
       if (w[static_cast<std::size_t>(k)] < 0) throw cli::UsageError("--pick weights: expected weights >= 0");
       p.weights[static_cast<std::size_t>(k)] = w[static_cast<std::size_t>(k)];
@@ -250,11 +252,12 @@ void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen,
     char bend_text[16];
     if (bend > 99999) std::snprintf(bend_text, sizeof bend_text, "%s", "straight");
     else std::snprintf(bend_text, sizeof bend_text, "%.0f", bend);
-    std::printf("%s %3d  %-9.9s %8.2f %-18.18s %7.1f %8s %8.3f %8.4f %8.2f %6.1f\n", i == chosen ? " *" : "  ", i,
-                tag.c_str(), c.m.closest_approach / kMm, ("(" + who + ")").c_str(), c.m.length / kMm, bend_text,
-                c.m.bending_energy, c.m.entry_strain * 1e3, c.m.entry_stretch / kMm, c.m.entry_angle / kDeg);
+    std::printf("%s %3d  %-9.9s %8.2f %-18.18s %7.1f %8s %8.3f %8.4f %8.2f %6.1f\n", i == chosen ? " *" : "  ", i, tag.c_str(),
+                c.m.closest_approach / kMm, ("(" + who + ")").c_str(), c.m.length / kMm, bend_text, c.m.bending_energy,
+                c.m.entry_strain * 1e3, c.m.entry_stretch / kMm, c.m.entry_angle / kDeg);
   }
-  if (static_cast<int>(rows.size()) < n) std::printf("  (%d of %d candidates shown; all are in pareto.toml)\n", static_cast<int>(rows.size()), n);
+  if (static_cast<int>(rows.size()) < n)
+    std::printf("  (%d of %d candidates shown; all are in pareto.toml)\n", static_cast<int>(rows.size()), n);
 }
 
 plan::PlannerSettings planner_settings(const plan::Scenario& s, const cli::Args& a) {
@@ -324,11 +327,11 @@ void print_plan_json(const plan::Scenario& s, const plan::PlannerSettings& set, 
 void print_plan_text(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
                      const Pick& pick, const std::string& dir) {
   const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
-  std::printf("  %ld evaluations in %.2f s; %zu feasible Pareto paths (normalised hypervolume %.3f)\n", r.evaluations,
-              r.seconds, r.front.size(), r.hypervolume);
+  std::printf("  %ld evaluations in %.2f s; %zu feasible Pareto paths (normalised hypervolume %.3f)\n", r.evaluations, r.seconds,
+              r.front.size(), r.hypervolume);
   print_table(s, r, chosen, marks);
-  std::printf("\nchosen: #%d by %s: closest approach %s mm (%s), length %s mm, entry strain %.4f mJ\n", chosen,
-              pick.text.c_str(), mm(c.m.closest_approach, 2).c_str(),
+  std::printf("\nchosen: #%d by %s: closest approach %s mm (%s), length %s mm, entry strain %.4f mJ\n", chosen, pick.text.c_str(),
+              mm(c.m.closest_approach, 2).c_str(),
               c.m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(c.m.closest_structure)].name.c_str() : "-",
               mm(c.m.length).c_str(), c.m.entry_strain * 1e3);
   std::printf("wrote %s/pareto.toml and %s/path.toml (scenario hash %s)\n", dir.c_str(), dir.c_str(),
@@ -354,16 +357,17 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   if (!json) {
     std::printf("%s: %s, %s to %s, tool %s\n", file.c_str(), s.name.c_str(), entry_name.c_str(), target_name.c_str(),
                 s.tool.name.c_str());
-    std::printf("  NSGA-II: population %d, %d generations, seed %llu, %d free control points\n", set.population,
-                set.generations, static_cast<unsigned long long>(set.seed), set.control_points);
+    std::printf("  NSGA-II: population %d, %d generations, seed %llu, %d free control points\n", set.population, set.generations,
+                static_cast<unsigned long long>(set.seed), set.control_points);
   }
   const auto t0 = std::chrono::steady_clock::now();  // the caller times the plan: src/ reads no clock
   plan::PlanResult r = plan::plan(s, entry, target, set, threads_of(a), json ? std::function<void(int, int)>{} : progress_bar);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (r.front.empty()) {
-    std::fprintf(stderr, "pcnl-plan: no feasible path from \"%s\" to \"%s\"; the best candidate still violates: %s "
-                         "(try another entry, --entry free, or more generations)\n", entry_name.c_str(), target_name.c_str(),
-                 least_violations(r).c_str());
+    std::fprintf(stderr,
+                 "pcnl-plan: no feasible path from \"%s\" to \"%s\"; the best candidate still violates: %s "
+                 "(try another entry, --entry free, or more generations)\n",
+                 entry_name.c_str(), target_name.c_str(), least_violations(r).c_str());
     return 1;
   }
   int chosen = 0;
@@ -412,7 +416,8 @@ int check_cmd(const std::string& file, const cli::Args& a) {
       std::string why;
       const bool ok = plan::first_unreachable(ik, e.position, {t.position}, &why) < 0;
       std::printf("  %-18s -> %-20s %5s mm deep   %s\n", e.name.c_str(), t.name.c_str(),
-                  mm(-(t.position - s.skin.center).dot(s.skin.normal), 0).c_str(), ok ? "reachable" : ("NOT reachable: IK " + why).c_str());
+                  mm(-(t.position - s.skin.center).dot(s.skin.normal), 0).c_str(),
+                  ok ? "reachable" : ("NOT reachable: IK " + why).c_str());
       bad += !ok;
     }
   }
@@ -473,9 +478,10 @@ int benchmark_cmd(const cli::Args& a) {
     }
     std::printf("%s]}\n", o.c_str());
   } else {
-    std::printf("%s: population %d, %d generations, seed %llu: %zu points on the first front, hypervolume %.4f "
-                "(reference", name.c_str(), prm.population, prm.generations, static_cast<unsigned long long>(prm.seed),
-                front.size(), hv);
+    std::printf(
+        "%s: population %d, %d generations, seed %llu: %zu points on the first front, hypervolume %.4f "
+        "(reference",
+        name.c_str(), prm.population, prm.generations, static_cast<unsigned long long>(prm.seed), front.size(), hv);
     for (double v : ref) std::printf(" %g", v);
     std::printf("), %.3f s, %ld evaluations\n", seconds, r.evaluations);
   }
@@ -498,8 +504,8 @@ int main(int argc, char** argv) {
     std::vector<char*> av;
     for (std::string& w : words) av.push_back(w.data());
     const int ac = static_cast<int>(av.size());
-    const std::vector<std::string> valued = {"target", "entry", "pick", "out", "pop", "generations", "seed", "threads",
-                                             "robot", "scenario", "problem"};
+    const std::vector<std::string> valued = {"target", "entry",   "pick",  "out",      "pop",    "generations",
+                                             "seed",   "threads", "robot", "scenario", "problem"};
     const std::vector<std::string> flags = {"no-plot", "json"};
     if (cmd == "benchmark") return benchmark_cmd(cli::Args(ac, av.data(), 2, valued, flags));
     if (cmd == "plan" || cmd == "check" || cmd == "show") {

@@ -53,7 +53,8 @@ bool SocketClient::connect(std::string& problem) {
   const std::string hint = "; check that pcnld is running and that this user is in the socket's group (ls -l " + path_ + ")";
   sockaddr_un addr{};
   if (path_.empty() || path_.size() >= sizeof addr.sun_path) {
-    problem = "cannot connect to pcnld: socket path '" + path_ + "' must have 1 to " + std::to_string(sizeof addr.sun_path - 1) + " characters";
+    problem = "cannot connect to pcnld: socket path '" + path_ + "' must have 1 to " + std::to_string(sizeof addr.sun_path - 1) +
+              " characters";
     return false;
   }
   addr.sun_family = AF_UNIX;
@@ -121,7 +122,8 @@ Delivery SocketClient::read_line(int timeout_ms, std::string& line, std::string&
       if (!line.empty() && line.back() == '\r') line.pop_back();
       return Delivery::replied;
     }
-    if (buf_.size() > kMaxReply) return why = "a reply line longer than " + std::to_string(kMaxReply) + " bytes", Delivery::closed;
+    if (buf_.size() > kMaxReply)
+      return why = "a reply line longer than " + std::to_string(kMaxReply) + " bytes", Delivery::closed;
     pollfd p{fd_, POLLIN, 0};
     const int r = ::poll(&p, 1, left_ms(deadline));
     if (r < 0 && errno == EINTR) continue;
@@ -154,7 +156,8 @@ Exchange SocketClient::request(const std::string& line) {
     x.problem = "no reply from pcnld on " + path_ + " to " + quoted(line) + " within " + seconds(reply_timeout_ms_) +
                 "; disconnected (the command may or may not have been carried out)";
   } else {
-    x.problem = "pcnld closed the connection on " + path_ + " before replying to " + quoted(line) + (why.empty() ? "" : " (" + why + ")");
+    x.problem =
+        "pcnld closed the connection on " + path_ + " before replying to " + quoted(line) + (why.empty() ? "" : " (" + why + ")");
   }
   disconnect();
   return x;

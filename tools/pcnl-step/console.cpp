@@ -52,8 +52,8 @@ std::string blocked(const Status& s) { return s.why_not.empty() ? "next step rea
 }  // namespace
 
 const std::vector<std::string>& console_commands() {
-  static const std::vector<std::string> k = {"status", "step",  "hold", "resume", "abort", "estop", "reset", "select-path",
-                                             "record", "watch", "wait", "help",   "quit",  "exit"};
+  static const std::vector<std::string> k = {"status",      "step",   "hold",  "resume", "abort", "estop", "reset",
+                                             "select-path", "record", "watch", "wait",   "help",  "quit",  "exit"};
   return k;
 }
 

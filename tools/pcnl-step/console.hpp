@@ -28,13 +28,13 @@ enum class Outcome : std::uint8_t {
 };
 
 struct ConsoleOptions {
-  bool json = false;         ///< print raw reply lines
-  bool color = false;        ///< ANSI emphasis in the status view
-  bool redraw = false;       ///< `out` is a terminal: watch redraws the full view in place
-  bool narrate = false;      ///< wait prints each state it passes through (interactive)
-  int stop_fd = -1;          ///< a terminal where Enter stops watch and wait; -1: none
+  bool json = false;                                      ///< print raw reply lines
+  bool color = false;                                     ///< ANSI emphasis in the status view
+  bool redraw = false;                                    ///< `out` is a terminal: watch redraws the full view in place
+  bool narrate = false;                                   ///< wait prints each state it passes through (interactive)
+  int stop_fd = -1;                                       ///< a terminal where Enter stops watch and wait; -1: none
   const volatile std::sig_atomic_t* interrupt = nullptr;  ///< set by SIGINT: stop watch and wait
-  std::string socket_path;   ///< for hints
+  std::string socket_path;                                ///< for hints
 };
 
 class Console {
@@ -65,7 +65,7 @@ class Console {
   /// Sleeps up to `ms`; true when the operator asked to stop (Enter on stop_fd, Ctrl-C).
   bool pause(int ms);
   bool interrupted() const { return opt_.interrupt && *opt_.interrupt; }
-  void say(const std::string& line);  ///< one line to `out`
+  void say(const std::string& line);      ///< one line to `out`
   void problem(const std::string& line);  ///< one line to `err`, prefixed "pcnl-step: "
 
   Transport& link_;

@@ -116,7 +116,7 @@ void open_history(Session& s) {
 }
 
 void install_signals() {
-  struct sigaction sa{};
+  struct sigaction sa {};
   sigemptyset(&sa.sa_mask);
   sa.sa_handler = on_sigint;  // no SA_RESTART: poll() returns EINTR and the loop looks at the flag
   sigaction(SIGINT, &sa, nullptr);

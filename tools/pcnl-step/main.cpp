@@ -117,7 +117,8 @@ int body(int argc, char** argv) {
   const cli::Args args(static_cast<int>(sp.options.size()), const_cast<char**>(sp.options.data()), 1, {"socket", "timeout"},
                        {"json", "keep-going"});
   const double timeout = args.number_or("timeout", 5.0);
-  if (!(timeout > 0.0 && timeout <= 3600.0)) throw cli::UsageError("--timeout: expected seconds in (0, 3600], found " + cli::num(timeout));
+  if (!(timeout > 0.0 && timeout <= 3600.0))
+    throw cli::UsageError("--timeout: expected seconds in (0, 3600], found " + cli::num(timeout));
   const std::string path = args.value_or("socket", kDefaultSocket);
   step::SocketClient link(path, timeout, timeout);
 
@@ -132,19 +133,24 @@ int body(int argc, char** argv) {
     opt.stop_fd = isatty(STDIN_FILENO) ? STDIN_FILENO : -1;  // Enter stops watch and wait
     step::Console console(link, opt, stdout, stderr);
     std::size_t i = 0;
-    return batch(console, args.flag("keep-going"), [&](std::string& line) {
-      if (i >= sp.commands.size()) return false;
-      line = sp.commands[i++];
-      return true;
-    }, [&] { return static_cast<int>(sp.commands.size() - i); });
+    return batch(
+        console, args.flag("keep-going"),
+        [&](std::string& line) {
+          if (i >= sp.commands.size()) return false;
+          line = sp.commands[i++];
+          return true;
+        },
+        [&] { return static_cast<int>(sp.commands.size() - i); });
   }
   step::Console console(link, opt, stdout, stderr);
-  return batch(console, args.flag("keep-going"), [](std::string& line) { return static_cast<bool>(std::getline(std::cin, line)); },
-               [] { return -1; });
+  return batch(
+      console, args.flag("keep-going"), [](std::string& line) { return static_cast<bool>(std::getline(std::cin, line)); },
+      [] { return -1; });
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return cli::run_main("pcnl-step", kUsage, argc, argv, [&] { return body(argc, argv); }, false);
+  return cli::run_main(
+      "pcnl-step", kUsage, argc, argv, [&] { return body(argc, argv); }, false);
 }

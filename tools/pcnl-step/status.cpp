@@ -52,7 +52,8 @@ class Fields {
     if (!v || !check(key, *v, v->is(Kind::array), "an array of strings")) return false;
     for (std::size_t i = 0; i < v->items.size(); ++i) {
       if (!v->items[i].is(Kind::string)) {
-        return fail(std::string(key) + "[" + std::to_string(i) + "]", std::string("expected a string, found ") + describe(v->items[i].kind));
+        return fail(std::string(key) + "[" + std::to_string(i) + "]",
+                    std::string("expected a string, found ") + describe(v->items[i].kind));
       }
       out.push_back(v->items[i].text);
     }
@@ -87,7 +88,8 @@ bool read_device(const std::string& name, const JsonValue& v, DeviceStatus& d, s
   if (!v.is(Kind::object)) return error = "field 'devices." + name + "': expected an object, found " + describe(v.kind), false;
   Fields f(v, "devices." + name, error);
   d.name = name;
-  if (!(f.str("lifecycle", d.lifecycle) && f.str("read", d.read) && f.real("age_ms", d.age_ms) && f.str("error", d.error))) return false;
+  if (!(f.str("lifecycle", d.lifecycle) && f.str("read", d.read) && f.real("age_ms", d.age_ms) && f.str("error", d.error)))
+    return false;
   for (std::size_t i = 0; i < v.keys.size(); ++i) {
     if (v.items[i].is(Kind::boolean)) d.flags.emplace_back(v.keys[i], v.items[i].boolean);
   }
@@ -120,7 +122,8 @@ bool read_status(const JsonValue& root, Status& s, std::string& error) {
   const JsonValue* loop = f.object("loop");
   if (!loop) return false;
   Fields p(*loop, "loop", error);
-  return p.integer("overruns", s.loop.overruns) && p.real("tick_us_max", s.loop.tick_us_max) && p.integer("log_dropped", s.loop.log_dropped);
+  return p.integer("overruns", s.loop.overruns) && p.real("tick_us_max", s.loop.tick_us_max) &&
+         p.integer("log_dropped", s.loop.log_dropped);
 }
 
 /// The daemon's text as the terminal will show it: control characters (an escape sequence in a
@@ -156,7 +159,8 @@ std::string device_table(const std::vector<DeviceStatus>& devices, const Style& 
   const std::vector<std::string> head = {"device", "lifecycle", "read", "age [ms]", "error"};
   std::vector<std::vector<std::string>> rows;
   for (const DeviceStatus& d : devices) {
-    rows.push_back({printable(d.name), printable(d.lifecycle), printable(d.read), figure(d.age_ms, 1), d.error.empty() ? "-" : printable(d.error)});
+    rows.push_back({printable(d.name), printable(d.lifecycle), printable(d.read), figure(d.age_ms, 1),
+                    d.error.empty() ? "-" : printable(d.error)});
   }
   std::vector<std::size_t> w(head.size());
   for (std::size_t c = 0; c < head.size(); ++c) {
@@ -164,7 +168,8 @@ std::string device_table(const std::vector<DeviceStatus>& devices, const Style& 
     for (const auto& r : rows) w[c] = std::max(w[c], r[c].size());
   }
   auto line = [&](const std::vector<std::string>& r) {
-    return "  " + pad(r[0], w[0]) + "  " + pad(r[1], w[1]) + "  " + pad(r[2], w[2]) + "  " + pad_left(r[3], w[3]) + "  " + pad(r[4], w[4]);
+    return "  " + pad(r[0], w[0]) + "  " + pad(r[1], w[1]) + "  " + pad(r[2], w[2]) + "  " + pad_left(r[3], w[3]) + "  " +
+           pad(r[4], w[4]);
   };
   std::string out = st.bold(line(head)) + "\n";
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -246,9 +251,9 @@ std::string format_status(const Status& s, const FormatOptions& opt) {
 }
 
 std::string format_live_line(const Status& s) {
-  std::string out = "t " + figure(s.t_s, 3) + " s  " + printable(s.state) + "  tip " + figure(s.live.tip_error_mm, 2) + " mm  RCM " +
-                    figure(s.live.rcm_deviation_mm, 2) + " mm  force " + figure(s.live.guidance_force_n, 2) + " N  depth " +
-                    figure(s.live.depth_mm, 1) + " mm  path dev " + figure(s.live.path_deviation_mm, 2) + " mm";
+  std::string out = "t " + figure(s.t_s, 3) + " s  " + printable(s.state) + "  tip " + figure(s.live.tip_error_mm, 2) +
+                    " mm  RCM " + figure(s.live.rcm_deviation_mm, 2) + " mm  force " + figure(s.live.guidance_force_n, 2) +
+                    " N  depth " + figure(s.live.depth_mm, 1) + " mm  path dev " + figure(s.live.path_deviation_mm, 2) + " mm";
   return out + (s.why_not.empty() ? "  | step ready" : "  | blocked: " + printable(s.why_not));
 }
 

@@ -16,9 +16,9 @@
 namespace pcnl::step {
 
 struct DeviceStatus {
-  std::string name;       ///< e.g. "haptic", "arm", "safety_node"
-  std::string lifecycle;  ///< e.g. "active"
-  std::string read;       ///< the last read() status, e.g. "ok"
+  std::string name;              ///< e.g. "haptic", "arm", "safety_node"
+  std::string lifecycle;         ///< e.g. "active"
+  std::string read;              ///< the last read() status, e.g. "ok"
   std::optional<double> age_ms;  ///< [ms] age of the latest sample; nullopt: unknown
   std::string error;
   /// The device's boolean members besides those above (clutch, estop_ok, pedal, …), in order.
@@ -26,7 +26,7 @@ struct DeviceStatus {
 };
 
 struct Status {
-  std::string state;    ///< the state path, e.g. "Procedure/Navigation/Teleop"
+  std::string state;  ///< the state path, e.g. "Procedure/Navigation/Teleop"
   std::string mode, phase;
   std::string why_not;  ///< why `step` would not advance; "" when it would
   std::vector<std::string> latched;
@@ -47,7 +47,7 @@ struct Status {
 struct StatusResult {
   bool ok = false;
   Status status;
-  std::string error;  ///< when !ok: the reply itself when it was "refused: …"/"error: …", else what was malformed
+  std::string error;     ///< when !ok: the reply itself when it was "refused: …"/"error: …", else what was malformed
   bool refused = false;  ///< the daemon answered "refused: …" or "error: …" (not a malformed reply)
 };
 

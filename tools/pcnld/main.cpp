@@ -82,7 +82,8 @@ config::BoxConfig load_config(const cli::Args& args) {
 
 fsm::SystemOptions options(const cli::Args& args) {
   const std::string puncture = args.value_or("puncture", "autonomous");
-  if (puncture != "autonomous" && puncture != "teleop") throw cli::UsageError("--puncture " + puncture + ": expected autonomous or teleop");
+  if (puncture != "autonomous" && puncture != "teleop")
+    throw cli::UsageError("--puncture " + puncture + ": expected autonomous or teleop");
   fsm::SystemOptions o;
   o.log_file = args.value_or("log", "");
   o.puncture = puncture == "teleop" ? fsm::PunctureMode::teleop : fsm::PunctureMode::autonomous;

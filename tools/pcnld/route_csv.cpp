@@ -17,8 +17,8 @@ void write_route_csv(const plan::AccessRoute& route, const std::string& file) {
     const kin::Vec3 d = (p.target.tip - p.target.shaft_point).normalized();
     std::fprintf(f, "%.5f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.3f,%.6f,%d\n", p.s, p.tip.x(), p.tip.y(), p.tip.z(),
                  p.target.tip.x(), p.target.tip.y(), p.target.tip.z(), p.target.shaft_point.x(), p.target.shaft_point.y(),
-                 p.target.shaft_point.z(), std::acos(std::clamp(d.dot(route.axis), -1.0, 1.0)) * 180 / M_PI,
-                 p.deflection.norm(), p.inside ? 1 : 0);
+                 p.target.shaft_point.z(), std::acos(std::clamp(d.dot(route.axis), -1.0, 1.0)) * 180 / M_PI, p.deflection.norm(),
+                 p.inside ? 1 : 0);
   }
   std::fclose(f);
 }
