@@ -198,8 +198,10 @@ struct BuildSetup {
 
 /// One worker's state: the candidate arrays (structure of arrays, sized for every point, so
 /// a block never grows them), the hint point and its tallies (order-free sums of counts and a
-/// maximum, so their totals do not depend on which worker built which slab).
-struct Worker {
+/// maximum, so their totals do not depend on which worker built which slab). Each worker's
+/// state starts on its own cache line: the tallies and the hint are written at every node, and
+/// beside another worker's array headers they would bounce the line between the cores.
+struct alignas(64) Worker {
   std::vector<std::uint32_t> cidx, sel;
   std::vector<double> se;  // selected log-weights relative to the maximum, then weights
   std::vector<double> cx, cy, cz, cw, ce, cs, cphi, cd;
