@@ -2,8 +2,6 @@
 // of paths from an entry to a target of a scenario, lets the surgeon's rule choose one, writes
 // the Pareto and path files and plots; checks scenarios and path files; runs NSGA-II on the
 // standard test problems.
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -22,6 +20,7 @@
 #include "src/safety/region_config.hpp"
 #include "tools/common/cli.hpp"
 #include "tools/common/plot.hpp"
+#include "tools/pcnl-plan/plots.hpp"
 
 namespace {
 
@@ -122,74 +121,6 @@ std::string mm(double m, int prec = 1) {
   char b[32];
   std::snprintf(b, sizeof b, "%.*f", prec, m / kMm);
   return b;
-}
-
-// ------------------------------------------------------------------------------ plots
-
-/// Outlines of each structure in three orthographic views (the projection of a convex body is
-/// traced by its support points in directions of the view plane), the candidate paths, the
-/// front; then the plotting script.
-int plot(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
-         const std::string& dir) {
-  cli::Plot plot("pcnl-plan", "tools/pcnl-plan/plot_plan.py");
-  if (!plot.available()) return 2;
-  {
-    std::ofstream o(plot.data_file("outlines.csv"));
-    o << "structure,class,obstacle,view,a_mm,b_mm\n";
-    const int views[3][2] = {{0, 1}, {0, 2}, {1, 2}};
-    for (const plan::Structure& st : s.structures) {
-      for (int v = 0; v < 3; ++v) {
-        for (int k = 0; k <= 96; ++k) {
-          const double th = 2 * M_PI * k / 96;
-          Vec3 d = Vec3::Zero();
-          d[views[v][0]] = std::cos(th), d[views[v][1]] = std::sin(th);
-          const Vec3 p = safety::support(st.region, d);
-          o << st.name << ',' << plan::name(st.tissue) << ',' << (st.obstacle ? 1 : 0) << ',' << v << ','
-            << cli::num(p[views[v][0]] / kMm) << ',' << cli::num(p[views[v][1]] / kMm) << '\n';
-        }
-      }
-    }
-    const plan::SkinPatch& k = s.skin;  // the skin patch's outline in each view
-    for (int v = 0; v < 3; ++v) {
-      for (int c = 0; c <= 4; ++c) {
-        const double su = (c == 0 || c == 3 || c == 4) ? -1 : 1, sv = (c >= 2 && c <= 3) ? 1 : -1;
-        const Vec3 p = k.center + su * k.half_u * k.u_axis + sv * k.half_v * k.v_axis;
-        o << "skin patch,skin,0," << v << ',' << cli::num(p[views[v][0]] / kMm) << ',' << cli::num(p[views[v][1]] / kMm) << '\n';
-      }
-    }
-    std::ofstream t(plot.data_file("targets.csv"));
-    t << "name,kind,x_mm,y_mm,z_mm\n";
-    for (const plan::Target& g : s.targets) {
-      t << g.name << ',' << g.kind << ',' << cli::num(g.position.x() / kMm) << ',' << cli::num(g.position.y() / kMm) << ','
-        << cli::num(g.position.z() / kMm) << '\n';
-    }
-    for (const plan::Entry& e : s.entries) {
-      t << e.name << ",entry," << cli::num(e.position.x() / kMm) << ',' << cli::num(e.position.y() / kMm) << ','
-        << cli::num(e.position.z() / kMm) << '\n';
-    }
-    std::ofstream p(plot.data_file("paths.csv"));
-    p << "candidate,x_mm,y_mm,z_mm\n";
-    std::ofstream f(plot.data_file("front.csv"));
-    f << "candidate,smoothness_per_m,proximity_mm,entry_strain_mj,length_mm,closest_mm,mark\n";
-    for (std::size_t i = 0; i < r.front.size(); ++i) {
-      for (const Vec3& q : plan::sample_path(r.front[i].control, 80)) {
-        p << i << ',' << cli::num(q.x() / kMm) << ',' << cli::num(q.y() / kMm) << ',' << cli::num(q.z() / kMm) << '\n';
-      }
-      const plan::PathMetrics& m = r.front[i].m;
-      std::string mark = static_cast<int>(i) == chosen ? "chosen" : "";
-      const char* names[3] = {"knee", "safest", "shortest"};
-      for (int q = 0; q < 3; ++q) {
-        if (marks[static_cast<std::size_t>(q)] == static_cast<int>(i)) mark += std::string(mark.empty() ? "" : "+") + names[q];
-      }
-      f << i << ',' << cli::num(m.bending_energy) << ',' << cli::num(m.proximity / kMm) << ',' << cli::num(m.entry_strain * 1e3)
-        << ',' << cli::num(m.length / kMm) << ',' << cli::num(m.closest_approach / kMm) << ',' << mark << '\n';
-    }
-  }
-  const std::string title = s.name + ": " + r.entry_name + " to " + r.target_name + " (" + std::to_string(r.front.size()) +
-                            " Pareto paths, " + s.tool.name + ")";
-  if (plot.run({plot.data_dir(), dir, "--title", title}) != cli::Plot::Outcome::drawn) return 2;
-  std::printf("wrote %s/anatomy.png and %s/front.png\n", dir.c_str(), dir.c_str());
-  return 0;
 }
 
 // ------------------------------------------------------------------------------ plan
@@ -387,7 +318,7 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   if (json) print_plan_json(s, set, r, chosen, pick, bad < 0, dir);
   else print_plan_text(s, r, chosen, marks, pick, dir);
   int rc = 0;
-  if (!a.flag("no-plot")) rc = plot(s, r, chosen, marks, dir);
+  if (!a.flag("no-plot")) rc = plan_tool::write_plan_plots(s, r, chosen, marks, dir);
   if (bad >= 0) {
     std::fprintf(stderr, "pcnl-plan: the chosen path leaves the arm's reach at %d %% of its length (IK %s)\n", bad * 100 / 24,
                  why.c_str());
