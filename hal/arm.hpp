@@ -44,6 +44,10 @@ class Arm : public Device {
   /// Operator-confirmed recovery from the arm's own error state (Meca500: ResetError, then
   /// ResumeMotion). Blocks; outside the tick. ok, failed, or not_supported.
   virtual HalStatus reset_fault() { return HalStatus::not_supported; }
+  /// The operator's reset, without blocking (between ticks): queues what the arm needs to leave
+  /// its own error or paused state (Meca500: ResetError when in error, then ResumeMotion when
+  /// paused); later samples show the effect. Default: nothing to do.
+  virtual void request_fault_reset() noexcept {}
 };
 
 }  // namespace pcnl::hal

@@ -66,6 +66,24 @@ class Device {
   /// inactive or error → unconfigured (resources released). ok, invalid_state.
   HalStatus cleanup();
 
+  // ---- recovery while the loop runs, and the fatal path
+  /// Between ticks, on the loop thread: non-blocking, bounded upkeep — reconnecting a lost link
+  /// with a bounded back-off, advancing a requested activation. Default: nothing to do.
+  virtual void maintain() noexcept {}
+  /// Starts bringing an inactive device (after an automatic reconnect) back to active without
+  /// blocking the loop; maintain() advances it and the lifecycle becomes active when done (error
+  /// when it fails; last_error() says why). Only on an explicit operator command (Meca500:
+  /// activate and home only if it lost them). ok (started), invalid_state (not inactive),
+  /// not_supported.
+  virtual HalStatus request_activation() noexcept { return HalStatus::not_supported; }
+  /// What the device's recovery is doing ("reconnecting: attempt 3, next in 2.0 s"); "" when idle.
+  virtual const char* recovery_text() const noexcept { return ""; }
+  /// The fatal path: the last bytes that put the device in its safe state (zero force, motion
+  /// stopped, enable dropped). Async-signal-safe: only write()/send() on descriptors opened
+  /// before, or atomics another thread of the backend acts on within a few ms; no locks, no
+  /// allocation. Any thread, at most once; the loop may be dead. Default: nothing.
+  virtual void panic_stop() noexcept {}
+
   Lifecycle lifecycle() const noexcept { return state_; }
   /// Human-readable reason of the last failure ("" if none); stays valid until the next call.
   virtual const char* last_error() const noexcept = 0;
@@ -78,6 +96,13 @@ class Device {
   virtual void on_cleanup() = 0;
   /// A backend that detects a fault in read()/write() moves itself to `error`.
   void enter_error() noexcept { state_ = Lifecycle::error; }
+  /// A backend's non-blocking recovery (maintain()) finished: error or unconfigured → inactive
+  /// (reconnected), or inactive → active (re-activated). Other moves are ignored.
+  void recovered(Lifecycle to) noexcept {
+    const bool reconnected = to == Lifecycle::inactive && (state_ == Lifecycle::error || state_ == Lifecycle::unconfigured);
+    const bool reactivated = to == Lifecycle::active && state_ == Lifecycle::inactive;
+    if (reconnected || reactivated) state_ = to;
+  }
 
  private:
   Lifecycle state_ = Lifecycle::unconfigured;
