@@ -1,5 +1,7 @@
 #include "fsm/procedure_runner.hpp"
 
+#include "fsm/fatal_path.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -92,6 +94,7 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
 }
 
 void ProcedureRunner::write_outputs(MotionMode before, const MotionDemand& demand) noexcept {
+  if (fatal_engaged()) return;  // the fatal path (another thread) spoke last to every device
   const MotionMode mode = machine_.motion_mode();
   const bool clear = machine_.latch().latched() == 0;
   const bool steady = mode == before;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "fsm/fatal_path.hpp"
 #include "src/config/config_error.hpp"
 #include "src/field/field_file.hpp"
 #include "src/plan/scenario.hpp"
@@ -157,6 +158,13 @@ bool System::bring_up() {
   ctrl_->start();
   started_ = true;
   return true;
+}
+
+void System::install_fatal_path() {
+  FatalTargets t;
+  t.devices[0] = box_.haptic.get(), t.devices[1] = box_.arm.get(), t.devices[2] = box_.node.get();
+  t.log = &log_, t.controller = ctrl_.get(), t.world = box_.world.get();
+  fsm::install_fatal_path(t);
 }
 
 std::vector<std::string> System::prepare_loop_thread(bool requested) {

@@ -50,6 +50,9 @@ class System {
   /// Configures and activates the arm, the haptic device and the safety node in turn, one
   /// report line each; then starts the controller. False at the first device that failed.
   bool bring_up();
+  /// Installs the fatal path (fsm/fatal_path.hpp) on this box's devices, log and controller:
+  /// an assertion or a fatal signal from then on ends with the devices in their safe state.
+  void install_fatal_path();
   /// Prepares the calling thread for the loop (real-time scheduling where the box's time has
   /// deadlines; `requested` false declines it); returns the lines to show.
   std::vector<std::string> prepare_loop_thread(bool requested);

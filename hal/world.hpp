@@ -6,6 +6,7 @@
 // world it has.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string_view>
@@ -54,6 +55,13 @@ class World {
   /// "estop press|release", "clutch press|release", "drop-arm", "unplug-haptic",
   /// "can-silence on|off". Between ticks.
   virtual WorldStatus act(std::string_view action) = 0;
+  /// The fatal path's witness: what the simulated devices received last ("falcon: motor 0 0 0;
+  /// node: …"), written into out (NUL-terminated); returns its length, 0 on a real box.
+  /// Async-signal-safe: reads memory and the simulated node's socket end, formats by hand.
+  virtual std::size_t witness(char* out, std::size_t n) noexcept {
+    if (n) out[0] = 0;
+    return 0;
+  }
 };
 
 /// The names act() knows, for messages.

@@ -147,8 +147,16 @@ ReadStatus CanSafetyNode::read(SafetyNodeSample& out) noexcept {
   return was_fresh ? ReadStatus::ok : ReadStatus::no_new_sample;
 }
 
+void CanSafetyNode::panic_stop() noexcept {
+  if (panicked_.exchange(true)) return;
+  if (!bus_up_) return;
+  bus_->write(pcnl::can::encode_rpdo1(ids_, {false, false, rpdo_counter_}));
+  bus_->write(pcnl::can::encode_heartbeat(ids_.host_heartbeat(), pcnl::can::kStopped));
+}
+
 WriteStatus CanSafetyNode::write(const SafetyNodeCommand& cmd) noexcept {
   if (!bus_up_) return WriteStatus::disconnected;
+  if (panicked_.load(std::memory_order_relaxed)) return WriteStatus::dropped;  // the fatal path spoke last
   const std::int64_t now = clock_.now_ns();
   if (cmd.fault_ack && !last_ack_in_) ack_pending_ = true;  // a rising edge asks for one FAULT_ACK
   last_ack_in_ = cmd.fault_ack;

@@ -14,6 +14,8 @@
 //              FAULT_ACK held until one RPDO1 has carried it); a full TX queue drops and counts.
 #pragma once
 
+#include <atomic>
+
 #include <memory>
 #include <string>
 
@@ -45,6 +47,9 @@ class CanSafetyNode final : public SafetyNode {
   ReadStatus read(SafetyNodeSample& out) noexcept override;
   WriteStatus write(const SafetyNodeCommand& cmd) noexcept override;
   const char* last_error() const noexcept override { return why_.c_str(); }
+  /// The fatal path: RPDO1 with the enable request off, then the host heartbeat "stopped"
+  /// (0x04), each one send() on the bus; write() sends nothing after it.
+  void panic_stop() noexcept override;
   const NodeCounters& counters() const { return counters_; }
 
  protected:
@@ -70,6 +75,7 @@ class CanSafetyNode final : public SafetyNode {
   pcnl::can::SafetyStatus status_{};
   bool ack_pending_ = false, last_ack_in_ = false;
   std::uint8_t rpdo_counter_ = 0;
+  std::atomic<bool> panicked_{false};
 };
 
 }  // namespace pcnl::hal::can

@@ -1,5 +1,7 @@
 #include "hal/falcon/falcon_device.hpp"
 
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -189,6 +191,8 @@ void FalconDevice::service() noexcept {
 
 bool FalconDevice::cycle(Loop& l) {
   force_.take(l.force);
+  const bool panic = panic_.load(std::memory_order_acquire);
+  if (panic) l.force.setZero();  // the fatal path: zero torque, whatever the loop wrote
   pcnl::falcon::Command c;
   c.homing = true;
   c.leds = l.homed_before ? pcnl::falcon::kLedGreen : pcnl::falcon::kLedRed;
@@ -219,6 +223,7 @@ bool FalconDevice::cycle(Loop& l) {
   }
   l.last_valid = t;
   ++loops_;
+  if (panic) panic_sent_.store(true, std::memory_order_release);
   const bool homed = s.all_homed();
   if (homed != l.homed_before) l.have_p = false;  // the encoders jump at homing: no warm start
   l.homed_before = homed;
@@ -268,6 +273,19 @@ WriteStatus FalconDevice::write(const HapticCommand& cmd) noexcept {
   force_.write_slot() = cmd.servo_cf.allFinite() ? cmd.servo_cf : kin::Vec3::Zero();
   force_.publish();
   return WriteStatus::ok;
+}
+
+void FalconDevice::panic_stop() noexcept {
+  if (panic_.exchange(true, std::memory_order_acq_rel)) return;
+  if (!opt_.external_io && run_.load()) {
+    for (int k = 0; k < 50 && !panic_sent_.load(std::memory_order_acquire); ++k) {
+      const timespec pause{0, 100'000};
+      nanosleep(&pause, nullptr);
+    }
+    if (panic_sent_.load(std::memory_order_acquire)) return;
+  }
+  const pcnl::falcon::Packet out = pcnl::falcon::encode_command(pcnl::falcon::Command{});  // zero torque
+  link_->write(out.data(), out.size());
 }
 
 FalconCounters FalconDevice::counters() const { return {loops_.load(), resends_.load(), bad_.load(), fk_fail_.load()}; }

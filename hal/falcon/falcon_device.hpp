@@ -58,6 +58,10 @@ class FalconDevice final : public HapticDevice {
 
   ReadStatus read(HapticSample& out) noexcept override;
   WriteStatus write(const HapticCommand& cmd) noexcept override;
+  /// The fatal path: zero torque from now on. The I/O thread sends it on its next cycle (waited
+  /// for up to 5 ms); without one (external I/O) or if it does not answer, the zero-torque
+  /// packet goes out directly on the link.
+  void panic_stop() noexcept override;
   const char* last_error() const noexcept override {
     // The I/O thread reports its faults as a code: no string is shared across threads.
     switch (fault_reason_.load()) {
@@ -107,6 +111,7 @@ class FalconDevice final : public HapticDevice {
   std::thread io_;
   std::atomic<bool> run_{false};
   std::atomic<bool> fault_{false};
+  std::atomic<bool> panic_{false}, panic_sent_{false};  ///< the fatal path: zero torque; the I/O cycle sent it
   std::atomic<int> fault_reason_{0};
   TripleBuffer<State> state_;
   TripleBuffer<kin::Vec3> force_;

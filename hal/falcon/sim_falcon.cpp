@@ -172,6 +172,12 @@ std::array<int, 3> SimFalcon::last_command() const {
   std::lock_guard<std::mutex> l(m_);
   return cmd_;
 }
+bool SimFalcon::try_last_command(std::array<int, 3>& out) const noexcept {
+  std::unique_lock<std::mutex> l(m_, std::try_to_lock);
+  if (!l.owns_lock()) return false;
+  out = cmd_;
+  return true;
+}
 std::uint8_t SimFalcon::last_leds() const {
   std::lock_guard<std::mutex> l(m_);
   return leds_;

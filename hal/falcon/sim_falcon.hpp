@@ -53,6 +53,8 @@ class SimFalcon final : public FtdiLink {
   void set_reply_delay_us(int us);
   pcnl::falcon::Vec3 rendered_force() const;  ///< F from the last command, at the grip [N]
   std::array<int, 3> last_command() const;
+  /// The same without waiting (the fatal path's witness): false when the lock is held.
+  bool try_last_command(std::array<int, 3>& out) const noexcept;
   std::uint8_t last_leds() const;
   Mode mode() const;
   std::size_t uploaded() const;

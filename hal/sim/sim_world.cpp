@@ -210,4 +210,67 @@ WorldStatus SimWorld::act(std::string_view a) {
   return WorldStatus::unknown;
 }
 
+// ------------------------------------------------------------------ the fatal path's witness
+
+namespace {
+// Formatting without stdio (async-signal-safe).
+struct Text {
+  char* out;
+  std::size_t n, len = 0;
+  void put(const char* s) {
+    while (*s && len + 1 < n) out[len++] = *s++;
+    out[len] = 0;
+  }
+  void num(long v) {
+    char d[24];
+    int k = 0;
+    const bool neg = v < 0;
+    unsigned long u = neg ? 0ul - static_cast<unsigned long>(v) : static_cast<unsigned long>(v);
+    do d[k++] = static_cast<char>('0' + u % 10), u /= 10;
+    while (u && k < 22);
+    if (neg) d[k++] = '-';
+    char r[24];
+    for (int i = 0; i < k; ++i) r[i] = d[k - 1 - i];
+    r[k] = 0;
+    put(r);
+  }
+  void hex2(unsigned v) {
+    const char h[3] = {"0123456789ABCDEF"[(v >> 4) & 15], "0123456789ABCDEF"[v & 15], 0};
+    put(h);
+  }
+};
+}  // namespace
+
+std::size_t SimWorld::witness(char* out, std::size_t n) noexcept {
+  Text t{out, n};
+  if (n) out[0] = 0;
+  std::array<int, 3> m{};
+  if (falcon_ && falcon_->try_last_command(m)) {
+    t.put("falcon: last motor command ");
+    for (int i = 0; i < 3; ++i) t.num(m[i]), t.put(i < 2 ? " " : "");
+  } else if (falcon_) {
+    t.put("falcon: busy");
+  }
+  if (node_bus_) {
+    const pcnl::can::NodeIds ids{static_cast<std::uint8_t>(cfg_.node.node_id), static_cast<std::uint8_t>(cfg_.node.host_id)};
+    pcnl::can::Frame f, rpdo{}, hb{};
+    bool have_rpdo = false, have_hb = false;
+    for (int k = 0; k < 256 && node_bus_->read(f) == 1; ++k) {  // what the node has not taken yet
+      if (f.id == ids.rpdo1()) rpdo = f, have_rpdo = true;
+      if (f.id == ids.host_heartbeat()) hb = f, have_hb = true;
+    }
+    pcnl::can::HostCommand c;
+    t.put("; node: last RPDO1 ");
+    if (have_rpdo && pcnl::can::decode_rpdo1(ids, rpdo, c) == pcnl::can::DecodeStatus::ok) {
+      t.put(c.enable_request ? "enable request on" : "enable request off");
+    } else {
+      t.put(have_rpdo ? "undecodable" : "none since the last step");
+    }
+    t.put(", last host heartbeat ");
+    if (have_hb) t.hex2(hb.data[0]);
+    else t.put("none since the last step");
+  }
+  return t.len;
+}
+
 }  // namespace pcnl::hal::sim

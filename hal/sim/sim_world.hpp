@@ -59,6 +59,8 @@ class SimWorld final : public World {
   /// After a blocking bring-up advanced a simulated device's own clock: the box clock catches up.
   void settle() noexcept override;
   WorldStatus act(std::string_view action) override;
+  /// The Falcon's last motor command and the last RPDO1 and host heartbeat the node was sent.
+  std::size_t witness(char* out, std::size_t n) noexcept override;
 
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();

@@ -1,5 +1,7 @@
 #include "hal/telemetry/log_writer.hpp"
 
+#include <sys/syscall.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -23,6 +25,8 @@ bool TelemetryLog::open(const std::string& file, std::int64_t start_ns, std::str
   telemetry::encode_header(start_ns, header);
   std::fwrite(header, 1, sizeof header, file_);
   std::fflush(file_);
+  fd_ = fileno(file_);
+  fatal_pending_ = false, fatal_done_ = false;
   sequence_ = 0;
   written_ = flushed_ = 0;
   flush_interval_ = flush_interval_s;
@@ -49,9 +53,21 @@ void TelemetryLog::flush() {
 }
 
 void TelemetryLog::run() {
+  writer_tid_.store(static_cast<long>(syscall(SYS_gettid)), std::memory_order_release);
   std::uint64_t seen = flush_requests_.load(std::memory_order_acquire);
   auto last = std::chrono::steady_clock::now();
   while (!stop_.load(std::memory_order_acquire)) {
+    if (fatal_pending_.load(std::memory_order_acquire)) {  // the fatal path: all we hold, its record, to the disk
+      drain();
+      std::uint8_t buf[telemetry::kRecordBytes];
+      telemetry::encode(fatal_, sequence_++, buf);
+      std::fwrite(buf, 1, sizeof buf, file_);
+      written_.fetch_add(1, std::memory_order_release);
+      flush();
+      fatal_done_.store(true, std::memory_order_release);
+      while (!stop_.load(std::memory_order_acquire)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return;
+    }
     // The request first, then the drain: every record pushed before the request is flushed.
     const std::uint64_t req = flush_requests_.load(std::memory_order_acquire);
     drain();
@@ -67,12 +83,40 @@ void TelemetryLog::run() {
   flush();
 }
 
+bool TelemetryLog::fatal_record(const telemetry::TickRecord& r, std::int64_t budget_ns) noexcept {
+  if (fd_ < 0 || fatal_pending_.load(std::memory_order_acquire)) return false;
+  auto now = [] {
+    timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+  };
+  fatal_ = r;
+  const bool on_writer = static_cast<long>(syscall(SYS_gettid)) == writer_tid_.load(std::memory_order_acquire);
+  if (!on_writer && writer_.joinable()) {
+    fatal_pending_.store(true, std::memory_order_release);
+    const std::int64_t end = now() + budget_ns;
+    while (now() < end) {
+      if (fatal_done_.load(std::memory_order_acquire)) return true;
+      const timespec pause{0, 100'000};
+      nanosleep(&pause, nullptr);
+    }
+  }
+  // The writer is the thread that failed, or it is stuck: the record goes straight to the file,
+  // after whatever the writer's stdio buffer held is lost (a reader stops at the torn record).
+  std::uint8_t buf[telemetry::kRecordBytes];
+  telemetry::encode(r, sequence_, buf);
+  const bool ok = ::write(fd_, buf, sizeof buf) == static_cast<ssize_t>(sizeof buf);
+  fdatasync(fd_);
+  return ok;
+}
+
 void TelemetryLog::close() {
   if (!file_) return;
   stop_ = true;
   if (writer_.joinable()) writer_.join();
   std::fclose(file_);
   file_ = nullptr;
+  fd_ = -1;
 }
 
 }  // namespace pcnl::hal

@@ -35,6 +35,11 @@ class TelemetryLog {
   // ---- the tick's side: wait-free, no allocation
   bool record(const telemetry::TickRecord& r) noexcept { return ring_->push(r); }
   void request_flush() noexcept { flush_requests_.fetch_add(1, std::memory_order_release); }
+  /// The fatal path's last record (async-signal-safe, any thread): the writer thread writes
+  /// everything the ring still holds, then `r`, and flushes to the disk; if it has not done so
+  /// within `budget_ns` (or the caller is the writer thread), `r` is written directly with
+  /// write() and fdatasync(). Returns true when the record reached the file.
+  bool fatal_record(const telemetry::TickRecord& r, std::int64_t budget_ns) noexcept;
 
   std::uint64_t dropped() const noexcept { return ring_->dropped(); }
   std::uint64_t written() const noexcept { return written_.load(std::memory_order_acquire); }
@@ -51,6 +56,11 @@ class TelemetryLog {
   std::FILE* file_ = nullptr;
   std::thread writer_;
   std::atomic<bool> stop_{false};
+  // The fatal path's hand-over: the record, then pending (release); the writer answers done.
+  telemetry::TickRecord fatal_{};
+  std::atomic<bool> fatal_pending_{false}, fatal_done_{false};
+  std::atomic<long> writer_tid_{0};
+  int fd_ = -1;
   std::atomic<std::uint64_t> flush_requests_{0}, written_{0}, flushed_{0};
   std::uint32_t sequence_ = 0;
   double flush_interval_ = 0.5;

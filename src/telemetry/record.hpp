@@ -57,7 +57,11 @@ enum Flag : std::uint16_t {
   kInside = 1 << 5,      ///< the tool is through the entry point
   kAutonomous = 1 << 6,  ///< the puncture runs along the path by itself
   kGuidance = 1 << 7,    ///< the guidance field is rendered
+  kFatal = 1 << 8,       ///< the fatal path's last record (fsm/fatal_path.hpp): tick_ns holds the cause
 };
+/// The cause a kFatal record carries in its tick_ns: a signal's number (SIGSEGV = 11 …), or
+/// kFatalAssertion + the failed assertion's id.
+inline constexpr std::uint32_t kFatalAssertion = 1000;
 
 struct TickRecord {
   std::int64_t t_ns = 0;  ///< tick time [ns] on the controller's clock

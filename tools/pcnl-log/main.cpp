@@ -16,6 +16,19 @@
 
 namespace {
 
+// The fatal path's last record (telemetry::kFatal), if the log has one: "SIGSEGV (signal 11)",
+// "assertion 12"; "" otherwise.
+std::string fatal_cause(const std::vector<pcnl::telemetry::TickRecord>& r) {
+  for (auto it = r.rbegin(); it != r.rend(); ++it) {
+    if (!(it->flags & pcnl::telemetry::kFatal)) continue;
+    const std::uint32_t c = it->tick_ns;
+    if (c >= pcnl::telemetry::kFatalAssertion) return "assertion " + std::to_string(c - pcnl::telemetry::kFatalAssertion);
+    const char* name = c == 11 ? "SIGSEGV" : c == 7 ? "SIGBUS" : c == 8 ? "SIGFPE" : c == 4 ? "SIGILL" : c == 6 ? "SIGABRT" : "signal";
+    return std::string(name) + " (signal " + std::to_string(c) + ")";
+  }
+  return "";
+}
+
 using namespace pcnl;
 
 const char* kUsage = R"(pcnl-log — read a pcnld telemetry log (one record per control tick)
@@ -63,8 +76,9 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
     const std::uint32_t fresh = r[i].interlocks & ~r[i - 1].interlocks;
     trips += fresh != 0;
     tripped |= fresh;
-    max_tick_us = std::max(max_tick_us, r[i].tick_ns * 1e-3);
+    if (!(r[i].flags & telemetry::kFatal)) max_tick_us = std::max(max_tick_us, r[i].tick_ns * 1e-3);
   }
+  const std::string fatal = fatal_cause(r);
   const std::string last = r.empty() ? "none" : fsm::state_path_of_id(r.back().state);
   const std::string names = telemetry::interlock_names(tripped);
   if (json) {
@@ -72,12 +86,13 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
     o.field("file", file).field("records", static_cast<int>(r.size())).field("seconds", secs);
     o.field("phase_changes", phase_changes).field("interlock_trips", trips).field("tripped", names);
     o.field("last_state", last).field("max_tick_us", max_tick_us);
-    o.field("end", end_name(c.end)).field("problem", c.problem);
+    o.field("end", end_name(c.end)).field("problem", c.problem).field("fatal", fatal);
     std::printf("%s\n", o.str().c_str());
   } else {
     std::printf("%s: %zu records over %.3f s, %d phase changes, %d interlock trips, longest tick %.1f us, ends %s\n",
                 file.c_str(), r.size(), secs, phase_changes, trips, max_tick_us, end_name(c.end));
     std::printf("  last state %s; interlocks tripped: %s\n", last.c_str(), names.empty() ? "none" : names.c_str());
+    if (!fatal.empty()) std::printf("  ended by the fatal path: %s (the devices were stopped, then pcnld exited)\n", fatal.c_str());
   }
   return 0;
 }

@@ -116,6 +116,7 @@ int run(int argc, char** argv) {
   const double duration = args.number_or("duration", 0);
   const std::string demo_dir = args.value_or("demo-dir", cfg.log_dir);
   fsm::System sys(std::move(cfg), options(args));
+  sys.install_fatal_path();  // from here an assertion or a crash stops the devices first
   if (auto f = args.value("route-out"); f && sys.route()) pcnld::write_route_csv(*sys.route(), *f);
   if (!sys.bring_up()) return 1;
 

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "fsm/assert.hpp"
 #include "tools/common/cli.hpp"
 
 namespace pcnl::pcnld {
@@ -82,6 +83,7 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
       if (!simulate(world, line)) return false;
       continue;
     }
+    if (!std::strcmp(word, "crash")) return crash(world, arg);
     const control::Parsed p = control::parse_command(line);
     if (!p.ok) return fail(p.error.data());
     fsm::Reply reply{};
@@ -92,6 +94,22 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
     return true;  // one command per tick
   }
   return true;
+}
+
+namespace {
+int* volatile g_nowhere = nullptr;  // the compiler cannot see that it is null
+}  // namespace
+
+// The fatal path's test trigger: only with PCNL_TEST_HOOKS=1 in the environment and on a box with
+// simulated devices; a box of real devices refuses it.
+bool Script::crash(hal::World& world, const std::string& how) {
+  const char* hooks = std::getenv("PCNL_TEST_HOOKS");
+  if (!hooks || std::strcmp(hooks, "1") != 0)
+    return fail("crash: a test hook: refused unless PCNL_TEST_HOOKS=1 is set (never on a control box)");
+  if (world.act("") == hal::WorldStatus::not_supported) return fail("crash: refused on a box of real devices");
+  if (how == "assert") PCNL_ASSERT_ID("pcnld-test", 1, false);
+  if (how == "segv") *g_nowhere = 1;
+  return fail(("crash " + how + ": expected assert or segv").c_str());
 }
 
 bool Script::fail(const char* why) {
