@@ -207,6 +207,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
     w.num(i.age_ms, "%.1f");
     w.put(",\"error\":");
     w.str(devs[d]->last_error());
+    w.put(",\"recovery\":");
+    w.str(devs[d]->recovery_text());
     if (d == 0) w.put(",\"clutch\":%s", l.clutch ? "true" : "false");
     if (d == 2) w.put(",\"estop_ok\":%s,\"pedal\":%s", s.estop_ok ? "true" : "false", s.pedal_enable ? "true" : "false");
     w.put("}");
@@ -242,6 +244,13 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
     case control::CommandKind::abort: r = runner_.abort(); break;
     case control::CommandKind::estop: r = runner_.estop(); break;
     case control::CommandKind::reset: r = runner_.reset(); break;
+    case control::CommandKind::activate:
+      r = runner_.activate();
+      if (r.accepted) {
+        std::snprintf(out.data(), out.size(), "ok activate: %s (status shows when it is up)", r.message());
+        return;
+      }
+      break;
     case control::CommandKind::select_path:
       if (!route_) {
         std::snprintf(out.data(), out.size(), "refused: select-path: no path is loaded (set box.path to a pcnl-plan path file)");

@@ -145,6 +145,43 @@ Ret ProcedureMachine::on_trip(const Event& e) {
   return to_fault(FaultCause::interlock, r);
 }
 
+const char* ProcedureMachine::blocker_for_retraction() const {
+  if (!device_up(hal::DeviceId::arm) || !device_up(hal::DeviceId::safety_node)) {
+    char devices[64];
+    std::snprintf(why_.data(), why_.size(),
+                  "abort: holding: the retraction needs the arm and the safety node, and %s is down (status says "
+                  "what its recovery is doing)",
+                  missing_devices(devices, sizeof devices));
+    return why_.data();
+  }
+  if (const char* why = blocker_for_motion(&withdrawing)) {
+    std::snprintf(why_.data(), why_.size(), "abort: holding: %s", why);
+    return why_.data();
+  }
+  return nullptr;
+}
+
+// In Fault: with the tool outside, abandon; inside, clear the fault and retract if nothing
+// stands in the way, else hold and say why.
+Ret ProcedureMachine::abort_from_fault() {
+  if (!tool_inside_) {
+    aborted_ = true;
+    return handled();  // reset returns to Standby
+  }
+  if (const char* why = blocker_for_retraction()) return refuse(why);  // before the latch: no side effect
+  const InterlockMask still = latch_.try_reset(current_);
+  for (int k = 0; still && k < safety::kInterlockCount; ++k) {
+    if (!(still & (InterlockMask{1} << k))) continue;
+    char what[160];
+    safety::describe(static_cast<safety::Interlock>(k), current_.info[k], what, sizeof what);
+    return refuse_fmt("abort: holding in Fault, the cause persists: %s", what);
+  }
+  aborted_ = false;
+  fault_cause_ = FaultCause::none;
+  fault_reaction_ = Reaction::none;
+  return tran(&withdrawing);
+}
+
 State ProcedureMachine::resume_target() const {
   const State phase = history(&procedure, &incision);
   State leaf = nullptr;

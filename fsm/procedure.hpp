@@ -22,7 +22,12 @@
 // interrupted a procedure (resume or abort from there), otherwise to Standby or Connecting.
 // Reset does not need the devices up (after an e-stop the arm must be re-activated, which needs
 // power, which needs the reset); resume and step do. Abort retracts once the tool is inside,
-// and goes to SafeHold before; a procedure aborted that way never resumes.
+// and goes to SafeHold before; a procedure aborted that way never resumes. Abort is accepted
+// everywhere in Fault too: with the tool inside it clears the fault (as reset would) and
+// retracts along the route under the interlocks, which needs the arm and the node but not the
+// Falcon; when it cannot (the cause persists, the arm is down, the pedal) it holds and the
+// refusal says exactly why. With the tool outside it abandons the procedure: reset then
+// returns to Standby.
 // A device going down trips its heartbeat interlock's reaction. After any Fault, motion
 // re-engages only on a fresh press of the enable pedal (a 0 → 1 edge after the fault).
 #pragma once
@@ -160,6 +165,9 @@ class ProcedureMachine : public Hsm {
   State fault_state(safety::Reaction r) const;
   State resume_target() const;
   const char* blocker_for_motion(State target) const;
+  /// Why an abort cannot retract now (the arm or the node down, the pedal), or nullptr.
+  const char* blocker_for_retraction() const;
+  Ret abort_from_fault();
   void note_device(const Event& e);
   Ret on_device_down(const Event& e);
   safety::Reaction device_reaction(std::int32_t device) const;

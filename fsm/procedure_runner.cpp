@@ -162,9 +162,56 @@ CommandResult ProcedureRunner::command(Signal sig, std::int32_t arg) noexcept {
 
 CommandResult ProcedureRunner::reset() noexcept {
   // Every reset request acknowledges the node's faults: the node clears FAULT_LATCHED only on
-  // that edge, and a latched node fault would otherwise refuse the reset forever.
-  if (machine_.is_in(&ProcedureMachine::fault)) fault_ack_pending_ = true;
+  // that edge, and a latched node fault would otherwise refuse the reset forever. The arm is
+  // asked to leave its own error or pause (Meca500: ResetError, ResumeMotion): it comes back
+  // up a few cycles later, and resume waits for it.
+  if (machine_.is_in(&ProcedureMachine::fault)) {
+    fault_ack_pending_ = true;
+    dev_.arm.request_fault_reset();
+  }
   return command(kReset);
+}
+
+CommandResult ProcedureRunner::abort() noexcept {
+  if (machine_.is_in(&ProcedureMachine::fault) && machine_.tool_inside()) {
+    fault_ack_pending_ = true;
+    dev_.arm.request_fault_reset();
+  }
+  return command(kAbort);
+}
+
+CommandResult ProcedureRunner::activate() noexcept {
+  hal::Device* devices[hal::kDeviceCount] = {&dev_.haptic, &dev_.arm, &dev_.node};
+  CommandResult r;
+  std::size_t len = 0;
+  bool started = false;
+  for (hal::Device* d : devices) {
+    if (d->lifecycle() != hal::Lifecycle::inactive) continue;
+    if (d == &dev_.arm && machine_.tool_inside() && !arm_.homed) {
+      std::snprintf(r.text.data(), r.text.size(),
+                    "activate: the arm has lost its homing and homing moves every joint: refused with the tool inside");
+      return r;
+    }
+    const hal::HalStatus st = d->request_activation();
+    if (st == hal::HalStatus::ok) started = true;
+    len += static_cast<std::size_t>(std::snprintf(r.text.data() + len, r.text.size() - len, "%s%s %s", len ? "; " : "",
+                                                  hal::to_string(d->id()), st == hal::HalStatus::ok ? "activating" : hal::to_string(st)));
+    if (len >= r.text.size()) len = r.text.size() - 1;
+  }
+  if (started) {
+    r.accepted = true;
+    return r;  // the text says which
+  }
+  // Nothing to activate: say what each device is doing.
+  len = static_cast<std::size_t>(std::snprintf(r.text.data(), r.text.size(), "activate: no device is waiting to be activated ("));
+  for (int i = 0; i < hal::kDeviceCount && len < r.text.size() - 1; ++i) {
+    const hal::Device* d = devices[i];
+    const char* doing = d->recovery_text();
+    len += static_cast<std::size_t>(std::snprintf(r.text.data() + len, r.text.size() - len, "%s%s %s%s%s%s", i ? "; " : "",
+                                                  hal::to_string(d->id()), hal::to_string(d->lifecycle()), *doing ? ": " : "", doing,
+                                                  i == hal::kDeviceCount - 1 ? ")" : ""));
+  }
+  return r;
 }
 
 CommandResult ProcedureRunner::set_puncture_mode(PunctureMode m) noexcept {

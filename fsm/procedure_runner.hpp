@@ -103,10 +103,17 @@ class ProcedureRunner {
   CommandResult step() noexcept { return command(kStep); }
   CommandResult hold() noexcept { return command(kHold); }
   CommandResult resume() noexcept { return command(kResume); }
-  CommandResult abort() noexcept { return command(kAbort); }
+  /// In Fault with the tool inside, abort clears the fault as reset does (node acknowledge, the
+  /// arm's own error reset) before it retracts.
+  CommandResult abort() noexcept;
   CommandResult estop() noexcept { return command(kEstop); }
   /// Accepted only when no latched interlock still trips; then acknowledges the node's faults.
   CommandResult reset() noexcept;
+  /// The operator's `activate`: every device that has reconnected (inactive) starts its
+  /// re-activation, which maintain() advances between ticks (Meca500: activate and home only
+  /// if it lost them). Refused when none is inactive (the reply says what each is doing), and
+  /// with the tool inside when the arm has lost its homing (homing moves every joint).
+  CommandResult activate() noexcept;
   CommandResult load_plan(int candidates) noexcept { return command(kPlanLoaded, candidates); }
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
   /// The skin entry point [m, base frame] from registration.

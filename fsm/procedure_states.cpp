@@ -105,7 +105,7 @@ Ret ProcedureMachine::procedure(Hsm& h, const Event& e) {
         m.aborted_ = true;
         return m.to_fault(FaultCause::abort, Reaction::safe_hold);
       }
-      if (const char* why = m.blocker_for_motion(&withdrawing)) return m.refuse(why);
+      if (const char* why = m.blocker_for_retraction()) return m.refuse(why);
       return m.tran(&withdrawing);
     case kDeviceDown: return m.on_device_down(e);
   }
@@ -275,7 +275,7 @@ Ret ProcedureMachine::paused(Hsm& h, const Event& e) {
         m.aborted_ = true;
         return m.to_fault(FaultCause::abort, Reaction::safe_hold);
       }
-      if (const char* why = m.blocker_for_motion(&withdrawing)) return m.refuse(why);
+      if (const char* why = m.blocker_for_retraction()) return m.refuse(why);
       return m.tran(&withdrawing);
     case kHold: return m.handled();  // already holding
     case kDeviceDown: return m.on_device_down(e);
@@ -301,6 +301,7 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
       m.fault_cause_ = FaultCause::console_estop;
       return m.tran(&estop);
     case kHold: return m.handled();  // a safe state already holds
+    case kAbort: return m.abort_from_fault();
     case kReset: {
       const InterlockMask still = m.latch_.try_reset(m.current_);
       if (still) {

@@ -180,6 +180,8 @@ void System::begin_loop() noexcept {
 std::int64_t System::advance() noexcept {
   box_.pacer->wait();
   const std::int64_t now = box_.clock->now_ns();
+  // Between ticks: each device's upkeep (a lost link reconnecting, a requested activation).
+  box_.arm->maintain(), box_.haptic->maintain(), box_.node->maintain();
   box_.world->step(ctrl_->cue());
   return now;
 }

@@ -171,6 +171,9 @@ kin::Vec3 SimWorld::hand() const {
 void SimWorld::drop_arm_link() {
   if (arm_) arm_->drop();
 }
+void SimWorld::arm_error() {
+  if (arm_) arm_->inject_error();
+}
 void SimWorld::unplug_haptic() {
   if (falcon_) falcon_->unplug(true);
 }
@@ -199,6 +202,7 @@ WorldStatus SimWorld::act(std::string_view a) {
       {"clutch release", [](SimWorld& w) { w.press_clutch(false); }},
       {"drop-arm", [](SimWorld& w) { w.drop_arm_link(); }},
       {"unplug-haptic", [](SimWorld& w) { w.unplug_haptic(); }},
+      {"arm-error", [](SimWorld& w) { w.arm_error(); }},
       {"can-silence on", [](SimWorld& w) { w.silence_node_heartbeat(true); }},
       {"can-silence off", [](SimWorld& w) { w.silence_node_heartbeat(false); }},
   };

@@ -64,6 +64,7 @@ class SimWorld final : public World {
 
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();
+  void arm_error();  ///< the robot reports a motion error ([3005]): es = 1, pm = 1
   void unplug_haptic();
   void silence_node_heartbeat(bool on);
   void press_estop(bool pressed);

@@ -7,8 +7,8 @@ namespace pcnl::control {
 namespace {
 
 constexpr const char* kNames[] = {"status", "step",  "hold",        "resume",       "abort",
-                                  "estop",  "reset", "select-path", "record start", "record stop"};
-constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop";
+                                  "estop",  "reset", "select-path", "record start", "record stop", "activate"};
+constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop, activate";
 
 template <typename... A>
 Parsed fail(const char* fmt, A... a) {
@@ -58,6 +58,7 @@ Parsed parse_command(std::string_view line) noexcept {
   if (word == "abort") return no_arg(CommandKind::abort);
   if (word == "estop") return no_arg(CommandKind::estop);
   if (word == "reset") return no_arg(CommandKind::reset);
+  if (word == "activate") return no_arg(CommandKind::activate);
   if (word == "select-path") {
     if (arg.empty()) return fail("error: 'select-path' needs the candidate index, e.g. select-path 3");
     if (!extra.empty())
