@@ -1,7 +1,8 @@
 // Conformance of the HSM engine: a torture machine covering nested initial transitions, exits
 // to the LCA, self-transitions, internal transitions, guards, transitions to a substate and to
-// an ancestor, shallow history, run-to-completion posting and ignored events, with the expected
-// trace written out event by event.
+// an ancestor (local: the ancestor stays active), shallow history, run-to-completion posting and
+// ignored events, with the expected trace written out event by event. QP's own QHsmTst is in
+// test_qhsmtst.cpp, the numbered assertions of a wrong machine in test_hsm_errors.cpp.
 #include <map>
 #include <string>
 
@@ -181,16 +182,16 @@ TEST(HsmConformance, TortureMachineTracesEveryRuleEventByEvent) {
       {A, "dispatch:A@s11 tran:s1 exit:s11 exit:s1 entry:s1 init:s11 entry:s11"},
       // transition to a substate of the source does not exit the source
       {B, "dispatch:B@s11 tran:s11 exit:s11 entry:s11"},
-      // guard false in s11 (unhandled) bubbles to s1, whose guard holds
-      {D, "dispatch:D@s11 tran:s exit:s11 exit:s1 exit:s entry:s init:s11 entry:s1 entry:s11"},
-      // guard now true in s11
-      {D, "dispatch:D@s11 tran:s1 exit:s11 exit:s1 entry:s1 init:s11 entry:s11"},
+      // guard false in s11 (unhandled) bubbles to s1, whose guard holds; s1 → s is local
+      {D, "dispatch:D@s11 tran:s exit:s11 exit:s1 init:s11 entry:s1 entry:s11"},
+      // guard now true in s11; s11 → its parent s1 is local: s1 stays, its initial runs
+      {D, "dispatch:D@s11 tran:s1 exit:s11 init:s11 entry:s11"},
       // initial transition two levels deep
       {C, "dispatch:C@s11 tran:s2 exit:s11 exit:s1 entry:s2 init:s211 entry:s21 entry:s211"},
       // transition taken by an ancestor exits the leaf up to it first
       {E, "dispatch:E@s211 tran:s11 exit:s211 exit:s21 exit:s2 entry:s1 entry:s11"},
-      // transition to an ancestor is external: the ancestor exits and re-enters
-      {H, "dispatch:H@s11 tran:s exit:s11 exit:s1 exit:s entry:s init:s11 entry:s1 entry:s11"},
+      // transition to an ancestor is local (as QP): the ancestor is neither exited nor entered
+      {H, "dispatch:H@s11 tran:s exit:s11 exit:s1 init:s11 entry:s1 entry:s11"},
       {F, "dispatch:F@s11 tran:s211 exit:s11 exit:s1 entry:s2 entry:s21 entry:s211"},
       // guarded internal transitions at two levels
       {I, "dispatch:I@s211"},
