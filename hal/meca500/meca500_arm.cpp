@@ -9,19 +9,21 @@ namespace pcnl::hal::meca500 {
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
-std::string z(const char* s) { return std::string(s) + '\0'; }
 }  // namespace
 
-Meca500Arm::Meca500Arm(std::unique_ptr<Transport> transport, Meca500Options opt) : tx_(std::move(transport)), opt_(opt) {}
+Meca500Arm::Meca500Arm(std::unique_ptr<Transport> transport, Meca500Options opt) : tx_(std::move(transport)), opt_(opt) {
+  why_.reserve(256);  // read() sets its texts without allocating
+}
 
-bool Meca500Arm::send(const std::string& frame) noexcept {
+bool Meca500Arm::send(const char* frame) noexcept {
+  const std::size_t n = std::strlen(frame) + 1;
   std::size_t off = 0;
-  for (int tries = 0; off < frame.size() && tries < 1000; ++tries) {
-    const long w = tx_->send(frame.data() + off, frame.size() - off);
+  for (int tries = 0; off < n && tries < 1000; ++tries) {
+    const long w = tx_->send(frame + off, n - off);
     if (w < 0) return false;
     off += static_cast<std::size_t>(w);
   }
-  return off == frame.size();
+  return off == n;
 }
 
 void Meca500Arm::pump() noexcept {
@@ -48,69 +50,17 @@ bool Meca500Arm::wait_for(Pred pred, double timeout_s, const char* what) {
   }
 }
 
-bool Meca500Arm::on_configure() {
-  rx_ = pcnl::meca500::ClientState();
-  read_cycles_ = 0;
-  out_len_ = 0;
-  std::string why;
-  if (!tx_->open(why)) return fail(why);
-  if (!wait_for([&] { return rx_.greeting_code() != 0; }, opt_.connect_timeout, "greeting")) return false;
-  if (rx_.greeting_code() == 3001) {
-    tx_->close();
-    return fail("another client is connected to the robot ([3001]); disconnect it (web interface, other program)");
-  }
-  if (!rx_.greeted()) return fail("the robot refused the connection with [" + std::to_string(rx_.greeting_code()) + "]");
-  const auto n2083 = rx_.seen(2083), n2082 = rx_.seen(2082);
-  if (!send(std::string(1, '\0')) || !send(z("GetRobotSerial")) || !send(z("GetFwVersionFull"))) {
-    return fail("connection lost while sending the connect queries");
-  }
-  if (!wait_for([&] { return rx_.seen(2083) > n2083 && rx_.seen(2082) > n2082; }, opt_.connect_timeout,
-                "serial and firmware version")) {
-    return false;
-  }
-  const auto n2007 = rx_.seen(2007);
-  if (!send(z("SetRealTimeMonitoring(2210)")) || !send(z("SetCtrlPortMonitoring(1)"))) return fail("connection lost");
-  if (!wait_for([&] { return rx_.seen(2096) > 0 && rx_.seen(2007) > n2007; }, opt_.connect_timeout,
-                "monitoring on the control port")) {
-    return false;
-  }
-  return wait_for([&] { return rx_.cycles() > 0; }, opt_.connect_timeout, "a first monitoring cycle");
-}
-
-bool Meca500Arm::on_activate() {
-  if (rx_.flags().error) return fail("the robot is in error: reset it (reset_fault) first");
-  const int err0 = rx_.last_error();
-  if (!rx_.flags().activated) {
-    if (!send(z("ActivateRobot"))) return fail("connection lost");
-    if (!wait_for([&] { return rx_.flags().activated || rx_.last_error() != err0; }, opt_.activate_timeout, "activation"))
-      return false;
-    if (!rx_.flags().activated) return fail("activation failed ([" + std::to_string(rx_.last_error()) + "])");
-  }
-  if (!rx_.flags().homed) {
-    if (!send(z("Home"))) return fail("connection lost");
-    if (!wait_for([&] { return rx_.flags().homed || rx_.last_error() != err0; }, opt_.home_timeout, "homing")) return false;
-    if (!rx_.flags().homed) return fail("homing failed ([" + std::to_string(rx_.last_error()) + "])");
-  }
-  if (rx_.flags().paused) {
-    // After a dropped connection the old queue may survive (uncertain): clear it, then resume.
-    if (!send(z("ClearMotion")) || !send(z("ResumeMotion"))) return fail("connection lost");
-    if (!wait_for([&] { return !rx_.flags().paused; }, opt_.connect_timeout, "resume")) return false;
-  }
-  queued_checkpoint_ = 0;
-  char b[64];
-  std::snprintf(b, sizeof b, "SetVelTimeout(%.6f)", opt_.vel_timeout);
-  if (!send(z(b))) return fail("connection lost");
-  stop_sent_ = false;
-  return true;
-}
-
 bool Meca500Arm::on_deactivate() {
-  send(z("MoveJointsVel(0,0,0,0,0,0)"));
-  if (!send(z("DeactivateRobot"))) return fail("connection lost");
+  send("MoveJointsVel(0,0,0,0,0,0)");
+  if (!send("DeactivateRobot")) return fail("connection lost");
   return wait_for([&] { return !rx_.flags().activated; }, opt_.activate_timeout, "deactivation");
 }
 
-void Meca500Arm::on_cleanup() { tx_->close(); }
+void Meca500Arm::on_cleanup() {
+  tx_->close();
+  recovery_ = Recovery::idle;  // cancels a reconnect or an activation in progress
+  link_lost_ = false;
+}
 
 WriteStatus Meca500Arm::pause_motion() noexcept {
   return tx_->is_open() ? queue_frame("PauseMotion", sizeof "PauseMotion") : WriteStatus::disconnected;
@@ -123,23 +73,22 @@ WriteStatus Meca500Arm::resume_motion() noexcept {
 HalStatus Meca500Arm::reset_fault() {
   if (!tx_->is_open()) return why_ = "not connected", HalStatus::failed;
   if (rx_.flags().error) {
-    if (!send(z("ResetError"))) return why_ = "connection lost", HalStatus::failed;
+    if (!send("ResetError")) return why_ = "connection lost", HalStatus::failed;
     if (!wait_for([&] { return !rx_.flags().error; }, opt_.connect_timeout, "error reset")) return HalStatus::failed;
   }
   if (rx_.flags().paused) {
-    if (!send(z("ResumeMotion"))) return why_ = "connection lost", HalStatus::failed;
+    if (!send("ResumeMotion")) return why_ = "connection lost", HalStatus::failed;
     if (!wait_for([&] { return !rx_.flags().paused; }, opt_.connect_timeout, "resume")) return HalStatus::failed;
   }
   return HalStatus::ok;
 }
 
 ReadStatus Meca500Arm::read(ArmSample& out) noexcept {
-  if (lifecycle() == Lifecycle::unconfigured) return ReadStatus::disconnected;
+  if (lifecycle() == Lifecycle::unconfigured || link_lost_) return ReadStatus::disconnected;  // maintain() owns the link
   pump();
   if (!tx_->is_open()) {
-    // A lost link is a fault of the device: cleanup, configure and activate reconnect.
-    if (lifecycle() != Lifecycle::error) enter_error();
-    why_ = "the connection to the robot was lost";
+    // A lost link is a fault of the device: maintain() reconnects (or cleanup, configure).
+    if (lifecycle() == Lifecycle::inactive || lifecycle() == Lifecycle::active) link_lost();
     return ReadStatus::disconnected;
   }
   const std::int64_t now = tx_->now_ns();
@@ -188,7 +137,15 @@ WriteStatus Meca500Arm::write(const ArmCommand& cmd) noexcept {
     stop_sent_ = true;
     return queue_frame("ClearMotion", sizeof "ClearMotion");
   }
-  stop_sent_ = false;
+  if (stop_sent_) {
+    // Our ClearMotion paused the robot: undo it first. A robot in error stays as it is (its
+    // ResumeMotion would be refused with [1011]): that takes request_fault_reset.
+    stop_sent_ = false;
+    if (!rx_.flags().error) {
+      const WriteStatus r = queue_frame("ResumeMotion", sizeof "ResumeMotion");
+      if (r != WriteStatus::ok) return r;
+    }
+  }
   if (cmd.mode == ArmMode::move_jp) {
     if (cmd.checkpoint == queued_checkpoint_) return WriteStatus::ok;            // already queued
     if (cmd.checkpoint < 1 || cmd.checkpoint > 8000) return WriteStatus::error;  // user ids 1–8000
@@ -214,6 +171,12 @@ WriteStatus Meca500Arm::write(const ArmCommand& cmd) noexcept {
 }
 
 WriteStatus Meca500Arm::queue_frame(const char* f, std::size_t len) noexcept {
+  if (out_len_ > 0) {  // behind the unsent rest, so that the stream stays in order and framed
+    if (out_len_ + len > out_.size()) return WriteStatus::dropped;
+    std::memcpy(out_.data() + out_len_, f, len);
+    out_len_ += len;
+    return WriteStatus::ok;
+  }
   const long s = tx_->send(f, len);
   if (s < 0) return WriteStatus::disconnected;
   const std::size_t rest = len - static_cast<std::size_t>(s);
@@ -222,6 +185,19 @@ WriteStatus Meca500Arm::queue_frame(const char* f, std::size_t len) noexcept {
     out_len_ = std::min(rest, out_.size());
   }
   return WriteStatus::ok;
+}
+
+void Meca500Arm::request_fault_reset() noexcept {
+  if (lifecycle() == Lifecycle::unconfigured || link_lost_ || !tx_->is_open()) return;
+  const bool error = rx_.flags().error;
+  if (error) queue_frame("ResetError", sizeof "ResetError");
+  if (error || rx_.flags().paused) queue_frame("ResumeMotion", sizeof "ResumeMotion");  // pm stays 1 after ResetError
+}
+
+void Meca500Arm::panic_stop() noexcept {
+  static constexpr char kPanic[] = "MoveJointsVel(0,0,0,0,0,0)\0PauseMotion";  // sizeof: both NULs
+  if (out_len_ > 0) tx_->panic_send("", 1);                                    // ends a half-sent frame, so that ours parse
+  tx_->panic_send(kPanic, sizeof kPanic);
 }
 
 }  // namespace pcnl::hal::meca500

@@ -9,7 +9,12 @@ SimTransport::SimTransport(pcnl::meca500::RobotConfig cfg, std::int64_t start_ns
   out_.reserve(1 << 16);
 }
 
-bool SimTransport::open(std::string&) {
+bool SimTransport::open(std::string& why) {
+  close();
+  if (down_) {
+    why = "the simulated link is down (restore() brings it back)";
+    return false;
+  }
   out_.clear();
   out_pos_ = 0;
   in_ = pcnl::meca500::FrameSplitter(true);
@@ -24,14 +29,25 @@ bool SimTransport::open(std::string&) {
   return true;
 }
 
+OpenStatus SimTransport::poll_open(std::string& why) {
+  if (open_) return OpenStatus::open;
+  why = down_ ? "the simulated link is down" : "not opened";
+  return OpenStatus::failed;
+}
+
 void SimTransport::close() noexcept {
-  if (open_) robot_.disconnect(now_ns_ / 1000);
+  if (open_ && !broken_) robot_.disconnect(now_ns_ / 1000);
   open_ = false;
 }
 
 void SimTransport::drop() noexcept {
   if (open_) robot_.disconnect(now_ns_ / 1000);
   broken_ = true;
+  down_ = true;
+}
+
+void SimTransport::panic_send(const char* p, std::size_t n) noexcept {
+  for (std::size_t i = 0; i < n && panic_len_ < panic_.size(); ++i) panic_[panic_len_++] = p[i];  // no library call
 }
 
 long SimTransport::send(const char* p, std::size_t n) noexcept {

@@ -14,59 +14,85 @@
 
 namespace pcnl::hal::meca500 {
 
-bool TcpTransport::open(std::string& why) {
+OpenStatus TcpTransport::give_up(std::string& why, const std::string& reason) {
+  why = "connect to " + peer_ + ": " + reason;
+  close();
+  return OpenStatus::failed;
+}
+
+OpenStatus TcpTransport::begin_open(std::string& why) {
   close();
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port_));
   if (inet_pton(AF_INET, host_.c_str(), &a.sin_addr) != 1) {
     why = "'" + host_ + "' is not an IPv4 address (the Meca500 takes a literal address)";
-    return false;
+    return OpenStatus::failed;
   }
-  fd_ = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) return why = std::string("socket: ") + std::strerror(errno), false;
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) return why = std::string("socket: ") + std::strerror(errno), OpenStatus::failed;
   const int one = 1;
-  setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  if (connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 && errno != EINPROGRESS) {
-    why = "connect to " + host_ + ":" + std::to_string(port_) + ": " + std::strerror(errno);
-    close();
-    return false;
-  }
+  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  fd_ = fd;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) return OpenStatus::open;  // loopback may be immediate
+  if (errno != EINPROGRESS) return give_up(why, std::strerror(errno));
+  connecting_ = true;
+  connect_deadline_ns_ = now_ns() + static_cast<std::int64_t>(timeout_ * 1e9);
+  return OpenStatus::pending;
+}
+
+OpenStatus TcpTransport::poll_open(std::string& why) {
+  if (fd_ < 0) return why = "connect to " + peer_ + ": not started", OpenStatus::failed;
+  if (!connecting_) return OpenStatus::open;
   pollfd p{fd_, POLLOUT, 0};
-  if (poll(&p, 1, static_cast<int>(timeout_ * 1000)) != 1) {
-    why = "connect to " + host_ + ":" + std::to_string(port_) + ": no answer within " + std::to_string(timeout_) + " s";
-    close();
-    return false;
+  if (poll(&p, 1, 0) != 1) {  // never waits
+    if (now_ns() < connect_deadline_ns_) return OpenStatus::pending;
+    return give_up(why, "no answer within " + std::to_string(timeout_) + " s");
   }
   int err = 0;
   socklen_t len = sizeof err;
   getsockopt(fd_, SOL_SOCKET, SO_ERROR, &err, &len);
-  if (err != 0) {
-    why = "connect to " + host_ + ":" + std::to_string(port_) + ": " + std::strerror(err);
-    close();
-    return false;
+  if (err != 0) return give_up(why, std::strerror(err));
+  connecting_ = false;
+  return OpenStatus::open;
+}
+
+bool TcpTransport::open(std::string& why) {
+  OpenStatus s = begin_open(why);
+  while (s == OpenStatus::pending) {
+    pollfd p{fd_, POLLOUT, 0};
+    poll(&p, 1, 10);  // the connect timeout is poll_open's
+    s = poll_open(why);
   }
-  return true;
+  return s == OpenStatus::open;
 }
 
 void TcpTransport::close() noexcept {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
+  const int fd = fd_.exchange(-1);
+  if (fd >= 0) ::close(fd);
+  connecting_ = false;
 }
 
 long TcpTransport::send(const char* p, std::size_t n) noexcept {
-  if (fd_ < 0) return -1;
+  if (!is_open()) return -1;
   const ssize_t w = ::send(fd_, p, n, MSG_NOSIGNAL | MSG_DONTWAIT);
   if (w >= 0) return static_cast<long>(w);
   return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
 }
 
 long TcpTransport::recv(char* p, std::size_t n) noexcept {
-  if (fd_ < 0) return -1;
+  if (!is_open()) return -1;
   const ssize_t r = ::recv(fd_, p, n, MSG_DONTWAIT);
   if (r > 0) return static_cast<long>(r);
   if (r == 0) return -1;  // orderly close
   return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? 0 : -1;
+}
+
+void TcpTransport::panic_send(const char* p, std::size_t n) noexcept {
+  const int saved = errno;  // a signal handler must leave errno as it found it
+  const int fd = fd_.load();
+  if (fd >= 0) (void)::send(fd, p, n, MSG_NOSIGNAL | MSG_DONTWAIT);
+  errno = saved;
 }
 
 std::int64_t TcpTransport::now_ns() const noexcept {

@@ -30,7 +30,8 @@ class Rig {
   virtual ~Rig() = default;
   virtual std::unique_ptr<Meca500Arm> make_arm() = 0;
   virtual void pass(double seconds) = 0;
-  virtual void fault(const std::string& what) = 0;  ///< drop | freeze on|off | error | stick J | delay MS | busy
+  virtual void fault(const std::string& what) = 0;  ///< drop | restore | freeze on|off | error | stick J | delay MS | busy
+  /// Whether a fault or behaviour exists here ("delay", "down": a dropped link stays down until "restore").
   virtual bool supports(const std::string&) const { return true; }
   virtual bool ready() const { return true; }
 };
@@ -49,7 +50,8 @@ class SimRig : public Rig {
     for (double t = 0; t < s; t += 0.001) sim_->advance(1'000'000);
   }
   void fault(const std::string& w) override {
-    if (w == "drop") sim_->drop();
+    if (w == "drop") sim_->drop();  // the link stays down until "restore"
+    else if (w == "restore") sim_->restore();
     else if (w == "freeze on") sim_->robot().freeze_monitoring(true);
     else if (w == "freeze off") sim_->robot().freeze_monitoring(false);
     else if (w == "error") sim_->inject_error();
@@ -65,21 +67,30 @@ class SimRig : public Rig {
 
 class TcpRig : public Rig {
  public:
-  TcpRig() {
-    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0",
-                                                                   "--fault-port", "0", "--interval-s", "0.004", "--homing-s",
-                                                                   "0.05"});
+  TcpRig() { start(0); }
+  /// Starts the emulator on `port` (0: any free one); port() says which.
+  void start(int port) {
+    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port",
+                                                                   std::to_string(port), "--fault-port", "0", "--interval-s",
+                                                                   "0.004", "--homing-s", "0.05"});
     const std::string a = sim_->read_line(), b = sim_->read_line();
+    port_ = fault_port_ = 0;
     if (a.rfind("port ", 0) == 0) port_ = std::stoi(a.substr(5));
     if (b.rfind("fault-port ", 0) == 0) fault_port_ = std::stoi(b.substr(11));
   }
+  /// The emulator process ends (its robot with it), as a robot that is switched off.
+  void kill() { sim_.reset(); }
+  int port() const { return port_; }
   bool ready() const override { return port_ > 0 && fault_port_ > 0; }
+  /// A dropped link does not stay down: the emulator takes the next connection at once.
+  bool supports(const std::string& w) const override { return w != "down"; }
   std::unique_ptr<Meca500Arm> make_arm() override {
     return std::make_unique<Meca500Arm>(std::make_unique<TcpTransport>("127.0.0.1", port_, 2.0));
   }
   void pass(double s) override { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
   void fault(const std::string& w) override {
-    if (w == "busy") {  // hold the robot with another client
+    if (w == "restore") return;  // the emulator accepts the next client at once after a drop
+    if (w == "busy") {           // hold the robot with another client
       squatter_ = socket(AF_INET, SOCK_STREAM, 0);
       sockaddr_in a{};
       a.sin_family = AF_INET;

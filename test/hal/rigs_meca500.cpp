@@ -24,6 +24,7 @@ class Meca500Rig final : public ArmRig {
   }
   void heal() override {
     rig_->fault("freeze off");
+    rig_->fault("restore");  // a dropped link comes back
     if (auto* tcp = dynamic_cast<meca500::rigs::TcpRig*>(rig_.get())) {
       tcp->release();
       tcp->pass(0.05);  // the emulator sees the other client go
