@@ -90,7 +90,7 @@ struct Steps {
   }
 
   static constexpr ArmStep kConnect[] = {
-      {"a connection", nullptr, open_start, open_done, open_ok, &Meca500Options::connect_timeout},
+      {"connection", nullptr, open_start, open_done, open_ok, &Meca500Options::connect_timeout},
       {"greeting", nullptr, nothing, greeting_done, greeting_ok, &Meca500Options::connect_timeout},
       {"serial and firmware version", nullptr, queries_start, queries_done, nullptr, &Meca500Options::connect_timeout},
       {"monitoring on the control port", nullptr, monitoring_start, monitoring_done, nullptr, &Meca500Options::connect_timeout},
