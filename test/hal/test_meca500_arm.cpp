@@ -341,6 +341,7 @@ TEST_P(Meca500ArmContract, ADroppedLinkReconnectsInMaintainAndOnlyTheRequestedAc
   // THEN it is inactive again; the robot kept its activation and homing, stays paused, nothing moves
   ASSERT_TRUE(back) << arm_->last_error() << " / " << arm_->recovery_text();
   EXPECT_LT(longest, 0.5) << "maintain() blocked";
+  RecordProperty("longest_maintain_us", static_cast<int>(longest * 1e6));
   tick(0.05, hold);
   EXPECT_TRUE(sample_.activated && sample_.homed && sample_.paused);
   EXPECT_NE(std::string(arm_->recovery_text()).find("motion paused"), std::string::npos) << arm_->recovery_text();
@@ -389,6 +390,41 @@ TEST_P(Meca500ArmContract, AReconnectedRobotInErrorIsResetByTheRequestedActivati
   tick(1.0, servo(2, 0.05));
   EXPECT_FALSE(sample_.in_error);
   EXPECT_NEAR(sample_.measured_js[2], 0.05, 0.003);
+}
+
+TEST_P(SimulatedArm, ALinkLostDuringARequestedActivationIsReconnectedAgain) {
+  // GIVEN an activation under way (homing)
+  ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
+  ASSERT_EQ(arm_->request_activation(), HalStatus::ok);
+  ArmCommand hold;
+  maintained(0.002, hold, [] { return false; });
+  ASSERT_EQ(arm_->lifecycle(), Lifecycle::inactive);
+  // WHEN the link drops THEN the activation is abandoned: error, and reconnecting
+  static_cast<SimRig&>(*rig_).transport().drop();
+  maintained(0.05, hold, [] { return false; });
+  EXPECT_EQ(arm_->lifecycle(), Lifecycle::error);
+  EXPECT_EQ(std::string(arm_->recovery_text()).rfind("reconnecting to the simulated robot", 0), 0u) << arm_->recovery_text();
+  EXPECT_EQ(arm_->request_activation(), HalStatus::invalid_state) << "not inactive";
+  // WHEN it is back THEN inactive, and a new request completes the activation
+  static_cast<SimRig&>(*rig_).transport().restore();
+  ASSERT_TRUE(maintained(5.0, hold, [&] { return arm_->lifecycle() == Lifecycle::inactive; })) << arm_->last_error();
+  ASSERT_EQ(arm_->request_activation(), HalStatus::ok);
+  ASSERT_TRUE(maintained(5.0, hold, [&] { return arm_->lifecycle() == Lifecycle::active; })) << arm_->last_error();
+}
+
+TEST_P(SimulatedArm, AReconnectRefusedByAnotherClientIsRetried) {
+  bring_up();
+  auto& sim = static_cast<SimRig&>(*rig_).transport();
+  sim.drop();
+  sim.refuse_next_connect();  // the first attempt gets [3001]
+  sim.restore();
+  ArmCommand hold;
+  bool refused = false;
+  EXPECT_TRUE(maintained(5.0, hold, [&] {
+    refused = refused || std::string(arm_->last_error()).find("another client") != std::string::npos;
+    return arm_->lifecycle() == Lifecycle::inactive;
+  })) << arm_->last_error();
+  EXPECT_TRUE(refused) << "the refusal was not the reason of a failed attempt";
 }
 
 /// The fatal path's bytes, exactly (both NULs).
@@ -511,6 +547,36 @@ TEST_P(EmulatedArm, TheEmulatorKilledAndRestartedOnItsPortIsReconnectedAndReacti
   ASSERT_TRUE(maintained(60.0, hold, [&] { return arm_->lifecycle() == Lifecycle::active; })) << arm_->last_error();
   tick(1.5, servo(0, 0.2));
   EXPECT_NEAR(sample_.measured_js[0], 0.2, 0.003) << "no servoing after the reconnect";
+}
+
+TEST_P(EmulatedArm, AReconnectStepWithoutItsReplyTimesOutSaysWhyAndIsRetried) {
+  // GIVEN an arm with a short connect timeout whose robot goes away, and in its place a port
+  // that accepts connections but never greets
+  auto& tcp = static_cast<TcpRig&>(*rig_);
+  const int port = tcp.port();
+  Meca500Options opt;
+  opt.connect_timeout = 0.3;
+  arm_ = std::make_unique<Meca500Arm>(std::make_unique<TcpTransport>("127.0.0.1", port, 2.0), opt);
+  bring_up();
+  tcp.kill();
+  const int mute = socket(AF_INET, SOCK_STREAM, 0);
+  const int one = 1;
+  setsockopt(mute, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  ASSERT_EQ(bind(mute, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(listen(mute, 16), 0);  // the kernel completes the connects; nobody answers
+  // WHEN maintain() keeps trying THEN each attempt times out waiting for the greeting, and says so
+  ArmCommand hold;
+  EXPECT_FALSE(maintained(1.5, hold, [&] { return arm_->lifecycle() == Lifecycle::inactive; }));
+  EXPECT_NE(std::string(arm_->last_error()).find("no greeting within 0.3"), std::string::npos) << arm_->last_error();
+  // WHEN the robot is back on its port THEN an attempt completes
+  close(mute);
+  tcp.start(port);
+  ASSERT_EQ(tcp.port(), port);
+  EXPECT_TRUE(maintained(30.0, hold, [&] { return arm_->lifecycle() == Lifecycle::inactive; })) << arm_->last_error();
 }
 
 INSTANTIATE_TEST_SUITE_P(OverTcp, EmulatedArm, ::testing::Values("tcp"), [](const auto& p) { return std::string(p.param); });
