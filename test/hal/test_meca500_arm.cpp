@@ -393,7 +393,7 @@ TEST_P(Meca500ArmContract, AReconnectedRobotInErrorIsResetByTheRequestedActivati
 }
 
 TEST_P(SimulatedArm, ALinkLostDuringARequestedActivationIsReconnectedAgain) {
-  // GIVEN an activation under way (homing)
+  // GIVEN an activation under way
   ASSERT_EQ(arm_->configure(), HalStatus::ok) << arm_->last_error();
   ASSERT_EQ(arm_->request_activation(), HalStatus::ok);
   ArmCommand hold;
