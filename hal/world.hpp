@@ -66,7 +66,7 @@ class World {
 
 /// The names act() knows, for messages.
 inline constexpr const char* kWorldActions =
-    "pedal press|release, estop press|release, clutch press|release, drop-arm, arm-error, unplug-haptic, can-silence on|off";
+    "pedal press|release, estop press|release, clutch press|release, drop-arm, restore-arm, arm-error, unplug-haptic, can-silence on|off";
 
 /// A real box: nothing around the devices to step or act on.
 class NullWorld final : public World {

@@ -171,6 +171,9 @@ kin::Vec3 SimWorld::hand() const {
 void SimWorld::drop_arm_link() {
   if (arm_) arm_->drop();
 }
+void SimWorld::restore_arm_link() {
+  if (arm_) arm_->restore();
+}
 void SimWorld::arm_error() {
   if (arm_) arm_->inject_error();
 }
@@ -202,6 +205,7 @@ WorldStatus SimWorld::act(std::string_view a) {
       {"clutch release", [](SimWorld& w) { w.press_clutch(false); }},
       {"drop-arm", [](SimWorld& w) { w.drop_arm_link(); }},
       {"unplug-haptic", [](SimWorld& w) { w.unplug_haptic(); }},
+      {"restore-arm", [](SimWorld& w) { w.restore_arm_link(); }},
       {"arm-error", [](SimWorld& w) { w.arm_error(); }},
       {"can-silence on", [](SimWorld& w) { w.silence_node_heartbeat(true); }},
       {"can-silence off", [](SimWorld& w) { w.silence_node_heartbeat(false); }},

@@ -63,7 +63,8 @@ class SimWorld final : public World {
   std::size_t witness(char* out, std::size_t n) noexcept override;
 
   // ---- fault injection and the operator's hands and feet (act() by name)
-  void drop_arm_link();
+  void drop_arm_link();     ///< the link breaks and stays down (the driver's reconnects fail)
+  void restore_arm_link();  ///< the link can be made again: the driver's next attempt connects
   void arm_error();  ///< the robot reports a motion error ([3005]): es = 1, pm = 1
   void unplug_haptic();
   void silence_node_heartbeat(bool on);
