@@ -272,6 +272,9 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
       epoch_.fetch_add(1, std::memory_order_release);
       std::snprintf(out.data(), out.size(), "ok record stop");
       return;
+    case control::CommandKind::sim:  // the console acts on the world itself (tools/pcnld/console.cpp)
+      std::snprintf(out.data(), out.size(), "refused: sim: the simulated devices are acted on by pcnld's console");
+      return;
   }
   if (r.accepted) {
     const RunnerStatus st = runner_.status();

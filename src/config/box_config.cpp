@@ -143,6 +143,7 @@ BoxConfig read(const TomlDocument& doc) {
     TomlTable t = root.table("control");
     c.socket = resolve(c.file, t.string_or("socket", c.socket));
     c.socket_group = t.string_or("group", "");
+    c.socket_idle_timeout = ranged_or(t, "idle_timeout_s", c.socket_idle_timeout, 1, 86400);
     t.finish();
   }
   if (root.has("log")) {

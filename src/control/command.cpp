@@ -6,9 +6,9 @@ namespace pcnl::control {
 
 namespace {
 
-constexpr const char* kNames[] = {"status", "step",  "hold",        "resume",       "abort",
-                                  "estop",  "reset", "select-path", "record start", "record stop"};
-constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop";
+constexpr const char* kNames[] = {"status", "step",        "hold",         "resume",      "abort", "estop",
+                                  "reset",  "select-path", "record start", "record stop", "sim"};
+constexpr const char* kList = "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop, sim ACTION";
 
 template <typename... A>
 Parsed fail(const char* fmt, A... a) {
@@ -25,6 +25,23 @@ std::string_view token(std::string_view s, std::size_t& at) {
   const std::size_t b = at;
   while (at < s.size() && !is_space(s[at])) ++at;
   return s.substr(b, at - b);
+}
+
+/// `sim ACTION…`: the words after `sim` from `at`, joined by single spaces into the command.
+Parsed parse_sim(std::string_view line, std::size_t at) {
+  Parsed p;
+  std::size_t n = 0;
+  for (std::string_view w = token(line, at); !w.empty(); w = token(line, at)) {
+    if (n + (n ? 1 : 0) + w.size() > kMaxSimAction)
+      return fail("error: sim: expected an action of at most %zu characters, found a longer one", kMaxSimAction);
+    if (n) p.command.text[n++] = ' ';
+    for (char c : w) p.command.text[n++] = c;
+  }
+  if (n == 0) return fail("error: 'sim' needs an action of the simulated devices, e.g. sim pedal release");
+  p.command.text[n] = '\0';
+  p.command.kind = CommandKind::sim;
+  p.ok = true;
+  return p;
 }
 
 }  // namespace
@@ -73,6 +90,7 @@ Parsed parse_command(std::string_view line) noexcept {
     p.command = {CommandKind::select_path, v};
     return p;
   }
+  if (word == "sim") return parse_sim(line, static_cast<std::size_t>(word.data() + word.size() - line.data()));
   if (word == "record") {
     if (!extra.empty())
       return fail("error: 'record' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());

@@ -1,5 +1,6 @@
 // The control socket's line commands (pcnl-step and scripts talk to pcnld with these):
 //   status · step · hold · resume · abort · estop · reset · select-path N · record start|stop
+//   · sim ACTION… (a simulated box's devices: pedal, e-stop, faults; hal::World::act())
 // One command per line, ASCII, at most kMaxLine characters. Parsing never allocates; a bad line
 // gets an error text that names what was wrong and what was expected, and changes nothing.
 #pragma once
@@ -12,12 +13,31 @@ namespace pcnl::control {
 
 inline constexpr std::size_t kMaxLine = 128;
 
-enum class CommandKind : std::uint8_t { status, step, hold, resume, abort, estop, reset, select_path, record_start, record_stop };
+enum class CommandKind : std::uint8_t {
+  status,
+  step,
+  hold,
+  resume,
+  abort,
+  estop,
+  reset,
+  select_path,
+  record_start,
+  record_stop,
+  sim,
+};
 const char* name(CommandKind k);
+
+/// The longest `sim` action text (hal::World::act's names are far shorter).
+inline constexpr std::size_t kMaxSimAction = 63;
 
 struct Command {
   CommandKind kind = CommandKind::status;
   std::int32_t arg = 0;  ///< select-path: the candidate index
+  /// sim: the action as typed, its words joined by one space ("pedal release"), NUL-ended. The
+  /// parser does not judge it: the world that acts knows its actions (hal/world.hpp), so adding
+  /// one there needs no change here.
+  std::array<char, kMaxSimAction + 1> text{};
 };
 
 struct Parsed {

@@ -1,6 +1,8 @@
 // The control socket: the command grammar, replies over a real Unix socket, the file's mode,
 // a stale socket replaced and a regular file refused, and an unauthorised peer refused before
-// anything it sends is read.
+// anything it sends is read; nobody locks it out (idle clients closed, the longest idle evicted
+// for a newcomer, observers in slots of their own and read-only); the loop's mailbox never runs
+// a command it cancelled.
 #include <fcntl.h>
 #include <grp.h>
 #include <sys/socket.h>
@@ -9,15 +11,20 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "hal/control/command_mailbox.hpp"
 #include "hal/control/control_socket.hpp"
+#include "hal/control/sim_command.hpp"
+#include "hal/world.hpp"
 #include "src/control/command.hpp"
 
 namespace pcnl {
@@ -66,6 +73,60 @@ TEST(ControlCommand, EveryBadLineGetsAnErrorThatSaysWhatWasExpected) {
     const control::Parsed p = parse_command(line);
     EXPECT_FALSE(p.ok) << line;
     EXPECT_NE(std::string(p.error.data()).find(expect), std::string::npos) << "got: " << p.error.data();
+  }
+}
+
+TEST(ControlCommand, SimTakesTheActionTextAsTypedForTheWorldToJudge) {
+  const std::pair<const char*, const char*> ok[] = {{"sim pedal release", "pedal release"},
+                                                    {"  sim   can-silence\ton  ", "can-silence on"},
+                                                    {"sim drop-arm", "drop-arm"},
+                                                    {"sim restore-arm now please", "restore-arm now please"}};
+  for (const auto& [line, text] : ok) {
+    const control::Parsed p = parse_command(line);
+    ASSERT_TRUE(p.ok) << line << ": " << p.error.data();
+    EXPECT_EQ(p.command.kind, CommandKind::sim);
+    EXPECT_STREQ(p.command.text.data(), text) << line;
+  }
+  const control::Parsed none = parse_command("sim");
+  EXPECT_FALSE(none.ok);
+  EXPECT_NE(std::string(none.error.data()).find("error: 'sim' needs an action"), std::string::npos) << none.error.data();
+  const control::Parsed longer = parse_command("sim " + std::string(40, 'a') + " " + std::string(40, 'b'));
+  EXPECT_FALSE(longer.ok);
+  EXPECT_NE(std::string(longer.error.data()).find("at most 63 characters"), std::string::npos) << longer.error.data();
+}
+
+/// A world that knows one action and remembers what it was asked.
+struct PractiseWorld final : hal::World {
+  std::string asked;
+  void set_reference(const hal::RouteReference&) override {}
+  void step(const hal::OperatorCue&) noexcept override {}
+  void settle() noexcept override {}
+  hal::WorldStatus act(std::string_view a) override {
+    asked = a;
+    return a == "replug-haptic" ? hal::WorldStatus::ok : hal::WorldStatus::unknown;
+  }
+};
+
+TEST(SimCommand, PassesTheActionToTheWorldAndSaysWhatHappened) {
+  // GIVEN a simulated world that knows an action this code has never heard of
+  PractiseWorld w;
+  char out[512];
+  // WHEN the console's sim command names it, THEN the world acts and the reply says ok
+  EXPECT_TRUE(hal::simulate(w, "replug-haptic", out, sizeof out));
+  EXPECT_EQ(w.asked, "replug-haptic");
+  EXPECT_STREQ(out, "ok sim replug-haptic");
+  // AND an action the world does not know gets an error listing those it accepts
+  EXPECT_FALSE(hal::simulate(w, "pedal stamp", out, sizeof out));
+  EXPECT_EQ(std::string(out), std::string("error: sim pedal stamp: unknown action; expected one of: ") + hal::kWorldActions);
+}
+
+TEST(SimCommand, ABoxWithRealDevicesRefusesEverySimCommand) {
+  hal::NullWorld real;
+  char out[512];
+  for (const char* a : {"pedal press", "estop release", "drop-arm"}) {
+    EXPECT_FALSE(hal::simulate(real, a, out, sizeof out)) << a;
+    EXPECT_EQ(std::string(out),
+              std::string("error: sim ") + a + ": refused: this box has real devices; sim commands act only on a simulated box");
   }
 }
 
@@ -138,6 +199,191 @@ TEST(ControlSocket, RepliesLineByLineAndBadLinesChangeNothing) {
   ::close(fd);
   s.close();
   EXPECT_NE(stat(path.c_str(), &st), 0) << "the socket file is removed on close";
+}
+
+/// A socket opened on a fresh path of the test's temporary directory.
+void open_at(hal::ControlSocket& s, const std::string& name, double idle_timeout_s) {
+  std::string err;
+  hal::ControlSocketConfig cfg{::testing::TempDir() + "/" + name, static_cast<gid_t>(-1), 0660, idle_timeout_s};
+  ASSERT_TRUE(s.open(cfg, err)) << err;
+}
+
+/// Everything fd received until it was closed (or 5 s), serving s meanwhile.
+std::string read_until_closed(hal::ControlSocket& s, int fd) {
+  std::string got;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    s.poll([](const control::Command&, const hal::Peer&) { return std::string("ok"); }, 10);
+    char b[512];
+    const ssize_t n = recv(fd, b, sizeof b, MSG_DONTWAIT);
+    if (n == 0) return got;
+    if (n > 0) got.append(b, static_cast<std::size_t>(n));
+  }
+  return got + "(still open after 5 s)";
+}
+
+TEST(ControlSocket, AClientThatSendsNothingForTheIdleTimeoutIsToldAndClosed) {
+  // GIVEN a socket whose idle timeout is 1.5 s, one silent client and one that sends a line every 0.1 s
+  hal::ControlSocket s;
+  open_at(s, "pcnld-idle.sock", 1.5);
+  const int idle = connect_to(s.path()), busy = connect_to(s.path());
+  ASSERT_GE(idle, 0);
+  ASSERT_GE(busy, 0);
+  // WHEN 3 s pass
+  std::size_t replies = 0;
+  std::string idle_got;
+  bool idle_closed = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < 30; ++k) {
+    replies += exchange(s, busy, "status\n", 1, nullptr).size();
+    char b[512];
+    const ssize_t n = recv(idle, b, sizeof b, MSG_DONTWAIT);
+    if (n > 0) idle_got.append(b, static_cast<std::size_t>(n));
+    idle_closed |= n == 0;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  if (!idle_closed) idle_got += read_until_closed(s, idle);
+  // THEN the silent one was told why and closed; the other was answered every time
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1500));
+  EXPECT_NE(idle_got.find("error: closed: no command for 1.5 s (control.idle_timeout_s); reconnect to go on"), std::string::npos)
+      << idle_got;
+  EXPECT_EQ(replies, 30u) << "the client that kept talking stayed";
+  EXPECT_EQ(s.connected(), 1);
+  ::close(idle);
+  ::close(busy);
+}
+
+TEST(ControlSocket, ANewOperatorEvictsTheOperatorIdleLongestWhoIsToldWhy) {
+  // GIVEN every operator slot taken by clients that each sent a line, the first one longest ago
+  hal::ControlSocket s;
+  open_at(s, "pcnld-evict.sock", 60);
+  std::vector<int> ops;
+  for (int i = 0; i < hal::ControlSocket::kMaxOperators; ++i) {
+    ops.push_back(connect_to(s.path()));
+    ASSERT_EQ(exchange(s, ops.back(), "status\n", 1, nullptr), std::vector<std::string>{"ok status"}) << i;
+  }
+  ASSERT_EQ(s.operators(), hal::ControlSocket::kMaxOperators);
+  // WHEN one more operator connects and sends a command
+  const int late = connect_to(s.path());
+  ASSERT_GE(late, 0);
+  const auto r = exchange(s, late, "step\n", 1, nullptr);
+  // THEN it is answered, the oldest is told why and closed, and the others still work
+  EXPECT_EQ(r, std::vector<std::string>{"ok step"});
+  const std::string first = read_until_closed(s, ops[0]);
+  EXPECT_NE(first.find("error: closed: idle for"), std::string::npos) << first;
+  EXPECT_NE(first.find("the longest of the 8 operators, and a new connection needed the slot"), std::string::npos) << first;
+  for (std::size_t i = 1; i < ops.size(); ++i)
+    EXPECT_EQ(exchange(s, ops[i], "hold\n", 1, nullptr), std::vector<std::string>{"ok hold"}) << i;
+  EXPECT_EQ(s.operators(), hal::ControlSocket::kMaxOperators);
+  for (int fd : ops) ::close(fd);
+  ::close(late);
+}
+
+TEST(ControlSocket, ConnectionsThatNeverSpeakCannotLockAnOperatorOut) {
+  // GIVEN twenty connections that connect and send nothing (the old limit was eight)
+  hal::ControlSocket s;
+  open_at(s, "pcnld-silent.sock", 60);
+  std::vector<int> silent;
+  for (int i = 0; i < 20; ++i) {
+    silent.push_back(connect_to(s.path()));
+    s.poll([](const control::Command&, const hal::Peer&) { return std::string("ok"); }, 10);
+  }
+  // WHEN an operator connects
+  const int op = connect_to(s.path());
+  ASSERT_GE(op, 0);
+  // THEN it is served, and the silent ones were evicted oldest first, each told why
+  EXPECT_EQ(exchange(s, op, "status\n", 1, nullptr), std::vector<std::string>{"ok status"});
+  const std::string oldest = read_until_closed(s, silent[0]);
+  EXPECT_NE(oldest.find("the longest of the 4 connections without a first line"), std::string::npos) << oldest;
+  EXPECT_LE(s.connected(), hal::ControlSocket::kMaxNew + 1);
+  for (int fd : silent) ::close(fd);
+  ::close(op);
+}
+
+TEST(ControlSocket, ObserversHaveTheirOwnSlotsAndMaySendOnlyStatusAndEstop) {
+  // GIVEN every operator slot taken
+  hal::ControlSocket s;
+  open_at(s, "pcnld-observe.sock", 60);
+  std::vector<int> ops, obs;
+  for (int i = 0; i < hal::ControlSocket::kMaxOperators; ++i) {
+    ops.push_back(connect_to(s.path()));
+    ASSERT_EQ(exchange(s, ops.back(), "status\n", 1, nullptr).size(), 1u);
+  }
+  // WHEN as many observers connect, each saying `observe` first
+  std::vector<control::Command> seen;
+  for (int i = 0; i < hal::ControlSocket::kMaxObservers; ++i) {
+    obs.push_back(connect_to(s.path()));
+    const auto r = exchange(s, obs.back(), "observe\nstatus\nestop\nstep\nobserve\n", 5, &seen);
+    ASSERT_EQ(r.size(), 5u) << i;
+    // THEN each is an observer that gets status and estop, and is refused the rest
+    EXPECT_EQ(r[0], "ok observe: this connection is a read-only observer; it may send status and estop");
+    EXPECT_EQ(r[1], "ok status");
+    EXPECT_EQ(r[2], "ok estop");
+    EXPECT_EQ(r[3], "error: step: refused: observers may only send status and estop (connect without 'observe' to operate)");
+    EXPECT_EQ(r[4], "error: observe: this connection is an observer already");
+  }
+  // AND no operator lost its slot, and the refused lines never reached the controller
+  EXPECT_EQ(s.operators(), hal::ControlSocket::kMaxOperators);
+  EXPECT_EQ(s.observers(), hal::ControlSocket::kMaxObservers);
+  for (std::size_t i = 0; i < ops.size(); ++i) EXPECT_EQ(exchange(s, ops[i], "step\n", 1, nullptr).size(), 1u) << i;
+  for (const control::Command& c : seen) EXPECT_TRUE(c.kind == CommandKind::status || c.kind == CommandKind::estop);
+  EXPECT_EQ(seen.size(), 2u * hal::ControlSocket::kMaxObservers);
+  // AND `observe` after an operator's first line is refused
+  const auto late = exchange(s, ops[1], "observe\n", 1, nullptr);
+  ASSERT_EQ(late.size(), 1u);
+  EXPECT_NE(late[0].find("error: observe: only a connection's first line can make it an observer"), std::string::npos) << late[0];
+  for (int fd : ops) ::close(fd);
+  for (int fd : obs) ::close(fd);
+}
+
+using Mailbox = hal::CommandMailbox<int, int>;
+
+TEST(CommandMailbox, ACancelledRequestIsNeverRun) {
+  // GIVEN a posted request the loop has not taken
+  Mailbox m;
+  ASSERT_TRUE(m.post(7));
+  // WHEN the service thread cancels it, and the loop comes to serve afterwards
+  EXPECT_TRUE(m.cancel());
+  int runs = 0;
+  EXPECT_FALSE(m.serve([&](const int&, int&) { ++runs; }));
+  // THEN it never ran, nothing is to collect, and the box takes the next request
+  EXPECT_EQ(runs, 0);
+  int out = 0;
+  EXPECT_FALSE(m.collect(out));
+  ASSERT_TRUE(m.post(8));
+  EXPECT_TRUE(m.serve([&](const int& r, int& a) { a = r * 2, ++runs; }));
+  EXPECT_FALSE(m.cancel()) << "a request taken cannot be cancelled any more: its answer comes";
+  EXPECT_TRUE(m.collect(out));
+  EXPECT_EQ(out, 16);
+  EXPECT_EQ(runs, 1);
+}
+
+TEST(CommandMailbox, RacingTakeAndCancelEitherRunsOnceAndAnswersOrNeverRuns) {
+  // GIVEN a loop thread serving as fast as it can and a service thread that cancels each request at once
+  Mailbox m;
+  std::atomic<bool> stop{false};
+  std::atomic<int> runs{0};
+  std::thread loop([&] {
+    while (!stop) m.serve([&](const int& r, int& a) { a = r, runs.fetch_add(1); });
+  });
+  int cancelled = 0, answered = 0;
+  for (int i = 0; i < 20000; ++i) {
+    ASSERT_TRUE(m.post(i));
+    if (m.cancel()) {
+      ++cancelled;
+      continue;
+    }
+    int out = -1;
+    while (!m.collect(out)) std::this_thread::yield();
+    // THEN a request not cancelled was taken, and its own answer comes back
+    ASSERT_EQ(out, i);
+    ++answered;
+  }
+  stop = true;
+  loop.join();
+  // AND only the requests that were not cancelled ever ran
+  EXPECT_EQ(runs.load(), answered);
+  EXPECT_EQ(cancelled + answered, 20000);
 }
 
 TEST(ControlSocket, ReplacesAStaleSocketButNeverARegularFile) {

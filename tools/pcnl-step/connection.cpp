@@ -140,8 +140,22 @@ Delivery SocketClient::read_line(int timeout_ms, std::string& line, std::string&
   }
 }
 
+std::string SocketClient::parting_line() {
+  if (fd_ < 0) return "";
+  pollfd p{fd_, POLLIN, 0};
+  if (::poll(&p, 1, 0) <= 0) return "";
+  std::string said = buf_;
+  char chunk[4096];
+  for (ssize_t n; (n = ::recv(fd_, chunk, sizeof chunk, MSG_DONTWAIT)) > 0 && said.size() < kMaxReply;)
+    said.append(chunk, static_cast<std::size_t>(n));
+  disconnect();
+  while (!said.empty() && (said.back() == '\n' || said.back() == '\r')) said.pop_back();
+  return said.empty() ? "pcnld had closed the connection" : said;
+}
+
 Exchange SocketClient::request(const std::string& line) {
   Exchange x;
+  x.notice = parting_line();
   if (!connect(x.problem)) return x;
   std::string why;
   const bool sent = send_all(line + "\n", why);

@@ -23,6 +23,9 @@ struct Exchange {
   Delivery delivery = Delivery::unreachable;
   std::string reply;
   std::string problem;  ///< a sentence for the operator when delivery != replied
+  /// pcnld's parting line when it had closed the kept connection since the last request (idle
+  /// timeout, evicted for a newcomer): the request went over a new connection.
+  std::string notice;
 };
 
 /// The console's view of the daemon; tests of callers may script one.
@@ -52,6 +55,9 @@ class SocketClient final : public Transport {
 
  private:
   bool send_all(const std::string& data, std::string& why);
+  /// Between requests the daemon sends only a parting line before it closes: when anything is
+  /// waiting, returns it and disconnects (the next request connects again).
+  std::string parting_line();
   /// Reads until a whole line is buffered or `timeout_ms` passes; returns the delivery.
   Delivery read_line(int timeout_ms, std::string& line, std::string& why);
 

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "hal/world.hpp"
 #include "src/control/command.hpp"
 
 namespace pcnl::step {
@@ -52,9 +53,32 @@ std::string blocked(const Status& s) { return s.why_not.empty() ? "next step rea
 }  // namespace
 
 const std::vector<std::string>& console_commands() {
-  static const std::vector<std::string> k = {"status",      "step",   "hold",  "resume", "abort", "estop", "reset",
-                                             "select-path", "record", "watch", "wait",   "help",  "quit",  "exit"};
+  static const std::vector<std::string> k = {"status", "step", "hold",  "resume", "abort", "estop", "reset", "select-path",
+                                             "record", "sim",  "watch", "wait",   "help",  "quit",  "exit"};
   return k;
+}
+
+std::vector<std::string> sim_completions(const std::vector<std::string>& before) {
+  // From the world's own list ("pedal press|release, drop-arm, …"), so a new action shows here too.
+  std::vector<std::string> out;
+  const std::string all = hal::kWorldActions;
+  for (std::size_t b = 0; b < all.size();) {
+    std::size_t e = all.find(", ", b);
+    if (e == std::string::npos) e = all.size();
+    const std::vector<std::string> w = words(all.substr(b, e - b));
+    b = e + 2;
+    if (w.empty()) continue;
+    if (before.size() == 1) {
+      out.push_back(w[0]);
+    } else if (before.size() == 2 && before[1] == w[0] && w.size() > 1) {
+      for (std::size_t at = 0; at <= w[1].size();) {
+        const std::size_t bar = std::min(w[1].find('|', at), w[1].size());
+        out.push_back(w[1].substr(at, bar - at));
+        at = bar + 1;
+      }
+    }
+  }
+  return out;
 }
 
 std::vector<std::string> words(const std::string& line) {
@@ -72,13 +96,15 @@ std::vector<std::string> words(const std::string& line) {
 }
 
 std::string console_help() {
-  return "commands sent to pcnld (checked here first):\n"
+  return std::string("commands sent to pcnld (checked here first):\n"
          "  step                  advance to the next phase (refused with the reason when blocked)\n"
          "  hold | resume         hold the robot where it is / carry on\n"
          "  abort                 abort the procedure\n"
          "  estop | reset         software emergency stop / reset after one\n"
          "  select-path N         choose planned candidate path N\n"
          "  record start|stop     telemetry recording\n"
+         "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
+         "                        " + std::string(hal::kWorldActions) + "\n"
          "console commands:\n"
          "  status                state, why the next step is blocked, interlocks, devices, live figures\n"
          "  watch [SECONDS]       redraw the live status every 0.2 s until Enter, Ctrl-C or SECONDS\n"
@@ -128,6 +154,7 @@ Outcome Console::send(const std::string& line) {
   std::string clean;
   for (const std::string& s : w) clean += (clean.empty() ? "" : " ") + s;
   const Exchange x = link_.request(clean);
+  if (!x.notice.empty()) problem("note: " + x.notice + "; connected again to send '" + clean + "'");
   if (x.delivery != Delivery::replied) {
     problem(x.problem);
     return Outcome::unreachable;

@@ -78,6 +78,8 @@ class Console {
 const std::vector<std::string>& console_commands();
 /// Splits a line at blanks.
 std::vector<std::string> words(const std::string& line);
+/// Completions of the word after `before` ("sim" or "sim pedal"), from hal::kWorldActions.
+std::vector<std::string> sim_completions(const std::vector<std::string>& before);
 /// The help text, several lines.
 std::string console_help();
 

@@ -102,6 +102,7 @@ extern "C" char** complete(const char* text, int start, int) {
   const std::vector<std::string> before = words(std::string(rl_line_buffer, static_cast<std::size_t>(start)));
   if (before.empty()) g_candidates = console_commands();
   else if (before.size() == 1 && before[0] == "record") g_candidates = {"start", "stop"};
+  else if (before[0] == "sim") g_candidates = sim_completions(before);
   else return nullptr;
   return rl_completion_matches(text, next_candidate);
 }

@@ -28,6 +28,9 @@ usage:
 
 commands (sent to pcnld after a local check of the grammar):
   step · hold · resume · abort · estop · reset · select-path N · record start|stop
+  sim ACTION                   act on a simulated box's devices to practise recovery, e.g.
+                               sim pedal release, sim estop press (`pcnl-step help` lists them);
+                               a box with real devices refuses them
 console commands:
   status                       state path, mode, why the next step is blocked, latched interlocks,
                                devices (lifecycle, read status, sample age, error), live figures

@@ -9,8 +9,8 @@
 
 namespace pcnl::pcnld {
 
-Console::Console(fsm::Controller& c, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
-    : c_(c), serve_(serve), demos_(c, demo_dir) {
+Console::Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
+    : c_(c), world_(world), serve_(serve), demos_(c, demo_dir) {
   if (serve_) open_socket(cfg);
   thread_ = std::thread([this] { service(); });
 }
@@ -18,6 +18,7 @@ Console::Console(fsm::Controller& c, const config::BoxConfig& cfg, bool serve, c
 void Console::open_socket(const config::BoxConfig& cfg) {
   hal::ControlSocketConfig sc;
   sc.path = cfg.socket;
+  sc.idle_timeout_s = cfg.socket_idle_timeout;
   if (!cfg.socket_group.empty()) {
     const group* g = getgrnam(cfg.socket_group.c_str());
     if (!g)
@@ -33,18 +34,22 @@ void Console::open_socket(const config::BoxConfig& cfg) {
 
 // On the service thread: hands the command to the loop and waits for its answer (within a tick).
 std::string Console::relay(const control::Command& c) {
-  {
-    std::lock_guard<std::mutex> l(mail_.m);
-    mail_.cmd = c, mail_.pending = true, mail_.done = false;
+  using namespace std::chrono;
+  if (!mail_.post(c)) return "error: the control loop is still busy with an earlier command; this one was not sent";
+  fsm::Reply reply{};
+  const auto deadline = steady_clock::now() + milliseconds(kTakeDeadlineMs);
+  while (run_ && steady_clock::now() < deadline) {
+    if (mail_.collect(reply)) return std::string(reply.data());
+    std::this_thread::sleep_for(microseconds(200));
   }
-  for (int k = 0; k < 5000 && run_; ++k) {
-    {
-      std::lock_guard<std::mutex> l(mail_.m);
-      if (mail_.done) return std::string(mail_.reply.data());
-    }
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  if (mail_.cancel()) {
+    return run_ ? "error: the control loop did not take the command within " + std::to_string(kTakeDeadlineMs) +
+                      " ms; it was cancelled and will not run"
+                : std::string("error: pcnld is stopping; the command was cancelled and will not run");
   }
-  return std::string("error: the control loop did not answer");
+  // The loop took it just now: it answers within its turn between two ticks.
+  while (!mail_.collect(reply)) std::this_thread::sleep_for(microseconds(200));
+  return std::string(reply.data());
 }
 
 void Console::service() {
@@ -60,11 +65,10 @@ void Console::service() {
 }
 
 void Console::serve_pending() noexcept {
-  std::unique_lock<std::mutex> l(mail_.m, std::try_to_lock);  // never wait on the console
-  if (l.owns_lock() && mail_.pending) {
-    c_.command(mail_.cmd, mail_.reply);
-    mail_.pending = false, mail_.done = true;
-  }
+  mail_.serve([this](const control::Command& cmd, fsm::Reply& reply) {
+    if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
+    else c_.command(cmd, reply);
+  });
 }
 
 void Console::stop() {

@@ -1,15 +1,21 @@
 // pcnld's console service: the control socket (pcnl-step) on a service thread, whose commands
-// reach the loop through a one-command mailbox the loop serves between ticks without ever
-// waiting on it, and the demonstration writer, drained by the same thread.
+// reach the loop through a one-command mailbox (hal/control/command_mailbox.hpp) the loop
+// serves between ticks without ever waiting on it, and the demonstration writer, drained by the
+// same thread. A command the loop does not take within kTakeDeadlineMs is cancelled, never run
+// later, and its reply says so. `sim ACTION` commands act on the world (a simulated box's pedal,
+// e-stop, faults: hal/control/sim_command.hpp) on the loop thread, between ticks; a real box
+// refuses them.
 #pragma once
 
 #include <atomic>
-#include <mutex>
 #include <string>
 #include <thread>
 
 #include "fsm/controller.hpp"
+#include "hal/control/command_mailbox.hpp"
 #include "hal/control/control_socket.hpp"
+#include "hal/control/sim_command.hpp"
+#include "hal/world.hpp"
 #include "src/config/box_config.hpp"
 #include "tools/pcnld/demo_writer.hpp"
 
@@ -17,14 +23,17 @@ namespace pcnl::pcnld {
 
 class Console {
  public:
+  /// How long a command may wait for the loop to take it before it is cancelled.
+  static constexpr int kTakeDeadlineMs = 1000;
+
   /// serve: open the control socket of cfg (it says so on stderr); otherwise only the
   /// demonstrations are written. Throws std::runtime_error when the socket cannot be opened.
-  Console(fsm::Controller& c, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir);
+  Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir);
   ~Console() { stop(); }
   Console(const Console&) = delete;
   Console& operator=(const Console&) = delete;
 
-  /// In the loop, after the tick: answers a pending command, if the mailbox is free now.
+  /// In the loop, after the tick: answers a pending command, if one is posted.
   void serve_pending() noexcept;
   /// Stops and joins the service thread (it drains the demonstrations a last time).
   void stop();
@@ -32,20 +41,15 @@ class Console {
   void finish();
 
  private:
-  struct Mailbox {
-    std::mutex m;
-    bool pending = false, done = false;
-    control::Command cmd;
-    fsm::Reply reply{};
-  };
   void open_socket(const config::BoxConfig& cfg);
   std::string relay(const control::Command& c);
   void service();
 
   fsm::Controller& c_;
+  hal::World& world_;
   bool serve_;
   hal::ControlSocket sock_;
-  Mailbox mail_;
+  hal::CommandMailbox<control::Command, fsm::Reply> mail_;
   DemoWriter demos_;
   std::atomic<bool> run_{true};
   std::thread thread_;

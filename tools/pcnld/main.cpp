@@ -121,7 +121,7 @@ int run(int argc, char** argv) {
 
   std::unique_ptr<pcnld::Script> script;
   if (auto s = args.value("script")) script = std::make_unique<pcnld::Script>(*s);
-  pcnld::Console console(sys.controller(), sys.config(), !sys.config().socket.empty() && !script, demo_dir);
+  pcnld::Console console(sys.controller(), sys.world(), sys.config(), !sys.config().socket.empty() && !script, demo_dir);
   for (const std::string& line : sys.prepare_loop_thread(!args.flag("no-realtime"))) say(line);
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);

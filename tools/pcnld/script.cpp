@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "hal/control/sim_command.hpp"
 #include "tools/common/cli.hpp"
 
 namespace pcnl::pcnld {
@@ -46,16 +47,6 @@ bool Script::wait_over(const fsm::Controller& c, std::int64_t now, bool& ok) {
   return true;
 }
 
-bool Script::simulate(hal::World& world, const std::string& line) {
-  const std::string action = line.substr(4);
-  switch (world.act(action)) {
-    case hal::WorldStatus::ok: return true;
-    case hal::WorldStatus::not_supported: return fail("sim: no simulated devices in this box");
-    case hal::WorldStatus::unknown: break;
-  }
-  return fail(("sim " + action + ": expected " + hal::kWorldActions).c_str());
-}
-
 bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
   bool ok = true;
   if (waiting_ && wait_over(c, now, ok)) return ok;
@@ -78,13 +69,16 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
       sleep_until_ = now + static_cast<std::int64_t>(std::atof(arg) * 1e9);
       return true;
     }
-    if (!std::strcmp(word, "sim")) {
-      if (!simulate(world, line)) return false;
-      continue;
-    }
     const control::Parsed p = control::parse_command(line);
     if (!p.ok) return fail(p.error.data());
     fsm::Reply reply{};
+    if (p.command.kind == control::CommandKind::sim) {  // the world's, as on the console; no tick of its own
+      const bool acted = hal::simulate(world, p.command.text.data(), reply.data(), reply.size());
+      std::printf("%s\n", reply.data());
+      std::fflush(stdout);
+      if (!acted) return fail();
+      continue;
+    }
     c.command(p.command, reply);
     std::printf("%s\n", reply.data());
     std::fflush(stdout);

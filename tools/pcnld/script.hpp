@@ -1,6 +1,7 @@
 // pcnld --script: console lines run between ticks, one when its wait is over — the control
 // socket's commands, `wait TEXT [TIMEOUT_S]` (until the state path contains TEXT), `sleep S`,
-// and `sim ACTION` for the world's actions (hal/world.hpp; "not supported" on a real box).
+// and `sim ACTION` for the world's actions (answered as on the console: hal/control/sim_command.hpp;
+// a real box refuses them).
 #pragma once
 
 #include <cstdint>
@@ -25,7 +26,6 @@ class Script {
 
  private:
   bool wait_over(const fsm::Controller& c, std::int64_t now, bool& ok);
-  bool simulate(hal::World& world, const std::string& line);
   bool fail(const char* why = nullptr);
 
   std::string file_;

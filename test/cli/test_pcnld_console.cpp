@@ -1,0 +1,124 @@
+// pcnld's console as an operator meets it: on a simulated box `sim …` works the simulated
+// devices through pcnl-step (an unknown action is named, with the list); idle connections never
+// lock an operator out; an observer connection may watch but not command.
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "test/support/process.hpp"
+
+namespace {
+
+using pcnl::testing::run_tool;
+using pcnl::testing::ToolRun;
+namespace fs = std::filesystem;
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+/// pcnld on the simulated box, real time, its socket in the test's temporary directory.
+struct Daemon {
+  std::string dir, sock;
+  pcnl::testing::ChildProcess child;
+  explicit Daemon(const std::string& name)
+      : dir(::testing::TempDir() + "/pcnld-console-" + name + "-" + std::to_string(getpid())),
+        sock(dir + "/pcnld.sock"),
+        child((fs::create_directories(dir),
+               std::vector<std::string>{pcnl::testing::bin_dir() + "/pcnld", "--config", "config/sim.toml", "--no-realtime",
+                                        "--socket", sock, "--log", dir + "/run.log"})) {
+    for (int k = 0; k < 1500 && !fs::exists(sock); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ToolRun step(const std::string& args) const { return run_tool("pcnl-step", "--socket " + sock + " --timeout 10 " + args); }
+};
+
+int connect_to(const std::string& path) {
+  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+/// Sends `text` on fd and reads until `lines` reply lines came (or 10 s).
+std::string talk(int fd, const std::string& text, int lines) {
+  EXPECT_EQ(write(fd, text.data(), text.size()), static_cast<ssize_t>(text.size()));
+  std::string got;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::count(got.begin(), got.end(), '\n') < lines && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+    char b[4096];
+    const ssize_t n = recv(fd, b, sizeof b, MSG_DONTWAIT);
+    if (n > 0) got.append(b, static_cast<std::size_t>(n));
+    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return got;
+}
+
+/// Polls status until its JSON contains `part` (or 10 s); the last reply.
+std::string status_until(const Daemon& d, const std::string& part) {
+  std::string last;
+  for (int k = 0; k < 100; ++k) {
+    last = d.step("--json status").out;
+    if (has(last, part)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return last;
+}
+
+TEST(PcnldConsole, OnASimulatedBoxSimCommandsWorkTheSimulatedPedal) {
+  // GIVEN pcnld on the simulated box
+  const Daemon d("sim");
+  ASSERT_TRUE(fs::exists(d.sock)) << "pcnld did not open its socket";
+  // WHEN the operator releases the simulated enable pedal from pcnl-step
+  ToolRun r = d.step("'sim pedal release'");
+  // THEN it is done, and the safety node reports the pedal up
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "ok sim pedal release")) << r.out;
+  EXPECT_TRUE(has(status_until(d, "\"pedal\":false"), "\"pedal\":false"));
+  // AND pressing it again brings it down
+  r = d.step("'sim  pedal  press'");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "ok sim pedal press")) << r.out;
+  EXPECT_TRUE(has(status_until(d, "\"pedal\":true"), "\"pedal\":true"));
+  // AND an action the world does not know is refused with the list it accepts
+  r = d.step("'sim pedal stamp'");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_TRUE(has(r.out, "error: sim pedal stamp: unknown action; expected one of: pedal press|release")) << r.out;
+}
+
+TEST(PcnldConsole, IdleConnectionsNeverLockAnOperatorOutAndObserversOnlyWatch) {
+  // GIVEN pcnld with a dozen connections that say nothing (eight used to lock everyone out)
+  const Daemon d("idle");
+  ASSERT_TRUE(fs::exists(d.sock)) << "pcnld did not open its socket";
+  std::vector<int> idle;
+  for (int i = 0; i < 12; ++i) idle.push_back(connect_to(d.sock));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  // WHEN an operator asks for the status
+  const ToolRun r = d.step("status");
+  // THEN it is answered
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_FALSE(has(r.out, "busy")) << r.out;
+  // AND an observer may read the status but not step the procedure
+  const int obs = connect_to(d.sock);
+  ASSERT_GE(obs, 0);
+  const std::string got = talk(obs, "observe\nstatus\nstep\n", 3);
+  EXPECT_TRUE(has(got, "ok observe: this connection is a read-only observer")) << got;
+  EXPECT_TRUE(has(got, "\nok {\"state\":")) << got;
+  EXPECT_TRUE(has(got, "error: step: refused: observers may only send status and estop")) << got;
+  ::close(obs);
+  for (int fd : idle) ::close(fd);
+}
+
+}  // namespace
