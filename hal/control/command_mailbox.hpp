@@ -7,13 +7,36 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <thread>
 
 namespace pcnl::hal {
+
+enum class Asked : std::uint8_t {
+  answered,   ///< the loop took the request and answered
+  cancelled,  ///< the loop did not take it by the deadline (or the service stopped): it never runs
+  busy,       ///< an earlier request is not settled: this one was not posted
+};
 
 template <typename Request, typename Answer>
 class CommandMailbox {
  public:
+  /// Service thread: posts r and waits, polling every 200 µs, for the answer; cancels r when the
+  /// loop has not taken it within `deadline` or `run` turns false. A request taken just before
+  /// its deadline is waited for (the loop answers within its turn between two ticks).
+  Asked ask(const Request& r, Answer& out, std::chrono::milliseconds deadline, const std::atomic<bool>& run) {
+    if (!post(r)) return Asked::busy;
+    const auto until = std::chrono::steady_clock::now() + deadline;
+    while (run && std::chrono::steady_clock::now() < until) {
+      if (collect(out)) return Asked::answered;
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    if (cancel()) return Asked::cancelled;
+    while (!collect(out)) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    return Asked::answered;
+  }
+
   /// Service thread: puts a request in the empty box. False (and nothing changes) while the
   /// previous one is not settled (answered and collected, or cancelled).
   bool post(const Request& r) {

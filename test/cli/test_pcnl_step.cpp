@@ -1,7 +1,8 @@
 // pcnl-step as a user runs it in batch mode, against a fake pcnld in this process: a real
 // hal::ControlSocket served on a thread by a scripted state machine. step and wait, a refusal
 // (exit 1, the rest not run), a typo rejected before any round trip, a malformed status reply, an
-// unreachable socket (exit 3), a daemon that hangs up or never answers (exit 3, no hang).
+// unreachable socket (exit 3), a daemon that hangs up or never answers (exit 3, no hang); the
+// interactive console completing `sim` actions; a kept connection pcnld closed for idleness.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -26,6 +27,7 @@
 #include "hal/control/control_socket.hpp"
 #include "src/control/command.hpp"
 #include "test/support/process.hpp"
+#include "tools/pcnl-step/connection.hpp"
 
 namespace {
 
@@ -41,9 +43,9 @@ class FakeDaemon {
   std::atomic<bool> pedal{true};
   std::atomic<bool> malformed{false};
 
-  explicit FakeDaemon(const std::string& name) : path_(::testing::TempDir() + "/" + name) {
+  explicit FakeDaemon(const std::string& name, double idle_timeout_s = 60) : path_(::testing::TempDir() + "/" + name) {
     std::string err;
-    ok_ = socket_.open({path_, static_cast<gid_t>(-1), 0660}, err);
+    ok_ = socket_.open({path_, static_cast<gid_t>(-1), 0660, idle_timeout_s}, err);
     EXPECT_TRUE(ok_) << err;
     thread_ = std::thread([this] {
       while (!stop_) socket_.poll([this](const control::Command& c, const pcnl::hal::Peer&) { return answer(c); }, 10);
@@ -350,6 +352,42 @@ TEST(PcnlStep, TheInteractiveConsoleShowsTheStateInThePromptAndKeepsHistory) {
   std::stringstream hist;
   hist << in.rdbuf();
   EXPECT_TRUE(has(hist.str(), "stpe\nstep\nwait Await 30\nrecord start")) << hist.str();
+}
+
+TEST(PcnlStep, TheInteractiveConsoleCompletesTheSimulatedWorldsActions) {
+  FakeDaemon d("step-sim.sock");
+  const std::string home = ::testing::TempDir() + "/pcnl-step-sim-home";
+  mkdir(home.c_str(), 0700);
+  std::remove((home + "/.pcnl_history").c_str());
+  Terminal t(d.path(), home);
+  ASSERT_TRUE(t.expect("pcnl [Setup/Ready]> ")) << t.transcript();
+  // WHEN the operator types the first letters of each word and Tab
+  t.type("si\tped\trel\t\n");
+  // THEN each word is completed from the world's actions and the command is sent
+  ASSERT_TRUE(t.expect("ok sim")) << t.transcript();
+  ASSERT_TRUE(t.expect("pcnl [Setup/Ready]> ")) << t.transcript();
+  t.type("\x04");
+  EXPECT_EQ(t.exit_status(), 0) << t.transcript();
+  std::ifstream in(home + "/.pcnl_history");
+  std::stringstream hist;
+  hist << in.rdbuf();
+  EXPECT_TRUE(has(hist.str(), "sim pedal release")) << hist.str();
+}
+
+TEST(PcnlStep, AConnectionPcnldClosedForIdlenessIsSaidAndTheNextCommandGoesOverANewOne) {
+  // GIVEN a client whose kept connection pcnld closes after 0.3 s without a command
+  FakeDaemon d("step-idle.sock", 0.3);
+  pcnl::step::SocketClient link(d.path(), 5, 5);
+  const pcnl::step::Exchange first = link.request("status");
+  ASSERT_EQ(first.delivery, pcnl::step::Delivery::replied) << first.problem;
+  EXPECT_TRUE(first.notice.empty()) << first.notice;
+  // WHEN the operator steps after a pause well past that
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const pcnl::step::Exchange x = link.request("step");
+  // THEN the step went through on a new connection, and the parting line is there to show
+  ASSERT_EQ(x.delivery, pcnl::step::Delivery::replied) << x.problem;
+  EXPECT_EQ(x.reply, "ok step: Procedure/Incision/Approach");
+  EXPECT_EQ(x.notice, "error: closed: no command for 0.3 s (control.idle_timeout_s); reconnect to go on");
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 //
 // The tool's console, JSON and status objects are linked into this suite (the Makefile's
 // TEST_OBJS_cli: the tools are not a library).
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
@@ -12,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "hal/world.hpp"
 #include "tools/pcnl-step/console.hpp"
 #include "tools/pcnl-step/json.hpp"
 #include "tools/pcnl-step/status.hpp"
@@ -229,6 +231,21 @@ TEST(PcnlStepConsole, AnUnexpectedReplyIsAFailure) {
   EXPECT_EQ(o2, Outcome::failed);
   ScriptedLink gone;
   EXPECT_EQ(run(gone, "status").first, Outcome::unreachable);
+}
+
+TEST(PcnlStepConsole, HelpAndCompletionOfferTheWorldsSimActions) {
+  // GIVEN the simulated world's list of actions (hal::kWorldActions), THEN help shows it and
+  // completion offers its first words, then the alternatives of the second
+  EXPECT_TRUE(has(console_help(), "sim ACTION")) << console_help();
+  EXPECT_TRUE(has(console_help(), pcnl::hal::kWorldActions)) << console_help();
+  const auto& cmds = console_commands();
+  EXPECT_NE(std::find(cmds.begin(), cmds.end(), "sim"), cmds.end());
+  const std::vector<std::string> first = sim_completions({"sim"});
+  for (const char* w : {"pedal", "estop", "clutch", "drop-arm", "unplug-haptic", "can-silence"})
+    EXPECT_NE(std::find(first.begin(), first.end(), w), first.end()) << w;
+  EXPECT_EQ(sim_completions({"sim", "pedal"}), (std::vector<std::string>{"press", "release"}));
+  EXPECT_EQ(sim_completions({"sim", "can-silence"}), (std::vector<std::string>{"on", "off"}));
+  EXPECT_TRUE(sim_completions({"sim", "drop-arm"}).empty());
 }
 
 }  // namespace

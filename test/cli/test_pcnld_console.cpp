@@ -1,6 +1,7 @@
 // pcnld's console as an operator meets it: on a simulated box `sim …` works the simulated
 // devices through pcnl-step (an unknown action is named, with the list); idle connections never
-// lock an operator out; an observer connection may watch but not command.
+// lock an operator out; an observer connection may watch but not command; a script's `sim` lines
+// are answered as the console's.
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -9,6 +10,7 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -119,6 +121,22 @@ TEST(PcnldConsole, IdleConnectionsNeverLockAnOperatorOutAndObserversOnlyWatch) {
   EXPECT_TRUE(has(got, "error: step: refused: observers may only send status and estop")) << got;
   ::close(obs);
   for (int fd : idle) ::close(fd);
+}
+
+TEST(PcnldConsole, AScriptsSimLinesAreAnsweredAsTheConsolesAndAnUnknownOneStopsIt) {
+  // GIVEN a script that releases the pedal, then names an action the world does not know
+  const std::string dir = ::testing::TempDir() + "/pcnld-console-script-" + std::to_string(getpid());
+  fs::create_directories(dir);
+  const std::string script = dir + "/sim.script";
+  std::ofstream(script) << "wait Standby 30\nsim pedal release\nsim pedal stamp\nstatus\n";
+  // WHEN pcnld runs it on the simulated box
+  const ToolRun r =
+      run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --log " + dir + "/run.log --script " + script);
+  // THEN the first is done, the second stops the script with the list of actions, status never runs
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_TRUE(has(r.out, "> sim pedal release\nok sim pedal release")) << r.out;
+  EXPECT_TRUE(has(r.out, "error: sim pedal stamp: unknown action; expected one of: pedal press|release")) << r.out;
+  EXPECT_FALSE(has(r.out, "> status")) << r.out;
 }
 
 }  // namespace

@@ -358,6 +358,34 @@ TEST(CommandMailbox, ACancelledRequestIsNeverRun) {
   EXPECT_EQ(runs, 1);
 }
 
+TEST(CommandMailbox, ARequestTheLoopDoesNotTakeByItsDeadlineIsCancelledAndNeverRunsLater) {
+  // GIVEN a loop that is stuck (serves nothing) while the service thread asks with a 50 ms deadline
+  Mailbox m;
+  const std::atomic<bool> run{true};
+  int out = -1, runs = 0;
+  // WHEN the deadline passes
+  EXPECT_EQ(m.ask(5, out, std::chrono::milliseconds(50), run), hal::Asked::cancelled);
+  // THEN the loop, coming back, finds nothing to run
+  EXPECT_FALSE(m.serve([&](const int&, int&) { ++runs; }));
+  EXPECT_EQ(runs, 0);
+  EXPECT_EQ(out, -1);
+}
+
+TEST(CommandMailbox, ARequestTheLoopTakesIsAnswered) {
+  // GIVEN a loop serving between its ticks
+  Mailbox m;
+  std::atomic<bool> run{true};
+  std::thread loop([&] {
+    while (run) m.serve([](const int& r, int& a) { a = r + 1; }), std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  });
+  // WHEN the service thread asks with a generous deadline, THEN the loop's answer comes back
+  int out = 0;
+  EXPECT_EQ(m.ask(41, out, std::chrono::seconds(30), run), hal::Asked::answered);
+  EXPECT_EQ(out, 42);
+  run = false;
+  loop.join();
+}
+
 TEST(CommandMailbox, RacingTakeAndCancelEitherRunsOnceAndAnswersOrNeverRuns) {
   // GIVEN a loop thread serving as fast as it can and a service thread that cancels each request at once
   Mailbox m;

@@ -154,8 +154,21 @@ std::string SocketClient::parting_line() {
 }
 
 Exchange SocketClient::request(const std::string& line) {
+  std::string notice = parting_line();
+  Exchange x = attempt(line);
+  // pcnld closing this connection (idle, or evicted for a newcomer) just as the line went out
+  // answers with its parting line and never reads the line: send it again, once, on a new one.
+  if (x.delivery == Delivery::replied && x.reply.rfind("error: closed: ", 0) == 0) {
+    notice = x.reply;
+    disconnect();
+    x = attempt(line);
+  }
+  x.notice = notice;
+  return x;
+}
+
+Exchange SocketClient::attempt(const std::string& line) {
   Exchange x;
-  x.notice = parting_line();
   if (!connect(x.problem)) return x;
   std::string why;
   const bool sent = send_all(line + "\n", why);

@@ -50,10 +50,12 @@ class SocketClient final : public Transport {
   bool connected() const { return fd_ >= 0; }
   const std::string& path() const { return path_; }
 
-  /// Sends `line` (connecting first when needed) and reads its reply line.
+  /// Sends `line` (connecting first when needed) and reads its reply line. When pcnld had
+  /// closed the kept connection (its parting line is in `notice`), on a new connection.
   Exchange request(const std::string& line) override;
 
  private:
+  Exchange attempt(const std::string& line);
   bool send_all(const std::string& data, std::string& why);
   /// Between requests the daemon sends only a parting line before it closes: when anything is
   /// waiting, returns it and disconnects (the next request connects again).

@@ -96,15 +96,18 @@ std::vector<std::string> words(const std::string& line) {
 }
 
 std::string console_help() {
-  return std::string("commands sent to pcnld (checked here first):\n"
-         "  step                  advance to the next phase (refused with the reason when blocked)\n"
-         "  hold | resume         hold the robot where it is / carry on\n"
-         "  abort                 abort the procedure\n"
-         "  estop | reset         software emergency stop / reset after one\n"
-         "  select-path N         choose planned candidate path N\n"
-         "  record start|stop     telemetry recording\n"
-         "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
-         "                        " + std::string(hal::kWorldActions) + "\n"
+  return std::string(
+             "commands sent to pcnld (checked here first):\n"
+             "  step                  advance to the next phase (refused with the reason when blocked)\n"
+             "  hold | resume         hold the robot where it is / carry on\n"
+             "  abort                 abort the procedure\n"
+             "  estop | reset         software emergency stop / reset after one\n"
+             "  select-path N         choose planned candidate path N\n"
+             "  record start|stop     telemetry recording\n"
+             "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
+             "                        ") +
+         hal::kWorldActions +
+         "\n"
          "console commands:\n"
          "  status                state, why the next step is blocked, interlocks, devices, live figures\n"
          "  watch [SECONDS]       redraw the live status every 0.2 s until Enter, Ctrl-C or SECONDS\n"

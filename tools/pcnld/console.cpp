@@ -34,22 +34,15 @@ void Console::open_socket(const config::BoxConfig& cfg) {
 
 // On the service thread: hands the command to the loop and waits for its answer (within a tick).
 std::string Console::relay(const control::Command& c) {
-  using namespace std::chrono;
-  if (!mail_.post(c)) return "error: the control loop is still busy with an earlier command; this one was not sent";
   fsm::Reply reply{};
-  const auto deadline = steady_clock::now() + milliseconds(kTakeDeadlineMs);
-  while (run_ && steady_clock::now() < deadline) {
-    if (mail_.collect(reply)) return std::string(reply.data());
-    std::this_thread::sleep_for(microseconds(200));
+  switch (mail_.ask(c, reply, std::chrono::milliseconds(kTakeDeadlineMs), run_)) {
+    case hal::Asked::answered: return std::string(reply.data());
+    case hal::Asked::busy: return "error: the control loop is still busy with an earlier command; this one was not sent";
+    case hal::Asked::cancelled: break;
   }
-  if (mail_.cancel()) {
-    return run_ ? "error: the control loop did not take the command within " + std::to_string(kTakeDeadlineMs) +
-                      " ms; it was cancelled and will not run"
-                : std::string("error: pcnld is stopping; the command was cancelled and will not run");
-  }
-  // The loop took it just now: it answers within its turn between two ticks.
-  while (!mail_.collect(reply)) std::this_thread::sleep_for(microseconds(200));
-  return std::string(reply.data());
+  if (!run_) return "error: pcnld is stopping; the command was cancelled and will not run";
+  return "error: the control loop did not take the command within " + std::to_string(kTakeDeadlineMs) +
+         " ms; it was cancelled and will not run";
 }
 
 void Console::service() {
