@@ -343,6 +343,9 @@ TEST(PcnlStep, TheInteractiveConsoleShowsTheStateInThePromptAndKeepsHistory) {
   ASSERT_TRUE(t.expect("pcnl [Procedure/Incision/AwaitIncision]> ")) << t.transcript();
   t.type("rec\tsta\t\n");  // record start, completed word by word
   ASSERT_TRUE(t.expect("ok record start")) << t.transcript();
+  ASSERT_TRUE(t.expect("pcnl [Procedure/Incision/AwaitIncision]> ")) << t.transcript();
+  t.type("si\tped\trel\t\n");  // sim pedal release: the words from the simulated world's actions
+  ASSERT_TRUE(t.expect("ok sim")) << t.transcript();
   // Keys typed while a command runs meet the terminal in its normal mode, where Ctrl-D is
   // the end of input rather than a key for readline: wait for the prompt, as an operator would.
   ASSERT_TRUE(t.expect("pcnl [Procedure/Incision/AwaitIncision]> ")) << t.transcript();
@@ -352,26 +355,7 @@ TEST(PcnlStep, TheInteractiveConsoleShowsTheStateInThePromptAndKeepsHistory) {
   std::stringstream hist;
   hist << in.rdbuf();
   EXPECT_TRUE(has(hist.str(), "stpe\nstep\nwait Await 30\nrecord start")) << hist.str();
-}
-
-TEST(PcnlStep, TheInteractiveConsoleCompletesTheSimulatedWorldsActions) {
-  FakeDaemon d("step-sim.sock");
-  const std::string home = ::testing::TempDir() + "/pcnl-step-sim-home";
-  mkdir(home.c_str(), 0700);
-  std::remove((home + "/.pcnl_history").c_str());
-  Terminal t(d.path(), home);
-  ASSERT_TRUE(t.expect("pcnl [Setup/Ready]> ")) << t.transcript();
-  // WHEN the operator types the first letters of each word and Tab
-  t.type("si\tped\trel\t\n");
-  // THEN each word is completed from the world's actions and the command is sent
-  ASSERT_TRUE(t.expect("ok sim")) << t.transcript();
-  ASSERT_TRUE(t.expect("pcnl [Setup/Ready]> ")) << t.transcript();
-  t.type("\x04");
-  EXPECT_EQ(t.exit_status(), 0) << t.transcript();
-  std::ifstream in(home + "/.pcnl_history");
-  std::stringstream hist;
-  hist << in.rdbuf();
-  EXPECT_TRUE(has(hist.str(), "sim pedal release")) << hist.str();
+  EXPECT_TRUE(has(hist.str(), "\nsim pedal release")) << hist.str();
 }
 
 TEST(PcnlStep, AConnectionPcnldClosedForIdlenessIsSaidAndTheNextCommandGoesOverANewOne) {

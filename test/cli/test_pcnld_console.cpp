@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "test/support/process.hpp"
+#include "test/support/unix_socket.hpp"
 
 namespace {
 
@@ -42,17 +43,7 @@ struct Daemon {
   ToolRun step(const std::string& args) const { return run_tool("pcnl-step", "--socket " + sock + " --timeout 10 " + args); }
 };
 
-int connect_to(const std::string& path) {
-  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
+int connect_to(const std::string& path) { return pcnl::testing::connect_unix(path); }
 
 /// Sends `text` on fd and reads until `lines` reply lines came (or 10 s).
 std::string talk(int fd, const std::string& text, int lines) {

@@ -26,6 +26,7 @@
 #include "hal/control/sim_command.hpp"
 #include "hal/world.hpp"
 #include "src/control/command.hpp"
+#include "test/support/unix_socket.hpp"
 
 namespace pcnl {
 namespace {
@@ -130,17 +131,7 @@ TEST(SimCommand, ABoxWithRealDevicesRefusesEverySimCommand) {
   }
 }
 
-int connect_to(const std::string& path) {
-  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
+int connect_to(const std::string& path) { return pcnl::testing::connect_unix(path); }
 
 /// Serves until `lines` reply lines arrived on fd (or 5 s), and returns them.
 std::vector<std::string> exchange(hal::ControlSocket& s, int fd, const std::string& send, std::size_t lines,

@@ -47,6 +47,7 @@ TEST(BoxConfig, DefaultsAreSensibleWhenTablesAreLeftOut) {
   EXPECT_EQ(c.loop.priority, 80);
   EXPECT_TRUE(c.teleop.device_to_base.isIdentity());
   EXPECT_EQ(c.op.skill, "novice");
+  EXPECT_DOUBLE_EQ(c.socket_idle_timeout, 60.0) << "an idle console client is closed after a minute";
 }
 
 TEST(BoxConfig, BrokenFilesAreRefusedNamingTheKey) {
@@ -77,6 +78,7 @@ TEST(BoxConfig, BrokenFilesAreRefusedNamingTheKey) {
                             "[loop]\nstall_tolerance_ms = 50\n",
        "the tolerance is for simulated boxes"},
       {std::string(kHead) + dev + "[camera]\n", "camera"},
+      {std::string(kHead) + dev + "[control]\nidle_timeout_s = 0\n", "control.idle_timeout_s"},
   };
   for (const Case& c : cases) {
     const std::string e = error_of(c.text);
