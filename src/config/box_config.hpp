@@ -98,7 +98,8 @@ struct BoxConfig {
   OperatorConfig op;
   std::string socket = "/run/pcnl/pcnld.sock";
   std::string socket_group;  ///< "" = the process's group
-  double socket_idle_timeout = 60;  ///< [s] control.idle_timeout_s: a console client silent this long is closed
+  /// [s] control.idle_timeout_s: a console client that sends nothing this long is closed.
+  double socket_idle_timeout = 60;
   std::string log_dir = "out";
   bool any_simulated() const {
     return arm.backend == ArmBackend::sim || haptic.backend == HapticBackend::sim || node.backend == NodeBackend::sim;
