@@ -23,6 +23,9 @@ struct Exchange {
   Delivery delivery = Delivery::unreachable;
   std::string reply;
   std::string problem;  ///< a sentence for the operator when delivery != replied
+  /// pcnld's parting line when it had closed the kept connection since the last request (idle
+  /// timeout, evicted for a newcomer): the request went over a new connection.
+  std::string notice;
 };
 
 /// The console's view of the daemon; tests of callers may script one.
@@ -47,11 +50,16 @@ class SocketClient final : public Transport {
   bool connected() const { return fd_ >= 0; }
   const std::string& path() const { return path_; }
 
-  /// Sends `line` (connecting first when needed) and reads its reply line.
+  /// Sends `line` (connecting first when needed) and reads its reply line. When pcnld had
+  /// closed the kept connection (its parting line is in `notice`), on a new connection.
   Exchange request(const std::string& line) override;
 
  private:
+  Exchange attempt(const std::string& line);
   bool send_all(const std::string& data, std::string& why);
+  /// Between requests the daemon sends only a parting line before it closes: when anything is
+  /// waiting, returns it and disconnects (the next request connects again).
+  std::string parting_line();
   /// Reads until a whole line is buffered or `timeout_ms` passes; returns the delivery.
   Delivery read_line(int timeout_ms, std::string& line, std::string& why);
 

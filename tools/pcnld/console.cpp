@@ -9,8 +9,8 @@
 
 namespace pcnl::pcnld {
 
-Console::Console(fsm::Controller& c, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
-    : c_(c), serve_(serve), demos_(c, demo_dir) {
+Console::Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
+    : c_(c), world_(world), serve_(serve), demos_(c, demo_dir) {
   if (serve_) open_socket(cfg);
   thread_ = std::thread([this] { service(); });
 }
@@ -18,6 +18,7 @@ Console::Console(fsm::Controller& c, const config::BoxConfig& cfg, bool serve, c
 void Console::open_socket(const config::BoxConfig& cfg) {
   hal::ControlSocketConfig sc;
   sc.path = cfg.socket;
+  sc.idle_timeout_s = cfg.socket_idle_timeout;
   if (!cfg.socket_group.empty()) {
     const group* g = getgrnam(cfg.socket_group.c_str());
     if (!g)
@@ -33,18 +34,15 @@ void Console::open_socket(const config::BoxConfig& cfg) {
 
 // On the service thread: hands the command to the loop and waits for its answer (within a tick).
 std::string Console::relay(const control::Command& c) {
-  {
-    std::lock_guard<std::mutex> l(mail_.m);
-    mail_.cmd = c, mail_.pending = true, mail_.done = false;
+  fsm::Reply reply{};
+  switch (mail_.ask(c, reply, std::chrono::milliseconds(kTakeDeadlineMs), run_)) {
+    case hal::Asked::answered: return std::string(reply.data());
+    case hal::Asked::busy: return "error: the control loop is still busy with an earlier command; this one was not sent";
+    case hal::Asked::cancelled: break;
   }
-  for (int k = 0; k < 5000 && run_; ++k) {
-    {
-      std::lock_guard<std::mutex> l(mail_.m);
-      if (mail_.done) return std::string(mail_.reply.data());
-    }
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
-  return std::string("error: the control loop did not answer");
+  if (!run_) return "error: pcnld is stopping; the command was cancelled and will not run";
+  return "error: the control loop did not take the command within " + std::to_string(kTakeDeadlineMs) +
+         " ms; it was cancelled and will not run";
 }
 
 void Console::service() {
@@ -60,11 +58,10 @@ void Console::service() {
 }
 
 void Console::serve_pending() noexcept {
-  std::unique_lock<std::mutex> l(mail_.m, std::try_to_lock);  // never wait on the console
-  if (l.owns_lock() && mail_.pending) {
-    c_.command(mail_.cmd, mail_.reply);
-    mail_.pending = false, mail_.done = true;
-  }
+  mail_.serve([this](const control::Command& cmd, fsm::Reply& reply) {
+    if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
+    else c_.command(cmd, reply);
+  });
 }
 
 void Console::stop() {

@@ -1,7 +1,8 @@
 // pcnld --script: console lines run between ticks, one when its wait is over — the control
 // socket's commands, `wait TEXT [TIMEOUT_S]` (until the state path contains TEXT), `sleep S`,
-// and `sim ACTION` for the world's actions (hal/world.hpp; "not supported" on a real box), and
-// the fatal path's test trigger `crash assert|segv` (only with PCNL_TEST_HOOKS=1, simulated box).
+// and `sim ACTION` for the world's actions (answered as on the console: hal/control/sim_command.hpp;
+// a real box refuses them).
+// And the fatal path's test trigger `crash assert|segv` (only with PCNL_TEST_HOOKS=1, simulated box).
 #pragma once
 
 #include <cstdint>
@@ -26,7 +27,6 @@ class Script {
 
  private:
   bool wait_over(const fsm::Controller& c, std::int64_t now, bool& ok);
-  bool simulate(hal::World& world, const std::string& line);
   bool crash(hal::World& world, const std::string& how);
   bool fail(const char* why = nullptr);
 
