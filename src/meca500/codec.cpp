@@ -58,14 +58,24 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-bool parse_number(std::string_view t, double& v) {
+ArgStatus classify_number(std::string_view t, double& v) {
   t = trim(t);
-  if (!t.empty() && t.front() == '+') t.remove_prefix(1);
-  if (t.empty()) return false;
-  if (t == "True" || t == "true") return v = 1, true;
-  if (t == "False" || t == "false") return v = 0, true;
+  if (t.empty()) return ArgStatus::empty;
+  if (t.front() == '+') t.remove_prefix(1);
+  if (t.empty()) return ArgStatus::not_a_number;
+  if (t == "True" || t == "true") return v = 1, ArgStatus::number;
+  if (t == "False" || t == "false") return v = 0, ArgStatus::number;
   const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
-  return r.ec == std::errc() && r.ptr == t.data() + t.size();
+  if (r.ptr != t.data() + t.size()) return ArgStatus::not_a_number;
+  if (r.ec == std::errc::result_out_of_range) return ArgStatus::overflow;
+  if (r.ec != std::errc()) return ArgStatus::not_a_number;
+  return std::isfinite(v) ? ArgStatus::number : ArgStatus::non_finite;
+}
+
+/// Client side: nan and inf parse (the caller checks finiteness where it matters).
+bool parse_number(std::string_view t, double& v) {
+  const ArgStatus s = classify_number(t, v);
+  return s == ArgStatus::number || s == ArgStatus::non_finite;
 }
 
 }  // namespace
@@ -93,18 +103,31 @@ ParseStatus parse_command(std::string_view f, Command& out) noexcept {
   std::string_view rest = out.raw_args;
   while (true) {
     const std::size_t comma = rest.find(',');
-    const std::string_view tok = rest.substr(0, comma);
-    double v = 0;
-    if (out.argc < kMaxArgs && parse_number(tok, v) && std::isfinite(v)) {
-      out.args[out.argc++] = v;
-    } else {
+    if (out.argc == kMaxArgs) {
+      out.too_many = true;
       out.args_ok = false;
-      if (out.argc < kMaxArgs) ++out.argc;
+      break;
     }
+    double v = 0;
+    const ArgStatus st = classify_number(rest.substr(0, comma), v);
+    out.arg_status[static_cast<std::size_t>(out.argc)] = st;
+    out.args[static_cast<std::size_t>(out.argc)] = st == ArgStatus::number ? v : 0.0;
+    if (st != ArgStatus::number) out.args_ok = false;
+    ++out.argc;
     if (comma == std::string_view::npos) break;
     rest.remove_prefix(comma + 1);
   }
   return ParseStatus::ok;
+}
+
+std::string_view Command::arg_text(int i) const noexcept {
+  std::string_view rest = raw_args;
+  for (int k = 0; k < i; ++k) {
+    const std::size_t comma = rest.find(',');
+    if (comma == std::string_view::npos) return {};
+    rest.remove_prefix(comma + 1);
+  }
+  return trim(rest.substr(0, rest.find(',')));
 }
 
 bool parse_reply(std::string_view f, int& code, std::string_view& payload) noexcept {

@@ -47,17 +47,31 @@ class FrameSplitter {
   bool bad_char_ = false;
 };
 
-/// A parsed command. The name is lower-cased; args are numbers when they parse, and the raw
-/// text between the parentheses is kept (LogTrace carries free text).
+/// How one comma-separated argument parsed: a finite number, or why it is not one. The robot
+/// side answers each of the others with [1003] where a number is due.
+enum class ArgStatus : std::uint8_t {
+  number,        ///< finite, in `args`
+  empty,         ///< nothing between the commas
+  not_a_number,  ///< "abc", "1x", "0x10"
+  non_finite,    ///< nan, inf, infinity (either sign)
+  overflow       ///< a literal beyond the double range, e.g. 1e400 (or below it, 1e-400)
+};
+
+/// A parsed command. The name is lower-cased; each argument is classified and kept as a number
+/// when it is one, and the raw text between the parentheses is kept (LogTrace carries free text).
 struct Command {
   std::array<char, 48> name{};  ///< lower case, NUL-terminated
   bool silent = false;          ///< had the `-` prefix
   bool has_parens = false;
-  int argc = 0;  ///< numeric arguments parsed
+  int argc = 0;  ///< arguments seen, at most kMaxArgs (`too_many` says there were more)
   std::array<double, kMaxArgs> args{};
+  std::array<ArgStatus, kMaxArgs> arg_status{};
+  bool too_many = false;      ///< more than kMaxArgs arguments
   bool args_ok = true;        ///< every argument was a finite number (else: [1003] where numbers are due)
   std::string_view raw_args;  ///< between the first '(' and the last ')', into the frame
   bool is(std::string_view lower_name) const { return std::string_view(name.data()) == lower_name; }
+  /// The text of argument i (0-based), trimmed; empty beyond the last one.
+  std::string_view arg_text(int i) const noexcept;
 };
 
 enum class ParseStatus : std::uint8_t { ok, empty, syntax };

@@ -4,14 +4,16 @@
 // the monitoring stream, errors and their reset. Time is whatever the caller says (µs), so the
 // same model runs the `meca500-sim` emulator in real time and the in-process simulated arm
 // in virtual time. Fault injection: enter an error, stick a joint, freeze monitoring. The
-// commands are one table of name, precondition, argument count and handler
+// commands are one table of name, precondition, argument rule and handler
 // (robot_commands.cpp); the motion model they drive is robot_model.cpp; the values both ends of
 // the wire share (Joints6, StatusFlags) are the codec's.
 //
 // Choices where the spec is uncertain: a MoveJoints beyond the limits is refused with [1007]
 // and puts the robot in error; MoveJointsVel beyond the maximum speed is clamped, not refused;
 // homing is lost on deactivation; parse-level errors ([1001], [1002], [3003]) leave the state
-// alone; the queue holds 256 commands, then [1000]; SetMonitoringInterval and
+// alone; a malformed argument ([1003]) puts the robot in error for a queued command only (an
+// immediate command or query is refused and nothing changes); NaN and infinity are malformed
+// everywhere; the queue holds 256 commands, then [1000]; SetMonitoringInterval and
 // SetRealTimeMonitoring answer nothing and [2117] respectively; the queue is kept when the
 // client drops (motion pauses).
 #pragma once
@@ -25,6 +27,22 @@
 #include "src/meca500/codec.hpp"
 
 namespace pcnl::meca500 {
+
+/// What a command's arguments must be: how many (min to max), and each one's kind and range.
+/// Anything else is a malformed argument: [1003] quoting the frame, and for a queued command
+/// the error state as for any motion error (spec §7.3). No value is converted to an integer
+/// before it has been checked to be a whole number within the range.
+struct ArgRule {
+  enum class Kind : std::uint8_t {
+    none,     ///< no arguments (`Name` or `Name()`)
+    real,     ///< finite numbers in [lo, hi]
+    integer,  ///< whole numbers in [lo, hi] (flags: 0 to 1)
+    text      ///< free text, read by the handler (LogTrace, SetRealTimeMonitoring)
+  };
+  Kind kind = Kind::none;
+  int min = 0, max = 0;  ///< the argument count
+  double lo = 0, hi = 0;
+};
 
 struct RobotConfig {
   std::string model = "Meca500 R3";
@@ -53,6 +71,11 @@ class RobotModel {
   void command(std::string_view frame, std::int64_t now_us, std::string& out);
   /// The lower-case names of every command the table answers, in table order.
   static std::span<const std::string_view> command_names();
+  /// The argument rule of a command of the table (lower-case name); nullptr for other names.
+  static const ArgRule* argument_rule(std::string_view lower_name);
+  /// Whether a command of the table goes through the motion queue (an argument error then puts
+  /// the robot in error); false for other names.
+  static bool is_queued(std::string_view lower_name);
   /// Integrates motion up to now_us; appends events and the monitoring cycles that fell due.
   void advance(std::int64_t now_us, std::string& out);
 
@@ -95,7 +118,9 @@ class RobotModel {
   /// What must hold before a command's arguments are looked at: [1011] in error, [1005] not
   /// activated, [1006] not homed.
   enum class Need : std::uint8_t { nothing, activated, homed };
-  static constexpr int kAnyArgs = -1;
+  /// Whether the command goes through the motion queue (an argument error is then a motion
+  /// error: es = 1, queue flushed) or is answered at once (an argument error changes nothing).
+  enum class Path : std::uint8_t { immediate, queued };
   /// One command being handled: the parsed command, its frame (quoted in errors), the time.
   struct Call {
     const Command& c;
@@ -103,12 +128,13 @@ class RobotModel {
     std::int64_t now_us;
     std::string& out;
   };
-  /// One row: the name, the precondition, the exact count of numeric arguments (else [1003] and
-  /// the error state; kAnyArgs: the handler reads what it needs), the handler.
+  /// One row: the name, the precondition, the argument rule, the path, the handler (which runs
+  /// only on arguments that passed the rule).
   struct CommandSpec {
     std::string_view name;
     Need need;
-    int arity;
+    ArgRule args;
+    Path path;
     void (*run)(RobotModel&, const Call&);
   };
   static const CommandSpec kCommands[];
@@ -123,7 +149,8 @@ class RobotModel {
   void get_pose_at(const Call& k, int code);
   void get_number(const Call& k, int code, double v);
   void queue_move(const Call& k, Kind kind, bool relative);
-  void queue_parameter(const Call& k, Kind kind, double lo, double hi);
+  void queue_parameter(const Call& k, Kind kind);
+  void set_real_time_monitoring(const Call& k);
   static void joint_space_only(RobotModel& m, const Call& k);
   Joints6 queue_end_target() const;
 
