@@ -61,8 +61,9 @@ std::string argument_problem(const Command& c, const ArgRule& r, int i) {
   const bool whole = std::floor(x) == x;
   const bool integer = r.kind == ArgRule::Kind::integer;
   if ((integer && !whole) || !(x >= r.lo && x <= r.hi)) {
-    const std::string want = integer ? (r.lo == 0 && r.hi == 1 ? "0 or 1" : "an integer from " + bound(r.lo) + " to " + bound(r.hi))
-                                     : "a number from " + bound(r.lo) + " to " + bound(r.hi);
+    const std::string want = integer
+                                 ? (r.lo == 0 && r.hi == 1 ? "0 or 1" : "an integer from " + bound(r.lo) + " to " + bound(r.hi))
+                                 : "a number from " + bound(r.lo) + " to " + bound(r.hi);
     return head + "expected " + want + ", found " + found;
   }
   return {};
@@ -208,8 +209,8 @@ void RobotModel::set_real_time_monitoring(const Call& k) {
   for (int i = 0; i < k.c.argc; ++i) {
     const std::string_view a = k.c.arg_text(i);
     const double x = k.c.args[static_cast<std::size_t>(i)];
-    const bool code = k.c.arg_status[static_cast<std::size_t>(i)] == ArgStatus::number && std::floor(x) == x && x >= 2000 &&
-                      x <= 2999;
+    const bool code =
+        k.c.arg_status[static_cast<std::size_t>(i)] == ArgStatus::number && std::floor(x) == x && x >= 2000 && x <= 2999;
     if (!code && a != "all" && a != "All" && a != "ALL") {
       return reply(k.out, 1003,
                    "Argument error (argument " + std::to_string(i + 1) + ": expected a real-time message code or all, found '" +

@@ -90,6 +90,30 @@ TEST(Meca500Codec, ParsesCommandsTheWayClientsWriteThem) {
   EXPECT_EQ(parse_command("(1,2)", c), ParseStatus::syntax);
 }
 
+TEST(Meca500Codec, ClassifiesEachArgumentAndKeepsItsText) {
+  // GIVEN a command whose arguments are each malformed in a different way
+  Command c;
+  ASSERT_EQ(parse_command("MoveJoints(1.5, , abc, nan, -inf, 1e400, 1e300, 0x10)", c), ParseStatus::ok);
+  // THEN each argument says how it parsed, only finite numbers are numbers, and the text is kept
+  ASSERT_EQ(c.argc, 8);
+  EXPECT_FALSE(c.args_ok);
+  const ArgStatus want[] = {ArgStatus::number,     ArgStatus::empty,    ArgStatus::not_a_number, ArgStatus::non_finite,
+                            ArgStatus::non_finite, ArgStatus::overflow, ArgStatus::number,       ArgStatus::not_a_number};
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(c.arg_status[static_cast<std::size_t>(i)], want[i]) << "argument " << i + 1;
+  EXPECT_DOUBLE_EQ(c.args[6], 1e300) << "finite: the range is the command's to check";
+  EXPECT_EQ(c.arg_text(0), "1.5");
+  EXPECT_EQ(c.arg_text(2), "abc");
+  EXPECT_EQ(c.arg_text(5), "1e400");
+  EXPECT_EQ(c.arg_text(8), "") << "beyond the last";
+  // WHEN there are more arguments than the parser keeps THEN it says so
+  std::string many = "MoveJoints(0";
+  for (int i = 0; i < kMaxArgs; ++i) many += ",0";
+  ASSERT_EQ(parse_command(many + ")", c), ParseStatus::ok);
+  EXPECT_TRUE(c.too_many);
+  EXPECT_FALSE(c.args_ok);
+  EXPECT_EQ(c.argc, kMaxArgs);
+}
+
 TEST(Meca500Codec, ParsesRepliesWithBracketsInThePayload) {
   int code;
   std::string_view p;

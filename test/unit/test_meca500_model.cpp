@@ -2,7 +2,9 @@
 // them: the connect sequence, activation and homing, a move to a checkpoint with end of block,
 // SyncCmdQueue before a get, velocity streaming and its timeout, the joint limits, errors and
 // their reset, pause on a dropped client, the monitoring stream and its clock, the check
-// values of the flange pose, and the injected faults.
+// values of the flange pose, the injected faults, and every command of the table against every
+// kind of malformed argument.
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -336,6 +338,186 @@ TEST(Meca500Model, AnUnknownCommandIsRefusedAndChangesNothing) {
                               "[1001][Empty command or command unrecognized. - Command: 'MoveJointsPlease(1,2,3,4,5,6)']"}));
   EXPECT_EQ(s.robot.flags(), before);
   EXPECT_EQ(s.robot.queued(), 0);
+}
+
+// ---------------------------------------------------------------- malformed arguments
+
+/// `name(a1,...,an)` with n arguments, each `good` except `bad` at position `at` (-1: none).
+std::string call(std::string_view name, int n, const std::string& good, int at = -1, const std::string& bad = "") {
+  std::string s(name);
+  s += '(';
+  for (int i = 0; i < n; ++i) s += (i ? "," : "") + (i == at ? bad : good);
+  return s + ')';
+}
+
+std::string number_text(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+/// A value the rule accepts: 1 when it can, else the lower bound.
+std::string good_value(const ArgRule& r) { return number_text(r.lo <= 1 && 1 <= r.hi ? 1.0 : r.lo); }
+
+struct Malformed {
+  std::string frame, kind;
+};
+
+/// Every kind of malformed argument list for a command's rule: the wrong count either side,
+/// and in the last position: empty, not a number, NaN, ±infinity, beyond double, out of range
+/// either side, fractional where an integer is due.
+std::vector<Malformed> malformed_calls(std::string_view name, const ArgRule& r) {
+  const std::string good = good_value(r);
+  std::vector<Malformed> m{{call(name, r.max + 1, good), "one argument too many"}};
+  if (r.min > 0) m.push_back({call(name, r.min - 1, good), "one argument too few"});
+  if (r.max == 0) return m;
+  const int n = r.max, at = r.max - 1;
+  for (const std::string bad : {"", "abc", "1x", "nan", "NaN", "inf", "-inf", "1e400"}) {
+    if (bad.empty() && n == 1 && r.min == 0) continue;  // `Name()`: no argument, which is allowed
+    m.push_back({call(name, n, good, at, bad), bad.empty() ? "empty" : bad});
+  }
+  if (std::isfinite(r.hi))
+    m.push_back({call(name, n, good, at, number_text(r.hi + std::max(1.0, std::abs(r.hi)))), "above range"});
+  if (std::isfinite(r.lo))
+    m.push_back({call(name, n, good, at, number_text(r.lo - std::max(1.0, std::abs(r.lo)))), "below range"});
+  if (r.kind == ArgRule::Kind::integer) {
+    m.push_back({call(name, n, good, at, number_text(r.lo + 0.5)), "fractional"});
+    m.push_back({call(name, n, good, at, "1e300"), "1e300"});
+  }
+  return m;
+}
+
+TEST(Meca500Arguments, EveryCommandRefusesEveryKindOfMalformedArgumentWith1003) {
+  int cases = 0;
+  for (const std::string_view name : RobotModel::command_names()) {
+    const ArgRule* rule = RobotModel::argument_rule(name);
+    ASSERT_NE(rule, nullptr) << name;
+    if (rule->kind == ArgRule::Kind::text) continue;  // LogTrace, SetRealTimeMonitoring: below
+    for (const Malformed& bad : malformed_calls(name, *rule)) {
+      // GIVEN a ready robot WHEN it gets the command with a malformed argument list
+      Session s;
+      s.ready();
+      const StatusFlags before = s.robot.flags();
+      s.send(bad.frame);
+      const Frames f = s.take();
+      ++cases;
+      // THEN the first reply is [1003] naming what was wrong and quoting the frame
+      ASSERT_FALSE(f.empty()) << bad.frame << " (" << bad.kind << "): no reply";
+      EXPECT_EQ(f[0].rfind("[1003][Argument error (", 0), 0u) << bad.frame << " (" << bad.kind << "): " << f[0];
+      EXPECT_NE(f[0].find("expected"), std::string::npos) << f[0];
+      EXPECT_NE(f[0].find("- Command: '" + bad.frame.substr(0, 80) + "'"), std::string::npos) << f[0];
+      if (RobotModel::is_queued(name)) {
+        // AND a queued command is a motion error: es = 1, pm = 1, nothing queued
+        ASSERT_EQ(f.size(), 2u) << bad.frame;
+        EXPECT_EQ(f[1], "[2007][1,1,0,1,1,1,1]") << bad.frame;
+        EXPECT_EQ(s.robot.queued(), 0) << bad.frame;
+      } else {
+        // AND anything else changes nothing
+        EXPECT_EQ(f.size(), 1u) << bad.frame << ": " << (f.size() > 1 ? f[1] : "");
+        EXPECT_EQ(s.robot.flags(), before) << bad.frame;
+      }
+    }
+  }
+  EXPECT_GT(cases, 400) << "every row, every kind";
+}
+
+TEST(Meca500Arguments, EveryCommandTakesTheArgumentsItsRuleAllows) {
+  // The counterpart: the rules do not refuse what a client may send.
+  for (const std::string_view name : RobotModel::command_names()) {
+    const ArgRule* rule = RobotModel::argument_rule(name);
+    if (rule->kind == ArgRule::Kind::text) continue;
+    for (int n = rule->min; n <= rule->max; ++n) {
+      // GIVEN a ready robot WHEN it gets the command with n well-formed arguments
+      Session s;
+      s.ready();
+      const std::string frame = n == 0 ? std::string(name) : call(name, n, good_value(*rule));
+      s.send(frame);
+      // THEN it is not an argument error
+      for (const std::string& f : s.take()) EXPECT_NE(f.rfind("[1003]", 0), 0u) << frame << ": " << f;
+    }
+  }
+}
+
+TEST(Meca500Arguments, SyncCmdQueueEchoesOnlyWholeNumbersOfItsRange) {
+  // GIVEN a robot WHEN SyncCmdQueue gets what once answered garbage or success
+  Session s;
+  s.take();
+  for (const char* bad : {"1e300", "nan", "-1", "1.5", "4294967296", "inf", "abc", ""}) {
+    s.send(std::string("SyncCmdQueue(") + bad + ")");
+    const Frames f = s.take();
+    // THEN each is refused, never echoed, and the robot stays out of error
+    ASSERT_EQ(f.size(), 1u) << bad;
+    EXPECT_EQ(f[0].rfind("[1003]", 0), 0u) << bad << ": " << f[0];
+  }
+  s.send("SyncCmdQueue(1e300)");
+  EXPECT_EQ(s.take(), Frames{"[1003][Argument error (argument 1: expected an integer from 0 to 4294967295, found '1e300'). - "
+                             "Command: 'SyncCmdQueue(1e300)']"});
+  s.send("SyncCmdQueue");
+  EXPECT_EQ(s.take(), Frames{"[1003][Argument error (expected 1 argument, found 0). - Command: 'SyncCmdQueue']"});
+  EXPECT_FALSE(s.robot.flags().error);
+  // AND whole numbers within 0 to 2^32 - 1 come back as plain integers
+  for (const char* c : {"SyncCmdQueue(0)", "SyncCmdQueue(7.0)", "SyncCmdQueue(1E3)", "SyncCmdQueue(4294967295)"}) s.send(c);
+  EXPECT_EQ(s.take(), (Frames{"[2097][0]", "[2097][7]", "[2097][1000]", "[2097][4294967295]"}));
+}
+
+TEST(Meca500Arguments, ACheckpointIsAWholeNumberFrom1To8191) {
+  // GIVEN a ready robot WHEN SetCheckpoint gets a fraction
+  Session s;
+  s.ready();
+  s.send("SetCheckpoint(1.5)");
+  // THEN it is a motion error, not a checkpoint 1
+  EXPECT_EQ(s.take(), (Frames{"[1003][Argument error (argument 1: expected an integer from 1 to 8191, found '1.5'). - "
+                              "Command: 'SetCheckpoint(1.5)']",
+                              "[2007][1,1,0,1,1,1,1]"}));
+  s.run(0.1);
+  for (const std::string& f : s.take()) EXPECT_NE(f.rfind("[3030]", 0), 0u) << f;
+  // AND the bounds themselves are checkpoints
+  s.send("ResetError");
+  s.send("ResumeMotion");
+  s.send("SetCheckpoint(1)");
+  s.send("SetCheckpoint(8191)");
+  s.run(0.1);
+  const Frames f = s.take();
+  EXPECT_NE(std::find(f.begin(), f.end(), "[3030][1]"), f.end());
+  EXPECT_NE(std::find(f.begin(), f.end(), "[3030][8191]"), f.end());
+}
+
+TEST(Meca500Arguments, ARefusedImmediateSettingKeepsItsValue) {
+  // GIVEN a robot with the default monitoring interval
+  Session s;
+  s.take();
+  // WHEN SetMonitoringInterval gets values outside 1 ms to 1 s, or not numbers
+  for (const char* bad : {"0", "5", "nan", "-0.01", "fast"}) s.send(std::string("SetMonitoringInterval(") + bad + ")");
+  // THEN each is a [1003], the interval is unchanged and the robot is not in error
+  const Frames f = s.take();
+  ASSERT_EQ(f.size(), 5u);
+  for (const std::string& x : f) EXPECT_EQ(x.rfind("[1003]", 0), 0u) << x;
+  EXPECT_DOUBLE_EQ(s.robot.config().monitoring_interval, 0.016666);
+  EXPECT_FALSE(s.robot.flags().error);
+}
+
+TEST(Meca500Arguments, RealTimeMonitoringTakesMessageCodesOrAll) {
+  Session s;
+  s.take();
+  // GIVEN a robot WHEN real-time monitoring is asked for codes, all, nothing, or junk
+  s.send("SetRealTimeMonitoring(2210)");
+  s.send("SetRealTimeMonitoring()");
+  s.send("SetRealTimeMonitoring(all)");
+  s.send("SetRealTimeMonitoring(2211, 2210)");
+  s.send("SetRealTimeMonitoring(nan)");
+  s.send("SetRealTimeMonitoring(2210.5)");
+  // THEN codes and all are taken, the rest is a [1003] that keeps the last setting
+  const Frames f = s.take();
+  ASSERT_EQ(f.size(), 6u);
+  EXPECT_EQ(f[0], "[2117][2210]");
+  EXPECT_EQ(f[1], "[2117][]");
+  EXPECT_EQ(f[2], "[2117][2210]");
+  EXPECT_EQ(f[3], "[2117][2210]");
+  EXPECT_EQ(f[4].rfind("[1003][Argument error (argument 1: expected a real-time message code or all, found 'nan')", 0), 0u)
+      << f[4];
+  EXPECT_EQ(f[5].rfind("[1003]", 0), 0u) << f[5];
+  s.send("GetRealTimeMonitoring");
+  EXPECT_EQ(s.take(), Frames{"[2117][2210]"});
 }
 
 }  // namespace
