@@ -1,16 +1,24 @@
 // meca500-sim over loopback, byte for byte as a client sees it: the connect transcript of the
 // reference client (spec §4) with commands split at odd offsets and several per write, activation
 // and homing, a move to a checkpoint, SyncCmdQueue before a get, an error and its reset, the
-// second client refused, a dropped client pausing motion; and the tool's own refusals.
+// second client refused, a dropped client pausing motion; a hundred clients at once (one served,
+// every other refused with [3001]); a client that reconnects served again; malformed arguments
+// answered [1003]; the fault channel's checks; the journal; and the tool's own refusals.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -59,6 +67,14 @@ class Link {
     }
     return "";
   }
+  /// Whatever arrives within 50 ms (raw bytes, for the line-based fault channel).
+  std::string read_some() {
+    pollfd p{fd_, POLLIN, 0};
+    if (poll(&p, 1, 50) != 1) return "";
+    char b[1024];
+    const ssize_t r = read(fd_, b, sizeof b);
+    return r > 0 ? std::string(b, static_cast<std::size_t>(r)) : "";
+  }
   bool closed() {
     until("\x01", 0.3);
     return closed_;
@@ -77,15 +93,41 @@ class Link {
 
 class Meca500Sim : public ::testing::Test {
  protected:
-  void SetUp() override {
-    sim_ = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0",
-                                                                   "--interval-s", "0.01", "--homing-s", "0.1"});
+  void SetUp() override { start({}); }
+  /// (Re)starts the emulator with `extra` options; the fault port is read when one is asked for.
+  void start(const std::vector<std::string>& extra) {
+    std::vector<std::string> argv{
+        pcnl::testing::bin_dir() + "/meca500-sim", "--port", "0", "--interval-s", "0.01", "--homing-s", "0.1"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    sim_.reset();
+    sim_ = std::make_unique<ChildProcess>(argv);
     const std::string l = sim_->read_line();
     ASSERT_EQ(l.rfind("port ", 0), 0u) << "meca500-sim did not start: '" << l << "'";
     port_ = std::stoi(l.substr(5));
+    if (std::find(extra.begin(), extra.end(), "--fault-port") != extra.end()) {
+      const std::string f = sim_->read_line();
+      ASSERT_EQ(f.rfind("fault-port ", 0), 0u) << f;
+      fault_port_ = std::stoi(f.substr(11));
+    }
   }
   std::unique_ptr<ChildProcess> sim_;
-  int port_ = 0;
+  int port_ = 0, fault_port_ = 0;
+};
+
+/// The fault side channel: one line out, its answer line back.
+class FaultLine {
+ public:
+  explicit FaultLine(int port) : link_(port) {}
+  std::string ask(const std::string& line) {
+    link_.send_raw(line + "\n");
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    std::string got;
+    while (got.find('\n') == std::string::npos && std::chrono::steady_clock::now() < end) got += link_.read_some();
+    return got.substr(0, got.find('\n'));
+  }
+
+ private:
+  Link link_;
 };
 
 TEST_F(Meca500Sim, TheReferenceClientsConnectSequence) {
@@ -177,6 +219,194 @@ TEST(Meca500SimTool, HelpAndRefusals) {
   EXPECT_EQ(WEXITSTATUS(remote), 2) << "binding beyond loopback needs --allow-remote";
   const int bad = std::system((bin + " --port 70000 >/dev/null 2>&1").c_str());
   EXPECT_EQ(WEXITSTATUS(bad), 2);
+}
+
+TEST_F(Meca500Sim, AHundredClientsAtOnceAreEachAnsweredExactlyOneIsServed) {
+  // GIVEN an emulator with no client WHEN a hundred connect at once (before any reads)
+  std::vector<std::unique_ptr<Link>> links;
+  for (int i = 0; i < 100; ++i) links.push_back(std::make_unique<Link>(port_));
+  // THEN every one gets [3000] or [3001], exactly one [3000], and the refused are closed
+  int served = 0, refused = 0;
+  for (auto& l : links) {
+    ASSERT_TRUE(l->ok());
+    const std::string greeting = l->until("[300", 10.0);
+    if (greeting == "[3000][Connected to Meca500 R3 v9.1.0]") {
+      ++served;
+    } else if (greeting == "[3001][Another user is already connected, closing connection.]") {
+      ++refused;
+      EXPECT_TRUE(l->closed());
+    } else {
+      ADD_FAILURE() << "neither [3000] nor [3001]: '" << greeting << "'";
+    }
+  }
+  EXPECT_EQ(served, 1);
+  EXPECT_EQ(refused, 99);
+}
+
+TEST_F(Meca500Sim, AControllerThatReconnectsIsServedAgain) {
+  for (int round = 0; round < 5; ++round) {
+    // GIVEN a client that was served, sent a burst and went away (without waiting)
+    {
+      Link c(port_);
+      ASSERT_EQ(c.until("[300"), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
+      std::string burst;
+      for (int i = 0; i < 200; ++i) burst += "GetStatusRobot" + std::string(1, '\0');
+      c.send_raw(burst);
+    }
+    // WHEN it connects again at once THEN it is served, not refused by its own old connection
+    Link again(port_);
+    EXPECT_EQ(again.until("[300"), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
+    again.send("-SyncCmdQueue(42)");
+    EXPECT_EQ(again.until("[2097]"), "[2097][42]") << "and answered";
+  }
+}
+
+TEST_F(Meca500Sim, MalformedArgumentsAreAnswered1003OverTheWire) {
+  // GIVEN an activated, homed robot
+  struct Case {
+    const char* frame;
+    bool motion_error;  // a queued command: the error state follows
+  };
+  const Case cases[] = {
+      {"SyncCmdQueue(1e300)", false},
+      {"SyncCmdQueue(nan)", false},
+      {"SyncCmdQueue(-1)", false},
+      {"SyncCmdQueue(2.5)", false},
+      {"SyncCmdQueue(1,2)", false},
+      {"SyncCmdQueue", false},
+      {"SetEob(2)", false},
+      {"GetJoints(1)", false},
+      {"SetMonitoringInterval(inf)", false},
+      {"SetCtrlPortMonitoring(x)", false},
+      {"SetCheckpoint(1.5)", true},
+      {"SetCheckpoint(0)", true},
+      {"SetCheckpoint(8192)", true},
+      {"MoveJoints(1,2,3)", true},
+      {"MoveJointsVel(nan,0,0,0,0,0)", true},
+      {"MoveJointsVel(0,0,0,0,0,1e400)", true},
+      {"MoveJointsRel(0,0,,0,0,0)", true},
+      {"SetJointVel(101)", true},
+      {"SetVelTimeout(0)", true},
+      {"Delay(-1)", true},
+      {"SetBlending(abc)", true},
+  };
+  Link c(port_);
+  c.until("[3000]");
+  c.send("SetCtrlPortMonitoring(1)");
+  c.send("ActivateRobot");
+  c.send("Home");
+  ASSERT_EQ(c.until("[2002]"), "[2002][Homing done.]");
+  for (const Case& k : cases) {
+    // WHEN it gets a malformed argument THEN [1003] quoting the frame, never a success reply
+    c.send("-SyncCmdQueue(1)");
+    ASSERT_EQ(c.until("[2097]"), "[2097][1]");
+    c.send(k.frame);
+    std::vector<std::string> seen;
+    const std::string e = c.until("[1003]", 3.0, &seen);
+    EXPECT_EQ(e.rfind("[1003][Argument error (", 0), 0u) << k.frame << ": " << e;
+    EXPECT_NE(e.find(std::string("- Command: '") + k.frame + "'"), std::string::npos) << e;
+    for (const std::string& f : seen) EXPECT_NE(f.rfind("[2097]", 0), 0u) << k.frame << " answered " << f;
+    if (k.motion_error) {
+      // AND a queued command puts the robot in error, which is reset for the next case
+      EXPECT_EQ(c.until("[2007]"), "[2007][1,1,0,1,1,1,1]") << k.frame;
+      c.send("ResetError");
+      c.send("ResumeMotion");
+      ASSERT_EQ(c.until("[2043]"), "[2043][Motion resumed.]");
+    }
+  }
+  c.send("-SyncCmdQueue(4294967295)");
+  EXPECT_EQ(c.until("[2097]"), "[2097][4294967295]");
+}
+
+TEST_F(Meca500Sim, TheFaultChannelChecksItsArguments) {
+  // GIVEN an emulator with a fault channel and a served client
+  start({"--fault-port", "0"});
+  Link c(port_);
+  c.until("[3000]");
+  FaultLine fault(fault_port_);
+  // WHEN fault commands come with bad arguments THEN each is an error naming what was expected
+  EXPECT_EQ(fault.ask("delay abc"), "error: delay: expected a number of ms from 0 to 10000, found 'abc'");
+  EXPECT_EQ(fault.ask("delay 1e300"), "error: delay: expected a number of ms from 0 to 10000, found '1e300'");
+  EXPECT_EQ(fault.ask("delay nan"), "error: delay: expected a number of ms from 0 to 10000, found 'nan'");
+  EXPECT_EQ(fault.ask("delay -5"), "error: delay: expected a number of ms from 0 to 10000, found '-5'");
+  EXPECT_EQ(fault.ask("delay"), "error: delay: expected a number of ms from 0 to 10000, found ''");
+  EXPECT_EQ(fault.ask("stick 7"), "error: stick: expected a joint 1 to 6 or none, found '7'");
+  EXPECT_EQ(fault.ask("stick 1.5"), "error: stick: expected a joint 1 to 6 or none, found '1.5'");
+  EXPECT_EQ(fault.ask("freeze maybe"), "error: freeze: expected on or off, found 'maybe'");
+  EXPECT_EQ(fault.ask("drop now"), "error: drop: takes no argument, found 'now'");
+  EXPECT_EQ(fault.ask("explode").rfind("error: unknown fault command 'explode'; expected drop | delay MS", 0), 0u);
+  // AND none of them changed anything: the client is still served, without delay
+  c.send("-SyncCmdQueue(3)");
+  EXPECT_EQ(c.until("[2097]", 0.5), "[2097][3]");
+  // AND good ones are taken (a CR before the newline is tolerated)
+  EXPECT_EQ(fault.ask("stick 2\r"), "ok");
+  EXPECT_EQ(fault.ask("error"), "ok");
+  EXPECT_EQ(c.until("[3005]").rfind("[3005][", 0), 0u);
+  EXPECT_EQ(fault.ask("drop"), "ok");
+  EXPECT_TRUE(c.closed());
+}
+
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> out;
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+/// Polls the journal until its last line is `want` (it is written as the frames arrive).
+bool journal_ends_with(const std::string& path, const std::string& want) {
+  for (int i = 0; i < 150; ++i) {
+    const auto l = lines_of(path);
+    if (!l.empty() && l.back() == want) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+TEST_F(Meca500Sim, TheJournalHoldsEveryFrameAsItArrivesWithTheConnection) {
+  // GIVEN an emulator with a journal
+  const std::string path = ::testing::TempDir() + "meca500_journal_" + std::to_string(getpid()) + ".txt";
+  std::filesystem::remove(path);
+  start({"--journal", path});
+  {
+    // WHEN a client connects, sends frames (one split, one with a control byte) and stays
+    Link c(port_);
+    c.until("[3000]");
+    EXPECT_TRUE(journal_ends_with(path, "1 connected"));
+    c.send_raw(std::string(1, '\0'));  // empty: not journalled
+    c.send("MoveJointsVel(0,0,0,0,0,0)", 5);
+    // THEN the last line is that frame, before any reply is read and while the client is up
+    EXPECT_TRUE(journal_ends_with(path, "1 MoveJointsVel(0,0,0,0,0,0)"));
+    c.send("LogTrace(a\x1b[33mb)\n");
+    EXPECT_TRUE(journal_ends_with(path, "1 LogTrace(a\\x1B[33mb)")) << "control bytes escaped";
+    {
+      Link refused(port_);
+      EXPECT_EQ(refused.until("[300"), "[3001][Another user is already connected, closing connection.]");
+    }
+  }
+  // AND the client going and the next one coming are lines of their own, numbered on
+  EXPECT_TRUE(journal_ends_with(path, "1 disconnected"));
+  Link next(port_);
+  next.until("[3000]");
+  next.send("-SyncCmdQueue(9)");
+  next.until("[2097]");
+  EXPECT_TRUE(journal_ends_with(path, "2 -SyncCmdQueue(9)"));
+  EXPECT_EQ(lines_of(path), (std::vector<std::string>{"1 connected", "1 MoveJointsVel(0,0,0,0,0,0)", "1 LogTrace(a\\x1B[33mb)",
+                                                      "1 disconnected", "2 connected", "2 -SyncCmdQueue(9)"}))
+      << "the refused connection is not a control client";
+  std::filesystem::remove(path);
+}
+
+TEST(Meca500SimTool, RefusesBadFaultPortsAndAnUnwritableJournal) {
+  const std::string bin = pcnl::testing::bin_dir() + "/meca500-sim";
+  for (const char* bad : {"1e300", "70000", "-1", "1.5", "nan"}) {
+    const auto r = pcnl::testing::run_shell(bin + " --port 0 --fault-port " + bad);
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.out;
+    EXPECT_NE(r.out.find("--fault-port"), std::string::npos) << r.out;
+  }
+  const auto j = pcnl::testing::run_shell(bin + " --port 0 --journal /nonexistent-dir/journal.txt");
+  EXPECT_EQ(j.status, 1) << j.out;
+  EXPECT_NE(j.out.find("--journal /nonexistent-dir/journal.txt: cannot open"), std::string::npos) << j.out;
 }
 
 }  // namespace
