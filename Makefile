@@ -167,7 +167,7 @@ fuzz:
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/pcnl-field
 	@mkdir -p $(FUZZ_DIR)/field-corpus $(FUZZ_DIR)/meca500-corpus $(FUZZ_TARGETS:%=$(FUZZ_REGRESSIONS)/%)
 	clang++ $(FUZZ_FLAGS) test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
-	clang++ $(FUZZ_FLAGS) test/fuzz/meca500_parser.cpp src/meca500/codec.cpp src/meca500/client.cpp -o $(FUZZ_DIR)/meca500-parser
+	clang++ $(FUZZ_FLAGS) test/fuzz/meca500_parser.cpp src/meca500/codec.cpp src/meca500/client.cpp src/meca500/robot_model.cpp src/meca500/robot_commands.cpp -o $(FUZZ_DIR)/meca500-parser
 	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/seed.csv
 	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/field-corpus/seed.field --resolution 6 >/dev/null 2>&1
 	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/meca500-corpus/seed
