@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -31,13 +32,15 @@ using pcnl::testing::ChildProcess;
 
 class Link {
  public:
-  explicit Link(int port) {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+  /// `at_once`: a non-blocking connect, so that many can be under way together.
+  explicit Link(int port, bool at_once = false) {
+    fd_ = socket(AF_INET, SOCK_STREAM | (at_once ? SOCK_NONBLOCK : 0), 0);
     sockaddr_in a{};
     a.sin_family = AF_INET;
     a.sin_port = htons(static_cast<std::uint16_t>(port));
     inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
-    ok_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    const int r = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ok_ = r == 0 || (at_once && errno == EINPROGRESS);
   }
   ~Link() { close(fd_); }
   bool ok() const { return ok_; }
@@ -222,21 +225,34 @@ TEST(Meca500SimTool, HelpAndRefusals) {
 }
 
 TEST_F(Meca500Sim, AHundredClientsAtOnceAreEachAnsweredExactlyOneIsServed) {
-  // GIVEN an emulator with no client WHEN a hundred connect at once (before any reads)
+  // GIVEN an emulator with no client WHEN a hundred connect at once (non-blocking, no reads yet)
   std::vector<std::unique_ptr<Link>> links;
-  for (int i = 0; i < 100; ++i) links.push_back(std::make_unique<Link>(port_));
-  // THEN every one gets [3000] or [3001], exactly one [3000], and the refused are closed
+  for (int i = 0; i < 100; ++i) {
+    links.push_back(std::make_unique<Link>(port_, true));
+    ASSERT_TRUE(links.back()->ok()) << i;
+  }
+  // THEN every one gets [3000] or [3001] within one bound for the whole burst (a generous
+  // timeout, not a speed: a connection the emulator does not take at once waits for the SYN
+  // retransmissions, 1 s, 3 s, 7 s…, which is how a listen backlog of 4 left most unanswered)
+  std::vector<std::string> greeting(links.size());
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  for (bool pending = true; pending && std::chrono::steady_clock::now() < end;) {
+    pending = false;
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      if (greeting[i].empty()) greeting[i] = links[i]->until("[300", 0.001);
+      pending = pending || greeting[i].empty();
+    }
+  }
+  // AND exactly one is served, and the refused are closed
   int served = 0, refused = 0;
-  for (auto& l : links) {
-    ASSERT_TRUE(l->ok());
-    const std::string greeting = l->until("[300", 10.0);
-    if (greeting == "[3000][Connected to Meca500 R3 v9.1.0]") {
+  for (std::size_t i = 0; i < links.size(); ++i) {
+    if (greeting[i] == "[3000][Connected to Meca500 R3 v9.1.0]") {
       ++served;
-    } else if (greeting == "[3001][Another user is already connected, closing connection.]") {
+    } else if (greeting[i] == "[3001][Another user is already connected, closing connection.]") {
       ++refused;
-      EXPECT_TRUE(l->closed());
+      EXPECT_TRUE(links[i]->closed());
     } else {
-      ADD_FAILURE() << "neither [3000] nor [3001]: '" << greeting << "'";
+      ADD_FAILURE() << "connection " << i << ": neither [3000] nor [3001]: '" << greeting[i] << "'";
     }
   }
   EXPECT_EQ(served, 1);
