@@ -42,7 +42,16 @@ class Link {
     const int r = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
     ok_ = r == 0 || (at_once && errno == EINPROGRESS);
   }
-  ~Link() { close(fd_); }
+  ~Link() {
+    if (fd_ >= 0) close(fd_);
+  }
+  /// Goes as a killed process with unread data does: the connection is reset, not closed.
+  void reset() {
+    const linger hard{1, 0};
+    setsockopt(fd_, SOL_SOCKET, SO_LINGER, &hard, sizeof hard);
+    close(fd_);
+    fd_ = -1;
+  }
   bool ok() const { return ok_; }
   void send_raw(const std::string& bytes) { (void)!write(fd_, bytes.data(), bytes.size()); }
   /// Sends a frame in pieces of `chunk` bytes.
@@ -260,20 +269,29 @@ TEST_F(Meca500Sim, AHundredClientsAtOnceAreEachAnsweredExactlyOneIsServed) {
 }
 
 TEST_F(Meca500Sim, AControllerThatReconnectsIsServedAgain) {
-  for (int round = 0; round < 5; ++round) {
-    // GIVEN a client that was served, sent a burst and went away (without waiting)
+  for (int round = 0; round < 6; ++round) {
+    // GIVEN a client that was served, streamed monitoring, sent a burst and went away without
+    // waiting: closed, or (every other round) reset, as a killed controller's connection is
     {
       Link c(port_);
       ASSERT_EQ(c.until("[300"), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
+      c.send("SetCtrlPortMonitoring(1)");
+      c.until("[2230]");
       std::string burst;
       for (int i = 0; i < 200; ++i) burst += "GetStatusRobot" + std::string(1, '\0');
       c.send_raw(burst);
+      if (round % 2) c.reset();
     }
-    // WHEN it connects again at once THEN it is served, not refused by its own old connection
+    // WHEN it connects again at once THEN it is served, not refused by its own old connection,
+    // and the greeting is the first thing it gets (nothing meant for the old connection)
     Link again(port_);
-    EXPECT_EQ(again.until("[300"), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
+    std::vector<std::string> seen;
+    EXPECT_EQ(again.until("[300", 3.0, &seen), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
+    ASSERT_FALSE(seen.empty());
+    EXPECT_EQ(seen.front(), "[3000][Connected to Meca500 R3 v9.1.0]") << "round " << round;
     again.send("-SyncCmdQueue(42)");
     EXPECT_EQ(again.until("[2097]"), "[2097][42]") << "and answered";
+    EXPECT_TRUE(again.until("[2230]", 0.3).empty()) << "monitoring is off until this client asks for it";
   }
 }
 

@@ -210,6 +210,7 @@ void Server::drain_refused(std::int64_t t, const std::vector<int>& readable) {
 
 void Server::drop_client(std::int64_t t) {
   robot_.disconnect(t);
+  out_.clear();  // what the model said this round was for the client that went, not the next one
   close(client_.fd);
   journal_.line(client_.number, "disconnected");
   client_.fd = -1;
