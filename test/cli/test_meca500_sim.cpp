@@ -420,13 +420,21 @@ TEST_F(Meca500Sim, TheJournalHoldsEveryFrameAsItArrivesWithTheConnection) {
   }
   // AND the client going and the next one coming are lines of their own, numbered on
   EXPECT_TRUE(journal_ends_with(path, "1 disconnected"));
-  Link next(port_);
-  next.until("[3000]");
-  next.send("-SyncCmdQueue(9)");
-  next.until("[2097]");
-  EXPECT_TRUE(journal_ends_with(path, "2 -SyncCmdQueue(9)"));
+  {
+    // AND a client that dies right after its last commands (reset, as a killed process's
+    // connection with unread data) still has them journalled, in order, before it went
+    Link next(port_);
+    next.until("[3000]");
+    next.send("-SyncCmdQueue(9)");
+    next.until("[2097]");
+    EXPECT_TRUE(journal_ends_with(path, "2 -SyncCmdQueue(9)"));
+    next.send_raw(std::string("MoveJointsVel(0,0,0,0,0,0)") + '\0' + "PauseMotion" + '\0');
+    next.reset();
+  }
+  EXPECT_TRUE(journal_ends_with(path, "2 disconnected"));
   EXPECT_EQ(lines_of(path), (std::vector<std::string>{"1 connected", "1 MoveJointsVel(0,0,0,0,0,0)", "1 LogTrace(a\\x1B[33mb)",
-                                                      "1 disconnected", "2 connected", "2 -SyncCmdQueue(9)"}))
+                                                      "1 disconnected", "2 connected", "2 -SyncCmdQueue(9)",
+                                                      "2 MoveJointsVel(0,0,0,0,0,0)", "2 PauseMotion", "2 disconnected"}))
       << "the refused connection is not a control client";
   std::filesystem::remove(path);
 }

@@ -3,6 +3,8 @@
 // robot. One control client at a time; monitoring on the control port (fw 9.x band); motion
 // in real time from the same model as the in-process simulated arm. Faults by option or by the
 // side channel: drop the connection, delay replies, freeze monitoring, enter an error, stick a joint.
+// --journal keeps what the control clients sent, line by line, as it arrives. This file parses
+// the options and opens the sockets; the event loop is server.cpp.
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
