@@ -92,6 +92,7 @@ bool read_device(const std::string& name, const JsonValue& v, DeviceStatus& d, s
     return false;
   for (std::size_t i = 0; i < v.keys.size(); ++i) {
     if (v.items[i].is(Kind::boolean)) d.flags.emplace_back(v.keys[i], v.items[i].boolean);
+    if (v.keys[i] == "recovery" && v.items[i].is(Kind::string)) d.recovery = v.items[i].text;
   }
   return true;
 }
@@ -178,6 +179,7 @@ std::string device_table(const std::vector<DeviceStatus>& devices, const Style& 
     if (d.read != "ok" || !d.error.empty()) text = st.alarm(text);
     std::string notes;
     for (const auto& [name, v] : d.flags) notes += (notes.empty() ? "" : ", ") + flag_text(name, v, st);
+    if (!d.recovery.empty()) notes += (notes.empty() ? "" : ", ") + printable(d.recovery);
     out += text + (notes.empty() ? "" : "  " + notes);
     while (!out.empty() && out.back() == ' ') out.pop_back();
     out += "\n";

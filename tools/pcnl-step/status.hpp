@@ -21,6 +21,7 @@ struct DeviceStatus {
   std::string read;              ///< the last read() status, e.g. "ok"
   std::optional<double> age_ms;  ///< [ms] age of the latest sample; nullopt: unknown
   std::string error;
+  std::string recovery;  ///< what its recovery is doing ("reconnecting …: attempt 3"); "" idle or an older pcnld
   /// The device's boolean members besides those above (clutch, estop_ok, pedal, …), in order.
   std::vector<std::pair<std::string, bool>> flags;
 };
