@@ -42,8 +42,10 @@ void say_num(long v) noexcept {
   d[k] = 0;
   const bool neg = v < 0;
   unsigned long u = neg ? 0ul - static_cast<unsigned long>(v) : static_cast<unsigned long>(v);
-  do d[--k] = static_cast<char>('0' + u % 10), u /= 10;
-  while (u && k > 1);
+  for (bool first = true; (first || u) && k > 1; first = false) {
+    d[--k] = static_cast<char>('0' + u % 10);
+    u /= 10;
+  }
   if (neg) d[--k] = '-';
   say(d + k);
 }

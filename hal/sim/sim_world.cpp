@@ -234,8 +234,10 @@ struct Text {
     int k = 0;
     const bool neg = v < 0;
     unsigned long u = neg ? 0ul - static_cast<unsigned long>(v) : static_cast<unsigned long>(v);
-    do d[k++] = static_cast<char>('0' + u % 10), u /= 10;
-    while (u && k < 22);
+    for (bool first = true; (first || u) && k < 22; first = false) {
+      d[k++] = static_cast<char>('0' + u % 10);
+      u /= 10;
+    }
     if (neg) d[k++] = '-';
     char r[24];
     for (int i = 0; i < k; ++i) r[i] = d[k - 1 - i];
