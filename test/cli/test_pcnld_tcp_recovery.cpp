@@ -152,7 +152,10 @@ TEST(PcnldTcp, AfterTheEmulatorIsKilledAndRestartedTheArmReconnectsAndOnActivate
     if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(up) << r.out;
-  r = run_tool("pcnl-step", st + "reset 'wait Paused 5' 'sim pedal release' 'sim pedal press'");
+  r = run_tool("pcnl-step", st + "reset 'wait Paused 5' 'sim pedal release'");
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // longer than the node's debounce
+  r = run_tool("pcnl-step", st + "'sim pedal press'");
   ASSERT_EQ(r.status, 0) << r.out;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the node reports the press
   r = run_tool("pcnl-step", st + "resume 'wait AwaitIncision 30' status");
