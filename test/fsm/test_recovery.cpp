@@ -157,6 +157,48 @@ TEST_P(Recovery, EndsInTheSafeStateThenRecoversOrAbortsWithTheToolOutside) {
   EXPECT_FALSE(rig.ctrl->runner().machine().tool_inside()) << "the tool ends outside the body";
 }
 
+// Abort is never a dead end: with the tool inside and the way blocked it holds and says why;
+// once the way is clear the same abort retracts.
+TEST(RecoveryAbort, InsideWithTheArmDownItHoldsAndSaysWhyThenRetractsOnceTheArmIsBack) {
+  testing::SimRig rig("abort_arm_down");
+  ASSERT_TRUE(walk_to(rig, {"puncture", "Puncture/Inserting"})) << rig.state();
+  act(rig, "drop-arm");
+  ASSERT_TRUE(rig.run_until("Fault/ControlledStop", 500)) << rig.state();
+  std::string r = rig.command(CommandKind::abort);
+  EXPECT_EQ(r, "refused: abort: holding: the retraction needs the arm and the safety node, and arm is down (status says "
+               "what its recovery is doing)");
+  EXPECT_NE(rig.state().find("Fault/ControlledStop"), std::string::npos) << "holds: " << rig.state();
+  act(rig, "restore-arm");
+  for (int k = 0; k < 20000 && rig.sys->box().arm->lifecycle() != hal::Lifecycle::inactive; ++k) rig.tick();
+  ASSERT_TRUE(starts(rig.command(CommandKind::activate), "ok activate"));
+  for (int k = 0; k < 30000 && !rig.ctrl->runner().machine().device_up(hal::DeviceId::arm); ++k) rig.tick();
+  r = rig.command(CommandKind::abort);
+  EXPECT_EQ(r.rfind("refused: abort: holding: release and press the enable pedal again", 0), 0u) << r;
+  act(rig, "pedal release");
+  for (int k = 0; k < 50; ++k) rig.tick();
+  act(rig, "pedal press");
+  for (int k = 0; k < 50; ++k) rig.tick();
+  r = rig.command(CommandKind::abort);
+  ASSERT_EQ(r, "ok abort: Procedure/Retraction/Withdrawing");
+  ASSERT_TRUE(rig.run_until("Complete", 120000)) << rig.state();
+  EXPECT_FALSE(rig.ctrl->runner().machine().tool_inside());
+}
+
+TEST(RecoveryAbort, InsideWhileTheEstopIsStillPressedItHoldsAndNamesTheCause) {
+  testing::SimRig rig("abort_estop");
+  ASSERT_TRUE(walk_to(rig, {"navigation", "Navigation/Teleop"})) << rig.state();
+  act(rig, "estop press");
+  ASSERT_TRUE(rig.run_until("Fault/EStop", 500)) << rig.state();
+  act(rig, "pedal release");
+  for (int k = 0; k < 50; ++k) rig.tick();
+  act(rig, "pedal press");
+  for (int k = 0; k < 50; ++k) rig.tick();
+  const std::string r = rig.command(CommandKind::abort);
+  EXPECT_EQ(r.rfind("refused: abort: holding in Fault, the cause persists: ", 0), 0u) << r;
+  EXPECT_NE(rig.state().find("Fault/EStop"), std::string::npos) << rig.state();
+  EXPECT_TRUE(rig.ctrl->runner().machine().latch().latched()) << "the refused abort reset nothing";
+}
+
 constexpr Fault kFaults[] = {
     {"estop", "estop press", "Fault/EStop", "e-stop", "estop release", WayOut::resume},
     {"pedal_release", "pedal release", "Fault/SafeHold", "pedal", "pedal press", WayOut::resume},
