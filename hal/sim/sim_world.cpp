@@ -261,6 +261,20 @@ std::size_t SimWorld::witness(char* out, std::size_t n) noexcept {
   } else if (falcon_) {
     t.put("falcon: busy");
   }
+  if (arm_) {  // the frames the fatal path sent, NUL-separated
+    t.put(falcon_ ? "; arm: " : "arm: ");
+    const std::string_view b = arm_->panic_bytes();
+    if (b.empty()) t.put("nothing from the fatal path");
+    char frame[2] = {0, 0};
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      if (b[i] == '\0') {
+        if (i + 1 < b.size()) t.put(", ");
+        continue;
+      }
+      frame[0] = b[i];
+      t.put(frame);
+    }
+  }
   if (node_bus_) {
     const pcnl::can::NodeIds ids{static_cast<std::uint8_t>(cfg_.node.node_id), static_cast<std::uint8_t>(cfg_.node.host_id)};
     pcnl::can::Frame f, rpdo{}, hb{};

@@ -63,6 +63,7 @@ ToolRun crash_in_teleop(const std::string& how, const std::string& log, bool hoo
 // What every fatal run must show: the devices' last inputs, the log's last record, the time.
 void expect_safe_end(const ToolRun& r, const std::string& log, std::uint32_t cause) {
   EXPECT_TRUE(has(r.out, "falcon: last motor command 0 0 0")) << r.out;  // zero torque
+  EXPECT_TRUE(has(r.out, "arm: MoveJointsVel(0,0,0,0,0,0), PauseMotion;")) << r.out;
   EXPECT_TRUE(has(r.out, "node: last RPDO1 enable request off")) << r.out;
   EXPECT_TRUE(has(r.out, "last host heartbeat 04")) << r.out;  // "stopped"
   EXPECT_TRUE(has(r.out, "log record written and flushed")) << r.out;
