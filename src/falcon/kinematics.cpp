@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <Eigen/LU>
+#include <Eigen/SVD>
 
 namespace pcnl::falcon {
 
@@ -67,39 +68,93 @@ bool jacobian(const Vec3& p, Mat3& J) noexcept {
   return true;
 }
 
-FkResult forward(const Vec3& target, const Vec3& start) noexcept {
+namespace {
+
+constexpr double kFkTol = 1e-9;  // [rad] on every thigh angle (spec §7.6)
+
+// det J < 0 at the workspace centre; the surface det J = 0 (a singularity) separates the
+// device's assembly branch from a mirror one the model also reaches in a few far corners,
+// where the same three angles have a second position.
+bool on_branch(const Vec3& p) noexcept {
+  Mat3 J;
+  return jacobian(p, J) && J.determinant() < 0.0;
+}
+
+// Damped Newton on IK from `start`: halve the step while the trial point is out of reach, the
+// error does not decrease or (stay_on_branch) the trial point crosses the singular surface.
+FkResult newton(const Vec3& target, const Vec3& start, int max_iterations, bool stay_on_branch) noexcept {
   FkResult res;
-  Vec3 p = start;
-  Vec3 th;
-  if (!inverse(p, th)) {
-    p = Vec3(0, 0, 0.125);
-    if (!inverse(p, th)) return res;
-  }
+  Vec3 p = start, th;
+  if (!inverse(p, th)) return res;
   Vec3 err = target - th;
-  for (int it = 0; it < 20; ++it) {
+  for (int it = 0; it < max_iterations && err.cwiseAbs().maxCoeff() >= kFkTol; ++it) {
     res.iterations = it + 1;
-    if (err.cwiseAbs().maxCoeff() < 1e-9) {
-      res.p = p, res.ok = true;
-      return res;
-    }
     Mat3 J;
     if (!jacobian(p, J)) return res;
     const Vec3 step = J.partialPivLu().solve(err);  // Δp = Jc·e
     double scale = 1.0;
     bool improved = false;
-    for (int h = 0; h < 12; ++h, scale *= 0.5) {  // halve while out of reach or not better
+    for (int h = 0; h < 12 && !improved; ++h, scale *= 0.5) {
       const Vec3 q = p + scale * step;
       Vec3 tq;
-      if (inverse(q, tq) && (target - tq).norm() < err.norm()) {
+      if (inverse(q, tq) && (target - tq).norm() < err.norm() && (!stay_on_branch || on_branch(q))) {
         p = q, err = target - tq, improved = true;
-        break;
       }
     }
-    if (!improved) break;
-    if ((scale * step).norm() < 1e-12) break;
+    if (!improved || (scale * step).norm() < 1e-12) break;
   }
   res.p = p;
-  res.ok = err.cwiseAbs().maxCoeff() < 1e-9;
+  res.ok = err.cwiseAbs().maxCoeff() < kFkTol && on_branch(p);
+  return res;
+}
+
+// Fallback seeds: a 5 × 5 × 5 grid over x, y ∈ [−50, 50] mm, z ∈ [80, 170] mm, the points on
+// the branch, with their angles. Built once (no heap); tried nearest in angle first.
+struct Seeds {
+  std::array<Vec3, 125> p, th;
+  int n = 0;
+  Seeds() {
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 5; ++j)
+        for (int k = 0; k < 5; ++k) {
+          const Vec3 q(-0.05 + 0.025 * i, -0.05 + 0.025 * j, 0.08 + 0.0225 * k);
+          if (on_branch(q) && inverse(q, th[static_cast<std::size_t>(n)])) p[static_cast<std::size_t>(n++)] = q;
+        }
+  }
+};
+
+}  // namespace
+
+bool in_workspace(const Vec3& p) noexcept {
+  Mat3 J;
+  if (!jacobian(p, J) || !(J.determinant() < 0.0)) return false;
+  // Near the singular surface the angles barely move with the grip: one count ≤ 1 mm.
+  const double resolution = kCountDeg * kPi / 180.0 / Eigen::JacobiSVD<Mat3>(J).singularValues()[2];
+  return resolution <= 1e-3;
+}
+
+FkResult forward(const Vec3& target, const Vec3& start) noexcept {
+  Vec3 th;
+  FkResult res = newton(target, inverse(start, th) ? start : Vec3(0, 0, 0.125), 20, false);
+  if (res.ok) return res;
+  // Far corners: the plain solve from the start leaves the reach or lands on the mirror branch.
+  static const Seeds seeds;
+  std::array<int, 125> order;
+  std::array<double, 125> dist;
+  for (int k = 0; k < seeds.n; ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    order[u] = k, dist[u] = (seeds.th[u] - target).squaredNorm();
+  }
+  std::sort(order.begin(), order.begin() + seeds.n,
+            [&](int x, int y) { return dist[static_cast<std::size_t>(x)] < dist[static_cast<std::size_t>(y)]; });
+  const int first_iterations = res.iterations;
+  for (int k = 0; k < seeds.n; ++k) {
+    res = newton(target, seeds.p[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])], 40, true);
+    res.iterations += first_iterations;
+    res.seeds_tried = k + 1;
+    if (res.ok) break;
+  }
+  res.fallback = true;
   return res;
 }
 

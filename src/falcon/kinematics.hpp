@@ -1,7 +1,8 @@
 // The Falcon's delta-type kinematics (specs/falcon-protocol.md §7, after Stamper 1997 as in
 // libnifalcon): inverse kinematics per leg, the corrected Jacobian (libnifalcon's z column is
 // wrong: sin θ₂·sin θ₃/den, not sin²θ₂/den), forward kinematics by damped Newton with a warm
-// start and a tight tolerance, encoder ↔ thigh angle, and force → motor commands with a
+// start, fallback seeds for a cold start anywhere in the workspace and a tight tolerance,
+// encoder ↔ thigh angle, and force → motor commands with a
 // configurable gain and a clamp that scales all three together. Device frame, metres:
 // x right, y up, z toward the user.
 #pragma once
@@ -26,12 +27,25 @@ bool inverse(const Vec3& p, Vec3& theta1) noexcept;
 /// J = ∂θ₁/∂p [rad/m], corrected; false out of reach.
 bool jacobian(const Vec3& p, Mat3& J) noexcept;
 
+/// The workspace: p is in the model's reach, on the device's assembly branch (det J < 0, as at
+/// the centre) and off the singular surface (one encoder count moves the grip ≤ 1 mm). Beyond
+/// det J = 0, in a few far corners of the ±60 mm box, the model reaches a mirror branch whose
+/// points share their three angles with points of this one: there the angles do not say where
+/// the grip is, and FK answers on this branch. Allocation-free; not for the 1 kHz path (SVD).
+bool in_workspace(const Vec3& p) noexcept;
+
 struct FkResult {
   Vec3 p = Vec3::Zero();
-  int iterations = 0;
-  bool ok = false;  ///< converged; otherwise keep the last good position and flag the sample
+  int iterations = 0;     ///< Newton steps, over all the solves tried
+  bool ok = false;        ///< converged on the branch; otherwise keep the last good position and flag the sample
+  bool fallback = false;  ///< the solve from `start` failed and the fallback seeds were tried
+  int seeds_tried = 0;
 };
-/// Position from thigh angles by Newton on IK, warm-started at `start` (cold: (0, 0, 0.125)).
+/// Position from thigh angles by Newton on IK, warm-started at `start` (cold: (0, 0, 0.125);
+/// a start out of reach is replaced by it). When that solve does not converge on the branch
+/// (far corners: the step leaves the reach, or lands on the mirror branch), fallback seeds over
+/// the workspace are tried nearest in angle first, each with steps that never cross the
+/// singular surface. Allocation-free.
 FkResult forward(const Vec3& theta1, const Vec3& start) noexcept;
 
 struct ForceToCommand {

@@ -1,7 +1,8 @@
 // The Falcon's packet codec and kinematics against the spec's own tables (§4 examples, §10 test
 // vectors, computed from the model): byte-exact packets, resynchronisation on '<', IK angles
 // and encoder counts, FK positions, the corrected Jacobian rows and finite differences, FK∘IK
-// round trips over the workspace, and force → commands with proportional scaling.
+// round trips over the workspace, cold-start FK over the whole box with its far corners (the
+// fallback seeds), and force → commands with proportional scaling.
 #include <cmath>
 #include <random>
 #include <string>
@@ -179,6 +180,49 @@ TEST(FalconKinematics, ForwardOfInverseRoundTripsOverTheWorkspace) {
   EXPECT_LT(worst_cold, 1e-9);
   EXPECT_LT(worst_warm, 1e-9);
   EXPECT_LE(worst_iters, 12);
+}
+
+TEST(FalconKinematics, ColdStartForwardRecoversEveryPointOfTheWholeWorkspaceIncludingTheFarCorners) {
+  // GIVEN a 2 mm grid over the whole ±60 mm × [75, 175] mm box (HDAL's), kept where the model
+  // reaches on the device's branch (in_workspace) WHEN each point goes IK → angles → FK from the
+  // cold start THEN every one comes back to < 1 µm, and the far corners needed the fallback seeds
+  int n = 0, far = 0, fallbacks = 0, far_fallbacks = 0;
+  double worst = 0;
+  Vec3 worst_at = Vec3::Zero();
+  for (int i = 0; i <= 60; ++i)
+    for (int j = 0; j <= 60; ++j)
+      for (int k = 0; k <= 50; ++k) {
+        const Vec3 p(-0.060 + 0.002 * i, -0.060 + 0.002 * j, 0.075 + 0.002 * k);
+        Vec3 th;
+        if (!inverse(p, th) || !in_workspace(p)) continue;
+        ++n;
+        const bool corner = std::abs(p.x()) >= 0.05 && std::abs(p.y()) >= 0.05;
+        far += corner;
+        const FkResult fk = forward(th, Vec3(0, 0, 0.125));
+        ASSERT_TRUE(fk.ok) << "cold-start FK failed at " << p.transpose() << " after " << fk.seeds_tried << " seeds";
+        fallbacks += fk.fallback;
+        far_fallbacks += fk.fallback && corner;
+        if ((fk.p - p).norm() > worst) worst = (fk.p - p).norm(), worst_at = p;
+      }
+  EXPECT_GT(n, 150000) << "the sweep must cover the reachable box";
+  EXPECT_GT(far, 500) << "the sweep must reach the far corners";
+  EXPECT_LT(worst, 1e-6) << "at " << worst_at.transpose();
+  EXPECT_GT(far_fallbacks, 0) << "no corner needed the fallback seeds: the test no longer exercises them";
+  EXPECT_LT(fallbacks, n / 100) << "the fallback is for the corners, not the common case";
+}
+
+TEST(FalconKinematics, ACornerWhereThePlainSolveLandsOnTheMirrorBranchIsFoundByTheFallback) {
+  // GIVEN a far corner whose plain Newton solve from the centre converges on the mirror branch
+  // (same three angles, 4 mm away) WHEN FK runs cold THEN it answers the point itself
+  const Vec3 p(-0.056, -0.044, 0.151667);
+  Vec3 th;
+  ASSERT_TRUE(inverse(p, th) && in_workspace(p));
+  const FkResult fk = forward(th, Vec3(0, 0, 0.125));
+  ASSERT_TRUE(fk.ok);
+  EXPECT_TRUE(fk.fallback);
+  EXPECT_LT((fk.p - p).norm(), 1e-6) << fk.p.transpose();
+  // and a point beyond the singular surface is not in the workspace
+  EXPECT_FALSE(in_workspace(Vec3(-0.058, -0.042, 0.151667)));
 }
 
 TEST(FalconKinematics, ForceToCommandsAsTheTableWithProportionalScaling) {
