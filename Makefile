@@ -39,6 +39,11 @@ LDOPT_asan  := -fsanitize=address,undefined
 PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus ccd libftdi1))
 PKG_LIBS   = $(shell pkg-config --libs tomlplusplus ccd libftdi1)
 
+# libftdi1's version (its header has no version macro): 1.5 → 10500, for the purge call of
+# hal/falcon/libftdi_link.cpp only (ftdi_tcioflush from 1.5, the deprecated purge before).
+LIBFTDI_VERSION = $(shell pkg-config --modversion libftdi1 2>/dev/null | awk -F. '{ printf "%d", $$1 * 10000 + $$2 * 100 + $$3 }')
+$(BUILD)/obj/hal/falcon/libftdi_link.o: CPPFLAGS += -DPCNL_LIBFTDI_VERSION=$(LIBFTDI_VERSION)
+
 # EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
 CPPFLAGS := -I. -DEIGEN_RUNTIME_NO_MALLOC -DEIGEN_MPL2_ONLY
 CXXFLAGS := -std=c++20 $(WARN) $(OPT_$(CONF)) -MMD -MP -pthread

@@ -1,5 +1,6 @@
 #include "hal/falcon/falcon_device.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -16,29 +17,77 @@ std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now().time_since_epoch()).count();
 }
 constexpr double kDeg = M_PI / 180.0;
+constexpr int kMaxOwed = 4;  // unanswered writes remembered (more: the link is gone anyway)
 }  // namespace
 
 FalconDevice::FalconDevice(std::shared_ptr<FtdiLink> link, FalconOptions opt) : link_(std::move(link)), opt_(std::move(opt)) {}
 
 FalconDevice::~FalconDevice() { stop_thread(); }
 
+bool FalconDevice::set_baud(int baud) {
+  if (!link_->set_baud(baud)) return false;
+  // The line settles, and a stray NUL may arrive, a few ms after a baud change (spec §3.3
+  // step 10, §12): wait before the purge that follows. On the link's time, not the wall's.
+  link_->wait_us(static_cast<int>(opt_.baud_settle * 1e6));
+  return true;
+}
+
+bool FalconDevice::purge() {
+  reader_.clear();
+  owed_ = 0, unsure_ = false;  // nothing sent before the purge can still be answered
+  return link_->purge();
+}
+
 bool FalconDevice::normal_mode() {
-  return link_->purge() && link_->set_latency_ms(1) && link_->set_baud(kBaudRun) && link_->set_line_8n1_no_flow() &&
-         link_->purge();
+  return purge() && link_->set_latency_ms(1) && set_baud(kBaudRun) && link_->set_line_8n1_no_flow() && purge();
+}
+
+// Strict request/response without sequence numbers (spec §4.1, §5): what the host holds before
+// it writes answers an earlier write. Discards what is left of the last read and, after an
+// exchange that did not end with its own reply (owed_), whatever the link holds now; a whole
+// packet among it is the owed reply. Unsure (one packet came for two requests): listen for up
+// to a reply timeout first; nothing → the owed reply was lost.
+void FalconDevice::drain(int listen_us) noexcept {
+  std::uint64_t stale = reader_.buffered();
+  reader_.clear();
+  if (owed_ > 0) {
+    pcnl::falcon::PacketReader old;
+    int wait = unsure_ ? listen_us : 0;
+    for (int r; (r = link_->read(rx_, sizeof rx_, wait)) > 0; wait = 0) {
+      stale += static_cast<std::uint64_t>(r);
+      old.feed(rx_, static_cast<std::size_t>(r));
+      for (pcnl::falcon::Packet p; owed_ > 0 && old.next(p);) --owed_, ++late_;
+    }
+    if (unsure_) owed_ = 0, unsure_ = false;
+  }
+  stale_ += stale;
 }
 
 bool FalconDevice::exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status& s, int timeout_us) {
+  drain(timeout_us);
   const pcnl::falcon::Packet out = pcnl::falcon::encode_command(c);
   if (link_->write(out.data(), out.size()) != 16) return false;
-  pcnl::falcon::PacketReader reader;
+  int taken = 0;  // packets that came in answer to earlier writes (replies come in order)
   const auto end = clock_type::now() + std::chrono::microseconds(timeout_us);
   while (clock_type::now() < end) {
     const int r = link_->read(rx_, sizeof rx_, 1000);
     if (r < 0) return false;
-    reader.feed(rx_, static_cast<std::size_t>(r));
-    pcnl::falcon::Packet p;
-    if (reader.next(p) && pcnl::falcon::decode_status(p, s)) return true;
+    const std::uint32_t dropped = reader_.dropped_bytes();
+    reader_.feed(rx_, static_cast<std::size_t>(r));
+    for (pcnl::falcon::Packet p; reader_.next(p);) {
+      if (owed_ > 0) {
+        --owed_, ++taken, ++late_, stale_ += 16;
+        continue;
+      }
+      unsure_ = false;
+      bad_ += reader_.dropped_bytes() - dropped;
+      return pcnl::falcon::decode_status(p, s);
+    }
   }
+  // No reply in time: this one is owed too. If packets came and all were taken for earlier
+  // writes, one of those may have been lost instead: the next exchange listens first to tell.
+  owed_ = std::min(owed_ + 1, kMaxOwed);
+  unsure_ = taken > 0;
   return false;
 }
 
@@ -48,6 +97,51 @@ bool FalconDevice::has_firmware() {
     if (exchange(pcnl::falcon::Command{}, s, 10000)) return true;
   }
   return false;
+}
+
+// Bootloader steps 1–8 (spec §3.3) on a freshly opened link: reset the chip's serial side,
+// purge, boot settings, the DTR edge, then `LF C CR` → `LF D , CR` (after a stray NUL or not).
+bool FalconDevice::bootloader_handshake() {
+  if (!(link_->usb_reset() && purge() && link_->set_latency_ms(16) && set_baud(kBaudBoot) && purge() &&
+        link_->set_line_8n1_no_flow() && link_->set_rts(false) && link_->set_dtr(false) && link_->set_dtr(true)))
+    return false;
+  for (int t = 0; t < 20; ++t) {
+    const std::uint8_t hello[3] = {0x0A, 'C', 0x0D};
+    link_->write(hello, 3);
+    std::uint8_t b[8];
+    int got = 0;
+    for (int k = 0; k < 20 && got < 5; ++k) {
+      const int r = link_->read(b + got, sizeof b - static_cast<std::size_t>(got), 50000);
+      if (r <= 0) break;
+      got += r;
+      const int off = got > 0 && b[0] == 0 ? 1 : 0;
+      if (got - off >= 4 && b[off] == 0x0A && b[off + 1] == 'D' && b[off + 2] == ',' && b[off + 3] == 0x0D) return true;
+    }
+  }
+  return false;
+}
+
+// Steps 9–12: DTR low, the upload baud (then the pause and a purge), the `A` sync, and the
+// image in 62-byte chunks, each echoed byte for byte.
+bool FalconDevice::upload(const std::vector<std::uint8_t>& image) {
+  const std::uint8_t sync = 'A';
+  std::uint8_t back = 0;
+  if (!(link_->set_dtr(false) && set_baud(kBaudUpload) && purge()) || link_->write(&sync, 1) != 1 ||
+      link_->read(&back, 1, 200000) != 1 || back != 'A')
+    return false;
+  for (std::size_t at = 0; at < image.size(); at += 62) {
+    const std::size_t n = std::min<std::size_t>(62, image.size() - at);
+    if (link_->write(image.data() + at, n) != static_cast<int>(n)) return false;
+    std::size_t got = 0;
+    std::uint8_t echo[64];
+    while (got < n) {
+      const int r = link_->read(echo + got, n - got, 100000);
+      if (r <= 0) return false;
+      got += static_cast<std::size_t>(r);
+    }
+    if (!std::equal(echo, echo + n, image.begin() + static_cast<long>(at))) return false;
+  }
+  return true;
 }
 
 bool FalconDevice::load_firmware() {
@@ -63,44 +157,8 @@ bool FalconDevice::load_firmware() {
   if (image.empty()) return why_ = "the Falcon firmware image '" + opt_.firmware_path + "' is empty", false;
   for (int attempt = 1; attempt <= opt_.load_attempts; ++attempt) {
     std::string ignored;
-    link_->close();
-    if (!link_->open(ignored)) continue;
-    bool ok = link_->purge() && link_->set_latency_ms(16) && link_->set_baud(kBaudBoot) && link_->set_line_8n1_no_flow() &&
-              link_->set_rts(false) && link_->set_dtr(false) && link_->set_dtr(true);
-    // Handshake: LF C CR → LF D , CR, possibly after a stray NUL; a few tries.
-    bool hand = false;
-    for (int t = 0; ok && t < 20 && !hand; ++t) {
-      const std::uint8_t hello[3] = {0x0A, 'C', 0x0D};
-      link_->write(hello, 3);
-      std::uint8_t b[8];
-      int got = 0;
-      for (int k = 0; k < 20 && got < 5; ++k) {
-        const int r = link_->read(b + got, sizeof b - static_cast<std::size_t>(got), 50000);
-        if (r <= 0) break;
-        got += r;
-        const int off = got > 0 && b[0] == 0 ? 1 : 0;
-        if (got - off >= 4 && b[off] == 0x0A && b[off + 1] == 'D' && b[off + 2] == ',' && b[off + 3] == 0x0D) hand = true;
-      }
-    }
-    if (!hand) continue;
-    ok = link_->set_dtr(false) && link_->set_baud(kBaudUpload) && link_->purge();
-    const std::uint8_t sync = 'A';
-    std::uint8_t back = 0;
-    if (!ok || link_->write(&sync, 1) != 1 || link_->read(&back, 1, 200000) != 1 || back != 'A') continue;
-    bool echoed = true;
-    for (std::size_t at = 0; at < image.size() && echoed; at += 62) {
-      const std::size_t n = std::min<std::size_t>(62, image.size() - at);
-      if (link_->write(image.data() + at, n) != static_cast<int>(n)) echoed = false;
-      std::size_t got = 0;
-      std::uint8_t echo[64];
-      while (echoed && got < n) {
-        const int r = link_->read(echo + got, n - got, 100000);
-        if (r <= 0) echoed = false;
-        else got += static_cast<std::size_t>(r);
-      }
-      for (std::size_t i = 0; echoed && i < n; ++i) echoed = echo[i] == image[at + i];
-    }
-    if (!echoed) continue;
+    link_->close();  // close and reopen between attempts (spec §3.3, §12)
+    if (!link_->open(ignored) || !bootloader_handshake() || !upload(image)) continue;
     if (normal_mode() && has_firmware()) {
       loaded_firmware_ = true;
       return true;
@@ -270,6 +328,8 @@ WriteStatus FalconDevice::write(const HapticCommand& cmd) noexcept {
   return WriteStatus::ok;
 }
 
-FalconCounters FalconDevice::counters() const { return {loops_.load(), resends_.load(), bad_.load(), fk_fail_.load()}; }
+FalconCounters FalconDevice::counters() const {
+  return {loops_.load(), resends_.load(), bad_.load(), fk_fail_.load(), stale_.load(), late_.load()};
+}
 
 }  // namespace pcnl::hal::falcon

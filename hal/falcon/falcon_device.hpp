@@ -12,6 +12,15 @@
 //   deactivate  zero torque, stop the thread; cleanup closes
 // Faults: no valid reply for 100 ms (resend after 5 ms), a USB error, or encoders that stop
 // changing while a force is rendered (stuck) → zero torque and the device reports disconnected.
+// Late replies: the protocol has no sequence numbers, so the driver counts the writes still
+// owed a reply; before each exchange it discards what answers an earlier write (counted in
+// stale_bytes / late_replies), and after a write the first packets to come go to the owed
+// writes, never to the new one. When one packet came for two writes (a lost or a late reply:
+// the host cannot tell), the next exchange listens one reply timeout before it writes. A run of
+// consecutive replies each held until the next write looks exactly like a lost one followed by
+// normal replies; in that case alone one reply can be taken one exchange late.
+// Bootloader: a USB (SIO) reset before each attempt, and a pause of baud_settle after every
+// baud change before the purge (the stray NUL), on the link's time (FtdiLink::wait_us).
 #pragma once
 
 #include <atomic>
@@ -19,6 +28,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "hal/clock.hpp"
 #include "hal/falcon/ftdi_link.hpp"
@@ -37,6 +47,7 @@ struct FalconOptions {
   double link_timeout = 0.100;   ///< [s] no valid reply: fault
   double stuck_timeout = 0.5;    ///< [s] force > stuck_force but encoders frozen: fault
   double stuck_force = 2.0;      ///< [N]
+  double baud_settle = 0.005;    ///< [s] pause after every baud change, before the purge (spec §12)
   pcnl::falcon::ForceToCommand force{};
   /// Stamps and the link/stuck timeouts on this clock (null: CLOCK_MONOTONIC).
   const Clock* clock = nullptr;
@@ -49,6 +60,8 @@ struct FalconOptions {
 
 struct FalconCounters {
   std::uint64_t loops = 0, resends = 0, bad_bytes = 0, fk_failures = 0;
+  std::uint64_t stale_bytes = 0;   ///< read and discarded as answering an earlier write
+  std::uint64_t late_replies = 0;  ///< whole replies among them (each a late reply, never used)
 };
 
 class FalconDevice final : public HapticDevice {
@@ -79,9 +92,14 @@ class FalconDevice final : public HapticDevice {
   void on_cleanup() override;
 
  private:
+  bool set_baud(int baud);  ///< then the settling pause
+  bool purge();             ///< the link's, and forgets the replies owed
   bool normal_mode();
   bool has_firmware();
+  bool bootloader_handshake();
+  bool upload(const std::vector<std::uint8_t>& image);
   bool load_firmware();
+  void drain(int listen_us) noexcept;
   bool exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status& s, int timeout_us);
   struct Loop {
     pcnl::falcon::Vec3 p{0, 0, 0.125};
@@ -112,8 +130,11 @@ class FalconDevice final : public HapticDevice {
   TripleBuffer<kin::Vec3> force_;
   State last_{};
   Loop ext_{};
-  std::atomic<std::uint64_t> loops_{0}, resends_{0}, bad_{0}, fk_fail_{0};
+  std::atomic<std::uint64_t> loops_{0}, resends_{0}, bad_{0}, fk_fail_{0}, stale_{0}, late_{0};
   std::uint8_t rx_[64]{};
+  pcnl::falcon::PacketReader reader_;  // bytes of the link not yet a whole packet
+  int owed_ = 0;                       // writes sent whose replies have not come (in order)
+  bool unsure_ = false;                // a packet taken for an earlier write may have been ours
 };
 
 }  // namespace pcnl::hal::falcon

@@ -1,6 +1,7 @@
 // The FTDI seam of the Falcon (specs/falcon-protocol.md §2, §13): what the driver asks of the
 // USB-serial bridge. The real link is libftdi1 (libftdi_link.hpp, the only file with USB
-// calls); the simulated Falcon implements the same seam at the byte level.
+// calls); the simulated Falcon implements the same seam at the byte level. Time passes for the
+// driver only through the link (read timeouts, wait_us), so a simulated link never really waits.
 #pragma once
 
 #include <cstddef>
@@ -20,6 +21,11 @@ class FtdiLink {
   virtual bool set_dtr(bool high) = 0;
   virtual bool set_rts(bool high) = 0;
   virtual bool purge() = 0;
+  /// Resets the chip's serial side (SIO reset: line state and FIFOs), before the bootloader.
+  virtual bool usb_reset() = 0;
+  /// Lets `us` pass on the line (the settling pause after a baud change, spec §3.3 step 10,
+  /// §12): sleeps on a real link; a simulated one advances its own time and returns at once.
+  virtual void wait_us(int us) noexcept = 0;
   /// Bytes written, or −1 (unplugged, USB error).
   virtual int write(const std::uint8_t* p, std::size_t n) noexcept = 0;
   /// Bytes read within timeout_us (0 on timeout), or −1.

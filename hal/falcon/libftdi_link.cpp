@@ -3,6 +3,19 @@
 #include <ftdi.h>
 #include <time.h>
 
+// libftdi1 1.5 (Debian 12) added ftdi_tcioflush and deprecated ftdi_usb_purge_buffers, whose
+// RX/TX naming was inverted; ftdi.h has no version macro, so the Makefile passes
+// PCNL_LIBFTDI_VERSION (major·10000 + minor·100 + patch) from `pkg-config --modversion`.
+// Older 1.x: the deprecated call, which purges both FIFOs just the same.
+#ifndef PCNL_LIBFTDI_VERSION
+#error "PCNL_LIBFTDI_VERSION is not defined: build through the Makefile, or pass -DPCNL_LIBFTDI_VERSION=10500 for libftdi1 1.5"
+#endif
+#if PCNL_LIBFTDI_VERSION >= 10500
+#define PCNL_FTDI_PURGE ftdi_tcioflush
+#else
+#define PCNL_FTDI_PURGE ftdi_usb_purge_buffers
+#endif
+
 namespace pcnl::hal::falcon {
 
 namespace {
@@ -45,7 +58,13 @@ bool LibFtdiLink::set_line_8n1_no_flow() {
 }
 bool LibFtdiLink::set_dtr(bool high) { return ctx_ && ftdi_setdtr(ctx_, high ? 1 : 0) == 0; }
 bool LibFtdiLink::set_rts(bool high) { return ctx_ && ftdi_setrts(ctx_, high ? 1 : 0) == 0; }
-bool LibFtdiLink::purge() { return ctx_ && ftdi_tcioflush(ctx_) == 0; }
+bool LibFtdiLink::purge() { return ctx_ && PCNL_FTDI_PURGE(ctx_) == 0; }
+bool LibFtdiLink::usb_reset() { return ctx_ && ftdi_usb_reset(ctx_) == 0; }
+
+void LibFtdiLink::wait_us(int us) noexcept {
+  timespec ts{us / 1'000'000, static_cast<long>(us % 1'000'000) * 1000};
+  while (nanosleep(&ts, &ts) != 0) {}  // EINTR: sleep the rest
+}
 
 int LibFtdiLink::write(const std::uint8_t* p, std::size_t n) noexcept {
   if (!ctx_) return -1;

@@ -1,5 +1,7 @@
 // The Falcon's FTDI bridge over libftdi1: opened by VID 0x0403 / PID 0xCB48 (and description
 // "FALCON HAPTIC", optional index or serial). libftdi strips the two modem-status bytes.
+// Needs libftdi1 ≥ 1.5 for its purge (ftdi_tcioflush); older 1.x builds fall back to the
+// since-deprecated ftdi_usb_purge_buffers (the Makefile passes the version from pkg-config).
 #pragma once
 
 #include <string>
@@ -23,6 +25,8 @@ class LibFtdiLink final : public FtdiLink {
   bool set_dtr(bool high) override;
   bool set_rts(bool high) override;
   bool purge() override;
+  bool usb_reset() override;
+  void wait_us(int us) noexcept override;
   int write(const std::uint8_t* p, std::size_t n) noexcept override;
   int read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept override;
 

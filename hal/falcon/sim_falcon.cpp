@@ -8,41 +8,99 @@ namespace pcnl::hal::falcon {
 
 using pcnl::falcon::Packet;
 
+namespace {
+constexpr int kNulDelayUs = 2000;  // the stray NUL arrives this long after a baud change (spec §12)
+}  // namespace
+
+void SimFalcon::log(std::string e) {
+  if (events_.size() < 100000) events_.push_back(std::move(e));
+}
+
+// The stray NUL of the last baud change reaches the host's buffer once its delay has passed:
+// during a wait that long, or else by the host's next read, so a purge that comes too soon
+// after the change misses it (deterministic: no wall clock).
+void SimFalcon::deliver_due_nul() {
+  if (nul_pending_) rx_.push_back(0), nul_pending_ = false;
+}
+
 bool SimFalcon::open(std::string& why) {
   std::lock_guard<std::mutex> l(m_);
   if (unplugged_) return why = "no Novint Falcon (simulated: unplugged)", false;
+  log("open");
   return true;
 }
 
 bool SimFalcon::set_baud(int baud) {
   std::lock_guard<std::mutex> l(m_);
   if (unplugged_) return false;
+  log("baud " + std::to_string(baud));
   baud_ = baud;
   if (mode_ == Mode::boot_armed && baud == kBaudUpload && !dtr_) mode_ = Mode::boot_sync;
   if (mode_ == Mode::uploading && baud == kBaudRun && uploaded_ >= opt_.min_upload) mode_ = Mode::running;
-  if (opt_.p_stray_nul > 0 && std::uniform_real_distribution<double>(0, 1)(rng_) < opt_.p_stray_nul) rx_.push_back(0);
+  if (opt_.p_stray_nul > 0 && std::uniform_real_distribution<double>(0, 1)(rng_) < opt_.p_stray_nul) nul_pending_ = true;
   return true;
 }
 
 bool SimFalcon::set_dtr(bool high) {
   std::lock_guard<std::mutex> l(m_);
   if (unplugged_) return false;
+  log(high ? "dtr 1" : "dtr 0");
   if (high && !dtr_ && baud_ == kBaudBoot && mode_ != Mode::running) mode_ = Mode::boot_armed, uploaded_ = 0;
   dtr_ = high;
+  return true;
+}
+
+bool SimFalcon::set_latency_ms(int ms) {
+  std::lock_guard<std::mutex> l(m_);
+  if (unplugged_) return false;
+  log("latency " + std::to_string(ms));
+  return true;
+}
+
+bool SimFalcon::set_line_8n1_no_flow() {
+  std::lock_guard<std::mutex> l(m_);
+  if (unplugged_) return false;
+  log("line");
+  return true;
+}
+
+bool SimFalcon::set_rts(bool high) {
+  std::lock_guard<std::mutex> l(m_);
+  if (unplugged_) return false;
+  log(high ? "rts 1" : "rts 0");
   return true;
 }
 
 bool SimFalcon::purge() {
   std::lock_guard<std::mutex> l(m_);
   if (unplugged_) return false;
+  log("purge");
   rx_.clear();
   in_.clear();
+  held_.clear();
   return true;
+}
+
+bool SimFalcon::usb_reset() {
+  std::lock_guard<std::mutex> l(m_);
+  if (unplugged_) return false;
+  log("reset");
+  rx_.clear();  // the SIO reset empties the chip's FIFOs
+  in_.clear();
+  held_.clear();
+  return true;
+}
+
+void SimFalcon::wait_us(int us) noexcept {
+  std::lock_guard<std::mutex> l(m_);
+  log("wait " + std::to_string(us));
+  if (us >= kNulDelayUs) deliver_due_nul();
 }
 
 int SimFalcon::write(const std::uint8_t* p, std::size_t n) noexcept {
   std::lock_guard<std::mutex> l(m_);
   if (unplugged_) return -1;
+  if (mode_ != Mode::running) log("write " + std::to_string(n));
   switch (mode_) {
     case Mode::no_firmware: return static_cast<int>(n);  // nothing answers
     case Mode::boot_armed:
@@ -115,9 +173,18 @@ void SimFalcon::runtime_packet(const Packet& pk) {
   s.homed = homed_;
   s.buttons = buttons_;
   Packet reply = pcnl::falcon::encode_status(s);
+  // A reply held back from the previous command comes first, late; this one may be held in turn.
+  for (std::uint8_t b : held_) rx_.push_back(b);
+  held_.clear();
   std::uniform_real_distribution<double> u(0, 1);
   if (opt_.p_drop > 0 && u(rng_) < opt_.p_drop) return;
   if (opt_.p_corrupt > 0 && u(rng_) < opt_.p_corrupt) reply[1 + rng_() % 14] = '>';
+  ++replies_;
+  if (delay_replies_ > 0) {
+    --delay_replies_;
+    held_.assign(reply.begin(), reply.end());
+    return;
+  }
   for (std::uint8_t b : reply) rx_.push_back(b);
   not_before_ = std::chrono::steady_clock::now() + std::chrono::microseconds(opt_.reply_delay_us);
 }
@@ -128,6 +195,7 @@ int SimFalcon::read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept {
     {
       std::lock_guard<std::mutex> l(m_);
       if (unplugged_) return -1;
+      deliver_due_nul();
       if (!rx_.empty() && (mode_ != Mode::running || std::chrono::steady_clock::now() >= not_before_)) {
         std::size_t k = 0;
         while (k < n && !rx_.empty()) p[k++] = rx_.front(), rx_.pop_front();
@@ -159,6 +227,18 @@ void SimFalcon::unplug(bool on) {
 void SimFalcon::set_reply_delay_us(int us) {
   std::lock_guard<std::mutex> l(m_);
   opt_.reply_delay_us = us;
+}
+void SimFalcon::delay_replies(int n) {
+  std::lock_guard<std::mutex> l(m_);
+  delay_replies_ = n;
+}
+std::vector<std::string> SimFalcon::events() const {
+  std::lock_guard<std::mutex> l(m_);
+  return events_;
+}
+std::uint64_t SimFalcon::replies_sent() const {
+  std::lock_guard<std::mutex> l(m_);
+  return replies_;
 }
 void SimFalcon::stick_encoders(bool on) {
   std::lock_guard<std::mutex> l(m_);

@@ -3,14 +3,19 @@
 // → `LF D , CR`, optionally with a stray NUL), the `A` sync and the echoed upload; then the
 // runtime protocol, one 16-byte status per 16-byte command, encoders from the grip position by
 // IK, homing by pulling out and pushing in (or a hook), and the force the commands render.
-// Faults: unplug, stuck encoders, corrupted bytes, dropped replies. Thread-safe: the driver's
-// I/O thread and the test share it.
+// Faults: unplug, stuck encoders, corrupted bytes, dropped replies, late replies (held back
+// until the next command has arrived), and the stray NUL a baud change leaves on the line a few
+// milliseconds later (gone only if the host waits before it purges). It logs the host's
+// control calls (reset, purge, baud, waits, DTR/RTS…) so a test can check their order; its
+// waits take no real time. Thread-safe: the driver's I/O thread and the test share it.
 #pragma once
 
 #include <chrono>
 #include <deque>
 #include <mutex>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "hal/falcon/ftdi_link.hpp"
 #include "src/falcon/kinematics.hpp"
@@ -36,11 +41,13 @@ class SimFalcon final : public FtdiLink {
   bool open(std::string& why) override;
   void close() noexcept override {}
   bool set_baud(int baud) override;
-  bool set_latency_ms(int) override { return !unplugged_; }
-  bool set_line_8n1_no_flow() override { return !unplugged_; }
+  bool set_latency_ms(int ms) override;
+  bool set_line_8n1_no_flow() override;
   bool set_dtr(bool high) override;
-  bool set_rts(bool) override { return !unplugged_; }
+  bool set_rts(bool high) override;
   bool purge() override;
+  bool usb_reset() override;
+  void wait_us(int us) noexcept override;
   int write(const std::uint8_t* p, std::size_t n) noexcept override;
   int read(std::uint8_t* p, std::size_t n, int timeout_us) noexcept override;
 
@@ -51,6 +58,13 @@ class SimFalcon final : public FtdiLink {
   void unplug(bool on = true);
   void stick_encoders(bool on);
   void set_reply_delay_us(int us);
+  /// The next n replies each come one exchange late: held back until the next command has
+  /// arrived, then delivered just before that command's own reply.
+  void delay_replies(int n = 1);
+  /// The host's control calls in order: "open", "reset", "purge", "baud 9600", "wait 5000",
+  /// "dtr 1", "rts 0", "latency 16", "line", "write 3" (writes outside the runtime protocol).
+  std::vector<std::string> events() const;
+  std::uint64_t replies_sent() const;
   pcnl::falcon::Vec3 rendered_force() const;  ///< F from the last command, at the grip [N]
   std::array<int, 3> last_command() const;
   std::uint8_t last_leds() const;
@@ -59,6 +73,8 @@ class SimFalcon final : public FtdiLink {
 
  private:
   void runtime_packet(const pcnl::falcon::Packet& cmd);
+  void log(std::string e);
+  void deliver_due_nul();
 
   mutable std::mutex m_;
   Options opt_;
@@ -74,6 +90,11 @@ class SimFalcon final : public FtdiLink {
   std::array<int, 3> cmd_{};
   std::chrono::steady_clock::time_point not_before_{};
   bool was_out_[3] = {false, false, false};
+  int delay_replies_ = 0;
+  std::vector<std::uint8_t> held_;  // a late reply, delivered after the next command
+  bool nul_pending_ = false;        // a stray NUL on its way since the last baud change
+  std::vector<std::string> events_;
+  std::uint64_t replies_ = 0;
   std::mt19937_64 rng_{12345};
 };
 

@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
 namespace pcnl::falcon {
 
@@ -87,24 +86,26 @@ FkResult newton(const Vec3& target, const Vec3& start, int max_iterations, bool 
   Vec3 p = start, th;
   if (!inverse(p, th)) return res;
   Vec3 err = target - th;
+  double det = 0.0;  // of J at the last iterate: the final step is far smaller than the way to the mirror branch
   for (int it = 0; it < max_iterations && err.cwiseAbs().maxCoeff() >= kFkTol; ++it) {
     res.iterations = it + 1;
     Mat3 J;
     if (!jacobian(p, J)) return res;
+    det = J.determinant();
     const Vec3 step = J.partialPivLu().solve(err);  // Δp = Jc·e
-    double scale = 1.0;
     bool improved = false;
-    for (int h = 0; h < 12 && !improved; ++h, scale *= 0.5) {
-      const Vec3 q = p + scale * step;
+    double taken = 0.0;
+    for (int h = 0; h < 12 && !improved; ++h) {
+      const Vec3 q = p + std::ldexp(1.0, -h) * step;
       Vec3 tq;
       if (inverse(q, tq) && (target - tq).norm() < err.norm() && (!stay_on_branch || on_branch(q))) {
-        p = q, err = target - tq, improved = true;
+        taken = (q - p).norm(), p = q, err = target - tq, improved = true;
       }
     }
-    if (!improved || (scale * step).norm() < 1e-12) break;
+    if (!improved || taken < 1e-12) break;
   }
   res.p = p;
-  res.ok = err.cwiseAbs().maxCoeff() < kFkTol && on_branch(p);
+  res.ok = err.cwiseAbs().maxCoeff() < kFkTol && (res.iterations > 0 ? det < 0.0 : on_branch(p));
   return res;
 }
 
@@ -128,9 +129,9 @@ struct Seeds {
 bool in_workspace(const Vec3& p) noexcept {
   Mat3 J;
   if (!jacobian(p, J) || !(J.determinant() < 0.0)) return false;
-  // Near the singular surface the angles barely move with the grip: one count ≤ 1 mm.
-  const double resolution = kCountDeg * kPi / 180.0 / Eigen::JacobiSVD<Mat3>(J).singularValues()[2];
-  return resolution <= 1e-3;
+  // Near the singular surface the angles barely move with the grip: one count must move it
+  // ≤ 1 mm (‖J⁻¹‖ bounded by its Frobenius norm, so slightly stricter than the 2-norm).
+  return kCountDeg * kPi / 180.0 * J.inverse().norm() <= 1e-3;
 }
 
 FkResult forward(const Vec3& target, const Vec3& start) noexcept {

@@ -41,6 +41,9 @@ class PacketReader {
   /// The next packet; false when none is complete.
   bool next(Packet& out) noexcept;
   std::uint32_t dropped_bytes() const { return dropped_; }
+  /// Bytes held that are not yet a whole packet.
+  std::size_t buffered() const { return len_; }
+  void clear() noexcept { len_ = 0; }
 
  private:
   std::array<std::uint8_t, 256> buf_{};

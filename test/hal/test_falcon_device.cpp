@@ -2,7 +2,9 @@
 // detection without a reload, the bootloader upload (with the stray NUL) from a user-supplied
 // image and the refusal without one, homing by pulling out and pushing in, position by FK,
 // rendered force, zero torque until homed and on the way out, and the faults — unplug, stuck
-// encoders, corrupted and dropped replies.
+// encoders, corrupted, dropped and late replies (never taken for the next request); the USB
+// reset before the bootloader and the pause after every baud change (the late stray NUL).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -12,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "hal/clock.hpp"
 #include "hal/falcon/falcon_device.hpp"
 #include "hal/falcon/libftdi_link.hpp"
 #include "hal/falcon/sim_falcon.hpp"
@@ -196,6 +199,135 @@ TEST(FalconDevice, FaultsEndInTheRightStatus) {
     EXPECT_NE(dev.read(s), ReadStatus::disconnected);
     EXPECT_GT(dev.counters().resends, 0u);
   }
+}
+
+/// A Falcon stepped as the simulated box steps it: external I/O on a manual clock, homed.
+struct SteppedFalcon {
+  std::shared_ptr<SimFalcon> sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  ManualClock clock;
+  std::unique_ptr<FalconDevice> dev;
+  SteppedFalcon() {
+    FalconOptions o;
+    o.clock = &clock;
+    o.external_io = true;
+    o.homing_wait = [this] { clock.advance(1'000'000); };
+    dev = std::make_unique<FalconDevice>(sim, o);
+    sim->force_homed();
+  }
+  /// One cycle with the grip at p: true and the sample when the cycle published a fresh one.
+  bool cycle(const Vec3& p, HapticSample& s) {
+    sim->set_grip(p);
+    clock.advance(1'000'000);
+    dev->service();
+    return dev->read(s) == ReadStatus::ok;
+  }
+};
+
+Vec3 on_circle(int k) { return Vec3(0.02 * std::cos(0.05 * k), 0.02 * std::sin(0.05 * k), 0.125); }  // ≈ 1 mm per cycle
+
+TEST(FalconDevice, ALateReplyIsDrainedAndNeverTakenForTheNextRequest) {
+  // GIVEN a homed Falcon whose grip moves ≈ 1 mm per cycle, and every 10th reply held back
+  // until the next command has arrived (one exchange late)
+  SteppedFalcon f;
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok) << f.dev->last_error();
+  HapticSample s;
+  int fresh = 0, injected = 0;
+  for (int k = 0; k < 300; ++k) {
+    if (k % 10 == 5) f.sim->delay_replies(1), ++injected;
+    if (!f.cycle(on_circle(k), s)) continue;  // the late reply's own cycle publishes nothing
+    ++fresh;
+    // THEN every sample published is the answer to its own cycle's command, never the late one
+    ASSERT_LT((s.measured_cp - on_circle(k)).norm(), 2e-4) << "cycle " << k << ": a reply from an earlier request was used";
+  }
+  // AND the late replies were read, counted and discarded, and the stream is back in step
+  const FalconCounters c = f.dev->counters();
+  EXPECT_EQ(c.late_replies, static_cast<std::uint64_t>(injected));
+  EXPECT_GE(c.stale_bytes, 16u * static_cast<std::uint64_t>(injected));
+  EXPECT_EQ(fresh, 300 - injected);
+  for (int k = 300; k < 305; ++k) {
+    ASSERT_TRUE(f.cycle(on_circle(k), s));
+    EXPECT_LT((s.measured_cp - on_circle(k)).norm(), 2e-4);
+  }
+}
+
+TEST(FalconDevice, WithTheIoThreadALateReplyIsDiscardedAndTheGripStillTracked) {
+  // GIVEN the driver's own I/O thread and replies held one exchange late, over and over
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  sim->force_homed();
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok);
+  for (int k = 0; k < 20; ++k) {
+    sim->delay_replies(1);
+    ASSERT_TRUE(eventually([&] { return dev.counters().late_replies > static_cast<std::uint64_t>(k); })) << k;
+  }
+  // THEN it never faulted, and a new grip position is tracked exactly
+  sim->set_grip(Vec3(0.015, -0.01, 0.14));
+  HapticSample s;
+  ASSERT_TRUE(eventually([&] {
+    return dev.read(s) == ReadStatus::ok && (s.measured_cp - kin::Vec3(0.015, -0.01, 0.14)).norm() < 1e-4;
+  })) << s.measured_cp.transpose();
+  EXPECT_EQ(dev.counters().late_replies, 20u);
+}
+
+/// Index of the first event equal to `e` at or after `from`, or −1.
+long find_event(const std::vector<std::string>& ev, const std::string& e, std::size_t from = 0) {
+  for (std::size_t i = from; i < ev.size(); ++i)
+    if (ev[i] == e) return static_cast<long>(i);
+  return -1;
+}
+
+TEST(FalconDevice, TheBootloaderStepStartsWithAUsbReset) {
+  // GIVEN a Falcon without firmware WHEN the driver loads the image
+  auto sim = std::make_shared<SimFalcon>();
+  FalconOptions o;
+  o.firmware_path = fake_image(300);
+  FalconDevice dev(sim, o);
+  ASSERT_EQ(dev.configure(), HalStatus::ok) << dev.last_error();
+  // THEN the attempt reopened the link, reset it, and only then armed the bootloader (DTR edge)
+  const std::vector<std::string> ev = sim->events();
+  const long reopen = find_event(ev, "open", 1), reset = find_event(ev, "reset"), edge = find_event(ev, "dtr 1");
+  ASSERT_GE(reopen, 0);
+  ASSERT_GE(reset, 0) << "no USB reset";
+  ASSERT_GE(edge, 0);
+  EXPECT_LT(reopen, reset);
+  EXPECT_LT(reset, edge) << "the reset must come before the bootloader step";
+  EXPECT_EQ(find_event(ev, "reset", static_cast<std::size_t>(reset) + 1), -1) << "one attempt, one reset";
+}
+
+TEST(FalconDevice, EveryBaudChangeIsFollowedByThePauseBeforeTheNextPurgeOrWrite) {
+  // GIVEN a stray NUL after every baud change that arrives 2 ms later (spec §12)
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.p_stray_nul = 1.0});
+  FalconOptions o;
+  o.firmware_path = fake_image(300);
+  FalconDevice dev(sim, o);
+  // WHEN the image is loaded THEN it loads at the first attempt
+  ASSERT_EQ(dev.configure(), HalStatus::ok) << dev.last_error();
+  const std::vector<std::string> ev = sim->events();
+  EXPECT_EQ(std::count(ev.begin(), ev.end(), "reset"), 1) << "the NUL must not have spoilt an attempt";
+  // AND each baud change (boot, upload, run: twice) is followed at once by the 5 ms pause
+  int changes = 0;
+  for (std::size_t i = 0; i < ev.size(); ++i) {
+    if (ev[i].rfind("baud ", 0) != 0) continue;
+    ++changes;
+    ASSERT_LT(i + 1, ev.size());
+    EXPECT_EQ(ev[i + 1], "wait 5000") << "after " << ev[i];
+  }
+  EXPECT_GE(changes, 4);
+}
+
+TEST(FalconDevice, WithoutThePauseTheLateNulSpoilsTheUpload) {
+  // GIVEN the same stray NULs WHEN the driver is told not to pause (baud_settle 0)
+  auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.p_stray_nul = 1.0});
+  FalconOptions o;
+  o.firmware_path = fake_image(300);
+  o.baud_settle = 0;
+  o.load_attempts = 2;
+  FalconDevice dev(sim, o);
+  // THEN the NUL comes after the purge, lands in the echo, and every attempt fails
+  EXPECT_EQ(dev.configure(), HalStatus::failed);
+  EXPECT_NE(std::string(dev.last_error()).find("after 2 attempts"), std::string::npos) << dev.last_error();
 }
 
 }  // namespace

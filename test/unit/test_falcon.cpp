@@ -211,17 +211,20 @@ TEST(FalconKinematics, ColdStartForwardRecoversEveryPointOfTheWholeWorkspaceIncl
   EXPECT_LT(fallbacks, n / 100) << "the fallback is for the corners, not the common case";
 }
 
-TEST(FalconKinematics, ACornerWhereThePlainSolveLandsOnTheMirrorBranchIsFoundByTheFallback) {
-  // GIVEN a far corner whose plain Newton solve from the centre converges on the mirror branch
-  // (same three angles, 4 mm away) WHEN FK runs cold THEN it answers the point itself
-  const Vec3 p(-0.056, -0.044, 0.151667);
-  Vec3 th;
-  ASSERT_TRUE(inverse(p, th) && in_workspace(p));
-  const FkResult fk = forward(th, Vec3(0, 0, 0.125));
-  ASSERT_TRUE(fk.ok);
-  EXPECT_TRUE(fk.fallback);
-  EXPECT_LT((fk.p - p).norm(), 1e-6) << fk.p.transpose();
-  // and a point beyond the singular surface is not in the workspace
+TEST(FalconKinematics, FarCornersThePlainSolveMissesAreFoundByTheFallbackSeeds) {
+  // GIVEN far corners where Newton from the centre leaves the reach (−60, −60, 109 mm) or lands
+  // on the mirror branch beyond the singular surface (54, 60, 150 mm: same angles, 37 mm away)
+  // WHEN FK runs cold THEN the fallback seeds find the point itself
+  for (const Vec3& p : {Vec3(-0.060, -0.060, 0.109), Vec3(0.054, 0.060, 0.150)}) {
+    Vec3 th;
+    ASSERT_TRUE(inverse(p, th) && in_workspace(p)) << p.transpose();
+    const FkResult fk = forward(th, Vec3(0, 0, 0.125));
+    ASSERT_TRUE(fk.ok) << p.transpose();
+    EXPECT_TRUE(fk.fallback) << p.transpose();
+    EXPECT_LT((fk.p - p).norm(), 1e-6) << fk.p.transpose();
+  }
+  // the mirror twin and a point just beyond the singular surface are outside the workspace
+  EXPECT_FALSE(in_workspace(Vec3(0.0713501, 0.0775181, 0.122621)));
   EXPECT_FALSE(in_workspace(Vec3(-0.058, -0.042, 0.151667)));
 }
 
