@@ -177,6 +177,10 @@ void SimFalcon::runtime_packet(const Packet& pk) {
   for (std::uint8_t b : held_) rx_.push_back(b);
   held_.clear();
   std::uniform_real_distribution<double> u(0, 1);
+  if (drop_replies_ > 0) {
+    --drop_replies_;
+    return;
+  }
   if (opt_.p_drop > 0 && u(rng_) < opt_.p_drop) return;
   if (opt_.p_corrupt > 0 && u(rng_) < opt_.p_corrupt) reply[1 + rng_() % 14] = '>';
   ++replies_;
@@ -231,6 +235,10 @@ void SimFalcon::set_reply_delay_us(int us) {
 void SimFalcon::delay_replies(int n) {
   std::lock_guard<std::mutex> l(m_);
   delay_replies_ = n;
+}
+void SimFalcon::drop_replies(int n) {
+  std::lock_guard<std::mutex> l(m_);
+  drop_replies_ = n;
 }
 std::vector<std::string> SimFalcon::events() const {
   std::lock_guard<std::mutex> l(m_);

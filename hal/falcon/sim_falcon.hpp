@@ -61,6 +61,8 @@ class SimFalcon final : public FtdiLink {
   /// The next n replies each come one exchange late: held back until the next command has
   /// arrived, then delivered just before that command's own reply.
   void delay_replies(int n = 1);
+  /// The next n replies are lost.
+  void drop_replies(int n = 1);
   /// The host's control calls in order: "open", "reset", "purge", "baud 9600", "wait 5000",
   /// "dtr 1", "rts 0", "latency 16", "line", "write 3" (writes outside the runtime protocol).
   std::vector<std::string> events() const;
@@ -90,7 +92,7 @@ class SimFalcon final : public FtdiLink {
   std::array<int, 3> cmd_{};
   std::chrono::steady_clock::time_point not_before_{};
   bool was_out_[3] = {false, false, false};
-  int delay_replies_ = 0;
+  int delay_replies_ = 0, drop_replies_ = 0;
   std::vector<std::uint8_t> held_;  // a late reply, delivered after the next command
   bool nul_pending_ = false;        // a stray NUL on its way since the last baud change
   std::vector<std::string> events_;

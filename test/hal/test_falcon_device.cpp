@@ -251,6 +251,26 @@ TEST(FalconDevice, ALateReplyIsDrainedAndNeverTakenForTheNextRequest) {
   }
 }
 
+TEST(FalconDevice, ALostReplyCostsACycleOrTwoAndNeverShiftsTheStream) {
+  // GIVEN the moving grip WHEN single replies are lost now and then (one packet then comes for
+  // two requests: lost or late, the host cannot tell)
+  SteppedFalcon f;
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok) << f.dev->last_error();
+  HapticSample s;
+  int fresh = 0;
+  for (int k = 0; k < 200; ++k) {
+    if (k % 20 == 7) f.sim->drop_replies(1);
+    if (!f.cycle(on_circle(k), s)) continue;
+    ++fresh;
+    // THEN what is published always answers its own cycle
+    ASSERT_LT((s.measured_cp - on_circle(k)).norm(), 2e-4) << "cycle " << k;
+  }
+  // AND the stream recovers each time within two cycles (no cascade into a link fault)
+  EXPECT_GE(fresh, 200 - 10 * 3);
+  EXPECT_NE(f.dev->read(s), ReadStatus::disconnected);
+}
+
 TEST(FalconDevice, WithTheIoThreadALateReplyIsDiscardedAndTheGripStillTracked) {
   // GIVEN the driver's own I/O thread and replies held one exchange late, over and over
   auto sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
