@@ -34,7 +34,7 @@ bool FalconDevice::set_baud(int baud) {
 
 bool FalconDevice::purge() {
   reader_.clear();
-  owed_ = 0, unsure_ = false;  // nothing sent before the purge can still be answered
+  owed_ = 0, unsure_ = false;  // the purge empties both FIFOs: what was owed is given up
   return link_->purge();
 }
 
@@ -68,11 +68,11 @@ bool FalconDevice::exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status
   const pcnl::falcon::Packet out = pcnl::falcon::encode_command(c);
   if (link_->write(out.data(), out.size()) != 16) return false;
   int taken = 0;  // packets that came in answer to earlier writes (replies come in order)
+  const std::uint32_t dropped = reader_.dropped_bytes();
   const auto end = clock_type::now() + std::chrono::microseconds(timeout_us);
   while (clock_type::now() < end) {
     const int r = link_->read(rx_, sizeof rx_, 1000);
     if (r < 0) return false;
-    const std::uint32_t dropped = reader_.dropped_bytes();
     reader_.feed(rx_, static_cast<std::size_t>(r));
     for (pcnl::falcon::Packet p; reader_.next(p);) {
       if (owed_ > 0) {

@@ -14,8 +14,9 @@
 // changing while a force is rendered (stuck) → zero torque and the device reports disconnected.
 // Late replies: the protocol has no sequence numbers, so the driver counts the writes still
 // owed a reply; before each exchange it discards what answers an earlier write (counted in
-// stale_bytes / late_replies), and after a write the first packets to come go to the owed
-// writes, never to the new one. When one packet came for two writes (a lost or a late reply:
+// stale_bytes / late_replies: leftovers of the last read always, the link's buffer whenever a
+// reply is owed — in step nothing else can wait there, and an empty read costs a 1 ms latency
+// period), and after a write the first packets to come go to the owed writes, never the new one. When one packet came for two writes (a lost or a late reply:
 // the host cannot tell), the next exchange listens one reply timeout before it writes. A run of
 // consecutive replies each held until the next write looks exactly like a lost one followed by
 // normal replies; in that case alone one reply can be taken one exchange late.

@@ -70,6 +70,7 @@ bool jacobian(const Vec3& p, Mat3& J) noexcept {
 namespace {
 
 constexpr double kFkTol = 1e-9;  // [rad] on every thigh angle (spec §7.6)
+constexpr int kMaxSeeds = 12;    // fallback solves tried at most
 
 // det J < 0 at the workspace centre; the surface det J = 0 (a singularity) separates the
 // device's assembly branch from a mirror one the model also reaches in a few far corners,
@@ -146,10 +147,13 @@ FkResult forward(const Vec3& target, const Vec3& start) noexcept {
     const auto u = static_cast<std::size_t>(k);
     order[u] = k, dist[u] = (seeds.th[u] - target).squaredNorm();
   }
-  std::sort(order.begin(), order.begin() + seeds.n,
-            [&](int x, int y) { return dist[static_cast<std::size_t>(x)] < dist[static_cast<std::size_t>(y)]; });
+  // The nearest few only: the whole workspace needs at most 9 (1 mm sweep), and angles out of
+  // reach (a garbled reply) must not stall the I/O thread: ≤ 12 solves, ≈ 0.3 ms.
+  const int tries = std::min(seeds.n, kMaxSeeds);
+  std::partial_sort(order.begin(), order.begin() + tries, order.begin() + seeds.n,
+                    [&](int x, int y) { return dist[static_cast<std::size_t>(x)] < dist[static_cast<std::size_t>(y)]; });
   const int first_iterations = res.iterations;
-  for (int k = 0; k < seeds.n; ++k) {
+  for (int k = 0; k < tries; ++k) {
     res = newton(target, seeds.p[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])], 40, true);
     res.iterations += first_iterations;
     res.seeds_tried = k + 1;
