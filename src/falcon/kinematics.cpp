@@ -70,7 +70,7 @@ bool jacobian(const Vec3& p, Mat3& J) noexcept {
 namespace {
 
 constexpr double kFkTol = 1e-9;  // [rad] on every thigh angle (spec §7.6)
-constexpr int kMaxSeeds = 12;    // fallback solves tried at most
+constexpr int kMaxSeeds = 24;    // fallback solves tried at most
 
 // det J < 0 at the workspace centre; the surface det J = 0 (a singularity) separates the
 // device's assembly branch from a mirror one the model also reaches in a few far corners,
@@ -110,16 +110,17 @@ FkResult newton(const Vec3& target, const Vec3& start, int max_iterations, bool 
   return res;
 }
 
-// Fallback seeds: a 5 × 5 × 5 grid over x, y ∈ [−50, 50] mm, z ∈ [80, 170] mm, the points on
-// the branch, with their angles. Built once (no heap); tried nearest in angle first.
+// Fallback seeds: a 7 × 7 × 7 grid over the whole box, x, y ∈ [−60, 60] mm, z ∈ [75, 175] mm,
+// the points in reach on the branch, with their angles. Built once (no heap); tried nearest in
+// angle first.
 struct Seeds {
-  std::array<Vec3, 125> p, th;
+  std::array<Vec3, 343> p, th;
   int n = 0;
   Seeds() {
-    for (int i = 0; i < 5; ++i)
-      for (int j = 0; j < 5; ++j)
-        for (int k = 0; k < 5; ++k) {
-          const Vec3 q(-0.05 + 0.025 * i, -0.05 + 0.025 * j, 0.08 + 0.0225 * k);
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 7; ++j)
+        for (int k = 0; k < 7; ++k) {
+          const Vec3 q(-0.06 + 0.02 * i, -0.06 + 0.02 * j, 0.075 + 0.1 * k / 6);
           if (on_branch(q) && inverse(q, th[static_cast<std::size_t>(n)])) p[static_cast<std::size_t>(n++)] = q;
         }
   }
@@ -141,14 +142,15 @@ FkResult forward(const Vec3& target, const Vec3& start) noexcept {
   if (res.ok) return res;
   // Far corners: the plain solve from the start leaves the reach or lands on the mirror branch.
   static const Seeds seeds;
-  std::array<int, 125> order;
-  std::array<double, 125> dist;
+  std::array<int, 343> order;
+  std::array<double, 343> dist;
   for (int k = 0; k < seeds.n; ++k) {
     const auto u = static_cast<std::size_t>(k);
     order[u] = k, dist[u] = (seeds.th[u] - target).squaredNorm();
   }
-  // The nearest few only: the whole workspace needs at most 9 (1 mm sweep), and angles out of
-  // reach (a garbled reply) must not stall the I/O thread: ≤ 12 solves, ≈ 0.3 ms.
+  // The nearest few only: 2 million random points of the workspace needed at most 19 (nearly
+  // all one), and angles out of reach (a garbled reply) must not stall the I/O thread: ≤ 24
+  // solves, ≈ 0.5 ms.
   const int tries = std::min(seeds.n, kMaxSeeds);
   std::partial_sort(order.begin(), order.begin() + tries, order.begin() + seeds.n,
                     [&](int x, int y) { return dist[static_cast<std::size_t>(x)] < dist[static_cast<std::size_t>(y)]; });

@@ -44,7 +44,7 @@ struct FkResult {
 /// Position from thigh angles by Newton on IK, warm-started at `start` (cold: (0, 0, 0.125);
 /// a start out of reach is replaced by it). When that solve does not converge on the branch
 /// (far corners: the step leaves the reach, or lands on the mirror branch), fallback seeds over
-/// the workspace are tried nearest in angle first (the 12 nearest at most: bounded time), each
+/// the workspace are tried nearest in angle first (the 24 nearest at most: bounded time), each
 /// with steps that never cross the singular surface. Allocation-free.
 FkResult forward(const Vec3& theta1, const Vec3& start) noexcept;
 

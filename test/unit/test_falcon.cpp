@@ -228,6 +228,15 @@ TEST(FalconKinematics, FarCornersThePlainSolveMissesAreFoundByTheFallbackSeeds) 
   EXPECT_FALSE(in_workspace(Vec3(-0.058, -0.042, 0.151667)));
 }
 
+TEST(FalconKinematics, AnglesOutOfReachFailAfterABoundedNumberOfFallbackSolves) {
+  // GIVEN thigh angles no grip position has (a garbled reply) WHEN FK runs cold THEN it reports
+  // the failure after the nearest 24 seeds, not all of them (the I/O thread must not stall)
+  const FkResult fk = forward(Vec3(2.8, -1.2, 2.9), Vec3(0, 0, 0.125));
+  EXPECT_FALSE(fk.ok);
+  EXPECT_TRUE(fk.fallback);
+  EXPECT_EQ(fk.seeds_tried, 24);
+}
+
 TEST(FalconKinematics, ForceToCommandsAsTheTableWithProportionalScaling) {
   const ForceToCommand cfg{10000.0, 100.0};  // the table's forces go up to 20 N: no software limit here
   struct Row {
