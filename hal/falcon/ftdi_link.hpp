@@ -1,7 +1,7 @@
 // The FTDI seam of the Falcon (specs/falcon-protocol.md §2, §13): what the driver asks of the
 // USB-serial bridge. The real link is libftdi1 (libftdi_link.hpp, the only file with USB
-// calls); the simulated Falcon implements the same seam at the byte level. Time passes for the
-// driver only through the link (read timeouts, wait_us), so a simulated link never really waits.
+// calls); the simulated Falcon implements the same seam at the byte level. The driver's pauses
+// (after a baud change) go through the link's wait_us, so a simulated link never really waits.
 #pragma once
 
 #include <cstddef>
