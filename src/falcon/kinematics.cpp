@@ -67,39 +67,101 @@ bool jacobian(const Vec3& p, Mat3& J) noexcept {
   return true;
 }
 
-FkResult forward(const Vec3& target, const Vec3& start) noexcept {
+namespace {
+
+constexpr double kFkTol = 1e-9;  // [rad] on every thigh angle (spec §7.6)
+constexpr int kMaxSeeds = 24;    // fallback solves tried at most
+
+// det J < 0 at the workspace centre; the surface det J = 0 (a singularity) separates the
+// device's assembly branch from a mirror one the model also reaches in a few far corners,
+// where the same three angles have a second position.
+bool on_branch(const Vec3& p) noexcept {
+  Mat3 J;
+  return jacobian(p, J) && J.determinant() < 0.0;
+}
+
+// Damped Newton on IK from `start`: halve the step while the trial point is out of reach, the
+// error does not decrease or (stay_on_branch) the trial point crosses the singular surface.
+FkResult newton(const Vec3& target, const Vec3& start, int max_iterations, bool stay_on_branch) noexcept {
   FkResult res;
-  Vec3 p = start;
-  Vec3 th;
-  if (!inverse(p, th)) {
-    p = Vec3(0, 0, 0.125);
-    if (!inverse(p, th)) return res;
-  }
+  Vec3 p = start, th;
+  if (!inverse(p, th)) return res;
   Vec3 err = target - th;
-  for (int it = 0; it < 20; ++it) {
+  double det = 0.0;  // of J at the last iterate: the final step is far smaller than the way to the mirror branch
+  for (int it = 0; it < max_iterations && err.cwiseAbs().maxCoeff() >= kFkTol; ++it) {
     res.iterations = it + 1;
-    if (err.cwiseAbs().maxCoeff() < 1e-9) {
-      res.p = p, res.ok = true;
-      return res;
-    }
     Mat3 J;
     if (!jacobian(p, J)) return res;
+    det = J.determinant();
     const Vec3 step = J.partialPivLu().solve(err);  // Δp = Jc·e
-    double scale = 1.0;
     bool improved = false;
-    for (int h = 0; h < 12; ++h, scale *= 0.5) {  // halve while out of reach or not better
-      const Vec3 q = p + scale * step;
+    double taken = 0.0;
+    for (int h = 0; h < 12 && !improved; ++h) {
+      const Vec3 q = p + std::ldexp(1.0, -h) * step;
       Vec3 tq;
-      if (inverse(q, tq) && (target - tq).norm() < err.norm()) {
-        p = q, err = target - tq, improved = true;
-        break;
+      if (inverse(q, tq) && (target - tq).norm() < err.norm() && (!stay_on_branch || on_branch(q))) {
+        taken = (q - p).norm(), p = q, err = target - tq, improved = true;
       }
     }
-    if (!improved) break;
-    if ((scale * step).norm() < 1e-12) break;
+    if (!improved || taken < 1e-12) break;
   }
   res.p = p;
-  res.ok = err.cwiseAbs().maxCoeff() < 1e-9;
+  res.ok = err.cwiseAbs().maxCoeff() < kFkTol && (res.iterations > 0 ? det < 0.0 : on_branch(p));
+  return res;
+}
+
+// Fallback seeds: a 7 × 7 × 7 grid over the whole box, x, y ∈ [−60, 60] mm, z ∈ [75, 175] mm,
+// the points in reach on the branch, with their angles. Built once (no heap); tried nearest in
+// angle first.
+struct Seeds {
+  std::array<Vec3, 343> p, th;
+  int n = 0;
+  Seeds() {
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 7; ++j)
+        for (int k = 0; k < 7; ++k) {
+          const Vec3 q(-0.06 + 0.02 * i, -0.06 + 0.02 * j, 0.075 + 0.1 * k / 6);
+          if (on_branch(q) && inverse(q, th[static_cast<std::size_t>(n)])) p[static_cast<std::size_t>(n++)] = q;
+        }
+  }
+};
+
+}  // namespace
+
+bool in_workspace(const Vec3& p) noexcept {
+  Mat3 J;
+  if (!jacobian(p, J) || !(J.determinant() < 0.0)) return false;
+  // Near the singular surface the angles barely move with the grip: one count must move it
+  // ≤ 1 mm (‖J⁻¹‖ bounded by its Frobenius norm, so slightly stricter than the 2-norm).
+  return kCountDeg * kPi / 180.0 * J.inverse().norm() <= 1e-3;
+}
+
+FkResult forward(const Vec3& target, const Vec3& start) noexcept {
+  Vec3 th;
+  FkResult res = newton(target, inverse(start, th) ? start : Vec3(0, 0, 0.125), 20, false);
+  if (res.ok) return res;
+  // Far corners: the plain solve from the start leaves the reach or lands on the mirror branch.
+  static const Seeds seeds;
+  std::array<int, 343> order;
+  std::array<double, 343> dist;
+  for (int k = 0; k < seeds.n; ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    order[u] = k, dist[u] = (seeds.th[u] - target).squaredNorm();
+  }
+  // The nearest few only: 2 million random points of the workspace needed at most 19 (nearly
+  // all one), and angles out of reach (a garbled reply) must not stall the I/O thread: ≤ 24
+  // solves, ≈ 0.5 ms.
+  const int tries = std::min(seeds.n, kMaxSeeds);
+  std::partial_sort(order.begin(), order.begin() + tries, order.begin() + seeds.n,
+                    [&](int x, int y) { return dist[static_cast<std::size_t>(x)] < dist[static_cast<std::size_t>(y)]; });
+  const int first_iterations = res.iterations;
+  for (int k = 0; k < tries; ++k) {
+    res = newton(target, seeds.p[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])], 40, true);
+    res.iterations += first_iterations;
+    res.seeds_tried = k + 1;
+    if (res.ok) break;
+  }
+  res.fallback = true;
   return res;
 }
 
