@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <sstream>
 #include <string>
 
 #include "fsm/states.hpp"
@@ -115,7 +116,9 @@ TEST(PcnldFatal, WithoutTheTestHookTheTriggerIsRefusedAndNothingCrashes) {
 TEST(PcnldFatal, TheSystemdUnitNeverRestartsTheDaemon) {
   std::ifstream in("tools/install/pcnld.service");
   ASSERT_TRUE(in) << "run from the repository root";
-  std::string text((std::istreambuf_iterator<char>(in)), {});
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
   EXPECT_TRUE(std::regex_search(text, std::regex("\\nRestart=no\\n"))) << "a crashed box is restarted by a person, into Boot";
 }
 

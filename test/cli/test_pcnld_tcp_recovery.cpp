@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -52,9 +53,9 @@ const Plan& plan() {
 
 // meca500-sim on a port (0: any), journaling what it receives.
 struct Emulator {
-  explicit Emulator(int port, const std::string& journal) {
+  explicit Emulator(int at_port, const std::string& journal) {
     proc = std::make_unique<ChildProcess>(std::vector<std::string>{pcnl::testing::bin_dir() + "/meca500-sim", "--port",
-                                                                   std::to_string(port), "--journal", journal});
+                                                                   std::to_string(at_port), "--journal", journal});
     const std::string l = proc->read_line(10);
     EXPECT_EQ(l.rfind("port ", 0), 0u) << "meca500-sim did not start: '" << l << "'";
     this->port = l.rfind("port ", 0) == 0 ? std::stoi(l.substr(5)) : 0;
@@ -65,7 +66,9 @@ struct Emulator {
 
 std::string read_file(const std::string& f) {
   std::ifstream in(f);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 TEST(PcnldTcp, TheFatalPathsLastBytesToTheArmAreVelocityZeroThenPause) {
