@@ -15,6 +15,7 @@
 
 #include "src/field/demonstration.hpp"
 #include "src/telemetry/record.hpp"
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 
 namespace {
@@ -25,30 +26,7 @@ namespace fs = std::filesystem;
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-struct Planned {
-  std::string dir, path;
-  int candidate = -1;
-};
-
-// One small plan for the suite (the planner is tested elsewhere).
-const Planned& planned() {
-  static const Planned p = [] {
-    Planned q;
-    q.dir = ::testing::TempDir() + "/pcnld-cli-" + std::to_string(getpid());
-    fs::create_directories(q.dir);
-    const ToolRun r =
-        run_tool("pcnl-plan", "plan config/scenarios/phantom.toml --pop 40 --generations 30 --no-plot --out " + q.dir + "/plan");
-    EXPECT_EQ(r.status, 0) << r.out;
-    q.path = q.dir + "/plan/path.toml";
-    std::ifstream in(q.path);
-    std::string line;
-    while (std::getline(in, line))
-      if (line.rfind("candidate = ", 0) == 0) q.candidate = std::stoi(line.substr(12));
-    EXPECT_GE(q.candidate, 0);
-    return q;
-  }();
-  return p;
-}
+const pcnl::testing::PlanFixture& planned() { return pcnl::testing::small_plan("pcnld-cli"); }
 
 std::string write(const std::string& name, const std::string& text) {
   const std::string f = planned().dir + "/" + name;
@@ -57,7 +35,7 @@ std::string write(const std::string& name, const std::string& text) {
 }
 
 TEST(Pcnld, RunsTheProcedureFromAScriptOnVirtualTimeAndRecordsADemonstration) {
-  const Planned& p = planned();
+  const pcnl::testing::PlanFixture& p = planned();
   const std::string script = write("full.script", "wait Standby 10\nselect-path " + std::to_string(p.candidate) +
                                                       "\nstep\nwait AwaitIncision 30\nstep\nwait AtCalyx 30\nstep\n"
                                                       "wait Teleop 20\nrecord start\nsleep 3\nrecord stop\nstep\n"
@@ -83,7 +61,7 @@ TEST(Pcnld, RunsTheProcedureFromAScriptOnVirtualTimeAndRecordsADemonstration) {
 }
 
 TEST(Pcnld, SteppedThroughItsSocketThenKilledLeavesALogThatReadsCleanly) {
-  const Planned& p = planned();
+  const pcnl::testing::PlanFixture& p = planned();
   const std::string sock = p.dir + "/pcnld.sock", log = p.dir + "/killed.log";
   pcnl::testing::ChildProcess d({pcnl::testing::bin_dir() + "/pcnld", "--config", "config/sim.toml", "--no-realtime", "--path",
                                  p.path, "--socket", sock, "--log", log});
@@ -109,7 +87,7 @@ TEST(Pcnld, SteppedThroughItsSocketThenKilledLeavesALogThatReadsCleanly) {
 }
 
 TEST(Pcnld, RefusesBadInputWithAClearMessage) {
-  const Planned& p = planned();
+  const pcnl::testing::PlanFixture& p = planned();
   ToolRun r = run_tool("pcnld", "");
   EXPECT_EQ(r.status, 2) << r.out;
   r = run_tool("pcnld", "--path " + p.path);

@@ -14,6 +14,7 @@
 
 #include "fsm/states.hpp"
 #include "src/telemetry/record.hpp"
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 
 namespace {
@@ -26,39 +27,19 @@ namespace tel = pcnl::telemetry;
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-struct Plan {
-  std::string dir, path;
-  int candidate = -1;
-};
-
-const Plan& plan() {
-  static const Plan p = [] {
-    Plan q;
-    q.dir = ::testing::TempDir() + "/pcnld-fatal-" + std::to_string(getpid());
-    fs::create_directories(q.dir);
-    const ToolRun r =
-        run_tool("pcnl-plan", "plan config/scenarios/phantom.toml --pop 40 --generations 30 --no-plot --out " + q.dir + "/plan");
-    EXPECT_EQ(r.status, 0) << r.out;
-    q.path = q.dir + "/plan/path.toml";
-    std::ifstream in(q.path);
-    for (std::string line; std::getline(in, line);)
-      if (line.rfind("candidate = ", 0) == 0) q.candidate = std::stoi(line.substr(12));
-    return q;
-  }();
-  return p;
-}
+const pcnl::testing::PlanFixture& plan() { return pcnl::testing::small_plan("pcnld-fatal"); }
 
 // pcnld through the procedure to Navigation/Teleop, then `crash HOW`.
 ToolRun crash_in_teleop(const std::string& how, const std::string& log, bool hooks = true) {
-  const Plan& p = plan();
+  const pcnl::testing::PlanFixture& p = plan();
   const std::string script = p.dir + "/crash-" + how + ".script";
   std::ofstream(script) << "wait Standby 10\nselect-path " << p.candidate
                         << "\nsim pedal press\nstep\nwait AwaitIncision 30\nstep\nwait AtCalyx 30\nstep\nwait Teleop 20\n"
                            "sleep 1\ncrash "
                         << how << "\n";
   return run_shell(std::string(hooks ? "PCNL_TEST_HOOKS=1 " : "env -u PCNL_TEST_HOOKS ") + pcnl::testing::bin_dir() +
-                   "/pcnld --config config/sim.toml --virtual-time --no-realtime --operator expert --socket '' --path " +
-                   p.path + " --log " + log + " --script " + script + " 2>&1");
+                   "/pcnld --config config/sim.toml --virtual-time --no-realtime --operator expert --socket '' --path " + p.path +
+                   " --log " + log + " --script " + script + " 2>&1");
 }
 
 // What every fatal run must show: the devices' last inputs, the log's last record, the time.

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 
 namespace {
@@ -29,27 +30,7 @@ namespace fs = std::filesystem;
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-struct Plan {
-  std::string dir, path;
-  int candidate = -1;
-};
-
-const Plan& plan() {
-  static const Plan p = [] {
-    Plan q;
-    q.dir = ::testing::TempDir() + "/pcnld-tcp-" + std::to_string(getpid());
-    fs::create_directories(q.dir);
-    const ToolRun r =
-        run_tool("pcnl-plan", "plan config/scenarios/phantom.toml --pop 40 --generations 30 --no-plot --out " + q.dir + "/plan");
-    EXPECT_EQ(r.status, 0) << r.out;
-    q.path = q.dir + "/plan/path.toml";
-    std::ifstream in(q.path);
-    for (std::string line; std::getline(in, line);)
-      if (line.rfind("candidate = ", 0) == 0) q.candidate = std::stoi(line.substr(12));
-    return q;
-  }();
-  return p;
-}
+const pcnl::testing::PlanFixture& plan() { return pcnl::testing::small_plan("pcnld-tcp"); }
 
 // meca500-sim on a port (0: any), journaling what it receives.
 struct Emulator {
@@ -72,7 +53,7 @@ std::string read_file(const std::string& f) {
 }
 
 TEST(PcnldTcp, TheFatalPathsLastBytesToTheArmAreVelocityZeroThenPause) {
-  const Plan& p = plan();
+  const pcnl::testing::PlanFixture& p = plan();
   const std::string journal = p.dir + "/fatal.journal", script = p.dir + "/fatal.script", log = p.dir + "/fatal.log";
   Emulator emu(0, journal);
   ASSERT_GT(emu.port, 0);
@@ -96,7 +77,7 @@ TEST(PcnldTcp, TheFatalPathsLastBytesToTheArmAreVelocityZeroThenPause) {
 }
 
 TEST(PcnldTcp, AfterAnEstopResetAFreshPedalPressAndResumeTheArmMovesAgain) {
-  const Plan& p = plan();
+  const pcnl::testing::PlanFixture& p = plan();
   const std::string journal = p.dir + "/estop.journal", script = p.dir + "/estop.script";
   Emulator emu(0, journal);
   ASSERT_GT(emu.port, 0);
@@ -117,7 +98,7 @@ TEST(PcnldTcp, AfterAnEstopResetAFreshPedalPressAndResumeTheArmMovesAgain) {
 }
 
 TEST(PcnldTcp, AfterTheEmulatorIsKilledAndRestartedTheArmReconnectsAndOnActivateTheProcedureResumes) {
-  const Plan& p = plan();
+  const pcnl::testing::PlanFixture& p = plan();
   const std::string sock = p.dir + "/drop.sock", j1 = p.dir + "/drop1.journal", j2 = p.dir + "/drop2.journal";
   auto emu = std::make_unique<Emulator>(0, j1);
   const int port = emu->port;
@@ -127,8 +108,8 @@ TEST(PcnldTcp, AfterTheEmulatorIsKilledAndRestartedTheArmReconnectsAndOnActivate
   for (int k = 0; k < 300 && !fs::exists(sock); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_TRUE(fs::exists(sock)) << "pcnld did not open its control socket";
   const std::string st = "--socket " + sock + " --timeout 20 ";
-  ToolRun r = run_tool("pcnl-step", st + "'wait Standby 30' 'select-path " + std::to_string(p.candidate) +
-                                        "' step 'wait Approach 10'");
+  ToolRun r =
+      run_tool("pcnl-step", st + "'wait Standby 30' 'select-path " + std::to_string(p.candidate) + "' step 'wait Approach 10'");
   ASSERT_EQ(r.status, 0) << r.out;
   kill(emu->proc->pid(), SIGKILL);
   r = run_tool("pcnl-step", st + "'wait Fault/ControlledStop 10' status");

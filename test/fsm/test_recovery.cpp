@@ -65,8 +65,8 @@ bool walk_to(testing::SimRig& rig, const Phase& p) {
   }
   // Navigation and retraction: through to teleop first.
   const bool ok = starts(rig.command(CommandKind::step), "ok") && rig.run_until("AwaitIncision", 30000) &&
-       starts(rig.command(CommandKind::step), "ok") && rig.run_until("AtCalyx", 30000) &&
-       starts(rig.command(CommandKind::step), "ok") && rig.run_until("Navigation/Teleop", 20000);
+                  starts(rig.command(CommandKind::step), "ok") && rig.run_until("AtCalyx", 30000) &&
+                  starts(rig.command(CommandKind::step), "ok") && rig.run_until("Navigation/Teleop", 20000);
   if (!ok) return false;
   for (int k = 0; k < 500; ++k) rig.tick();
   if (ph == "retraction") {
@@ -165,8 +165,9 @@ TEST(RecoveryAbort, InsideWithTheArmDownItHoldsAndSaysWhyThenRetractsOnceTheArmI
   act(rig, "drop-arm");
   ASSERT_TRUE(rig.run_until("Fault/ControlledStop", 500)) << rig.state();
   std::string r = rig.command(CommandKind::abort);
-  EXPECT_EQ(r, "refused: abort: holding: the retraction needs the arm and the safety node, and arm is down (status says "
-               "what its recovery is doing)");
+  EXPECT_EQ(r,
+            "refused: abort: holding: the retraction needs the arm and the safety node, and arm is down (status says "
+            "what its recovery is doing)");
   EXPECT_NE(rig.state().find("Fault/ControlledStop"), std::string::npos) << "holds: " << rig.state();
   act(rig, "restore-arm");
   for (int k = 0; k < 20000 && rig.sys->box().arm->lifecycle() != hal::Lifecycle::inactive; ++k) rig.tick();
