@@ -52,8 +52,8 @@ class World {
   /// After a blocking bring-up that advanced a device's own time: lines the box clock up.
   virtual void settle() noexcept = 0;
   /// The operator's hands and feet and fault injection, by name: "pedal press|release",
-  /// "estop press|release", "clutch press|release", "drop-arm", "unplug-haptic",
-  /// "can-silence on|off". Between ticks.
+  /// "estop press|release", "clutch press|release", "drop-arm", "restore-arm", "arm-error",
+  /// "unplug-haptic", "replug-haptic", "can-silence on|off". Between ticks.
   virtual WorldStatus act(std::string_view action) = 0;
   /// The fatal path's witness: what the simulated devices received last ("falcon: motor 0 0 0;
   /// node: …"), written into out (NUL-terminated); returns its length, 0 on a real box.
@@ -66,7 +66,9 @@ class World {
 
 /// The names act() knows, for messages.
 inline constexpr const char* kWorldActions =
-    "pedal press|release, estop press|release, clutch press|release, drop-arm, restore-arm, arm-error, unplug-haptic, can-silence on|off";
+    "pedal press|release, estop press|release, clutch press|release, drop-arm, restore-arm, arm-error, unplug-haptic, "
+    "replug-haptic, can-silence "
+    "on|off";
 
 /// A real box: nothing around the devices to step or act on.
 class NullWorld final : public World {

@@ -22,7 +22,9 @@ constexpr double kDeg = M_PI / 180.0;
 constexpr int kMaxOwed = 4;  // unanswered writes remembered (more: the link is gone anyway)
 }  // namespace
 
-FalconDevice::FalconDevice(std::shared_ptr<FtdiLink> link, FalconOptions opt) : link_(std::move(link)), opt_(std::move(opt)) {}
+FalconDevice::FalconDevice(std::shared_ptr<FtdiLink> link, FalconOptions opt) : link_(std::move(link)), opt_(std::move(opt)) {
+  open_why_.reserve(256);
+}
 
 FalconDevice::~FalconDevice() { stop_thread(); }
 
@@ -73,7 +75,9 @@ bool FalconDevice::exchange(const pcnl::falcon::Command& c, pcnl::falcon::Status
   const std::uint32_t dropped = reader_.dropped_bytes();
   const auto end = clock_type::now() + std::chrono::microseconds(timeout_us);
   while (clock_type::now() < end) {
-    const int r = link_->read(rx_, sizeof rx_, 1000);
+    // Never past the exchange's own timeout (external_io probes are 200 µs).
+    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(end - clock_type::now()).count();
+    const int r = link_->read(rx_, sizeof rx_, static_cast<int>(std::clamp<long>(left, 0, 1000)));
     if (r < 0) return false;
     reader_.feed(rx_, static_cast<std::size_t>(r));
     for (pcnl::falcon::Packet p; reader_.next(p);) {
@@ -180,8 +184,10 @@ bool FalconDevice::on_configure() {
 }
 
 bool FalconDevice::on_activate() {
+  if (io_.joinable()) stop_thread();  // a thread parked after a reconnect: a blocking activation replaces it
+  rec_ = Recovery::idle;
   fault_ = false;
-  fault_reason_ = 0;
+  fault_reason_ = kNone;
   run_ = true;
   if (opt_.external_io) {
     ext_ = Loop{};
@@ -198,7 +204,8 @@ bool FalconDevice::on_activate() {
     if (!fault_) why_ = "the Falcon did not home: pull the grip all the way out, then push it straight all the way in";
     return false;
   }
-  io_ = std::thread([this] { loop(); });
+  alive_ = true;
+  io_ = std::thread([this] { thread_main(); });
   const auto end = clock_type::now() + std::chrono::duration<double>(opt_.homing_timeout);
   while (clock_type::now() < end) {
     HapticSample s;
@@ -214,15 +221,18 @@ bool FalconDevice::on_activate() {
 
 bool FalconDevice::on_deactivate() {
   stop_thread();
+  rec_ = Recovery::idle;
   return true;
 }
 
 void FalconDevice::on_cleanup() {
   stop_thread();
+  rec_ = Recovery::idle;  // cancels a reconnect or an activation in progress
   link_->close();
 }
 
 void FalconDevice::stop_thread() {
+  alive_ = false;
   run_ = false;
   if (io_.joinable()) io_.join();
   pcnl::falcon::Status s;
@@ -230,14 +240,6 @@ void FalconDevice::stop_thread() {
 }
 
 std::int64_t FalconDevice::now() const noexcept { return opt_.clock ? opt_.clock->now_ns() : now_ns(); }
-
-void FalconDevice::loop() {
-  Loop l;
-  l.last_valid = now();
-  while (run_ && cycle(l)) {}
-  pcnl::falcon::Status s;
-  exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque
-}
 
 void FalconDevice::service() noexcept {
   if (!opt_.external_io || !run_ || fault_) return;
@@ -273,7 +275,7 @@ bool FalconDevice::cycle(Loop& l) {
   const std::int64_t t = now();
   if (!got) {
     if (t - l.last_valid > link_timeout) {
-      fault_reason_ = 1;
+      fault_reason_ = kLinkFault;
       fault_ = true;
       return false;
     }
@@ -294,7 +296,7 @@ bool FalconDevice::cycle(Loop& l) {
   if (s.encoder == l.last_enc && l.force.norm() > opt_.stuck_force && homed) {
     if (l.stuck_since < 0) l.stuck_since = t;
     if (t - l.stuck_since > static_cast<std::int64_t>(opt_.stuck_timeout * 1e9)) {
-      fault_reason_ = 2;
+      fault_reason_ = kStuck;
       fault_ = true;
       return false;
     }
@@ -307,6 +309,7 @@ bool FalconDevice::cycle(Loop& l) {
   st.sample.measured_cp = kin::Vec3(l.p.x(), l.p.y(), l.p.z());
   st.sample.buttons = s.buttons;
   st.sample.homed = homed && l.have_p;
+  io_homed_.store(st.sample.homed, std::memory_order_release);
   st.fault = false;
   state_.publish();
   return true;
@@ -317,8 +320,9 @@ ReadStatus FalconDevice::read(HapticSample& out) noexcept {
   const bool fresh = state_.take(last_);
   out = last_.sample;
   if (fault_) {
-    // The I/O has stopped on a link fault: the device is in error until cleanup (hal/device.hpp).
-    if (lifecycle() == Lifecycle::active) enter_error();
+    // The I/O has stopped on a fault: the device is in error until maintain() reconnects (a
+    // link fault) or cleanup (hal/device.hpp). Inactive with a fault: a requested activation's.
+    if (lifecycle() == Lifecycle::active || lifecycle() == Lifecycle::inactive) enter_error();
     return ReadStatus::disconnected;
   }
   if (!run_) return ReadStatus::no_new_sample;
@@ -347,7 +351,13 @@ void FalconDevice::panic_stop() noexcept {
 }
 
 FalconCounters FalconDevice::counters() const {
-  return {loops_.load(), resends_.load(), bad_.load(), fk_fail_.load(), stale_.load(), late_.load()};
+  return {loops_.load(),
+          resends_.load(),
+          bad_.load(),
+          fk_fail_.load(),
+          stale_.load(),
+          late_.load(),
+          static_cast<std::uint64_t>(attempt_.load())};
 }
 
 }  // namespace pcnl::hal::falcon

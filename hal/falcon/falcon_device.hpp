@@ -22,6 +22,20 @@
 // normal replies; in that case alone one reply can be taken one exchange late.
 // Bootloader: a USB (SIO) reset before each attempt, and a pause of baud_settle after every
 // baud change before the purge (the stray NUL), on the link's time (FtdiLink::wait_us).
+//
+// Recovery while the loop runs (falcon_recovery.cpp), as the Meca500's:
+//   a link fault moves the device to `error`; maintain() then reconnects — reopen, normal
+//               mode, firmware check — with a back-off of reconnect_min doubling to
+//               reconnect_max, attempts unlimited, then → inactive. Threaded: the attempts run
+//               on the device's own thread (open and the firmware check block for tens of ms)
+//               and maintain() only looks at atomics; external_io: inline, one bounded step per
+//               call (the simulated link answers at once; one 200 µs firmware probe per call).
+//               A Falcon that answers without firmware (it lost power) is said so and retried;
+//               the firmware is loaded only by configure() (cleanup, configure), never here
+//   request_activation (operator) from inactive: the I/O starts with the LED red; when all
+//               three arms report homed (the grip pulled out, pushed in) → active. No timeout:
+//               recovery_text() says what the operator has to do
+// Stuck encoders are not a link fault: that error stays until cleanup.
 #pragma once
 
 #include <atomic>
@@ -57,12 +71,15 @@ struct FalconOptions {
   /// `homing_wait` between cycles (at most homing_timeout / 1 ms cycles).
   bool external_io = false;
   std::function<void()> homing_wait;
+  double reconnect_min = 0.2;  ///< [s] back-off after the first failed reconnect
+  double reconnect_max = 2.0;  ///< [s] the back-off doubles up to this
 };
 
 struct FalconCounters {
   std::uint64_t loops = 0, resends = 0, bad_bytes = 0, fk_failures = 0;
-  std::uint64_t stale_bytes = 0;   ///< read and discarded as answering an earlier write
-  std::uint64_t late_replies = 0;  ///< whole replies among them (each a late reply, never used)
+  std::uint64_t stale_bytes = 0;         ///< read and discarded as answering an earlier write
+  std::uint64_t late_replies = 0;        ///< whole replies among them (each a late reply, never used)
+  std::uint64_t reconnect_attempts = 0;  ///< by maintain() since the last link fault
 };
 
 class FalconDevice final : public HapticDevice {
@@ -76,11 +93,19 @@ class FalconDevice final : public HapticDevice {
   /// for up to 5 ms); without one (external I/O) or if it does not answer, the zero-torque
   /// packet goes out directly on the link.
   void panic_stop() noexcept override;
+  /// Reconnects after a link fault, advances a requested activation (see the top). Never blocks.
+  void maintain() noexcept override;
+  /// From inactive: the I/O starts (LED red) and maintain() waits for homing; ok or invalid_state.
+  HalStatus request_activation() noexcept override;
+  /// "reconnecting: attempt 3, next in 0.8 s", "homing: pull the grip all the way out, then
+  /// push it straight in", after a reconnect what `activate` does; "" otherwise.
+  const char* recovery_text() const noexcept override;
   const char* last_error() const noexcept override {
     // The I/O thread reports its faults as a code: no string is shared across threads.
     switch (fault_reason_.load()) {
-      case 1: return "the Falcon stopped answering (100 ms without a valid reply)";
-      case 2: return "the Falcon's encoders stopped changing under force (stuck)";
+      case kLinkFault: return "the Falcon stopped answering (100 ms without a valid reply)";
+      case kStuck: return "the Falcon's encoders stopped changing under force (stuck)";
+      case kNoFirmware: return kFirmwareLost;
       default: return why_.c_str();
     }
   }
@@ -89,6 +114,10 @@ class FalconDevice final : public HapticDevice {
   /// when not running or after a fault.
   void service() noexcept;
   bool firmware_was_loaded() const { return loaded_firmware_; }
+
+  static constexpr const char* kFirmwareLost =
+      "the Falcon answers but has lost its firmware (it lost power): it needs your firmware image, which only configure "
+      "loads (cleanup, then configure)";
 
  protected:
   bool on_configure() override;
@@ -113,11 +142,27 @@ class FalconDevice final : public HapticDevice {
     std::array<std::int16_t, 3> last_enc{};
     kin::Vec3 force = kin::Vec3::Zero();
   };
-  void loop();
+  /// The device's own thread: the I/O loop; after a link fault, the reconnect attempts
+  /// (once maintain() asks), then parked until an activation is requested, and again.
+  void thread_main();
   /// One cycle of the I/O loop; false when the link has faulted (the loop ends).
   bool cycle(Loop& l);
   void stop_thread();
   std::int64_t now() const noexcept;
+
+  // ---- recovery (falcon_recovery.cpp)
+  enum Reason : int { kNone = 0, kLinkFault = 1, kStuck = 2, kNoFirmware = 3 };
+  enum class Recovery : std::uint8_t { idle, backoff, checking, reconnected, homing };
+  /// Closes, reopens and sets the normal mode; false when the link is not there.
+  bool reopen();
+  /// After a failed attempt: the next one after the doubled back-off.
+  void retry_later(int reason) noexcept;
+  /// The attempt succeeded: no fault, waiting for the operator's activation.
+  void reconnected() noexcept;
+  /// Threaded: the reconnect attempts, blocking, on the device's thread; false when stopped.
+  bool reconnect_on_thread();
+  /// external_io: one bounded step of the reconnect, inline in maintain().
+  void reconnect_step() noexcept;
 
   struct State {
     HapticSample sample{};
@@ -128,7 +173,15 @@ class FalconDevice final : public HapticDevice {
   std::string why_;
   bool loaded_firmware_ = false;
   std::thread io_;
-  std::atomic<bool> run_{false};
+  std::atomic<bool> run_{false};       ///< the I/O cycles run (samples flow, writes are taken)
+  std::atomic<bool> alive_{false};     ///< the device's thread may live on (stop_thread clears it)
+  std::atomic<bool> io_homed_{false};  ///< the last cycle saw all three arms homed
+  std::atomic<Recovery> rec_{Recovery::idle};
+  std::atomic<int> attempt_{0}, probes_{0};
+  std::atomic<std::int64_t> next_try_ns_{0};
+  double backoff_s_ = 0;  // written by whoever runs the attempts (one thread at a time)
+  std::string open_why_;  // open()'s reason, reserved: maintain() does not allocate for it
+  mutable std::array<char, 224> text_{};
   std::atomic<bool> fault_{false};
   std::atomic<bool> panic_{false}, panic_sent_{false};  ///< the fatal path: zero torque; the I/O cycle sent it
   std::atomic<int> fault_reason_{0};

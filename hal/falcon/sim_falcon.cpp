@@ -226,7 +226,11 @@ void SimFalcon::set_buttons(std::uint8_t b) {
 void SimFalcon::unplug(bool on) {
   std::lock_guard<std::mutex> l(m_);
   unplugged_ = on;
-  if (on) mode_ = Mode::no_firmware, homed_ = 0;
+  if (!on) return;
+  if (!opt_.firmware_survives_unplug) mode_ = Mode::no_firmware;
+  homed_ = 0, leds_ = 0;
+  for (bool& out : was_out_) out = false;
+  rx_.clear(), in_.clear(), held_.clear();  // the bytes in flight are gone with the cable
 }
 void SimFalcon::set_reply_delay_us(int us) {
   std::lock_guard<std::mutex> l(m_);
@@ -269,6 +273,10 @@ bool SimFalcon::try_last_command(std::array<int, 3>& out) const noexcept {
 std::uint8_t SimFalcon::last_leds() const {
   std::lock_guard<std::mutex> l(m_);
   return leds_;
+}
+bool SimFalcon::awaiting_homing() const {
+  std::lock_guard<std::mutex> l(m_);
+  return !unplugged_ && mode_ == Mode::running && (leds_ & pcnl::falcon::kLedRed) && homed_ != 7;
 }
 SimFalcon::Mode SimFalcon::mode() const {
   std::lock_guard<std::mutex> l(m_);

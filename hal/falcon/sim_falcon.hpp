@@ -3,7 +3,7 @@
 // → `LF D , CR`, optionally with a stray NUL), the `A` sync and the echoed upload; then the
 // runtime protocol, one 16-byte status per 16-byte command, encoders from the grip position by
 // IK, homing by pulling out and pushing in (or a hook), and the force the commands render.
-// Faults: unplug, stuck encoders, corrupted bytes, dropped replies, late replies (held back
+// Faults: unplug (and the replug), stuck encoders, corrupted bytes, dropped replies, late replies (held back
 // until the next command has arrived), and the stray NUL a baud change leaves on the line a few
 // milliseconds later (gone only if the host waits before it purges). It logs the host's
 // control calls (reset, purge, baud, waits, DTR/RTS…) so a test can check their order; its
@@ -34,6 +34,9 @@ class SimFalcon final : public FtdiLink {
     std::size_t min_upload = 64;   ///< echoed bytes before the switch to runtime counts
     double gain = 10000.0;         ///< counts per N·m (for the rendered force)
     int reply_delay_us = 0;        ///< hold every runtime reply this long (slow replies)
+    /// The Falcon on its own supply: an unplug drops only the USB link and the firmware runs on
+    /// (the default: it is lost, as after a power cut). Homing is lost either way.
+    bool firmware_survives_unplug = false;
   };
   explicit SimFalcon(Options o) : opt_(o), mode_(o.firmware_loaded ? Mode::running : Mode::no_firmware) {}
   SimFalcon() : SimFalcon(Options{}) {}
@@ -55,6 +58,8 @@ class SimFalcon final : public FtdiLink {
   void set_grip(const pcnl::falcon::Vec3& p);  ///< device frame [m]
   void force_homed();
   void set_buttons(std::uint8_t b);
+  /// The USB cable out (on) or back in (off): while out, every call fails; pulling it ends the
+  /// homing and, unless firmware_survives_unplug, the firmware.
   void unplug(bool on = true);
   void stick_encoders(bool on);
   void set_reply_delay_us(int us);
@@ -72,6 +77,9 @@ class SimFalcon final : public FtdiLink {
   /// The same without waiting (the fatal path's witness): false when the lock is held.
   bool try_last_command(std::array<int, 3>& out) const noexcept;
   std::uint8_t last_leds() const;
+  /// The driver is homing: its last command had the red LED on and not all arms are homed (a
+  /// person at the grip would now pull it out and push it in).
+  bool awaiting_homing() const;
   Mode mode() const;
   std::size_t uploaded() const;
 

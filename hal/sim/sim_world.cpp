@@ -46,7 +46,10 @@ std::unique_ptr<Arm> SimWorld::make_arm() {
 }
 
 std::unique_ptr<HapticDevice> SimWorld::make_haptic() {
-  falcon_ = std::make_shared<falcon::SimFalcon>(falcon::SimFalcon::Options{.firmware_loaded = true});
+  // A Falcon on its own supply: `unplug-haptic` pulls only the USB cable, so that after
+  // `replug-haptic` the driver reconnects by itself (a Falcon that lost power needs configure).
+  falcon_ =
+      std::make_shared<falcon::SimFalcon>(falcon::SimFalcon::Options{.firmware_loaded = true, .firmware_survives_unplug = true});
   hand_ = std::make_unique<falcon::OperatorHand>(
       skill_of(cfg_.op.skill),
       pcnl::falcon::Vec3(cfg_.teleop.handle_home.x(), cfg_.teleop.handle_home.y(), cfg_.teleop.handle_home.z()), cfg_.op.seed);
@@ -78,14 +81,22 @@ std::unique_ptr<SafetyNode> SimWorld::make_node() {
   return std::make_unique<can::CanSafetyNode>(std::move(host), clock_, ids, timeouts);
 }
 
-// The user's homing gesture while the Falcon driver waits for it: pull the grip out, push it
-// in, let go at the handle's home. One call per I/O cycle of activate().
-void SimWorld::homing_gesture() {
-  ++gesture_;
+// The user's homing gesture, one part per I/O cycle: pull the grip out, push it in, let go at
+// the handle's home; again if the Falcon has not homed by then.
+void SimWorld::gesture_step() {
+  gesture_ = gesture_ % 12 + 1;
   const kin::Vec3& h = cfg_.teleop.handle_home;
   if (gesture_ == 3) falcon_->set_grip(pcnl::falcon::Vec3(0, 0, 0.172));
   if (gesture_ == 6) falcon_->set_grip(pcnl::falcon::Vec3(0, 0, 0.083));
-  if (gesture_ == 9) falcon_->set_grip(pcnl::falcon::Vec3(h.x(), h.y(), h.z()));
+  if (gesture_ == 9) {
+    falcon_->set_grip(pcnl::falcon::Vec3(h.x(), h.y(), h.z()));
+    hand_->reset(pcnl::falcon::Vec3(h.x(), h.y(), h.z()));  // the hand holds the grip there afterwards
+  }
+}
+
+// While the blocking activate() waits for homing: the gesture, then one cycle's time passes.
+void SimWorld::homing_gesture() {
+  gesture_step();
   if (virtual_) {
     virtual_->set(virtual_->now_ns() + 1'000'000);
   } else {
@@ -117,7 +128,10 @@ void SimWorld::step(const OperatorCue& cue) noexcept {
   if (falcon_ && falcon_dev_) {
     // The aim moves one loop period per step at the operator's pace (the loop's rate, not
     // the host's: a stalled host does not make the surgeon jump ahead).
-    step_operator(aim_.aim(cue, cfg_.op.pace, cfg_.loop.period), dt);
+    // The driver homing while the loop runs (an activation the operator requested after a
+    // replug: its LED red, the arms not homed): the hand does the gesture instead of the task.
+    if (falcon_->awaiting_homing()) gesture_step();
+    else step_operator(aim_.aim(cue, cfg_.op.pace, cfg_.loop.period), dt);
     falcon_dev_->service();
   }
 }
@@ -180,6 +194,9 @@ void SimWorld::arm_error() {
 void SimWorld::unplug_haptic() {
   if (falcon_) falcon_->unplug(true);
 }
+void SimWorld::replug_haptic() {
+  if (falcon_) falcon_->unplug(false);
+}
 void SimWorld::silence_node_heartbeat(bool on) {
   if (node_) node_->faults.no_heartbeat = on, node_->faults.no_tpdo = on;
 }
@@ -205,6 +222,7 @@ WorldStatus SimWorld::act(std::string_view a) {
       {"clutch release", [](SimWorld& w) { w.press_clutch(false); }},
       {"drop-arm", [](SimWorld& w) { w.drop_arm_link(); }},
       {"unplug-haptic", [](SimWorld& w) { w.unplug_haptic(); }},
+      {"replug-haptic", [](SimWorld& w) { w.replug_haptic(); }},
       {"restore-arm", [](SimWorld& w) { w.restore_arm_link(); }},
       {"arm-error", [](SimWorld& w) { w.arm_error(); }},
       {"can-silence on", [](SimWorld& w) { w.silence_node_heartbeat(true); }},

@@ -11,7 +11,7 @@
 //
 // step() runs before each tick, outside it, like the device threads of the real backends.
 // Fault injection for tests and the console's simulation (act()): drop the arm's link, unplug
-// the Falcon, silence the node's heartbeat, press the e-stop, the pedal or the clutch.
+// (and replug) the Falcon, silence the node's heartbeat, press the e-stop, the pedal or the clutch.
 #pragma once
 
 #include <memory>
@@ -65,8 +65,12 @@ class SimWorld final : public World {
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();     ///< the link breaks and stays down (the driver's reconnects fail)
   void restore_arm_link();  ///< the link can be made again: the driver's next attempt connects
-  void arm_error();  ///< the robot reports a motion error ([3005]): es = 1, pm = 1
+  void arm_error();         ///< the robot reports a motion error ([3005]): es = 1, pm = 1
+  /// The Falcon's USB cable out; replug puts it back (its firmware ran on, its homing is lost):
+  /// the driver reconnects by itself and homes when the operator asks (`activate`), and the
+  /// simulated hand then does the homing gesture.
   void unplug_haptic();
+  void replug_haptic();
   void silence_node_heartbeat(bool on);
   void press_estop(bool pressed);
   void press_pedal(bool pressed);
@@ -81,6 +85,7 @@ class SimWorld final : public World {
   std::unique_ptr<SafetyNode> make_node();
 
  private:
+  void gesture_step();
   void homing_gesture();
   void step_operator(const OperatorView& view, double dt) noexcept;
 
