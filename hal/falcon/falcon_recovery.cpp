@@ -91,6 +91,7 @@ void FalconDevice::maintain() noexcept {
       backoff_s_ = 0;
       next_try_ns_ = now();
       rec_ = Recovery::backoff;
+      if (opt_.external_io) reconnect_step();
     } else if (r == Recovery::homing && io_homed_) {
       rec_ = Recovery::idle;
       recovered(Lifecycle::active);

@@ -203,10 +203,10 @@ TEST(FalconDevice, FaultsEndInTheRightStatus) {
 
 /// A Falcon stepped as the simulated box steps it: external I/O on a manual clock, homed.
 struct SteppedFalcon {
-  std::shared_ptr<SimFalcon> sim = std::make_shared<SimFalcon>(SimFalcon::Options{.firmware_loaded = true});
+  std::shared_ptr<SimFalcon> sim;
   ManualClock clock;
   std::unique_ptr<FalconDevice> dev;
-  SteppedFalcon() {
+  explicit SteppedFalcon(SimFalcon::Options so = {.firmware_loaded = true}) : sim(std::make_shared<SimFalcon>(so)) {
     FalconOptions o;
     o.clock = &clock;
     o.external_io = true;
@@ -348,6 +348,258 @@ TEST(FalconDevice, WithoutThePauseTheLateNulSpoilsTheUpload) {
   // THEN the NUL comes after the purge, lands in the echo, and every attempt fails
   EXPECT_EQ(dev.configure(), HalStatus::failed);
   EXPECT_NE(std::string(dev.last_error()).find("after 2 attempts"), std::string::npos) << dev.last_error();
+}
+
+// ---- recovery after an unplug, while the loop runs (maintain, request_activation)
+
+constexpr SimFalcon::Options kOwnSupply{.firmware_loaded = true, .firmware_survives_unplug = true};
+
+/// Steps a stepped Falcon's world and loop by `ms` × 1 ms: the I/O cycle, read, maintain.
+void run_ms(SteppedFalcon& f, int ms, const Vec3& grip = Vec3(0, 0, 0.125)) {
+  HapticSample s;
+  for (int k = 0; k < ms; ++k) {
+    f.sim->set_grip(grip);
+    f.clock.advance(1'000'000);
+    f.dev->service();
+    f.dev->read(s);
+    f.dev->maintain();
+  }
+}
+
+/// The device clock's time from now until the next reconnect attempt is made [s] (10 ms steps,
+/// maintain() each step); −1 if none within `limit`.
+double until_next_attempt(SteppedFalcon& f, double limit = 5.0) {
+  const std::uint64_t before = f.dev->counters().reconnect_attempts;
+  for (int k = 1; k <= static_cast<int>(limit * 100); ++k) {
+    f.clock.advance(10'000'000);
+    f.dev->maintain();
+    if (f.dev->counters().reconnect_attempts > before) return k * 0.01;
+  }
+  return -1;
+}
+
+TEST(FalconRecovery, SteppedAnUnplugIsRetriedWithABackOffOnTheDevicesClockThenTheReplugReconnects) {
+  // GIVEN an active Falcon stepped as the simulated box steps it WHEN its cable is pulled
+  SteppedFalcon f(kOwnSupply);
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok) << f.dev->last_error();
+  f.sim->unplug(true);
+  for (int k = 0; k < 200 && f.dev->lifecycle() != Lifecycle::error; ++k) run_ms(f, 1);
+  // THEN the link fault puts it in error, and maintain() has tried once at once
+  ASSERT_EQ(f.dev->lifecycle(), Lifecycle::error);
+  EXPECT_EQ(f.dev->counters().reconnect_attempts, 1u);
+  EXPECT_STREQ(f.dev->recovery_text(), "reconnecting: attempt 2, next in 0.2 s");
+  EXPECT_NE(std::string(f.dev->last_error()).find("stopped answering"), std::string::npos) << f.dev->last_error();
+  // AND the next attempts come after 0.2 s doubling to 2 s, on the device's clock
+  const double want[] = {0.2, 0.4, 0.8, 1.6, 2.0, 2.0};
+  for (double w : want) EXPECT_NEAR(until_next_attempt(f), w, 0.0151) << "expected the next attempt after " << w << " s";
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error) << "still unplugged";
+  // WHEN it is plugged in again THEN the next attempt reconnects it: inactive, nothing moves
+  f.sim->unplug(false);
+  ASSERT_NEAR(until_next_attempt(f), 2.0, 0.0151);
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::inactive) << f.dev->last_error();
+  EXPECT_EQ(f.dev->counters().reconnect_attempts, 8u);
+  EXPECT_STRNE(f.dev->recovery_text(), "");
+  HapticSample s;
+  EXPECT_EQ(f.dev->read(s), ReadStatus::no_new_sample);
+  EXPECT_EQ(f.dev->write(HapticCommand{kin::Vec3(1, 0, 0)}), WriteStatus::dropped) << "no force before the activation";
+}
+
+TEST(FalconRecovery, SteppedAfterTheReconnectTheRequestedActivationHomesWithTheGestureAndTheForceIsBack) {
+  // GIVEN a Falcon reconnected after an unplug (inactive, its homing lost)
+  SteppedFalcon f(kOwnSupply);
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
+  f.sim->unplug(true);
+  run_ms(f, 150);
+  f.sim->unplug(false);
+  run_ms(f, 250);
+  ASSERT_EQ(f.dev->lifecycle(), Lifecycle::inactive) << f.dev->last_error() << " / " << f.dev->recovery_text();
+  // WHEN the operator asks for the activation
+  EXPECT_EQ(f.dev->request_activation(), HalStatus::ok);
+  EXPECT_EQ(f.dev->request_activation(), HalStatus::ok) << "asking again changes nothing";
+  run_ms(f, 20);
+  // THEN the I/O runs with the LED red and the device waits for homing, saying what to do
+  EXPECT_EQ(f.sim->last_leds() & pcnl::falcon::kLedRed, pcnl::falcon::kLedRed);
+  EXPECT_TRUE(f.sim->awaiting_homing());
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::inactive);
+  EXPECT_STREQ(f.dev->recovery_text(), "homing: pull the grip all the way out, then push it straight in");
+  f.dev->write(HapticCommand{kin::Vec3(2, 0, 0)});
+  run_ms(f, 5);
+  EXPECT_EQ(f.sim->last_command(), (std::array<int, 3>{0, 0, 0})) << "torque before homing";
+  // WHEN the user pulls the grip out and pushes it in THEN it is active, the LED green
+  run_ms(f, 5, Vec3(0, 0, 0.172));
+  run_ms(f, 5, Vec3(0, 0, 0.083));
+  run_ms(f, 5);
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::active);
+  EXPECT_STREQ(f.dev->recovery_text(), "");
+  EXPECT_EQ(f.sim->last_leds() & pcnl::falcon::kLedGreen, pcnl::falcon::kLedGreen);
+  EXPECT_FALSE(f.sim->awaiting_homing());
+  // AND the position and the force path work again
+  HapticSample s;
+  run_ms(f, 2, Vec3(0.01, -0.02, 0.13));
+  ASSERT_TRUE(f.cycle(Vec3(0.01, -0.02, 0.13), s));
+  EXPECT_LT((s.measured_cp - kin::Vec3(0.01, -0.02, 0.13)).norm(), 1e-4);
+  EXPECT_TRUE(s.homed);
+  ASSERT_EQ(f.dev->write(HapticCommand{kin::Vec3(1.0, 0.5, -2.0)}), WriteStatus::ok);
+  run_ms(f, 3, Vec3(0.01, -0.02, 0.13));
+  EXPECT_LT((f.sim->rendered_force() - Vec3(1.0, 0.5, -2.0)).norm(), 0.02) << f.sim->rendered_force().transpose();
+}
+
+TEST(FalconRecovery, SteppedAFaultWhileHomingStartsTheReconnectAgain) {
+  SteppedFalcon f(kOwnSupply);
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
+  f.sim->unplug(true);
+  run_ms(f, 150);
+  f.sim->unplug(false);
+  run_ms(f, 250);
+  ASSERT_EQ(f.dev->request_activation(), HalStatus::ok);
+  run_ms(f, 10);
+  // WHEN the cable is pulled again during the homing THEN error, and reconnecting again
+  f.sim->unplug(true);
+  run_ms(f, 150);
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error);
+  EXPECT_EQ(std::string(f.dev->recovery_text()).rfind("reconnecting: attempt 2, next in", 0), 0u) << f.dev->recovery_text();
+  EXPECT_EQ(f.dev->request_activation(), HalStatus::invalid_state) << "not while reconnecting";
+}
+
+TEST(FalconRecovery, AFalconThatLostItsFirmwareIsSaidSoAndNeverLoadedFromMaintain) {
+  // GIVEN a Falcon whose unplug cut its power (the firmware is gone), an image configured
+  SimFalcon::Options so;
+  so.firmware_loaded = true;
+  SteppedFalcon f(so);
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
+  f.sim->unplug(true);
+  run_ms(f, 150);
+  f.sim->unplug(false);
+  // WHEN the next attempt opens the link THEN each maintain() probes once (bounded), ten in all
+  ASSERT_GT(until_next_attempt(f), 0);
+  for (int k = 1; k < 10; ++k) {
+    EXPECT_STREQ(f.dev->recovery_text(), "reconnecting: attempt 2, checking the firmware") << "probe " << k;
+    f.dev->maintain();
+  }
+  // THEN it says the firmware is lost and what loads it, stays in error, and loads nothing
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error);
+  EXPECT_NE(std::string(f.dev->last_error()).find("lost its firmware"), std::string::npos) << f.dev->last_error();
+  EXPECT_NE(std::string(f.dev->recovery_text()).find("cleanup, then configure"), std::string::npos) << f.dev->recovery_text();
+  EXPECT_GT(until_next_attempt(f), 0) << "and checks again later";
+  run_ms(f, 20);
+  EXPECT_EQ(f.sim->mode(), SimFalcon::Mode::no_firmware);
+  EXPECT_EQ(find_event(f.sim->events(), "dtr 1"), -1) << "no bootloader step from maintain()";
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error);
+}
+
+TEST(FalconRecovery, StuckEncodersAreNotALinkFaultAndAreNotRetried) {
+  SteppedFalcon f(kOwnSupply);
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
+  f.sim->stick_encoders(true);
+  f.dev->write(HapticCommand{kin::Vec3(0, 0, -5)});
+  run_ms(f, 700);
+  EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error);
+  EXPECT_NE(std::string(f.dev->last_error()).find("stuck"), std::string::npos);
+  EXPECT_EQ(f.dev->counters().reconnect_attempts, 0u);
+  EXPECT_STREQ(f.dev->recovery_text(), "");
+}
+
+TEST(FalconRecovery, RequestActivationOnlyFromInactive) {
+  SteppedFalcon f(kOwnSupply);
+  EXPECT_EQ(f.dev->request_activation(), HalStatus::invalid_state) << "unconfigured";
+  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
+  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
+  EXPECT_EQ(f.dev->request_activation(), HalStatus::invalid_state) << "active";
+}
+
+/// A clock the test moves while the device's thread reads it.
+class SharedManualClock final : public Clock {
+ public:
+  std::int64_t now_ns() const noexcept override { return now_.load(); }
+  void advance(double s) noexcept { now_ += static_cast<std::int64_t>(s * 1e9); }
+
+ private:
+  std::atomic<std::int64_t> now_{1'000'000'000};
+};
+
+TEST(FalconRecovery, ThreadedTheAttemptsRunOnTheDevicesThreadOnItsClockThenTheGestureHomesIt) {
+  // GIVEN an active Falcon with its own I/O thread, on a clock the test moves
+  auto sim = std::make_shared<SimFalcon>(kOwnSupply);
+  sim->force_homed();
+  SharedManualClock clock;
+  FalconOptions o;
+  o.clock = &clock;
+  FalconDevice dev(sim, o);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
+  double longest = 0;  // the longest maintain() [s], for the record
+  auto tick = [&] {
+    HapticSample s;
+    dev.read(s);
+    const auto t0 = std::chrono::steady_clock::now();
+    dev.maintain();
+    longest = std::max(longest, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
+  auto attempts = [&] { return dev.counters().reconnect_attempts; };
+  // WHEN the cable is pulled and 150 ms pass THEN error, and the first attempt comes at once
+  sim->unplug(true);
+  clock.advance(0.15);
+  ASSERT_TRUE(eventually([&] { return tick(), dev.lifecycle() == Lifecycle::error; }));
+  ASSERT_TRUE(eventually([&] { return tick(), attempts() == 1; }));
+  // AND the next ones only when the device's clock has passed the back-off (0.2 s, then 0.4 s)
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  tick();
+  EXPECT_EQ(attempts(), 1u) << "no attempt before the back-off";
+  EXPECT_EQ(std::string(dev.recovery_text()).rfind("reconnecting: attempt 2, next in", 0), 0u) << dev.recovery_text();
+  clock.advance(0.2);
+  ASSERT_TRUE(eventually([&] { return tick(), attempts() == 2; }));
+  clock.advance(0.3);
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  EXPECT_EQ(attempts(), 2u);
+  clock.advance(0.1);
+  ASSERT_TRUE(eventually([&] { return tick(), attempts() == 3; }));
+  // WHEN it is plugged in again THEN the next attempt reconnects it (inactive)
+  sim->unplug(false);
+  clock.advance(0.8);
+  ASSERT_TRUE(eventually([&] { return tick(), dev.lifecycle() == Lifecycle::inactive; })) << dev.recovery_text();
+  EXPECT_EQ(attempts(), 4u);
+  // WHEN the operator asks for the activation and the user homes the grip THEN active
+  ASSERT_EQ(dev.request_activation(), HalStatus::ok);
+  ASSERT_TRUE(eventually([&] { return sim->awaiting_homing(); }));
+  EXPECT_STREQ(dev.recovery_text(), "homing: pull the grip all the way out, then push it straight in");
+  for (const Vec3& p : {Vec3(0, 0, 0.172), Vec3(0, 0, 0.083), Vec3(0.01, -0.02, 0.13)}) {
+    sim->set_grip(p);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    tick();
+  }
+  ASSERT_TRUE(eventually([&] { return tick(), dev.lifecycle() == Lifecycle::active; })) << dev.recovery_text();
+  // AND the force path works again
+  ASSERT_EQ(dev.write(HapticCommand{kin::Vec3(1.0, 0.5, -2.0)}), WriteStatus::ok);
+  EXPECT_TRUE(eventually([&] { return (sim->rendered_force() - Vec3(1.0, 0.5, -2.0)).norm() < 0.02; }))
+      << sim->rendered_force().transpose();
+  EXPECT_EQ(dev.deactivate(), HalStatus::ok);
+  RecordProperty("longest_maintain_us", static_cast<int>(longest * 1e6));
+  std::printf("longest threaded maintain(): %.1f us\n", longest * 1e6);
+}
+
+TEST(FalconRecovery, ThreadedACleanupWhileReconnectingStopsTheThread) {
+  auto sim = std::make_shared<SimFalcon>(kOwnSupply);
+  sim->force_homed();
+  FalconDevice dev(sim);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok);
+  sim->unplug(true);
+  ASSERT_TRUE(eventually([&] {
+    HapticSample s;
+    dev.read(s);
+    dev.maintain();
+    return dev.counters().reconnect_attempts >= 1;
+  }));
+  EXPECT_EQ(dev.cleanup(), HalStatus::ok);
+  EXPECT_STREQ(dev.recovery_text(), "");
+  sim->unplug(false);
+  ASSERT_EQ(dev.configure(), HalStatus::ok) << "the blocking way back still works";
+  ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
 }
 
 }  // namespace
