@@ -188,6 +188,7 @@ bool FalconDevice::on_activate() {
   rec_ = Recovery::idle;
   fault_ = false;
   fault_reason_ = kNone;
+  forget_sample();  // homed means homed by this activation, not a sample left from the last
   run_ = true;
   if (opt_.external_io) {
     ext_ = Loop{};
@@ -237,6 +238,15 @@ void FalconDevice::stop_thread() {
   if (io_.joinable()) io_.join();
   pcnl::falcon::Status s;
   exchange(pcnl::falcon::Command{}, s, 5000);  // zero torque on the way out
+}
+
+void FalconDevice::forget_sample() noexcept {
+  // take() hands out the last slot again when nothing newer came: publish an empty one and take
+  // it (the writer's side too: no I/O runs now, the device thread is parked or absent).
+  state_.write_slot() = State{};
+  state_.publish();
+  state_.take(last_);
+  io_homed_ = false;
 }
 
 std::int64_t FalconDevice::now() const noexcept { return opt_.clock ? opt_.clock->now_ns() : now_ns(); }

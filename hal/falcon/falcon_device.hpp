@@ -149,6 +149,8 @@ class FalconDevice final : public HapticDevice {
   bool cycle(Loop& l);
   void stop_thread();
   std::int64_t now() const noexcept;
+  /// Drops the last sample (and one published but not taken): no I/O may be running.
+  void forget_sample() noexcept;
 
   // ---- recovery (falcon_recovery.cpp)
   enum Reason : int { kNone = 0, kLinkFault = 1, kStuck = 2, kNoFirmware = 3 };

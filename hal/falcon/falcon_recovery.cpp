@@ -107,7 +107,7 @@ HalStatus FalconDevice::request_activation() noexcept {
   if (rec_ == Recovery::homing) return HalStatus::ok;  // already on its way
   fault_ = false;
   fault_reason_ = kNone;
-  io_homed_ = false;
+  forget_sample();  // the device thread is parked or absent: nothing publishes
   rec_ = Recovery::homing;
   if (opt_.external_io) {  // the owner's service() runs the cycles, the LED red until homed
     ext_ = Loop{};

@@ -541,10 +541,15 @@ TEST(FalconRecovery, ThreadedTheAttemptsRunOnTheDevicesThreadOnItsClockThenTheGe
     longest = std::max(longest, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   };
   auto attempts = [&] { return dev.counters().reconnect_attempts; };
-  // WHEN the cable is pulled and 150 ms pass THEN error, and the first attempt comes at once
+  // WHEN the cable is pulled and 100 ms pass without a reply THEN error (the clock moves on:
+  // a cycle in flight at the unplug may have stamped its reply after the first step), and the
+  // first attempt comes at once
   sim->unplug(true);
-  clock.advance(0.15);
-  ASSERT_TRUE(eventually([&] { return tick(), dev.lifecycle() == Lifecycle::error; }));
+  ASSERT_TRUE(eventually([&] {
+    clock.advance(0.01);
+    tick();
+    return dev.lifecycle() == Lifecycle::error;
+  }));
   ASSERT_TRUE(eventually([&] { return tick(), attempts() == 1; }));
   // AND the next ones only when the device's clock has passed the back-off (0.2 s, then 0.4 s)
   std::this_thread::sleep_for(std::chrono::milliseconds(30));
@@ -599,7 +604,28 @@ TEST(FalconRecovery, ThreadedACleanupWhileReconnectingStopsTheThread) {
   EXPECT_STREQ(dev.recovery_text(), "");
   sim->unplug(false);
   ASSERT_EQ(dev.configure(), HalStatus::ok) << "the blocking way back still works";
+  sim->force_homed();  // the unplug lost the homing: the user's gesture
   ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
+}
+
+TEST(FalconRecovery, AnActivationAfterAnUnplugWaitsForANewHomingNotTheSampleFromBefore) {
+  // GIVEN a Falcon that was homed, then unplugged (its homing lost) and brought back by hand
+  auto sim = std::make_shared<SimFalcon>(kOwnSupply);
+  sim->force_homed();
+  FalconOptions o;
+  o.homing_timeout = 0.3;
+  FalconDevice dev(sim, o);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  ASSERT_EQ(dev.activate(), HalStatus::ok);
+  sim->unplug(true);
+  HapticSample s;
+  ASSERT_TRUE(eventually([&] { return dev.read(s) == ReadStatus::disconnected; }));
+  ASSERT_EQ(dev.cleanup(), HalStatus::ok);
+  sim->unplug(false);
+  ASSERT_EQ(dev.configure(), HalStatus::ok);
+  // WHEN it is activated without the gesture THEN it does not home on the old sample
+  EXPECT_EQ(dev.activate(), HalStatus::failed);
+  EXPECT_NE(std::string(dev.last_error()).find("did not home"), std::string::npos) << dev.last_error();
 }
 
 }  // namespace
