@@ -9,6 +9,8 @@
 //   estop            Fault/EStop            release, reset, pedal, resume
 //   pedal_release    Fault/SafeHold         press again, reset, resume
 //   falcon_unplug    Fault/SafeHold         reset, pedal, abort (retract without the Falcon)
+//   falcon_replug    Fault/SafeHold         replug (reconnects itself), activate (the hand homes the
+//                                           grip), reset, pedal, resume
 //   can_silence      Fault/ControlledStop   heartbeat back, reset, pedal, resume
 //   arm_link_drop    Fault/ControlledStop   link back (reconnects itself), activate, reset, pedal, resume
 //   arm_error        Fault/ControlledStop   reset (ResetError + ResumeMotion), pedal, resume
@@ -32,6 +34,9 @@ struct Phase {
 };
 
 enum class WayOut { resume, abort };
+/// The device that reconnects by itself once the cause is cleared and then waits for the
+/// operator's `activate` (none: nothing to activate).
+enum class Reconnects { none, arm, haptic };
 
 struct Fault {
   const char* name;
@@ -40,6 +45,7 @@ struct Fault {
   const char* persist;  ///< a reset refused while the cause persists: "" when the cause clears itself
   const char* clear;    ///< the world's action that clears the cause ("" none)
   WayOut way;
+  Reconnects reconnects = Reconnects::none;
 };
 
 struct Case {
@@ -65,8 +71,8 @@ bool walk_to(testing::SimRig& rig, const Phase& p) {
   }
   // Navigation and retraction: through to teleop first.
   const bool ok = starts(rig.command(CommandKind::step), "ok") && rig.run_until("AwaitIncision", 30000) &&
-       starts(rig.command(CommandKind::step), "ok") && rig.run_until("AtCalyx", 30000) &&
-       starts(rig.command(CommandKind::step), "ok") && rig.run_until("Navigation/Teleop", 20000);
+                  starts(rig.command(CommandKind::step), "ok") && rig.run_until("AtCalyx", 30000) &&
+                  starts(rig.command(CommandKind::step), "ok") && rig.run_until("Navigation/Teleop", 20000);
   if (!ok) return false;
   for (int k = 0; k < 500; ++k) rig.tick();
   if (ph == "retraction") {
@@ -101,13 +107,15 @@ void recover(testing::SimRig& rig, const Fault& f) {
     EXPECT_NE(r.find(f.persist), std::string::npos) << r;
   }
   if (*f.clear) act(rig, f.clear);
-  if (std::string(f.name) == "arm_link_drop") {  // the backend reconnects by itself, then waits for the operator
-    for (int k = 0; k < 20000 && rig.sys->box().arm->lifecycle() != hal::Lifecycle::inactive; ++k) rig.tick();
-    ASSERT_EQ(rig.sys->box().arm->lifecycle(), hal::Lifecycle::inactive) << rig.sys->box().arm->last_error();
+  if (f.reconnects != Reconnects::none) {  // the backend reconnects by itself, then waits for the operator
+    hal::Device& d = f.reconnects == Reconnects::arm ? static_cast<hal::Device&>(*rig.sys->box().arm)
+                                                     : static_cast<hal::Device&>(*rig.sys->box().haptic);
+    for (int k = 0; k < 20000 && d.lifecycle() != hal::Lifecycle::inactive; ++k) rig.tick();
+    ASSERT_EQ(d.lifecycle(), hal::Lifecycle::inactive) << d.last_error() << " / " << d.recovery_text();
     const std::string a = rig.command(CommandKind::activate);
     ASSERT_TRUE(starts(a, "ok activate")) << a;
-    for (int k = 0; k < 30000 && rig.sys->box().arm->lifecycle() != hal::Lifecycle::active; ++k) rig.tick();
-    ASSERT_EQ(rig.sys->box().arm->lifecycle(), hal::Lifecycle::active) << rig.sys->box().arm->last_error();
+    for (int k = 0; k < 30000 && d.lifecycle() != hal::Lifecycle::active; ++k) rig.tick();
+    ASSERT_EQ(d.lifecycle(), hal::Lifecycle::active) << d.last_error() << " / " << d.recovery_text();
   }
   for (int k = 0; k < 200; ++k) rig.tick();  // the cause has cleared
   const std::string r = rig.command(CommandKind::reset);
@@ -165,8 +173,9 @@ TEST(RecoveryAbort, InsideWithTheArmDownItHoldsAndSaysWhyThenRetractsOnceTheArmI
   act(rig, "drop-arm");
   ASSERT_TRUE(rig.run_until("Fault/ControlledStop", 500)) << rig.state();
   std::string r = rig.command(CommandKind::abort);
-  EXPECT_EQ(r, "refused: abort: holding: the retraction needs the arm and the safety node, and arm is down (status says "
-               "what its recovery is doing)");
+  EXPECT_EQ(r,
+            "refused: abort: holding: the retraction needs the arm and the safety node, and arm is down (status says "
+            "what its recovery is doing)");
   EXPECT_NE(rig.state().find("Fault/ControlledStop"), std::string::npos) << "holds: " << rig.state();
   act(rig, "restore-arm");
   for (int k = 0; k < 20000 && rig.sys->box().arm->lifecycle() != hal::Lifecycle::inactive; ++k) rig.tick();
@@ -203,8 +212,9 @@ constexpr Fault kFaults[] = {
     {"estop", "estop press", "Fault/EStop", "e-stop", "estop release", WayOut::resume},
     {"pedal_release", "pedal release", "Fault/SafeHold", "pedal", "pedal press", WayOut::resume},
     {"falcon_unplug", "unplug-haptic", "Fault/SafeHold", "", "", WayOut::abort},
+    {"falcon_replug", "unplug-haptic", "Fault/SafeHold", "", "replug-haptic", WayOut::resume, Reconnects::haptic},
     {"can_silence", "can-silence on", "Fault/ControlledStop", "", "can-silence off", WayOut::resume},
-    {"arm_link_drop", "drop-arm", "Fault/ControlledStop", "", "restore-arm", WayOut::resume},
+    {"arm_link_drop", "drop-arm", "Fault/ControlledStop", "", "restore-arm", WayOut::resume, Reconnects::arm},
     {"arm_error", "arm-error", "Fault/ControlledStop", "", "", WayOut::resume},
 };
 constexpr Phase kPhases[] = {{"incision", "Incision/Approach"},
