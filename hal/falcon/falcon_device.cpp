@@ -177,6 +177,8 @@ bool FalconDevice::load_firmware() {
 
 bool FalconDevice::on_configure() {
   loaded_firmware_ = false;
+  fault_ = false;  // the fault of the last run was left with cleanup
+  fault_reason_ = kNone;
   if (!link_->open(why_)) return false;
   if (!normal_mode()) return why_ = "the FTDI bridge refused its settings (USB error)", false;
   if (has_firmware()) return true;
@@ -332,7 +334,7 @@ ReadStatus FalconDevice::read(HapticSample& out) noexcept {
   if (fault_) {
     // The I/O has stopped on a fault: the device is in error until maintain() reconnects (a
     // link fault) or cleanup (hal/device.hpp). Inactive with a fault: a requested activation's.
-    if (lifecycle() == Lifecycle::active || lifecycle() == Lifecycle::inactive) enter_error();
+    if (lifecycle() == Lifecycle::active || (lifecycle() == Lifecycle::inactive && rec_ == Recovery::homing)) enter_error();
     return ReadStatus::disconnected;
   }
   if (!run_) return ReadStatus::no_new_sample;

@@ -117,7 +117,7 @@ class FalconDevice final : public HapticDevice {
 
   static constexpr const char* kFirmwareLost =
       "the Falcon answers but has lost its firmware (it lost power): it needs your firmware image, which only configure "
-      "loads (cleanup, then configure)";
+      "loads (cleanup, then configure; pcnld does at start-up)";
 
  protected:
   bool on_configure() override;

@@ -81,7 +81,8 @@ void FalconDevice::reconnect_step() noexcept {
 
 void FalconDevice::maintain() noexcept {
   const Lifecycle lc = lifecycle();
-  if (fault_ && (lc == Lifecycle::active || lc == Lifecycle::inactive)) enter_error();  // as read() would
+  if (fault_ && (lc == Lifecycle::active || (lc == Lifecycle::inactive && rec_ == Recovery::homing)))
+    enter_error();  // as read() would
   const Recovery r = rec_.load();
   if (r == Recovery::idle || r == Recovery::homing) {
     if (lifecycle() == Lifecycle::error && fault_ && fault_reason_ == kLinkFault) {
@@ -138,7 +139,7 @@ const char* FalconDevice::recovery_text() const noexcept {
       if (fault_reason_ == kNoFirmware) {
         std::snprintf(text_.data(), text_.size(),
                       "reconnected, but the Falcon has lost its firmware (it lost power): cleanup, then configure "
-                      "loads your image; checking again: attempt %d, next in %.1f s",
+                      "loads your image (pcnld does at start-up); checking again: attempt %d, next in %.1f s",
                       attempt_.load() + 1, next_s);
       } else {
         std::snprintf(text_.data(), text_.size(), "reconnecting: attempt %d, next in %.1f s", attempt_.load() + 1, next_s);

@@ -476,10 +476,15 @@ TEST(FalconRecovery, AFalconThatLostItsFirmwareIsSaidSoAndNeverLoadedFromMaintai
   f.sim->unplug(false);
   // WHEN the next attempt opens the link THEN each maintain() probes once (bounded), ten in all
   ASSERT_GT(until_next_attempt(f), 0);
+  double longest = 0;  // [s] for the record: one probe of 200 µs per call
   for (int k = 1; k < 10; ++k) {
     EXPECT_STREQ(f.dev->recovery_text(), "reconnecting: attempt 2, checking the firmware") << "probe " << k;
+    const auto t0 = std::chrono::steady_clock::now();
     f.dev->maintain();
+    longest = std::max(longest, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
+  RecordProperty("longest_probe_maintain_us", static_cast<int>(longest * 1e6));
+  std::printf("longest stepped maintain() probing a Falcon without firmware: %.1f us\n", longest * 1e6);
   // THEN it says the firmware is lost and what loads it, stays in error, and loads nothing
   EXPECT_EQ(f.dev->lifecycle(), Lifecycle::error);
   EXPECT_NE(std::string(f.dev->last_error()).find("lost its firmware"), std::string::npos) << f.dev->last_error();
@@ -604,6 +609,9 @@ TEST(FalconRecovery, ThreadedACleanupWhileReconnectingStopsTheThread) {
   EXPECT_STREQ(dev.recovery_text(), "");
   sim->unplug(false);
   ASSERT_EQ(dev.configure(), HalStatus::ok) << "the blocking way back still works";
+  HapticSample s;
+  EXPECT_EQ(dev.read(s), ReadStatus::no_new_sample);
+  EXPECT_EQ(dev.lifecycle(), Lifecycle::inactive) << "the old fault went with cleanup";
   sim->force_homed();  // the unplug lost the homing: the user's gesture
   ASSERT_EQ(dev.activate(), HalStatus::ok) << dev.last_error();
 }
