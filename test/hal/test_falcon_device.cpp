@@ -378,6 +378,19 @@ double until_next_attempt(SteppedFalcon& f, double limit = 5.0) {
   return -1;
 }
 
+/// Active, unplugged for 150 ms, plugged in again for 250 ms: reconnected (inactive).
+::testing::AssertionResult unplugged_and_back(SteppedFalcon& f) {
+  if (f.dev->configure() != HalStatus::ok || f.dev->activate() != HalStatus::ok)
+    return ::testing::AssertionFailure() << "bring-up: " << f.dev->last_error();
+  f.sim->unplug(true);
+  run_ms(f, 150);
+  f.sim->unplug(false);
+  run_ms(f, 250);
+  if (f.dev->lifecycle() != Lifecycle::inactive)
+    return ::testing::AssertionFailure() << "not reconnected: " << f.dev->last_error() << " / " << f.dev->recovery_text();
+  return ::testing::AssertionSuccess();
+}
+
 TEST(FalconRecovery, SteppedAnUnplugIsRetriedWithABackOffOnTheDevicesClockThenTheReplugReconnects) {
   // GIVEN an active Falcon stepped as the simulated box steps it WHEN its cable is pulled
   SteppedFalcon f(kOwnSupply);
@@ -408,13 +421,7 @@ TEST(FalconRecovery, SteppedAnUnplugIsRetriedWithABackOffOnTheDevicesClockThenTh
 TEST(FalconRecovery, SteppedAfterTheReconnectTheRequestedActivationHomesWithTheGestureAndTheForceIsBack) {
   // GIVEN a Falcon reconnected after an unplug (inactive, its homing lost)
   SteppedFalcon f(kOwnSupply);
-  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
-  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
-  f.sim->unplug(true);
-  run_ms(f, 150);
-  f.sim->unplug(false);
-  run_ms(f, 250);
-  ASSERT_EQ(f.dev->lifecycle(), Lifecycle::inactive) << f.dev->last_error() << " / " << f.dev->recovery_text();
+  ASSERT_TRUE(unplugged_and_back(f));
   // WHEN the operator asks for the activation
   EXPECT_EQ(f.dev->request_activation(), HalStatus::ok);
   EXPECT_EQ(f.dev->request_activation(), HalStatus::ok) << "asking again changes nothing";
@@ -448,12 +455,7 @@ TEST(FalconRecovery, SteppedAfterTheReconnectTheRequestedActivationHomesWithTheG
 
 TEST(FalconRecovery, SteppedAFaultWhileHomingStartsTheReconnectAgain) {
   SteppedFalcon f(kOwnSupply);
-  ASSERT_EQ(f.dev->configure(), HalStatus::ok);
-  ASSERT_EQ(f.dev->activate(), HalStatus::ok);
-  f.sim->unplug(true);
-  run_ms(f, 150);
-  f.sim->unplug(false);
-  run_ms(f, 250);
+  ASSERT_TRUE(unplugged_and_back(f));
   ASSERT_EQ(f.dev->request_activation(), HalStatus::ok);
   run_ms(f, 10);
   // WHEN the cable is pulled again during the homing THEN error, and reconnecting again
