@@ -43,7 +43,10 @@ usage:
                        control socket, plus `wait TEXT [TIMEOUT_S]` (until the state path
                        contains TEXT), `sleep S`, and, on simulated devices, `sim pedal
                        press|release`, `sim estop press|release`, `sim clutch press|release`,
-                       `sim drop-arm`, `sim unplug-haptic`, `sim can-silence on|off`
+                       `sim drop-arm`, `sim restore-arm`, `sim arm-error`, `sim unplug-haptic`,
+                       `sim replug-haptic`, `sim can-silence on|off`; and `crash assert|segv`
+                       (the fatal path's test trigger: only with PCNL_TEST_HOOKS=1 on a
+                       simulated box)
   --duration S         stop after S seconds (box time)
   --no-realtime        do not lock memory or ask for SCHED_FIFO (a development host)
   --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
