@@ -205,8 +205,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
     w.str(i.read);
     w.put(",\"age_ms\":");
     w.num(i.age_ms, "%.1f");
-    w.put(",\"error\":");
-    w.str(devs[d]->last_error());
+    w.put(",\"error\":");  // the last failure's reason, while it matters: not once the device is up again
+    w.str(runner_.machine().device_up(static_cast<hal::DeviceId>(d)) ? "" : devs[d]->last_error());
     w.put(",\"recovery\":");
     w.str(devs[d]->recovery_text());
     if (d == 0) w.put(",\"clutch\":%s", l.clutch ? "true" : "false");

@@ -263,7 +263,10 @@ Ret ProcedureMachine::paused(Hsm& h, const Event& e) {
     case kResume: {
       if (!m.all_devices_up()) {
         char devices[64];
-        return m.refuse_fmt("resume: devices not up: %s", m.missing_devices(devices, sizeof devices));
+        return m.refuse_fmt(
+            "resume: devices not up: %s (status shows what their recovery is doing; activate brings "
+            "back a device that has reconnected)",
+            m.missing_devices(devices, sizeof devices));
       }
       if (m.latch_.latched()) return m.refuse("resume: an interlock is latched");
       const State target = m.resume_target();
