@@ -7,6 +7,7 @@
 
 #include "fsm/fatal_path.hpp"
 #include "src/config/config_error.hpp"
+#include "src/field/field_config.hpp"
 #include "src/field/field_file.hpp"
 #include "src/plan/scenario.hpp"
 #include "src/safety/box_rules.hpp"
@@ -124,11 +125,44 @@ void System::prepare_route(const plan::PlannedPath* planned) {
                 route_->max_deflection * 1e3, route_->max_offset * 1e3, route_->max_model_error * 1e3));
 }
 
+// The guidance field, refused unless it covers the navigation route (calyx → stone, where the
+// teleop phase renders it) with config/field.toml's [load] margin beside the box config, and
+// unless its forces there at rest stay within force_factor × safety guidance_max_n (a field
+// built from a demonstration in millimetres reads kilonewtons).
 void System::load_field() {
   if (cfg_.field.empty()) return;
   grid_ = field::load_field(cfg_.field);
+  const std::string fc_file = (std::filesystem::path(cfg_.file).parent_path() / "field.toml").string();
+  if (!std::filesystem::exists(fc_file))
+    throw config::ConfigError(cfg_.file, "box.field", 0, 0,
+                              "the field " + cfg_.field + " is checked with [load] of " + fc_file + ", which does not exist");
+  const field::FieldConfig fc = field::load_field_config(fc_file);
   lookup_ = std::make_unique<field::FieldLookup>(grid_, field::OutsidePolicy::zero_force, 0.9 * safety_.guidance_force_max);
-  note("guidance field " + cfg_.field);
+  if (!route_) {
+    note("guidance field " + cfg_.field + " (no route to check it along)");
+    return;
+  }
+  const double limit = fc.force_factor * safety_.guidance_force_max;
+  const field::RouteCheck c = field::check_route(grid_, route_->nav, fc.route_margin, limit);
+  const std::string route = format("the navigation route of path #%d in %s (%zu points, calyx → stone)", candidate_,
+                                   cfg_.path.empty() ? "the given plan" : cfg_.path.c_str(), route_->nav.size());
+  const std::string at =
+      format("point %zu (%.1f, %.1f, %.1f) mm", c.index, c.point.x() * 1e3, c.point.y() * 1e3, c.point.z() * 1e3);
+  if (c.fault == field::RouteCheck::Fault::outside)
+    throw config::ConfigError(
+        cfg_.field, "", 0, 0,
+        format("does not cover %s with the %.1f mm margin (%s [load] route_margin_mm): %s is %.1f mm inside "
+               "the grid",
+               route.c_str(), fc.route_margin * 1e3, fc_file.c_str(), at.c_str(), c.depth * 1e3));
+  if (c.fault == field::RouteCheck::Fault::force)
+    throw config::ConfigError(
+        cfg_.field, "", 0, 0,
+        format("expected forces along %s at most %.1f N (%s [load] force_factor %.3g × the clamp guidance_max_n %.3g N of "
+               "%s), found %.4g N at %s: built in the wrong units?",
+               route.c_str(), limit, fc_file.c_str(), fc.force_factor, safety_.guidance_force_max, cfg_.safety.c_str(),
+               c.largest_force, at.c_str()));
+  note(format("guidance field %s: covers %s with %.1f mm to spare, largest |F| %.2f N", cfg_.field.c_str(), route.c_str(),
+              c.depth * 1e3, c.largest_force));
 }
 
 void System::open_log(const std::string& file) {

@@ -1,4 +1,6 @@
-// config/field.toml: the guidance field's build parameters, grid defaults and rendering clamp.
+// config/field.toml: the guidance field's build parameters, grid defaults and rendering clamp,
+// what a demonstration may contain ([demonstrations]) and what pcnld checks of a field when it
+// loads one ([load]: coverage of the route with a margin, forces along it against the clamp).
 #pragma once
 
 #include <string>
@@ -15,6 +17,11 @@ struct FieldConfig {
   int resolution = 128;    ///< nodes along the longest box edge
   double max_force = 8.0;  ///< [N] device clamp
   OutsidePolicy outside = OutsidePolicy::zero_force;
+  DemoLimits demo;  ///< spacing is params.resample_spacing
+  /// pcnld: every navigation-route point at least this far inside the field's grid [m].
+  double route_margin = 0.005;
+  /// pcnld: the largest |F| along the route at most this × safety guidance_max_n.
+  double force_factor = 3.0;
 };
 
 /// Throws config::ConfigError naming file, key and line.

@@ -72,4 +72,28 @@ GuidanceForce FieldLookup::force(const kin::Vec3& x, const kin::Vec3& v) const n
   return out;
 }
 
+RouteCheck check_route(const FieldGrid& grid, const std::vector<kin::Vec3>& route, double margin, double max_force) {
+  RouteCheck c;
+  c.depth = route.empty() ? 0.0 : HUGE_VAL;
+  const FieldLookup look(grid, OutsidePolicy::zero_force, max_force);
+  const kin::Vec3 lo = grid.grid.origin;
+  const kin::Vec3 hi = grid.grid.node(grid.grid.dims[0] - 1, grid.grid.dims[1] - 1, grid.grid.dims[2] - 1);
+  for (std::size_t i = 0; i < route.size(); ++i) {
+    const kin::Vec3& p = route[i];
+    const double depth = std::min((p - lo).minCoeff(), (hi - p).minCoeff());
+    if (!(depth >= margin)) {
+      c.fault = RouteCheck::Fault::outside, c.index = i, c.point = p, c.depth = depth;
+      return c;
+    }
+    const double f = look.force(p, kin::Vec3::Zero()).requested;
+    c.largest_force = std::max(c.largest_force, f);
+    c.depth = std::min(c.depth, depth);
+    if (!(f <= max_force)) {
+      c.fault = RouteCheck::Fault::force, c.index = i, c.point = p;
+      return c;
+    }
+  }
+  return c;
+}
+
 }  // namespace pcnl::field

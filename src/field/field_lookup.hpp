@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "src/field/field.hpp"
 
@@ -40,5 +41,18 @@ class FieldLookup {
   OutsidePolicy policy_;
   double max_force_;
 };
+
+/// A field checked along the route it will be rendered on (pcnld at load, config/field.toml
+/// [load]): every point at least `margin` inside the grid, and the unclamped |F| at rest at
+/// most `max_force` (a field built from millimetres reads thousands of newtons).
+struct RouteCheck {
+  enum class Fault : std::uint8_t { none, outside, force };
+  Fault fault = Fault::none;
+  std::size_t index = 0;                ///< the first failing point
+  kin::Vec3 point = kin::Vec3::Zero();  ///< [m] that point
+  double depth = 0.0;                   ///< [m] outside: that point's distance inside the grid (< 0 beyond it); else the smallest
+  double largest_force = 0.0;           ///< [N] the largest |F| along the route (up to the fault)
+};
+RouteCheck check_route(const FieldGrid& grid, const std::vector<kin::Vec3>& route, double margin, double max_force);
 
 }  // namespace pcnl::field

@@ -4,7 +4,9 @@
 // every refusal, and the real-time lookup (interpolation, outside policy, clamp, no heap).
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -84,6 +86,64 @@ TEST(Demonstrations, EveryBadFileIsRefusedWithFileLineAndColumn) {
     const std::string msg = error_of(b.csv);
     EXPECT_NE(msg.find(b.expect), std::string::npos) << "got: " << msg;
   }
+}
+
+TEST(Demonstrations, AnOutlierRowIsRefusedAtItsColumnBeforeAnythingIsResampled) {
+  // GIVEN a demonstration with one outlier row (x = 1000 km), WHEN read, THEN the row's x column
+  // is named with the workspace box (before the fix it resampled to 1e9 points, > 1 GiB)
+  const std::string msg = error_of("t_s,x_m,y_m,z_m\n2.44,0.2,0,0.1\n2.45,1e6,0,0.1\n2.46,0.2,0,0.1\n");
+  EXPECT_NE(msg.find("demo.csv:3:6: x_m: expected a position in the workspace [-500 mm, 500 mm]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("found 1e+09 mm"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("millimetres"), std::string::npos) << msg;
+}
+
+TEST(Demonstrations, ASampleOutsideTheWorkspaceBoxIsRefused) {
+  // GIVEN z = 1000 m (was accepted) THEN the z column of that line is named
+  const std::string msg = error_of("t_s,x_m,y_m,z_m\n0,0.2,0,0.1\n0.001,0.2,0,1000\n");
+  EXPECT_NE(msg.find("demo.csv:3:13: z_m: expected a position in the workspace [-200 mm, 600 mm]"), std::string::npos) << msg;
+}
+
+TEST(Demonstrations, ADemonstrationInMillimetresUnderTheMetreHeaderIsNamedAsSuch) {
+  // GIVEN the phantom's tip positions written in millimetres under t_s,x_m,y_m,z_m
+  const std::string msg = error_of("t_s,x_m,y_m,z_m\n0,200.0,0.5,140.0\n0.001,200.01,0.5,139.99\n");
+  // THEN the first sample is refused and the message says it looks like millimetres
+  EXPECT_NE(msg.find("demo.csv:2:3: x_m: expected a position in the workspace"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("looks like millimetres"), std::string::npos) << msg;
+}
+
+TEST(Demonstrations, AStepLongerThanTheLargestIsRefused) {
+  // GIVEN two samples 20 mm apart inside the box, the largest step 5 mm
+  const std::string msg = error_of("t_s,x_m,y_m,z_m\n0,0.2,0,0.1\n0.001,0.201,0,0.1\n0.002,0.221,0,0.1\n");
+  EXPECT_NE(
+      msg.find("demo.csv:4:7: x_m: expected at most 5 mm from the previous sample (demonstrations.max_step_mm), found 20 mm"),
+      std::string::npos)
+      << msg;
+  // AND a step that is fine but the limits are the caller's: a 2 mm largest step refuses 4 mm
+  DemoLimits l;
+  l.max_step = 0.002;
+  EXPECT_THROW(parse_demonstration("t_s,x_m,y_m,z_m\n0,0.2,0,0.1\n1,0.204,0,0.1\n", "d.csv", l), config::ConfigError);
+}
+
+TEST(Demonstrations, TheResampledPointCountIsCheckedWhileReadingAgainstTheBudget) {
+  // GIVEN a 4 mm zigzag of 400 samples (1.6 m of path) and a budget of 1000 points at 1 mm
+  std::string csv = "t_s,x_m,y_m,z_m\n";
+  for (int i = 0; i < 400; ++i) csv += std::to_string(i * 1e-3) + (i % 2 ? ",0.204,0,0.1\n" : ",0.2,0,0.1\n");
+  DemoLimits l;
+  l.max_points = 1000;
+  l.spacing = 1e-3;
+  try {
+    parse_demonstration(csv, "zig.csv", l);
+    FAIL() << "accepted";
+  } catch (const config::ConfigError& e) {
+    // THEN the line where the count passes the budget is named (step 250: 1.0 m, 1002 points),
+    // not the end of the file: nothing was resampled
+    EXPECT_NE(std::string(e.what()).find("zig.csv:252:1: expected at most 1000 resampled points (demonstrations.max_points"),
+              std::string::npos)
+        << e.what();
+  }
+  // AND with the default budget the same file reads
+  EXPECT_EQ(parse_demonstration(csv, "zig.csv").points.size(), 400u);
+  EXPECT_EQ(resampled_points_bound(1.0, 1e-3), 1002u);
 }
 
 TEST(Demonstrations, ResamplingGivesEqualArcLengthSpacingAndKeepsTheEnds) {
@@ -464,12 +524,88 @@ TEST(FieldConfig, TheShippedFileLoadsAndBadValuesAreNamed) {
   EXPECT_DOUBLE_EQ(c.params.resample_spacing, 1e-3);
   EXPECT_EQ(c.resolution, 128);
   EXPECT_EQ(c.outside, OutsidePolicy::zero_force);
+  EXPECT_DOUBLE_EQ(c.demo.box_min.z(), -0.2);
+  EXPECT_DOUBLE_EQ(c.demo.box_max.x(), 0.5);
+  EXPECT_DOUBLE_EQ(c.demo.max_step, 0.005);
+  EXPECT_EQ(c.demo.max_points, 1000000u);
+  EXPECT_DOUBLE_EQ(c.demo.spacing, 1e-3);
+  EXPECT_DOUBLE_EQ(c.route_margin, 0.005);
+  EXPECT_DOUBLE_EQ(c.force_factor, 3.0);
   try {
     parse_field_config("[field]\nresample_spacing_mm = 1\nsigma_factor = 9\n", "f.toml");
     FAIL();
   } catch (const config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("f.toml:3:16: field.sigma_factor: expected"), std::string::npos) << e.what();
   }
+}
+
+TEST(FieldConfig, TheDemonstrationAndLoadChecksCannotBeSwitchedOff) {
+  // GIVEN the shipped file with one value of the new tables changed THEN the key is named
+  std::ifstream in(pcnl::testing::repo_path("config/field.toml"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  const struct {
+    const char *from, *to, *expect;
+  } cases[] = {
+      {"max_step_mm      = 5", "max_step_mm      = 1e308", "demonstrations.max_step_mm: expected a number from 0.01 to 100"},
+      {"max_points       = 1000000", "max_points       = 100000000000", "demonstrations.max_points"},
+      {"workspace_max_mm = [500, 500, 600]", "workspace_max_mm = [500, 500, -300]", "demonstrations.workspace_max_mm"},
+      {"force_factor    = 3", "force_factor    = 1e9", "load.force_factor: expected a number from 1 to 100"},
+      {"route_margin_mm = 5", "route_margin_mm = -1", "load.route_margin_mm: expected a number from 0 to 100"},
+  };
+  for (const auto& c : cases) {
+    std::string t = text;
+    const std::size_t at = t.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    t.replace(at, std::strlen(c.from), c.to);
+    try {
+      parse_field_config(t, "f.toml");
+      ADD_FAILURE() << "accepted " << c.to;
+    } catch (const config::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(c.expect), std::string::npos) << e.what();
+    }
+  }
+}
+
+// ------------------------------------------------------------------------- route check (pcnld at load)
+
+FieldGrid route_grid(float scale) {
+  // a 40 mm cube at 0.2, 0, 0.1 with a field along the x axis
+  const std::vector<KernelPoint> pts = kernel_points({line(Vec3(0.19, 0, 0.1), Vec3(0.21, 0, 0.1), 50)}, params());
+  GridSpec g;
+  g.origin = Vec3(0.18, -0.02, 0.08);
+  g.spacing = 0.04 / 15;
+  g.dims = {16, 16, 16};
+  FieldGrid f = build_field(pts, g, params(), 1);
+  for (float& v : f.data) v *= scale;
+  return f;
+}
+
+TEST(RouteCheck, ARouteInsideTheGridWithItsMarginAndSmallForcesPasses) {
+  const FieldGrid f = route_grid(1.0f);
+  const RouteCheck c = check_route(f, {Vec3(0.19, 0, 0.1), Vec3(0.2, 0.001, 0.1), Vec3(0.21, 0, 0.1)}, 0.005, 9.0);
+  EXPECT_EQ(c.fault, RouteCheck::Fault::none);
+  EXPECT_NEAR(c.depth, 0.01, 1e-9);  // x = 0.19 and 0.21 are 10 mm from the faces
+  EXPECT_GT(c.largest_force, 0.0);
+  EXPECT_LT(c.largest_force, 9.0);
+}
+
+TEST(RouteCheck, APointCloserToTheGridsFaceThanTheMarginIsNamed) {
+  const FieldGrid f = route_grid(1.0f);
+  const RouteCheck c = check_route(f, {Vec3(0.2, 0, 0.1), Vec3(0.2, 0, 0.117), Vec3(0.2, 0, 0.15)}, 0.005, 9.0);
+  EXPECT_EQ(c.fault, RouteCheck::Fault::outside);
+  EXPECT_EQ(c.index, 1u);
+  EXPECT_NEAR(c.depth, 0.003, 1e-9);
+}
+
+TEST(RouteCheck, ForcesAlongTheRouteBeyondTheLimitAreNamed) {
+  // GIVEN the same field scaled ×1000 (a millimetre-built field) THEN the first point is named
+  const FieldGrid f = route_grid(1000.0f);
+  const RouteCheck c = check_route(f, {Vec3(0.195, 0.002, 0.1), Vec3(0.2, 0, 0.1)}, 0.005, 9.0);
+  EXPECT_EQ(c.fault, RouteCheck::Fault::force);
+  EXPECT_EQ(c.index, 0u);
+  EXPECT_GT(c.largest_force, 9.0);
 }
 
 }  // namespace

@@ -42,7 +42,9 @@ options:
   -h, --help        this text
 
 Demonstration CSV: header t_s,x_m,y_m,z_m, then time [s] (increasing) and tip position [m]
-in the robot base frame. Positions and velocities on the command line are in m and m/s.
+in the robot base frame. build refuses a sample outside the workspace box, a step between
+samples longer than the largest step, and more resampled points than the memory budget
+(config [demonstrations]; a file in millimetres is named as such), with file:line:col. Positions and velocities on the command line are in m and m/s.
 probe prints F = -grad(Phi) - Psi*v after the device clamp (render.max_force_n), whether the
 point is inside the grid, and whether the clamp acted.
 
@@ -55,10 +57,15 @@ examples:
   pcnl-field plot build/phantom.field --out slice.png --axis y --at 0 --demos expert1.csv
 )";
 
-std::vector<field::Demonstration> read_demos(const std::string& list) {
+/// The demonstrations, checked against `limits` (config/field.toml [demonstrations]); the memory
+/// budget is shared: each file may use what the files before it left.
+std::vector<field::Demonstration> read_demos(const std::string& list, field::DemoLimits limits) {
   std::vector<field::Demonstration> out;
   for (const std::string& f : cli::split_csv(list)) {
-    if (!f.empty()) out.push_back(field::read_demonstration(f));
+    if (f.empty()) continue;
+    out.push_back(field::read_demonstration(f, limits));
+    limits.max_points -=
+        std::min(limits.max_points - 1, field::resampled_points_bound(field::arc_length(out.back().points), limits.spacing));
   }
   if (out.empty()) throw cli::UsageError("--demos: expected at least one CSV file");
   return out;
@@ -90,7 +97,9 @@ int build(const cli::Args& args, const field::FieldConfig& cfg) {
   const double threads = args.number_or("threads", 0);
   if (!(threads >= 0 && threads <= 256 && threads == std::floor(threads))) throw cli::UsageError("--threads: expected 0 to 256");
 
-  const std::vector<field::Demonstration> demos = read_demos(args.value_or("demos", ""));
+  field::DemoLimits limits = cfg.demo;
+  limits.spacing = p.resample_spacing;
+  const std::vector<field::Demonstration> demos = read_demos(args.value_or("demos", ""), limits);
   const std::vector<field::KernelPoint> pts = field::kernel_points(demos, p);
   kin::Vec3 lo, hi;
   if (args.value("box")) {
@@ -246,7 +255,7 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
-    for (const field::Demonstration& d : read_demos(*args.value("demos"))) {
+    for (const field::Demonstration& d : read_demos(*args.value("demos"), field::DemoLimits{})) {
       const std::string name = d.source.substr(d.source.rfind('/') + 1);
       for (const kin::Vec3& p : d.points) pf << name << ',' << cli::num(p[ua]) << ',' << cli::num(p[va]) << '\n';
     }
