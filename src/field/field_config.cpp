@@ -14,6 +14,31 @@ kin::Vec3 vec(TomlTable& t, std::string_view key, double scale) {
   return kin::Vec3(a[0], a[1], a[2]) * scale;
 }
 
+// [demonstrations] (what pcnl-field build accepts) and [load] (what pcnld checks of a field).
+void read_checks(TomlTable& root, FieldConfig& c) {
+  TomlTable d = root.table("demonstrations");
+  c.demo.box_min = vec(d, "workspace_min_mm", kMm);
+  c.demo.box_max = vec(d, "workspace_max_mm", kMm);
+  for (int a = 0; a < 3; ++a) {
+    d.require_range("workspace_min_mm", c.demo.box_min[a] / kMm, -2000.0, 2000.0);
+    d.require_range("workspace_max_mm", c.demo.box_max[a] / kMm, c.demo.box_min[a] / kMm + 1.0, 2000.0);
+  }
+  c.demo.max_step = d.number("max_step_mm");
+  d.require_range("max_step_mm", c.demo.max_step, 0.01, 100.0);
+  c.demo.max_step *= kMm;
+  c.demo.max_points = static_cast<std::size_t>(d.integer("max_points", 1000, 10'000'000));
+  c.demo.spacing = c.params.resample_spacing;
+  d.finish();
+
+  TomlTable l = root.table("load");
+  c.route_margin = l.number("route_margin_mm");
+  l.require_range("route_margin_mm", c.route_margin, 0.0, 100.0);
+  c.route_margin *= kMm;
+  c.force_factor = l.number("force_factor");
+  l.require_range("force_factor", c.force_factor, 1.0, 100.0);
+  l.finish();
+}
+
 FieldConfig read(const config::TomlDocument& doc) {
   FieldConfig c;
   c.file = doc.file();
@@ -73,27 +98,7 @@ FieldConfig read(const config::TomlDocument& doc) {
   else r.fail("outside", "expected \"zero_force\" or \"clamp_to_border\", found \"" + outside + "\"");
   r.finish();
 
-  TomlTable d = root.table("demonstrations");
-  c.demo.box_min = vec(d, "workspace_min_mm", kMm);
-  c.demo.box_max = vec(d, "workspace_max_mm", kMm);
-  for (int a = 0; a < 3; ++a) {
-    d.require_range("workspace_min_mm", c.demo.box_min[a] / kMm, -2000.0, 2000.0);
-    d.require_range("workspace_max_mm", c.demo.box_max[a] / kMm, c.demo.box_min[a] / kMm + 1.0, 2000.0);
-  }
-  c.demo.max_step = d.number("max_step_mm");
-  d.require_range("max_step_mm", c.demo.max_step, 0.01, 100.0);
-  c.demo.max_step *= kMm;
-  c.demo.max_points = static_cast<std::size_t>(d.integer("max_points", 1000, 10'000'000));
-  c.demo.spacing = p.resample_spacing;
-  d.finish();
-
-  TomlTable l = root.table("load");
-  c.route_margin = l.number("route_margin_mm");
-  l.require_range("route_margin_mm", c.route_margin, 0.0, 100.0);
-  c.route_margin *= kMm;
-  c.force_factor = l.number("force_factor");
-  l.require_range("force_factor", c.force_factor, 1.0, 100.0);
-  l.finish();
+  read_checks(root, c);
   root.finish();
   return c;
 }

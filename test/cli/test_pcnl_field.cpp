@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -109,6 +110,54 @@ TEST_F(PcnlField, BadInputIsRefusedWithExitTwoAndAReason) {
     EXPECT_EQ(r.status, 2) << b.args << "\n" << r.out;
     EXPECT_TRUE(has(r.out, b.expect)) << b.args << "\n" << r.out;
   }
+}
+
+TEST_F(PcnlField, AnOutlierRowIsRefusedAtOnceNamingItsLineAndColumn) {
+  // GIVEN the expert's file with one outlier row (was: pcnl-field build grew past 1 GiB)
+  std::ifstream in(dir_ + "/expert.csv");
+  std::ofstream out(dir_ + "/outlier.csv");
+  std::string row;
+  for (int line = 1; std::getline(in, row); ++line)  // line 300 is the sample at t = 14.9 s
+    out << (line == 300 ? "14.9,1e6,0,0.1" : row) << '\n';
+  out.close();
+  const ToolRun r = field("build --demos " + dir_ + "/outlier.csv --out " + dir_ + "/outlier.field");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "outlier.csv:300:6: x_m: expected a position in the workspace [-500 mm, 500 mm]")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/outlier.field"));
+}
+
+TEST_F(PcnlField, ADemonstrationInMillimetresIsRefusedSayingSo) {
+  // GIVEN the expert's path written in millimetres under the metre header (was: a field with
+  // 646 mm spacing and 14 kN forces, exit 0)
+  std::ofstream d(dir_ + "/mm.csv");
+  d << "t_s,x_m,y_m,z_m\n";
+  for (int i = 0; i <= 600; ++i) {
+    const double s = i / 600.0;
+    d << s * 30 << ',' << 200 + 10 * std::sin(3 * s) << ',' << 20 * s << ',' << 160 - 70 * s << '\n';
+  }
+  d.close();
+  const ToolRun r = field("build --demos " + dir_ + "/mm.csv --out " + dir_ + "/mm.field");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "mm.csv:2:3: x_m: expected a position in the workspace")) << r.out;
+  EXPECT_TRUE(has(r.out, "looks like millimetres")) << r.out;
+}
+
+TEST_F(PcnlField, TheMemoryBudgetIsSharedByTheDemonstrationsAndCountedAtTheBuildsSpacing) {
+  // GIVEN a config with a budget of 1000 points; the expert's 70 mm path at 0.1 mm is ~700
+  std::ifstream in("config/field.toml");  // tests run from the repository root
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string t = text.str();
+  t.replace(t.find("max_points       = 1000000"), 26, "max_points       = 1000");
+  std::ofstream(dir_ + "/small.toml") << t;
+  const std::string demos = " --demos " + dir_ + "/expert.csv," + dir_ + "/expert.csv --out " + dir_ + "/budget.field";
+  // WHEN built at 1 mm THEN both fit; at 0.1 mm THEN the second file is refused
+  ToolRun r = field("build --config " + dir_ + "/small.toml --resolution 16" + demos);
+  EXPECT_EQ(r.status, 0) << r.out;
+  r = field("build --config " + dir_ + "/small.toml --resolution 16 --spacing-mm 0.1" + demos);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "expert.csv:")) << r.out;
+  EXPECT_TRUE(has(r.out, "resampled points (demonstrations.max_points, the memory budget)")) << r.out;
 }
 
 }  // namespace
