@@ -2,7 +2,9 @@
 // controller tests and the benchmarks alike. From a config::BoxConfig and a few options it
 // loads and checks the robot, its joint-limit set, the safety limits (with the box's
 // allowances: src/safety/box_rules.hpp), the bending model and tool, the scenario and the
-// planned path; prepares the access route (timed here); loads the guidance field; builds the
+// planned path; prepares the access route (timed here); loads the guidance field and refuses one that does
+// not cover the navigation route or whose forces along it are beyond the clamp (field.toml [load]
+// beside the box config); builds the
 // devices, the world and the box's time through the HAL factory (hal/box.hpp); opens the
 // telemetry log; makes the controller; and offers the bring-up with a per-device report, the
 // loop's iteration and the shutdown sequence, so that no caller writes them again. It neither
