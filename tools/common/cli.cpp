@@ -60,6 +60,110 @@ std::vector<double> Args::numbers(const std::string& name, std::size_t n, const 
   return parse_numbers(*v, n, "--" + name, what);
 }
 
+double Args::quantity_or(const std::string& name, Dim dim, double fallback_si, Range range) const {
+  auto v = value(name);
+  if (!v) return fallback_si;
+  return parse_quantity(*v, dim, bare_unit(*this, dim), range, "--" + name);
+}
+
+std::vector<double> Args::quantities(const std::string& name, std::size_t n, Dim dim, Range range, const char* what) const {
+  auto v = value(name);
+  if (!v) throw UsageError("missing --" + name + " " + what + " [" + human_unit(dim) + "]");
+  return parse_quantities(*v, n, dim, bare_unit(*this, dim), range, "--" + name, what);
+}
+
+namespace {
+
+struct UnitInfo {
+  Unit unit;
+  Dim dim;
+  const char* suffix;
+  double to_si;
+};
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr UnitInfo kUnits[] = {
+    {Unit::mm, Dim::length, "mm", 1e-3},
+    {Unit::m, Dim::length, "m", 1.0},
+    {Unit::deg, Dim::angle, "deg", kPi / 180.0},
+    {Unit::rad, Dim::angle, "rad", 1.0},
+};
+
+const UnitInfo& info(Unit u) {
+  for (const UnitInfo& i : kUnits) {
+    if (i.unit == u) return i;
+  }
+  return kUnits[0];
+}
+
+const char* suffixes(Dim dim) { return dim == Dim::length ? "mm|m" : "deg|rad"; }
+
+std::string trim(const std::string& s) {
+  const auto a = s.find_first_not_of(" \t");
+  if (a == std::string::npos) return "";
+  return s.substr(a, s.find_last_not_of(" \t") + 1 - a);
+}
+
+}  // namespace
+
+const char* human_unit(Dim dim) { return dim == Dim::length ? "mm" : "deg"; }
+
+std::string human(double si, Dim dim) {
+  // Rounded to a millionth of the unit (a nanometre, 2e-8 rad): below that a figure is round-off,
+  // and "5.3e-15 mm" only hides the value people read.
+  const double v = std::round(si / info(dim == Dim::length ? Unit::mm : Unit::deg).to_si * 1e6) / 1e6;
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v == 0.0 ? 0.0 : v);  // no "-0"
+  return buf;
+}
+
+Unit bare_unit(const Args& args, Dim dim) {
+  const char* human_flag = dim == Dim::length ? "mm" : "deg";
+  const char* si_flag = dim == Dim::length ? "m" : "rad";
+  if (args.flag(human_flag) && args.flag(si_flag)) {
+    throw UsageError(std::string("--") + human_flag + " and --" + si_flag + " contradict each other; give one");
+  }
+  if (args.flag(si_flag)) return dim == Dim::length ? Unit::m : Unit::rad;
+  return dim == Dim::length ? Unit::mm : Unit::deg;
+}
+
+double parse_quantity(const std::string& text, Dim dim, Unit bare, Range range, const std::string& where) {
+  std::string p = trim(text);
+  const std::string shown = "'" + p + "'";
+  if (!p.empty() && p[0] == '+') p.erase(0, 1);
+  double v = 0.0;
+  const auto r = std::from_chars(p.data(), p.data() + p.size(), v);
+  const std::string suffix = r.ec == std::errc() ? trim(p.substr(static_cast<std::size_t>(r.ptr - p.data()))) : "";
+  const UnitInfo* unit = suffix.empty() ? &info(bare) : nullptr;
+  for (const UnitInfo& i : kUnits) {
+    if (i.dim == dim && suffix == i.suffix) unit = &i;
+  }
+  if (r.ec != std::errc() || !unit || !std::isfinite(v)) {
+    throw UsageError(where + ": " + shown + ": expected a number with an optional unit " + suffixes(dim) + " (a bare number is " +
+                     info(bare).suffix + ")");
+  }
+  const double si = v * unit->to_si;
+  if (!(si >= range.lo && si <= range.hi)) {
+    throw UsageError(where + ": " + shown + ": expected a value in [" + human(range.lo, dim) + ", " + human(range.hi, dim) +
+                     "] " + human_unit(dim) + ", found " + human(si, dim) + " " + human_unit(dim));
+  }
+  return si;
+}
+
+std::vector<double> parse_quantities(const std::string& text, std::size_t n, Dim dim, Unit bare, Range range,
+                                     const std::string& where, const char* what) {
+  const std::vector<std::string> parts = split_csv(text);
+  if (parts.size() != n) {
+    throw UsageError(where + ": expected " + std::to_string(n) + " values " + what + " [" + human_unit(dim) +
+                     " unless suffixed " + suffixes(dim) + "], found '" + text + "' (" + std::to_string(parts.size()) +
+                     " values)");
+  }
+  std::vector<double> out;
+  for (const std::string& part : parts) out.push_back(parse_quantity(part, dim, bare, range, where));
+  return out;
+}
+
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out;
   std::string cur;

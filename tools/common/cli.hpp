@@ -1,5 +1,7 @@
 // Small helpers shared by the command-line tools: strict argument parsing (every bad value is
-// named with what was expected), number lists, and a minimal JSON object writer.
+// named with what was expected), number lists, lengths and angles typed with an optional unit
+// suffix (people type and read mm and degrees; the code works in SI), and a minimal JSON object
+// writer (SI values, the unit in the key's name).
 #pragma once
 
 #include <cstdio>
@@ -20,6 +22,35 @@ class UsageError : public std::runtime_error {
 
 /// `--name value` and `--flag` options after a subcommand. Options listed in `flags` take no
 /// value; all others take exactly one. Unknown options are usage errors.
+class Args;
+
+/// What a typed number measures. Inside, lengths are metres and angles radians.
+enum class Dim { length, angle };
+/// The units a number may be typed in: the suffixes mm, m (lengths) and deg, rad (angles).
+enum class Unit { mm, m, deg, rad };
+/// An accepted range in SI (m or rad), both ends included.
+struct Range {
+  double lo, hi;
+};
+/// The flags that say what a bare number means, for a tool's flag list: --mm (the default) or
+/// --m for lengths, --deg (the default) or --rad for angles.
+inline const std::vector<std::string> kUnitFlags = {"mm", "m", "deg", "rad"};
+
+/// Parses one number with an optional unit suffix of its dimension ("90", "90deg", "1.5rad",
+/// "12mm", "0.012m"; a bare number is in `bare`) into SI, checked against `range`. Throws
+/// UsageError naming `where`, the text, what was expected and what was found, e.g.
+/// "--joints: '90x': expected a number with an optional unit deg|rad".
+double parse_quantity(const std::string& text, Dim dim, Unit bare, Range range, const std::string& where);
+/// Exactly n comma-separated such numbers; `what` names them (e.g. "q1,...,q6").
+std::vector<double> parse_quantities(const std::string& text, std::size_t n, Dim dim, Unit bare, Range range,
+                                     const std::string& where, const char* what);
+/// The unit of a bare number of `dim`: mm and deg unless --m or --rad (both of a pair is an error).
+Unit bare_unit(const Args& args, Dim dim);
+/// The unit people read: "mm" or "deg".
+const char* human_unit(Dim dim);
+/// An SI value in the human unit (mm or deg), shortest form with 6 significant digits.
+std::string human(double si, Dim dim);
+
 class Args {
  public:
   Args(int argc, char** argv, int first, const std::vector<std::string>& valued, const std::vector<std::string>& flags);
@@ -30,6 +61,11 @@ class Args {
   double number_or(const std::string& name, double fallback) const;
   /// Exactly n comma-separated finite numbers, e.g. "0.1,0,-0.2".
   std::vector<double> numbers(const std::string& name, std::size_t n, const char* what) const;
+  /// `--name` as one length or angle in SI (see parse_quantity), or `fallback_si` if absent.
+  /// A bare number is in mm/deg unless the tool takes kUnitFlags and --m/--rad is given.
+  double quantity_or(const std::string& name, Dim dim, double fallback_si, Range range) const;
+  /// `--name` as exactly n lengths or angles in SI; missing is a usage error.
+  std::vector<double> quantities(const std::string& name, std::size_t n, Dim dim, Range range, const char* what) const;
 
  private:
   std::map<std::string, std::string> values_;

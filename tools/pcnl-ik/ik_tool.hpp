@@ -16,8 +16,9 @@ class IkTool {
 
   int fk(const cli::Args& args) const;
   int ik(const cli::Args& args) const;
-  int fk_batch(std::istream& in) const;
-  int ik_batch(std::istream& in) const;
+  /// Batch rows take the same units as the options (bare numbers in mm/deg unless --m/--rad).
+  int fk_batch(std::istream& in, const cli::Args& args) const;
+  int ik_batch(std::istream& in, const cli::Args& args) const;
   int demo(const cli::Args& args) const;
 
  private:

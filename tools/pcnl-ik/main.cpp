@@ -14,19 +14,30 @@ namespace {
 const char* kUsage = R"(pcnl-ik — forward and RCM-constrained inverse kinematics of the Meca500 and its tool
 
 usage:
-  pcnl-ik fk   --joints q1,q2,q3,q4,q5,q6 [--depth l]            joints [rad], depth [m]
-  pcnl-ik ik   --tip x,y,z --entry x,y,z [--seed q1,...,q6]        base frame [m], seed [rad]
+  pcnl-ik fk   --joints q1,q2,q3,q4,q5,q6 [--depth l]
+  pcnl-ik ik   --tip x,y,z --entry x,y,z [--seed q1,...,q6]      base frame
   pcnl-ik fk   --batch  < joints.csv     rows: q1,...,q6[,depth]
   pcnl-ik ik   --batch  < targets.csv    rows: tx,ty,tz,ex,ey,ez[,q1,...,q6]
   pcnl-ik demo [--speed-mm-s 20] [--rate-hz 1000] [--sweep-mm 80]
                                     insert 40 mm, sweep the tip sideways about the
                                     entry point, retract; every limit set
 
+units: lengths are millimetres and angles degrees: a bare number is mm or deg. Any value
+(options and batch rows) may carry a unit suffix: 12mm, 0.012m, 90deg, 1.5rad.
+  --m               bare lengths are metres instead
+  --rad             bare angles are radians instead
+  --mm, --deg       the defaults, stated
+Ranges: coordinates within +-1000 mm, joints within +-360 deg, depth 0 to the tool length.
+The text output is in mm and deg; JSON and batch CSV output are SI, the unit in each key's
+name (joints_rad, depth_m, tip_m, tip_error_m, ...).
+
 options (all subcommands):
   --config FILE     robot config (default config/meca500.toml)
   --limits NAME     joint-limit set from the config: default | modified (default: default)
-  --json            fk/ik: print one JSON object (keys status, joints, flange, flange_rotation
-                    (3x3 row-major), tip, shaft_point, tip_error_m, rcm_error_m, ...)
+  --json            fk/ik: print one JSON object (keys status, joints_rad, depth_m, flange_m,
+                    flange_rotation (3x3 row-major), tip_m, shaft_point_m, tip_error_m,
+                    rcm_error_m, ...; an unsolved ik has status, reason and why, and no
+                    joints, pose or errors)
   -h, --help        this text
 
 ik: without --seed the solve is cold (mid-range seed, then the config's other seeds); with
@@ -34,13 +45,17 @@ ik: without --seed the solve is cold (mid-range seed, then the config's other se
 previous row's solution, like the control loop. The shaft point of an ik target is the entry
 point; the insertion depth is |tip - entry|.
 
+An ik that does not solve says so and why (the IK status and reason), and prints the
+target but no joints, pose or errors (batch: those fields are empty).
+
 exit status: 0 ok (ik: converged or degraded), 1 ik not solved, 2 bad usage or config.
 
 examples:
-  pcnl-ik fk --joints 0,0,0,0,0,0 --depth 0.02
-  pcnl-ik ik --tip 0.19,0.05,0.2 --entry 0.19,0.05,0.23 --json
-  pcnl-ik ik --limits modified --tip 0.19,0.05,0.2 --entry 0.19,0.05,0.23
-  echo 0.1,0.2,0.3,0,0.5,0,0.03 | pcnl-ik fk --batch
+  pcnl-ik fk --joints 0,0,0,0,90,0 --depth 20
+  pcnl-ik fk --joints 0,0,0,0,1.5708rad,0 --depth 0.02m
+  pcnl-ik ik --tip 190,50,200 --entry 190,50,230 --json
+  pcnl-ik ik --limits modified --tip 190,50,200 --entry 190,50,230
+  echo 0.1,0.2,0.3,0,0.5,0,0.03 | pcnl-ik fk --batch --rad --m
 )";
 
 }  // namespace
@@ -59,7 +74,7 @@ int main(int argc, char** argv) {
   try {
     const cli::Args args(argc, argv, 2,
                          {"config", "limits", "joints", "depth", "tip", "entry", "seed", "speed-mm-s", "rate-hz", "sweep-mm"},
-                         {"json", "batch", "help"});
+                         {"json", "batch", "help", "mm", "m", "deg", "rad"});
     if (args.flag("help")) {
       std::fputs(kUsage, stdout);
       return 0;
@@ -71,8 +86,8 @@ int main(int argc, char** argv) {
       throw cli::UsageError("--limits: no set '" + limits_name + "' in " + cfg.file + "; expected one of: " + cfg.limit_names());
     }
     const tools::IkTool tool(cfg, *limits, limits_name, args.flag("json"));
-    if (cmd == "fk") return args.flag("batch") ? tool.fk_batch(std::cin) : tool.fk(args);
-    if (cmd == "ik") return args.flag("batch") ? tool.ik_batch(std::cin) : tool.ik(args);
+    if (cmd == "fk") return args.flag("batch") ? tool.fk_batch(std::cin, args) : tool.fk(args);
+    if (cmd == "ik") return args.flag("batch") ? tool.ik_batch(std::cin, args) : tool.ik(args);
     if (cmd == "demo") return tool.demo(args);
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected fk, ik or demo");
   } catch (const cli::UsageError& e) {
