@@ -74,8 +74,13 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
   std::ofstream(broken) << "[model]\nelements = 0\n";
   const std::pair<std::string, std::string> cases[] = {
       {"forward --tool laser", "--tool: no tool \"laser\""},
-      {"forward --depth-mm 500", "--depth-mm: expected 0 to the tool's length (150 mm)"},
-      {"forward --angle-deg 80", "--angle-deg: expected -45 to 45"},
+      // Changed with issue 17 point 7: the shared unit parser's wording (value, range, unit).
+      {"forward --depth-mm 500", "--depth-mm: '500': expected a value in [0, 150] mm, found 500 mm"},
+      {"forward --angle-deg 80", "--angle-deg: '80': expected a value in [-45, 45] deg, found 80 deg"},
+      {"forward --depth 0.5m", "--depth: '0.5m': expected a value in [0, 150] mm, found 500 mm"},
+      {"forward --angle 5x", "--angle: '5x': expected a number with an optional unit deg|rad"},
+      {"forward --offset 2deg", "--offset: '2deg': expected a number with an optional unit mm|m"},
+      {"forward --depth 80 --depth-mm 80", "--depth and --depth-mm are the same option"},
       {"study --tools needle,laser --no-plot", "--tool: no tool \"laser\""},
       {"forward --config " + broken, "broken-bending.toml:2:12: model.elements: expected an integer from 1 to 160, found 0"},
       {"twist", "unknown subcommand 'twist'"},
@@ -85,6 +90,20 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
     EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
     EXPECT_TRUE(has(r.out, expect)) << args << "\n" << r.out;
   }
+}
+
+// GIVEN one forward case typed bare (mm, deg), with suffixes, and by the older option names
+// WHEN solved THEN the JSON is the same: a bare number is the stated default unit.
+TEST(PcnlBend, ForwardTakesBareNumbersSuffixesAndTheOlderNames) {
+  const ToolRun bare = tool("forward --tool needle --depth 60 --angle 5 --offset 2 --json");
+  const ToolRun suffixed = tool("forward --tool needle --depth 0.06m --angle 0.087266462599716474rad --offset 2mm --json");
+  const ToolRun older = tool("forward --tool needle --depth-mm 60 --angle-deg 5deg --offset-mm 0.002m --json");
+  ASSERT_EQ(bare.status, 0) << bare.out;
+  EXPECT_TRUE(has(bare.out, "\"depth_mm\":60")) << bare.out;
+  EXPECT_EQ(bare.out, suffixed.out);
+  EXPECT_EQ(bare.out, older.out);
+  const ToolRun text = tool("forward --tool needle --depth 60 --angle 0.087266462599716474rad --offset 2");
+  EXPECT_TRUE(has(text.out, "60.0 mm inserted, tilt 5.0°, pivot offset 2.0 mm")) << text.out;
 }
 
 // The plotting helper every tool uses (tools/common/plot.*), seen through pcnl-bend.
