@@ -123,6 +123,9 @@ TEST(PcnlIk, BadSuffixRangeAndFlagsAreRefused) {
   r = run("ik --tip 1.5m,0,0.3 --entry 1.5,0,0.35");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(has(r.out, "--tip: '1.5m': expected a value in [-1000, 1000] mm, found 1500 mm")) << r.out;
+  r = run("demo --sweep-mm 80deg");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(has(r.out, "--sweep-mm: '80deg': expected a number with an optional unit mm|m")) << r.out;
   r = run("fk --joints 0,0,0,0,0,0 --deg --rad");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(has(r.out, "--deg and --rad contradict each other")) << r.out;

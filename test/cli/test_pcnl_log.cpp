@@ -77,6 +77,26 @@ TEST(PcnlLog, TheReportNamesTheInterlocksTrippedAndTheLastState) {
   EXPECT_TRUE(has(r.out, "ends in: Fault/SafeHold")) << r.out;
 }
 
+// GIVEN a log whose tip stays at the origin WHEN the report is given the stone bare (mm) or with
+// suffixes THEN the closest approach is the same 5 mm; a bad suffix or count is refused.
+TEST(PcnlLog, TheStoneIsTypedInMillimetresOrWithASuffix) {
+  const std::string file = write_log("cli-stone.log", 100);
+  for (const char* stone : {"3,4,0", "3mm,0.004m,0", "0.003m,4mm,0mm"}) {
+    const ToolRun r = tool("report " + file + " --stone-mm " + stone);
+    ASSERT_EQ(r.status, 0) << stone << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, "stone: closest approach 5.00 mm")) << stone << "\n" << r.out;
+  }
+  ToolRun bad = tool("report " + file + " --stone-mm 3,4,0x");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_TRUE(has(bad.out, "--stone-mm: '0x': expected a number with an optional unit mm|m")) << bad.out;
+  bad = tool("report " + file + " --stone-mm 3,4");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_TRUE(has(bad.out, "--stone-mm: expected 3 values X,Y,Z")) << bad.out;
+  bad = tool("report " + file + " --stone-mm 3,4,2m");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_TRUE(has(bad.out, "--stone-mm: '2m': expected a value in [-1000, 1000] mm, found 2000 mm")) << bad.out;
+}
+
 TEST(PcnlLog, ACutLogReadsUpToTheCutAndABadFileIsRefused) {
   const std::string file = write_log("cli-cut.log", 100);
   truncate(file.c_str(), static_cast<off_t>(pcnl::telemetry::kHeaderBytes + 50 * pcnl::telemetry::kRecordBytes + 100));

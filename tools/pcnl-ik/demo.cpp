@@ -40,8 +40,7 @@ int IkTool::demo(const cli::Args& args) const {
   const double rate = args.number_or("rate-hz", 1000.0);
   if (!(speed > 0.0 && speed <= 0.5)) throw cli::UsageError("--speed-mm-s: expected 0 < v <= 500");
   if (!(rate >= 10.0 && rate <= 100000.0)) throw cli::UsageError("--rate-hz: expected 10 to 100000");
-  const double sweep = args.number_or("sweep-mm", 80.0) * 1e-3;
-  if (!(sweep >= 0.0 && sweep <= 0.2)) throw cli::UsageError("--sweep-mm: expected 0 to 200");
+  const double sweep = args.quantity_or("sweep-mm", cli::Dim::length, 0.080, {0.0, 0.2});  // 80mm, 0.08m or bare mm
   const double dt = 1.0 / rate;
 
   // The entry point with the shaft vertical; depths and sweep in the base frame [m].

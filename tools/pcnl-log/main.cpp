@@ -23,7 +23,12 @@ std::string fatal_cause(const std::vector<pcnl::telemetry::TickRecord>& r) {
     if (!(it->flags & pcnl::telemetry::kFatal)) continue;
     const std::uint32_t c = it->tick_ns;
     if (c >= pcnl::telemetry::kFatalAssertion) return "assertion " + std::to_string(c - pcnl::telemetry::kFatalAssertion);
-    const char* name = c == 11 ? "SIGSEGV" : c == 7 ? "SIGBUS" : c == 8 ? "SIGFPE" : c == 4 ? "SIGILL" : c == 6 ? "SIGABRT" : "signal";
+    const char* name = c == 11  ? "SIGSEGV"
+                       : c == 7 ? "SIGBUS"
+                       : c == 8 ? "SIGFPE"
+                       : c == 4 ? "SIGILL"
+                       : c == 6 ? "SIGABRT"
+                                : "signal";
     return std::string(name) + " (signal " + std::to_string(c) + ")";
   }
   return "";
@@ -48,6 +53,11 @@ usage:
                                       PNGs of the tip against the planned route (pcnld
                                       --route-out), the forces, the RCM deviation and the
                                       phase timeline
+
+Units: --stone-mm is in millimetres in the robot base frame (within +-1000 mm); a value may
+carry a suffix instead (120mm, 0.12m). The report prints mm, s and N; the CSV (SI) names the
+unit in the figures' columns (t_s, tick_us, rcm_deviation_m, ...; q*, tip_*, target_* are
+rad and m).
 
 A log that ends in a torn record (the controller was killed mid-write) reads cleanly up to it;
 a record with a bad checksum or sequence ends the read there. Both are reported on stderr.
@@ -92,7 +102,8 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
     std::printf("%s: %zu records over %.3f s, %d phase changes, %d interlock trips, longest tick %.1f us, ends %s\n",
                 file.c_str(), r.size(), secs, phase_changes, trips, max_tick_us, end_name(c.end));
     std::printf("  last state %s; interlocks tripped: %s\n", last.c_str(), names.empty() ? "none" : names.c_str());
-    if (!fatal.empty()) std::printf("  ended by the fatal path: %s (the devices were stopped, then pcnld exited)\n", fatal.c_str());
+    if (!fatal.empty())
+      std::printf("  ended by the fatal path: %s (the devices were stopped, then pcnld exited)\n", fatal.c_str());
   }
   return 0;
 }
@@ -117,10 +128,12 @@ int main(int argc, char** argv) {
       info(c, file, args.flag("json"));
     } else if (cmd == "report") {
       double stone[3];
+      // The stone in the base frame: bare numbers are mm, or with a suffix (120mm, 0.12m).
       const auto st = args.value("stone-mm");
-      if (st && std::sscanf(st->c_str(), "%lf,%lf,%lf", &stone[0], &stone[1], &stone[2]) != 3)
-        throw cli::UsageError("--stone-mm " + *st + ": expected X,Y,Z in millimetres");
-      for (double& v : stone) v *= 1e-3;
+      if (st) {
+        const std::vector<double> v = args.quantities("stone-mm", 3, cli::Dim::length, {-1.0, 1.0}, "X,Y,Z");
+        for (int i = 0; i < 3; ++i) stone[i] = v[i];
+      }
       bool have_stone = st.has_value();
       if (const auto pf = args.value("path")) {
         const auto sc = args.value("scenario");
