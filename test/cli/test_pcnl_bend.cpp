@@ -95,6 +95,7 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
 // GIVEN one forward case typed bare (mm, deg), with suffixes, and by the older option names
 // WHEN solved THEN the JSON is the same: a bare number is the stated default unit.
 TEST(PcnlBend, ForwardTakesBareNumbersSuffixesAndTheOlderNames) {
+  EXPECT_TRUE(has(tool("--help").out, "a bare D or O is millimetres, a bare A degrees"));
   const ToolRun bare = tool("forward --tool needle --depth 60 --angle 5 --offset 2 --json");
   const ToolRun suffixed = tool("forward --tool needle --depth 0.06m --angle 0.087266462599716474rad --offset 2mm --json");
   const ToolRun older = tool("forward --tool needle --depth-mm 60 --angle-deg 5deg --offset-mm 0.002m --json");

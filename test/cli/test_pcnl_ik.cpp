@@ -24,7 +24,8 @@ bool has(const std::string& s, const std::string& part) { return s.find(part) !=
 TEST(PcnlIk, HelpExitsZeroAndShowsEverySubcommand) {
   const ToolRun r = run("--help");
   EXPECT_EQ(r.status, 0);
-  for (const char* sub : {"pcnl-ik fk", "pcnl-ik ik", "--batch", "pcnl-ik demo", "--json"}) {
+  for (const char* sub : {"pcnl-ik fk", "pcnl-ik ik", "--batch", "pcnl-ik demo", "--json", "a bare number is mm or deg",
+                          "12mm, 0.012m, 90deg, 1.5rad", "--m ", "--rad "}) {
     EXPECT_TRUE(has(r.out, sub)) << sub;
   }
 }
