@@ -21,6 +21,13 @@ ToolRun run(const std::string& args, const std::string& stdin_text = "") {
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+/// `args` exits 2 with `message` in its output.
+void expect_refused(const std::string& args, const std::string& message) {
+  const ToolRun r = run(args);
+  EXPECT_EQ(r.status, 2) << args;
+  EXPECT_TRUE(has(r.out, message)) << args << "\n" << r.out;
+}
+
 TEST(PcnlIk, HelpExitsZeroAndShowsEverySubcommand) {
   const ToolRun r = run("--help");
   EXPECT_EQ(r.status, 0);
@@ -112,24 +119,12 @@ TEST(PcnlIk, FkEverySuffixGivesTheSamePose) {
 // GIVEN a value with an unknown suffix, an out-of-range value or contradicting unit flags WHEN
 // run THEN status 2 and a message naming the option, the text and what was expected.
 TEST(PcnlIk, BadSuffixRangeAndFlagsAreRefused) {
-  ToolRun r = run("fk --joints 0,0,0,0,90x,0");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--joints: '90x': expected a number with an optional unit deg|rad")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --depth 12deg");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--depth: '12deg': expected a number with an optional unit mm|m")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --depth 500");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--depth: '500': expected a value in [0, 150] mm, found 500 mm")) << r.out;
-  r = run("ik --tip 1.5m,0,0.3 --entry 1.5,0,0.35");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--tip: '1.5m': expected a value in [-1000, 1000] mm, found 1500 mm")) << r.out;
-  r = run("demo --sweep-mm 80deg");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--sweep-mm: '80deg': expected a number with an optional unit mm|m")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --deg --rad");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--deg and --rad contradict each other")) << r.out;
+  expect_refused("fk --joints 0,0,0,0,90x,0", "--joints: '90x': expected a number with an optional unit deg|rad");
+  expect_refused("fk --joints 0,0,0,0,0,0 --depth 12deg", "--depth: '12deg': expected a number with an optional unit mm|m");
+  expect_refused("fk --joints 0,0,0,0,0,0 --depth 500", "--depth: '500': expected a value in [0, 150] mm, found 500 mm");
+  expect_refused("ik --tip 1.5m,0,0.3 --entry 1.5,0,0.35", "--tip: '1.5m': expected a value in [-1000, 1000] mm, found 1500 mm");
+  expect_refused("demo --sweep-mm 80deg", "--sweep-mm: '80deg': expected a number with an optional unit mm|m");
+  expect_refused("fk --joints 0,0,0,0,0,0 --deg --rad", "--deg and --rad contradict each other");
 }
 
 // GIVEN batch rows WHEN they carry suffixes or bare numbers THEN each value is read in its unit.
@@ -146,18 +141,10 @@ TEST(PcnlIk, BatchRowsTakeSuffixesAndTheBareDefault) {
 }
 
 TEST(PcnlIk, BadArgumentsExitTwoNamingTheOption) {
-  ToolRun r = run("ik --tip 1,2 --entry 0,0,0");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--tip: expected 3 values x,y,z [mm unless suffixed mm|m], found '1,2'")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --limits nonesuch");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "expected one of: default, modified")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --config no/such.toml");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "no/such.toml: cannot open the file")) << r.out;
-  r = run("fk --joints 0,0,0,0,0,0 --bogus 1");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "unknown option --bogus")) << r.out;
+  expect_refused("ik --tip 1,2 --entry 0,0,0", "--tip: expected 3 values x,y,z [mm unless suffixed mm|m], found '1,2'");
+  expect_refused("fk --joints 0,0,0,0,0,0 --limits nonesuch", "expected one of: default, modified");
+  expect_refused("fk --joints 0,0,0,0,0,0 --config no/such.toml", "no/such.toml: cannot open the file");
+  expect_refused("fk --joints 0,0,0,0,0,0 --bogus 1", "unknown option --bogus");
 }
 
 TEST(PcnlIk, BatchRefusesABadRowBeforePrintingAnything) {

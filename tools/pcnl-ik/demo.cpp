@@ -94,22 +94,23 @@ int IkTool::demo(const cli::Args& args) const {
       stats.push_back(st);
     }
 
-    std::printf("limits '%s' (J1 %.2f .. %.2f rad)\n", set.name.c_str(), set.limits.lower[0], set.limits.upper[0]);
+    std::printf("limits '%s' (J1 %.1f .. %.1f deg)\n", set.name.c_str(), kin::rad_to_deg(set.limits.lower[0]),
+                kin::rad_to_deg(set.limits.upper[0]));
     std::printf("  %-9s %6s %9s %5s %5s %11s %11s %6s %15s %11s %13s\n", "segment", "ticks", "converged", "degr", "lost",
-                "tip err um", "rcm err um", "iter", "J1 range rad", "margin deg", "solve us avg");
+                "tip err um", "rcm err um", "iter", "J1 range deg", "margin deg", "solve us avg");
     for (const SegmentStats& s : stats) {
-      std::printf("  %-9s %6d %8.1f%% %5d %5d %11.3f %11.3f %6.1f %7.3f..%-7.3f %11.2f %6.2f/%-6.1f\n", s.name, s.ticks,
+      std::printf("  %-9s %6d %8.1f%% %5d %5d %11.3f %11.3f %6.1f %7.2f..%-7.2f %11.2f %6.2f/%-6.1f\n", s.name, s.ticks,
                   100.0 * s.converged / s.ticks, s.degraded, s.unusable, s.max_tip_error * 1e6, s.max_rcm_error * 1e6,
-                  s.iterations / s.ticks, s.q1_min, s.q1_max, kin::rad_to_deg(s.min_margin), s.solve_us / s.ticks,
-                  s.max_solve_us);
+                  s.iterations / s.ticks, kin::rad_to_deg(s.q1_min), kin::rad_to_deg(s.q1_max), kin::rad_to_deg(s.min_margin),
+                  s.solve_us / s.ticks, s.max_solve_us);
     }
     std::printf("\n");
   }
   std::printf(
-      "columns: converged = ticks within %.0e m on both points; degr = usable but looser "
-      "(<= %.0e m);\nlost = not usable (joints held); margin = closest any joint came to "
+      "columns: converged = ticks within %.0e mm on both points; degr = usable but looser "
+      "(<= %.0e mm);\nlost = not usable (joints held); margin = closest any joint came to "
       "a limit; solve us = mean/max wall time (host, not a benchmark)\n",
-      cfg_.ik.tolerance, cfg_.ik.degraded_tolerance);
+      cfg_.ik.tolerance * 1e3, cfg_.ik.degraded_tolerance * 1e3);
   return 0;
 }
 
