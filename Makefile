@@ -116,7 +116,8 @@ $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $(TOOLCOMMON_OBJS) $(LIB)
 
 # Objects from outside test/ one suite links (the tools are not a library): TEST_OBJS_<suite>.
 TEST_OBJS_unit := $(addprefix $(BUILD)/obj/tools/pcnl-assess/,teleop_sim.o study.o)
-TEST_OBJS_cli  := $(addprefix $(BUILD)/obj/tools/pcnl-step/,console.o connection.o json.o status.o)
+TEST_OBJS_cli  := $(addprefix $(BUILD)/obj/tools/pcnl-step/,console.o connection.o json.o status.o) \
+                  $(BUILD)/obj/tools/common/cli.o
 # The fuzz targets, each with its entry point renamed pcnl_fuzz_<target>, for the replay suite.
 FUZZ_TARGETS := $(patsubst test/fuzz/%.cpp,%,$(wildcard test/fuzz/*.cpp))
 TEST_OBJS_fuzz-replay := $(FUZZ_TARGETS:%=$(BUILD)/obj/fuzz-replay/%.o)
