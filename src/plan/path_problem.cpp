@@ -239,8 +239,10 @@ void PathProblem::evaluate(const double* x, double* f, double* g) const {
   g[5] = tg.has_approach ? (angle(last, tg.approach_axis) - tg.max_approach_angle) / kDeg : -1.0;
 }
 
-PathMetrics PathProblem::metrics(const double* x, int dense) const {
-  const std::vector<Vec3> ctrl = control_points(x);
+PathMetrics PathProblem::metrics(const double* x, int dense) const { return metrics_of(control_points(x), dense); }
+
+PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense) const {
+  if (ctrl.size() < 4) throw std::invalid_argument("path metrics: expected at least 4 control points");
   const BSpline c(ctrl);
   const Vec3 E = ctrl.front();
   Sweep sw{*this, s_, E};
@@ -273,13 +275,13 @@ PathMetrics PathProblem::metrics(const double* x, int dense) const {
   m.entry_angle = angle(ctrl[1] - ctrl[0], -s_.skin.normal);
   const Target& tg = s_.targets[static_cast<std::size_t>(target_)];
   m.approach_angle = tg.has_approach ? angle(ctrl.back() - ctrl[ctrl.size() - 2], tg.approach_axis) : 0.0;
-  const double g[kPathConstraints] = {sw.closest_k >= 0 ? -sw.slack / kMm : -1.0,
-                                      sw.kappa_max / s_.tool.max_curvature - 1.0,
-                                      (sw.stretch - s_.skin.max_stretch) / kMm,
-                                      (m.entry_angle - s_.skin.max_entry_angle) / kDeg,
-                                      sw.above / kMm,
-                                      tg.has_approach ? (m.approach_angle - tg.max_approach_angle) / kDeg : -1.0};
-  for (double v : g) m.violation += std::max(0.0, v);
+  m.constraints = {sw.closest_k >= 0 ? -sw.slack / kMm : -1.0,
+                   sw.kappa_max / s_.tool.max_curvature - 1.0,
+                   (sw.stretch - s_.skin.max_stretch) / kMm,
+                   (m.entry_angle - s_.skin.max_entry_angle) / kDeg,
+                   sw.above / kMm,
+                   tg.has_approach ? (m.approach_angle - tg.max_approach_angle) / kDeg : -1.0};
+  for (double v : m.constraints) m.violation += std::max(0.0, v);
   m.feasible = m.violation == 0.0;
   return m;
 }

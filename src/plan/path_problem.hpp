@@ -20,9 +20,11 @@
 //   3 entry angle ≤ max;  4 the path stays under the skin;  5 arrival angle into a calyx.
 // Integrals use composite 4-point Gauss–Legendre on `samples` nodes; the B-spline's basis at the
 // nodes is computed once, so an evaluation is small matrix products plus distance queries with
-// a bounding-sphere cull. metrics() re-checks one path densely for the report.
+// a bounding-sphere cull. metrics() re-checks one path densely for the report, and metrics_of()
+// a path file's control points at load (path_file.cpp).
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -50,6 +52,7 @@ struct PathMetrics {
   double length = 0;            ///< [m]
   double violation = 0;         ///< Σ max(0, g)
   bool feasible = false;
+  std::array<double, kPathConstraints> constraints{};  ///< g, ≤ 0 satisfied (units as above)
 };
 
 class PathProblem {
@@ -72,6 +75,9 @@ class PathProblem {
   /// The same quantities with `dense` uniform samples (closest approach by exact distances to
   /// every obstacle), for the surgeon's table.
   PathMetrics metrics(const double* x, int dense = 2000) const;
+  /// The same from the control points E, P1..Pm, G themselves (a loaded path file is re-checked
+  /// with this: the very code that computed its stored figures). E and G are taken as given.
+  PathMetrics metrics_of(const std::vector<Vec3>& ctrl, int dense = 2000) const;
 
   const Scenario& scenario() const { return s_; }
   bool free_entry() const { return entry_ < 0; }

@@ -6,7 +6,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/config/toml_table.hpp"
 #include "src/opt/hypervolume.hpp"
 #include "src/plan/bspline.hpp"
 
@@ -203,50 +202,6 @@ void write_pareto_file(const std::string& file, const Scenario& s, const PlanRes
     write_candidate(o, s, r.front[i]);
   }
   save(file, o.str());
-}
-
-PlannedPath load_path_file(const std::string& file, const Scenario& s) {
-  const config::TomlDocument doc = config::TomlDocument::parse_file(file);
-  config::TomlTable t = config::TomlTable::root(doc);
-  PlannedPath p;
-  p.scenario = t.string("scenario");
-  p.scenario_file = t.string("scenario_file");
-  p.scenario_hash = t.string("scenario_hash");
-  if (p.scenario_hash != hash_hex(s.hash)) {
-    t.fail("scenario_hash", "this path was planned for scenario \"" + p.scenario + "\" (" + p.scenario_file + ", hash " +
-                                p.scenario_hash + "); " + s.file + " has hash " + hash_hex(s.hash) +
-                                ": refusing a path planned for another anatomy");
-  }
-  p.entry = t.string("entry");
-  p.target = t.string("target");
-  p.tool = t.string("tool");
-  p.pick = t.string("pick");
-  p.candidate = static_cast<int>(t.integer("candidate", 0, 100000));
-  for (const auto& row : t.rows<3>("control_points_mm", 5, 7)) p.control.emplace_back(Vec3(row[0], row[1], row[2]) * kMm);
-  const int ti = s.target_index(p.target);
-  if (ti < 0) t.fail("target", "expected a target of " + s.file + ", found \"" + p.target + "\"");
-  if ((p.control.back() - s.targets[static_cast<std::size_t>(ti)].position).norm() > 1e-6) {
-    t.fail("control_points_mm", "expected the last point on target \"" + p.target + "\"");
-  }
-  if (p.entry != "free") {
-    const int ei = s.entry_index(p.entry);
-    if (ei < 0) t.fail("entry", "expected an entry of " + s.file + " or \"free\", found \"" + p.entry + "\"");
-    if ((p.control.front() - s.entries[static_cast<std::size_t>(ei)].position).norm() > 1e-6) {
-      t.fail("control_points_mm", "expected the first point on entry \"" + p.entry + "\"");
-    }
-  }
-  p.m.bending_energy = t.number("smoothness_per_m");
-  p.m.proximity = t.number("proximity_mm") * kMm;
-  p.m.entry_strain = t.number("entry_strain_mj") * 1e-3;
-  p.m.length = t.number("length_mm") * kMm;
-  p.m.closest_approach = t.number("closest_approach_mm") * kMm;
-  (void)t.string("closest_structure");
-  p.m.max_curvature = t.number("max_curvature_per_m");
-  p.m.entry_stretch = t.number("entry_stretch_mm") * kMm;
-  p.m.entry_angle = t.number("entry_angle_deg") * kDeg;
-  p.m.approach_angle = t.number("approach_angle_deg") * kDeg;
-  t.finish();
-  return p;
 }
 
 int first_unreachable(const kin::RcmIk& ik, const Vec3& entry, const std::vector<Vec3>& tips, std::string* why) {

@@ -59,9 +59,12 @@ struct PlannedPath {
 void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen, const std::string& pick_text);
 void write_pareto_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen);
 
-/// Reads a path file and checks it belongs to `s` (same hash) and is well formed; throws
-/// config::ConfigError naming the file and key otherwise: a path planned for one anatomy is
-/// never run on another.
+/// Reads a path file and re-checks it, never trusting it (path_file.cpp): it belongs to `s`
+/// (same hash), is well formed, every stored figure equals the one recomputed from its control
+/// points by the planner's own code (PathProblem::metrics_of), and the recomputed path meets
+/// every constraint (clearance with margins, curvature, entry stretch and angle, under the skin,
+/// calyx approach). Throws config::ConfigError naming the file, line and key otherwise (for a
+/// figure: stored and recomputed values). The returned metrics are the recomputed ones.
 PlannedPath load_path_file(const std::string& file, const Scenario& s);
 
 /// Whether the arm reaches each tip with the shaft through `entry` (cold IK). Returns the

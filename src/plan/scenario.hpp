@@ -26,6 +26,13 @@ enum class TissueClass : std::uint8_t { bone, organ, vessel, tissue_surface };
 inline constexpr int kTissueClasses = 4;
 const char* name(TissueClass c);
 
+/// [m] Every position of a scenario (and of a path planned in it) lies within ±kBodyBox of the
+/// robot base on each axis: a patient on the table beside a Meca500 (reach 0.33 m), with room to
+/// spare; a value outside is a typo or a unit mistake (metres written as millimetres).
+inline constexpr double kBodyBox = 1.0;
+/// [m] The largest size (semi-axis, half extent, radius, length) of a structure: a body's width.
+inline constexpr double kMaxStructureSize = 0.5;
+
 struct Structure {
   std::string name;
   TissueClass tissue = TissueClass::organ;
