@@ -33,12 +33,14 @@ struct Figure {
   double scale;
   double PathMetrics::*field;
 };
+// The safety-relevant figures first: a moved control point changes nearly all of them, and the
+// refusal names the first that disagrees.
 constexpr Figure kFigures[] = {
-    {"smoothness_per_m", 1.0, &PathMetrics::bending_energy},      {"proximity_mm", kMm, &PathMetrics::proximity},
-    {"entry_strain_mj", 1e-3, &PathMetrics::entry_strain},        {"length_mm", kMm, &PathMetrics::length},
     {"closest_approach_mm", kMm, &PathMetrics::closest_approach}, {"max_curvature_per_m", 1.0, &PathMetrics::max_curvature},
     {"entry_stretch_mm", kMm, &PathMetrics::entry_stretch},       {"entry_angle_deg", kDeg, &PathMetrics::entry_angle},
-    {"approach_angle_deg", kDeg, &PathMetrics::approach_angle},
+    {"approach_angle_deg", kDeg, &PathMetrics::approach_angle},   {"length_mm", kMm, &PathMetrics::length},
+    {"smoothness_per_m", 1.0, &PathMetrics::bending_energy},      {"proximity_mm", kMm, &PathMetrics::proximity},
+    {"entry_strain_mj", 1e-3, &PathMetrics::entry_strain},
 };
 
 bool agrees(double stored, double recomputed) {
@@ -81,9 +83,11 @@ std::string violation_text(int k, const Scenario& s, const PathMetrics& m, int t
   switch (k) {
     case 0: {
       const Structure* st = m.closest_structure >= 0 ? &s.structures[static_cast<std::size_t>(m.closest_structure)] : nullptr;
-      return "the tool comes " + fig(-m.min_margin_slack / kMm) + " mm inside a structure's margin (closest approach " +
-             fig(m.closest_approach / kMm) + " mm" +
-             (st ? " to \"" + st->name + "\", margin " + fig(st->margin / kMm) + " mm" : "") + ")";
+      const std::string closest =
+          m.closest_approach <= 1e-9 - s.tool.radius ? "the tool's axis inside" : fig(m.closest_approach / kMm) + " mm to";
+      return "the tool comes " + fig(-m.min_margin_slack / kMm) +
+             " mm inside a structure's margin (closest approach: " + closest +
+             (st ? " \"" + st->name + "\", margin " + fig(st->margin / kMm) + " mm" : "") + ")";
     }
     case 1:
       return "bend radius " + fig(1 / m.max_curvature / kMm) + " mm, the tool's min_bend_radius_mm is " +
@@ -107,11 +111,16 @@ PathMetrics recheck(TomlTable& t, const Scenario& s, const PlannedPath& p, const
   set.control_points = static_cast<int>(p.control.size()) - 2;
   const PathProblem pp(s, ei, ti, set);
   const PathMetrics m = pp.metrics_of(p.control);
+  int violated = -1;
+  for (int k = kPathConstraints - 1; k >= 0; --k) violated = m.constraints[static_cast<std::size_t>(k)] > 0 ? k : violated;
+  const std::string also = violated < 0 ? ""
+                                        : std::string("; as it stands the path violates \"") + constraint_name(violated) +
+                                              "\": " + violation_text(violated, s, m, ti);
   for (const Figure& f : kFigures) {
     const double st = stored.*f.field / f.scale, re = m.*f.field / f.scale;
     if (!agrees(st, re)) {
       t.fail(f.key, "stored " + format_number(st) + ", recomputed " + format_number(re) +
-                        " from the control points (a control point was moved, or the figure edited?)");
+                        " from the control points (a control point was moved, or the figure edited?)" + also);
     }
   }
   const std::string name = m.closest_structure >= 0 ? s.structures[static_cast<std::size_t>(m.closest_structure)].name : "";
@@ -119,11 +128,9 @@ PathMetrics recheck(TomlTable& t, const Scenario& s, const PlannedPath& p, const
     t.fail("closest_structure",
            "stored \"" + stored_structure + "\", recomputed \"" + name + "\" (a control point was moved, or the name edited?)");
   }
-  for (int k = 0; k < kPathConstraints; ++k) {
-    if (m.constraints[static_cast<std::size_t>(k)] > 0) {
-      t.fail("control_points_mm", std::string("the path violates its constraint \"") + constraint_name(k) +
-                                      "\": " + violation_text(k, s, m, ti) + "; refusing it");
-    }
+  if (violated >= 0) {
+    t.fail("control_points_mm", std::string("the path violates its constraint \"") + constraint_name(violated) +
+                                    "\": " + violation_text(violated, s, m, ti) + "; refusing it");
   }
   return m;
 }

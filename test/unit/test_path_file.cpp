@@ -1,0 +1,171 @@
+// Path files are re-checked, never trusted (issue 17 point 4): what the planner wrote loads, and a
+// file whose control point was moved, whose figures were edited, or whose path violates a
+// constraint of its scenario is refused, naming the key, the stored and the recomputed value.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "src/config/config_error.hpp"
+#include "src/plan/planner.hpp"
+#include "test/support/kin_fixtures.hpp"
+
+namespace pcnl::plan {
+namespace {
+
+using pcnl::testing::repo_path;
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+std::string read(const std::string& file) {
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The phantom planned once (small), its path file written by the planner's own writer.
+struct Planned {
+  Scenario s = load_scenario(repo_path("config/scenarios/phantom.toml"));
+  PlanResult r;
+  std::string dir = ::testing::TempDir(), file = dir + "/path-recheck.toml", text;
+  Planned() {
+    PlannerSettings p = s.planner;
+    p.population = 40, p.generations = 40;
+    r = plan(s, 0, 0, p, 2);
+    write_path_file(file, s, r, 0, "index 0");
+    text = read(file);
+  }
+};
+const Planned& planned() {
+  static const Planned p;
+  return p;
+}
+
+/// The message load_path_file refuses `text` with ("" if it loads).
+std::string refusal(const std::string& text, const std::string& name) {
+  const std::string f = planned().dir + "/" + name;
+  std::ofstream(f) << text;
+  try {
+    load_path_file(f, planned().s);
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// `text` with the value of `key = …` replaced.
+std::string with_value(const std::string& text, const std::string& key, const std::string& value) {
+  return std::regex_replace(text, std::regex("\n" + key + " = [^\n]*"), "\n" + key + " = " + value);
+}
+
+/// The 1-based line of `key = ` in `text`.
+int line_of(const std::string& text, const std::string& key) {
+  const auto at = text.find("\n" + key + " = ");
+  return 2 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
+}
+
+/// `text` with the second control point (P1) replaced by `p_mm`.
+std::string with_p1(const std::string& text, const std::string& p_mm) {
+  const auto row = text.find("], [", text.find("control_points_mm")) + 4;
+  return text.substr(0, row) + p_mm + text.substr(text.find(']', row));
+}
+
+TEST(PathRecheck, GivenThePlannersOutputWhenLoadedThenItLoadsWithTheRecomputedFigures) {
+  const Planned& p = planned();
+  ASSERT_FALSE(p.r.front.empty());
+  const PlannedPath l = load_path_file(p.file, p.s);
+  EXPECT_NEAR(l.m.closest_approach, p.r.front[0].m.closest_approach, 1e-12);
+  EXPECT_NEAR(l.m.length, p.r.front[0].m.length, 1e-12);
+  EXPECT_TRUE(l.m.feasible);
+  EXPECT_EQ(l.m.closest_structure, p.r.front[0].m.closest_structure);
+}
+
+TEST(PathRecheck, GivenAFreeEntryPlanWhenLoadedThenItLoads) {
+  const Planned& p = planned();
+  PlannerSettings set = p.s.planner;
+  set.population = 40, set.generations = 30;
+  const PlanResult r = plan(p.s, -1, 1, set, 2);
+  ASSERT_FALSE(r.front.empty());
+  const std::string f = p.dir + "/path-free.toml";
+  write_path_file(f, p.s, r, 0, "index 0");
+  EXPECT_EQ(load_path_file(f, p.s).entry, "free");
+}
+
+TEST(PathRecheck, GivenAControlPointMovedTowardTheRodWhenLoadedThenClosestApproachIsRefusedWithBothValues) {
+  const Planned& p = planned();
+  const std::string why = refusal(with_p1(p.text, "200.0, -16.0, 130.0"), "path-moved.toml");
+  const std::string where = "path-moved.toml:" + std::to_string(line_of(p.text, "closest_approach_mm")) + ":";
+  EXPECT_TRUE(has(why, where + "23: closest_approach_mm: stored ")) << why;
+  EXPECT_TRUE(has(why, ", recomputed ")) << why;
+  EXPECT_TRUE(has(why, "a control point was moved")) << why;
+  EXPECT_TRUE(has(why, "as it stands the path violates \"clearance\"")) << why;
+  EXPECT_TRUE(has(why, "\"rod\", margin 5 mm")) << why;
+  std::printf("%s\n", why.c_str());  // the refusal as a user reads it
+}
+
+TEST(PathRecheck, GivenEachStoredFigureTamperedWhenLoadedThenItIsRefusedNamingIt) {
+  const Planned& p = planned();
+  for (const char* key : {"closest_approach_mm", "max_curvature_per_m", "entry_stretch_mm", "entry_angle_deg",
+                          "approach_angle_deg", "length_mm", "smoothness_per_m", "proximity_mm", "entry_strain_mj"}) {
+    const std::string why = refusal(with_value(p.text, key, "1.2345"), "path-figure.toml");
+    EXPECT_TRUE(has(why, "path-figure.toml:" + std::to_string(line_of(p.text, key)) + ":")) << key << ": " << why;
+    EXPECT_TRUE(has(why, std::string(key) + ": stored 1.2345, recomputed ")) << key << ": " << why;
+  }
+}
+
+TEST(PathRecheck, GivenAbsurdFiguresWhenLoadedThenTheyAreRefused) {
+  const Planned& p = planned();
+  EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "1e308"), "path-huge.toml"),
+                  "closest_approach_mm: stored 1e+308, recomputed "));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "-1"), "path-neg.toml"), "length_mm: stored -1, recomputed "));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "nan"), "path-nan.toml"), "length_mm: expected a finite number"));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "inf"), "path-inf.toml"),
+                  "closest_approach_mm: expected a finite number"));
+}
+
+TEST(PathRecheck, GivenTheClosestStructureRenamedWhenLoadedThenItIsRefused) {
+  const Planned& p = planned();
+  const std::string why = refusal(with_value(p.text, "closest_structure", "\"kidney\""), "path-name.toml");
+  EXPECT_TRUE(has(why, "closest_structure: stored \"kidney\", recomputed \"")) << why;
+}
+
+TEST(PathRecheck, GivenConsistentFiguresOfAPathThatHitsTheRodWhenLoadedThenTheConstraintIsRefused) {
+  // Someone moved P1 into the rod and wrote the figures that go with it: every figure agrees,
+  // the constraint does not.
+  const Planned& p = planned();
+  PlanResult r = p.r;
+  Candidate& c = r.front[0];
+  c.control[1] = Vec3(0.200, -0.016, 0.130);
+  PlannerSettings set = p.s.planner;
+  set.control_points = static_cast<int>(c.control.size()) - 2;
+  c.m = PathProblem(p.s, 0, 0, set).metrics_of(c.control);
+  ASSERT_FALSE(c.m.feasible);
+  const std::string f = p.dir + "/path-consistent.toml";
+  write_path_file(f, p.s, r, 0, "index 0");
+  try {
+    load_path_file(f, p.s);
+    ADD_FAILURE() << "a path through the rod's margin was accepted";
+  } catch (const config::ConfigError& e) {
+    const std::string why = e.what();
+    EXPECT_TRUE(has(why, "control_points_mm: the path violates its constraint \"clearance\"")) << why;
+    EXPECT_TRUE(has(why, "mm inside a structure's margin")) << why;
+    EXPECT_TRUE(has(why, "refusing it")) << why;
+  }
+}
+
+TEST(PathRecheck, GivenAFreeEntryOffTheSkinWhenLoadedThenItIsRefused) {
+  const Planned& p = planned();
+  std::string t = with_value(p.text, "entry", "\"free\"");
+  const auto at = t.find("[[", t.find("control_points_mm")) + 2;
+  t = t.substr(0, at) + "200.0, 0.0, 150.0" + t.substr(t.find(']', at));
+  EXPECT_TRUE(has(refusal(t, "path-off-skin.toml"), "control_points_mm: expected the first point (a free entry) on the skin"));
+}
+
+}  // namespace
+}  // namespace pcnl::plan
