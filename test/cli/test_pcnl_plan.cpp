@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 
 namespace {
@@ -73,10 +74,35 @@ TEST_F(PcnlPlan, ShowsAPathAgainstItsScenarioAndRefusesItAgainstAnother) {
   EXPECT_EQ(ok.status, 0) << ok.out;
   EXPECT_TRUE(has(ok.out, "opening centre to lower pole stone")) << ok.out;
   EXPECT_TRUE(has(ok.out, "P0 = (200.0, 0.0, 140.0) mm")) << ok.out;
+  EXPECT_TRUE(has(ok.out, "re-checked against " + kPhantom + ": every figure recomputed")) << ok.out;
   const ToolRun bad = tool("show " + dir_ + "/phantom/path.toml --scenario " + kPatient);
   EXPECT_EQ(bad.status, 2);
   EXPECT_TRUE(has(bad.out, "scenario_hash: this path was planned for scenario \"phantom\"")) << bad.out;
   EXPECT_TRUE(has(bad.out, "refusing a path planned for another anatomy")) << bad.out;
+}
+
+TEST_F(PcnlPlan, GivenAControlPointMovedTowardTheRodWhenShownThenTheFileIsRefusedWithStoredAndRecomputed) {
+  ASSERT_EQ(run_.status, 0) << run_.out;
+  const std::string moved = pcnl::testing::moved_toward_rod(dir_ + "/phantom/path.toml", dir_ + "/path-moved.toml");
+  const ToolRun r = tool("show " + moved + " --scenario " + kPhantom);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "path-moved.toml:")) << r.out;
+  EXPECT_TRUE(has(r.out, "closest_approach_mm: stored ")) << r.out;
+  EXPECT_TRUE(has(r.out, ", recomputed ")) << r.out;
+  EXPECT_TRUE(has(r.out, "violates \"clearance\"")) << r.out;
+  EXPECT_FALSE(has(r.out, "P0 = ")) << "nothing of the refused path is shown";
+}
+
+TEST_F(PcnlPlan, GivenAbsurdStoredFiguresWhenShownThenTheFileIsRefusedNamingTheFigure) {
+  ASSERT_EQ(run_.status, 0) << run_.out;
+  const std::string src = dir_ + "/phantom/path.toml";
+  ToolRun r = tool("show " + pcnl::testing::with_value(src, "closest_approach_mm", "1e308", dir_ + "/path-huge.toml") +
+                   " --scenario " + kPhantom);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "closest_approach_mm: stored 1e+308, recomputed ")) << r.out;
+  r = tool("show " + pcnl::testing::with_value(src, "length_mm", "-1", dir_ + "/path-neg.toml") + " --scenario " + kPhantom);
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "length_mm: stored -1, recomputed ")) << r.out;
 }
 
 TEST_F(PcnlPlan, PicksByWeightsIndexAndExtremesWithAJsonSummary) {

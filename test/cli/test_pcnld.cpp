@@ -115,6 +115,14 @@ TEST(Pcnld, RefusesBadInputWithAClearMessage) {
   EXPECT_NE(r.status, 0);
   EXPECT_TRUE(has(r.out, "edited-path.toml")) << r.out;
 
+  // A path whose control point was moved toward the rod: refused before anything moves.
+  const std::string moved = pcnl::testing::moved_toward_rod(p.path, p.dir + "/moved-path.toml");
+  r = run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --duration 0.1 --path " + moved);
+  EXPECT_NE(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "moved-path.toml:")) << r.out;
+  EXPECT_TRUE(has(r.out, "closest_approach_mm: stored ")) << r.out;
+  EXPECT_TRUE(has(r.out, "violates \"clearance\"")) << r.out;
+
   const std::string script = write("typo.script", "wait Standby 10\nstpe\n");
   r = run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --path " + p.path + " --log " + p.dir +
                             "/typo.log --script " + script);

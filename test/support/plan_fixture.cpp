@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include "test/support/process.hpp"
 
@@ -27,6 +28,31 @@ const PlanFixture& small_plan(const std::string& tag) {
     if (line.rfind("candidate = ", 0) == 0) q.candidate = std::stoi(line.substr(12));
   EXPECT_GE(q.candidate, 0) << "no candidate in " << q.path;
   return plans.emplace(tag, q).first->second;
+}
+
+namespace {
+std::string text_of(const std::string& file) {
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+std::string moved_toward_rod(const std::string& path, const std::string& out) {
+  std::string t = text_of(path);
+  const auto row = t.find("], [", t.find("control_points_mm")) + 4;
+  t = t.substr(0, row) + "200.0, -16.0, 130.0" + t.substr(t.find(']', row));
+  std::ofstream(out) << t;
+  return out;
+}
+
+std::string with_value(const std::string& path, const std::string& key, const std::string& value, const std::string& out) {
+  std::string t = text_of(path);
+  const auto at = t.find("\n" + key + " = ") + 1;
+  t = t.substr(0, at) + key + " = " + value + t.substr(t.find('\n', at));
+  std::ofstream(out) << t;
+  return out;
 }
 
 }  // namespace pcnl::testing

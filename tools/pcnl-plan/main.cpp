@@ -34,7 +34,8 @@ usage:
                           [--pop N] [--generations G] [--seed S] [--threads N] [--no-plot] [--json]
   pcnl-plan check SCENARIO              validate the scenario and the arm's reach; print it
   pcnl-plan show PATH --scenario SCENARIO
-                                        load a path file against its scenario (hash checked)
+                                        load a path file against its scenario: hash checked,
+                                        every figure recomputed, every constraint re-checked
   pcnl-plan benchmark --problem zdt1|zdt2|zdt3|zdt4|zdt6|dtlz2 [--pop N] [--generations G]
                       [--seed S] [--threads N] [--json]
 
@@ -362,6 +363,8 @@ int show_cmd(const std::string& file, const cli::Args& a) {
   const plan::PlannedPath p = plan::load_path_file(file, s);
   std::printf("%s: %s to %s in \"%s\" (hash %s), %s, picked by %s (candidate %d)\n", file.c_str(), p.entry.c_str(),
               p.target.c_str(), p.scenario.c_str(), p.scenario_hash.c_str(), p.tool.c_str(), p.pick.c_str(), p.candidate);
+  std::printf("  re-checked against %s: every figure recomputed from the control points agrees, every constraint holds\n",
+              sf->c_str());
   std::printf("  closest approach %s mm, length %s mm, bend radius %s mm, entry strain %.4f mJ\n",
               mm(p.m.closest_approach, 2).c_str(), mm(p.m.length).c_str(),
               p.m.max_curvature > 1e-9 ? mm(1 / p.m.max_curvature, 0).c_str() : "inf", p.m.entry_strain * 1e3);
