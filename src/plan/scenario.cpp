@@ -23,11 +23,75 @@ Vec3 vec_mm(TomlTable& t, std::string_view key) {
   return Vec3(a[0], a[1], a[2]) * kMm;
 }
 
+std::string vec_text(const Vec3& v, double scale) {
+  return "[" + format_number(v.x() / scale) + ", " + format_number(v.y() / scale) + ", " + format_number(v.z() / scale) + "]";
+}
+
+/// Fails `key` unless every coordinate of p [m] is inside the body box (kBodyBox).
+void require_in_body(const TomlTable& t, std::string_view key, const Vec3& p, const std::string& what = "") {
+  if (!(p.cwiseAbs().maxCoeff() <= kBodyBox)) {
+    t.fail(key, what + "expected each coordinate in [-" + format_number(kBodyBox / kMm) + ", " + format_number(kBodyBox / kMm) +
+                    "] mm (the body box around the robot base), found " + vec_text(p, kMm) + " mm");
+  }
+}
+
+/// Fails `key` unless the size v [m] is in (0, kMaxStructureSize].
+void require_size(const TomlTable& t, std::string_view key, double v, const std::string& what = "") {
+  if (!(v > 0 && v <= kMaxStructureSize)) {
+    t.fail(key,
+           what + "expected a value in (0, " + format_number(kMaxStructureSize / kMm) + "] mm, found " + format_number(v / kMm));
+  }
+}
+
+Vec3 vec_in_body(TomlTable& t, std::string_view key) {
+  const Vec3 p = vec_mm(t, key);
+  require_in_body(t, key, p);
+  return p;
+}
+
 Vec3 unit(TomlTable& t, std::string_view key) {
   const auto a = t.numbers<3>(key);
   const Vec3 v(a[0], a[1], a[2]);
   if (v.norm() < 1e-9) t.fail(key, "expected a non-zero direction, found [0, 0, 0]");
+  if (!(v.norm() <= 1e6)) t.fail(key, "expected a direction of length in [1e-9, 1e6], found " + vec_text(v, 1.0));
   return v.normalized();
+}
+
+/// A structure's sizes and positions, within physical ranges (the shape reader checks only that
+/// sizes are positive): a 1e308 radius or a metre-for-millimetre slip is refused at its key.
+void check_region_ranges(TomlTable& t, const safety::ConvexRegion& r) {
+  using safety::Shape;
+  switch (r.shape) {
+    case Shape::sphere: require_size(t, "radius_mm", r.radius); break;
+    case Shape::box:
+    case Shape::ellipsoid: {
+      const char* key = r.shape == Shape::box ? "half_extents_mm" : "semi_axes_mm";
+      for (int i = 0; i < 3; ++i) require_size(t, key, r.half_extents[i], "element " + std::to_string(i + 1) + ": ");
+      break;
+    }
+    case Shape::capsule:
+    case Shape::cylinder:
+      require_in_body(t, "from_mm", r.p0);
+      require_in_body(t, "to_mm", r.p1);
+      require_size(t, "radius_mm", r.radius);
+      break;
+    case Shape::hull:
+      for (int i = 0; i < r.hull_count; ++i) {
+        require_in_body(t, "points_mm", Vec3(r.hull[i][0], r.hull[i][1], r.hull[i][2]), "point " + std::to_string(i + 1) + ": ");
+      }
+      break;
+  }
+  if (r.shape != Shape::capsule && r.shape != Shape::cylinder && r.shape != Shape::hull)
+    require_in_body(t, "center_mm", r.center);
+  if (t.has("rpy_deg")) {
+    const auto rpy = t.numbers<3>("rpy_deg");
+    for (int i = 0; i < 3; ++i) {
+      if (!(std::abs(rpy[i]) <= 360)) {
+        t.fail("rpy_deg",
+               "element " + std::to_string(i + 1) + ": expected a value in [-360, 360] deg, found " + format_number(rpy[i]));
+      }
+    }
+  }
 }
 
 double mm_in(TomlTable& t, std::string_view key, double lo, double hi) {
@@ -45,7 +109,7 @@ std::string mm(double metres) { return format_number(std::round(metres / kMm * 1
 
 void read_skin(TomlTable t, Scenario& s) {
   SkinPatch& k = s.skin;
-  k.center = vec_mm(t, "center_mm");
+  k.center = vec_in_body(t, "center_mm");
   k.normal = unit(t, "normal");
   const Vec3 u = unit(t, "u_axis");
   const Vec3 in_plane = u - u.dot(k.normal) * k.normal;
@@ -115,6 +179,7 @@ void read_structures(TomlTable& root, Scenario& s) {
   for (TomlTable& t : structures) {
     Structure st;
     st.region = safety::read_region(t);
+    check_region_ranges(t, st.region);
     st.name = st.region.name.data();
     unique(t, names, st.name, "structure");
     st.tissue = read_class(t);
@@ -149,7 +214,7 @@ void read_entries(TomlTable& root, Scenario& s) {
     Entry e;
     e.name = t.string("name");
     unique(t, entry_names, e.name, "entry");
-    e.position = vec_mm(t, "position_mm");
+    e.position = vec_in_body(t, "position_mm");
     const Vec3 r = e.position - k.center;
     const double off = r.dot(k.normal);
     if (std::abs(off) > 1e-3)
@@ -176,7 +241,7 @@ void read_targets(TomlTable& root, Scenario& s) {
     unique(t, target_names, g.name, "target");
     g.kind = t.string("kind");
     if (g.kind != "stone" && g.kind != "calyx") t.fail("kind", "expected \"stone\" or \"calyx\", found \"" + g.kind + "\"");
-    g.position = vec_mm(t, "position_mm");
+    g.position = vec_in_body(t, "position_mm");
     const double depth = -(g.position - k.center).dot(k.normal);
     if (depth < 5e-3) t.fail("position_mm", "expected a point at least 5 mm under the skin, found it " + mm(depth) + " under");
     check_clear(s, t, "position_mm", g.position);
