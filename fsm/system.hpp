@@ -33,7 +33,8 @@ namespace pcnl::fsm {
 struct SystemOptions {
   std::string log_file;  ///< the telemetry log; "" → <log.dir>/pcnld.log
   PunctureMode puncture = PunctureMode::autonomous;
-  /// A path planned in-process (tests), used instead of box.path; checked the same way.
+  /// A path planned in-process (tests), used instead of box.path. Not re-checked (load_path_file
+  /// re-checks a file): a test can hand in a path that the load check would refuse.
   const plan::PlannedPath* planned = nullptr;
   /// One line per step of loading, building and bring-up ("path #7 …", "arm up (0.52 s)").
   std::function<void(const std::string&)> report;
