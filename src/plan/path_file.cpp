@@ -48,7 +48,8 @@ bool agrees(double stored, double recomputed) {
   return std::abs(stored - recomputed) <= kTolerance * std::max(1.0, std::abs(recomputed));  // false for NaN
 }
 
-std::string fig(double v) { return format_number(std::abs(v) >= 1e-3 ? std::round(v * 1e4) / 1e4 : v); }
+/// A figure for a person: 4 decimals (all digits when tiny or huge).
+std::string fig(double v) { return format_number(std::abs(v) >= 1e-3 && std::abs(v) < 1e9 ? std::round(v * 1e4) / 1e4 : v); }
 
 /// The scenario's entry (or free on the skin patch) and target for the end points; fails the key.
 void check_ends(TomlTable& t, const Scenario& s, const PlannedPath& p, int& ei, int& ti) {
@@ -119,7 +120,9 @@ PathMetrics recheck(TomlTable& t, const Scenario& s, const PlannedPath& p, const
   for (const Figure& f : kFigures) {
     const double st = stored.*f.field / f.scale, re = m.*f.field / f.scale;
     if (!agrees(st, re)) {
-      t.fail(f.key, "stored " + format_number(st) + ", recomputed " + format_number(re) +
+      // Rounded when that still shows the difference, else every digit.
+      const bool apart = fig(st) != fig(re);
+      t.fail(f.key, "stored " + (apart ? fig(st) : format_number(st)) + ", recomputed " + (apart ? fig(re) : format_number(re)) +
                         " from the control points (a control point was moved, or the figure edited?)" + also);
     }
   }

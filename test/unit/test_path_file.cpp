@@ -119,6 +119,23 @@ TEST(PathRecheck, GivenEachStoredFigureTamperedWhenLoadedThenItIsRefusedNamingIt
   }
 }
 
+TEST(PathRecheck, GivenAFigureJustBeyondTheToleranceWhenLoadedThenItIsRefused) {
+  // 3 ppm off: beyond the stated tolerance (1e-6 relative), a few tenths of a micrometre here.
+  const Planned& p = planned();
+  char v[64];
+  std::snprintf(v, sizeof v, "%.17g", p.r.front[0].m.length / 1e-3 * (1 + 3e-6));
+  const std::string why = refusal(with_value(p.text, "length_mm", v), "path-ppm.toml");
+  EXPECT_TRUE(has(why, "length_mm: stored ")) << why;
+  EXPECT_TRUE(has(why, ", recomputed ")) << why;
+}
+
+TEST(PathRecheck, GivenAFigureWithinTheToleranceWhenLoadedThenItLoads) {
+  const Planned& p = planned();
+  char v[64];
+  std::snprintf(v, sizeof v, "%.17g", p.r.front[0].m.length / 1e-3 * (1 + 1e-7));
+  EXPECT_EQ(refusal(with_value(p.text, "length_mm", v), "path-ppm.toml"), "");
+}
+
 TEST(PathRecheck, GivenAbsurdFiguresWhenLoadedThenTheyAreRefused) {
   const Planned& p = planned();
   EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "1e308"), "path-huge.toml"),
