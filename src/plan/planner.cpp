@@ -105,6 +105,9 @@ PlanResult plan(const Scenario& s, int entry, int target, const PlannerSettings&
     for (int k = 0; k < kPathObjectives; ++k) c.f[k] = ind.f[k];
     c.control = pp.control_points(ind.x.data());
     c.m = pp.metrics(ind.x.data());
+    // The dense re-check is what a path file is held to at load (path_file.cpp): a candidate
+    // feasible only on the sparse samples (κ between nodes) would be written and then refused.
+    if (!c.m.feasible) continue;
     out.front.push_back(std::move(c));
   }
   if (out.front.empty() && !res.population.empty()) {

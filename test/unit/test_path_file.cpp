@@ -86,6 +86,23 @@ TEST(PathRecheck, GivenThePlannersOutputWhenLoadedThenItLoadsWithTheRecomputedFi
   EXPECT_EQ(l.m.closest_structure, p.r.front[0].m.closest_structure);
 }
 
+TEST(PathRecheck, GivenAnyCandidateOfTheFrontWhenWrittenAndLoadedThenItLoads) {
+  // Whatever the pick, the planner's output passes the re-check (the calyx with its approach
+  // constraint too): the dense check the planner reports is the one the load repeats.
+  const Planned& p = planned();
+  PlannerSettings set = p.s.planner;
+  set.population = 40, set.generations = 30;
+  const PlanResult calyx = plan(p.s, 0, 2, set, 2);
+  for (const PlanResult* r : {&p.r, &calyx}) {
+    ASSERT_FALSE(r->front.empty());
+    for (std::size_t i = 0; i < r->front.size(); ++i) {
+      const std::string f = p.dir + "/path-any.toml";
+      write_path_file(f, p.s, *r, static_cast<int>(i), "index");
+      EXPECT_NO_THROW(load_path_file(f, p.s)) << r->target_name << " candidate " << i;
+    }
+  }
+}
+
 TEST(PathRecheck, GivenAFreeEntryPlanWhenLoadedThenItLoads) {
   const Planned& p = planned();
   PlannerSettings set = p.s.planner;
