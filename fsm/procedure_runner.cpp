@@ -69,6 +69,8 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   s.tip_target = demand.tip_target;
   s.ik_failed = demand.ik_failed;
   s.tip_measured = fk_.tip;
+  s.has_entry = entry_registered_;
+  s.entry_point = entry_point_;
   s.rcm_deviation = 0.0;
   if (entry_registered_ && machine_.tool_inside()) {
     const kin::Vec3 r = entry_point_ - fk_.tip;
@@ -76,7 +78,7 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   }
   s.guidance_force = demand.force;
   s.last_tick_duration = last_tick_duration;
-  eval_ = safety::evaluate(s, limits_, joint_limits_, machine_.checked());
+  eval_ = safety::evaluate(s, limits_, joint_limits_, machine_.checked(), anatomy_);
 
   TickReport report;
   report.tripped = machine_.observe(eval_, node_.pedal_enable && !node_.pedal_panic, now_ns);
@@ -195,7 +197,8 @@ CommandResult ProcedureRunner::activate() noexcept {
     const hal::HalStatus st = d->request_activation();
     if (st == hal::HalStatus::ok) started = true;
     len += static_cast<std::size_t>(std::snprintf(r.text.data() + len, r.text.size() - len, "%s%s %s", len ? "; " : "",
-                                                  hal::to_string(d->id()), st == hal::HalStatus::ok ? "activating" : hal::to_string(st)));
+                                                  hal::to_string(d->id()),
+                                                  st == hal::HalStatus::ok ? "activating" : hal::to_string(st)));
     if (len >= r.text.size()) len = r.text.size() - 1;
   }
   if (started) {
@@ -208,8 +211,8 @@ CommandResult ProcedureRunner::activate() noexcept {
     const hal::Device* d = devices[i];
     const char* doing = d->recovery_text();
     len += static_cast<std::size_t>(std::snprintf(r.text.data() + len, r.text.size() - len, "%s%s %s%s%s%s", i ? "; " : "",
-                                                  hal::to_string(d->id()), hal::to_string(d->lifecycle()), *doing ? ": " : "", doing,
-                                                  i == hal::kDeviceCount - 1 ? ")" : ""));
+                                                  hal::to_string(d->id()), hal::to_string(d->lifecycle()), *doing ? ": " : "",
+                                                  doing, i == hal::kDeviceCount - 1 ? ")" : ""));
   }
   return r;
 }

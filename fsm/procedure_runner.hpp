@@ -118,6 +118,9 @@ class ProcedureRunner {
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
   /// The skin entry point [m, base frame] from registration.
   CommandResult register_entry(const kin::Vec3& entry_point) noexcept;
+  /// The scenario's structures guarded at run time (src/safety/anatomy.hpp); null: none. The
+  /// anatomy must outlive the runner; set it before the first tick.
+  void set_anatomy(const safety::Anatomy* anatomy) noexcept { anatomy_ = anatomy; }
   /// Only in Boot or Standby.
   CommandResult set_puncture_mode(PunctureMode m) noexcept;
   RunnerStatus status() const noexcept;
@@ -146,6 +149,7 @@ class ProcedureRunner {
   kin::ChainState fk_{};
   kin::Vec3 entry_point_ = kin::Vec3::Zero();
   bool entry_registered_ = false;
+  const safety::Anatomy* anatomy_ = nullptr;
 
   safety::Snapshot snap_{};
   safety::Evaluation eval_{};

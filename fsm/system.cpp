@@ -8,6 +8,7 @@
 #include "fsm/fatal_path.hpp"
 #include "src/config/config_error.hpp"
 #include "src/field/field_file.hpp"
+#include "src/plan/anatomy_regions.hpp"
 #include "src/plan/scenario.hpp"
 #include "src/safety/box_rules.hpp"
 
@@ -52,6 +53,13 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
   ctrl_->set_route(route_.get(), candidate_);
   ctrl_->set_field(lookup_.get());
   if (opt_.puncture == PunctureMode::teleop) ctrl_->runner().set_puncture_mode(PunctureMode::teleop);
+  if (!cfg_.scenario.empty()) {  // the anatomy guarded at run time (src/plan/anatomy_regions.hpp)
+    anatomy_ = std::make_unique<safety::Anatomy>(
+        plan::anatomy_regions(plan::load_scenario(cfg_.scenario), safety_.region_query.max_iterations));
+    anatomy_->guard_shaft = !route_;  // tip only along a planned (curved) route: see guard_shaft
+    ctrl_->runner().set_anatomy(anatomy_.get());
+    note(format("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
+  }
   if (route_) {
     std::vector<kin::Vec3> tips;
     tips.reserve(route_->route.size());

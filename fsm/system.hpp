@@ -103,6 +103,7 @@ class System {
   bend::BendConfig bend_;
   const bend::ToolParams* tool_ = nullptr;
   std::unique_ptr<plan::AccessRoute> route_;
+  std::unique_ptr<safety::Anatomy> anatomy_;  ///< the scenario's structures, guarded in the tick
   int candidate_ = -1;
   field::FieldGrid grid_;
   std::unique_ptr<field::FieldLookup> lookup_;

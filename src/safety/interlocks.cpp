@@ -34,8 +34,8 @@ bool too_old(std::int64_t now, std::int64_t stamp, double max_age) {
 
 class Checker {
  public:
-  Checker(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& j, InterlockMask armed)
-      : s_(s), lim_(lim), joints_(j), armed_(armed) {}
+  Checker(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& j, InterlockMask armed, const Anatomy* anatomy)
+      : s_(s), lim_(lim), joints_(j), armed_(armed), anatomy_(anatomy) {}
 
   Evaluation run() {
     if (armed(Interlock::non_finite) && !all_finite(s_)) trip(Interlock::non_finite, 1.0, 0.0);
@@ -124,19 +124,26 @@ class Checker {
         return trip(Interlock::forbidden_region, h == RegionHit::inside ? 1.0 : 0.5, 0.0, r);
       }
     }
+    if (!anatomy_ || !under_skin(*anatomy_, p)) return;
+    const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p);
+    if (a.zone >= 0) {
+      trip(Interlock::forbidden_region, a.tip_clearance, anatomy_->zones[a.zone].margin, kAnatomyIndexBase + a.zone);
+    }
   }
 
   const Snapshot& s_;
   const SafetyLimits& lim_;
   const kin::JointLimits& joints_;
   InterlockMask armed_;
+  const Anatomy* anatomy_;
   Evaluation e_{};
 };
 
 }  // namespace
 
-Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed) noexcept {
-  return Checker(s, lim, joints, armed).run();
+Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed,
+                    const Anatomy* anatomy) noexcept {
+  return Checker(s, lim, joints, armed, anatomy).run();
 }
 
 Reaction worst_reaction(InterlockMask m, const SafetyLimits& lim) noexcept {
@@ -182,6 +189,11 @@ void describe(Interlock i, const TripInfo& t, char* out, std::size_t size) noexc
       std::snprintf(p, left, "shaft %.2f mm from the entry point, limit %.2f mm", t.value * 1e3, t.limit * 1e3);
       break;
     case Interlock::forbidden_region:
+      if (t.index >= kAnatomyIndexBase) {
+        std::snprintf(p, left, "tool within the margin of anatomy structure %d (tip clearance %.2f mm, margin %.2f mm)",
+                      t.index - kAnatomyIndexBase + 1, t.value * 1e3, t.limit * 1e3);
+        break;
+      }
       std::snprintf(p, left,
                     t.value < 1.0 ? "tip query undecided for region %d (treated as inside)" : "tip inside forbidden region %d",
                     joint);

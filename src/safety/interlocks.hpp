@@ -1,7 +1,8 @@
 // The interlock checks: pure functions of one tick's snapshot (sensor values, their stamps,
 // setpoints), the limits of config/safety.toml and the mask of interlocks the current state
 // arms. No I/O, clock, heap or exceptions; the worst case is bounded (16 checks, at most
-// 2 × kMaxRegions GJK queries of bounded iterations). The latch that keeps trips until an
+// 2 × kMaxRegions GJK queries of bounded iterations, and with an anatomy, 2 × kMaxAnatomy
+// bounded MPR queries: src/safety/anatomy.hpp). The latch that keeps trips until an
 // operator reset lives here too, so that its rule ("refused while the cause persists") is as
 // testable as the checks.
 #pragma once
@@ -11,6 +12,7 @@
 #include <cstdint>
 
 #include "src/kinematics/types.hpp"
+#include "src/safety/anatomy.hpp"
 #include "src/safety/interlock.hpp"
 #include "src/safety/safety_config.hpp"
 
@@ -48,6 +50,8 @@ struct Snapshot {
   bool ik_failed = false;                      ///< the IK gave no usable solution
 
   kin::Vec3 tip_measured = kin::Vec3::Zero();    ///< [m] base frame, FK of q_measured
+  bool has_entry = false;                        ///< a skin entry point is registered
+  kin::Vec3 entry_point = kin::Vec3::Zero();     ///< [m] base frame, where the shaft enters the body
   double rcm_deviation = 0.0;                    ///< [m] shaft line to entry point
   kin::Vec3 guidance_force = kin::Vec3::Zero();  ///< [N] device frame, requested (pre-clamp)
 
@@ -68,8 +72,13 @@ struct Evaluation {
   bool trips(Interlock i) const { return (tripped & bit(i)) != 0; }
 };
 
-/// Runs every check of `armed`; a check not armed never trips.
-Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed) noexcept;
+/// Runs every check of `armed`; a check not armed never trips. With `anatomy`, the
+/// forbidden_region check also guards its zones whenever a tip (measured or target) is under
+/// the skin: the shaft from the entry point (the tip alone without one) to that tip; a trip's
+/// index is then kAnatomyIndexBase + the zone, its value the tip's clearance [m], its limit the
+/// zone's margin.
+Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed,
+                    const Anatomy* anatomy = nullptr) noexcept;
 
 /// The most severe reaction of the interlocks in `m` (Reaction::none for an empty mask).
 Reaction worst_reaction(InterlockMask m, const SafetyLimits& lim) noexcept;

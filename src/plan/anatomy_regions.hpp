@@ -1,0 +1,18 @@
+// The scenario → run-time anatomy wiring: a scenario's obstacle structures, with their margins
+// and the tool's radius, as the forbidden zones the tick checks (src/safety/anatomy.hpp).
+// Structures marked `obstacle = false` (the kidney the path enters) are left out, as the
+// planner leaves them out: the route must reach its target through them. The targets
+// themselves are points that load_scenario has already checked clear of every obstacle by its
+// margin, so a planned route never ends inside a zone.
+#pragma once
+
+#include "src/plan/scenario.hpp"
+#include "src/safety/anatomy.hpp"
+
+namespace pcnl::plan {
+
+/// Throws config::ConfigError naming the scenario file when it has more obstacles than
+/// safety::kMaxAnatomy. `max_iterations` bounds each MPR loop (safety.toml's forbidden_query).
+safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations);
+
+}  // namespace pcnl::plan

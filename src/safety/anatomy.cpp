@@ -1,0 +1,59 @@
+#include "src/safety/anatomy.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pcnl::safety {
+
+namespace {
+
+double segment_point_distance(const kin::Vec3& a, const kin::Vec3& b, const kin::Vec3& p) {
+  const kin::Vec3 ab = b - a;
+  const double ll = ab.squaredNorm();
+  const double t = ll > 0 ? std::clamp((p - a).dot(ab) / ll, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+}  // namespace
+
+void bounding_sphere(const ConvexRegion& r, kin::Vec3& center, double& radius) noexcept {
+  switch (r.shape) {
+    case Shape::sphere: center = r.center, radius = r.radius; return;
+    case Shape::box: center = r.center, radius = r.half_extents.norm(); return;
+    case Shape::ellipsoid: center = r.center, radius = r.half_extents.maxCoeff(); return;
+    case Shape::capsule: center = 0.5 * (r.p0 + r.p1), radius = 0.5 * (r.p1 - r.p0).norm() + r.radius; return;
+    case Shape::cylinder: center = 0.5 * (r.p0 + r.p1), radius = std::hypot(0.5 * (r.p1 - r.p0).norm(), r.radius); return;
+    case Shape::hull: {
+      kin::Vec3 c = kin::Vec3::Zero();
+      for (int i = 0; i < r.hull_count; ++i) c += kin::Vec3(r.hull[i][0], r.hull[i][1], r.hull[i][2]);
+      if (r.hull_count > 0) c /= r.hull_count;
+      double rad = 0;
+      for (int i = 0; i < r.hull_count; ++i)
+        rad = std::max(rad, (kin::Vec3(r.hull[i][0], r.hull[i][1], r.hull[i][2]) - c).norm());
+      center = c, radius = rad;
+      return;
+    }
+  }
+  center = r.center, radius = 0.0;
+}
+
+bool under_skin(const Anatomy& a, const kin::Vec3& tip) noexcept { return (tip - a.skin_point).dot(a.skin_normal) < 0.0; }
+
+AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip) noexcept {
+  ConvexRegion shaft;
+  shaft.shape = Shape::capsule;
+  shaft.p0 = entry, shaft.p1 = tip, shaft.radius = a.tool_radius;
+  for (int k = 0; k < a.count; ++k) {
+    const AnatomyZone& z = a.zones[k];
+    // Cull: the shaft's axis farther from the bounding sphere than radius + margin (with 1 µm
+    // to spare for rounding) cannot reach the grown structure.
+    const double reach = z.bound_radius + a.tool_radius + z.margin + 1e-6;
+    if (segment_point_distance(entry, tip, z.bound_center) > reach) continue;
+    const RegionHit h = intersect(z.region, shaft, z.margin, a.max_iterations);
+    if (h == RegionHit::outside) continue;
+    return {k, h, distance(z.region, tip, a.max_iterations) - a.tool_radius};
+  }
+  return {};
+}
+
+}  // namespace pcnl::safety
