@@ -1,10 +1,12 @@
 #include "src/plan/anatomy_regions.hpp"
 
+#include <algorithm>
+
 #include "src/config/config_error.hpp"
 
 namespace pcnl::plan {
 
-safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations) {
+safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double allowance) {
   safety::Anatomy a;
   a.tool_radius = s.tool.radius;
   a.skin_point = s.skin.center;
@@ -18,7 +20,7 @@ safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations) {
                                     " obstacle structures (the tick's fixed table), found more");
     safety::AnatomyZone& z = a.zones[a.count++];
     z.region = st.region;
-    z.margin = st.margin;
+    z.margin = std::max(st.margin - allowance, 0.5 * st.margin);
     safety::bounding_sphere(z.region, z.bound_center, z.bound_radius);
   }
   return a;

@@ -11,8 +11,16 @@
 
 namespace pcnl::plan {
 
+/// How far [m] the tool may follow its plan inside a structure's margin before the run-time
+/// guard trips: the planner puts paths on the margin's edge (clearance ≥ margin, no slack), and
+/// the arm tracks the plan to within a millimetre (test_controller pins < 1 mm), so a guard at
+/// the margin itself would trip on tracking error. Each zone is the structure grown by
+/// max(margin − allowance, margin / 2): it still trips with the clearance > 0, never after
+/// the tool has entered the structure.
+inline constexpr double kTrackingAllowance = 1e-3;
+
 /// Throws config::ConfigError naming the scenario file when it has more obstacles than
 /// safety::kMaxAnatomy. `max_iterations` bounds each MPR loop (safety.toml's forbidden_query).
-safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations);
+safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double allowance = kTrackingAllowance);
 
 }  // namespace pcnl::plan

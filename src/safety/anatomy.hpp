@@ -25,7 +25,7 @@ inline constexpr int kAnatomyIndexBase = 1000;
 
 struct AnatomyZone {
   ConvexRegion region;                         ///< base frame [m], ungrown
-  double margin = 0.0;                         ///< [m] clearance required beyond the tool's radius
+  double margin = 0.0;                         ///< [m] below this clearance (beyond the tool's radius) it trips
   kin::Vec3 bound_center = kin::Vec3::Zero();  ///< [m] sphere enclosing the region (the cull)
   double bound_radius = 0.0;                   ///< [m]
 };

@@ -1,10 +1,13 @@
 #include "test/bench/bench_controller.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <vector>
 
 #include "hal/rt/realtime.hpp"
+#include "src/plan/anatomy_regions.hpp"
+#include "test/support/kin_fixtures.hpp"
 #include "test/support/sim_box.hpp"
 
 namespace pcnl::bench {
@@ -30,6 +33,45 @@ Dist dist(std::vector<double> v) {
 void row(const char* what, const Dist& d, const char* budget) {
   std::printf("  %-34s %7zu  %7.2f %7.2f %7.2f %8.2f %8.1f   %s\n", what, d.n, d.mean * 1e6, d.median * 1e6, d.p99 * 1e6,
               d.p999 * 1e6, d.max * 1e6, budget);
+}
+
+/// The run-time anatomy guard's cost per tick (the forbidden_region check with and without the
+/// scenario's zones, measured and target tip, shaft chord from the entry guarded: the worst
+/// case), for tips along the straight line from each entry to each target and a little beyond.
+void anatomy_cost(const char* scenario) {
+  const plan::Scenario s = plan::load_scenario(testing::repo_path(std::string("config/scenarios/") + scenario + ".toml"));
+  const safety::Anatomy a = plan::anatomy_regions(s, 32);
+  const safety::SafetyLimits lim = safety::load_safety_limits(testing::repo_path("config/safety.toml"));
+  const kin::JointLimits joints;
+  std::vector<double> with, without;
+  int trips = 0;
+  for (const plan::Entry& e : s.entries) {
+    for (const plan::Target& t : s.targets) {
+      for (int k = 0; k <= 2000; ++k) {
+        safety::Snapshot snap;
+        snap.has_target = snap.has_entry = true;
+        snap.entry_point = e.position;
+        snap.tip_measured = e.position + (1.1 * k / 2000.0) * (t.position - e.position);
+        snap.tip_target = snap.tip_measured;
+        auto time = [&](const safety::Anatomy* an) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const safety::Evaluation ev = safety::evaluate(snap, lim, joints, safety::bit(safety::Interlock::forbidden_region), an);
+          const auto t1 = std::chrono::steady_clock::now();
+          if (an) trips += ev.trips(safety::Interlock::forbidden_region) ? 1 : 0;
+          return std::chrono::duration<double>(t1 - t0).count();
+        };
+        without.push_back(time(nullptr));
+        with.push_back(time(&a));
+      }
+    }
+  }
+  std::vector<double> extra(with.size());
+  for (std::size_t i = 0; i < with.size(); ++i) extra[i] = std::max(0.0, with[i] - without[i]);
+  char what[64];
+  std::snprintf(what, sizeof what, "anatomy guard, %s (%d zones)", scenario, a.count);
+  row(what, dist(extra), "budget <= 2 us per tick");
+  std::printf("  %-34s (%d of %zu ticks tripped: tips beyond the targets and chords across structures)\n", "", trips,
+              with.size());
 }
 
 }  // namespace
@@ -73,6 +115,10 @@ void run_controller() {
   row("whole run", dist(all), "budget median <= 10 us, p99.9 <= 50 us");
   const char* names[] = {"", "incision (approach)", "puncture (compensated route)", "navigation (teleop + field)", "retraction"};
   for (int p = 1; p <= 4; ++p) row(names[p], dist(phase[p]), "");
+  // The whole run above already guards the phantom's anatomy (tip only along the route); the
+  // check's own cost, worst case (shaft chord guarded too), per scenario:
+  anatomy_cost("phantom");
+  anatomy_cost("patient");
 
   // The loop on real time: absolute deadlines at 1 kHz with the simulated tick inside.
   std::printf("\nThe loop's jitter on this host (1 kHz, absolute deadlines, simulated tick inside):\n");
