@@ -71,6 +71,7 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   s.tip_measured = fk_.tip;
   s.has_entry = entry_registered_;
   s.entry_point = entry_point_;
+  s.withdrawing = before == MotionMode::retract;
   s.rcm_deviation = 0.0;
   if (entry_registered_ && machine_.tool_inside()) {
     const kin::Vec3 r = entry_point_ - fk_.tip;

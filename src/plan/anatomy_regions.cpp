@@ -21,6 +21,7 @@ safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double al
     safety::AnatomyZone& z = a.zones[a.count++];
     z.region = st.region;
     z.margin = std::max(st.margin - allowance, 0.5 * st.margin);
+    z.withdraw_margin = 0.0;
     safety::bounding_sphere(z.region, z.bound_center, z.bound_radius);
   }
   return a;

@@ -16,7 +16,8 @@ namespace pcnl::plan {
 /// the arm tracks the plan to within a millimetre (test_controller pins < 1 mm), so a guard at
 /// the margin itself would trip on tracking error. Each zone is the structure grown by
 /// max(margin − allowance, margin / 2): it still trips with the clearance > 0, never after
-/// the tool has entered the structure.
+/// the tool has entered the structure. While withdrawing, only contact trips
+/// (safety::AnatomyZone::withdraw_margin).
 inline constexpr double kTrackingAllowance = 1e-3;
 
 /// Throws config::ConfigError naming the scenario file when it has more obstacles than

@@ -39,7 +39,7 @@ void bounding_sphere(const ConvexRegion& r, kin::Vec3& center, double& radius) n
 
 bool under_skin(const Anatomy& a, const kin::Vec3& tip) noexcept { return (tip - a.skin_point).dot(a.skin_normal) < 0.0; }
 
-AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip) noexcept {
+AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing) noexcept {
   ConvexRegion shaft;
   shaft.shape = Shape::capsule;
   shaft.p0 = entry, shaft.p1 = tip, shaft.radius = a.tool_radius;
@@ -47,11 +47,12 @@ AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Ve
     const AnatomyZone& z = a.zones[k];
     // Cull: the shaft's axis farther from the bounding sphere than radius + margin (with 1 µm
     // to spare for rounding) cannot reach the grown structure.
-    const double reach = z.bound_radius + a.tool_radius + z.margin + 1e-6;
+    const double margin = withdrawing ? z.withdraw_margin : z.margin;
+    const double reach = z.bound_radius + a.tool_radius + margin + 1e-6;
     if (segment_point_distance(entry, tip, z.bound_center) > reach) continue;
-    const RegionHit h = intersect(z.region, shaft, z.margin, a.max_iterations);
+    const RegionHit h = intersect(z.region, shaft, margin, a.max_iterations);
     if (h == RegionHit::outside) continue;
-    return {k, h, distance(z.region, tip, a.max_iterations) - a.tool_radius};
+    return {k, h, distance(z.region, tip, a.max_iterations) - a.tool_radius, margin};
   }
   return {};
 }

@@ -24,8 +24,14 @@ inline constexpr int kMaxAnatomy = 32;
 inline constexpr int kAnatomyIndexBase = 1000;
 
 struct AnatomyZone {
-  ConvexRegion region;                         ///< base frame [m], ungrown
-  double margin = 0.0;                         ///< [m] below this clearance (beyond the tool's radius) it trips
+  ConvexRegion region;  ///< base frame [m], ungrown
+  double margin = 0.0;  ///< [m] below this clearance (beyond the tool's radius) it trips
+  /// [m] the same while withdrawing (MotionMode::retract): 0 from a scenario, so that only
+  /// contact of the tool's surface with the structure trips. The withdrawal is the way out of a
+  /// fault with the needle in, and an abort mid-puncture pulls the tool back off its planned
+  /// track (in the simulated phantom it passes under 2.5 mm from the rod, margin 5 mm): a trip
+  /// there would leave the needle in the patient.
+  double withdraw_margin = 0.0;
   kin::Vec3 bound_center = kin::Vec3::Zero();  ///< [m] sphere enclosing the region (the cull)
   double bound_radius = 0.0;                   ///< [m]
 };
@@ -54,11 +60,12 @@ struct AnatomyHit {
   int zone = -1;  ///< the first zone reached, -1: none
   RegionHit hit = RegionHit::outside;
   double tip_clearance = 0.0;  ///< [m] the tip's surface to that zone's structure (for the record)
+  double margin = 0.0;         ///< [m] the zone's margin that applied
 };
 
 /// The first zone whose structure, grown by its margin, meets the shaft from `entry` to `tip`
 /// (a capsule of the tool's radius; entry = tip checks the tip alone). Undecided counts as met.
 /// Bounded, no allocation.
-AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip) noexcept;
+AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing = false) noexcept;
 
 }  // namespace pcnl::safety

@@ -125,10 +125,8 @@ class Checker {
       }
     }
     if (!anatomy_ || !under_skin(*anatomy_, p)) return;
-    const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p);
-    if (a.zone >= 0) {
-      trip(Interlock::forbidden_region, a.tip_clearance, anatomy_->zones[a.zone].margin, kAnatomyIndexBase + a.zone);
-    }
+    const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p, s_.withdrawing);
+    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, kAnatomyIndexBase + a.zone);
   }
 
   const Snapshot& s_;

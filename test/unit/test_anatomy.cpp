@@ -101,6 +101,21 @@ TEST(Anatomy, GivenAShaftChordPassingTheRodWhenTheShaftIsGuardedThenItTripsAndTi
   EXPECT_FALSE(eval(at(tip, true, entry), &p.a).trips(Interlock::forbidden_region));
 }
 
+TEST(Anatomy, GivenTheWithdrawalWhenTheTipIsInsideTheMarginThenOnlyContactTrips) {
+  const Phantom p;
+  const int rod = p.zone("rod");
+  const Vec3 tip(0.2, -0.016, 0.126 - 0.005 - p.a.tool_radius - 0.0035);  // 3.5 mm under the rod's surface
+  Snapshot s = at(tip);
+  EXPECT_TRUE(eval(s, &p.a).trips(Interlock::forbidden_region)) << "inserting: guard at 4 mm";
+  s.withdrawing = true;
+  EXPECT_FALSE(eval(s, &p.a).trips(Interlock::forbidden_region)) << "withdrawing: only contact trips";
+  s.tip_measured = s.tip_target = tip + Vec3(0, 0, 0.0036);  // the tool's surface 0.1 mm into the rod
+  const Evaluation e = eval(s, &p.a);
+  ASSERT_TRUE(e.trips(Interlock::forbidden_region));
+  EXPECT_EQ(e.info[static_cast<int>(Interlock::forbidden_region)].index, kAnatomyIndexBase + rod);
+  EXPECT_DOUBLE_EQ(e.info[static_cast<int>(Interlock::forbidden_region)].limit, 0.0);
+}
+
 TEST(Anatomy, GivenTheTipAboveTheSkinWhenNearTheLidThenTheAnatomyIsNotConsulted) {
   const Phantom p;
   const Vec3 over_lid(0.29, 0.0, 0.1415);  // 1.5 mm above the lid, outside the body
