@@ -19,12 +19,12 @@ enum class Interlock : std::uint8_t {
   joint_limit_margin,  ///< a joint (measured or commanded) closer to its limit than allowed
   joint_speed,         ///< a measured joint speed above its limit
   rcm_deviation,       ///< the shaft line passes too far from the entry point
-  forbidden_region,  ///< the tool tip (measured or target) inside a forbidden convex region, or the tool within a scenario structure's margin (anatomy.hpp)
-  workspace_box,     ///< the tool tip (measured or target) outside the workspace box
-  force_clamp,       ///< the requested guidance force exceeds its clamp
-  ik_failure,        ///< the constrained IK gave no usable solution this tick
-  tick_overrun,      ///< the previous tick took longer than its budget
-  non_finite,        ///< NaN or inf in any input
+  forbidden_region,    ///< tip inside a forbidden region, or the tool within an anatomy zone
+  workspace_box,       ///< the tool tip (measured or target) outside the workspace box
+  force_clamp,         ///< the requested guidance force exceeds its clamp
+  ik_failure,          ///< the constrained IK gave no usable solution this tick
+  tick_overrun,        ///< the previous tick took longer than its budget
+  non_finite,          ///< NaN or inf in any input
 };
 inline constexpr int kInterlockCount = 16;
 
