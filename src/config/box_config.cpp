@@ -12,6 +12,8 @@ namespace {
 
 constexpr double kMm = 1e-3;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+// The Falcon's reach in its device frame: a box of about ±60 mm around (0, 0, 125) mm.
+constexpr std::array<Range, 3> kHandleHomeMm{{{-60, 60, "mm"}, {-60, 60, "mm"}, {65, 185, "mm"}}};
 
 std::string resolve(const std::string& file, const std::string& rel) {
   if (rel.empty()) return rel;
@@ -20,10 +22,20 @@ std::string resolve(const std::string& file, const std::string& rel) {
   return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
 }
 
-double ranged_or(TomlTable& t, std::string_view key, double fallback, double lo, double hi, double scale = 1.0) {
-  const double v = t.number_or(key, fallback / scale);
-  t.require_range(key, v, lo, hi);
-  return v * scale;
+double ranged_or(TomlTable& t, std::string_view key, double fallback, const Range& r, double scale = 1.0) {
+  return t.number_in_or(key, fallback / scale, r) * scale;
+}
+
+int whole_or(TomlTable& t, std::string_view key, int fallback, const Range& r) {
+  return static_cast<int>(t.integer_in_or(key, fallback, r));
+}
+
+/// A file named by `key` (already resolved) must be one this process can read: otherwise the
+/// error names the key that names it, with its line, and the file.
+void require_readable(const TomlTable& t, std::string_view key, const std::string& resolved) {
+  if (resolved.empty()) return;
+  const std::string why = unreadable_file(resolved);
+  if (!why.empty()) t.fail(key, why + " ('" + printable_path(resolved) + "')");
 }
 
 template <class E>
@@ -42,7 +54,7 @@ bool all_in_process(const BoxConfig& c) {
   return c.arm.backend == ArmBackend::sim && c.haptic.backend == HapticBackend::sim && c.node.backend == NodeBackend::sim;
 }
 
-BoxConfig read(const TomlDocument& doc) {
+BoxConfig read(const TomlDocument& doc, bool check_files) {
   BoxConfig c;
   c.file = doc.file();
   TomlTable root = TomlTable::root(doc);
@@ -57,23 +69,33 @@ BoxConfig read(const TomlDocument& doc) {
     c.path = resolve(c.file, t.string_or("path", ""));
     c.field = resolve(c.file, t.string_or("field", ""));
     t.finish();
+    if (check_files) {
+      for (const auto& [key, file] : {std::pair<const char*, const std::string*>{"robot", &c.robot},
+                                      {"safety", &c.safety},
+                                      {"bending", &c.bending},
+                                      {"scenario", &c.scenario},
+                                      {"path", &c.path},
+                                      {"field", &c.field}}) {
+        require_readable(t, key, *file);
+      }
+    }
   }
   if (root.has("loop")) {
     TomlTable t = root.table("loop");
-    c.loop.period = ranged_or(t, "period_ms", c.loop.period, 0.25, 20, kMm);
+    c.loop.period = ranged_or(t, "period_ms", c.loop.period, {0.25, 20, "ms"}, kMm);
     c.loop.virtual_time = t.boolean_or("virtual_time", false);
     c.loop.lock_memory = t.boolean_or("lock_memory", true);
-    c.loop.priority = static_cast<int>(t.integer_or("priority", 80, 0, 99));
-    c.loop.cpu = static_cast<int>(t.integer_or("cpu", -1, -1, 1023));
-    c.loop.tick_budget = ranged_or(t, "tick_budget_ms", 0.0, 0.0, 100, kMm);
-    c.loop.stall_tolerance = ranged_or(t, "stall_tolerance_ms", 0.0, 0.0, 500, kMm);
+    c.loop.priority = whole_or(t, "priority", 80, {0, 99, ""});
+    c.loop.cpu = whole_or(t, "cpu", -1, {-1, 1023, ""});
+    c.loop.tick_budget = ranged_or(t, "tick_budget_ms", 0.0, {0, 100, "ms"}, kMm);
+    c.loop.stall_tolerance = ranged_or(t, "stall_tolerance_ms", 0.0, {0, 500, "ms"}, kMm);
     t.finish();
   }
   {
     TomlTable t = root.table("arm");
     c.arm.backend = choice<ArmBackend>(t, "backend", "sim", {{"sim", ArmBackend::sim}, {"tcp", ArmBackend::tcp}});
     c.arm.host = t.string_or("host", c.arm.host);
-    c.arm.port = static_cast<int>(t.integer_or("port", 10000, 1, 65535));
+    c.arm.port = whole_or(t, "port", 10000, {1, 65535, ""});
     t.finish();
   }
   {
@@ -81,51 +103,52 @@ BoxConfig read(const TomlDocument& doc) {
     c.haptic.backend =
         choice<HapticBackend>(t, "backend", "sim", {{"sim", HapticBackend::sim}, {"falcon", HapticBackend::falcon}});
     c.haptic.firmware = resolve(c.file, t.string_or("firmware", ""));
-    c.haptic.index = static_cast<int>(t.integer_or("index", 0, 0, 15));
+    if (check_files) require_readable(t, "firmware", c.haptic.firmware);
+    c.haptic.index = whole_or(t, "index", 0, {0, 15, ""});
     t.finish();
   }
   {
     TomlTable t = root.table("safety_node");
     c.node.backend = choice<NodeBackend>(t, "backend", "sim", {{"sim", NodeBackend::sim}, {"socketcan", NodeBackend::socketcan}});
     c.node.interface = t.string_or("interface", c.node.interface);
-    c.node.node_id = static_cast<int>(t.integer_or("node_id", 16, 1, 127));
-    c.node.host_id = static_cast<int>(t.integer_or("host_id", 1, 1, 127));
+    c.node.node_id = whole_or(t, "node_id", 16, {1, 127, ""});
+    c.node.host_id = whole_or(t, "host_id", 1, {1, 127, ""});
     if (c.node.node_id == c.node.host_id) t.fail("host_id", "expected an id different from node_id");
     t.finish();
   }
   if (root.has("teleop")) {
     TomlTable t = root.table("teleop");
     TeleopConfig& m = c.teleop;
-    m.scale = ranged_or(t, "scale", m.scale, 0.05, 5);
+    m.scale = ranged_or(t, "scale", m.scale, {0.05, 5, ""});
     if (t.has("device_to_base")) {
-      const auto rows = t.rows<3>("device_to_base", 3, 3);
+      const auto rows = t.rows_in<3>("device_to_base", 3, 3, {-1, 1, ""});
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) m.device_to_base(i, j) = rows[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
       const double orth = (m.device_to_base * m.device_to_base.transpose() - kin::Mat3::Identity()).norm();
       if (orth > 1e-6 || m.device_to_base.determinant() < 0)
         t.fail("device_to_base", "expected a rotation matrix (orthonormal rows, determinant +1)");
     }
-    m.clutch_button = static_cast<int>(t.integer_or("clutch_button", 0, 0, 7));
+    m.clutch_button = whole_or(t, "clutch_button", 0, {0, 7, ""});
     if (t.has("handle_home_mm")) {
-      const auto h = t.numbers<3>("handle_home_mm");
+      const auto h = t.numbers_in<3>("handle_home_mm", kHandleHomeMm);
       m.handle_home = kin::Vec3(h[0], h[1], h[2]) * kMm;
     }
-    m.align_stiffness = ranged_or(t, "align_stiffness_n_m", m.align_stiffness, 0, 2000);
-    m.align_tolerance = ranged_or(t, "align_tolerance_mm", m.align_tolerance, 0.1, 50, kMm);
-    m.align_speed = ranged_or(t, "align_speed_mm_s", m.align_speed, 0.1, 500, kMm);
-    m.path_stiffness = ranged_or(t, "path_stiffness_n_m", m.path_stiffness, 0, 2000);
+    m.align_stiffness = ranged_or(t, "align_stiffness_n_m", m.align_stiffness, {0, 2000, "N/m"});
+    m.align_tolerance = ranged_or(t, "align_tolerance_mm", m.align_tolerance, {0.1, 50, "mm"}, kMm);
+    m.align_speed = ranged_or(t, "align_speed_mm_s", m.align_speed, {0.1, 500, "mm/s"}, kMm);
+    m.path_stiffness = ranged_or(t, "path_stiffness_n_m", m.path_stiffness, {0, 2000, "N/m"});
     t.finish();
   }
   if (root.has("phases")) {
     TomlTable t = root.table("phases");
     PhaseConfig& p = c.phases;
-    p.standoff = ranged_or(t, "standoff_mm", p.standoff, 2, 100, kMm);
-    p.approach_speed = ranged_or(t, "approach_speed_deg_s", p.approach_speed, 1, 40, kDeg);
-    p.insert_speed = ranged_or(t, "insert_speed_mm_s", p.insert_speed, 0.5, 30, kMm);
-    p.retract_speed = ranged_or(t, "retract_speed_mm_s", p.retract_speed, 0.5, 30, kMm);
-    p.calyx_back_off = ranged_or(t, "calyx_back_off_mm", p.calyx_back_off, 0, 50, kMm);
-    p.goal_radius = ranged_or(t, "goal_radius_mm", p.goal_radius, 0.2, 10, kMm);
-    p.settle = ranged_or(t, "settle_mm", p.settle, 0.05, 5, kMm);
+    p.standoff = ranged_or(t, "standoff_mm", p.standoff, {2, 100, "mm"}, kMm);
+    p.approach_speed = ranged_or(t, "approach_speed_deg_s", p.approach_speed, {1, 40, "deg/s"}, kDeg);
+    p.insert_speed = ranged_or(t, "insert_speed_mm_s", p.insert_speed, {0.5, 30, "mm/s"}, kMm);
+    p.retract_speed = ranged_or(t, "retract_speed_mm_s", p.retract_speed, {0.5, 30, "mm/s"}, kMm);
+    p.calyx_back_off = ranged_or(t, "calyx_back_off_mm", p.calyx_back_off, {0, 50, "mm"}, kMm);
+    p.goal_radius = ranged_or(t, "goal_radius_mm", p.goal_radius, {0.2, 10, "mm"}, kMm);
+    p.settle = ranged_or(t, "settle_mm", p.settle, {0.05, 5, "mm"}, kMm);
     p.compensate = t.boolean_or("compensate", true);
     p.tool = t.string_or("tool", p.tool);
     t.finish();
@@ -135,15 +158,15 @@ BoxConfig read(const TomlDocument& doc) {
     c.op.skill = t.string_or("skill", c.op.skill);
     if (c.op.skill != "expert" && c.op.skill != "novice")
       t.fail("skill", "expected \"expert\" or \"novice\", found \"" + c.op.skill + "\"");
-    c.op.seed = static_cast<unsigned>(t.integer_or("seed", 1, 0, 1'000'000'000));
-    c.op.pace = ranged_or(t, "pace_mm_s", c.op.pace, 0.5, 50, kMm);
+    c.op.seed = static_cast<unsigned>(t.integer_in_or("seed", 1, {0, 1e9, ""}));
+    c.op.pace = ranged_or(t, "pace_mm_s", c.op.pace, {0.5, 50, "mm/s"}, kMm);
     t.finish();
   }
   if (root.has("control")) {
     TomlTable t = root.table("control");
     c.socket = resolve(c.file, t.string_or("socket", c.socket));
     c.socket_group = t.string_or("group", "");
-    c.socket_idle_timeout = ranged_or(t, "idle_timeout_s", c.socket_idle_timeout, 1, 86400);
+    c.socket_idle_timeout = ranged_or(t, "idle_timeout_s", c.socket_idle_timeout, {1, 86400, "s"});
     t.finish();
   }
   if (root.has("log")) {
@@ -161,6 +184,10 @@ BoxConfig read(const TomlDocument& doc) {
       !(c.arm.backend == ArmBackend::sim || c.haptic.backend == HapticBackend::sim || c.node.backend == NodeBackend::sim)) {
     TomlTable t = root.table("loop");
     t.fail("stall_tolerance_ms", "expected 0 with every device real: the tolerance is for simulated boxes on shared hosts");
+  }
+  if (c.loop.tick_budget > 0 && !c.any_simulated()) {
+    TomlTable t = root.table("loop");
+    t.fail("tick_budget_ms", "expected 0 with every device real: the box keeps safety.toml's tick budget");
   }
   if (c.loop.virtual_time) c.loop.stall_tolerance = 0;
   root.finish();
@@ -208,9 +235,9 @@ std::string check_box_overrides(BoxConfig& c) {
   return "";
 }
 
-BoxConfig load_box_config(const std::string& path) { return read(TomlDocument::parse_file(path)); }
+BoxConfig load_box_config(const std::string& path) { return read(TomlDocument::parse_file(path), true); }
 BoxConfig parse_box_config(const std::string& text, const std::string& name) {
-  return read(TomlDocument::parse_string(text, name));
+  return read(TomlDocument::parse_string(text, name), false);
 }
 
 }  // namespace pcnl::config

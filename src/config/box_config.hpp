@@ -108,7 +108,12 @@ struct BoxConfig {
 
 /// Loads and checks the file. Rules that tie keys together hold after loading: virtual time
 /// needs every device simulated, the stall tolerance needs a simulated device, and on virtual
-/// time the stall tolerance is 0 (simulated time never stalls: the real deadlines).
+/// time the stall tolerance is 0 (simulated time never stalls: the real deadlines); a tick
+/// budget override needs a simulated device. Every number lies in its physical range
+/// (docs/config-ranges.md): "file:line:col: key: expected a value in [a, b] unit, found v".
+/// load_box_config also requires every file the [box] table (and haptic.firmware) names to be
+/// readable, reporting a missing one, a directory or a NUL in the name at the naming key;
+/// parse_box_config (text, for tests) does not look at the disk.
 BoxConfig load_box_config(const std::string& path);
 BoxConfig parse_box_config(const std::string& text, const std::string& name);
 

@@ -8,15 +8,34 @@ namespace pcnl::config {
 
 namespace {
 
+using config::Range;
 using kin::deg_to_rad;
 
 constexpr double kMm = 1e-3;
 
+// The Meca500 R3's datasheet geometry (specs/kinematics.md, specs/meca500-protocol.md §8.1): a
+// calibrated table may differ from it by a fraction of a millimetre or degree, never by more
+// than these tolerances (a typo or a unit slip is refused). θ6 may carry the 180° of a public
+// model (it only turns the flange frame about its own axis).
+constexpr double kDhMm = 2, kDhDeg = 0.5, kOffsetDeg = 1;
+constexpr std::array<double, kin::kJoints> kAlphaDeg{0, -90, 0, -90, 90, -90};
+constexpr std::array<double, kin::kJoints> kAmm{0, 0, 135, 38, 0, 0};
+constexpr std::array<double, kin::kJoints> kDmm{135, 0, 0, 120, 0, 70};
+constexpr std::array<double, kin::kJoints> kOffset{0, -90, 0, 0, 0, 0};
+
+std::array<Range, kin::kJoints> around(const std::array<double, kin::kJoints>& nominal, double tol, const char* unit) {
+  std::array<Range, kin::kJoints> r{};
+  for (int i = 0; i < kin::kJoints; ++i) r[i] = {nominal[i] - tol, nominal[i] + tol, unit};
+  return r;
+}
+
 void read_dh(TomlTable t, kin::ChainParams& chain) {
-  const auto alpha = t.numbers<kin::kJoints>("alpha_deg");
-  const auto a = t.numbers<kin::kJoints>("a_mm");
-  const auto d = t.numbers<kin::kJoints>("d_mm");
-  const auto offset = t.numbers<kin::kJoints>("theta_offset_deg");
+  const auto alpha = t.numbers_in<kin::kJoints>("alpha_deg", around(kAlphaDeg, kDhDeg, "deg"));
+  const auto a = t.numbers_in<kin::kJoints>("a_mm", around(kAmm, kDhMm, "mm"));
+  const auto d = t.numbers_in<kin::kJoints>("d_mm", around(kDmm, kDhMm, "mm"));
+  auto offsets = around(kOffset, kOffsetDeg, "deg");
+  offsets[5] = {-180, 180, "deg"};
+  const auto offset = t.numbers_in<kin::kJoints>("theta_offset_deg", offsets);
   t.finish();
   for (int i = 0; i < kin::kJoints; ++i) {
     chain.joints[i] = {deg_to_rad(alpha[i]), a[i] * kMm, d[i] * kMm, deg_to_rad(offset[i])};
@@ -28,14 +47,14 @@ struct ToolColumn {
 };
 
 ToolColumn read_tool_column(TomlTable t) {
-  ToolColumn c{t.number("alpha_deg"), t.number("a_mm")};
+  ToolColumn c{t.number_in("alpha_deg", {-180, 180, "deg"}), t.number_in("a_mm", {-50, 50, "mm"})};
   t.finish();
   return c;
 }
 
 void read_tool(TomlTable t, kin::ChainParams& chain) {
-  const double length_mm = t.number("length_mm");
-  t.require_positive("length_mm", length_mm);
+  // A straight tool on the flange: from a short guide to the longest nephroscope the mount takes.
+  const double length_mm = t.number_in("length_mm", {20, 400, "mm"});
   const ToolColumn tip = read_tool_column(t.table("tip"));
   TomlTable constrained = t.table("constrained");
   const ToolColumn c = read_tool_column(constrained);
@@ -56,6 +75,13 @@ void read_tool(TomlTable t, kin::ChainParams& chain) {
   chain.tool = {deg_to_rad(tip.alpha_deg), tip.a_mm * kMm, length_mm * kMm};
 }
 
+// The manufacturer's joint limits (fw 9.2 manual, specs/meca500-protocol.md §8.2), deg; J6 turns
+// ±100 times. A limit set lies inside them and spans at least 25° per joint (SetJointLimits's
+// minimum range: J6 needs about 12° each way while homing).
+constexpr std::array<double, kin::kJoints> kJointMinDeg{-175, -70, -135, -170, -115, -36000};
+constexpr std::array<double, kin::kJoints> kJointMaxDeg{175, 90, 70, 170, 115, 36000};
+constexpr double kMinSpanDeg = 25;
+
 kin::JointLimits read_limit_set(TomlTable t) {
   const bool deg = t.has("lower_deg") || t.has("upper_deg");
   const bool rad = t.has("lower_rad") || t.has("upper_rad");
@@ -63,14 +89,20 @@ kin::JointLimits read_limit_set(TomlTable t) {
   const double scale = rad ? 1.0 : deg_to_rad(1.0);
   const char* lower_key = rad ? "lower_rad" : "lower_deg";
   const char* upper_key = rad ? "upper_rad" : "upper_deg";
-  const auto lower = t.numbers<kin::kJoints>(lower_key);
-  const auto upper = t.numbers<kin::kJoints>(upper_key);
+  std::array<Range, kin::kJoints> datasheet{};
+  for (int i = 0; i < kin::kJoints; ++i) {
+    datasheet[i] = rad ? Range{deg_to_rad(kJointMinDeg[i]), deg_to_rad(kJointMaxDeg[i]), "rad"}
+                       : Range{kJointMinDeg[i], kJointMaxDeg[i], "deg"};
+  }
+  const auto lower = t.numbers_in<kin::kJoints>(lower_key, datasheet);
+  const auto upper = t.numbers_in<kin::kJoints>(upper_key, datasheet);
   t.finish();
   kin::JointLimits lim;
   for (int i = 0; i < kin::kJoints; ++i) {
-    if (!(lower[i] < upper[i])) {
-      t.fail(upper_key, "joint " + std::to_string(i + 1) + ": expected upper > lower (" + format_number(lower[i]) + "), found " +
-                            format_number(upper[i]));
+    const double span = rad ? deg_to_rad(kMinSpanDeg) : kMinSpanDeg;
+    if (!(upper[i] - lower[i] >= span * (1 - 1e-12))) {
+      t.fail(upper_key, "joint " + std::to_string(i + 1) + ": expected upper ≥ lower (" + format_number(lower[i]) + ") + " +
+                            format_number(span) + " (the Meca500's smallest joint range), found " + format_number(upper[i]));
     }
     lim.lower[i] = lower[i] * scale;
     lim.upper[i] = upper[i] * scale;
@@ -79,27 +111,17 @@ kin::JointLimits read_limit_set(TomlTable t) {
 }
 
 void read_ik(TomlTable t, kin::IkParams& p) {
-  p.max_iterations = static_cast<int>(t.integer("max_iterations", 1, 10000));
-  p.polish_iterations = static_cast<int>(t.integer("polish_iterations", 0, 1000));
-  p.cold_attempts = static_cast<int>(t.integer("cold_attempts", 1, 256));
-  p.tolerance = t.number("tolerance_m");
-  t.require_range("tolerance_m", p.tolerance, 1e-12, 1e-3);
-  p.degraded_tolerance = t.number("degraded_tolerance_m");
-  t.require_range("degraded_tolerance_m", p.degraded_tolerance, p.tolerance, 0.1);
-  p.gain = t.number("gain");
-  if (!(p.gain > 0.0 && p.gain <= 1.0)) {
-    t.fail("gain", "expected a number in (0, 1], found " + format_number(p.gain));
-  }
-  p.damping = t.number("damping_m2");
-  p.damping_min = t.number("damping_min_m2");
-  p.damping_max = t.number("damping_max_m2");
-  t.require_range("damping_min_m2", p.damping_min, 1e-300, 1.0);
-  t.require_range("damping_m2", p.damping, p.damping_min, 1.0);
-  t.require_range("damping_max_m2", p.damping_max, p.damping, 1e6);
-  p.max_joint_step = deg_to_rad(t.number("max_joint_step_deg"));
-  t.require_range("max_joint_step_deg", kin::rad_to_deg(p.max_joint_step), 1e-3, 180.0);
-  p.depth_tolerance = t.number("depth_tolerance_m");
-  t.require_range("depth_tolerance_m", p.depth_tolerance, 0.0, 1e-2);
+  p.max_iterations = static_cast<int>(t.integer_in("max_iterations", {1, 10000, "iterations"}));
+  p.polish_iterations = static_cast<int>(t.integer_in("polish_iterations", {0, 1000, "iterations"}));
+  p.cold_attempts = static_cast<int>(t.integer_in("cold_attempts", {1, 256, "attempts"}));
+  p.tolerance = t.number_in("tolerance_m", {1e-12, 1e-3, "m"});
+  p.degraded_tolerance = t.number_in("degraded_tolerance_m", {p.tolerance, 0.1, "m"});
+  p.gain = t.number_in("gain", {0.01, 1, ""});
+  p.damping_min = t.number_in("damping_min_m2", {1e-15, 1, "m^2"});
+  p.damping = t.number_in("damping_m2", {p.damping_min, 1, "m^2"});
+  p.damping_max = t.number_in("damping_max_m2", {p.damping, 1e3, "m^2"});
+  p.max_joint_step = deg_to_rad(t.number_in("max_joint_step_deg", {0.01, 90, "deg"}));
+  p.depth_tolerance = t.number_in("depth_tolerance_m", {0, 1e-2, "m"});
   t.finish();
 }
 

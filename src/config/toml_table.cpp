@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -64,16 +65,43 @@ std::string describe(const toml::node& n) {
   return "a date or time";
 }
 
+std::string range_text(const Range& r) {
+  std::string s = "[" + format_number(r.lo) + ", " + format_number(r.hi) + "]";
+  if (r.unit && *r.unit) s += std::string(" ") + r.unit;
+  return s;
+}
+
 // ------------------------------------------------------------------------------ documents
 
 TomlDocument TomlDocument::parse_file(const std::string& path) {
+  const std::string why = unreadable_file(path);
+  if (!why.empty()) throw ConfigError(printable_path(path), "", 0, 0, why);
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ConfigError(path, "", 0, 0, std::string("cannot open the file: ") + std::strerror(errno));
-  }
   std::stringstream text;
   text << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, "", 0, 0, std::string("cannot read the file: ") + std::strerror(errno));
   return parse_string(text.str(), path);
+}
+
+std::string unreadable_file(const std::string& path) {
+  if (path.empty()) return "cannot open the file: the name is empty";
+  if (path.find('\0') != std::string::npos) return "cannot open the file: the name holds a NUL character";
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (st.type() == std::filesystem::file_type::directory) return "cannot open the file: it is a directory";
+  if (st.type() != std::filesystem::file_type::not_found && st.type() != std::filesystem::file_type::regular &&
+      st.type() != std::filesystem::file_type::none && !ec) {
+    return "cannot open the file: it is not a regular file";
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::string("cannot open the file: ") + std::strerror(errno);
+  return "";
+}
+
+std::string printable_path(const std::string& path) {
+  std::string out;
+  for (const char ch : path) out += ch == '\0' ? std::string("\\0") : std::string(1, ch);
+  return out;
 }
 
 TomlDocument TomlDocument::parse_string(std::string_view text, const std::string& name) {
@@ -281,6 +309,86 @@ void TomlTable::require_range(std::string_view key, double value, double lo, dou
   if (!(value >= lo && value <= hi)) {
     fail(key, "expected a number from " + format_number(lo) + " to " + format_number(hi) + ", found " + format_number(value));
   }
+}
+
+// ------------------------------------------------------------------------------ ranges
+
+namespace {
+
+/// The value a range message quotes: the number itself, else what the node holds.
+std::string found_text(const toml::node& n) {
+  if (n.is_integer()) return std::to_string(n.as_integer()->get());
+  if (n.is_floating_point()) return format_number(n.as_floating_point()->get());
+  return describe(n);
+}
+
+bool number_of(const toml::node& n, double& v) {
+  if (n.is_integer()) return v = static_cast<double>(n.as_integer()->get()), true;
+  if (n.is_floating_point()) return v = n.as_floating_point()->get(), true;
+  return false;
+}
+
+bool inside(double v, const Range& r) { return v >= r.lo && v <= r.hi; }  // false for NaN
+
+}  // namespace
+
+void TomlTable::out_of_range(const std::string& dotted_key, const toml::node& n, const Range& r, bool whole) const {
+  throw ConfigError(
+      file_, dotted_key, static_cast<int>(n.source().begin.line), static_cast<int>(n.source().begin.column),
+      std::string(whole ? "expected a whole number in " : "expected a value in ") + range_text(r) + ", found " + found_text(n));
+}
+
+double TomlTable::number_in(std::string_view key, const Range& r) {
+  const std::string expected = "a value in " + range_text(r);
+  const toml::node& n = get(key, expected.c_str());
+  double v = 0;
+  if (!number_of(n, v) || !inside(v, r)) out_of_range(dotted(key), n, r, false);
+  return v;
+}
+
+double TomlTable::number_in_or(std::string_view key, double fallback, const Range& r) {
+  return has(key) ? number_in(key, r) : (read_.emplace(key), fallback);
+}
+
+std::int64_t TomlTable::integer_in(std::string_view key, const Range& r) {
+  const std::string expected = "a whole number in " + range_text(r);
+  const toml::node& n = get(key, expected.c_str());
+  if (!n.is_integer() || !inside(static_cast<double>(n.as_integer()->get()), r)) out_of_range(dotted(key), n, r, true);
+  return n.as_integer()->get();
+}
+
+std::int64_t TomlTable::integer_in_or(std::string_view key, std::int64_t fallback, const Range& r) {
+  return has(key) ? integer_in(key, r) : (read_.emplace(key), fallback);
+}
+
+void TomlTable::read_numbers_in(std::string_view key, double* out, const Range* r, std::size_t count, std::size_t stride) {
+  const std::string expected = "an array of " + std::to_string(count) + " numbers";
+  const toml::node& n = get(key, expected.c_str());
+  if (!n.is_array()) fail(key, "expected " + expected + ", found " + describe(n));
+  const toml::array& a = *n.as_array();
+  if (a.size() != count) fail(key, "expected " + expected + ", found an array of " + std::to_string(a.size()));
+  for (std::size_t i = 0; i < count; ++i) {
+    const toml::node& e = *a.get(i);
+    const Range& ri = r[i * stride];
+    if (!number_of(e, out[i]) || !inside(out[i], ri)) out_of_range(dotted(key) + "[" + std::to_string(i + 1) + "]", e, ri, false);
+  }
+}
+
+void TomlTable::read_row_in(std::string_view key, std::size_t row, double* out, std::size_t n, const Range& r) {
+  const toml::node* outer = table_->get(key);
+  const toml::node* rn = outer && outer->is_array() ? outer->as_array()->get(row) : nullptr;
+  const toml::array* a = rn ? rn->as_array() : nullptr;
+  if (!a || a->size() != n) return read_row(key, row, out, n);  // throws its shape message
+  for (std::size_t i = 0; i < n; ++i) {
+    const toml::node* e = a->get(i);
+    if (e && number_of(*e, out[i]) && inside(out[i], r)) continue;
+    if (!e) return read_row(key, row, out, n);
+    out_of_range(dotted(key) + "[" + std::to_string(row + 1) + "][" + std::to_string(i + 1) + "]", *e, r, false);
+  }
+}
+
+void TomlTable::require_in(std::string_view key, double value, const Range& r) const {
+  if (!inside(value, r)) fail(key, "expected a value in " + range_text(r) + ", found " + format_number(value));
 }
 
 }  // namespace pcnl::config

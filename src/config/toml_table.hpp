@@ -21,6 +21,17 @@
 
 namespace pcnl::config {
 
+/// A physical range [lo, hi] in `unit` ("mm", "deg/s", "" for a ratio): the bounds a key's value
+/// must lie in so that it means what its comment says (docs/config-ranges.md lists every key's).
+/// No bound is so wide that a value inside it switches a safety function off.
+struct Range {
+  double lo, hi;
+  const char* unit;
+};
+
+/// "[lo, hi] unit", as the messages quote a range.
+std::string range_text(const Range& r);
+
 /// A parsed file: keeps the document alive for the TomlTable views into it.
 class TomlDocument {
  public:
@@ -68,6 +79,37 @@ class TomlTable {
     for (std::size_t i = 0; i < out.size(); ++i) read_row(key, i, out[i].data(), N);
     return out;
   }
+  /// A number inside `r`, else "expected a value in [lo, hi] unit, found v" at the key (NaN, ±inf
+  /// and values of another type are reported the same way).
+  double number_in(std::string_view key, const Range& r);
+  double number_in_or(std::string_view key, double fallback, const Range& r);
+  /// A whole number inside `r`: "expected a whole number in [lo, hi] unit, found v".
+  std::int64_t integer_in(std::string_view key, const Range& r);
+  std::int64_t integer_in_or(std::string_view key, std::int64_t fallback, const Range& r);
+  /// An array of N numbers, element i inside r[i]; an element out of range is reported at the
+  /// element's own line and column as `key[i]` (1-based).
+  template <std::size_t N>
+  std::array<double, N> numbers_in(std::string_view key, const std::array<Range, N>& r) {
+    std::array<double, N> out{};
+    read_numbers_in(key, out.data(), r.data(), N, 1);
+    return out;
+  }
+  template <std::size_t N>
+  std::array<double, N> numbers_in(std::string_view key, const Range& r) {
+    std::array<double, N> out{};
+    read_numbers_in(key, out.data(), &r, N, 0);
+    return out;
+  }
+  /// Rows of N numbers, every element inside `r`; reported as `key[row][i]`.
+  template <std::size_t N>
+  std::vector<std::array<double, N>> rows_in(std::string_view key, std::size_t lo, std::size_t hi, const Range& r) {
+    std::vector<std::array<double, N>> out(count_rows(key, N, lo, hi));
+    for (std::size_t i = 0; i < out.size(); ++i) read_row_in(key, i, out[i].data(), N, r);
+    return out;
+  }
+  /// The range check of a value already read (or derived) from `key`.
+  void require_in(std::string_view key, double value, const Range& r) const;
+
   TomlTable table(std::string_view key);
   /// An array of tables (`[[key]]`); an absent key reads as an empty array.
   std::vector<TomlTable> tables_or_empty(std::string_view key);
@@ -91,6 +133,9 @@ class TomlTable {
   void read_numbers(std::string_view key, double* out, std::size_t n);
   std::size_t count_rows(std::string_view key, std::size_t n, std::size_t lo, std::size_t hi);
   void read_row(std::string_view key, std::size_t row, double* out, std::size_t n);
+  void read_numbers_in(std::string_view key, double* out, const Range* r, std::size_t n, std::size_t stride);
+  void read_row_in(std::string_view key, std::size_t row, double* out, std::size_t n, const Range& r);
+  [[noreturn]] void out_of_range(const std::string& dotted_key, const toml::node& n, const Range& r, bool whole) const;
   void read_elements(std::string_view key, const toml::array& a, const std::string& prefix, double* out, std::size_t n);
 
   const toml::table* table_;
@@ -98,6 +143,12 @@ class TomlTable {
   std::string path_;
   std::set<std::string, std::less<>> read_;
 };
+
+/// "" when `path` names a regular file this process can open, else why not ("cannot open the
+/// file: it is a directory", "… the name holds a NUL character", "… No such file or directory").
+std::string unreadable_file(const std::string& path);
+/// `path` with any NUL written as \0, fit to print.
+std::string printable_path(const std::string& path);
 
 /// "a string \"x\"", "an array of 5 elements", …: what a node holds, for error messages.
 std::string describe(const toml::node& node);

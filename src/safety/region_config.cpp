@@ -6,34 +6,24 @@ namespace pcnl::safety {
 
 namespace {
 
-using config::format_number;
 using config::TomlTable;
 constexpr double kMm = 1e-3;
 
-double positive(TomlTable& t, std::string_view key) {
-  const double v = t.number(key);
-  t.require_positive(key, v);
-  return v * kMm;
-}
+double size_mm(TomlTable& t, std::string_view key) { return t.number_in(key, kRegionSizeMm) * kMm; }
 
 kin::Vec3 vec_mm(TomlTable& t, std::string_view key) {
-  const auto a = t.numbers<3>(key);
+  const auto a = t.numbers_in<3>(key, kReachMm);
   return kin::Vec3(a[0], a[1], a[2]) * kMm;
 }
 
-kin::Vec3 positive3(TomlTable& t, std::string_view key) {
-  const kin::Vec3 v = vec_mm(t, key);
-  for (int i = 0; i < 3; ++i) {
-    if (!(v[i] > 0)) {
-      t.fail(key, "expected three positive numbers, found " + format_number(v[i] / kMm) + " at element " + std::to_string(i + 1));
-    }
-  }
-  return v;
+kin::Vec3 sizes3(TomlTable& t, std::string_view key) {
+  const auto a = t.numbers_in<3>(key, kRegionSizeMm);
+  return kin::Vec3(a[0], a[1], a[2]) * kMm;
 }
 
 kin::Mat3 rotation(TomlTable& t) {
   if (!t.has("rpy_deg")) return kin::Mat3::Identity();
-  const auto rpy = t.numbers<3>("rpy_deg");
+  const auto rpy = t.numbers_in<3>("rpy_deg", config::Range{-360, 360, "deg"});
   return (Eigen::AngleAxisd(kin::deg_to_rad(rpy[2]), kin::Vec3::UnitZ()) *
           Eigen::AngleAxisd(kin::deg_to_rad(rpy[1]), kin::Vec3::UnitY()) *
           Eigen::AngleAxisd(kin::deg_to_rad(rpy[0]), kin::Vec3::UnitX()))
@@ -41,7 +31,7 @@ kin::Mat3 rotation(TomlTable& t) {
 }
 
 void read_hull(TomlTable& t, ConvexRegion& r) {
-  const auto pts = t.rows<3>("points_mm", 4, kMaxHullPoints);
+  const auto pts = t.rows_in<3>("points_mm", 4, kMaxHullPoints, kReachMm);
   r.hull_count = static_cast<int>(pts.size());
   kin::Vec3 mean = kin::Vec3::Zero();
   for (int i = 0; i < r.hull_count; ++i) {
@@ -99,22 +89,22 @@ ConvexRegion read_region(TomlTable& t) {
   if (shape == "sphere") {
     r.shape = Shape::sphere;
     r.center = vec_mm(t, "center_mm");
-    r.radius = positive(t, "radius_mm");
+    r.radius = size_mm(t, "radius_mm");
   } else if (shape == "box") {
     r.shape = Shape::box;
     r.center = vec_mm(t, "center_mm");
-    r.half_extents = positive3(t, "half_extents_mm");
+    r.half_extents = sizes3(t, "half_extents_mm");
     r.rotation = rotation(t);
   } else if (shape == "ellipsoid") {
     r.shape = Shape::ellipsoid;
     r.center = vec_mm(t, "center_mm");
-    r.half_extents = positive3(t, "semi_axes_mm");
+    r.half_extents = sizes3(t, "semi_axes_mm");
     r.rotation = rotation(t);
   } else if (shape == "capsule" || shape == "cylinder") {
     r.shape = shape == "capsule" ? Shape::capsule : Shape::cylinder;
     r.p0 = vec_mm(t, "from_mm");
     r.p1 = vec_mm(t, "to_mm");
-    r.radius = positive(t, "radius_mm");
+    r.radius = size_mm(t, "radius_mm");
     if ((r.p1 - r.p0).norm() < 1e-6) t.fail("to_mm", "expected an axis end different from from_mm");
     r.center = 0.5 * (r.p0 + r.p1);
   } else if (shape == "hull") {

@@ -9,12 +9,20 @@
 //   shape = "hull"       points_mm = [[x, y, z], ...]          (4 to 32 points, not coplanar)
 //
 // rpy_deg: roll, pitch, yaw about the fixed x, y, z axes, applied in that order.
+// Ranges (docs/config-ranges.md): every position inside kReachMm on each axis (a region placed
+// beyond the arm's reach guards nothing), every size in kRegionSizeMm, angles in [-360, 360] deg.
 #pragma once
 
 #include "src/config/toml_table.hpp"
 #include "src/safety/forbidden_region.hpp"
 
 namespace pcnl::safety {
+
+/// Base-frame coordinates the tool tip can reach: the Meca500's reach from the J2 axis with the
+/// longest tool (135 + 126 + 70 + 400 mm ≈ 730 mm), rounded up. Workspace and regions lie inside.
+inline constexpr config::Range kReachMm{-800, 800, "mm"};
+/// A region's radius, half extent or semi-axis: below 0.5 mm it guards a point, not a volume.
+inline constexpr config::Range kRegionSizeMm{0.5, 800, "mm"};
 
 /// Reads `name`, `shape` and that shape's keys; leaves other keys to the caller (who calls
 /// finish()). Throws config::ConfigError at the offending key.

@@ -11,11 +11,24 @@ using config::format_number;
 using config::TomlTable;
 constexpr double kMm = 1e-3;
 
-double positive(TomlTable& t, std::string_view key, double scale) {
-  const double v = t.number(key);
-  t.require_positive(key, v);
-  return v * scale;
-}
+using config::Range;
+
+// The physical ranges (docs/config-ranges.md). Upper bounds keep every interlock meaningful: a
+// heartbeat age beyond 100 ms, a divergence beyond 10°, a deviation beyond 10 mm or a budget
+// beyond the 1 ms period would switch the check off in all but name.
+constexpr Range kHapticAge{1, 100, "ms"};    // the Falcon reports at 1 kHz
+constexpr Range kArmAge{1, 100, "ms"};       // Meca500 monitoring at 1 kHz, 60 Hz by default (16.7 ms)
+constexpr Range kCanNodeAge{10, 100, "ms"};  // at least one 10 ms TPDO1 period
+constexpr Range kDivergence{0.1, 10, "deg"};
+constexpr Range kLimitMargin{0, 30, "deg"};
+// The Meca500 R3's maximum joint speeds (specs/meca500-protocol.md §8.3) bound each joint's.
+constexpr std::array<Range, kin::kJoints> kSpeed{
+    {{1, 150, "deg/s"}, {1, 150, "deg/s"}, {1, 180, "deg/s"}, {1, 300, "deg/s"}, {1, 300, "deg/s"}, {1, 500, "deg/s"}}};
+constexpr Range kRcmDeviation{0.1, 10, "mm"};
+constexpr Range kIterations{4, 1000, "iterations"};
+constexpr Range kTipRadius{0, 20, "mm"};
+constexpr Range kGuidanceForce{0.1, 9, "N"};  // the Falcon peaks near 9 N
+constexpr Range kTickBudget{50, 1000, "us"};  // at most the 1 ms period
 
 void read_reactions(TomlTable t, SafetyLimits& s) {
   for (int k = 0; k < kInterlockCount; ++k) {
@@ -34,8 +47,8 @@ void read_reactions(TomlTable t, SafetyLimits& s) {
   t.finish();
 }
 
-kin::Vec3 vec_mm(TomlTable& t, std::string_view key) {
-  const auto a = t.numbers<3>(key);
+kin::Vec3 reach_mm(TomlTable& t, std::string_view key) {
+  const auto a = t.numbers_in<3>(key, kReachMm);
   return kin::Vec3(a[0], a[1], a[2]) * kMm;
 }
 
@@ -47,33 +60,25 @@ SafetyLimits read(const config::TomlDocument& doc) {
   read_reactions(root.table("reactions"), s);
 
   TomlTable hb = root.table("heartbeat");
-  s.haptic_max_age = positive(hb, "haptic_max_age_ms", 1e-3);
-  s.arm_max_age = positive(hb, "arm_max_age_ms", 1e-3);
-  s.can_node_max_age = positive(hb, "can_node_max_age_ms", 1e-3);
+  s.haptic_max_age = hb.number_in("haptic_max_age_ms", kHapticAge) * 1e-3;
+  s.arm_max_age = hb.number_in("arm_max_age_ms", kArmAge) * 1e-3;
+  s.can_node_max_age = hb.number_in("can_node_max_age_ms", kCanNodeAge) * 1e-3;
   hb.finish();
 
   TomlTable j = root.table("joints");
-  s.joint_divergence = positive(j, "divergence_deg", kin::deg_to_rad(1.0));
-  s.joint_limit_margin = j.number("limit_margin_deg");
-  j.require_range("limit_margin_deg", s.joint_limit_margin, 0.0, 30.0);
-  s.joint_limit_margin = kin::deg_to_rad(s.joint_limit_margin);
-  const auto speed = j.numbers<kin::kJoints>("speed_max_deg_s");
-  for (int i = 0; i < kin::kJoints; ++i) {
-    if (!(speed[i] > 0)) {
-      j.fail("speed_max_deg_s",
-             "joint " + std::to_string(i + 1) + ": expected a positive speed, found " + format_number(speed[i]));
-    }
-    s.joint_speed_max[i] = kin::deg_to_rad(speed[i]);
-  }
+  s.joint_divergence = kin::deg_to_rad(j.number_in("divergence_deg", kDivergence));
+  s.joint_limit_margin = kin::deg_to_rad(j.number_in("limit_margin_deg", kLimitMargin));
+  const auto speed = j.numbers_in<kin::kJoints>("speed_max_deg_s", kSpeed);
+  for (int i = 0; i < kin::kJoints; ++i) s.joint_speed_max[i] = kin::deg_to_rad(speed[i]);
   j.finish();
 
   TomlTable rcm = root.table("rcm");
-  s.rcm_max_deviation = positive(rcm, "max_deviation_mm", kMm);
+  s.rcm_max_deviation = rcm.number_in("max_deviation_mm", kRcmDeviation) * kMm;
   rcm.finish();
 
   TomlTable ws = root.table("workspace");
-  s.workspace_min = vec_mm(ws, "min_mm");
-  s.workspace_max = vec_mm(ws, "max_mm");
+  s.workspace_min = reach_mm(ws, "min_mm");
+  s.workspace_max = reach_mm(ws, "max_mm");
   for (int i = 0; i < 3; ++i) {
     if (!(s.workspace_min[i] < s.workspace_max[i])) {
       ws.fail("max_mm", "element " + std::to_string(i + 1) + ": expected max > min (" + format_number(s.workspace_min[i] / kMm) +
@@ -83,10 +88,8 @@ SafetyLimits read(const config::TomlDocument& doc) {
   ws.finish();
 
   TomlTable fq = root.table("forbidden_query");
-  s.region_query.max_iterations = static_cast<int>(fq.integer("max_iterations", 4, 1000));
-  s.region_query.tip_radius = fq.number("tip_radius_mm");
-  fq.require_range("tip_radius_mm", s.region_query.tip_radius, 0.0, 20.0);
-  s.region_query.tip_radius *= kMm;
+  s.region_query.max_iterations = static_cast<int>(fq.integer_in("max_iterations", kIterations));
+  s.region_query.tip_radius = fq.number_in("tip_radius_mm", kTipRadius) * kMm;
   fq.finish();
 
   std::vector<TomlTable> regions = root.tables_or_empty("forbidden");
@@ -100,11 +103,11 @@ SafetyLimits read(const config::TomlDocument& doc) {
   }
 
   TomlTable force = root.table("force");
-  s.guidance_force_max = positive(force, "guidance_max_n", 1.0);
+  s.guidance_force_max = force.number_in("guidance_max_n", kGuidanceForce);
   force.finish();
 
   TomlTable tick = root.table("tick");
-  s.tick_budget = positive(tick, "budget_us", 1e-6);
+  s.tick_budget = tick.number_in("budget_us", kTickBudget) * 1e-6;
   tick.finish();
 
   root.finish();

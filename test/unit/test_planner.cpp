@@ -197,7 +197,7 @@ radius_mm = 5
        "structure[2].points_mm: row 3: expected an array of 3 numbers, found an array of 2 elements"},
       {ok + "[[structure]]\nname = \"egg\"\nclass = \"organ\"\nshape = \"ellipsoid\"\ncenter_mm = [0, 0, 0]\nsemi_axes_mm = [1, "
             "-2, 3]\n",
-       "structure[2].semi_axes_mm: expected three positive numbers, found -2 at element 2"},
+       "structure[2].semi_axes_mm[2]: expected a value in [0.5, 800] mm, found -2"},
   };
   for (const Broken& b : cases) {
     const std::string msg = error_of(b.text);
