@@ -1,0 +1,288 @@
+// Physical ranges of every numeric key of the shipped config files (docs/config-ranges.md): for
+// each key, a value just below its range, just above it, NaN, ±inf and 1e308 are refused with
+// "file:line:col: key: expected a value in [a, b] unit, found v" at the value itself, and the
+// shipped files load. Files named by a key that cannot be read are reported at that key.
+#include <unistd.h>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "src/config/box_config.hpp"
+#include "src/config/robot_config.hpp"
+#include "src/config/toml_table.hpp"
+#include "src/safety/safety_config.hpp"
+#include "test/support/kin_fixtures.hpp"
+
+namespace pcnl::config {
+namespace {
+
+using Loader = std::function<void(const std::string& text, const std::string& name)>;
+
+struct RangeCase {
+  const char* file;    ///< shipped file, relative to the repo
+  const char* from;    ///< its exact text holding the value
+  const char* to;      ///< the same text with "{}" where the value goes
+  const char* key;     ///< dotted key the message names
+  double lo, hi;       ///< the documented range
+  const char* unit;    ///< "" for none
+  bool whole = false;  ///< an integer key
+};
+
+void load(const std::string& file, const std::string& text) {
+  if (file == "config/meca500.toml") parse_robot_config(text, file);
+  else if (file == "config/safety.toml") safety::parse_safety_limits(text, file);
+  else parse_box_config(text, file);
+}
+
+std::string error_of(const std::string& file, const std::string& text) {
+  try {
+    load(file, text);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+const RangeCase kCases[] = {
+    // safety.toml
+    {"config/safety.toml", "haptic_max_age_ms   = 10", "haptic_max_age_ms   = {}", "heartbeat.haptic_max_age_ms", 1, 100, "ms"},
+    {"config/safety.toml", "arm_max_age_ms      = 20", "arm_max_age_ms      = {}", "heartbeat.arm_max_age_ms", 1, 100, "ms"},
+    {"config/safety.toml", "can_node_max_age_ms = 30", "can_node_max_age_ms = {}", "heartbeat.can_node_max_age_ms", 10, 100,
+     "ms"},
+    {"config/safety.toml", "divergence_deg   = 2.0", "divergence_deg   = {}", "joints.divergence_deg", 0.1, 10, "deg"},
+    {"config/safety.toml", "limit_margin_deg = 1.0", "limit_margin_deg = {}", "joints.limit_margin_deg", 0, 30, "deg"},
+    {"config/safety.toml", "[45, 45, 45, 90, 90, 120]", "[{}, 45, 45, 90, 90, 120]", "joints.speed_max_deg_s[1]", 1, 150,
+     "deg/s"},
+    {"config/safety.toml", "[45, 45, 45, 90, 90, 120]", "[45, 45, {}, 90, 90, 120]", "joints.speed_max_deg_s[3]", 1, 180,
+     "deg/s"},
+    {"config/safety.toml", "[45, 45, 45, 90, 90, 120]", "[45, 45, 45, {}, 90, 120]", "joints.speed_max_deg_s[4]", 1, 300,
+     "deg/s"},
+    {"config/safety.toml", "[45, 45, 45, 90, 90, 120]", "[45, 45, 45, 90, 90, {}]", "joints.speed_max_deg_s[6]", 1, 500, "deg/s"},
+    {"config/safety.toml", "max_deviation_mm = 2.0", "max_deviation_mm = {}", "rcm.max_deviation_mm", 0.1, 10, "mm"},
+    {"config/safety.toml", "min_mm = [  50,", "min_mm = [  {},", "workspace.min_mm[1]", -800, 800, "mm"},
+    {"config/safety.toml", "max_mm = [ 420,  250, 450]", "max_mm = [ 420,  250, {}]", "workspace.max_mm[3]", -800, 800, "mm"},
+    {"config/safety.toml", "max_iterations = 32", "max_iterations = {}", "forbidden_query.max_iterations", 4, 1000, "iterations",
+     true},
+    {"config/safety.toml", "tip_radius_mm  = 1.0", "tip_radius_mm  = {}", "forbidden_query.tip_radius_mm", 0, 20, "mm"},
+    {"config/safety.toml", "to_mm = [0, 0, 200]", "to_mm = [0, 0, {}]", "forbidden[1].to_mm[3]", -800, 800, "mm"},
+    {"config/safety.toml", "radius_mm = 60", "radius_mm = {}", "forbidden[1].radius_mm", 0.5, 800, "mm"},
+    {"config/safety.toml", "center_mm = [250, 0, -30]", "center_mm = [{}, 0, -30]", "forbidden[2].center_mm[1]", -800, 800, "mm"},
+    {"config/safety.toml", "half_extents_mm = [300, 400, 25]", "half_extents_mm = [300, {}, 25]",
+     "forbidden[2].half_extents_mm[2]", 0.5, 800, "mm"},
+    {"config/safety.toml", "rpy_deg = [0, 0, 0]", "rpy_deg = [0, 0, {}]", "forbidden[2].rpy_deg[3]", -360, 360, "deg"},
+    {"config/safety.toml", "guidance_max_n = 3.0", "guidance_max_n = {}", "force.guidance_max_n", 0.1, 9, "N"},
+    {"config/safety.toml", "budget_us = 800", "budget_us = {}", "tick.budget_us", 50, 1000, "us"},
+    // meca500.toml: the datasheet geometry and joint limits
+    {"config/meca500.toml", "alpha_deg        = [  0,  -90,", "alpha_deg        = [  0,  {},", "dh.alpha_deg[2]", -90.5, -89.5,
+     "deg"},
+    {"config/meca500.toml", "a_mm             = [  0,    0,  135,", "a_mm             = [  0,    0,  {},", "dh.a_mm[3]", 133, 137,
+     "mm"},
+    {"config/meca500.toml", "a_mm             = [  0,    0,  135,   38,", "a_mm             = [  0,    0,  135,   {},",
+     "dh.a_mm[4]", 36, 40, "mm"},
+    {"config/meca500.toml", "d_mm             = [135,", "d_mm             = [{},", "dh.d_mm[1]", 133, 137, "mm"},
+    {"config/meca500.toml", "0,   70]   # d(i)", "0,   {}]   # d(i)", "dh.d_mm[6]", 68, 72, "mm"},
+    {"config/meca500.toml", "theta_offset_deg = [  0,  -90,", "theta_offset_deg = [  0,  {},", "dh.theta_offset_deg[2]", -91, -89,
+     "deg"},
+    {"config/meca500.toml", "0,    0,    0]   # θ(i)", "0,    0,    {}]   # θ(i)", "dh.theta_offset_deg[6]", -180, 180, "deg"},
+    {"config/meca500.toml", "length_mm = 150", "length_mm = {}", "tool.length_mm", 20, 400, "mm"},
+    {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90",
+     "[tool.tip]\nalpha_deg = {}", "tool.tip.alpha_deg", -180, 180, "deg"},
+    {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90\na_mm = 0",
+     "[tool.tip]\nalpha_deg = -90\na_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
+    {"config/meca500.toml", "lower_deg = [-175,", "lower_deg = [{},", "limits.default.lower_deg[1]", -175, 175, "deg"},
+    {"config/meca500.toml", "upper_deg = [ 175,   90,", "upper_deg = [ 175,   {},", "limits.default.upper_deg[2]", -70, 90,
+     "deg"},
+    {"config/meca500.toml", "115, -180]", "115, {}]", "limits.default.lower_deg[6]", -36000, 36000, "deg"},
+    {"config/meca500.toml", "max_iterations = 60", "max_iterations = {}", "ik.max_iterations", 1, 10000, "iterations", true},
+    {"config/meca500.toml", "polish_iterations = 20", "polish_iterations = {}", "ik.polish_iterations", 0, 1000, "iterations",
+     true},
+    {"config/meca500.toml", "cold_attempts = 64", "cold_attempts = {}", "ik.cold_attempts", 1, 256, "attempts", true},
+    {"config/meca500.toml", "tolerance_m = 1e-7", "tolerance_m = {}", "ik.tolerance_m", 1e-12, 1e-3, "m"},
+    {"config/meca500.toml", "degraded_tolerance_m = 1e-4", "degraded_tolerance_m = {}", "ik.degraded_tolerance_m", 1e-7, 0.1,
+     "m"},
+    {"config/meca500.toml", "gain = 1.0", "gain = {}", "ik.gain", 0.01, 1, ""},
+    {"config/meca500.toml", "damping_m2 = 1e-6", "damping_m2 = {}", "ik.damping_m2", 1e-12, 1, "m^2"},
+    {"config/meca500.toml", "damping_min_m2 = 1e-12", "damping_min_m2 = {}", "ik.damping_min_m2", 1e-15, 1, "m^2"},
+    {"config/meca500.toml", "damping_max_m2 = 0.1", "damping_max_m2 = {}", "ik.damping_max_m2", 1e-6, 1e3, "m^2"},
+    {"config/meca500.toml", "max_joint_step_deg = 20", "max_joint_step_deg = {}", "ik.max_joint_step_deg", 0.01, 90, "deg"},
+    {"config/meca500.toml", "depth_tolerance_m = 1e-6", "depth_tolerance_m = {}", "ik.depth_tolerance_m", 0, 1e-2, "m"},
+    // sim.toml (box.toml reads the same keys)
+    {"config/sim.toml", "period_ms    = 1.0", "period_ms    = {}", "loop.period_ms", 0.25, 20, "ms"},
+    {"config/sim.toml", "priority     = 80", "priority     = {}", "loop.priority", 0, 99, "", true},
+    {"config/sim.toml", "cpu          = 1", "cpu          = {}", "loop.cpu", -1, 1023, "", true},
+    {"config/sim.toml", "tick_budget_ms = 100", "tick_budget_ms = {}", "loop.tick_budget_ms", 0, 100, "ms"},
+    {"config/sim.toml", "stall_tolerance_ms = 100", "stall_tolerance_ms = {}", "loop.stall_tolerance_ms", 0, 500, "ms"},
+    {"config/sim.toml", "port    = 10000", "port    = {}", "arm.port", 1, 65535, "", true},
+    {"config/sim.toml", "node_id   = 16", "node_id   = {}", "safety_node.node_id", 1, 127, "", true},
+    {"config/sim.toml", "host_id   = 1", "host_id   = {}", "safety_node.host_id", 1, 127, "", true},
+    {"config/sim.toml", "scale           = 0.5", "scale           = {}", "teleop.scale", 0.05, 5, ""},
+    {"config/sim.toml", "device_to_base  = [[1, 0, 0]", "device_to_base  = [[{}, 0, 0]", "teleop.device_to_base[1][1]", -1, 1,
+     ""},
+    {"config/sim.toml", "clutch_button   = 0", "clutch_button   = {}", "teleop.clutch_button", 0, 7, "", true},
+    {"config/sim.toml", "handle_home_mm  = [0, 0, 125]", "handle_home_mm  = [{}, 0, 125]", "teleop.handle_home_mm[1]", -60, 60,
+     "mm"},
+    {"config/sim.toml", "handle_home_mm  = [0, 0, 125]", "handle_home_mm  = [0, 0, {}]", "teleop.handle_home_mm[3]", 65, 185,
+     "mm"},
+    {"config/sim.toml", "align_stiffness_n_m = 150", "align_stiffness_n_m = {}", "teleop.align_stiffness_n_m", 0, 2000, "N/m"},
+    {"config/sim.toml", "align_tolerance_mm  = 3", "align_tolerance_mm  = {}", "teleop.align_tolerance_mm", 0.1, 50, "mm"},
+    {"config/sim.toml", "align_speed_mm_s    = 10", "align_speed_mm_s    = {}", "teleop.align_speed_mm_s", 0.1, 500, "mm/s"},
+    {"config/sim.toml", "path_stiffness_n_m  = 200", "path_stiffness_n_m  = {}", "teleop.path_stiffness_n_m", 0, 2000, "N/m"},
+    {"config/sim.toml", "standoff_mm          = 20", "standoff_mm          = {}", "phases.standoff_mm", 2, 100, "mm"},
+    {"config/sim.toml", "approach_speed_deg_s = 20", "approach_speed_deg_s = {}", "phases.approach_speed_deg_s", 1, 40, "deg/s"},
+    {"config/sim.toml", "insert_speed_mm_s    = 10", "insert_speed_mm_s    = {}", "phases.insert_speed_mm_s", 0.5, 30, "mm/s"},
+    {"config/sim.toml", "retract_speed_mm_s   = 15", "retract_speed_mm_s   = {}", "phases.retract_speed_mm_s", 0.5, 30, "mm/s"},
+    {"config/sim.toml", "calyx_back_off_mm    = 12", "calyx_back_off_mm    = {}", "phases.calyx_back_off_mm", 0, 50, "mm"},
+    {"config/sim.toml", "goal_radius_mm       = 2", "goal_radius_mm       = {}", "phases.goal_radius_mm", 0.2, 10, "mm"},
+    {"config/sim.toml", "settle_mm            = 0.5", "settle_mm            = {}", "phases.settle_mm", 0.05, 5, "mm"},
+    {"config/sim.toml", "seed      = 1", "seed      = {}", "operator.seed", 0, 1e9, "", true},
+    {"config/sim.toml", "pace_mm_s = 6", "pace_mm_s = {}", "operator.pace_mm_s", 0.5, 50, "mm/s"},
+    {"config/sim.toml", "idle_timeout_s = 60", "idle_timeout_s = {}", "control.idle_timeout_s", 1, 86400, "s"},
+};
+
+std::string range_of(const RangeCase& c) {
+  std::string s = "[" + format_number(c.lo) + ", " + format_number(c.hi) + "]";
+  return *c.unit ? s + " " + c.unit : s;
+}
+
+/// The value written into the file and the text the message must quote for it.
+struct Probe {
+  std::string toml, found;
+};
+
+std::vector<Probe> probes(const RangeCase& c) {
+  const double step = c.whole ? 1.0 : std::max((c.hi - c.lo) * 0.01, std::abs(c.lo) * 0.01);
+  const double below = c.lo - step, above = c.hi + step;
+  std::vector<Probe> p = {{format_number(below), format_number(below)},
+                          {format_number(above), format_number(above)},
+                          {"nan", "nan"},
+                          {"inf", "inf"},
+                          {"-inf", "-inf"},
+                          {"1e308", "1e+308"}};
+  if (c.whole) p.push_back({format_number(c.lo + 0.5), format_number(c.lo + 0.5)});  // not whole
+  return p;
+}
+
+class EveryNumericKey : public ::testing::TestWithParam<RangeCase> {};
+
+TEST_P(EveryNumericKey, GIVEN_a_value_outside_its_range_WHEN_loading_THEN_the_message_names_key_range_and_value) {
+  const RangeCase& c = GetParam();
+  const std::string shipped = testing::repo_text(c.file);
+  const auto at = shipped.find(c.from);
+  ASSERT_NE(at, std::string::npos) << c.from;
+  for (const Probe& p : probes(c)) {
+    std::string to = c.to;
+    const auto hole = to.find("{}");
+    to.replace(hole, 2, p.toml);
+    std::string text = shipped;
+    text.replace(at, std::string(c.from).size(), to);
+    const auto value_at = at + hole;
+    const auto line_start = text.rfind('\n', value_at - 1);
+    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(value_at), '\n'));
+    const int column = static_cast<int>(value_at - (line_start == std::string::npos ? 0 : line_start + 1)) + 1;
+    const std::string expected = std::string(c.file) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + c.key +
+                                 ": expected " + (c.whole ? "a whole number" : "a value") + " in " + range_of(c) + ", found ";
+    const std::string msg = error_of(c.file, text);
+    EXPECT_EQ(msg.substr(0, expected.size()), expected) << "value " << p.toml << ", got: " << msg;
+    const std::string found = msg.size() > expected.size() ? msg.substr(expected.size()) : "";
+    EXPECT_TRUE(found == p.found || (p.found == "nan" && found == "-nan")) << "value " << p.toml << ", got: " << msg;
+  }
+}
+
+TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads) {
+  const RangeCase& c = GetParam();
+  const std::string key = c.key;
+  for (const char* tied : {"workspace", "limits", "damping", "tolerance_m", "_id", "tool.tip", "device_to_base"}) {
+    if (key.find(tied) != std::string::npos)
+      GTEST_SKIP() << "tied to another key (min < max, lower < upper, ordered "
+                      "tolerances, distinct ids, the shaft line, a rotation)";
+  }
+  const std::string shipped = testing::repo_text(c.file);
+  for (const double v : {c.lo, c.hi}) {
+    std::string to = c.to;
+    to.replace(to.find("{}"), 2, c.whole ? std::to_string(static_cast<long long>(v)) : format_number(v));
+    std::string text = shipped;
+    text.replace(text.find(c.from), std::string(c.from).size(), to);
+    EXPECT_EQ(error_of(c.file, text), "(no error)") << c.key << " = " << v;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ShippedFiles, EveryNumericKey, ::testing::ValuesIn(kCases), [](const auto& p) {
+  std::string n = p.param.key;
+  for (char& ch : n) ch = std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  return n + "_" + std::to_string(p.index);
+});
+
+TEST(ConfigRanges, GIVEN_the_shipped_files_WHEN_loading_THEN_each_loads) {
+  EXPECT_NO_THROW(load_robot_config(testing::repo_path("config/meca500.toml")));
+  EXPECT_NO_THROW(safety::load_safety_limits(testing::repo_path("config/safety.toml")));
+  EXPECT_NO_THROW(load_box_config(testing::repo_path("config/sim.toml")));
+  EXPECT_NO_THROW(load_box_config(testing::repo_path("config/box.toml")));
+}
+
+/// A sim.toml copied beside the shipped files (so its relative names resolve) with one edit.
+class NamedFile : public ::testing::Test {
+ protected:
+  std::string write(const std::string& from, const std::string& to) {
+    std::string text = testing::repo_text("config/sim.toml");
+    text.replace(text.find(from), from.size(), to);
+    path_ = testing::repo_path("config") + "/.test-ranges-" + std::to_string(::getpid()) + ".toml";
+    std::ofstream(path_) << text;
+    return path_;
+  }
+  std::string error_of_file(const std::string& from, const std::string& to) {
+    try {
+      load_box_config(write(from, to));
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
+  void TearDown() override { std::filesystem::remove(path_); }
+  std::string path_;
+};
+
+TEST_F(NamedFile, GIVEN_a_missing_field_file_WHEN_loading_THEN_the_field_key_and_its_line_are_named) {
+  const std::string msg = error_of_file("field    = \"\"", "field    = \"nonesuch.field\"");
+  EXPECT_NE(msg.find(".toml:15:12: box.field: cannot open the file: No such file or directory ('"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("nonesuch.field')"), std::string::npos) << msg;
+}
+
+TEST_F(NamedFile, GIVEN_a_directory_WHEN_loading_THEN_it_is_named_as_one_not_as_a_library_error) {
+  const std::string msg = error_of_file("robot    = \"meca500.toml\"", "robot    = \"scenarios\"");
+  EXPECT_NE(msg.find(":9:12: box.robot: cannot open the file: it is a directory"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("basic_filebuf"), std::string::npos) << msg;
+}
+
+TEST_F(NamedFile, GIVEN_a_NUL_in_the_name_WHEN_loading_THEN_the_key_says_so) {
+  const std::string msg = error_of_file("field    = \"\"", "field    = \"\\u0000\"");
+  EXPECT_NE(msg.find(":15:12: box.field: cannot open the file: the name holds a NUL character ('"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("\\0')"), std::string::npos) << msg;
+}
+
+TEST(ConfigFiles, GIVEN_a_directory_as_the_config_WHEN_loading_THEN_the_message_says_so) {
+  try {
+    load_robot_config(testing::repo_path("config/scenarios"));
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("scenarios: cannot open the file: it is a directory"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BoxConfigRules, GIVEN_every_device_real_WHEN_a_tick_budget_override_is_set_THEN_it_is_refused) {
+  std::string text = testing::repo_text("config/box.toml");
+  text.replace(text.find("cpu          = 1"), 16, "cpu          = 1\ntick_budget_ms = 5");
+  try {
+    parse_box_config(text, "box.toml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("loop.tick_budget_ms: expected 0 with every device real"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace pcnl::config
