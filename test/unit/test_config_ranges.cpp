@@ -91,8 +91,8 @@ const RangeCase kCases[] = {
     {"config/meca500.toml", "length_mm = 150", "length_mm = {}", "tool.length_mm", 20, 400, "mm"},
     {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90",
      "[tool.tip]\nalpha_deg = {}", "tool.tip.alpha_deg", -180, 180, "deg"},
-    {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90\na_mm = 0",
-     "[tool.tip]\nalpha_deg = -90\na_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
+    {"config/meca500.toml", "a_mm = 0            # [-50, 50] mm",
+     "a_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
     {"config/meca500.toml", "lower_deg = [-175,", "lower_deg = [{},", "limits.default.lower_deg[1]", -175, 175, "deg"},
     {"config/meca500.toml", "upper_deg = [ 175,   90,", "upper_deg = [ 175,   {},", "limits.default.upper_deg[2]", -70, 90,
      "deg"},
@@ -247,19 +247,19 @@ class NamedFile : public ::testing::Test {
 
 TEST_F(NamedFile, GIVEN_a_missing_field_file_WHEN_loading_THEN_the_field_key_and_its_line_are_named) {
   const std::string msg = error_of_file("field    = \"\"", "field    = \"nonesuch.field\"");
-  EXPECT_NE(msg.find(".toml:15:12: box.field: cannot open the file: No such file or directory ('"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(".toml:16:12: box.field: cannot open the file: No such file or directory ('"), std::string::npos) << msg;
   EXPECT_NE(msg.find("nonesuch.field')"), std::string::npos) << msg;
 }
 
 TEST_F(NamedFile, GIVEN_a_directory_WHEN_loading_THEN_it_is_named_as_one_not_as_a_library_error) {
   const std::string msg = error_of_file("robot    = \"meca500.toml\"", "robot    = \"scenarios\"");
-  EXPECT_NE(msg.find(":9:12: box.robot: cannot open the file: it is a directory"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(":10:12: box.robot: cannot open the file: it is a directory"), std::string::npos) << msg;
   EXPECT_EQ(msg.find("basic_filebuf"), std::string::npos) << msg;
 }
 
 TEST_F(NamedFile, GIVEN_a_NUL_in_the_name_WHEN_loading_THEN_the_key_says_so) {
   const std::string msg = error_of_file("field    = \"\"", "field    = \"\\u0000\"");
-  EXPECT_NE(msg.find(":15:12: box.field: cannot open the file: the name holds a NUL character ('"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(":16:12: box.field: cannot open the file: the name holds a NUL character ('"), std::string::npos) << msg;
   EXPECT_NE(msg.find("\\0')"), std::string::npos) << msg;
 }
 
