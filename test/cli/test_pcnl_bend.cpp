@@ -77,7 +77,8 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
       {"forward --depth-mm 500", "--depth-mm: expected 0 to the tool's length (150 mm)"},
       {"forward --angle-deg 80", "--angle-deg: expected -45 to 45"},
       {"study --tools needle,laser --no-plot", "--tool: no tool \"laser\""},
-      {"forward --config " + broken, "broken-bending.toml:2:12: model.elements: expected an integer from 1 to 160, found 0"},
+      {"forward --config " + broken,
+       "broken-bending.toml:2:12: model.elements: expected a whole number in [1, 160] elements, found 0"},
       {"twist", "unknown subcommand 'twist'"},
   };
   for (const auto& [args, expect] : cases) {

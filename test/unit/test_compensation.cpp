@@ -54,10 +54,10 @@ TEST(BendConfig, EveryBrokenFileGetsAMessageNamingFileKeyAndLine) {
        "tool[1].inner_diameter_mm: expected less than outer_diameter_mm (1.27)"},
       {replaced(t, "entry = \"spring\"", "entry = \"glue\""), "tissue.entry: expected \"spring\" or \"pivot\", found \"glue\""},
       {replaced(t, "stiffness_n_per_m2 = 5.0e4", "stiffness_n_per_m2 = -1"),
-       "tissue.layer[1].stiffness_n_per_m2: expected a number from 0 to"},
+       "tissue.layer[1].stiffness_n_per_m2: expected a value in [0, 1e+07] N/m^2, found -1"},
       {replaced(t, "key = \"nephroscope\"", "key = \"needle\""),
        "tool[2].key: expected a unique tool key, found \"needle\" twice"},
-      {replaced(t, "elements = 40", "elements = 400"), "model.elements: expected an integer from 1 to 160, found 400"},
+      {replaced(t, "elements = 40", "elements = 400"), "model.elements: expected a whole number in [1, 160] elements, found 400"},
       {replaced(t, "degraded_tolerance_mm = 0.2", "degraded_tolerance_mm = 0.01"),
        "compensation.degraded_tolerance_mm: expected at least tolerance_mm"},
   };

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/bend/bend_config.hpp"
 #include "src/config/box_config.hpp"
 #include "src/config/robot_config.hpp"
 #include "src/config/toml_table.hpp"
@@ -35,6 +36,7 @@ struct RangeCase {
 void load(const std::string& file, const std::string& text) {
   if (file == "config/meca500.toml") parse_robot_config(text, file);
   else if (file == "config/safety.toml") safety::parse_safety_limits(text, file);
+  else if (file == "config/bending.toml") bend::parse_bend_config(text, file);
   else parse_box_config(text, file);
 }
 
@@ -91,8 +93,7 @@ const RangeCase kCases[] = {
     {"config/meca500.toml", "length_mm = 150", "length_mm = {}", "tool.length_mm", 20, 400, "mm"},
     {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90",
      "[tool.tip]\nalpha_deg = {}", "tool.tip.alpha_deg", -180, 180, "deg"},
-    {"config/meca500.toml", "a_mm = 0            # [-50, 50] mm",
-     "a_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
+    {"config/meca500.toml", "a_mm = 0            # [-50, 50] mm", "a_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
     {"config/meca500.toml", "lower_deg = [-175,", "lower_deg = [{},", "limits.default.lower_deg[1]", -175, 175, "deg"},
     {"config/meca500.toml", "upper_deg = [ 175,   90,", "upper_deg = [ 175,   {},", "limits.default.upper_deg[2]", -70, 90,
      "deg"},
@@ -110,6 +111,29 @@ const RangeCase kCases[] = {
     {"config/meca500.toml", "damping_max_m2 = 0.1", "damping_max_m2 = {}", "ik.damping_max_m2", 1e-6, 1e3, "m^2"},
     {"config/meca500.toml", "max_joint_step_deg = 20", "max_joint_step_deg = {}", "ik.max_joint_step_deg", 0.01, 90, "deg"},
     {"config/meca500.toml", "depth_tolerance_m = 1e-6", "depth_tolerance_m = {}", "ik.depth_tolerance_m", 0, 1e-2, "m"},
+    // bending.toml (the first tool and layer stand for every [[tool]] and [[tissue.layer]])
+    {"config/bending.toml", "elements = 40", "elements = {}", "model.elements", 1, 160, "elements", true},
+    {"config/bending.toml", "length_mm = 150", "length_mm = {}", "tool[1].length_mm", 10, 1000, "mm"},
+    {"config/bending.toml", "outer_diameter_mm = 1.27", "outer_diameter_mm = {}", "tool[1].outer_diameter_mm", 0.1, 20, "mm"},
+    {"config/bending.toml", "youngs_modulus_gpa = 200", "youngs_modulus_gpa = {}", "tool[1].youngs_modulus_gpa", 1, 1000, "GPa"},
+    {"config/bending.toml", "yield_stress_mpa = 1100", "yield_stress_mpa = {}", "tool[1].yield_stress_mpa", 10, 10000, "MPa"},
+    {"config/bending.toml", "bevel_force_n = 0.15", "bevel_force_n = {}", "tool[1].bevel_force_n", 0, 5, "N"},
+    {"config/bending.toml", "entry_stiffness_n_per_mm = 0.5", "entry_stiffness_n_per_mm = {}", "tissue.entry_stiffness_n_per_mm",
+     0, 1000, "N/mm"},
+    {"config/bending.toml", "thickness_mm = 3", "thickness_mm = {}", "tissue.layer[1].thickness_mm", 0.1, 1000, "mm"},
+    {"config/bending.toml", "stiffness_n_per_m2 = 5.0e4", "stiffness_n_per_m2 = {}", "tissue.layer[1].stiffness_n_per_m2", 0, 1e7,
+     "N/m^2"},
+    {"config/bending.toml", "max_pivot_angle_deg = 25", "max_pivot_angle_deg = {}", "compensation.max_pivot_angle_deg", 1, 60,
+     "deg"},
+    {"config/bending.toml", "max_depth_mm = 140", "max_depth_mm = {}", "compensation.max_depth_mm", 5, 1000, "mm"},
+    {"config/bending.toml", "max_offset_mm = 3", "max_offset_mm = {}", "compensation.max_offset_mm", 0, 20, "mm"},
+    {"config/bending.toml", "max_iterations = 20", "max_iterations = {}", "compensation.max_iterations", 1, 1000, "iterations",
+     true},
+    {"config/bending.toml", "offset_weight = 0.05", "offset_weight = {}", "compensation.offset_weight", 0, 100, "mm/mm"},
+    {"config/bending.toml", "smoothness_weight = 0.01", "smoothness_weight = {}", "compensation.smoothness_weight", 0, 100,
+     "mm/mm"},
+    {"config/bending.toml", "max_entry_energy_mj = 0.5", "max_entry_energy_mj = {}", "compensation.max_entry_energy_mj", 0, 1000,
+     "mJ"},
     // sim.toml (box.toml reads the same keys)
     {"config/sim.toml", "period_ms    = 1.0", "period_ms    = {}", "loop.period_ms", 0.25, 20, "ms"},
     {"config/sim.toml", "priority     = 80", "priority     = {}", "loop.priority", 0, 99, "", true},
@@ -195,7 +219,7 @@ TEST_P(EveryNumericKey, GIVEN_a_value_outside_its_range_WHEN_loading_THEN_the_me
 TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads) {
   const RangeCase& c = GetParam();
   const std::string key = c.key;
-  for (const char* tied : {"workspace", "limits", "damping", "tolerance_m", "_id", "tool.tip", "device_to_base"}) {
+  for (const char* tied : {"workspace", "limits", "damping", "tolerance_m", "_id", "tool.tip", "device_to_base", "outer_diameter"}) {
     if (key.find(tied) != std::string::npos)
       GTEST_SKIP() << "tied to another key (min < max, lower < upper, ordered "
                       "tolerances, distinct ids, the shaft line, a rotation)";
