@@ -208,6 +208,10 @@ std::string override_arm(BoxConfig& c, const std::string& v) {
 }  // namespace
 
 std::string override_box_config(BoxConfig& c, const std::string& flag, const std::string& v) {
+  if ((flag == "path" || flag == "field") && !v.empty()) {
+    const std::string why = unreadable_file(v);
+    if (!why.empty()) return "--" + flag + " " + printable_path(v) + ": " + why;
+  }
   if (flag == "path") c.path = v;
   else if (flag == "field") c.field = v;
   else if (flag == "socket") c.socket = v;

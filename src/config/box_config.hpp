@@ -120,7 +120,8 @@ BoxConfig parse_box_config(const std::string& text, const std::string& name);
 /// The command-line overrides of a loaded config (pcnld's flags), by flag name: "path",
 /// "field", "arm" (HOST:PORT: the Meca500 over TCP), "virtual-time" (no value), "operator"
 /// (expert or novice), "seed", "socket". Returns "" or the message naming the flag and value
-/// ("--arm nohost: expected HOST:PORT"); a bad value changes nothing.
+/// ("--arm nohost: expected HOST:PORT"; a --path or --field file that cannot be read: "--field x:
+/// cannot open the file: it is a directory"); a bad value changes nothing.
 std::string override_box_config(BoxConfig& c, const std::string& flag, const std::string& value);
 inline constexpr const char* kOverrideValues[] = {"path", "field", "arm", "operator", "seed", "socket"};
 inline constexpr const char* kOverrideFlags[] = {"virtual-time"};

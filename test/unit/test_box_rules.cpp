@@ -82,8 +82,15 @@ TEST(BoxOverrides, BadValuesNameTheFlagAndChangeNothing) {
   EXPECT_NE(config::override_box_config(c, "seed", "x7"), "");
   EXPECT_EQ(config::override_box_config(c, "seed", "7"), "");
   EXPECT_EQ(c.op.seed, 7u);
-  EXPECT_EQ(config::override_box_config(c, "path", "p.toml"), "");
-  EXPECT_EQ(c.path, "p.toml");
+  // A file that cannot be read is refused naming the flag (was accepted before issue 17).
+  EXPECT_EQ(config::override_box_config(c, "path", "no/such/p.toml"),
+            "--path no/such/p.toml: cannot open the file: No such file or directory");
+  EXPECT_EQ(config::override_box_config(c, "field", testing::repo_path("config")),
+            "--field " + testing::repo_path("config") + ": cannot open the file: it is a directory");
+  EXPECT_EQ(c.field, "");
+  const std::string readable = testing::repo_path("config/safety.toml");
+  EXPECT_EQ(config::override_box_config(c, "path", readable), "");
+  EXPECT_EQ(c.path, readable);
 }
 
 }  // namespace
