@@ -38,6 +38,19 @@ void require_readable(const TomlTable& t, std::string_view key, const std::strin
   if (!why.empty()) t.fail(key, why + " ('" + printable_path(resolved) + "')");
 }
 
+void check_named_files(TomlTable& root, const BoxConfig& c) {
+  TomlTable box = root.table("box");
+  for (const auto& [key, file] : {std::pair<const char*, const std::string*>{"robot", &c.robot},
+                                  {"safety", &c.safety},
+                                  {"bending", &c.bending},
+                                  {"scenario", &c.scenario},
+                                  {"path", &c.path},
+                                  {"field", &c.field}}) {
+    require_readable(box, key, *file);
+  }
+  if (root.has("haptic")) require_readable(root.table("haptic"), "firmware", c.haptic.firmware);
+}
+
 template <class E>
 E choice(TomlTable& t, std::string_view key, const char* fallback, std::initializer_list<std::pair<const char*, E>> options) {
   const std::string v = t.string_or(key, fallback);
@@ -69,16 +82,6 @@ BoxConfig read(const TomlDocument& doc, bool check_files) {
     c.path = resolve(c.file, t.string_or("path", ""));
     c.field = resolve(c.file, t.string_or("field", ""));
     t.finish();
-    if (check_files) {
-      for (const auto& [key, file] : {std::pair<const char*, const std::string*>{"robot", &c.robot},
-                                      {"safety", &c.safety},
-                                      {"bending", &c.bending},
-                                      {"scenario", &c.scenario},
-                                      {"path", &c.path},
-                                      {"field", &c.field}}) {
-        require_readable(t, key, *file);
-      }
-    }
   }
   if (root.has("loop")) {
     TomlTable t = root.table("loop");
@@ -103,7 +106,6 @@ BoxConfig read(const TomlDocument& doc, bool check_files) {
     c.haptic.backend =
         choice<HapticBackend>(t, "backend", "sim", {{"sim", HapticBackend::sim}, {"falcon", HapticBackend::falcon}});
     c.haptic.firmware = resolve(c.file, t.string_or("firmware", ""));
-    if (check_files) require_readable(t, "firmware", c.haptic.firmware);
     c.haptic.index = whole_or(t, "index", 0, {0, 15, ""});
     t.finish();
   }
@@ -191,6 +193,7 @@ BoxConfig read(const TomlDocument& doc, bool check_files) {
   }
   if (c.loop.virtual_time) c.loop.stall_tolerance = 0;
   root.finish();
+  if (check_files) check_named_files(root, c);  // after every other check: the file's own errors first
   return c;
 }
 
