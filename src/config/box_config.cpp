@@ -67,10 +67,8 @@ bool all_in_process(const BoxConfig& c) {
   return c.arm.backend == ArmBackend::sim && c.haptic.backend == HapticBackend::sim && c.node.backend == NodeBackend::sim;
 }
 
-BoxConfig read(const TomlDocument& doc, bool check_files) {
-  BoxConfig c;
-  c.file = doc.file();
-  TomlTable root = TomlTable::root(doc);
+// [box], [loop] and the three devices.
+void read_devices(TomlTable& root, BoxConfig& c) {
   {
     TomlTable t = root.table("box");
     c.name = t.string_or("name", "control box");
@@ -118,6 +116,10 @@ BoxConfig read(const TomlDocument& doc, bool check_files) {
     if (c.node.node_id == c.node.host_id) t.fail("host_id", "expected an id different from node_id");
     t.finish();
   }
+}
+
+// [teleop], [phases], the simulated [operator], [control] and [log]: all optional.
+void read_motion(TomlTable& root, BoxConfig& c) {
   if (root.has("teleop")) {
     TomlTable t = root.table("teleop");
     TeleopConfig& m = c.teleop;
@@ -176,6 +178,14 @@ BoxConfig read(const TomlDocument& doc, bool check_files) {
     c.log_dir = resolve(c.file, t.string_or("dir", c.log_dir));
     t.finish();
   }
+}
+
+BoxConfig read(const TomlDocument& doc, bool check_files) {
+  BoxConfig c;
+  c.file = doc.file();
+  TomlTable root = TomlTable::root(doc);
+  read_devices(root, c);
+  read_motion(root, c);
   if (c.loop.virtual_time && !all_in_process(c)) {
     TomlTable t = root.table("loop");
     t.fail("virtual_time",
