@@ -108,14 +108,20 @@ struct BoxConfig {
 
 /// Loads and checks the file. Rules that tie keys together hold after loading: virtual time
 /// needs every device simulated, the stall tolerance needs a simulated device, and on virtual
-/// time the stall tolerance is 0 (simulated time never stalls: the real deadlines).
+/// time the stall tolerance is 0 (simulated time never stalls: the real deadlines); a tick
+/// budget override needs a simulated device. Every number lies in its physical range
+/// (docs/config-ranges.md): "file:line:col: key: expected a value in [a, b] unit, found v".
+/// load_box_config also requires every file the [box] table (and haptic.firmware) names to be
+/// readable, reporting a missing one, a directory or a NUL in the name at the naming key;
+/// parse_box_config (text, for tests) does not look at the disk.
 BoxConfig load_box_config(const std::string& path);
 BoxConfig parse_box_config(const std::string& text, const std::string& name);
 
 /// The command-line overrides of a loaded config (pcnld's flags), by flag name: "path",
 /// "field", "arm" (HOST:PORT: the Meca500 over TCP), "virtual-time" (no value), "operator"
 /// (expert or novice), "seed", "socket". Returns "" or the message naming the flag and value
-/// ("--arm nohost: expected HOST:PORT"); a bad value changes nothing.
+/// ("--arm nohost: expected HOST:PORT"; a --path or --field file that cannot be read: "--field x:
+/// cannot open the file: it is a directory"); a bad value changes nothing.
 std::string override_box_config(BoxConfig& c, const std::string& flag, const std::string& value);
 inline constexpr const char* kOverrideValues[] = {"path", "field", "arm", "operator", "seed", "socket"};
 inline constexpr const char* kOverrideFlags[] = {"virtual-time"};

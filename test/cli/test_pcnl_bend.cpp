@@ -82,7 +82,8 @@ TEST(PcnlBend, RefusesBadOptionsAndConfigs) {
       {"forward --offset 2deg", "--offset: '2deg': expected a number with an optional unit mm|m"},
       {"forward --depth 80 --depth-mm 80", "--depth and --depth-mm are the same option"},
       {"study --tools needle,laser --no-plot", "--tool: no tool \"laser\""},
-      {"forward --config " + broken, "broken-bending.toml:2:12: model.elements: expected an integer from 1 to 160, found 0"},
+      {"forward --config " + broken,
+       "broken-bending.toml:2:12: model.elements: expected a whole number in [1, 160] elements, found 0"},
       {"twist", "unknown subcommand 'twist'"},
   };
   for (const auto& [args, expect] : cases) {
