@@ -37,20 +37,21 @@ TEST(ScenarioRanges, GivenTheShippedScenariosWhenLoadedThenTheyPass) {
 TEST(ScenarioRanges, GivenAHugeRadiusWhenLoadedThenItIsRefusedAtItsKey) {
   const std::string why = refusal("to_mm = [330, -16, 126]\nradius_mm = 5", "to_mm = [330, -16, 126]\nradius_mm = 1e308");
   EXPECT_TRUE(has(why, "edited.toml:")) << why;
-  EXPECT_TRUE(has(why, "radius_mm: expected a value in (0, 500] mm, found 1e+308")) << why;
+  EXPECT_TRUE(has(why, "structure[7].radius_mm: expected a value in [0.5, 800] mm, found 1e+308")) << why;
 }
 
 TEST(ScenarioRanges, GivenAStructureSizeInMicrometresWhenLoadedThenItIsRefused) {
   const std::string why = refusal("half_extents_mm = [90, 80, 2.5]", "half_extents_mm = [90000, 80, 2.5]");
-  EXPECT_TRUE(has(why, "half_extents_mm: element 1: expected a value in (0, 500] mm, found 90000")) << why;
+  EXPECT_TRUE(has(why, "structure[1].half_extents_mm[1]: expected a value in [0.5, 800] mm, found 90000")) << why;
 }
 
 TEST(ScenarioRanges, GivenAPositionOutsideTheBodyBoxWhenLoadedThenItIsRefused) {
   const std::string why = refusal("from_mm = [150, -16, 126]", "from_mm = [150, -16, 126000]");
-  EXPECT_TRUE(has(why, "from_mm: expected each coordinate in [-1000, 1000] mm")) << why;
-  EXPECT_TRUE(has(why, "found [150, -16, 126000] mm")) << why;
+  EXPECT_TRUE(has(why, "structure[7].from_mm[3]: expected a value in [-800, 800] mm")) << why;
+  EXPECT_TRUE(has(why, "found 126000")) << why;
   EXPECT_TRUE(has(refusal("center_mm = [200, 0, 140]", "center_mm = [200, 0, 1e308]"), "center_mm: expected each coordinate in"));
-  EXPECT_TRUE(has(refusal("center_mm = [215, 0, 64]", "center_mm = [215, 0, -2000]"), "center_mm: expected each coordinate in"));
+  EXPECT_TRUE(has(refusal("center_mm = [215, 0, 64]", "center_mm = [215, 0, -2000]"),
+                  "center_mm[3]: expected a value in [-800, 800] mm"));
 }
 
 TEST(ScenarioRanges, GivenAnOverflowingDirectionWhenLoadedThenItIsRefused) {
@@ -60,7 +61,7 @@ TEST(ScenarioRanges, GivenAnOverflowingDirectionWhenLoadedThenItIsRefused) {
 
 TEST(ScenarioRanges, GivenAnAngleBeyondATurnWhenLoadedThenItIsRefused) {
   const std::string why = refusal("rpy_deg = [0, 0, -20]", "rpy_deg = [0, 0, -2000]");
-  EXPECT_TRUE(has(why, "rpy_deg: element 3: expected a value in [-360, 360] deg, found -2000")) << why;
+  EXPECT_TRUE(has(why, "structure[8].rpy_deg[3]: expected a value in [-360, 360] deg, found -2000")) << why;
 }
 
 }  // namespace
