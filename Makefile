@@ -81,7 +81,7 @@ BENCH_BIN  := $(BUILD)/bench/pcnl-bench
 .SECONDARY:
 
 .DEFAULT_GOAL := all
-.PHONY: all build tools tests bench test run deps help clean fuzz
+.PHONY: all build tools tests bench test run deps help clean fuzz fuzz-build
 
 all: build
 
@@ -158,33 +158,62 @@ bench:
 	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/meca500-sim
 	PCNL_BIN_DIR=$(BUILD)/bin $(BENCH_BIN) --config config/meca500.toml --benchmark_out=build/bench/bench.json --benchmark_out_format=json
 
-# The parsers under libFuzzer (needs clang, installed on demand): the field-file loader, the
-# Meca500 protocol parsers, the CAN and Falcon decoders, FUZZ_TIME seconds each.
-FUZZ_TIME ?= 60
+# Every parser under libFuzzer (needs clang, installed on demand): one target per
+# test/fuzz/<target>.cpp, each linked against src/ built once with the sanitizers
+# (build/fuzz/obj/, fuzzer-no-link), each run from its seeds (test/fuzz/regressions/<target>/ and
+# the seed files below) until FUZZ_RUNS executions (default 10^6, the issue-17 bar) or FUZZ_TIME
+# seconds (0: no limit), whichever comes first. `make fuzz FUZZ_TARGET=scenario` runs one.
+FUZZ_RUNS ?= 1000000
+FUZZ_TIME ?= 0
+FUZZ_TARGET ?= $(FUZZ_TARGETS)
 FUZZ_DIR  := build/fuzz
-FUZZ_FLAGS = -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. $(PKG_CFLAGS)
+FUZZ_SAN  := -fsanitize=address,undefined
+FUZZ_CXXFLAGS = -std=c++20 -g -O1 -I. -DEIGEN_MPL2_ONLY $(PKG_CFLAGS)
+FUZZ_SRCS := $(shell find src -name '*.cpp' 2>/dev/null | sort)
+FUZZ_OBJS := $(FUZZ_SRCS:%.cpp=$(FUZZ_DIR)/obj/%.o)
+FUZZ_LIB  := $(FUZZ_DIR)/libpcnl-fuzz.a
+FUZZ_BINS := $(FUZZ_TARGETS:%=$(FUZZ_DIR)/bin/%)
 # New crash-*, leak-*, timeout-* and oom-* inputs land in test/fuzz/regressions/<target>/, where
 # `make test` replays them (test/fuzz-replay); commit the ones worth keeping.
 FUZZ_REGRESSIONS := test/fuzz/regressions
-fuzz_args = -max_total_time=$(FUZZ_TIME) -artifact_prefix=$(FUZZ_REGRESSIONS)/$(1)/
-fuzz:
+# Seeds beside the committed regressions: the shipped config files for the TOML readers, a
+# demonstration, a field file and protocol traffic (a corpus dir per target, kept between runs).
+FUZZ_SEEDS_robot_config    := config/meca500.toml
+FUZZ_SEEDS_safety_config   := config/safety.toml
+FUZZ_SEEDS_field_config    := config/field.toml
+FUZZ_SEEDS_bend_config     := config/bending.toml
+FUZZ_SEEDS_box_config      := config/box.toml config/sim.toml
+FUZZ_SEEDS_scenario        := config/scenarios/phantom.toml config/scenarios/patient.toml
+
+$(FUZZ_DIR)/obj/%.o: %.cpp
+	@mkdir -p $(@D)
+	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -c $< -o $@
+
+$(FUZZ_LIB): $(FUZZ_OBJS)
+	rm -f $@ && ar rcs $@ $^
+
+$(FUZZ_DIR)/bin/%: test/fuzz/%.cpp $(wildcard test/fuzz/*.hpp) $(FUZZ_LIB)
+	@mkdir -p $(@D)
+	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer $< $(FUZZ_LIB) $(PKG_LIBS) -o $@
+
+fuzz-build:
 	@sh tools/deps.sh clang $(DEB_PACKAGES)
-	@$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/pcnl-field
-	@mkdir -p $(FUZZ_DIR)/field-corpus $(FUZZ_DIR)/meca500-corpus $(FUZZ_TARGETS:%=$(FUZZ_REGRESSIONS)/%)
-	clang++ $(FUZZ_FLAGS) test/fuzz/field_loader.cpp src/field/field_file.cpp -o $(FUZZ_DIR)/field-loader
-	clang++ $(FUZZ_FLAGS) test/fuzz/meca500_parser.cpp src/meca500/codec.cpp src/meca500/client.cpp src/meca500/robot_model.cpp src/meca500/robot_commands.cpp -o $(FUZZ_DIR)/meca500-parser
-	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/seed.csv
-	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/seed.csv --out $(FUZZ_DIR)/field-corpus/seed.field --resolution 6 >/dev/null 2>&1
-	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/meca500-corpus/seed
-	$(FUZZ_DIR)/field-loader $(call fuzz_args,field_loader) $(FUZZ_DIR)/field-corpus
-	$(FUZZ_DIR)/meca500-parser $(call fuzz_args,meca500_parser) $(FUZZ_DIR)/meca500-corpus
-	clang++ $(FUZZ_FLAGS) test/fuzz/can_frames.cpp src/can/safety_protocol.cpp -o $(FUZZ_DIR)/can-frames
-	@mkdir -p $(FUZZ_DIR)/can-corpus
-	$(FUZZ_DIR)/can-frames $(call fuzz_args,can_frames) $(FUZZ_DIR)/can-corpus
-	clang++ $(FUZZ_FLAGS) test/fuzz/falcon_packets.cpp src/falcon/packet.cpp -o $(FUZZ_DIR)/falcon-packets
-	@mkdir -p $(FUZZ_DIR)/falcon-corpus
-	@printf '<MPAAMPAAMPAADA><AAAAAAAAAAAAAA>' > $(FUZZ_DIR)/falcon-corpus/seed
-	$(FUZZ_DIR)/falcon-packets $(call fuzz_args,falcon_packets) $(FUZZ_DIR)/falcon-corpus
+	@$(MAKE) --no-print-directory -j$(JOBS) $(FUZZ_BINS) $(BUILD)/bin/pcnl-field
+
+fuzz: fuzz-build
+	@mkdir -p $(FUZZ_TARGETS:%=$(FUZZ_DIR)/corpus/%) $(FUZZ_TARGETS:%=$(FUZZ_REGRESSIONS)/%)
+	@awk 'BEGIN { print "t_s,x_m,y_m,z_m"; for (i = 0; i <= 100; i++) printf "%g,%g,0,%g\n", i, 0.2, 0.1 - i * 0.0005 }' > $(FUZZ_DIR)/corpus/demonstration_csv/seed.csv
+	@$(BUILD)/bin/pcnl-field build --demos $(FUZZ_DIR)/corpus/demonstration_csv/seed.csv --out $(FUZZ_DIR)/corpus/field_loader/seed.field --resolution 6 >/dev/null 2>&1
+	@printf '[3000][Connected to Meca500 R3 v9.1.0]\0[2007][1,1,0,0,0,1,1]\0[2200][5016662,0.000000,1.5,-2,0,0,0]\0[2230][5016662]\0MoveJoints(10, -20, 1e-05, 0, 15, 0)\0' > $(FUZZ_DIR)/corpus/meca500_parser/seed
+	@printf '<MPAAMPAAMPAADA><AAAAAAAAAAAAAA>' > $(FUZZ_DIR)/corpus/falcon_packets/seed
+	@$(foreach t,$(FUZZ_TARGETS),$(if $(FUZZ_SEEDS_$(t)),cp $(FUZZ_SEEDS_$(t)) $(FUZZ_DIR)/corpus/$(t)/ &&)) true
+	@for t in $(FUZZ_TARGET); do \
+	  echo "fuzz: $$t (FUZZ_RUNS=$(FUZZ_RUNS), FUZZ_TIME=$(FUZZ_TIME) s; log $(FUZZ_DIR)/$$t.log)"; \
+	  $(FUZZ_DIR)/bin/$$t -runs=$(FUZZ_RUNS) -max_total_time=$(FUZZ_TIME) -artifact_prefix=$(FUZZ_REGRESSIONS)/$$t/ \
+	    -print_final_stats=1 $(FUZZ_DIR)/corpus/$$t $(FUZZ_REGRESSIONS)/$$t > $(FUZZ_DIR)/$$t.log 2>&1 \
+	    || { tail -n 40 $(FUZZ_DIR)/$$t.log; echo "fuzz: $$t FAILED: the input is under $(FUZZ_REGRESSIONS)/$$t/"; exit 1; }; \
+	  grep -E '^stat::(number_of_executed_units|peak_rss_mb)' $(FUZZ_DIR)/$$t.log; \
+	done
 
 # `make install` and `make uninstall` (PREFIX, DESTDIR, ...): tools/install/install.mk.
 include tools/install/install.mk
@@ -196,7 +225,7 @@ help:
 	@echo "  make run        install missing packages, build, run the whole simulated procedure (out/run/)"
 	@echo "  make test       install missing packages, build, run every test suite"
 	@echo "  make bench      build and run the benchmarks (JSON under build/bench/)"
-	@echo "  make fuzz       fuzz the field loader, Meca500 parsers, CAN and Falcon decoders; FUZZ_TIME=60 s each (installs clang)"
+	@echo "  make fuzz       fuzz every parser (test/fuzz/*.cpp) to FUZZ_RUNS=10^6 executions each (FUZZ_TIME caps s, FUZZ_TARGET picks; installs clang)"
 	@echo "  make deps       install the missing Debian packages ($(DEB_PACKAGES))"
 	@echo "  make install    build \$$CONF and install under PREFIX=/usr/local (DESTDIR, BINDIR, LIBDIR, INCLUDEDIR,"
 	@echo "                  SYSCONFDIR, UNITDIR, UDEVDIR, SYSUSERSDIR: see tools/install/install.mk)"

@@ -1,0 +1,10 @@
+// libFuzzer target for the bending file (config/bending.toml: tools, tissue, solver): any text loads or is refused with a ConfigError naming the file
+// (test/fuzz/config_target.hpp). `make fuzz` runs it from the shipped file as seed; `make test`
+// replays test/fuzz/regressions/bend_config/ (test/fuzz-replay).
+#include "src/bend/bend_config.hpp"
+#include "test/fuzz/config_target.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return pcnl::fuzz::fuzz_config(
+      data, size, [](const std::string& text, const std::string& name) { (void)pcnl::bend::parse_bend_config(text, name); });
+}
