@@ -3,6 +3,7 @@
 // their fixed buffers, never a crash or an out-of-bounds read (the parser runs on pcnld's
 // control thread, without allocation). The input is tried whole and split at every newline,
 // as the socket reader splits it. `make test` replays test/fuzz/regressions/control_commands/.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>

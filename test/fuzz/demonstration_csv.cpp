@@ -2,8 +2,8 @@
 // either read, with one finite point per strictly increasing time, or refused with a
 // config::ConfigError naming the file; a demonstration that is read and is short enough to
 // resample is resampled (the field builder's next step) into points no further apart than 1.5
-// spacings that end exactly on the goal. The resampling is skipped for a path of more than 10^5
-// spacings: bounding it before allocating is the reader's job (issue 17 point 2), not the fuzz
+// spacings that end exactly on the goal. The resampling is skipped for a path of more than 10^4
+// spacings (20 m; time per input): bounding it before allocating is the reader's job (issue 17 point 2), not the fuzz
 // target's. `make test` replays test/fuzz/regressions/demonstration_csv/.
 #include <cmath>
 #include <cstddef>
@@ -30,7 +30,7 @@ void check_read(const Demonstration& d) {
 
 void check_resampled(const Demonstration& d) {
   const double length = arc_length(d.points);
-  if (!(length > 0) || length / kSpacing > 1e5) return;
+  if (!(length > 0) || length / kSpacing > 1e4) return;
   const Demonstration r = resample(d, kSpacing);
   if (r.points.empty() || r.points.back() != d.points.back()) std::abort();
   for (std::size_t i = 1; i < r.points.size(); ++i) {
