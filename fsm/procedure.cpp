@@ -161,6 +161,17 @@ const char* ProcedureMachine::blocker_for_retraction() const {
   return nullptr;
 }
 
+// A reset of the latch was refused: name the first interlock that still trips.
+Ret ProcedureMachine::refuse_persisting(InterlockMask still, const char* fmt) {
+  for (int k = 0; k < safety::kInterlockCount; ++k) {
+    if (!(still & (InterlockMask{1} << k))) continue;
+    char what[160];
+    safety::describe(static_cast<safety::Interlock>(k), current_.info[k], what, sizeof what);
+    return refuse_fmt(fmt, what);
+  }
+  return refuse_fmt(fmt, "an interlock is still latched");
+}
+
 // In Fault: with the tool outside, abandon; inside, clear the fault and retract if nothing
 // stands in the way, else hold and say why.
 Ret ProcedureMachine::abort_from_fault() {
@@ -169,13 +180,8 @@ Ret ProcedureMachine::abort_from_fault() {
     return handled();  // reset returns to Standby
   }
   if (const char* why = blocker_for_retraction()) return refuse(why);  // before the latch: no side effect
-  const InterlockMask still = latch_.try_reset(current_);
-  for (int k = 0; still && k < safety::kInterlockCount; ++k) {
-    if (!(still & (InterlockMask{1} << k))) continue;
-    char what[160];
-    safety::describe(static_cast<safety::Interlock>(k), current_.info[k], what, sizeof what);
-    return refuse_fmt("abort: holding in Fault, the cause persists: %s", what);
-  }
+  if (const InterlockMask still = latch_.try_reset(current_))
+    return refuse_persisting(still, "abort: holding in Fault, the cause persists: %s");
   aborted_ = false;
   fault_cause_ = FaultCause::none;
   fault_reaction_ = Reaction::none;

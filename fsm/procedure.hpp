@@ -168,6 +168,9 @@ class ProcedureMachine : public Hsm {
   /// Why an abort cannot retract now (the arm or the node down, the pedal), or nullptr.
   const char* blocker_for_retraction() const;
   Ret abort_from_fault();
+  /// After a refused latch reset: refuses with `fmt` ("… the cause persists: %s") and the first
+  /// interlock of `still` (those that still trip), described.
+  Ret refuse_persisting(safety::InterlockMask still, const char* fmt);
   void note_device(const Event& e);
   Ret on_device_down(const Event& e);
   safety::Reaction device_reaction(std::int32_t device) const;

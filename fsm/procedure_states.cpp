@@ -306,15 +306,8 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
     case kHold: return m.handled();  // a safe state already holds
     case kAbort: return m.abort_from_fault();
     case kReset: {
-      const InterlockMask still = m.latch_.try_reset(m.current_);
-      if (still) {
-        for (int k = 0; k < safety::kInterlockCount; ++k) {
-          if (!(still & (InterlockMask{1} << k))) continue;
-          char what[160];
-          safety::describe(static_cast<safety::Interlock>(k), m.current_.info[k], what, sizeof what);
-          return m.refuse_fmt("reset refused, the cause persists: %s", what);
-        }
-      }
+      if (const InterlockMask still = m.latch_.try_reset(m.current_))
+        return m.refuse_persisting(still, "reset refused, the cause persists: %s");
       const bool aborted = m.aborted_;
       m.aborted_ = false;
       m.fault_cause_ = FaultCause::none;
