@@ -66,6 +66,11 @@ double Args::quantity_or(const std::string& name, Dim dim, double fallback_si, R
   return parse_quantity(*v, dim, bare_unit(*this, dim), range, "--" + name);
 }
 
+double Args::quantity_or(const std::string& name, const std::string& older, Dim dim, double fallback_si, Range range) const {
+  if (value(name) && value(older)) throw UsageError("--" + name + " and --" + older + " are the same option; give one");
+  return quantity_or(value(older) ? older : name, dim, fallback_si, range);
+}
+
 std::vector<double> Args::quantities(const std::string& name, std::size_t n, Dim dim, Range range, const char* what) const {
   auto v = value(name);
   if (!v) throw UsageError("missing --" + name + " " + what + " [" + human_unit(dim) + "]");
@@ -83,11 +88,21 @@ struct UnitInfo {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr UnitInfo kUnits[] = {
-    {Unit::mm, Dim::length, "mm", 1e-3},
-    {Unit::m, Dim::length, "m", 1.0},
-    {Unit::deg, Dim::angle, "deg", kPi / 180.0},
-    {Unit::rad, Dim::angle, "rad", 1.0},
+    {Unit::mm, Dim::length, "mm", 1e-3},  {Unit::m, Dim::length, "m", 1.0},          {Unit::deg, Dim::angle, "deg", kPi / 180.0},
+    {Unit::rad, Dim::angle, "rad", 1.0},  {Unit::mm_s, Dim::velocity, "mm/s", 1e-3}, {Unit::m_s, Dim::velocity, "m/s", 1.0},
+    {Unit::newton, Dim::force, "N", 1.0},
 };
+
+/// The unit people type and read for each dimension (kUnits' first of that dimension).
+Unit human_of(Dim dim) {
+  switch (dim) {
+    case Dim::length: return Unit::mm;
+    case Dim::angle: return Unit::deg;
+    case Dim::velocity: return Unit::mm_s;
+    case Dim::force: return Unit::newton;
+  }
+  return Unit::mm;
+}
 
 const UnitInfo& info(Unit u) {
   for (const UnitInfo& i : kUnits) {
@@ -96,7 +111,13 @@ const UnitInfo& info(Unit u) {
   return kUnits[0];
 }
 
-const char* suffixes(Dim dim) { return dim == Dim::length ? "mm|m" : "deg|rad"; }
+std::string suffixes(Dim dim) {
+  std::string out;
+  for (const UnitInfo& i : kUnits) {
+    if (i.dim == dim) out += (out.empty() ? "" : "|") + std::string(i.suffix);
+  }
+  return out;
+}
 
 std::string trim(const std::string& s) {
   const auto a = s.find_first_not_of(" \t");
@@ -106,12 +127,12 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
-const char* human_unit(Dim dim) { return dim == Dim::length ? "mm" : "deg"; }
+const char* human_unit(Dim dim) { return info(human_of(dim)).suffix; }
 
 std::string human(double si, Dim dim) {
   // Rounded to a millionth of the unit (a nanometre, 2e-8 rad): below that a figure is round-off,
   // and "5.3e-15 mm" only hides the value people read.
-  const double v = std::round(si / info(dim == Dim::length ? Unit::mm : Unit::deg).to_si * 1e6) / 1e6;
+  const double v = std::round(si / info(human_of(dim)).to_si * 1e6) / 1e6;
   if (!std::isfinite(v)) return "null";
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.6g", v == 0.0 ? 0.0 : v);  // no "-0"
@@ -119,13 +140,16 @@ std::string human(double si, Dim dim) {
 }
 
 Unit bare_unit(const Args& args, Dim dim) {
-  const char* human_flag = dim == Dim::length ? "mm" : "deg";
-  const char* si_flag = dim == Dim::length ? "m" : "rad";
+  if (dim == Dim::force) return Unit::newton;
+  // A velocity's bare unit follows the lengths': mm/s, or m/s under --m.
+  const bool angle = dim == Dim::angle;
+  const char* human_flag = angle ? "deg" : "mm";
+  const char* si_flag = angle ? "rad" : "m";
   if (args.flag(human_flag) && args.flag(si_flag)) {
     throw UsageError(std::string("--") + human_flag + " and --" + si_flag + " contradict each other; give one");
   }
-  if (args.flag(si_flag)) return dim == Dim::length ? Unit::m : Unit::rad;
-  return dim == Dim::length ? Unit::mm : Unit::deg;
+  if (!args.flag(si_flag)) return human_of(dim);
+  return angle ? Unit::rad : dim == Dim::length ? Unit::m : Unit::m_s;
 }
 
 double parse_quantity(const std::string& text, Dim dim, Unit bare, Range range, const std::string& where) {

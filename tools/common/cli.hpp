@@ -1,7 +1,7 @@
 // Small helpers shared by the command-line tools: strict argument parsing (every bad value is
-// named with what was expected), number lists, lengths and angles typed with an optional unit
-// suffix (people type and read mm and degrees; the code works in SI), and a minimal JSON object
-// writer (SI values, the unit in the key's name).
+// named with what was expected), number lists, lengths, angles, velocities and forces typed with
+// an optional unit suffix (people type and read mm, degrees, mm/s and N; the code works in SI),
+// and a minimal JSON object writer (SI values, the unit in the key's name).
 #pragma once
 
 #include <cstdio>
@@ -24,17 +24,21 @@ class UsageError : public std::runtime_error {
 /// value; all others take exactly one. Unknown options are usage errors.
 class Args;
 
-/// What a typed number measures. Inside, lengths are metres and angles radians.
-enum class Dim { length, angle };
-/// The units a number may be typed in: the suffixes mm, m (lengths) and deg, rad (angles).
-enum class Unit { mm, m, deg, rad };
-/// An accepted range in SI (m or rad), both ends included.
+/// What a typed number measures. Inside, lengths are metres, angles radians, velocities m/s and
+/// forces newtons.
+enum class Dim { length, angle, velocity, force };
+/// The units a number may be typed in: the suffixes mm, m (lengths), deg, rad (angles), mm/s,
+/// m/s (velocities) and N (forces).
+enum class Unit { mm, m, deg, rad, mm_s, m_s, newton };
+/// An accepted range in SI (m, rad, m/s or N), both ends included.
 struct Range {
   double lo, hi;
 };
 /// The flags that say what a bare number means, for a tool's flag list: --mm (the default) or
-/// --m for lengths, --deg (the default) or --rad for angles.
+/// --m for lengths (and velocities: mm/s or m/s), --deg (the default) or --rad for angles.
 inline const std::vector<std::string> kUnitFlags = {"mm", "m", "deg", "rad"};
+/// The length flags alone, for a tool that takes no angles.
+inline const std::vector<std::string> kLengthUnitFlags = {"mm", "m"};
 
 /// Parses one number with an optional unit suffix of its dimension ("90", "90deg", "1.5rad",
 /// "12mm", "0.012m"; a bare number is in `bare`) into SI, checked against `range`. Throws
@@ -44,11 +48,12 @@ double parse_quantity(const std::string& text, Dim dim, Unit bare, Range range, 
 /// Exactly n comma-separated such numbers; `what` names them (e.g. "q1,...,q6").
 std::vector<double> parse_quantities(const std::string& text, std::size_t n, Dim dim, Unit bare, Range range,
                                      const std::string& where, const char* what);
-/// The unit of a bare number of `dim`: mm and deg unless --m or --rad (both of a pair is an error).
+/// The unit of a bare number of `dim`: mm, deg and mm/s unless --m or --rad (both of a pair is an
+/// error); a force is always N.
 Unit bare_unit(const Args& args, Dim dim);
-/// The unit people read: "mm" or "deg".
+/// The unit people read: "mm", "deg", "mm/s" or "N".
 const char* human_unit(Dim dim);
-/// An SI value in the human unit (mm or deg), shortest form with 6 significant digits.
+/// An SI value in the human unit (mm, deg, mm/s or N), shortest form with 6 significant digits.
 std::string human(double si, Dim dim);
 
 class Args {
@@ -64,6 +69,9 @@ class Args {
   /// `--name` as one length or angle in SI (see parse_quantity), or `fallback_si` if absent.
   /// A bare number is in mm/deg unless the tool takes kUnitFlags and --m/--rad is given.
   double quantity_or(const std::string& name, Dim dim, double fallback_si, Range range) const;
+  /// The same for an option that also answers to an older name (e.g. --spacing and --spacing-mm);
+  /// both given is a usage error.
+  double quantity_or(const std::string& name, const std::string& older, Dim dim, double fallback_si, Range range) const;
   /// `--name` as exactly n lengths or angles in SI; missing is a usage error.
   std::vector<double> quantities(const std::string& name, std::size_t n, Dim dim, Range range, const char* what) const;
 

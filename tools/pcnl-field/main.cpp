@@ -26,36 +26,70 @@ using namespace pcnl;
 const char* kUsage = R"(pcnl-field — the haptic guidance field from expert demonstrations
 
 usage:
-  pcnl-field build --demos A.csv[,B.csv...] --out FILE [--box x0,y0,z0,x1,y1,z1] [--resolution N]
-                   [--push-n F] [--sigma-factor K] [--spacing-mm D] [--dense] [--threads N]
+  pcnl-field build --demos A.csv[,B.csv...] --out FILE [--box X0,Y0,Z0,X1,Y1,Z1] [--resolution N]
+                   [--push F] [--sigma-factor K] [--spacing D] [--dense] [--threads N]
   pcnl-field info  FILE [--json]
-  pcnl-field probe FILE x y z [vx vy vz] [--json]
+  pcnl-field probe FILE X Y Z [VX VY VZ] [--json]
   pcnl-field plot  FILE --out PNG [--axis x|y|z] [--at C] [--demos A.csv,...] [--stride N]
 
-options:
+units: lengths are millimetres, velocities mm/s and forces newtons: a bare number is mm, mm/s
+or N. Any value may carry a unit suffix instead: 200mm, 0.2m, 10mm/s, 0.01m/s, 1.5N.
+  --m               bare lengths are metres and bare velocities m/s instead
+  --mm              the default, stated
+The text output is in mm, mm/s and N; info --json and probe --json are SI, the unit in each
+key's name (origin_m, spacing_m, resample_spacing_m, push_n, force_n, ...).
+
+options (the defaults in brackets are those of the shipped config/field.toml):
   --config FILE     build and render parameters (default config/field.toml)
-  --box ...         grid box, base frame [m] (default: the demonstrations' box + grid.margin_mm)
-  --resolution N    nodes along the longest box edge (default grid.resolution)
+  --box ...         the grid's box in the robot base frame, each coordinate within +-1000 mm
+                    (default: the demonstrations' box grown by grid.margin_mm [20 mm])
+  --resolution N    nodes along the longest box edge, 2 to 1024 (default grid.resolution [128])
+  --push F          the constant push toward the goal, 0 to 10 N (default field.push_n [1 N])
+  --sigma-factor K  kernel width over the spacing, 0.25 to 5 (default field.sigma_factor [1.2])
+  --spacing D       kernel points along the demonstrations every D, 0.05 to 20 mm
+                    (default field.resample_spacing_mm [1 mm])
+  --push-n, --spacing-mm  the older names of --push and --spacing (same units and suffixes)
   --dense           sum every kernel point at every node (the reference; slow)
-  --threads N       worker threads (default: every core)
-  --axis, --at      plot the slice normal to this axis at this coordinate [m] (default: z, middle)
+  --threads N       worker threads, 0 to 256 (default 0: every core)
+  --axis, --at      plot the slice normal to this axis at coordinate C, within the grid
+                    (default: z, the middle of the grid)
+  --stride N        plot: an arrow every N nodes, 1 to 1000 (default 6)
   -h, --help        this text
 
+probe X Y Z [VX VY VZ]: a point in the robot base frame, each coordinate within +-1000 mm, and
+the handle's velocity, each component within +-2000 mm/s (default 0). It prints
+F = -grad(Phi) - Psi*v after the device clamp (render.max_force_n [8 N]), whether the point is
+inside the grid, and whether the clamp acted.
+
 Demonstration CSV: header t_s,x_m,y_m,z_m, then time [s] (increasing) and tip position [m]
-in the robot base frame. build refuses a sample outside the workspace box, a step between
-samples longer than the largest step, and more resampled points than the memory budget
-(config [demonstrations]; a file in millimetres is named as such), with file:line:col. Positions and velocities on the command line are in m and m/s.
-probe prints F = -grad(Phi) - Psi*v after the device clamp (render.max_force_n), whether the
-point is inside the grid, and whether the clamp acted.
+in the robot base frame (the file is SI, as pcnld records it). build refuses a sample outside
+the workspace box, a step between samples longer than the largest step, and more resampled
+points than the memory budget (config [demonstrations]; a file in millimetres is named as such),
+with file:line:col.
 
 exit status: 0 ok, 1 probe outside the grid, 2 bad usage, config, demonstration or field file.
 
 examples:
   pcnl-field build --demos expert1.csv,expert2.csv --out build/phantom.field
+  pcnl-field build --demos expert1.csv --out build/phantom.field --spacing 0.5 --push 1.5N
   pcnl-field info build/phantom.field
-  pcnl-field probe build/phantom.field 0.2 0 0.12 0 0 -0.01
+  pcnl-field probe build/phantom.field 200 0 120 0 0 -10
+  pcnl-field probe build/phantom.field 0.2m 0m 0.12m 0 0 -0.01m/s --json
   pcnl-field plot build/phantom.field --out slice.png --axis y --at 0 --demos expert1.csv
 )";
+
+using cli::Dim;
+
+/// Typed positions in the base frame: the arm reaches about 0.5 m, so +-1 m catches a slip of
+/// units (a millimetre figure typed with an `m` suffix).
+constexpr cli::Range kCoordinate{-1.0, 1.0};
+/// A hand on the Falcon moves well under 1 m/s; +-2 m/s catches a slip of units.
+constexpr cli::Range kVelocity{-2.0, 2.0};
+
+/// A point or vector for people: "x, y, z" in the human unit of `dim` (mm by default).
+std::string mm3(const kin::Vec3& v, Dim dim = Dim::length) {
+  return cli::human(v.x(), dim) + ", " + cli::human(v.y(), dim) + ", " + cli::human(v.z(), dim);
+}
 
 /// The demonstrations, checked against `limits` (config/field.toml [demonstrations]); the memory
 /// budget is shared: each file may use what the files before it left.
@@ -79,52 +113,77 @@ void progress_bar(double f) {
   std::fflush(stderr);
 }
 
-int build(const cli::Args& args, const field::FieldConfig& cfg) {
+/// An integer option within [lo, hi].
+int count_or(const cli::Args& args, const char* name, int fallback, int lo, int hi) {
+  const double v = args.number_or(name, fallback);
+  if (!(v >= lo && v <= hi && v == std::floor(v))) {
+    throw cli::UsageError(std::string("--") + name + ": expected an integer from " + std::to_string(lo) + " to " +
+                          std::to_string(hi) + ", found " + cli::num(v));
+  }
+  return static_cast<int>(v);
+}
+
+/// The build parameters: the config's, with the command line's overrides, each range-checked.
+field::FieldParams build_params(const cli::Args& args, const field::FieldConfig& cfg) {
   field::FieldParams p = cfg.params;
-  p.push = args.number_or("push-n", p.push);
+  p.push = args.quantity_or("push", "push-n", Dim::force, p.push, {0.0, 10.0});
   p.sigma_factor = args.number_or("sigma-factor", p.sigma_factor);
-  p.resample_spacing = args.number_or("spacing-mm", p.resample_spacing * 1e3) * 1e-3;
-  if (!(p.push >= 0 && p.push <= 10)) throw cli::UsageError("--push-n: expected 0 to 10 N");
-  if (!(p.sigma_factor >= 0.25 && p.sigma_factor <= 5)) throw cli::UsageError("--sigma-factor: expected 0.25 to 5");
-  if (!(p.resample_spacing >= 5e-5 && p.resample_spacing <= 0.02)) throw cli::UsageError("--spacing-mm: expected 0.05 to 20");
+  if (!(p.sigma_factor >= 0.25 && p.sigma_factor <= 5)) {
+    throw cli::UsageError("--sigma-factor: expected a value in [0.25, 5], found " + cli::num(p.sigma_factor));
+  }
+  p.resample_spacing = args.quantity_or("spacing", "spacing-mm", Dim::length, p.resample_spacing, {5e-5, 0.02});
   if (args.flag("dense")) p.cutoff_weight = 0.0;
+  return p;
+}
+
+/// The grid's box: --box, or the kernel points' bounding box grown by the config's margin.
+void grid_box(const cli::Args& args, const field::FieldConfig& cfg, const std::vector<field::KernelPoint>& pts, kin::Vec3& lo,
+              kin::Vec3& hi) {
+  if (!args.value("box")) {
+    lo = hi = pts.front().p;
+    for (const field::KernelPoint& k : pts) lo = lo.cwiseMin(k.p), hi = hi.cwiseMax(k.p);
+    lo -= kin::Vec3::Constant(cfg.margin);
+    hi += kin::Vec3::Constant(cfg.margin);
+    return;
+  }
+  const std::vector<double> b = args.quantities("box", 6, Dim::length, kCoordinate, "X0,Y0,Z0,X1,Y1,Z1");
+  lo = kin::Vec3(b[0], b[1], b[2]);
+  hi = kin::Vec3(b[3], b[4], b[5]);
+  if (!((hi - lo).array() > 0).all()) throw cli::UsageError("--box: expected X1 > X0, Y1 > Y0, Z1 > Z0");
+  const bool any_inside = std::any_of(pts.begin(), pts.end(), [&](const field::KernelPoint& k) {
+    return (k.p.array() >= lo.array()).all() && (k.p.array() <= hi.array()).all();
+  });
+  if (!any_inside) {
+    throw cli::UsageError("--box: (" + mm3(lo) + ") .. (" + mm3(hi) + ") mm holds no demonstration sample (bare numbers are mm)");
+  }
+}
+
+int build(const cli::Args& args, const field::FieldConfig& cfg) {
+  const field::FieldParams p = build_params(args, cfg);
   const auto out = args.value("out");
   if (!out) throw cli::UsageError("build: --out FILE is required");
-  const double res = args.number_or("resolution", cfg.resolution);
-  if (!(res >= 2 && res <= field::kMaxDim && res == std::floor(res))) {
-    throw cli::UsageError("--resolution: expected an integer from 2 to " + std::to_string(field::kMaxDim));
-  }
-  const double threads = args.number_or("threads", 0);
-  if (!(threads >= 0 && threads <= 256 && threads == std::floor(threads))) throw cli::UsageError("--threads: expected 0 to 256");
+  const int res = count_or(args, "resolution", cfg.resolution, 2, field::kMaxDim);
+  const int threads = count_or(args, "threads", 0, 0, 256);
 
   field::DemoLimits limits = cfg.demo;
   limits.spacing = p.resample_spacing;
   const std::vector<field::Demonstration> demos = read_demos(args.value_or("demos", ""), limits);
   const std::vector<field::KernelPoint> pts = field::kernel_points(demos, p);
   kin::Vec3 lo, hi;
-  if (args.value("box")) {
-    const std::vector<double> b = args.numbers("box", 6, "x0,y0,z0,x1,y1,z1 [m]");
-    lo = kin::Vec3(b[0], b[1], b[2]);
-    hi = kin::Vec3(b[3], b[4], b[5]);
-    if (!((hi - lo).array() > 0).all()) throw cli::UsageError("--box: expected x1 > x0, y1 > y0, z1 > z0");
-  } else {
-    lo = hi = pts.front().p;
-    for (const field::KernelPoint& k : pts) lo = lo.cwiseMin(k.p), hi = hi.cwiseMax(k.p);
-    lo -= kin::Vec3::Constant(cfg.margin);
-    hi += kin::Vec3::Constant(cfg.margin);
-  }
+  grid_box(args, cfg, pts, lo, hi);
   field::GridSpec grid;
   grid.origin = lo;
   grid.spacing = (hi - lo).maxCoeff() / (res - 1);
   for (int a = 0; a < 3; ++a) {
     grid.dims[a] = std::max(2, static_cast<int>(std::ceil((hi[a] - lo[a]) / grid.spacing - 1e-9)) + 1);
   }
-  std::fprintf(stderr, "pcnl-field: %zu demonstration(s), %zu kernel points, grid %dx%dx%d (%.2f mm), %s build\n", demos.size(),
-               pts.size(), grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing * 1e3,
-               p.cutoff_weight > 0 ? "cut-off" : "dense");
+  std::fprintf(stderr,
+               "pcnl-field: %zu demonstration(s), %zu kernel points, grid %dx%dx%d (%s mm) over (%s) .. (%s) mm, %s build\n",
+               demos.size(), pts.size(), grid.dims[0], grid.dims[1], grid.dims[2], cli::human(grid.spacing, Dim::length).c_str(),
+               mm3(lo).c_str(), mm3(hi).c_str(), p.cutoff_weight > 0 ? "cut-off" : "dense");
   field::BuildReport rep;
   const auto t0 = std::chrono::steady_clock::now();  // the caller times the build: src/ reads no clock
-  field::FieldGrid f = field::build_field(pts, grid, p, static_cast<int>(threads), progress_bar, &rep);
+  field::FieldGrid f = field::build_field(pts, grid, p, threads, progress_bar, &rep);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   f.demo_hash = field::hash_points(demos);
   field::save_field(f, *out);
@@ -135,10 +194,10 @@ int build(const cli::Args& args, const field::FieldConfig& cfg) {
   return 0;
 }
 
-/// FILE and the numbers after it, before the first option.
+/// FILE and the words after it, before the first option (probe's X Y Z [VX VY VZ]).
 struct Positional {
   std::string file;
-  std::vector<double> numbers;
+  std::vector<std::string> words;
   int next = 3;
 };
 
@@ -146,10 +205,7 @@ Positional positional(int argc, char** argv, const char* cmd) {
   Positional p;
   if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(std::string(cmd) + ": FILE is required");
   p.file = argv[2];
-  for (p.next = 3; p.next < argc && std::string(argv[p.next]).rfind("--", 0) != 0; ++p.next) {
-    p.numbers.push_back(
-        cli::parse_numbers(argv[p.next], 1, std::string(cmd) + " argument " + std::to_string(p.next - 2), "a number")[0]);
-  }
+  for (p.next = 3; p.next < argc && std::string(argv[p.next]).rfind("--", 0) != 0; ++p.next) p.words.push_back(argv[p.next]);
   return p;
 }
 
@@ -180,8 +236,7 @@ int info(const field::FieldGrid& f, const std::string& file, bool json) {
   std::printf("%s\n", file.c_str());
   std::printf("  grid        %d x %d x %d nodes, spacing %.3f mm\n", f.grid.dims[0], f.grid.dims[1], f.grid.dims[2],
               f.grid.spacing * 1e3);
-  std::printf("  box [m]     (%.4f, %.4f, %.4f) .. (%.4f, %.4f, %.4f)\n", f.grid.origin.x(), f.grid.origin.y(), f.grid.origin.z(),
-              hi.x(), hi.y(), hi.z());
+  std::printf("  box [mm]    (%s) .. (%s)\n", mm3(f.grid.origin).c_str(), mm3(hi).c_str());
   std::printf("  kernels     %u points, demonstrations hash %s\n", f.demo_points, hash);
   std::printf("  parameters  spacing %.2f mm, sigma %.2f x spacing, push %.2f N, damping %.2f N s/m, %s\n",
               p.resample_spacing * 1e3, p.sigma_factor, p.push, p.damping,
@@ -193,23 +248,36 @@ int info(const field::FieldGrid& f, const std::string& file, bool json) {
   return 0;
 }
 
-int probe(const field::FieldGrid& f, const Positional& pos, const field::FieldConfig& cfg, bool json) {
-  if (pos.numbers.size() != 3 && pos.numbers.size() != 6) {
-    throw cli::UsageError("probe: expected x y z [vx vy vz] after FILE, found " + std::to_string(pos.numbers.size()) +
-                          " numbers");
+int probe(const field::FieldGrid& f, const Positional& pos, const cli::Args& args, const field::FieldConfig& cfg) {
+  const std::size_t n = pos.words.size();
+  if (n != 3 && n != 6) {
+    throw cli::UsageError("probe: expected X Y Z [VX VY VZ] after FILE, found " + std::to_string(n) + " values");
   }
-  const kin::Vec3 x(pos.numbers[0], pos.numbers[1], pos.numbers[2]);
-  const kin::Vec3 v = pos.numbers.size() == 6 ? kin::Vec3(pos.numbers[3], pos.numbers[4], pos.numbers[5]) : kin::Vec3::Zero();
+  static const char* const kNames[6] = {"X", "Y", "Z", "VX", "VY", "VZ"};
+  double v6[6] = {0, 0, 0, 0, 0, 0};
+  for (std::size_t i = 0; i < n; ++i) {
+    const Dim dim = i < 3 ? Dim::length : Dim::velocity;
+    v6[i] = cli::parse_quantity(pos.words[i], dim, cli::bare_unit(args, dim), i < 3 ? kCoordinate : kVelocity,
+                                std::string("probe ") + kNames[i]);
+  }
+  const kin::Vec3 x(v6[0], v6[1], v6[2]), v(v6[3], v6[4], v6[5]);
   const field::FieldLookup look(f, cfg.outside, cfg.max_force);
   const field::GuidanceForce g = look.force(x, v);
-  if (json) {
+  if (args.flag("json")) {
     cli::JsonObject o;
+    o.vec("position_m", x).vec("velocity_m_s", v);
     o.vec("force_n", g.force).field("requested_n", g.requested).field("inside", g.inside).field("clamped", g.clamped);
     std::printf("%s\n", o.str().c_str());
   } else {
-    std::printf("force [N]  %.4f %.4f %.4f  |F| %.4f%s\n", g.force.x(), g.force.y(), g.force.z(), g.force.norm(),
+    std::printf("at [mm]      %s, velocity [mm/s] %s\n", mm3(x).c_str(), mm3(v, Dim::velocity).c_str());
+    std::printf("force [N]    %.4f %.4f %.4f  |F| %.4f%s\n", g.force.x(), g.force.y(), g.force.z(), g.force.norm(),
                 g.clamped ? "  (clamped)" : "");
-    std::printf("inside     %s\n", g.inside ? "yes" : "no (outside the grid: the render.outside policy applies)");
+    std::printf("inside       %s\n", g.inside ? "yes" : "no (outside the grid: the render.outside policy applies)");
+  }
+  // A point typed in metres as bare numbers lands within a few mm of the origin: say so.
+  if (!g.inside && x.cwiseAbs().maxCoeff() < 0.002) {
+    std::fprintf(stderr, "pcnl-field: probe: (%s) mm is outside the grid, by the origin: metres typed without --m or a unit?\n",
+                 mm3(x).c_str());
   }
   return g.inside ? 0 : 1;
 }
@@ -221,13 +289,14 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
   if (axis != "x" && axis != "y" && axis != "z") throw cli::UsageError("--axis: expected x, y or z, found '" + axis + "'");
   const int a = axis[0] - 'x', ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
   const double mid = f.grid.origin[a] + 0.5 * f.grid.spacing * (f.grid.dims[a] - 1);
-  const double at = args.number_or("at", mid);
+  const double at = args.quantity_or("at", Dim::length, mid, kCoordinate);
   const int k = static_cast<int>(std::lround((at - f.grid.origin[a]) / f.grid.spacing));
   if (k < 0 || k >= f.grid.dims[a]) {
-    throw cli::UsageError("--at: " + cli::num(at) + " m is outside the grid along " + axis + " (" + cli::num(f.grid.origin[a]) +
-                          " to " + cli::num(f.grid.origin[a] + f.grid.spacing * (f.grid.dims[a] - 1)) + ")");
+    throw cli::UsageError("--at: " + cli::human(at, Dim::length) + " mm is outside the grid along " + axis + " (" +
+                          cli::human(f.grid.origin[a], Dim::length) + " to " +
+                          cli::human(f.grid.origin[a] + f.grid.spacing * (f.grid.dims[a] - 1), Dim::length) + " mm)");
   }
-  const double stride = args.number_or("stride", 6);
+  const int stride = count_or(args, "stride", 6, 1, 1000);
   cli::Plot plot("pcnl-field", "tools/pcnl-field/plot_slice.py");
   if (!plot.available()) return 2;
   const std::string slice = plot.data_file("slice.csv"), paths = plot.data_file("paths.csv");
@@ -249,9 +318,9 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
   }
   std::vector<std::string> script_args = {
       slice,      *out,
-      "--stride", cli::num(stride),
+      "--stride", std::to_string(stride),
       "--labels", std::string(1, "xyz"[ua]) + "," + "xyz"[va],
-      "--title",  file + ": slice " + axis + " = " + cli::num(f.grid.origin[a] + k * f.grid.spacing) + " m"};
+      "--title",  file + ": slice " + axis + " = " + cli::human(f.grid.origin[a] + k * f.grid.spacing, Dim::length) + " mm"};
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
@@ -271,21 +340,24 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
 int main(int argc, char** argv) {
   return pcnl::cli::run_main("pcnl-field", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    const std::vector<std::string> valued = {"config",       "demos",      "out",     "box",  "resolution", "push-n",
-                                             "sigma-factor", "spacing-mm", "threads", "axis", "at",         "stride"};
-    const std::vector<std::string> flags = {"json", "dense", "help"};
+    const std::vector<std::string> valued = {"config",       "demos",   "out",        "box",     "resolution", "push", "push-n",
+                                             "sigma-factor", "spacing", "spacing-mm", "threads", "axis",       "at",   "stride"};
+    std::vector<std::string> flags = {"json", "dense", "help"};
+    flags.insert(flags.end(), cli::kLengthUnitFlags.begin(), cli::kLengthUnitFlags.end());
     if (cmd == "build") {
       const cli::Args args(argc, argv, 2, valued, flags);
+      cli::bare_unit(args, Dim::length);  // --mm and --m together are refused whatever is typed
       return build(args, field::load_field_config(args.value_or("config", "config/field.toml")));
     }
     if (cmd == "info" || cmd == "probe" || cmd == "plot") {
       const Positional pos = positional(argc, argv, cmd.c_str());
       const cli::Args args(argc, argv, pos.next, valued, flags);
-      if (cmd != "probe" && !pos.numbers.empty()) throw cli::UsageError(cmd + ": unexpected numbers after FILE");
+      cli::bare_unit(args, Dim::length);
+      if (cmd != "probe" && !pos.words.empty()) throw cli::UsageError(cmd + ": unexpected '" + pos.words[0] + "' after FILE");
       const field::FieldGrid f = field::load_field(pos.file);
       if (cmd == "info") return info(f, pos.file, args.flag("json"));
       if (cmd == "probe") {
-        return probe(f, pos, field::load_field_config(args.value_or("config", "config/field.toml")), args.flag("json"));
+        return probe(f, pos, args, field::load_field_config(args.value_or("config", "config/field.toml")));
       }
       return plot(f, pos.file, args);
     }
