@@ -108,6 +108,31 @@ TEST(PcnlBend, ForwardTakesBareNumbersSuffixesAndTheOlderNames) {
   EXPECT_TRUE(has(text.out, "60.0 mm inserted, tilt 5.0°, pivot offset 2.0 mm")) << text.out;
 }
 
+// GIVEN the lateral tip force typed bare (N), with the N suffix, and by its older name --tip-force-n
+// WHEN solved THEN the same JSON; out of range or in another unit THEN refused naming the option.
+TEST(PcnlBend, TheTipForceIsNewtonsBareOrSuffixed) {
+  EXPECT_TRUE(has(tool("--help").out, "a bare F newtons")) << "the help states the force's unit";
+  const ToolRun bare = tool("forward --tool needle --depth 60 --tip-force 1.5 --json");
+  const ToolRun suffixed = tool("forward --tool needle --depth 60 --tip-force 1.5N --json");
+  const ToolRun older = tool("forward --tool needle --depth 60 --tip-force-n 1.5 --json");
+  ASSERT_EQ(bare.status, 0) << bare.out;
+  EXPECT_EQ(bare.out, suffixed.out);
+  EXPECT_EQ(bare.out, older.out);
+  EXPECT_NE(bare.out, tool("forward --tool needle --depth 60 --json").out) << "the force bends the tool";
+  EXPECT_TRUE(has(tool("forward --tool needle --depth 60 --tip-force 1.5").out, "tip force 1.50 N"));
+  const std::pair<std::string, std::string> cases[] = {
+      {"forward --tip-force 11", "--tip-force: '11': expected a value in [-10, 10] N, found 11 N"},
+      {"forward --tip-force-n -20N", "--tip-force-n: '-20N': expected a value in [-10, 10] N, found -20 N"},
+      {"forward --tip-force 1mm", "--tip-force: '1mm': expected a number with an optional unit N"},
+      {"forward --tip-force 1 --tip-force-n 1", "--tip-force and --tip-force-n are the same option"},
+  };
+  for (const auto& [args, expect] : cases) {
+    const ToolRun r = tool(args);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, expect)) << args << "\n" << r.out;
+  }
+}
+
 // The plotting helper every tool uses (tools/common/plot.*), seen through pcnl-bend.
 TEST(PcnlBend, WithoutMatplotlibTheStudySaysWhatIsMissingAndHowToInstallIt) {
   // GIVEN a matplotlib that fails to import, first on python's path

@@ -31,8 +31,9 @@ void expect_refused(const std::string& args, const std::string& message) {
 TEST(PcnlIk, HelpExitsZeroAndShowsEverySubcommand) {
   const ToolRun r = run("--help");
   EXPECT_EQ(r.status, 0);
-  for (const char* sub : {"pcnl-ik fk", "pcnl-ik ik", "--batch", "pcnl-ik demo", "--json", "a bare number is mm or deg",
-                          "12mm, 0.012m, 90deg, 1.5rad", "--m ", "--rad "}) {
+  for (const char* sub :
+       {"pcnl-ik fk", "pcnl-ik ik", "--batch", "pcnl-ik demo", "--json", "a bare number is mm, deg or",
+        "12mm, 0.012m, 90deg, 1.5rad", "20mm/s, 0.02m/s", "--m ", "--rad ", "(default 20 mm/s)", "(default 80 mm)"}) {
     EXPECT_TRUE(has(r.out, sub)) << sub;
   }
 }
@@ -124,7 +125,21 @@ TEST(PcnlIk, BadSuffixRangeAndFlagsAreRefused) {
   expect_refused("fk --joints 0,0,0,0,0,0 --depth 500", "--depth: '500': expected a value in [0, 150] mm, found 500 mm");
   expect_refused("ik --tip 1.5m,0,0.3 --entry 1.5,0,0.35", "--tip: '1.5m': expected a value in [-1000, 1000] mm, found 1500 mm");
   expect_refused("demo --sweep-mm 80deg", "--sweep-mm: '80deg': expected a number with an optional unit mm|m");
+  // the demo's speed: mm/s bare, a velocity suffix, within 0.1 to 500 mm/s (issue 17 point 7)
+  expect_refused("demo --speed 20mm", "--speed: '20mm': expected a number with an optional unit mm/s|m/s");
+  expect_refused("demo --speed 1m/s", "--speed: '1m/s': expected a value in [0.1, 500] mm/s, found 1000 mm/s");
+  expect_refused("demo --speed-mm-s 0", "--speed-mm-s: '0': expected a value in [0.1, 500] mm/s, found 0 mm/s");
+  expect_refused("demo --sweep 250", "--sweep: '250': expected a value in [0, 200] mm, found 250 mm");
+  expect_refused("demo --speed 20 --speed-mm-s 20", "--speed and --speed-mm-s are the same option");
   expect_refused("fk --joints 0,0,0,0,0,0 --deg --rad", "--deg and --rad contradict each other");
+}
+
+// GIVEN the demo's speed as a velocity with a suffix and its sweep in bare mm WHEN run THEN it
+// tracks at that speed, printed in mm/s.
+TEST(PcnlIk, DemoTakesItsSpeedInMillimetresPerSecondOrSuffixed) {
+  const ToolRun r = run("demo --speed 0.4m/s --sweep 20");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "mm, 400 mm/s, 1000 Hz")) << r.out;
 }
 
 // GIVEN batch rows WHEN they carry suffixes or bare numbers THEN each value is read in its unit.

@@ -22,18 +22,19 @@ using bend::Vec3;
 const char* kUsage = R"(pcnl-bend — how thin tools bend in tissue, and how the robot compensates
 
 usage:
-  pcnl-bend forward [--tool KEY] [--depth D] [--angle A] [--offset O] [--tip-force-n F]
+  pcnl-bend forward [--tool KEY] [--depth D] [--angle A] [--offset O] [--tip-force F]
                     [--pivot] [--scale K] [--json]
   pcnl-bend study   [--tools KEY,KEY] [--out DIR] [--pareto] [--no-plot] [--json]
 
 forward: the tool inserted D (default 80 mm) through the skin along the entry direction, tilted
   by A (default 0 deg, within +-45 deg), its pivot O (default 0 mm, within +-20 mm) beside the
-  puncture point, with an extra lateral tip force F newtons (within +-10); prints the tip
-  deflection, the entry stretch and strain energy, and the peak bending stress.
-  Units: a bare D or O is millimetres, a bare A degrees; each may carry a suffix: 80mm, 0.08m,
-  5deg, 0.087rad. --depth-mm, --angle-deg and --offset-mm are the older names of the same
-  options. The text and JSON output are in mm, deg, mJ and MPa, each JSON key naming its unit
-  (depth_mm, tip_deflection_mm, tip_m, entry_energy_mj, peak_stress_mpa, ...).
+  puncture point, with an extra lateral tip force F (default 0 N, within +-10 N); prints the
+  tip deflection, the entry stretch and strain energy, and the peak bending stress.
+  Units: a bare D or O is millimetres, a bare A degrees, a bare F newtons; each may carry a
+  suffix: 80mm, 0.08m, 5deg, 0.087rad, 1.5N. --depth-mm, --angle-deg, --offset-mm and
+  --tip-force-n are the older names of the same options. The text and JSON output are in mm,
+  deg, N, mJ and MPa, each JSON key naming its unit (depth_mm, tip_deflection_mm, tip_m,
+  entry_energy_mj, peak_stress_mpa, ...).
 study: for each tool (default: every tool of the config), a straight and a curved (radius
   250 mm) path from 10 to 90 mm deep through the layered tissue; the tip error per waypoint
   without compensation (the rigid-tool pose), with compensation, and with compensation against
@@ -75,11 +76,10 @@ const bend::ToolParams& tool_of(const bend::BendConfig& c, const std::string& ke
   return *t;
 }
 
-/// `--name` (or its older name `--name-mm` / `--name-deg`) as a length or angle in SI.
-double length_or_angle(const cli::Args& a, const std::string& name, cli::Dim dim, double fallback_si, cli::Range range) {
-  const std::string old = name + (dim == cli::Dim::length ? "-mm" : "-deg");
-  if (a.value(name) && a.value(old)) throw cli::UsageError("--" + name + " and --" + old + " are the same option; give one");
-  return a.quantity_or(a.value(old) ? old : name, dim, fallback_si, range);
+/// `--name` (or its older name `--name-mm` / `--name-deg` / `--name-n`) in SI.
+double quantity(const cli::Args& a, const std::string& name, cli::Dim dim, double fallback_si, cli::Range range) {
+  const char* old = dim == cli::Dim::length ? "-mm" : dim == cli::Dim::angle ? "-deg" : "-n";
+  return a.quantity_or(name, name + old, dim, fallback_si, range);
 }
 
 int forward(const cli::Args& a, const bend::BendConfig& cfg) {
@@ -88,11 +88,10 @@ int forward(const cli::Args& a, const bend::BendConfig& cfg) {
   tissue.pivot = tissue.pivot || a.flag("pivot");
   tissue.stiffness_scale = a.number_or("scale", 1.0);
   if (!(tissue.stiffness_scale >= 0 && tissue.stiffness_scale <= 100)) throw cli::UsageError("--scale: expected 0 to 100");
-  const double depth = length_or_angle(a, "depth", cli::Dim::length, 80 * kMm, {0.0, tool.length * (1 - 1e-9)});
-  const double angle = length_or_angle(a, "angle", cli::Dim::angle, 0.0, {-kin::deg_to_rad(45), kin::deg_to_rad(45)});
-  const double offset = length_or_angle(a, "offset", cli::Dim::length, 0.0, {-20 * kMm, 20 * kMm});
-  const double force = a.number_or("tip-force-n", 0);
-  if (!(std::abs(force) <= 10)) throw cli::UsageError("--tip-force-n: expected -10 to 10");
+  const double depth = quantity(a, "depth", cli::Dim::length, 80 * kMm, {0.0, tool.length * (1 - 1e-9)});
+  const double angle = quantity(a, "angle", cli::Dim::angle, 0.0, {-kin::deg_to_rad(45), kin::deg_to_rad(45)});
+  const double offset = quantity(a, "offset", cli::Dim::length, 0.0, {-20 * kMm, 20 * kMm});
+  const double force = quantity(a, "tip-force", cli::Dim::force, 0.0, {-10.0, 10.0});
   const bend::BeamModel m(tool, tissue, cfg.elements);
   const bend::Compensator comp(m, entry_frame(), cfg.compensation);
   bend::BasePose p;
@@ -216,8 +215,8 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
 int main(int argc, char** argv) {
   return pcnl::cli::run_main("pcnl-bend", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    const std::vector<std::string> valued = {"config", "tool",   "tools",     "depth-mm",    "angle-deg", "depth",
-                                             "angle",  "offset", "offset-mm", "tip-force-n", "scale",     "out"};
+    const std::vector<std::string> valued = {"config", "tool",      "tools",     "depth-mm",    "angle-deg", "depth", "angle",
+                                             "offset", "offset-mm", "tip-force", "tip-force-n", "scale",     "out"};
     const std::vector<std::string> flags = {"pivot", "json", "pareto", "no-plot"};
     if (cmd != "forward" && cmd != "study") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected forward or study");
     const cli::Args args(argc, argv, 2, valued, flags);

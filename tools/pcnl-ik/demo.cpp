@@ -36,11 +36,11 @@ double limit_margin(const kin::Joints& q, const kin::JointLimits& lim) {
 }  // namespace
 
 int IkTool::demo(const cli::Args& args) const {
-  const double speed = args.number_or("speed-mm-s", 20.0) * 1e-3;
+  // Bare numbers are mm/s and mm (m/s and m under --m), or suffixed: 20mm/s, 0.02m/s, 80mm, 0.08m.
+  const double speed = args.quantity_or("speed", "speed-mm-s", cli::Dim::velocity, 0.020, {1e-4, 0.5});
   const double rate = args.number_or("rate-hz", 1000.0);
-  if (!(speed > 0.0 && speed <= 0.5)) throw cli::UsageError("--speed-mm-s: expected 0 < v <= 500");
   if (!(rate >= 10.0 && rate <= 100000.0)) throw cli::UsageError("--rate-hz: expected 10 to 100000");
-  const double sweep = args.quantity_or("sweep-mm", cli::Dim::length, 0.080, {0.0, 0.2});  // 80mm, 0.08m or bare mm
+  const double sweep = args.quantity_or("sweep", "sweep-mm", cli::Dim::length, 0.080, {0.0, 0.2});
   const double dt = 1.0 / rate;
 
   // The entry point with the shaft vertical; depths and sweep in the base frame [m].

@@ -18,13 +18,17 @@ usage:
   pcnl-ik ik   --tip x,y,z --entry x,y,z [--seed q1,...,q6]      base frame
   pcnl-ik fk   --batch  < joints.csv     rows: q1,...,q6[,depth]
   pcnl-ik ik   --batch  < targets.csv    rows: tx,ty,tz,ex,ey,ez[,q1,...,q6]
-  pcnl-ik demo [--speed-mm-s 20] [--rate-hz 1000] [--sweep-mm 80]
+  pcnl-ik demo [--speed 20] [--rate-hz 1000] [--sweep 80]
                                     insert 40 mm, sweep the tip sideways about the
-                                    entry point, retract; every limit set
+                                    entry point, retract; every limit set. --speed V
+                                    0.1 to 500 mm/s (default 20 mm/s), --sweep W 0 to
+                                    200 mm (default 80 mm); --speed-mm-s and --sweep-mm
+                                    are their older names
 
-units: lengths are millimetres and angles degrees: a bare number is mm or deg. Any value
-(options and batch rows) may carry a unit suffix: 12mm, 0.012m, 90deg, 1.5rad.
-  --m               bare lengths are metres instead
+units: lengths are millimetres, angles degrees and speeds mm/s: a bare number is mm, deg or
+mm/s. Any value (options and batch rows) may carry a unit suffix: 12mm, 0.012m, 90deg, 1.5rad,
+20mm/s, 0.02m/s.
+  --m               bare lengths are metres (speeds m/s) instead
   --rad             bare angles are radians instead
   --mm, --deg       the defaults, stated
 Ranges: coordinates within +-1000 mm, joints within +-360 deg, depth 0 to the tool length.
@@ -72,9 +76,10 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
-    const cli::Args args(argc, argv, 2,
-                         {"config", "limits", "joints", "depth", "tip", "entry", "seed", "speed-mm-s", "rate-hz", "sweep-mm"},
-                         {"json", "batch", "help", "mm", "m", "deg", "rad"});
+    const cli::Args args(
+        argc, argv, 2,
+        {"config", "limits", "joints", "depth", "tip", "entry", "seed", "speed", "speed-mm-s", "rate-hz", "sweep", "sweep-mm"},
+        {"json", "batch", "help", "mm", "m", "deg", "rad"});
     if (args.flag("help")) {
       std::fputs(kUsage, stdout);
       return 0;
