@@ -102,6 +102,10 @@ TEST(Pcnld, RefusesBadInputWithAClearMessage) {
   r = run_tool("pcnld", "--config config/sim.toml --operator robot");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(has(r.out, "expected expert or novice")) << r.out;
+  // GIVEN a duration that would overflow duration * 1e9 ns WHEN started THEN refused before anything runs
+  r = run_tool("pcnld", "--config config/sim.toml --virtual-time --duration 1e300");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(has(r.out, "--duration: expected a value in [0, 1e7] s (0: until stopped), found 1e+300 s")) << r.out;
 
   const std::string bad_cfg =
       write("bad.toml", "[box]\nrobot = \"x\"\nsafety = \"y\"\nbending = \"z\"\n[arm]\nbackend = \"ethercat\"\n");

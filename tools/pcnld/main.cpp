@@ -47,7 +47,7 @@ usage:
                        `sim replug-haptic`, `sim can-silence on|off`; and `crash assert|segv`
                        (the fatal path's test trigger: only with PCNL_TEST_HOOKS=1 on a
                        simulated box)
-  --duration S         stop after S seconds (box time)
+  --duration S         stop after S seconds of box time, 0 to 1e7 (default 0: until stopped)
   --no-realtime        do not lock memory or ask for SCHED_FIFO (a development host)
   --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
                        deflection per point) as CSV
@@ -115,8 +115,12 @@ int run(int argc, char** argv) {
                        {"config", "path", "field", "arm", "operator", "seed", "puncture", "socket", "log", "demo-dir", "script",
                         "duration", "route-out"},
                        {"virtual-time", "no-realtime"});
-  config::BoxConfig cfg = load_config(args);
+  // Box time in s; capped where the tick count stays exact and duration * 1e9 fits in int64.
   const double duration = args.number_or("duration", 0);
+  if (!(duration >= 0 && duration <= 1e7)) {
+    throw cli::UsageError("--duration: expected a value in [0, 1e7] s (0: until stopped), found " + cli::num(duration) + " s");
+  }
+  config::BoxConfig cfg = load_config(args);
   const std::string demo_dir = args.value_or("demo-dir", cfg.log_dir);
   fsm::System sys(std::move(cfg), options(args));
   sys.install_fatal_path();  // from here an assertion or a crash stops the devices first
