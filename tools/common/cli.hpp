@@ -41,7 +41,8 @@ inline const std::vector<std::string> kUnitFlags = {"mm", "m", "deg", "rad"};
 inline const std::vector<std::string> kLengthUnitFlags = {"mm", "m"};
 
 /// Parses one number with an optional unit suffix of its dimension ("90", "90deg", "1.5rad",
-/// "12mm", "0.012m"; a bare number is in `bare`) into SI, checked against `range`. Throws
+/// "12mm", "0.012m", "20mm/s", "1.5N"; a bare number is in `bare`) into SI, checked against
+/// `range` (a refusal shows the range in the human unit, whatever was typed). Throws
 /// UsageError naming `where`, the text, what was expected and what was found, e.g.
 /// "--joints: '90x': expected a number with an optional unit deg|rad".
 double parse_quantity(const std::string& text, Dim dim, Unit bare, Range range, const std::string& where);
