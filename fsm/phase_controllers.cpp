@@ -154,13 +154,17 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
   const double s_end = r.back().s;
   if (in.entered) {
     const std::size_t best = nearest_target(in.fk.tip);  // start where the arm is
-    cursor_ = best;
+    cursor_ = via_index_ = best;
     s_ = r[best].s;
-    // Withdrawal from the kidney first comes straight back to the calyx end of the route (the
-    // arm's rigid tip there: the IK target, not the planned, deflected, tip).
-    via_ = r.back().target.tip;
+    // A withdrawal first comes straight back to the route's nearest point (the arm's rigid tip
+    // there: the IK target, not the planned, deflected, tip), then retraces the route from
+    // there: from the kidney that is the calyx end; from mid-puncture (an abort) the point the
+    // tool has reached, so the tool leaves along the track it came in on and keeps the
+    // clearances the plan was checked for (an earlier version went to the calyx end first,
+    // cutting the route's curve: 2.4 mm from the phantom's rod, margin 5 mm).
+    via_ = r[best].target.tip;
     via_done_ = forward || (in.fk.tip - via_).norm() < 1e-4;
-    if (!via_done_) s_ = s_end, cursor_ = r.size() - 1, tip_cmd_ = in.fk.tip;
+    if (!via_done_) tip_cmd_ = in.fk.tip;
   }
   live_.autonomous = true;
   if (!via_done_) {
@@ -169,9 +173,9 @@ void PhaseControllers::follow_route(const MotionInput& in, MotionDemand& out, bo
     tip_cmd_ = d.norm() <= step ? via_ : kin::Vec3(tip_cmd_ + step * d.normalized());
     via_done_ = (tip_cmd_ - via_).norm() < 1e-9;
     live_.aim = via_;
-    if (route_->compensated) live_.tip = in.fk.tip + r.back().deflection;
-    solve(teleop_target(tip_cmd_, in.entry_point), route_->compensated ? kin::Vec3(tip_cmd_ + r.back().deflection) : tip_cmd_,
-          out);
+    const kin::Vec3& bend = r[via_index_].deflection;
+    if (route_->compensated) live_.tip = in.fk.tip + bend;
+    solve(teleop_target(tip_cmd_, in.entry_point), route_->compensated ? kin::Vec3(tip_cmd_ + bend) : tip_cmd_, out);
     return;
   }
   s_ = forward ? std::min(s_end, s_ + ph_.insert_speed * dt_) : std::max(0.0, s_ - ph_.retract_speed * dt_);

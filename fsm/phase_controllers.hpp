@@ -96,6 +96,7 @@ class PhaseControllers final : public MotionSource {
   std::size_t cursor_ = 0;
   bool via_done_ = true;
   kin::Vec3 via_ = kin::Vec3::Zero();
+  std::size_t via_index_ = 0;  ///< the route point the withdrawal comes back to first
   // teleoperation
   kin::Vec3 dev_anchor_ = kin::Vec3::Zero(), tip_anchor_ = kin::Vec3::Zero(), tip_cmd_ = kin::Vec3::Zero();
   kin::Vec3 last_tip_ = kin::Vec3::Zero(), tip_velocity_ = kin::Vec3::Zero();

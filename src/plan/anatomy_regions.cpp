@@ -1,12 +1,10 @@
 #include "src/plan/anatomy_regions.hpp"
 
-#include <algorithm>
-
 #include "src/config/config_error.hpp"
 
 namespace pcnl::plan {
 
-safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double allowance) {
+safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations) {
   safety::Anatomy a;
   a.tool_radius = s.tool.radius;
   a.skin_point = s.skin.center;
@@ -20,7 +18,7 @@ safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double al
                                     " obstacle structures (the tick's fixed table), found more");
     safety::AnatomyZone& z = a.zones[a.count++];
     z.region = st.region;
-    z.margin = std::max(st.margin - allowance, 0.5 * st.margin);
+    z.margin = st.margin;
     z.withdraw_margin = 0.0;
     safety::bounding_sphere(z.region, z.bound_center, z.bound_radius);
   }

@@ -11,17 +11,15 @@
 
 namespace pcnl::plan {
 
-/// How far [m] the tool may follow its plan inside a structure's margin before the run-time
-/// guard trips: the planner puts paths on the margin's edge (clearance ≥ margin, no slack), and
-/// the arm tracks the plan to within a millimetre (test_controller pins < 1 mm), so a guard at
-/// the margin itself would trip on tracking error. Each zone is the structure grown by
-/// max(margin − allowance, margin / 2): it still trips with the clearance > 0, never after
-/// the tool has entered the structure. While withdrawing, only contact trips
-/// (safety::AnatomyZone::withdraw_margin).
-inline constexpr double kTrackingAllowance = 1e-3;
-
+/// Each zone is the structure grown by its full margin: the guard trips as the tool's surface
+/// comes within the margin, before it is crossed. The planner's paths keep clearance ≥ margin
+/// (path_problem's sparse check with half a sample gap to spare), and the simulated arm tracks
+/// them to well under the slack the shipped plans leave (phantom: 0.92 mm), so a nominal run
+/// does not trip; a real arm's larger tracking error trips it, which is the safe side. While
+/// withdrawing only contact trips (safety::AnatomyZone::withdraw_margin): the withdrawal
+/// retraces the route it came in on and is the way out of every fault with the tool inside.
 /// Throws config::ConfigError naming the scenario file when it has more obstacles than
 /// safety::kMaxAnatomy. `max_iterations` bounds each MPR loop (safety.toml's forbidden_query).
-safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations, double allowance = kTrackingAllowance);
+safety::Anatomy anatomy_regions(const Scenario& s, int max_iterations);
 
 }  // namespace pcnl::plan

@@ -27,10 +27,10 @@ struct AnatomyZone {
   ConvexRegion region;  ///< base frame [m], ungrown
   double margin = 0.0;  ///< [m] below this clearance (beyond the tool's radius) it trips
   /// [m] the same while withdrawing (MotionMode::retract): 0 from a scenario, so that only
-  /// contact of the tool's surface with the structure trips. The withdrawal is the way out of a
-  /// fault with the needle in, and an abort mid-puncture pulls the tool back off its planned
-  /// track (in the simulated phantom it passes under 2.5 mm from the rod, margin 5 mm): a trip
-  /// there would leave the needle in the patient.
+  /// contact of the tool's surface with the structure trips. The withdrawal retraces the route
+  /// the tool came in on (fsm/phase_controllers.cpp; test_anatomy_guard pins its clearance to
+  /// the insertion's) and is the way out of every fault with the tool inside: a trip within the
+  /// margin there would persist in Fault and leave the tool in the patient.
   double withdraw_margin = 0.0;
   kin::Vec3 bound_center = kin::Vec3::Zero();  ///< [m] sphere enclosing the region (the cull)
   double bound_radius = 0.0;                   ///< [m]
@@ -44,9 +44,11 @@ struct Anatomy {
   kin::Vec3 skin_normal = kin::Vec3::UnitZ();  ///< unit, outward: the body is below the plane
   int max_iterations = 32;                     ///< per MPR loop
   /// Guard the straight shaft from the entry to the tip too. Right for a rigid tool on a
-  /// straight track; a needle steered along a curved route leaves that chord (its body follows
-  /// the tip's own track, which the tip check covered tick by tick), so there the chord would
-  /// trip where the tool is not.
+  /// straight track; a needle steered along a curved route leaves that chord in every phase
+  /// after it (its body follows the tip's own track, which the tip check covered tick by tick;
+  /// teleoperation in the kidney moves the tip a few mm about the route's end), so there the
+  /// chord would trip where the tool is not: on the phantom's route it passes inside the rod's
+  /// margin, and guarding it in teleoperation faulted the normal procedure.
   bool guard_shaft = true;
 };
 

@@ -51,9 +51,8 @@ struct Snapshot {
 
   kin::Vec3 tip_measured = kin::Vec3::Zero();  ///< [m] base frame, FK of q_measured
   bool has_entry = false;                      ///< a skin entry point is registered
-  kin::Vec3 entry_point = kin::Vec3::Zero();
-  bool withdrawing =
-      false;  ///< the autonomous withdrawal moves the tool (anatomy: withdraw_margin)     ///< [m] base frame, where the shaft enters the body
+  kin::Vec3 entry_point = kin::Vec3::Zero();  ///< [m] base frame, where the shaft enters the body
+  bool withdrawing = false;  ///< the autonomous withdrawal moves the tool (anatomy: withdraw_margin)
   double rcm_deviation = 0.0;                    ///< [m] shaft line to entry point
   kin::Vec3 guidance_force = kin::Vec3::Zero();  ///< [N] device frame, requested (pre-clamp)
 

@@ -4,6 +4,9 @@
 // would put the route onto it), the autonomous insertion trips forbidden_region while the tip's
 // clearance to the structure is still positive and within its margin; the normal procedure
 // (test_controller, test_recovery) runs with the guard on and never trips it.
+#include <algorithm>
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include "src/plan/anatomy_regions.hpp"
@@ -46,18 +49,84 @@ TEST(AnatomyGuard, GivenAStructureOnTheRouteWhenInsertingThenItTripsWithTheClear
   ASSERT_EQ(rig.command(control::CommandKind::step), "ok step: Procedure/Incision/Approach");
   ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
   ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
-  ASSERT_TRUE(rig.run_until("Fault", 30000)) << "the insertion passed the structure: " << rig.state();
+  // The measured tip's clearance, sample by sample (the simulated arm reports at 60 Hz: 0.17 mm
+  // apart at 10 mm/s), the one before the trip kept.
+  double before = 1e300, now = 1e300;
+  for (int k = 0; k < 30000 && rig.state().find("Fault") == std::string::npos; ++k) {
+    rig.tick();
+    const double c = safety::distance(a.zones[zone].region, rig.ctrl->runner().snapshot().tip_measured) - a.tool_radius;
+    if (c != now) before = now, now = c;
+  }
+  ASSERT_NE(rig.state().find("Fault"), std::string::npos) << "the insertion passed the structure: " << rig.state();
 
   const safety::InterlockLatch& l = rig.ctrl->runner().machine().latch();
   ASSERT_EQ(l.latched(), safety::bit(safety::Interlock::forbidden_region));
   const safety::TripInfo& t = l.info(safety::Interlock::forbidden_region);
   EXPECT_EQ(t.index, safety::kAnatomyIndexBase + zone);
-  EXPECT_GT(t.value, 0.0) << "tripped before touching the structure";
-  EXPECT_LE(t.value, kMargin) << "tripped inside the margin, not before it";
+  // The clearance falls as the tip closes in, from above the margin to 1 mm: the guard trips on
+  // the first measured sample within the margin, not deeper.
+  EXPECT_LE(t.value, kMargin) << "tripped before the margin was reached";
+  EXPECT_DOUBLE_EQ(t.value, now) << "the trip records the sample it tripped on";
+  EXPECT_GT(before, kMargin) << "the sample before the trip was already within the margin";
   const double measured = safety::distance(a.zones[zone].region, rig.ctrl->runner().snapshot().tip_measured) - a.tool_radius;
   EXPECT_GT(measured, 0.0) << "the measured tip never reached the structure";
   EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
 }
+
+/// The smallest (clearance − margin) [m] of the tip the guard sees to the scenario's zones.
+double slack(const safety::Anatomy& a, const kin::Vec3& tip) {
+  double m = 1e300;
+  for (int k = 0; k < a.count; ++k)
+    m = std::min(m, safety::distance(a.zones[k].region, tip, a.max_iterations) - a.tool_radius - a.zones[k].margin);
+  return m;
+}
+
+// An abort mid-puncture (at 30 to 90 % of the route's length) withdraws along the track the tool came in on: it keeps the clearance
+// the insertion had (an earlier withdrawal went straight to the calyx end first and passed
+// 2.4 mm from the phantom's rod, margin 5 mm).
+class AbortMidPuncture : public ::testing::TestWithParam<double> {};
+
+TEST_P(AbortMidPuncture, GivenAnAbortWhenWithdrawingThenTheToolKeepsTheInsertionsClearance) {
+  const plan::Scenario sc = plan::load_scenario(testing::repo_path("config/scenarios/phantom.toml"));
+  const safety::Anatomy a = plan::anatomy_regions(sc, 32);
+  testing::SimRig rig("anatomy_abort_mid_puncture");
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
+  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
+  const plan::AccessRoute& route = rig.route;
+  const double part = GetParam() * route.route.back().s;
+  double inserting = 1e300;
+  for (int k = 0; k < 60000 && rig.state().find("Inserting") == std::string::npos; ++k) rig.tick();
+  for (int k = 0; k < 60000; ++k) {  // to half the route's length past its start
+    rig.tick();
+    const kin::Vec3 tip = rig.ctrl->runner().snapshot().tip_measured;
+    if (safety::under_skin(a, tip)) inserting = std::min(inserting, slack(a, tip));
+    if ((tip - route.route.front().tip).norm() > part) break;
+  }
+  ASSERT_NE(rig.state().find("Puncture"), std::string::npos) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::abort).rfind("ok abort", 0), 0u) << rig.state();
+  double withdrawing = 1e300;
+  bool outside = false;
+  for (int k = 0; k < 60000 && !outside; ++k) {
+    rig.tick();
+    const kin::Vec3 tip = rig.ctrl->runner().snapshot().tip_measured;
+    if (safety::under_skin(a, tip)) withdrawing = std::min(withdrawing, slack(a, tip));
+    const std::string st = rig.state();
+    outside = st.find("Withdrawing") == std::string::npos && st.find("Fault") == std::string::npos;
+  }
+  ASSERT_TRUE(outside) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), 0u) << rig.state();
+  ASSERT_LT(inserting, 1e300) << "the tip never went under the skin";
+  EXPECT_GT(withdrawing, 0.0) << "the withdrawal came within a margin (insertion's slack " << inserting * 1e3 << " mm)";
+  EXPECT_GT(withdrawing, inserting - 0.2e-3) << "the withdrawal left the insertion's track: slack " << withdrawing * 1e3
+                                             << " mm, insertion " << inserting * 1e3 << " mm";
+  std::printf("abort at %.0f %% of the route: slack to the margins inserting %.3f mm, withdrawing %.3f mm\n", GetParam() * 100,
+              inserting * 1e3, withdrawing * 1e3);
+}
+
+INSTANTIATE_TEST_SUITE_P(AlongTheRoute, AbortMidPuncture, ::testing::Values(0.3, 0.5, 0.7, 0.9));
 
 }  // namespace
 }  // namespace pcnl::fsm

@@ -52,8 +52,7 @@ TEST(Anatomy, GivenThePhantomWhenBuiltThenEveryObstacleIsAZoneAndTheKidneyIsNot)
   for (const plan::Structure& st : p.s.structures) obstacles += st.obstacle ? 1 : 0;
   EXPECT_EQ(p.a.count, obstacles);
   EXPECT_EQ(p.zone("kidney"), -1);
-  EXPECT_DOUBLE_EQ(p.a.zones[p.zone("rod")].margin, 5e-3 - plan::kTrackingAllowance) << "bone: 5 mm less the allowance";
-  EXPECT_DOUBLE_EQ(plan::anatomy_regions(p.s, 32, 0.0).zones[p.zone("rod")].margin, 5e-3);
+  EXPECT_DOUBLE_EQ(p.a.zones[p.zone("rod")].margin, 5e-3) << "bone: its full 5 mm";
   EXPECT_DOUBLE_EQ(p.a.tool_radius, p.s.tool.radius);
 }
 
