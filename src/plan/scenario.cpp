@@ -18,91 +18,36 @@ constexpr double kMm = 1e-3;
 
 const char* kClassNames[kTissueClasses] = {"bone", "organ", "vessel", "tissue_surface"};
 
-Vec3 vec_mm(TomlTable& t, std::string_view key) {
-  const auto a = t.numbers<3>(key);
+using config::Range;
+
+// The ranges of a scenario's numbers (docs/config-ranges.md; the shipped files' comments say the
+// same). Structure shapes are read by the shared region reader, with its ranges.
+constexpr Range kBodyMm{-kBodyBox / kMm, kBodyBox / kMm, "mm"};  // a position, each coordinate
+constexpr Range kDirection{-1, 1, ""};                           // a direction's component
+constexpr Range kMarginMm{0, 50, "mm"};                          // clearance beyond the tool's radius
+
+/// A position [m] with each coordinate inside the body box (kBodyBox).
+Vec3 vec_in_body(TomlTable& t, std::string_view key) {
+  const auto a = t.numbers_in<3>(key, kBodyMm);
   return Vec3(a[0], a[1], a[2]) * kMm;
 }
 
-std::string vec_text(const Vec3& v, double scale) {
-  return "[" + format_number(v.x() / scale) + ", " + format_number(v.y() / scale) + ", " + format_number(v.z() / scale) + "]";
-}
-
-/// Fails `key` unless every coordinate of p [m] is inside the body box (kBodyBox).
-void require_in_body(const TomlTable& t, std::string_view key, const Vec3& p, const std::string& what = "") {
-  if (!(p.cwiseAbs().maxCoeff() <= kBodyBox)) {
-    t.fail(key, what + "expected each coordinate in [-" + format_number(kBodyBox / kMm) + ", " + format_number(kBodyBox / kMm) +
-                    "] mm (the body box around the robot base), found " + vec_text(p, kMm) + " mm");
-  }
-}
-
-/// Fails `key` unless the size v [m] is in (0, kMaxStructureSize].
-void require_size(const TomlTable& t, std::string_view key, double v, const std::string& what = "") {
-  if (!(v > 0 && v <= kMaxStructureSize)) {
-    t.fail(key,
-           what + "expected a value in (0, " + format_number(kMaxStructureSize / kMm) + "] mm, found " + format_number(v / kMm));
-  }
-}
-
-Vec3 vec_in_body(TomlTable& t, std::string_view key) {
-  const Vec3 p = vec_mm(t, key);
-  require_in_body(t, key, p);
-  return p;
-}
-
+/// A direction, normalised: each component in [-1, 1], not all zero.
 Vec3 unit(TomlTable& t, std::string_view key) {
-  const auto a = t.numbers<3>(key);
+  const auto a = t.numbers_in<3>(key, kDirection);
   const Vec3 v(a[0], a[1], a[2]);
   if (v.norm() < 1e-9) t.fail(key, "expected a non-zero direction, found [0, 0, 0]");
-  if (!(v.norm() <= 1e6)) t.fail(key, "expected a direction of length in [1e-9, 1e6], found " + vec_text(v, 1.0));
   return v.normalized();
 }
 
-/// A structure's sizes and positions, within physical ranges (the shape reader checks only that
-/// sizes are positive): a 1e308 radius or a metre-for-millimetre slip is refused at its key.
-void check_region_ranges(TomlTable& t, const safety::ConvexRegion& r) {
-  using safety::Shape;
-  switch (r.shape) {
-    case Shape::sphere: require_size(t, "radius_mm", r.radius); break;
-    case Shape::box:
-    case Shape::ellipsoid: {
-      const char* key = r.shape == Shape::box ? "half_extents_mm" : "semi_axes_mm";
-      for (int i = 0; i < 3; ++i) require_size(t, key, r.half_extents[i], "element " + std::to_string(i + 1) + ": ");
-      break;
-    }
-    case Shape::capsule:
-    case Shape::cylinder:
-      require_in_body(t, "from_mm", r.p0);
-      require_in_body(t, "to_mm", r.p1);
-      require_size(t, "radius_mm", r.radius);
-      break;
-    case Shape::hull:
-      for (int i = 0; i < r.hull_count; ++i) {
-        require_in_body(t, "points_mm", Vec3(r.hull[i][0], r.hull[i][1], r.hull[i][2]), "point " + std::to_string(i + 1) + ": ");
-      }
-      break;
-  }
-  if (r.shape != Shape::capsule && r.shape != Shape::cylinder && r.shape != Shape::hull)
-    require_in_body(t, "center_mm", r.center);
-  if (t.has("rpy_deg")) {
-    const auto rpy = t.numbers<3>("rpy_deg");
-    for (int i = 0; i < 3; ++i) {
-      if (!(std::abs(rpy[i]) <= 360)) {
-        t.fail("rpy_deg",
-               "element " + std::to_string(i + 1) + ": expected a value in [-360, 360] deg, found " + format_number(rpy[i]));
-      }
-    }
-  }
+double mm_in(TomlTable& t, std::string_view key, const Range& r) { return t.number_in(key, r) * kMm; }
+
+double mm_or(TomlTable& t, std::string_view key, double fallback_m, const Range& r) {
+  return t.number_in_or(key, fallback_m / kMm, r) * kMm;
 }
 
-double mm_in(TomlTable& t, std::string_view key, double lo, double hi) {
-  const double v = t.number(key);
-  t.require_range(key, v, lo, hi);
-  return v * kMm;
-}
-
-double mm_or(TomlTable& t, std::string_view key, double fallback, double lo, double hi) {
-  if (!t.has(key)) return fallback * kMm;
-  return mm_in(t, key, lo, hi);
+int whole_or(TomlTable& t, std::string_view key, int fallback, const Range& r) {
+  return static_cast<int>(t.integer_in_or(key, fallback, r));
 }
 
 std::string mm(double metres) { return format_number(std::round(metres / kMm * 100) / 100) + " mm"; }
@@ -116,48 +61,39 @@ void read_skin(TomlTable t, Scenario& s) {
   if (in_plane.norm() < 0.5) t.fail("u_axis", "expected a direction in the skin plane (at least 30° from the normal)");
   k.u_axis = in_plane.normalized();
   k.v_axis = k.normal.cross(k.u_axis);
-  const auto half = t.numbers<2>("half_size_mm");
-  for (int i = 0; i < 2; ++i) {
-    if (!(half[i] > 0 && half[i] <= 200)) {
-      t.fail("half_size_mm", "element " + std::to_string(i + 1) + ": expected 0 to 200 mm, found " + format_number(half[i]));
-    }
-  }
+  const auto half = t.numbers_in<2>("half_size_mm", Range{0.5, 200, "mm"});
   k.half_u = half[0] * kMm, k.half_v = half[1] * kMm;
-  k.stiffness = t.number("stiffness_n_per_mm");
-  t.require_range("stiffness_n_per_mm", k.stiffness, 1e-6, 100.0);
-  k.stiffness *= 1e3;
-  k.max_stretch = mm_in(t, "max_stretch_mm", 0.1, 50.0);
-  const double a = t.number_or("max_entry_angle_deg", 60.0);
-  t.require_range("max_entry_angle_deg", a, 1.0, 89.0);
-  k.max_entry_angle = kin::deg_to_rad(a);
+  k.stiffness = t.number_in("stiffness_n_per_mm", {1e-6, 100, "N/mm"}) * 1e3;
+  k.max_stretch = mm_in(t, "max_stretch_mm", {0.1, 50, "mm"});
+  k.max_entry_angle = kin::deg_to_rad(t.number_in_or("max_entry_angle_deg", 60.0, {1, 89, "deg"}));
   t.finish();
 }
 
 void read_tool(TomlTable t, Scenario& s) {
   s.tool.name = t.string("name");
-  s.tool.radius = mm_in(t, "radius_mm", 0.05, 10.0);
-  const double bend = mm_in(t, "min_bend_radius_mm", 10.0, 1e7);
+  s.tool.radius = mm_in(t, "radius_mm", {0.05, 10, "mm"});
+  const double bend = mm_in(t, "min_bend_radius_mm", {10, 1e7, "mm"});
   s.tool.max_curvature = 1.0 / bend;
   t.finish();
 }
 
 void read_margins(TomlTable t, Scenario& s) {
-  for (int c = 0; c < kTissueClasses; ++c) s.margins[c] = mm_in(t, kClassNames[c], 0.0, 50.0);
+  for (int c = 0; c < kTissueClasses; ++c) s.margins[c] = mm_in(t, kClassNames[c], kMarginMm);
   t.finish();
 }
 
 void read_planner(TomlTable t, Scenario& s) {
   PlannerSettings& p = s.planner;
-  p.control_points = static_cast<int>(t.integer_or("control_points", p.control_points, 3, 5));
-  p.corridor_radius = mm_or(t, "corridor_radius_mm", p.corridor_radius / kMm, 1.0, 200.0);
-  p.samples = static_cast<int>(t.integer_or("samples", p.samples, 20, 400));
+  p.control_points = whole_or(t, "control_points", p.control_points, {3, 5, "points"});
+  p.corridor_radius = mm_or(t, "corridor_radius_mm", p.corridor_radius, {1, 200, "mm"});
+  p.samples = whole_or(t, "samples", p.samples, {20, 400, "samples"});
   if (p.samples % 4 != 0)
     t.fail("samples", "expected a multiple of 4 (Gauss–Legendre groups of 4), found " + std::to_string(p.samples));
-  p.influence = mm_or(t, "influence_mm", p.influence / kMm, 1.0, 100.0);
-  p.population = static_cast<int>(t.integer_or("population", p.population, 8, 10000));
+  p.influence = mm_or(t, "influence_mm", p.influence, {1, 100, "mm"});
+  p.population = whole_or(t, "population", p.population, {8, 10000, ""});
   if (p.population % 2 != 0) t.fail("population", "expected an even number, found " + std::to_string(p.population));
-  p.generations = static_cast<int>(t.integer_or("generations", p.generations, 0, 100000));
-  p.seed = static_cast<std::uint64_t>(t.integer_or("seed", 1, 0, INT64_MAX));
+  p.generations = whole_or(t, "generations", p.generations, {0, 100000, ""});
+  p.seed = static_cast<std::uint64_t>(t.integer_in_or("seed", 1, {0, 2147483647, ""}));
   t.finish();
 }
 
@@ -179,13 +115,12 @@ void read_structures(TomlTable& root, Scenario& s) {
   for (TomlTable& t : structures) {
     Structure st;
     st.region = safety::read_region(t);
-    check_region_ranges(t, st.region);
     st.name = st.region.name.data();
     unique(t, names, st.name, "structure");
     st.tissue = read_class(t);
     st.obstacle = t.boolean_or("obstacle", true);
     st.margin = s.margins[static_cast<int>(st.tissue)];
-    if (t.has("margin_mm")) st.margin = mm_in(t, "margin_mm", 0.0, 50.0);
+    if (t.has("margin_mm")) st.margin = mm_in(t, "margin_mm", kMarginMm);
     t.finish();
     s.structures.push_back(st);
   }
@@ -248,9 +183,7 @@ void read_targets(TomlTable& root, Scenario& s) {
     if (t.has("approach_axis")) {
       g.has_approach = true;
       g.approach_axis = unit(t, "approach_axis");
-      const double a = t.number("max_approach_deg");
-      t.require_range("max_approach_deg", a, 1.0, 90.0);
-      g.max_approach_angle = kin::deg_to_rad(a);
+      g.max_approach_angle = kin::deg_to_rad(t.number_in("max_approach_deg", {1, 90, "deg"}));
     }
     t.finish();
     s.targets.push_back(g);

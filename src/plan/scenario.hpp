@@ -3,7 +3,9 @@
 // the tool and planner settings. Read from TOML, validated with errors naming file, key and line;
 // a scenario that loads is self-consistent (entries on the skin, targets inside the body and
 // clear of every obstacle). Whether the Meca500 reaches it is a separate check (reach.hpp) since
-// it needs the robot's config.
+// it needs the robot's config. Every number has a physical range (docs/config-ranges.md), refused
+// outside it as "file:line:col: key: expected a value in [a, b] unit, found v"; structure shapes
+// have the shared region reader's (src/safety/region_config.hpp).
 //
 // The hash covers what a path depends on (anatomy, skin, entries, targets, tool), not comments,
 // description or planner settings: a path file carries it, and is refused against any scenario
@@ -30,8 +32,6 @@ const char* name(TissueClass c);
 /// robot base on each axis: a patient on the table beside a Meca500 (reach 0.33 m), with room to
 /// spare; a value outside is a typo or a unit mistake (metres written as millimetres).
 inline constexpr double kBodyBox = 1.0;
-/// [m] The largest size (semi-axis, half extent, radius, length) of a structure: a body's width.
-inline constexpr double kMaxStructureSize = 0.5;
 
 struct Structure {
   std::string name;
