@@ -1,7 +1,8 @@
 // Physical ranges of every numeric key of the shipped config files (docs/config-ranges.md): for
 // each key, a value just below its range, just above it, NaN, ±inf and 1e308 are refused with
 // "file:line:col: key: expected a value in [a, b] unit, found v" at the value itself, and the
-// shipped files load. Files named by a key that cannot be read are reported at that key.
+// shipped files load (field.toml and the phantom scenario included). Files named by a key that
+// cannot be read are reported at that key.
 #include <unistd.h>
 #include <cmath>
 #include <filesystem>
@@ -15,6 +16,8 @@
 #include "src/config/box_config.hpp"
 #include "src/config/robot_config.hpp"
 #include "src/config/toml_table.hpp"
+#include "src/field/field_config.hpp"
+#include "src/plan/scenario.hpp"
 #include "src/safety/safety_config.hpp"
 #include "test/support/kin_fixtures.hpp"
 
@@ -31,12 +34,20 @@ struct RangeCase {
   double lo, hi;       ///< the documented range
   const char* unit;    ///< "" for none
   bool whole = false;  ///< an integer key
+  /// Why the bounds themselves may not load (a tie to another key), or null.
+  const char* tie = nullptr;
 };
+
+constexpr const char* kClearance = "tied to the entries and targets (on the skin, under it, clear of obstacles)";
+constexpr const char* kInfluence = "tied: planner.influence_mm at least the largest margin + 1 mm";
+constexpr const char* kMinMax = "tied: max at least min + 1 mm";
 
 void load(const std::string& file, const std::string& text) {
   if (file == "config/meca500.toml") parse_robot_config(text, file);
   else if (file == "config/safety.toml") safety::parse_safety_limits(text, file);
   else if (file == "config/bending.toml") bend::parse_bend_config(text, file);
+  else if (file == "config/field.toml") field::parse_field_config(text, file);
+  else if (file == "config/scenarios/phantom.toml") plan::parse_scenario(text, file);
   else parse_box_config(text, file);
 }
 
@@ -165,6 +176,85 @@ const RangeCase kCases[] = {
     {"config/sim.toml", "seed      = 1", "seed      = {}", "operator.seed", 0, 1e9, "", true},
     {"config/sim.toml", "pace_mm_s = 6", "pace_mm_s = {}", "operator.pace_mm_s", 0.5, 50, "mm/s"},
     {"config/sim.toml", "idle_timeout_s = 60", "idle_timeout_s = {}", "control.idle_timeout_s", 1, 86400, "s"},
+    // field.toml
+    {"config/field.toml", "resample_spacing_mm = 1.0", "resample_spacing_mm = {}", "field.resample_spacing_mm", 0.05, 20, "mm"},
+    {"config/field.toml", "sigma_factor        = 1.2", "sigma_factor        = {}", "field.sigma_factor", 0.25, 5, ""},
+    {"config/field.toml", "push_n              = 1.0", "push_n              = {}", "field.push_n", 0, 10, "N"},
+    {"config/field.toml", "damping_n_s_m       = 5.0", "damping_n_s_m       = {}", "field.damping_n_s_m", 0, 200, "N s/m"},
+    {"config/field.toml", "cutoff_weight       = 1e-13", "cutoff_weight       = {}", "field.cutoff_weight", 0, 1e-3, ""},
+    {"config/field.toml", "outside_n_m   = 400", "outside_n_m   = {}", "stiffness.outside_n_m", 0, 5000, "N/m"},
+    {"config/field.toml", "inside_n_m    = 800", "inside_n_m    = {}", "stiffness.inside_n_m", 0, 5000, "N/m"},
+    {"config/field.toml", "transition_mm = 10", "transition_mm = {}", "stiffness.transition_mm", 0.1, 100, "mm"},
+    {"config/field.toml", "center_mm     = [200, 0, 140]", "center_mm     = [{}, 0, 140]", "stiffness.center_mm[1]", -2000, 2000,
+     "mm"},
+    {"config/field.toml", "radius_mm     = 60", "radius_mm     = {}", "stiffness.radius_mm", 1, 1000, "mm"},
+    {"config/field.toml", "normal        = [0, 0, 1]", "normal        = [0, 0, {}]", "stiffness.normal[3]", -1, 1, ""},
+    {"config/field.toml", "margin_mm  = 20", "margin_mm  = {}", "grid.margin_mm", 0, 500, "mm"},
+    {"config/field.toml", "resolution = 128", "resolution = {}", "grid.resolution", 2, 1024, "nodes", true},
+    {"config/field.toml", "max_force_n = 8.0", "max_force_n = {}", "render.max_force_n", 0, 9, "N"},
+    {"config/field.toml", "workspace_min_mm = [-500, -500, -200]", "workspace_min_mm = [{}, -500, -200]",
+     "demonstrations.workspace_min_mm[1]", -2000, 2000, "mm", false, kMinMax},
+    {"config/field.toml", "workspace_max_mm = [500, 500, 600]", "workspace_max_mm = [500, 500, {}]",
+     "demonstrations.workspace_max_mm[3]", -2000, 2000, "mm", false, kMinMax},
+    {"config/field.toml", "max_step_mm      = 5", "max_step_mm      = {}", "demonstrations.max_step_mm", 0.01, 100, "mm"},
+    {"config/field.toml", "max_points       = 1000000", "max_points       = {}", "demonstrations.max_points", 1000, 1e7, "points",
+     true},
+    {"config/field.toml", "route_margin_mm = 5", "route_margin_mm = {}", "load.route_margin_mm", 0, 100, "mm"},
+    {"config/field.toml", "force_factor    = 3", "force_factor    = {}", "load.force_factor", 1, 100, ""},
+    // scenarios/phantom.toml (the default scenario of sim.toml and box.toml); structures have the
+    // shared region reader's ranges, as safety.toml's forbidden regions
+    {"config/scenarios/phantom.toml", "radius_mm = 0.64", "radius_mm = {}", "tool.radius_mm", 0.05, 10, "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "min_bend_radius_mm = 150", "min_bend_radius_mm = {}", "tool.min_bend_radius_mm", 10, 1e7,
+     "mm"},
+    {"config/scenarios/phantom.toml", "center_mm = [200, 0, 140]", "center_mm = [200, 0, {}]", "skin.center_mm[3]", -1000, 1000,
+     "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "normal = [0, 0, 1]", "normal = [0, 0, {}]", "skin.normal[3]", -1, 1, "", false,
+     kClearance},
+    {"config/scenarios/phantom.toml", "u_axis = [1, 0, 0]", "u_axis = [{}, 0, 0]", "skin.u_axis[1]", -1, 1, ""},
+    {"config/scenarios/phantom.toml", "half_size_mm = [32, 36]", "half_size_mm = [{}, 36]", "skin.half_size_mm[1]", 0.5, 200,
+     "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "stiffness_n_per_mm = 0.4", "stiffness_n_per_mm = {}", "skin.stiffness_n_per_mm", 1e-6, 100,
+     "N/mm"},
+    {"config/scenarios/phantom.toml", "max_stretch_mm = 6", "max_stretch_mm = {}", "skin.max_stretch_mm", 0.1, 50, "mm"},
+    {"config/scenarios/phantom.toml", "max_entry_angle_deg = 40", "max_entry_angle_deg = {}", "skin.max_entry_angle_deg", 1, 89,
+     "deg"},
+    {"config/scenarios/phantom.toml", "bone = 5", "bone = {}", "margins_mm.bone", 0, 50, "mm", false, kInfluence},
+    {"config/scenarios/phantom.toml", "organ = 3", "organ = {}", "margins_mm.organ", 0, 50, "mm", false, kInfluence},
+    {"config/scenarios/phantom.toml", "vessel = 3", "vessel = {}", "margins_mm.vessel", 0, 50, "mm", false, kInfluence},
+    {"config/scenarios/phantom.toml", "tissue_surface = 1", "tissue_surface = {}", "margins_mm.tissue_surface", 0, 50, "mm",
+     false, kInfluence},
+    {"config/scenarios/phantom.toml", "control_points = 3", "control_points = {}", "planner.control_points", 3, 5, "points",
+     true},
+    {"config/scenarios/phantom.toml", "corridor_radius_mm = 30", "corridor_radius_mm = {}", "planner.corridor_radius_mm", 1, 200,
+     "mm"},
+    {"config/scenarios/phantom.toml", "samples = 100", "samples = {}", "planner.samples", 20, 400, "samples", true},
+    {"config/scenarios/phantom.toml", "influence_mm = 15", "influence_mm = {}", "planner.influence_mm", 1, 100, "mm", false,
+     kInfluence},
+    {"config/scenarios/phantom.toml", "population = 200", "population = {}", "planner.population", 8, 10000, "", true},
+    {"config/scenarios/phantom.toml", "generations = 250", "generations = {}", "planner.generations", 0, 100000, "", true},
+    {"config/scenarios/phantom.toml", "seed = 1", "seed = {}", "planner.seed", 0, 2147483647, "", true},
+    {"config/scenarios/phantom.toml", "position_mm = [200, 0, 140]", "position_mm = [{}, 0, 140]", "entry[1].position_mm[1]",
+     -1000, 1000, "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "position_mm = [196, -34, 58]", "position_mm = [196, -34, {}]", "target[1].position_mm[3]",
+     -1000, 1000, "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "approach_axis = [0.3, 0.0, -1.0]", "approach_axis = [{}, 0.0, -1.0]",
+     "target[3].approach_axis[1]", -1, 1, ""},
+    {"config/scenarios/phantom.toml", "max_approach_deg = 30", "max_approach_deg = {}", "target[3].max_approach_deg", 1, 90,
+     "deg"},
+    {"config/scenarios/phantom.toml", "center_mm = [240, 0, 2.5]", "center_mm = [{}, 0, 2.5]", "structure[1].center_mm[1]", -800,
+     800, "mm"},
+    {"config/scenarios/phantom.toml", "half_extents_mm = [90, 80, 2.5]", "half_extents_mm = [90, 80, {}]",
+     "structure[1].half_extents_mm[3]", 0.5, 800, "mm", false, kClearance},
+    {"config/scenarios/phantom.toml", "from_mm = [150, -16, 126]", "from_mm = [150, -16, {}]", "structure[7].from_mm[3]", -800,
+     800, "mm"},
+    {"config/scenarios/phantom.toml", "radius_mm = 5", "radius_mm = {}", "structure[7].radius_mm", 0.5, 800, "mm", false,
+     kClearance},
+    {"config/scenarios/phantom.toml", "semi_axes_mm = [34, 58, 28]", "semi_axes_mm = [{}, 58, 28]",
+     "structure[8].semi_axes_mm[1]", 0.5, 800, "mm"},
+    {"config/scenarios/phantom.toml", "rpy_deg = [0, 0, -20]", "rpy_deg = [0, 0, {}]", "structure[8].rpy_deg[3]", -360, 360,
+     "deg"},
+    {"config/scenarios/phantom.toml", "margin_mm = 2", "margin_mm = {}", "structure[9].margin_mm", 0, 50, "mm", false,
+     kClearance},
 };
 
 std::string range_of(const RangeCase& c) {
@@ -216,21 +306,33 @@ TEST_P(EveryNumericKey, GIVEN_a_value_outside_its_range_WHEN_loading_THEN_the_me
   }
 }
 
+/// The shipped file with the key's value set to `v`, as the file's text.
+std::string with_value(const RangeCase& c, double v) {
+  std::string to = c.to;
+  to.replace(to.find("{}"), 2, c.whole ? std::to_string(static_cast<long long>(v)) : format_number(v));
+  std::string text = testing::repo_text(c.file);
+  text.replace(text.find(c.from), std::string(c.from).size(), to);
+  return text;
+}
+
 TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads) {
   const RangeCase& c = GetParam();
   const std::string key = c.key;
-  for (const char* tied : {"workspace", "limits", "damping", "tolerance_m", "_id", "tool.tip", "device_to_base", "outer_diameter"}) {
-    if (key.find(tied) != std::string::npos)
-      GTEST_SKIP() << "tied to another key (min < max, lower < upper, ordered "
-                      "tolerances, distinct ids, the shaft line, a rotation)";
+  if (!c.tie) {
+    for (const char* tied :
+         {"workspace", "limits", "ik.damping", "tolerance_m", "_id", "tool.tip", "device_to_base", "outer_diameter"}) {
+      if (key.find(tied) != std::string::npos)
+        GTEST_SKIP() << "tied to another key (min < max, lower < upper, ordered "
+                        "tolerances, distinct ids, the shaft line, a rotation)";
+    }
   }
-  const std::string shipped = testing::repo_text(c.file);
+  // A key tied to others (a scenario's margins, sizes and positions and the targets' clearance)
+  // may not load at its bounds, but its own range check must let them through.
+  const std::string own = key + ": expected a " + (c.whole ? "whole number" : "value") + " in";
   for (const double v : {c.lo, c.hi}) {
-    std::string to = c.to;
-    to.replace(to.find("{}"), 2, c.whole ? std::to_string(static_cast<long long>(v)) : format_number(v));
-    std::string text = shipped;
-    text.replace(text.find(c.from), std::string(c.from).size(), to);
-    EXPECT_EQ(error_of(c.file, text), "(no error)") << c.key << " = " << v;
+    const std::string msg = error_of(c.file, with_value(c, v));
+    if (c.tie) EXPECT_EQ(msg.find(own), std::string::npos) << key << " = " << v << " (" << c.tie << "): " << msg;
+    else EXPECT_EQ(msg, "(no error)") << key << " = " << v;
   }
 }
 
@@ -245,6 +347,24 @@ TEST(ConfigRanges, GIVEN_the_shipped_files_WHEN_loading_THEN_each_loads) {
   EXPECT_NO_THROW(safety::load_safety_limits(testing::repo_path("config/safety.toml")));
   EXPECT_NO_THROW(load_box_config(testing::repo_path("config/sim.toml")));
   EXPECT_NO_THROW(load_box_config(testing::repo_path("config/box.toml")));
+  EXPECT_NO_THROW(bend::load_bend_config(testing::repo_path("config/bending.toml")));
+  EXPECT_NO_THROW(field::load_field_config(testing::repo_path("config/field.toml")));
+  EXPECT_NO_THROW(plan::load_scenario(testing::repo_path("config/scenarios/phantom.toml")));
+  EXPECT_NO_THROW(plan::load_scenario(testing::repo_path("config/scenarios/patient.toml")));
+}
+
+TEST(ConfigRanges, GIVEN_a_zero_direction_in_field_or_scenario_WHEN_loading_THEN_the_key_says_it_must_not_be_zero) {
+  // Each component is in its range [-1, 1], but [0, 0, 0] is no direction.
+  const std::string field_text = testing::repo_text("config/field.toml");
+  const std::string f =
+      error_of("config/field.toml", testing::replaced(field_text, "normal        = [0, 0, 1]", "normal        = [0, 0, 0]"));
+  EXPECT_NE(f.find("config/field.toml:20:17: stiffness.normal: expected a non-zero direction, found [0, 0, 0]"),
+            std::string::npos)
+      << f;
+  const std::string scenario = testing::repo_text("config/scenarios/phantom.toml");
+  const std::string s = error_of("config/scenarios/phantom.toml",
+                                 testing::replaced(scenario, "approach_axis = [0.3, 0.0, -1.0]", "approach_axis = [0, 0, 0]"));
+  EXPECT_NE(s.find("target[3].approach_axis: expected a non-zero direction, found [0, 0, 0]"), std::string::npos) << s;
 }
 
 /// A sim.toml copied beside the shipped files (so its relative names resolve) with one edit.

@@ -548,11 +548,13 @@ TEST(FieldConfig, TheDemonstrationAndLoadChecksCannotBeSwitchedOff) {
   const struct {
     const char *from, *to, *expect;
   } cases[] = {
-      {"max_step_mm      = 5", "max_step_mm      = 1e308", "demonstrations.max_step_mm: expected a number from 0.01 to 100"},
+      {"max_step_mm      = 5", "max_step_mm      = 1e308",
+       "f.toml:33:20: demonstrations.max_step_mm: expected a value in [0.01, 100] mm, found 1e+308"},
       {"max_points       = 1000000", "max_points       = 100000000000", "demonstrations.max_points"},
-      {"workspace_max_mm = [500, 500, 600]", "workspace_max_mm = [500, 500, -300]", "demonstrations.workspace_max_mm"},
-      {"force_factor    = 3", "force_factor    = 1e9", "load.force_factor: expected a number from 1 to 100"},
-      {"route_margin_mm = 5", "route_margin_mm = -1", "load.route_margin_mm: expected a number from 0 to 100"},
+      {"workspace_max_mm = [500, 500, 600]", "workspace_max_mm = [500, 500, -300]",
+       "demonstrations.workspace_max_mm: element 3: expected at least workspace_min_mm + 1 mm (-199), found -300"},
+      {"force_factor    = 3", "force_factor    = 1e9", "load.force_factor: expected a value in [1, 100], found 1e+09"},
+      {"route_margin_mm = 5", "route_margin_mm = -1", "load.route_margin_mm: expected a value in [0, 100] mm, found -1"},
   };
   for (const auto& c : cases) {
     std::string t = text;

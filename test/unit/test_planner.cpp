@@ -177,7 +177,7 @@ radius_mm = 5
        "target[1].position_mm: expected a point at least 5 mm under the skin, found it 2 mm under"},
       {replaced(ok, "kind = \"stone\"", "kind = \"pebble\""), "target[1].kind: expected \"stone\" or \"calyx\""},
       {replaced(ok, "min_bend_radius_mm = 150", "min_bend_radius_mm = 1"),
-       "tool.min_bend_radius_mm: expected a number from 10 to"},
+       "tool.min_bend_radius_mm: expected a value in [10, 1e+07] mm, found 1"},
       {replaced(ok, "population = 60", "population = 61"), "planner.population: expected an even number, found 61"},
       {replaced(ok, "[planner]", "[planner]\nsamples = 50"), "planner.samples: expected a multiple of 4"},
       {replaced(ok, "normal = [0, 0, 1]", "normal = [0, 0, 0]"), "skin.normal: expected a non-zero direction"},

@@ -1,6 +1,7 @@
 // Scenario files' numbers within physical ranges (issue 17 point 4): positions inside the body
-// box around the robot base, structure sizes in (0, 500] mm, directions of sane length, angles in
-// [-360, 360] deg; each refusal names file:line:col, the key, the range and the value found.
+// box around the robot base, structure sizes in the shared region reader's [0.5, 800] mm,
+// direction components in [-1, 1], angles in [-360, 360] deg; each refusal names file:line:col,
+// the key, the range and the value found.
 #include <string>
 
 #include <gtest/gtest.h>
@@ -49,14 +50,15 @@ TEST(ScenarioRanges, GivenAPositionOutsideTheBodyBoxWhenLoadedThenItIsRefused) {
   const std::string why = refusal("from_mm = [150, -16, 126]", "from_mm = [150, -16, 126000]");
   EXPECT_TRUE(has(why, "structure[7].from_mm[3]: expected a value in [-800, 800] mm")) << why;
   EXPECT_TRUE(has(why, "found 126000")) << why;
-  EXPECT_TRUE(has(refusal("center_mm = [200, 0, 140]", "center_mm = [200, 0, 1e308]"), "center_mm: expected each coordinate in"));
+  EXPECT_TRUE(has(refusal("center_mm = [200, 0, 140]", "center_mm = [200, 0, 1e308]"),
+                  "skin.center_mm[3]: expected a value in [-1000, 1000] mm, found 1e+308"));
   EXPECT_TRUE(has(refusal("center_mm = [215, 0, 64]", "center_mm = [215, 0, -2000]"),
                   "center_mm[3]: expected a value in [-800, 800] mm"));
 }
 
 TEST(ScenarioRanges, GivenAnOverflowingDirectionWhenLoadedThenItIsRefused) {
   const std::string why = refusal("normal = [0, 0, 1]", "normal = [0, 0, 1e300]");
-  EXPECT_TRUE(has(why, "normal: expected a direction of length in [1e-9, 1e6], found [0, 0, 1e+300]")) << why;
+  EXPECT_TRUE(has(why, "skin.normal[3]: expected a value in [-1, 1], found 1e+300")) << why;
 }
 
 TEST(ScenarioRanges, GivenAnAngleBeyondATurnWhenLoadedThenItIsRefused) {
