@@ -1,8 +1,8 @@
 // Physical ranges of every numeric key of the shipped config files (docs/config-ranges.md): for
 // each key, a value just below its range, just above it, NaN, ±inf and 1e308 are refused with
-// "file:line:col: key: expected a value in [a, b] unit, found v" at the value itself, and the
-// shipped files load (field.toml and the phantom scenario included). Files named by a key that
-// cannot be read are reported at that key.
+// "file:line:col: key: expected a value in [a, b] unit, found v" at the value itself; the bounds
+// load (a key tied to another: its own range admits them); the shipped files load (field.toml and
+// the scenarios included). Files named by a key that cannot be read are reported at that key.
 #include <unistd.h>
 #include <cmath>
 #include <filesystem>
@@ -315,24 +315,28 @@ std::string with_value(const RangeCase& c, double v) {
   return text;
 }
 
-TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads) {
-  const RangeCase& c = GetParam();
+/// Why the bounds of `c` may not load (a tie to another key), or null when they must.
+const char* tie_of(const RangeCase& c) {
+  if (c.tie) return c.tie;
   const std::string key = c.key;
-  if (!c.tie) {
-    for (const char* tied :
-         {"workspace", "limits", "ik.damping", "tolerance_m", "_id", "tool.tip", "device_to_base", "outer_diameter"}) {
-      if (key.find(tied) != std::string::npos)
-        GTEST_SKIP() << "tied to another key (min < max, lower < upper, ordered "
-                        "tolerances, distinct ids, the shaft line, a rotation)";
-    }
+  for (const char* tied : {"workspace", "limits", "ik.damping", "ik.tolerance_m", "ik.degraded_tolerance_m", "_id", "tool.tip",
+                           "device_to_base", "outer_diameter"}) {
+    if (key.find(tied) != std::string::npos)
+      return "tied to another key (min < max, lower < upper, ordered tolerances, distinct ids, the shaft line, a rotation)";
   }
-  // A key tied to others (a scenario's margins, sizes and positions and the targets' clearance)
-  // may not load at its bounds, but its own range check must let them through.
-  const std::string own = key + ": expected a " + (c.whole ? "whole number" : "value") + " in";
+  return nullptr;
+}
+
+TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads) {
+  // A key tied to others (min < max, a scenario's margins and the targets' clearance, ...) may
+  // not load at its bounds, but its own range check must let them through.
+  const RangeCase& c = GetParam();
+  const char* tie = tie_of(c);
+  const std::string own = std::string(c.key) + ": expected a " + (c.whole ? "whole number" : "value") + " in";
   for (const double v : {c.lo, c.hi}) {
     const std::string msg = error_of(c.file, with_value(c, v));
-    if (c.tie) EXPECT_EQ(msg.find(own), std::string::npos) << key << " = " << v << " (" << c.tie << "): " << msg;
-    else EXPECT_EQ(msg, "(no error)") << key << " = " << v;
+    if (tie) EXPECT_EQ(msg.find(own), std::string::npos) << c.key << " = " << v << " (" << tie << "): " << msg;
+    else EXPECT_EQ(msg, "(no error)") << c.key << " = " << v;
   }
 }
 
