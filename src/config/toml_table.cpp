@@ -301,16 +301,6 @@ void TomlTable::finish() const {
   }
 }
 
-void TomlTable::require_positive(std::string_view key, double value) const {
-  if (!(value > 0.0)) fail(key, "expected a number > 0, found " + format_number(value));
-}
-
-void TomlTable::require_range(std::string_view key, double value, double lo, double hi) const {
-  if (!(value >= lo && value <= hi)) {
-    fail(key, "expected a number from " + format_number(lo) + " to " + format_number(hi) + ", found " + format_number(value));
-  }
-}
-
 // ------------------------------------------------------------------------------ ranges
 
 namespace {

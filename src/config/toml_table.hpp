@@ -121,10 +121,6 @@ class TomlTable {
   /// Throws a ConfigError located at `key` (or at the table when it is absent).
   [[noreturn]] void fail(std::string_view key, const std::string& message) const;
 
-  /// Range checks that throw "expected …, found …" at `key`.
-  void require_positive(std::string_view key, double value) const;
-  void require_range(std::string_view key, double value, double lo, double hi) const;
-
   const std::string& file() const { return file_; }
   std::string dotted(std::string_view key) const;
 
