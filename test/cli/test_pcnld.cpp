@@ -130,8 +130,29 @@ TEST(Pcnld, RefusesBadInputWithAClearMessage) {
   const std::string script = write("typo.script", "wait Standby 10\nstpe\n");
   r = run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --path " + p.path + " --log " + p.dir +
                             "/typo.log --script " + script);
-  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_TRUE(has(r.out, "typo.script:2: error: unknown command 'stpe'")) << r.out;
+  EXPECT_FALSE(has(r.out, "> wait Standby")) << "the script was checked whole before its first line ran: " << r.out;
+}
+
+TEST(Pcnld, GIVEN_a_script_with_a_bad_time_or_word_WHEN_started_THEN_it_names_the_line_and_runs_nothing) {
+  const struct {
+    const char *text, *says;
+  } cases[] = {
+      {"sleep 1e300\n", "bad.script:1: sleep: expected one duration in [0, 86400] s, found '1e300'"},
+      {"sleep soon\n", "bad.script:1: sleep: expected one duration in [0, 86400] s, found 'soon'"},
+      {"# waits\n\nwait Standby 1e13\n", "bad.script:3: wait Standby: expected a timeout in [0.001, 86400] s, found '1e13'"},
+      {"wait Standby nan\n", "bad.script:1: wait Standby: expected a timeout in [0.001, 86400] s, found 'nan'"},
+      {"wait\n", "bad.script:1: wait: expected a state (or part of its path) and an optional timeout in seconds"},
+      {"status\ncrash now\n", "bad.script:2: crash: expected assert or segv, found 'now'"},
+  };
+  for (const auto& c : cases) {
+    const std::string script = write("bad.script", c.text);
+    const ToolRun r = run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --script " + script);
+    EXPECT_EQ(r.status, 2) << c.text << r.out;
+    EXPECT_TRUE(has(r.out, c.says)) << c.text << r.out;
+    EXPECT_FALSE(has(r.out, " up (")) << "the box was brought up before the script was checked: " << r.out;
+  }
 }
 
 }  // namespace

@@ -120,6 +120,9 @@ int run(int argc, char** argv) {
   if (!(duration >= 0 && duration <= 1e7)) {
     throw cli::UsageError("--duration: expected a value in [0, 1e7] s (0: until stopped), found " + cli::num(duration) + " s");
   }
+  // The script is checked whole before the box is built: a bad line changes nothing.
+  std::unique_ptr<pcnld::Script> script;
+  if (auto s = args.value("script")) script = std::make_unique<pcnld::Script>(*s);
   config::BoxConfig cfg = load_config(args);
   const std::string demo_dir = args.value_or("demo-dir", cfg.log_dir);
   fsm::System sys(std::move(cfg), options(args));
@@ -127,8 +130,6 @@ int run(int argc, char** argv) {
   if (auto f = args.value("route-out"); f && sys.route()) pcnld::write_route_csv(*sys.route(), *f);
   if (!sys.bring_up()) return 1;
 
-  std::unique_ptr<pcnld::Script> script;
-  if (auto s = args.value("script")) script = std::make_unique<pcnld::Script>(*s);
   pcnld::Console console(sys.controller(), sys.world(), sys.config(), !sys.config().socket.empty() && !script, demo_dir);
   for (const std::string& line : sys.prepare_loop_thread(!args.flag("no-realtime"))) say(line);
   signal(SIGINT, on_signal);

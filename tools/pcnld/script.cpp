@@ -1,6 +1,7 @@
 #include "tools/pcnld/script.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -23,12 +24,72 @@ std::string trimmed(std::string line) {
   return line.substr(b);
 }
 
+constexpr double kMaxSeconds = 86400.0;  // a day: a wait or sleep longer than that is a typo
+
+// Seconds as typed in a script: a whole-text number in [lo, kMaxSeconds]; NaN when it is not.
+double seconds(const std::string& text, double lo) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !(v >= lo && v <= kMaxSeconds)) return std::nan("");
+  return v;
+}
+
+std::vector<std::string> words(const std::string& line) {
+  std::vector<std::string> w;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    const std::size_t b = i;
+    while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i > b) w.push_back(line.substr(b, i - b));
+  }
+  return w;
+}
+
 }  // namespace
+
+// One line, checked whole before the script starts (a bad line changes nothing): what it is
+// and its numbers; `error` says what is wrong with it.
+Script::Line Script::parse(const std::string& text) {
+  Line l;
+  l.text = trimmed(text);
+  if (l.text.empty()) return l;
+  const std::vector<std::string> w = words(l.text);
+  if (w[0] == "wait") {
+    l.kind = Kind::wait;
+    if (w.size() < 2 || w.size() > 3) l.error = "wait: expected a state (or part of its path) and an optional timeout in seconds";
+    else if (w.size() == 3 && std::isnan(l.seconds = seconds(w[2], 1e-3)))
+      l.error = "wait " + w[1] + ": expected a timeout in [0.001, 86400] s, found '" + w[2] + "'";
+    else if (w.size() == 2) l.seconds = 60.0;
+    if (w.size() >= 2) l.arg = w[1];
+  } else if (w[0] == "sleep") {
+    l.kind = Kind::sleep;
+    if (w.size() != 2 || std::isnan(l.seconds = seconds(w[1], 0.0)))
+      l.error = "sleep: expected one duration in [0, 86400] s, found '" + (w.size() > 1 ? l.text.substr(6) : "") + "'";
+  } else if (w[0] == "crash") {
+    l.kind = Kind::crash;
+    if (w.size() != 2 || (w[1] != "assert" && w[1] != "segv"))
+      l.error = "crash: expected assert or segv, found '" + (w.size() > 1 ? l.text.substr(6) : "") + "'";
+    else l.arg = w[1];
+  } else {
+    l.kind = Kind::command;
+    const control::Parsed p = control::parse_command(l.text);
+    if (!p.ok) l.error = p.error.data();
+  }
+  return l;
+}
 
 Script::Script(const std::string& file) : file_(file) {
   std::ifstream in(file);
   if (!in) throw cli::UsageError("--script " + file + ": cannot read it");
-  for (std::string l; std::getline(in, l);) lines_.push_back(l);
+  std::size_t n = 0;
+  for (std::string text; std::getline(in, text);) {
+    ++n;
+    Line l = parse(text);
+    if (!l.error.empty()) throw cli::UsageError("--script " + file + ":" + std::to_string(n) + ": " + l.error);
+    l.number = n;
+    if (l.kind != Kind::blank) lines_.push_back(std::move(l));
+  }
 }
 
 // While a `wait` runs: true when the caller is to return `ok` now.
@@ -39,7 +100,7 @@ bool Script::wait_over(const fsm::Controller& c, std::int64_t now, bool& ok) {
     return false;
   }
   if (now >= deadline_) {
-    std::fprintf(stderr, "pcnld: %s:%zu: wait %s: timed out in %s (%s)\n", file_.c_str(), next_, wait_for_.c_str(),
+    std::fprintf(stderr, "pcnld: %s:%zu: wait %s: timed out in %s (%s)\n", file_.c_str(), line_, wait_for_.c_str(),
                  st.path.data(), st.why_not[0] ? st.why_not.data() : "no step pending");
     ok = fail();
     return true;
@@ -53,26 +114,22 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
   if (waiting_ && wait_over(c, now, ok)) return ok;
   if (now < sleep_until_) return true;
   while (next_ < lines_.size()) {
-    const std::string line = trimmed(lines_[next_++]);
-    if (line.empty()) continue;
-    std::printf("> %s\n", line.c_str());
+    const Line& l = lines_[next_++];
+    line_ = l.number;
+    std::printf("> %s\n", l.text.c_str());
     std::fflush(stdout);
-    char word[32] = "", arg[96] = "";
-    double num = -1;
-    std::sscanf(line.c_str(), "%31s %95s %lf", word, arg, &num);
-    if (!std::strcmp(word, "wait")) {
-      wait_for_ = arg;
-      deadline_ = now + static_cast<std::int64_t>((num > 0 ? num : 60.0) * 1e9);
+    if (l.kind == Kind::wait) {
+      wait_for_ = l.arg;
+      deadline_ = now + static_cast<std::int64_t>(l.seconds * 1e9);  // ≤ 86400 s: no overflow
       waiting_ = true;
       return step(c, world, now);
     }
-    if (!std::strcmp(word, "sleep")) {
-      sleep_until_ = now + static_cast<std::int64_t>(std::atof(arg) * 1e9);
+    if (l.kind == Kind::sleep) {
+      sleep_until_ = now + static_cast<std::int64_t>(l.seconds * 1e9);
       return true;
     }
-    if (!std::strcmp(word, "crash")) return crash(world, arg);
-    const control::Parsed p = control::parse_command(line);
-    if (!p.ok) return fail(p.error.data());
+    if (l.kind == Kind::crash) return crash(world, l.arg);
+    const control::Parsed p = control::parse_command(l.text);
     fsm::Reply reply{};
     if (p.command.kind == control::CommandKind::sim) {  // the world's, as on the console; no tick of its own
       const bool acted = hal::simulate(world, p.command.text.data(), reply.data(), reply.size());
@@ -107,7 +164,7 @@ bool Script::crash(hal::World& world, const std::string& how) {
 }
 
 bool Script::fail(const char* why) {
-  if (why) std::fprintf(stderr, "pcnld: %s:%zu: %s\n", file_.c_str(), next_, why);
+  if (why) std::fprintf(stderr, "pcnld: %s:%zu: %s\n", file_.c_str(), line_, why);
   failed_ = true;
   return false;
 }

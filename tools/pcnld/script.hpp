@@ -16,7 +16,10 @@ namespace pcnl::pcnld {
 
 class Script {
  public:
-  /// Reads the file; throws cli::UsageError when it cannot.
+  /// Reads the file and checks every line (a command the console parses, `wait TEXT [S]`,
+  /// `sleep S`, `crash assert|segv`; times in s up to a day); throws cli::UsageError naming the
+  /// file, the line and what is wrong when it cannot read it or a line is bad, before anything
+  /// runs. A `sim` action is checked by the world when it runs (the world alone knows them).
   explicit Script(const std::string& file);
   bool done() const { return next_ >= lines_.size() && !waiting_; }
   bool failed() const { return failed_; }
@@ -26,13 +29,21 @@ class Script {
   bool step(fsm::Controller& c, hal::World& world, std::int64_t now);
 
  private:
+  enum class Kind { blank, command, wait, sleep, crash };
+  struct Line {
+    Kind kind = Kind::blank;
+    std::string text, arg, error;
+    double seconds = 0.0;
+    std::size_t number = 0;  ///< 1-based, in the file
+  };
+  static Line parse(const std::string& text);
   bool wait_over(const fsm::Controller& c, std::int64_t now, bool& ok);
   bool crash(hal::World& world, const std::string& how);
   bool fail(const char* why = nullptr);
 
   std::string file_;
-  std::vector<std::string> lines_;
-  std::size_t next_ = 0;
+  std::vector<Line> lines_;
+  std::size_t next_ = 0, line_ = 0;
   bool waiting_ = false, failed_ = false;
   std::string wait_for_;
   std::int64_t deadline_ = 0, sleep_until_ = 0;
