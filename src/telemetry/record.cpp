@@ -198,9 +198,10 @@ std::string interlock_names(std::uint32_t mask, const char* sep) {
 }
 
 std::string csv_header() {
+  // Every figure's column names its unit (issue 17 point 7): programs and people read this file.
   return "t_s,tick,state,phase,flags,interlocks,tick_us,ik_status,"
-         "q1,q2,q3,q4,q5,q6,qc1,qc2,qc3,qc4,qc5,qc6,"
-         "tip_x,tip_y,tip_z,target_x,target_y,target_z,dev_x,dev_y,dev_z,f_x,f_y,f_z,"
+         "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,qc1_rad,qc2_rad,qc3_rad,qc4_rad,qc5_rad,qc6_rad,"
+         "tip_x_m,tip_y_m,tip_z_m,target_x_m,target_y_m,target_z_m,device_x_m,device_y_m,device_z_m,f_x_n,f_y_n,f_z_n,"
          "rcm_deviation_m,tip_error_m,path_deviation_m,depth_m,state_id,interlock_mask";
 }
 

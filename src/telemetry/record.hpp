@@ -116,7 +116,8 @@ using StateNames = const char* (*)(std::uint32_t state_id) noexcept;
 /// The CSV header and one row (for pcnl-log). What a person reads is a name: `state` is the
 /// state's path (from `names`), `phase` its name, `interlocks` the latched ones' names joined
 /// by '|' (empty for none). The numbers stay at the end for programs: `state_id`,
-/// `interlock_mask`.
+/// `interlock_mask`. The figures are SI (tick_us in µs), each column naming its unit
+/// (`q1_rad`, `qc1_rad`, `tip_x_m`, `target_x_m`, `device_x_m`, `f_x_n`, `depth_m`, ...).
 std::string csv_header();
 std::string csv_row(const TickRecord& r, StateNames names);
 

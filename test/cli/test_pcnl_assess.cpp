@@ -55,13 +55,23 @@ TEST(PcnlAssess, ARunAlongItsPlannedPathScoresZeroDeviationAndReachesTheGoal) {
   const ToolRun a =
       pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom + " --json");
   ASSERT_EQ(a.status, 0) << a.out;
-  EXPECT_LT(json_number(a.out, "path_dev_max_mm"), 0.05) << a.out;
-  EXPECT_NEAR(json_number(a.out, "rcm_rms_mm"), 0.2, 1e-9);
+  // The JSON is SI with the unit in each key (issue 17 point 7): 0.2 mm is rcm_rms_m 0.0002.
+  EXPECT_LT(json_number(a.out, "path_dev_max_m"), 0.05e-3) << a.out;
+  EXPECT_NEAR(json_number(a.out, "rcm_rms_m"), 0.0002, 1e-12) << a.out;
+  EXPECT_NEAR(json_number(a.out, "rcm_max_m"), 0.0002, 1e-12) << a.out;
+  EXPECT_GT(json_number(a.out, "completion_s"), 0.0) << a.out;
+  EXPECT_LE(json_number(a.out, "completion_s"), 3.001) << "the log is 3 s long\n" << a.out;
+  EXPECT_GT(json_number(a.out, "path_length_m"), 0.01) << a.out;
+  EXPECT_LT(json_number(a.out, "path_length_m"), 0.5) << "metres: the phantom's path is tens of mm\n" << a.out;
+  EXPECT_LT(json_number(a.out, "target_error_m"), 1e-3) << a.out;
+  for (const char* key : {"rcm_mean_m", "path_dev_mean_m", "path_dev_rms_m", "mean_force_n", "field_work_j", "near_limits_s"})
+    EXPECT_FALSE(std::isnan(json_number(a.out, key))) << key << " in " << a.out;
+  for (const char* unit : {"_mm\"", "_mj\"", "_um\""}) EXPECT_FALSE(has(a.out, unit)) << unit << " in " << a.out;
   EXPECT_TRUE(has(a.out, "\"goal_reached\":true"));
   EXPECT_NEAR(json_number(a.out, "economy"), 1.0, 0.01);
   const ToolRun text =
       pcnl::testing::run_tool("pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario " + phantom);
-  EXPECT_TRUE(has(text.out, "RCM deviation")) << text.out;
+  EXPECT_TRUE(has(text.out, "RCM deviation      mean 0.200  RMS 0.200  max 0.200 mm")) << "the text stays in mm\n" << text.out;
   const ToolRun other = pcnl::testing::run_tool(
       "pcnl-assess", "trial " + log + " --path " + dir + "/path.toml --scenario config/scenarios/patient.toml");
   EXPECT_EQ(other.status, 2);
@@ -128,7 +138,7 @@ TEST(PcnlAssess, StudyRepeatsForASeed) {
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
   EXPECT_TRUE(has(a, "\"group\":\"guided\",\"trial\":3,\"retention\":true")) << a;
-  EXPECT_TRUE(has(a, "\"metric\":\"path_dev_mean_mm\"")) << a;
+  EXPECT_TRUE(has(a, "\"metric\":\"path_dev_mean_m\"")) << a;
 }
 
 TEST(PcnlAssess, StudyRefusesBadOptions) {

@@ -35,8 +35,8 @@ TEST(PcnlBend, ForwardMatchesTheCantileverInAir) {
   // Depth 0: nothing inserted, a pure cantilever: 150 mm, 1 N → PL³/3EI.
   const ToolRun r = tool("forward --tool needle --depth-mm 0 --tip-force-n 1 --json");
   ASSERT_EQ(r.status, 0) << r.out;
-  const double ei = json_number(r.out, "ei_nm2");
-  EXPECT_NEAR(json_number(r.out, "tip_deflection_mm"), 0.15 * 0.15 * 0.15 / (3 * ei) * 1e3, 0.01);
+  const double ei = json_number(r.out, "ei_n_m2");
+  EXPECT_NEAR(json_number(r.out, "tip_deflection_m"), 0.15 * 0.15 * 0.15 / (3 * ei), 1e-5);
   const ToolRun t = tool("forward --tool needle --depth-mm 80 --offset-mm 2");
   EXPECT_EQ(t.status, 0);
   EXPECT_TRUE(has(t.out, "entry stretch")) << t.out;
@@ -62,10 +62,10 @@ TEST(PcnlBend, StudyTableJsonAndPlots) {
   double max[8];
   for (double& m : max) {
     at = j.out.find("{\"tool\"", at + 1);
-    m = json_number(j.out, "max_mm", at);
+    m = json_number(j.out, "max_m", at);
   }
-  EXPECT_GT(max[4], 1.0) << "curved, uncompensated: millimetres";
-  EXPECT_LT(max[5], 0.1) << "curved, compensated";
+  EXPECT_GT(max[4], 1e-3) << "curved, uncompensated: millimetres (the JSON is in metres)";
+  EXPECT_LT(max[5], 1e-4) << "curved, compensated";
   EXPECT_GT(max[6], max[5]) << "a mismatched plant degrades it";
 }
 
@@ -101,7 +101,7 @@ TEST(PcnlBend, ForwardTakesBareNumbersSuffixesAndTheOlderNames) {
   const ToolRun suffixed = tool("forward --tool needle --depth 0.06m --angle 0.087266462599716474rad --offset 2mm --json");
   const ToolRun older = tool("forward --tool needle --depth-mm 60 --angle-deg 5deg --offset-mm 0.002m --json");
   ASSERT_EQ(bare.status, 0) << bare.out;
-  EXPECT_TRUE(has(bare.out, "\"depth_mm\":60")) << bare.out;
+  EXPECT_NEAR(json_number(bare.out, "depth_m"), 0.060, 1e-12) << bare.out;
   EXPECT_EQ(bare.out, suffixed.out);
   EXPECT_EQ(bare.out, older.out);
   const ToolRun text = tool("forward --tool needle --depth 60 --angle 0.087266462599716474rad --offset 2");
@@ -131,6 +131,47 @@ TEST(PcnlBend, TheTipForceIsNewtonsBareOrSuffixed) {
     EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
     EXPECT_TRUE(has(r.out, expect)) << args << "\n" << r.out;
   }
+}
+
+// GIVEN a forward case typed in mm and deg WHEN solved with --json THEN every figure is SI with
+// its unit in the key (issue 17 point 7): 60 mm is depth_m 0.06, 5 deg is angle_rad 0.0873,
+// the stress in Pa; no key is in mm, deg, mJ or MPa. The text stays in mm and deg.
+TEST(PcnlBend, ForwardJsonIsSiWithTheUnitInEachKey) {
+  const ToolRun r = tool("forward --tool needle --depth 60 --angle 5 --offset 2 --tip-force 1 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NEAR(json_number(r.out, "depth_m"), 0.060, 1e-12) << r.out;
+  EXPECT_NEAR(json_number(r.out, "angle_rad"), 5 * M_PI / 180, 1e-12) << r.out;
+  EXPECT_NEAR(json_number(r.out, "offset_m"), 0.002, 1e-12) << r.out;
+  EXPECT_NEAR(json_number(r.out, "tip_force_n"), 1.0, 1e-12) << r.out;
+  const double deflection = json_number(r.out, "tip_deflection_m");
+  EXPECT_GT(deflection, 1e-5) << "a 1 N tip force bends the needle";
+  EXPECT_LT(deflection, 0.02) << "metres, not millimetres";
+  EXPECT_GT(json_number(r.out, "yield_pa"), 1e8) << "stainless steel yields at hundreds of MPa, here in Pa";
+  EXPECT_GT(json_number(r.out, "peak_stress_pa"), 0.0) << r.out;
+  EXPECT_GE(json_number(r.out, "entry_stretch_m"), 0.0) << r.out;
+  EXPECT_GE(json_number(r.out, "entry_energy_j"), 0.0) << r.out;
+  EXPECT_TRUE(has(r.out, "\"tip_m\":[")) << r.out;
+  EXPECT_TRUE(has(r.out, "\"tip_deflection_xy_m\":[")) << r.out;
+  for (const char* unit : {"_mm\"", "_deg\"", "_mj\"", "_mpa\"", "_nm2\""})
+    EXPECT_FALSE(has(r.out, unit)) << unit << " in " << r.out;
+  const ToolRun text = tool("forward --tool needle --depth 60 --angle 5 --offset 2 --tip-force 1");
+  EXPECT_TRUE(has(text.out, "60.0 mm inserted, tilt 5.0°, pivot offset 2.0 mm")) << text.out;
+}
+
+// GIVEN the study WHEN run with --json THEN each run's errors are in m and its solve times in s.
+TEST(PcnlBend, StudyJsonIsSiWithTheUnitInEachKey) {
+  const ToolRun j = tool("study --tools needle --json --no-plot");
+  ASSERT_EQ(j.status, 0) << j.out;
+  for (const char* key : {"\"mean_m\":", "\"rms_m\":", "\"max_m\":", "\"solve_mean_s\":", "\"solve_max_s\":"})
+    EXPECT_TRUE(has(j.out, key)) << key << " in " << j.out;
+  EXPECT_FALSE(has(j.out, "_mm\"")) << j.out;
+  EXPECT_FALSE(has(j.out, "_us")) << j.out;
+  const double max = json_number(j.out, "max_m", j.out.find("\"curved R250\""));  // curved, uncompensated
+  EXPECT_GT(max, 1e-4) << j.out;
+  EXPECT_LT(max, 0.05) << "metres: a needle bends millimetres, not tens of metres";
+  const double solve = json_number(j.out, "solve_max_s", j.out.find("\"compensated\":true"));
+  EXPECT_GT(solve, 0.0) << j.out;
+  EXPECT_LT(solve, 60.0) << "seconds, not microseconds";
 }
 
 // The plotting helper every tool uses (tools/common/plot.*), seen through pcnl-bend.

@@ -3,6 +3,8 @@
 // that is not a log (exit 2).
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
@@ -17,6 +19,10 @@ using pcnl::testing::ToolRun;
 
 ToolRun tool(const std::string& args) { return pcnl::testing::run_tool("pcnl-log", args); }
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+double json(const std::string& s, const std::string& key) {
+  const auto at = s.find("\"" + key + "\":");
+  return at == std::string::npos ? std::nan("") : std::strtod(s.c_str() + at + key.size() + 3, nullptr);
+}
 
 std::string write_log(const std::string& name, int n) {
   const std::string file = ::testing::TempDir() + "/" + name;
@@ -46,6 +52,8 @@ TEST(PcnlLog, InfoAndCsvOfAWrittenLog) {
   EXPECT_TRUE(has(info.out, "\"end\":\"clean\""));
   EXPECT_TRUE(has(info.out, "\"tripped\":\"heartbeat_haptic\"")) << info.out;
   EXPECT_TRUE(has(info.out, "\"last_state\":\"Fault/SafeHold\"")) << info.out;
+  EXPECT_NEAR(json(info.out, "duration_s"), 0.999, 1e-9) << "1000 ticks of 1 ms, in s\n" << info.out;
+  EXPECT_GE(json(info.out, "max_tick_s"), 0.0) << info.out;
   const ToolRun text = tool("info " + file);
   EXPECT_TRUE(has(text.out, "last state Fault/SafeHold; interlocks tripped: heartbeat_haptic")) << text.out;
   const std::string csv = ::testing::TempDir() + "/cli-run.csv";
@@ -66,6 +74,39 @@ TEST(PcnlLog, InfoAndCsvOfAWrittenLog) {
   EXPECT_TRUE(has(first, ",0,Procedure/Incision/Approach,incision,0,,")) << first;
   EXPECT_TRUE(has(last, ",999,Fault/SafeHold,puncture,0,heartbeat_haptic,")) << last;
   EXPECT_TRUE(last.ends_with(",13,8")) << last;
+}
+
+// GIVEN a log with known joints, tip, target, handle and force WHEN written as CSV THEN every
+// figure's column names its unit (issue 17 point 7) and holds the SI value (rad, m, N).
+TEST(PcnlLog, TheCsvColumnsNameTheirUnitsAndHoldSiValues) {
+  const std::string file = ::testing::TempDir() + "/cli-units.log";
+  {
+    pcnl::hal::TelemetryLog log;
+    std::string err;
+    ASSERT_TRUE(log.open(file, 0, err)) << err;
+    pcnl::telemetry::TickRecord r;
+    r.q_measured = {0.5, 0, 0, 0, 0, 0};
+    r.q_command = {0.25, 0, 0, 0, 0, 0};
+    r.tip = {0.2, 0.01, 0.12};
+    r.tip_target = {0.2, 0.0, 0.125};
+    r.device = {0.001, 0.002, 0.003};
+    r.force = {1.5, 0, 0};
+    r.depth = 0.04;
+    while (!log.record(r)) usleep(100);
+  }
+  const ToolRun c = tool("csv " + file);
+  ASSERT_EQ(c.status, 0) << c.out;
+  const std::string head = c.out.substr(0, c.out.find('\n'));
+  EXPECT_EQ(head,
+            "t_s,tick,state,phase,flags,interlocks,tick_us,ik_status,"
+            "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,qc1_rad,qc2_rad,qc3_rad,qc4_rad,qc5_rad,qc6_rad,"
+            "tip_x_m,tip_y_m,tip_z_m,target_x_m,target_y_m,target_z_m,device_x_m,device_y_m,device_z_m,f_x_n,f_y_n,f_z_n,"
+            "rcm_deviation_m,tip_error_m,path_deviation_m,depth_m,state_id,interlock_mask");
+  // The row's figures after ik_status: q1 0.5 rad, qc1 0.25 rad, tip 0.2 m, the handle 1 mm as
+  // 0.001 m, 1.5 N, depth 0.04 m.
+  const std::string row = c.out.substr(head.size() + 1);
+  EXPECT_TRUE(has(row, ",0,0.5,0,0,0,0,0,0.25,0,0,0,0,0,0.2,0.01,0.12,0.2,0,0.125,0.001,0.002,0.003,1.5,0,0,")) << row;
+  EXPECT_TRUE(has(row, ",0.04,")) << row;
 }
 
 TEST(PcnlLog, TheReportNamesTheInterlocksTrippedAndTheLastState) {

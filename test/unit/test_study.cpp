@@ -103,7 +103,7 @@ TEST(StudyProtocol, GuidedTraineesDeviateLessThanUnguidedInEachTrainingTrial) {
   }
   EXPECT_EQ(guided, 2);
   const Column& dev = columns()[1];
-  ASSERT_STREQ(dev.key, "path_dev_mean_mm");
+  ASSERT_STREQ(dev.key, "path_dev_mean_m");
   for (int k = 0; k < 2; ++k) {
     EXPECT_LT(summarize(values(r, Group::guided, k, dev)).mean, summarize(values(r, Group::unguided, k, dev)).mean) << k;
   }

@@ -27,7 +27,9 @@ trial: the reference is the planned path (the path file the run followed, checke
   scenario's hash); the goal is its target. Metrics: RCM deviation (mean, RMS, max), path
   deviation, target error, completion time, path length and economy, smoothness (log
   dimensionless jerk), guidance force and the field's work, interlock trips, time within 5° of
-  a joint limit (limits from the robot config).
+  a joint limit (limits from the robot config). The text is in mm, s, N and mJ; --json is SI,
+  each key naming its unit (rcm_mean_m, path_dev_max_m, target_error_m, completion_s,
+  path_length_m, mean_force_n, field_work_j, near_limits_s, ...).
 
 study: the thesis's training protocol, simulated at 1 kHz. The scenario's path (first entry to
   first target, NSGA-II with its [planner] settings, the knee) is planned once; an expert
@@ -43,7 +45,9 @@ study: the thesis's training protocol, simulated at 1 kHz. The scenario's path (
   (Hedges' g) and Mann-Whitney U (rank-biserial r) between the groups for the last training
   trial and the retention trial. Writes DIR/learning_curves.png, DIR/retention.png and
   DIR/example_paths.png (default DIR out/assess; needs python3 with matplotlib, else a note).
-  Deterministic for a seed, on any thread count. Progress goes to stderr.
+  Deterministic for a seed, on any thread count. Progress goes to stderr. The table is in s,
+  mm, µm and N; --json is SI, each key naming its unit (path_length_m, world_s, per cell
+  path_dev_mean_m_mean, rcm_rms_m_sd, target_error_m_mean, completion_s_mean, ...).
 
 exit status: 0 ok, 1 the log ends torn or corrupt (scored up to there) or a plot failed,
 2 bad usage or files.
@@ -68,14 +72,15 @@ int trial(const std::string& log, const cli::Args& a) {
   const std::vector<kin::Vec3> ref = plan::sample_path(p.control, 200);
   const assess::TrialMetrics m = assess::evaluate_trial(c.records, ref, p.control.back(), o);
   if (a.flag("json")) {
+    // SI throughout, the unit in each key (issue 17 point 7); the text below is for people.
     cli::JsonObject j;
-    j.field("log", log).field("samples", m.samples).field("rcm_mean_mm", m.rcm_deviation.mean * 1e3);
-    j.field("rcm_rms_mm", m.rcm_deviation.rms * 1e3).field("rcm_max_mm", m.rcm_deviation.max * 1e3);
-    j.field("path_dev_mean_mm", m.path_deviation.mean * 1e3).field("path_dev_rms_mm", m.path_deviation.rms * 1e3);
-    j.field("path_dev_max_mm", m.path_deviation.max * 1e3).field("target_error_mm", m.target_error * 1e3);
-    j.field("goal_reached", m.goal_reached).field("completion_s", m.completion_time).field("path_length_mm", m.path_length * 1e3);
+    j.field("log", log).field("samples", m.samples).field("rcm_mean_m", m.rcm_deviation.mean);
+    j.field("rcm_rms_m", m.rcm_deviation.rms).field("rcm_max_m", m.rcm_deviation.max);
+    j.field("path_dev_mean_m", m.path_deviation.mean).field("path_dev_rms_m", m.path_deviation.rms);
+    j.field("path_dev_max_m", m.path_deviation.max).field("target_error_m", m.target_error);
+    j.field("goal_reached", m.goal_reached).field("completion_s", m.completion_time).field("path_length_m", m.path_length);
     j.field("economy", m.economy).field("log_dimensionless_jerk", m.log_dimensionless_jerk);
-    j.field("mean_force_n", m.mean_force).field("peak_force_n", m.peak_force).field("field_work_mj", m.field_work * 1e3);
+    j.field("mean_force_n", m.mean_force).field("peak_force_n", m.peak_force).field("field_work_j", m.field_work);
     j.field("interlock_trips", m.interlock_trips).field("near_limits_s", m.time_near_limits);
     std::printf("%s\n", j.str().c_str());
   } else {

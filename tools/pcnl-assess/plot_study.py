@@ -17,9 +17,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 COLOUR = {"guided": "#2980b9", "unguided": "#c0392b"}
-METRICS = [("completion_s", "completion time [s]"), ("path_dev_mean_mm", "mean path deviation [mm]"),
-           ("rcm_rms_um", "RMS RCM deviation [µm]"), ("target_error_mm", "target error [mm]"),
-           ("log_dlj", "log dimensionless jerk"), ("mean_force_n", "mean guidance force [N]")]
+# trials.csv's columns are SI, named with their unit (pcnl-assess's JSON keys); the plots scale
+# them to the unit of their label.
+METRICS = [("completion_s", "completion time [s]", 1.0), ("path_dev_mean_m", "mean path deviation [mm]", 1e3),
+           ("rcm_rms_m", "RMS RCM deviation [µm]", 1e6), ("target_error_m", "target error [mm]", 1e3),
+           ("log_dlj", "log dimensionless jerk", 1.0), ("mean_force_n", "mean guidance force [N]", 1.0)]
 
 
 def read(path):
@@ -34,11 +36,11 @@ def mean_sd(v):
 def learning_curves(rows, out):
     n = max(int(r["trial"]) for r in rows)
     fig, axs = plt.subplots(2, 3, figsize=(14, 7.5))
-    for ax, (key, label) in zip(axs.flat, METRICS):
+    for ax, (key, label, scale) in zip(axs.flat, METRICS):
         for k, group in enumerate(("guided", "unguided")):
             xs, ms, sds = [], [], []
             for t in range(1, n + 1):
-                v = [float(r[key]) for r in rows if r["group"] == group and int(r["trial"]) == t]
+                v = [float(r[key]) * scale for r in rows if r["group"] == group and int(r["trial"]) == t]
                 m, sd = mean_sd(v)
                 xs.append(t + (0.5 if t == n else 0.0) + (k - 0.5) * 0.12)
                 ms.append(m)
@@ -61,10 +63,10 @@ def learning_curves(rows, out):
 def retention(rows, out):
     n = max(int(r["trial"]) for r in rows)
     fig, axs = plt.subplots(2, 3, figsize=(14, 7.5))
-    for ax, (key, label) in zip(axs.flat, METRICS):
+    for ax, (key, label, scale) in zip(axs.flat, METRICS):
         for k, group in enumerate(("guided", "unguided")):
             for j, t in enumerate((n - 1, n)):
-                v = [float(r[key]) for r in rows if r["group"] == group and int(r["trial"]) == t]
+                v = [float(r[key]) * scale for r in rows if r["group"] == group and int(r["trial"]) == t]
                 x = k * 2.5 + j
                 ax.scatter([x + 0.06 * (i - len(v) / 2) for i in range(len(v))], v, s=14, color=COLOUR[group],
                            alpha=0.45 if j == 0 else 0.9)

@@ -145,12 +145,12 @@ StudyResult run_study(const World& w, const StudyOptions& o, const std::function
 
 const std::vector<Column>& columns() {
   static const std::vector<Column> c = {
-      {"completion_s", "completion s", 2, [](const TrialMetrics& m) { return m.completion_time; }},
-      {"path_dev_mean_mm", "path dev mm", 2, [](const TrialMetrics& m) { return m.path_deviation.mean * 1e3; }},
-      {"rcm_rms_um", "RCM RMS um", 1, [](const TrialMetrics& m) { return m.rcm_deviation.rms * 1e6; }},
-      {"target_error_mm", "target err mm", 2, [](const TrialMetrics& m) { return m.target_error * 1e3; }},
-      {"log_dlj", "log DLJ", 2, [](const TrialMetrics& m) { return m.log_dimensionless_jerk; }},
-      {"mean_force_n", "force N", 3, [](const TrialMetrics& m) { return m.mean_force; }},
+      {"completion_s", "completion s", 2, 1.0, [](const TrialMetrics& m) { return m.completion_time; }},
+      {"path_dev_mean_m", "path dev mm", 2, 1e3, [](const TrialMetrics& m) { return m.path_deviation.mean; }},
+      {"rcm_rms_m", "RCM RMS um", 1, 1e6, [](const TrialMetrics& m) { return m.rcm_deviation.rms; }},
+      {"target_error_m", "target err mm", 2, 1e3, [](const TrialMetrics& m) { return m.target_error; }},
+      {"log_dlj", "log DLJ", 2, 1.0, [](const TrialMetrics& m) { return m.log_dimensionless_jerk; }},
+      {"mean_force_n", "force N", 3, 1.0, [](const TrialMetrics& m) { return m.mean_force; }},
   };
   return c;
 }

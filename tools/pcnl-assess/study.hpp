@@ -87,12 +87,14 @@ void learn(Operator& op, const TrialOutcome& trial, const LearningRates& rates, 
 /// called after each trial, one call at a time.
 StudyResult run_study(const World& w, const StudyOptions& o, const std::function<void(int, int)>& progress = {});
 
-/// A column of the study's table.
+/// A column of the study's table. Values are SI (the JSON and the plot data); the table shows
+/// them times `scale` in the unit its label names (mm, µm).
 struct Column {
-  const char* key;    ///< JSON key, e.g. "path_dev_mean_mm"
-  const char* label;  ///< table header
-  int precision;      ///< decimals in the table
-  double (*get)(const TrialMetrics&);
+  const char* key;                     ///< JSON key naming the SI unit, e.g. "path_dev_mean_m"
+  const char* label;                   ///< table header, e.g. "path dev mm"
+  int precision;                       ///< decimals in the table
+  double scale;                        ///< SI to the label's unit (1e3 for mm)
+  double (*get)(const TrialMetrics&);  ///< SI
 };
 const std::vector<Column>& columns();
 

@@ -44,10 +44,11 @@ std::string pad(const std::string& s, std::size_t width) {
   return cols >= width ? s : std::string(width - cols, ' ') + s;
 }
 
-std::string mean_sd(const std::vector<double>& v, int precision) {
+/// The column's SI values as "mean ± sd" in the table's unit.
+std::string mean_sd(const std::vector<double>& v, const Column& c) {
   const Summary s = summarize(v);
   char b[64];
-  std::snprintf(b, sizeof b, "%.*f ± %.*f", precision, s.mean, precision, s.sd);
+  std::snprintf(b, sizeof b, "%.*f ± %.*f", c.precision, s.mean * c.scale, c.precision, s.sd * c.scale);
   return b;
 }
 
@@ -60,7 +61,7 @@ void print_table(const StudyResult& r) {
     if (k == n) std::printf("\n");
     for (Group g : {Group::guided, Group::unguided}) {
       std::printf("%-9s %-9s", name(g), trial_label(k, n).c_str());
-      for (const Column& c : columns()) std::printf(" %s", pad(mean_sd(values(r, g, k, c), c.precision), 17).c_str());
+      for (const Column& c : columns()) std::printf(" %s", pad(mean_sd(values(r, g, k, c), c), 17).c_str());
       std::printf("\n");
     }
   }
@@ -92,8 +93,8 @@ void print_comparisons(const std::vector<Comparison>& cs) {
   std::printf("%-12s %-14s %9s %9s %7s %6s %8s %7s %5s %8s %6s\n", "trial", "metric", "guided", "unguided", "t", "df", "p", "g",
               "U", "p(U)", "r");
   for (const Comparison& c : cs) {
-    std::printf("%-12s %-14s %9.*f %9.*f", c.label.c_str(), c.column->label, c.column->precision, c.guided.mean,
-                c.column->precision, c.unguided.mean);
+    std::printf("%-12s %-14s %9.*f %9.*f", c.label.c_str(), c.column->label, c.column->precision, c.guided.mean * c.column->scale,
+                c.column->precision, c.unguided.mean * c.column->scale);
     if (c.welch.valid) std::printf(" %7.2f %6.1f %8.2g %7.2f", c.welch.t, c.welch.df, c.welch.p, c.welch.hedges_g);
     else std::printf(" %7s %6s %8s %7s", "-", "-", "-", "-");
     std::printf(" %5.1f %8.2g %6.2f%s\n", c.mw.u, c.mw.p, c.mw.rank_biserial, c.mw.exact ? "" : " (normal approx.)");
@@ -105,8 +106,8 @@ std::string json(const World& w, const StudyResult& r, const std::vector<Compari
   cli::JsonObject top;
   top.field("novices", r.options.novices).field("trials", n).field("seed", static_cast<double>(r.options.seed));
   top.field("rate_kr", r.options.rates.kr).field("rate_haptic", r.options.rates.haptic).field("rate_use", r.options.rates.use);
-  top.field("rate_motor", r.options.rates.motor).field("path_length_mm", w.path_length() * 1e3);
-  top.field("world_seconds", world_s).field("trial_seconds", r.seconds);
+  top.field("rate_motor", r.options.rates.motor).field("path_length_m", w.path_length());
+  top.field("world_s", world_s).field("trials_s", r.seconds);
   for (const Column& c : columns()) {
     std::vector<double> v;
     for (const TrialOutcome& d : w.demonstrations()) v.push_back(c.get(d.metrics));
@@ -240,7 +241,7 @@ int study_command(const cli::Args& a) {
     for (const Column& c : columns()) {
       std::vector<double> v;
       for (const TrialOutcome& d : w.demonstrations()) v.push_back(c.get(d.metrics));
-      std::printf("  %s %.*f", c.label, c.precision, summarize(v).mean);
+      std::printf("  %s %.*f", c.label, c.precision, summarize(v).mean * c.scale);
     }
     std::printf("\n");
     print_table(r);

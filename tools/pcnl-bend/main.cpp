@@ -32,15 +32,16 @@ forward: the tool inserted D (default 80 mm) through the skin along the entry di
   tip deflection, the entry stretch and strain energy, and the peak bending stress.
   Units: a bare D or O is millimetres, a bare A degrees, a bare F newtons; each may carry a
   suffix: 80mm, 0.08m, 5deg, 0.087rad, 1.5N. --depth-mm, --angle-deg, --offset-mm and
-  --tip-force-n are the older names of the same options. The text and JSON output are in mm,
-  deg, N, mJ and MPa, each JSON key naming its unit (depth_mm, tip_deflection_mm, tip_m,
-  entry_energy_mj, peak_stress_mpa, ...).
+  --tip-force-n are the older names of the same options. The text is in mm, deg, N, mJ and
+  MPa; --json is SI, each key naming its unit (depth_m, angle_rad, offset_m, tip_force_n,
+  tip_deflection_m, tip_m, entry_stretch_m, entry_energy_j, peak_stress_pa, yield_pa, ei_n_m2).
 study: for each tool (default: every tool of the config), a straight and a curved (radius
   250 mm) path from 10 to 90 mm deep through the layered tissue; the tip error per waypoint
   without compensation (the rigid-tool pose), with compensation, and with compensation against
   a plant whose tissue stiffness is off by -50 % and +50 %; a table of mean, RMS and max error
-  and, under --out (default out/bend), errors.png and shapes.png. --pareto uses the
-  multi-objective compensation (NSGA-II per waypoint; slower) instead of the fast solve.
+  (mm) and, under --out (default out/bend), errors.png and shapes.png; --json is SI per run
+  (mean_m, rms_m, max_m, solve_mean_s, solve_max_s). --pareto uses the multi-objective
+  compensation (NSGA-II per waypoint; slower) instead of the fast solve.
 
 options:
   --config FILE   bending config (default config/bending.toml)
@@ -100,11 +101,13 @@ int forward(const cli::Args& a, const bend::BendConfig& cfg) {
   c.tip_force = bend::Vec2(force, 0);
   const bend::BeamResult r = m.solve(c);
   if (a.flag("json")) {
+    // SI throughout, the unit in each key (issue 17 point 7); the text below is for people.
     cli::JsonObject o;
-    o.field("tool", tool.name).field("ei_nm2", tool.ei()).field("depth_mm", r.depth / kMm);
-    o.field("tip_deflection_mm", r.tip_deflection.norm() / kMm).vec("tip_deflection_xy_mm", bend::Vec2(r.tip_deflection / kMm));
-    o.vec("tip_m", r.tip).field("entry_stretch_mm", r.entry_stretch / kMm).field("entry_energy_mj", r.entry_energy * 1e3);
-    o.field("peak_stress_mpa", r.peak_stress / 1e6).field("yield_mpa", tool.yield_stress / 1e6).field("ok", r.ok);
+    o.field("tool", tool.name).field("ei_n_m2", tool.ei()).field("depth_m", r.depth).field("angle_rad", angle);
+    o.field("offset_m", offset).field("tip_force_n", force).field("pivot", tissue.pivot);
+    o.field("tip_deflection_m", r.tip_deflection.norm()).vec("tip_deflection_xy_m", r.tip_deflection).vec("tip_m", r.tip);
+    o.field("entry_stretch_m", r.entry_stretch).field("entry_energy_j", r.entry_energy);
+    o.field("peak_stress_pa", r.peak_stress).field("yield_pa", tool.yield_stress).field("ok", r.ok);
     std::printf("%s\n", o.str().c_str());
   } else {
     std::printf("%s (EI %.4f N·m², %d elements), %.1f mm inserted, tilt %.1f°, pivot offset %.1f mm, tip force %.2f N%s\n",
@@ -186,8 +189,8 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
       const bend::StudyRun& r = runs[i];
       cli::JsonObject o;
       o.field("tool", r.tool).field("path", r.path).field("compensated", r.compensated).field("plant", r.plant);
-      o.field("mean_mm", r.mean / kMm).field("rms_mm", r.rms / kMm).field("max_mm", r.max / kMm);
-      o.field("unusable", r.unusable).field("solve_us_mean", r.solve_us_mean).field("solve_us_max", r.solve_us_max);
+      o.field("mean_m", r.mean).field("rms_m", r.rms).field("max_m", r.max).field("unusable", r.unusable);
+      o.field("solve_mean_s", r.solve_us_mean * 1e-6).field("solve_max_s", r.solve_us_max * 1e-6);
       out += (i ? "," : "") + o.str();
     }
     std::printf("%s]}\n", out.c_str());

@@ -55,9 +55,11 @@ usage:
                                       phase timeline
 
 Units: --stone-mm is in millimetres in the robot base frame (within +-1000 mm); a value may
-carry a suffix instead (120mm, 0.12m). The report prints mm, s and N; the CSV (SI) names the
-unit in the figures' columns (t_s, tick_us, rcm_deviation_m, ...; q*, tip_*, target_* are
-rad and m).
+carry a suffix instead (120mm, 0.12m). The report prints mm, s and N. The CSV is SI (tick_us
+in µs), every figure's column naming its unit: t_s, tick_us, q1_rad..q6_rad (measured),
+qc1_rad..qc6_rad (commanded), tip_x_m, target_x_m, device_x_m (the Falcon's handle), f_x_n
+(guidance force), rcm_deviation_m, tip_error_m, path_deviation_m, depth_m. info --json is SI
+too (duration_s, max_tick_s).
 
 A log that ends in a torn record (the controller was killed mid-write) reads cleanly up to it;
 a record with a bad checksum or sequence ends the read there. Both are reported on stderr.
@@ -93,9 +95,9 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
   const std::string names = telemetry::interlock_names(tripped);
   if (json) {
     cli::JsonObject o;
-    o.field("file", file).field("records", static_cast<int>(r.size())).field("seconds", secs);
+    o.field("file", file).field("records", static_cast<int>(r.size())).field("duration_s", secs);
     o.field("phase_changes", phase_changes).field("interlock_trips", trips).field("tripped", names);
-    o.field("last_state", last).field("max_tick_us", max_tick_us);
+    o.field("last_state", last).field("max_tick_s", max_tick_us * 1e-6);
     o.field("end", end_name(c.end)).field("problem", c.problem).field("fatal", fatal);
     std::printf("%s\n", o.str().c_str());
   } else {

@@ -49,7 +49,7 @@ def main():
     # tip path against the planned route, three views around the route
     from matplotlib.lines import Line2D
     fig, ax = plt.subplots(1, 3, figsize=(15, 5))
-    keys = ["tip_x", "tip_y", "tip_z"]
+    keys = ["tip_x_m", "tip_y_m", "tip_z_m"]  # in ticks.csv and route.csv
     near = list(range(len(t)))
     if route:
         lo = [min(route[k]) - 0.015 for k in keys]
@@ -83,9 +83,9 @@ def main():
 
     # guidance force
     fig, ax = plt.subplots(figsize=(12, 4))
-    for key, c in (("f_x", "r"), ("f_y", "g"), ("f_z", "b")):
-        ax.plot(t, d[key], c, lw=0.8, label=key)
-    norm = [(x * x + y * y + z * z) ** 0.5 for x, y, z in zip(d["f_x"], d["f_y"], d["f_z"])]
+    for key, c in (("f_x_n", "r"), ("f_y_n", "g"), ("f_z_n", "b")):
+        ax.plot(t, d[key], c, lw=0.8, label=key[:3])
+    norm = [(x * x + y * y + z * z) ** 0.5 for x, y, z in zip(d["f_x_n"], d["f_y_n"], d["f_z_n"])]
     ax.plot(t, norm, "k", lw=1.2, label="|F|")
     ax.set_xlabel("t [s]"); ax.set_ylabel("force on the handle [N], device frame")
     ax.set_title("guidance force rendered on the Falcon"); ax.grid(alpha=0.3); ax.legend()

@@ -50,7 +50,8 @@ usage:
   --duration S         stop after S seconds of box time, 0 to 1e7 (default 0: until stopped)
   --no-realtime        do not lock memory or ask for SCHED_FIFO (a development host)
   --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
-                       deflection per point) as CSV
+                       deflection per point) as CSV in SI, each column naming its unit
+                       (s_m, tip_x_m, ik_tip_x_m, shaft_x_m, tilt_rad, deflection_m, inside)
   -h, --help           this text
 
 On a control box it locks its memory, runs the loop under SCHED_FIFO on the configured CPU and

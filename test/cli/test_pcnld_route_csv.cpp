@@ -1,0 +1,103 @@
+// pcnld --route-out as programs and people read it (issue 17 point 7): the prepared route as
+// CSV in SI with the unit in every column's name, and pcnl-log report's plots reading it and
+// the tick CSV by those names.
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "test/support/plan_fixture.hpp"
+#include "test/support/process.hpp"
+
+namespace {
+
+using pcnl::testing::run_tool;
+using pcnl::testing::ToolRun;
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+std::vector<double> numbers(const std::string& line) {
+  std::vector<double> v;
+  std::stringstream in(line);
+  for (std::string cell; std::getline(in, cell, ',');) v.push_back(std::strtod(cell.c_str(), nullptr));
+  return v;
+}
+
+class RouteCsv : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const pcnl::testing::PlanFixture& p = pcnl::testing::small_plan("pcnld-route-csv");
+    dir_ = new std::string(p.dir);
+    path_ = new std::string(p.path);
+    // A short run on virtual time: the route is written before the devices come up.
+    run_ = new ToolRun(run_tool("pcnld", "--config config/sim.toml --virtual-time --path " + p.path + " --socket '' --log " +
+                                             p.dir + "/route-run.log --route-out " + p.dir + "/route.csv --duration 0.5"));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete path_;
+    delete run_;
+  }
+  static std::string* dir_;
+  static std::string* path_;
+  static ToolRun* run_;
+};
+std::string* RouteCsv::dir_ = nullptr;
+std::string* RouteCsv::path_ = nullptr;
+ToolRun* RouteCsv::run_ = nullptr;
+
+// GIVEN a planned phantom path WHEN pcnld prepares its route with --route-out THEN the header
+// names every figure's unit and the values are SI: metres along and across the phantom, the tilt
+// in radians.
+TEST_F(RouteCsv, TheColumnsNameTheirUnitsAndHoldSiValues) {
+  ASSERT_EQ(run_->status, 0) << run_->out;
+  std::ifstream in(*dir_ + "/route.csv");
+  std::string head, line;
+  ASSERT_TRUE(std::getline(in, head));
+  EXPECT_EQ(head,
+            "s_m,tip_x_m,tip_y_m,tip_z_m,ik_tip_x_m,ik_tip_y_m,ik_tip_z_m,shaft_x_m,shaft_y_m,shaft_z_m,tilt_rad,"
+            "deflection_m,inside");
+  int rows = 0;
+  double last_s = -1;
+  while (std::getline(in, line)) {
+    const std::vector<double> v = numbers(line);
+    ASSERT_EQ(v.size(), 13u) << line;
+    EXPECT_GE(v[0], last_s) << "s_m grows along the route: " << line;
+    last_s = v[0];
+    for (int i = 1; i < 10; ++i) EXPECT_LT(std::abs(v[i]), 1.0) << "metres in the arm's reach: " << line;
+    EXPECT_GE(v[10], 0.0) << line;
+    EXPECT_LT(v[10], M_PI / 2) << "radians, within a right angle of the entry axis: " << line;
+    EXPECT_LT(v[11], 0.05) << "deflection in metres: " << line;
+    EXPECT_TRUE(v[12] == 0 || v[12] == 1) << line;
+    ++rows;
+  }
+  EXPECT_GT(rows, 10) << "a point every millimetre of a path tens of mm long";
+  EXPECT_GT(last_s, 0.01) << "the route is tens of mm, in metres";
+  EXPECT_LT(last_s, 0.5) << "the route is tens of mm, in metres";
+}
+
+// GIVEN that route and the run's log WHEN pcnl-log report draws the run THEN its plot script
+// reads both CSVs by their unit names and writes the PNGs.
+TEST_F(RouteCsv, TheReportsPlotsReadTheRouteAndTheTicksByTheirUnitNames) {
+  ASSERT_EQ(run_->status, 0) << run_->out;
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plots not drawn";
+  }
+  const std::string plots = *dir_ + "/route-plots";
+  std::filesystem::remove_all(plots);
+  const ToolRun r =
+      run_tool("pcnl-log", "report " + *dir_ + "/route-run.log --path " + *path_ +
+                               " --scenario config/scenarios/phantom.toml --route " + *dir_ + "/route.csv --plot " + plots);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_FALSE(has(r.out, "KeyError")) << r.out;
+  for (const char* png : {"tip_path.png", "forces.png", "rcm.png", "timeline.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(plots + "/" + png)) << png << "\n" << r.out;
+  }
+}
+
+}  // namespace
