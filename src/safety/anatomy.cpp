@@ -14,6 +14,23 @@ double segment_point_distance(const kin::Vec3& a, const kin::Vec3& b, const kin:
   return (a + t * ab - p).norm();
 }
 
+// Whether the segment a-b lies outside the box grown by `grow` along one of the box's own face
+// axes: then it cannot meet the box grown by a sphere of that radius (which that slab holds).
+// Exact as a cull, and it prunes the big walls and floors whose bounding spheres hold the
+// whole workspace.
+bool outside_box_slabs(const ConvexRegion& r, const kin::Vec3& a, const kin::Vec3& b, double grow) {
+  const kin::Vec3 la = r.rotation.transpose() * (a - r.center), lb = r.rotation.transpose() * (b - r.center);
+  for (int k = 0; k < 3; ++k) {
+    const double lim = r.half_extents[k] + grow;
+    if (std::min(la[k], lb[k]) > lim || std::max(la[k], lb[k]) < -lim) return true;
+  }
+  return false;
+}
+
+// The shapes whose point distance has a closed form (forbidden_region.cpp): the tip alone is
+// decided by it exactly, without the MPR loop.
+bool closed_form(Shape s) { return s == Shape::sphere || s == Shape::box || s == Shape::capsule || s == Shape::cylinder; }
+
 }  // namespace
 
 void bounding_sphere(const ConvexRegion& r, kin::Vec3& center, double& radius) noexcept {
@@ -50,6 +67,12 @@ AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Ve
     const double margin = withdrawing ? z.withdraw_margin : z.margin;
     const double reach = z.bound_radius + a.tool_radius + margin + 1e-6;
     if (segment_point_distance(entry, tip, z.bound_center) > reach) continue;
+    if (z.region.shape == Shape::box && outside_box_slabs(z.region, entry, tip, a.tool_radius + margin + 1e-6)) continue;
+    if (entry == tip && closed_form(z.region.shape)) {  // the tip alone: exact, no MPR
+      const double clearance = distance(z.region, tip, a.max_iterations) - a.tool_radius;
+      if (clearance > margin) continue;
+      return {k, RegionHit::inside, clearance, margin};
+    }
     const RegionHit h = intersect(z.region, shaft, margin, a.max_iterations);
     if (h == RegionHit::outside) continue;
     return {k, h, distance(z.region, tip, a.max_iterations) - a.tool_radius, margin};

@@ -5,10 +5,12 @@
 // the clearance is still ≤ margin and > 0, never after the tool has entered a structure.
 //
 // Everything the tick needs is precomputed at load into fixed arrays (a bounding sphere per
-// structure for the cull); a check is a segment-to-point distance per structure and, for the
-// few that can matter, one bounded MPR query (safety::intersect) of the shaft as a capsule of
-// the tool's radius against the structure grown by its margin: no heap, no exceptions, at most
-// kMaxAnatomy × 2 × max_iterations support calls. Built from a scenario by
+// structure for the cull); a check is a segment-to-point distance per structure, a box's face
+// slabs (walls and floors, whose bounding spheres hold the workspace), and for the few that
+// can matter the tip's closed-form distance (sphere, box, capsule, cylinder) or one bounded MPR
+// query (safety::intersect) of the shaft as a capsule of the tool's radius against the
+// structure grown by its margin: no heap, no exceptions, at most kMaxAnatomy × 2 ×
+// max_iterations support calls. Built from a scenario by
 // src/plan/anatomy_regions.hpp (this layer knows no scenario).
 #pragma once
 

@@ -36,11 +36,12 @@ void row(const char* what, const Dist& d, const char* budget) {
 }
 
 /// The run-time anatomy guard's cost per tick (the forbidden_region check with and without the
-/// scenario's zones, measured and target tip, shaft chord from the entry guarded: the worst
-/// case), for tips along the straight line from each entry to each target and a little beyond.
-void anatomy_cost(const char* scenario) {
+/// scenario's zones, measured and target tip; with `shaft` the chord from the entry guarded too:
+/// the worst case), for tips along the straight line from each entry to each target and a little beyond.
+void anatomy_cost(const char* scenario, bool shaft) {
   const plan::Scenario s = plan::load_scenario(testing::repo_path(std::string("config/scenarios/") + scenario + ".toml"));
-  const safety::Anatomy a = plan::anatomy_regions(s, 32);
+  safety::Anatomy a = plan::anatomy_regions(s, 32);
+  a.guard_shaft = shaft;  // false: the tip alone, as along a planned route
   const safety::SafetyLimits lim = safety::load_safety_limits(testing::repo_path("config/safety.toml"));
   const kin::JointLimits joints;
   std::vector<double> with, without;
@@ -68,10 +69,10 @@ void anatomy_cost(const char* scenario) {
   std::vector<double> extra(with.size());
   for (std::size_t i = 0; i < with.size(); ++i) extra[i] = std::max(0.0, with[i] - without[i]);
   char what[64];
-  std::snprintf(what, sizeof what, "anatomy guard, %s (%d zones)", scenario, a.count);
+  std::snprintf(what, sizeof what, "anatomy, %s, %s (%d zones)", scenario, shaft ? "shaft" : "tip", a.count);
   row(what, dist(extra), "budget <= 2 us per tick");
-  std::printf("  %-34s (%d of %zu ticks tripped: tips beyond the targets and chords across structures)\n", "", trips,
-              with.size());
+  std::printf("  %-34s (%d of %zu ticks tripped: tips beyond the targets%s)\n", "", trips, with.size(),
+              shaft ? " and chords across structures" : "");
 }
 
 }  // namespace
@@ -116,9 +117,12 @@ void run_controller() {
   const char* names[] = {"", "incision (approach)", "puncture (compensated route)", "navigation (teleop + field)", "retraction"};
   for (int p = 1; p <= 4; ++p) row(names[p], dist(phase[p]), "");
   // The whole run above already guards the phantom's anatomy (tip only along the route); the
-  // check's own cost, worst case (shaft chord guarded too), per scenario:
-  anatomy_cost("phantom");
-  anatomy_cost("patient");
+  // check's own cost per scenario, worst case (the shaft chord from the entry guarded too, as
+  // without a route) and the tip alone (along a route):
+  for (const bool shaft : {true, false}) {
+    anatomy_cost("phantom", shaft);
+    anatomy_cost("patient", shaft);
+  }
 
   // The loop on real time: absolute deadlines at 1 kHz with the simulated tick inside.
   std::printf("\nThe loop's jitter on this host (1 kHz, absolute deadlines, simulated tick inside):\n");

@@ -133,6 +133,44 @@ TEST(Anatomy, GivenATripWhenDescribedThenItNamesTheStructureClearanceAndMargin) 
   EXPECT_STREQ(b, "forbidden_region: tool within the margin of anatomy structure 7 (tip clearance 3.20 mm, margin 5.00 mm)");
 }
 
+// The cull by the box's face slabs and the closed-form tip check decide as the plain MPR query
+// of the shaft against every grown structure does, for tips and chords all over both bodies
+// (points within 1 µm of a grown surface, where rounding may decide either way, left out).
+TEST(Anatomy, GivenTipsAndChordsAllOverWhenCheckedThenTheFastPathsDecideAsTheMprQuery) {
+  for (const char* name : {"phantom", "patient"}) {
+    const plan::Scenario sc = plan::load_scenario(pcnl::testing::repo_path(std::string("config/scenarios/") + name + ".toml"));
+    const Anatomy a = plan::anatomy_regions(sc, 64);
+    std::uint32_t seed = 12345;
+    auto uniform = [&seed](double lo, double hi) {
+      seed = seed * 1664525u + 1013904223u;
+      return lo + (hi - lo) * (seed >> 8) / double(1u << 24);
+    };
+    const Vec3 e = sc.entries.front().position;
+    int decided = 0, hits = 0;
+    for (int n = 0; n < 4000; ++n) {
+      const Vec3 tip = e + Vec3(uniform(-0.12, 0.12), uniform(-0.12, 0.12), uniform(-0.15, 0.0));
+      const Vec3 from = n % 2 ? tip : e;  // the tip alone, or the chord from the entry
+      ConvexRegion shaft;
+      shaft.shape = Shape::capsule, shaft.p0 = from, shaft.p1 = tip, shaft.radius = a.tool_radius;
+      int expected = -1;
+      bool near_surface = false;
+      for (int k = 0; k < a.count && expected < 0; ++k) {
+        const double d = distance(a.zones[k].region, tip, 64) - a.tool_radius - a.zones[k].margin;
+        if (from == tip && std::abs(d) < 1e-6) near_surface = true;
+        if (intersect(a.zones[k].region, shaft, a.zones[k].margin, 64) != RegionHit::outside) expected = k;
+      }
+      if (near_surface) continue;
+      ++decided;
+      hits += expected >= 0 ? 1 : 0;
+      EXPECT_EQ(check_anatomy(a, from, tip).zone, expected)
+          << name << " tip " << tip.transpose() << (from == tip ? " alone" : " chord");
+    }
+    EXPECT_GT(decided, 3900) << name;
+    EXPECT_GT(hits, 100) << name << ": the sample never reached a structure";
+    EXPECT_LT(hits, decided - 100) << name << ": the sample never missed one";
+  }
+}
+
 TEST(Anatomy, GivenTheCheckWhenRunManyTimesThenItAllocatesNothing) {
   const Phantom p;
   int trips = 0;
