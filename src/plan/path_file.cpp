@@ -1,12 +1,14 @@
-// Reading a path file, and re-checking it: a path file is text anyone can edit, so nothing in it
-// is trusted. The control points are the path; every figure the file states (closest approach,
-// length, curvature, …) is recomputed from them with the planner's own code
+// Reading a path file or a Pareto file, and re-checking it: both are text anyone can edit, so
+// nothing in them is trusted. The control points are the path; every figure the file states
+// (closest approach, length, curvature, …) is recomputed from them with the planner's own code
 // (PathProblem::metrics_of, the dense check pcnl-plan wrote them from) and must agree, and the
 // recomputed path must meet every constraint of its scenario. Otherwise the file is refused with
 // its line, the key, the stored and the recomputed value: a control point moved toward a
-// structure, or a figure edited to look better, never reaches the robot.
+// structure, or a figure edited to look better, never reaches the robot. A Pareto file is its
+// header and one such candidate per [[candidate]] table, each re-checked the same way.
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "src/config/toml_table.hpp"
 #include "src/plan/planner.hpp"
@@ -27,21 +29,35 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 /// refused.
 constexpr double kTolerance = 1e-6;
 
-/// One stored figure: its key, the file's unit in SI (file value = SI value / scale), its field.
+/// One stored figure: its key, the file's unit in SI (file value = SI value / scale), its field,
+/// and the range any path inside the ±1 m body box can have (a value outside it is refused as
+/// such; inside, it must still equal the recomputed one).
 struct Figure {
   const char* key;
   double scale;
   double PathMetrics::*field;
+  config::Range range;
 };
+// Any two points of the body box are within 2·√3 m ≈ 3464 mm; a clamped cubic B-spline of at most
+// 7 control points is no longer than its control polygon, 6 such chords ≈ 20.8 m. The integrals
+// and the curvature have no such bound (a kink); 1e12 only refuses the absurd.
+constexpr config::Range kDistance{-3500, 3500, "mm"}, kStretch{0, 3500, "mm"}, kLength{0, 21000, "mm"};
+constexpr config::Range kAngle{0, 180, "deg"}, kPerM{0, 1e12, "1/m"}, kProximity{0, 1e12, "mm"}, kStrain{0, 1e12, "mJ"};
 // The safety-relevant figures first: a moved control point changes nearly all of them, and the
 // refusal names the first that disagrees.
 constexpr Figure kFigures[] = {
-    {"closest_approach_mm", kMm, &PathMetrics::closest_approach}, {"max_curvature_per_m", 1.0, &PathMetrics::max_curvature},
-    {"entry_stretch_mm", kMm, &PathMetrics::entry_stretch},       {"entry_angle_deg", kDeg, &PathMetrics::entry_angle},
-    {"approach_angle_deg", kDeg, &PathMetrics::approach_angle},   {"length_mm", kMm, &PathMetrics::length},
-    {"smoothness_per_m", 1.0, &PathMetrics::bending_energy},      {"proximity_mm", kMm, &PathMetrics::proximity},
-    {"entry_strain_mj", 1e-3, &PathMetrics::entry_strain},
+    {"closest_approach_mm", kMm, &PathMetrics::closest_approach, kDistance},
+    {"max_curvature_per_m", 1.0, &PathMetrics::max_curvature, kPerM},
+    {"entry_stretch_mm", kMm, &PathMetrics::entry_stretch, kStretch},
+    {"entry_angle_deg", kDeg, &PathMetrics::entry_angle, kAngle},
+    {"approach_angle_deg", kDeg, &PathMetrics::approach_angle, kAngle},
+    {"length_mm", kMm, &PathMetrics::length, kLength},
+    {"smoothness_per_m", 1.0, &PathMetrics::bending_energy, kPerM},
+    {"proximity_mm", kMm, &PathMetrics::proximity, kProximity},
+    {"entry_strain_mj", 1e-3, &PathMetrics::entry_strain, kStrain},
 };
+/// Control points: inside the body box (scenario.hpp kBodyBox), in mm.
+constexpr config::Range kPoint{-kBodyBox / kMm, kBodyBox / kMm, "mm"};
 
 bool agrees(double stored, double recomputed) {
   if (std::isinf(recomputed)) return stored == recomputed;                                   // no obstacle: closest approach inf
@@ -69,12 +85,6 @@ void check_ends(TomlTable& t, const Scenario& s, const PlannedPath& p, int& ei, 
   } else if (std::abs(r.dot(s.skin.normal)) > 1e-6 || std::abs(r.dot(s.skin.u_axis)) > s.skin.half_u + 1e-9 ||
              std::abs(r.dot(s.skin.v_axis)) > s.skin.half_v + 1e-9) {
     t.fail("control_points_mm", "expected the first point (a free entry) on the skin patch of " + s.file);
-  }
-  for (std::size_t i = 0; i < p.control.size(); ++i) {
-    if (!(p.control[i].cwiseAbs().maxCoeff() <= kBodyBox)) {
-      t.fail("control_points_mm", "point " + std::to_string(i + 1) + ": expected coordinates within ±" +
-                                      format_number(kBodyBox / kMm) + " mm of the robot base");
-    }
   }
 }
 
@@ -138,32 +148,96 @@ PathMetrics recheck(TomlTable& t, const Scenario& s, const PlannedPath& p, const
   return m;
 }
 
+/// The keys a path file and a Pareto file share: the scenario (its hash must be `s`'s), entry,
+/// target and tool; `what` names the file's kind in the refusal.
+void read_header(TomlTable& t, const Scenario& s, PlannedPath& p, const char* what) {
+  p.scenario = t.string("scenario");
+  p.scenario_file = t.string("scenario_file");
+  p.scenario_hash = t.string("scenario_hash");
+  if (p.scenario_hash != hash_hex(s.hash)) {
+    t.fail("scenario_hash", std::string("this ") + what + " was planned for scenario \"" + p.scenario + "\" (" + p.scenario_file +
+                                ", hash " + p.scenario_hash + "); " + s.file + " has hash " + hash_hex(s.hash) +
+                                ": refusing a path planned for another anatomy");
+  }
+  p.entry = t.string("entry");
+  p.target = t.string("target");
+  p.tool = t.string("tool");
+}
+
+/// One candidate's own keys in `t` (control points, stored figures, closest structure): read,
+/// `t` finished (unknown keys refused), then re-checked; p.control and p.m (recomputed) are set.
+void read_candidate(TomlTable& t, const Scenario& s, PlannedPath& p) {
+  for (const auto& row : t.rows_in<3>("control_points_mm", 5, 7, kPoint))
+    p.control.emplace_back(Vec3(row[0], row[1], row[2]) * kMm);
+  PathMetrics stored;
+  for (const Figure& f : kFigures) stored.*f.field = t.number_in(f.key, f.range) * f.scale;
+  const std::string stored_structure = t.string("closest_structure");
+  t.finish();
+  p.m = recheck(t, s, p, stored, stored_structure);
+}
+
+/// The run's figures in a Pareto file's header, each in the range pcnl-plan can write.
+void read_run(TomlTable& t, PlanResult& r) {
+  r.population = static_cast<int>(t.integer_in("population", {8, 100000, ""}));
+  r.generations = static_cast<int>(t.integer_in("generations", {0, 1000000, ""}));
+  r.evaluations = static_cast<long>(t.integer_in("evaluations", {0, 1e11, ""}));  // ≤ population × (generations + 1)
+  r.seconds = t.number_in("seconds", {0, 1e7, "s"});
+  r.hypervolume = t.number_in("hypervolume_normalised", {0, 1.5, ""});  // ≤ 1.1⁴ = 1.4641, the reference box
+}
+
 }  // namespace
 
 PlannedPath load_path_file(const std::string& file, const Scenario& s) {
   const config::TomlDocument doc = config::TomlDocument::parse_file(file);
   TomlTable t = TomlTable::root(doc);
   PlannedPath p;
-  p.scenario = t.string("scenario");
-  p.scenario_file = t.string("scenario_file");
-  p.scenario_hash = t.string("scenario_hash");
-  if (p.scenario_hash != hash_hex(s.hash)) {
-    t.fail("scenario_hash", "this path was planned for scenario \"" + p.scenario + "\" (" + p.scenario_file + ", hash " +
-                                p.scenario_hash + "); " + s.file + " has hash " + hash_hex(s.hash) +
-                                ": refusing a path planned for another anatomy");
-  }
-  p.entry = t.string("entry");
-  p.target = t.string("target");
-  p.tool = t.string("tool");
+  read_header(t, s, p, "path");
   p.pick = t.string("pick");
   p.candidate = static_cast<int>(t.integer("candidate", 0, 100000));
-  for (const auto& row : t.rows<3>("control_points_mm", 5, 7)) p.control.emplace_back(Vec3(row[0], row[1], row[2]) * kMm);
-  PathMetrics stored;
-  for (const Figure& f : kFigures) stored.*f.field = t.number(f.key) * f.scale;
-  const std::string stored_structure = t.string("closest_structure");
-  t.finish();
-  p.m = recheck(t, s, p, stored, stored_structure);
+  read_candidate(t, s, p);
   return p;
+}
+
+ParetoSet load_pareto_file(const std::string& file, const Scenario& s) {
+  const config::TomlDocument doc = config::TomlDocument::parse_file(file);
+  TomlTable t = TomlTable::root(doc);
+  PlannedPath head;
+  read_header(t, s, head, "Pareto set");
+  ParetoSet out;
+  out.scenario = head.scenario, out.scenario_file = head.scenario_file, out.scenario_hash = head.scenario_hash;
+  out.tool = head.tool;
+  PlanResult& r = out.result;
+  r.entry_name = head.entry, r.target_name = head.target;
+  read_run(t, r);
+  out.chosen = static_cast<int>(t.integer_in("chosen", {0, 100000, ""}));
+  std::vector<TomlTable> cands = t.tables_or_empty("candidate");
+  t.finish();
+  const int n = static_cast<int>(cands.size());
+  if (n == 0)
+    t.fail("candidate", "expected at least one [[candidate]] table (pcnl-plan writes none only when it writes no file)");
+  if (n > r.population) {
+    t.fail("population",
+           "expected at least as many as the " + std::to_string(n) + " candidates, found " + std::to_string(r.population));
+  }
+  t.require_in("chosen", out.chosen, {0, static_cast<double>(n - 1), "(a candidate's index)"});
+  for (int i = 0; i < n; ++i) {
+    TomlTable& c = cands[static_cast<std::size_t>(i)];
+    try {
+      const std::int64_t index = c.integer_in("index", {0, static_cast<double>(n - 1), ""});
+      if (index != i)
+        c.fail("index", "expected " + std::to_string(i) + " (the candidates in order), found " + std::to_string(index));
+      PlannedPath p = head;
+      read_candidate(c, s, p);
+      Candidate k;
+      k.control = std::move(p.control);
+      k.m = p.m;
+      r.front.push_back(std::move(k));
+    } catch (const config::ConfigError& e) {
+      // Named by its index, as the table and `pcnl-plan choose --index` call it.
+      throw config::ConfigError(e.file(), e.key(), e.line(), e.column(), "candidate " + std::to_string(i) + ": " + e.detail());
+    }
+  }
+  return out;
 }
 
 }  // namespace pcnl::plan

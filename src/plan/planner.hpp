@@ -55,17 +55,35 @@ struct PlannedPath {
   PathMetrics m;
 };
 
-/// Writes the chosen path / the whole Pareto set as TOML. Throws std::runtime_error on I/O.
+/// Writes the chosen path / the whole Pareto set as TOML (read back by load_path_file /
+/// load_pareto_file). Throws std::runtime_error on I/O.
 void write_path_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen, const std::string& pick_text);
 void write_pareto_file(const std::string& file, const Scenario& s, const PlanResult& r, int chosen);
 
 /// Reads a path file and re-checks it, never trusting it (path_file.cpp): it belongs to `s`
-/// (same hash), is well formed, every stored figure equals the one recomputed from its control
+/// (same hash), is well formed, every number is in its range, every stored figure equals the one recomputed from its control
 /// points by the planner's own code (PathProblem::metrics_of), and the recomputed path meets
 /// every constraint (clearance with margins, curvature, entry stretch and angle, under the skin,
 /// calyx approach). Throws config::ConfigError naming the file, line and key otherwise (for a
 /// figure: stored and recomputed values). The returned metrics are the recomputed ones.
 PlannedPath load_path_file(const std::string& file, const Scenario& s);
+
+/// A Pareto file read back: its header and every candidate (load_pareto_file).
+struct ParetoSet {
+  std::string scenario, scenario_file, scenario_hash, tool;
+  int chosen = 0;  ///< the candidate pcnl-plan wrote to path.toml beside it
+  /// entry, target, the run's figures, and the front in file order: each candidate's control
+  /// points and its recomputed metrics (x and f, not stored, are empty). write_path_file(…, i, …)
+  /// writes candidate i's path file as pcnl-plan plan would have.
+  PlanResult result;
+};
+
+/// Reads a Pareto file (write_pareto_file) and re-checks it like load_path_file: it belongs to
+/// `s` (same hash), every number is in its range, the candidates are indexed 0, 1, … in order,
+/// and each candidate is re-checked as a path file's is (same code): a stored figure that
+/// disagrees with the recomputed one, or a violated constraint, refuses the whole file with
+/// "candidate N: key: stored …, recomputed …" at the key's file:line:col (config::ConfigError).
+ParetoSet load_pareto_file(const std::string& file, const Scenario& s);
 
 /// Whether the arm reaches each tip with the shaft through `entry` (cold IK). Returns the
 /// index of the first tip it cannot reach, or -1; `why` gets the IK's reason.

@@ -99,10 +99,10 @@ TEST_F(PcnlPlan, GivenAbsurdStoredFiguresWhenShownThenTheFileIsRefusedNamingTheF
   ToolRun r = tool("show " + pcnl::testing::with_value(src, "closest_approach_mm", "1e308", dir_ + "/path-huge.toml") +
                    " --scenario " + kPhantom);
   EXPECT_EQ(r.status, 2) << r.out;
-  EXPECT_TRUE(has(r.out, "closest_approach_mm: stored 1e+308, recomputed ")) << r.out;
+  EXPECT_TRUE(has(r.out, "closest_approach_mm: expected a value in [-3500, 3500] mm, found 1e+308")) << r.out;
   r = tool("show " + pcnl::testing::with_value(src, "length_mm", "-1", dir_ + "/path-neg.toml") + " --scenario " + kPhantom);
   EXPECT_EQ(r.status, 2) << r.out;
-  EXPECT_TRUE(has(r.out, "length_mm: stored -1, recomputed ")) << r.out;
+  EXPECT_TRUE(has(r.out, "length_mm: expected a value in [0, 21000] mm, found -1")) << r.out;
 }
 
 TEST_F(PcnlPlan, PicksByWeightsIndexAndExtremesWithAJsonSummary) {

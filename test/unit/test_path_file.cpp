@@ -153,14 +153,26 @@ TEST(PathRecheck, GivenAFigureWithinTheToleranceWhenLoadedThenItLoads) {
   EXPECT_EQ(refusal(with_value(p.text, "length_mm", v), "path-ppm.toml"), "");
 }
 
-TEST(PathRecheck, GivenAbsurdFiguresWhenLoadedThenTheyAreRefused) {
+TEST(PathRecheck, GivenAbsurdFiguresWhenLoadedThenTheyAreRefusedByTheirRange) {
+  // Every stored number has a range any path inside the ±1 m body box can have (issue 17): a
+  // value outside it is refused as such, at the value, before any comparison.
   const Planned& p = planned();
   EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "1e308"), "path-huge.toml"),
-                  "closest_approach_mm: stored 1e+308, recomputed "));
-  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "-1"), "path-neg.toml"), "length_mm: stored -1, recomputed "));
-  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "nan"), "path-nan.toml"), "length_mm: expected a finite number"));
+                  "closest_approach_mm: expected a value in [-3500, 3500] mm, found 1e+308"));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "-1"), "path-neg.toml"),
+                  "length_mm: expected a value in [0, 21000] mm, found -1"));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "length_mm", "nan"), "path-nan.toml"),
+                  "length_mm: expected a value in [0, 21000] mm, found nan"));
   EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "inf"), "path-inf.toml"),
-                  "closest_approach_mm: expected a finite number"));
+                  "closest_approach_mm: expected a value in [-3500, 3500] mm, found inf"));
+  EXPECT_TRUE(has(refusal(with_value(p.text, "entry_angle_deg", "-0.5"), "path-angle.toml"),
+                  "entry_angle_deg: expected a value in [0, 180] deg, found -0.5"));
+}
+
+TEST(PathRecheck, GivenAFigureInsideItsRangeButEditedWhenLoadedThenItIsRefusedWithStoredAndRecomputed) {
+  const Planned& p = planned();
+  EXPECT_TRUE(has(refusal(with_value(p.text, "closest_approach_mm", "3000"), "path-far.toml"),
+                  "closest_approach_mm: stored 3000, recomputed "));
 }
 
 TEST(PathRecheck, GivenTheClosestStructureRenamedWhenLoadedThenItIsRefused) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -36,6 +37,11 @@ usage:
   pcnl-plan show PATH --scenario SCENARIO
                                         load a path file against its scenario: hash checked,
                                         every figure recomputed, every constraint re-checked
+  pcnl-plan choose PARETO --scenario SCENARIO [--index N [--out DIR]]
+                                        list every candidate of a pareto.toml, each re-checked
+                                        like a path file; with --index N, write candidate N's
+                                        path.toml into DIR (default: beside PARETO, replacing
+                                        the one the plan wrote), no re-planning
   pcnl-plan benchmark --problem zdt1|zdt2|zdt3|zdt4|zdt6|dtlz2 [--pop N] [--generations G]
                       [--seed S] [--threads N] [--json]
 
@@ -59,13 +65,18 @@ plan options:
   --json            print a JSON summary instead of the table
   -h, --help        this text
 
+choose options:
+  --index N         the candidate to write (the # column of the table; default: list only)
+  --out DIR         where its path.toml goes (default: PARETO's directory)
+  --robot FILE      robot config for the reach check (default config/meca500.toml)
+
 Objectives (all minimised): smoothness ∫κ²ds, proximity ∫φ(clearance)ds, entry strain
 ½·k·δ² (skin stretch at the entry), length. Constraints: clearance ≥ margin of each
 structure's class, curvature ≤ the tool's, entry stretch and angle, under the skin, calyx
 approach angle. Units in tables: mm, 1/m, mJ.
 
 exit status: 0 ok, 1 no feasible path or the chosen path is out of the arm's reach,
-2 bad usage, scenario, path file or refused path.
+2 bad usage, scenario, path or Pareto file, or refused path.
 
 examples:
   pcnl-plan plan config/scenarios/phantom.toml
@@ -73,6 +84,8 @@ examples:
   pcnl-plan plan config/scenarios/phantom.toml --pick weights 1,2,1,1 --out /tmp/p
   pcnl-plan check config/scenarios/patient.toml
   pcnl-plan show out/plan-phantom/path.toml --scenario config/scenarios/phantom.toml
+  pcnl-plan choose out/plan-phantom/pareto.toml --scenario config/scenarios/phantom.toml
+  pcnl-plan choose out/plan-phantom/pareto.toml --scenario config/scenarios/phantom.toml --index 3
   pcnl-plan benchmark --problem zdt1 --pop 100 --generations 250 --seed 1 --json
 )";
 
@@ -163,7 +176,9 @@ Pick parse_pick(const std::string& v) {
   return p;
 }
 
-void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks) {
+/// The candidates' table; `all`: every row (else about 20 of a large front, the marked ones kept).
+void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen, const std::array<int, 3>& marks,
+                 bool all = false) {
   std::printf("\n  %3s  %-9s %8s %-18s %7s %8s %8s %8s %8s %6s\n", "#", "", "closest", "(structure)", "length", "bend r",
               "energy", "strain", "stretch", "entry");
   std::printf("  %3s  %-9s %8s %-18s %7s %8s %8s %8s %8s %6s\n", "", "", "mm", "", "mm", "mm", "1/m", "mJ", "mm", "deg");
@@ -171,7 +186,7 @@ void print_table(const plan::Scenario& s, const plan::PlanResult& r, int chosen,
   std::vector<int> rows;
   for (int i = 0; i < n; ++i) {
     const bool marked = i == chosen || i == marks[0] || i == marks[1] || i == marks[2];
-    if (n <= 24 || marked || i % ((n + 19) / 20) == 0) rows.push_back(i);
+    if (all || n <= 24 || marked || i % ((n + 19) / 20) == 0) rows.push_back(i);
   }
   for (int i : rows) {
     const plan::Candidate& c = r.front[static_cast<std::size_t>(i)];
@@ -270,6 +285,15 @@ void print_plan_text(const plan::Scenario& s, const plan::PlanResult& r, int cho
               plan::hash_hex(s.hash).c_str());
 }
 
+/// "" when the arm reaches the whole of candidate `c` (25 tips along it, the shaft through its
+/// entry), else where it leaves the reach and why.
+std::string reach_problem(const kin::RcmIk& ik, const plan::Candidate& c) {
+  std::string why;
+  const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
+  if (bad < 0) return "";
+  return "the chosen path leaves the arm's reach at " + std::to_string(bad * 100 / 24) + " % of its length (IK " + why + ")";
+}
+
 int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const plan::Scenario s = plan::load_scenario(file);
   const plan::PlannerSettings set = planner_settings(s, a);
@@ -313,16 +337,14 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const std::string dir = a.value_or("out", "out/plan-" + s.name);
   cli::make_directories(dir);
   plan::write_pareto_file(dir + "/pareto.toml", s, r, chosen);
-  const plan::Candidate& c = r.front[static_cast<std::size_t>(chosen)];
-  const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
+  const std::string unreachable = reach_problem(ik, r.front[static_cast<std::size_t>(chosen)]);
   plan::write_path_file(dir + "/path.toml", s, r, chosen, pick.text);
-  if (json) print_plan_json(s, set, r, chosen, pick, bad < 0, dir);
+  if (json) print_plan_json(s, set, r, chosen, pick, unreachable.empty(), dir);
   else print_plan_text(s, r, chosen, marks, pick, dir);
   int rc = 0;
   if (!a.flag("no-plot")) rc = plan_tool::write_plan_plots(s, r, chosen, marks, dir);
-  if (bad >= 0) {
-    std::fprintf(stderr, "pcnl-plan: the chosen path leaves the arm's reach at %d %% of its length (IK %s)\n", bad * 100 / 24,
-                 why.c_str());
+  if (!unreachable.empty()) {
+    std::fprintf(stderr, "pcnl-plan: %s\n", unreachable.c_str());
     return 1;
   }
   return rc;
@@ -371,6 +393,47 @@ int show_cmd(const std::string& file, const cli::Args& a) {
   for (std::size_t i = 0; i < p.control.size(); ++i) {
     std::printf("  P%zu = (%s, %s, %s) mm\n", i, mm(p.control[i].x()).c_str(), mm(p.control[i].y()).c_str(),
                 mm(p.control[i].z()).c_str());
+  }
+  return 0;
+}
+
+// ------------------------------------------------------------------------------ choose
+
+/// Lists the candidates of a Pareto file, each re-checked against the scenario; with --index N
+/// writes candidate N's path file with the planner's own writer, as `plan --pick index N` would.
+int choose_cmd(const std::string& file, const cli::Args& a) {
+  const auto sf = a.value("scenario");
+  if (!sf) throw cli::UsageError("choose: --scenario SCENARIO is required (the candidates are checked against it)");
+  const plan::Scenario s = plan::load_scenario(*sf);
+  const plan::ParetoSet set = plan::load_pareto_file(file, s);
+  const plan::PlanResult& r = set.result;
+  const int n = static_cast<int>(r.front.size());
+  const bool write = a.value("index").has_value();
+  const int index = write ? int_option(a, "index", 0, 0, 100000) : set.chosen;
+  if (index >= n) throw cli::UsageError("--index: expected a candidate of " + file + ", 0 to " + std::to_string(n - 1));
+  std::printf("%s: %d candidates, %s to %s in \"%s\" (hash %s), %s\n", file.c_str(), n, r.entry_name.c_str(),
+              r.target_name.c_str(), set.scenario.c_str(), set.scenario_hash.c_str(), set.tool.c_str());
+  std::printf("  re-checked against %s: every candidate's figures recomputed agree, every constraint holds\n", sf->c_str());
+  // The knee needs the objectives as optimised, which the file does not keep: not marked here.
+  const std::array<int, 3> marks = {-1, plan::pick(r.front, plan::PickMode::safest),
+                                    plan::pick(r.front, plan::PickMode::shortest)};
+  print_table(s, r, set.chosen, marks, true);
+  std::printf("  (* the candidate the plan wrote to path.toml: #%d)\n", set.chosen);
+  if (!write) {
+    std::printf("\nto write another: pcnl-plan choose %s --scenario %s --index N\n", file.c_str(), sf->c_str());
+    return 0;
+  }
+  const std::string parent = std::filesystem::path(file).parent_path().string();
+  const std::string dir = a.value_or("out", parent.empty() ? "." : parent);
+  const std::string unreachable = reach_problem(robot_ik(a), r.front[static_cast<std::size_t>(index)]);
+  cli::make_directories(dir);
+  plan::write_path_file(dir + "/path.toml", s, r, index, "index " + std::to_string(index));
+  const plan::Candidate& c = r.front[static_cast<std::size_t>(index)];
+  std::printf("\nchosen: #%d by index: closest approach %s mm, length %s mm; wrote %s/path.toml (scenario hash %s)\n", index,
+              mm(c.m.closest_approach, 2).c_str(), mm(c.m.length).c_str(), dir.c_str(), plan::hash_hex(s.hash).c_str());
+  if (!unreachable.empty()) {
+    std::fprintf(stderr, "pcnl-plan: %s\n", unreachable.c_str());
+    return 1;
   }
   return 0;
 }
@@ -438,19 +501,20 @@ int main(int argc, char** argv) {
     std::vector<char*> av;
     for (std::string& w : words) av.push_back(w.data());
     const int ac = static_cast<int>(av.size());
-    const std::vector<std::string> valued = {"target", "entry",   "pick",  "out",      "pop",    "generations",
-                                             "seed",   "threads", "robot", "scenario", "problem"};
+    const std::vector<std::string> valued = {"target", "entry",   "pick",  "out",      "pop",     "generations",
+                                             "seed",   "threads", "robot", "scenario", "problem", "index"};
     const std::vector<std::string> flags = {"no-plot", "json"};
     if (cmd == "benchmark") return benchmark_cmd(cli::Args(ac, av.data(), 2, valued, flags));
-    if (cmd == "plan" || cmd == "check" || cmd == "show") {
+    if (cmd == "plan" || cmd == "check" || cmd == "show" || cmd == "choose") {
       if (ac < 3 || std::string(av[2]).rfind("--", 0) == 0) {
-        throw cli::UsageError(cmd + ": " + (cmd == "show" ? "PATH" : "SCENARIO") + " is required");
+        throw cli::UsageError(cmd + ": " + (cmd == "show" ? "PATH" : cmd == "choose" ? "PARETO" : "SCENARIO") + " is required");
       }
       const cli::Args args(ac, av.data(), 3, valued, flags);
       if (cmd == "plan") return plan_cmd(av[2], args, parse_pick(args.value_or("pick", "knee")));
       if (cmd == "check") return check_cmd(av[2], args);
+      if (cmd == "choose") return choose_cmd(av[2], args);
       return show_cmd(av[2], args);
     }
-    throw cli::UsageError("unknown subcommand '" + cmd + "'; expected plan, check, show or benchmark");
+    throw cli::UsageError("unknown subcommand '" + cmd + "'; expected plan, check, show, choose or benchmark");
   });
 }
