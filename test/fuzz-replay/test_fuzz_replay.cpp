@@ -33,6 +33,7 @@
   X(field_config)            \
   X(field_loader)            \
   X(meca500_parser)          \
+  X(pareto_file)             \
   X(path_file)               \
   X(robot_config)            \
   X(safety_config)           \
