@@ -1,8 +1,8 @@
 // The property every TOML reader is fuzzed for (one target per file kind, test/fuzz/*_config.cpp,
 // scenario.cpp, path_file.cpp, pareto_file.cpp): any byte string, given as the file's text,
 // either loads or is refused with config::ConfigError whose message starts with the file's name
-// (the house rule: an error names the file, key, line and column). Any other exception, a crash, a hang or an
-// out-of-bounds read is a finding.
+// (the house rule: an error names the file, key, line and column). Any other exception, a crash,
+// a hang or an out-of-bounds read is a finding.
 #pragma once
 
 #include <cstddef>
