@@ -1,5 +1,6 @@
 // pcnl-plan as a user runs it: plan a scenario (progress, table, Pareto and path files, plots),
-// show a path against its scenario and have it refused against another, check scenarios,
+// show a path against its scenario and have it refused against another, choose another
+// candidate from the Pareto file (and have a tampered one refused), check scenarios,
 // the NSGA-II benchmark's JSON, and the refusals of bad options and files.
 #include <cmath>
 #include <cstdlib>
@@ -46,8 +47,8 @@ ToolRun PcnlPlan::run_;
 TEST_F(PcnlPlan, HelpListsEverySubcommandAndPickMode) {
   const ToolRun r = tool("--help");
   EXPECT_EQ(r.status, 0);
-  for (const char* w : {"plan SCENARIO", "check SCENARIO", "show PATH", "benchmark --problem", "knee", "weights w1,w2,w3,w4",
-                        "safest", "shortest", "index N", "examples:"}) {
+  for (const char* w : {"plan SCENARIO", "check SCENARIO", "show PATH", "choose PARETO", "--index N", "benchmark --problem",
+                        "knee", "weights w1,w2,w3,w4", "safest", "shortest", "index N", "examples:"}) {
     EXPECT_TRUE(has(r.out, w)) << w;
   }
 }
@@ -103,6 +104,63 @@ TEST_F(PcnlPlan, GivenAbsurdStoredFiguresWhenShownThenTheFileIsRefusedNamingTheF
   r = tool("show " + pcnl::testing::with_value(src, "length_mm", "-1", dir_ + "/path-neg.toml") + " --scenario " + kPhantom);
   EXPECT_EQ(r.status, 2) << r.out;
   EXPECT_TRUE(has(r.out, "length_mm: expected a value in [0, 21000] mm, found -1")) << r.out;
+}
+
+std::string read_file(const std::string& f) {
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST_F(PcnlPlan, ChooseListsEveryCandidateOfTheParetoFileReChecked) {
+  ASSERT_EQ(run_.status, 0) << run_.out;
+  const ToolRun r = tool("choose " + dir_ + "/phantom/pareto.toml --scenario " + kPhantom);
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "candidates, opening centre to lower pole stone in \"phantom\"")) << r.out;
+  EXPECT_TRUE(has(r.out, "every candidate's figures recomputed agree, every constraint holds")) << r.out;
+  EXPECT_TRUE(has(r.out, "safest")) << r.out;
+  EXPECT_TRUE(has(r.out, "shortest")) << r.out;
+  EXPECT_FALSE(has(r.out, "candidates shown")) << "every row, not a sample";
+  EXPECT_TRUE(has(r.out, "--index N")) << "how to write another";
+  EXPECT_EQ(read_file(dir_ + "/phantom/path.toml").find("pick = \"index"), std::string::npos) << "nothing written";
+}
+
+TEST_F(PcnlPlan, ChooseWritesCandidateNsPathFileAsPlanWouldAndPcnldLoadsIt) {
+  // GIVEN a plan's pareto.toml and the same plan run again with --pick index 1
+  ASSERT_EQ(run_.status, 0) << run_.out;
+  const ToolRun planned =
+      tool("plan " + kPhantom + " --pop 60 --generations 40 --no-plot --pick index 1 --out " + dir_ + "/phantom-index1");
+  ASSERT_EQ(planned.status, 0) << planned.out;
+  // WHEN candidate 1 is chosen from the Pareto file, without re-planning
+  const ToolRun r =
+      tool("choose " + dir_ + "/phantom/pareto.toml --scenario " + kPhantom + " --index 1 --out " + dir_ + "/phantom-chosen");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "chosen: #1 by index")) << r.out;
+  // THEN its path.toml is the one plan wrote for that candidate, and it loads in show and pcnld
+  const std::string chosen = dir_ + "/phantom-chosen/path.toml";
+  EXPECT_EQ(read_file(chosen), read_file(dir_ + "/phantom-index1/path.toml"));
+  const ToolRun show = tool("show " + chosen + " --scenario " + kPhantom);
+  EXPECT_EQ(show.status, 0) << show.out;
+  EXPECT_TRUE(has(show.out, "picked by index 1 (candidate 1)")) << show.out;
+  const ToolRun d =
+      pcnl::testing::run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --duration 0.1 --path " + chosen);
+  EXPECT_EQ(d.status, 0) << d.out;
+}
+
+TEST_F(PcnlPlan, GivenATamperedCandidateWhenChosenThenTheParetoFileIsRefusedAndNothingIsWritten) {
+  ASSERT_EQ(run_.status, 0) << run_.out;
+  std::string t = read_file(dir_ + "/phantom/pareto.toml");
+  const auto at = t.find("\nlength_mm = ", t.find("\nindex = 2\n")) + 1;
+  t = t.substr(0, at) + "length_mm = 1.2345" + t.substr(t.find('\n', at));
+  const std::string f = dir_ + "/tampered/pareto.toml";
+  std::filesystem::create_directories(dir_ + "/tampered");
+  std::ofstream(f) << t;
+  const ToolRun r = tool("choose " + f + " --scenario " + kPhantom + " --index 0");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "tampered/pareto.toml:")) << r.out;
+  EXPECT_TRUE(has(r.out, "candidate 2: stored 1.2345, recomputed ")) << r.out;
+  EXPECT_FALSE(exists(dir_ + "/tampered/path.toml"));
 }
 
 TEST_F(PcnlPlan, PicksByWeightsIndexAndExtremesWithAJsonSummary) {
@@ -175,6 +233,14 @@ TEST_F(PcnlPlan, RefusesBadOptionsAndFilesWithClearMessages) {
       {"show " + dir_ + "/phantom/path.toml", "show: --scenario SCENARIO is required"},
       {"frobnicate", "unknown subcommand 'frobnicate'"},
       {"plan", "plan: SCENARIO is required"},
+      {"choose", "choose: PARETO is required"},
+      {"choose " + dir_ + "/phantom/pareto.toml", "choose: --scenario SCENARIO is required"},
+      {"choose " + dir_ + "/phantom/pareto.toml --scenario " + kPhantom + " --index 100000",
+       "--index: expected a candidate of " + dir_ + "/phantom/pareto.toml, 0 to "},
+      {"choose " + dir_ + "/phantom/pareto.toml --scenario " + kPhantom + " --index -1",
+       "--index: expected an integer from 0 to 100000"},
+      {"choose " + dir_ + "/phantom/pareto.toml --scenario " + kPatient, "scenario_hash: this Pareto set was planned for"},
+      {"choose " + dir_ + "/phantom/path.toml --scenario " + kPhantom, "path.toml:"},
   };
   for (const Case& c : cases) {
     const ToolRun r = tool(c.args);
