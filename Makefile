@@ -169,6 +169,9 @@ FUZZ_TIME ?= 0
 FUZZ_TARGET ?= $(FUZZ_TARGETS)
 FUZZ_DIR  := build/fuzz
 FUZZ_SAN  := -fsanitize=address,undefined
+# Eigen's functions are not coverage-traced (they are still sanitized): test/fuzz/coverage-ignore.txt.
+FUZZ_COV_IGNORE := test/fuzz/coverage-ignore.txt
+FUZZ_COV  := -fsanitize-coverage-ignorelist=$(FUZZ_COV_IGNORE)
 FUZZ_CXXFLAGS = -std=c++20 -g -O1 -I. -DEIGEN_MPL2_ONLY $(PKG_CFLAGS)
 FUZZ_SRCS := $(shell find src -name '*.cpp' 2>/dev/null | sort)
 FUZZ_OBJS := $(FUZZ_SRCS:%.cpp=$(FUZZ_DIR)/obj/%.o)
@@ -186,16 +189,16 @@ FUZZ_SEEDS_bend_config     := config/bending.toml
 FUZZ_SEEDS_box_config      := config/box.toml config/sim.toml
 FUZZ_SEEDS_scenario        := config/scenarios/phantom.toml config/scenarios/patient.toml
 
-$(FUZZ_DIR)/obj/%.o: %.cpp
+$(FUZZ_DIR)/obj/%.o: %.cpp $(FUZZ_COV_IGNORE)
 	@mkdir -p $(@D)
-	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer-no-link -c $< -o $@
+	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) $(FUZZ_COV) -fsanitize=fuzzer-no-link -c $< -o $@
 
 $(FUZZ_LIB): $(FUZZ_OBJS)
 	rm -f $@ && ar rcs $@ $^
 
-$(FUZZ_DIR)/bin/%: test/fuzz/%.cpp $(wildcard test/fuzz/*.hpp) $(FUZZ_LIB)
+$(FUZZ_DIR)/bin/%: test/fuzz/%.cpp $(wildcard test/fuzz/*.hpp) $(FUZZ_COV_IGNORE) $(FUZZ_LIB)
 	@mkdir -p $(@D)
-	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer $< $(FUZZ_LIB) $(PKG_LIBS) -o $@
+	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) $(FUZZ_COV) -fsanitize=fuzzer $< $(FUZZ_LIB) $(PKG_LIBS) -o $@
 
 fuzz-build:
 	@sh tools/deps.sh clang $(DEB_PACKAGES)
