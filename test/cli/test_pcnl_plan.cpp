@@ -170,13 +170,18 @@ TEST_F(PcnlPlan, PicksByWeightsIndexAndExtremesWithAJsonSummary) {
   EXPECT_TRUE(has(w.out, "\"pick\":\"weights 0,1,0,0\"")) << w.out;
   EXPECT_TRUE(has(w.out, "\"target\":\"upper pole stone\""));
   EXPECT_GT(json_number(w.out, "candidates"), 1);
-  EXPECT_GT(json_number(w.out, "closest_approach_mm"), 5.0) << "bone margin 5 mm";
+  EXPECT_GT(json_number(w.out, "closest_approach_m"), 5e-3) << "bone margin 5 mm, in SI";
+  EXPECT_LT(json_number(w.out, "closest_approach_m"), 0.2) << "metres, not millimetres";
+  EXPECT_GT(json_number(w.out, "length_m"), 0.02) << w.out;
+  EXPECT_LT(json_number(w.out, "length_m"), 0.5) << "metres, not millimetres: " << w.out;
+  for (const char* human : {"_mm\"", "_mj\"", "_deg\""})
+    EXPECT_FALSE(has(w.out, human)) << "JSON is SI: " << human << " in " << w.out;
   const ToolRun safest = tool(base + " --pick safest");
   const ToolRun shortest = tool(base + " --pick shortest");
   ASSERT_EQ(safest.status, 0);
   ASSERT_EQ(shortest.status, 0);
-  EXPECT_GE(json_number(safest.out, "closest_approach_mm"), json_number(shortest.out, "closest_approach_mm"));
-  EXPECT_LE(json_number(shortest.out, "length_mm"), json_number(safest.out, "length_mm"));
+  EXPECT_GE(json_number(safest.out, "closest_approach_m"), json_number(shortest.out, "closest_approach_m"));
+  EXPECT_LE(json_number(shortest.out, "length_m"), json_number(safest.out, "length_m"));
   const ToolRun idx = tool(base + " --pick index 0");
   EXPECT_EQ(idx.status, 0);
   EXPECT_EQ(json_number(idx.out, "chosen"), 0);
@@ -198,7 +203,7 @@ TEST_F(PcnlPlan, BenchmarkPrintsTheFrontAndTheTime) {
   const ToolRun r = tool("benchmark --problem zdt1 --pop 100 --generations 250 --seed 1 --json");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(has(r.out, "\"front\":[[")) << r.out.substr(0, 300);
-  EXPECT_GT(json_number(r.out, "seconds"), 0.0);
+  EXPECT_GT(json_number(r.out, "duration_s"), 0.0);
   EXPECT_GE(json_number(r.out, "hypervolume"), 0.99 * 0.6614);
   EXPECT_EQ(json_number(r.out, "evaluations"), 100 * 251);
   const ToolRun bad = tool("benchmark --problem zdt5");

@@ -62,7 +62,7 @@ plan options:
   --threads N       evaluation threads (default: every core)
   --robot FILE      robot config for the reach check (default config/meca500.toml)
   --no-plot         skip the PNG plots
-  --json            print a JSON summary instead of the table
+  --json            print a JSON summary instead of the table (SI: m, J, s, 1/m; the unit in each key)
   -h, --help        this text
 
 choose options:
@@ -260,13 +260,13 @@ void print_plan_json(const plan::Scenario& s, const plan::PlannerSettings& set, 
   cli::JsonObject o;
   o.field("scenario", s.name).field("scenario_hash", plan::hash_hex(s.hash)).field("entry", r.entry_name);
   o.field("target", r.target_name).field("population", set.population).field("generations", set.generations);
-  o.field("evaluations", static_cast<double>(r.evaluations)).field("seconds", r.seconds);
+  o.field("evaluations", static_cast<double>(r.evaluations)).field("duration_s", r.seconds);
   o.field("candidates", static_cast<int>(r.front.size())).field("hypervolume_normalised", r.hypervolume);
   o.field("chosen", chosen).field("pick", pick.text).field("reachable", reachable);
-  o.field("closest_approach_mm", c.m.closest_approach / kMm).field("length_mm", c.m.length / kMm);
-  o.field("smoothness_per_m", c.m.bending_energy).field("entry_strain_mj", c.m.entry_strain * 1e3);
-  o.field("max_curvature_per_m", c.m.max_curvature).field("entry_stretch_mm", c.m.entry_stretch / kMm);
-  o.vec("entry_mm", Vec3(c.control.front() / kMm));
+  o.field("closest_approach_m", c.m.closest_approach).field("length_m", c.m.length);
+  o.field("smoothness_per_m", c.m.bending_energy).field("entry_strain_j", c.m.entry_strain);
+  o.field("max_curvature_per_m", c.m.max_curvature).field("entry_stretch_m", c.m.entry_stretch);
+  o.vec("entry_m", c.control.front());
   o.field("path_file", dir + "/path.toml").field("pareto_file", dir + "/pareto.toml");
   std::printf("%s\n", o.str().c_str());
 }
@@ -464,7 +464,7 @@ int benchmark_cmd(const cli::Args& a) {
   if (a.flag("json")) {
     std::string o = "{\"problem\":\"" + name + "\",\"population\":" + std::to_string(prm.population) +
                     ",\"generations\":" + std::to_string(prm.generations) + ",\"seed\":" + std::to_string(prm.seed) +
-                    ",\"evaluations\":" + std::to_string(r.evaluations) + ",\"seconds\":" + cli::num(seconds) +
+                    ",\"evaluations\":" + std::to_string(r.evaluations) + ",\"duration_s\":" + cli::num(seconds) +
                     ",\"hypervolume\":" + cli::num(hv) + ",\"reference\":[";
     for (std::size_t k = 0; k < ref.size(); ++k) o += (k ? "," : "") + cli::num(ref[k]);
     o += "],\"front\":[";
