@@ -45,6 +45,33 @@ struct Writer {
   }
 };
 
+// Each latched interlock with what it measured when it tripped: SI figures for programs, the
+// text in the units people read (safety::describe).
+void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
+  w.put(",\"latched_detail\":[");
+  bool first = true;
+  for (int i = 0; i < safety::kInterlockCount; ++i) {
+    if (!(latch.latched() & (safety::InterlockMask{1} << i))) continue;
+    const auto k = static_cast<safety::Interlock>(i);
+    const safety::TripInfo& t = latch.info(k);
+    const std::string_view n = safety::name(k);
+    char b[48], text[160];
+    std::snprintf(b, sizeof b, "%.*s", static_cast<int>(n.size()), n.data());
+    safety::describe(k, t, text, sizeof text);
+    w.put("%s{\"interlock\":", first ? "" : ",");
+    w.str(b);
+    w.put(",\"value_si\":");
+    w.num(t.value, "%.6g");
+    w.put(",\"limit_si\":");
+    w.num(t.limit, "%.6g");
+    w.put(",\"index\":%d,\"text\":", t.index);
+    w.str(text);
+    w.put("}");
+    first = false;
+  }
+  w.put("]");
+}
+
 }  // namespace
 
 Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, const kin::JointLimits& joint_limits,
@@ -89,12 +116,13 @@ TickReport Controller::tick(std::int64_t now_ns) noexcept {
     phases_.observe(runner_.snapshot().tip_measured, route_ ? route_->entry : kin::Vec3::Zero());
   }
   fill_record(r, now_ns);
+  const safety::InterlockMask latched = runner_.machine().latch().latched();
   if (sink_) {
     if (!sink_->record(rec_)) ++dropped_;
-    const safety::InterlockMask latched = runner_.machine().latch().latched();
+    emit_events(latched);
     if (rec_.state != last_state_ || (latched & ~last_latched_) != 0) sink_->request_flush();
-    last_latched_ = latched;
   }
+  last_latched_ = latched;
   last_state_ = rec_.state;
   if (recording_ && !demo_->push(DemoSample{now_ns, live().tip})) ++dropped_;
   ++ticks_;
@@ -189,7 +217,9 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
     w.str(b);
     first = false;
   }
-  w.put("],\"trips\":%u,\"t_s\":", st.trips);
+  w.put("]");
+  latched_detail(w, m.latch());
+  w.put(",\"trips\":%u,\"t_s\":", st.trips);
   w.num(static_cast<double>(now_ns_ - start_ns_) * 1e-9);
   w.put(",\"ticks\":%llu,\"puncture_mode\":", static_cast<unsigned long long>(ticks_));
   w.str(m.puncture_mode() == PunctureMode::autonomous ? "autonomous" : "teleop");
@@ -226,7 +256,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.put(",\"at_stone\":%s},\"loop\":{\"overruns\":%llu,\"tick_us_max\":", l.at_stone ? "true" : "false",
         static_cast<unsigned long long>(overruns_));
   w.num(max_duration_ * 1e6, "%.1f");
-  w.put(",\"log_dropped\":%llu}}", static_cast<unsigned long long>(dropped_));
+  w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}}", static_cast<unsigned long long>(dropped_),
+        static_cast<unsigned long long>(events_dropped_));
 }
 
 void Controller::command(const control::Command& c, Reply& out) noexcept {

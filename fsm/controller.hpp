@@ -10,6 +10,10 @@
 //   cue()         what the console shows the surgeon now (task and tip), for the world.
 //   command(c)    a console command between ticks: the reply text into a fixed buffer
 //                 ("ok …", "refused: …", "error: …"; status is "ok {json}").
+//   events        each tick's changes go to the sink as events (fsm/controller_events.cpp):
+//                 every new trip with its TripInfo, devices up/down with the reason, the latch
+//                 cleared, state changes, the entry into Fault; log_command() adds a command
+//                 with who sent it and the reply. Fixed-size records, no allocation.
 // The daemon queues socket commands into its loop; tests call both directly on virtual time.
 #pragma once
 
@@ -34,6 +38,8 @@ class TelemetrySink {
   virtual ~TelemetrySink() = default;
   virtual bool record(const telemetry::TickRecord& r) noexcept = 0;
   virtual void request_flush() noexcept = 0;
+  /// An event of the tick or of a command (src/telemetry/event.hpp); false when it was dropped.
+  virtual bool event(const telemetry::EventRecord&) noexcept { return true; }
 };
 
 struct DemoSample {
@@ -64,7 +70,12 @@ class Controller {
   TickReport tick(std::int64_t now_ns) noexcept;
   /// A console command between ticks; the reply goes into `out`.
   void command(const control::Command& c, Reply& out) noexcept;
-  /// The status line's JSON (the reply to `status` without "ok ").
+  /// Between ticks, on the loop thread: the event of a console command (`who`: "uid 1000 pid
+  /// 4242", "script") with its reply.
+  void log_command(const char* who, const control::Command& c, const char* reply) noexcept;
+  /// The status line's JSON (the reply to `status` without "ok "): besides the latched names,
+  /// latched_detail gives each latched interlock's value_si, limit_si, index and text (what it
+  /// measured when it tripped, in the units people read).
   void status_json(char* out, std::size_t size) const noexcept;
 
   const ProcedureRunner& runner() const { return runner_; }
@@ -82,6 +93,7 @@ class Controller {
   std::uint64_t overruns() const { return overruns_; }
   const telemetry::TickRecord& last_record() const { return rec_; }
   std::uint64_t records_dropped() const { return dropped_; }
+  std::uint64_t events_dropped() const { return events_dropped_; }
 
   /// Demonstration samples recorded since `record start`; drained by the daemon's service
   /// thread into the CSV file (an SPSC ring: the tick pushes, one consumer pops).
@@ -92,6 +104,10 @@ class Controller {
  private:
   void fill_record(const TickReport& r, std::int64_t now_ns) noexcept;
   DeviceInfo device_info(int d) const noexcept;
+  void emit(telemetry::EventRecord& e) noexcept;
+  void emit_events(safety::InterlockMask latched) noexcept;
+  void emit_trips(safety::InterlockMask fresh) noexcept;
+  void emit_devices() noexcept;
 
   RunnerDevices devices_;
   PhaseControllers phases_;
@@ -103,10 +119,12 @@ class Controller {
   const plan::AccessRoute* route_ = nullptr;
   int candidate_ = -1;
   telemetry::TickRecord rec_{};
-  std::uint64_t ticks_ = 0, overruns_ = 0, dropped_ = 0;
+  std::uint64_t ticks_ = 0, overruns_ = 0, dropped_ = 0, events_dropped_ = 0;
   double last_duration_ = 0, max_duration_ = 0;
   std::uint32_t last_state_ = 0;
   safety::InterlockMask last_latched_ = 0;
+  std::array<bool, hal::kDeviceCount> last_up_{};
+  bool last_fault_ = false;
   bool recording_ = false;
   std::atomic<std::uint32_t> epoch_{0};
   std::unique_ptr<hal::SpscRing<DemoSample, 16384>> demo_;

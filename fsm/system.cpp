@@ -36,6 +36,7 @@ class System::Sink final : public TelemetrySink {
   explicit Sink(hal::TelemetryLog& log) : log_(log) {}
   bool record(const telemetry::TickRecord& r) noexcept override { return log_.record(r); }
   void request_flush() noexcept override { log_.request_flush(); }
+  bool event(const telemetry::EventRecord& e) noexcept override { return log_.event(e); }
 
  private:
   hal::TelemetryLog& log_;
@@ -47,7 +48,9 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
   load_field();
   box_ = hal::make_box(cfg_);
   for (const std::string& b : box_.backends) note(b);
+  log_.set_listener(opt_.journal);
   open_log(opt_.log_file.empty() ? (std::filesystem::path(cfg_.log_dir) / "pcnld.log").string() : opt_.log_file);
+  log_loaded_files();
   sink_ = std::make_unique<Sink>(log_);
   ctrl_ = std::make_unique<Controller>(RunnerDevices{*box_.haptic, *box_.arm, *box_.node}, robot_.chain, *limits_, robot_.ik,
                                        safety_, cfg_.teleop, cfg_.phases, cfg_.loop.period, *box_.tick_clock, sink_.get());
@@ -181,6 +184,41 @@ void System::open_log(const std::string& file) {
   if (!log_.open(file, box_.clock->now_ns(), why)) throw std::runtime_error(why);
 }
 
+void System::post_event(telemetry::EventRecord e) {
+  e.t_ns = box_.clock->now_ns();
+  log_.post(e);
+}
+
+// The files this box was made from, each with the FNV-1a 64 of its bytes: a log names exactly
+// what it ran with.
+void System::log_loaded_files() {
+  const struct {
+    const std::string& file;
+    const char* role;
+    telemetry::EventKind kind;
+  } files[] = {{cfg_.file, "box config", telemetry::EventKind::config},
+               {cfg_.robot, "robot", telemetry::EventKind::config},
+               {cfg_.safety, "safety", telemetry::EventKind::config},
+               {cfg_.bending, "bending", telemetry::EventKind::config},
+               {cfg_.scenario, "scenario", telemetry::EventKind::plan},
+               {cfg_.path, "path", telemetry::EventKind::plan},
+               {cfg_.field, "field", telemetry::EventKind::plan}};
+  for (const auto& [file, role, kind] : files) {
+    if (file.empty()) continue;
+    telemetry::EventRecord e;
+    e.kind = kind;
+    e.hash = telemetry::file_hash(file);
+    e.say("%s %s", role, file.c_str());
+    post_event(e);
+  }
+  if (opt_.planned && cfg_.path.empty()) {
+    telemetry::EventRecord e;
+    e.kind = telemetry::EventKind::plan;
+    e.say("path planned in-process, candidate %d (no file)", candidate_);
+    post_event(e);
+  }
+}
+
 bool System::bring_up() {
   const struct {
     hal::Device* d;
@@ -191,6 +229,11 @@ bool System::bring_up() {
     const std::int64_t t0 = wall.now_ns();
     if (d->configure() != hal::HalStatus::ok || d->activate() != hal::HalStatus::ok) {
       note(format("%s did not come up: %s", what, d->last_error()));
+      telemetry::EventRecord e;
+      e.kind = telemetry::EventKind::device_down;
+      e.subject = static_cast<std::uint8_t>(d == box_.haptic.get() ? 0 : d == box_.arm.get() ? 1 : 2);
+      e.say("did not come up: %s", d->last_error());
+      post_event(e);
       return false;
     }
     box_.world->settle();
@@ -258,10 +301,12 @@ std::string System::loop_line() const {
 std::string System::summary() const {
   const RunnerStatus st = ctrl_->runner().status();
   return format(
-      "stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped)",
+      "stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped; "
+      "%llu events, %llu dropped)",
       st.path.data(), static_cast<unsigned long long>(ctrl_->ticks()), seconds_since(*box_.clock, t_start_),
       ctrl_->max_tick_seconds() * 1e6, static_cast<unsigned long long>(ctrl_->overruns()), log_file_.c_str(),
-      static_cast<unsigned long long>(log_.written()), static_cast<unsigned long long>(log_.dropped()));
+      static_cast<unsigned long long>(log_.written()), static_cast<unsigned long long>(log_.dropped()),
+      static_cast<unsigned long long>(log_.events_written()), static_cast<unsigned long long>(log_.events_dropped()));
 }
 
 }  // namespace pcnl::fsm

@@ -40,6 +40,8 @@ struct SystemOptions {
   const plan::PlannedPath* planned = nullptr;
   /// One line per step of loading, building and bring-up ("path #7 …", "arm up (0.52 s)").
   std::function<void(const std::string&)> report;
+  /// Every event of the log as it is written, on the log's writer thread (pcnld's journal).
+  hal::TelemetryLog::Listener journal;
 };
 
 class System {
@@ -72,6 +74,8 @@ class System {
   /// nothing), deactivates the devices; always: closes the log. Once; idempotent.
   void shutdown();
 
+  /// An event from a thread other than the tick's (src/telemetry/event.hpp), stamped now.
+  void post_event(telemetry::EventRecord e);
   /// Closes the telemetry log now (a test reads it back mid-run); idempotent.
   void close_log() { log_.close(); }
   /// "loop at 1000 Hz on real time; log out/pcnld.log"
@@ -97,6 +101,7 @@ class System {
   void prepare_route(const plan::PlannedPath* planned);
   void load_field();
   void open_log(const std::string& file);
+  void log_loaded_files();
 
   config::BoxConfig cfg_;
   SystemOptions opt_;

@@ -10,7 +10,10 @@
 
 namespace pcnl::hal {
 
-TelemetryLog::TelemetryLog() : ring_(std::make_unique<SpscRing<telemetry::TickRecord, kRingSlots>>()) {}
+TelemetryLog::TelemetryLog()
+    : ring_(std::make_unique<SpscRing<telemetry::TickRecord, kRingSlots>>()),
+      events_(std::make_unique<EventRing>()),
+      posted_(std::make_unique<EventRing>()) {}
 
 TelemetryLog::~TelemetryLog() { close(); }
 
@@ -29,10 +32,42 @@ bool TelemetryLog::open(const std::string& file, std::int64_t start_ns, std::str
   fatal_pending_ = false, fatal_done_ = false;
   sequence_ = 0;
   written_ = flushed_ = 0;
+  events_written_ = 0;
+  lost_reported_ = events_dropped();
   flush_interval_ = flush_interval_s;
   stop_ = false;
   writer_ = std::thread([this] { run(); });
   return true;
+}
+
+bool TelemetryLog::post(const telemetry::EventRecord& e) {
+  const std::lock_guard<std::mutex> lock(post_mutex_);
+  return posted_->push(e);
+}
+
+void TelemetryLog::write_event(const telemetry::EventRecord& e) {
+  std::uint8_t buf[telemetry::kEventBytes];
+  telemetry::encode(e, sequence_++, buf);
+  std::fwrite(buf, 1, sizeof buf, file_);
+  events_written_.fetch_add(1, std::memory_order_release);
+  last_event_ns_ = e.t_ns;
+  if (listener_) listener_(e);
+}
+
+void TelemetryLog::drain_events() {
+  telemetry::EventRecord e;
+  while (posted_->pop(e)) write_event(e);
+  while (events_->pop(e)) write_event(e);
+  const std::uint64_t lost = events_dropped();
+  if (lost != lost_reported_) {  // the reader learns that events are missing here, and how many
+    telemetry::EventRecord l;
+    l.t_ns = last_event_ns_;
+    l.kind = telemetry::EventKind::lost;
+    l.value = static_cast<double>(lost - lost_reported_);
+    l.say("%llu events lost: the event ring was full", static_cast<unsigned long long>(lost - lost_reported_));
+    lost_reported_ = lost;
+    write_event(l);
+  }
 }
 
 void TelemetryLog::drain() {
@@ -43,6 +78,7 @@ void TelemetryLog::drain() {
     std::fwrite(buf, 1, sizeof buf, file_);
     written_.fetch_add(1, std::memory_order_release);
   }
+  drain_events();
 }
 
 void TelemetryLog::flush() {

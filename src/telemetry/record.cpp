@@ -7,6 +7,8 @@
 #include <stdexcept>
 
 #include "src/safety/interlock.hpp"
+#include "src/telemetry/bytes.hpp"
+#include "src/telemetry/event.hpp"
 
 namespace pcnl::telemetry {
 
@@ -26,34 +28,8 @@ struct CrcTable {
 };
 constexpr CrcTable kCrc;
 
-/// Little-endian writer and reader over a byte buffer.
-struct Put {
-  std::uint8_t* p;
-  template <typename U>
-  void u(U v) {
-    for (std::size_t i = 0; i < sizeof(U); ++i) *p++ = static_cast<std::uint8_t>(static_cast<std::uint64_t>(v) >> (8 * i));
-  }
-  void d(double v) {
-    std::uint64_t b;
-    std::memcpy(&b, &v, 8);
-    u(b);
-  }
-};
-struct Get {
-  const std::uint8_t* p;
-  template <typename U>
-  U u() {
-    std::uint64_t v = 0;
-    for (std::size_t i = 0; i < sizeof(U); ++i) v |= static_cast<std::uint64_t>(*p++) << (8 * i);
-    return static_cast<U>(v);
-  }
-  double d() {
-    const std::uint64_t b = u<std::uint64_t>();
-    double v;
-    std::memcpy(&v, &b, 8);
-    return v;
-  }
-};
+using bytes::Get;
+using bytes::Put;
 
 void decode_payload(const std::uint8_t* in, TickRecord& r) {
   Get g{in};
@@ -85,13 +61,13 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t n, std::uint32_t crc) 
   return ~crc;
 }
 
-void encode_header(std::int64_t start_ns, std::uint8_t* out) noexcept {
+void encode_header(std::int64_t start_ns, std::uint8_t* out, std::uint32_t version) noexcept {
   std::memcpy(out, kFileMagic, 8);
   Put p{out + 8};
-  p.u(kVersion);
+  p.u(version);
   p.u(static_cast<std::uint32_t>(kRecordBytes));
   p.u(start_ns);
-  p.u(std::uint32_t{0});
+  p.u(static_cast<std::uint32_t>(version >= 2 ? kEventBytes : 0));
   p.u(crc32(out, 28));
 }
 
@@ -120,8 +96,10 @@ void encode(const TickRecord& r, std::uint32_t sequence, std::uint8_t* out) noex
   p.u(crc32(out + 4, 4 + kPayloadBytes));
 }
 
-LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name) {
-  LogContents c;
+namespace {
+
+// The header's fields, checked; returns the version.
+std::uint32_t read_header(const std::uint8_t* data, std::size_t n, const std::string& name, LogContents& c) {
   if (n < kHeaderBytes)
     throw std::runtime_error(name + ": not a pcnl log (" + std::to_string(n) + " bytes, shorter than the 32-byte header)");
   if (std::memcmp(data, kFileMagic, 8) != 0)
@@ -129,48 +107,79 @@ LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string
   Get g{data + 8};
   const auto version = g.u<std::uint32_t>(), rec = g.u<std::uint32_t>();
   c.start_ns = g.u<std::int64_t>();
-  (void)g.u<std::uint32_t>();
+  const auto event_bytes = g.u<std::uint32_t>();
   const auto crc = g.u<std::uint32_t>();
   if (crc != crc32(data, 28)) throw std::runtime_error(name + ": header checksum mismatch (bytes 28-31)");
-  if (version != kVersion) {
-    throw std::runtime_error(name + ": log version " + std::to_string(version) + ", expected " + std::to_string(kVersion));
+  if (version < kOldestVersion || version > kVersion) {
+    throw std::runtime_error(name + ": log version " + std::to_string(version) + " (bytes 8-11); this pcnl-log reads versions " +
+                             std::to_string(kOldestVersion) + " to " + std::to_string(kVersion) +
+                             (version > kVersion ? ": written by a newer pcnld, read it with that build's pcnl-log" : ""));
   }
   if (rec != kRecordBytes) {
     throw std::runtime_error(name + ": record size " + std::to_string(rec) + " bytes, expected " + std::to_string(kRecordBytes));
   }
+  if (version >= 2 && event_bytes != kEventBytes) {
+    throw std::runtime_error(name + ": event size " + std::to_string(event_bytes) + " bytes (bytes 24-27), expected " +
+                             std::to_string(kEventBytes));
+  }
+  c.version = version;
+  return version;
+}
+
+// One framed item at `at`: its size by its magic (a tick record, or an event from version 2 on),
+// checked. Empty `why` when good.
+std::size_t check_item(const std::uint8_t* r, std::size_t left, std::uint32_t version, std::uint32_t expect_seq, bool& event,
+                       std::string& why) {
+  if (left < 8) return event = false, why = "short", kRecordBytes;
+  Get h{r};
+  const auto magic = h.u<std::uint32_t>(), seq = h.u<std::uint32_t>();
+  event = version >= 2 && magic == kEventMagic;
+  const std::size_t size = event ? kEventBytes : kRecordBytes, payload = size - 12;
+  if (magic != kRecordMagic && !event) return why = left < size ? "short" : "bad magic", size;
+  if (left < size) return why = "short", size;
+  Get t{r + 8 + payload};
+  if (t.u<std::uint32_t>() != crc32(r + 4, 4 + payload)) why = "checksum mismatch";
+  else if (seq != expect_seq) why = "sequence " + std::to_string(seq) + ", expected " + std::to_string(expect_seq);
+  return size;
+}
+
+}  // namespace
+
+LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name) {
+  LogContents c;
+  const std::uint32_t version = read_header(data, n, name, c);
   std::size_t at = kHeaderBytes;
-  std::uint32_t expect_seq = 0;
+  std::uint32_t seq = 0;
   while (at < n) {
-    if (n - at < kRecordBytes) {
+    bool event = false;
+    std::string why;
+    const std::size_t size = check_item(data + at, n - at, version, seq, event, why);
+    const std::string what = event ? "event" : "record";
+    if (why == "short") {
       c.end = LogEnd::torn_tail;
-      c.problem = "torn last record at byte " + std::to_string(at) + " (" + std::to_string(n - at) + " of " +
-                  std::to_string(kRecordBytes) + " bytes): the writer stopped mid-record";
+      c.problem = "torn last " + what + " at byte " + std::to_string(at) + " (" + std::to_string(n - at) + " of " +
+                  std::to_string(size) + " bytes): the writer stopped mid-record";
       break;
     }
-    const std::uint8_t* r = data + at;
-    Get h{r};
-    const auto magic = h.u<std::uint32_t>(), seq = h.u<std::uint32_t>();
-    Get t{r + 8 + kPayloadBytes};
-    const auto rcrc = t.u<std::uint32_t>();
-    const bool last = n - at == kRecordBytes;
-    if (magic != kRecordMagic || rcrc != crc32(r + 4, 4 + kPayloadBytes) || seq != expect_seq) {
+    if (!why.empty()) {
       // A bad last record is what a power loss leaves when the file system kept its length but
       // not all of its bytes: torn. Anywhere else it is corruption.
+      const bool last = n - at == size;
       c.end = last ? LogEnd::torn_tail : LogEnd::corrupt;
-      c.problem = std::string(last ? "torn" : "corrupt") + " record " + std::to_string(expect_seq) + " at byte " +
-                  std::to_string(at) + ": " +
-                  (magic != kRecordMagic ? "bad magic"
-                   : seq != expect_seq   ? "sequence " + std::to_string(seq) + ", expected " + std::to_string(expect_seq)
-                                         : "checksum mismatch");
+      c.problem = std::string(last ? "torn " : "corrupt ") + what + " " + std::to_string(seq) + " at byte " + std::to_string(at) +
+                  ": " + why;
       break;
     }
-    TickRecord tr;
-    decode_payload(r + 8, tr);
-    c.records.push_back(tr);
-    ++expect_seq;
-    at += kRecordBytes;
+    if (event) c.events.push_back(decode_event(data + at + 8));
+    else {
+      TickRecord tr;
+      decode_payload(data + at + 8, tr);
+      c.records.push_back(tr);
+    }
+    ++seq;
+    at += size;
   }
-  c.good_bytes = kHeaderBytes + c.records.size() * kRecordBytes;
+  c.good_bytes = at;
   return c;
 }
 

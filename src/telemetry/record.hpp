@@ -1,11 +1,18 @@
-// The telemetry log's format: one fixed-size record per control tick, framed so that a reader
-// tells a clean end, a torn last record (the process died mid-write) and corruption apart.
+// The telemetry log's format: one fixed-size record per control tick, and between them the
+// events (src/telemetry/event.hpp: trips, state changes, commands, devices, configs), framed so
+// that a reader tells a clean end, a torn last record (the process died mid-write) and
+// corruption apart.
 //
 // File:   header (32 bytes) then records, all little-endian.
-//   header: "PCNLLOG\0" · u32 version · u32 record bytes · i64 start time [ns] · u32 flags ·
-//           u32 CRC-32 of the preceding 28 bytes
+//   header: "PCNLLOG\0" · u32 version · u32 record bytes · i64 start time [ns] · u32 event
+//           bytes (version 2; 0 in version 1, where the field was unused flags) · u32 CRC-32
+//           of the preceding 28 bytes
 //   record: u32 magic "PCNR" · u32 sequence · payload (kPayloadBytes) · u32 CRC-32 of sequence
 //           and payload
+//   event:  u32 magic "PCNE" · u32 sequence · payload (kEventPayloadBytes) · u32 CRC-32
+//           (version 2 only). Records and events share one sequence, in the order written.
+// Versions: 1 ticks only (read as they are, with no events), 2 ticks and events. A reader
+// refuses a newer version by its number.
 // Encoding and decoding are explicit field by field (no struct memcpy, no padding in the file).
 //
 // What the numbers of a record mean is part of the format, so that old logs read the same:
@@ -33,9 +40,12 @@
 #include <string>
 #include <vector>
 
+#include "src/telemetry/event.hpp"
+
 namespace pcnl::telemetry {
 
-inline constexpr std::uint32_t kVersion = 1;
+inline constexpr std::uint32_t kVersion = 2;
+inline constexpr std::uint32_t kOldestVersion = 1;  ///< the oldest a reader still reads
 
 /// TickRecord::phase: the procedure phase the state belongs to.
 enum class Phase : std::uint8_t { none, incision, puncture, navigation, retraction };
@@ -89,7 +99,8 @@ inline constexpr std::uint32_t kRecordMagic = 0x524E4350;  // "PCNR" little-endi
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t n, std::uint32_t crc = 0) noexcept;
 
-void encode_header(std::int64_t start_ns, std::uint8_t* out) noexcept;
+/// `version` other than kVersion: only for tests writing an older log (version 1: no events).
+void encode_header(std::int64_t start_ns, std::uint8_t* out, std::uint32_t version = kVersion) noexcept;
 /// Encodes one framed record (kRecordBytes) into `out`. No allocation.
 void encode(const TickRecord& r, std::uint32_t sequence, std::uint8_t* out) noexcept;
 
@@ -98,14 +109,17 @@ enum class LogEnd : std::uint8_t { clean, torn_tail, corrupt };
 
 struct LogContents {
   std::int64_t start_ns = 0;
+  std::uint32_t version = kVersion;
   std::vector<TickRecord> records;
+  std::vector<EventRecord> events;  ///< in the order written (none in a version 1 log)
   LogEnd end = LogEnd::clean;
   std::string problem;  ///< for torn_tail / corrupt: what and where (byte offset)
   std::size_t good_bytes = 0;
 };
 
-/// Reads a whole log. A bad header throws std::runtime_error naming the file and the field; a
-/// torn last record or a corrupt record ends the read there (records before it are returned).
+/// Reads a whole log. A bad header (or a version newer than kVersion, named) throws
+/// std::runtime_error naming the file and the field; a torn last record or a corrupt record or
+/// event ends the read there (what came before it is returned), `problem` naming its byte.
 LogContents read_log(const std::string& file);
 LogContents parse_log(const std::uint8_t* data, std::size_t n, const std::string& name);
 

@@ -9,6 +9,14 @@
 
 namespace pcnl::pcnld {
 
+void journal(const telemetry::EventRecord& e) {
+  using K = telemetry::EventKind;
+  static std::int64_t t0 = e.t_ns;  // the first event is the box config's, as the log opens
+  if (e.kind == K::command || e.kind == K::config || e.kind == K::plan) return;  // said otherwise
+  std::fprintf(stderr, "pcnld: t %.3f s: %s %s\n", static_cast<double>(e.t_ns - t0) * 1e-9,
+               telemetry::event_kind_name(static_cast<std::uint8_t>(e.kind)), telemetry::event_text(e).c_str());
+}
+
 Console::Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
     : c_(c), world_(world), serve_(serve), demos_(c, demo_dir) {
   if (serve_) open_socket(cfg);
@@ -48,7 +56,12 @@ std::string Console::relay(const control::Command& c) {
 void Console::service() {
   while (run_) {
     if (serve_) {
-      sock_.poll([this](const control::Command& c, const hal::Peer&) { return relay(c); }, 5);
+      sock_.poll(
+          [this](const control::Command& c, const hal::Peer& p) {
+            std::snprintf(who_.data(), who_.size(), "uid %u pid %d", static_cast<unsigned>(p.uid), static_cast<int>(p.pid));
+            return relay(c);
+          },
+          5);
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
@@ -61,6 +74,7 @@ void Console::serve_pending() noexcept {
   mail_.serve([this](const control::Command& cmd, fsm::Reply& reply) {
     if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
     else c_.command(cmd, reply);
+    if (cmd.kind != control::CommandKind::status) c_.log_command(who_.data(), cmd, reply.data());
   });
 }
 

@@ -4,9 +4,11 @@
 // same thread. A command the loop does not take within kTakeDeadlineMs is cancelled, never run
 // later, and its reply says so. `sim ACTION` commands act on the world (a simulated box's pedal,
 // e-stop, faults: hal/control/sim_command.hpp) on the loop thread, between ticks; a real box
-// refuses them.
+// refuses them. Every command but `status` becomes an event of the log with the peer's
+// identity and the reply (fsm::Controller::log_command).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <string>
 #include <thread>
@@ -20,6 +22,11 @@
 #include "tools/pcnld/demo_writer.hpp"
 
 namespace pcnl::pcnld {
+
+/// pcnld's journal (SystemOptions::journal): each trip, state change, latch cleared, entry into
+/// Fault, device up or down and event loss as one line on stderr, "pcnld: t 3.210 s: trip …"
+/// (t since the log opened). On the log's writer thread, never the tick's.
+void journal(const telemetry::EventRecord& e);
 
 class Console {
  public:
@@ -51,6 +58,9 @@ class Console {
   hal::ControlSocket sock_;
   hal::CommandMailbox<control::Command, fsm::Reply> mail_;
   DemoWriter demos_;
+  /// The peer of the command in the mailbox ("uid 1000 pid 4242"): written by the service
+  /// thread before it posts, read by the loop after it takes (the mailbox orders them).
+  std::array<char, 48> who_{};
   std::atomic<bool> run_{true};
   std::thread thread_;
 };

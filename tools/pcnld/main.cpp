@@ -92,6 +92,7 @@ fsm::SystemOptions options(const cli::Args& args) {
   o.log_file = args.value_or("log", "");
   o.puncture = puncture == "teleop" ? fsm::PunctureMode::teleop : fsm::PunctureMode::autonomous;
   o.report = say;
+  o.journal = pcnld::journal;  // each trip and state change, one line on stderr
   return o;
 }
 

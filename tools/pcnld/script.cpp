@@ -133,12 +133,14 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
     fsm::Reply reply{};
     if (p.command.kind == control::CommandKind::sim) {  // the world's, as on the console; no tick of its own
       const bool acted = hal::simulate(world, p.command.text.data(), reply.data(), reply.size());
+      c.log_command("script", p.command, reply.data());
       std::printf("%s\n", reply.data());
       std::fflush(stdout);
       if (!acted) return fail();
       continue;
     }
     c.command(p.command, reply);
+    if (p.command.kind != control::CommandKind::status) c.log_command("script", p.command, reply.data());
     std::printf("%s\n", reply.data());
     std::fflush(stdout);
     if (std::strncmp(reply.data(), "ok", 2) != 0) return fail();
