@@ -114,7 +114,7 @@ std::string event_text(const EventRecord& e) {
              (e.index >= 0 ? ", index " + std::to_string(e.index) : "") + "]";
     case EventKind::device_up:
     case EventKind::device_down:
-      return std::string(device_name(e.subject)) + (e.kind == EventKind::device_up ? " up" : " down") + (s.empty() ? "" : ": " + s);
+      return std::string(device_name(e.subject)) + (s.empty() ? "" : ": " + s);
     default: return s;
   }
 }

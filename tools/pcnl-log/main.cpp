@@ -1,4 +1,6 @@
 // pcnl-log: read a controller's telemetry log — a summary, or CSV for plotting and analysis.
+#include <algorithm>
+#include <bit>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -41,6 +43,14 @@ const char* kUsage = R"(pcnl-log — read a pcnld telemetry log (one record per 
 usage:
   pcnl-log info LOG [--json]          records, duration, phases, interlock trips (by name), the
                                       last state, how it ends
+  pcnl-log events LOG [--json]        the events in time order, one a line: time [s since the
+                                      log opened], kind, text — interlock trips with what they
+                                      measured and their limit, state changes, the latch
+                                      cleared, Fault, devices up/down with the reason, console
+                                      commands with the peer and the reply, the configs and
+                                      plans loaded with their FNV-1a 64 hashes, events lost;
+                                      --json: one object per line (t_s, kind, text, and per
+                                      kind interlock, value_si, limit_si, index, from, to, …)
   pcnl-log csv  LOG [--out FILE.csv]  one CSV row per tick (to stdout without --out); state,
                                       phase and interlocks by name ("Fault/EStop",
                                       "estop_chain|safety_node_fault"), the numbers at the end
@@ -61,6 +71,9 @@ qc1_rad..qc6_rad (commanded), tip_x_m, target_x_m, device_x_m (the Falcon's hand
 (guidance force), rcm_deviation_m, tip_error_m, path_deviation_m, depth_m. info --json is SI
 too (duration_s, max_tick_s).
 
+Log versions: 2 (ticks and events, pcnld from issue 18 on) and 1 (ticks only: no events,
+trips counted from the tick records' interlock masks); a newer version is refused by number.
+
 A log that ends in a torn record (the controller was killed mid-write) reads cleanly up to it;
 a record with a bad checksum or sequence ends the read there. Both are reported on stderr.
 
@@ -68,6 +81,7 @@ exit status: 0 clean, 1 read up to a torn or corrupt record, 2 bad usage or not 
 
 examples:
   pcnl-log info out/run.log
+  pcnl-log events out/run.log
   pcnl-log csv out/run.log --out out/run.csv
   pcnl-log report out/run/procedure.log --path out/run/path.toml \
       --scenario config/scenarios/phantom.toml --route out/run/route.csv --plot out/run
@@ -86,9 +100,13 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
   for (std::size_t i = 1; i < r.size(); ++i) {
     phase_changes += r[i].phase != r[i - 1].phase;
     const std::uint32_t fresh = r[i].interlocks & ~r[i - 1].interlocks;
-    trips += fresh != 0;
-    tripped |= fresh;
+    if (c.events.empty()) trips += std::popcount(fresh), tripped |= fresh;  // a log without events: each newly latched bit
     if (!(r[i].flags & telemetry::kFatal)) max_tick_us = std::max(max_tick_us, r[i].tick_ns * 1e-3);
+  }
+  for (const telemetry::EventRecord& e : c.events) {  // each trip event is one interlock tripping, as status counts
+    if (e.kind != telemetry::EventKind::trip) continue;
+    ++trips;
+    tripped |= std::uint32_t{1} << (e.subject & 31);
   }
   const std::string fatal = fatal_cause(r);
   const std::string last = r.empty() ? "none" : fsm::state_path_of_id(r.back().state);
@@ -110,6 +128,22 @@ int info(const telemetry::LogContents& c, const std::string& file, bool json) {
   return 0;
 }
 
+// The events in time order (the writer drains the tick's and the other threads' events in turns).
+int events(const telemetry::LogContents& c, bool json) {
+  std::vector<telemetry::EventRecord> ev = c.events;
+  std::stable_sort(ev.begin(), ev.end(), [](const auto& a, const auto& b) { return a.t_ns < b.t_ns; });
+  if (c.version < 2 && !json) std::printf("(a version %u log: it holds no events)\n", c.version);
+  for (const telemetry::EventRecord& e : ev) {
+    if (json) {
+      std::printf("%s\n", telemetry::event_json(e, c.start_ns, &fsm::state_path_of_id).c_str());
+      continue;
+    }
+    std::printf("%10.3f  %-13s  %s\n", static_cast<double>(e.t_ns - c.start_ns) * 1e-9,
+                telemetry::event_kind_name(static_cast<std::uint8_t>(e.kind)), telemetry::event_text(e).c_str());
+  }
+  return 0;
+}
+
 void write_csv(std::FILE* f, const std::vector<telemetry::TickRecord>& records) {
   std::fprintf(f, "%s\n", telemetry::csv_header().c_str());
   for (const telemetry::TickRecord& r : records) std::fprintf(f, "%s\n", telemetry::csv_row(r, &fsm::state_path_of_id).c_str());
@@ -120,14 +154,16 @@ void write_csv(std::FILE* f, const std::vector<telemetry::TickRecord>& records) 
 int main(int argc, char** argv) {
   return cli::run_main("pcnl-log", kUsage, argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    if (cmd != "info" && cmd != "csv" && cmd != "report")
-      throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info, csv or report");
+    if (cmd != "info" && cmd != "events" && cmd != "csv" && cmd != "report")
+      throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info, events, csv or report");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(cmd + ": LOG is required");
     const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario"}, {"json"});
     const std::string file = argv[2];
     const telemetry::LogContents c = telemetry::read_log(file);
     if (cmd == "info") {
       info(c, file, args.flag("json"));
+    } else if (cmd == "events") {
+      events(c, args.flag("json"));
     } else if (cmd == "report") {
       double stone[3];
       // The stone in the base frame: bare numbers are mm, or with a suffix (120mm, 0.12m).

@@ -106,6 +106,12 @@ bool read_status(const JsonValue& root, Status& s, std::string& error) {
         f.boolean("recording", s.recording) && f.integer("completed", s.completed))) {
     return false;
   }
+  if (const JsonValue* d = root.get("latched_detail"); d && d->is(Kind::array)) {  // optional: an older pcnld has none
+    for (const JsonValue& item : d->items) {
+      const JsonValue* text = item.is(Kind::object) ? item.get("text") : nullptr;
+      if (text && text->is(Kind::string)) s.latched_detail.push_back(text->text);
+    }
+  }
   const JsonValue* devices = f.object("devices");
   if (!devices) return false;
   for (std::size_t i = 0; i < devices->keys.size(); ++i) {
@@ -240,6 +246,7 @@ std::string format_status(const Status& s, const FormatOptions& opt) {
   std::string latched;
   for (const std::string& l : s.latched) latched += (latched.empty() ? "" : ", ") + printable(l);
   row("latched", latched.empty() ? "none" : st.alarm(latched));
+  for (const std::string& d : s.latched_detail) row("", st.alarm(printable(d)));  // what tripped each, and its limit
   row("path", (s.selected_path ? std::to_string(*s.selected_path) : std::string("none")) + " selected, " + integer(s.completed) +
                   " completed, recording " + (s.recording ? "on" : "off"));
   row("controller", "t " + figure(s.t_s, 3) + " s, tick " + integer(s.ticks) + ", trips " + integer(s.trips) + ", overruns " +

@@ -1,5 +1,6 @@
 // pcnld's status, read from the `status` reply ("ok " and one line of JSON) and printed for an
-// operator: the full view (state, why the next step is blocked, latched interlocks, a device
+// operator: the full view (state, why the next step is blocked, latched interlocks with what
+// tripped them, a device
 // table, the live figures) and a one-line live view for `watch`.
 //
 // Reading is strict about the documented fields: each must be there with its type (a number may
@@ -31,6 +32,9 @@ struct Status {
   std::string mode, phase;
   std::string why_not;  ///< why `step` would not advance; "" when it would
   std::vector<std::string> latched;
+  /// Each latched interlock's line with what it measured and its limit ("heartbeat_arm: newest
+  /// sample 127.0 ms old, limit 25.0 ms"): latched_detail[].text; empty from an older pcnld.
+  std::vector<std::string> latched_detail;
   std::optional<std::int64_t> trips, ticks, selected_path, completed;
   std::optional<double> t_s;  ///< [s] controller time
   std::string puncture_mode;
