@@ -196,12 +196,9 @@ void System::log_loaded_files() {
     const std::string& file;
     const char* role;
     telemetry::EventKind kind;
-  } files[] = {{cfg_.file, "box config", telemetry::EventKind::config},
-               {cfg_.robot, "robot", telemetry::EventKind::config},
-               {cfg_.safety, "safety", telemetry::EventKind::config},
-               {cfg_.bending, "bending", telemetry::EventKind::config},
-               {cfg_.scenario, "scenario", telemetry::EventKind::plan},
-               {cfg_.path, "path", telemetry::EventKind::plan},
+  } files[] = {{cfg_.file, "box config", telemetry::EventKind::config}, {cfg_.robot, "robot", telemetry::EventKind::config},
+               {cfg_.safety, "safety", telemetry::EventKind::config},   {cfg_.bending, "bending", telemetry::EventKind::config},
+               {cfg_.scenario, "scenario", telemetry::EventKind::plan}, {cfg_.path, "path", telemetry::EventKind::plan},
                {cfg_.field, "field", telemetry::EventKind::plan}};
   for (const auto& [file, role, kind] : files) {
     if (file.empty()) continue;

@@ -33,7 +33,6 @@ bool TelemetryLog::open(const std::string& file, std::int64_t start_ns, std::str
   sequence_ = 0;
   written_ = flushed_ = 0;
   events_written_ = 0;
-  lost_reported_ = events_dropped();
   flush_interval_ = flush_interval_s;
   stop_ = false;
   writer_ = std::thread([this] { run(); });

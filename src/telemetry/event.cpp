@@ -31,8 +31,8 @@ std::string number(double v) {
 }  // namespace
 
 const char* event_kind_name(std::uint8_t kind) noexcept {
-  static constexpr const char* kNames[kEventKindCount] = {"state",  "trip",    "latch_cleared", "device_up", "device_down",
-                                                          "fault",  "command", "config",        "plan",      "lost"};
+  static constexpr const char* kNames[kEventKindCount] = {"state", "trip",    "latch_cleared", "device_up", "device_down",
+                                                          "fault", "command", "config",        "plan",      "lost"};
   return kind < kEventKindCount ? kNames[kind] : "?";
 }
 
@@ -113,8 +113,7 @@ std::string event_text(const EventRecord& e) {
       return s + " [value " + number(e.value) + ", limit " + number(e.limit) + " SI" +
              (e.index >= 0 ? ", index " + std::to_string(e.index) : "") + "]";
     case EventKind::device_up:
-    case EventKind::device_down:
-      return std::string(device_name(e.subject)) + (s.empty() ? "" : ": " + s);
+    case EventKind::device_down: return std::string(device_name(e.subject)) + (s.empty() ? "" : ": " + s);
     default: return s;
   }
 }
