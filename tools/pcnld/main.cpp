@@ -13,6 +13,7 @@
 #include "src/config/box_config.hpp"
 #include "tools/common/cli.hpp"
 #include "tools/pcnld/console.hpp"
+#include "tools/pcnld/preflight.hpp"
 #include "tools/pcnld/route_csv.hpp"
 #include "tools/pcnld/script.hpp"
 
@@ -52,6 +53,19 @@ usage:
   --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
                        deflection per point) as CSV in SI, each column naming its unit
                        (s_m, tip_x_m, ik_tip_x_m, shaft_x_m, tilt_rad, deflection_m, inside)
+  --check              the preflight: do not start the procedure; load the config and every file
+                       it names (path and SHA-256 each, the path checked against its scenario's
+                       hash), bring each device up and back down to its safe state, check
+                       CLOCK_MONOTONIC, the real-time rights (SCHED_FIFO at loop.priority,
+                       mlockall, loop.cpu pinned and isolated in /sys/devices/system/cpu/isolated,
+                       a PREEMPT_RT kernel) and measure the loop's wake-up latency at loop.period
+                       with absolute deadlines against the tick budget; print a pass/warn/fail
+                       table. Exit 0: nothing failed, 1: a row failed, 2: usage. A missing
+                       right (or a kernel without PREEMPT_RT, a CPU not isolated) is "warn" when
+                       every device is simulated (a shared host), "fail" with any real device.
+                       Takes --config and its overrides (--path, --field, --arm, --virtual-time,
+                       --operator, --seed, --socket), not the options that run the loop
+  --check-seconds S    how long --check measures the latency, 0.1 to 600 s (default 5)
   -h, --help           this text
 
 On a control box it locks its memory, runs the loop under SCHED_FIFO on the configured CPU and
@@ -61,6 +75,7 @@ renders nothing, the log is flushed and closed.
 
 examples:
   pcnld --config config/sim.toml --virtual-time --script tools/pcnld/demo.script
+  pcnld --config /etc/pcnl/box.toml --check --check-seconds 30
   pcnld --config /etc/pcnl/box.toml
 )";
 
@@ -111,11 +126,30 @@ int loop(fsm::System& sys, pcnld::Console& console, pcnld::Script* script, doubl
   return 0;
 }
 
+// --check: the preflight table on stdout (tools/pcnld/preflight.hpp); its exit status.
+int check(const cli::Args& args) {
+  for (const char* f : {"script", "duration", "route-out", "log", "demo-dir", "puncture"})
+    if (args.value(f)) throw cli::UsageError(std::string("--check runs no procedure: --") + f + " does not apply");
+  if (args.flag("no-realtime")) throw cli::UsageError("--check checks the real-time rights: --no-realtime does not apply");
+  const double seconds = args.number_or("check-seconds", 5);
+  if (!(seconds >= pcnld::kCheckSecondsMin && seconds <= pcnld::kCheckSecondsMax))
+    throw cli::UsageError("--check-seconds: expected a value in [" + cli::num(pcnld::kCheckSecondsMin) + ", " +
+                          cli::num(pcnld::kCheckSecondsMax) + "] s, found " + cli::num(seconds) + " s");
+  if (!args.value("config")) throw cli::UsageError("--config FILE is required (config/sim.toml on a host)");
+  pcnld::PreflightOptions o;
+  o.config_file = *args.value("config");
+  o.load = [&] { return load_config(args); };
+  o.seconds = seconds;
+  return pcnld::print_preflight(pcnld::run_preflight(o), stdout);
+}
+
 int run(int argc, char** argv) {
   const cli::Args args(argc, argv, 1,
                        {"config", "path", "field", "arm", "operator", "seed", "puncture", "socket", "log", "demo-dir", "script",
-                        "duration", "route-out"},
-                       {"virtual-time", "no-realtime"});
+                        "duration", "route-out", "check-seconds"},
+                       {"virtual-time", "no-realtime", "check"});
+  if (args.flag("check")) return check(args);
+  if (args.value("check-seconds")) throw cli::UsageError("--check-seconds S goes with --check");
   // Box time in s; capped where the tick count stays exact and duration * 1e9 fits in int64.
   const double duration = args.number_or("duration", 0);
   if (!(duration >= 0 && duration <= 1e7)) {
