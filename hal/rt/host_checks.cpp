@@ -72,6 +72,10 @@ RightCheck check_fifo(int priority) {
 
 RightCheck check_memory_lock(bool lock) {
   if (!lock) return {false, false, "not requested (loop.lock_memory = false)"};
+#if defined(__SANITIZE_ADDRESS__)
+  // MCL_CURRENT | MCL_FUTURE would lock AddressSanitizer's shadow memory (terabytes reserved).
+  return {true, false, "not tried: an AddressSanitizer build (mlockall would lock its shadow memory)"};
+#endif
   return one_step({true, 0, -1}, &RealtimeReport::memory_locked, "memory locked (mlockall)",
                   limit_text(RLIMIT_MEMLOCK, "RLIMIT_MEMLOCK", " bytes"));
 }

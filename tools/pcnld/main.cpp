@@ -1,7 +1,7 @@
 // pcnld: the controller daemon of the control box. See kUsage. The box is built by the
 // composition root (fsm/system.hpp); this file parses the flags, runs the loop and says how it
-// ended. The console service, the script runner, the demonstrations and the route CSV are in
-// their own units beside it.
+// ended. The console service, the script runner, the demonstrations, the route CSV and the
+// preflight (--check) are in their own units beside it.
 #include <signal.h>
 
 #include <atomic>

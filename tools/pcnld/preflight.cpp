@@ -41,6 +41,13 @@ std::string file_and_hash(const std::string& file) {
   return file + (sha256_file(file, hex, why) ? " sha256 " + hex : " (sha256: " + why + ")");
 }
 
+// A file's refusal: the loader's message (naming the file, once), then its hash if it reads.
+std::string refusal(const std::string& file, const std::string& what) {
+  std::string hex, why;
+  const std::string msg = what.rfind(file, 0) == 0 ? what : file + ": " + what;
+  return msg + (sha256_file(file, hex, why) ? " (sha256 " + hex + ")" : "");
+}
+
 // The rows of the files the box config names, each loaded by its own loader; the safety
 // limits (with the box's tick budget) for the latency row, when they loaded.
 class ConfigRows {
@@ -101,7 +108,7 @@ class ConfigRows {
       const std::string what = load();
       rows_.push_back({name, Verdict::pass, file_and_hash(file) + "; " + what});
     } catch (const std::exception& e) {
-      rows_.push_back({name, Verdict::fail, file_and_hash(file) + ": " + e.what()});
+      rows_.push_back({name, Verdict::fail, refusal(file, e.what())});
     }
   }
 
@@ -222,7 +229,7 @@ Preflight run_preflight(const PreflightOptions& o) {
   } catch (const cli::UsageError&) {
     throw;
   } catch (const std::exception& e) {
-    p.rows.push_back({"config box", Verdict::fail, file_and_hash(o.config_file) + ": " + e.what()});
+    p.rows.push_back({"config box", Verdict::fail, refusal(o.config_file, e.what())});
   }
   if (!cfg) {
     p.heading = "preflight of " + o.config_file + ": the box config did not load; only the host is checked";
@@ -237,7 +244,7 @@ Preflight run_preflight(const PreflightOptions& o) {
   const bool sim = all_simulated(*cfg);
   p.heading = format("preflight of \"%s\" (%s): %s", cfg->name.c_str(), o.config_file.c_str(),
                      sim ? "every device simulated, so a missing real-time right is a warning"
-                         : "real devices, so a missing real-time right is a failure");
+                         : "a real device (not every device simulated), so a missing real-time right is a failure");
   const std::optional<safety::SafetyLimits> limits = ConfigRows(*cfg, p.rows).run();
   device_rows(*cfg, p.rows);
   clock_rows(p.rows);
