@@ -17,12 +17,6 @@ namespace pcnl::hal {
 
 namespace {
 
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 std::string limit_text(int resource, const char* name, const char* unit) {
   rlimit l{};
   if (getrlimit(resource, &l) != 0) return "";

@@ -11,13 +11,13 @@
 
 namespace pcnl::hal {
 
-namespace {
-
-std::int64_t monotonic_ns() {
+std::int64_t monotonic_ns() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+namespace {
 
 std::string why(int err) {
   return std::string(std::strerror(err)) +

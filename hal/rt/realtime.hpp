@@ -21,6 +21,9 @@ struct RealtimeReport {
   std::vector<std::string> notes;  ///< one line per step that was refused, and why
 };
 
+/// CLOCK_MONOTONIC now [ns], the pacer's time base.
+std::int64_t monotonic_ns() noexcept;
+
 /// Applies what it can; never fails the caller.
 RealtimeReport apply_realtime(const RealtimeRequest& r);
 
