@@ -104,6 +104,11 @@ struct BoxConfig {
   bool any_simulated() const {
     return arm.backend == ArmBackend::sim || haptic.backend == HapticBackend::sim || node.backend == NodeBackend::sim;
   }
+  /// Whether a missing real-time right is a failure (pcnld --check): with any real device; a box
+  /// of simulated devices runs on a shared host that has none.
+  bool realtime_required() const {
+    return arm.backend != ArmBackend::sim || haptic.backend != HapticBackend::sim || node.backend != NodeBackend::sim;
+  }
 };
 
 /// Loads and checks the file. Rules that tie keys together hold after loading: virtual time

@@ -175,14 +175,9 @@ void clock_rows(std::vector<CheckRow>& rows) {
                          ms(c.largest_step).c_str())});
 }
 
-bool all_simulated(const config::BoxConfig& c) {
-  return c.arm.backend == config::ArmBackend::sim && c.haptic.backend == config::HapticBackend::sim &&
-         c.node.backend == config::NodeBackend::sim;
-}
-
 // The rights the loop asks for, applied to this thread (the latency is measured on it after).
-void rights_rows(const config::LoopConfig& loop, bool simulated, std::vector<CheckRow>& rows) {
-  const Verdict missing = simulated ? Verdict::warn : Verdict::fail;
+void rights_rows(const config::LoopConfig& loop, bool required, std::vector<CheckRow>& rows) {
+  const Verdict missing = required ? Verdict::fail : Verdict::warn;
   const auto right = [&](const std::string& name, const hal::RightCheck& c) {
     rows.push_back({name, c.granted ? Verdict::pass : missing, c.detail});
   };
@@ -241,14 +236,14 @@ Preflight run_preflight(const PreflightOptions& o) {
       p.rows.push_back({r, Verdict::fail, "not checked: the box config did not load"});
     return p;
   }
-  const bool sim = all_simulated(*cfg);
+  const bool required = cfg->realtime_required();
   p.heading = format("preflight of \"%s\" (%s): %s", cfg->name.c_str(), o.config_file.c_str(),
-                     sim ? "every device simulated, so a missing real-time right is a warning"
-                         : "a real device (not every device simulated), so a missing real-time right is a failure");
+                     required ? "a real device (not every device simulated), so a missing real-time right is a failure"
+                              : "every device simulated, so a missing real-time right is a warning");
   const std::optional<safety::SafetyLimits> limits = ConfigRows(*cfg, p.rows).run();
   device_rows(*cfg, p.rows);
   clock_rows(p.rows);
-  rights_rows(cfg->loop, sim, p.rows);
+  rights_rows(cfg->loop, required, p.rows);
   // Without the safety limits the budget is the period itself: a wake-up a period late misses a tick.
   p.rows.push_back(latency_row(cfg->loop.period, limits ? limits->tick_budget : cfg->loop.period, o.seconds));
   return p;
