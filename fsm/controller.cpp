@@ -4,6 +4,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 
 #include "fsm/states.hpp"
 
@@ -70,7 +71,7 @@ void Controller::set_route(const plan::AccessRoute* route, int candidate) noexce
 void Controller::start() {
   runner_.start();
   if (route_) {
-    runner_.load_plan(candidate_ + 1);
+    runner_.load_plan(candidate_ + 1, candidate_);
     runner_.register_entry(route_->entry);
   }
 }
@@ -178,6 +179,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.str(telemetry::phase_name(phase()));
   w.put(",\"why_not\":");
   w.str(st.why_not.data());
+  w.put(",\"next_step\":");
+  w.str(m.next_step_text());
   w.put(",\"latched\":[");
   bool first = true;
   for (int i = 0; i < safety::kInterlockCount; ++i) {
@@ -219,10 +222,13 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.num(s.rcm_deviation * 1e3);
   w.put(",\"guidance_force_n\":");
   w.num(kin::Vec3(rec_.force[0], rec_.force[1], rec_.force[2]).norm());
+  // Depth along the entry axis and deviation from the route only on the route (null elsewhere:
+  // in Standby they measure the arm's home pose against the route, hundreds of mm).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   w.put(",\"depth_mm\":");
-  w.num(l.depth * 1e3, "%.2f");
+  w.num(m.on_route() ? l.depth * 1e3 : nan, "%.2f");
   w.put(",\"path_deviation_mm\":");
-  w.num(l.path_deviation * 1e3);
+  w.num(m.on_route() ? l.path_deviation * 1e3 : nan);
   w.put(",\"at_stone\":%s},\"loop\":{\"overruns\":%llu,\"tick_us_max\":", l.at_stone ? "true" : "false",
         static_cast<unsigned long long>(overruns_));
   w.num(max_duration_ * 1e6, "%.1f");
@@ -257,8 +263,10 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
         return;
       }
       if (c.arg != candidate_) {
-        std::snprintf(out.data(), out.size(), "refused: select-path %d: the loaded path file holds candidate %d only", c.arg,
-                      candidate_);
+        std::snprintf(out.data(), out.size(),
+                      "refused: select-path %d: the loaded path file holds candidate %d only: select-path %d (pcnl-plan "
+                      "choose writes another candidate's path file)",
+                      c.arg, candidate_, candidate_);
         return;
       }
       r = runner_.select_plan(c.arg);

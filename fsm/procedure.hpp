@@ -120,12 +120,20 @@ class ProcedureMachine : public Hsm {
   bool device_up(hal::DeviceId d) const { return up_[static_cast<int>(d)]; }
   bool all_devices_up() const { return up_[0] && up_[1] && up_[2]; }
   int selected_plan() const { return selected_; }
+  /// The candidate the loaded path file holds (select-path's only choice), -1: none.
+  int offered_plan() const { return offered_; }
+  void offer_plan(int candidate) noexcept { offered_ = candidate; }
   std::uint32_t completed_procedures() const { return completed_; }
 
   // ------------------------------------------------------------------ the console
   /// Why `step` would be refused now, or nullptr when it would advance. Written into an
   /// internal buffer, valid until the next call.
   const char* why_not_step() const noexcept;
+  /// What `step` does from here, for the person at the console ("" when it does nothing).
+  const char* next_step_text() const noexcept;
+  /// Whether the tool is on its route (from the stand-off pose to the end of the withdrawal):
+  /// where its depth along the entry axis and its deviation from the route mean something.
+  bool on_route() const noexcept;
   /// "Procedure/Navigation/Teleop" (the active leaf's path in states.hpp) into out; returns
   /// the length.
   std::size_t path_text(char* out, std::size_t size) const noexcept;
@@ -186,6 +194,7 @@ class ProcedureMachine : public Hsm {
   std::array<bool, hal::kDeviceCount> up_{};
   int plan_candidates_ = 0;
   int selected_ = -1;
+  int offered_ = -1;
   bool registered_ = false;
   bool tool_inside_ = false;
   bool fault_interrupted_procedure_ = false;

@@ -61,7 +61,9 @@ const char* ProcedureMachine::why_not_step() const noexcept {
     }
     if (plan_candidates_ == 0) return say("no plan loaded: load the planner's candidate paths");
     if (selected_ < 0) {
-      std::snprintf(why_.data(), why_.size(), "no path selected: pick one of the %d candidates", plan_candidates_);
+      if (offered_ >= 0)
+        std::snprintf(why_.data(), why_.size(), "no path selected: select-path %d (the loaded path file's candidate)", offered_);
+      else std::snprintf(why_.data(), why_.size(), "no path selected: select-path 0 to %d", plan_candidates_ - 1);
       return why_.data();
     }
     if (!registered_) return say("entry point not registered to the robot base frame");
@@ -90,6 +92,24 @@ const char* ProcedureMachine::why_not_step() const noexcept {
     return why_.data();
   }
   return say("no step from here");
+}
+
+const char* ProcedureMachine::next_step_text() const noexcept {
+  const State s = state();
+  if (s == &standby) return "approach: the arm moves to the stand-off pose above the entry point";
+  if (s == &await_incision)
+    return puncture_mode_ == PunctureMode::autonomous ? "puncture: the robot inserts the tool along the route to the calyx"
+                                                      : "puncture: align the handle, then insert along the route by hand";
+  if (s == &at_calyx) return "navigation: align the handle, then steer the tip to the stone with guidance";
+  if (s == &teleop) return "retraction: the robot withdraws the tool along the route";
+  if (s == &complete) return "a new procedure: back to Standby";
+  return "";
+}
+
+bool ProcedureMachine::on_route() const noexcept {
+  const State s = state();
+  return s == &await_incision || is_in(&puncture) || is_in(&navigation) || s == &withdrawing || (is_in(&fault) && tool_inside_) ||
+         (s == &paused && tool_inside_);
 }
 
 std::size_t ProcedureMachine::path_text(char* out, std::size_t size) const noexcept {

@@ -114,7 +114,11 @@ class ProcedureRunner {
   /// if it lost them). Refused when none is inactive (the reply says what each is doing), and
   /// with the tool inside when the arm has lost its homing (homing moves every joint).
   CommandResult activate() noexcept;
-  CommandResult load_plan(int candidates) noexcept { return command(kPlanLoaded, candidates); }
+  /// `candidates` in the plan; `offered`: the one the loaded path file holds (-1: any).
+  CommandResult load_plan(int candidates, int offered = -1) noexcept {
+    machine_.offer_plan(offered);
+    return command(kPlanLoaded, candidates);
+  }
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
   /// The skin entry point [m, base frame] from registration.
   CommandResult register_entry(const kin::Vec3& entry_point) noexcept;

@@ -10,6 +10,9 @@ double dist(const std::array<double, 3>& a, const std::array<double, 3>& b) {
   return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
 }
 double norm(const std::array<double, 3>& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+// Procedure/Incision/Approach (record.hpp's state table): the arm's move from its home pose to
+// the stand-off pose, off the route, whose deviation from the route measures nothing.
+constexpr std::uint32_t kApproachState = 3;
 }  // namespace
 
 RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
@@ -18,7 +21,7 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
   if (r.empty()) return rep;
   const std::int64_t t0 = r.front().t_ns;
   rep.seconds = static_cast<double>(r.back().t_ns - t0) * 1e-9;
-  std::array<int, 5> tracked{}, inside{}, n{};
+  std::array<int, 5> tracked{}, inside{}, n{};  // n: samples on the route (path deviation)
   std::array<double, 5> rcm_sq{};
   rep.has_stone = stone != nullptr;
   rep.stone_closest = 1e300;
@@ -29,7 +32,12 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
     const double t = static_cast<double>(x.t_ns - t0) * 1e-9;
     if (!p.present) p.present = true, p.start_s = t;
     p.seconds = t - p.start_s;
-    ++n[x.phase];
+    const bool approach = x.state == kApproachState;
+    if (approach) {
+      if (!rep.approach.present) rep.approach.present = true, rep.approach.start_s = t;
+      rep.approach.seconds = t - rep.approach.start_s;
+      if (i > 0) rep.approach.travel += dist(x.tip, r[i - 1].tip);
+    }
     if (i > 0) {
       p.travel += dist(x.tip, r[i - 1].tip);
       const std::uint32_t fresh = x.interlocks & ~r[i - 1].interlocks;
@@ -44,8 +52,11 @@ RunReport run_report(const std::vector<TickRecord>& r, const double* stone) {
       rcm_sq[x.phase] += x.rcm_deviation * x.rcm_deviation;
       ++inside[x.phase];
     }
-    p.path_dev_mean += x.path_deviation;
-    p.path_dev_max = std::max(p.path_dev_max, x.path_deviation);
+    if (!approach) {  // from the route's start: the stand-off pose
+      ++n[x.phase];
+      p.path_dev_mean += x.path_deviation;
+      p.path_dev_max = std::max(p.path_dev_max, x.path_deviation);
+    }
     p.force_max = std::max(p.force_max, norm(x.force));
     p.depth_max = std::max(p.depth_max, x.depth);
     rep.tick_max_us = std::max(rep.tick_max_us, x.tick_ns * 1e-3);
@@ -89,6 +100,13 @@ std::string format_report(const RunReport& rep, StateNames names) {
                   phase_name(static_cast<std::uint8_t>(k)), p.seconds, p.travel * 1e3, p.tip_error_mean * 1e3,
                   p.tip_error_max * 1e3, p.rcm_rms * 1e3, p.rcm_max * 1e3, p.path_dev_mean * 1e3, p.path_dev_max * 1e3,
                   p.force_max, p.depth_max * 1e3, p.trips);
+    s += b;
+  }
+  if (rep.approach.present) {
+    std::snprintf(b, sizeof b,
+                  "approach: %.2f s, %.1f mm travel from the home pose to the stand-off pose (part of incision; path "
+                  "deviation is measured from the route's start)\n",
+                  rep.approach.seconds, rep.approach.travel * 1e3);
     s += b;
   }
   std::snprintf(b, sizeof b, "run: %.2f s, %zu ticks, %d interlock trips, longest tick %.1f us\n", rep.seconds, rep.records,

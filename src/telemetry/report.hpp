@@ -20,7 +20,7 @@ struct PhaseFigures {
   double travel = 0;                             ///< [m] tip path length
   double tip_error_mean = 0, tip_error_max = 0;  ///< [m] while tracking a target
   double rcm_max = 0, rcm_rms = 0;               ///< [m] while the tool is inside
-  double path_dev_mean = 0, path_dev_max = 0;    ///< [m]
+  double path_dev_mean = 0, path_dev_max = 0;    ///< [m] on the route (the approach left out)
   double force_max = 0;                          ///< [N] guidance rendered
   double depth_max = 0;                          ///< [m]
   int trips = 0;                                 ///< newly latched interlocks
@@ -29,6 +29,7 @@ struct PhaseFigures {
 
 struct RunReport {
   std::array<PhaseFigures, 5> phase{};  ///< index as TickRecord::phase (0: outside the procedure)
+  PhaseFigures approach{};              ///< the move to the stand-off pose (within incision): time and travel
   double seconds = 0;
   std::size_t records = 0;
   bool has_stone = false;

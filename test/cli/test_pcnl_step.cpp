@@ -74,7 +74,7 @@ class FakeDaemon {
     char buf[1024];
     std::snprintf(
         buf, sizeof buf,
-        R"(ok {"state":"%s","mode":"%s","phase":"%s","why_not":"%s","latched":[%s],"trips":0,"t_s":12.345,)"
+        R"(ok {"state":"%s","mode":"%s","phase":"%s","why_not":"%s","next_step":"","latched":[%s],"trips":0,"t_s":12.345,)"
         R"("ticks":12345,"puncture_mode":"autonomous","selected_path":%d,"recording":false,"completed":0,)"
         R"("devices":{"haptic":{"lifecycle":"active","read":"ok","age_ms":0.9,"error":"","clutch":false},)"
         R"("arm":{"lifecycle":"active","read":"ok","age_ms":4.1,"error":""},)"

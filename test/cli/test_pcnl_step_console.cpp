@@ -26,7 +26,7 @@ bool has(const std::string& s, const std::string& part) { return s.find(part) !=
 
 // The protocol's example reply, as documented for pcnld's `status`.
 const std::string kExample =
-    R"({"state":"Procedure/Navigation/Teleop","mode":"teleop","phase":"navigation","why_not":"","latched":["pedal_enable"],"trips":0,)"
+    R"({"state":"Procedure/Navigation/Teleop","mode":"teleop","phase":"navigation","why_not":"","next_step":"retraction: the robot withdraws the tool along the route","latched":["pedal_enable"],"trips":0,)"
     R"( "t_s":12.345,"ticks":12345,"puncture_mode":"autonomous","selected_path":68,"recording":false,"completed":0,)"
     R"( "devices":{"haptic":{"lifecycle":"active","read":"ok","age_ms":0.9,"error":"","clutch":false},)"
     R"(            "arm":{"lifecycle":"active","read":"ok","age_ms":4.1,"error":""},)"
@@ -116,6 +116,16 @@ TEST(PcnlStepStatus, NullNumbersAreUnknownAndAddedMembersAreIgnored) {
   EXPECT_TRUE(has(format_status(r.status, {}), "none selected"));
 }
 
+TEST(PcnlStepStatus, OffTheRouteDepthAndPathDeviationAreNotShown) {
+  std::string j = replace(kExample, "\"depth_mm\":40.1", "\"depth_mm\":null");
+  j = replace(j, "\"path_deviation_mm\":0.3", "\"path_deviation_mm\":null");
+  const StatusResult r = parse_status_json(j);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_FALSE(has(format_status(r.status, {}), "depth")) << format_status(r.status, {});
+  EXPECT_FALSE(has(format_live_line(r.status), "depth")) << format_live_line(r.status);
+  EXPECT_TRUE(has(format_live_line(parse_status_json(kExample).status), "depth 40.1 mm  path dev 0.30 mm"));
+}
+
 TEST(PcnlStepStatus, AMalformedReplyNamesTheField) {
   const std::pair<std::string, const char*> bad[] = {
       {replace(kExample, "\"why_not\":\"\",", ""), "malformed status reply: field 'why_not': missing; expected a string"},
@@ -147,7 +157,7 @@ TEST(PcnlStepStatus, TheViewShowsWhatBlocksTheNextStepAndTheDevices) {
   ASSERT_TRUE(r.ok) << r.error;
   const std::string ready = format_status(r.status, {});
   EXPECT_TRUE(has(ready, "state      Procedure/Navigation/Teleop\n")) << ready;
-  EXPECT_TRUE(has(ready, "next step  ready\n"));
+  EXPECT_TRUE(has(ready, "next step  ready (retraction: the robot withdraws the tool along the route)\n")) << ready;
   EXPECT_TRUE(has(ready, "latched    pedal_enable\n"));
   EXPECT_TRUE(has(ready, "tip error 0.12 mm, RCM deviation 0.01 mm, guidance force 1.20 N"));
   EXPECT_TRUE(has(ready, "  device       lifecycle  read  age [ms]  error\n"));
@@ -158,7 +168,10 @@ TEST(PcnlStepStatus, TheViewShowsWhatBlocksTheNextStepAndTheDevices) {
   r.status.why_not = "the enable pedal is not pressed";
   r.status.devices[1].error = "lost\033[2Jsync";
   const std::string blocked = format_status(r.status, {});
-  EXPECT_TRUE(has(blocked, "next step  >>> BLOCKED: the enable pedal is not pressed <<<\n")) << blocked;
+  EXPECT_TRUE(has(blocked,
+                  "next step  >>> BLOCKED: the enable pedal is not pressed <<< (retraction: the robot withdraws the tool "
+                  "along the route)\n"))
+      << blocked;
   EXPECT_TRUE(has(blocked, "lost?[2Jsync")) << "the daemon's text cannot drive the terminal";
   EXPECT_TRUE(has(format_status(r.status, {true}), "\033[1;31m>>> BLOCKED"));
   EXPECT_EQ(format_live_line(r.status),

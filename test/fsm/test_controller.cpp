@@ -34,6 +34,36 @@ TEST(Controller, TheSimulatedProcedureReachesTheStoneAndRetracts) {
   // Along the compensated route the estimated tip stays on the plan (the arm's lag only).
   EXPECT_LT(rep.phase[2].path_dev_max, 1e-3);
   EXPECT_LT(rep.phase[2].rcm_max, rig.safety.rcm_max_deviation);
+  // The approach from the home pose is reported apart; incision's path deviation counts from
+  // the route's start (the stand-off pose), not the hundreds of mm of the arm's way there.
+  ASSERT_TRUE(rep.approach.present);
+  EXPECT_GT(rep.approach.travel, 0.05) << "the arm travels from home to the stand-off pose";
+  EXPECT_LT(rep.phase[1].path_dev_max, 2e-3) << "incision measured on the route only";
+  const std::string text = telemetry::format_report(rep, [](std::uint32_t) noexcept { return ""; });
+  EXPECT_NE(text.find("approach: "), std::string::npos) << text;
+}
+
+// The status speaks to the person: the loaded path file's candidate is named, step says what
+// it will do, and depth and path deviation are null off the route.
+TEST(Controller, TheStatusNamesTheCandidateWhatStepDoesAndHidesFiguresOffTheRoute) {
+  testing::SimRig rig("status_words");
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  auto status = [&] { return rig.command(control::CommandKind::status); };
+  const std::string cand = std::to_string(testing::SimRig::kCandidate);
+  std::string s = status();
+  EXPECT_NE(s.find("\"why_not\":\"no path selected: select-path " + cand + " (the loaded path file's candidate)\""),
+            std::string::npos)
+      << s;
+  EXPECT_NE(s.find("\"next_step\":\"approach: the arm moves to the stand-off pose"), std::string::npos) << s;
+  EXPECT_NE(s.find("\"depth_mm\":null,\"path_deviation_mm\":null"), std::string::npos) << "off the route: " << s;
+  const std::string other = rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate + 1);
+  EXPECT_NE(other.find("holds candidate " + cand + " only: select-path " + cand), std::string::npos) << other;
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
+  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
+  s = status();
+  EXPECT_NE(s.find("\"next_step\":\"puncture: the robot inserts the tool along the route"), std::string::npos) << s;
+  EXPECT_EQ(s.find("\"depth_mm\":null"), std::string::npos) << "at the stand-off pose, on the route: " << s;
 }
 
 TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
@@ -74,7 +104,8 @@ TEST(Controller, ConsoleCommandsReplyAndBadOnesChangeNothing) {
   testing::SimRig rig("console");
   ASSERT_TRUE(rig.run_until("Standby", 3000));
   EXPECT_EQ(rig.command(control::CommandKind::select_path, 3),
-            "refused: select-path 3: the loaded path file holds candidate 7 only");
+            "refused: select-path 3: the loaded path file holds candidate 7 only: select-path 7 (pcnl-plan choose writes "
+            "another candidate's path file)");
   EXPECT_EQ(rig.command(control::CommandKind::record_stop), "refused: record stop: not recording");
   EXPECT_EQ(rig.command(control::CommandKind::step).rfind("refused: ", 0), 0u) << "no path selected yet";
   EXPECT_EQ(rig.state(), "Standby");

@@ -41,7 +41,7 @@ TEST(ProcedureWalk, StepsFromBootToTheEndOfRetraction) {
   expect_refused(env.runner.step(), "no plan loaded");
   expect_refused(env.runner.select_plan(0), "select: no plan loaded");
   ASSERT_TRUE(env.runner.load_plan(3).accepted);
-  expect_refused(env.runner.step(), "no path selected: pick one of the 3 candidates");
+  expect_refused(env.runner.step(), "no path selected: select-path 0 to 2");
   expect_refused(env.runner.select_plan(3), "expected a candidate from 0 to 2, found 3");
   ASSERT_TRUE(env.runner.select_plan(2).accepted);
   expect_refused(env.runner.step(), "entry point not registered");

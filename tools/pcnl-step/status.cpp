@@ -101,9 +101,10 @@ bool read_status(const JsonValue& root, Status& s, std::string& error) {
   if (!root.is(Kind::object)) return error = std::string("expected a JSON object, found ") + describe(root.kind), false;
   Fields f(root, "", error);
   if (!(f.str("state", s.state) && f.str("mode", s.mode) && f.str("phase", s.phase) && f.str("why_not", s.why_not) &&
-        f.strings("latched", s.latched) && f.integer("trips", s.trips) && f.real("t_s", s.t_s) && f.integer("ticks", s.ticks) &&
-        f.str("puncture_mode", s.puncture_mode) && f.integer("selected_path", s.selected_path) &&
-        f.boolean("recording", s.recording) && f.integer("completed", s.completed))) {
+        f.str("next_step", s.next_step) && f.strings("latched", s.latched) && f.integer("trips", s.trips) &&
+        f.real("t_s", s.t_s) && f.integer("ticks", s.ticks) && f.str("puncture_mode", s.puncture_mode) &&
+        f.integer("selected_path", s.selected_path) && f.boolean("recording", s.recording) &&
+        f.integer("completed", s.completed))) {
     return false;
   }
   const JsonValue* devices = f.object("devices");
@@ -236,7 +237,9 @@ std::string format_status(const Status& s, const FormatOptions& opt) {
   auto row = [&](const char* label, const std::string& text) { out += pad(label, 11) + text + "\n"; };
   row("state", st.bold(printable(s.state)));
   row("mode", printable(s.mode) + " (phase " + printable(s.phase) + ", puncture " + printable(s.puncture_mode) + ")");
-  row("next step", s.why_not.empty() ? st.good("ready") : st.alarm(">>> BLOCKED: " + printable(s.why_not) + " <<<"));
+  const std::string does = s.next_step.empty() ? "" : " (" + printable(s.next_step) + ")";
+  row("next step",
+      s.why_not.empty() ? st.good("ready") + does : st.alarm(">>> BLOCKED: " + printable(s.why_not) + " <<<") + does);
   std::string latched;
   for (const std::string& l : s.latched) latched += (latched.empty() ? "" : ", ") + printable(l);
   row("latched", latched.empty() ? "none" : st.alarm(latched));
@@ -247,15 +250,18 @@ std::string format_status(const Status& s, const FormatOptions& opt) {
                         integer(s.loop.log_dropped));
   row("live", "tip error " + figure(s.live.tip_error_mm, 2) + " mm, RCM deviation " + figure(s.live.rcm_deviation_mm, 2) +
                   " mm, guidance force " + figure(s.live.guidance_force_n, 2) + " N");
-  row("", "depth " + figure(s.live.depth_mm, 1) + " mm, path deviation " + figure(s.live.path_deviation_mm, 2) + " mm");
+  if (s.live.depth_mm || s.live.path_deviation_mm)  // null off the route: nothing to say
+    row("", "depth " + figure(s.live.depth_mm, 1) + " mm, path deviation " + figure(s.live.path_deviation_mm, 2) + " mm");
   if (s.devices.empty()) return out + "devices    none reported\n";
   return out + device_table(s.devices, st);
 }
 
 std::string format_live_line(const Status& s) {
-  std::string out = "t " + figure(s.t_s, 3) + " s  " + printable(s.state) + "  tip " + figure(s.live.tip_error_mm, 2) +
-                    " mm  RCM " + figure(s.live.rcm_deviation_mm, 2) + " mm  force " + figure(s.live.guidance_force_n, 2) +
-                    " N  depth " + figure(s.live.depth_mm, 1) + " mm  path dev " + figure(s.live.path_deviation_mm, 2) + " mm";
+  std::string out =
+      "t " + figure(s.t_s, 3) + " s  " + printable(s.state) + "  tip " + figure(s.live.tip_error_mm, 2) + " mm  RCM " +
+      figure(s.live.rcm_deviation_mm, 2) + " mm  force " + figure(s.live.guidance_force_n, 2) + " N" +
+      (s.live.depth_mm ? "  depth " + figure(s.live.depth_mm, 1) + " mm  path dev " + figure(s.live.path_deviation_mm, 2) + " mm"
+                       : "");
   return out + (s.why_not.empty() ? "  | step ready" : "  | blocked: " + printable(s.why_not));
 }
 

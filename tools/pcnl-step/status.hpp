@@ -29,7 +29,8 @@ struct DeviceStatus {
 struct Status {
   std::string state;  ///< the state path, e.g. "Procedure/Navigation/Teleop"
   std::string mode, phase;
-  std::string why_not;  ///< why `step` would not advance; "" when it would
+  std::string why_not;    ///< why `step` would not advance; "" when it would
+  std::string next_step;  ///< what `step` does from here; "" when nothing
   std::vector<std::string> latched;
   std::optional<std::int64_t> trips, ticks, selected_path, completed;
   std::optional<double> t_s;  ///< [s] controller time
