@@ -30,7 +30,8 @@ struct DeviceStatus {
 struct Status {
   std::string state;  ///< the state path, e.g. "Procedure/Navigation/Teleop"
   std::string mode, phase;
-  std::string why_not;  ///< why `step` would not advance; "" when it would
+  std::string why_not;    ///< why `step` would not advance; "" when it would
+  std::string next_step;  ///< what `step` does from here; "" when nothing
   std::vector<std::string> latched;
   /// Each latched interlock's line with what it measured and its limit ("heartbeat_arm: newest
   /// sample 127.0 ms old, limit 25.0 ms"): latched_detail[].text; empty from an older pcnld.
