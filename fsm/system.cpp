@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "fsm/fatal_path.hpp"
+#include "hal/telemetry/log_files.hpp"
 #include "src/config/config_error.hpp"
 #include "src/field/field_config.hpp"
 #include "src/field/field_file.hpp"
@@ -47,7 +48,7 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
   load_field();
   box_ = hal::make_box(cfg_);
   for (const std::string& b : box_.backends) note(b);
-  open_log(opt_.log_file.empty() ? (std::filesystem::path(cfg_.log_dir) / "pcnld.log").string() : opt_.log_file);
+  open_log(opt_.log_file);
   sink_ = std::make_unique<Sink>(log_);
   ctrl_ = std::make_unique<Controller>(RunnerDevices{*box_.haptic, *box_.arm, *box_.node}, robot_.chain, *limits_, robot_.ik,
                                        safety_, cfg_.teleop, cfg_.phases, cfg_.loop.period, *box_.tick_clock, sink_.get());
@@ -173,12 +174,26 @@ void System::load_field() {
               c.depth * 1e3, c.largest_force));
 }
 
+// `--log FILE` names the one file (created or truncated); otherwise a new run log in [log] dir
+// with its `latest` link and retention (hal/telemetry/log_files.hpp), each step said.
 void System::open_log(const std::string& file) {
-  log_file_ = file;
-  const std::filesystem::path dir = std::filesystem::path(file).parent_path();
-  std::filesystem::create_directories(dir.empty() ? "." : dir);
+  if (file.empty()) {
+    const hal::RunLogStart s = hal::start_run_log(cfg_.log_dir, static_cast<std::uint64_t>(cfg_.log_keep));
+    log_file_ = s.file;
+    run_log_ = true;
+    if (!s.last_failed.empty()) note("log: kept " + s.last_failed + ", the last run that did not close cleanly");
+    if (!s.removed.empty())
+      note(format("log: removed the %zu oldest run logs (%.0f MB, %s to %s) to keep [log] keep_mb %.0f MB", s.removed.size(),
+                  static_cast<double>(s.removed_bytes) * 1e-6, s.removed.front().c_str(), s.removed.back().c_str(),
+                  cfg_.log_keep * 1e-6));
+    for (const std::string& p : s.problems) note("log: " + p);
+  } else {
+    log_file_ = file;
+    const std::filesystem::path dir = std::filesystem::path(file).parent_path();
+    std::filesystem::create_directories(dir.empty() ? "." : dir);
+  }
   std::string why;
-  if (!log_.open(file, box_.clock->now_ns(), why)) throw std::runtime_error(why);
+  if (!log_.open(log_file_, box_.clock->now_ns(), why)) throw std::runtime_error(why);
 }
 
 bool System::bring_up() {

@@ -33,7 +33,9 @@
 namespace pcnl::fsm {
 
 struct SystemOptions {
-  std::string log_file;  ///< the telemetry log; "" → <log.dir>/pcnld.log
+  /// The telemetry log, exactly this file; "" → a new run log in [log] dir, named by the run's
+  /// UTC start, with the `latest` link and retention by [log] keep_mb (hal/telemetry/log_files.hpp).
+  std::string log_file;
   PunctureMode puncture = PunctureMode::autonomous;
   /// A path planned in-process (tests), used instead of box.path. Not re-checked (load_path_file
   /// re-checks a file): a test can hand in a path that the load check would refuse.
@@ -74,7 +76,9 @@ class System {
 
   /// Closes the telemetry log now (a test reads it back mid-run); idempotent.
   void close_log() { log_.close(); }
-  /// "loop at 1000 Hz on real time; log out/pcnld.log"
+  /// Whether the log is a run log in [log] dir (no --log file): the one a clean close marks.
+  bool run_log() const { return run_log_; }
+  /// "loop at 1000 Hz on real time; log out/pcnld-20261218T070512Z.log"
   std::string loop_line() const;
   /// "stopped in Standby after 1200 ticks (1.2 s); tick max …; log … (1200 records, 0 dropped)"
   std::string summary() const;
@@ -116,7 +120,7 @@ class System {
   std::unique_ptr<Sink> sink_;
   std::unique_ptr<Controller> ctrl_;
   std::int64_t t_start_ = 0;
-  bool started_ = false, shut_ = false;
+  bool started_ = false, shut_ = false, run_log_ = false;
 };
 
 }  // namespace pcnl::fsm

@@ -176,6 +176,7 @@ void read_motion(TomlTable& root, BoxConfig& c) {
   if (root.has("log")) {
     TomlTable t = root.table("log");
     c.log_dir = resolve(c.file, t.string_or("dir", c.log_dir));
+    c.log_keep = ranged_or(t, "keep_mb", c.log_keep, {64, 1e7, "MB"}, 1e6);
     t.finish();
   }
 }

@@ -101,6 +101,9 @@ struct BoxConfig {
   /// [s] control.idle_timeout_s: a console client that sends nothing this long is closed.
   double socket_idle_timeout = 60;
   std::string log_dir = "out";
+  /// [B] [log] keep_mb (MB = 10^6 B): the run logs in log_dir together at most this at a start,
+  /// oldest removed first (hal/telemetry/log_files.hpp).
+  double log_keep = 4000e6;
   bool any_simulated() const {
     return arm.backend == ArmBackend::sim || haptic.backend == HapticBackend::sim || node.backend == NodeBackend::sim;
   }

@@ -176,6 +176,7 @@ const RangeCase kCases[] = {
     {"config/sim.toml", "seed      = 1", "seed      = {}", "operator.seed", 0, 1e9, "", true},
     {"config/sim.toml", "pace_mm_s = 6", "pace_mm_s = {}", "operator.pace_mm_s", 0.5, 50, "mm/s"},
     {"config/sim.toml", "idle_timeout_s = 60", "idle_timeout_s = {}", "control.idle_timeout_s", 1, 86400, "s"},
+    {"config/sim.toml", "keep_mb = 1000", "keep_mb = {}", "log.keep_mb", 64, 1e7, "MB"},
     // field.toml
     {"config/field.toml", "resample_spacing_mm = 1.0", "resample_spacing_mm = {}", "field.resample_spacing_mm", 0.05, 20, "mm"},
     {"config/field.toml", "sigma_factor        = 1.2", "sigma_factor        = {}", "field.sigma_factor", 0.25, 5, ""},

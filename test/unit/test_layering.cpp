@@ -1,6 +1,6 @@
 // The layering rules of DESIGN.md, checked over the tree (run from the repository's root):
 //   1. fsm/ includes only hal/'s interface headers and its factory (hal/*.hpp, and the
-//      telemetry writer hal/telemetry/log_writer.hpp, a service, not a device) — never a
+//      telemetry services hal/telemetry/log_writer.hpp and log_files.hpp, not devices) — never a
 //      device backend (hal/falcon/, hal/meca500/, hal/can/, hal/sim/, …);
 //   2. src/ includes neither hal/ nor fsm/;
 //   3. fsm/, src/ and tools/pcnld/ never test for simulation (virtual_time, is_virtual,
@@ -33,7 +33,7 @@ struct Violation {
 bool under(const std::string& file, const char* dir) { return file.rfind(dir, 0) == 0; }
 
 const std::regex kInclude(R"re(^\s*#\s*include\s*"([^"]+)")re");
-const std::regex kHalInterface(R"re(^hal/([^/]+\.hpp|telemetry/log_writer\.hpp)$)re");
+const std::regex kHalInterface(R"re(^hal/([^/]+\.hpp|telemetry/log_(writer|files)\.hpp)$)re");
 const std::regex kSimulation(
     R"re(\b(virtual_time|is_virtual|any_simulated|SimWorld|VirtualClock|VirtualPacer|NullWorld)\b|Backend::sim\b|\bhal::sim\b|"hal/sim/)re");
 const std::regex kThreadOrClock(

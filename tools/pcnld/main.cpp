@@ -10,6 +10,7 @@
 #include <string>
 
 #include "fsm/system.hpp"
+#include "hal/telemetry/log_files.hpp"
 #include "src/config/box_config.hpp"
 #include "tools/common/cli.hpp"
 #include "tools/pcnld/console.hpp"
@@ -37,7 +38,9 @@ usage:
   --seed N             the simulated operator's seed
   --puncture MODE      autonomous (default) or teleop
   --socket PATH        the control socket; overrides [control].socket ("" for none)
-  --log FILE           the telemetry log (default: <log.dir>/pcnld.log)
+  --log FILE           the telemetry log, exactly this file (default: a new log per run in
+                       [log] dir, pcnld-<UTC start>.log, with the link `latest` and the oldest
+                       removed beyond [log] keep_mb)
   --demo-dir DIR       where `record start|stop` writes demonstrations (default <log.dir>)
   --script FILE        run these console lines between ticks, then exit: the commands of the
                        control socket, plus `wait TEXT [TIMEOUT_S]` (until the state path
@@ -56,18 +59,36 @@ usage:
 
 On a control box it locks its memory, runs the loop under SCHED_FIFO on the configured CPU and
 paces it with absolute deadlines; without those rights it says so and carries on. Console:
-pcnl-step --socket PATH. SIGINT/SIGTERM stop the loop: the arm holds and stops, the Falcon
-renders nothing, the log is flushed and closed.
+pcnl-step --socket PATH. SIGINT/SIGTERM (from the start on) stop the loop: the arm holds and
+stops, the Falcon renders nothing, the log's last records are written, flushed and closed, and
+a run log gets its clean-close mark FILE.closed (the run's summary; only on exit 0).
 
 examples:
   pcnld --config config/sim.toml --virtual-time --script tools/pcnld/demo.script
   pcnld --config /etc/pcnl/box.toml
 )";
 
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+std::atomic<int> g_stop{0};  // the signal that asked for the stop, 0 until one did
+void on_signal(int signo) { g_stop = signo; }
+
+// SIGINT/SIGTERM only ask the loop to stop (the shutdown holds the arm and closes the log);
+// installed before the box is built, so that no stop request kills the process with its log open.
+void catch_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = &on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
 
 void say(const std::string& line) { std::fprintf(stderr, "pcnld: %s\n", line.c_str()); }
+
+// After an orderly shutdown that exits 0: the run log's clean-close mark (see log_files.hpp).
+void mark_closed(const fsm::System& sys) {
+  std::string why;
+  if (sys.run_log() && !hal::mark_clean_close(sys.log_file(), sys.summary(), why)) say(why);
+}
 
 // --config and the flags that override it (each flag's meaning and checks: src/config).
 config::BoxConfig load_config(const cli::Args& args) {
@@ -121,6 +142,7 @@ int run(int argc, char** argv) {
   if (!(duration >= 0 && duration <= 1e7)) {
     throw cli::UsageError("--duration: expected a value in [0, 1e7] s (0: until stopped), found " + cli::num(duration) + " s");
   }
+  catch_stop_signals();
   // The script is checked whole before the box is built: a bad line changes nothing.
   std::unique_ptr<pcnld::Script> script;
   if (auto s = args.value("script")) script = std::make_unique<pcnld::Script>(*s);
@@ -133,15 +155,15 @@ int run(int argc, char** argv) {
 
   pcnld::Console console(sys.controller(), sys.world(), sys.config(), !sys.config().socket.empty() && !script, demo_dir);
   for (const std::string& line : sys.prepare_loop_thread(!args.flag("no-realtime"))) say(line);
-  signal(SIGINT, on_signal);
-  signal(SIGTERM, on_signal);
   say(sys.loop_line());
 
   const int rc = loop(sys, console, script.get(), duration);
+  if (const int signo = g_stop) say(std::string(signo == SIGTERM ? "SIGTERM" : "SIGINT") + ": stopping");
   console.stop();
   sys.shutdown();
   console.finish();
   say(sys.summary());
+  if (rc == 0) mark_closed(sys);
   return rc;
 }
 
