@@ -22,6 +22,44 @@ DEB_PACKAGES := g++ make pkg-config \
   libeigen3-dev libtomlplusplus-dev libccd-dev libftdi1-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
   libreadline-dev python3-matplotlib
+PKG_CONFIG := pkg-config
+
+# ---------------------------------------------------------------------------- cross build
+# CROSS=aarch64-linux-gnu builds for the arm64 control box with Debian's cross toolchain into
+# build/aarch64-<conf>/, against the arm64 multiarch -dev packages (headers from /usr/include,
+# libraries and .pc files from /usr/lib/aarch64-linux-gnu), and `make CROSS=... test` runs the
+# suites under qemu-user (tools/cross/test.sh). Without CROSS nothing here applies.
+CROSS ?=
+CROSS_TARGETS := aarch64-linux-gnu
+DEB_ARCH_aarch64-linux-gnu := arm64
+ifneq ($(CROSS),)
+  ifeq ($(filter $(CROSS),$(CROSS_TARGETS)),)
+    $(error CROSS=$(CROSS) is not a cross target; expected one of: $(CROSS_TARGETS))
+  endif
+  DEB_ARCH := $(DEB_ARCH_$(CROSS))
+  CROSS_QEMU := qemu-$(firstword $(subst -, ,$(CROSS)))
+  BUILD := build/$(firstword $(subst -, ,$(CROSS)))-$(CONF)
+  ifneq ($(origin CXX),command line)
+    CXX := $(CROSS)-g++
+  endif
+  AR := $(CROSS)-ar
+  # Only the target's .pc files (and the architecture-independent ones, eigen3's).
+  PKG_CONFIG := PKG_CONFIG_LIBDIR=/usr/lib/$(CROSS)/pkgconfig:/usr/share/pkgconfig pkg-config
+  # libftdi1-dev is not multiarch (the arm64 one would remove the native one): the native
+  # package's header (architecture-independent) with the target's runtime library, libftdi1-2,
+  # and its libusb; the version from the runtime package (1.5-6 → 10500, as from the .pc file).
+  FTDI_PC     := libusb-1.0
+  FTDI_CFLAGS := -isystem /usr/include/libftdi1
+  FTDI_LIBS   := -l:libftdi1.so.2
+  LIBFTDI_VERSION = $(shell dpkg-query -W -f='$${Version}' libftdi1-2:$(DEB_ARCH) 2>/dev/null | sed 's/-.*//' | \
+    awk -F. '{ printf "%d", $$1 * 10000 + $$2 * 100 + $$3 }')
+  # The toolchain and tools run on the build machine; the libraries are the target's (eigen's
+  # headers are architecture-independent: one package serves both). qemu-user is not here:
+  # the cross test installs it when it can and skips the run when it cannot.
+  DEB_PACKAGES := g++-$(CROSS) make pkg-config libeigen3-dev libftdi1-dev python3-matplotlib \
+    $(addsuffix :$(DEB_ARCH),libtomlplusplus-dev libccd-dev libftdi1-2 libusb-1.0-0-dev libgtest-dev \
+      libgmock-dev libbenchmark-dev liborocos-kdl-dev libreadline-dev)
+endif
 
 # ---------------------------------------------------------------------------- flags
 WARN := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor \
@@ -36,12 +74,13 @@ OPT_asan    := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-
 LDOPT_asan  := -fsanitize=address,undefined
 
 # pkg-config is only run when a recipe needs it, so `make deps` can install it first.
-PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell pkg-config --cflags eigen3 tomlplusplus ccd libftdi1))
-PKG_LIBS   = $(shell pkg-config --libs tomlplusplus ccd libftdi1)
+FTDI_PC ?= libftdi1
+PKG_CFLAGS = $(patsubst -I%,-isystem %,$(shell $(PKG_CONFIG) --cflags eigen3 tomlplusplus ccd $(FTDI_PC))) $(FTDI_CFLAGS)
+PKG_LIBS   = $(shell $(PKG_CONFIG) --libs tomlplusplus ccd $(FTDI_PC)) $(FTDI_LIBS)
 
 # libftdi1's version (its header has no version macro): 1.5 → 10500, for the purge call of
 # hal/falcon/libftdi_link.cpp only (ftdi_tcioflush from 1.5, the deprecated purge before).
-LIBFTDI_VERSION = $(shell pkg-config --modversion libftdi1 2>/dev/null | awk -F. '{ printf "%d", $$1 * 10000 + $$2 * 100 + $$3 }')
+LIBFTDI_VERSION ?= $(shell $(PKG_CONFIG) --modversion libftdi1 2>/dev/null | awk -F. '{ printf "%d", $$1 * 10000 + $$2 * 100 + $$3 }')
 $(BUILD)/obj/hal/falcon/libftdi_link.o: CPPFLAGS += -DPCNL_LIBFTDI_VERSION=$(LIBFTDI_VERSION)
 
 # EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
@@ -101,7 +140,7 @@ $(BUILD)/obj/test/%.o: test/%.cpp
 
 $(LIB): $(LIB_OBJS)
 	@mkdir -p $(@D)
-	rm -f $@ && ar rcs $@ $^
+	rm -f $@ && $(AR) rcs $@ $^
 
 # objs_of DIR: the objects of the .cpp files directly in DIR.
 objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
@@ -142,10 +181,18 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 deps:
 	@sh tools/deps.sh $(DEB_PACKAGES)
 
+# With CROSS the suites run under qemu-user (tools/cross/test.sh), installed here when missing
+# and installable; without it they are built and their run is skipped with a message.
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
+ifeq ($(CROSS),)
 	@PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+else
+	@command -v $(CROSS_QEMU) >/dev/null 2>&1 || sh tools/deps.sh qemu-user || \
+	  echo "test: qemu-user could not be installed; the $(CROSS) suites will not run"
+	@sh tools/cross/test.sh $(CROSS) $(BUILD) $(CONF) $(TEST_BINS)
+endif
 
 run:
 	@$(MAKE) --no-print-directory deps
@@ -235,6 +282,8 @@ help:
 	@echo
 	@echo "  CONF=release|debug|asan   build configuration (default release); e.g. make CONF=asan test"
 	@echo "  CI=true                   warnings are errors"
+	@echo "  CROSS=aarch64-linux-gnu   build for the arm64 box into build/aarch64-\$$CONF/ (Debian cross toolchain, arm64"
+	@echo "                            multiarch -dev packages); with test, run the suites under qemu-user"
 
 clean:
 	rm -rf build
