@@ -34,8 +34,9 @@ echo "test: running the $cpu suites of $build under ${emu:-binfmt_misc $qemu}"
 wrap() {
   mkdir -p "$1"
   w="$1/$(basename "$2")"
+  case "$2" in /*) target=$2 ;; *) target=$root/$2 ;; esac
   printf '#!/bin/sh\n# %s under qemu-user (tools/cross/test.sh).\nexec %s "%s" "$@"\n' \
-    "$(basename "$2")" "$emu" "$root/$2" >"$w"
+    "$(basename "$2")" "$emu" "$target" >"$w"
   chmod 0755 "$w"
 }
 
