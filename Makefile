@@ -195,6 +195,9 @@ else
 endif
 
 run:
+ifneq ($(CROSS),)
+	@echo "run: the CROSS=$(CROSS) programs run on the box; make run is the native simulated run" >&2; exit 2
+endif
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tools
 	@sh tools/pcnld/run-sim.sh $(BUILD)/bin
