@@ -183,15 +183,27 @@ deps:
 
 # With CROSS the suites run under qemu-user (tools/cross/test.sh), installed here when missing
 # and installable; without it they are built and their run is skipped with a message.
+# SUITES="unit fsm" (CROSS only) builds and runs those suites alone: emulation is slow.
+ifeq ($(CROSS),)
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
-ifeq ($(CROSS),)
 	@PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 else
+SUITES ?= $(TEST_SUITES)
+ifneq ($(filter-out $(TEST_SUITES),$(SUITES)),)
+  $(error SUITES=$(SUITES): $(filter-out $(TEST_SUITES),$(SUITES)) is not a suite; expected some of: $(TEST_SUITES))
+endif
+CROSS_TEST_BINS := $(SUITES:%=$(BUILD)/test/%)
+# The tools for the suites that start them by path; the benchmarks are built with every suite.
+CROSS_BUILT := $(CROSS_TEST_BINS) $(if $(filter-out unit fsm,$(SUITES)),tools) \
+  $(if $(filter-out $(SUITES),$(TEST_SUITES)),,$(BENCH_BIN))
+test:
+	@$(MAKE) --no-print-directory deps
+	@$(MAKE) --no-print-directory -j$(JOBS) $(CROSS_BUILT)
 	@command -v $(CROSS_QEMU) >/dev/null 2>&1 || sh tools/deps.sh qemu-user || \
 	  echo "test: qemu-user could not be installed; the $(CROSS) suites will not run"
-	@sh tools/cross/test.sh $(CROSS) $(BUILD) $(CONF) $(TEST_BINS)
+	@sh tools/cross/test.sh $(CROSS) $(BUILD) $(CONF) $(CROSS_TEST_BINS)
 endif
 
 run:
@@ -287,6 +299,7 @@ help:
 	@echo "  CI=true                   warnings are errors"
 	@echo "  CROSS=aarch64-linux-gnu   build for the arm64 box into build/aarch64-\$$CONF/ (Debian cross toolchain, arm64"
 	@echo "                            multiarch -dev packages); with test, run the suites under qemu-user"
+	@echo "                            (SUITES=\"unit fsm\" builds and runs those alone)"
 
 clean:
 	rm -rf build
