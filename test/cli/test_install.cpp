@@ -201,7 +201,7 @@ TEST_F(MakeInstall, UnitStartsTheInstalledDaemonWithTheInstalledConfig) {
 }
 
 TEST_F(MakeInstall, AConsumerBuildsWithThePkgConfigFlagsAndRuns) {
-  if (!pcnl::testing::emulator().empty()) GTEST_SKIP() << "under " << pcnl::testing::emulator() << ": the consumer is the host's";
+  if (std::getenv("PCNL_EMULATOR")) GTEST_SKIP() << "under " << std::getenv("PCNL_EMULATOR") << ": the consumer is the host's";
   std::ofstream(work() / "consumer.cpp") << R"(#include <cmath>
 #include <cstdio>
 #include "src/config/robot_config.hpp"
@@ -238,7 +238,7 @@ int main(int, char** argv) {
 }
 
 TEST_F(MakeInstall, AnInstalledToolRunsAndFindsItsScriptOutsideTheRepository) {
-  if (!pcnl::testing::emulator().empty()) GTEST_SKIP() << "under " << pcnl::testing::emulator() << ": installed target binaries";
+  if (std::getenv("PCNL_EMULATOR")) GTEST_SKIP() << "under " << std::getenv("PCNL_EMULATOR") << ": installed target binaries";
   const std::string bin = (dest() / "usr/bin").string(), w = work().string();
   const Result help = sh("cd '" + w + "' && '" + bin + "/pcnl-ik' --help");
   EXPECT_EQ(help.status, 0) << help.out;

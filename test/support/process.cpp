@@ -85,9 +85,4 @@ std::string bin_dir() {
   return d ? d : "build/release/bin";
 }
 
-std::string emulator() {
-  const char* e = std::getenv("PCNL_EMULATOR");
-  return e ? e : "";
-}
-
 }  // namespace pcnl::testing

@@ -25,14 +25,8 @@ class ChildProcess {
   std::string buf_;
 };
 
-/// Where `make test` put the tools (PCNL_BIN_DIR), else build/release/bin. Under
-/// `make CROSS=... test` these are wrappers that run the target's programs under qemu-user.
+/// Where `make test` put the tools (PCNL_BIN_DIR), else build/release/bin.
 std::string bin_dir();
-/// The emulator the suites run under ("qemu-aarch64": PCNL_EMULATOR, set by
-/// `make CROSS=... test`), or "" natively. A test that needs what user-mode emulation does not
-/// give (running a target binary without the wrappers, compiling for the host against the
-/// target's library, the real kernel's timing) skips with this name.
-std::string emulator();
 
 struct ToolRun {
   int status = -1;
