@@ -78,7 +78,9 @@ TEST(HostChecks, TheClockNeverStepsBackAndARightEitherIsGrantedOrSaysWhyNot) {
   const RightCheck f = check_fifo(10);
   EXPECT_TRUE(f.requested);
   EXPECT_FALSE(f.detail.empty());
-  if (!f.granted) EXPECT_NE(f.detail.find("RLIMIT_RTPRIO"), std::string::npos) << f.detail;
+  if (!f.granted) {
+    EXPECT_NE(f.detail.find("RLIMIT_RTPRIO"), std::string::npos) << f.detail;
+  }
   EXPECT_FALSE(check_fifo(0).requested);
   EXPECT_FALSE(check_memory_lock(false).requested);
   EXPECT_FALSE(check_pinning(-1).requested);

@@ -336,8 +336,11 @@ TEST_P(EveryNumericKey, GIVEN_the_range_bounds_WHEN_loading_THEN_the_file_loads)
   const std::string own = std::string(c.key) + ": expected a " + (c.whole ? "whole number" : "value") + " in";
   for (const double v : {c.lo, c.hi}) {
     const std::string msg = error_of(c.file, with_value(c, v));
-    if (tie) EXPECT_EQ(msg.find(own), std::string::npos) << c.key << " = " << v << " (" << tie << "): " << msg;
-    else EXPECT_EQ(msg, "(no error)") << c.key << " = " << v;
+    if (tie) {
+      EXPECT_EQ(msg.find(own), std::string::npos) << c.key << " = " << v << " (" << tie << "): " << msg;
+    } else {
+      EXPECT_EQ(msg, "(no error)") << c.key << " = " << v;
+    }
   }
 }
 
