@@ -137,6 +137,8 @@ $(BENCH_BIN): $(BENCH_OBJS) $(TESTSUP_OBJS) $(LIB)
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 
 # ---------------------------------------------------------------------------- front door
+# `make test` and `make run` read the repository's config/ even on a box with /etc/pcnl: the
+# tools' search order (tools/common/cli.hpp) takes $PCNL_CONFIG_DIR first.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 deps:
@@ -145,12 +147,12 @@ deps:
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
-	@PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+	@PCNL_CONFIG_DIR=$(CURDIR)/config PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 
 run:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tools
-	@sh tools/pcnld/run-sim.sh $(BUILD)/bin
+	@PCNL_CONFIG_DIR=$(CURDIR)/config sh tools/pcnld/run-sim.sh $(BUILD)/bin
 
 bench:
 	@$(MAKE) --no-print-directory deps

@@ -181,20 +181,63 @@ void System::open_log(const std::string& file) {
   if (!log_.open(file, box_.clock->now_ns(), why)) throw std::runtime_error(why);
 }
 
-bool System::bring_up() {
-  const struct {
-    hal::Device* d;
-    const char* what;
-  } devices[] = {{box_.arm.get(), "arm"}, {box_.haptic.get(), "haptic"}, {box_.node.get(), "safety node"}};
+namespace {
+
+struct NamedDevice {
+  hal::Device* d;
+  const char* what;
+};
+
+/// One lifecycle step on every device, each reported; the names of those that failed
+/// ("haptic, safety node"), "" when all succeeded.
+template <typename Step, typename Note>
+std::string on_each(const NamedDevice (&devices)[hal::kDeviceCount], hal::World& world, Step step, const char* done,
+                    const Note& note) {
   const hal::SteadyClock wall;
+  std::string failed;
   for (const auto& [d, what] : devices) {
     const std::int64_t t0 = wall.now_ns();
-    if (d->configure() != hal::HalStatus::ok || d->activate() != hal::HalStatus::ok) {
+    if (step(*d) != hal::HalStatus::ok) {
       note(format("%s did not come up: %s", what, d->last_error()));
-      return false;
+      failed += (failed.empty() ? "" : ", ") + std::string(what);
+      continue;
     }
-    box_.world->settle();
-    note(format("%s up (%.2f s)", what, seconds_since(wall, t0)));
+    world.settle();
+    note(format("%s %s (%.2f s)", what, done, seconds_since(wall, t0)));
+  }
+  return failed;
+}
+
+/// After a failed bring-up: every device back to unconfigured (motion stopped, links closed).
+void release(const NamedDevice (&devices)[hal::kDeviceCount]) {
+  for (const auto& [d, what] : devices) {
+    if (d->lifecycle() == hal::Lifecycle::active) d->deactivate();
+    if (d->lifecycle() == hal::Lifecycle::inactive || d->lifecycle() == hal::Lifecycle::error) d->cleanup();
+  }
+}
+
+}  // namespace
+
+// Every device is probed (configured: connected, firmware loaded; nothing moves) and each
+// result reported, so that one start names everything missing; only when all answered are they
+// activated (the arm and the Falcon home), again each reported.
+bool System::bring_up() {
+  const NamedDevice devices[hal::kDeviceCount] = {
+      {box_.arm.get(), "arm"}, {box_.haptic.get(), "haptic"}, {box_.node.get(), "safety node"}};
+  auto report = [this](const std::string& line) { note(line); };
+  std::string failed = on_each(
+      devices, *box_.world, [](hal::Device& d) { return d.configure(); }, "found", report);
+  if (!failed.empty()) {
+    release(devices);
+    note("not started: " + failed + " did not come up (every device was probed; none was activated)");
+    return false;
+  }
+  failed = on_each(
+      devices, *box_.world, [](hal::Device& d) { return d.activate(); }, "up", report);
+  if (!failed.empty()) {
+    release(devices);
+    note("not started: " + failed + " did not come up when activated (the others were stopped and released)");
+    return false;
   }
   box_.world->settle();
   ctrl_->start();

@@ -50,8 +50,11 @@ class System {
   System(const System&) = delete;
   System& operator=(const System&) = delete;
 
-  /// Configures and activates the arm, the haptic device and the safety node in turn, one
-  /// report line each; then starts the controller. False at the first device that failed.
+  /// Probes (configures) the arm, the haptic device and the safety node, one report line each
+  /// ("arm found (0.01 s)", "haptic did not come up: …"), every one of them whatever the others
+  /// answered; then, only when all three answered, activates them (homing), again one line
+  /// each; then starts the controller. False when any device failed, after reporting each and
+  /// releasing those that came up (deactivated, cleaned up), with one line naming the failed.
   bool bring_up();
   /// Installs the fatal path (fsm/fatal_path.hpp) on this box's devices, log and controller:
   /// an assertion or a fatal signal from then on ends with the devices in their safe state.

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 
 namespace pcnl::cli {
@@ -290,6 +291,72 @@ JsonObject& JsonObject::array(const std::string& k, const double* v, std::size_t
   for (std::size_t i = 0; i < n; ++i) body_ += (i ? "," : "") + num(v[i]);
   body_ += "]";
   return *this;
+}
+
+const char* const kConfigSearchHelp =
+    R"help(config files: a file given with its option (--config FILE, --robot FILE, ...) is used as it
+is; otherwise the tool looks for the file by name in $PCNL_CONFIG_DIR, then /etc/pcnl (the
+installed configs), then config/ under the working directory (the repository), and takes the
+first it finds; it names the file it used in one line on stderr ("TOOL: config FILE (from
+PLACE)"), and a file found nowhere is an error listing every place looked in.
+)help";
+
+std::string with_config_help(const char* usage) { return std::string(usage) + "\n" + kConfigSearchHelp; }
+
+namespace {
+
+/// One place a config file may be, and how the one-line notice names it.
+struct ConfigPlace {
+  std::string dir;
+  std::string why;
+};
+
+std::vector<ConfigPlace> config_places() {
+  std::vector<ConfigPlace> out;
+  const char* env = std::getenv("PCNL_CONFIG_DIR");
+  if (env && *env) out.push_back({env, "$PCNL_CONFIG_DIR"});
+  out.push_back({kSystemConfigDir, kSystemConfigDir});
+  out.push_back({"config", "the repository's config/"});
+  return out;
+}
+
+std::string working_directory() {
+  std::error_code ec;
+  const std::filesystem::path cwd = std::filesystem::current_path(ec);
+  return ec ? std::string("?") : cwd.string();
+}
+
+}  // namespace
+
+std::string find_config(const char* tool, const std::optional<std::string>& given, const std::string& option,
+                        const std::string& name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (given) {
+    if (!fs::exists(*given, ec))
+      throw std::runtime_error("--" + option + " " + *given + ": no such file (looked only there: a file given with --" + option +
+                               " is used as it is, relative to the working directory " + working_directory() + ")");
+    std::fprintf(stderr, "%s: config %s (from --%s)\n", tool, given->c_str(), option.c_str());
+    return *given;
+  }
+  std::string looked;
+  for (const ConfigPlace& p : config_places()) {
+    const std::string f = (fs::path(p.dir) / name).string();
+    if (fs::exists(f, ec)) {
+      std::fprintf(stderr, "%s: config %s (from %s)\n", tool, f.c_str(), p.why.c_str());
+      return f;
+    }
+    looked +=
+        (looked.empty() ? "" : ", ") + f + (p.dir == "config" ? " (from the working directory " + working_directory() + ")" : "");
+  }
+  const char* env = std::getenv("PCNL_CONFIG_DIR");
+  throw std::runtime_error(name + ": no such config file; looked in " + looked +
+                           (env && *env ? "" : " ($PCNL_CONFIG_DIR is not set)") + "; give --" + option +
+                           " FILE or set PCNL_CONFIG_DIR to the directory that holds it");
+}
+
+std::string config_file(const char* tool, const Args& args, const std::string& option, const std::string& name) {
+  return find_config(tool, args.value(option), option, name);
 }
 
 std::string script_path(const std::string& repo_relative) {

@@ -1,7 +1,8 @@
 // Small helpers shared by the command-line tools: strict argument parsing (every bad value is
 // named with what was expected), number lists, lengths, angles, velocities and forces typed with
 // an optional unit suffix (people type and read mm, degrees, mm/s and N; the code works in SI),
-// and a minimal JSON object writer (SI values, the unit in the key's name).
+// a minimal JSON object writer (SI values, the unit in the key's name), and the one search order
+// by which every tool finds its config files.
 #pragma once
 
 #include <cstdio>
@@ -121,6 +122,25 @@ std::string json_escape(const std::string& s);
 /// both with status 2.
 int run_main(const char* name, const char* usage, int argc, char** argv, const std::function<int()>& body,
              bool arguments_required = true);
+
+/// Where a config file not given on the command line is looked for, in this order: the
+/// directory $PCNL_CONFIG_DIR (when set and not empty), /etc/pcnl (the installed configs), then
+/// the repository's config/ relative to the working directory.
+inline constexpr const char* kSystemConfigDir = "/etc/pcnl";
+/// The paragraph of every config-reading tool's --help that states the search order.
+extern const char* const kConfigSearchHelp;
+/// `usage` followed by kConfigSearchHelp, for the --help of a tool that reads config files.
+std::string with_config_help(const char* usage);
+/// The config file `name` ("meca500.toml", "scenarios/phantom.toml"): `given` (the value of
+/// `--<option>`, used as it is, relative to the working directory) if there is one, else the
+/// first of $PCNL_CONFIG_DIR/<name>, /etc/pcnl/<name> and config/<name> that exists. Says which
+/// file it took, and why there, in one line on stderr ("pcnl-ik: config /etc/pcnl/meca500.toml
+/// (from /etc/pcnl)"), never on stdout (JSON stays clean). Throws std::runtime_error naming every
+/// place it looked in when none holds the file (or the given file does not exist).
+std::string find_config(const char* tool, const std::optional<std::string>& given, const std::string& option,
+                        const std::string& name);
+/// The same for `--<option>` of `args`.
+std::string config_file(const char* tool, const Args& args, const std::string& option, const std::string& name);
 
 /// A helper script shipped with the tools, `repo_relative` e.g. "tools/pcnl-field/plot_slice.py":
 /// found beside the repository's build tree (build/<conf>/bin/../../../tools/<tool>/<name>), or

@@ -10,7 +10,9 @@
 #   DATADIR      BINDIR/../share (derived)      the tools' helper scripts under pcnl/<tool>/;
 #                                               the tools look for them there, relative to
 #                                               their own executable, so it is not settable
-#   SYSCONFDIR   /etc for PREFIX=/usr, else $(PREFIX)/etc      configs under pcnl/
+#   SYSCONFDIR   /etc                           configs under pcnl/: /etc/pcnl is where the tools
+#                                               look (after $PCNL_CONFIG_DIR), whatever PREFIX;
+#                                               for another SYSCONFDIR set PCNL_CONFIG_DIR
 #   UNITDIR      $(PREFIX)/lib/systemd/system   pcnld.service
 #   UDEVDIR      $(PREFIX)/lib/udev/rules.d     the Falcon's rule
 #   SYSUSERSDIR  $(PREFIX)/lib/sysusers.d       pcnl.conf (the daemon's user)
@@ -18,6 +20,11 @@
 # UDEVDIR and SYSUSERSDIR at /etc/systemd/system, /etc/udev/rules.d and /etc/sysusers.d.
 # DESTDIR (empty, or an absolute path) is prepended to every destination for staged installs;
 # no installed file mentions it.
+#
+# Where pcnld writes at run time is systemd's, not a variable: the unit's RuntimeDirectory,
+# LogsDirectory and StateDirectory (pcnl) are /run/pcnl (the control socket), /var/log/pcnl (the
+# logs) and /var/lib/pcnl, made for user pcnl at each start. The installed configs say so: a
+# relative [control] socket or [log] dir (the repository's ../out) is rewritten to them.
 #
 # Configs are conffiles: an existing one that differs from the shipped file (edited on site:
 # calibration, safety limits) is kept and the shipped one is written beside it as NAME.new;
@@ -27,16 +34,14 @@ PREFIX     ?= /usr/local
 BINDIR     ?= $(PREFIX)/bin
 LIBDIR     ?= $(PREFIX)/lib
 INCLUDEDIR ?= $(PREFIX)/include
-ifeq ($(PREFIX),/usr)
-  SYSCONFDIR ?= /etc
-else
-  SYSCONFDIR ?= $(PREFIX)/etc
-endif
+SYSCONFDIR ?= /etc
 UNITDIR     ?= $(PREFIX)/lib/systemd/system
 UDEVDIR     ?= $(PREFIX)/lib/udev/rules.d
 SYSUSERSDIR ?= $(PREFIX)/lib/sysusers.d
 DESTDIR     ?=
 DATADIR     := $(patsubst %/,%,$(dir $(BINDIR)))/share
+RUN_DIR     := /run/pcnl
+LOG_DIR     := /var/log/pcnl
 
 INSTALL_DIRS := PREFIX BINDIR LIBDIR INCLUDEDIR SYSCONFDIR UNITDIR UDEVDIR SYSUSERSDIR
 
@@ -88,7 +93,7 @@ put = install -D -m $(1) $(2) $(DESTDIR)$(3)$(newline)
 # gen SRC,DEST: one recipe line writing SRC with the placeholders substituted to DESTDIR/DEST.
 gen = install -d $(DESTDIR)$(dir $(2)) && $(SUBST) $(1) > $(DESTDIR)$(2) && chmod 644 $(DESTDIR)$(2)$(newline)
 # conf ACTION,SRC: one recipe line for the conffile SRC.
-conf = sh tools/install/conffile.sh $(1) $(2) $(DESTDIR)$(call conf_dest,$(2))$(newline)
+conf = sh tools/install/conffile.sh $(1) $(2) $(DESTDIR)$(call conf_dest,$(2)) $(RUN_DIR) $(LOG_DIR)$(newline)
 
 .PHONY: install uninstall
 

@@ -49,6 +49,9 @@ study: the thesis's training protocol, simulated at 1 kHz. The scenario's path (
   mm, µm and N; --json is SI, each key naming its unit (path_length_m, world_s, per cell
   path_dev_mean_m_mean, rcm_rms_m_sd, target_error_m_mean, completion_s_mean, ...).
 
+The robot config (--robot) defaults to meca500.toml, study's --scenario to
+scenarios/phantom.toml and --field-config to field.toml, each by the search order below.
+
 exit status: 0 ok, 1 the log ends torn or corrupt (scored up to there) or a plot failed,
 2 bad usage or files.
 
@@ -65,7 +68,7 @@ int trial(const std::string& log, const cli::Args& a) {
   const plan::Scenario s = plan::load_scenario(*sf);
   const plan::PlannedPath p = plan::load_path_file(*pf, s);
   const telemetry::LogContents c = telemetry::read_log(log);
-  const config::RobotConfig rc = config::load_robot_config(a.value_or("robot", "config/meca500.toml"));
+  const config::RobotConfig rc = config::load_robot_config(cli::config_file("pcnl-assess", a, "robot", "meca500.toml"));
   assess::AssessOptions o;
   const kin::JointLimits& lim = *rc.find_limits("default");
   o.lower = lim.lower, o.upper = lim.upper;
@@ -110,7 +113,7 @@ int trial(const std::string& log, const cli::Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return cli::run_main("pcnl-assess", kUsage, argc, argv, [&]() -> int {
+  return cli::run_main("pcnl-assess", cli::with_config_help(kUsage).c_str(), argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
     if (cmd == "study") {
       return assess::study::study_command(

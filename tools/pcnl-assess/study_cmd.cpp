@@ -209,9 +209,9 @@ int study_command(const cli::Args& a) {
   o.threads = int_option(a, "threads", 0, 0, 256);
   o.rates = rates_option(a);
   WorldOptions wo;
-  wo.scenario_file = a.value_or("scenario", wo.scenario_file);
-  wo.robot_file = a.value_or("robot", wo.robot_file);
-  wo.field_file = a.value_or("field-config", wo.field_file);
+  wo.scenario_file = cli::config_file("pcnl-assess", a, "scenario", "scenarios/phantom.toml");
+  wo.robot_file = cli::config_file("pcnl-assess", a, "robot", "meca500.toml");
+  wo.field_file = cli::config_file("pcnl-assess", a, "field-config", "field.toml");
   wo.seed = o.seed;
   wo.threads = o.threads;
   const bool json_out = a.flag("json");

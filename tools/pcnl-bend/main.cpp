@@ -44,7 +44,7 @@ study: for each tool (default: every tool of the config), a straight and a curve
   compensation (NSGA-II per waypoint; slower) instead of the fast solve.
 
 options:
-  --config FILE   bending config (default config/bending.toml)
+  --config FILE   bending config (default bending.toml by the search order below)
   --tool KEY      a tool of the config (default: the first)
   --scale K       multiply the tissue stiffness (forward)
   --pivot         the skin as a hard pivot instead of a spring (forward)
@@ -216,14 +216,14 @@ int study(const cli::Args& a, const bend::BendConfig& cfg) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return pcnl::cli::run_main("pcnl-bend", kUsage, argc, argv, [&]() -> int {
+  return pcnl::cli::run_main("pcnl-bend", pcnl::cli::with_config_help(kUsage).c_str(), argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
     const std::vector<std::string> valued = {"config", "tool",      "tools",     "depth-mm",    "angle-deg", "depth", "angle",
                                              "offset", "offset-mm", "tip-force", "tip-force-n", "scale",     "out"};
     const std::vector<std::string> flags = {"pivot", "json", "pareto", "no-plot"};
     if (cmd != "forward" && cmd != "study") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected forward or study");
     const cli::Args args(argc, argv, 2, valued, flags);
-    const bend::BendConfig cfg = bend::load_bend_config(args.value_or("config", "config/bending.toml"));
+    const bend::BendConfig cfg = bend::load_bend_config(cli::config_file("pcnl-bend", args, "config", "bending.toml"));
     return cmd == "forward" ? forward(args, cfg) : study(args, cfg);
   });
 }

@@ -40,7 +40,7 @@ The text output is in mm, mm/s and N; info --json and probe --json are SI, the u
 key's name (origin_m, spacing_m, resample_spacing_m, push_n, force_n, ...).
 
 options (the defaults in brackets are those of the shipped config/field.toml):
-  --config FILE     build and render parameters (default config/field.toml)
+  --config FILE     build and render parameters (default field.toml by the search order below)
   --box ...         the grid's box in the robot base frame, each coordinate within +-1000 mm
                     (default: the demonstrations' box grown by grid.margin_mm [20 mm])
   --resolution N    nodes along the longest box edge, 2 to 1024 (default grid.resolution [128])
@@ -338,7 +338,7 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
 }  // namespace
 
 int main(int argc, char** argv) {
-  return pcnl::cli::run_main("pcnl-field", kUsage, argc, argv, [&]() -> int {
+  return pcnl::cli::run_main("pcnl-field", pcnl::cli::with_config_help(kUsage).c_str(), argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
     const std::vector<std::string> valued = {"config",       "demos",   "out",        "box",     "resolution", "push", "push-n",
                                              "sigma-factor", "spacing", "spacing-mm", "threads", "axis",       "at",   "stride"};
@@ -347,7 +347,7 @@ int main(int argc, char** argv) {
     if (cmd == "build") {
       const cli::Args args(argc, argv, 2, valued, flags);
       cli::bare_unit(args, Dim::length);  // --mm and --m together are refused whatever is typed
-      return build(args, field::load_field_config(args.value_or("config", "config/field.toml")));
+      return build(args, field::load_field_config(cli::config_file("pcnl-field", args, "config", "field.toml")));
     }
     if (cmd == "info" || cmd == "probe" || cmd == "plot") {
       const Positional pos = positional(argc, argv, cmd.c_str());
@@ -357,7 +357,7 @@ int main(int argc, char** argv) {
       const field::FieldGrid f = field::load_field(pos.file);
       if (cmd == "info") return info(f, pos.file, args.flag("json"));
       if (cmd == "probe") {
-        return probe(f, pos, args, field::load_field_config(args.value_or("config", "config/field.toml")));
+        return probe(f, pos, args, field::load_field_config(cli::config_file("pcnl-field", args, "config", "field.toml")));
       }
       return plot(f, pos.file, args);
     }

@@ -36,7 +36,7 @@ The text output is in mm and deg; JSON and batch CSV output are SI, the unit in 
 name (joints_rad, depth_m, tip_m, tip_error_m, ...).
 
 options (all subcommands):
-  --config FILE     robot config (default config/meca500.toml)
+  --config FILE     robot config (default meca500.toml by the search order below)
   --limits NAME     joint-limit set from the config: default | modified (default: default)
   --json            fk/ik: print one JSON object (keys status, joints_rad, depth_m, flange_m,
                     flange_rotation (3x3 row-major), tip_m, shaft_point_m, tip_error_m,
@@ -67,12 +67,12 @@ examples:
 int main(int argc, char** argv) {
   using namespace pcnl;
   if (argc < 2) {
-    std::fputs(kUsage, stderr);
+    std::fputs(pcnl::cli::with_config_help(kUsage).c_str(), stderr);
     return 2;
   }
   const std::string cmd = argv[1];
   if (cmd == "-h" || cmd == "--help" || cmd == "help") {
-    std::fputs(kUsage, stdout);
+    std::fputs(cli::with_config_help(kUsage).c_str(), stdout);
     return 0;
   }
   try {
@@ -81,10 +81,10 @@ int main(int argc, char** argv) {
         {"config", "limits", "joints", "depth", "tip", "entry", "seed", "speed", "speed-mm-s", "rate-hz", "sweep", "sweep-mm"},
         {"json", "batch", "help", "mm", "m", "deg", "rad"});
     if (args.flag("help")) {
-      std::fputs(kUsage, stdout);
+      std::fputs(cli::with_config_help(kUsage).c_str(), stdout);
       return 0;
     }
-    const config::RobotConfig cfg = config::load_robot_config(args.value_or("config", "config/meca500.toml"));
+    const config::RobotConfig cfg = config::load_robot_config(cli::config_file("pcnl-ik", args, "config", "meca500.toml"));
     const std::string limits_name = args.value_or("limits", "default");
     const kin::JointLimits* limits = cfg.find_limits(limits_name);
     if (!limits) {
@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
   } catch (const cli::UsageError& e) {
     std::fprintf(stderr, "pcnl-ik: %s\n(see pcnl-ik --help)\n", e.what());
     return 2;
-  } catch (const config::ConfigError& e) {
+  } catch (const std::exception& e) {  // a config error, or a config file found nowhere
     std::fprintf(stderr, "pcnl-ik: %s\n", e.what());
     return 2;
   }

@@ -54,7 +54,8 @@ plan options:
   --pop, --generations, --seed
                     NSGA-II settings (default: the scenario's [planner] table)
   --threads N       evaluation threads (default: every core)
-  --robot FILE      robot config for the reach check (default config/meca500.toml)
+  --robot FILE      robot config for the reach check (default meca500.toml by the search
+                    order below)
   --no-plot         skip the PNG plots
   --json            print a JSON summary instead of the table
   -h, --help        this text
@@ -114,7 +115,7 @@ int int_option(const cli::Args& a, const char* name, int fallback, int lo, int h
 }
 
 kin::RcmIk robot_ik(const cli::Args& a) {
-  const config::RobotConfig rc = config::load_robot_config(a.value_or("robot", "config/meca500.toml"));
+  const config::RobotConfig rc = config::load_robot_config(cli::config_file("pcnl-plan", a, "robot", "meca500.toml"));
   return kin::RcmIk(rc.chain, *rc.find_limits("default"), rc.ik);
 }
 
@@ -425,7 +426,7 @@ int benchmark_cmd(const cli::Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return pcnl::cli::run_main("pcnl-plan", kUsage, argc, argv, [&]() -> int {
+  return pcnl::cli::run_main("pcnl-plan", pcnl::cli::with_config_help(kUsage).c_str(), argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
     // "--pick weights 1,2,3,4" and "--pick index 3" take two words: join them.
     std::vector<std::string> words(argv, argv + argc);

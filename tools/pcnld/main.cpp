@@ -23,11 +23,12 @@ using namespace pcnl;
 const char* kUsage = R"(pcnld — the pcnl controller daemon: the 1 kHz control loop of the box
 
 usage:
-  pcnld --config FILE [options]
+  pcnld [--config FILE] [options]
 
-  --config FILE        the box config (config/box.toml on the box, config/sim.toml on a host):
-                       which backend drives each device, the config files, the loop, teleop,
-                       phases, the control socket and the log
+  --config FILE        the box config (box.toml on the box, config/sim.toml on a host; default
+                       box.toml by the search order below): which backend drives each device,
+                       the config files (relative names beside the box config), the loop,
+                       teleop, phases, the control socket and the log
   --path FILE          the planned path (pcnl-plan plan …/path.toml); overrides box.path
   --field FILE         the guidance field (pcnl-field build); overrides box.field
   --arm HOST:PORT      drive the Meca500 over TCP at HOST:PORT (the robot, or meca500-sim);
@@ -71,9 +72,7 @@ void say(const std::string& line) { std::fprintf(stderr, "pcnld: %s\n", line.c_s
 
 // --config and the flags that override it (each flag's meaning and checks: src/config).
 config::BoxConfig load_config(const cli::Args& args) {
-  const auto config_file = args.value("config");
-  if (!config_file) throw cli::UsageError("--config FILE is required (config/sim.toml on a host)");
-  config::BoxConfig cfg = config::load_box_config(*config_file);
+  config::BoxConfig cfg = config::load_box_config(cli::config_file("pcnld", args, "config", "box.toml"));
   std::string why;
   for (const char* f : config::kOverrideValues)
     if (auto v = args.value(f); v && why.empty()) why = config::override_box_config(cfg, f, *v);
@@ -148,5 +147,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return pcnl::cli::run_main("pcnld", kUsage, argc, argv, [&] { return run(argc, argv); });
+  return pcnl::cli::run_main("pcnld", pcnl::cli::with_config_help(kUsage).c_str(), argc, argv, [&] { return run(argc, argv); });
 }
