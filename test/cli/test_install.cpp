@@ -3,7 +3,11 @@
 // name /usr and /etc, never the staging directory; a consumer program builds against the staged
 // headers and library with the flags of pcnl.pc and runs; an installed tool finds its helper
 // script outside the repository; uninstall leaves no file; an edited config survives reinstall
-// and uninstall; a relative PREFIX is refused before anything is written.
+// and uninstall; a relative PREFIX is refused before anything is written. The installed tree
+// runs from / (nothing of the repository in reach): the unit declares the directories user
+// pcnl writes, the installed configs point at the installed paths, the tools find their configs
+// by the one search order ($PCNL_CONFIG_DIR here) and say which file they used, a config found
+// nowhere names every place looked in, and each --help states the order.
 //
 // The test installs the build `make test` has just made (PCNL_CONF, and BUILD from
 // PCNL_BIN_DIR) and checks first, with `make -q`, that installing will compile nothing.
@@ -141,6 +145,11 @@ class MakeInstall : public ::testing::Test {
   }
   static Result install(const fs::path& destdir) { return make("install PREFIX=/usr DESTDIR='" + destdir.string() + "'"); }
   static fs::path dest() { return tmp_ / "dest"; }
+  /// The installed `tool` run from / with `env` (env(1) arguments) before it.
+  static Result from_root(const std::string& env, const std::string& tool, const std::string& args) {
+    return sh("cd / && env " + env + " '" + (dest() / "usr/bin" / tool).string() + "' " + args);
+  }
+  static std::string config_dir_env() { return "PCNL_CONFIG_DIR='" + (dest() / "etc/pcnl").string() + "'"; }
   static fs::path work() { return tmp_ / "work"; }
 
   static bool present_;
@@ -198,6 +207,86 @@ TEST_F(MakeInstall, UnitStartsTheInstalledDaemonWithTheInstalledConfig) {
   EXPECT_TRUE(has(text(dest() / "usr/lib/sysusers.d/pcnl.conf"), "\nu pcnl "));
   EXPECT_FALSE(has(unit, "@")) << "a placeholder left";
   EXPECT_FALSE(has(unit, dest().string())) << "DESTDIR leaked into the unit";
+}
+
+// GIVEN the installed unit WHEN read THEN systemd makes /run/pcnl, /var/log/pcnl and /var/lib/pcnl for user pcnl.
+TEST_F(MakeInstall, UnitDeclaresTheRuntimeLogsAndStateDirectories) {
+  const std::string unit = text(dest() / "usr/lib/systemd/system/pcnld.service");
+  for (const char* line : {"RuntimeDirectory=pcnl", "LogsDirectory=pcnl", "StateDirectory=pcnl"}) {
+    EXPECT_TRUE(has(unit, std::string("\n") + line + "\n")) << line << "\n" << unit;
+  }
+}
+
+// GIVEN the installed box.toml and sim.toml WHEN read THEN the socket is under /run/pcnl and the logs under
+// /var/log/pcnl (the unit's directories), while the repository's sim.toml keeps its ../out for make run.
+TEST_F(MakeInstall, InstalledConfigsPointAtTheInstalledPaths) {
+  for (const char* f : {"box.toml", "sim.toml"}) {
+    const std::string c = text(dest() / "etc/pcnl" / f);
+    EXPECT_TRUE(has(c, "\nsocket = \"/run/pcnl/pcnld.sock\"")) << f;
+    EXPECT_TRUE(has(c, "\ndir = \"/var/log/pcnl\"")) << f;
+    EXPECT_FALSE(has(c, "../out")) << f;
+    EXPECT_TRUE(has(c, "robot    = \"meca500.toml\"")) << f << ": resolved beside the installed file";
+  }
+  EXPECT_TRUE(has(text(root() / "config/sim.toml"), "\nsocket = \"../out/pcnld.sock\""));
+}
+
+// GIVEN the installed tree WHEN pcnl-ik runs from / with PCNL_CONFIG_DIR at the installed configs THEN it
+// finds meca500.toml there, says so on stderr, and its JSON on stdout stays clean.
+TEST_F(MakeInstall, AnInstalledToolFromTheRootFindsItsConfigThroughPcnlConfigDir) {
+  const std::string used = "pcnl-ik: config " + (dest() / "etc/pcnl/meca500.toml").string() + " (from $PCNL_CONFIG_DIR)\n";
+  const Result r = from_root(config_dir_env(), "pcnl-ik", "fk --joints 0,0,0,0,0,0");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, used)) << r.out;
+  EXPECT_TRUE(has(r.out, "flange [mm]        190 0 308")) << r.out;
+  const Result json = from_root(config_dir_env(), "pcnl-ik", "fk --joints 0,0,0,0,0,0 --json 2>/dev/null");
+  ASSERT_EQ(json.status, 0) << json.out;
+  EXPECT_EQ(json.out.rfind("{\"status\":\"ok\"", 0), 0u) << json.out;
+  EXPECT_EQ(json.out.find('\n'), json.out.size() - 1) << "one JSON line only: " << json.out;
+  const Result bend = from_root(config_dir_env(), "pcnl-bend", "forward");
+  ASSERT_EQ(bend.status, 0) << bend.out;
+  EXPECT_TRUE(has(bend.out, "pcnl-bend: config " + (dest() / "etc/pcnl/bending.toml").string() + " (from $PCNL_CONFIG_DIR)"))
+      << bend.out;
+}
+
+// GIVEN the installed sim.toml WHEN the installed pcnld runs it from / THEN every file it names resolves
+// beside it (robot, safety, bending, scenario) and the simulated box runs.
+TEST_F(MakeInstall, TheInstalledDaemonRunsTheInstalledSimulatedBoxFromTheRoot) {
+  const std::string etc = (dest() / "etc/pcnl").string();
+  const Result r = from_root(
+      config_dir_env(), "pcnld",
+      "--config '" + etc + "/sim.toml' --virtual-time --socket '' --log '" + (work() / "sim.log").string() + "' --duration 0.2");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "pcnld: config " + etc + "/sim.toml (from --config)")) << r.out;
+  EXPECT_TRUE(has(r.out, "structures of " + etc + "/scenarios/phantom.toml")) << r.out;
+  EXPECT_TRUE(has(r.out, "safety node up")) << r.out;
+}
+
+// GIVEN no config anywhere in reach WHEN an installed tool runs from / THEN it fails naming every place it
+// looked in, in the search order.
+TEST_F(MakeInstall, AConfigFoundNowhereNamesEveryPlaceLookedIn) {
+  if (fs::exists("/etc/pcnl/meca500.toml")) GTEST_SKIP() << "/etc/pcnl/meca500.toml is installed on this host";
+  const fs::path empty = work() / "empty-config";
+  fs::create_directories(empty);
+  const Result r = from_root("PCNL_CONFIG_DIR='" + empty.string() + "'", "pcnl-ik", "fk --joints 0,0,0,0,0,0");
+  EXPECT_EQ(r.status, 2) << r.out;
+  EXPECT_TRUE(has(r.out, "meca500.toml: no such config file; looked in " + (empty / "meca500.toml").string() +
+                             ", /etc/pcnl/meca500.toml, config/meca500.toml (from the working directory /)"))
+      << r.out;
+  const Result unset = from_root("-u PCNL_CONFIG_DIR", "pcnl-ik", "fk --joints 0,0,0,0,0,0");
+  EXPECT_EQ(unset.status, 2) << unset.out;
+  EXPECT_TRUE(has(unset.out, "looked in /etc/pcnl/meca500.toml, config/meca500.toml (from the working directory /)"))
+      << unset.out;
+  EXPECT_TRUE(has(unset.out, "($PCNL_CONFIG_DIR is not set)")) << unset.out;
+}
+
+// GIVEN each installed tool that reads config files WHEN asked for --help THEN it states the search order.
+TEST_F(MakeInstall, EveryConfigReadingToolStatesTheSearchOrderInItsHelp) {
+  for (const char* tool : {"pcnld", "pcnl-ik", "pcnl-field", "pcnl-plan", "pcnl-bend", "pcnl-assess"}) {
+    const Result r = from_root("-u PCNL_CONFIG_DIR", tool, "--help");
+    EXPECT_EQ(r.status, 0) << tool << ": " << r.out;
+    EXPECT_TRUE(has(r.out, "looks for the file by name in $PCNL_CONFIG_DIR, then /etc/pcnl")) << tool << ": " << r.out;
+    EXPECT_TRUE(has(r.out, "config/ under the working directory")) << tool;
+  }
 }
 
 TEST_F(MakeInstall, AConsumerBuildsWithThePkgConfigFlagsAndRuns) {

@@ -90,9 +90,19 @@ TEST(Pcnld, RefusesBadInputWithAClearMessage) {
   const pcnl::testing::PlanFixture& p = planned();
   ToolRun r = run_tool("pcnld", "");
   EXPECT_EQ(r.status, 2) << r.out;
-  r = run_tool("pcnld", "--path " + p.path);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_TRUE(has(r.out, "--config FILE is required")) << r.out;
+  // GIVEN no --config and no box.toml in reach WHEN started THEN refused naming every place looked in (the
+  // box config is found by the tools' search order now, no longer required; never the repository's
+  // box.toml here: that would reach for the real robot)
+  if (!fs::exists("/etc/pcnl/box.toml")) {
+    const fs::path empty = fs::path(p.dir) / "no-config";
+    fs::create_directories(empty);
+    r = pcnl::testing::run_shell("cd '" + empty.string() + "' && PCNL_CONFIG_DIR='" + empty.string() + "' '" +
+                                 fs::absolute(pcnl::testing::bin_dir()).string() + "/pcnld' --path " + p.path);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_TRUE(has(r.out, "box.toml: no such config file; looked in " + (empty / "box.toml").string() +
+                               ", /etc/pcnl/box.toml, config/box.toml"))
+        << r.out;
+  }
   r = run_tool("pcnld", "--config config/sim.toml --virtual-time --arm 127.0.0.1:1");
   EXPECT_EQ(r.status, 2);
   EXPECT_TRUE(has(r.out, "--virtual-time needs every device simulated")) << r.out;
