@@ -90,7 +90,7 @@ TEST_F(ConfigSearch, AFileFoundNowhereNamesEveryPlaceLookedIn) {
 // GIVEN a given file that does not exist WHEN searched THEN refused, saying the search order was not used.
 TEST_F(ConfigSearch, AMissingGivenFileIsRefusedWithoutSearching) {
   const std::string why = refusal(std::string("no/such.toml"), "meca500.toml");
-  EXPECT_TRUE(has(why, "--config no/such.toml: no such file (looked only there")) << why;
+  EXPECT_TRUE(has(why, "--config no/such.toml: cannot open the file: it does not exist (looked only there")) << why;
 }
 
 }  // namespace

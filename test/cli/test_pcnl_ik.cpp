@@ -144,7 +144,8 @@ TEST(PcnlIk, DemoTakesItsSpeedInMillimetresPerSecondOrSuffixed) {
 
 // GIVEN batch rows WHEN they carry suffixes or bare numbers THEN each value is read in its unit.
 TEST(PcnlIk, BatchRowsTakeSuffixesAndTheBareDefault) {
-  const ToolRun r = run("fk --batch", "0,0,0,0,90,0,20\\n0,0,0,0,1.5707963267948966rad,0,0.02m\\n");
+  // stdout alone: the CSV (stderr names the config file used)
+  const ToolRun r = run("fk --batch 2>/dev/null", "0,0,0,0,90,0,20\\n0,0,0,0,1.5707963267948966rad,0,0.02m\\n");
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(has(r.out, "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,depth_m,flange_x_m,")) << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 3) << r.out;
@@ -170,7 +171,7 @@ TEST(PcnlIk, BatchRefusesABadRowBeforePrintingAnything) {
 }
 
 TEST(PcnlIk, BatchWarmStartsRowByRow) {
-  const ToolRun r = run("ik --batch", "tx,ty,tz,ex,ey,ez\\n200,0,100,200,0,140\\n200,0.02,100,200,0,140\\n");
+  const ToolRun r = run("ik --batch 2>/dev/null", "tx,ty,tz,ex,ey,ez\\n200,0,100,200,0,140\\n200,0.02,100,200,0,140\\n");
   ASSERT_EQ(r.status, 0) << r.out;
   // header + two rows, both converged; the second warm-started in a few iterations
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 3) << r.out;

@@ -334,7 +334,8 @@ std::string find_config(const char* tool, const std::optional<std::string>& give
   std::error_code ec;
   if (given) {
     if (!fs::exists(*given, ec))
-      throw std::runtime_error("--" + option + " " + *given + ": no such file (looked only there: a file given with --" + option +
+      throw std::runtime_error("--" + option + " " + *given +
+                               ": cannot open the file: it does not exist (looked only there: a file given with --" + option +
                                " is used as it is, relative to the working directory " + working_directory() + ")");
     std::fprintf(stderr, "%s: config %s (from --%s)\n", tool, given->c_str(), option.c_str());
     return *given;
