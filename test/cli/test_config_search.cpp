@@ -2,6 +2,8 @@
 // with its option, else $PCNL_CONFIG_DIR, /etc/pcnl, then config/ under the working directory;
 // a file found nowhere is an error naming every place looked in. Run from the repository's root
 // (config/ is there); the installed tools run from / are test_install.cpp's.
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -25,7 +27,7 @@ class ConfigSearch : public ::testing::Test {
  protected:
   void SetUp() override {
     if (const char* v = std::getenv("PCNL_CONFIG_DIR")) saved_ = v;
-    dir_ = fs::path(::testing::TempDir()) / "pcnl-config-search";
+    dir_ = fs::path(::testing::TempDir()) / ("pcnl-config-search-" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

@@ -13,6 +13,7 @@
 // PCNL_BIN_DIR) and checks first, with `make -q`, that installing will compile nothing.
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -129,11 +130,16 @@ class MakeInstall : public ::testing::Test {
   static void SetUpTestSuite() {
     present_ = tools_present();
     if (!present_) return;
-    tmp_ = fs::path(::testing::TempDir()) / "pcnl-install";
+    // One directory per process: worktrees on one host run this suite at the same time.
+    tmp_ = fs::path(::testing::TempDir()) / ("pcnl-install-" + std::to_string(getpid()));
     fs::remove_all(tmp_);
     fs::create_directories(tmp_ / "work");
     uptodate_ = make("-q tools " + build_dir() + "/libpcnl.a");
     if (uptodate_.status == 0) install_ = install(dest());
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    if (!tmp_.empty()) fs::remove_all(tmp_, ec);
   }
   void SetUp() override {
     if (!present_) GTEST_SKIP() << "make or g++ is not installed: make install not checked";

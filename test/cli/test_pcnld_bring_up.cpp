@@ -3,6 +3,8 @@
 // activated unless all answered, and pcnld then exits 1 naming those that failed. Devices are
 // made to fail on this host only: the arm at a closed loopback port, the Falcon at an index no
 // host has, the CAN node on an interface that does not exist (never the robot's real address).
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -22,7 +24,7 @@ bool has(const std::string& s, const std::string& part) { return s.find(part) !=
 
 /// A box config with every device real but unreachable here, its files named absolutely.
 std::string unreachable_box() {
-  const fs::path dir = fs::path(::testing::TempDir()) / "pcnld-bring-up";
+  const fs::path dir = fs::path(::testing::TempDir()) / ("pcnld-bring-up-" + std::to_string(getpid()));
   fs::create_directories(dir);
   const std::string cfg = fs::absolute(pcnl::testing::repo_path("config")).lexically_normal().string();
   const fs::path f = dir / "unreachable.toml";
