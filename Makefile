@@ -176,6 +176,8 @@ $(BENCH_BIN): $(BENCH_OBJS) $(TESTSUP_OBJS) $(LIB)
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 
 # ---------------------------------------------------------------------------- front door
+# `make test` and `make run` read the repository's config/ even on a box with /etc/pcnl: the
+# tools' search order (tools/common/cli.hpp) takes $PCNL_CONFIG_DIR first.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 deps:
@@ -188,7 +190,7 @@ ifeq ($(CROSS),)
 test:
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tests tools $(BENCH_BIN)
-	@PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
+	@PCNL_CONFIG_DIR=$(CURDIR)/config PCNL_BIN_DIR=$(BUILD)/bin PCNL_CONF=$(CONF) sh test/run-suites.sh $(BUILD) $(TEST_BINS)
 else
 SUITES ?= $(TEST_SUITES)
 ifneq ($(filter-out $(TEST_SUITES),$(SUITES)),)
@@ -203,7 +205,7 @@ test:
 	@$(MAKE) --no-print-directory -j$(JOBS) $(CROSS_BUILT)
 	@command -v $(CROSS_QEMU) >/dev/null 2>&1 || sh tools/deps.sh qemu-user || \
 	  echo "test: qemu-user could not be installed; the $(CROSS) suites will not run"
-	@sh tools/cross/test.sh $(CROSS) $(BUILD) $(CONF) $(CROSS_TEST_BINS)
+	@PCNL_CONFIG_DIR=$(CURDIR)/config sh tools/cross/test.sh $(CROSS) $(BUILD) $(CONF) $(CROSS_TEST_BINS)
 endif
 
 run:
@@ -212,7 +214,7 @@ ifneq ($(CROSS),)
 endif
 	@$(MAKE) --no-print-directory deps
 	@$(MAKE) --no-print-directory -j$(JOBS) tools
-	@sh tools/pcnld/run-sim.sh $(BUILD)/bin
+	@PCNL_CONFIG_DIR=$(CURDIR)/config sh tools/pcnld/run-sim.sh $(BUILD)/bin
 
 bench:
 	@$(MAKE) --no-print-directory deps
