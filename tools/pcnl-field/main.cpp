@@ -40,7 +40,8 @@ The text output is in mm, mm/s and N; info --json and probe --json are SI, the u
 key's name (origin_m, spacing_m, resample_spacing_m, push_n, force_n, ...).
 
 options (the defaults in brackets are those of the shipped config/field.toml):
-  --config FILE     build and render parameters (default config/field.toml)
+  --config FILE     build and render parameters (default config/field.toml); plot clips its
+                    colour scale and arrows at render.max_force_n, the device clamp [8 N]
   --box ...         the grid's box in the robot base frame, each coordinate within +-1000 mm
                     (default: the demonstrations' box grown by grid.margin_mm [20 mm])
   --resolution N    nodes along the longest box edge, 2 to 1024 (default grid.resolution [128])
@@ -282,7 +283,7 @@ int probe(const field::FieldGrid& f, const Positional& pos, const cli::Args& arg
   return g.inside ? 0 : 1;
 }
 
-int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& args) {
+int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& args, const field::FieldConfig& cfg) {
   const auto out = args.value("out");
   if (!out) throw cli::UsageError("plot: --out PNG is required");
   const std::string axis = args.value_or("axis", "z");
@@ -316,11 +317,12 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
       }
     }
   }
+  char title[512];  // the slice's place to a tenth of a mm, as the axes read (a node is ~1 mm apart)
+  std::snprintf(title, sizeof title, "%s: slice %s = %.1f mm", file.c_str(), axis.c_str(),
+                (f.grid.origin[a] + k * f.grid.spacing) * 1e3);
   std::vector<std::string> script_args = {
-      slice,      *out,
-      "--stride", std::to_string(stride),
-      "--labels", std::string(1, "xyz"[ua]) + "," + "xyz"[va],
-      "--title",  file + ": slice " + axis + " = " + cli::human(f.grid.origin[a] + k * f.grid.spacing, Dim::length) + " mm"};
+      slice,     *out,  "--stride", std::to_string(stride), "--labels", std::string(1, "xyz"[ua]) + "," + "xyz"[va],
+      "--title", title, "--clamp",  cli::num(cfg.max_force)};  // the colour scale stops at what the device renders
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
@@ -359,7 +361,7 @@ int main(int argc, char** argv) {
       if (cmd == "probe") {
         return probe(f, pos, args, field::load_field_config(args.value_or("config", "config/field.toml")));
       }
-      return plot(f, pos.file, args);
+      return plot(f, pos.file, args, field::load_field_config(args.value_or("config", "config/field.toml")));
     }
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected build, info, probe or plot");
   });

@@ -21,6 +21,8 @@ def main() -> int:
     ap.add_argument("--title", default="guidance field")
     ap.add_argument("--labels", default="x,y", help="axis names of u,v")
     ap.add_argument("--stride", type=int, default=6, help="arrow every N nodes")
+    ap.add_argument("--clamp", type=float, default=None,
+                    help="the device clamp [N] (render.max_force_n): the colour scale and the arrows stop there")
     a = ap.parse_args()
 
     data = np.loadtxt(a.slice_csv, delimiter=",", skiprows=1, ndmin=2)
@@ -32,15 +34,24 @@ def main() -> int:
     nu, nv = len(us), len(vs)
     shape = (nv, nu)
     mag = fm.reshape(shape)
+    # What the hand feels: the device clamps |F| at render.max_force_n, so the grid's far larger
+    # values by the walls (hundreds of N) would only wash out the scale.
+    clamp = a.clamp if a.clamp and a.clamp > 0 else None
     fig, ax = plt.subplots(figsize=(8, 7), dpi=120)
     extent = [us[0] * 1e3, us[-1] * 1e3, vs[0] * 1e3, vs[-1] * 1e3]
-    im = ax.imshow(mag, origin="lower", extent=extent, cmap="viridis", aspect="equal")
-    fig.colorbar(im, ax=ax, label="|F| [N] (v = 0)")
+    im = ax.imshow(mag, origin="lower", extent=extent, cmap="viridis", aspect="equal", vmin=0, vmax=clamp)
+    over = clamp is not None and float(np.max(mag)) > clamp
+    label = "|F| at rest [N]" + (f", clipped at the device clamp {clamp:.3g} N" if clamp else "")
+    fig.colorbar(im, ax=ax, label=label, extend="max" if over else "neither")
     s = max(1, a.stride)
     U = u.reshape(shape)[::s, ::s] * 1e3
     V = v.reshape(shape)[::s, ::s] * 1e3
     FU = fu.reshape(shape)[::s, ::s]
     FV = fv.reshape(shape)[::s, ::s]
+    if clamp:  # arrows as the device renders them: the direction kept, the length clamped
+        n = np.hypot(FU, FV)
+        k = np.where(n > clamp, clamp / np.maximum(n, 1e-12), 1.0)
+        FU, FV = FU * k, FV * k
     ax.quiver(U, V, FU, FV, color="white", alpha=0.8, angles="xy", scale_units="xy",
               scale=np.max(np.hypot(FU, FV)) / (s * (us[1] - us[0]) * 1e3 + 1e-12) if nu > 1 else 1)
     if a.paths:
@@ -50,10 +61,12 @@ def main() -> int:
             next(rd, None)
             for row in rd:
                 paths.setdefault(row[0], []).append((float(row[1]) * 1e3, float(row[2]) * 1e3))
-        for name, pts in paths.items():
+        colours = plt.get_cmap("tab10").colors  # one colour per demonstration, its end a star
+        for k, (name, pts) in enumerate(paths.items()):
             p = np.array(pts)
-            ax.plot(p[:, 0], p[:, 1], "r-", lw=1.2, label=name)
-            ax.plot(p[-1, 0], p[-1, 1], "r*", ms=10)
+            col = colours[(k + 3) % len(colours)]  # from red: viridis has no red
+            ax.plot(p[:, 0], p[:, 1], "-", color=col, lw=1.4, label=name)
+            ax.plot(p[-1, 0], p[-1, 1], "*", color=col, mec="k", mew=0.5, ms=11)
         if paths:
             ax.legend(loc="upper right", fontsize=7)
     lu, lv = a.labels.split(",")

@@ -46,13 +46,15 @@ usage:
                                       "estop_chain|safety_node_fault"), the numbers at the end
                                       (state_id, interlock_mask)
   pcnl-log report LOG [--path PATH --scenario SCENARIO | --stone-mm X,Y,Z]
-                      [--route FILE.csv] [--plot DIR]
+                      [--route FILE.csv] [--plot DIR [--safety FILE]]
                                       the per-phase report: time, tip travel, tip error,
                                       RCM deviation, path deviation, guidance force, depth,
                                       trips; the closest approach to the stone; with --plot,
                                       PNGs of the tip against the planned route (pcnld
-                                      --route-out), the forces, the RCM deviation and the
-                                      phase timeline
+                                      --route-out) over the scenario's anatomy, the forces,
+                                      the RCM deviation and the phase timeline, each limit
+                                      drawn from the safety config (--safety, default
+                                      config/safety.toml, the file config/box.toml names)
 
 Units: --stone-mm is in millimetres in the robot base frame (within +-1000 mm); a value may
 carry a suffix instead (120mm, 0.12m). The report prints mm, s and N. The CSV is SI (tick_us
@@ -123,7 +125,7 @@ int main(int argc, char** argv) {
     if (cmd != "info" && cmd != "csv" && cmd != "report")
       throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info, csv or report");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(cmd + ": LOG is required");
-    const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario"}, {"json"});
+    const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario", "safety"}, {"json"});
     const std::string file = argv[2];
     const telemetry::LogContents c = telemetry::read_log(file);
     if (cmd == "info") {
@@ -156,6 +158,8 @@ int main(int argc, char** argv) {
         std::fclose(f);
         std::vector<std::string> plot_args = {csv, *dir};
         if (const auto route = args.value("route")) plot_args.insert(plot_args.end(), {"--route", *route});
+        if (const auto sc = args.value("scenario")) plot_args.insert(plot_args.end(), {"--scenario", *sc});
+        plot_args.insert(plot_args.end(), {"--safety", args.value_or("safety", "config/safety.toml")});  // the limit lines
         if (have_stone) {
           char b[96];
           std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f", stone[0] * 1e3, stone[1] * 1e3, stone[2] * 1e3);

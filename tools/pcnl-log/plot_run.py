@@ -1,20 +1,40 @@
 #!/usr/bin/env python3
-"""Plots of one pcnld run (called by `pcnl-log report --plot DIR`): the tool tip against the
-planned route, the guidance force, the RCM deviation, and the phase timeline, as PNGs in DIR."""
-import argparse, csv, os, sys
+"""Plots of one pcnld run (called by `pcnl-log report --plot DIR`), as PNGs in DIR:
+tip_path.png  the tool tip against the planned route, over the scenario's anatomy, skin and entry;
+forces.png    the guidance force, its magnitude against the safety clamp;
+rcm.png       RCM deviation against its interlock limit, tip error, path deviation (one per axis);
+timeline.png  the phases, the interlock trips and the tip depth.
+Every time plot carries the phases as bands. Limits are read from the run's safety config
+(--safety, safety.toml), the anatomy from its scenario (--scenario): none is written here."""
+import argparse
+import csv
+import math
+import os
+import sys
 
 try:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    import numpy as np
 except ImportError:
-    sys.exit("plot_run.py: matplotlib is missing (apt-get install python3-matplotlib)")
+    sys.exit("plot_run.py: matplotlib or numpy is missing (apt-get install python3-matplotlib)")
+try:
+    import tomllib
+except ImportError:  # Python < 3.11: no anatomy and no limit lines, said on stderr
+    tomllib = None
 
 PHASES = ["outside", "incision", "puncture", "navigation", "retraction"]
 COLOURS = ["#bbbbbb", "#4c72b0", "#dd8452", "#55a868", "#c44e52"]
 # pcnl-log writes the phase by name (src/telemetry/record.cpp's phase_name); its index here
 PHASE_INDEX = {"none": 0, "incision": 1, "puncture": 2, "navigation": 3, "retraction": 4}
 TEXT_COLUMNS = {"state", "phase", "interlocks"}  # names, for a person; the rest are numbers
+CLASS_COLOURS = {"bone": "#8c8c8c", "organ": "#d98c5f", "vessel": "#c0392b", "tissue_surface": "#7fb3d5"}
+LIMIT = dict(color="#c0392b", lw=1.2, ls="--")  # every limit line
+FAULT_BIT, INSIDE_BIT = 1 << 4, 1 << 5  # src/telemetry/record.hpp kFault, kInside
+VIEWS = [(0, 1, "top (x, y)"), (0, 2, "side (x, z)"), (1, 2, "front (y, z)")]
 
 
 def read(path):
@@ -22,101 +42,292 @@ def read(path):
         rows = list(csv.DictReader(f))
     if not rows:
         return {}
-    d = {k: [r[k] if k in TEXT_COLUMNS else float(r[k]) for r in rows] for k in rows[0]}
+    d = {k: ([r[k] for r in rows] if k in TEXT_COLUMNS else np.array([float(r[k]) for r in rows])) for k in rows[0]}
     if "phase" in d:
-        d["phase"] = [PHASE_INDEX.get(p, 0) for p in d["phase"]]
+        d["phase"] = np.array([PHASE_INDEX.get(p, 0) for p in d["phase"]])
     return d
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("ticks")
-    ap.add_argument("out")
-    ap.add_argument("--route")
-    ap.add_argument("--stone")
-    a = ap.parse_args()
-    d = read(a.ticks)
-    if not d:
-        sys.exit("plot_run.py: no ticks in " + a.ticks)
-    t = d["t_s"]
-    t0 = t[0]
-    t = [x - t0 for x in t]
-    mm = lambda v: [x * 1e3 for x in v]
-    route = read(a.route) if a.route else None
-    stone = [float(x) for x in a.stone.split(",")] if a.stone else None
-    written = []
+def read_toml(path, what):
+    if not path:
+        return {}
+    if tomllib is None:
+        print(f"plot_run.py: Python {sys.version_info.major}.{sys.version_info.minor} has no tomllib: no {what}",
+              file=sys.stderr)
+        return {}
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as e:  # the plots still drawn, without it
+        print(f"plot_run.py: {path}: {e}: no {what}", file=sys.stderr)
+        return {}
 
-    # tip path against the planned route, three views around the route
-    from matplotlib.lines import Line2D
-    fig, ax = plt.subplots(1, 3, figsize=(15, 5))
+
+# ------------------------------------------------------------------ the scenario's anatomy
+def rotation(rpy_deg):
+    """src/safety/region_config.cpp: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = (math.radians(a) for a in rpy_deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def support(s, d):
+    """The point of structure s [mm] farthest along direction d: its outline in a view is the
+    support points over the view plane's directions (as tools/pcnl-plan/plots.cpp draws them)."""
+    shape = s.get("shape")
+    R = rotation(s.get("rpy_deg", [0, 0, 0]))
+    if shape in ("box", "ellipsoid"):
+        c = np.array(s["center_mm"], float)
+        h = np.array(s["half_extents_mm" if shape == "box" else "semi_axes_mm"], float)
+        dl = R.T @ d
+        if shape == "box":
+            return c + R @ (np.sign(dl) * h)
+        return c + R @ (h * h * dl) / max(np.linalg.norm(h * dl), 1e-12)
+    if shape == "sphere":
+        return np.array(s["center_mm"], float) + s["radius_mm"] * d
+    if shape in ("capsule", "cylinder"):
+        a, b = np.array(s["from_mm"], float), np.array(s["to_mm"], float)
+        end = a if a @ d > b @ d else b
+        if shape == "capsule":
+            return end + s["radius_mm"] * d
+        ax = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+        radial = d - (d @ ax) * ax
+        n = np.linalg.norm(radial)
+        return end + (s["radius_mm"] * radial / n if n > 1e-9 else 0)
+    if shape == "hull":
+        pts = np.array(s["points_mm"], float)
+        return pts[np.argmax(pts @ d)]
+    return None
+
+
+def outline(s, i, j):
+    pts = []
+    for th in np.linspace(0, 2 * math.pi, 97):
+        d = np.zeros(3)
+        d[i], d[j] = math.cos(th), math.sin(th)
+        p = support(s, d)
+        if p is None:
+            return None
+        pts.append((p[i], p[j]))
+    return np.array(pts)
+
+
+def skin_outline(skin):
+    c = np.array(skin["center_mm"], float)
+    n = np.array(skin["normal"], float)
+    n /= np.linalg.norm(n)
+    u = np.array(skin["u_axis"], float)
+    u -= (u @ n) * n
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    hu, hv = skin["half_size_mm"]
+    return np.array([c + su * hu * u + sv * hv * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))])
+
+
+def draw_anatomy(ax, scen, i, j, names):
+    """Structures (filled by class, named when `names`), the skin patch, entries and targets."""
+    for s in scen.get("structure", []):
+        o = outline(s, i, j)
+        if o is None:
+            continue
+        col = CLASS_COLOURS.get(s.get("class"), "#999999")
+        obstacle = s.get("obstacle", True)
+        ax.fill(o[:, 0], o[:, 1], color=col, alpha=(0.15 if s.get("class") == "bone" else 0.3) if obstacle else 0.1, lw=0)
+        ax.plot(o[:, 0], o[:, 1], color=col, lw=0.7, ls="-" if obstacle else ":")
+        if names and s.get("class") != "bone":
+            ax.annotate(s["name"], (o[:, 0].mean(), o[:, 1].max()), fontsize=7, color=col, ha="center", va="bottom")
+    if "skin" in scen:
+        k = skin_outline(scen["skin"])
+        ax.plot(k[:, i], k[:, j], color="#2e86c1", lw=1.6, ls="--")
+    for e in scen.get("entry", []):
+        p = e["position_mm"]
+        ax.plot(p[i], p[j], "v", color="#2e86c1", mec="k", mew=0.6, ms=8)
+    for t in scen.get("target", []):
+        p = t["position_mm"]
+        ax.plot(p[i], p[j], "*" if t.get("kind") == "stone" else "o", color="#f1c40f" if t.get("kind") == "stone" else "#8e44ad",
+                mec="k", mew=0.5, ms=10 if t.get("kind") == "stone" else 6)
+        if names:
+            ax.annotate(t["name"], (p[i], p[j]), fontsize=7, xytext=(4, -9), textcoords="offset points")
+
+
+# ------------------------------------------------------------------ time plots
+def phase_segments(t, phase):
+    """(start, end, phase) runs of equal phase."""
+    cut = np.flatnonzero(np.diff(phase)) + 1
+    starts = np.concatenate(([0], cut))
+    ends = np.concatenate((cut, [len(t)]))
+    return [(t[a], t[min(b, len(t) - 1)], int(phase[a])) for a, b in zip(starts, ends)]
+
+
+def phase_bands(ax, segs):
+    for a, b, ph in segs:
+        if ph:
+            ax.axvspan(a, b, color=COLOURS[ph], alpha=0.13, lw=0)
+
+
+def phase_handles():
+    return [Patch(color=COLOURS[p], alpha=0.35, label=PHASES[p]) for p in range(1, 5)]
+
+
+def limit_line(ax, value, label):
+    ax.axhline(value, **LIMIT)
+    ax.text(1.0, value, f" {label}", transform=ax.get_yaxis_transform(), color=LIMIT["color"], fontsize=8, va="center",
+            ha="left", clip_on=False)
+
+
+def finish(fig, path, written, rect=(0, 0, 1, 1)):
+    fig.tight_layout(rect=rect)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+
+def fmt(v):
+    """A limit as a person reads it: 2 mm, 0.5 mm, 3 N."""
+    return f"{v:.3g}"
+
+
+def time_figure(t, segs, rows, title, path, written):
+    """One axis per (label, series, limit, limit label) row, shared time, phase bands on each."""
+    fig, axs = plt.subplots(len(rows), 1, figsize=(12, 2.3 * len(rows) + 0.6), sharex=True, squeeze=False)
+    for ax, (ylabel, series, limit, llabel) in zip(axs[:, 0], rows):
+        phase_bands(ax, segs)
+        for y, style in series:
+            ax.plot(t, y, **style)
+        if limit is not None:
+            limit_line(ax, limit, llabel)
+            top = max(float(np.nanmax(y)) for y, _ in series) if series else limit
+            ax.set_ylim(bottom=min(0, *(float(np.nanmin(y)) for y, _ in series)), top=max(1.25 * limit, 1.05 * top))
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        if any("label" in st for _, st in series):
+            ax.legend(loc="upper left", fontsize=8)
+    axs[-1, 0].set_xlabel("t [s] from the start of the log")
+    axs[0, 0].legend(handles=phase_handles() + axs[0, 0].get_legend_handles_labels()[0], loc="upper left", fontsize=8,
+                     ncol=5)
+    fig.suptitle(title)
+    finish(fig, path, written)
+
+
+def tip_path(d, route, stone, scen, out, written):
     keys = ["tip_x_m", "tip_y_m", "tip_z_m"]  # in ticks.csv and route.csv
-    near = list(range(len(t)))
+    tip = np.stack([d[k] * 1e3 for k in keys], axis=1)
+    # the region to show: the anatomy and the route, not the approach from the arm's home
+    boxes = [np.array(e["position_mm"], float) for e in scen.get("entry", [])] + [
+        np.array(t["position_mm"], float) for t in scen.get("target", [])]
+    if "skin" in scen:
+        boxes += list(skin_outline(scen["skin"]))
     if route:
-        lo = [min(route[k]) - 0.015 for k in keys]
-        hi = [max(route[k]) + 0.015 for k in keys]
-        near = [n for n in near if all(lo[i] <= d[keys[i]][n] <= hi[i] for i in range(3))]
-    handles = []
-    for k, (i, j, name) in enumerate([(0, 1, "top (x, y)"), (0, 2, "side (x, z)"), (1, 2, "front (y, z)")]):
+        boxes += list(np.stack([route[k] * 1e3 for k in keys], axis=1))
+    if not boxes:
+        boxes = list(tip[d["phase"] > 0]) or list(tip)
+    lo, hi = np.min(boxes, axis=0) - 25, np.max(boxes, axis=0) + 25
+    near = np.all((tip >= lo) & (tip <= hi), axis=1)
+    fig, ax = plt.subplots(1, 3, figsize=(17, 6))
+    for k, (i, j, name) in enumerate(VIEWS):
+        draw_anatomy(ax[k], scen, i, j, names=(k == 1))
         if route:
-            ax[k].plot(mm(route[keys[i]]), mm(route[keys[j]]), "-", color="#2ca02c", lw=4, alpha=0.35)
-        for ph in range(1, 5):
-            idx = [n for n in near if d["phase"][n] == ph]
-            if idx:
-                ax[k].plot([d[keys[i]][n] * 1e3 for n in idx], [d[keys[j]][n] * 1e3 for n in idx], ".", ms=1.2,
-                           color=COLOURS[ph], rasterized=True)
+            ax[k].plot(route[keys[i]] * 1e3, route[keys[j]] * 1e3, "-", color="#2ca02c", lw=4, alpha=0.4)
+        for ph in range(0, 5):
+            idx = near & (d["phase"] == ph)
+            if idx.any():
+                ax[k].plot(tip[idx, i], tip[idx, j], ".", ms=1.2, color=COLOURS[ph], rasterized=True)
         if stone:
-            ax[k].plot([stone[i]], [stone[j]], "k*", ms=12)
+            ax[k].plot([stone[i]], [stone[j]], "k*", ms=13, mfc="none")
+        ax[k].set_xlim(lo[i], hi[i])
+        ax[k].set_ylim(lo[j], hi[j])
         ax[k].set_title(name)
         ax[k].set_xlabel("xyz"[i] + " [mm]")
         ax[k].set_ylabel("xyz"[j] + " [mm]")
         ax[k].set_aspect("equal", adjustable="datalim")
         ax[k].grid(alpha=0.3)
-    handles = [Line2D([], [], color="#2ca02c", lw=4, alpha=0.35, label="planned route")]
-    handles += [Line2D([], [], color=COLOURS[p], marker=".", ls="", ms=8, label=PHASES[p]) for p in range(1, 5)]
+    handles = [Line2D([], [], color="#2ca02c", lw=4, alpha=0.4, label="planned route")]
+    handles += [Line2D([], [], color=COLOURS[p], marker=".", ls="", ms=8, label="tip, " + PHASES[p]) for p in range(5)]
+    if scen:
+        handles += [Line2D([], [], color="#2e86c1", lw=1.6, ls="--", label="skin patch"),
+                    Line2D([], [], color="#2e86c1", marker="v", ls="", mec="k", label="entry")]
+        handles += [Patch(color=c, alpha=0.4, label=k.replace("_", " ")) for k, c in CLASS_COLOURS.items()]
     if stone:
-        handles.append(Line2D([], [], color="k", marker="*", ls="", ms=10, label="stone"))
-    ax[0].legend(handles=handles, fontsize=8)
-    fig.suptitle("tool tip (estimated: the arm's kinematics plus the bending model inside the body) against the planned route")
-    fig.tight_layout()
-    written.append(os.path.join(a.out, "tip_path.png"))
-    fig.savefig(written[-1], dpi=110)
+        handles.append(Line2D([], [], color="k", marker="*", mfc="none", ls="", ms=10, label="stone (the plan's target)"))
+    fig.legend(handles=handles, fontsize=8, loc="lower center", ncol=len(handles) // 2 + 1)
+    fig.suptitle("tool tip (the arm's kinematics plus the bending model inside the body) against the planned route, "
+                 "base frame")
+    finish(fig, os.path.join(out, "tip_path.png"), written, rect=(0, 0.1, 1, 1))
 
-    # guidance force
-    fig, ax = plt.subplots(figsize=(12, 4))
-    for key, c in (("f_x_n", "r"), ("f_y_n", "g"), ("f_z_n", "b")):
-        ax.plot(t, d[key], c, lw=0.8, label=key[:3])
-    norm = [(x * x + y * y + z * z) ** 0.5 for x, y, z in zip(d["f_x_n"], d["f_y_n"], d["f_z_n"])]
-    ax.plot(t, norm, "k", lw=1.2, label="|F|")
-    ax.set_xlabel("t [s]"); ax.set_ylabel("force on the handle [N], device frame")
-    ax.set_title("guidance force rendered on the Falcon"); ax.grid(alpha=0.3); ax.legend()
-    fig.tight_layout(); written.append(os.path.join(a.out, "forces.png")); fig.savefig(written[-1], dpi=110)
 
-    # RCM deviation, tip error, path deviation
-    fig, ax = plt.subplots(figsize=(12, 4))
-    ax.plot(t, mm(d["rcm_deviation_m"]), "k", lw=1, label="RCM deviation")
-    ax.plot(t, mm(d["tip_error_m"]), "r", lw=0.8, label="tip error (to its target)")
-    ax.plot(t, mm(d["path_deviation_m"]), "b", lw=0.8, label="path deviation")
-    ax.set_xlabel("t [s]"); ax.set_ylabel("[mm]"); ax.set_yscale("symlog", linthresh=0.01)
-    ax.set_title("RCM deviation (interlock at 2 mm), tip error and path deviation"); ax.grid(alpha=0.3); ax.legend()
-    fig.tight_layout(); written.append(os.path.join(a.out, "rcm.png")); fig.savefig(written[-1], dpi=110)
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("ticks")
+    ap.add_argument("out")
+    ap.add_argument("--route", help="pcnld --route-out CSV")
+    ap.add_argument("--stone", help="X,Y,Z in mm")
+    ap.add_argument("--scenario", help="the run's scenario TOML: its anatomy, skin and entries on the tip plot")
+    ap.add_argument("--safety", help="the run's safety.toml: its limits drawn as lines")
+    a = ap.parse_args()
+    d = read(a.ticks)
+    if not d:
+        sys.exit("plot_run.py: no ticks in " + a.ticks)
+    t = d["t_s"] - d["t_s"][0]
+    route = read(a.route) if a.route else None
+    stone = [float(x) for x in a.stone.split(",")] if a.stone else None
+    scen = read_toml(a.scenario, "anatomy on the tip plot")
+    safety = read_toml(a.safety, "limit lines")
+    rcm_limit = safety.get("rcm", {}).get("max_deviation_mm")
+    force_limit = safety.get("force", {}).get("guidance_max_n")
+    segs = phase_segments(t, d["phase"])
+    # path deviation means something once the tool is on its route: through the entry point or
+    # past the incision (the incision phase is the approach from wherever the arm was)
+    on_route = (d["phase"] >= 2) | ((d["flags"].astype(int) & INSIDE_BIT) != 0)
+    masked = lambda v: np.where(on_route, v, np.nan)
+    written = []
 
-    # phase timeline with depth
-    fig, ax = plt.subplots(2, 1, figsize=(12, 4.5), sharex=True, gridspec_kw={"height_ratios": [1, 3]})
-    start = 0
-    for n in range(1, len(t) + 1):
-        if n == len(t) or d["phase"][n] != d["phase"][start]:
-            ph = int(d["phase"][start])
-            ax[0].axvspan(t[start], t[n - 1], color=COLOURS[ph], alpha=0.8)
-            if t[n - 1] - t[start] > 0.03 * t[-1]:
-                ax[0].text((t[start] + t[n - 1]) / 2, 0.5, PHASES[ph], ha="center", va="center", fontsize=9)
-            start = n
-    faults = [t[i] for i in range(len(t)) if int(d["flags"][i]) & (1 << 4)]
-    if faults:
-        ax[0].plot(faults, [0.1] * len(faults), "k|", ms=8)
-    ax[0].set_yticks([]); ax[0].set_title("phase timeline")
-    ax[1].plot(t, mm(d["depth_m"]), "k", lw=1)
-    ax[1].set_ylabel("tip depth [mm]"); ax[1].set_xlabel("t [s]"); ax[1].grid(alpha=0.3)
-    fig.tight_layout(); written.append(os.path.join(a.out, "timeline.png")); fig.savefig(written[-1], dpi=110)
+    tip_path(d, route, stone, scen, a.out, written)
+
+    fmag = np.sqrt(d["f_x_n"] ** 2 + d["f_y_n"] ** 2 + d["f_z_n"] ** 2)
+    time_figure(t, segs, [
+        ("|F| [N]", [(fmag, dict(color="k", lw=1.0))], force_limit,
+         f"force clamp {fmt(force_limit)} N" if force_limit is not None else None),
+        ("F components [N]", [(d[k], dict(color=c, lw=0.8, label=k[0] + "_" + k[2])) for k, c in
+                              (("f_x_n", "#c0392b"), ("f_y_n", "#27ae60"), ("f_z_n", "#2980b9"))], None, None),
+    ], "guidance force rendered on the Falcon (device frame)", os.path.join(a.out, "forces.png"), written)
+
+    time_figure(t, segs, [
+        ("RCM deviation [mm]", [(d["rcm_deviation_m"] * 1e3, dict(color="k", lw=1.0))], rcm_limit,
+         f"interlock {fmt(rcm_limit)} mm" if rcm_limit is not None else None),
+        ("tip error [mm]", [(d["tip_error_m"] * 1e3, dict(color="#c0392b", lw=0.8))], None, None),
+        ("path deviation [mm]", [(masked(d["path_deviation_m"] * 1e3), dict(color="#2980b9", lw=0.8))], None, None),
+    ], "RCM deviation (shaft to the entry point), tip error (to its target), path deviation (to the route, from "
+       "the puncture on)", os.path.join(a.out, "rcm.png"), written)
+
+    # phases by name, the trips, and the depth
+    fig, ax = plt.subplots(2, 1, figsize=(12, 4.8), sharex=True, gridspec_kw={"height_ratios": [1, 3]})
+    for s, e, ph in segs:
+        ax[0].axvspan(s, e, color=COLOURS[ph], alpha=0.8, lw=0)
+        if e - s > 0.03 * t[-1]:
+            ax[0].text((s + e) / 2, 0.5, PHASES[ph], ha="center", va="center", fontsize=9)
+    faults = t[(d["flags"].astype(int) & FAULT_BIT) != 0]
+    if len(faults):
+        ax[0].plot(faults, np.full(len(faults), 0.1), "k|", ms=8)
+    trips = [(t[n], d["interlocks"][n]) for n in range(1, len(t)) if d["interlocks"][n] and
+             d["interlocks"][n] != d["interlocks"][n - 1]]
+    for when, names in trips:  # each newly latched set of interlocks, by name
+        for a_ in ax:
+            a_.axvline(when, **LIMIT)
+        ax[1].text(when, 1.0, " " + names, transform=ax[1].get_xaxis_transform(), color=LIMIT["color"], fontsize=7,
+                   rotation=90, va="top", ha="right")
+    ax[0].set_yticks([])
+    ax[0].set_title("phases" + (" (black ticks: in Fault; red lines: interlocks latched)" if len(faults) or trips else
+                                ", no interlock tripped"))
+    phase_bands(ax[1], segs)
+    ax[1].plot(t, d["depth_m"] * 1e3, "k", lw=1)
+    ax[1].axhline(0, color="#2e86c1", lw=1, ls="--")
+    ax[1].text(0, 0, " skin", color="#2e86c1", fontsize=8, va="bottom")
+    ax[1].set_ylabel("tip depth below the skin [mm]")
+    ax[1].set_xlabel("t [s] from the start of the log")
+    ax[1].grid(alpha=0.3)
+    finish(fig, os.path.join(a.out, "timeline.png"), written)
     print("wrote " + ", ".join(written))
 
 

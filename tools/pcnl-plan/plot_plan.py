@@ -6,6 +6,7 @@ usage: plot_plan.py DATA_DIR OUT_DIR [--title TEXT]
 DATA_DIR holds outlines.csv, targets.csv, paths.csv and front.csv as written by pcnl-plan."""
 import argparse
 import csv
+import math
 import os
 import sys
 
@@ -28,6 +29,60 @@ def read(path):
         return list(csv.DictReader(f))
 
 
+def draw_outline(ax, rows, label_skin=False):
+    cls = rows[0]["class"]
+    xs = [float(r["a_mm"]) for r in rows]
+    ys = [float(r["b_mm"]) for r in rows]
+    obstacle = rows[0]["obstacle"] == "1"
+    col = CLASS_COLOURS.get(cls, "#999999")
+    if cls == "skin":
+        ax.plot(xs, ys, color=col, lw=1.5, ls="--", label="skin patch" if label_skin else None)
+    else:
+        ax.fill(xs, ys, color=col, alpha=(0.18 if cls == "bone" else 0.35) if obstacle else 0.12, lw=0)
+        ax.plot(xs, ys, color=col, lw=0.8, ls="-" if obstacle else ":")
+
+
+def name_structures(axs, shapes):
+    """Each structure named once, in the view where it looks smallest (a wall seen edge-on, a
+    rod end-on), along its longer side: there the name points at one thing only."""
+    best = {}
+    for (name, view), rows in shapes.items():
+        if rows[0]["class"] == "skin":
+            continue
+        xs = [float(r["a_mm"]) for r in rows]
+        ys = [float(r["b_mm"]) for r in rows]
+        w, h = max(xs) - min(xs), max(ys) - min(ys)
+        if name not in best or w * h < best[name][0]:
+            best[name] = (w * h, view, (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, h > 3 * w, rows[0]["class"])
+    for name, (_, view, cx, cy, tall, cls) in best.items():
+        axs[view].annotate(name, (cx, cy), fontsize=7, color="#222222", ha="center", va="center", rotation=90 if tall else 0,
+                           bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=CLASS_COLOURS.get(cls, "#999999"), lw=0.8,
+                                     alpha=0.8))
+
+
+def spread_panel(ax, by_cand, ref, marks):
+    """Each candidate's distance from the chosen path at the same fraction of its length, against
+    the length along the chosen path: the bundle the views draw as one line, opened up."""
+    base = by_cand[ref]
+    along = [0.0]
+    for p, q in zip(base, base[1:]):
+        along.append(along[-1] + math.dist(p, q))
+    style = {"knee": "#8e44ad", "safest": "#e67e22", "shortest": "#16a085"}
+    for c, pts in by_cand.items():
+        if c == ref or len(pts) != len(base):
+            continue
+        off = [math.dist(p, q) for p, q in zip(pts, base)]
+        tag = next((t for t in marks.get(c, "").split("+") if t in style), None)
+        ax.plot(along, off, color=style[tag] if tag else "#1f3a93", lw=1.6 if tag else 0.5, alpha=1 if tag else 0.5,
+                label=tag)
+    ax.axhline(0, color="#2ca02c", lw=3.2, alpha=0.55, label="chosen path")
+    ax.set_title("the candidates: distance from the chosen path")
+    ax.set_xlabel("length along the chosen path, from the entry [mm]")
+    ax.set_ylabel("distance from the chosen path [mm]")
+    ax.grid(alpha=0.25)
+    ax.legend(fontsize=8, loc="upper left")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("data")
@@ -42,35 +97,28 @@ def main():
     chosen = [c for c, m in marks.items() if "chosen" in m]
 
     # ---------------------------------------------------------------- anatomy
-    fig, axs = plt.subplots(1, 3, figsize=(18, 6.5))
+    fig, axs = plt.subplots(1, 4, figsize=(23, 6.5), gridspec_kw={"width_ratios": [1, 1, 1, 0.8]})
     shapes = {}
     for r in outlines:
         shapes.setdefault((r["structure"], int(r["view"])), []).append(r)
     for (name, view), rows in shapes.items():
-        ax = axs[view]
-        cls = rows[0]["class"]
-        xs = [float(r["a_mm"]) for r in rows]
-        ys = [float(r["b_mm"]) for r in rows]
-        obstacle = rows[0]["obstacle"] == "1"
-        col = CLASS_COLOURS.get(cls, "#999999")
-        if cls == "skin":
-            ax.plot(xs, ys, color=col, lw=1.5, ls="--", label="skin patch" if view == 0 else None)
-        else:
-            ax.fill(xs, ys, color=col, alpha=(0.18 if cls == "bone" else 0.35) if obstacle else 0.12, lw=0)
-            ax.plot(xs, ys, color=col, lw=0.8, ls="-" if obstacle else ":")
+        draw_outline(axs[view], rows, label_skin=view == 0)
+    name_structures(axs, shapes)
     by_cand = {}
     for r in paths:
         by_cand.setdefault(int(r["candidate"]), []).append((float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])))
-    for c, pts in by_cand.items():
-        if c in chosen:
-            continue
-        for v, (i, j) in enumerate(AXES):
-            axs[v].plot([p[i] for p in pts], [p[j] for p in pts], color="#1f77b4", lw=0.6, alpha=0.35)
-    for c in chosen:
-        pts = by_cand[c]
-        for v, (i, j) in enumerate(AXES):
-            axs[v].plot([p[i] for p in pts], [p[j] for p in pts], color="#2ca02c", lw=2.4,
+    # The candidates all run from one entry to one target within a few mm of each other: drawn
+    # over the chosen path (thin, distinct), and in the fourth panel as their distance from the
+    # chosen path along its length, where they separate.
+    for v, (i, j) in enumerate(AXES):
+        for n, (c, pts) in enumerate(by_cand.items()):
+            axs[v].plot([p[i] for p in pts], [p[j] for p in pts], color="#1f3a93", lw=0.5, alpha=0.6,
+                        label=f"{len(by_cand)} candidate paths" if v == 0 and n == 0 else None)
+        for c in chosen:
+            pts = by_cand[c]
+            axs[v].plot([p[i] for p in pts], [p[j] for p in pts], color="#2ecc71", lw=1.4,
                         label="chosen path" if v == 0 else None)
+    spread_panel(axs[3], by_cand, chosen[0] if chosen else next(iter(by_cand)), marks)
     for t in targets:
         p = (float(t["x_mm"]), float(t["y_mm"]), float(t["z_mm"]))
         marker, col = ("v", "#2e86c1") if t["kind"] == "entry" else ("*", "#f1c40f") if t["kind"] == "stone" else ("o", "#8e44ad")
@@ -88,7 +136,7 @@ def main():
     labels = ["bone / rigid", "organ", "vessel", "tissue surface"]
     h0, l0 = axs[0].get_legend_handles_labels()
     axs[0].legend(handles + h0, labels + l0, fontsize=8, loc="best")
-    fig.suptitle(a.title + f" — {len(by_cand)} candidate paths (blue), the chosen one (green)")
+    fig.suptitle(a.title + f": {len(by_cand)} candidate paths (dark blue), the chosen one (green)")
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, "anatomy.png"), dpi=110)
     plt.close(fig)
