@@ -4,7 +4,7 @@
 (retention.png), and one guided and one unguided participant's tip paths against the planned
 path (example_paths.png).
 
-usage: plot_study.py DATA_DIR OUT_DIR   (DATA_DIR holds trials.csv and paths.csv)"""
+usage: plot_study.py DATA_DIR OUT_DIR [--scenario FILE]   (DATA_DIR holds trials.csv and paths.csv)"""
 import argparse
 import csv
 import os
@@ -15,6 +15,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+# the scenario's anatomy, shared with pcnl-log's tip plot (share/pcnl/pcnl-log/ when installed)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pcnl-log"))
+from plot_anatomy import draw_anatomy, read_toml  # noqa: E402
 
 COLOUR = {"guided": "#2980b9", "unguided": "#c0392b"}
 # trials.csv's columns are SI, named with their unit (pcnl-assess's JSON keys); the plots scale
@@ -83,13 +87,18 @@ def retention(rows, out):
     plt.close(fig)
 
 
-def example_paths(paths, out):
-    fig, axs = plt.subplots(1, 2, figsize=(12, 6))
+def example_paths(paths, out, scen):
+    fig, axs = plt.subplots(1, 2, figsize=(12, 6.5))
     views = [("y_mm", "z_mm", "front view (y, z)"), ("x_mm", "z_mm", "side view (x, z)")]
     series = {}
     for r in paths:
         series.setdefault((r["kind"], r["trial"]), []).append(r)
     for ax, (a, b, title) in zip(axs, views):
+        xs = [float(p[a]) for p in paths]
+        zs = [float(p[b]) for p in paths]
+        draw_anatomy(ax, scen, "xyz".index(a[0]), "xyz".index(b[0]), names=True)
+        ax.set_xlim(min(xs) - 20, max(xs) + 20)  # the paths and what is around them, not the whole body
+        ax.set_ylim(min(zs) - 15, max(zs) + 15)
         for (kind, trial), pts in sorted(series.items()):
             if kind == "planned":
                 ax.plot([float(p[a]) for p in pts], [float(p[b]) for p in pts], color="k", lw=2.2, label="planned path")
@@ -103,8 +112,14 @@ def example_paths(paths, out):
         ax.set_title(title)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=8)
-    fig.suptitle("Tip paths of one guided and one unguided novice against the planned path")
+    handles, labels = axs[0].get_legend_handles_labels()
+    if scen:
+        from matplotlib.lines import Line2D
+        handles += [Line2D([], [], color="#2e86c1", lw=1.6, ls="--"), Line2D([], [], color="#2e86c1", marker="v", ls="",
+                                                                             mec="k")]
+        labels += ["skin patch", "entry"]
+    axs[0].legend(handles, labels, fontsize=8, loc="lower right")
+    fig.suptitle("Tip paths of one guided and one unguided novice against the planned path, in the scenario")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "example_paths.png"), dpi=100)
     plt.close(fig)
@@ -114,11 +129,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("data")
     ap.add_argument("out")
+    ap.add_argument("--scenario", help="the study's scenario TOML: its anatomy, skin and entry under the tip paths")
     a = ap.parse_args()
     rows = read(os.path.join(a.data, "trials.csv"))
     learning_curves(rows, a.out)
     retention(rows, a.out)
-    example_paths(read(os.path.join(a.data, "paths.csv")), a.out)
+    example_paths(read(os.path.join(a.data, "paths.csv")), a.out, read_toml(a.scenario, "anatomy on the tip paths"))
     return 0
 
 

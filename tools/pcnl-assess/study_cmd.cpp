@@ -186,13 +186,14 @@ void write_plot_data(const World& w, const StudyResult& r, const std::string& tm
   }
 }
 
-int plot(const World& w, const StudyResult& r, const std::string& dir) {
+int plot(const World& w, const StudyResult& r, const std::string& dir, const std::string& scenario_file) {
   // Plots are a bonus here: without matplotlib the table above is the result (status 0).
   cli::Plot plot("pcnl-assess", "tools/pcnl-assess/plot_study.py");
   if (!plot.available()) return 0;
   cli::make_directories(dir);
   write_plot_data(w, r, plot.data_dir());
-  if (plot.run({plot.data_dir(), dir}) != cli::Plot::Outcome::drawn) return 1;
+  // the scenario: its anatomy, skin and entry under the example tip paths
+  if (plot.run({plot.data_dir(), dir, "--scenario", scenario_file}) != cli::Plot::Outcome::drawn) return 1;
   std::fprintf(stderr, "wrote %s/learning_curves.png, %s/retention.png and %s/example_paths.png\n", dir.c_str(), dir.c_str(),
                dir.c_str());
   return 0;
@@ -249,7 +250,7 @@ int study_command(const cli::Args& a) {
     std::printf("\n(values: mean ± sd over the group; world %.1f s, trials %.1f s)\n", world_s, r.seconds);
   }
   if (a.flag("no-plot")) return 0;
-  return plot(w, r, a.value_or("out", "out/assess"));
+  return plot(w, r, a.value_or("out", "out/assess"), wo.scenario_file);
 }
 
 }  // namespace pcnl::assess::study

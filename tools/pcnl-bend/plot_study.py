@@ -12,7 +12,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
+FLOOR_MM = 1e-3  # errors below a micrometre are round-off: drawn on the floor of the log axis
 STYLE = {"uncompensated": ("#c0392b", "-"), "compensated (plant nominal)": ("#27ae60", "-"),
          "compensated (plant K -50 %)": ("#2980b9", "--"), "compensated (plant K +50 %)": ("#8e44ad", ":")}
 
@@ -43,13 +45,15 @@ def main():
                 series.setdefault(r["case"], []).append((float(r["depth_mm"]), float(r["error_mm"])))
         for case, pts in series.items():
             col, ls = STYLE.get(case, ("k", "-"))
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], color=col, ls=ls, lw=1.8, label=case)
-        ax.set_yscale("symlog", linthresh=0.01)
+            ax.plot([p[0] for p in pts], [max(p[1], FLOOR_MM) for p in pts], color=col, ls=ls, lw=1.8, label=case)
+        # a log axis with a floor, labelled in plain mm (0.001 … 10): no "0" below 10⁻²
+        ax.set_yscale("log")
         top = max(max(p[1] for p in pts) for pts in series.values())
-        ax.set_ylim(0, max(1.5 * top, 0.1))
+        ax.set_ylim(FLOOR_MM * 0.8, max(1.5 * top, 0.1))
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.set_title(f"{tool}, {path}")
         ax.set_xlabel("depth [mm]")
-        ax.set_ylabel("tip error [mm]")
+        ax.set_ylabel("tip error [mm] (log; below 1 µm on the floor)")
         ax.grid(alpha=0.3, which="both")
     axs[0][0].legend(fontsize=7)
     fig.suptitle("Tracking error of the tip in layered tissue: without and with bending compensation")
@@ -67,6 +71,9 @@ def main():
             col, ls = STYLE.get(case, ("k", "-"))
             ax.plot([p[0] for p in pts], [-p[1] for p in pts], color=col, ls=ls, lw=1.2,
                     label=case if k == 0 else None)
+        lo, hi = ax.get_xlim()  # a lateral scale of at least ±0.5 mm: no 1e-7 mm of round-off
+        if hi - lo < 1.0:
+            ax.set_xlim((lo + hi) / 2 - 0.5, (lo + hi) / 2 + 0.5)
         ax.axhline(0, color="#7f8c8d", lw=0.8)
         ax.text(ax.get_xlim()[0], 1, " skin", fontsize=7, color="#7f8c8d", va="bottom")
         ax.set_title(f"{tool}, {path}")

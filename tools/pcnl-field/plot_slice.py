@@ -61,11 +61,14 @@ def main() -> int:
             next(rd, None)
             for row in rd:
                 paths.setdefault(row[0], []).append((float(row[1]) * 1e3, float(row[2]) * 1e3))
-        colours = plt.get_cmap("tab10").colors  # one colour per demonstration, its end a star
+        # one colour and dash per demonstration (from red: viridis has none), its end a star;
+        # the dashes keep demonstrations that lie on each other apart
+        colours = plt.get_cmap("tab10").colors
+        dashes = ["-", "--", ":", "-."]
         for k, (name, pts) in enumerate(paths.items()):
             p = np.array(pts)
-            col = colours[(k + 3) % len(colours)]  # from red: viridis has no red
-            ax.plot(p[:, 0], p[:, 1], "-", color=col, lw=1.4, label=name)
+            col = colours[(k + 3) % len(colours)]
+            ax.plot(p[:, 0], p[:, 1], dashes[k % len(dashes)], color=col, lw=max(2.4 - 0.5 * k, 1.0), label=name)
             ax.plot(p[-1, 0], p[-1, 1], "*", color=col, mec="k", mew=0.5, ms=11)
         if paths:
             ax.legend(loc="upper right", fontsize=7)
