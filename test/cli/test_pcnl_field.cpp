@@ -90,6 +90,30 @@ TEST_F(PcnlField, BuildInfoProbeAndPlot) {
   char sig[8] = {};
   in.read(sig, 8);
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_TRUE(has(r.out, "clipped at the device clamp 8 N (render.max_force_n)")) << r.out;
+}
+
+// GIVEN a field config whose device clamp is 5 N WHEN the slice is plotted with it THEN its
+// colour scale stops at 5 N, the config's value, not the grid's largest force.
+TEST_F(PcnlField, ThePlotsColourScaleStopsAtTheConfigsDeviceClamp) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plot not tested";
+  }
+  ASSERT_EQ(build_.status, 0) << build_.out;
+  std::ifstream in("config/field.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string cfg = text.str();
+  const std::string from = "max_force_n = 8.0";
+  const auto at = cfg.find(from);
+  ASSERT_NE(at, std::string::npos) << from << " is not in config/field.toml";
+  cfg.replace(at, from.size(), "max_force_n = 5.0");
+  const std::string file = dir_ + "/clamp5.toml";
+  std::ofstream(file) << cfg;
+  const ToolRun r = field("plot " + dir_ + "/expert.field --out " + dir_ + "/clamp5.png --config " + file);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "clipped at the device clamp 5 N (render.max_force_n)")) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/clamp5.png")) << r.out;
 }
 
 TEST_F(PcnlField, BadInputIsRefusedWithExitTwoAndAReason) {

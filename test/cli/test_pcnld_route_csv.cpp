@@ -1,12 +1,13 @@
 // pcnld --route-out as programs and people read it (issue 17 point 7): the prepared route as
 // CSV in SI with the unit in every column's name, and pcnl-log report's plots reading it and
-// the tick CSV by those names.
+// the tick CSV by those names, with the limits of the safety config they are given.
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -98,6 +99,57 @@ TEST_F(RouteCsv, TheReportsPlotsReadTheRouteAndTheTicksByTheirUnitNames) {
   for (const char* png : {"tip_path.png", "forces.png", "rcm.png", "timeline.png"}) {
     EXPECT_TRUE(std::filesystem::exists(plots + "/" + png)) << png << "\n" << r.out;
   }
+}
+
+// GIVEN a safety config whose RCM and force limits are not the shipped ones WHEN pcnl-log report
+// draws the run with it THEN the limit lines are those values (said on stdout), not constants of
+// the script, and the tip plot carries the scenario's anatomy.
+TEST_F(RouteCsv, TheReportsPlotsDrawTheLimitsOfTheSafetyConfigTheyAreGiven) {
+  ASSERT_EQ(run_->status, 0) << run_->out;
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plots not drawn";
+  }
+  std::ifstream in("config/safety.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string safety = text.str();
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"max_deviation_mm = 2.0", "max_deviation_mm = 1.25"},
+                                 {"guidance_max_n = 3.0", "guidance_max_n = 2.5"}}) {
+    const auto at = safety.find(from);
+    ASSERT_NE(at, std::string::npos) << from << " is not in config/safety.toml";
+    safety.replace(at, from.size(), to);
+  }
+  const std::string file = *dir_ + "/safety-limits.toml";
+  std::ofstream(file) << safety;
+  const std::string plots = *dir_ + "/limit-plots";
+  std::filesystem::remove_all(plots);
+  const ToolRun r = run_tool("pcnl-log", "report " + *dir_ + "/route-run.log --path " + *path_ +
+                                             " --scenario config/scenarios/phantom.toml --route " + *dir_ + "/route.csv --plot " +
+                                             plots + " --safety " + file);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "RCM deviation 1.25 mm (rcm.max_deviation_mm)")) << r.out;
+  EXPECT_TRUE(has(r.out, "force clamp 2.5 N (force.guidance_max_n)")) << r.out;
+  EXPECT_TRUE(has(r.out, "anatomy of config/scenarios/phantom.toml: 10 structures")) << r.out;
+  for (const char* png : {"tip_path.png", "forces.png", "rcm.png", "timeline.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(plots + "/" + png)) << png << "\n" << r.out;
+  }
+}
+
+// GIVEN a safety config that cannot be read WHEN pcnl-log report draws the run THEN the plots are
+// drawn without limit lines and the script says why.
+TEST_F(RouteCsv, TheReportsPlotsWithoutASafetyConfigSayTheyHaveNoLimitLines) {
+  ASSERT_EQ(run_->status, 0) << run_->out;
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed (make deps installs it): plots not drawn";
+  }
+  const std::string plots = *dir_ + "/no-limit-plots";
+  std::filesystem::remove_all(plots);
+  const ToolRun r = run_tool("pcnl-log", "report " + *dir_ + "/route-run.log --route " + *dir_ + "/route.csv --plot " + plots +
+                                             " --safety " + *dir_ + "/no-such-safety.toml");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "no-such-safety.toml")) << r.out;
+  EXPECT_TRUE(has(r.out, "no limit lines")) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(plots + "/rcm.png")) << r.out;
 }
 
 }  // namespace

@@ -43,6 +43,9 @@ def main() -> int:
     over = clamp is not None and float(np.max(mag)) > clamp
     label = "|F| at rest [N]" + (f", clipped at the device clamp {clamp:.3g} N" if clamp else "")
     fig.colorbar(im, ax=ax, label=label, extend="max" if over else "neither")
+    if clamp:
+        print(f"colour scale and arrows clipped at the device clamp {clamp:.3g} N (render.max_force_n)"
+              + (f"; the grid's largest |F| is {float(np.max(mag)):.3g} N" if over else ""))
     s = max(1, a.stride)
     U = u.reshape(shape)[::s, ::s] * 1e3
     V = v.reshape(shape)[::s, ::s] * 1e3

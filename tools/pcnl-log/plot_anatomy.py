@@ -4,6 +4,7 @@ tools/pcnl-plan/plots.cpp draws them from src/safety's regions), the skin patch,
 the targets. Shared by the tip plots of pcnl-log (plot_run.py) and pcnl-assess (plot_study.py,
 which finds it beside itself in ../pcnl-log, in the repository and installed alike)."""
 import math
+import os
 import sys
 
 import numpy as np
@@ -21,14 +22,14 @@ def read_toml(path, what):
     if not path:
         return {}
     if tomllib is None:
-        print(f"{sys.argv[0]}: Python {sys.version_info.major}.{sys.version_info.minor} has no tomllib: no {what}",
+        print(f"{os.path.basename(sys.argv[0])}: Python {sys.version_info.major}.{sys.version_info.minor} has no tomllib: no {what}",
               file=sys.stderr)
         return {}
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:  # the plots still drawn, without it
-        print(f"{sys.argv[0]}: {path}: {e}: no {what}", file=sys.stderr)
+        print(f"{os.path.basename(sys.argv[0])}: {path}: {e}: no {what}", file=sys.stderr)
         return {}
 
 

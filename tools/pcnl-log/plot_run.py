@@ -168,6 +168,13 @@ def main():
     safety = read_toml(a.safety, "limit lines")
     rcm_limit = safety.get("rcm", {}).get("max_deviation_mm")
     force_limit = safety.get("force", {}).get("guidance_max_n")
+    drawn = [f"RCM deviation {fmt(rcm_limit)} mm (rcm.max_deviation_mm)" if rcm_limit is not None else None,
+             f"force clamp {fmt(force_limit)} N (force.guidance_max_n)" if force_limit is not None else None]
+    drawn = [x for x in drawn if x]
+    print(f"limits drawn from {a.safety}: " + ", ".join(drawn) if drawn else "no limit lines (no --safety limits)")
+    if scen:
+        print(f"anatomy of {a.scenario}: {len(scen.get('structure', []))} structures, the skin patch, "
+              f"{len(scen.get('entry', []))} entries")
     segs = phase_segments(t, d["phase"])
     # path deviation means something once the tool is on its route: through the entry point or
     # past the incision (the incision phase is the approach from wherever the arm was)
