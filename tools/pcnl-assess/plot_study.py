@@ -118,9 +118,9 @@ def example_paths(paths, out, scen):
         handles += [Line2D([], [], color="#2e86c1", lw=1.6, ls="--"), Line2D([], [], color="#2e86c1", marker="v", ls="",
                                                                              mec="k")]
         labels += ["skin patch", "entry"]
-    axs[0].legend(handles, labels, fontsize=8, loc="lower right")
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=4)
     fig.suptitle("Tip paths of one guided and one unguided novice against the planned path, in the scenario")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(os.path.join(out, "example_paths.png"), dpi=100)
     plt.close(fig)
 
