@@ -283,7 +283,20 @@ int probe(const field::FieldGrid& f, const Positional& pos, const cli::Args& arg
   return g.inside ? 0 : 1;
 }
 
-int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& args, const field::FieldConfig& cfg) {
+/// The device clamp the plot's colour scale stops at: render.max_force_n of --config, or of
+/// config/field.toml when it is there; 0 (unclipped, said on stderr) when no config was named
+/// and the default is not found, so that a plot needs no repository.
+double plot_clamp(const cli::Args& args) {
+  if (!args.value("config") && !std::ifstream("config/field.toml").good()) {
+    std::fprintf(stderr,
+                 "pcnl-field: plot: no config/field.toml here: the colour scale is not clipped at the device clamp "
+                 "(--config FILE names one)\n");
+    return 0;
+  }
+  return field::load_field_config(args.value_or("config", "config/field.toml")).max_force;
+}
+
+int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& args, double clamp) {
   const auto out = args.value("out");
   if (!out) throw cli::UsageError("plot: --out PNG is required");
   const std::string axis = args.value_or("axis", "z");
@@ -322,7 +335,7 @@ int plot(const field::FieldGrid& f, const std::string& file, const cli::Args& ar
                 (f.grid.origin[a] + k * f.grid.spacing) * 1e3);
   std::vector<std::string> script_args = {
       slice,     *out,  "--stride", std::to_string(stride), "--labels", std::string(1, "xyz"[ua]) + "," + "xyz"[va],
-      "--title", title, "--clamp",  cli::num(cfg.max_force)};  // the colour scale stops at what the device renders
+      "--title", title, "--clamp",  cli::num(clamp)};  // the colour scale stops at what the device renders
   if (args.value("demos")) {
     std::ofstream pf(paths);
     pf << "demo,u_m,v_m\n";
@@ -361,7 +374,7 @@ int main(int argc, char** argv) {
       if (cmd == "probe") {
         return probe(f, pos, args, field::load_field_config(args.value_or("config", "config/field.toml")));
       }
-      return plot(f, pos.file, args, field::load_field_config(args.value_or("config", "config/field.toml")));
+      return plot(f, pos.file, args, plot_clamp(args));
     }
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected build, info, probe or plot");
   });
