@@ -86,7 +86,7 @@ TEST(PcnldEvents, GIVEN_that_run_WHEN_pcnl_log_events_THEN_it_lists_the_trip_wit
 // still reads.
 TEST(PcnldEvents, GIVEN_latched_detail_in_the_status_WHEN_pcnl_step_shows_it_THEN_each_value_and_limit_is_listed) {
   const std::string base =
-      R"({"state":"Fault/SafeHold","mode":"hold","phase":"puncture","why_not":"x","latched":["heartbeat_arm"],)";
+      R"({"state":"Fault/SafeHold","mode":"hold","phase":"puncture","why_not":"x","next_step":"","latched":["heartbeat_arm"],)";
   const std::string rest =
       R"("trips":1,"t_s":1.0,"ticks":1000,"puncture_mode":"autonomous","selected_path":7,"recording":false,"completed":0,)"
       R"("devices":{},"live":{"tip_error_mm":0,"rcm_deviation_mm":0,"guidance_force_n":0,"depth_mm":0,"path_deviation_mm":0},)"

@@ -69,7 +69,7 @@ TEST_F(PcnldLogs, GivenSigtermToARunningPcnldThenItsRunLogIsClosedCleanlyMarkedA
   EXPECT_TRUE(has(r.out, "pcnld: SIGTERM: stopping")) << r.out;
   std::smatch m;
   ASSERT_TRUE(
-      std::regex_search(r.out, m, std::regex("log (\\S+/pcnld-[0-9]{8}T[0-9]{6}Z\\.log) \\(([0-9]+) records, 0 dropped\\)")))
+      std::regex_search(r.out, m, std::regex("log (\\S+/pcnld-[0-9]{8}T[0-9]{6}Z\\.log) \\(([0-9]+) records, 0 dropped[;)]")))
       << r.out;
   const std::string log = m[1];
   EXPECT_EQ(fs::path(log).parent_path(), fs::path(dir_));
