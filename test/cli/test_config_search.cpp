@@ -78,7 +78,7 @@ TEST_F(ConfigSearch, AFileMissingFromPcnlConfigDirIsLookedForFurther) {
 
 // GIVEN a name found nowhere WHEN searched THEN the error names every place looked in, in order.
 TEST_F(ConfigSearch, AFileFoundNowhereNamesEveryPlaceLookedIn) {
-  if (installed("nowhere.toml")) GTEST_SKIP();
+  if (installed("nowhere.toml")) GTEST_SKIP() << "a nowhere.toml is installed in /etc/pcnl here: it would be found";
   setenv("PCNL_CONFIG_DIR", dir_.c_str(), 1);
   const std::string why = refusal(std::nullopt, "nowhere.toml");
   const std::string looked = "looked in " + (dir_ / "nowhere.toml").string() + ", /etc/pcnl/nowhere.toml, config/nowhere.toml";
