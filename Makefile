@@ -236,7 +236,7 @@ FUZZ_SAN  := -fsanitize=address,undefined
 # Eigen's functions are not coverage-traced (they are still sanitized): test/fuzz/coverage-ignore.txt.
 FUZZ_COV_IGNORE := test/fuzz/coverage-ignore.txt
 FUZZ_COV  := -fsanitize-coverage-ignorelist=$(FUZZ_COV_IGNORE)
-FUZZ_CXXFLAGS = -std=c++20 -g -O1 -I. -DEIGEN_MPL2_ONLY $(PKG_CFLAGS)
+FUZZ_CXXFLAGS = -std=c++20 -g -O1 -MMD -MP -I. -DEIGEN_MPL2_ONLY $(PKG_CFLAGS)
 FUZZ_SRCS := $(shell find src -name '*.cpp' 2>/dev/null | sort)
 FUZZ_OBJS := $(FUZZ_SRCS:%.cpp=$(FUZZ_DIR)/obj/%.o)
 FUZZ_LIB  := $(FUZZ_DIR)/libpcnl-fuzz.a
@@ -256,6 +256,9 @@ FUZZ_SEEDS_scenario        := config/scenarios/phantom.toml config/scenarios/pat
 $(FUZZ_DIR)/obj/%.o: %.cpp $(FUZZ_COV_IGNORE)
 	@mkdir -p $(@D)
 	clang++ $(FUZZ_CXXFLAGS) $(FUZZ_SAN) $(FUZZ_COV) -fsanitize=fuzzer-no-link -c $< -o $@
+
+# Header dependencies of the sanitized objects and targets (-MMD above), as for the main build.
+-include $(shell find $(FUZZ_DIR) -name '*.d' 2>/dev/null)
 
 $(FUZZ_LIB): $(FUZZ_OBJS)
 	rm -f $@ && ar rcs $@ $^

@@ -14,6 +14,7 @@ constexpr double kMm = 1e-3;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr double kStretchCap = 0.1;     // [m] a tangent (nearly) parallel to the skin
 constexpr double kMinClearance = 1e-4;  // [m] φ's pole is clipped here
+constexpr double kCullSlack = 1e-6;     // [m] metrics_of's bound, kept this far below the exact
 // 4-point Gauss–Legendre on [-1, 1].
 constexpr double kGx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526};
 constexpr double kGw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538};
@@ -102,11 +103,17 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
   goal_ = s.targets[static_cast<std::size_t>(target)].position;
   nctrl_ = m_ + 2;
   nv_ = (entry < 0 ? 2 : 0) + 3 * m_;
-  for (const Structure& st : s.structures) {
+  for (std::size_t k = 0; k < s.structures.size(); ++k) {
+    const Structure& st = s.structures[k];
     if (!st.obstacle) continue;
     const Vec3 c = middle(st.region);
-    Obstacle o{&st.region, c,     bounding_radius(st.region, c) + s.tool.radius + set_.influence,
-               st.margin,  false, Eigen::Matrix3d::Identity(),
+    Obstacle o{&st.region,
+               static_cast<int>(k),
+               c,
+               bounding_radius(st.region, c) + s.tool.radius + set_.influence,
+               st.margin,
+               false,
+               Eigen::Matrix3d::Identity(),
                0.0};
     if (st.region.shape == safety::Shape::ellipsoid) {
       o.ellipsoid = true;
@@ -199,6 +206,12 @@ double PathProblem::clearance(const Obstacle& o, const Vec3& p) const {
   return safety::distance(*o.region, p) - s_.tool.radius;
 }
 
+double PathProblem::clearance_bound(const Obstacle& o, const Vec3& p) const {
+  const double sphere = (p - o.center).norm() - (o.cull - set_.influence);
+  if (!o.ellipsoid) return sphere;
+  return std::max(sphere, o.a_min * ((o.to_unit * (p - o.center)).norm() - 1.0) - s_.tool.radius);
+}
+
 void PathProblem::evaluate(const double* x, double* f, double* g) const {
   Ctrl P;
   const Vec3 E = decode(x, P);
@@ -241,7 +254,7 @@ void PathProblem::evaluate(const double* x, double* f, double* g) const {
 
 PathMetrics PathProblem::metrics(const double* x, int dense) const { return metrics_of(control_points(x), dense); }
 
-PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense) const {
+PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cull cull) const {
   if (ctrl.size() < 4) throw std::invalid_argument("path metrics: expected at least 4 control points");
   const BSpline c(ctrl);
   const Vec3 E = ctrl.front();
@@ -253,11 +266,17 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense) co
       const double a = static_cast<double>(gi) / groups, b = static_cast<double>(gi + 1) / groups;
       const double u = 0.5 * (a + b) + 0.5 * (b - a) * kGx[i], w = 0.5 * (b - a) * kGw[i];
       const Vec3 C = c.point(u);
-      for (std::size_t k = 0; k < s_.structures.size(); ++k) {
-        const Structure& st = s_.structures[k];
-        if (!st.obstacle) continue;
-        cl[k] = safety::distance(st.region, C) - s_.tool.radius;
-        sw.slack = std::min(sw.slack, cl[k] - st.margin);
+      for (const Obstacle& o : obstacles_) {
+        double& ck = cl[static_cast<std::size_t>(o.structure)];
+        // The bound, less a micrometre for the exact routines' rounding, stands in for the
+        // distance where it is past every threshold the distance is compared with in Sweep::add.
+        const double lb = cull == Cull::bounded ? clearance_bound(o, C) - kCullSlack : -HUGE_VAL;
+        if (lb >= set_.influence && lb >= sw.closest && lb - o.margin >= sw.slack) {
+          ck = lb;
+          continue;
+        }
+        ck = safety::distance(*o.region, C) - s_.tool.radius;
+        sw.slack = std::min(sw.slack, ck - o.margin);
       }
       sw.add(C, c.d1(u), c.d2(u), w, cl);
     }

@@ -77,7 +77,12 @@ class PathProblem {
   PathMetrics metrics(const double* x, int dense = 2000) const;
   /// The same from the control points E, P1..Pm, G themselves (a loaded path file is re-checked
   /// with this: the very code that computed its stored figures). E and G are taken as given.
-  PathMetrics metrics_of(const std::vector<Vec3>& ctrl, int dense = 2000) const;
+  /// Cull::bounded skips a structure's exact distance at a sample where its lower bound already
+  /// shows it cannot change any figure (beyond the influence distance, no closer than the closest
+  /// approach so far, no less slack than the least so far): the result is identical to
+  /// Cull::none's, which computes every distance (the reference the tests compare with).
+  enum class Cull { bounded, none };
+  PathMetrics metrics_of(const std::vector<Vec3>& ctrl, int dense = 2000, Cull cull = Cull::bounded) const;
 
   const Scenario& scenario() const { return s_; }
   bool free_entry() const { return entry_ < 0; }
@@ -85,6 +90,7 @@ class PathProblem {
  private:
   struct Obstacle {
     const safety::ConvexRegion* region;
+    int structure;  ///< index into Scenario::structures
     Vec3 center;
     double cull;    ///< beyond this distance from center no sample can matter
     double margin;  ///< [m]
@@ -97,6 +103,8 @@ class PathProblem {
   Vec3 decode(const double* x, Ctrl& P) const;  ///< returns E
   /// Clearance of the tool at p to obstacle k (exact when it can matter, else a lower bound).
   double clearance(const Obstacle& o, const Vec3& p) const;
+  /// A lower bound on that clearance: the bounding sphere's, and the ellipsoid's own.
+  double clearance_bound(const Obstacle& o, const Vec3& p) const;
   double stretch_at(const Vec3& E, const Vec3& c, const Vec3& d) const;
 
   const Scenario& s_;

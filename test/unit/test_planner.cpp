@@ -4,6 +4,7 @@
 // tied to their scenario by its hash.
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -248,6 +249,52 @@ TEST(PathObjectives, ClosestApproachAndProximityMatchAClosedForm) {
   double f[kPathObjectives], g[kPathConstraints];
   pp.evaluate(x.data(), f, g);
   EXPECT_NEAR(f[1], expect, 0.02 * expect) << "100 Gauss–Legendre samples";
+}
+
+/// Every figure of two PathMetrics, bit for bit.
+void expect_identical(const PathMetrics& a, const PathMetrics& b, const std::string& what) {
+  EXPECT_EQ(a.bending_energy, b.bending_energy) << what;
+  EXPECT_EQ(a.max_curvature, b.max_curvature) << what;
+  EXPECT_EQ(a.proximity, b.proximity) << what;
+  EXPECT_EQ(a.closest_approach, b.closest_approach) << what;
+  EXPECT_EQ(a.closest_structure, b.closest_structure) << what;
+  EXPECT_EQ(a.min_margin_slack, b.min_margin_slack) << what;
+  EXPECT_EQ(a.entry_stretch, b.entry_stretch) << what;
+  EXPECT_EQ(a.length, b.length) << what;
+  EXPECT_EQ(a.violation, b.violation) << what;
+  EXPECT_EQ(a.feasible, b.feasible) << what;
+  for (int k = 0; k < kPathConstraints; ++k) EXPECT_EQ(a.constraints[k], b.constraints[k]) << what << " g" << k;
+}
+
+TEST(PathObjectives, TheCulledDenseCheckGivesExactlyTheFiguresOfEveryDistance) {
+  // Random paths through the shipped anatomies, from every entry to every target, many of them
+  // grazing or crossing structures: skipping a structure on its bound changes no bit.
+  std::mt19937 rng(17);
+  for (const char* file : {"config/scenarios/phantom.toml", "config/scenarios/patient.toml"}) {
+    const Scenario s = load_scenario(repo_path(file));
+    int infeasible = 0, near = 0;
+    for (int e = 0; e < static_cast<int>(s.entries.size()); ++e) {
+      for (int t = 0; t < static_cast<int>(s.targets.size()); ++t) {
+        const PathProblem pp(s, e, t, s.planner);
+        const opt::Problem prob = pp.problem();
+        for (int trial = 0; trial < 12; ++trial) {
+          std::vector<double> x(static_cast<std::size_t>(pp.variables()));
+          for (std::size_t i = 0; i < x.size(); ++i) {
+            x[i] = std::uniform_real_distribution<double>(prob.lower[i], prob.upper[i])(rng) * (trial % 3) / 2.0;
+          }
+          const std::vector<Vec3> ctrl = pp.control_points(x.data());
+          const PathMetrics culled = pp.metrics_of(ctrl, 2000, PathProblem::Cull::bounded);
+          const PathMetrics every = pp.metrics_of(ctrl, 2000, PathProblem::Cull::none);
+          expect_identical(culled, every, std::string(file) + " entry " + std::to_string(e) + " target " +
+                                              std::to_string(t) + " trial " + std::to_string(trial));
+          infeasible += every.feasible ? 0 : 1;
+          near += every.closest_approach < s.planner.influence ? 1 : 0;
+        }
+      }
+    }
+    EXPECT_GT(infeasible, 0) << file << ": some paths must cross a margin";
+    EXPECT_GT(near, 0) << file << ": some paths must pass within the influence distance";
+  }
 }
 
 TEST(PathObjectives, TheEntryStretchIsWhereTheTangentCrossesTheSkin) {
