@@ -95,6 +95,28 @@ void Controller::set_route(const plan::AccessRoute* route, int candidate) noexce
   phases_.set_route(route);
 }
 
+bool Controller::standby_or_refuse(Reply& why) const noexcept {
+  if (runner_.machine().is_in(&ProcedureMachine::standby)) return true;
+  const RunnerStatus st = runner_.status();
+  std::snprintf(why.data(), why.size(), "refused: load-plan: only in Standby, and the procedure is in %s%s", st.path.data(),
+                runner_.machine().tool_inside() ? " with the tool inside" : "");
+  return false;
+}
+
+bool Controller::replace_route(const plan::AccessRoute* route, int candidate, Reply& why) noexcept {
+  if (!standby_or_refuse(why)) return false;
+  if (!route) {
+    std::snprintf(why.data(), why.size(), "error: load-plan: no route was prepared");
+    return false;
+  }
+  route_ = route;
+  candidate_ = candidate;
+  phases_.set_route(route);
+  runner_.load_plan(candidate_ + 1, candidate_);
+  runner_.register_entry(route_->entry);
+  return true;
+}
+
 void Controller::start() {
   runner_.start();
   if (route_) {
@@ -290,7 +312,7 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
       break;
     case control::CommandKind::select_path:
       if (!route_) {
-        std::snprintf(out.data(), out.size(), "refused: select-path: no path is loaded (set box.path to a pcnl-plan path file)");
+        std::snprintf(out.data(), out.size(), "refused: select-path: no path is loaded (load-plan FILE, a pcnl-plan path file)");
         return;
       }
       if (c.arg != candidate_) {
@@ -319,6 +341,9 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
       recording_ = false;
       epoch_.fetch_add(1, std::memory_order_release);
       std::snprintf(out.data(), out.size(), "ok record stop");
+      return;
+    case control::CommandKind::load_plan:  // prepared off the loop, installed by fsm::System::install_plan
+      std::snprintf(out.data(), out.size(), "refused: load-plan: plans are loaded by pcnld's console (fsm::System)");
       return;
     case control::CommandKind::sim:  // the console acts on the world itself (tools/pcnld/console.cpp)
       std::snprintf(out.data(), out.size(), "refused: sim: the simulated devices are acted on by pcnld's console");

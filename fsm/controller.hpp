@@ -64,6 +64,14 @@ class Controller {
   /// guidance field (null: none), the registered entry point.
   void set_route(const plan::AccessRoute* route, int candidate) noexcept;
   void set_field(const field::FieldLookup* field) noexcept { phases_.set_field(field); }
+  /// load-plan's switch, between ticks on the loop thread: in Standby the route (prepared off
+  /// the loop, outliving its use) and its candidate replace the current ones, the plan is offered
+  /// anew (select-path again) and its entry registered; true. Elsewhere nothing changes, false,
+  /// and `why` says so ("refused: load-plan: …"). Never allocates.
+  bool replace_route(const plan::AccessRoute* route, int candidate, Reply& why) noexcept;
+  /// Whether the procedure is in Standby (where a plan may be loaded); if not, `why` says so
+  /// ("refused: load-plan: only in Standby, and the procedure is in …").
+  bool standby_or_refuse(Reply& why) const noexcept;
   void start();
 
   /// One control tick at now_ns.

@@ -59,7 +59,7 @@ const char* ProcedureMachine::why_not_step() const noexcept {
       std::snprintf(why_.data(), why_.size(), "devices not up: %s", missing_devices(devices, sizeof devices));
       return why_.data();
     }
-    if (plan_candidates_ == 0) return say("no plan loaded: load the planner's candidate paths");
+    if (plan_candidates_ == 0) return say("no plan loaded: load-plan FILE (a pcnl-plan path file)");
     if (selected_ < 0) {
       if (offered_ >= 0)
         std::snprintf(why_.data(), why_.size(), "no path selected: select-path %d (the loaded path file's candidate)", offered_);

@@ -55,22 +55,16 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
   sink_ = std::make_unique<Sink>(log_);
   ctrl_ = std::make_unique<Controller>(RunnerDevices{*box_.haptic, *box_.arm, *box_.node}, robot_.chain, *limits_, robot_.ik,
                                        safety_, cfg_.teleop, cfg_.phases, cfg_.loop.period, *box_.tick_clock, sink_.get());
-  ctrl_->set_route(route_.get(), candidate_);
+  if (plan_) ctrl_->set_route(plan_->route.get(), plan_->candidate);
   ctrl_->set_field(lookup_.get());
   if (opt_.puncture == PunctureMode::teleop) ctrl_->runner().set_puncture_mode(PunctureMode::teleop);
-  if (!cfg_.scenario.empty()) {  // the anatomy guarded at run time (src/plan/anatomy_regions.hpp)
-    anatomy_ = std::make_unique<safety::Anatomy>(
-        plan::anatomy_regions(plan::load_scenario(cfg_.scenario), safety_.region_query.max_iterations));
-    anatomy_->guard_shaft = !route_;  // tip only along a planned (curved) route: see guard_shaft
+  if (scenario_) {  // the anatomy guarded at run time (src/plan/anatomy_regions.hpp)
+    anatomy_ = std::make_unique<safety::Anatomy>(plan::anatomy_regions(*scenario_, safety_.region_query.max_iterations));
+    anatomy_->guard_shaft = !plan_;  // tip only along a planned (curved) route: see guard_shaft
     ctrl_->runner().set_anatomy(anatomy_.get());
     note(format("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
   }
-  if (route_) {
-    std::vector<kin::Vec3> tips;
-    tips.reserve(route_->route.size());
-    for (const plan::RoutePoint& p : route_->route) tips.push_back(p.tip);
-    box_.world->set_reference({tips, route_->nav});
-  }
+  if (plan_) box_.world->set_reference(plan_->reference);
 }
 
 System::~System() { shutdown(); }
@@ -104,17 +98,23 @@ void System::load_limits() {
                               "no tool \"" + cfg_.phases.tool + "\" in " + bend_.file + " (it has " + bend_.tool_keys() + ")");
 }
 
-// The planned path, checked against its scenario, and the access route along it (timed here:
-// preparation is numerics and reads no clock).
+// The planned path, checked against its scenario, and the access route along it.
 void System::prepare_route(const plan::PlannedPath* planned) {
+  if (!cfg_.scenario.empty()) scenario_ = std::make_unique<plan::Scenario>(plan::load_scenario(cfg_.scenario));
   if (cfg_.path.empty() && !planned) {
-    note("no path loaded (box.path or --path): the procedure cannot start");
+    note("no path loaded (box.path, --path, or load-plan FILE on the console in Standby): the procedure cannot start yet");
     return;
   }
-  if (cfg_.scenario.empty()) throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
-  const plan::Scenario scenario = plan::load_scenario(cfg_.scenario);
-  const plan::PlannedPath path = planned ? *planned : plan::load_path_file(cfg_.path, scenario);
-  candidate_ = path.candidate;
+  if (!scenario_) throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
+  plan_ = planned ? make_plan(*planned, "") : make_plan(plan::load_path_file(cfg_.path, *scenario_), cfg_.path);
+  for (const std::string& line : plan_->lines) note(line);
+}
+
+// The access route along a checked path (timed here: preparation is numerics and reads no
+// clock) and the simulated operator's reference along it.
+std::unique_ptr<LoadedPlan> System::make_plan(const plan::PlannedPath& path, const std::string& file) const {
+  auto p = std::make_unique<LoadedPlan>();
+  p->file = file, p->candidate = path.candidate, p->entry = path.entry, p->target = path.target;
   plan::AccessOptions ao;
   ao.standoff = cfg_.phases.standoff;
   ao.calyx_back_off = cfg_.phases.calyx_back_off;
@@ -127,14 +127,54 @@ void System::prepare_route(const plan::PlannedPath* planned) {
   const kin::RcmIk ik(robot_.chain, *limits_, robot_.ik);
   const hal::SteadyClock wall;
   const std::int64_t t0 = wall.now_ns();
-  route_ = std::make_unique<plan::AccessRoute>(
-      plan::prepare_access(plan::sample_path(path.control, 400), scenario.skin.normal, ik, ao));
-  note(format("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", candidate_,
-              path.entry.c_str(), path.target.c_str(), route_->route.size(), route_->route.back().s * 1e3,
-              route_->compensated ? "bending-compensated" : "rigid tool", seconds_since(wall, t0)));
-  if (route_->compensated)
-    note(format("  compensation: largest predicted deflection %.2f mm, pivot offset %.2f mm, model error %.3f mm",
-                route_->max_deflection * 1e3, route_->max_offset * 1e3, route_->max_model_error * 1e3));
+  p->route = std::make_unique<plan::AccessRoute>(
+      plan::prepare_access(plan::sample_path(path.control, 400), scenario_->skin.normal, ik, ao));
+  const plan::AccessRoute& r = *p->route;
+  p->lines.push_back(format("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", p->candidate,
+                            path.entry.c_str(), path.target.c_str(), r.route.size(), r.route.back().s * 1e3,
+                            r.compensated ? "bending-compensated" : "rigid tool", seconds_since(wall, t0)));
+  if (r.compensated)
+    p->lines.push_back(format("  compensation: largest predicted deflection %.2f mm, pivot offset %.2f mm, model error %.3f mm",
+                              r.max_deflection * 1e3, r.max_offset * 1e3, r.max_model_error * 1e3));
+  p->tips.reserve(r.route.size());
+  for (const plan::RoutePoint& q : r.route) p->tips.push_back(q.tip);
+  p->reference = {p->tips, r.nav};
+  return p;
+}
+
+std::unique_ptr<LoadedPlan> System::prepare_plan(const std::string& file) const {
+  if (!scenario_)
+    throw config::ConfigError(cfg_.file, "box.scenario", 0, 0,
+                              "load-plan " + file + ": this box has no scenario to check a plan against");
+  std::unique_ptr<LoadedPlan> p = make_plan(plan::load_path_file(file, *scenario_), file);
+  p->hash = telemetry::file_hash(file);
+  if (lookup_) check_field_along(*p, p->lines);
+  return p;
+}
+
+void System::install_plan(std::unique_ptr<LoadedPlan>& plan, Reply& out) noexcept {
+  if (!plan || !plan->route) {
+    std::snprintf(out.data(), out.size(), "error: load-plan: no plan was prepared");
+    return;
+  }
+  if (!ctrl_->replace_route(plan->route.get(), plan->candidate, out)) return;
+  box_.world->set_reference(plan->reference);
+  if (anatomy_) anatomy_->guard_shaft = false;  // along a planned route: as the constructor's
+  plan_.swap(plan);
+  const LoadedPlan& p = *plan_;
+  std::snprintf(out.data(), out.size(),
+                "ok load-plan: path #%d %s → %s from %s, re-checked against %s; route of %zu points (%.1f mm to the calyx): "
+                "select-path %d",
+                p.candidate, p.entry.c_str(), p.target.c_str(), p.file.c_str(), cfg_.scenario.c_str(), p.route->route.size(),
+                p.route->route.back().s * 1e3, p.candidate);
+}
+
+telemetry::EventRecord plan_loaded_event(const LoadedPlan& p) {
+  telemetry::EventRecord e;
+  e.kind = telemetry::EventKind::plan;
+  e.hash = p.hash;
+  e.say("path %s (load-plan, candidate %d)", p.file.c_str(), p.candidate);
+  return e;
 }
 
 // The guidance field, refused unless it covers the navigation route (calyx → stone, where the
@@ -144,20 +184,28 @@ void System::prepare_route(const plan::PlannedPath* planned) {
 void System::load_field() {
   if (cfg_.field.empty()) return;
   grid_ = field::load_field(cfg_.field);
-  const std::string fc_file = (std::filesystem::path(cfg_.file).parent_path() / "field.toml").string();
-  if (!std::filesystem::exists(fc_file))
-    throw config::ConfigError(cfg_.file, "box.field", 0, 0,
-                              "the field " + cfg_.field + " is checked with [load] of " + fc_file + ", which does not exist");
-  const field::FieldConfig fc = field::load_field_config(fc_file);
+  field_cfg_file_ = (std::filesystem::path(cfg_.file).parent_path() / "field.toml").string();
+  if (!std::filesystem::exists(field_cfg_file_))
+    throw config::ConfigError(
+        cfg_.file, "box.field", 0, 0,
+        "the field " + cfg_.field + " is checked with [load] of " + field_cfg_file_ + ", which does not exist");
+  field_cfg_ = field::load_field_config(field_cfg_file_);
   lookup_ = std::make_unique<field::FieldLookup>(grid_, field::OutsidePolicy::zero_force, 0.9 * safety_.guidance_force_max);
-  if (!route_) {
-    note("guidance field " + cfg_.field + " (no route to check it along)");
+  if (!plan_) {
+    note("guidance field " + cfg_.field + " (no route to check it along yet: load-plan checks it)");
     return;
   }
-  const double limit = fc.force_factor * safety_.guidance_force_max;
-  const field::RouteCheck c = field::check_route(grid_, route_->nav, fc.route_margin, limit);
-  const std::string route = format("the navigation route of path #%d in %s (%zu points, calyx → stone)", candidate_,
-                                   cfg_.path.empty() ? "the given plan" : cfg_.path.c_str(), route_->nav.size());
+  check_field_along(*plan_, plan_->lines);
+  note(plan_->lines.back());
+}
+
+// The field along a plan's navigation route: refused (ConfigError) unless it covers it with
+// the margin and its forces there stay within the clamp; the line saying so into `lines`.
+void System::check_field_along(const LoadedPlan& p, std::vector<std::string>& lines) const {
+  const double limit = field_cfg_.force_factor * safety_.guidance_force_max;
+  const field::RouteCheck c = field::check_route(grid_, p.route->nav, field_cfg_.route_margin, limit);
+  const std::string route = format("the navigation route of path #%d in %s (%zu points, calyx → stone)", p.candidate,
+                                   p.file.empty() ? "the given plan" : p.file.c_str(), p.route->nav.size());
   const std::string at =
       format("point %zu (%.1f, %.1f, %.1f) mm", c.index, c.point.x() * 1e3, c.point.y() * 1e3, c.point.z() * 1e3);
   if (c.fault == field::RouteCheck::Fault::outside)
@@ -165,16 +213,16 @@ void System::load_field() {
         cfg_.field, "", 0, 0,
         format("does not cover %s with the %.1f mm margin (%s [load] route_margin_mm): %s is %.1f mm inside "
                "the grid",
-               route.c_str(), fc.route_margin * 1e3, fc_file.c_str(), at.c_str(), c.depth * 1e3));
+               route.c_str(), field_cfg_.route_margin * 1e3, field_cfg_file_.c_str(), at.c_str(), c.depth * 1e3));
   if (c.fault == field::RouteCheck::Fault::force)
     throw config::ConfigError(
         cfg_.field, "", 0, 0,
         format("expected forces along %s at most %.1f N (%s [load] force_factor %.3g × the clamp guidance_max_n %.3g N of "
                "%s), found %.4g N at %s: built in the wrong units?",
-               route.c_str(), limit, fc_file.c_str(), fc.force_factor, safety_.guidance_force_max, cfg_.safety.c_str(),
-               c.largest_force, at.c_str()));
-  note(format("guidance field %s: covers %s with %.1f mm to spare, largest |F| %.2f N", cfg_.field.c_str(), route.c_str(),
-              c.depth * 1e3, c.largest_force));
+               route.c_str(), limit, field_cfg_file_.c_str(), field_cfg_.force_factor, safety_.guidance_force_max,
+               cfg_.safety.c_str(), c.largest_force, at.c_str()));
+  lines.push_back(format("guidance field %s: covers %s with %.1f mm to spare, largest |F| %.2f N", cfg_.field.c_str(),
+                         route.c_str(), c.depth * 1e3, c.largest_force));
 }
 
 // `--log FILE` names the one file (created or truncated); otherwise a new run log in [log] dir
@@ -226,7 +274,7 @@ void System::log_loaded_files() {
   if (opt_.planned && cfg_.path.empty()) {
     telemetry::EventRecord e;
     e.kind = telemetry::EventKind::plan;
-    e.say("path planned in-process, candidate %d (no file)", candidate_);
+    e.say("path planned in-process, candidate %d (no file)", plan_ ? plan_->candidate : -1);
     post_event(e);
   }
 }
@@ -339,7 +387,10 @@ void System::shutdown() {
   if (shut_) return;
   shut_ = true;
   if (started_) {
-    ctrl_->runner().hold();
+    // Hold only what moves or pushes: a box stopped in Standby, AwaitIncision or Complete
+    // (nothing moving) ends in that state, which the summary and the log then name.
+    const MotionMode mode = ctrl_->runner().machine().motion_mode();
+    if (moves(mode) || renders_force(mode)) ctrl_->runner().hold();
     for (int k = 0; k < 20; ++k) {
       box_.pacer->wait();
       box_.world->step({});

@@ -25,10 +25,13 @@
 #include "src/bend/bend_config.hpp"
 #include "src/config/box_config.hpp"
 #include "src/config/robot_config.hpp"
+#include "src/field/field_config.hpp"
 #include "src/field/field_lookup.hpp"
 #include "src/plan/access.hpp"
 #include "src/plan/planner.hpp"
+#include "src/plan/scenario.hpp"
 #include "src/safety/safety_config.hpp"
+#include "src/telemetry/event.hpp"
 
 namespace pcnl::fsm {
 
@@ -45,6 +48,22 @@ struct SystemOptions {
   /// Every event of the log as it is written, on the log's writer thread (pcnld's journal).
   hal::TelemetryLog::Listener journal;
 };
+
+/// A planned path made ready to follow: its path file re-checked against box.scenario, the
+/// access route prepared along it, the guidance field checked along its navigation route.
+struct LoadedPlan {
+  std::string file;  ///< the path file ("" for a path planned in-process)
+  int candidate = -1;
+  std::string entry, target;
+  std::uint64_t hash = 0;  ///< FNV-1a 64 of the file's bytes (telemetry::file_hash), for the log
+  std::unique_ptr<plan::AccessRoute> route;
+  std::vector<kin::Vec3> tips;     ///< the route's planned tips [m]
+  hal::RouteReference reference;   ///< tips and the navigation route, for the simulated operator
+  std::vector<std::string> lines;  ///< what preparing it found ("path #7 …: route of …")
+};
+
+/// The log's event for a plan that load-plan installed (its file and hash).
+telemetry::EventRecord plan_loaded_event(const LoadedPlan& p);
 
 class System {
  public:
@@ -75,9 +94,24 @@ class System {
   void tick(std::int64_t now_ns) noexcept { ctrl_->tick(now_ns); }
   /// advance() then tick(); returns the tick's time.
   std::int64_t iterate() noexcept;
-  /// After a bring_up(): holds the arm for 20 ticks (it stops, the haptic device renders
+  /// After a bring_up(): holds the procedure if the arm moves or the haptic device renders
+  /// force (a still box keeps its state), runs 20 ticks (the arm stops, the haptic device renders
   /// nothing), deactivates the devices; always: closes the log. Once; idempotent.
   void shutdown();
+
+  /// `load-plan FILE`, first half, on any thread but the loop's (the console's service thread,
+  /// a script's worker): the path file re-checked against box.scenario (load_path_file), its
+  /// access route prepared, the field checked along it. Reads only what the constructor loaded;
+  /// throws config::ConfigError or std::runtime_error naming the file, key and value.
+  std::unique_ptr<LoadedPlan> prepare_plan(const std::string& file) const;
+  /// Second half, on the loop thread between ticks: in Standby the plan replaces the current
+  /// one (the controller's route and candidate, the anatomy guard's mode, the simulated
+  /// operator's reference), `out` says "ok load-plan: …", and `plan` then holds the plan it
+  /// replaced, to be destroyed off the loop. Elsewhere `out` says why not and nothing changes.
+  /// Never allocates, blocks or throws.
+  void install_plan(std::unique_ptr<LoadedPlan>& plan, Reply& out) noexcept;
+  /// The plan being followed (null: none loaded).
+  const LoadedPlan* plan() const { return plan_.get(); }
 
   /// An event from a thread other than the tick's (src/telemetry/event.hpp), stamped now.
   void post_event(telemetry::EventRecord e);
@@ -97,7 +131,7 @@ class System {
   const config::BoxConfig& config() const { return cfg_; }
   const config::RobotConfig& robot() const { return robot_; }
   const safety::SafetyLimits& safety() const { return safety_; }
-  const plan::AccessRoute* route() const { return route_.get(); }
+  const plan::AccessRoute* route() const { return plan_ ? plan_->route.get() : nullptr; }
   const std::string& log_file() const { return log_file_; }
   const hal::TelemetryLog& log() const { return log_; }
 
@@ -106,6 +140,8 @@ class System {
   void note(const std::string& line) const;
   void load_limits();
   void prepare_route(const plan::PlannedPath* planned);
+  std::unique_ptr<LoadedPlan> make_plan(const plan::PlannedPath& path, const std::string& file) const;
+  void check_field_along(const LoadedPlan& p, std::vector<std::string>& lines) const;
   void load_field();
   void open_log(const std::string& file);
   void log_loaded_files();
@@ -117,10 +153,12 @@ class System {
   safety::SafetyLimits safety_;
   bend::BendConfig bend_;
   const bend::ToolParams* tool_ = nullptr;
-  std::unique_ptr<plan::AccessRoute> route_;
+  std::unique_ptr<LoadedPlan> plan_;
   std::unique_ptr<safety::Anatomy> anatomy_;  ///< the scenario's structures, guarded in the tick
-  int candidate_ = -1;
+  std::unique_ptr<plan::Scenario> scenario_;  ///< box.scenario, that plans are checked against
   field::FieldGrid grid_;
+  field::FieldConfig field_cfg_;  ///< [load] of field.toml beside the box config
+  std::string field_cfg_file_;
   std::unique_ptr<field::FieldLookup> lookup_;
   hal::Box box_;
   std::string log_file_;

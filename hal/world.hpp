@@ -29,7 +29,8 @@ struct OperatorCue {
 };
 
 /// The route's reference geometry a surgeon sees on the planning screen (plain points, base
-/// frame): given to the world once before the loop, copied there.
+/// frame): the world keeps the spans, not a copy, so the points must stay alive until the next
+/// set_reference (fsm::System's LoadedPlan owns them).
 struct RouteReference {
   std::span<const kin::Vec3> insertion;   ///< [m] planned tips, stand-off → entry → calyx
   std::span<const kin::Vec3> navigation;  ///< [m] calyx → stone
@@ -44,8 +45,9 @@ enum class WorldStatus : std::uint8_t {
 class World {
  public:
   virtual ~World() = default;
-  /// Before the loop (may allocate).
-  virtual void set_reference(const RouteReference& r) = 0;
+  /// Before the loop or between ticks (load-plan in Standby): the route the simulated operator
+  /// follows from now on. Keeps the spans; never allocates.
+  virtual void set_reference(const RouteReference& r) noexcept = 0;
   /// Before each tick: moves every simulated part to the box clock's now. Never blocks,
   /// allocates or throws.
   virtual void step(const OperatorCue& cue) noexcept = 0;
@@ -73,7 +75,7 @@ inline constexpr const char* kWorldActions =
 /// A real box: nothing around the devices to step or act on.
 class NullWorld final : public World {
  public:
-  void set_reference(const RouteReference&) override {}
+  void set_reference(const RouteReference&) noexcept override {}
   void step(const OperatorCue&) noexcept override {}
   void settle() noexcept override {}
   WorldStatus act(std::string_view) override { return WorldStatus::not_supported; }

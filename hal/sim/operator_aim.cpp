@@ -2,9 +2,9 @@
 
 namespace pcnl::hal::sim {
 
-void OperatorAim::set_reference(const RouteReference& r) {
-  insertion_.assign(r.insertion.begin(), r.insertion.end());
-  navigation_.assign(r.navigation.begin(), r.navigation.end());
+void OperatorAim::set_reference(const RouteReference& r) noexcept {
+  insertion_ = r.insertion;
+  navigation_ = r.navigation;
   active_ = false;
 }
 
@@ -16,7 +16,7 @@ OperatorView OperatorAim::aim(const OperatorCue& cue, double pace, double dt) no
     active_ = false;
     return v;
   }
-  const std::vector<kin::Vec3>& ref = cue.task == OperatorCue::Task::navigate ? navigation_ : insertion_;
+  const std::span<const kin::Vec3> ref = cue.task == OperatorCue::Task::navigate ? navigation_ : insertion_;
   if (cue.task == OperatorCue::Task::idle || ref.empty()) {
     active_ = false;
     return v;

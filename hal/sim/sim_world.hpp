@@ -52,7 +52,7 @@ class SimWorld final : public World {
   SimWorld(const SimWorld&) = delete;
   SimWorld& operator=(const SimWorld&) = delete;
 
-  void set_reference(const RouteReference& r) override { aim_.set_reference(r); }
+  void set_reference(const RouteReference& r) noexcept override { aim_.set_reference(r); }
   /// Advances every simulated part to the box clock's now: the robot model, the CAN node's
   /// frames both ways, the operator's aim and hand and the Falcon's I/O cycle. Not the tick.
   void step(const OperatorCue& cue) noexcept override;

@@ -6,10 +6,11 @@ namespace pcnl::control {
 
 namespace {
 
-constexpr const char* kNames[] = {"status", "step",        "hold",         "resume",      "abort",    "estop",
-                                  "reset",  "select-path", "record start", "record stop", "activate", "sim"};
+constexpr const char* kNames[] = {"status",      "step",         "hold",        "resume",   "abort", "estop",    "reset",
+                                  "select-path", "record start", "record stop", "activate", "sim",   "load-plan"};
 constexpr const char* kList =
-    "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop, activate, sim ACTION";
+    "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop, activate, sim ACTION, "
+    "load-plan FILE";
 
 template <typename... A>
 Parsed fail(const char* fmt, A... a) {
@@ -90,6 +91,16 @@ Parsed parse_command(std::string_view line) noexcept {
       v = v * 10 + (c - '0');
     }
     p.command = {CommandKind::select_path, v};
+    return p;
+  }
+  if (word == "load-plan") {
+    if (arg.empty()) return fail("error: 'load-plan' needs a path file, e.g. load-plan /var/lib/pcnl/plans/path.toml");
+    if (!extra.empty())
+      return fail("error: 'load-plan' takes one file name (without spaces), found '%.*s' too", static_cast<int>(extra.size()),
+                  extra.data());
+    p.command.kind = CommandKind::load_plan;
+    for (std::size_t i = 0; i < arg.size(); ++i) p.command.text[i] = arg[i];  // ≤ kMaxLine: the line's length is checked
+    p.command.text[arg.size()] = '\0';
     return p;
   }
   if (word == "sim") return parse_sim(line, static_cast<std::size_t>(word.data() + word.size() - line.data()));

@@ -1,6 +1,7 @@
 // The control socket's line commands (pcnl-step and scripts talk to pcnld with these):
 //   status · step · hold · resume · abort · estop · reset · select-path N · record start|stop
 //   · activate (re-activate a device that reconnected)
+//   · load-plan FILE (a pcnl-plan path file, re-checked and prepared off the loop; Standby only)
 //   · sim ACTION… (a simulated box's devices: pedal, e-stop, faults; hal::World::act())
 // One command per line, ASCII, at most kMaxLine characters. Parsing never allocates; a bad line
 // gets an error text that names what was wrong and what was expected, and changes nothing.
@@ -27,19 +28,22 @@ enum class CommandKind : std::uint8_t {
   record_stop,
   activate,
   sim,
+  load_plan,
 };
 const char* name(CommandKind k);
 
 /// The longest `sim` action text (hal::World::act's names are far shorter).
 inline constexpr std::size_t kMaxSimAction = 63;
+/// The longest text a command carries (a load-plan file name fits in a line).
+inline constexpr std::size_t kMaxText = kMaxLine;
 
 struct Command {
   CommandKind kind = CommandKind::status;
   std::int32_t arg = 0;  ///< select-path: the candidate index
   /// sim: the action as typed, its words joined by one space ("pedal release"), NUL-ended. The
   /// parser does not judge it: the world that acts knows its actions (hal/world.hpp), so adding
-  /// one there needs no change here.
-  std::array<char, kMaxSimAction + 1> text{};
+  /// one there needs no change here. load-plan: the file name as typed (one word).
+  std::array<char, kMaxText + 1> text{};
 };
 
 struct Parsed {

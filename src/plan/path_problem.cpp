@@ -107,14 +107,9 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
     const Structure& st = s.structures[k];
     if (!st.obstacle) continue;
     const Vec3 c = middle(st.region);
-    Obstacle o{&st.region,
-               static_cast<int>(k),
-               c,
-               bounding_radius(st.region, c) + s.tool.radius + set_.influence,
-               st.margin,
-               false,
-               Eigen::Matrix3d::Identity(),
-               0.0};
+    Obstacle o{
+        &st.region, static_cast<int>(k),         c,  bounding_radius(st.region, c) + s.tool.radius + set_.influence, st.margin,
+        false,      Eigen::Matrix3d::Identity(), 0.0};
     if (st.region.shape == safety::Shape::ellipsoid) {
       o.ellipsoid = true;
       o.to_unit = st.region.half_extents.cwiseInverse().asDiagonal() * st.region.rotation.transpose();

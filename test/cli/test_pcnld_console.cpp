@@ -1,7 +1,8 @@
 // pcnld's console as an operator meets it: on a simulated box `sim …` works the simulated
 // devices through pcnl-step (an unknown action is named, with the list); idle connections never
 // lock an operator out; an observer connection may watch but not command; a script's `sim` lines
-// are answered as the console's.
+// are answered as the console's; `load-plan FILE` from pcnl-step loads a path file in Standby
+// (re-checked, logged with its hash), refuses a tampered one and any outside Standby.
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -17,6 +18,7 @@
 
 #include <gtest/gtest.h>
 
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 #include "test/support/unix_socket.hpp"
 
@@ -128,6 +130,67 @@ TEST(PcnldConsole, AScriptsSimLinesAreAnsweredAsTheConsolesAndAnUnknownOneStopsI
   EXPECT_TRUE(has(r.out, "> sim pedal release\nok sim pedal release")) << r.out;
   EXPECT_TRUE(has(r.out, "error: sim pedal stamp: unknown action; expected one of: pedal press|release")) << r.out;
   EXPECT_FALSE(has(r.out, "> status")) << r.out;
+}
+
+TEST(PcnldConsole, AScriptLoadsAPlanWhileTheLoopTicksOnAndSelectsIt) {
+  // GIVEN a script that loads a pcnl-plan path file by a relative name, then selects it
+  const pcnl::testing::PlanFixture& plan = pcnl::testing::small_plan("pcnld-console-load-plan");
+  const std::string dir = ::testing::TempDir() + "/pcnld-console-script-plan-" + std::to_string(getpid());
+  fs::create_directories(dir);
+  const std::string script = dir + "/plan.script", n = std::to_string(plan.candidate);
+  std::ofstream(script) << "wait Standby 30\nload-plan " << fs::relative(plan.path).string() << "\nselect-path " << n
+                        << "\nstep\nwait Approach 5\n";
+  // WHEN pcnld runs it on the simulated box
+  const ToolRun r =
+      run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --log " + dir + "/run.log --script " + script);
+  // THEN the plan is loaded and selected, and the procedure starts along it
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "ok load-plan: path #" + n)) << r.out;
+  EXPECT_TRUE(has(r.out, "ok select-path: Standby")) << r.out;
+  EXPECT_TRUE(has(r.out, "ok step: Procedure/Incision/Approach")) << r.out;
+}
+
+TEST(PcnldConsole, LoadPlanFromPcnlStepLoadsAPathFileInStandbyRefusesABadOneAndAnyOutsideStandby) {
+  // GIVEN pcnld started without a path, and a plan from pcnl-plan named relative to the shell's directory
+  const pcnl::testing::PlanFixture& plan = pcnl::testing::small_plan("pcnld-console-load-plan");
+  const std::string relative = fs::relative(plan.path).string();
+  std::string log;
+  const std::string n = std::to_string(plan.candidate);
+  {
+    Daemon d("load-plan");
+    ASSERT_TRUE(fs::exists(d.sock)) << "pcnld did not open its socket";
+    ASSERT_TRUE(has(status_until(d, "\"state\":\"Standby\""), "Standby"));
+    EXPECT_TRUE(has(d.step("status").out, "no plan loaded: load-plan FILE"));
+    // WHEN a tampered copy is loaded THEN the re-check refuses it, naming the file, and nothing changed
+    const std::string moved = pcnl::testing::moved_toward_rod(plan.path, d.dir + "/moved.toml");
+    ToolRun r = d.step("'load-plan " + moved + "'");
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_TRUE(has(r.out, "error: load-plan: " + moved)) << r.out;
+    EXPECT_TRUE(has(r.out, "(nothing changed)")) << r.out;
+    EXPECT_TRUE(has(d.step("status").out, "no plan loaded")) << "still no plan";
+    // WHEN the real one is loaded by its relative name THEN pcnld got the absolute one and offers its candidate
+    r = d.step("'load-plan " + relative + "'");
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(has(r.out, "ok load-plan: path #" + n)) << r.out;
+    EXPECT_TRUE(has(r.out, fs::absolute(plan.path).lexically_normal().string())) << r.out;
+    EXPECT_TRUE(has(r.out, "select-path " + n)) << r.out;
+    // AND the procedure starts along it
+    r = d.step("'select-path " + n + "' step");
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(has(r.out, "ok step: Procedure/Incision/Approach")) << r.out;
+    // WHEN a plan is loaded now THEN it is refused with the state it is in
+    r = d.step("'load-plan " + plan.path + "'");
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_TRUE(has(r.out, "refused: load-plan: only in Standby, and the procedure is in Procedure/Incision")) << r.out;
+    log = d.dir + "/run.log";
+  }  // pcnld stopped (SIGTERM): its log closed
+  // AND the log has the plan with its hash and each load-plan command with its reply
+  const ToolRun ev = run_tool("pcnl-log", "events " + log);
+  const std::string file = fs::absolute(plan.path).lexically_normal().string();
+  EXPECT_TRUE(has(ev.out, "plan           path " + file + " (load-plan, candidate " + n + ") (fnv1a64 ")) << ev.out;
+  EXPECT_TRUE(has(ev.out, ": load-plan " + file + " -> ok load-plan: path #" + n)) << ev.out;
+  EXPECT_TRUE(has(ev.out, "/moved.toml -> error: load-plan: ")) << ev.out;
+  EXPECT_TRUE(has(ev.out, ": load-plan " + plan.path + " -> refused: load-plan: only in Standby")) << ev.out;
 }
 
 }  // namespace

@@ -66,6 +66,27 @@ TEST(Controller, TheStatusNamesTheCandidateWhatStepDoesAndHidesFiguresOffTheRout
   EXPECT_EQ(s.find("\"depth_mm\":null"), std::string::npos) << "at the stand-off pose, on the route: " << s;
 }
 
+// pcnld's shutdown (SIGTERM, the end of a script) holds only a box that moves: stopped while
+// waiting for the incision it keeps that state (the log and the report say where it ended);
+// stopped on the approach it holds.
+TEST(Controller, TheShutdownHoldsAMovingArmAndLeavesAStillBoxInItsState) {
+  testing::SimRig still("shutdown_still");
+  ASSERT_TRUE(still.run_until("Standby", 3000)) << still.state();
+  ASSERT_EQ(still.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  ASSERT_EQ(still.command(control::CommandKind::step), "ok step: Procedure/Incision/Approach");
+  ASSERT_TRUE(still.run_until("AwaitIncision", 30000)) << still.state();
+  still.sys->shutdown();
+  EXPECT_EQ(still.state(), "Procedure/Incision/AwaitIncision");
+
+  testing::SimRig moving("shutdown_moving");
+  ASSERT_TRUE(moving.run_until("Standby", 3000)) << moving.state();
+  ASSERT_EQ(moving.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  ASSERT_EQ(moving.command(control::CommandKind::step), "ok step: Procedure/Incision/Approach");
+  for (int k = 0; k < 200; ++k) moving.tick();
+  moving.sys->shutdown();
+  EXPECT_EQ(moving.state(), "Paused") << "the approach is held";
+}
+
 TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {
   testing::SimRig rig("teleop");
   ASSERT_TRUE(rig.ctrl->runner().set_puncture_mode(PunctureMode::teleop).accepted);

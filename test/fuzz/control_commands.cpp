@@ -29,10 +29,11 @@ void check(std::string_view line) {
     return;
   }
   if (p.error[0] != '\0') std::abort();  // an accepted line carries no error
-  if (static_cast<int>(p.command.kind) > static_cast<int>(CommandKind::sim)) std::abort();
+  if (static_cast<int>(p.command.kind) > static_cast<int>(CommandKind::load_plan)) std::abort();
   if (name(p.command.kind) == nullptr) std::abort();
   if (p.command.kind == CommandKind::select_path && p.command.arg < 0) std::abort();
   if (p.command.kind == CommandKind::sim && p.command.text[0] == '\0') std::abort();  // an action was named
+  if (p.command.kind == CommandKind::load_plan && p.command.text[0] == '\0') std::abort();  // a file was named
 }
 
 }  // namespace

@@ -99,7 +99,7 @@ TEST(ControlCommand, SimTakesTheActionTextAsTypedForTheWorldToJudge) {
 /// A world that knows one action and remembers what it was asked.
 struct PractiseWorld final : hal::World {
   std::string asked;
-  void set_reference(const hal::RouteReference&) override {}
+  void set_reference(const hal::RouteReference&) noexcept override {}
   void step(const hal::OperatorCue&) noexcept override {}
   void settle() noexcept override {}
   hal::WorldStatus act(std::string_view a) override {
@@ -107,6 +107,24 @@ struct PractiseWorld final : hal::World {
     return a == "replug-haptic" ? hal::WorldStatus::ok : hal::WorldStatus::unknown;
   }
 };
+
+TEST(ControlCommand, LoadPlanTakesOneFileNameAsTyped) {
+  const std::string name = "/var/lib/pcnl/plans/" + std::string(80, 'p') + ".toml";  // a long one fits
+  const control::Parsed p = parse_command("load-plan   " + name + "  ");
+  ASSERT_TRUE(p.ok) << p.error.data();
+  EXPECT_EQ(p.command.kind, CommandKind::load_plan);
+  EXPECT_EQ(std::string(p.command.text.data()), name);
+  EXPECT_STREQ(control::name(CommandKind::load_plan), "load-plan");
+  const std::pair<const char*, const char*> bad[] = {
+      {"load-plan", "error: 'load-plan' needs a path file"},
+      {"load-plan a.toml b.toml", "error: 'load-plan' takes one file name (without spaces), found 'b.toml' too"},
+  };
+  for (const auto& [line, expect] : bad) {
+    const control::Parsed q = parse_command(line);
+    EXPECT_FALSE(q.ok) << line;
+    EXPECT_NE(std::string(q.error.data()).find(expect), std::string::npos) << "got: " << q.error.data();
+  }
+}
 
 TEST(SimCommand, PassesTheActionToTheWorldAndSaysWhatHappened) {
   // GIVEN a simulated world that knows an action this code has never heard of

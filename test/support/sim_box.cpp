@@ -36,19 +36,48 @@ std::unique_ptr<fsm::System> build(bool compensate, void (*edit)(config::BoxConf
 
 }  // namespace
 
+namespace {
+
+/// The phantom planned once per process (small population), and its knee.
+struct PhantomPlan {
+  plan::Scenario scenario;
+  plan::PlanResult result;
+  int knee = -1;
+};
+
+const PhantomPlan& phantom_plan() {
+  static const PhantomPlan p = [] {
+    PhantomPlan q{plan::load_scenario(repo_path("config/scenarios/phantom.toml")), {}, -1};
+    plan::PlannerSettings o = q.scenario.planner;
+    o.population = 60, o.generations = 60, o.seed = 3;
+    q.result = plan::plan(q.scenario, 0, 0, o, 2);
+    q.knee = plan::pick(q.result.front, plan::PickMode::knee);
+    return q;
+  }();
+  return p;
+}
+
+}  // namespace
+
 const plan::PlannedPath& phantom_path() {
   static const plan::PlannedPath path = [] {
-    const plan::Scenario s = plan::load_scenario(repo_path("config/scenarios/phantom.toml"));
-    plan::PlannerSettings o = s.planner;
-    o.population = 60, o.generations = 60, o.seed = 3;
-    const plan::PlanResult r = plan::plan(s, 0, 0, o, 2);
-    const int k = plan::pick(r.front, plan::PickMode::knee);
+    const PhantomPlan& q = phantom_plan();
     plan::PlannedPath p;
     p.candidate = SimRig::kCandidate;
-    p.control = r.front[static_cast<std::size_t>(k)].control;
+    p.control = q.result.front[static_cast<std::size_t>(q.knee)].control;
     return p;
   }();
   return path;
+}
+
+int write_phantom_path_file(const std::string& file, int entry, int target) {
+  const plan::Scenario s = plan::load_scenario(repo_path("config/scenarios/phantom.toml"));
+  plan::PlannerSettings o = s.planner;
+  o.population = 60, o.generations = 60, o.seed = 3;
+  const plan::PlanResult r = plan::plan(s, entry, target, o, 2);
+  const int k = plan::pick(r.front, plan::PickMode::knee);
+  plan::write_path_file(file, s, r, k, "knee");
+  return k;
 }
 
 SimRig::SimRig(const std::string& name, bool compensate, void (*edit)(config::BoxConfig&))

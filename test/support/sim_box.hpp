@@ -20,6 +20,9 @@ namespace pcnl::testing {
 
 /// The phantom's knee path (planned once per process, small population), as candidate 7.
 const plan::PlannedPath& phantom_path();
+/// The phantom planned from entry to target as that plan is (small population), its knee
+/// written as a pcnl-plan path file; returns the knee's candidate index.
+int write_phantom_path_file(const std::string& file, int entry, int target);
 
 struct SimRig {
   static constexpr int kCandidate = 7;

@@ -285,8 +285,9 @@ TEST(PathObjectives, TheCulledDenseCheckGivesExactlyTheFiguresOfEveryDistance) {
           const std::vector<Vec3> ctrl = pp.control_points(x.data());
           const PathMetrics culled = pp.metrics_of(ctrl, 2000, PathProblem::Cull::bounded);
           const PathMetrics every = pp.metrics_of(ctrl, 2000, PathProblem::Cull::none);
-          expect_identical(culled, every, std::string(file) + " entry " + std::to_string(e) + " target " +
-                                              std::to_string(t) + " trial " + std::to_string(trial));
+          expect_identical(culled, every,
+                           std::string(file) + " entry " + std::to_string(e) + " target " + std::to_string(t) + " trial " +
+                               std::to_string(trial));
           infeasible += every.feasible ? 0 : 1;
           near += every.closest_approach < s.planner.influence ? 1 : 0;
         }

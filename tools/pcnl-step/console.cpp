@@ -7,6 +7,7 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 
 #include "hal/world.hpp"
 #include "src/control/command.hpp"
@@ -53,8 +54,9 @@ std::string blocked(const Status& s) { return s.why_not.empty() ? "next step rea
 }  // namespace
 
 const std::vector<std::string>& console_commands() {
-  static const std::vector<std::string> k = {"status",      "step",   "hold", "resume", "abort", "estop", "reset", "activate",
-                                             "select-path", "record", "sim",  "watch",  "wait",  "help",  "quit",  "exit"};
+  static const std::vector<std::string> k = {"status", "step",     "hold",        "resume",    "abort",  "estop",
+                                             "reset",  "activate", "select-path", "load-plan", "record", "sim",
+                                             "watch",  "wait",     "help",        "quit",      "exit"};
   return k;
 }
 
@@ -104,6 +106,8 @@ std::string console_help() {
              "  estop | reset         software emergency stop / reset after a fault\n"
              "  activate              re-activate a device that reconnected (the arm after its link came back)\n"
              "  select-path N         choose planned candidate path N\n"
+             "  load-plan FILE        follow this pcnl-plan path file (Standby only; re-checked against the box's\n"
+             "                        scenario and its route prepared, about a second; then select-path N)\n"
              "  record start|stop     telemetry recording\n"
              "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
              "                        ") +
@@ -157,6 +161,15 @@ Outcome Console::send(const std::string& line) {
   const std::vector<std::string> w = words(line);
   std::string clean;
   for (const std::string& s : w) clean += (clean.empty() ? "" : " ") + s;
+  if (p.command.kind == control::CommandKind::load_plan && !std::filesystem::path(w[1]).is_absolute()) {
+    // pcnld resolves nothing against its own working directory: the file as this shell means it.
+    clean = "load-plan " + std::filesystem::absolute(w[1]).lexically_normal().string();
+    if (clean.size() > control::kMaxLine) {
+      say("error: load-plan: " + clean.substr(10) + " is longer than a command line (" + std::to_string(control::kMaxLine) +
+          " characters)");
+      return Outcome::failed;
+    }
+  }
   const Exchange x = link_.request(clean);
   if (!x.notice.empty()) problem("note: " + x.notice + "; connected again to send '" + clean + "'");
   if (x.delivery != Delivery::replied) {

@@ -28,6 +28,9 @@ usage:
 
 commands (sent to pcnld after a local check of the grammar):
   step · hold · resume · abort · estop · reset · activate · select-path N · record start|stop
+  load-plan FILE               follow this pcnl-plan path file (only in Standby): pcnld re-checks it
+                               against the box's scenario and prepares its route (about a second;
+                               a relative FILE is made absolute here), then select-path N
   sim ACTION                   act on a simulated box's devices to practise recovery, e.g.
                                sim pedal release, sim estop press (`pcnl-step help` lists them);
                                a box with real devices refuses them
@@ -58,6 +61,7 @@ examples:
   pcnl-step --json status
   pcnl-step watch 10
   printf 'select-path 3\nstep\nwait Teleop 20\n' | pcnl-step --keep-going
+  pcnl-step load-plan /var/lib/pcnl/plans/patient-0042/path.toml select-path 68
 )";
 
 constexpr const char* kDefaultSocket = "/run/pcnl/pcnld.sock";

@@ -17,9 +17,9 @@ void journal(const telemetry::EventRecord& e) {
                telemetry::event_kind_name(static_cast<std::uint8_t>(e.kind)), telemetry::event_text(e).c_str());
 }
 
-Console::Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir)
-    : c_(c), world_(world), serve_(serve), demos_(c, demo_dir) {
-  if (serve_) open_socket(cfg);
+Console::Console(fsm::System& sys, bool serve, const std::string& demo_dir)
+    : sys_(sys), c_(sys.controller()), world_(sys.world()), serve_(serve), demos_(sys.controller(), demo_dir) {
+  if (serve_) open_socket(sys.config());
   thread_ = std::thread([this] { service(); });
 }
 
@@ -53,13 +53,52 @@ std::string Console::relay(const control::Command& c) {
          " ms; it was cancelled and will not run";
 }
 
+// On the service thread: Standby asked first (a plan is not prepared for nothing), the plan
+// prepared here, then installed by the loop (which checks Standby again: it is the loop's call).
+std::string Console::load_plan(const control::Command& c) {
+  const std::string file = c.text.data();
+  if (!std::filesystem::path(file).is_absolute())
+    return "error: load-plan " + file + ": expected an absolute file name (pcnl-step makes a relative one absolute)";
+  control::Command ask = c;
+  ask.arg = kPlanCheck;
+  std::string r = relay(ask);
+  if (r.rfind("ok", 0) != 0) return r;
+  try {
+    pending_ = sys_.prepare_plan(file);
+    pending_error_.clear();
+  } catch (const std::exception& e) {
+    pending_.reset();
+    pending_error_ = std::string("error: load-plan: ") + e.what() + " (nothing changed)";
+  }
+  ask.arg = kPlanInstall;
+  r = relay(ask);
+  if (r.rfind("ok", 0) == 0 && sys_.plan()) {
+    for (const std::string& line : sys_.plan()->lines) std::fprintf(stderr, "pcnld: load-plan: %s\n", line.c_str());
+    sys_.post_event(fsm::plan_loaded_event(*sys_.plan()));
+  }
+  pending_.reset();  // the plan replaced (or the one refused), off the loop
+  return r;
+}
+
+// On the loop thread, between ticks: load-plan's two asks.
+void Console::serve_load_plan(const control::Command& c, fsm::Reply& reply) noexcept {
+  if (c.arg == kPlanCheck) {
+    if (c_.standby_or_refuse(reply)) std::snprintf(reply.data(), reply.size(), "ok");
+    else c_.log_command(who_.data(), c, reply.data());
+    return;
+  }
+  if (!pending_error_.empty()) std::snprintf(reply.data(), reply.size(), "%s", pending_error_.c_str());
+  else sys_.install_plan(pending_, reply);
+  c_.log_command(who_.data(), c, reply.data());
+}
+
 void Console::service() {
   while (run_) {
     if (serve_) {
       sock_.poll(
           [this](const control::Command& c, const hal::Peer& p) {
             std::snprintf(who_.data(), who_.size(), "uid %u pid %d", static_cast<unsigned>(p.uid), static_cast<int>(p.pid));
-            return relay(c);
+            return c.kind == control::CommandKind::load_plan ? load_plan(c) : relay(c);
           },
           5);
     } else {
@@ -72,6 +111,7 @@ void Console::service() {
 
 void Console::serve_pending() noexcept {
   mail_.serve([this](const control::Command& cmd, fsm::Reply& reply) {
+    if (cmd.kind == control::CommandKind::load_plan) return serve_load_plan(cmd, reply);
     if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
     else c_.command(cmd, reply);
     if (cmd.kind != control::CommandKind::status) c_.log_command(who_.data(), cmd, reply.data());

@@ -4,8 +4,13 @@
 // same thread. A command the loop does not take within kTakeDeadlineMs is cancelled, never run
 // later, and its reply says so. `sim ACTION` commands act on the world (a simulated box's pedal,
 // e-stop, faults: hal/control/sim_command.hpp) on the loop thread, between ticks; a real box
-// refuses them. Every command but `status` becomes an event of the log with the peer's
-// identity and the reply (fsm::Controller::log_command).
+// refuses them. `load-plan FILE` (an absolute name) is asked of the loop in two steps with the
+// work between them on the service thread: is the procedure in Standby; then the path file is
+// re-checked and its route prepared here (fsm::System::prepare_plan: a second or so, never on
+// the loop), and the loop installs it between ticks if it is still in Standby
+// (fsm::System::install_plan); the plan it replaced is destroyed here. Every command but
+// `status` becomes an event of the log with the peer's identity and the reply
+// (fsm::Controller::log_command); a plan loaded adds the file's own event with its hash.
 #pragma once
 
 #include <array>
@@ -14,6 +19,7 @@
 #include <thread>
 
 #include "fsm/controller.hpp"
+#include "fsm/system.hpp"
 #include "hal/control/command_mailbox.hpp"
 #include "hal/control/control_socket.hpp"
 #include "hal/control/sim_command.hpp"
@@ -35,7 +41,7 @@ class Console {
 
   /// serve: open the control socket of cfg (it says so on stderr); otherwise only the
   /// demonstrations are written. Throws std::runtime_error when the socket cannot be opened.
-  Console(fsm::Controller& c, hal::World& world, const config::BoxConfig& cfg, bool serve, const std::string& demo_dir);
+  Console(fsm::System& sys, bool serve, const std::string& demo_dir);
   ~Console() { stop(); }
   Console(const Console&) = delete;
   Console& operator=(const Console&) = delete;
@@ -50,8 +56,14 @@ class Console {
  private:
   void open_socket(const config::BoxConfig& cfg);
   std::string relay(const control::Command& c);
+  std::string load_plan(const control::Command& c);
+  void serve_load_plan(const control::Command& c, fsm::Reply& reply) noexcept;
   void service();
 
+  /// load-plan's two asks of the loop (Command::arg).
+  static constexpr std::int32_t kPlanCheck = 0, kPlanInstall = 1;
+
+  fsm::System& sys_;
   fsm::Controller& c_;
   hal::World& world_;
   bool serve_;
@@ -61,6 +73,10 @@ class Console {
   /// The peer of the command in the mailbox ("uid 1000 pid 4242"): written by the service
   /// thread before it posts, read by the loop after it takes (the mailbox orders them).
   std::array<char, 48> who_{};
+  /// load-plan's prepared plan (or why it could not be), handed to the loop the same way;
+  /// after the install it holds the plan replaced, destroyed on the service thread.
+  std::unique_ptr<fsm::LoadedPlan> pending_;
+  std::string pending_error_;
   std::atomic<bool> run_{true};
   std::thread thread_;
 };

@@ -45,7 +45,7 @@ usage:
                        removed beyond [log] keep_mb)
   --demo-dir DIR       where `record start|stop` writes demonstrations (default <log.dir>)
   --script FILE        run these console lines between ticks, then exit: the commands of the
-                       control socket, plus `wait TEXT [TIMEOUT_S]` (until the state path
+                       control socket (load-plan FILE relative to the working directory), plus `wait TEXT [TIMEOUT_S]` (until the state path
                        contains TEXT), `sleep S`, and, on simulated devices, `sim pedal
                        press|release`, `sim estop press|release`, `sim clutch press|release`,
                        `sim drop-arm`, `sim restore-arm`, `sim arm-error`, `sim unplug-haptic`,
@@ -139,7 +139,7 @@ int loop(fsm::System& sys, pcnld::Console& console, pcnld::Script* script, doubl
     const std::int64_t now = sys.iterate();
     console.serve_pending();
     if (script) {
-      if (!script->step(sys.controller(), sys.world(), now)) return 1;
+      if (!script->step(sys, now)) return 1;
       if (script->done()) return 0;
     }
     if (duration > 0 && now - t_start >= static_cast<std::int64_t>(duration * 1e9)) return 0;
@@ -187,7 +187,7 @@ int run(int argc, char** argv) {
   if (auto f = args.value("route-out"); f && sys.route()) pcnld::write_route_csv(*sys.route(), *f);
   if (!sys.bring_up()) return 1;
 
-  pcnld::Console console(sys.controller(), sys.world(), sys.config(), !sys.config().socket.empty() && !script, demo_dir);
+  pcnld::Console console(sys, !sys.config().socket.empty() && !script, demo_dir);
   for (const std::string& line : sys.prepare_loop_thread(!args.flag("no-realtime"))) say(line);
   say(sys.loop_line());
 

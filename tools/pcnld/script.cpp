@@ -1,10 +1,12 @@
 #include "tools/pcnld/script.hpp"
 
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include "fsm/assert.hpp"
@@ -109,8 +111,48 @@ bool Script::wait_over(const fsm::Controller& c, std::int64_t now, bool& ok) {
   return true;
 }
 
-bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
+// load-plan: Standby asked now, the plan prepared on a worker while the loop ticks on.
+bool Script::start_load(fsm::System& sys, const control::Command& c) {
+  fsm::Reply reply{};
+  if (!sys.controller().standby_or_refuse(reply)) {
+    sys.controller().log_command("script", c, reply.data());
+    std::printf("%s\n", reply.data());
+    std::fflush(stdout);
+    return fail();
+  }
+  loading_cmd_ = c;
+  const std::string file = std::filesystem::absolute(c.text.data()).string();
+  loading_ = std::async(std::launch::async, [&sys, file] { return sys.prepare_plan(file); });
+  return true;
+}
+
+// Once the worker is done: installed between ticks (or why not), as the console replies.
+bool Script::finish_load(fsm::System& sys) {
+  fsm::Reply reply{};
+  std::unique_ptr<fsm::LoadedPlan> plan;
+  try {
+    plan = loading_.get();
+  } catch (const std::exception& e) {
+    std::snprintf(reply.data(), reply.size(), "error: load-plan: %s (nothing changed)", e.what());
+  }
+  if (plan) sys.install_plan(plan, reply);
+  const bool ok = std::strncmp(reply.data(), "ok", 2) == 0;
+  if (ok) sys.post_event(fsm::plan_loaded_event(*sys.plan()));
+  retired_.push_back(std::move(plan));  // the plan replaced (or refused): freed after the loop
+  sys.controller().log_command("script", loading_cmd_, reply.data());
+  std::printf("%s\n", reply.data());
+  std::fflush(stdout);
+  return ok || fail();
+}
+
+bool Script::step(fsm::System& sys, std::int64_t now) {
+  fsm::Controller& c = sys.controller();
+  hal::World& world = sys.world();
   bool ok = true;
+  if (loading_.valid()) {
+    if (loading_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return true;
+    return finish_load(sys);
+  }
   if (waiting_ && wait_over(c, now, ok)) return ok;
   if (now < sleep_until_) return true;
   while (next_ < lines_.size()) {
@@ -122,7 +164,7 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
       wait_for_ = l.arg;
       deadline_ = now + static_cast<std::int64_t>(l.seconds * 1e9);  // ≤ 86400 s: no overflow
       waiting_ = true;
-      return step(c, world, now);
+      return step(sys, now);
     }
     if (l.kind == Kind::sleep) {
       sleep_until_ = now + static_cast<std::int64_t>(l.seconds * 1e9);
@@ -139,6 +181,7 @@ bool Script::step(fsm::Controller& c, hal::World& world, std::int64_t now) {
       if (!acted) return fail();
       continue;
     }
+    if (p.command.kind == control::CommandKind::load_plan) return start_load(sys, p.command);
     c.command(p.command, reply);
     if (p.command.kind != control::CommandKind::status) c.log_command("script", p.command, reply.data());
     std::printf("%s\n", reply.data());
