@@ -102,8 +102,8 @@ TEST_F(RouteCsv, TheReportsPlotsReadTheRouteAndTheTicksByTheirUnitNames) {
 }
 
 // GIVEN a safety config whose RCM and force limits are not the shipped ones WHEN pcnl-log report
-// draws the run with it THEN the limit lines are those values (said on stdout), not constants of
-// the script, and the tip plot carries the scenario's anatomy.
+// draws the run with it THEN the limit lines are those values (said on stdout), the device clamp
+// that of the field.toml beside it, not constants of the script, and the tip plot carries the scenario's anatomy.
 TEST_F(RouteCsv, TheReportsPlotsDrawTheLimitsOfTheSafetyConfigTheyAreGiven) {
   ASSERT_EQ(run_->status, 0) << run_->out;
   if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") != 0) {
@@ -121,6 +121,15 @@ TEST_F(RouteCsv, TheReportsPlotsDrawTheLimitsOfTheSafetyConfigTheyAreGiven) {
   }
   const std::string file = *dir_ + "/safety-limits.toml";
   std::ofstream(file) << safety;
+  // and the Falcon's own clamp in field.toml beside it
+  std::ifstream fin("config/field.toml");
+  std::stringstream ftext;
+  ftext << fin.rdbuf();
+  std::string field = ftext.str();
+  const auto clamp = field.find("max_force_n = 8.0");
+  ASSERT_NE(clamp, std::string::npos) << "max_force_n = 8.0 is not in config/field.toml";
+  field.replace(clamp, 17, "max_force_n = 6.5");
+  std::ofstream(*dir_ + "/field.toml") << field;
   const std::string plots = *dir_ + "/limit-plots";
   std::filesystem::remove_all(plots);
   const ToolRun r = run_tool("pcnl-log", "report " + *dir_ + "/route-run.log --path " + *path_ +
@@ -129,6 +138,7 @@ TEST_F(RouteCsv, TheReportsPlotsDrawTheLimitsOfTheSafetyConfigTheyAreGiven) {
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_TRUE(has(r.out, "RCM deviation 1.25 mm (rcm.max_deviation_mm)")) << r.out;
   EXPECT_TRUE(has(r.out, "force clamp 2.5 N (force.guidance_max_n)")) << r.out;
+  EXPECT_TRUE(has(r.out, "device clamp 6.5 N (" + *dir_ + "/field.toml render.max_force_n)")) << r.out;
   EXPECT_TRUE(has(r.out, "anatomy of config/scenarios/phantom.toml: 10 structures")) << r.out;
   for (const char* png : {"tip_path.png", "forces.png", "rcm.png", "timeline.png"}) {
     EXPECT_TRUE(std::filesystem::exists(plots + "/" + png)) << png << "\n" << r.out;

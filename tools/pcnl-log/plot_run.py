@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Plots of one pcnld run (called by `pcnl-log report --plot DIR`), as PNGs in DIR:
 tip_path.png  the tool tip against the planned route, over the scenario's anatomy, skin and entry;
-forces.png    the guidance force, its magnitude against the safety clamp;
+forces.png    the guidance force, its magnitude against the safety clamp and the device clamp;
 rcm.png       RCM deviation against its interlock limit, tip error, path deviation (one per axis);
 timeline.png  the phases, the interlock trips and the tip depth.
 Every time plot carries the phases as bands. Limits are read from the run's safety config
-(--safety, safety.toml), the anatomy from its scenario (--scenario): none is written here."""
+(--safety, safety.toml; the device clamp from field.toml beside it), the anatomy from its scenario
+(--scenario): none is written here."""
 import argparse
 import csv
 import os
@@ -29,6 +30,7 @@ COLOURS = ["#bbbbbb", "#4c72b0", "#dd8452", "#55a868", "#c44e52"]
 PHASE_INDEX = {"none": 0, "incision": 1, "puncture": 2, "navigation": 3, "retraction": 4}
 TEXT_COLUMNS = {"state", "phase", "interlocks"}  # names, for a person; the rest are numbers
 LIMIT = dict(color="#c0392b", lw=1.2, ls="--")  # every limit line
+DEVICE_LIMIT = dict(color="#7f8c8d", lw=1.2, ls=":")  # a device's own clamp, beyond the safety limit
 FAULT_BIT, INSIDE_BIT = 1 << 4, 1 << 5  # src/telemetry/record.hpp kFault, kInside
 VIEWS = [(0, 1, "top (x, y)"), (0, 2, "side (x, z)"), (1, 2, "front (y, z)")]
 
@@ -63,9 +65,9 @@ def phase_handles():
     return [Patch(color=COLOURS[p], alpha=0.35, label=PHASES[p]) for p in range(1, 5)]
 
 
-def limit_line(ax, value, label):
-    ax.axhline(value, **LIMIT)
-    ax.text(1.0, value, f" {label}", transform=ax.get_yaxis_transform(), color=LIMIT["color"], fontsize=8, va="center",
+def limit_line(ax, value, label, style=LIMIT):
+    ax.axhline(value, **style)
+    ax.text(1.0, value, f" {label}", transform=ax.get_yaxis_transform(), color=style["color"], fontsize=8, va="center",
             ha="left", clip_on=False)
 
 
@@ -82,16 +84,20 @@ def fmt(v):
 
 
 def time_figure(t, segs, rows, title, path, written):
-    """One axis per (label, series, limit, limit label) row, shared time, phase bands on each."""
+    """One axis per (label, series, limit, limit label) row, shared time, phase bands on each; a row's
+    limit may also be a list of (value, label, line style) for several lines (the highest sets the scale)."""
     fig, axs = plt.subplots(len(rows), 1, figsize=(12, 2.3 * len(rows) + 0.6), sharex=True, squeeze=False)
     for ax, (ylabel, series, limit, llabel) in zip(axs[:, 0], rows):
         phase_bands(ax, segs)
         for y, style in series:
             ax.plot(t, y, **style)
-        if limit is not None:
-            limit_line(ax, limit, llabel)
-            top = max(float(np.nanmax(y)) for y, _ in series) if series else limit
-            ax.set_ylim(bottom=min(0, *(float(np.nanmin(y)) for y, _ in series)), top=max(1.25 * limit, 1.05 * top))
+        lines = limit if isinstance(limit, list) else ([(limit, llabel, LIMIT)] if limit is not None else [])
+        for value, label, style in lines:
+            limit_line(ax, value, label, style)
+        if lines:
+            highest = max(v for v, _, _ in lines)
+            top = max(float(np.nanmax(y)) for y, _ in series) if series else highest
+            ax.set_ylim(bottom=min(0, *(float(np.nanmin(y)) for y, _ in series)), top=max(1.2 * highest, 1.05 * top))
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         if any("label" in st for _, st in series):
@@ -168,8 +174,13 @@ def main():
     safety = read_toml(a.safety, "limit lines")
     rcm_limit = safety.get("rcm", {}).get("max_deviation_mm")
     force_limit = safety.get("force", {}).get("guidance_max_n")
+    # the device clamp of the field's lookup, in field.toml beside the safety config
+    field_cfg = os.path.join(os.path.dirname(a.safety), "field.toml") if a.safety else None
+    device_clamp = read_toml(field_cfg, "device clamp line").get("render", {}).get("max_force_n") if field_cfg and \
+        os.path.exists(field_cfg) else None
     drawn = [f"RCM deviation {fmt(rcm_limit)} mm (rcm.max_deviation_mm)" if rcm_limit is not None else None,
-             f"force clamp {fmt(force_limit)} N (force.guidance_max_n)" if force_limit is not None else None]
+             f"force clamp {fmt(force_limit)} N (force.guidance_max_n)" if force_limit is not None else None,
+             f"device clamp {fmt(device_clamp)} N ({field_cfg} render.max_force_n)" if device_clamp is not None else None]
     drawn = [x for x in drawn if x]
     print(f"limits drawn from {a.safety}: " + ", ".join(drawn) if drawn else "no limit lines (no --safety limits)")
     if scen:
@@ -185,9 +196,11 @@ def main():
     tip_path(d, route, stone, scen, a.out, written)
 
     fmag = np.sqrt(d["f_x_n"] ** 2 + d["f_y_n"] ** 2 + d["f_z_n"] ** 2)
+    force_lines = ([(force_limit, f"safety clamp {fmt(force_limit)} N (interlock)", LIMIT)] if force_limit is not None
+                   else []) + ([(device_clamp, f"device clamp {fmt(device_clamp)} N (the Falcon's, field.toml)", DEVICE_LIMIT)]
+                               if device_clamp is not None else [])
     time_figure(t, segs, [
-        ("|F| [N]", [(fmag, dict(color="k", lw=1.0))], force_limit,
-         f"force clamp {fmt(force_limit)} N" if force_limit is not None else None),
+        ("|F| [N]", [(fmag, dict(color="k", lw=1.0))], force_lines, None),
         ("F components [N]", [(d[k], dict(color=c, lw=0.8, label=k[0] + "_" + k[2])) for k, c in
                               (("f_x_n", "#c0392b"), ("f_y_n", "#27ae60"), ("f_z_n", "#2980b9"))], None, None),
     ], "guidance force rendered on the Falcon (device frame)", os.path.join(a.out, "forces.png"), written)
