@@ -74,8 +74,8 @@ usage:
 
 On a control box it locks its memory, runs the loop under SCHED_FIFO on the configured CPU and
 paces it with absolute deadlines; without those rights it says so and carries on. Console:
-pcnl-step --socket PATH. SIGINT/SIGTERM (from the start on) stop the loop: the arm holds and
-stops, the Falcon renders nothing, the log's last records are written, flushed and closed, and
+pcnl-step --socket PATH. SIGINT/SIGTERM (from the start on) stop the loop: a moving arm is
+held (a box standing still keeps its state) and stops, the Falcon renders nothing, the log's last records are written, flushed and closed, and
 a run log gets its clean-close mark FILE.closed (the run's summary; only on exit 0).
 
 examples:
