@@ -1,5 +1,6 @@
 #include "src/config/robot_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "src/config/toml_table.hpp"
@@ -10,6 +11,7 @@ namespace {
 
 using config::Range;
 using kin::deg_to_rad;
+using kin::rad_to_deg;
 
 constexpr double kMm = 1e-3;
 
@@ -52,6 +54,46 @@ ToolColumn read_tool_column(TomlTable t) {
   return c;
 }
 
+// [tool.frame]: T_flange←tool as measured (a calibration), checked against the design mount: a
+// frame far from it is a wrong tool or mount, or a length edited without the frame.
+constexpr double kFrameTipTolerance = 10e-3;    // [m]   specs/registration.md §2.3 design_tolerance_mm
+constexpr double kFrameAxisToleranceDeg = 3.0;  // [deg] design_axis_tolerance_deg
+void read_tool_frame(TomlTable f, kin::ChainParams& chain) {
+  const auto tip = f.numbers_in<3>("tip_in_flange_mm", Range{-500, 500, "mm"});
+  const auto axis = f.numbers_in<3>("axis_in_flange", Range{-1, 1, ""});
+  kin::ToolFrame frame;
+  frame.tip_in_flange = kin::Vec3(tip[0], tip[1], tip[2]) * kMm;
+  const kin::Vec3 u(axis[0], axis[1], axis[2]);
+  if (u.norm() < 0.5)
+    f.fail("axis_in_flange", "expected a unit vector (the shaft toward the tip), found length " + format_number(u.norm()));
+  frame.axis_in_flange = u.normalized();
+  const kin::ToolFrame design = kin::design_frame(chain.tool);
+  kin::Vec3 x = design.x_in_flange;
+  if (f.has("x_in_flange")) {
+    const auto xr = f.numbers_in<3>("x_in_flange", Range{-1, 1, ""});
+    x = kin::Vec3(xr[0], xr[1], xr[2]);
+  }
+  x -= x.dot(frame.axis_in_flange) * frame.axis_in_flange;  // the roll reference, ⟂ u
+  if (x.norm() < 0.3) f.fail("x_in_flange", "expected a direction at least 20 deg from axis_in_flange, found one along it");
+  frame.x_in_flange = x.normalized();
+  const double off = (frame.tip_in_flange - design.tip_in_flange).norm();
+  if (off > kFrameTipTolerance)
+    f.fail("tip_in_flange_mm", "expected within " + format_number(kFrameTipTolerance / kMm) +
+                                   " mm of the design tip of tool.length_mm, tool.tip.alpha_deg and a_mm (" +
+                                   format_number(design.tip_in_flange.x() / kMm) + ", " +
+                                   format_number(design.tip_in_flange.y() / kMm) + ", " +
+                                   format_number(design.tip_in_flange.z() / kMm) + ") mm, found " + format_number(off / kMm) +
+                                   " mm from it: another tool or mount, or a length changed without the frame?");
+  const double tilt = rad_to_deg(std::acos(std::clamp(frame.axis_in_flange.dot(design.axis_in_flange), -1.0, 1.0)));
+  if (tilt > kFrameAxisToleranceDeg)
+    f.fail("axis_in_flange", "expected within " + format_number(kFrameAxisToleranceDeg) +
+                                 " deg of the design axis of tool.tip.alpha_deg, found " + format_number(tilt) +
+                                 " deg from it: a bent shaft or another mount?");
+  f.finish();
+  chain.has_frame = true;
+  chain.frame = frame;
+}
+
 void read_tool(TomlTable t, kin::ChainParams& chain) {
   // A straight tool on the flange: from a short guide to the longest nephroscope the mount takes.
   const double length_mm = t.number_in("length_mm", {20, 400, "mm"});
@@ -71,8 +113,9 @@ void read_tool(TomlTable t, kin::ChainParams& chain) {
                                  "found " +
                                  format_number(c.a_mm));
   }
-  t.finish();
   chain.tool = {deg_to_rad(tip.alpha_deg), tip.a_mm * kMm, length_mm * kMm};
+  if (t.has("frame")) read_tool_frame(t.table("frame"), chain);
+  t.finish();
 }
 
 // The manufacturer's joint limits (fw 9.2 manual, specs/meca500-protocol.md §8.2), deg; J6 turns

@@ -1,5 +1,6 @@
 #include "src/kinematics/chain.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace pcnl::kin {
@@ -9,17 +10,20 @@ Chain::Chain(const ChainParams& params) : params_(params) {
     cos_alpha_[i] = std::cos(params_.joints[i].alpha);
     sin_alpha_[i] = std::sin(params_.joints[i].alpha);
   }
-  const ToolMount& t = params_.tool;
-  // Thesis eq. 2.4: origin of the tool frame at distance L along its z axis, in frame 6.
-  shaft_in_flange_ = Vec3(0.0, -std::sin(t.alpha), std::cos(t.alpha));
-  tip_in_flange_ = Vec3(t.a, 0.0, 0.0) + t.length * shaft_in_flange_;
+  // The tool frame T_flange←tool: the tip and the shaft axis in frame 6 (specs/registration.md §1;
+  // the design mount's is thesis eq. 2.4).
+  const ToolFrame f = params_.tool_frame();
+  shaft_in_flange_ = f.axis_in_flange;
+  tip_in_flange_ = f.tip_in_flange;
 
   // Frame 1's origin: RotX(α0)·[a0, 0, d1], independent of q1.
   const DhRow& r1 = params_.joints[0];
   shoulder_ = Vec3(r1.a, -sin_alpha_[0] * r1.d, cos_alpha_[0] * r1.d);
   double reach = 0.0;
   for (int i = 1; i < kJoints; ++i) reach += std::hypot(params_.joints[i].a, params_.joints[i].d);
-  reach_bound_ = reach + std::abs(t.a) + std::abs(t.length);
+  // The tool's points lie on the segment from the tip back the usable length: |·| is convex, so
+  // its largest distance from the flange is at an end.
+  reach_bound_ = reach + std::max(tip_in_flange_.norm(), (tip_in_flange_ - params_.tool.length * shaft_in_flange_).norm());
 }
 
 void Chain::forward(const Joints& q, double depth, ChainState& out) const noexcept {

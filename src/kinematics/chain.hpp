@@ -28,6 +28,9 @@ class Chain {
 
   const ChainParams& params() const { return params_; }
   double tool_length() const { return params_.tool.length; }
+  /// The tool frame in use (calibrated, or the mount's design frame).
+  const Vec3& tip_in_flange() const { return tip_in_flange_; }
+  const Vec3& shaft_in_flange() const { return shaft_in_flange_; }
 
   /// Forward kinematics for joints q [rad] and insertion depth [m] (tip beyond the constrained
   /// point). Any finite input gives a finite output.

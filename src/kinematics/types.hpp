@@ -1,6 +1,6 @@
 // Kinematic types of the Meca500 with a straight tool: the modified Denavit–Hartenberg chain
-// (Craig's convention, thesis Table 2.1), the tool mount that places the shaft line in the
-// flange frame, and joint limits. Everything is fixed-size and SI (m, rad); the config loader
+// (Craig's convention, thesis Table 2.1), the tool as a frame of the flange (its design mount, or
+// a calibrated frame), and joint limits. Everything is fixed-size and SI (m, rad); the config loader
 // converts the table's mm and degrees once, at load time.
 #pragma once
 
@@ -38,9 +38,43 @@ struct ToolMount {
   double length = 0.0;  ///< [m] L, flange-side DH origin to tool tip
 };
 
+/// The tool as a frame of the flange, T_flange←tool (specs/registration.md §1): its origin the
+/// tool tip (TCP), its z the shaft axis u pointing toward the tip (the insertion direction), its
+/// x a roll reference ⟂ u, y = z × x. A calibration measures it; without one the mount's design
+/// values give it (design_frame).
+struct ToolFrame {
+  Vec3 tip_in_flange = Vec3::Zero();    ///< [m] t_tcp
+  Vec3 axis_in_flange = Vec3::UnitZ();  ///< unit u
+  Vec3 x_in_flange = Vec3::UnitX();     ///< unit, ⟂ u
+
+  /// R_flange←tool, columns x, y, z.
+  Mat3 rotation() const {
+    Mat3 r;
+    r.col(0) = x_in_flange, r.col(1) = axis_in_flange.cross(x_in_flange), r.col(2) = axis_in_flange;
+    return r;
+  }
+};
+
+/// The design frame of a mount (thesis eq. 2.4): t_tcp = [a, −sin α·L, cos α·L],
+/// u = [0, −sin α, cos α]; x = the flange's x projected ⟂ u (its y when x lies within 20° of u).
+inline ToolFrame design_frame(const ToolMount& m) {
+  ToolFrame f;
+  f.axis_in_flange = Vec3(0.0, -std::sin(m.alpha), std::cos(m.alpha));
+  f.tip_in_flange = Vec3(m.a, 0.0, 0.0) + m.length * f.axis_in_flange;
+  const Vec3 ref = std::abs(f.axis_in_flange.x()) > std::cos(20.0 * M_PI / 180.0) ? Vec3::UnitY() : Vec3::UnitX();
+  f.x_in_flange = (ref - ref.dot(f.axis_in_flange) * f.axis_in_flange).normalized();
+  return f;
+}
+
 struct ChainParams {
   std::array<DhRow, kJoints> joints{};
+  /// The design mount; `length` is the usable shaft length that bounds the insertion depth.
   ToolMount tool{};
+  /// The tool frame in use: a calibrated one, or none for the mount's design frame.
+  bool has_frame = false;
+  ToolFrame frame{};
+
+  const ToolFrame tool_frame() const { return has_frame ? frame : design_frame(tool); }
 };
 
 /// Open joint intervals (lower < upper); the tan change of variable keeps q strictly inside.

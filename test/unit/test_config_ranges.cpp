@@ -102,6 +102,10 @@ const RangeCase kCases[] = {
      "deg"},
     {"config/meca500.toml", "0,    0,    0]   # θ(i)", "0,    0,    {}]   # θ(i)", "dh.theta_offset_deg[6]", -180, 180, "deg"},
     {"config/meca500.toml", "length_mm = 150", "length_mm = {}", "tool.length_mm", 20, 400, "mm"},
+    {"config/meca500.toml", "tip_in_flange_mm = [0, 150, 0]", "tip_in_flange_mm = [0, {}, 0]", "tool.frame.tip_in_flange_mm[2]",
+     -500, 500, "mm"},
+    {"config/meca500.toml", "axis_in_flange   = [0, 1, 0]", "axis_in_flange   = [0, {}, 0]", "tool.frame.axis_in_flange[2]", -1,
+     1, ""},
     {"config/meca500.toml", "[tool.tip]          # column t: α(6) and a(6) of the tool step, d = L\nalpha_deg = -90",
      "[tool.tip]\nalpha_deg = {}", "tool.tip.alpha_deg", -180, 180, "deg"},
     {"config/meca500.toml", "a_mm = 0            # [-50, 50] mm", "a_mm = {}", "tool.tip.a_mm", -50, 50, "mm"},
@@ -321,9 +325,10 @@ const char* tie_of(const RangeCase& c) {
   if (c.tie) return c.tie;
   const std::string key = c.key;
   for (const char* tied : {"workspace", "limits", "ik.damping", "ik.tolerance_m", "ik.degraded_tolerance_m", "_id", "tool.tip",
-                           "device_to_base", "outer_diameter"}) {
+                           "device_to_base", "outer_diameter", "tool.length_mm", "tool.frame"}) {
     if (key.find(tied) != std::string::npos)
-      return "tied to another key (min < max, lower < upper, ordered tolerances, distinct ids, the shaft line, a rotation)";
+      return "tied to another key (min < max, lower < upper, ordered tolerances, distinct ids, the shaft line, a rotation, "
+             "the tool frame near its design)";
   }
   return nullptr;
 }
