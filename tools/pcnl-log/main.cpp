@@ -85,7 +85,7 @@ examples:
   pcnl-log info out/run.log
   pcnl-log events out/run.log
   pcnl-log csv out/run.log --out out/run.csv
-  pcnl-log report out/run/procedure.log --path out/run/path.toml \
+  pcnl-log report out/run/procedure.log --path out/run/plan/path.toml \
       --scenario config/scenarios/phantom.toml --route out/run/route.csv --plot out/run
 )";
 

@@ -71,7 +71,8 @@ plan options:
 choose options:
   --index N         the candidate to write (the # column of the table; default: list only)
   --out DIR         where its path.toml goes (default: PARETO's directory)
-  --robot FILE      robot config for the reach check (default config/meca500.toml)
+  --robot FILE      robot config for the reach check (default meca500.toml by the search
+                    order below)
 
 Objectives (all minimised): smoothness ∫κ²ds, proximity ∫φ(clearance)ds, entry strain
 ½·k·δ² (skin stretch at the entry), length. Constraints: clearance ≥ margin of each

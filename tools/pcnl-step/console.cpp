@@ -107,7 +107,7 @@ std::string console_help() {
              "  activate              re-activate a device that reconnected (the arm after its link came back)\n"
              "  select-path N         choose planned candidate path N\n"
              "  load-plan FILE        follow this pcnl-plan path file (Standby only; re-checked against the box's\n"
-             "                        scenario and its route prepared, about a second; then select-path N)\n"
+             "                        scenario and its route prepared, tens of ms; then select-path N)\n"
              "  record start|stop     telemetry recording\n"
              "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
              "                        ") +

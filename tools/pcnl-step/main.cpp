@@ -29,10 +29,10 @@ usage:
 commands (sent to pcnld after a local check of the grammar):
   step · hold · resume · abort · estop · reset · activate · select-path N · record start|stop
   load-plan FILE               follow this pcnl-plan path file (only in Standby): pcnld re-checks it
-                               against the box's scenario and prepares its route (about a second;
+                               against the box's scenario and prepares its route (tens of ms;
                                a relative FILE is made absolute here), then select-path N
   sim ACTION                   act on a simulated box's devices to practise recovery, e.g.
-                               sim pedal release, sim estop press (`pcnl-step help` lists them);
+                               sim pedal release, sim estop press (the console's `help` lists them);
                                a box with real devices refuses them
 console commands:
   status                       state path, mode, why the next step is blocked, latched interlocks,
@@ -61,7 +61,7 @@ examples:
   pcnl-step --json status
   pcnl-step watch 10
   printf 'select-path 3\nstep\nwait Teleop 20\n' | pcnl-step --keep-going
-  pcnl-step load-plan /var/lib/pcnl/plans/patient-0042/path.toml select-path 68
+  pcnl-step "load-plan /var/lib/pcnl/plans/patient-0042/path.toml" "select-path 68"
 )";
 
 constexpr const char* kDefaultSocket = "/run/pcnl/pcnld.sock";

@@ -62,7 +62,7 @@ usage:
                        hash), bring each device up and back down to its safe state, check
                        CLOCK_MONOTONIC, the real-time rights (SCHED_FIFO at loop.priority,
                        mlockall, loop.cpu pinned and isolated in /sys/devices/system/cpu/isolated,
-                       a PREEMPT_RT kernel) and measure the loop's wake-up latency at loop.period
+                       a PREEMPT_RT kernel) and measure the loop's wake-up latency at loop.period_ms
                        with absolute deadlines against the tick budget; print a pass/warn/fail
                        table. Exit 0: nothing failed, 1: a row failed, 2: usage. A missing
                        right (or a kernel without PREEMPT_RT, a CPU not isolated) is "warn" when
@@ -79,7 +79,7 @@ held (a box standing still keeps its state) and stops, the Falcon renders nothin
 a run log gets its clean-close mark FILE.closed (the run's summary; only on exit 0).
 
 examples:
-  pcnld --config config/sim.toml --virtual-time --script tools/pcnld/demo.script
+  pcnld --config config/sim.toml --virtual-time --path out/run/plan/path.toml --script out/run/demo.script
   pcnld --config /etc/pcnl/box.toml --check --check-seconds 30
   pcnld --config /etc/pcnl/box.toml
 )";
