@@ -30,7 +30,7 @@ struct LoopConfig {
   /// [s] simulated boxes only: every device deadline (the heartbeat interlocks' ages, the
   /// simulated CAN node's host watches and the node backend's heartbeat timeout) is at least
   /// this long, so that a shared host's stall of the whole loop is not a device fault (0: the
-  /// real deadlines). Refused with real devices.
+  /// real deadlines). Refused when every device is real.
   double stall_tolerance = 0.0;
 };
 
