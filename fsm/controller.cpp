@@ -47,30 +47,40 @@ struct Writer {
 };
 
 // Each latched interlock with what it measured when it tripped: SI figures for programs, the
-// text in the units people read (safety::describe).
+// text in the units people read (safety::describe). Last in the object and entry by entry: an
+// entry that would not fit with the closing brackets is left out and counted
+// ("latched_detail_omitted"), so the reply stays valid JSON however much is latched.
 void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
   w.put(",\"latched_detail\":[");
   bool first = true;
+  int omitted = 0;
   for (int i = 0; i < safety::kInterlockCount; ++i) {
     if (!(latch.latched() & (safety::InterlockMask{1} << i))) continue;
     const auto k = static_cast<safety::Interlock>(i);
     const safety::TripInfo& t = latch.info(k);
     const std::string_view n = safety::name(k);
-    char b[48], text[160];
+    char b[48], text[160], entry[512];
     std::snprintf(b, sizeof b, "%.*s", static_cast<int>(n.size()), n.data());
     safety::describe(k, t, text, sizeof text);
-    w.put("%s{\"interlock\":", first ? "" : ",");
-    w.str(b);
-    w.put(",\"value_si\":");
-    w.num(t.value, "%.6g");
-    w.put(",\"limit_si\":");
-    w.num(t.limit, "%.6g");
-    w.put(",\"index\":%d,\"text\":", t.index);
-    w.str(text);
-    w.put("}");
+    Writer e{entry, sizeof entry};
+    e.put("%s{\"interlock\":", first ? "" : ",");
+    e.str(b);
+    e.put(",\"value_si\":");
+    e.num(t.value, "%.6g");
+    e.put(",\"limit_si\":");
+    e.num(t.limit, "%.6g");
+    e.put(",\"index\":%d,\"text\":", t.index);
+    e.str(text);
+    e.put("}");
+    constexpr std::size_t kClosing = 48;  // "],"latched_detail_omitted":16}" and the NUL
+    if (w.len + e.len + kClosing >= w.size) {
+      ++omitted;
+      continue;
+    }
+    w.put("%s", entry);
     first = false;
   }
-  w.put("]");
+  w.put("],\"latched_detail_omitted\":%d", omitted);
 }
 
 }  // namespace
@@ -243,7 +253,6 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
     first = false;
   }
   w.put("]");
-  latched_detail(w, m.latch());
   w.put(",\"trips\":%u,\"t_s\":", st.trips);
   w.num(static_cast<double>(now_ns_ - start_ns_) * 1e-9);
   w.put(",\"ticks\":%llu,\"puncture_mode\":", static_cast<unsigned long long>(ticks_));
@@ -284,8 +293,10 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.put(",\"at_stone\":%s},\"loop\":{\"overruns\":%llu,\"tick_us_max\":", l.at_stone ? "true" : "false",
         static_cast<unsigned long long>(overruns_));
   w.num(max_duration_ * 1e6, "%.1f");
-  w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}}", static_cast<unsigned long long>(dropped_),
+  w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}", static_cast<unsigned long long>(dropped_),
         static_cast<unsigned long long>(events_dropped_));
+  latched_detail(w, m.latch());
+  w.put("}");
 }
 
 void Controller::command(const control::Command& c, Reply& out) noexcept {

@@ -47,7 +47,8 @@ struct DemoSample {
   kin::Vec3 tip = kin::Vec3::Zero();
 };
 
-using Reply = std::array<char, 2048>;
+/// A console reply: the status with every device's error text and all 16 interlocks latched fits.
+using Reply = std::array<char, 8192>;
 
 struct DeviceInfo {
   const char* read = "";  ///< "up" or "down", as the machine saw it
@@ -83,7 +84,9 @@ class Controller {
   void log_command(const char* who, const control::Command& c, const char* reply) noexcept;
   /// The status line's JSON (the reply to `status` without "ok "): besides the latched names,
   /// latched_detail gives each latched interlock's value_si, limit_si, index and text (what it
-  /// measured when it tripped, in the units people read).
+  /// measured when it tripped, in the units people read), last, entry by entry while they fit in
+  /// `size` (latched_detail_omitted counts the rest), so the text stays valid JSON however many
+  /// are latched (a Reply holds all of them).
   void status_json(char* out, std::size_t size) const noexcept;
 
   const ProcedureRunner& runner() const { return runner_; }

@@ -5,6 +5,9 @@
 // controllers along a planned phantom path with bending compensation, and the telemetry log.
 // The procedure reaches the stone and retracts; faults injected mid-phase end in the right
 // safe state with the log intact; the tick allocates nothing over 10 000 ticks.
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "src/telemetry/report.hpp"
@@ -85,6 +88,51 @@ TEST(Controller, TheShutdownHoldsAMovingArmAndLeavesAStillBoxInItsState) {
   for (int k = 0; k < 200; ++k) moving.tick();
   moving.sys->shutdown();
   EXPECT_EQ(moving.state(), "Paused") << "the approach is held";
+}
+
+/// Brackets and braces balance outside strings, and the text is one object.
+bool balanced_json(const std::string& j) {
+  int depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const char c = j[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+      continue;
+    }
+    if (c == '"') in_string = true;
+    else if (c == '{' || c == '[') ++depth;
+    else if (c == '}' || c == ']') --depth;
+    if (depth < 0) return false;
+  }
+  return depth == 0 && !in_string && !j.empty() && j.front() == '{' && j.back() == '}';
+}
+
+// The status stays one valid JSON object whatever is latched and however small the buffer: the
+// latched details come last and are left out whole (and counted) when they do not fit.
+TEST(Controller, TheStatusIsValidJsonWhenTheLatchedDetailsDoNotFit) {
+  testing::SimRig rig("status_fit");
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  ASSERT_EQ(rig.sys->world().act("estop press"), hal::WorldStatus::ok);
+  ASSERT_TRUE(rig.run_until("EStop", 2000)) << rig.state();
+  std::vector<char> big(sizeof(Reply));
+  rig.ctrl->status_json(big.data(), big.size());
+  const std::string full = big.data();
+  ASSERT_TRUE(balanced_json(full)) << full;
+  EXPECT_NE(full.find("\"latched_detail_omitted\":0}"), std::string::npos) << full;
+  EXPECT_NE(full.find("\"interlock\":\"estop_chain\""), std::string::npos) << full;
+  const std::size_t detail = full.find(",\"latched_detail\":[");
+  ASSERT_NE(detail, std::string::npos);
+  int omitted_seen = 0;
+  for (std::size_t size = detail + 64; size <= full.size() + 1; ++size) {
+    std::vector<char> b(size);
+    rig.ctrl->status_json(b.data(), size);
+    const std::string j = b.data();
+    ASSERT_TRUE(balanced_json(j)) << "size " << size << ": " << j;
+    omitted_seen += j.find("\"latched_detail_omitted\":0}") == std::string::npos ? 1 : 0;
+  }
+  EXPECT_GT(omitted_seen, 0) << "some sizes leave an entry out";
 }
 
 TEST(Controller, GuidedTeleopPunctureFollowsTheRouteAndTheClutchDecouples) {

@@ -73,8 +73,12 @@ TEST(LoadPlan, InStandbyAPathFileReplacesTheRouteAllocatesNothingAndIsFollowed) 
   EXPECT_NE(std::string(st).find("select-path " + std::to_string(o.candidate)), std::string::npos) << st;
   ASSERT_EQ(rig.command(control::CommandKind::select_path, o.candidate).rfind("ok", 0), 0u);
   // AND the puncture follows the new route, not the old one (which lies millimetres away)
-  const std::vector<plan::RoutePoint>& now = rig.sys->route()->route;
-  const std::vector<plan::RoutePoint>& old = p->route->route;
+  const plan::AccessRoute* now_route = rig.sys->route();
+  const plan::AccessRoute* old_route = p->route.get();
+  ASSERT_NE(now_route, nullptr);
+  ASSERT_NE(old_route, nullptr);
+  const std::vector<plan::RoutePoint>& now = now_route->route;
+  const std::vector<plan::RoutePoint>& old = old_route->route;
   auto distance_to = [](const std::vector<plan::RoutePoint>& r, const kin::Vec3& x) {
     double d = 1e300;
     for (const plan::RoutePoint& q : r) d = std::min(d, (q.tip - x).norm());
