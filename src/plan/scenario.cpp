@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <set>
 
+#include "src/config/fnv1a.hpp"
 #include "src/config/toml_table.hpp"
 #include "src/safety/region_config.hpp"
 
@@ -264,9 +265,9 @@ std::uint64_t scenario_hash(const Scenario& s) {
     for (int i = 0; i < 9; ++i) num(r.rotation(i / 3, i % 3));
     for (int i = 0; i < r.hull_count; ++i) num(r.hull[i][0]), num(r.hull[i][1]), num(r.hull[i][2]);
   }
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char ch : c) h = (h ^ ch) * 1099511628211ull;
-  return h;
+  // The offset basis is a digit short of FNV's 14695981039346656037 (kFnv1aOffset); kept, since
+  // every path file carries a hash made with it.
+  return config::fnv1a64(c, 1469598103934665603ull);
 }
 
 std::string hash_hex(std::uint64_t h) {

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "src/config/fnv1a.hpp"
 #include "src/safety/interlock.hpp"
 #include "src/telemetry/bytes.hpp"
 #include "src/telemetry/record.hpp"
@@ -90,11 +91,10 @@ EventRecord decode_event(const std::uint8_t* payload) noexcept {
 std::uint64_t file_hash(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file + ": cannot open the file to hash it");
-  std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64, as src/plan/scenario.cpp
+  std::uint64_t h = config::kFnv1aOffset;  // FNV-1a 64 over the bytes, in 4 KiB pieces
   char b[4096];
-  while (in.read(b, sizeof b) || in.gcount() > 0) {
-    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ static_cast<unsigned char>(b[i])) * 0x100000001b3ull;
-  }
+  while (in.read(b, sizeof b) || in.gcount() > 0)
+    h = config::fnv1a64(std::string_view(b, static_cast<std::size_t>(in.gcount())), h);
   return h;
 }
 
