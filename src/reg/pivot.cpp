@@ -41,6 +41,12 @@ DesignTool design_tool(const kin::ToolMount& m) {
   return d;
 }
 
+DesignTool advanced(const DesignTool& d, double advance) {
+  DesignTool a = d;
+  a.tip += advance * d.axis;
+  return a;
+}
+
 PivotGeometry pivot_geometry(const PivotPoses& poses) noexcept {
   PivotGeometry g;
   if (poses.count < 1) return g;

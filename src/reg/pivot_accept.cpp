@@ -140,12 +140,6 @@ bool check_fit(const CalibrationLimits& lim, PivotResult& r) {
         text("residual %.2g mm at pose %d > %.2g: ", r.residual_max * kMm, r.residual_max_pose + 1, lim.max_residual * kMm) +
             slip_text(r));
   }
-  if (r.outlier >= 0) {
-    const auto i = static_cast<std::size_t>(r.outlier);
-    return refuse(r, PivotCheck::outlier,
-                  text("pose %d is off by %.1f mm (%.1f× the other poses' RMS %.2g mm) — drop it or re-seat the tip",
-                       r.outlier + 1, r.loo[i] * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm));
-  }
   if (!(r.tip_sigma[0] <= lim.max_tip_sigma)) {
     return refuse(r, PivotCheck::tip_sigma,
                   text("tip uncertain along %s (%.2g mm > %.2g): tilt about axes ⟂ to it",
@@ -186,6 +180,11 @@ PivotResult calibrate_pivot(const PivotPoses& poses, const CalibrationLimits& li
   fill_leave_one_out(poses, lim, r);
   if (!check_fit(lim, r) || !check_design(lim, design, axis, r)) return r;
   r.status = CalStatus::accepted;
+  if (r.outlier >= 0) {  // within the limits, yet apart from the others: say so, drop nothing
+    const auto i = static_cast<std::size_t>(r.outlier);
+    r.warning = text("pose %d deviates by %.2g mm from the fit of the others (%.1f× their RMS %.2g mm): check its seating",
+                     r.outlier + 1, r.loo[i] * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm);
+  }
   return r;
 }
 

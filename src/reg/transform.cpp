@@ -9,7 +9,12 @@ namespace pcnl::reg {
 
 namespace {
 
-using config::format_number;
+/// A derived figure in a message: 6 significant digits (the raw values follow in full).
+std::string short_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
 
 std::string matrix_text(const Mat3& m) {
   std::string s = "[";
@@ -27,12 +32,12 @@ Mat3 read_rotation_matrix(config::TomlTable& t) {
     for (int c = 0; c < 3; ++c) m(r, c) = rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)];
   const double err = orthonormality_error(m);
   if (!(err <= kRotationTolerance)) {
-    t.fail("rotation", "expected a rotation matrix (max|RᵀR − I| ≤ 1e-6), found max|RᵀR − I| = " + format_number(err) +
+    t.fail("rotation", "expected a rotation matrix (max|RᵀR − I| ≤ 1e-6), found max|RᵀR − I| = " + short_number(err) +
                            " (scaled or skewed?): " + matrix_text(m));
   }
   const double det = m.determinant();
   if (det < 0) {
-    t.fail("rotation", "expected a proper rotation (det R = +1), found det R = " + format_number(det) +
+    t.fail("rotation", "expected a proper rotation (det R = +1), found det R = " + short_number(det) +
                            ", a mirror (left-right flip or handedness?): " + matrix_text(m));
   }
   return nearest_rotation(m);
@@ -42,7 +47,7 @@ Mat3 read_quaternion(config::TomlTable& t) {
   const auto q = t.numbers<4>("quaternion_wxyz");
   const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (!(std::abs(norm - 1.0) <= kRotationTolerance)) {
-    t.fail("quaternion_wxyz", "expected a unit quaternion (| |q| − 1 | ≤ 1e-6), found |q| = " + format_number(norm) + ": " +
+    t.fail("quaternion_wxyz", "expected a unit quaternion (| |q| − 1 | ≤ 1e-6), found |q| = " + short_number(norm) + ": " +
                                   exact_vector(q.data(), 4));
   }
   // Eigen's constructor takes w first; its coeffs() would be x, y, z, w.
