@@ -90,7 +90,7 @@ bool solve_pivot_closed_form(const PivotPoses& poses, Vec3& tip, Vec3& divot) no
 
 enum class CalStatus : std::uint8_t { accepted, refused };
 /// The first check that refused (none when accepted), in the order they run.
-enum class PivotCheck : std::uint8_t { none, poses, finite, spread, conditioning, solve, residual, tip_sigma, design };
+enum class PivotCheck : std::uint8_t { none, poses, finite, spread, conditioning, solve, residual, outlier, tip_sigma, design };
 
 struct PivotResult {
   CalStatus status = CalStatus::refused;
@@ -108,14 +108,14 @@ struct PivotResult {
   double sigma = 0.0;                             ///< [m] per-axis noise σ̂, σ̂² = Σ|e_i|²/(3N − 6)
   std::array<double, kMaxPivotPoses> loo{};       ///< [m] d_i = |R_i·t̂₋ᵢ + p_i − p̂₋ᵢ|
   std::array<double, kMaxPivotPoses> loo_rms{};   ///< [m] RMS₋ᵢ, the residual RMS of the fit without i
-  /// 0-based pose named by leave-one-out (d_i > factor·RMS₋ᵢ and d_i > outlier_min), else −1: part of
-  /// the residual refusal's text, or the warning of an accepted calibration (never dropped).
+  /// 0-based pose named by leave-one-out (d_i > factor·RMS₋ᵢ and d_i > outlier_min), else −1: in the
+  /// residual refusal's text, refused beyond max_residual, else the warning (never dropped).
   int outlier = -1;
-  Mat3 covariance = Mat3::Zero();                 ///< [m²] Cov(t̂) ≈ σ̂²·(N·(I − R̄ᵀR̄))⁻¹
-  Vec3 tip_sigma = Vec3::Zero();                  ///< [m] 1σ along the principal axes, descending
-  Mat3 tip_sigma_axes = Mat3::Identity();         ///< those axes (columns, flange frame)
-  double design_distance = 0.0;                   ///< [m] |t̂ − t_design|
-  double design_line_distance = 0.0;              ///< [m] t̂ from the design line
+  Mat3 covariance = Mat3::Zero();          ///< [m²] Cov(t̂) ≈ σ̂²·(N·(I − R̄ᵀR̄))⁻¹
+  Vec3 tip_sigma = Vec3::Zero();           ///< [m] 1σ along the principal axes, descending
+  Mat3 tip_sigma_axes = Mat3::Identity();  ///< those axes (columns, flange frame)
+  double design_distance = 0.0;            ///< [m] |t̂ − t_design|
+  double design_line_distance = 0.0;       ///< [m] t̂ from the design line
 
   bool accepted() const { return status == CalStatus::accepted; }
 };
@@ -124,8 +124,10 @@ enum class AxisMethod : std::uint8_t { two_point, design };
 
 /// The pivot calibration with the acceptance of §2.3 (the design line of §2.2 A as well when
 /// `axis` is design). Allocation-free when it accepts without a warning (only text allocates).
-/// A named pose alone does not refuse: at 0.3 mm seating noise the spec's rule names one pose in
-/// about 1 of 9 clean 8-pose calibrations; a slip that matters shows in the residual limits.
+/// A named pose refuses when its deviation from the fit of the others exceeds max_residual (the
+/// fit absorbs part of a slip, so its own residual understates it); below that it is a warning:
+/// at 0.3 mm seating noise the spec's naming rule alone names a pose in about 1 of 9 clean
+/// 8-pose calibrations.
 PivotResult calibrate_pivot(const PivotPoses& poses, const CalibrationLimits& limits, const DesignTool& design, AxisMethod axis);
 
 /// The shaft axis by the two-point method (§2.2 B) from the tip calibrations before and after

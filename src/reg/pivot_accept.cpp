@@ -140,6 +140,14 @@ bool check_fit(const CalibrationLimits& lim, PivotResult& r) {
         text("residual %.2g mm at pose %d > %.2g: ", r.residual_max * kMm, r.residual_max_pose + 1, lim.max_residual * kMm) +
             slip_text(r));
   }
+  if (r.outlier >= 0 && r.loo[static_cast<std::size_t>(r.outlier)] > lim.max_residual) {
+    // The fit absorbs part of a slip: judge the pose against the fit of the others.
+    const auto i = static_cast<std::size_t>(r.outlier);
+    return refuse(
+        r, PivotCheck::outlier,
+        text("pose %d is off by %.1f mm (> %.2g; %.1f× the other poses' RMS %.2g mm) — drop it or re-seat the tip", r.outlier + 1,
+             r.loo[i] * kMm, lim.max_residual * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm));
+  }
   if (!(r.tip_sigma[0] <= lim.max_tip_sigma)) {
     return refuse(r, PivotCheck::tip_sigma,
                   text("tip uncertain along %s (%.2g mm > %.2g): tilt about axes ⟂ to it",

@@ -39,7 +39,7 @@ inline std::vector<Mat3> cross_tilts(double tilt_deg) {
 }
 
 struct PivotTruth {
-  Vec3 tip = Vec3(0.002, -0.001, 0.150);  ///< [m] flange: a 150 mm tool, a few mm off the design
+  Vec3 tip = Vec3(0.002, -0.001, 0.150);   ///< [m] flange: a 150 mm tool, a few mm off the design
   Vec3 divot = Vec3(0.250, 0.030, 0.020);  ///< [m] base: on the table in reach
 };
 
@@ -60,8 +60,6 @@ inline PivotPoses seated(const std::vector<Mat3>& rotations, const PivotTruth& t
 }
 
 /// The design of a straight 150 mm tool along flange z, close to PivotTruth.
-inline DesignTool straight_design() {
-  return design_tool(kin::ToolMount{0.0, 0.0, 0.150});
-}
+inline DesignTool straight_design() { return design_tool(kin::ToolMount{0.0, 0.0, 0.150}); }
 
 }  // namespace pcnl::reg::test

@@ -91,14 +91,14 @@ TEST(PivotMonteCarlo, TipErrorAndResidualsMatchTheirPredictions) {
   for (int i = 0; i < 3; ++i) trace += sigma * sigma / (kPoses * g.lambda[i]);
   const double tip_rms = std::sqrt(err2 / kTrials), tip_pred = std::sqrt(trace);
   const double res_rms = std::sqrt(res2 / kTrials), res_pred = std::sqrt((3.0 * kPoses - 6.0) / kPoses) * sigma;
-  std::printf("[pivot Monte Carlo] %d trials, %d poses, ±30° cone, σ_touch 0.3 mm 3-D RMS (σ %.4f mm per axis)\n", kTrials, kPoses,
-              sigma / kMm);
+  std::printf("[pivot Monte Carlo] %d trials, %d poses, ±30° cone, σ_touch 0.3 mm 3-D RMS (σ %.4f mm per axis)\n", kTrials,
+              kPoses, sigma / kMm);
   std::printf("  tip error RMS %.4f mm, predicted √trace Cov %.4f mm (ratio %.3f)\n", tip_rms / kMm, tip_pred / kMm,
               tip_rms / tip_pred);
   std::printf("  residual RMS %.4f mm, predicted √((3N−6)/N)·σ %.4f mm (ratio %.3f); mean σ̂ %.4f mm\n", res_rms / kMm,
               res_pred / kMm, res_rms / res_pred, sigma_hat / kTrials / kMm);
-  std::printf("  ς %.3f, spread %.1f°, accepted %d/%d, a pose named (warning) in %d\n", g.conditioning, kin::rad_to_deg(g.spread), accepted,
-              kTrials, named);
+  std::printf("  ς %.3f, spread %.1f°, accepted %d/%d, a pose named (warning) in %d\n", g.conditioning, kin::rad_to_deg(g.spread),
+              accepted, kTrials, named);
   EXPECT_NEAR(tip_rms / tip_pred, 1.0, 0.15);
   EXPECT_NEAR(res_rms / res_pred, 1.0, 0.10);
 }
@@ -110,9 +110,11 @@ TEST(PivotSolve, ThirtyTwoPosesSolveWithoutTouchingTheHeap) {
   const CalibrationLimits lim;
   const DesignTool design = test::straight_design();
   // WHEN the whole calibration runs (solve, leave-one-out over 32 re-solves, covariance, checks)
+  Eigen::internal::set_is_malloc_allowed(false);  // Eigen's own allocations assert (builds with asserts)
   pcnl::testing::AllocationScope scope;
   const PivotResult r = calibrate_pivot(poses, lim, design, AxisMethod::two_point);
   const auto allocations = scope.count();
+  Eigen::internal::set_is_malloc_allowed(true);
   // THEN it accepts and allocated nothing
   EXPECT_TRUE(r.accepted()) << r.reason;
   EXPECT_EQ(allocations, 0u);

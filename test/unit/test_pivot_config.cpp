@@ -19,8 +19,8 @@
 namespace pcnl::reg {
 namespace {
 
-using pcnl::testing::repo_text;
 using pcnl::testing::replaced;
+using pcnl::testing::repo_text;
 using ::testing::HasSubstr;
 
 constexpr const char* kFile = "config/registration.toml";
@@ -93,7 +93,7 @@ TEST(CalibrationLimits, EveryKeyOutsideItsRangeIsRefusedAtTheValue) {
     const double step = c.whole ? 1.0 : (c.hi - c.lo) * 1e-3;
     // GIVEN a value just below, just above, NaN, ±inf, 1e308  THEN refused with the range
     for (const std::string& v : {config::format_number(c.lo - step), config::format_number(c.hi + step), std::string("nan"),
-                                std::string("inf"), std::string("-inf"), std::string("1e308")}) {
+                                 std::string("inf"), std::string("-inf"), std::string("1e308")}) {
       EXPECT_THAT(error_of(with_value(c, v)), HasSubstr(expected)) << v;
     }
     // AND the bounds themselves load (a tied key: the one its tie admits)
@@ -127,7 +127,9 @@ CalibrationRecord sample_record() {
   r.divot_in_base_mm = {250.123456789, -30.5, 1e-20};
   r.quality = {8, 0.123, 0.25, 61.7, 0.3, {0.11, 0.1, 0.05}, 150.0, 0.4};
   for (int k = 0; k < 9; ++k) {
-    r.poses.push_back({{10.0 * k, -20.1, 30.0 / 7.0, 0.0, M_PI, -180.0}, k < 8 ? "tip" : "axis", "2026-05-04T09:1" + std::to_string(k) + ":00Z"});
+    r.poses.push_back({{10.0 * k, -20.1, 30.0 / 7.0, 0.0, M_PI, -180.0},
+                       k < 8 ? "tip" : "axis",
+                       "2026-05-04T09:1" + std::to_string(k) + ":00Z"});
   }
   return r;
 }
@@ -170,8 +172,8 @@ TEST(CalibrationFile, WriteThenLoadIsExactAndTheHashMatches) {
 TEST(CalibrationFile, AnEditedValueIsRefusedByTheHashNamingBothValues) {
   // GIVEN a written file with one tip coordinate changed by hand
   const CalibrationRecord rec = sample_record();
-  const std::string text = replaced(calibration_text(rec), "tip_in_flange_mm = [0.10000000000000001",
-                                    "tip_in_flange_mm = [0.20000000000000001");
+  const std::string text =
+      replaced(calibration_text(rec), "tip_in_flange_mm = [0.10000000000000001", "tip_in_flange_mm = [0.20000000000000001");
   // THEN refused at calibration.hash, quoting the computed and the stored hash
   try {
     parse_calibration(text, "cal.toml");

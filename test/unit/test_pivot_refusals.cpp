@@ -85,6 +85,32 @@ TEST(PivotRefusal, ATwoMillimetreSlipInOnePoseIsNamed) {
   EXPECT_GT(res.loo[4], 1.5 * kMm);
 }
 
+TEST(PivotRefusal, ASlipTheFitAbsorbsIsJudgedAgainstTheOtherPoses) {
+  // GIVEN 8 poses, pose 3 slipped by 0.9 mm: its own residual stays under the 1 mm limit
+  std::mt19937_64 rng(12);
+  PivotPoses poses = seated(cone(8, 30), PivotTruth{}, kTouchSigma, rng);
+  poses.pose[2].position += Vec3(0.0, 0.9 * kMm, 0.0);
+  const PivotResult res = calibrate(poses);
+  // THEN its deviation from the fit of the others (> 1 mm) refuses it, by name
+  EXPECT_LT(res.residual_max, 1.0 * kMm);
+  EXPECT_EQ(res.failed, PivotCheck::outlier);
+  EXPECT_THAT(res.reason, HasSubstr("pose 3 is off by "));
+  EXPECT_GT(res.loo[2], 1.0 * kMm);
+}
+
+TEST(PivotRefusal, ASmallSlipIsAcceptedWithAWarningNamingThePose) {
+  // GIVEN 8 poses seated to 0.1 mm 3-D RMS, pose 6 slipped by 0.7 mm (within every limit, yet
+  // apart from the others)
+  std::mt19937_64 rng(12);
+  PivotPoses poses = seated(cone(8, 30), PivotTruth{}, 0.1 * kMm / std::sqrt(3.0), rng);
+  poses.pose[5].position += Vec3(0.0, 0.7 * kMm, 0.0);
+  const PivotResult res = calibrate(poses);
+  // THEN accepted, and the warning names it (nothing is dropped)
+  EXPECT_TRUE(res.accepted()) << res.reason;
+  EXPECT_EQ(res.outlier, 5);
+  EXPECT_THAT(res.warning, HasSubstr("pose 6 deviates by"));
+}
+
 TEST(PivotRefusal, ANaNJointMakesItsPoseRefused) {
   // GIVEN 6 poses from forward kinematics, joint 2 of pose 3 NaN
   const kin::Chain chain(pcnl::testing::robot_config().chain);
@@ -179,9 +205,10 @@ TEST(PivotAxis, TwoPointsFortyMillimetresApartGiveTheAxisWithinPointThreeDegrees
     accepted += a.accepted();
   }
   const double rms = std::sqrt(err2 / kTrials), sigma_u = std::sqrt(sigma2 / kTrials);
-  std::printf("[two-point axis] %d trials, 40 mm, 12 poses ±45°, σ_touch 0.3 mm: RMS angle error %.3f°, worst %.3f°, "
-              "RMS σ_u %.3f° (per direction; the angle's RMS is √2 times), accepted %d\n",
-              kTrials, kin::rad_to_deg(rms), kin::rad_to_deg(worst), kin::rad_to_deg(sigma_u), accepted);
+  std::printf(
+      "[two-point axis] %d trials, 40 mm, 12 poses ±45°, σ_touch 0.3 mm: RMS angle error %.3f°, worst %.3f°, "
+      "RMS σ_u %.3f° (per direction; the angle's RMS is √2 times), accepted %d\n",
+      kTrials, kin::rad_to_deg(rms), kin::rad_to_deg(worst), kin::rad_to_deg(sigma_u), accepted);
   // THEN the RMS angle error is within 0.3°, σ_u (per direction ⟂ u) predicts it as √2·σ_u within
   // 15 %, and nearly every calibration passes the checks
   EXPECT_LT(kin::rad_to_deg(rms), 0.3);

@@ -73,7 +73,8 @@ TEST(TransformFile, ANineDigitRotationIsAcceptedAndProjected) {
 
 TEST(TransformFile, AScaledRotationIsRefusedNamingFileAndKey) {
   // GIVEN the identity scaled by 1.001
-  const auto e = error_of("[base_from_image]\nrotation = [[1.001, 0, 0], [0, 1.001, 0], [0, 0, 1.001]]\ntranslation_mm = [0, 0, 0]\n");
+  const auto e =
+      error_of("[base_from_image]\nrotation = [[1.001, 0, 0], [0, 1.001, 0], [0, 0, 1.001]]\ntranslation_mm = [0, 0, 0]\n");
   // THEN refused at base_from_image.rotation of reg.toml, quoting max|RᵀR − I|
   EXPECT_EQ(e.file(), "reg.toml");
   EXPECT_EQ(e.key(), "base_from_image.rotation");
