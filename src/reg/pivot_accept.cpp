@@ -3,10 +3,9 @@
 // the refusal's text allocates.
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
-#include <cstdio>
 #include <limits>
 
+#include "src/config/format_text.hpp"
 #include "src/reg/pivot.hpp"
 
 namespace pcnl::reg {
@@ -16,15 +15,7 @@ namespace {
 constexpr double kMm = 1e3;  // m → mm, for the messages
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string text(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string text(const char* fmt, ...) {
-  char buf[320];
-  va_list args;
-  va_start(args, fmt);
-  std::vsnprintf(buf, sizeof buf, fmt, args);
-  va_end(args);
-  return buf;
-}
+using config::format_text;
 
 const FlangePose& at(const PivotPoses& p, int i) { return p.pose[static_cast<std::size_t>(i)]; }
 
@@ -86,14 +77,14 @@ void fill_leave_one_out(const PivotPoses& poses, const CalibrationLimits& lim, P
 std::string direction_name(const Vec3& v) {
   int k = 0;
   const double big = v.cwiseAbs().maxCoeff(&k);
-  if (big > std::cos(kin::deg_to_rad(20))) return text("flange %s%c", v[k] < 0 ? "−" : "", "xyz"[k]);
-  return text("flange (%.2f, %.2f, %.2f)", v.x(), v.y(), v.z());
+  if (big > std::cos(kin::deg_to_rad(20))) return format_text("flange %s%c", v[k] < 0 ? "−" : "", "xyz"[k]);
+  return format_text("flange (%.2f, %.2f, %.2f)", v.x(), v.y(), v.z());
 }
 
 std::string slip_text(const PivotResult& r) {
   if (r.outlier < 0) return "no single pose stands out — re-seat the tip and record the poses again";
-  return text("pose %d is off by %.1f mm — drop it or re-seat the tip", r.outlier + 1,
-              r.loo[static_cast<std::size_t>(r.outlier)] * kMm);
+  return format_text("pose %d is off by %.1f mm — drop it or re-seat the tip", r.outlier + 1,
+                     r.loo[static_cast<std::size_t>(r.outlier)] * kMm);
 }
 
 bool refuse(PivotResult& r, PivotCheck check, std::string why) {
@@ -105,25 +96,26 @@ bool refuse(PivotResult& r, PivotCheck check, std::string why) {
 /// The checks on the rotations, before any solve.
 bool check_input(const PivotPoses& poses, const CalibrationLimits& lim, PivotResult& r) {
   if (poses.count < lim.min_poses) {
-    return refuse(r, PivotCheck::poses, text("need ≥ %d poses (have %d)", lim.min_poses, poses.count));
+    return refuse(r, PivotCheck::poses, format_text("need ≥ %d poses (have %d)", lim.min_poses, poses.count));
   }
   for (int i = 0; i < poses.count; ++i) {
     if (!finite_pose(at(poses, i))) {
       return refuse(
           r, PivotCheck::finite,
-          text("pose %d is not a number (NaN or infinity in its joints or flange pose): drop it and record it again", i + 1));
+          format_text("pose %d is not a number (NaN or infinity in its joints or flange pose): drop it and record it again",
+                      i + 1));
     }
   }
   r.geometry = pivot_geometry(poses);
   const double spread_deg = kin::rad_to_deg(r.geometry.spread), need_deg = kin::rad_to_deg(lim.min_spread);
   if (!(r.geometry.spread >= lim.min_spread)) {
     return refuse(r, PivotCheck::spread,
-                  text("poses too similar: largest rotation between poses %.3g° (need ≥ %.3g°)", spread_deg, need_deg));
+                  format_text("poses too similar: largest rotation between poses %.3g° (need ≥ %.3g°)", spread_deg, need_deg));
   }
   if (!(r.geometry.conditioning >= lim.min_conditioning)) {
     return refuse(r, PivotCheck::conditioning,
-                  text("rotations share one axis (ς = %.2f < %.2g): tilt the tool in a second direction", r.geometry.conditioning,
-                       lim.min_conditioning));
+                  format_text("rotations share one axis (ς = %.2f < %.2g): tilt the tool in a second direction",
+                              r.geometry.conditioning, lim.min_conditioning));
   }
   return true;
 }
@@ -132,26 +124,27 @@ bool check_input(const PivotPoses& poses, const CalibrationLimits& lim, PivotRes
 bool check_fit(const CalibrationLimits& lim, PivotResult& r) {
   if (!(r.residual_rms <= lim.max_residual_rms)) {
     return refuse(r, PivotCheck::residual,
-                  text("residual %.2g mm RMS > %.2g: ", r.residual_rms * kMm, lim.max_residual_rms * kMm) + slip_text(r));
+                  format_text("residual %.2g mm RMS > %.2g: ", r.residual_rms * kMm, lim.max_residual_rms * kMm) + slip_text(r));
   }
   if (!(r.residual_max <= lim.max_residual)) {
-    return refuse(
-        r, PivotCheck::residual,
-        text("residual %.2g mm at pose %d > %.2g: ", r.residual_max * kMm, r.residual_max_pose + 1, lim.max_residual * kMm) +
-            slip_text(r));
+    return refuse(r, PivotCheck::residual,
+                  format_text("residual %.2g mm at pose %d > %.2g: ", r.residual_max * kMm, r.residual_max_pose + 1,
+                              lim.max_residual * kMm) +
+                      slip_text(r));
   }
   if (r.outlier >= 0 && r.loo[static_cast<std::size_t>(r.outlier)] > lim.max_residual) {
     // The fit absorbs part of a slip: judge the pose against the fit of the others.
     const auto i = static_cast<std::size_t>(r.outlier);
     return refuse(
         r, PivotCheck::outlier,
-        text("pose %d is off by %.1f mm (> %.2g; %.1f× the other poses' RMS %.2g mm) — drop it or re-seat the tip", r.outlier + 1,
-             r.loo[i] * kMm, lim.max_residual * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm));
+        format_text("pose %d is off by %.1f mm (> %.2g; %.1f× the other poses' RMS %.2g mm) — drop it or re-seat the tip",
+                    r.outlier + 1, r.loo[i] * kMm, lim.max_residual * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12),
+                    r.loo_rms[i] * kMm));
   }
   if (!(r.tip_sigma[0] <= lim.max_tip_sigma)) {
     return refuse(r, PivotCheck::tip_sigma,
-                  text("tip uncertain along %s (%.2g mm > %.2g): tilt about axes ⟂ to it",
-                       direction_name(r.tip_sigma_axes.col(0)).c_str(), r.tip_sigma[0] * kMm, lim.max_tip_sigma * kMm));
+                  format_text("tip uncertain along %s (%.2g mm > %.2g): tilt about axes ⟂ to it",
+                              direction_name(r.tip_sigma_axes.col(0)).c_str(), r.tip_sigma[0] * kMm, lim.max_tip_sigma * kMm));
   }
   return true;
 }
@@ -162,14 +155,14 @@ bool check_design(const CalibrationLimits& lim, const DesignTool& design, AxisMe
   r.design_line_distance = (off - off.dot(design.axis) * design.axis).norm();
   if (!(r.design_distance <= lim.design_tolerance)) {
     return refuse(r, PivotCheck::design,
-                  text("tip %.3g mm from the design tip (tolerance %.3g): wrong tool, cap or divot?", r.design_distance * kMm,
-                       lim.design_tolerance * kMm));
+                  format_text("tip %.3g mm from the design tip (tolerance %.3g): wrong tool, cap or divot?",
+                              r.design_distance * kMm, lim.design_tolerance * kMm));
   }
   if (axis == AxisMethod::design && !(r.design_line_distance <= lim.design_line_tolerance)) {
     return refuse(r, PivotCheck::design,
-                  text("tip %.2g mm off the design shaft line (tolerance %.2g): the mount differs from the config — "
-                       "calibrate the axis (two-point) or fix the mount",
-                       r.design_line_distance * kMm, lim.design_line_tolerance * kMm));
+                  format_text("tip %.2g mm off the design shaft line (tolerance %.2g): the mount differs from the config — "
+                              "calibrate the axis (two-point) or fix the mount",
+                              r.design_line_distance * kMm, lim.design_line_tolerance * kMm));
   }
   return true;
 }
@@ -190,8 +183,8 @@ PivotResult calibrate_pivot(const PivotPoses& poses, const CalibrationLimits& li
   r.status = CalStatus::accepted;
   if (r.outlier >= 0) {  // within the limits, yet apart from the others: say so, drop nothing
     const auto i = static_cast<std::size_t>(r.outlier);
-    r.warning = text("pose %d deviates by %.2g mm from the fit of the others (%.1f× their RMS %.2g mm): check its seating",
-                     r.outlier + 1, r.loo[i] * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm);
+    r.warning = format_text("pose %d deviates by %.2g mm from the fit of the others (%.1f× their RMS %.2g mm): check its seating",
+                            r.outlier + 1, r.loo[i] * kMm, r.loo[i] / std::max(r.loo_rms[i], 1e-12), r.loo_rms[i] * kMm);
   }
   return r;
 }
@@ -207,12 +200,12 @@ AxisResult calibrate_axis(const PivotResult& near, const PivotResult& far, doubl
   const Vec3 v = far.tip - near.tip;
   a.baseline = v.norm();
   if (!(a.baseline >= lim.min_axis_baseline)) {
-    a.reason = text("the tip moved %.3g mm between the calibrations (need ≥ %.3g mm): advance the needle further",
-                    a.baseline * kMm, lim.min_axis_baseline * kMm);
+    a.reason = format_text("the tip moved %.3g mm between the calibrations (need ≥ %.3g mm): advance the needle further",
+                           a.baseline * kMm, lim.min_axis_baseline * kMm);
     return a;
   }
   if (!(std::abs(a.baseline - advance) <= lim.axis_baseline_tolerance)) {
-    a.reason = text(
+    a.reason = format_text(
         "the tip moved %.2f mm but the advance was %.2f mm (tolerance %.2g): the point did not move along the axis "
         "— re-clamp and calibrate again",
         a.baseline * kMm, advance * kMm, lim.axis_baseline_tolerance * kMm);
@@ -223,12 +216,12 @@ AxisResult calibrate_axis(const PivotResult& near, const PivotResult& far, doubl
   a.sigma = std::hypot(sigma_across(near.covariance, a.axis), sigma_across(far.covariance, a.axis)) / a.baseline;
   a.angle_to_design = std::acos(std::clamp(a.axis.dot(design.axis), -1.0, 1.0));
   if (!(a.sigma <= lim.max_axis_sigma)) {
-    a.reason = text("axis uncertain (σ %.2g° > %.2g°): more poses, wider tilts or a longer advance", kin::rad_to_deg(a.sigma),
-                    kin::rad_to_deg(lim.max_axis_sigma));
+    a.reason = format_text("axis uncertain (σ %.2g° > %.2g°): more poses, wider tilts or a longer advance",
+                           kin::rad_to_deg(a.sigma), kin::rad_to_deg(lim.max_axis_sigma));
     return a;
   }
   if (!(a.angle_to_design <= lim.design_axis_tolerance)) {
-    a.reason = text("axis %.2g° from the design axis: bent shaft or wrong mount", kin::rad_to_deg(a.angle_to_design));
+    a.reason = format_text("axis %.2g° from the design axis: bent shaft or wrong mount", kin::rad_to_deg(a.angle_to_design));
     return a;
   }
   a.status = CalStatus::accepted;
