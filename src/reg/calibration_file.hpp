@@ -53,7 +53,8 @@ struct CalibrationRecord {
 };
 
 /// The tip, divot and quality figures of an accepted pivot calibration, and the axis (two-point
-/// or design) with its roll reference and angle to the design, in the record's units.
+/// or design) with its roll reference and angle to the design, in the record's units. Identity,
+/// times, methods, `quality.length_mm` and the pose records stay the caller's.
 void set_result(CalibrationRecord& rec, const PivotResult& tip, const Vec3& axis, const Vec3& roll_x, double axis_vs_design);
 
 /// FNV-1a 64 over the canonical text of every field except `hash`.

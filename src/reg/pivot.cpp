@@ -75,7 +75,7 @@ bool solve_pivot(const PivotPoses& poses, int skip, Vec3& tip, Vec3& divot) noex
     if (i == skip) continue;
     a.block<3, 3>(row, 0) = at(poses, i).rotation;
     a.block<3, 3>(row, 3) = -Mat3::Identity();
-    b.segment<3>(row) = -at(poses, i).position;
+    b.segment<3>(row) = -at(poses, i).translation;
     row += 3;
   }
   const Eigen::ColPivHouseholderQR<PivotMatrix> qr(a);
@@ -91,10 +91,10 @@ bool solve_pivot_closed_form(const PivotPoses& poses, Vec3& tip, Vec3& divot) no
   if (n < 3) return false;
   const Mat3 mean = mean_rotation(poses);
   Vec3 p_mean = Vec3::Zero();
-  for (int i = 0; i < n; ++i) p_mean += at(poses, i).position;
+  for (int i = 0; i < n; ++i) p_mean += at(poses, i).translation;
   p_mean /= n;
   Vec3 rhs = Vec3::Zero();
-  for (int i = 0; i < n; ++i) rhs -= (at(poses, i).rotation - mean).transpose() * (at(poses, i).position - p_mean);
+  for (int i = 0; i < n; ++i) rhs -= (at(poses, i).rotation - mean).transpose() * (at(poses, i).translation - p_mean);
   const Eigen::FullPivLU<Mat3> lu(n * (Mat3::Identity() - mean.transpose() * mean));
   if (!lu.isInvertible()) return false;
   tip = lu.solve(rhs);

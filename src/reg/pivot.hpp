@@ -16,19 +16,15 @@
 #include <string>
 
 #include "src/kinematics/types.hpp"
+#include "src/reg/rigid.hpp"
 
 namespace pcnl::reg {
 
-using kin::Mat3;
-using kin::Vec3;
-
 inline constexpr int kMaxPivotPoses = 32;
 
-/// T_base←flange of one still pose (FK of the averaged measured joints).
-struct FlangePose {
-  Mat3 rotation = Mat3::Identity();
-  Vec3 position = Vec3::Zero();  ///< [m]
-};
+/// T_base←flange of one still pose (FK of the averaged measured joints; or meca_pose() of the
+/// pose the robot reports, turned by R_flange←FRF).
+using FlangePose = Rigid;
 
 /// The poses of one pivot calibration, fixed capacity.
 struct PivotPoses {

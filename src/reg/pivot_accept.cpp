@@ -20,10 +20,10 @@ using config::format_text;
 const FlangePose& at(const PivotPoses& p, int i) { return p.pose[static_cast<std::size_t>(i)]; }
 
 double residual_of(const FlangePose& pose, const Vec3& tip, const Vec3& divot) {
-  return (pose.rotation * tip + pose.position - divot).norm();
+  return (pose.rotation * tip + pose.translation - divot).norm();
 }
 
-bool finite_pose(const FlangePose& p) { return p.rotation.allFinite() && p.position.allFinite(); }
+bool finite_pose(const FlangePose& p) { return p.rotation.allFinite() && p.translation.allFinite(); }
 
 /// Residuals, σ̂ and the tip covariance of the fit in `r` (tip, divot and geometry set).
 void fill_figures(const PivotPoses& poses, PivotResult& r) {

@@ -15,22 +15,9 @@
 
 #include "src/config/toml_table.hpp"
 #include "src/kinematics/types.hpp"
+#include "src/reg/rigid.hpp"
 
 namespace pcnl::reg {
-
-using kin::Mat3;
-using kin::Vec3;
-
-/// T_A←B: p_A = rotation·p_B + translation. The rotation is proper (RᵀR = I, det R = +1).
-struct Rigid {
-  Mat3 rotation = Mat3::Identity();
-  Vec3 translation = Vec3::Zero();  ///< [m]
-
-  Vec3 operator()(const Vec3& p) const { return rotation * p + translation; }
-  /// T_A←C = T_A←B · T_B←C.
-  Rigid operator*(const Rigid& b) const { return {rotation * b.rotation, rotation * b.translation + translation}; }
-  Rigid inverse() const { return {rotation.transpose(), -(rotation.transpose() * translation)}; }
-};
 
 /// The tolerance of the stored rotations: max|RᵀR − I| and | |q| − 1 |.
 inline constexpr double kRotationTolerance = 1e-6;

@@ -75,7 +75,7 @@ TEST(PivotRefusal, ATwoMillimetreSlipInOnePoseIsNamed) {
   // GIVEN 8 poses with seating noise, the tip of pose 5 slipped by 2 mm
   std::mt19937_64 rng(11);
   PivotPoses poses = seated(cone(8, 30), PivotTruth{}, kTouchSigma, rng);
-  poses.pose[4].position += Vec3(0.0, 2.0 * kMm, 0.0);
+  poses.pose[4].translation += Vec3(0.0, 2.0 * kMm, 0.0);
   const PivotResult res = calibrate(poses);
   // THEN refused, naming pose 5 (1-based) and what to do
   EXPECT_FALSE(res.accepted());
@@ -89,7 +89,7 @@ TEST(PivotRefusal, ASlipTheFitAbsorbsIsJudgedAgainstTheOtherPoses) {
   // GIVEN 8 poses, pose 3 slipped by 0.9 mm: its own residual stays under the 1 mm limit
   std::mt19937_64 rng(12);
   PivotPoses poses = seated(cone(8, 30), PivotTruth{}, kTouchSigma, rng);
-  poses.pose[2].position += Vec3(0.0, 0.9 * kMm, 0.0);
+  poses.pose[2].translation += Vec3(0.0, 0.9 * kMm, 0.0);
   const PivotResult res = calibrate(poses);
   // THEN its deviation from the fit of the others (> 1 mm) refuses it, by name
   EXPECT_LT(res.residual_max, 1.0 * kMm);
@@ -103,7 +103,7 @@ TEST(PivotRefusal, ASmallSlipIsAcceptedWithAWarningNamingThePose) {
   // apart from the others)
   std::mt19937_64 rng(12);
   PivotPoses poses = seated(cone(8, 30), PivotTruth{}, 0.1 * kMm / std::sqrt(3.0), rng);
-  poses.pose[5].position += Vec3(0.0, 0.7 * kMm, 0.0);
+  poses.pose[5].translation += Vec3(0.0, 0.7 * kMm, 0.0);
   const PivotResult res = calibrate(poses);
   // THEN accepted, and the warning names it (nothing is dropped)
   EXPECT_TRUE(res.accepted()) << res.reason;
