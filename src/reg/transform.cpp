@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <Eigen/SVD>
 
@@ -40,7 +41,9 @@ Mat3 read_rotation_matrix(config::TomlTable& t) {
     t.fail("rotation", "expected a proper rotation (det R = +1), found det R = " + short_number(det) +
                            ", a mirror (left-right flip or handedness?): " + matrix_text(m));
   }
-  return nearest_rotation(m);
+  // A matrix orthonormal to rounding is kept bit for bit (a written rotation reads back exactly);
+  // anything further off is replaced by its nearest rotation.
+  return err <= 4 * std::numeric_limits<double>::epsilon() ? m : nearest_rotation(m);
 }
 
 Mat3 read_quaternion(config::TomlTable& t) {

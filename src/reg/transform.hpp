@@ -2,8 +2,9 @@
 // (p_A = R·p_B + t). Their TOML storage — exactly one of `rotation` (row-major 3×3) or
 // `quaternion_wxyz`, plus `translation_mm` — is refused, naming file, key and value, when not
 // finite, not orthonormal (max|RᵀR − I| > 1e-6), a mirror (det R < 0) or a quaternion off unit
-// length (| |q| − 1 | > 1e-6); what passes is projected onto the nearest rotation (SVD polar) or
-// normalised, so a 9-digit matrix from another program is accepted and used as a true rotation.
+// length (| |q| − 1 | > 1e-6); what passes is projected onto the nearest rotation (SVD polar; a
+// matrix already orthonormal to rounding is kept bit for bit) or normalised, so a 9-digit matrix
+// from another program is accepted and used as a true rotation.
 // Writers emit 17 significant digits (the matrix round-trips exactly) and quaternions with w ≥ 0.
 // Image coordinates declare LPS or RAS per file (no default); inside the program they are LPS.
 // Euler angles exist only at the Meca500 interface (mobile XYZ, mm/deg), converted here to SI.

@@ -45,10 +45,8 @@ TEST(TransformFile, ARotationWrittenAndReadBackIsBitIdentical) {
   // GIVEN a transform  WHEN written as a matrix with 17 digits and read back
   const Rigid t = some_transform();
   const Rigid back = read_text("[base_from_image]\n" + transform_toml(t, RotationStorage::matrix));
-  // THEN the rotation is the same double for double (the projection of a rotation is itself to
-  // the last bit only when it was exactly orthonormal, so compare with the projected original)
-  EXPECT_EQ(back.rotation, nearest_rotation(t.rotation));
-  EXPECT_LT((back.rotation - t.rotation).cwiseAbs().maxCoeff(), 1e-15);
+  // THEN the rotation is the same double for double (orthonormal to rounding: not re-projected)
+  EXPECT_EQ(back.rotation, t.rotation);
   EXPECT_LT((back.translation - t.translation).norm(), 1e-17);
 }
 
