@@ -123,18 +123,41 @@ bool check_configuration(const FiducialSet& f, PairedPointResult& r) noexcept {
   return true;
 }
 
-bool refuse_distances(const FiducialSet& f, PairedPointResult& r) noexcept {
-  const DistanceCheck& d = r.distances;
-  name_outlier(r, f.names, d.named, d.named_other);
+/// An ambiguous tie (one flagged pair: either end may be off) settled by leave-one-out: the
+/// tied fiducial the others place worst. Unsettled (N < 5) it stays ambiguous.
+void settle_tie(const FiducialSet& f, const RegistrationLimits& lim, PairedPointResult& r) noexcept {
+  DistanceCheck& d = r.distances;
+  r.loo = leave_one_out(f.image, f.robot, lim);
+  if (!r.loo.ran) return;
+  const int most = d.pairs[static_cast<std::size_t>(d.named)];
+  double worst = -1.0;
+  for (int k = 0; k < r.n; ++k) {
+    const std::size_t i = static_cast<std::size_t>(k);
+    if (d.pairs[i] == most && r.loo.error[i] / r.loo.expected[i] > worst) worst = r.loo.error[i] / r.loo.expected[i], d.named = k;
+  }
+  d.ambiguous = false;
+  worst_pair(f.image, f.robot, d.named, d);
+}
+
+bool refuse_distances(const FiducialSet& f, const RegistrationLimits& lim, PairedPointResult& r) noexcept {
+  DistanceCheck& d = r.distances;
+  if (d.ambiguous) settle_tie(f, lim, r);
   const Label a = label(f.names, d.pair_i), b = label(f.names, d.pair_j), n = label(f.names, d.named);
-  char tail[160];
+  const int pairs = d.pairs[static_cast<std::size_t>(d.named)];
+  char tail[200];
   if (d.named_other >= 0) {
     std::snprintf(tail, sizeof tail, "swapped labels? %s and %s each disagree in %d pairs", n.data(),
-                  label(f.names, d.named_other).data(), d.named_pairs);
+                  label(f.names, d.named_other).data(), pairs);
+  } else if (d.ambiguous) {
+    std::snprintf(tail, sizeof tail, "one of the two is off — re-touch both or check their labels");
+  } else if (r.loo.ran) {
+    std::snprintf(tail, sizeof tail,
+                  "%s disagrees in %d of %d pairs and lies %.1f mm from where the others put it — re-touch it or check its label",
+                  n.data(), pairs, r.n - 1, mm(r.loo.error[static_cast<std::size_t>(d.named)]));
   } else {
-    std::snprintf(tail, sizeof tail, "%s disagrees in %d of %d pairs — re-touch it or check its label", n.data(), d.named_pairs,
-                  r.n - 1);
+    std::snprintf(tail, sizeof tail, "%s disagrees in %d of %d pairs — re-touch it or check its label", n.data(), pairs, r.n - 1);
   }
+  if (!d.ambiguous) name_outlier(r, f.names, d.named, d.named_other);
   return refuse(r, RegCheck::distances, "%s–%s is %.1f mm in the image but %.1f mm on the robot: %s", a.data(), b.data(),
                 mm(d.image_distance), mm(d.robot_distance), tail);
 }
@@ -152,7 +175,7 @@ bool fit(const FiducialSet& f, const RegistrationLimits& lim, PairedPointResult&
   }
   r.fre_rms = fiducial_residuals(r.base_from_image, f.image, f.robot, r.fre_point.data());
   r.fre_max = *std::max_element(r.fre_point.begin(), r.fre_point.begin() + r.n);
-  r.fle_estimated = r.fre_rms * std::sqrt(static_cast<double>(r.n) / (r.n - 2));
+  r.fle_estimated = estimated_fle(r.n, r.fre_rms);
   r.fle = std::max(lim.fle_assumed, r.fle_estimated);
   r.tre_centroid = predicted_tre(r.geometry, r.geometry.centroid, r.fle);
 
@@ -253,6 +276,9 @@ double predicted_tre(const FiducialGeometry& g, const Vec3& r, double fle) noexc
   return fle * std::sqrt((1.0 + sum / 3.0) / g.n);
 }
 
+double expected_fre(int n, double fle) noexcept { return fle * std::sqrt(1.0 - 2.0 / n); }
+double estimated_fle(int n, double fre) noexcept { return fre * std::sqrt(static_cast<double>(n) / (n - 2)); }
+
 RigidTransform fit_rigid(const Points& x, const Points& y) noexcept {
   const Eigen::Matrix4d T = Eigen::umeyama(x, y, false);
   return {T.topLeftCorner<3, 3>(), T.topRightCorner<3, 1>()};
@@ -272,31 +298,35 @@ DistanceCheck check_distances(const Points& x, const Points& y, double fle) noex
   DistanceCheck d;
   const int n = static_cast<int>(x.cols());
   const double tol = std::max(kDistanceFloor, kDistanceFleFactor * fle);
-  std::array<int, kMaxFiducials> count{};
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       if (std::abs((x.col(i) - x.col(j)).norm() - (y.col(i) - y.col(j)).norm()) > tol) {
-        ++d.inconsistent, ++count[static_cast<std::size_t>(i)], ++count[static_cast<std::size_t>(j)];
+        ++d.inconsistent, ++d.pairs[static_cast<std::size_t>(i)], ++d.pairs[static_cast<std::size_t>(j)];
       }
     }
   }
   if (d.inconsistent == 0) return d;
-  d.named = static_cast<int>(std::max_element(count.begin(), count.begin() + n) - count.begin());
-  d.named_pairs = count[static_cast<std::size_t>(d.named)];
-  for (int k = 0; k < n; ++k) {
-    if (k != d.named && count[static_cast<std::size_t>(k)] == d.named_pairs) {
-      d.named_other = d.named_other < 0 ? k : -2;  // a third as bad: no pair to blame
+  d.named = static_cast<int>(std::max_element(d.pairs.begin(), d.pairs.begin() + n) - d.pairs.begin());
+  const int most = d.pairs[static_cast<std::size_t>(d.named)];
+  const int tied = static_cast<int>(std::count(d.pairs.begin(), d.pairs.begin() + n, most));
+  if (tied == 2 && most >= 2) {  // two labels swapped: each disagrees with (nearly) all the others
+    for (int k = d.named + 1; k < n; ++k) {
+      if (d.pairs[static_cast<std::size_t>(k)] == most) d.named_other = k;
     }
   }
-  if (d.named_other == -2) d.named_other = -1;
-  double worst = -1.0;
-  for (int k = 0; k < n; ++k) {
-    if (k == d.named) continue;
-    const double dx = (x.col(d.named) - x.col(k)).norm(), dy = (y.col(d.named) - y.col(k)).norm();
-    if (std::abs(dx - dy) > worst)
-      worst = std::abs(dx - dy), d.pair_i = d.named, d.pair_j = k, d.image_distance = dx, d.robot_distance = dy;
-  }
+  d.ambiguous = tied > 1 && d.named_other < 0;
+  worst_pair(x, y, d.named, d);
   return d;
+}
+
+void worst_pair(const Points& x, const Points& y, int k, DistanceCheck& d) noexcept {
+  double worst = -1.0;
+  for (int j = 0; j < x.cols(); ++j) {
+    if (j == k) continue;
+    const double dx = (x.col(k) - x.col(j)).norm(), dy = (y.col(k) - y.col(j)).norm();
+    if (std::abs(dx - dy) > worst)
+      worst = std::abs(dx - dy), d.pair_i = k, d.pair_j = j, d.image_distance = dx, d.robot_distance = dy;
+  }
 }
 
 LeaveOneOut leave_one_out(const Points& x, const Points& y, const RegistrationLimits& lim) noexcept {
@@ -310,7 +340,7 @@ LeaveOneOut leave_one_out(const Points& x, const Points& y, const RegistrationLi
     const Points xk = without(x, k), yk = without(y, k);
     const RigidTransform t = fit_rigid(xk, yk);
     const double fre = fiducial_residuals(t, xk, yk, r.data());
-    const double fle = std::max(lim.fle_assumed, fre * std::sqrt((n - 1.0) / (n - 3.0)));
+    const double fle = std::max(lim.fle_assumed, estimated_fle(n - 1, fre));
     const double tre = predicted_tre(fiducial_geometry(xk), x.col(k), fle);
     const std::size_t i = static_cast<std::size_t>(k);
     o.error[i] = (t(x.col(k)) - y.col(k)).norm();
@@ -353,7 +383,7 @@ PairedPointResult register_points(const FiducialSet& f, const TargetSet& targets
   r.geometry = fiducial_geometry(f.image);
   if (!check_configuration(f, r)) return r;
   r.distances = check_distances(f.image, f.robot, lim.fle_assumed);
-  if (r.distances.inconsistent > 0) return refuse_distances(f, r), r;
+  if (r.distances.inconsistent > 0) return refuse_distances(f, lim, r), r;
   if (!fit(f, lim, r) || !check_loo(f, lim, r) || !check_fre(f, lim, r) || !check_targets(targets, lim, r)) return r;
   if (r.coplanar) {
     const Vec3& l = r.geometry.lambda;

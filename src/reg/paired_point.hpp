@@ -69,6 +69,11 @@ FiducialGeometry fiducial_geometry(const Points& x) noexcept;
 /// RMS 3-D localisation error. +inf when an f_k is zero (collinear fiducials).
 double predicted_tre(const FiducialGeometry& g, const Vec3& r, double fle) noexcept;
 
+/// Fitzpatrick, West & Maurer eq. 10: the expected RMS FRE √(1 − 2/N)·FLE [m] of N fiducials.
+double expected_fre(int n, double fle) noexcept;
+/// Its inverse, the FLE a measured FRE estimates: FRE·√(N/(N − 2)) [m].
+double estimated_fle(int n, double fre) noexcept;
+
 /// The closed-form fit (Eigen::umeyama without scaling: R = V·D·Uᵀ, always proper). At least 3
 /// columns in each, equal counts.
 RigidTransform fit_rigid(const Points& x, const Points& y) noexcept;
@@ -100,16 +105,23 @@ enum class RegCheck : std::uint8_t {
 const char* reg_check_name(RegCheck c) noexcept;  ///< "collinear", "leave_one_out", …
 
 /// Pair-distance consistency before the fit (§3.5): a pair is inconsistent when its image and
-/// robot distances differ by more than max(1.5 mm, 4·FLE).
+/// robot distances differ by more than max(1.5 mm, 4·FLE). The fiducial in most flagged pairs is
+/// named; two alike in ≥ 2 pairs each are a swapped pair; any other tie (one flagged pair
+/// alone: either end may be off) is `ambiguous`, and register_points settles it by
+/// leave-one-out.
 struct DistanceCheck {
-  int inconsistent = 0;          ///< pairs flagged
-  int named = -1;                ///< the fiducial in most flagged pairs, −1 when none
-  int named_other = -1;          ///< a second one in as many (two labels swapped), else −1
-  int named_pairs = 0;           ///< flagged pairs `named` is in
-  int pair_i = -1, pair_j = -1;  ///< the worst flagged pair of `named`
-  double image_distance = 0.0;   ///< [m] of that pair
-  double robot_distance = 0.0;   ///< [m]
+  int inconsistent = 0;                    ///< pairs flagged
+  std::array<int, kMaxFiducials> pairs{};  ///< flagged pairs each fiducial is in
+  int named = -1;                          ///< the fiducial in most flagged pairs, −1 when none
+  int named_other = -1;                    ///< the other of two swapped labels, else −1
+  bool ambiguous = false;                  ///< more than one in as many pairs, and no swap
+  int pair_i = -1, pair_j = -1;            ///< the worst flagged pair of `named`
+  double image_distance = 0.0;             ///< [m] of that pair
+  double robot_distance = 0.0;             ///< [m]
 };
+
+/// The worst flagged pair of fiducial k into d (pair_i = k).
+void worst_pair(const Points& x, const Points& y, int k, DistanceCheck& d) noexcept;
 
 DistanceCheck check_distances(const Points& x, const Points& y, double fle) noexcept;
 
