@@ -46,11 +46,12 @@ __attribute__((format(printf, 3, 4))) bool refuse(PairedPointResult& r, RegCheck
   return false;
 }
 
-Label label(const Names& names, int k) noexcept {
+/// names[k], or "<prefix><k+1>" when it is empty ("F3" for a fiducial, "target 2").
+Label label(const Names& names, int k, const char* prefix = "F") noexcept {
   Label l{};
   const std::string_view n = names[static_cast<std::size_t>(k)];
   if (n.empty()) {
-    std::snprintf(l.data(), l.size(), "F%d", k + 1);
+    std::snprintf(l.data(), l.size(), "%s%d", prefix, k + 1);
   } else {
     std::snprintf(l.data(), l.size(), "%.*s", static_cast<int>(std::min(n.size(), l.size() - 1)), n.data());
   }
@@ -242,7 +243,7 @@ bool check_targets(const TargetSet& targets, const RegistrationLimits& lim, Pair
   return refuse(r, RegCheck::predicted_tre,
                 "predicted TRE %.2f mm at %s > %.1f (FLE %.2f mm, %d fiducials): add fit fiducials around it, nearer to "
                 "it, not in one plane",
-                mm(r.target_tre_max), label(targets.names, worst).data(), mm(lim.max_predicted_tre), mm(r.fle), r.n);
+                mm(r.target_tre_max), label(targets.names, worst, "target ").data(), mm(lim.max_predicted_tre), mm(r.fle), r.n);
 }
 
 }  // namespace

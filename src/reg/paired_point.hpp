@@ -51,7 +51,7 @@ struct FiducialSet {
 /// Points where the predicted TRE must stay below the limit (image frame): targets, entries.
 struct TargetSet {
   Points points;  ///< [m] image frame
-  Names names{};
+  Names names{};  ///< an empty one reads "target <k+1>"
 };
 
 /// Principal axes of the fit fiducials' image positions (§3.4): C = (1/N)Σ(x_k − x̄)(x_k − x̄)ᵀ =

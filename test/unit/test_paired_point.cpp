@@ -94,15 +94,27 @@ TEST(PairedPoint, GIVEN_coplanar_fiducials_with_noise_WHEN_fitting_THEN_the_rota
 TEST(PairedPoint, GIVEN_touches_of_a_mirrored_image_WHEN_registering_THEN_the_mirror_diagnostic_refuses) {
   std::mt19937_64 rng(11);
   const RigidTransform truth = random_pose(rng);
-  FiducialSet f = touched(check_layout(), truth, 0.3 * kMm, rng);
   const Mat3 flip = Eigen::Vector3d(-1, 1, 1).asDiagonal();  // image x read with the wrong sign
-  for (int k = 0; k < f.size(); ++k) f.robot.col(k) = truth(flip * f.image.col(k));
+  const RigidTransform mirrored{truth.rotation * flip, truth.translation};
+  FiducialSet f = touched(check_layout(), mirrored, 0.3 * kMm, rng);
   const PairedPointResult r = register_points(f, {}, {});
   EXPECT_EQ(r.status, RegStatus::refused);
   EXPECT_EQ(r.check, RegCheck::mirrored) << r.reason.data();
   EXPECT_TRUE(says(r.reason, "touched points look mirrored relative to the image (left–right flip or handedness?)"))
       << r.reason.data();
   EXPECT_LT(r.fre_mirrored, r.fre_rms / 3);
+}
+
+TEST(PairedPoint, GIVEN_touches_of_an_image_read_as_RAS_WHEN_registering_THEN_accepted_as_a_rotation) {
+  // An LPS/RAS mix-up, F = diag(−1, −1, 1), is a 180° turn, not a mirror: no residual shows it
+  // (hence the verification touch of §3.7), and the mirror diagnostic must not cry wolf.
+  std::mt19937_64 rng(12);
+  const RigidTransform truth = random_pose(rng);
+  const Mat3 F = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  const PairedPointResult r =
+      register_points(touched(check_layout(), {truth.rotation * F, truth.translation}, 0.3 * kMm, rng), {}, {});
+  EXPECT_EQ(r.status, RegStatus::accepted) << r.reason.data();
+  EXPECT_LT(rotation_angle(r.base_from_image.rotation, truth.rotation * F), 0.01);
 }
 
 TEST(PairedPoint, GIVEN_the_check_value_layout_WHEN_predicting_TRE_THEN_eq46_gives_the_spec_values) {
@@ -176,6 +188,10 @@ TEST(PairedPoint, GIVEN_nearly_coplanar_fiducials_WHEN_registering_THEN_a_warnin
   const PairedPointResult g = register_points(touched(testing::coplanar_layout(), random_pose(rng), 0.3 * kMm, rng), far, lim);
   EXPECT_EQ(g.check, RegCheck::predicted_tre) << g.reason.data();
   EXPECT_TRUE(says(g.reason, "at deep stone > 0.5")) << g.reason.data();
+  far.names[1] = {};
+  const PairedPointResult unnamed =
+      register_points(touched(testing::coplanar_layout(), random_pose(rng), 0.3 * kMm, rng), far, lim);
+  EXPECT_TRUE(says(unnamed.reason, "at target 2 > 0.5")) << unnamed.reason.data();
   EXPECT_LT(g.target_tre[0], lim.max_predicted_tre);
   EXPECT_EQ(g.target_tre_max, g.target_tre[1]);
 }
