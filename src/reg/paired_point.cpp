@@ -150,7 +150,9 @@ bool refuse_distances(const FiducialSet& f, const RegistrationLimits& lim, Paire
     std::snprintf(tail, sizeof tail, "swapped labels? %s and %s each disagree in %d pairs", n.data(),
                   label(f.names, d.named_other).data(), pairs);
   } else if (d.ambiguous) {
-    std::snprintf(tail, sizeof tail, "one of the two is off — re-touch both or check their labels");
+    std::snprintf(tail, sizeof tail,
+                  "no one fiducial explains the %d inconsistent pairs — re-touch %s and %s or check their labels", d.inconsistent,
+                  a.data(), b.data());
   } else if (r.loo.ran) {
     std::snprintf(tail, sizeof tail,
                   "%s disagrees in %d of %d pairs and lies %.1f mm from where the others put it — re-touch it or check its label",
