@@ -9,11 +9,6 @@ namespace {
 using config::TomlTable;
 constexpr double kMm = 1e-3;
 
-/// A number in its physical range [lo, hi] `unit` (docs/config-ranges.md), scaled to SI.
-double in(TomlTable& t, std::string_view key, double lo, double hi, const char* unit, double scale) {
-  return t.number_in(key, {lo, hi, unit}) * scale;
-}
-
 RegistrationLimits read(const config::TomlDocument& doc) {
   TomlTable root = TomlTable::root(doc);
   // The tool calibration's table shares the file; its own loader checks it.
@@ -21,18 +16,18 @@ RegistrationLimits read(const config::TomlDocument& doc) {
   TomlTable t = root.table("registration");
   RegistrationLimits l;
   l.min_fiducials = static_cast<int>(t.integer_in("min_fiducials", {4, 16, "fiducials"}));
-  l.fle_assumed = in(t, "fle_assumed_mm", 0.05, 3, "mm", kMm);
-  l.max_fre_rms = in(t, "max_fre_rms_mm", 0.1, 5, "mm", kMm);
-  l.max_fre_point = in(t, "max_fre_point_mm", 0.1, 5, "mm", kMm);
+  l.fle_assumed = t.number_in("fle_assumed_mm", {0.05, 3, "mm"}) * kMm;
+  l.max_fre_rms = t.number_in("max_fre_rms_mm", {0.1, 5, "mm"}) * kMm;
+  l.max_fre_point = t.number_in("max_fre_point_mm", {0.1, 5, "mm"}) * kMm;
   if (l.max_fre_point < l.max_fre_rms) {
     t.fail("max_fre_point_mm", "expected at least max_fre_rms_mm (" + config::format_number(l.max_fre_rms / kMm) + "), found " +
                                    config::format_number(l.max_fre_point / kMm));
   }
-  l.max_predicted_tre = in(t, "max_predicted_tre_mm", 0.1, 5, "mm", kMm);
-  l.max_check_error = in(t, "max_check_error_mm", 0.1, 5, "mm", kMm);
-  l.loo_factor = in(t, "loo_factor", 2, 10, "", 1.0);
-  l.loo_min = in(t, "loo_min_mm", 0.1, 5, "mm", kMm);
-  l.max_age = in(t, "max_age_min", 1, 1440, "min", 60.0);
+  l.max_predicted_tre = t.number_in("max_predicted_tre_mm", {0.1, 5, "mm"}) * kMm;
+  l.max_check_error = t.number_in("max_check_error_mm", {0.1, 5, "mm"}) * kMm;
+  l.loo_factor = t.number_in("loo_factor", {2, 10, ""});
+  l.loo_min = t.number_in("loo_min_mm", {0.1, 5, "mm"}) * kMm;
+  l.max_age = t.number_in("max_age_min", {1, 1440, "min"}) * 60.0;
   t.finish();
   root.finish();
   return l;
