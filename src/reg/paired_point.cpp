@@ -70,6 +70,17 @@ Points without(const Points& x, int k) noexcept {
   return out;
 }
 
+/// The pair of fiducial k whose image and robot distances differ most, into d (pair_i = k).
+void worst_pair(const Points& x, const Points& y, int k, DistanceCheck& d) noexcept {
+  double worst = -1.0;
+  for (int j = 0; j < x.cols(); ++j) {
+    if (j == k) continue;
+    const double dx = (x.col(k) - x.col(j)).norm(), dy = (y.col(k) - y.col(j)).norm();
+    if (std::abs(dx - dy) > worst)
+      worst = std::abs(dx - dy), d.pair_i = k, d.pair_j = j, d.image_distance = dx, d.robot_distance = dy;
+  }
+}
+
 void name_outlier(PairedPointResult& r, const Names& names, int k, int other) noexcept {
   r.outlier = k;
   r.outlier_other = other;
@@ -320,16 +331,6 @@ DistanceCheck check_distances(const Points& x, const Points& y, double fle) noex
   d.ambiguous = tied > 1 && d.named_other < 0;
   worst_pair(x, y, d.named, d);
   return d;
-}
-
-void worst_pair(const Points& x, const Points& y, int k, DistanceCheck& d) noexcept {
-  double worst = -1.0;
-  for (int j = 0; j < x.cols(); ++j) {
-    if (j == k) continue;
-    const double dx = (x.col(k) - x.col(j)).norm(), dy = (y.col(k) - y.col(j)).norm();
-    if (std::abs(dx - dy) > worst)
-      worst = std::abs(dx - dy), d.pair_i = k, d.pair_j = j, d.image_distance = dx, d.robot_distance = dy;
-  }
 }
 
 LeaveOneOut leave_one_out(const Points& x, const Points& y, const RegistrationLimits& lim) noexcept {

@@ -120,9 +120,6 @@ struct DistanceCheck {
   double robot_distance = 0.0;             ///< [m]
 };
 
-/// The worst flagged pair of fiducial k into d (pair_i = k).
-void worst_pair(const Points& x, const Points& y, int k, DistanceCheck& d) noexcept;
-
 DistanceCheck check_distances(const Points& x, const Points& y, double fle) noexcept;
 
 /// Leave-one-out (§3.5, N ≥ 5): e_k = |T̂₋ₖ·x_k − y_k|, expected √(TRE²₋ₖ(x_k) + FLE₋ₖ²) with
