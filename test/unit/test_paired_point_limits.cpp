@@ -147,7 +147,9 @@ TEST(RegistrationLimits, GIVEN_a_missing_or_misspelt_key_WHEN_loading_THEN_it_is
 }
 
 TEST(RegistrationLimits, GIVEN_the_calibration_table_beside_it_WHEN_loading_THEN_it_is_left_to_its_own_loader) {
-  const std::string text = "[calibration]\nmin_poses = 4\n\n" + testing::repo_text(kFile);
+  // The shipped file holds both tables; [calibration] is the pivot loader's (src/reg/reg_config).
+  const std::string text = testing::repo_text(kFile);
+  ASSERT_NE(text.find("[calibration]"), std::string::npos);
   EXPECT_EQ(error_of(text), "(no error)");
   EXPECT_NE(error_of("[calibration]\nmin_poses = 4\n").find("registration"), std::string::npos);
 }

@@ -113,7 +113,9 @@ TEST(CalibrationLimits, AMaxResidualBelowTheRmsLimitIsRefused) {
 TEST(CalibrationLimits, AnUnknownKeyIsRefusedAndOtherTablesAreLeftToTheirLoaders) {
   // GIVEN a typo in [calibration], then a [registration] table beside it
   EXPECT_THAT(error_of(replaced(repo_text(kFile), "max_age_days", "max_age_dayz")), HasSubstr("unknown key"));
-  EXPECT_EQ(error_of(repo_text(kFile) + "\n[registration]\nmin_fiducials = 4\n"), "(no error)");
+  // The shipped file holds [registration] too: the paired-point loader's (src/reg/registration_limits).
+  ASSERT_NE(repo_text(kFile).find("[registration]"), std::string::npos);
+  EXPECT_EQ(error_of(repo_text(kFile)), "(no error)");
 }
 
 CalibrationRecord sample_record() {
