@@ -45,6 +45,13 @@ ifneq ($(CROSS),)
   AR := $(CROSS)-ar
   # Only the target's .pc files (and the architecture-independent ones, eigen3's).
   PKG_CONFIG := PKG_CONFIG_LIBDIR=/usr/lib/$(CROSS)/pkgconfig:/usr/share/pkgconfig pkg-config
+  # No fused multiply-add: GCC contracts a*b+c into one FMA (one rounding instead of two) by
+  # default (-ffp-contract=fast, also with -std=c++20) wherever the CPU has one, and every
+  # arm64 CPU has; the amd64 baseline has none, so the native build never contracts. Off here,
+  # the box computes our arithmetic to the same bits as the amd64 build that the suites, the
+  # conformance traces and the figures in docs/ were checked with (libm may still differ in a
+  # last bit). Whoever builds natively with -mfma or -march=x86-64-v3 must add it there too.
+  FP_CONTRACT := -ffp-contract=off
   # libftdi1-dev is not multiarch (the arm64 one would remove the native one): the native
   # package's header (architecture-independent) with the target's runtime library, libftdi1-2,
   # and its libusb; the version from the runtime package (1.5-6 → 10500, as from the .pc file).
@@ -85,7 +92,7 @@ $(BUILD)/obj/hal/falcon/libftdi_link.o: CPPFLAGS += -DPCNL_LIBFTDI_VERSION=$(LIB
 
 # EIGEN_RUNTIME_NO_MALLOC lets tests forbid Eigen heap allocation around real-time code.
 CPPFLAGS := -I. -DEIGEN_RUNTIME_NO_MALLOC -DEIGEN_MPL2_ONLY
-CXXFLAGS := -std=c++20 $(WARN) $(OPT_$(CONF)) -MMD -MP -pthread
+CXXFLAGS := -std=c++20 $(WARN) $(OPT_$(CONF)) $(FP_CONTRACT) -MMD -MP -pthread
 LDFLAGS  := $(LDOPT_$(CONF)) -pthread
 
 # System headers from test-only libraries are not ours to warn about.

@@ -1,8 +1,14 @@
 // The parallel-for of src/parallel: every index exactly once under both schedules, the empty
 // range, more workers than indices, progress on the calling thread (non-decreasing, ending with
-// 1.0), results that do not depend on the worker count, and exceptions carried to the caller.
+// 1.0), results that do not depend on the worker count, exceptions carried to the caller, and
+// the C library's reuse of thread stacks, in a forked child that a watchdog kills if it hangs.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
@@ -155,6 +161,50 @@ TEST(ParallelFor, GivenZeroThreadsWhenCountingWorkersThenEveryCoreIsUsed) {
   EXPECT_EQ(worker_count(0), static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   EXPECT_EQ(worker_count(-3), worker_count(0));
   EXPECT_EQ(worker_count(5), 5);
+}
+
+/// In a child process of its own group: threads started and joined three times (the second
+/// and third reuse the stacks the C library cached), then a fork whose child starts threads
+/// again. Exit 0 when every index was visited each time.
+[[noreturn]] void thread_churn_child() {
+  setpgid(0, 0);
+  const auto churn = [] {
+    const std::vector<int> v = visits(64, ForOptions{.threads = 3, .chunk = 4, .progress = {}});
+    return std::all_of(v.begin(), v.end(), [](int c) { return c == 1; });
+  };
+  for (int k = 0; k < 3; ++k) {
+    if (!churn()) _exit(2);
+  }
+  const pid_t grandchild = fork();
+  if (grandchild == 0) _exit(churn() ? 0 : 3);
+  int status = 0;
+  if (grandchild < 0 || waitpid(grandchild, &status, 0) != grandchild) _exit(4);
+  _exit(WIFEXITED(status) ? WEXITSTATUS(status) : 5);
+}
+
+TEST(ParallelFor, GivenThreadsStartedAndJoinedWhenTheProcessForksThenBothStartThreadsAgainAndExit) {
+  // The hang of the 2026-12-18 arm64 run under qemu-user (a loader and a C library from two
+  // glibc builds: pthread_create walked a stack cache that was not one): here it fails instead.
+  const pid_t child = fork();
+  ASSERT_GE(child, 0) << "fork failed";
+  if (child == 0) thread_churn_child();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  int status = 0;
+  pid_t done = 0;
+  while ((done = waitpid(child, &status, WNOHANG)) == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (done == 0) {
+    kill(-child, SIGKILL);
+    kill(child, SIGKILL);
+    waitpid(child, &status, 0);
+    FAIL() << "the child starting threads did not exit within 120 s: pthread_create or fork loops "
+              "(under qemu-user: a loader and a C library of two glibc builds, tools/cross/test.sh)";
+  }
+  ASSERT_EQ(done, child);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child was killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "2: an index was not visited once; 3: not in the forked "
+                                       "grandchild; 4: fork or waitpid failed; 5: the grandchild died";
 }
 
 }  // namespace

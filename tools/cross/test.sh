@@ -10,6 +10,15 @@
 # Without qemu-<cpu> (or a binfmt_misc handler for it) the run is skipped with a message and
 # exit 0: the cross build itself has been made and checked by the compiler. PCNL_EMULATOR tells
 # the tests that they run emulated (a test that needs the real kernel's scheduling skips).
+#
+# The sysroot (-L) is chosen so that the loader and the C library are one glibc build: the
+# arm64 -dev packages bring the multiarch libc6:arm64 (/lib/aarch64-linux-gnu, Debian's
+# updates), the cross toolchain its own libc6-arm64-cross (/usr/aarch64-linux-gnu/lib, the
+# release's). `-L /usr/aarch64-linux-gnu` ran the second's loader, which then found the first's
+# libc.so.6 through /etc/ld.so.cache: 2.36-8cross1's loader with 2.36-9+deb12u15's libc, whose
+# struct rtld_global differs by 8 bytes, so pthread_create walked a list that is not its stack
+# cache and never came back (the 2026-12-18 "hangs": every test that started a second thread
+# or forked).
 set -u
 cross=$1 build=$2 conf=$3
 shift 3
@@ -18,17 +27,42 @@ qemu=qemu-$cpu
 root=$(pwd)
 
 if command -v "$qemu" >/dev/null 2>&1; then
-  emu="$(command -v "$qemu") -L /usr/$cross"
+  emu=$(command -v "$qemu")
 elif command -v "$qemu-static" >/dev/null 2>&1; then
-  emu="$(command -v "$qemu-static") -L /usr/$cross"
+  emu=$(command -v "$qemu-static")
 elif grep -qx enabled "/proc/sys/fs/binfmt_misc/$qemu" 2>/dev/null; then
-  emu=""  # the kernel hands $cpu binaries to its registered qemu
+  emu=""  # the kernel hands $cpu binaries to its registered qemu (QEMU_LD_PREFIX below)
 else
   echo "test: SKIPPED: the $cpu suites in $build are built but not run: no $qemu on PATH"
   echo "test: (Debian: apt-get install qemu-user) and no binfmt_misc handler $qemu registered."
   exit 0
 fi
-echo "test: running the $cpu suites of $build under ${emu:-binfmt_misc $qemu}"
+
+# sysroot BINARY: the first of / (multiarch) and /usr/CROSS whose loader for BINARY loads the
+# libc.so.6 from its own directory; nothing (and the reason on stderr) when none does.
+sysroot() {
+  interp=$("$cross-readelf" -l "$1" 2>/dev/null | sed -n 's/.*program interpreter: \(.*\)]$/\1/p')
+  [ -n "$interp" ] || { echo "test: $1: no program interpreter in its ELF header" >&2; return 1; }
+  for prefix in / "/usr/$cross"; do
+    loader=${prefix%/}$interp
+    [ -e "$loader" ] || continue
+    libc=$(QEMU_LD_PREFIX=$prefix ${emu:-env} "$loader" --list "$1" 2>/dev/null |
+      sed -n 's/^[[:space:]]*libc\.so\.[0-9]* => \([^ ]*\) .*/\1/p')
+    [ -e "${prefix%/}$libc" ] && libc=${prefix%/}$libc  # qemu looks in the sysroot first
+    [ -n "$libc" ] && [ "$(dirname "$(readlink -f "$loader")")" = "$(dirname "$(readlink -f "$libc")")" ] &&
+      { echo "$prefix"; return 0; }
+    echo "test: -L $prefix: the loader $loader would load ${libc:-no libc.so.6} (another glibc build)" >&2
+  done
+  return 1
+}
+if ! root_fs=$(sysroot "$1"); then
+  echo "test: FAILED: no sysroot whose loader ($interp) and C library are one glibc build (above);"
+  echo "test: the target's libc6 (libc6:arm64 for aarch64) comes with the -dev packages: make CROSS=$cross deps"
+  exit 1
+fi
+export QEMU_LD_PREFIX="$root_fs"
+[ -n "$emu" ] && emu="$emu -L $root_fs"
+echo "test: running the $cpu suites of $build under ${emu:-binfmt_misc $qemu} (loader ${root_fs%/}$interp)"
 
 # wrap DIR BINARY: DIR/<name> execs BINARY (absolute) through the emulator.
 wrap() {
