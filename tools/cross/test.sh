@@ -38,10 +38,10 @@ else
   exit 0
 fi
 
-# sysroot BINARY: the first of / (multiarch) and /usr/CROSS whose loader for BINARY loads the
-# libc.so.6 from its own directory; nothing (and the reason on stderr) when none does.
+# sysroot BINARY: the first of / (multiarch) and /usr/CROSS whose loader ($interp) for BINARY
+# loads the libc.so.6 from its own directory; nothing (and the reason on stderr) when none does.
+interp=$("$cross-readelf" -l "$1" 2>/dev/null | sed -n 's/.*program interpreter: \(.*\)]$/\1/p')
 sysroot() {
-  interp=$("$cross-readelf" -l "$1" 2>/dev/null | sed -n 's/.*program interpreter: \(.*\)]$/\1/p')
   [ -n "$interp" ] || { echo "test: $1: no program interpreter in its ELF header" >&2; return 1; }
   for prefix in / "/usr/$cross"; do
     loader=${prefix%/}$interp
@@ -74,13 +74,35 @@ wrap() {
   chmod 0755 "$w"
 }
 
+# wrap_suite DIR BINARY: DIR/<name> runs BINARY through the emulator for at most
+# PCNL_CROSS_SUITE_TIMEOUT seconds (default 2 h, about ten times the slowest suite measured
+# under qemu on the loaded 2-core host), so that a test that does not end is a failure naming
+# the test that was running (test/run-suites.sh shows the log's last lines), not a run that
+# never closes.
+limit=${PCNL_CROSS_SUITE_TIMEOUT:-7200}
+wrap_suite() {
+  mkdir -p "$1"
+  name=$(basename "$2")
+  w="$1/$name"
+  case "$2" in /*) target=$2 ;; *) target=$root/$2 ;; esac
+  cat >"$w" <<EOF
+#!/bin/sh
+# $name under qemu-user (tools/cross/test.sh), stopped after $limit s.
+timeout -k 30 $limit $emu "$target" "\$@"
+rc=\$?
+[ "\$rc" -eq 124 ] && echo "$name: stopped after $limit s under $qemu (PCNL_CROSS_SUITE_TIMEOUT): the test above did not end"
+exit "\$rc"
+EOF
+  chmod 0755 "$w"
+}
+
 rm -rf "$build/qemu-bin" "$build/qemu-test"
 for tool in "$build"/bin/*; do
   [ -f "$tool" ] && [ -x "$tool" ] && wrap "$build/qemu-bin" "$tool"
 done
 suites=""
 for bin in "$@"; do
-  wrap "$build/qemu-test" "$bin"
+  wrap_suite "$build/qemu-test" "$bin"
   suites="$suites $build/qemu-test/$(basename "$bin")"
 done
 
