@@ -39,6 +39,13 @@ Result sh(const std::string& cmd) { return pcnl::testing::run_shell(cmd + " </de
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+/// What runs an installed program: nothing natively; under qemu-user the emulator
+/// (tools/cross/test.sh sets PCNL_EMULATOR and QEMU_LD_PREFIX; no binfmt_misc is registered).
+std::string emulator() {
+  const char* e = std::getenv("PCNL_EMULATOR");
+  return e ? std::string(e) + " " : std::string();
+}
+
 std::string text(const fs::path& f) {
   std::ifstream in(f);
   std::stringstream ss;
@@ -153,7 +160,7 @@ class MakeInstall : public ::testing::Test {
   static fs::path dest() { return tmp_ / "dest"; }
   /// The installed `tool` run from / with `env` (env(1) arguments) before it.
   static Result from_root(const std::string& env, const std::string& tool, const std::string& args) {
-    return sh("cd / && env " + env + " '" + (dest() / "usr/bin" / tool).string() + "' " + args);
+    return sh("cd / && env " + env + " " + emulator() + "'" + (dest() / "usr/bin" / tool).string() + "' " + args);
   }
   static std::string config_dir_env() { return "PCNL_CONFIG_DIR='" + (dest() / "etc/pcnl").string() + "'"; }
   static fs::path work() { return tmp_ / "work"; }
@@ -333,21 +340,20 @@ int main(int, char** argv) {
 }
 
 TEST_F(MakeInstall, AnInstalledToolRunsAndFindsItsScriptOutsideTheRepository) {
-  if (std::getenv("PCNL_EMULATOR")) GTEST_SKIP() << "under " << std::getenv("PCNL_EMULATOR") << ": installed target binaries";
-  const std::string bin = (dest() / "usr/bin").string(), w = work().string();
-  const Result help = sh("cd '" + w + "' && '" + bin + "/pcnl-ik' --help");
+  const std::string bin = emulator() + "'" + (dest() / "usr/bin").string(), w = work().string();
+  const Result help = sh("cd '" + w + "' && " + bin + "/pcnl-ik' --help");
   EXPECT_EQ(help.status, 0) << help.out;
   std::ofstream demo(work() / "demo.csv");
   demo << "t_s,x_m,y_m,z_m\n";
   for (int i = 0; i <= 100; ++i) demo << i << ",0.2,0," << 0.1 - i * 0.0005 << '\n';
   demo.close();
   const Result built =
-      sh("cd '" + w + "' && '" + bin + "/pcnl-field' build --demos demo.csv --out demo.field --resolution 6 --config '" +
+      sh("cd '" + w + "' && " + bin + "/pcnl-field' build --demos demo.csv --out demo.field --resolution 6 --config '" +
          (dest() / "etc/pcnl/field.toml").string() + "'");
   ASSERT_EQ(built.status, 0) << built.out;
   if (sh("test -x /usr/bin/python3 || command -v python3").status != 0) GTEST_SKIP() << "no python3: the plot script not run";
   // Result from a directory without tools/: only the installed copy can be found.
-  const Result plot = sh("cd '" + w + "' && '" + bin + "/pcnl-field' plot demo.field --out slice.png");
+  const Result plot = sh("cd '" + w + "' && " + bin + "/pcnl-field' plot demo.field --out slice.png");
   const std::string script = dest().string() + "/usr/share/pcnl/pcnl-field/plot_slice.py";
   if (plot.status == 0) {
     EXPECT_TRUE(fs::exists(work() / "slice.png")) << plot.out;
