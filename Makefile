@@ -314,7 +314,8 @@ help:
 	@echo "  CI=true                   warnings are errors"
 	@echo "  CROSS=aarch64-linux-gnu   build for the arm64 box into build/aarch64-\$$CONF/ (Debian cross toolchain, arm64"
 	@echo "                            multiarch -dev packages); with test, run the suites under qemu-user"
-	@echo "                            (SUITES=\"unit fsm\" builds and runs those alone)"
+	@echo "                            (SUITES=\"unit fsm\" builds and runs those alone; each suite stops after"
+	@echo "                            PCNL_CROSS_SUITE_TIMEOUT s, default 7200)"
 
 clean:
 	rm -rf build
