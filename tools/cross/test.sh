@@ -5,7 +5,7 @@
 #   tools/cross/test.sh CROSS BUILD CONF SUITE_BINARY...
 #
 # Every target binary runs through a wrapper script (BUILD/qemu-test/<suite>, BUILD/qemu-bin/<tool>)
-# that execs `qemu-<cpu> -L /usr/<CROSS>` on it, so nothing needs binfmt_misc (nor root); the
+# that runs `qemu-<cpu> -L <sysroot>` on it, so nothing needs binfmt_misc (nor root); the
 # suites find the wrapped tools through PCNL_BIN_DIR=BUILD/qemu-bin, whose parent is still BUILD.
 # Without qemu-<cpu> (or a binfmt_misc handler for it) the run is skipped with a message and
 # exit 0: the cross build itself has been made and checked by the compiler. PCNL_EMULATOR tells
