@@ -28,6 +28,19 @@ namespace fs = std::filesystem;
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+/// `out` without pcnld's journal lines (`pcnld: t 0.511 s: …` on stderr), which its writer
+/// thread prints when it gets to them: under qemu-user, between a script line and its reply.
+std::string without_journal(const std::string& out) {
+  std::string kept;
+  std::size_t at = 0;
+  while (at < out.size()) {
+    const std::size_t end = std::min(out.find('\n', at), out.size());
+    if (out.compare(at, 9, "pcnld: t ") != 0) kept.append(out, at, end + 1 - at);
+    at = end + 1;
+  }
+  return kept;
+}
+
 /// pcnld on the simulated box, real time, its socket in the test's temporary directory.
 struct Daemon {
   std::string dir, sock;
@@ -125,7 +138,7 @@ TEST(PcnldConsole, AScriptsSimLinesAreAnsweredAsTheConsolesAndAnUnknownOneStopsI
       run_tool("pcnld", "--config config/sim.toml --virtual-time --socket '' --log " + dir + "/run.log --script " + script);
   // THEN the first is done, the second stops the script with the list of actions, status never runs
   EXPECT_EQ(r.status, 1) << r.out;
-  EXPECT_TRUE(has(r.out, "> sim pedal release\nok sim pedal release")) << r.out;
+  EXPECT_TRUE(has(without_journal(r.out), "> sim pedal release\nok sim pedal release")) << r.out;
   EXPECT_TRUE(has(r.out, "error: sim pedal stamp: unknown action; expected one of: pedal press|release")) << r.out;
   EXPECT_FALSE(has(r.out, "> status")) << r.out;
 }
