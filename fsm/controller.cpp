@@ -95,7 +95,9 @@ Controller::Controller(RunnerDevices devices, const kin::ChainParams& chain, con
       tick_clock_(tick_clock),
       sink_(sink),
       period_(period),
-      demo_(std::make_unique<hal::SpscRing<DemoSample, 16384>>()) {
+      demo_(std::make_unique<hal::SpscRing<DemoSample, 16384>>()),
+      design_(chain),
+      chain_(chain) {
   phases_.set_force_limit(0.9 * limits.guidance_force_max);
 }
 
@@ -123,15 +125,28 @@ bool Controller::replace_route(const plan::AccessRoute* route, int candidate, Re
   candidate_ = candidate;
   phases_.set_route(route);
   runner_.load_plan(candidate_ + 1, candidate_);
-  runner_.register_entry(route_->entry);
+  // A route prepared after a verified registration is in the base frame already: its entry
+  // replaces the registered one (System::install_plan checked the hashes); otherwise it is a
+  // base-frame scenario's route, used as it is.
+  const ProcedureMachine& m = runner_.machine();
+  if (m.registered() && !m.registration_skipped()) runner_.set_registration({route_->entry, true});
+  else if (base_frame_skip_) runner_.set_registration({route_->entry, false});
   return true;
+}
+
+void Controller::install_registered_route(const plan::AccessRoute* route, int candidate) noexcept {
+  if (!route) return;
+  route_ = route;
+  candidate_ = candidate;
+  phases_.set_route(route);
+  runner_.set_registration({route_->entry, true});
 }
 
 void Controller::start() {
   runner_.start();
   if (route_) {
     runner_.load_plan(candidate_ + 1, candidate_);
-    runner_.register_entry(route_->entry);
+    if (base_frame_skip_) runner_.set_registration({route_->entry, false});
   }
 }
 
@@ -145,6 +160,10 @@ TickReport Controller::tick(std::int64_t now_ns) noexcept {
   if (ticks_ == 0) start_ns_ = now_ns;
   now_ns_ = now_ns;
   const TickReport r = runner_.tick(now_ns, last_duration_);
+  const ProcedureMachine& m = runner_.machine();
+  if (m.is_in(&ProcedureMachine::setup)) session_.feed(now_ns, runner_.snapshot().q_measured, runner_.snapshot().tip_measured);
+  if (m.suspect() && !was_suspect_) session_.mark_suspect();  // an e-stop or collision: verify again
+  was_suspect_ = m.suspect();
   if (!moves(r.mode) && r.mode != MotionMode::align) {
     phases_.observe(runner_.snapshot().tip_measured, route_ ? route_->entry : kin::Vec3::Zero());
   }
@@ -295,6 +314,9 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.num(max_duration_ * 1e6, "%.1f");
   w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}", static_cast<unsigned long long>(dropped_),
         static_cast<unsigned long long>(events_dropped_));
+  char setup[1024];
+  setup_json(setup, sizeof setup);
+  w.put(",\"setup\":%s", setup);
   latched_detail(w, m.latch());
   w.put("}");
 }
@@ -356,6 +378,10 @@ void Controller::command(const control::Command& c, Reply& out) noexcept {
     case control::CommandKind::load_plan:  // prepared off the loop, installed by fsm::System::install_plan
       std::snprintf(out.data(), out.size(), "refused: load-plan: plans are loaded by pcnld's console (fsm::System)");
       return;
+    case control::CommandKind::setup:
+    case control::CommandKind::calibrate:
+    case control::CommandKind::reg:
+    case control::CommandKind::jog: return setup_command(c, out);
     case control::CommandKind::sim:  // the console acts on the world itself (tools/pcnld/console.cpp)
       std::snprintf(out.data(), out.size(), "refused: sim: the simulated devices are acted on by pcnld's console");
       return;

@@ -28,6 +28,8 @@
 #include "hal/spsc_ring.hpp"
 #include "hal/world.hpp"
 #include "src/control/command.hpp"
+#include "src/reg/setup_session.hpp"
+#include "src/telemetry/event.hpp"
 #include "src/telemetry/record.hpp"
 
 namespace pcnl::fsm {
@@ -73,7 +75,45 @@ class Controller {
   /// Whether the procedure is in Standby (where a plan may be loaded); if not, `why` says so
   /// ("refused: load-plan: only in Standby, and the procedure is in …").
   bool standby_or_refuse(Reply& why) const noexcept;
+  /// After a verification, between ticks in Setup: the route prepared again in the base frame
+  /// with the calibrated tool replaces the current one, and its entry is the registered one.
+  void install_registered_route(const plan::AccessRoute* route, int candidate) noexcept;
   void start();
+
+  // ---------------------------------------------------------------- Setup (specs/registration.md §5)
+  /// Before start(): the acceptance limits, the scenario's fiducials and targets (its frame), the
+  /// design chain (what `calibrate invalidate` returns to). Allocates nothing after construction.
+  void configure_setup(const reg::CalibrationLimits& cal, const reg::RegistrationLimits& reg, const reg::StillRule& still,
+                       const reg::SessionFiducial* fiducials, int n, const reg::TargetSet& targets,
+                       const kin::ChainParams& design) noexcept;
+  /// A base-frame scenario on a simulated box (or [setup] allow_base_frame_scenario): its route
+  /// is registered as it is, without Setup (specs/registration.md §5.4). Before start().
+  void set_base_frame_skip(bool skip) noexcept { base_frame_skip_ = skip; }
+  bool base_frame_skip() const { return base_frame_skip_; }
+  const reg::SetupSession& session() const { return session_; }
+  reg::SetupSession& session() { return session_; }
+  const reg::TargetSet& setup_targets() const { return targets_; }
+  /// Setup's figures as one JSON object ("points held, residual/FRE, predicted TRE, guard") into
+  /// out; returns its length. Also status's "setup" member.
+  std::size_t setup_json(char* out, std::size_t size) const noexcept;
+  /// In Setup: no setup move under way and the tool still long enough to record (§5.3).
+  bool setup_still() const noexcept { return runner_.machine().is_in(&ProcedureMachine::setup) && !phases_.setup_moving() && session_.still().still; }
+  /// The status line's setup text: "calibration 8 poses, 0.21 mm RMS; registration 6/6 fit, FRE …".
+  std::size_t setup_text(char* out, std::size_t size) const noexcept;
+  /// Between ticks: the tool frame in use from the next tick on (the runner's FK, the
+  /// controllers' IK); `calibrated` false: the design frame again.
+  void install_tool(const kin::ToolFrame& tool, bool calibrated) noexcept;
+  const kin::ChainParams& chain_params() const { return chain_; }
+  /// `sim touch NAME [K]` between ticks: the world's oracle joints for the divot's pose K or the
+  /// fiducial NAME, and a setup move there; the reply says how long it takes. Setup only.
+  void sim_touch(hal::World& world, const char* args, Reply& out) noexcept;
+  /// `sim truth`: the calibration and registration against the simulated phantom's truth (tool
+  /// tip and axis error, rotation, error at the centroid and at each target, the true tip to each
+  /// target now), "key value" pairs in mm and deg.
+  void sim_truth(const hal::World& world, Reply& out) const noexcept;
+  /// A setup event (src/telemetry/event.hpp) with the reply text; between ticks or from the
+  /// loop's install of an off-loop job.
+  void setup_event(telemetry::SetupAction a, int index, double value, std::uint64_t hash, const char* text) noexcept;
 
   /// One control tick at now_ns.
   TickReport tick(std::int64_t now_ns) noexcept;
@@ -119,6 +159,12 @@ class Controller {
   void emit_events(safety::InterlockMask latched) noexcept;
   void emit_trips(safety::InterlockMask fresh) noexcept;
   void emit_devices() noexcept;
+  void setup_command(const control::Command& c, Reply& out) noexcept;
+  void calibrate_command(const control::Command& c, Reply& out) noexcept;
+  void register_command(const control::Command& c, Reply& out) noexcept;
+  void jog_command(const control::Command& c, Reply& out) noexcept;
+  /// FK of joints q with the tool in use: the tip and the flange pose.
+  void forward(const kin::Joints& q, kin::ChainState& out) const noexcept;
 
   RunnerDevices devices_;
   PhaseControllers phases_;
@@ -140,6 +186,11 @@ class Controller {
   std::atomic<std::uint32_t> epoch_{0};
   std::unique_ptr<hal::SpscRing<DemoSample, 16384>> demo_;
   std::int64_t now_ns_ = 0, start_ns_ = 0;
+  reg::SetupSession session_;
+  reg::TargetSet targets_;
+  kin::ChainParams design_, chain_;
+  bool was_suspect_ = false;
+  bool base_frame_skip_ = true;
 };
 
 }  // namespace pcnl::fsm

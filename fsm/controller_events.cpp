@@ -96,7 +96,8 @@ void Controller::log_command(const char* who, const control::Command& c, const c
   telemetry::EventRecord e;
   e.kind = telemetry::EventKind::command;
   if (c.kind == control::CommandKind::select_path) e.say("%s: %s %d -> %s", who, control::name(c.kind), c.arg, reply);
-  else if (c.kind == control::CommandKind::sim || c.kind == control::CommandKind::load_plan)
+  else if (c.kind == control::CommandKind::sim || c.kind == control::CommandKind::load_plan ||
+           c.kind == control::CommandKind::calibrate || c.kind == control::CommandKind::reg || c.kind == control::CommandKind::jog)
     e.say("%s: %s %s -> %s", who, control::name(c.kind), c.text.data(), reply);
   else e.say("%s: %s -> %s", who, control::name(c.kind), reply);
   emit(e);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 namespace pcnl::fsm {
 
 namespace {
@@ -13,6 +15,9 @@ constexpr double kMinNavDepth = 0.005;   // [m] teleoperation never pulls the ti
 constexpr double kSettledJoint = 0.004;  // [rad] approach done: every joint this close
 constexpr int kStillTicks = 50;          // aligned: still for this many ticks
 constexpr std::size_t kWindow = 40;      // route points searched around the last nearest one
+constexpr double kSetupTipSpeed = 0.010;  // [m/s] Setup: the tip's speed limit (specs/registration.md §5.3)
+constexpr double kSetupTurnRate = 10.0 * M_PI / 180.0;  // [rad/s] Setup: the flange's turn rate
+constexpr int kSetupSamples = 16;         // FK samples along a setup move's joint path
 
 double min_jerk(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -54,6 +59,7 @@ void PhaseControllers::update(const MotionInput& in, MotionDemand& out) noexcept
     q_last_ = in.arm.measured_js;
     t_ = 0.0;
   }
+  if (in.mode == MotionMode::setup) return setup_motion(in, out);  // needs no route
   if (!route_) {  // nothing to follow: hold (the machine does not start a procedure without a plan)
     out.has_target = false;
     return;
@@ -111,6 +117,59 @@ void PhaseControllers::approach(const MotionInput& in, MotionDemand& out) noexce
   live_.aim = route_->standoff;
   live_.autonomous = true;
   out.goal_reached = t_ >= duration_ && (in.arm.measured_js - goal).cwiseAbs().maxCoeff() < kSettledJoint;
+}
+
+// ----------------------------------------------------------------------------- setup
+
+void PhaseControllers::set_chain(const kin::ChainParams& chain) noexcept {
+  chain_ = kin::Chain(chain);
+  const kin::RcmIk ik(chain, ik_.limits(), ik_.params());
+  ik_ = ik;
+}
+
+// The joint path's tip length and flange turn, sampled: the duration keeps both under the setup
+// limits at the minimum-jerk peak (1.875 × the mean speed), and every joint under the approach speed.
+double PhaseControllers::set_setup_goal(const kin::Joints& from, const kin::Joints& to) noexcept {
+  double length = 0.0, turn = 0.0;
+  kin::ChainState a, b;
+  chain_.forward(from, kShaft, a);
+  for (int k = 1; k <= kSetupSamples; ++k) {
+    chain_.forward(from + (to - from) * (static_cast<double>(k) / kSetupSamples), kShaft, b);
+    length += (b.tip - a.tip).norm();
+    const Eigen::AngleAxisd d(a.flange_rotation.transpose() * b.flange_rotation);
+    turn += std::abs(d.angle());
+    a = b;
+  }
+  const double span = (to - from).cwiseAbs().maxCoeff();
+  const double mean = std::max({length / kSetupTipSpeed, turn / kSetupTurnRate, span / ph_.approach_speed});
+  setup_next_ = to;
+  setup_next_duration_ = std::max(0.3, 1.875 * mean);
+  setup_pending_ = true;
+  return setup_next_duration_;
+}
+
+void PhaseControllers::setup_motion(const MotionInput& in, MotionDemand& out) noexcept {
+  if (in.entered) {  // hold where the arm is
+    setup_from_ = setup_goal_ = in.arm.measured_js;
+    setup_t_ = setup_duration_ = 0.0;
+  }
+  if (setup_pending_) {  // a new goal: from where the last setpoint was
+    setup_from_ = in.entered ? in.arm.measured_js : q_last_;
+    setup_goal_ = setup_next_;
+    setup_duration_ = setup_next_duration_;
+    setup_t_ = 0.0;
+    setup_pending_ = false;
+  }
+  setup_t_ = std::min(setup_t_ + dt_, std::max(setup_duration_, dt_));
+  const double x = setup_duration_ > 0 ? min_jerk(setup_t_ / setup_duration_) : 1.0;
+  const kin::Joints q = setup_from_ + x * (setup_goal_ - setup_from_);
+  chain_.forward(q, kShaft, fk_);
+  out.has_target = true;
+  out.q_target = q;
+  out.tip_target = fk_.tip;
+  q_last_ = q;
+  live_.planned = fk_.tip;
+  live_.aim = fk_.tip;
 }
 
 // ----------------------------------------------------------------------------- the route

@@ -15,6 +15,9 @@
 //   teleop        RCM-constrained teleoperation inside the kidney with the guidance field's force
 //   retract       straight back to the calyx, then back along the route to the stand-off pose,
 //                 where the RCM is released; done there
+//   setup         Setup's motion: holds where the arm is, and moves only to a goal the console
+//                 set (jog, a simulated touch's goto) in joint space at setup speed — tip
+//                 ≤ 10 mm/s, flange ≤ 10°/s along the whole joint path (minimum jerk)
 // Teleoperation: tip = anchor + scale · R · (handle − handle anchor), rate-limited; the clutch
 // button decouples (the tip holds, the anchors follow the hand). Outside the body the tip is
 // kept on the entry axis; inside, the shaft passes through the registered entry point.
@@ -58,12 +61,21 @@ class PhaseControllers final : public MotionSource {
   bool has_field() const { return field_ != nullptr; }
 
   void update(const MotionInput& in, MotionDemand& out) noexcept override;
+  /// Setup, between ticks: from joints `from` (where the arm is) to `to` at setup speed; the
+  /// move starts at the next setup tick. Returns its duration [s].
+  double set_setup_goal(const kin::Joints& from, const kin::Joints& to) noexcept;
+  /// Whether a setup move is under way (its goal not reached yet).
+  bool setup_moving() const { return setup_pending_ || setup_t_ < setup_duration_; }
+  /// The tool frame in use (a calibration installed), between ticks.
+  void set_chain(const kin::ChainParams& chain) noexcept;
+  const kin::RcmIk& ik() const { return ik_; }
   /// Outside the moving modes: keeps the live figures current (tip, depth, deviation).
   void observe(const kin::Vec3& tip, const kin::Vec3& entry) noexcept;
   const PhaseLive& live() const { return live_; }
 
  private:
   void approach(const MotionInput& in, MotionDemand& out) noexcept;
+  void setup_motion(const MotionInput& in, MotionDemand& out) noexcept;
   void follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept;
   void align(const MotionInput& in, MotionDemand& out) noexcept;
   void teleoperate(const MotionInput& in, MotionDemand& out) noexcept;
@@ -91,6 +103,10 @@ class PhaseControllers final : public MotionSource {
   // approach
   kin::Joints q_from_ = kin::Joints::Zero();
   double t_ = 0.0, duration_ = 0.0;
+  // setup moves
+  kin::Joints setup_from_ = kin::Joints::Zero(), setup_goal_ = kin::Joints::Zero(), setup_next_ = kin::Joints::Zero();
+  double setup_t_ = 0.0, setup_duration_ = 0.0, setup_next_duration_ = 0.0;
+  bool setup_pending_ = false;
   // route following
   double s_ = 0.0;
   std::size_t cursor_ = 0;

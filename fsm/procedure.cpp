@@ -132,9 +132,17 @@ State ProcedureMachine::fault_state(Reaction r) const {
   }
 }
 
+void ProcedureMachine::note_suspect(Reaction r, int interlock) {
+  // An e-stop or a collision (the arm did not follow its command) may have moved the base or
+  // the patient: the registration must be verified again before a procedure.
+  if (r == Reaction::estop || interlock == static_cast<int>(Interlock::joint_divergence)) suspect_ = true;
+}
+
 Ret ProcedureMachine::to_fault(FaultCause cause, Reaction r) {
   // Action before the exit chain: state() is still the leaf we are leaving.
-  fault_interrupted_procedure_ = is_in(&procedure) || is_in(&paused);
+  if (is_in(&setup)) setup_interrupted_ = true;
+  fault_interrupted_procedure_ = is_in(&procedure) || (is_in(&paused) && !setup_interrupted_);
+  if (cause == FaultCause::console_estop) suspect_ = true;
   fault_cause_ = cause;
   fault_reaction_ = r;
   return tran(fault_state(r));
@@ -142,6 +150,7 @@ Ret ProcedureMachine::to_fault(FaultCause cause, Reaction r) {
 
 Ret ProcedureMachine::on_trip(const Event& e) {
   const Reaction r = reactions_[e.sig - kTripFirst];
+  note_suspect(r, e.sig - kTripFirst);
   return to_fault(FaultCause::interlock, r);
 }
 
@@ -199,6 +208,25 @@ State ProcedureMachine::resume_target() const {
   if (leaf == &teleop) return &navigation_aligning;
   if (leaf == &inserting && puncture_mode_ == PunctureMode::teleop) return &puncture_aligning;
   return leaf;
+}
+
+State ProcedureMachine::setup_resume_target() const {
+  const State step = history(&setup, &tool_calibration);
+  State leaf = nullptr;
+  if (step == &tool_calibration) leaf = history(&tool_calibration, &cal_collecting);
+  else if (step == &registration) leaf = history(&registration, &reg_touching);
+  else leaf = history(&verification, &ver_touching);
+  // A step solved before may no longer hold (an e-stop made the registration suspect).
+  if (leaf == &cal_solved && !calibrated_) return &cal_collecting;
+  if (leaf == &reg_solved && !reg_solved_) return &reg_touching;
+  if (leaf == &verified && suspect_) return &ver_touching;
+  return leaf;
+}
+
+State ProcedureMachine::setup_entry() const {
+  if (!calibrated_) return &cal_collecting;
+  if (!reg_solved_) return &reg_touching;
+  return &ver_touching;
 }
 
 }  // namespace pcnl::fsm

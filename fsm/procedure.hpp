@@ -6,6 +6,10 @@
 //   root
 //   ├── Boot ── Connecting                   devices come up (device_up events)
 //   ├── Standby                              plan loaded + selected, entry registered; step
+//   ├── Setup                                tool calibration, registration, verification
+//   │   ├── ToolCalibration ── Collecting → Solved        (calibrate solve; step)
+//   │   ├── Registration    ── Touching → Solved          (register solve; step)
+//   │   └── Verification    ── Touching → Verified        (register verify; step → Standby)
 //   ├── Procedure                            interlocks armed, pedal needed for motion
 //   │   ├── Incision   ── Approach → AwaitIncision          (goal_reached; step = incision made)
 //   │   ├── Puncture   ── [Aligning →] Inserting → AtCalyx   (teleop puncture aligns first)
@@ -55,7 +59,13 @@ enum ProcedureSignal : Signal {
   kAligned,         ///< teleop alignment: small error and operator present
   kPlanLoaded,      ///< arg = number of candidate paths
   kPlanSelected,    ///< arg = candidate index
-  kRegistered,      ///< entry point and anatomy registered to the base frame
+  kRegistered,      ///< entry point and anatomy registered to the base frame (arg 1: a base-frame scenario's skip)
+  kSetup,           ///< console `setup`: Standby → Setup
+  kCalibrated,      ///< an accepted tool calibration installed (arg 1: from a file: on to Registration)
+  kCalReopen,       ///< the calibration no longer holds (poses changed, invalidated): back to Collecting
+  kRegSolved,       ///< an accepted registration solve installed
+  kRegReopen,       ///< the registration no longer holds (touches changed): back to Touching
+  kVerified,        ///< a passing verification installed (arg 1: a verified registration file)
   kTripFirst = 32,  ///< kTripFirst + Interlock: that interlock tripped
 };
 constexpr Signal trip_signal(safety::Interlock i) { return static_cast<Signal>(kTripFirst + static_cast<int>(i)); }
@@ -71,12 +81,13 @@ enum class MotionMode : std::uint8_t {
   insert_teleop,  ///< guided teleop insertion through the entry point
   teleop,         ///< RCM-constrained teleop with the guidance field
   retract,        ///< autonomous withdrawal to the stand-off pose
+  setup,          ///< Setup: moves only to the console's goal (jog, goto) at setup speed
   stop,           ///< controlled or emergency stop: clear motion, then power off
 };
 const char* to_string(MotionMode m) noexcept;
 constexpr bool moves(MotionMode m) {
   return m == MotionMode::approach || m == MotionMode::insert_auto || m == MotionMode::insert_teleop || m == MotionMode::teleop ||
-         m == MotionMode::retract;
+         m == MotionMode::retract || m == MotionMode::setup;
 }
 constexpr bool renders_force(MotionMode m) {
   return m == MotionMode::align || m == MotionMode::insert_teleop || m == MotionMode::teleop;
@@ -124,6 +135,16 @@ class ProcedureMachine : public Hsm {
   int offered_plan() const { return offered_; }
   void offer_plan(int candidate) noexcept { offered_ = candidate; }
   std::uint32_t completed_procedures() const { return completed_; }
+  /// Setup's progress as the machine keeps it (the figures are the controller's session).
+  bool calibrated() const { return calibrated_; }
+  bool registration_solved() const { return reg_solved_; }
+  /// A verified registration (or a base-frame scenario's skip) is in force.
+  bool registered() const { return registered_; }
+  /// After an e-stop or a collision fault: Standby's step needs a fresh `register verify`.
+  bool suspect() const { return suspect_ && !registration_skipped_; }
+  bool registration_skipped() const { return registration_skipped_; }
+  /// Interrupted Setup (Paused or Fault from it): resume returns into its sub-state.
+  bool setup_interrupted() const { return setup_interrupted_; }
 
   // ------------------------------------------------------------------ the console
   /// Why `step` would be refused now, or nullptr when it would advance. Written into an
@@ -162,6 +183,16 @@ class ProcedureMachine : public Hsm {
   static Ret safe_hold(Hsm& h, const Event& e);
   static Ret controlled_stop(Hsm& h, const Event& e);
   static Ret estop(Hsm& h, const Event& e);
+  static Ret setup(Hsm& h, const Event& e);
+  static Ret tool_calibration(Hsm& h, const Event& e);
+  static Ret cal_collecting(Hsm& h, const Event& e);
+  static Ret cal_solved(Hsm& h, const Event& e);
+  static Ret registration(Hsm& h, const Event& e);
+  static Ret reg_touching(Hsm& h, const Event& e);
+  static Ret reg_solved(Hsm& h, const Event& e);
+  static Ret verification(Hsm& h, const Event& e);
+  static Ret ver_touching(Hsm& h, const Event& e);
+  static Ret verified(Hsm& h, const Event& e);
 
  private:
   static ProcedureMachine& me(Hsm& h) { return static_cast<ProcedureMachine&>(h); }
@@ -172,6 +203,10 @@ class ProcedureMachine : public Hsm {
   Ret on_trip(const Event& e);
   State fault_state(safety::Reaction r) const;
   State resume_target() const;
+  State setup_resume_target() const;
+  /// Where `setup` enters: the first step not done yet.
+  State setup_entry() const;
+  void note_suspect(safety::Reaction r, int interlock);
   const char* blocker_for_motion(State target) const;
   /// Why an abort cannot retract now (the arm or the node down, the pedal), or nullptr.
   const char* blocker_for_retraction() const;
@@ -196,6 +231,9 @@ class ProcedureMachine : public Hsm {
   int selected_ = -1;
   int offered_ = -1;
   bool registered_ = false;
+  bool calibrated_ = false, reg_solved_ = false, suspect_ = false;
+  bool registration_skipped_ = false;  ///< registered_ by a base-frame scenario's skip, not a verification
+  bool setup_interrupted_ = false;
   bool tool_inside_ = false;
   bool fault_interrupted_procedure_ = false;
   PunctureMode puncture_mode_ = PunctureMode::autonomous;

@@ -18,6 +18,7 @@ const char* to_string(MotionMode m) noexcept {
     case MotionMode::insert_teleop: return "insert_teleop";
     case MotionMode::teleop: return "teleop";
     case MotionMode::retract: return "retract";
+    case MotionMode::setup: return "setup";
     case MotionMode::stop: return "stop";
   }
   return "?";
@@ -66,7 +67,12 @@ const char* ProcedureMachine::why_not_step() const noexcept {
       else std::snprintf(why_.data(), why_.size(), "no path selected: select-path 0 to %d", plan_candidates_ - 1);
       return why_.data();
     }
-    if (!registered_) return say("entry point not registered to the robot base frame");
+    if (!registered_)
+      return say(
+          "no verified registration: setup (tool calibration, registration, verification), or register use FILE in "
+          "Setup");
+    if (suspect_ && !registration_skipped_)
+      return say("the registration is suspect after an e-stop or collision: setup, then register verify (one check touch)");
     if (latch_.latched()) return say("an interlock is latched: reset first");
     return blocker_for_motion(&approach);
   }
@@ -86,6 +92,11 @@ const char* ProcedureMachine::why_not_step() const noexcept {
   if (s == &teleop) return blocker_for_motion(&withdrawing);
   if (s == &withdrawing) return say("the tool is still being withdrawn");
   if (s == &paused) return say("paused: resume (or abort) first");
+  if (s == &cal_collecting)
+    return say("tool calibration: seat the tip in the divot, calibrate add per pose (≥ 4, tilted two ways), then calibrate solve");
+  if (s == &reg_touching) return say("registration: register touch NAME for each fit fiducial (≥ 4), then register solve");
+  if (s == &ver_touching) return say("verification: touch a check fiducial, then register verify NAME");
+  if (s == &cal_solved || s == &reg_solved || s == &verified) return nullptr;
   if (is_in(&fault)) {
     std::snprintf(why_.data(), why_.size(), "in Fault (%.*s): reset first",
                   static_cast<int>(safety::name(fault_reaction_).size()), safety::name(fault_reaction_).data());
@@ -103,6 +114,9 @@ const char* ProcedureMachine::next_step_text() const noexcept {
   if (s == &at_calyx) return "navigation: align the handle, then steer the tip to the stone with guidance";
   if (s == &teleop) return "retraction: the robot withdraws the tool along the route";
   if (s == &complete) return "a new procedure: back to Standby";
+  if (s == &cal_solved) return "registration: touch the fiducials with the calibrated tool";
+  if (s == &reg_solved) return "verification: touch a check fiducial left out of the fit";
+  if (s == &verified) return "back to Standby with the verified registration in force";
   return "";
 }
 

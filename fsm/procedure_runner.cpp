@@ -79,7 +79,10 @@ TickReport ProcedureRunner::tick(std::int64_t now_ns, double last_tick_duration)
   }
   s.guidance_force = demand.force;
   s.last_tick_duration = last_tick_duration;
-  eval_ = safety::evaluate(s, limits_, joint_limits_, machine_.checked(), anatomy_);
+  // Setup disarms the scenario's anatomy (image-frame regions, not registered yet: §5.1); the
+  // safety config's base-frame regions, the workspace box and the limits stay armed.
+  const safety::Anatomy* anatomy = machine_.is_in(&ProcedureMachine::setup) ? nullptr : anatomy_;
+  eval_ = safety::evaluate(s, limits_, joint_limits_, machine_.checked(), anatomy);
 
   TickReport report;
   report.tripped = machine_.observe(eval_, node_.pedal_enable && !node_.pedal_panic, now_ns);
@@ -223,11 +226,16 @@ CommandResult ProcedureRunner::set_puncture_mode(PunctureMode m) noexcept {
   return result(ok, machine_.refusal());
 }
 
-CommandResult ProcedureRunner::register_entry(const kin::Vec3& entry_point) noexcept {
-  if (!entry_point.allFinite()) return result(false, "register: the entry point is not finite");
-  const CommandResult r = command(kRegistered);
+CommandResult ProcedureRunner::set_registration(const Registration& reg) noexcept {
+  if (!reg.entry_point.allFinite()) return result(false, "register: the entry point is not finite");
+  if (machine_.is_in(&ProcedureMachine::setup)) {
+    entry_point_ = reg.entry_point;
+    entry_registered_ = true;
+    return result(true, nullptr);
+  }
+  const CommandResult r = command(kRegistered, reg.verified ? 0 : 1);
   if (r.accepted) {
-    entry_point_ = entry_point;
+    entry_point_ = reg.entry_point;
     entry_registered_ = true;
   }
   return r;

@@ -79,6 +79,15 @@ struct CommandResult {
   const char* message() const { return text.data(); }
 };
 
+/// What the runner needs of a registration (specs/registration.md §5.1): the skin entry point in
+/// the base frame, and whether a verified registration put it there (false: a base-frame
+/// scenario on a simulated box, or with [setup] allow_base_frame_scenario, used as it is).
+/// Whose hashes match the loaded plan is the caller's check (fsm::System, reg::check_chain).
+struct Registration {
+  kin::Vec3 entry_point = kin::Vec3::Zero();  ///< [m] base frame
+  bool verified = false;
+};
+
 struct RunnerStatus {
   std::array<char, 96> path{};      ///< "Procedure/Navigation/Teleop"
   std::array<char, 192> why_not{};  ///< why step is refused now ("" when it would advance)
@@ -120,11 +129,18 @@ class ProcedureRunner {
     return command(kPlanLoaded, candidates);
   }
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
-  /// The skin entry point [m, base frame] from registration.
-  CommandResult register_entry(const kin::Vec3& entry_point) noexcept;
+  /// The registration in force: its entry point [m, base frame] from now on; in Boot or Standby
+  /// it posts kRegistered (a verified one, or a base-frame skip). In Setup it only stores the
+  /// entry: the step from Verified posts the registration.
+  CommandResult set_registration(const Registration& r) noexcept;
+  /// The tool frame in use (a calibration installed), between ticks: FK from the next tick on.
+  void set_chain(const kin::ChainParams& chain) noexcept { chain_ = kin::Chain(chain); }
+  const kin::Chain& chain() const { return chain_; }
   /// The scenario's structures guarded at run time (src/safety/anatomy.hpp); null: none. The
   /// anatomy must outlive the runner; set it before the first tick.
   void set_anatomy(const safety::Anatomy* anatomy) noexcept { anatomy_ = anatomy; }
+  /// Any other signal of the machine (Setup's kSetup, kCalibrated, …), as a console command.
+  CommandResult command_signal(Signal sig, std::int32_t arg = 0) noexcept { return command(sig, arg); }
   /// Only in Boot or Standby.
   CommandResult set_puncture_mode(PunctureMode m) noexcept;
   RunnerStatus status() const noexcept;

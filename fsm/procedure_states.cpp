@@ -35,6 +35,12 @@ Ret ProcedureMachine::root(Hsm& h, const Event& e) {
     case kPlanLoaded:
     case kPlanSelected:
     case kRegistered: return m.refuse("plans and registration change only in Boot or Standby");
+    case kSetup: return m.refuse("setup: only from Standby");
+    case kCalibrated:
+    case kCalReopen:
+    case kRegSolved:
+    case kRegReopen:
+    case kVerified: return m.refuse("setup: not in Setup (setup from Standby first)");
   }
   return m.super(&Hsm::top);
 }
@@ -65,8 +71,21 @@ Ret ProcedureMachine::connecting(Hsm& h, const Event& e) {
 Ret ProcedureMachine::standby(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   switch (e.sig) {
-    case kEntrySignal:
+    case kEntrySignal: m.setup_interrupted_ = false; return m.handled();
     case kExitSignal: return m.handled();
+    case kSetup: {
+      if (!m.all_devices_up()) {
+        char devices[64];
+        return m.refuse_fmt("setup: devices not up: %s", m.missing_devices(devices, sizeof devices));
+      }
+      if (m.latch_.latched()) return m.refuse("setup: an interlock is latched: reset first");
+      const State target = m.setup_entry();
+      if (const char* why = m.blocker_for_motion(target)) return m.refuse_fmt("setup: %s", why);
+      return m.tran(target);
+    }
+    case kCalReopen:  // calibrate invalidate: the tool was re-mounted
+      m.calibrated_ = m.reg_solved_ = m.registered_ = false;
+      return m.handled();
     case kStep: {
       if (const char* why = m.why_not_step()) return m.refuse(why);
       return m.tran(&procedure);
@@ -87,7 +106,11 @@ Ret ProcedureMachine::standby(Hsm& h, const Event& e) {
       }
       m.selected_ = e.arg;
       return m.handled();
-    case kRegistered: m.registered_ = true; return m.handled();
+    case kRegistered:
+      m.registered_ = true;
+      m.registration_skipped_ = e.arg == 1;  // a base-frame scenario on a simulated box: nothing to verify
+      if (e.arg == 0) m.suspect_ = false;
+      return m.handled();
   }
   return m.super(&root);
 }
@@ -269,7 +292,7 @@ Ret ProcedureMachine::paused(Hsm& h, const Event& e) {
             m.missing_devices(devices, sizeof devices));
       }
       if (m.latch_.latched()) return m.refuse("resume: an interlock is latched");
-      const State target = m.resume_target();
+      const State target = m.setup_interrupted_ ? m.setup_resume_target() : m.resume_target();
       if (const char* why = m.blocker_for_motion(target)) return m.refuse(why);
       return m.tran(target);
     }
@@ -290,6 +313,7 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
   ProcedureMachine& m = me(h);
   if (is_trip(e.sig)) {  // only a more severe reaction moves the machine
     const Reaction r = m.reactions_[e.sig - kTripFirst];
+    m.note_suspect(r, e.sig - kTripFirst);
     if (!safety::more_severe(r, m.fault_reaction_)) return m.handled();
     m.fault_reaction_ = r;
     m.fault_cause_ = FaultCause::interlock;
@@ -299,6 +323,7 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
     case kEntrySignal: m.pedal_needs_press_ = true; return m.handled();
     case kExitSignal: return m.handled();
     case kEstop:
+      m.suspect_ = true;
       if (m.fault_reaction_ == Reaction::estop) return m.handled();
       m.fault_reaction_ = Reaction::estop;
       m.fault_cause_ = FaultCause::console_estop;
@@ -312,7 +337,7 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
       m.aborted_ = false;
       m.fault_cause_ = FaultCause::none;
       m.fault_reaction_ = Reaction::none;
-      if (!aborted && m.fault_interrupted_procedure_) return m.tran(&paused);
+      if (!aborted && (m.fault_interrupted_procedure_ || m.setup_interrupted_)) return m.tran(&paused);
       return m.tran(m.all_devices_up() ? State(&standby) : State(&connecting));
     }
     case kDeviceUp: m.note_device(e); return m.handled();
@@ -353,6 +378,140 @@ Ret ProcedureMachine::estop(Hsm& h, const Event& e) {
     case kExitSignal: return m.handled();
   }
   return m.super(&fault);
+}
+
+// ======================================================================== Setup
+// Each step advances only by an explicit command: the controller runs the solve or the check
+// (its session holds the figures and says why not) and posts kCalibrated, kRegSolved or
+// kVerified when it passed; `step` then moves on from a Solved or Verified leaf.
+
+Ret ProcedureMachine::setup(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal: m.setup_interrupted_ = false; return m.handled();
+    case kExitSignal: return m.handled();
+    case kInitSignal: return m.tran(&cal_collecting);
+    case kHold: m.setup_interrupted_ = true; return m.tran(&paused);
+    case kAbort: return m.tran(&standby);  // leaves Setup; what was recorded stays for the next `setup`
+    case kDeviceDown: return m.on_device_down(e);
+    case kCalibrated:  // a new calibration anywhere in Setup: the registration made with the old tool is gone
+      m.calibrated_ = true;
+      m.reg_solved_ = m.registered_ = false;
+      return m.tran(e.arg == 1 ? State(&reg_touching) : State(&cal_solved));
+    case kCalReopen:
+      m.calibrated_ = m.reg_solved_ = m.registered_ = false;
+      return m.tran(&cal_collecting);
+    case kRegSolved: return m.refuse("register solve: only in Registration");
+    case kRegReopen:
+      if (!m.calibrated_) return m.handled();
+      m.reg_solved_ = m.registered_ = false;
+      return m.tran(&reg_touching);
+    case kVerified:
+      if (e.arg != 1) return m.refuse("register verify: only in Verification");
+      if (!m.calibrated_) return m.refuse("register use: no accepted tool calibration (calibrate solve or calibrate use FILE)");
+      m.reg_solved_ = true;
+      return m.tran(&verified);
+  }
+  return m.super(&root);
+}
+
+Ret ProcedureMachine::tool_calibration(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kInitSignal: return m.tran(&cal_collecting);
+  }
+  return m.super(&setup);
+}
+
+Ret ProcedureMachine::cal_collecting(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kCalReopen: return m.handled();  // already collecting
+  }
+  return m.super(&tool_calibration);
+}
+
+Ret ProcedureMachine::cal_solved(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kStep: return m.tran(&reg_touching);
+  }
+  return m.super(&tool_calibration);
+}
+
+Ret ProcedureMachine::registration(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kInitSignal: return m.tran(&reg_touching);
+  }
+  return m.super(&setup);
+}
+
+Ret ProcedureMachine::reg_touching(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kRegSolved:
+      m.reg_solved_ = true;
+      return m.tran(&reg_solved);
+    case kRegReopen: return m.handled();  // already touching
+  }
+  return m.super(&registration);
+}
+
+Ret ProcedureMachine::reg_solved(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kStep: return m.tran(&ver_touching);
+    case kRegSolved: return m.handled();  // solved again (a re-solve after the same touches)
+  }
+  return m.super(&registration);
+}
+
+Ret ProcedureMachine::verification(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kInitSignal: return m.tran(&ver_touching);
+  }
+  return m.super(&setup);
+}
+
+Ret ProcedureMachine::ver_touching(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kVerified: return m.tran(&verified);
+  }
+  return m.super(&verification);
+}
+
+Ret ProcedureMachine::verified(Hsm& h, const Event& e) {
+  ProcedureMachine& m = me(h);
+  switch (e.sig) {
+    case kEntrySignal:
+    case kExitSignal: return m.handled();
+    case kVerified: return m.handled();  // verified again
+    case kStep:  // posts registered: the verified registration is in force
+      m.registered_ = true;
+      m.registration_skipped_ = false;
+      m.suspect_ = false;
+      return m.tran(&standby);
+  }
+  return m.super(&verification);
 }
 
 }  // namespace pcnl::fsm

@@ -8,7 +8,8 @@
 //
 // Ids: the leaves first, in the order the telemetry has always numbered them (1..15), then Boot
 // (16, numbered with them from the start although its initial transition always moves on to
-// Connecting), then the other composite states (17..23), which are never the active leaf. 0 is
+// Connecting), then the other composite states (17..23), which are never the active leaf; then
+// Setup's states (24..33, leaves and composites: appended, the older ids unchanged). 0 is
 // "none": the machine not started. src/telemetry/record.hpp lists them as part of the log format.
 #pragma once
 
@@ -45,6 +46,17 @@ enum class StateId : std::uint32_t {
   navigation = 21,
   retraction = 22,
   fault = 23,
+  // Setup (specs/registration.md §5.1), appended: 24.. never renumber the ones above.
+  setup = 24,
+  tool_calibration = 25,
+  cal_collecting = 26,
+  cal_solved = 27,
+  registration = 28,
+  reg_touching = 29,
+  reg_solved = 30,
+  verification = 31,
+  ver_touching = 32,
+  verified = 33,
 };
 
 struct StateInfo {
@@ -90,6 +102,16 @@ inline constexpr StateInfo kStateTable[] = {
     {S::navigation,          "Navigation",     "Procedure/Navigation",             S::procedure,  M::hold,        M::hold,          P::navigation, &PM::navigation},
     {S::retraction,          "Retraction",     "Procedure/Retraction",             S::procedure,  M::hold,        M::hold,          P::retraction, &PM::retraction},
     {S::fault,               "Fault",          "Fault",                            S::root,       M::hold,        M::hold,          P::none,       &PM::fault},
+    {S::setup,               "Setup",          "Setup",                            S::root,       M::setup,       M::setup,         P::none,       &PM::setup},
+    {S::tool_calibration,    "ToolCalibration","Setup/ToolCalibration",            S::setup,      M::setup,       M::setup,         P::none,       &PM::tool_calibration},
+    {S::cal_collecting,      "Collecting",     "Setup/ToolCalibration/Collecting", S::tool_calibration, M::setup, M::setup,         P::none,       &PM::cal_collecting},
+    {S::cal_solved,          "Solved",         "Setup/ToolCalibration/Solved",     S::tool_calibration, M::setup, M::setup,         P::none,       &PM::cal_solved},
+    {S::registration,        "Registration",   "Setup/Registration",               S::setup,      M::setup,       M::setup,         P::none,       &PM::registration},
+    {S::reg_touching,        "Touching",       "Setup/Registration/Touching",      S::registration, M::setup,     M::setup,         P::none,       &PM::reg_touching},
+    {S::reg_solved,          "Solved",         "Setup/Registration/Solved",        S::registration, M::setup,     M::setup,         P::none,       &PM::reg_solved},
+    {S::verification,        "Verification",   "Setup/Verification",               S::setup,      M::setup,       M::setup,         P::none,       &PM::verification},
+    {S::ver_touching,        "Touching",       "Setup/Verification/Touching",      S::verification, M::setup,     M::setup,         P::none,       &PM::ver_touching},
+    {S::verified,            "Verified",       "Setup/Verification/Verified",      S::verification, M::setup,     M::setup,         P::none,       &PM::verified},
 };
 // clang-format on
 }  // namespace detail
@@ -103,7 +125,7 @@ constexpr const StateInfo* state_info(std::uint32_t id) noexcept {
   return id >= 1 && id <= kStateCount ? &kStates[id - 1] : nullptr;
 }
 constexpr const StateInfo* state_info(StateId id) noexcept { return state_info(static_cast<std::uint32_t>(id)); }
-/// The entry of a handler, or nullptr (Hsm::top: the machine not started). A scan of 23
+/// The entry of a handler, or nullptr (Hsm::top: the machine not started). A scan of 33
 /// pointers: cheap enough for the tick.
 constexpr const StateInfo* state_info(State handler) noexcept {
   for (const StateInfo& s : kStates) {

@@ -65,6 +65,7 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
     note(format("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
   }
   if (plan_) box_.world->set_reference(plan_->reference);
+  configure_setup();
 }
 
 System::~System() { shutdown(); }
@@ -113,7 +114,13 @@ void System::prepare_route(const plan::PlannedPath* planned) {
 // The access route along a checked path (timed here: preparation is numerics and reads no
 // clock) and the simulated operator's reference along it.
 std::unique_ptr<LoadedPlan> System::make_plan(const plan::PlannedPath& path, const std::string& file) const {
+  return make_plan(path, file, *scenario_, robot_.chain);
+}
+
+std::unique_ptr<LoadedPlan> System::make_plan(const plan::PlannedPath& path, const std::string& file,
+                                              const plan::Scenario& scenario, const kin::ChainParams& chain) const {
   auto p = std::make_unique<LoadedPlan>();
+  p->path = path;
   p->file = file, p->candidate = path.candidate, p->entry = path.entry, p->target = path.target;
   plan::AccessOptions ao;
   ao.standoff = cfg_.phases.standoff;
@@ -124,11 +131,11 @@ std::unique_ptr<LoadedPlan> System::make_plan(const plan::PlannedPath& path, con
     ao.comp = bend_.compensation;
     ao.comp.max_offset = safety::pivot_offset_limit(ao.comp.max_offset, safety_);
   }
-  const kin::RcmIk ik(robot_.chain, *limits_, robot_.ik);
+  const kin::RcmIk ik(chain, *limits_, robot_.ik);
   const hal::SteadyClock wall;
   const std::int64_t t0 = wall.now_ns();
   p->route = std::make_unique<plan::AccessRoute>(
-      plan::prepare_access(plan::sample_path(path.control, 400), scenario_->skin.normal, ik, ao));
+      plan::prepare_access(plan::sample_path(path.control, 400), scenario.skin.normal, ik, ao));
   const plan::AccessRoute& r = *p->route;
   p->lines.push_back(format("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", p->candidate,
                             path.entry.c_str(), path.target.c_str(), r.route.size(), r.route.back().s * 1e3,
@@ -146,7 +153,21 @@ std::unique_ptr<LoadedPlan> System::prepare_plan(const std::string& file) const 
   if (!scenario_)
     throw config::ConfigError(cfg_.file, "box.scenario", 0, 0,
                               "load-plan " + file + ": this box has no scenario to check a plan against");
-  std::unique_ptr<LoadedPlan> p = make_plan(plan::load_path_file(file, *scenario_), file);
+  // After a verified registration the plan goes into the base frame with the calibrated tool,
+  // as the registration's own re-preparation did (fsm/system_setup.cpp). The geometry is copied
+  // under the lock, which the loop only ever takes with try_lock.
+  bool registered = false, calibrated = false;
+  reg::Rigid t;
+  kin::ToolFrame tool;
+  std::uint64_t reg_hash = 0;
+  {
+    std::lock_guard<std::mutex> lock(geometry_mutex_);
+    registered = geometry_registered_, calibrated = tool_calibrated_, t = geometry_from_scenario_, tool = tool_in_use_;
+    reg_hash = registration_hash_;
+  }
+  const plan::PlannedPath path = plan::load_path_file(file, *scenario_);
+  std::unique_ptr<LoadedPlan> p = registered ? make_registered_plan(path, file, t, tool, calibrated) : make_plan(path, file);
+  p->registration_hash = registered ? reg_hash : 0;
   p->hash = telemetry::file_hash(file);
   if (lookup_) check_field_along(*p, p->lines);
   return p;

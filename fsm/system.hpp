@@ -16,10 +16,12 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "fsm/controller.hpp"
+#include "fsm/setup_job.hpp"
 #include "hal/box.hpp"
 #include "hal/telemetry/log_writer.hpp"
 #include "src/bend/bend_config.hpp"
@@ -60,6 +62,9 @@ struct LoadedPlan {
   std::vector<kin::Vec3> tips;     ///< the route's planned tips [m]
   hal::RouteReference reference;   ///< tips and the navigation route, for the simulated operator
   std::vector<std::string> lines;  ///< what preparing it found ("path #7 …: route of …")
+  plan::PlannedPath path;          ///< the checked path, in the scenario's frame (re-prepared after registration)
+  /// The registration it was prepared after (its file hash; 0: the scenario's own frame, unregistered).
+  std::uint64_t registration_hash = 0;
 };
 
 /// The log's event for a plan that load-plan installed (its file and hash).
@@ -113,6 +118,20 @@ class System {
   /// The plan being followed (null: none loaded).
   const LoadedPlan* plan() const { return plan_.get(); }
 
+  // ---------------------------------------------------------------- Setup's off-loop commands
+  /// Loop thread, between ticks: whether `c` may run now, and its snapshot into `job`; false
+  /// with the reply in `out` when refused. Never allocates.
+  bool begin_setup_job(const control::Command& c, SetupJob& job, Reply& out) noexcept;
+  /// Any other thread: the solve, the files, the geometry; the reply into job.reply.
+  void run_setup_job(SetupJob& job) const;
+  /// Loop thread, between ticks: the results installed (or why not) into `out`. Never allocates.
+  void finish_setup_job(SetupJob& job, Reply& out) noexcept;
+  /// The scenario as loaded (its frame, fiducials), null without one.
+  const plan::Scenario* scenario() const { return scenario_.get(); }
+  /// The calibration and registration in force (null: none).
+  const reg::CalibrationRecord* calibration_record() const { return cal_rec_.get(); }
+  const reg::RegistrationRecord* registration_record() const { return reg_rec_.get(); }
+
   /// An event from a thread other than the tick's (src/telemetry/event.hpp), stamped now.
   void post_event(telemetry::EventRecord e);
   /// Closes the telemetry log now (a test reads it back mid-run); idempotent.
@@ -145,6 +164,22 @@ class System {
   void load_field();
   void open_log(const std::string& file);
   void log_loaded_files();
+  void configure_setup();
+  std::unique_ptr<LoadedPlan> make_plan(const plan::PlannedPath& path, const std::string& file, const plan::Scenario& scenario,
+                                        const kin::ChainParams& chain) const;
+  void run_calibration_solve(SetupJob& job) const;
+  void run_calibration_use(SetupJob& job) const;
+  void run_registration_verify(SetupJob& job) const;
+  void run_registration_use(SetupJob& job) const;
+  void run_save(SetupJob& job) const;
+  /// The geometry after a registration: the plan (if one is loaded) and the anatomy in the base
+  /// frame, with the tool `tool`; into job (throws ConfigError naming what does not fit).
+  void prepare_registered_geometry(SetupJob& job, const reg::Rigid& base_from_image, const kin::ToolFrame& tool,
+                                   std::uint64_t registration_hash) const;
+  std::string default_file(const char* stem) const;
+  /// `path` (scenario frame) taken into the base frame by `t` and prepared with `tool`.
+  std::unique_ptr<LoadedPlan> make_registered_plan(const plan::PlannedPath& path, const std::string& file, const reg::Rigid& t,
+                                                   const kin::ToolFrame& tool, bool calibrated) const;
 
   config::BoxConfig cfg_;
   SystemOptions opt_;
@@ -167,6 +202,22 @@ class System {
   std::unique_ptr<Controller> ctrl_;
   std::int64_t t_start_ = 0;
   bool started_ = false, shut_ = false, run_log_ = false;
+
+  // Setup (specs/registration.md): the acceptance, the records in force and the geometry the
+  // next prepared plan uses (read by prepare_plan off the loop: under geometry_mutex_).
+  reg::CalibrationLimits cal_limits_;
+  reg::RegistrationLimits reg_limits_;
+  std::vector<reg::SessionFiducial> fiducials_;
+  reg::TargetSet targets_;
+  std::vector<std::string> target_names_;
+  std::unique_ptr<reg::CalibrationRecord> cal_rec_;
+  std::unique_ptr<reg::RegistrationRecord> reg_rec_;
+  mutable std::mutex geometry_mutex_;
+  bool geometry_registered_ = false;
+  reg::Rigid geometry_from_scenario_;  ///< applied to a plan prepared now (identity until registered)
+  kin::ToolFrame tool_in_use_{};
+  bool tool_calibrated_ = false;
+  std::uint64_t registration_hash_ = 0;
 };
 
 }  // namespace pcnl::fsm

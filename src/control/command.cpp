@@ -6,11 +6,27 @@ namespace pcnl::control {
 
 namespace {
 
-constexpr const char* kNames[] = {"status",      "step",         "hold",        "resume",   "abort", "estop",    "reset",
-                                  "select-path", "record start", "record stop", "activate", "sim",   "load-plan"};
+constexpr const char* kNames[] = {"status",   "step", "hold",      "resume", "abort",     "estop",    "reset",
+                                  "select-path", "record start", "record stop", "activate", "sim", "load-plan", "setup",
+                                  "calibrate",   "register",     "jog"};
 constexpr const char* kList =
     "status, step, hold, resume, abort, estop, reset, select-path N, record start|stop, activate, sim ACTION, "
-    "load-plan FILE";
+    "load-plan FILE, setup, calibrate VERB, register VERB, jog tip|tilt";
+
+/// A Setup command's verbs: the name and how many arguments it takes (min, max).
+struct Verb {
+  const char* name;
+  int min, max;
+};
+constexpr Verb kCalibrateVerbs[] = {{"start", 0, 1}, {"add", 0, 0},   {"drop", 1, 1}, {"clear", 0, 0},     {"solve", 0, 0},
+                                    {"show", 0, 1},  {"save", 0, 1},  {"use", 1, 1},  {"invalidate", 0, 0}};
+constexpr const char* kCalibrateList = "start [DIVOT], add, drop N, clear, solve, show [--json], save [FILE], use FILE, invalidate";
+// A fiducial's name may hold spaces ("front left rim"): its words are the rest of the line.
+constexpr Verb kRegisterVerbs[] = {{"touch", 1, 8}, {"drop", 1, 8}, {"solve", 0, 0}, {"verify", 0, 8},
+                                   {"show", 0, 1},  {"save", 0, 1}, {"use", 1, 1}};
+constexpr const char* kRegisterList = "touch NAME, drop NAME, solve, verify [NAME], show [--json], save [FILE], use FILE";
+constexpr Verb kJogVerbs[] = {{"tip", 3, 3}, {"tilt", 2, 2}};
+constexpr const char* kJogList = "tip DX DY DZ (mm, base), tilt A B (deg about the tip)";
 
 template <typename... A>
 Parsed fail(const char* fmt, A... a) {
@@ -42,6 +58,38 @@ Parsed parse_sim(std::string_view line, std::size_t at) {
   if (n == 0) return fail("error: 'sim' needs an action of the simulated devices, e.g. sim pedal release");
   p.command.text[n] = '\0';
   p.command.kind = CommandKind::sim;
+  p.ok = true;
+  return p;
+}
+
+/// `calibrate|register|jog VERB ARGS…`: the verb known, its argument count, carried as text.
+template <std::size_t N>
+Parsed parse_verb(std::string_view line, std::size_t at, CommandKind kind, const Verb (&verbs)[N], const char* list) {
+  const char* what = kind == CommandKind::reg ? "register" : kind == CommandKind::jog ? "jog" : "calibrate";
+  std::size_t probe = at;
+  const std::string_view verb = token(line, probe);
+  if (verb.empty()) return fail("error: '%s' needs one of: %s", what, list);
+  const Verb* v = nullptr;
+  for (const Verb& c : verbs) {
+    if (verb == c.name) v = &c;
+  }
+  if (!v) return fail("error: %s: unknown '%.*s'; expected one of: %s", what, static_cast<int>(verb.size()), verb.data(), list);
+  int args = 0;
+  for (std::string_view w = token(line, probe); !w.empty(); w = token(line, probe)) ++args;
+  if (args < v->min || args > v->max) {
+    if (v->min == v->max)
+      return fail("error: %s %s: expected %d argument%s, found %d (%s)", what, v->name, v->min, v->min == 1 ? "" : "s", args, list);
+    return fail("error: %s %s: expected %d to %d arguments, found %d (%s)", what, v->name, v->min, v->max, args, list);
+  }
+  Parsed p;
+  std::size_t n = 0;
+  for (std::string_view w = token(line, at); !w.empty(); w = token(line, at)) {
+    if (n + (n ? 1 : 0) + w.size() > kMaxText) return fail("error: %s: the line is too long", what);
+    if (n) p.command.text[n++] = ' ';
+    for (char c : w) p.command.text[n++] = c;
+  }
+  p.command.text[n] = '\0';
+  p.command.kind = kind;
   p.ok = true;
   return p;
 }
@@ -103,7 +151,12 @@ Parsed parse_command(std::string_view line) noexcept {
     p.command.text[arg.size()] = '\0';
     return p;
   }
-  if (word == "sim") return parse_sim(line, static_cast<std::size_t>(word.data() + word.size() - line.data()));
+  const std::size_t after = static_cast<std::size_t>(word.data() + word.size() - line.data());
+  if (word == "sim") return parse_sim(line, after);
+  if (word == "setup") return no_arg(CommandKind::setup);
+  if (word == "calibrate") return parse_verb(line, after, CommandKind::calibrate, kCalibrateVerbs, kCalibrateList);
+  if (word == "register") return parse_verb(line, after, CommandKind::reg, kRegisterVerbs, kRegisterList);
+  if (word == "jog") return parse_verb(line, after, CommandKind::jog, kJogVerbs, kJogList);
   if (word == "record") {
     if (!extra.empty())
       return fail("error: 'record' takes one argument, found '%.*s' too", static_cast<int>(extra.size()), extra.data());

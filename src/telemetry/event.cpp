@@ -1,6 +1,7 @@
 #include "src/telemetry/event.hpp"
 
 #include <cstdarg>
+#include <iterator>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -33,8 +34,15 @@ std::string number(double v) {
 
 const char* event_kind_name(std::uint8_t kind) noexcept {
   static constexpr const char* kNames[kEventKindCount] = {"state", "trip",    "latch_cleared", "device_up", "device_down",
-                                                          "fault", "command", "config",        "plan",      "lost"};
+                                                          "fault", "command", "config",        "plan",      "lost",
+                                                          "setup"};
   return kind < kEventKindCount ? kNames[kind] : "?";
+}
+
+const char* setup_action_name(std::uint8_t a) noexcept {
+  static constexpr const char* kNames[] = {"pose",         "pose_dropped", "calibration", "touch", "touch_dropped", "registration",
+                                           "verify",       "save",         "use",         "invalidate", "suspect"};
+  return a < std::size(kNames) ? kNames[a] : "?";
 }
 
 void EventRecord::say(const char* fmt, ...) noexcept {
@@ -114,6 +122,7 @@ std::string event_text(const EventRecord& e) {
              (e.index >= 0 ? ", index " + std::to_string(e.index) : "") + "]";
     case EventKind::device_up:
     case EventKind::device_down: return std::string(device_name(e.subject)) + (s.empty() ? "" : ": " + s);
+    case EventKind::setup: return std::string(setup_action_name(e.subject)) + ": " + s;
     default: return s;
   }
 }
@@ -150,6 +159,11 @@ std::string event_json(const EventRecord& e, std::int64_t start_ns, EventStateNa
     case EventKind::config:
     case EventKind::plan: str("fnv1a64", hash_text(e.hash)); break;
     case EventKind::lost: j += ",\"lost\":" + number(e.value); break;
+    case EventKind::setup:
+      str("action", setup_action_name(e.subject));
+      j += ",\"value_si\":" + number(e.value) + ",\"index\":" + std::to_string(e.index);
+      if (e.hash) str("fnv1a64", hash_text(e.hash));
+      break;
     default: break;
   }
   return j + "}";

@@ -29,6 +29,9 @@
 //                  7 Procedure/Puncture/AtCalyx        15 Fault/EStop
 //                 16 Boot; 17..23 the composite states Root, Procedure, Incision, Puncture,
 //                 Navigation, Retraction, Fault (never the active leaf)
+//                 24 Setup, 25 Setup/ToolCalibration, 26 …/Collecting, 27 …/Solved,
+//                 28 Setup/Registration, 29 …/Touching, 30 …/Solved, 31 Setup/Verification,
+//                 32 …/Touching, 33 …/Verified (appended by issue 19; 26, 27, 29, 30, 32, 33 leaves)
 //   interlocks  bit k = safety::Interlock k (src/safety/interlock.hpp, names by safety::name:
 //               bit 0 estop_chain … bit 15 non_finite); pinned by test/unit/test_telemetry.cpp
 //   phase       Phase below (0 none … 4 retraction)

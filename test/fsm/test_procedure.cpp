@@ -44,8 +44,8 @@ TEST(ProcedureWalk, StepsFromBootToTheEndOfRetraction) {
   expect_refused(env.runner.step(), "no path selected: select-path 0 to 2");
   expect_refused(env.runner.select_plan(3), "expected a candidate from 0 to 2, found 3");
   ASSERT_TRUE(env.runner.select_plan(2).accepted);
-  expect_refused(env.runner.step(), "entry point not registered");
-  ASSERT_TRUE(env.runner.register_entry(env.entry).accepted);
+  expect_refused(env.runner.step(), "no verified registration");
+  ASSERT_TRUE(env.runner.set_registration({env.entry, false}).accepted);
   env.node.sample().pedal_enable = false;
   env.tick();
   expect_refused(env.runner.step(), "press the enable pedal");
@@ -325,7 +325,7 @@ TEST(Console, PlansAndRegistrationChangeOnlyOutsideAProcedure) {
   ASSERT_TRUE(env.walk_to(Place::approach));
   expect_refused(env.runner.load_plan(2), "only in Boot or Standby");
   expect_refused(env.runner.select_plan(0), "only in Boot or Standby");
-  expect_refused(env.runner.register_entry(env.entry), "only in Boot or Standby");
+  expect_refused(env.runner.set_registration({env.entry, false}), "only in Boot or Standby");
   expect_refused(env.runner.resume(), "nothing is paused");
   expect_refused(env.runner.reset(), "not in Fault");
 }

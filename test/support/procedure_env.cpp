@@ -152,7 +152,7 @@ bool ProcedureEnv::walk_to(Place p) {
     return reached;
   };
   if (!ok(runner.load_plan(3), "load_plan") || !ok(runner.select_plan(1), "select") ||
-      !ok(runner.register_entry(entry), "register")) {
+      !ok(runner.set_registration({entry, false}), "register")) {
     return false;
   }
   if (p == Place::standby) return true;

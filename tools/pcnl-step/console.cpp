@@ -109,6 +109,13 @@ std::string console_help() {
              "  load-plan FILE        follow this pcnl-plan path file (Standby only; re-checked against the box's\n"
              "                        scenario and its route prepared, tens of ms; then select-path N)\n"
              "  record start|stop     telemetry recording\n"
+             "  setup                 Standby → Setup: tool calibration, registration, verification\n"
+             "  calibrate VERB        start | add | drop N | clear | solve | show [--json] | save [FILE] | use FILE |\n"
+             "                        invalidate (pivot poses with the tip seated in the divot)\n"
+             "  register VERB         touch NAME | drop NAME | solve | verify [NAME] | show [--json] | save [FILE] |\n"
+             "                        use FILE (fiducials touched with the calibrated tip)\n"
+             "  jog tip DX DY DZ      move the tip in the base frame, mm (Setup, ≤ 5 mm, setup speed)\n"
+             "  jog tilt A B          tilt the tool about the tip, deg (Setup, ≤ 5°)\n"
              "  sim ACTION            a simulated box's devices, to practise recovery (a real box refuses):\n"
              "                        ") +
          hal::kWorldActions +
@@ -161,6 +168,16 @@ Outcome Console::send(const std::string& line) {
   const std::vector<std::string> w = words(line);
   std::string clean;
   for (const std::string& s : w) clean += (clean.empty() ? "" : " ") + s;
+  const bool file_verb = (p.command.kind == control::CommandKind::calibrate || p.command.kind == control::CommandKind::reg) &&
+                         w.size() == 3 && (w[1] == "save" || w[1] == "use");
+  if (file_verb && !std::filesystem::path(w[2]).is_absolute()) {
+    clean = w[0] + " " + w[1] + " " + std::filesystem::absolute(w[2]).lexically_normal().string();
+    if (clean.size() > control::kMaxLine) {
+      say("error: " + w[0] + " " + w[1] + ": the absolute file name is longer than a command line (" +
+          std::to_string(control::kMaxLine) + " characters)");
+      return Outcome::failed;
+    }
+  }
   if (p.command.kind == control::CommandKind::load_plan && !std::filesystem::path(w[1]).is_absolute()) {
     // pcnld resolves nothing against its own working directory: the file as this shell means it.
     clean = "load-plan " + std::filesystem::absolute(w[1]).lexically_normal().string();
@@ -296,8 +313,11 @@ Outcome Console::wait(const std::vector<std::string>& args) {
     std::string raw;
     const Outcome o = fetch(s, raw);
     if (o != Outcome::ok) return o;
-    if (s.state.find(want) != std::string::npos) {
+    // `wait still`: the Setup tool at rest long enough to record a pose or a touch.
+    const bool reached = want == "still" ? raw.find("\"still\":true") != std::string::npos : s.state.find(want) != std::string::npos;
+    if (reached) {
       if (opt_.json) say(raw);
+      else if (want == "still") say("ok wait: still (may record) after " + secs(since(t0)));
       else say("ok wait: " + s.state + " after " + secs(since(t0)));
       return Outcome::ok;
     }

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -80,6 +81,33 @@ std::string Console::load_plan(const control::Command& c) {
   return r;
 }
 
+// On the service thread: begun by the loop (the state checked, the session copied), run here,
+// finished by the loop; the job (with what it replaced) destroyed here.
+std::string Console::setup_job(const control::Command& c) {
+  job_ = std::make_unique<fsm::SetupJob>();
+  control::Command ask = c;
+  ask.arg = kJobBegin;
+  std::string r = relay(ask);
+  if (r != "ok") {
+    job_.reset();
+    return r;
+  }
+  sys_.run_setup_job(*job_);
+  ask.arg = kJobFinish;
+  r = relay(ask);
+  job_.reset();
+  return r;
+}
+
+void Console::serve_setup_job(const control::Command& c, fsm::Reply& reply) noexcept {
+  if (c.arg == kJobBegin) {
+    if (sys_.begin_setup_job(c, *job_, reply)) std::snprintf(reply.data(), reply.size(), "ok");
+    return;
+  }
+  sys_.finish_setup_job(*job_, reply);
+  c_.log_command(who_.data(), c, reply.data());
+}
+
 // On the loop thread, between ticks: load-plan's two asks.
 void Console::serve_load_plan(const control::Command& c, fsm::Reply& reply) noexcept {
   if (c.arg == kPlanCheck) {
@@ -98,7 +126,8 @@ void Console::service() {
       sock_.poll(
           [this](const control::Command& c, const hal::Peer& p) {
             std::snprintf(who_.data(), who_.size(), "uid %u pid %d", static_cast<unsigned>(p.uid), static_cast<int>(p.pid));
-            return c.kind == control::CommandKind::load_plan ? load_plan(c) : relay(c);
+            if (c.kind == control::CommandKind::load_plan) return load_plan(c);
+            return fsm::is_setup_job(c) ? setup_job(c) : relay(c);
           },
           5);
     } else {
@@ -112,7 +141,12 @@ void Console::service() {
 void Console::serve_pending() noexcept {
   mail_.serve([this](const control::Command& cmd, fsm::Reply& reply) {
     if (cmd.kind == control::CommandKind::load_plan) return serve_load_plan(cmd, reply);
-    if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
+    if (fsm::is_setup_job(cmd)) return serve_setup_job(cmd, reply);
+    if (cmd.kind == control::CommandKind::sim && std::strncmp(cmd.text.data(), "touch ", 6) == 0)
+      c_.sim_touch(world_, cmd.text.data(), reply);
+    else if (cmd.kind == control::CommandKind::sim && std::strcmp(cmd.text.data(), "truth") == 0)
+      c_.sim_truth(world_, reply);
+    else if (cmd.kind == control::CommandKind::sim) hal::simulate(world_, cmd.text.data(), reply.data(), reply.size());
     else c_.command(cmd, reply);
     if (cmd.kind != control::CommandKind::status) c_.log_command(who_.data(), cmd, reply.data());
   });

@@ -10,7 +10,10 @@
 // the loop), and the loop installs it between ticks if it is still in Standby
 // (fsm::System::install_plan); the plan it replaced is destroyed here. Every command but
 // `status` becomes an event of the log with the peer's identity and the reply
-// (fsm::Controller::log_command); a plan loaded adds the file's own event with its hash.
+// (fsm::Controller::log_command); a plan loaded adds the file's own event with its hash. Setup's
+// solves and files (calibrate solve|save|use, register verify|save|use) go the same way as
+// load-plan: begun by the loop, run here, finished by the loop (fsm/setup_job.hpp). `sim touch`
+// asks the world for the oracle's joints and the controller moves there at setup speed.
 #pragma once
 
 #include <array>
@@ -58,10 +61,16 @@ class Console {
   std::string relay(const control::Command& c);
   std::string load_plan(const control::Command& c);
   void serve_load_plan(const control::Command& c, fsm::Reply& reply) noexcept;
+  /// A Setup command that runs off the loop (fsm/setup_job.hpp): begun by the loop, run here,
+  /// finished by the loop.
+  std::string setup_job(const control::Command& c);
+  void serve_setup_job(const control::Command& c, fsm::Reply& reply) noexcept;
   void service();
 
   /// load-plan's two asks of the loop (Command::arg).
   static constexpr std::int32_t kPlanCheck = 0, kPlanInstall = 1;
+  /// A Setup job's two asks of the loop (Command::arg).
+  static constexpr std::int32_t kJobBegin = 0, kJobFinish = 1;
 
   fsm::System& sys_;
   fsm::Controller& c_;
@@ -76,6 +85,8 @@ class Console {
   /// load-plan's prepared plan (or why it could not be), handed to the loop the same way;
   /// after the install it holds the plan replaced, destroyed on the service thread.
   std::unique_ptr<fsm::LoadedPlan> pending_;
+  /// The Setup job in flight (made and destroyed on the service thread, filled by both).
+  std::unique_ptr<fsm::SetupJob> job_;
   std::string pending_error_;
   std::atomic<bool> run_{true};
   std::thread thread_;

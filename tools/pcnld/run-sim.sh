@@ -1,12 +1,17 @@
 #!/bin/sh
 # make run: the whole simulated procedure on this host, end to end, in real time.
-#   1. plan the phantom's access path (pcnl-plan)
-#   2. record an expert's demonstration on the simulated box (pcnld, virtual time)
+#   1. plan the phantom's access path (pcnl-plan) in the phantom's image frame
+#   2. record an expert's demonstration on the simulated box (pcnld, virtual time), after its setup
 #   3. build the guidance field from it (pcnl-field)
 #   4. start meca500-sim on loopback and pcnld with the simulated Falcon, operator and CAN node
-#   5. step the four phases from the console (pcnl-step): incision, puncture, navigation, retraction
+#   5. the three setup steps from the console (pcnl-step): tool calibration (8 pivot poses in the
+#      divot), registration (the fit fiducials), verification (the check fiducial); then step the
+#      four phases: incision, puncture, navigation, retraction
 #   6. the per-phase report and the plots (pcnl-log)
-# Everything goes under out/run/.
+# The phantom is planned in its image frame (a copy of the scenario with [frame] name = "image"),
+# so the procedure cannot start before the registration has taken it into the robot's frame; the
+# simulated box hides the true placement ([sim.phantom]) and the true tool, and `sim truth` shows
+# the estimates against them. Everything goes under out/run/.
 set -eu
 BIN=${1:-build/release/bin}
 OUT=${OUT:-out/run}
@@ -21,17 +26,55 @@ cleanup() {
 trap cleanup EXIT INT TERM
 step() { printf '\n== %s\n' "$*"; }
 
-step "1/6 planning the access path (pcnl-plan plan $SCEN)"
-"$BIN/pcnl-plan" plan "$SCEN" --out "$OUT/plan" | tail -n 3
+# The phantom in its image frame, and a box config beside it that names it (the other files: config/).
+CFG=$(cd config && pwd)
+IMG=$OUT/box/phantom-image.toml
+mkdir -p "$OUT/box"
+if grep -q '^\[frame\]' "$SCEN"; then
+  awk '/^\[frame\]/ { print; print "name = \"image\""; print "convention = \"LPS\""; skip = 1; next }
+       /^\[/ { skip = 0 } skip && /^(name|convention)[ =]/ { next } { print }' "$SCEN" > "$IMG"
+else
+  { cat "$SCEN"; printf '\n[frame]\nname = "image"\nconvention = "LPS"\n'; } > "$IMG"
+fi
+sed -e "s|^robot *=.*|robot    = \"$CFG/meca500.toml\"|" -e "s|^safety *=.*|safety   = \"$CFG/safety.toml\"|" \
+    -e "s|^bending *=.*|bending  = \"$CFG/bending.toml\"|" -e "s|^scenario *=.*|scenario = \"$(pwd)/$IMG\"|" \
+    config/sim.toml > "$OUT/box/sim.toml"
+cp config/field.toml config/registration.toml "$OUT/box/"
+BOX=$OUT/box/sim.toml
+
+# The setup steps as console lines (pcnld --script and pcnl-step take the same): 8 pivot poses in
+# the divot, each fit fiducial, the check fiducial nearest the stone (the first listed), then the
+# truth the simulated box hides.
+fiducials() {  # role → the names of the scenario's fiducials with that role, one a line
+  awk -v want="$1" '/^\[\[fiducial\]\]/ { if (n != "" && r == want) print n; n = ""; r = ""; inf = 1; next }
+       /^\[/ { if (inf && n != "" && r == want) print n; inf = 0; n = ""; r = "" }
+       inf && /^name *=/ { sub(/^name *= *"/, ""); sub(/".*/, ""); n = $0 }
+       inf && /^role *=/ { sub(/^role *= *"/, ""); sub(/".*/, ""); r = $0 }
+       END { if (inf && n != "" && r == want) print n }' "$IMG"
+}
+setup_lines() {
+  echo "setup"
+  for k in 0 1 2 3 4 5 6 7; do printf 'sim touch divot %s\nwait still 120\ncalibrate add\n' "$k"; done
+  echo "calibrate solve"; echo "step"
+  fiducials fit | while IFS= read -r f; do printf 'sim touch %s\nwait still 120\nregister touch %s\n' "$f" "$f"; done
+  echo "register solve"; echo "step"
+  c=$(fiducials check | head -n 1)
+  printf 'sim touch %s\nwait still 120\nregister verify %s\n' "$c" "$c"
+  echo "sim truth"; echo "step"; echo "wait Standby 10"
+}
+setup_lines > "$OUT/setup.lines"
+
+step "1/6 planning the access path (pcnl-plan plan $IMG, the phantom in its image frame)"
+"$BIN/pcnl-plan" plan "$IMG" --out "$OUT/plan" | tail -n 3
 PATH_FILE=$OUT/plan/path.toml
 CAND=$(sed -n 's/^candidate = \([0-9]*\)$/\1/p' "$PATH_FILE")
 
-step "2/6 an expert's demonstration on the simulated box (virtual time)"
-sed "s/@CANDIDATE@/$CAND/" tools/pcnld/demo.script > "$OUT/demo.script"
-"$BIN/pcnld" --config config/sim.toml --virtual-time --operator expert --seed 7 --path "$PATH_FILE" \
+step "2/6 an expert's demonstration on the simulated box (virtual time, after its setup)"
+{ echo "wait Standby 10"; cat "$OUT/setup.lines"; sed "s/@CANDIDATE@/$CAND/" tools/pcnld/demo.script; } > "$OUT/demo.script"
+"$BIN/pcnld" --config "$BOX" --virtual-time --operator expert --seed 7 --path "$PATH_FILE" \
   --socket "" --log "$OUT/demo.log" --demo-dir "$OUT/demos" --script "$OUT/demo.script" > "$OUT/demo.out" 2>&1 ||
   { cat "$OUT/demo.out"; exit 1; }
-grep -E "demonstration|stopped" "$OUT/demo.out"
+grep -E "demonstration|stopped|^ok (calibrate solve|register solve|register verify|sim truth)" "$OUT/demo.out"
 
 step "3/6 the guidance field from the demonstration (pcnl-field build)"
 "$BIN/pcnl-field" build --demos "$OUT/demos/demo-001.csv" --out "$OUT/field.bin" | tail -n 2
@@ -44,19 +87,27 @@ PORT=$(sed -n 's/^port \([0-9]*\)$/\1/p' "$OUT/meca500-sim.out")
 [ -n "$PORT" ] || { cat "$OUT/meca500-sim.out"; echo "run: meca500-sim did not start"; exit 1; }
 echo "meca500-sim listening on 127.0.0.1:$PORT"
 SOCK=$OUT/pcnld.sock
-"$BIN/pcnld" --config config/sim.toml --arm "127.0.0.1:$PORT" --path "$PATH_FILE" --field "$OUT/field.bin" \
+"$BIN/pcnld" --config "$BOX" --arm "127.0.0.1:$PORT" --path "$PATH_FILE" --field "$OUT/field.bin" \
   --socket "$SOCK" --log "$OUT/procedure.log" --route-out "$OUT/route.csv" > "$OUT/pcnld.out" 2>&1 &
 ctl_pid=$!
 
-step "5/6 stepping the procedure from the console (pcnl-step --socket $SOCK)"
+step "5/6 the three setup steps, then the procedure, from the console (pcnl-step --socket $SOCK)"
 ST="$BIN/pcnl-step --socket $SOCK --timeout 10"
 for _ in $(seq 100); do [ -S "$SOCK" ] && break; sleep 0.1; done
-$ST "wait Standby 30" "select-path $CAND" step "wait AwaitIncision 60"
+$ST "wait Standby 30"
+echo "(setup: the simulated operator seats the tip in the divot in 8 poses, touches each fiducial, then the check)"
+set --
+while IFS= read -r line; do set -- "$@" "$line"; done < "$OUT/setup.lines"
+$ST "$@" > "$OUT/setup.out" 2>&1 || { cat "$OUT/setup.out"; exit 1; }
+grep -E "^(ok|refused|error)" "$OUT/setup.out" | grep -vE "^ok (wait|sim touch|setup|step)" | sed 's/^/  /' | cut -c1-400
+$ST "select-path $CAND" step "wait AwaitIncision 60"
 echo "(the surgeon makes the incision at the entry point, then steps)"
 $ST step "wait AtCalyx 60" step "wait Teleop 30"
 echo "(the novice steers the tip to the stone with the guidance field)"
 sleep 6
 $ST status | sed -n '1,12p'
+echo "(at the stone: the estimates against the simulated truth)"
+$ST "sim truth"
 $ST step "wait Complete 60"
 kill "$ctl_pid"; wait "$ctl_pid" 2>/dev/null || true; ctl_pid=""
 grep -E "stopped|real time|up \(" "$OUT/pcnld.out" || true

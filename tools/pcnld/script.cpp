@@ -97,7 +97,7 @@ Script::Script(const std::string& file) : file_(file) {
 // While a `wait` runs: true when the caller is to return `ok` now.
 bool Script::wait_over(const fsm::Controller& c, std::int64_t now, bool& ok) {
   const fsm::RunnerStatus st = c.runner().status();
-  if (std::strstr(st.path.data(), wait_for_.c_str())) {
+  if (wait_for_ == "still" ? c.setup_still() : std::strstr(st.path.data(), wait_for_.c_str()) != nullptr) {
     waiting_ = false;
     return false;
   }
@@ -145,6 +145,32 @@ bool Script::finish_load(fsm::System& sys) {
   return ok || fail();
 }
 
+// A Setup job: begun now (between ticks), run on a worker while the loop ticks on.
+bool Script::start_setup_job(fsm::System& sys, const control::Command& c) {
+  job_ = std::make_unique<fsm::SetupJob>();
+  fsm::Reply reply{};
+  if (!sys.begin_setup_job(c, *job_, reply)) {
+    std::printf("%s\n", reply.data());
+    std::fflush(stdout);
+    retired_jobs_.push_back(std::move(job_));
+    return fail();
+  }
+  fsm::SetupJob* job = job_.get();
+  job_run_ = std::async(std::launch::async, [&sys, job] { sys.run_setup_job(*job); });
+  return true;
+}
+
+bool Script::finish_setup_job(fsm::System& sys) {
+  job_run_.get();
+  fsm::Reply reply{};
+  sys.finish_setup_job(*job_, reply);
+  sys.controller().log_command("script", job_->command, reply.data());
+  std::printf("%s\n", reply.data());
+  std::fflush(stdout);
+  retired_jobs_.push_back(std::move(job_));  // what it replaced: freed after the loop
+  return std::strncmp(reply.data(), "ok", 2) == 0 || fail();
+}
+
 bool Script::step(fsm::System& sys, std::int64_t now) {
   fsm::Controller& c = sys.controller();
   hal::World& world = sys.world();
@@ -152,6 +178,10 @@ bool Script::step(fsm::System& sys, std::int64_t now) {
   if (loading_.valid()) {
     if (loading_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return true;
     return finish_load(sys);
+  }
+  if (job_run_.valid()) {
+    if (job_run_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return true;
+    return finish_setup_job(sys);
   }
   if (waiting_ && wait_over(c, now, ok)) return ok;
   if (now < sleep_until_) return true;
@@ -174,7 +204,14 @@ bool Script::step(fsm::System& sys, std::int64_t now) {
     const control::Parsed p = control::parse_command(l.text);
     fsm::Reply reply{};
     if (p.command.kind == control::CommandKind::sim) {  // the world's, as on the console; no tick of its own
-      const bool acted = hal::simulate(world, p.command.text.data(), reply.data(), reply.size());
+      bool acted = false;
+      if (std::strncmp(p.command.text.data(), "touch ", 6) == 0 || std::strcmp(p.command.text.data(), "truth") == 0) {
+        if (p.command.text[0] == 't' && p.command.text[1] == 'o') c.sim_touch(world, p.command.text.data(), reply);
+        else c.sim_truth(world, reply);
+        acted = std::strncmp(reply.data(), "ok", 2) == 0;
+      } else {
+        acted = hal::simulate(world, p.command.text.data(), reply.data(), reply.size());
+      }
       c.log_command("script", p.command, reply.data());
       std::printf("%s\n", reply.data());
       std::fflush(stdout);
@@ -182,6 +219,7 @@ bool Script::step(fsm::System& sys, std::int64_t now) {
       continue;
     }
     if (p.command.kind == control::CommandKind::load_plan) return start_load(sys, p.command);
+    if (fsm::is_setup_job(p.command)) return start_setup_job(sys, p.command);
     c.command(p.command, reply);
     if (p.command.kind != control::CommandKind::status) c.log_command("script", p.command, reply.data());
     std::printf("%s\n", reply.data());

@@ -1,7 +1,9 @@
 // pcnld --script: console lines run between ticks, one when its wait is over — the control
 // socket's commands, `wait TEXT [TIMEOUT_S]` (until the state path contains TEXT), `sleep S`,
 // and `sim ACTION` for the world's actions (answered as on the console: hal/control/sim_command.hpp;
-// a real box refuses them). `load-plan FILE` (relative to the working directory) is prepared on
+// a real box refuses them; `sim touch NAME [K]` moves the tool to the phantom's divot or fiducial).
+// Setup's solves and files (calibrate solve|save|use, register verify|save|use) run on a worker
+// like load-plan (fsm/setup_job.hpp). `load-plan FILE` (relative to the working directory) is prepared on
 // a worker thread while the loop ticks on, then installed between ticks, as the console does;
 // the plans it replaces are kept until the script ends (nothing is freed on the loop).
 // And the fatal path's test trigger `crash assert|segv` (only with PCNL_TEST_HOOKS=1, simulated box).
@@ -26,7 +28,7 @@ class Script {
   /// file, the line and what is wrong when it cannot read it or a line is bad, before anything
   /// runs. A `sim` action is checked by the world when it runs (the world alone knows them).
   explicit Script(const std::string& file);
-  bool done() const { return next_ >= lines_.size() && !waiting_ && !loading_.valid(); }
+  bool done() const { return next_ >= lines_.size() && !waiting_ && !loading_.valid() && !job_run_.valid(); }
   bool failed() const { return failed_; }
 
   /// Called after each tick at box time now [ns]; returns false when the script failed (the
@@ -46,6 +48,8 @@ class Script {
   bool crash(hal::World& world, const std::string& how);
   bool start_load(fsm::System& sys, const control::Command& c);
   bool finish_load(fsm::System& sys);
+  bool start_setup_job(fsm::System& sys, const control::Command& c);
+  bool finish_setup_job(fsm::System& sys);
   bool fail(const char* why = nullptr);
 
   std::string file_;
@@ -57,6 +61,9 @@ class Script {
   control::Command loading_cmd_;
   std::future<std::unique_ptr<fsm::LoadedPlan>> loading_;
   std::vector<std::unique_ptr<fsm::LoadedPlan>> retired_;
+  std::unique_ptr<fsm::SetupJob> job_;
+  std::future<void> job_run_;
+  std::vector<std::unique_ptr<fsm::SetupJob>> retired_jobs_;
 };
 
 }  // namespace pcnl::pcnld

@@ -1,0 +1,426 @@
+// The controller's Setup commands (specs/registration.md §5, §7), between ticks on the loop
+// thread: `setup`, `calibrate add|drop|clear|start|show|invalidate`, `register touch|drop|solve|show`,
+// `register verify` (the check here; the geometry is prepared off the loop by fsm::System),
+// `jog tip|tilt`, and the simulation's `sim touch`. The session (src/reg/setup_session.hpp) holds
+// the records and says why not; the machine moves only when a solve or a check passed. The
+// solves that build text (calibrate solve) and the files (save, use) run off the loop:
+// fsm/system_setup.cpp. Every touch, solve and verification is an event of the log. Nothing here
+// allocates: the replies are formatted into the fixed Reply.
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string_view>
+
+#include <Eigen/Geometry>
+
+#include "fsm/controller.hpp"
+#include "fsm/states.hpp"
+
+namespace pcnl::fsm {
+
+namespace {
+
+using PM = ProcedureMachine;
+using telemetry::SetupAction;
+
+constexpr double kJogMaxStep = 5e-3;                     // [m] jog tip: each axis at most
+constexpr double kJogMaxTilt = 5.0 * M_PI / 180.0;       // [rad] jog tilt: each angle at most
+constexpr double kSetupShaft = 0.03;                     // [m] the shaft point behind the tip for a jog's IK
+
+/// The words of a command's text (at most 4), as views into it.
+struct Words {
+  std::string_view w[4];
+  int n = 0;
+};
+Words words_of(const char* text) noexcept {
+  Words r;
+  const std::string_view s(text);
+  std::size_t at = 0;
+  while (at < s.size() && r.n < 4) {
+    while (at < s.size() && s[at] == ' ') ++at;
+    const std::size_t b = at;
+    while (at < s.size() && s[at] != ' ') ++at;
+    if (at > b) r.w[r.n++] = s.substr(b, at - b);
+  }
+  return r;
+}
+
+/// The text after the first word ("touch front left rim" → "front left rim").
+std::string_view rest_of(const char* text) noexcept {
+  const std::string_view s(text);
+  const std::size_t sp = s.find(' ');
+  return sp == std::string_view::npos ? std::string_view() : s.substr(sp + 1);
+}
+
+/// A number as typed (the whole word), NaN when it is not one.
+double number(std::string_view w) noexcept {
+  char b[40];
+  if (w.empty() || w.size() >= sizeof b) return std::nan("");
+  std::memcpy(b, w.data(), w.size());
+  b[w.size()] = 0;
+  char* end = nullptr;
+  const double v = std::strtod(b, &end);
+  return *end == 0 && std::isfinite(v) ? v : std::nan("");
+}
+
+void say(Reply& out, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
+void say(Reply& out, const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(out.data(), out.size(), fmt, ap);
+  va_end(ap);
+}
+
+double mm(double m) { return m * 1e3; }
+
+}  // namespace
+
+void Controller::configure_setup(const reg::CalibrationLimits& cal, const reg::RegistrationLimits& reg,
+                                 const reg::StillRule& still, const reg::SessionFiducial* fiducials, int n,
+                                 const reg::TargetSet& targets, const kin::ChainParams& design) noexcept {
+  session_.set_limits(cal, reg, still);
+  session_.set_fiducials(fiducials, n);
+  targets_ = targets;
+  design_ = design;
+}
+
+void Controller::forward(const kin::Joints& q, kin::ChainState& out) const noexcept { runner_.chain().forward(q, 0.0, out); }
+
+void Controller::install_tool(const kin::ToolFrame& tool, bool calibrated) noexcept {
+  chain_ = design_;
+  chain_.has_frame = calibrated;
+  if (calibrated) chain_.frame = tool;
+  runner_.set_chain(chain_);
+  phases_.set_chain(chain_);
+}
+
+void Controller::setup_event(SetupAction a, int index, double value, std::uint64_t hash, const char* text) noexcept {
+  telemetry::EventRecord e;
+  e.kind = telemetry::EventKind::setup;
+  e.subject = static_cast<std::uint8_t>(a);
+  e.index = index;
+  e.value = value;
+  e.hash = hash;
+  e.say("%s", text);
+  emit(e);
+}
+
+void Controller::setup_command(const control::Command& c, Reply& out) noexcept {
+  switch (c.kind) {
+    case control::CommandKind::setup: {
+      const CommandResult r = runner_.command_signal(kSetup);
+      if (!r.accepted) return say(out, "refused: %s", r.message());
+      session_.reset_still();
+      const RunnerStatus st = runner_.status();
+      return say(out, "ok setup: %s (%s)", st.path.data(), st.why_not[0] ? st.why_not.data() : "step when ready");
+    }
+    case control::CommandKind::calibrate: return calibrate_command(c, out);
+    case control::CommandKind::reg: return register_command(c, out);
+    case control::CommandKind::jog: return jog_command(c, out);
+    default: return say(out, "error: not a setup command");
+  }
+}
+
+// ---------------------------------------------------------------------------- calibrate
+
+void Controller::calibrate_command(const control::Command& c, Reply& out) noexcept {
+  const Words w = words_of(c.text.data());
+  const std::string_view verb = w.n ? w.w[0] : std::string_view();
+  const ProcedureMachine& m = runner_.machine();
+  if (verb == "show") {
+    char j[2048];
+    setup_json(j, sizeof j);
+    if (w.n > 1 && w.w[1] == "--json") return say(out, "ok %s", j);
+    char t[1024];
+    setup_text(t, sizeof t);
+    return say(out, "ok calibrate show: %s", t);
+  }
+  if (verb == "invalidate") {  // the tool was re-mounted: in Standby or Setup
+    if (!m.is_in(&PM::standby) && !m.is_in(&PM::setup))
+      return say(out, "refused: calibrate invalidate: only in Standby or Setup");
+    session_.invalidate_calibration();
+    install_tool(kin::ToolFrame{}, false);
+    runner_.command_signal(kCalReopen);
+    say(out, "ok calibrate invalidate: the tool calibration and the registration made with it are gone; the design tool is in use");
+    setup_event(SetupAction::invalidate, -1, 0.0, 0, out.data() + 3);
+    return;
+  }
+  if (!m.is_in(&PM::tool_calibration)) {
+    if (verb == "use" && m.is_in(&PM::setup)) return say(out, "error: calibrate use: files are read by pcnld's console (fsm::System)");
+    return say(out, "refused: calibrate %.*s: only in Setup/ToolCalibration (the procedure is in %s)",
+               static_cast<int>(verb.size()), verb.data(), runner_.status().path.data());
+  }
+  const bool solved = m.is_in(&PM::cal_solved);
+  if (verb == "add") {
+    const reg::StillVerdict s = session_.still();
+    kin::ChainState fk;
+    forward(s.q_mean, fk);
+    const reg::SessionReply r = session_.add_pose(s, reg::FlangePose{fk.flange_rotation, fk.flange_position}, now_ns_);
+    if (!r.ok) return say(out, "refused: %s", r.text.data());
+    if (solved) runner_.command_signal(kCalReopen);
+    say(out, "ok calibrate add: %s", r.text.data());
+    setup_event(SetupAction::pose, session_.pose_count() - 1, s.speed, 0, out.data() + 3);
+    return;
+  }
+  if (verb == "drop") {
+    const double k = number(w.w[1]);
+    if (!(k >= 1 && k <= 32 && k == std::floor(k)))
+      return say(out, "error: calibrate drop: expected a pose number from 1 to 32, found '%.*s'", static_cast<int>(w.w[1].size()),
+                 w.w[1].data());
+    const reg::SessionReply r = session_.drop_pose(static_cast<int>(k));
+    if (!r.ok) return say(out, "refused: %s", r.text.data());
+    if (solved) runner_.command_signal(kCalReopen);
+    say(out, "ok calibrate drop: %s", r.text.data());
+    setup_event(SetupAction::pose_dropped, static_cast<int>(k) - 1, 0.0, 0, out.data() + 3);
+    return;
+  }
+  if (verb == "clear" || verb == "start") {
+    session_.clear_poses();
+    session_.reset_still();
+    if (solved) runner_.command_signal(kCalReopen);
+    return say(out, "ok calibrate %.*s: no poses held; seat the tip in the divot and calibrate add per pose",
+               static_cast<int>(verb.size()), verb.data());
+  }
+  if (verb == "solve" || verb == "save" || verb == "use")
+    return say(out, "error: calibrate %.*s: run off the loop by pcnld's console (fsm::System)", static_cast<int>(verb.size()),
+               verb.data());
+  say(out, "error: calibrate: unknown '%.*s'", static_cast<int>(verb.size()), verb.data());
+}
+
+// ---------------------------------------------------------------------------- register
+
+void Controller::register_command(const control::Command& c, Reply& out) noexcept {
+  const Words w = words_of(c.text.data());
+  const std::string_view verb = w.n ? w.w[0] : std::string_view();
+  const ProcedureMachine& m = runner_.machine();
+  if (verb == "show") {
+    char j[2048];
+    setup_json(j, sizeof j);
+    if (w.n > 1 && w.w[1] == "--json") return say(out, "ok %s", j);
+    char t[1024];
+    setup_text(t, sizeof t);
+    return say(out, "ok register show: %s", t);
+  }
+  const std::string_view name = rest_of(c.text.data());
+  const int k = name.empty() ? -1 : session_.find(name);
+  char names[256];
+  if ((verb == "touch" || verb == "drop") && k < 0) {
+    session_.fiducial_names(names, sizeof names);
+    return say(out, "refused: register %.*s %.*s: fiducial unknown; the scenario has %s", static_cast<int>(verb.size()), verb.data(),
+               static_cast<int>(name.size()), name.data(), names[0] ? names : "none");
+  }
+  if (verb == "touch" || verb == "drop" || verb == "solve") {
+    if (!m.is_in(&PM::registration))
+      return say(out, "refused: register %.*s: only in Setup/Registration (the procedure is in %s)", static_cast<int>(verb.size()),
+                 verb.data(), runner_.status().path.data());
+  }
+  const bool solved = m.is_in(&PM::reg_solved);
+  if (verb == "touch") {
+    const reg::StillVerdict s = session_.still();
+    kin::ChainState fk;
+    forward(s.q_mean, fk);
+    const reg::SessionReply r = session_.touch(k, s, fk.tip);
+    if (!r.ok) return say(out, "refused: %s", r.text.data());
+    if (solved) runner_.command_signal(kRegReopen);
+    say(out, "ok register touch: %s", r.text.data());
+    setup_event(SetupAction::touch, k, 0.0, 0, out.data() + 3);
+    return;
+  }
+  if (verb == "drop") {
+    const reg::SessionReply r = session_.drop_touch(k);
+    if (!r.ok) return say(out, "refused: %s", r.text.data());
+    if (solved) runner_.command_signal(kRegReopen);
+    say(out, "ok register drop: %s", r.text.data());
+    setup_event(SetupAction::touch_dropped, k, 0.0, 0, out.data() + 3);
+    return;
+  }
+  if (verb == "solve") {
+    const reg::SessionReply r = session_.solve_registration(targets_);
+    if (!r.ok) {
+      say(out, "refused: %s", r.text.data());
+      setup_event(SetupAction::registration, -1, session_.registration().fre_rms, 0, out.data());
+      return;
+    }
+    runner_.command_signal(kRegSolved);
+    say(out, "ok register solve: %s", r.text.data());
+    setup_event(SetupAction::registration, -1, session_.registration().fre_rms, 0, out.data() + 3);
+    return;
+  }
+  if (verb == "verify" || verb == "save" || verb == "use")
+    return say(out, "error: register %.*s: run by pcnld's console (fsm::System)", static_cast<int>(verb.size()), verb.data());
+  say(out, "error: register: unknown '%.*s'", static_cast<int>(verb.size()), verb.data());
+}
+
+// ---------------------------------------------------------------------------- jog
+
+void Controller::jog_command(const control::Command& c, Reply& out) noexcept {
+  const Words w = words_of(c.text.data());
+  const ProcedureMachine& m = runner_.machine();
+  if (!m.is_in(&PM::setup)) return say(out, "refused: jog: only in Setup (the procedure is in %s)", runner_.status().path.data());
+  if (phases_.setup_moving()) return say(out, "refused: jog: the tool is still moving to the last goal");
+  const bool tip = w.w[0] == "tip";
+  double v[3] = {0, 0, 0};
+  for (int i = 0; i < (tip ? 3 : 2); ++i) {
+    v[i] = number(w.w[i + 1]);
+    if (std::isnan(v[i]))
+      return say(out, "error: jog %s: expected a number (%s), found '%.*s'", tip ? "tip" : "tilt", tip ? "mm" : "deg",
+                 static_cast<int>(w.w[i + 1].size()), w.w[i + 1].data());
+    const double lim = tip ? kJogMaxStep * 1e3 : kJogMaxTilt * 180.0 / M_PI;
+    if (std::abs(v[i]) > lim)
+      return say(out, "refused: jog %s: %g %s is more than one jog (at most %g %s each)", tip ? "tip" : "tilt", v[i],
+                 tip ? "mm" : "deg", lim, tip ? "mm" : "deg");
+  }
+  const kin::Joints q0 = runner_.snapshot().q_measured;
+  kin::ChainState fk;
+  runner_.chain().forward(q0, kSetupShaft, fk);
+  kin::Vec3 u = fk.shaft_direction;
+  kin::Vec3 p = fk.tip;
+  if (tip) {
+    p += 1e-3 * kin::Vec3(v[0], v[1], v[2]);
+  } else {  // about the base x and y axes through the tip
+    const kin::Mat3 r = (Eigen::AngleAxisd(v[0] * M_PI / 180.0, kin::Vec3::UnitX()) *
+                         Eigen::AngleAxisd(v[1] * M_PI / 180.0, kin::Vec3::UnitY()))
+                            .toRotationMatrix();
+    u = r * u;
+  }
+  const kin::TwoPointTarget t{p, p - kSetupShaft * u, kSetupShaft};
+  const kin::IkResult ik = phases_.ik().solve(t, q0);
+  if (!ik.usable())
+    return say(out, "refused: jog: no joint solution for that tip (%.2f mm off): out of reach or at a joint limit",
+               mm(ik.tip_error));
+  const double secs = phases_.set_setup_goal(q0, ik.q);
+  session_.reset_still();
+  say(out, "ok jog %s: moving %.1f s at setup speed to tip (%.2f, %.2f, %.2f) mm", tip ? "tip" : "tilt", secs, mm(p.x()),
+      mm(p.y()), mm(p.z()));
+}
+
+// ---------------------------------------------------------------------------- the simulation
+
+void Controller::sim_touch(hal::World& world, const char* args, Reply& out) noexcept {
+  // "touch NAME [K]": NAME may hold spaces; a last word that is a whole number is the pose K.
+  const std::string_view all = rest_of(args);
+  std::string_view target = all;
+  const std::size_t last = all.rfind(' ');
+  int variant = 0;
+  bool has_k = false;
+  if (last != std::string_view::npos) {
+    const double k = number(all.substr(last + 1));
+    if (!std::isnan(k)) {
+      if (!(k >= 0 && k <= 199 && k == std::floor(k)))
+        return say(out, "error: sim touch: expected a pose index from 0 to 199, found '%.*s'",
+                   static_cast<int>(all.size() - last - 1), all.data() + last + 1);
+      variant = static_cast<int>(k);
+      has_k = true;
+      target = all.substr(0, last);
+    }
+  }
+  if (target.empty()) return say(out, "error: sim touch: expected a fiducial's name or divot K (a pivot pose)");
+  const ProcedureMachine& m = runner_.machine();
+  if (!m.is_in(&PM::setup))
+    return say(out, "refused: sim touch: only in Setup (the procedure is in %s)", runner_.status().path.data());
+  kin::Joints q = kin::Joints::Zero();
+  switch (world.touch_pose(target, variant, q)) {
+    case hal::WorldStatus::ok: break;
+    case hal::WorldStatus::not_supported:
+      return say(out,
+                 "error: sim touch %.*s: refused: no simulated phantom on this box (real devices: move the tool with jog), "
+                 "or no pose within the joint limits reaches it",
+                 static_cast<int>(target.size()), target.data());
+    case hal::WorldStatus::unknown:
+      return say(out, "error: sim touch %.*s: the simulated phantom has no such divot or fiducial (or pose %d)",
+                 static_cast<int>(target.size()), target.data(), variant);
+  }
+  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q);
+  session_.reset_still();
+  say(out, "ok sim touch %.*s%s: the tool moves there at setup speed (%.1f s); record when still", static_cast<int>(all.size()),
+      all.data(), has_k ? "" : "", secs);
+}
+
+// The estimates against the simulated phantom's truth (specs/registration.md §6): what a test or
+// the run's report compares; on a real box there is no truth to tell.
+void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
+  hal::PhantomTruth t;
+  if (!world.truth(t)) return say(out, "error: sim truth: refused: no simulated phantom on this box");
+  const reg::SetupSession& s = session_;
+  int w = std::snprintf(out.data(), out.size(), "ok sim truth:");
+  auto put = [&](const char* fmt, auto... a) {
+    if (w < 0 || static_cast<std::size_t>(w) >= out.size()) return;
+    const int k = std::snprintf(out.data() + w, out.size() - static_cast<std::size_t>(w), fmt, a...);
+    if (k > 0) w += k;
+  };
+  const kin::ToolFrame used = chain_.tool_frame();
+  const double axis_deg = std::acos(std::clamp(used.axis_in_flange.dot(t.tool.axis_in_flange), -1.0, 1.0)) * 180.0 / M_PI;
+  put(" tool_tip_error_mm %.3f tool_axis_error_deg %.3f (%s)", mm((used.tip_in_flange - t.tool.tip_in_flange).norm()), axis_deg,
+      chain_.has_frame ? "calibrated tip, design axis" : "design tool");
+  if (s.registration_solved()) {
+    const reg::RigidTransform& e = s.registration().base_from_image;
+    const double rot = Eigen::AngleAxisd(e.rotation.transpose() * t.base_from_image.rotation).angle() * 180.0 / M_PI;
+    const kin::Vec3 c = s.registration().geometry.centroid;
+    put(" rotation_error_deg %.3f centroid_error_mm %.3f", rot, mm((e(c) - t.base_from_image(c)).norm()));
+    for (int k = 0; k < targets_.points.cols(); ++k) {
+      const kin::Vec3 x = targets_.points.col(k);
+      const std::string_view n = targets_.names[static_cast<std::size_t>(k)];
+      put(" target_error_mm[%.*s] %.3f", static_cast<int>(n.size()), n.data(), mm((e(x) - t.base_from_image(x)).norm()));
+    }
+  }
+  // The true tip now: the real tool at the measured joints, against the true targets.
+  kin::ChainState fk;
+  runner_.chain().forward(runner_.snapshot().q_measured, 0.0, fk);
+  const kin::Vec3 tip = fk.flange_rotation * t.tool.tip_in_flange + fk.flange_position;
+  put(" true_tip_mm (%.2f, %.2f, %.2f)", mm(tip.x()), mm(tip.y()), mm(tip.z()));
+  for (int k = 0; k < targets_.points.cols(); ++k) {
+    const std::string_view n = targets_.names[static_cast<std::size_t>(k)];
+    put(" true_tip_to_mm[%.*s] %.3f", static_cast<int>(n.size()), n.data(),
+        mm((tip - t.base_from_image(kin::Vec3(targets_.points.col(k)))).norm()));
+  }
+}
+
+// ---------------------------------------------------------------------------- what the console shows
+
+std::size_t Controller::setup_text(char* out, std::size_t size) const noexcept {
+  const reg::SetupSession& s = session_;
+  const reg::PivotResult& p = s.calibration();
+  const reg::PairedPointResult& r = s.registration();
+  int w = 0;
+  if (s.calibrated())
+    w = std::snprintf(out, size, "calibration %d poses, %.3f mm RMS (max %.3f), tip σ %.3f mm", p.poses, mm(p.residual_rms),
+                      mm(p.residual_max), mm(p.tip_sigma[0]));
+  else w = std::snprintf(out, size, "calibration: %d poses held, not solved", s.pose_count());
+  auto put = [&](const char* fmt, auto... a) {
+    if (w < 0 || static_cast<std::size_t>(w) >= size) return;
+    const int k = std::snprintf(out + w, size - static_cast<std::size_t>(w), fmt, a...);
+    if (k > 0) w += k;
+  };
+  int fits = 0;
+  for (int k = 0; k < s.fiducial_count(); ++k) fits += s.fiducial(k).role == reg::FiducialRole::fit;
+  if (s.registration_solved())
+    put("; registration %d/%d fit, FRE %.3f mm RMS (max %.3f), predicted TRE %.2f mm at the target", s.fit_touched(), fits,
+        mm(r.fre_rms), mm(r.fre_max), mm(r.target_tre_max));
+  else put("; registration %d/%d fit touched, not solved", s.fit_touched(), fits);
+  if (s.verified()) put("; verified: check %.3f mm (expected %.3f)", mm(s.check().error), mm(s.check().expected));
+  const reg::StillVerdict still = s.still();
+  put("; %s", still.still ? "still: may record" : still.why.data());
+  return w < 0 ? 0 : std::min(size - 1, static_cast<std::size_t>(w));
+}
+
+std::size_t Controller::setup_json(char* out, std::size_t size) const noexcept {
+  const reg::SetupSession& s = session_;
+  const reg::PivotResult& p = s.calibration();
+  const reg::PairedPointResult& r = s.registration();
+  const char* guard = runner_.status().why_not.data();
+  const int w = std::snprintf(
+      out, size,
+      "{\"poses\":%d,\"calibrated\":%s,\"residual_rms_mm\":%.4f,\"residual_max_mm\":%.4f,\"tip_in_flange_mm\":[%.4f,%.4f,%.4f],"
+      "\"fit_touched\":%d,\"solved\":%s,\"fre_rms_mm\":%.4f,\"fre_max_mm\":%.4f,\"predicted_tre_mm\":%.4f,"
+      "\"verified\":%s,\"check_error_mm\":%.4f,\"still\":%s,\"guard\":\"%s\"}",
+      s.pose_count(), s.calibrated() ? "true" : "false", mm(p.residual_rms), mm(p.residual_max), mm(s.tool().tip_in_flange.x()),
+      mm(s.tool().tip_in_flange.y()), mm(s.tool().tip_in_flange.z()), s.fit_touched(), s.registration_solved() ? "true" : "false",
+      mm(r.fre_rms), mm(r.fre_max), mm(r.target_tre_max), s.verified() ? "true" : "false", mm(s.check().error),
+      setup_still() ? "true" : "false", guard);
+  return w < 0 ? 0 : std::min(size - 1, static_cast<std::size_t>(w));
+}
+
+}  // namespace pcnl::fsm
