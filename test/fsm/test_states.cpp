@@ -51,7 +51,7 @@ TEST(StateTable, ListsEveryHandlerOnceAndEachPathIsTheChainOfSuperCallsNames) {
     }
     EXPECT_EQ(path, s.path) << s.name;
   }
-  EXPECT_EQ(handlers.size(), 23u) << "the 23 handlers ProcedureMachine declares";
+  EXPECT_EQ(handlers.size(), 33u) << "the 33 handlers ProcedureMachine declares";
 }
 
 TEST(StateTable, TelemetryIdsArePinnedToTheirPaths) {
@@ -85,6 +85,16 @@ TEST(StateTable, TelemetryIdsArePinnedToTheirPaths) {
       {21, &M::navigation, "Procedure/Navigation"},
       {22, &M::retraction, "Procedure/Retraction"},
       {23, &M::fault, "Fault"},
+      {24, &M::setup, "Setup"},
+      {25, &M::tool_calibration, "Setup/ToolCalibration"},
+      {26, &M::cal_collecting, "Setup/ToolCalibration/Collecting"},
+      {27, &M::cal_solved, "Setup/ToolCalibration/Solved"},
+      {28, &M::registration, "Setup/Registration"},
+      {29, &M::reg_touching, "Setup/Registration/Touching"},
+      {30, &M::reg_solved, "Setup/Registration/Solved"},
+      {31, &M::verification, "Setup/Verification"},
+      {32, &M::ver_touching, "Setup/Verification/Touching"},
+      {33, &M::verified, "Setup/Verification/Verified"},
   };
   ASSERT_EQ(std::size(pins), kStateCount);
   for (const Pin& p : pins) {
@@ -93,7 +103,7 @@ TEST(StateTable, TelemetryIdsArePinnedToTheirPaths) {
   }
   EXPECT_EQ(state_id(&Hsm::top), 0u);
   EXPECT_STREQ(state_path_of_id(0), "none");
-  EXPECT_STREQ(state_path_of_id(24), "?") << "an id from a newer build";
+  EXPECT_STREQ(state_path_of_id(34), "?") << "an id from a newer build";
 }
 
 struct Leaf {
@@ -152,6 +162,22 @@ TEST(StateTable, EveryLeafShowsItsPathAndModeWhenTheMachineIsInIt) {
   lost.arm.inject_error("motor fault");
   lost.tick();
   expect_leaf(lost, {"Fault/ControlledStop", MotionMode::stop}, "controlled stop");
+  // Setup's six leaves, each reached by the signal the controller posts when its check passed
+  ProcedureEnv setup;
+  ASSERT_TRUE(setup.walk_to(Place::standby));
+  auto& r = setup.runner;
+  ASSERT_TRUE(r.command_signal(kSetup).accepted);
+  expect_leaf(setup, {"Setup/ToolCalibration/Collecting", MotionMode::setup}, "collecting");
+  ASSERT_TRUE(r.command_signal(kCalibrated).accepted);
+  expect_leaf(setup, {"Setup/ToolCalibration/Solved", MotionMode::setup}, "calibration solved");
+  ASSERT_TRUE(r.step().accepted);
+  expect_leaf(setup, {"Setup/Registration/Touching", MotionMode::setup}, "touching");
+  ASSERT_TRUE(r.command_signal(kRegSolved).accepted);
+  expect_leaf(setup, {"Setup/Registration/Solved", MotionMode::setup}, "registration solved");
+  ASSERT_TRUE(r.step().accepted);
+  expect_leaf(setup, {"Setup/Verification/Touching", MotionMode::setup}, "verification touching");
+  ASSERT_TRUE(r.command_signal(kVerified).accepted);
+  expect_leaf(setup, {"Setup/Verification/Verified", MotionMode::setup}, "verified");
 }
 
 TEST(StateTable, PhasesFollowTheProcedureSubtrees) {

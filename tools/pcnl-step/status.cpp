@@ -127,6 +127,15 @@ bool read_status(const JsonValue& root, Status& s, std::string& error) {
         l.real("path_deviation_mm", s.live.path_deviation_mm))) {
     return false;
   }
+  if (const JsonValue* su = root.get("setup"); su && su->is(Kind::object)) {  // optional: an older pcnld has none
+    Fields g(*su, "setup", error);
+    s.setup.present = g.integer("poses", s.setup.poses) && g.boolean("calibrated", s.setup.calibrated) &&
+                      g.real("residual_rms_mm", s.setup.residual_rms_mm) && g.integer("fit_touched", s.setup.fit_touched) &&
+                      g.boolean("solved", s.setup.solved) && g.real("fre_rms_mm", s.setup.fre_rms_mm) &&
+                      g.real("predicted_tre_mm", s.setup.predicted_tre_mm) && g.boolean("verified", s.setup.verified) &&
+                      g.real("check_error_mm", s.setup.check_error_mm) && g.boolean("still", s.setup.still);
+    if (!s.setup.present) return false;
+  }
   const JsonValue* loop = f.object("loop");
   if (!loop) return false;
   Fields p(*loop, "loop", error);
@@ -257,6 +266,15 @@ std::string format_status(const Status& s, const FormatOptions& opt) {
                         integer(s.loop.log_dropped));
   row("live", "tip error " + figure(s.live.tip_error_mm, 2) + " mm, RCM deviation " + figure(s.live.rcm_deviation_mm, 2) +
                   " mm, guidance force " + figure(s.live.guidance_force_n, 2) + " N");
+  if (s.setup.present && (s.state.rfind("Setup", 0) == 0 || s.setup.calibrated)) {
+    const Status::Setup& g = s.setup;
+    row("setup", integer(g.poses) + " poses" + (g.calibrated ? ", calibrated " + figure(g.residual_rms_mm, 3) + " mm RMS" : "") +
+                     "; " + integer(g.fit_touched) + " fit touched" +
+                     (g.solved ? ", FRE " + figure(g.fre_rms_mm, 3) + " mm, predicted TRE " + figure(g.predicted_tre_mm, 2) + " mm"
+                               : "") +
+                     (g.verified ? "; verified, check " + figure(g.check_error_mm, 3) + " mm" : "") +
+                     (g.still ? "; still: may record" : "; moving or not yet still"));
+  }
   if (s.live.depth_mm || s.live.path_deviation_mm)  // null off the route: nothing to say
     row("", "depth " + figure(s.live.depth_mm, 1) + " mm, path deviation " + figure(s.live.path_deviation_mm, 2) + " mm");
   if (s.devices.empty()) return out + "devices    none reported\n";

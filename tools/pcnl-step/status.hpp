@@ -44,6 +44,13 @@ struct Status {
   struct Live {
     std::optional<double> tip_error_mm, rcm_deviation_mm, guidance_force_n, depth_mm, path_deviation_mm;
   } live;
+  /// Setup's figures (specs/registration.md §7: points held, residual/FRE, predicted TRE, guard);
+  /// `present` false from an older pcnld.
+  struct Setup {
+    bool present = false, calibrated = false, solved = false, verified = false, still = false;
+    std::optional<std::int64_t> poses, fit_touched;
+    std::optional<double> residual_rms_mm, fre_rms_mm, predicted_tre_mm, check_error_mm;
+  } setup;
   struct Loop {
     std::optional<std::int64_t> overruns, log_dropped;
     std::optional<double> tick_us_max;  ///< [us]

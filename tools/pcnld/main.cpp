@@ -49,7 +49,10 @@ usage:
                        contains TEXT), `sleep S`, and, on simulated devices, `sim pedal
                        press|release`, `sim estop press|release`, `sim clutch press|release`,
                        `sim drop-arm`, `sim restore-arm`, `sim arm-error`, `sim unplug-haptic`,
-                       `sim replug-haptic`, `sim can-silence on|off`; and `crash assert|segv`
+                       `sim replug-haptic`, `sim can-silence on|off`, `sim touch NAME [K]` (Setup:
+                       the tool to the phantom's divot pose K or fiducial NAME at setup speed),
+                       `sim truth` (the estimates against the phantom's truth), `wait still [S]`
+                       (until the Setup tool may record); and `crash assert|segv`
                        (the fatal path's test trigger: only with PCNL_TEST_HOOKS=1 on a
                        simulated box)
   --duration S         stop after S seconds of box time, 0 to 1e7 (default 0: until stopped)
