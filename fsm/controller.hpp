@@ -107,6 +107,9 @@ class Controller {
   /// `sim touch NAME [K]` between ticks: the world's oracle joints for the divot's pose K or the
   /// fiducial NAME, and a setup move there; the reply says how long it takes. Setup only.
   void sim_touch(hal::World& world, const char* args, Reply& out) noexcept;
+  /// In Setup, between ticks: move to joints `q` at setup speed (what `sim touch` and a test's
+  /// aim do); false with the reply when refused.
+  bool setup_goto(const kin::Joints& q, Reply& out) noexcept;
   /// `sim truth`: the calibration and registration against the simulated phantom's truth (tool
   /// tip and axis error, rotation, error at the centroid and at each target, the true tip to each
   /// target now), "key value" pairs in mm and deg.

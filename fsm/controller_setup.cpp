@@ -339,6 +339,17 @@ void Controller::sim_touch(hal::World& world, const char* args, Reply& out) noex
       all.data(), has_k ? "" : "", secs);
 }
 
+bool Controller::setup_goto(const kin::Joints& q, Reply& out) noexcept {
+  if (!runner_.machine().is_in(&PM::setup)) {
+    say(out, "refused: goto: only in Setup (the procedure is in %s)", runner_.status().path.data());
+    return false;
+  }
+  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q);
+  session_.reset_still();
+  say(out, "ok goto: moving %.1f s at setup speed", secs);
+  return true;
+}
+
 // The estimates against the simulated phantom's truth (specs/registration.md §6): what a test or
 // the run's report compares; on a real box there is no truth to tell.
 void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
