@@ -44,7 +44,7 @@ std::string write_image_phantom(const std::filesystem::path& dir) {
   return file;
 }
 
-struct Setup {
+struct Operator {
   testing::SimRig& rig;
   std::string say(control::CommandKind k, const std::string& text) {
     control::Command c;
@@ -90,7 +90,7 @@ double figure(const std::string& text, const std::string& key) {
 TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAndVerifiedThenTheTipReachesEachTrueTarget) {
   g_image_scenario = write_image_phantom(std::filesystem::temp_directory_path() / "pcnl-setup-e2e");
   testing::SimRig rig("setup-e2e", true, &image_scenario);
-  Setup s{rig};
+  Operator s{rig};
   ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
   EXPECT_NE(std::string(rig.ctrl->runner().status().why_not.data()).find("no verified registration"), std::string::npos);
   ASSERT_EQ(s.say(control::CommandKind::setup, "").rfind("ok", 0), 0u);
@@ -139,8 +139,14 @@ TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAn
   int files = 0;
   for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(rig.sys->log_file()).parent_path())) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("calibration-", 0) == 0) EXPECT_EQ(reg::load_calibration(e.path().string()).hash, cal->hash), ++files;
-    if (name.rfind("registration-", 0) == 0) EXPECT_EQ(reg::load_registration(e.path().string()).hash, reg->hash), ++files;
+    if (name.rfind("calibration-", 0) == 0) {
+      EXPECT_EQ(reg::load_calibration(e.path().string()).hash, cal->hash);
+      ++files;
+    }
+    if (name.rfind("registration-", 0) == 0) {
+      EXPECT_EQ(reg::load_registration(e.path().string()).hash, reg->hash);
+      ++files;
+    }
   }
   EXPECT_EQ(files, 2);
 
