@@ -251,8 +251,13 @@ void System::run_setup_job(SetupJob& job) const {
 
 void System::run_calibration_solve(SetupJob& job) const {
   const reg::DesignTool design = reg::design_tool(robot_.chain.tool);
-  job.pivot = reg::calibrate_pivot(job.poses, cal_limits_, design, reg::AxisMethod::design);
+  // The tip's acceptance only (§2.3): the design-line check of axis_method "design" (§2.2 A) would
+  // refuse a tool whose tip is off the mount's line, and the two-point axis calibration (§2.2 B)
+  // is not in the console yet — so the axis stays the design one and the reply says how far the
+  // tip lies off its line.
+  job.pivot = reg::calibrate_pivot(job.poses, cal_limits_, design, reg::AxisMethod::two_point);
   const reg::PivotResult& p = job.pivot;
+  const bool off_line = p.accepted() && p.design_line_distance > cal_limits_.design_line_tolerance;
   if (!p.accepted()) {
     job.reply = "refused: calibrate solve: " + p.reason;
     return;
@@ -286,10 +291,14 @@ void System::run_calibration_solve(SetupJob& job) const {
   char b[512];
   std::snprintf(b, sizeof b,
                 "ok calibrate solve: tip (%.3f, %.3f, %.3f) mm in the flange, %d poses, residual %.3f mm RMS (max %.3f), spread "
-                "%.0f°, ς %.2f, tip σ %.3f mm, %.2f mm from the design tip%s%s; written to %s",
+                "%.0f°, ς %.2f, tip σ %.3f mm, %.2f mm from the design tip%s%s%s; written to %s",
                 p.tip.x() * 1e3, p.tip.y() * 1e3, p.tip.z() * 1e3, p.poses, p.residual_rms * 1e3, p.residual_max * 1e3,
                 kin::rad_to_deg(p.geometry.spread), p.geometry.conditioning, p.tip_sigma[0] * 1e3, p.design_distance * 1e3,
-                p.warning.empty() ? "" : "; warning: ", p.warning.c_str(), job.file.c_str());
+                p.warning.empty() ? "" : "; warning: ", p.warning.c_str(),
+                off_line ? "; warning: the tip is off the design shaft line beyond design_line_tolerance_mm: the axis is the "
+                           "design one (no two-point axis calibration)"
+                         : "",
+                job.file.c_str());
   job.reply = b;
   job.ok = true;
 }

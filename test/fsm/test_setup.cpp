@@ -158,6 +158,10 @@ TEST(SetupStates, GivenABaseFrameScenarioSkipWhenAnEstopHappensThenTheProcedureM
   env.tick();
   ASSERT_TRUE(env.runner.select_plan(1).accepted);
   EXPECT_FALSE(env.runner.machine().suspect()) << "nothing was registered to suspect";
+  env.node.sample().pedal_enable = false;  // a fresh press after the fault
+  env.tick();
+  env.node.sample().pedal_enable = true;
+  env.tick();
   EXPECT_TRUE(env.runner.step().accepted) << env.runner.status().why_not.data();
 }
 
