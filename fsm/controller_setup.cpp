@@ -328,15 +328,15 @@ void Controller::sim_touch(hal::World& world, const char* args, Reply& out) noex
       return say(out,
                  "error: sim touch %.*s: refused: no simulated phantom on this box (real devices: move the tool with jog), "
                  "or no pose within the joint limits reaches it",
-                 static_cast<int>(target.size()), target.data());
+                 static_cast<int>(all.size()), all.data());
     case hal::WorldStatus::unknown:
       return say(out, "error: sim touch %.*s: the simulated phantom has no such divot or fiducial (or pose %d)",
                  static_cast<int>(target.size()), target.data(), variant);
   }
   const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q);
   session_.reset_still();
-  say(out, "ok sim touch %.*s%s: the tool moves there at setup speed (%.1f s); record when still", static_cast<int>(all.size()),
-      all.data(), has_k ? "" : "", secs);
+  say(out, "ok sim touch %.*s: the tool moves there at setup speed (%.1f s%s); record when still", static_cast<int>(all.size()),
+      all.data(), secs, has_k ? ", a pivot pose" : "");
 }
 
 bool Controller::setup_goto(const kin::Joints& q, Reply& out) noexcept {
