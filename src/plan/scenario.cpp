@@ -7,6 +7,8 @@
 
 #include "src/config/fnv1a.hpp"
 #include "src/config/toml_table.hpp"
+#include "src/reg/paired_point.hpp"
+#include "src/reg/transform.hpp"
 #include "src/safety/region_config.hpp"
 
 namespace pcnl::plan {
@@ -191,6 +193,77 @@ void read_targets(TomlTable& root, Scenario& s) {
   }
 }
 
+void read_frame(TomlTable& root, Scenario& s) {
+  if (!root.has("frame")) return;  // today's files: the robot's base frame
+  TomlTable t = root.table("frame");
+  const std::string f = t.string("name");
+  if (f == "base") {
+    s.frame = Frame::base;
+  } else if (f == "image") {
+    s.frame = Frame::image;
+    s.convention = reg::read_convention(t);
+  } else {
+    t.fail("name", "expected \"base\" or \"image\", found \"" + f + "\"");
+  }
+  t.finish();
+}
+
+Fiducial::Role read_role(TomlTable& t) {
+  const std::string r = t.string("role");
+  if (r == "fit") return Fiducial::Role::fit;
+  if (r == "check") return Fiducial::Role::check;
+  t.fail("role", "expected \"fit\" or \"check\", found \"" + r + "\"");
+}
+
+void read_fiducials(TomlTable& root, Scenario& s) {
+  std::set<std::string> names;
+  std::vector<TomlTable> tables = root.tables_or_empty("fiducial");
+  for (TomlTable& t : tables) {
+    Fiducial f;
+    f.name = t.string("name");
+    if (f.name.empty()) t.fail("name", "expected a fiducial name, found \"\"");
+    unique(t, names, f.name, "fiducial");
+    f.position = vec_in_body(t, "position_mm");
+    f.role = read_role(t);
+    f.approach = unit(t, "approach");
+    t.finish();
+    s.fiducials.push_back(f);
+  }
+  if (s.fiducials.empty()) return;
+  const int fit = s.fit_count(), check = static_cast<int>(s.fiducials.size()) - fit;
+  if (fit < 4) {
+    root.fail("fiducial", "expected at least 4 fiducials with role \"fit\" (3 fix the transform and leave no redundancy), found " +
+                              std::to_string(fit));
+  }
+  if (fit > reg::kMaxFiducials) {
+    root.fail("fiducial", "expected at most " + std::to_string(reg::kMaxFiducials) + " fiducials with role \"fit\", found " +
+                              std::to_string(fit));
+  }
+  if (check < 1) {
+    root.fail("fiducial", "expected at least 1 fiducial with role \"check\" (the verification touch, not in the fit), found 0");
+  }
+}
+
+/// Every position and direction of a RAS scenario in LPS: p_LPS = F·p_RAS, F = diag(−1, −1, 1)
+/// (a rotation, so every check made while reading still holds).
+void ras_to_lps(Scenario& s) {
+  const kin::Mat3 f = reg::lps_from_ras();
+  SkinPatch& k = s.skin;
+  k.center = f * k.center, k.normal = f * k.normal, k.u_axis = f * k.u_axis, k.v_axis = f * k.v_axis;
+  for (Entry& e : s.entries) e.position = f * e.position;
+  for (Target& t : s.targets) t.position = f * t.position, t.approach_axis = f * t.approach_axis;
+  for (Fiducial& d : s.fiducials) d.position = f * d.position, d.approach = f * d.approach;
+  for (Structure& st : s.structures) {
+    safety::ConvexRegion& r = st.region;
+    r.center = f * r.center, r.rotation = f * r.rotation, r.p0 = f * r.p0, r.p1 = f * r.p1;
+    for (int i = 0; i < r.hull_count; ++i) {
+      auto& h = r.hull[static_cast<std::size_t>(i)];
+      const Vec3 p = f * Vec3(h[0], h[1], h[2]);
+      h = {p.x(), p.y(), p.z()};
+    }
+  }
+}
+
 Scenario read(const config::TomlDocument& doc) {
   Scenario s;
   s.file = doc.file();
@@ -201,6 +274,7 @@ Scenario read(const config::TomlDocument& doc) {
     s.description = sc.string_or("description", "");
     sc.finish();
   }
+  read_frame(root, s);
   read_tool(root.table("tool"), s);
   read_skin(root.table("skin"), s);
   read_margins(root.table("margins_mm"), s);
@@ -213,7 +287,9 @@ Scenario read(const config::TomlDocument& doc) {
   read_structures(root, s);
   read_entries(root, s);
   read_targets(root, s);
+  read_fiducials(root, s);
   root.finish();
+  if (s.frame == Frame::image && s.convention == reg::Convention::ras) ras_to_lps(s);
   s.hash = scenario_hash(s);
   return s;
 }
@@ -221,6 +297,19 @@ Scenario read(const config::TomlDocument& doc) {
 }  // namespace
 
 const char* name(TissueClass c) { return kClassNames[static_cast<int>(c)]; }
+const char* name(Fiducial::Role r) { return r == Fiducial::Role::fit ? "fit" : "check"; }
+const char* name(Frame f) { return f == Frame::base ? "base" : "image"; }
+
+int Scenario::fiducial_index(const std::string& n) const {
+  for (std::size_t i = 0; i < fiducials.size(); ++i) {
+    if (fiducials[i].name == n) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+int Scenario::fit_count() const {
+  return static_cast<int>(std::count_if(fiducials.begin(), fiducials.end(), [](const Fiducial& f) { return f.role == Fiducial::Role::fit; }));
+}
 
 int Scenario::entry_index(const std::string& n) const {
   for (std::size_t i = 0; i < entries.size(); ++i) {
@@ -264,6 +353,12 @@ std::uint64_t scenario_hash(const Scenario& s) {
     num(st.margin), vec(r.center), vec(r.half_extents), vec(r.p0), vec(r.p1), num(r.radius);
     for (int i = 0; i < 9; ++i) num(r.rotation(i / 3, i % 3));
     for (int i = 0; i < r.hull_count; ++i) num(r.hull[i][0]), num(r.hull[i][1]), num(r.hull[i][2]);
+  }
+  // Frame and fiducials only when there is something to say: a base-frame scenario without
+  // fiducials hashes as it did before they existed (its path files keep loading).
+  if (s.frame != Frame::base || !s.fiducials.empty()) {
+    c += std::string("frame:") + name(s.frame) + ";" + reg::name(s.convention) + ";";
+    for (const Fiducial& f : s.fiducials) c += "fiducial:" + f.name + ";" + name(f.role) + ";", vec(f.position), vec(f.approach);
   }
   // The offset basis is a digit short of FNV's 14695981039346656037 (kFnv1aOffset); kept, since
   // every path file carries a hash made with it.

@@ -10,6 +10,18 @@
 // The hash covers what a path depends on (anatomy, skin, entries, targets, tool), not comments,
 // description or planner settings: a path file carries it, and is refused against any scenario
 // whose hash differs.
+//
+// Frame and fiducials (specs/registration.md §1, §3.1): `[frame] name = "base" | "image"` says
+// where the scenario's coordinates live (missing: "base", the robot's frame, as every scenario
+// before registration); an "image" scenario declares `convention = "LPS" | "RAS"` (no default)
+// and a RAS file is turned into LPS at load (every position and direction: p_LPS = F·p_RAS,
+// F = diag(−1, −1, 1)), so that inside the program an image scenario is always LPS.
+// `[[fiducial]]` lists the registration's divots: name, position_mm, role "fit" | "check" and
+// `approach`, the direction the tip comes from (pointing away from the divot, out of the
+// surface; the shaft's insertion direction is −approach). Any fiducial given: ≥ 4 fit and ≥ 1
+// check, names unique. The hash covers frame, convention and fiducials only when the scenario
+// has an image frame or fiducials, so that the hash of a scenario without them (and every path
+// file planned on it) stays what it was.
 #pragma once
 
 #include <array>
@@ -19,6 +31,10 @@
 
 #include "src/kinematics/types.hpp"
 #include "src/safety/forbidden_region.hpp"
+
+namespace pcnl::reg {
+enum class Convention;  // src/reg/transform.hpp: lps (0), ras; kept out of this header's includes (toml++)
+}
 
 namespace pcnl::plan {
 
@@ -67,6 +83,20 @@ struct SkinPatch {
   double max_entry_angle = 0.0;       ///< [rad] between the path's first direction and −normal
 };
 
+/// A registration divot (specs/registration.md §3.1), in the scenario's frame.
+struct Fiducial {
+  enum class Role : std::uint8_t { fit, check };
+  std::string name;
+  Vec3 position = Vec3::Zero();   ///< [m] scenario frame: image (LPS) or base
+  Role role = Role::fit;          ///< fit: used in the rigid fit; check: the verification touch
+  Vec3 approach = Vec3::UnitZ();  ///< unit, scenario frame: the direction the tip comes from (out of the surface)
+};
+const char* name(Fiducial::Role r);  ///< "fit", "check"
+
+/// What frame a scenario's coordinates are in.
+enum class Frame : std::uint8_t { base, image };
+const char* name(Frame f);  ///< "base", "image"
+
 struct ToolSpec {
   std::string name;
   double radius = 0.0;         ///< [m]
@@ -93,10 +123,15 @@ struct Scenario {
   std::vector<Structure> structures;
   std::array<double, kTissueClasses> margins{};  ///< [m] per class
   PlannerSettings planner;
+  Frame frame = Frame::base;                          ///< [frame] name (missing: base)
+  reg::Convention convention{};                       ///< LPS (0) or as declared (image frame); the data are LPS after loading
+  std::vector<Fiducial> fiducials;                    ///< file order
   std::uint64_t hash = 0;
 
-  int entry_index(const std::string& name) const;   ///< -1 if absent
-  int target_index(const std::string& name) const;  ///< -1 if absent
+  int entry_index(const std::string& name) const;     ///< -1 if absent
+  int target_index(const std::string& name) const;    ///< -1 if absent
+  int fiducial_index(const std::string& name) const;  ///< -1 if absent
+  int fit_count() const;                              ///< fiducials with role fit
 };
 
 /// Throws config::ConfigError (file:line:col: key: message) for anything malformed or
