@@ -26,6 +26,7 @@
 #define PCNL_FUZZ_TARGETS(X) \
   X(bend_config)             \
   X(box_config)              \
+  X(calibration_file)        \
   X(can_frames)              \
   X(control_commands)        \
   X(demonstration_csv)       \
@@ -35,6 +36,7 @@
   X(meca500_parser)          \
   X(pareto_file)             \
   X(path_file)               \
+  X(registration_file)       \
   X(robot_config)            \
   X(safety_config)           \
   X(scenario)                \
