@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "src/kinematics/types.hpp"
+#include "src/reg/rigid.hpp"
 
 namespace pcnl::hal {
 
@@ -34,6 +35,15 @@ struct OperatorCue {
 struct RouteReference {
   std::span<const kin::Vec3> insertion;   ///< [m] planned tips, stand-off → entry → calyx
   std::span<const kin::Vec3> navigation;  ///< [m] calyx → stone
+};
+
+/// What a simulated phantom hides from the controller (specs/registration.md §6), for tests and
+/// reports to compare estimates with: where the image lies in the base frame, the real tool on
+/// the flange, the calibration divot.
+struct PhantomTruth {
+  reg::Rigid base_from_image;  ///< the true T_base←image (LPS; the scenario's frame)
+  kin::ToolFrame tool;         ///< the true tool in the flange
+  kin::Vec3 divot = kin::Vec3::Zero();  ///< [m] base frame
 };
 
 enum class WorldStatus : std::uint8_t {
@@ -63,6 +73,21 @@ class World {
   virtual std::size_t witness(char* out, std::size_t n) noexcept {
     if (n) out[0] = 0;
     return 0;
+  }
+  /// The simulated operator's touch (setup, between ticks): joints [rad] that seat the real tool
+  /// tip on `target` — "divot" (variant = pose k of the pivot set: tilted around the divot) or a
+  /// fiducial's name of the scenario (variant 0: along its approach) — as the arm would report
+  /// them after the operator put it there (touch and repeatability noise included). ok; unknown
+  /// (no such target, or variant out of range); not_supported (no phantom: a real box, or the IK
+  /// found no pose in the joint limits).
+  virtual WorldStatus touch_pose(std::string_view target, int variant, kin::Joints& q) {
+    (void)target, (void)variant, (void)q;
+    return WorldStatus::not_supported;
+  }
+  /// The phantom's truth; false on a box without one.
+  virtual bool truth(PhantomTruth& out) const {
+    (void)out;
+    return false;
   }
 };
 

@@ -15,6 +15,7 @@
 #include "hal/meca500/meca500_arm.hpp"
 #include "hal/meca500/sim_transport.hpp"
 #include "src/can/sim_node.hpp"
+#include "src/config/robot_config.hpp"
 
 namespace pcnl::hal::sim {
 
@@ -34,6 +35,51 @@ SimWorld::SimWorld(const config::BoxConfig& cfg, Clock& clock, VirtualClock* vir
     : cfg_(cfg), clock_(clock), virtual_(virtual_clock) {
   frames_.reserve(64);
   last_ns_ = clock_.now_ns();
+  set_up_phantom();
+}
+
+void SimWorld::set_up_phantom() {
+  try {
+    if (cfg_.robot.empty()) throw std::runtime_error("the box names no robot config");
+    const config::RobotConfig rc = config::load_robot_config(cfg_.robot);
+    const kin::JointLimits* lim = rc.find_limits(cfg_.limits);
+    if (lim == nullptr) throw std::runtime_error(cfg_.robot + ": no joint-limit set \"" + cfg_.limits + "\"");
+    oracle_ = OracleRobot{rc.chain, *lim, rc.ik, cfg_.phantom.repeatability};
+    kin::Vec3 centre = kin::Vec3::Zero();
+    if (!cfg_.scenario.empty()) {
+      fiducials_ = plan::load_scenario(cfg_.scenario).fiducials;
+      for (const plan::Fiducial& f : fiducials_) centre += f.position / static_cast<double>(fiducials_.size());
+    }
+    truth_ = draw_phantom(cfg_.phantom, rc.chain.tool_frame(), centre);
+    // The touches' own stream, apart from the truth's: the same seed, another sequence.
+    touch_rng_.seed(cfg_.phantom.seed * 0x9E3779B97F4A7C15ull + 1);
+    phantom_ = true;
+  } catch (const std::exception& e) {
+    phantom_error_ = e.what();
+  }
+}
+
+WorldStatus SimWorld::touch_pose(std::string_view target, int variant, kin::Joints& q) {
+  if (!phantom_) return WorldStatus::not_supported;
+  const double rms = cfg_.phantom.touch_error_rms;
+  if (target == "divot") {
+    if (variant < 0 || variant >= kPivotPoses) return WorldStatus::unknown;
+    return pivot_joints(truth_, oracle_, variant, kPivotPoses, touch_rng_, rms, q) ? WorldStatus::ok : WorldStatus::not_supported;
+  }
+  for (const plan::Fiducial& f : fiducials_) {
+    if (f.name != target) continue;
+    if (variant != 0) return WorldStatus::unknown;
+    const kin::Vec3 p = truth_.base_from_image(f.position);
+    const kin::Vec3 a = truth_.base_from_image.rotation * f.approach;
+    return touch_joints(truth_, oracle_, p, a, 0.0, 0.0, touch_rng_, rms, q) ? WorldStatus::ok : WorldStatus::not_supported;
+  }
+  return WorldStatus::unknown;
+}
+
+bool SimWorld::truth(PhantomTruth& out) const {
+  if (!phantom_) return false;
+  out = truth_;
+  return true;
 }
 
 SimWorld::~SimWorld() = default;

@@ -12,19 +12,29 @@
 // step() runs before each tick, outside it, like the device threads of the real backends.
 // Fault injection for tests and the console's simulation (act()): drop the arm's link, unplug
 // (and replug) the Falcon, silence the node's heartbeat, press the e-stop, the pedal or the clutch.
+//
+// The phantom (hal/sim/phantom.hpp, [sim.phantom]): at construction the world loads the box's
+// robot config (DH, the named joint limits, IK settings, the configured tool frame as the
+// design) and scenario (its fiducials, image frame) and draws the truth from the seed; the
+// fiducials lie where the true T_base←image puts them, the divot where [sim.phantom] says.
+// touch_pose() answers the simulated operator's touches; truth() tells a test or a report.
 #pragma once
 
 #include <memory>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "hal/arm.hpp"
 #include "hal/haptic_device.hpp"
 #include "hal/safety_node.hpp"
 #include "hal/sim/operator_aim.hpp"
+#include "hal/sim/phantom.hpp"
 #include "hal/sim/virtual_time.hpp"
 #include "hal/world.hpp"
 #include "src/can/frame.hpp"
 #include "src/config/box_config.hpp"
+#include "src/plan/scenario.hpp"
 
 namespace pcnl::can {
 class SimNode;
@@ -61,6 +71,16 @@ class SimWorld final : public World {
   WorldStatus act(std::string_view action) override;
   /// The Falcon's last motor command and the last RPDO1 and host heartbeat the node was sent.
   std::size_t witness(char* out, std::size_t n) noexcept override;
+  /// "divot" (variant k in [0, kPivotPoses): pose k of the pivot cone) or a fiducial's name
+  /// (variant 0). not_supported when the phantom could not be set up (phantom_error()) or the
+  /// IK found no pose; unknown for another name or variant.
+  WorldStatus touch_pose(std::string_view target, int variant, kin::Joints& q) override;
+  bool truth(PhantomTruth& out) const override;
+  /// Why the phantom is missing ("" when it is there): the robot or scenario file would not load.
+  const std::string& phantom_error() const { return phantom_error_; }
+  /// The scenario's fiducials the phantom carries (image frame).
+  const std::vector<plan::Fiducial>& fiducials() const { return fiducials_; }
+  static constexpr int kPivotPoses = 8;
 
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();     ///< the link breaks and stays down (the driver's reconnects fail)
@@ -88,6 +108,7 @@ class SimWorld final : public World {
   void gesture_step();
   void homing_gesture();
   void step_operator(const OperatorView& view, double dt) noexcept;
+  void set_up_phantom();
 
   const config::BoxConfig& cfg_;
   Clock& clock_;
@@ -106,6 +127,13 @@ class SimWorld final : public World {
   std::unique_ptr<can::SocketCanBus> node_bus_;
   std::vector<pcnl::can::Frame> frames_;
   std::int64_t last_ns_ = 0;
+  // The phantom.
+  bool phantom_ = false;
+  std::string phantom_error_;
+  PhantomTruth truth_;
+  OracleRobot oracle_;
+  std::vector<plan::Fiducial> fiducials_;
+  std::mt19937_64 touch_rng_;
 };
 
 }  // namespace pcnl::hal::sim

@@ -118,7 +118,23 @@ void read_devices(TomlTable& root, BoxConfig& c) {
   }
 }
 
-// [teleop], [phases], the simulated [operator], [control] and [log]: all optional.
+// [sim.phantom]: every key optional (the defaults are specs/registration.md §6's).
+void read_phantom(TomlTable t, PhantomConfig& p) {
+  p.seed = static_cast<std::uint64_t>(t.integer_in_or("seed", static_cast<std::int64_t>(p.seed), {0, 1e9, ""}));
+  p.max_rotation = ranged_or(t, "max_deg", p.max_rotation, {0, 30, "deg"}, kDeg);
+  p.max_translation = ranged_or(t, "max_mm", p.max_translation, {0, 50, "mm"}, kMm);
+  p.tool_error = ranged_or(t, "tool_error_mm", p.tool_error, {0, 10, "mm"}, kMm);
+  p.tool_axis_error = ranged_or(t, "tool_axis_error_deg", p.tool_axis_error, {0, 3, "deg"}, kDeg);
+  p.touch_error_rms = ranged_or(t, "touch_error_rms_mm", p.touch_error_rms, {0, 5, "mm"}, kMm);
+  p.repeatability = ranged_or(t, "repeatability_um", p.repeatability, {0, 100, "um"}, 1e-6);
+  if (t.has("divot_mm")) {
+    const auto d = t.numbers_in<3>("divot_mm", Range{-800, 800, "mm"});
+    p.divot = kin::Vec3(d[0], d[1], d[2]) * kMm;
+  }
+  t.finish();
+}
+
+// [teleop], [phases], the simulated [operator], [sim.phantom], [control] and [log]: all optional.
 void read_motion(TomlTable& root, BoxConfig& c) {
   if (root.has("teleop")) {
     TomlTable t = root.table("teleop");
@@ -165,6 +181,11 @@ void read_motion(TomlTable& root, BoxConfig& c) {
     c.op.seed = static_cast<unsigned>(t.integer_in_or("seed", 1, {0, 1e9, ""}));
     c.op.pace = ranged_or(t, "pace_mm_s", c.op.pace, {0.5, 50, "mm/s"}, kMm);
     t.finish();
+  }
+  if (root.has("sim")) {
+    TomlTable sim = root.table("sim");
+    if (sim.has("phantom")) read_phantom(sim.table("phantom"), c.phantom);
+    sim.finish();
   }
   if (root.has("control")) {
     TomlTable t = root.table("control");

@@ -84,6 +84,20 @@ struct OperatorConfig {
   double pace = 0.006;  ///< [m/s] how fast the operator advances along the task
 };
 
+/// The simulated phantom ([sim.phantom], specs/registration.md §6): the seeded truth a simulated
+/// box hides from the controller — where the image lies in the base frame, how far the real
+/// tool differs from its design — and the simulated operator's touch error. SI.
+struct PhantomConfig {
+  std::uint64_t seed = 1;
+  double max_rotation = 10.0 * 3.14159265358979323846 / 180.0;    ///< [rad] T_base←image turned by U[0, this] about a random axis
+  double max_translation = 0.020;                                  ///< [m] … and moved uniformly in a ball of this radius
+  double tool_error = 0.003;                                       ///< [m] the true tip this far from the design tip
+  double tool_axis_error = 1.0 * 3.14159265358979323846 / 180.0;  ///< [rad] the true shaft axis this far from the design's
+  double touch_error_rms = 0.3e-3;                                 ///< [m] 3-D RMS of the tip's seating error per touch
+  double repeatability = 1.4e-6;                                   ///< [m] per-axis σ of the reported flange position
+  kin::Vec3 divot = kin::Vec3(0.170, -0.150, 0.020);                ///< [m] base frame: the calibration divot on the table
+};
+
 struct BoxConfig {
   std::string file;
   std::string name;                                           ///< "simulated box", "OR 3 box"
@@ -96,6 +110,7 @@ struct BoxConfig {
   TeleopConfig teleop;
   PhaseConfig phases;
   OperatorConfig op;
+  PhantomConfig phantom;  ///< [sim.phantom]: used by a simulated box only
   std::string socket = "/run/pcnl/pcnld.sock";
   std::string socket_group;  ///< "" = the process's group
   /// [s] control.idle_timeout_s: a console client that sends nothing this long is closed.
