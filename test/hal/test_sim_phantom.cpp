@@ -152,40 +152,31 @@ TEST(SimPhantom, GIVEN_no_noise_WHEN_the_oracle_touches_each_fiducial_and_the_di
   }
 }
 
-TEST(SimPhantom, GIVEN_touch_noise_WHEN_many_touches_are_made_THEN_the_tip_error_has_the_configured_rms) {
-  const OracleRobot robot = oracle();
+/// The 3-D RMS of the true tip's distance from the first fiducial over n oracle touches [m]
+/// (the tip by FK of the reported joints with the true tool).
+double rms_touch_error(const OracleRobot& robot, std::uint64_t seed, double touch_rms, int n) {
   const PhantomTruth t = truth_for(2);
-  std::mt19937_64 rng(9);
+  std::mt19937_64 rng(seed);
   const plan::Fiducial& f = phantom_scenario().fiducials.front();
   const Vec3 p = t.base_from_image(f.position), a = t.base_from_image.rotation * f.approach;
   double sum2 = 0;
-  const int n = 400;
   for (int i = 0; i < n; ++i) {
     kin::Joints q;
-    ASSERT_TRUE(touch_joints(t, robot, p, a, 0.0, 0.0, rng, 0.3e-3, q));
+    if (!touch_joints(t, robot, p, a, 0.0, 0.0, rng, touch_rms, q)) return -1.0;
     Vec3 tip, dir;
     fk(t.tool, q, tip, dir);
     sum2 += (tip - p).squaredNorm();
   }
-  EXPECT_NEAR(std::sqrt(sum2 / n), 0.3e-3, 0.03e-3) << "3-D RMS within 10 % (standard error ≈ 2 %)";
+  return std::sqrt(sum2 / n);
+}
+
+TEST(SimPhantom, GIVEN_touch_noise_WHEN_many_touches_are_made_THEN_the_tip_error_has_the_configured_rms) {
+  EXPECT_NEAR(rms_touch_error(oracle(), 9, 0.3e-3, 400), 0.3e-3, 0.03e-3) << "3-D RMS within 10 % (standard error ≈ 2 %)";
 }
 
 TEST(SimPhantom, GIVEN_repeatability_noise_alone_WHEN_touching_THEN_the_reported_tip_is_off_by_the_arms_repeatability) {
-  const OracleRobot robot = oracle(1.4e-6);
-  const PhantomTruth t = truth_for(2);
-  std::mt19937_64 rng(11);
-  const plan::Fiducial& f = phantom_scenario().fiducials.front();
-  const Vec3 p = t.base_from_image(f.position), a = t.base_from_image.rotation * f.approach;
-  double sum2 = 0;
-  const int n = 300;
-  for (int i = 0; i < n; ++i) {
-    kin::Joints q;
-    ASSERT_TRUE(touch_joints(t, robot, p, a, 0.0, 0.0, rng, 0.0, q));
-    Vec3 tip, dir;
-    fk(t.tool, q, tip, dir);
-    sum2 += (tip - p).squaredNorm();
-  }
-  EXPECT_NEAR(std::sqrt(sum2 / n), std::sqrt(3.0) * 1.4e-6, 0.25e-6) << "per-axis 1.4 µm: 3-D RMS 2.4 µm";
+  EXPECT_NEAR(rms_touch_error(oracle(1.4e-6), 11, 0.0, 300), std::sqrt(3.0) * 1.4e-6, 0.25e-6)
+      << "per-axis 1.4 µm: 3-D RMS 2.4 µm";
 }
 
 TEST(SimPhantom, GIVEN_oracle_pivot_poses_at_0_3_mm_WHEN_calibrated_THEN_the_true_tip_is_recovered_within_0_6_mm) {
