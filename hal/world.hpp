@@ -75,11 +75,12 @@ class World {
     return 0;
   }
   /// The simulated operator's touch (setup, between ticks): joints [rad] that seat the real tool
-  /// tip on `target` — "divot" (variant = pose k of the pivot set: tilted around the divot) or a
-  /// fiducial's name of the scenario (variant 0: along its approach) — as the arm would report
-  /// them after the operator put it there (touch and repeatability noise included). ok; unknown
-  /// (no such target, or variant out of range); not_supported (no phantom: a real box, or the IK
-  /// found no pose in the joint limits).
+  /// tip on `target` — "divot" (variant = pose k of the pivot set: tilted around the divot;
+  /// 100 + k: the same with the needle slid toward the tip, the second point of the two-point
+  /// axis method) or a fiducial's name of the scenario (variant 0: along its approach) — as
+  /// the arm would report them after the operator put it there (touch and repeatability noise
+  /// included). ok; unknown (no such target, or variant out of range); not_supported (no
+  /// phantom: a real box, or the IK found no pose in the joint limits).
   virtual WorldStatus touch_pose(std::string_view target, int variant, kin::Joints& q) {
     (void)target, (void)variant, (void)q;
     return WorldStatus::not_supported;

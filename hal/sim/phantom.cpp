@@ -101,11 +101,13 @@ void pivot_tilt(int k, int n, double& tilt_a, double& tilt_b, double cone) {
 }
 
 bool pivot_joints(const PhantomTruth& truth, const OracleRobot& robot, int k, int n, std::mt19937_64& rng, double touch_error_rms,
-                  kin::Joints& q) {
+                  kin::Joints& q, double advance) {
   if (n < 1 || k < 0 || k >= n) return false;
   double a = 0, b = 0;
   pivot_tilt(k, n, a, b);
-  return touch_joints(truth, robot, truth.divot, Vec3::UnitZ(), a, b, rng, touch_error_rms, q);
+  PhantomTruth slid = truth;
+  slid.tool.tip_in_flange += advance * truth.tool.axis_in_flange;
+  return touch_joints(slid, robot, truth.divot, Vec3::UnitZ(), a, b, rng, touch_error_rms, q);
 }
 
 }  // namespace pcnl::hal::sim

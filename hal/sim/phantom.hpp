@@ -55,8 +55,14 @@ bool touch_joints(const PhantomTruth& truth, const OracleRobot& robot, const kin
 void pivot_tilt(int k, int n, double& tilt_a, double& tilt_b, double cone = kin::deg_to_rad(30.0));
 
 /// Pose k of n of the pivot calibration: touch_joints at the true divot from above, tilted by
-/// pivot_tilt(k, n). False when unreachable or k outside [0, n).
+/// pivot_tilt(k, n). `advance` [m]: the needle slid that far through its clamp toward the tip
+/// first (the second point of the two-point axis method, specs/registration.md §2.2 B: the true
+/// tip then lies advance·u beyond the true tool's). False when unreachable or k outside [0, n).
 bool pivot_joints(const PhantomTruth& truth, const OracleRobot& robot, int k, int n, std::mt19937_64& rng,
-                  double touch_error_rms, kin::Joints& q);
+                  double touch_error_rms, kin::Joints& q, double advance = 0.0);
+
+/// [m] How far the simulated operator slides the needle for the axis set (spec: 20–50 mm; 40 mm
+/// gives σ_u ≈ 0.25° at 0.3 mm touch noise, under the 0.3° limit).
+inline constexpr double kAxisAdvance = 0.040;
 
 }  // namespace pcnl::hal::sim

@@ -63,8 +63,12 @@ WorldStatus SimWorld::touch_pose(std::string_view target, int variant, kin::Join
   if (!phantom_) return WorldStatus::not_supported;
   const double rms = cfg_.phantom.touch_error_rms;
   if (target == "divot") {
-    if (variant < 0 || variant >= kPivotPoses) return WorldStatus::unknown;
-    return pivot_joints(truth_, oracle_, variant, kPivotPoses, touch_rng_, rms, q) ? WorldStatus::ok : WorldStatus::not_supported;
+    const bool axis_set = variant >= kAxisVariant;
+    const int k = axis_set ? variant - kAxisVariant : variant;
+    if (k < 0 || k >= kPivotPoses) return WorldStatus::unknown;
+    return pivot_joints(truth_, oracle_, k, kPivotPoses, touch_rng_, rms, q, axis_set ? kAxisAdvance : 0.0)
+               ? WorldStatus::ok
+               : WorldStatus::not_supported;
   }
   for (const plan::Fiducial& f : fiducials_) {
     if (f.name != target) continue;

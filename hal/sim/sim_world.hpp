@@ -71,9 +71,10 @@ class SimWorld final : public World {
   WorldStatus act(std::string_view action) override;
   /// The Falcon's last motor command and the last RPDO1 and host heartbeat the node was sent.
   std::size_t witness(char* out, std::size_t n) noexcept override;
-  /// "divot" (variant k in [0, kPivotPoses): pose k of the pivot cone) or a fiducial's name
-  /// (variant 0). not_supported when the phantom could not be set up (phantom_error()) or the
-  /// IK found no pose; unknown for another name or variant.
+  /// "divot" (variant k in [0, kPivotPoses): pose k of the pivot cone; kAxisVariant + k: the same
+  /// with the needle slid kAxisAdvance toward the tip, the two-point axis set) or a fiducial's
+  /// name (variant 0). not_supported when the phantom could not be set up (phantom_error()) or
+  /// the IK found no pose; unknown for another name or variant.
   WorldStatus touch_pose(std::string_view target, int variant, kin::Joints& q) override;
   bool truth(PhantomTruth& out) const override;
   /// Why the phantom is missing ("" when it is there): the robot or scenario file would not load.
@@ -81,6 +82,7 @@ class SimWorld final : public World {
   /// The scenario's fiducials the phantom carries (image frame).
   const std::vector<plan::Fiducial>& fiducials() const { return fiducials_; }
   static constexpr int kPivotPoses = 8;
+  static constexpr int kAxisVariant = 100;
 
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();     ///< the link breaks and stays down (the driver's reconnects fail)

@@ -95,7 +95,7 @@ struct PhantomConfig {
   double tool_axis_error = 1.0 * 3.14159265358979323846 / 180.0;  ///< [rad] the true shaft axis this far from the design's
   double touch_error_rms = 0.3e-3;                                 ///< [m] 3-D RMS of the tip's seating error per touch
   double repeatability = 1.4e-6;                                   ///< [m] per-axis σ of the reported flange position
-  kin::Vec3 divot = kin::Vec3(0.170, -0.150, 0.020);                ///< [m] base frame: the calibration divot on the table
+  kin::Vec3 divot = kin::Vec3(0.140, -0.140, 0.020);                ///< [m] base frame: the calibration divot on the table
 };
 
 struct BoxConfig {

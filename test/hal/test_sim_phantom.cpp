@@ -208,6 +208,40 @@ TEST(SimPhantom, GIVEN_oracle_pivot_poses_at_0_3_mm_WHEN_calibrated_THEN_the_tru
   std::printf("[ figures  ] pivot on the simulated phantom, 8 poses, 0.3 mm: worst tip error %.3f mm over 10 seeds\n", worst * 1e3);
 }
 
+TEST(SimPhantom, GIVEN_oracle_pivot_poses_before_and_after_sliding_the_needle_WHEN_the_axis_is_calibrated_THEN_the_true_axis_is_recovered) {
+  const OracleRobot robot = oracle(1.4e-6);
+  const reg::DesignTool design = reg::design_tool(testing::robot_config().chain.tool);
+  const reg::CalibrationLimits limits;
+  double worst = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const PhantomTruth t = truth_for(seed);
+    std::mt19937_64 rng(seed + 300);
+    reg::PivotPoses near, far;
+    for (int k = 0; k < SimWorld::kPivotPoses; ++k) {
+      kin::Joints q;
+      Vec3 tip, dir;
+      reg::Rigid flange;
+      ASSERT_TRUE(pivot_joints(t, robot, k, SimWorld::kPivotPoses, rng, 0.3e-3, q));
+      fk(t.tool, q, tip, dir, &flange);
+      near.add(flange);
+      ASSERT_TRUE(pivot_joints(t, robot, k, SimWorld::kPivotPoses, rng, 0.3e-3, q, kAxisAdvance)) << k;
+      fk(t.tool, q, tip, dir, &flange);
+      far.add(flange);
+    }
+    const reg::PivotResult a = reg::calibrate_pivot(near, limits, design, reg::AxisMethod::two_point);
+    const reg::PivotResult b = reg::calibrate_pivot(far, limits, reg::advanced(design, kAxisAdvance), reg::AxisMethod::two_point);
+    ASSERT_TRUE(a.accepted() && b.accepted()) << a.reason << b.reason;
+    EXPECT_NEAR((b.tip - t.tool.tip_in_flange).dot(t.tool.axis_in_flange), kAxisAdvance, 0.6e-3) << "the slid tip";
+    const reg::AxisResult axis = reg::calibrate_axis(a, b, kAxisAdvance, design, limits);
+    EXPECT_TRUE(axis.accepted()) << seed << ": " << axis.reason;
+    const double err = std::acos(std::clamp(axis.axis.dot(t.tool.axis_in_flange), -1.0, 1.0));
+    EXPECT_LT(kin::rad_to_deg(err), 3 * kin::rad_to_deg(std::max(axis.sigma, 1e-4))) << seed << ": within 3σ";
+    worst = std::max(worst, kin::rad_to_deg(err));
+  }
+  std::printf("[ figures  ] two-point axis on the simulated phantom (40 mm slide, 0.3 mm): worst axis error %.3f deg over 10 seeds\n",
+              worst);
+}
+
 TEST(SimPhantom, GIVEN_oracle_touches_of_the_phantoms_fiducials_WHEN_registered_THEN_the_true_transform_is_recovered) {
   const OracleRobot robot = oracle(1.4e-6);
   const plan::Scenario& s = phantom_scenario();
@@ -256,7 +290,11 @@ TEST(SimPhantom, GIVEN_the_simulated_box_WHEN_touch_poses_are_asked_by_name_THEN
   ASSERT_TRUE(b.world->truth(t));
   EXPECT_EQ(w.fiducials().size(), phantom_scenario().fiducials.size());
   kin::Joints q;
-  for (int k = 0; k < SimWorld::kPivotPoses; ++k) EXPECT_EQ(b.world->touch_pose("divot", k, q), WorldStatus::ok) << k;
+  for (int k = 0; k < SimWorld::kPivotPoses; ++k) {
+    EXPECT_EQ(b.world->touch_pose("divot", k, q), WorldStatus::ok) << k;
+    EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kAxisVariant + k, q), WorldStatus::ok) << k;
+  }
+  EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kAxisVariant + SimWorld::kPivotPoses, q), WorldStatus::unknown);
   EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kPivotPoses, q), WorldStatus::unknown);
   EXPECT_EQ(b.world->touch_pose("divot", -1, q), WorldStatus::unknown);
   for (const plan::Fiducial& f : phantom_scenario().fiducials) {

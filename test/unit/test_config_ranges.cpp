@@ -165,7 +165,7 @@ const RangeCase kCases[] = {
     {"config/sim.toml", "tool_axis_error_deg = 1", "tool_axis_error_deg = {}", "sim.phantom.tool_axis_error_deg", 0, 3, "deg"},
     {"config/sim.toml", "touch_error_rms_mm  = 0.3", "touch_error_rms_mm  = {}", "sim.phantom.touch_error_rms_mm", 0, 5, "mm"},
     {"config/sim.toml", "repeatability_um    = 1.4", "repeatability_um    = {}", "sim.phantom.repeatability_um", 0, 100, "um"},
-    {"config/sim.toml", "divot_mm            = [170, -150, 20]", "divot_mm            = [170, -150, {}]",
+    {"config/sim.toml", "divot_mm            = [140, -140, 20]", "divot_mm            = [140, -140, {}]",
      "sim.phantom.divot_mm[3]", -800, 800, "mm"},
     {"config/sim.toml", "scale           = 0.5", "scale           = {}", "teleop.scale", 0.05, 5, ""},
     {"config/sim.toml", "device_to_base  = [[1, 0, 0]", "device_to_base  = [[{}, 0, 0]", "teleop.device_to_base[1][1]", -1, 1,
