@@ -152,40 +152,31 @@ TEST(SimPhantom, GIVEN_no_noise_WHEN_the_oracle_touches_each_fiducial_and_the_di
   }
 }
 
-TEST(SimPhantom, GIVEN_touch_noise_WHEN_many_touches_are_made_THEN_the_tip_error_has_the_configured_rms) {
-  const OracleRobot robot = oracle();
+/// The 3-D RMS of the true tip's distance from the first fiducial over n oracle touches [m]
+/// (the tip by FK of the reported joints with the true tool).
+double rms_touch_error(const OracleRobot& robot, std::uint64_t seed, double touch_rms, int n) {
   const PhantomTruth t = truth_for(2);
-  std::mt19937_64 rng(9);
+  std::mt19937_64 rng(seed);
   const plan::Fiducial& f = phantom_scenario().fiducials.front();
   const Vec3 p = t.base_from_image(f.position), a = t.base_from_image.rotation * f.approach;
   double sum2 = 0;
-  const int n = 400;
   for (int i = 0; i < n; ++i) {
     kin::Joints q;
-    ASSERT_TRUE(touch_joints(t, robot, p, a, 0.0, 0.0, rng, 0.3e-3, q));
+    if (!touch_joints(t, robot, p, a, 0.0, 0.0, rng, touch_rms, q)) return -1.0;
     Vec3 tip, dir;
     fk(t.tool, q, tip, dir);
     sum2 += (tip - p).squaredNorm();
   }
-  EXPECT_NEAR(std::sqrt(sum2 / n), 0.3e-3, 0.03e-3) << "3-D RMS within 10 % (standard error ≈ 2 %)";
+  return std::sqrt(sum2 / n);
+}
+
+TEST(SimPhantom, GIVEN_touch_noise_WHEN_many_touches_are_made_THEN_the_tip_error_has_the_configured_rms) {
+  EXPECT_NEAR(rms_touch_error(oracle(), 9, 0.3e-3, 400), 0.3e-3, 0.03e-3) << "3-D RMS within 10 % (standard error ≈ 2 %)";
 }
 
 TEST(SimPhantom, GIVEN_repeatability_noise_alone_WHEN_touching_THEN_the_reported_tip_is_off_by_the_arms_repeatability) {
-  const OracleRobot robot = oracle(1.4e-6);
-  const PhantomTruth t = truth_for(2);
-  std::mt19937_64 rng(11);
-  const plan::Fiducial& f = phantom_scenario().fiducials.front();
-  const Vec3 p = t.base_from_image(f.position), a = t.base_from_image.rotation * f.approach;
-  double sum2 = 0;
-  const int n = 300;
-  for (int i = 0; i < n; ++i) {
-    kin::Joints q;
-    ASSERT_TRUE(touch_joints(t, robot, p, a, 0.0, 0.0, rng, 0.0, q));
-    Vec3 tip, dir;
-    fk(t.tool, q, tip, dir);
-    sum2 += (tip - p).squaredNorm();
-  }
-  EXPECT_NEAR(std::sqrt(sum2 / n), std::sqrt(3.0) * 1.4e-6, 0.25e-6) << "per-axis 1.4 µm: 3-D RMS 2.4 µm";
+  EXPECT_NEAR(rms_touch_error(oracle(1.4e-6), 11, 0.0, 300), std::sqrt(3.0) * 1.4e-6, 0.25e-6)
+      << "per-axis 1.4 µm: 3-D RMS 2.4 µm";
 }
 
 TEST(SimPhantom, GIVEN_oracle_pivot_poses_at_0_3_mm_WHEN_calibrated_THEN_the_true_tip_is_recovered_within_0_6_mm) {
@@ -215,6 +206,40 @@ TEST(SimPhantom, GIVEN_oracle_pivot_poses_at_0_3_mm_WHEN_calibrated_THEN_the_tru
     worst = std::max(worst, err);
   }
   std::printf("[ figures  ] pivot on the simulated phantom, 8 poses, 0.3 mm: worst tip error %.3f mm over 10 seeds\n", worst * 1e3);
+}
+
+TEST(SimPhantom, GIVEN_oracle_pivot_poses_before_and_after_sliding_the_needle_WHEN_the_axis_is_calibrated_THEN_the_true_axis_is_recovered) {
+  const OracleRobot robot = oracle(1.4e-6);
+  const reg::DesignTool design = reg::design_tool(testing::robot_config().chain.tool);
+  const reg::CalibrationLimits limits;
+  double worst = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const PhantomTruth t = truth_for(seed);
+    std::mt19937_64 rng(seed + 300);
+    reg::PivotPoses near, far;
+    for (int k = 0; k < SimWorld::kPivotPoses; ++k) {
+      kin::Joints q;
+      Vec3 tip, dir;
+      reg::Rigid flange;
+      ASSERT_TRUE(pivot_joints(t, robot, k, SimWorld::kPivotPoses, rng, 0.3e-3, q));
+      fk(t.tool, q, tip, dir, &flange);
+      near.add(flange);
+      ASSERT_TRUE(pivot_joints(t, robot, k, SimWorld::kPivotPoses, rng, 0.3e-3, q, kAxisAdvance)) << k;
+      fk(t.tool, q, tip, dir, &flange);
+      far.add(flange);
+    }
+    const reg::PivotResult a = reg::calibrate_pivot(near, limits, design, reg::AxisMethod::two_point);
+    const reg::PivotResult b = reg::calibrate_pivot(far, limits, reg::advanced(design, kAxisAdvance), reg::AxisMethod::two_point);
+    ASSERT_TRUE(a.accepted() && b.accepted()) << a.reason << b.reason;
+    EXPECT_NEAR((b.tip - t.tool.tip_in_flange).dot(t.tool.axis_in_flange), kAxisAdvance, 0.6e-3) << "the slid tip";
+    const reg::AxisResult axis = reg::calibrate_axis(a, b, kAxisAdvance, design, limits);
+    EXPECT_TRUE(axis.accepted()) << seed << ": " << axis.reason;
+    const double err = std::acos(std::clamp(axis.axis.dot(t.tool.axis_in_flange), -1.0, 1.0));
+    EXPECT_LT(kin::rad_to_deg(err), 3 * kin::rad_to_deg(std::max(axis.sigma, 1e-4))) << seed << ": within 3σ";
+    worst = std::max(worst, kin::rad_to_deg(err));
+  }
+  std::printf("[ figures  ] two-point axis on the simulated phantom (40 mm slide, 0.3 mm): worst axis error %.3f deg over 10 seeds\n",
+              worst);
 }
 
 TEST(SimPhantom, GIVEN_oracle_touches_of_the_phantoms_fiducials_WHEN_registered_THEN_the_true_transform_is_recovered) {
@@ -265,7 +290,11 @@ TEST(SimPhantom, GIVEN_the_simulated_box_WHEN_touch_poses_are_asked_by_name_THEN
   ASSERT_TRUE(b.world->truth(t));
   EXPECT_EQ(w.fiducials().size(), phantom_scenario().fiducials.size());
   kin::Joints q;
-  for (int k = 0; k < SimWorld::kPivotPoses; ++k) EXPECT_EQ(b.world->touch_pose("divot", k, q), WorldStatus::ok) << k;
+  for (int k = 0; k < SimWorld::kPivotPoses; ++k) {
+    EXPECT_EQ(b.world->touch_pose("divot", k, q), WorldStatus::ok) << k;
+    EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kAxisVariant + k, q), WorldStatus::ok) << k;
+  }
+  EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kAxisVariant + SimWorld::kPivotPoses, q), WorldStatus::unknown);
   EXPECT_EQ(b.world->touch_pose("divot", SimWorld::kPivotPoses, q), WorldStatus::unknown);
   EXPECT_EQ(b.world->touch_pose("divot", -1, q), WorldStatus::unknown);
   for (const plan::Fiducial& f : phantom_scenario().fiducials) {
