@@ -49,6 +49,17 @@ TEST(PcnlIk, FkJsonHasTheDocumentedKeysAndTheCheckValue) {
   EXPECT_TRUE(has(r.out, "0.308]")) << r.out;
 }
 
+TEST(PcnlIk, GivenWrist90DegWhenFkPrintsTextThenTheRotationReadsInPlainCosinesWithoutRoundOff) {
+  // Rz/Rx products leave 1.2e-16 and -3.7e-33 where the rotation has zeros: people read 0.
+  const ToolRun r = run("fk --joints 0,0,0,0,90,0");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "flange rotation    1 0 0\n")) << r.out;
+  EXPECT_TRUE(has(r.out, "                   0 -1 0\n")) << r.out;
+  EXPECT_TRUE(has(r.out, "                   0 0 -1\n")) << r.out;
+  EXPECT_TRUE(has(r.out, "shaft direction    0 -1 0\n")) << r.out;
+  EXPECT_FALSE(has(r.out, "e-")) << r.out;
+}
+
 TEST(PcnlIk, IkConvergesAndReportsErrorsInJson) {
   const ToolRun r = run("ik --tip 200,0,100 --entry 200,0,140 --limits modified --json");
   ASSERT_EQ(r.status, 0) << r.out;

@@ -1,6 +1,7 @@
 #include "tools/pcnl-ik/ik_tool.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <istream>
 #include <vector>
@@ -29,6 +30,19 @@ kin::Joints joints(const std::vector<double>& v, std::size_t at = 0) {
 std::string row(const double* v, int n, const char* sep = " ") {
   std::string s;
   for (int i = 0; i < n; ++i) s += (i ? sep : "") + cli::num(v[i]);
+  return s;
+}
+
+/// A row of direction cosines for people: to nine decimals (below that a figure is round-off:
+/// "-3.7e-33" and "1.2e-16" are zeros), no "-0".
+std::string cosine_row(const double* v, int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i) {
+    const double c = std::round(v[i] * 1e9) / 1e9;
+    char buf[24];
+    std::snprintf(buf, sizeof buf, "%s%.9g", i ? " " : "", c == 0.0 ? 0.0 : c);
+    s += buf;
+  }
   return s;
 }
 
@@ -128,11 +142,11 @@ void IkTool::print_fk(const kin::Joints& q, double depth) const {
   std::printf("depth [mm]         %s\n", cli::human(depth, Dim::length).c_str());
   std::printf("flange [mm]        %s\n", human_row(s.flange_position.data(), 3, Dim::length).c_str());
   for (int i = 0; i < 3; ++i) {
-    std::printf("%s%s\n", i == 0 ? "flange rotation    " : "                   ", row(r.data() + 3 * i, 3).c_str());
+    std::printf("%s%s\n", i == 0 ? "flange rotation    " : "                   ", cosine_row(r.data() + 3 * i, 3).c_str());
   }
   std::printf("tip [mm]           %s\n", human_row(s.tip.data(), 3, Dim::length).c_str());
   std::printf("shaft point [mm]   %s\n", human_row(s.shaft_point.data(), 3, Dim::length).c_str());
-  std::printf("shaft direction    %s\n", row(s.shaft_direction.data(), 3).c_str());
+  std::printf("shaft direction    %s\n", cosine_row(s.shaft_direction.data(), 3).c_str());
   std::printf("within limits      %s (%s)\n", inside ? "yes" : "NO", limits_name_.c_str());
 }
 
