@@ -294,7 +294,7 @@ TEST_F(MakeInstall, AConfigFoundNowhereNamesEveryPlaceLookedIn) {
 
 // GIVEN each installed tool that reads config files WHEN asked for --help THEN it states the search order.
 TEST_F(MakeInstall, EveryConfigReadingToolStatesTheSearchOrderInItsHelp) {
-  for (const char* tool : {"pcnld", "pcnl-ik", "pcnl-field", "pcnl-plan", "pcnl-bend", "pcnl-assess"}) {
+  for (const char* tool : {"pcnld", "pcnl-ik", "pcnl-field", "pcnl-plan", "pcnl-bend", "pcnl-assess", "pcnl-register"}) {
     const Result r = from_root("-u PCNL_CONFIG_DIR", tool, "--help");
     EXPECT_EQ(r.status, 0) << tool << ": " << r.out;
     EXPECT_TRUE(has(r.out, "looks for the file by name in $PCNL_CONFIG_DIR, then /etc/pcnl")) << tool << ": " << r.out;

@@ -1,0 +1,255 @@
+#include "tools/pcnl-register/pivot_cmd.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <optional>
+
+#include "src/config/robot_config.hpp"
+#include "src/kinematics/chain.hpp"
+#include "src/reg/calibration_file.hpp"
+#include "src/reg/pivot.hpp"
+#include "src/reg/reg_config.hpp"
+#include "src/reg/transform.hpp"
+#include "tools/common/plot.hpp"
+#include "tools/pcnl-register/csv_input.hpp"
+#include "tools/pcnl-register/report.hpp"
+
+namespace pcnl::register_tool {
+
+namespace {
+
+using reg::Mat3;
+using reg::Vec3;
+
+constexpr const char* kTool = "pcnl-register";
+constexpr double kNone = std::numeric_limits<double>::quiet_NaN();  ///< written as null
+
+const char* check_name(reg::PivotCheck c) {
+  switch (c) {
+    case reg::PivotCheck::none: return "none";
+    case reg::PivotCheck::poses: return "poses";
+    case reg::PivotCheck::finite: return "finite";
+    case reg::PivotCheck::spread: return "spread";
+    case reg::PivotCheck::conditioning: return "conditioning";
+    case reg::PivotCheck::solve: return "solve";
+    case reg::PivotCheck::residual: return "residual";
+    case reg::PivotCheck::outlier: return "outlier";
+    case reg::PivotCheck::tip_sigma: return "tip_sigma";
+    case reg::PivotCheck::design: return "design";
+  }
+  return "?";
+}
+
+/// Whether the solve ran (the refusals before it leave tip, divot and residuals unset).
+bool solved(const reg::PivotResult& r) {
+  using C = reg::PivotCheck;
+  return r.accepted() || !(r.failed == C::poses || r.failed == C::finite || r.failed == C::spread ||
+                           r.failed == C::conditioning || r.failed == C::solve);
+}
+
+/// R_flange←FRF from the Meca500's zero check pose (specs/meca500-protocol.md §8.1: all joints 0
+/// reports the flange at (190, 0, 308) mm, (α, β, γ) = (0, 90, 0)) and the configured chain's FK
+/// at zero: R_flange←FRF = R_base←flange(0)ᵀ·R_base←FRF(0). Same origin (the spec's §1).
+Mat3 flange_from_frf(const kin::Chain& chain) {
+  kin::ChainState s;
+  chain.forward(kin::Joints::Zero(), 0.0, s);
+  return reg::nearest_rotation(s.flange_rotation.transpose() * reg::mobile_xyz(0.0, kin::deg_to_rad(90), 0.0));
+}
+
+reg::DesignTool turned(const reg::DesignTool& d, const Mat3& r) { return {r * d.tip, r * d.axis, r * d.line_point}; }
+
+struct Input {
+  reg::PivotPoses poses;
+  bool frf = false;           ///< the poses are T_base←FRF (else T_base←flange)
+  std::string what;           ///< "flange poses in Mecademic's FRF", …
+  std::vector<JointRow> joints;  ///< --joints: the records, for --out
+};
+
+Input read_input(const cli::Args& a, const kin::Chain& chain) {
+  const auto poses = a.value("poses"), joints = a.value("joints");
+  if (!!poses == !!joints) throw cli::UsageError("pivot: expected exactly one of --poses FILE or --joints FILE");
+  Input in;
+  if (poses) {
+    const std::string frame = a.value_or("pose-frame", "frf");
+    if (frame != "frf" && frame != "flange") throw cli::UsageError("--pose-frame: expected frf or flange, found '" + frame + "'");
+    in.frf = frame == "frf";
+    in.what = in.frf ? "flange poses in Mecademic's FRF" : "flange poses in the DH flange frame";
+    for (const PoseRow& r : read_poses(*poses, reg::kMaxPivotPoses)) in.poses.add(reg::meca_pose(r.v));
+    return in;
+  }
+  if (a.value("pose-frame")) throw cli::UsageError("--pose-frame: only with --poses (joints give the DH flange frame)");
+  in.what = "joint records, FK by the robot config's DH chain: the DH flange frame";
+  in.joints = read_joints(*joints, reg::kMaxPivotPoses);
+  for (const JointRow& r : in.joints) {
+    kin::Joints q;
+    for (int k = 0; k < kin::kJoints; ++k) q[k] = kin::deg_to_rad(r.v[static_cast<std::size_t>(k) + 1]);
+    kin::ChainState s;
+    chain.forward(q, 0.0, s);
+    in.poses.add({s.flange_rotation, s.flange_position});
+  }
+  return in;
+}
+
+std::vector<double> mm_list(const std::array<double, reg::kMaxPivotPoses>& v, int n) {
+  std::vector<double> out;
+  for (int i = 0; i < n; ++i) out.push_back(v[static_cast<std::size_t>(i)] * 1e3);
+  return out;
+}
+
+void print_json(const reg::PivotResult& r, const Input& in, const Mat3& flange_frf, const reg::CalibrationLimits& lim) {
+  const bool ok = solved(r);
+  const Vec3 tip_flange = in.frf ? Vec3(flange_frf * r.tip) : r.tip;
+  const Vec3 tip_frf = flange_frf.transpose() * tip_flange;
+  Json j;
+  j.str("status", r.accepted() ? "accepted" : "refused");
+  j.raw("reason", r.accepted() ? "null" : Json::quote(r.reason));
+  j.raw("warning", r.warning.empty() ? "null" : Json::quote(r.warning));
+  j.str("check", check_name(r.failed)).integer("poses", r.poses);
+  j.str("tip_frame", in.frf ? "FRF" : "flange");
+  j.str("tip_frame_note", in.frf ? "the poses' frame: Mecademic's flange reference frame (FRF) when the poses come from the robot"
+                                 : "the DH flange frame 6 of the robot config (meca500.toml)");
+  const auto v3 = [&](const Vec3& v) { return ok ? Json::mm3(v) : std::string("null"); };
+  j.raw("tip_in_flange_mm", v3(r.tip)).raw("divot_in_base_mm", v3(r.divot));
+  j.raw("tip_in_dh_flange_mm", v3(tip_flange)).raw("tip_in_frf_mm", v3(tip_frf));
+  j.num("rms_residual_mm", ok ? r.residual_rms * 1e3 : kNone).num("max_residual_mm", ok ? r.residual_max * 1e3 : kNone);
+  j.raw("max_residual_pose", ok ? std::to_string(r.residual_max_pose + 1) : "null");
+  j.num("sigma_mm", ok ? r.sigma * 1e3 : kNone);
+  j.num("spread_deg", kin::rad_to_deg(r.geometry.spread)).num("conditioning", r.geometry.conditioning);
+  j.raw("tip_sigma_mm", v3(r.tip_sigma));
+  std::vector<std::string> axes;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 c = r.tip_sigma_axes.col(k);
+    axes.push_back(Json::array({c.x(), c.y(), c.z()}));
+  }
+  j.raw("tip_sigma_axes", ok ? Json::list(axes) : "null");
+  j.num("design_distance_mm", ok ? r.design_distance * 1e3 : kNone).num("design_line_distance_mm", ok ? r.design_line_distance * 1e3 : kNone);
+  j.raw("residuals_mm", ok ? Json::array(mm_list(r.residual, r.poses)) : "null");
+  j.raw("loo_mm", ok ? Json::array(mm_list(r.loo, r.poses)) : "null");
+  j.raw("outlier_pose", r.outlier >= 0 ? std::to_string(r.outlier + 1) : "null");
+  Json l;
+  l.integer("min_poses", lim.min_poses).num("min_spread_deg", kin::rad_to_deg(lim.min_spread));
+  l.num("min_conditioning", lim.min_conditioning).num("max_residual_rms_mm", lim.max_residual_rms * 1e3);
+  l.num("max_residual_mm", lim.max_residual * 1e3).num("max_tip_sigma_mm", lim.max_tip_sigma * 1e3);
+  j.raw("limits", l.text());
+  std::printf("%s\n", j.text().c_str());
+}
+
+void print_text(const reg::PivotResult& r, const Input& in, const std::string& file, const Mat3& flange_frf,
+                const reg::CalibrationLimits& lim) {
+  std::printf("pivot calibration: %d poses from %s (%s)\n", r.poses, file.c_str(), in.what.c_str());
+  std::printf("  status        %s\n", r.accepted() ? "accepted" : ("REFUSED: " + r.reason).c_str());
+  if (!r.warning.empty()) std::printf("  warning       %s\n", r.warning.c_str());
+  std::printf("  spread        %.1f deg (need >= %.0f)\n", kin::rad_to_deg(r.geometry.spread), kin::rad_to_deg(lim.min_spread));
+  std::printf("  conditioning  %.3f (need >= %.2f)\n", r.geometry.conditioning, lim.min_conditioning);
+  if (!solved(r)) return;
+  const Vec3 tip_flange = in.frf ? Vec3(flange_frf * r.tip) : r.tip;
+  const Vec3 tip_frf = flange_frf.transpose() * tip_flange;
+  std::printf("  tip           %s mm in the %s\n", mm3(r.tip.x(), r.tip.y(), r.tip.z()).c_str(),
+              in.frf ? "poses' frame (Mecademic's FRF)" : "DH flange frame");
+  if (in.frf) {
+    std::printf("                %s mm in the DH flange frame (meca500.toml [tool.frame])\n",
+                mm3(tip_flange.x(), tip_flange.y(), tip_flange.z()).c_str());
+  } else {
+    std::printf("                %s mm in Mecademic's FRF (for SetTrf)\n", mm3(tip_frf.x(), tip_frf.y(), tip_frf.z()).c_str());
+  }
+  std::printf("  divot         %s mm in the base frame\n", mm3(r.divot.x(), r.divot.y(), r.divot.z()).c_str());
+  std::printf("  residual      %s mm RMS (limit %s), max %s mm at pose %d (limit %s), per-axis sigma %s mm\n",
+              mm(r.residual_rms).c_str(), mm(lim.max_residual_rms, 2).c_str(), mm(r.residual_max).c_str(),
+              r.residual_max_pose + 1, mm(lim.max_residual, 2).c_str(), mm(r.sigma).c_str());
+  std::printf("  tip 1 sigma   %s mm along its principal axes (limit %s on the worst)\n",
+              mm3(r.tip_sigma.x(), r.tip_sigma.y(), r.tip_sigma.z()).c_str(), mm(lim.max_tip_sigma, 2).c_str());
+  std::printf("  design        tip %s mm from the design tip (tolerance %s), %s mm off the design shaft line (tolerance %s)\n",
+              mm(r.design_distance, 2).c_str(), mm(lim.design_tolerance, 1).c_str(), mm(r.design_line_distance, 2).c_str(),
+              mm(lim.design_line_tolerance, 2).c_str());
+  std::printf("\n  %4s  %12s  %16s\n", "pose", "residual mm", "leave-one-out mm");
+  for (int i = 0; i < r.poses; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    std::printf("  %4d  %12.4f  %16.4f%s\n", i + 1, r.residual[k] * 1e3, r.loo[k] * 1e3, i == r.outlier ? "  <- stands apart" : "");
+  }
+}
+
+/// The calibration file of an accepted solve from joint records: tip and divot as solved (DH
+/// flange frame), the design axis (no second point) with its roll reference.
+void write_out(const std::string& path, const reg::PivotResult& r, const Input& in, const config::RobotConfig& rc,
+               const reg::DesignTool& design, const cli::Args& a) {
+  reg::CalibrationRecord rec;
+  rec.created = utc_now();
+  rec.tool = a.value_or("tool-name", "tool");
+  rec.tool_id = a.value_or("tool-id", "");
+  rec.robot = rc.model;
+  rec.robot_serial = a.value_or("robot-serial", "");
+  rec.method = "pivot";
+  rec.axis_method = "design";
+  reg::set_result(rec, r, design.axis, reg::roll_reference(design.axis), 0.0);
+  rec.quality.length_mm = rc.chain.tool.length * 1e3;
+  for (const JointRow& j : in.joints) {
+    reg::CalibrationPoseRecord p;
+    for (std::size_t k = 0; k < 6; ++k) p.joints_deg[k] = j.v[k + 1];
+    p.stage = "tip";
+    // A time since the Unix epoch is the record's own; a relative one says only the order.
+    p.time = j.v[0] >= 1e9 ? utc_time(j.v[0]) : rec.created;
+    rec.poses.push_back(p);
+  }
+  reg::write_calibration(path, rec);
+}
+
+int plot(const reg::PivotResult& r, const reg::CalibrationLimits& lim, const std::string& dir) {
+  cli::Plot p(kTool, "tools/pcnl-register/plot_register.py");
+  if (!p.available()) return 2;
+  {
+    std::ofstream o(p.data_file("pivot.csv"));
+    o << "pose,residual_mm,loo_mm\n";
+    for (int i = 0; i < r.poses; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      o << i + 1 << ',' << cli::num(r.residual[k] * 1e3) << ',' << cli::num(r.loo[k] * 1e3) << '\n';
+    }
+    std::ofstream l(p.data_file("pivot_limits.csv"));
+    l << "rms_mm,max_rms_mm,max_mm,status\n"
+      << cli::num(r.residual_rms * 1e3) << ',' << cli::num(lim.max_residual_rms * 1e3) << ',' << cli::num(lim.max_residual * 1e3)
+      << ',' << (r.accepted() ? "accepted" : "refused") << '\n';
+  }
+  if (p.run({"pivot", p.data_dir(), dir}) != cli::Plot::Outcome::drawn) return 2;
+  std::fprintf(stderr, "%s: wrote %s/pivot_residuals.png\n", kTool, dir.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int pivot_cmd(const cli::Args& a) {
+  const std::string dir = plot_dir(a);
+  const std::optional<std::string> out = a.value("out");
+  if (out && a.value("poses")) {
+    throw cli::UsageError(
+        "--out needs --joints: a calibration file keeps each pose's joints (specs/registration.md §5.4), and the "
+        "Cartesian poses of --poses have none");
+  }
+  const reg::CalibrationLimits lim = reg::load_calibration_limits(cli::config_file(kTool, a, "config", "registration.toml"));
+  const config::RobotConfig rc = config::load_robot_config(cli::config_file(kTool, a, "robot", "meca500.toml"));
+  const kin::Chain chain(rc.chain);
+  const Mat3 flange_frf = flange_from_frf(chain);
+  const Input in = read_input(a, chain);
+  const reg::DesignTool design = reg::design_tool(rc.chain.tool);
+  const reg::DesignTool design_in_poses = in.frf ? turned(design, flange_frf.transpose()) : design;
+  const reg::PivotResult r = reg::calibrate_pivot(in.poses, lim, design_in_poses, reg::AxisMethod::design);
+  const std::string file = *a.value(a.value("poses") ? "poses" : "joints");
+  if (a.flag("json")) {
+    print_json(r, in, flange_frf, lim);
+  } else {
+    print_text(r, in, file, flange_frf, lim);
+  }
+  if (out) {
+    if (r.accepted()) {
+      write_out(*out, r, in, rc, design, a);
+      std::fprintf(stderr, "%s: wrote %s\n", kTool, out->c_str());
+    } else {
+      std::fprintf(stderr, "%s: refused: %s not written\n", kTool, out->c_str());
+    }
+  }
+  const int status = r.accepted() ? 0 : 1;
+  if (!dir.empty() && plot(r, lim, dir) != 0) return 2;
+  return status;
+}
+
+}  // namespace pcnl::register_tool
