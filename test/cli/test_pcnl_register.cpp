@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -103,7 +104,8 @@ std::string poses_csv(const std::vector<Mat3>& rotations, const Vec3& tip_mm, co
 std::vector<Mat3> cross_tilts() {
   const Mat3 down = Eigen::AngleAxisd(M_PI, Vec3::UnitX()).toRotationMatrix();
   std::vector<Mat3> out;
-  for (const Vec3& axis : {Vec3::UnitX(), Vec3::UnitY()}) {
+  const Vec3 axes[2] = {Vec3::UnitX(), Vec3::UnitY()};
+  for (const Vec3& axis : axes) {
     for (const double s : {1.0, -1.0}) out.push_back(Eigen::AngleAxisd(s * M_PI / 6, axis).toRotationMatrix() * down);
   }
   return out;
@@ -192,7 +194,9 @@ TEST_F(PcnlRegister, GIVEN_a_bad_poses_csv_WHEN_read_THEN_exit_2_naming_file_lin
 // wrist joints keeps it in one place, an exact pivot from joint records.
 std::string wrist_robot_config(const std::string& dir) {
   std::ifstream in(pcnl::testing::repo_path("config/meca500.toml"));
-  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string s = ss.str();
   const auto swap = [&](const std::string& from, const std::string& to) {
     const auto at = s.find(from);
     if (at != std::string::npos) s.replace(at, from.size(), to);

@@ -128,10 +128,11 @@ void print_json(const reg::PivotResult& r, const Input& in, const Mat3& flange_f
   j.raw("residuals_mm", ok ? Json::array(mm_list(r.residual, r.poses)) : "null");
   j.raw("loo_mm", ok ? Json::array(mm_list(r.loo, r.poses)) : "null");
   j.raw("outlier_pose", r.outlier >= 0 ? std::to_string(r.outlier + 1) : "null");
-  Json l;
-  l.integer("min_poses", lim.min_poses).num("min_spread_deg", kin::rad_to_deg(lim.min_spread));
-  l.num("min_conditioning", lim.min_conditioning).num("max_residual_rms_mm", lim.max_residual_rms * 1e3);
-  l.num("max_residual_mm", lim.max_residual * 1e3).num("max_tip_sigma_mm", lim.max_tip_sigma * 1e3);
+  Json l;  // the limits as the config states them (the mm/deg → SI → mm/deg round trip rounded off)
+  const auto stated = [](double v) { return std::round(v * 1e9) / 1e9; };
+  l.integer("min_poses", lim.min_poses).num("min_spread_deg", stated(kin::rad_to_deg(lim.min_spread)));
+  l.num("min_conditioning", lim.min_conditioning).num("max_residual_rms_mm", stated(lim.max_residual_rms * 1e3));
+  l.num("max_residual_mm", stated(lim.max_residual * 1e3)).num("max_tip_sigma_mm", stated(lim.max_tip_sigma * 1e3));
   j.raw("limits", l.text());
   std::printf("%s\n", j.text().c_str());
 }
@@ -200,10 +201,10 @@ int plot(const reg::PivotResult& r, const reg::CalibrationLimits& lim, const std
   if (!p.available()) return 2;
   {
     std::ofstream o(p.data_file("pivot.csv"));
-    o << "pose,residual_mm,loo_mm\n";
+    o << "pose,residual_mm,loo_mm,outlier\n";
     for (int i = 0; i < r.poses; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      o << i + 1 << ',' << cli::num(r.residual[k] * 1e3) << ',' << cli::num(r.loo[k] * 1e3) << '\n';
+      o << i + 1 << ',' << cli::num(r.residual[k] * 1e3) << ',' << cli::num(r.loo[k] * 1e3) << ',' << (i == r.outlier) << '\n';
     }
     std::ofstream l(p.data_file("pivot_limits.csv"));
     l << "rms_mm,max_rms_mm,max_mm,status\n"

@@ -44,6 +44,11 @@ def pivot(data, out):
                label=f"max residual (any pose) {number(lim['max_mm']):g} mm")
     ax.axhline(number(lim["rms_mm"]), color="#1e8449", ls=":", lw=1.5,
                label=f"RMS residual of this fit {number(lim['rms_mm']):.3f} mm")
+    for r in rows:
+        if r["outlier"] == "1":
+            p = int(r["pose"])
+            ax.annotate("stands apart", (p + w / 2, number(r["loo_mm"])), xytext=(0, 6), textcoords="offset points",
+                        ha="center", fontsize=8, color="#7b241c")
     ax.set_xticks(poses)
     ax.set_xlabel("pose")
     ax.set_ylabel("mm")
@@ -76,7 +81,8 @@ def points(data, out):
         if not math.isnan(loo_exp[i]):
             top = max(factor * loo_exp[i], loo_min)
             ax.fill_between([i, i + w], [loo_exp[i]] * 2, [top] * 2, color="#f5b041", alpha=0.25,
-                            label=f"expected … flag threshold max({factor:g}×, {loo_min:g} mm)" if i == 0 else None)
+                            label=f"leave-one-out band: expected to the flag threshold max({factor:g}× expected, {loo_min:g} mm)"
+                            if i == 0 else None)
             ax.plot([i, i + w], [loo_exp[i]] * 2, color="#935116", lw=2,
                     label="expected leave-one-out √(TRE₋ₖ² + FLE²)" if i == 0 else None)
     ax.axhline(number(s["max_fre_point_mm"]), color="#c0392b", ls="--", lw=1.2,
@@ -115,8 +121,11 @@ def points(data, out):
         coords = [(number(r["x_mm"]), number(r["y_mm"]), number(r["z_mm"])) for r in fid]
         ax.scatter([c[ia] for c in coords], [c[ib] for c in coords], marker="^", s=60, color="#f5b041",
                    edgecolor="black", zorder=3, label="fiducials (projected)")
+        spots = {}  # fiducials that project onto one spot share one label
         for name, c in zip(names, coords):
-            ax.annotate(name, (c[ia], c[ib]), xytext=(4, 4), textcoords="offset points", fontsize=7, color="white")
+            spots.setdefault((round(c[ia], 1), round(c[ib], 1)), []).append(name)
+        for (a, b), here in spots.items():
+            ax.annotate(", ".join(here), (a, b), xytext=(4, 4), textcoords="offset points", fontsize=7, color="white")
         t = (tx, ty, tz)
         ax.scatter([t[ia]], [t[ib]], marker="*", s=160, color="#e74c3c", edgecolor="white", zorder=4,
                    label=f"{s['target']}: {number(s['tre_mm']):.3f} mm")

@@ -157,9 +157,11 @@ void print_text(const reg::PairedPointResult& r, const reg::FiducialSet& f, cons
     std::printf("  FRE           %s mm RMS, max %s mm; FLE estimated %s mm (the prediction uses %s)\n", mm(r.fre_rms).c_str(),
                 mm(r.fre_max).c_str(), mm(r.fle_estimated).c_str(), mm(r.fle).c_str());
   }
-  std::printf("  expected TRE  %s mm at the %s %s (image frame) for FLE %s mm; %s mm at the centroid\n", mm(g.tre).c_str(),
+  const std::string centroid =
+      g.has_target ? "; " + mm(reg::predicted_tre(r.geometry, r.geometry.centroid, g.fle)) + " mm at the centroid" : "";
+  std::printf("  expected TRE  %s mm at the %s %s (image frame) for FLE %s mm%s\n", mm(g.tre).c_str(),
               g.has_target ? "target" : "centroid", mm3(g.target.x(), g.target.y(), g.target.z(), 1).c_str(), mm(g.fle).c_str(),
-              mm(reg::predicted_tre(r.geometry, r.geometry.centroid, g.fle)).c_str());
+              centroid.c_str());
   if (!r.fitted) return;
   std::printf("\n  %-16s %12s %12s %14s %16s\n", "fiducial", "residual mm", "expected mm", "leave-one-out", "loo expected mm");
   for (int k = 0; k < f.size(); ++k) {
