@@ -1,12 +1,13 @@
 // Shared by the paired-point registration tests: fiducial layouts in mm (the check-value layout
 // of specs/registration.md §3.4 among them), seeded random true poses T_base←image, and simulated
 // touches y_k = T·x_k + ε with isotropic ε of 3-D RMS `fle` (per-axis σ = fle/√3), as the spec's
-// touch oracle draws them.
+// touch oracle draws them, and the points and correlation of the Monte Carlo (also pcnl-register's).
 #pragma once
 
 #include <cmath>
 #include <initializer_list>
 #include <random>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -62,6 +63,32 @@ inline reg::FiducialSet touched(const reg::Points& image, const reg::RigidTransf
 /// |T̂·r − T·r| [m]: the registration's error at r (image frame).
 inline double error_at(const reg::RigidTransform& estimate, const reg::RigidTransform& truth, const reg::Vec3& r) {
   return (estimate(r) - truth(r)).norm();
+}
+
+/// A point where the Monte Carlo compares observed and predicted TRE (image frame).
+struct CheckPoint {
+  const char* name;
+  reg::Vec3 r;  ///< [m]
+};
+constexpr int kCheckPointCount = 3;
+/// §3.4's target and two off-centre points, for the Fitzpatrick check of §6.
+inline const std::array<CheckPoint, kCheckPointCount>& check_points() {
+  static const std::array<CheckPoint, kCheckPointCount> p = {CheckPoint{"target (0,0,-80)", mm3(0, 0, -80)},
+                                                             CheckPoint{"off-centre (70,-60,-50)", mm3(70, -60, -50)},
+                                                             CheckPoint{"off-centre (-90,40,30)", mm3(-90, 40, 30)}};
+  return p;
+}
+
+/// Pearson's correlation coefficient of two equally long samples.
+inline double pearson(const std::vector<double>& a, const std::vector<double>& b) {
+  const double n = static_cast<double>(a.size());
+  double ma = 0, mb = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    sab += (a[i] - ma) * (b[i] - mb), saa += (a[i] - ma) * (a[i] - ma), sbb += (b[i] - mb) * (b[i] - mb);
+  }
+  return sab / std::sqrt(saa * sbb);
 }
 
 }  // namespace pcnl::testing

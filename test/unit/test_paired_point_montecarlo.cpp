@@ -29,32 +29,14 @@ struct Layout {
   double tolerance;  ///< relative, on RMS TRE: 10 %, 20 % for the nearly coplanar N = 4
 };
 
-struct Point {
-  const char* name;
-  Vec3 r;  ///< [m] image frame
-};
-
-const Point kPoints[] = {{"target (0,0,-80)", mm3(0, 0, -80)},
-                         {"off-centre (70,-60,-50)", mm3(70, -60, -50)},
-                         {"off-centre (-90,40,30)", mm3(-90, 40, 30)}};
-constexpr int kPointCount = 3;
+const auto& kPoints = testing::check_points();
+constexpr int kPointCount = testing::kCheckPointCount;
 
 struct Outcome {
   std::array<double, kPointCount> expected{}, observed{};
   double fre_expected = 0.0, fre_observed = 0.0;
   double rho = 0.0;  ///< Pearson ρ(FRE, TRE at the target)
 };
-
-double pearson(const std::vector<double>& a, const std::vector<double>& b) {
-  const double n = static_cast<double>(a.size());
-  double ma = 0, mb = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
-  double sab = 0, saa = 0, sbb = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    sab += (a[i] - ma) * (b[i] - mb), saa += (a[i] - ma) * (a[i] - ma), sbb += (b[i] - mb) * (b[i] - mb);
-  }
-  return sab / std::sqrt(saa * sbb);
-}
 
 Outcome simulate(const Points& image, double fle, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -83,7 +65,7 @@ Outcome simulate(const Points& image, double fle, std::uint64_t seed) {
   }
   o.fre_expected = expected_fre(n, fle);
   o.fre_observed = std::sqrt(fre2 / kTrials);
-  o.rho = pearson(fre, tre);
+  o.rho = testing::pearson(fre, tre);
   return o;
 }
 

@@ -24,15 +24,9 @@ constexpr const char* kTool = "pcnl-register";
 constexpr double kTolerance = 0.20;  ///< relative, on every ratio
 constexpr int kMaxSpread = 16;
 
-struct Point {
-  const char* name;
-  Vec3 r;  ///< [m] image frame
-};
-/// The unit test's points (test/unit/test_paired_point_montecarlo.cpp): §3.4's target, two off-centre.
-const Point kPoints[] = {{"target (0,0,-80)", mm3(0, 0, -80)},
-                         {"off-centre (70,-60,-50)", mm3(70, -60, -50)},
-                         {"off-centre (-90,40,30)", mm3(-90, 40, 30)}};
-constexpr int kPointCount = 3;
+/// The unit test's points (§3.4's target, two off-centre), as test/unit/test_paired_point_montecarlo.cpp.
+const auto& kPoints = testing::check_points();
+constexpr std::size_t kPointCount = testing::kCheckPointCount;
 
 /// The spread layout's first `n` points [m]: the corners of a 120 × 100 × 60 mm box above the
 /// target (z from −60 to 0 mm), ordered so that the first four form a tetrahedron, then face
@@ -58,17 +52,6 @@ struct Outcome {
   double rho = 0.0;
   std::vector<double> fre, tre;  ///< [m] per trial; TRE at the target
 };
-
-double pearson(const std::vector<double>& a, const std::vector<double>& b) {
-  const double n = static_cast<double>(a.size());
-  double ma = 0, mb = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
-  double sab = 0, saa = 0, sbb = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    sab += (a[i] - ma) * (b[i] - mb), saa += (a[i] - ma) * (a[i] - ma), sbb += (b[i] - mb) * (b[i] - mb);
-  }
-  return sab / std::sqrt(saa * sbb);
-}
 
 /// Progress on stderr once a run has taken more than a second: one redrawn line on a terminal,
 /// a line per 10 % in a log.
@@ -113,22 +96,21 @@ Outcome simulate(const Layout& l, long trials, double fle, std::uint64_t seed, P
     const double fre = reg::fiducial_residuals(est, f.image, f.robot, rk.data());
     fre2 += fre * fre;
     o.fre.push_back(fre);
-    for (int p = 0; p < kPointCount; ++p) {
-      const double e = testing::error_at(est, truth, kPoints[p].r);
-      sum2[static_cast<std::size_t>(p)] += e * e;
-      if (p == 0) o.tre.push_back(e);
+    for (std::size_t i = 0; i < kPointCount; ++i) {
+      const double e = testing::error_at(est, truth, kPoints[i].r);
+      sum2[i] += e * e;
+      if (i == 0) o.tre.push_back(e);
     }
     progress.at(++done, l.name);
   }
   const auto n = static_cast<double>(trials);
-  for (int p = 0; p < kPointCount; ++p) {
-    const auto i = static_cast<std::size_t>(p);
-    o.expected[i] = reg::predicted_tre(g, kPoints[p].r, fle);
+  for (std::size_t i = 0; i < kPointCount; ++i) {
+    o.expected[i] = reg::predicted_tre(g, kPoints[i].r, fle);
     o.observed[i] = std::sqrt(sum2[i] / n);
   }
   o.fre_expected = reg::expected_fre(static_cast<int>(l.image.cols()), fle);
   o.fre_observed = std::sqrt(fre2 / n);
-  o.rho = pearson(o.fre, o.tre);
+  o.rho = testing::pearson(o.fre, o.tre);
   return o;
 }
 
@@ -172,10 +154,9 @@ void print_text(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
     const Outcome& o = outcomes[l];
     const auto n = static_cast<int>(layouts[l].image.cols());
     const char* name = layouts[l].name.c_str();
-    for (int p = 0; p < kPointCount; ++p) {
-      const auto i = static_cast<std::size_t>(p);
+    for (std::size_t i = 0; i < kPointCount; ++i) {
       const double ratio = o.observed[i] / o.expected[i];
-      std::printf("%-14s %-6.2f %-3d %-26s %12.4f %12.4f %7.3f  %s\n", name, fle * 1e3, n, kPoints[p].name, o.expected[i] * 1e3,
+      std::printf("%-14s %-6.2f %-3d %-26s %12.4f %12.4f %7.3f  %s\n", name, fle * 1e3, n, kPoints[i].name, o.expected[i] * 1e3,
                   o.observed[i] * 1e3, ratio, within(ratio) ? "yes" : "NO");
     }
     const double fr = o.fre_observed / o.fre_expected;
@@ -192,11 +173,10 @@ void print_json(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
   for (std::size_t l = 0; l < layouts.size(); ++l) {
     const Outcome& o = outcomes[l];
     std::vector<std::string> pts;
-    for (int p = 0; p < kPointCount; ++p) {
-      const auto i = static_cast<std::size_t>(p);
+    for (std::size_t i = 0; i < kPointCount; ++i) {
       const double ratio = o.observed[i] / o.expected[i];
       Json j;
-      j.str("point", kPoints[p].name).raw("point_mm", Json::mm3(kPoints[p].r));
+      j.str("point", kPoints[i].name).raw("point_mm", Json::mm3(kPoints[i].r));
       j.num("expected_mm", o.expected[i] * 1e3).num("observed_mm", o.observed[i] * 1e3).num("ratio", ratio);
       j.boolean("agrees", within(ratio));
       pts.push_back(j.text());
@@ -241,9 +221,7 @@ int montecarlo_cmd(const cli::Args& a) {
   }
   bool agrees = true;
   for (const Outcome& o : outcomes) {
-    for (int p = 0; p < kPointCount; ++p) {
-      agrees = agrees && within(o.observed[static_cast<std::size_t>(p)] / o.expected[static_cast<std::size_t>(p)]);
-    }
+    for (std::size_t i = 0; i < kPointCount; ++i) agrees = agrees && within(o.observed[i] / o.expected[i]);
     agrees = agrees && within(o.fre_observed / o.fre_expected) && std::abs(o.rho) < rho_bound(trials);
   }
   if (a.flag("json")) {

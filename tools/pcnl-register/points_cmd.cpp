@@ -134,7 +134,7 @@ void print_json(const reg::PairedPointResult& r, const reg::FiducialSet& f, cons
   j.num("tre_centroid_mm", reg::predicted_tre(r.geometry, r.geometry.centroid, g.fle) * 1e3);
   j.boolean("coplanar", r.coplanar);
   const Vec3 l = r.geometry.lambda.cwiseMax(0.0).cwiseSqrt();
-  j.raw("spread_mm", Json::mm3(l));
+  j.raw("principal_spread_mm", Json::mm3(l));  // √λ: RMS extent along the principal axes
   j.raw("advice", configuration_remark(r) ? Json::quote(reg::kLayoutAdvice) : "null");
   std::printf("%s\n", j.text().c_str());
 }
