@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "src/reg/calibration_file.hpp"
 #include "test/support/kin_fixtures.hpp"
@@ -400,8 +400,9 @@ TEST_F(PcnlRegister, GIVEN_plot_WHEN_each_subcommand_runs_THEN_its_pngs_are_writ
 TEST_F(PcnlRegister, GIVEN_help_or_bad_usage_WHEN_run_THEN_exit_0_or_2_with_what_was_wrong) {
   const ToolRun h = tool("--help");
   EXPECT_EQ(h.status, 0);
-  for (const char* w : {"pcnl-register pivot --poses FILE", "pcnl-register pivot --joints FILE", "pcnl-register points --image",
-                        "pcnl-register montecarlo", "exit status", "examples:", "looks for the file by name in $PCNL_CONFIG_DIR"}) {
+  for (const char* w :
+       {"pcnl-register pivot --poses FILE", "pcnl-register pivot --joints FILE", "pcnl-register points --image",
+        "pcnl-register montecarlo", "exit status", "examples:", "looks for the file by name in $PCNL_CONFIG_DIR"}) {
     EXPECT_TRUE(has(h.out, w)) << w;
   }
   const std::pair<std::string, std::string> cases[] = {
@@ -411,12 +412,19 @@ TEST_F(PcnlRegister, GIVEN_help_or_bad_usage_WHEN_run_THEN_exit_0_or_2_with_what
       {"pivot --poses a.csv --joints b.csv", "expected exactly one of --poses FILE or --joints FILE"},
       {"pivot --poses a.csv --pose-frame tcp", "--pose-frame: expected frf or flange, found 'tcp'"},
       {"pivot --poses a.csv --config nowhere.toml", "--config nowhere.toml: cannot open the file"},
+      {"pivot --joints a.csv --pose-frame frf", "--pose-frame: only with --poses"},
   };
   for (const auto& [args, want] : cases) {
     const ToolRun r = tool(args);
     EXPECT_EQ(r.status, 2) << args;
     EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
   }
+  // From / with no config in reach, a bad argument is still what is named.
+  const std::string bin = pcnl::testing::bin_dir() + "/pcnl-register";
+  const ToolRun root = pcnl::testing::run_shell("cd / && env -u PCNL_CONFIG_DIR '" + std::filesystem::absolute(bin).string() +
+                                                "' points --image x.csv --robot y.csv --fle-mm -3");
+  EXPECT_EQ(root.status, 2);
+  EXPECT_TRUE(has(root.out, "--fle-mm: '-3': expected a value in [0, 10] mm")) << root.out;
 }
 
 }  // namespace

@@ -115,18 +115,16 @@ int main(int argc, char** argv) {
     const std::vector<std::string> flags = {"json"};
     // Bad input (InputError, a config's ConfigError) reaches run_main: "pcnl-register: …", status 2.
     if (cmd == "pivot") {
-        return register_tool::pivot_cmd(cli::Args(
-            argc, argv, 2,
-            {"poses", "joints", "pose-frame", "out", "config", "robot", "plot", "tool-name", "tool-id", "robot-serial"}, flags));
-      }
-      if (cmd == "points") {
-        return register_tool::points_cmd(
-            cli::Args(argc, argv, 2, {"image", "robot", "target", "fle-mm", "config", "plot"}, flags));
-      }
-      if (cmd == "montecarlo") {
-        return register_tool::montecarlo_cmd(
-            cli::Args(argc, argv, 2, {"trials", "fle-mm", "seed", "fiducials", "plot"}, flags));
-      }
+      return register_tool::pivot_cmd(cli::Args(
+          argc, argv, 2,
+          {"poses", "joints", "pose-frame", "out", "config", "robot", "plot", "tool-name", "tool-id", "robot-serial"}, flags));
+    }
+    if (cmd == "points") {
+      return register_tool::points_cmd(cli::Args(argc, argv, 2, {"image", "robot", "target", "fle-mm", "config", "plot"}, flags));
+    }
+    if (cmd == "montecarlo") {
+      return register_tool::montecarlo_cmd(cli::Args(argc, argv, 2, {"trials", "fle-mm", "seed", "fiducials", "plot"}, flags));
+    }
     throw cli::UsageError("unknown subcommand '" + cmd + "'; expected pivot, points or montecarlo");
   });
 }

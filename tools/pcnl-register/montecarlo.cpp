@@ -33,9 +33,8 @@ constexpr std::size_t kPointCount = testing::kCheckPointCount;
 /// centres and two edge midpoints up to 16.
 reg::Points spread_layout(int n) {
   static const double kMm[kMaxSpread][3] = {
-      {60, 50, 0},   {-60, -50, 0},  {-60, 50, -60}, {60, -50, -60}, {60, -50, 0},  {-60, 50, 0},
-      {-60, -50, -60}, {60, 50, -60}, {60, 0, -30},   {-60, 0, -30},  {0, 50, -30}, {0, -50, -30},
-      {0, 0, 0},     {0, 0, -60},    {0, 50, 0},     {0, -50, -60}};
+      {60, 50, 0},  {-60, -50, 0}, {-60, 50, -60}, {60, -50, -60}, {60, -50, 0}, {-60, 50, 0}, {-60, -50, -60}, {60, 50, -60},
+      {60, 0, -30}, {-60, 0, -30}, {0, 50, -30},   {0, -50, -30},  {0, 0, 0},    {0, 0, -60},  {0, 50, 0},      {0, -50, -60}};
   reg::Points p(3, n);
   for (int k = 0; k < n; ++k) p.col(k) = mm3(kMm[k][0], kMm[k][1], kMm[k][2]);
   return p;
@@ -146,8 +145,9 @@ void print_text(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
                 unsigned long seed) {
   std::printf("Monte Carlo of paired-point registrations: %ld trials per layout, FLE %.2f mm, seed %lu\n", trials, fle * 1e3,
               seed);
-  std::printf("(a uniformly random true pose and isotropic touch noise per trial; agreement: ratio within %.0f %%, |rho| < %.2f)\n\n",
-              kTolerance * 100, rho_bound(trials));
+  std::printf(
+      "(a uniformly random true pose and isotropic touch noise per trial; agreement: ratio within %.0f %%, |rho| < %.2f)\n\n",
+      kTolerance * 100, rho_bound(trials));
   std::printf("%-14s %-6s %-3s %-26s %12s %12s %7s  %s\n", "layout", "FLE mm", "N", "point", "expected mm", "observed mm",
               "ratio", "agrees");
   for (std::size_t l = 0; l < layouts.size(); ++l) {
@@ -201,7 +201,6 @@ void print_json(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
 }  // namespace
 
 int montecarlo_cmd(const cli::Args& a) {
-  const std::string dir = plot_dir(a);
   const long trials = whole_option(a, "trials", 1000, 10, 10000000);
   const double fle = a.quantity_or("fle-mm", cli::Dim::length, 0.3e-3, {1e-6, 10e-3});
   const auto seed = static_cast<unsigned long>(whole_option(a, "seed", 1, 0, 0x7fffffffffffffffL));
@@ -213,6 +212,7 @@ int montecarlo_cmd(const cli::Args& a) {
     layouts.push_back({"check layout", testing::check_layout()});
     for (const int n : {4, 6, 8}) layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n)});
   }
+  const std::string dir = plot_dir(a);  // made once the options have been read
   std::vector<Outcome> outcomes;
   Progress progress(trials * static_cast<long>(layouts.size()));
   long done = 0;

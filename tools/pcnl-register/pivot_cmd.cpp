@@ -62,24 +62,20 @@ reg::DesignTool turned(const reg::DesignTool& d, const Mat3& r) { return {r * d.
 
 struct Input {
   reg::PivotPoses poses;
-  bool frf = false;           ///< the poses are T_base←FRF (else T_base←flange)
-  std::string what;           ///< "flange poses in Mecademic's FRF", …
+  bool frf = false;              ///< the poses are T_base←FRF (else T_base←flange)
+  std::string what;              ///< "flange poses in Mecademic's FRF", …
   std::vector<JointRow> joints;  ///< --joints: the records, for --out
 };
 
 Input read_input(const cli::Args& a, const kin::Chain& chain) {
-  const auto poses = a.value("poses"), joints = a.value("joints");
-  if (!!poses == !!joints) throw cli::UsageError("pivot: expected exactly one of --poses FILE or --joints FILE");
+  const auto poses = a.value("poses"), joints = a.value("joints");  // exactly one (pivot_cmd)
   Input in;
   if (poses) {
-    const std::string frame = a.value_or("pose-frame", "frf");
-    if (frame != "frf" && frame != "flange") throw cli::UsageError("--pose-frame: expected frf or flange, found '" + frame + "'");
-    in.frf = frame == "frf";
+    in.frf = a.value_or("pose-frame", "frf") == "frf";  // checked by pivot_cmd
     in.what = in.frf ? "flange poses in Mecademic's FRF" : "flange poses in the DH flange frame";
     for (const PoseRow& r : read_poses(*poses, reg::kMaxPivotPoses)) in.poses.add(reg::meca_pose(r.v));
     return in;
   }
-  if (a.value("pose-frame")) throw cli::UsageError("--pose-frame: only with --poses (joints give the DH flange frame)");
   in.what = "joint records, FK by the robot config's DH chain: the DH flange frame";
   in.joints = read_joints(*joints, reg::kMaxPivotPoses);
   for (const JointRow& r : in.joints) {
@@ -124,7 +120,8 @@ void print_json(const reg::PivotResult& r, const Input& in, const Mat3& flange_f
     axes.push_back(Json::array({c.x(), c.y(), c.z()}));
   }
   j.raw("tip_sigma_axes", ok ? Json::list(axes) : "null");
-  j.num("design_distance_mm", ok ? r.design_distance * 1e3 : kNone).num("design_line_distance_mm", ok ? r.design_line_distance * 1e3 : kNone);
+  j.num("design_distance_mm", ok ? r.design_distance * 1e3 : kNone)
+      .num("design_line_distance_mm", ok ? r.design_line_distance * 1e3 : kNone);
   j.raw("residuals_mm", ok ? Json::array(mm_list(r.residual, r.poses)) : "null");
   j.raw("loo_mm", ok ? Json::array(mm_list(r.loo, r.poses)) : "null");
   j.raw("outlier_pose", r.outlier >= 0 ? std::to_string(r.outlier + 1) : "null");
@@ -167,7 +164,8 @@ void print_text(const reg::PivotResult& r, const Input& in, const std::string& f
   std::printf("\n  %4s  %12s  %16s\n", "pose", "residual mm", "leave-one-out mm");
   for (int i = 0; i < r.poses; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    std::printf("  %4d  %12.4f  %16.4f%s\n", i + 1, r.residual[k] * 1e3, r.loo[k] * 1e3, i == r.outlier ? "  <- stands apart" : "");
+    std::printf("  %4d  %12.4f  %16.4f%s\n", i + 1, r.residual[k] * 1e3, r.loo[k] * 1e3,
+                i == r.outlier ? "  <- stands apart" : "");
   }
 }
 
@@ -219,8 +217,16 @@ int plot(const reg::PivotResult& r, const reg::CalibrationLimits& lim, const std
 }  // namespace
 
 int pivot_cmd(const cli::Args& a) {
-  const std::string dir = plot_dir(a);
   const std::optional<std::string> out = a.value("out");
+  // The arguments first (a bad one is named before any file is looked for), then the configs.
+  if (!!a.value("poses") == !!a.value("joints")) {
+    throw cli::UsageError("pivot: expected exactly one of --poses FILE or --joints FILE");
+  }
+  if (a.value("pose-frame") && !a.value("poses")) {
+    throw cli::UsageError("--pose-frame: only with --poses (joint records give the DH flange frame)");
+  }
+  const std::string frame = a.value_or("pose-frame", "frf");
+  if (frame != "frf" && frame != "flange") throw cli::UsageError("--pose-frame: expected frf or flange, found '" + frame + "'");
   if (out && a.value("poses")) {
     throw cli::UsageError(
         "--out needs --joints: a calibration file keeps each pose's joints (specs/registration.md §5.4), and the "
@@ -231,6 +237,7 @@ int pivot_cmd(const cli::Args& a) {
   const kin::Chain chain(rc.chain);
   const Mat3 flange_frf = flange_from_frf(chain);
   const Input in = read_input(a, chain);
+  const std::string dir = plot_dir(a);  // made once the input has been read
   const reg::DesignTool design = reg::design_tool(rc.chain.tool);
   const reg::DesignTool design_in_poses = in.frf ? turned(design, flange_frf.transpose()) : design;
   const reg::PivotResult r = reg::calibrate_pivot(in.poses, lim, design_in_poses, reg::AxisMethod::design);

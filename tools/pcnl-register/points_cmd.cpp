@@ -65,8 +65,8 @@ Pairing pair_by_name(const std::vector<NamedPoint>& image, const std::string& im
 struct Figures {
   double fle = 0.0;  ///< [m] the given FLE (--fle-mm, else fle_assumed)
   bool has_target = false;
-  Vec3 target = Vec3::Zero();  ///< [m] image frame; the centroid without --target
-  double tre = 0.0;            ///< [m] eq. 46 at the target for `fle`
+  Vec3 target = Vec3::Zero();        ///< [m] image frame; the centroid without --target
+  double tre = 0.0;                  ///< [m] eq. 46 at the target for `fle`
   std::vector<double> fre_expected;  ///< [m] √(FLE² − TRE²(x_k)): FWM's expected residual of each fiducial
 };
 
@@ -142,8 +142,8 @@ void print_json(const reg::PairedPointResult& r, const reg::FiducialSet& f, cons
 void print_text(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figures& g, const std::string& image,
                 const std::string& robot) {
   std::printf("paired-point registration: %d fiducials, %s (image) to %s (robot)\n", r.n, image.c_str(), robot.c_str());
-  std::printf("  status        %s\n", r.status == reg::RegStatus::refused ? ("REFUSED: " + std::string(r.reason.data())).c_str()
-                                                                          : "accepted");
+  std::printf("  status        %s\n",
+              r.status == reg::RegStatus::refused ? ("REFUSED: " + std::string(r.reason.data())).c_str() : "accepted");
   if (r.status == reg::RegStatus::warning) std::printf("  warning       %s\n", r.reason.data());
   if (configuration_remark(r)) std::printf("  advice        %s\n", reg::kLayoutAdvice);
   if (r.fitted) {
@@ -225,7 +225,6 @@ int plot(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figur
 }  // namespace
 
 int points_cmd(const cli::Args& a) {
-  const std::string dir = plot_dir(a);
   const auto image_file = a.value("image"), robot_file = a.value("robot");
   if (!image_file || !robot_file) throw cli::UsageError("points: expected --image FILE and --robot FILE");
   std::optional<Vec3> target;
@@ -233,11 +232,14 @@ int points_cmd(const cli::Args& a) {
     const std::vector<double> t = a.quantities("target", 3, cli::Dim::length, {-2.0, 2.0}, "x,y,z");
     target = Vec3(t[0], t[1], t[2]);
   }
+  // The arguments first (a bad one is named before any file is looked for), then the config.
+  const double fle = a.quantity_or("fle-mm", cli::Dim::length, -1.0, {0.0, 10 * kMm});
   reg::RegistrationLimits lim = reg::load_registration_limits(cli::config_file(kTool, a, "config", "registration.toml"));
-  lim.fle_assumed = a.quantity_or("fle-mm", cli::Dim::length, lim.fle_assumed, {0.0, 10 * kMm});
+  if (fle >= 0.0) lim.fle_assumed = fle;
   const std::vector<NamedPoint> image = read_points(*image_file, reg::kMaxFiducials);
   const std::vector<NamedPoint> robot = read_points(*robot_file, reg::kMaxFiducials);
   const Pairing pairs = pair_by_name(image, *image_file, robot, *robot_file);
+  const std::string dir = plot_dir(a);  // made once the input has been read
   reg::TargetSet targets;
   targets.points.resize(3, target ? 1 : 0);
   if (target) targets.points.col(0) = *target, targets.names[0] = "target";
