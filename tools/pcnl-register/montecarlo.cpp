@@ -9,7 +9,7 @@
 #include <random>
 
 #include "src/reg/paired_point.hpp"
-#include "test/support/fiducial_fixtures.hpp"
+#include "src/reg/fiducial_sim.hpp"
 #include "tools/common/plot.hpp"
 #include "tools/pcnl-register/report.hpp"
 
@@ -18,15 +18,15 @@ namespace pcnl::register_tool {
 namespace {
 
 using reg::Vec3;
-using testing::mm3;
+using reg::sim::mm3;
 
 constexpr const char* kTool = "pcnl-register";
 constexpr double kTolerance = 0.20;  ///< relative, on every ratio
 constexpr int kMaxSpread = 16;
 
 /// The unit test's points (§3.4's target, two off-centre), as test/unit/test_paired_point_montecarlo.cpp.
-const auto& kPoints = testing::check_points();
-constexpr std::size_t kPointCount = testing::kCheckPointCount;
+const auto& kPoints = reg::sim::check_points();
+constexpr std::size_t kPointCount = reg::sim::kCheckPointCount;
 
 /// The spread layout's first `n` points [m]: the corners of a 120 × 100 × 60 mm box above the
 /// target (z from −60 to 0 mm), ordered so that the first four form a tetrahedron, then face
@@ -89,14 +89,14 @@ Outcome simulate(const Layout& l, long trials, double fle, std::uint64_t seed, P
   double fre2 = 0.0;
   std::array<double, reg::kMaxFiducials> rk{};
   for (long t = 0; t < trials; ++t) {
-    const reg::RigidTransform truth = testing::random_pose(rng);
-    const reg::FiducialSet f = testing::touched(l.image, truth, fle, rng);
+    const reg::RigidTransform truth = reg::sim::random_pose(rng);
+    const reg::FiducialSet f = reg::sim::touched(l.image, truth, fle, rng);
     const reg::RigidTransform est = reg::fit_rigid(f.image, f.robot);
     const double fre = reg::fiducial_residuals(est, f.image, f.robot, rk.data());
     fre2 += fre * fre;
     o.fre.push_back(fre);
     for (std::size_t i = 0; i < kPointCount; ++i) {
-      const double e = testing::error_at(est, truth, kPoints[i].r);
+      const double e = reg::sim::error_at(est, truth, kPoints[i].r);
       sum2[i] += e * e;
       if (i == 0) o.tre.push_back(e);
     }
@@ -109,7 +109,7 @@ Outcome simulate(const Layout& l, long trials, double fle, std::uint64_t seed, P
   }
   o.fre_expected = reg::expected_fre(static_cast<int>(l.image.cols()), fle);
   o.fre_observed = std::sqrt(fre2 / n);
-  o.rho = testing::pearson(o.fre, o.tre);
+  o.rho = reg::sim::pearson(o.fre, o.tre);
   return o;
 }
 
@@ -209,7 +209,7 @@ int montecarlo_cmd(const cli::Args& a) {
     const int n = static_cast<int>(whole_option(a, "fiducials", 6, 4, kMaxSpread));
     layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n)});
   } else {
-    layouts.push_back({"check layout", testing::check_layout()});
+    layouts.push_back({"check layout", reg::sim::check_layout()});
     for (const int n : {4, 6, 8}) layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n)});
   }
   const std::string dir = plot_dir(a);  // made once the options have been read
