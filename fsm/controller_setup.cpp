@@ -333,7 +333,7 @@ void Controller::sim_touch(hal::World& world, const char* args, Reply& out) noex
       return say(out, "error: sim touch %.*s: the simulated phantom has no such divot or fiducial (or pose %d)",
                  static_cast<int>(target.size()), target.data(), variant);
   }
-  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q);
+  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q, true);
   session_.reset_still();
   say(out, "ok sim touch %.*s: the tool moves there at setup speed (%.1f s%s); record when still", static_cast<int>(all.size()),
       all.data(), secs, has_k ? ", a pivot pose" : "");
@@ -344,7 +344,7 @@ bool Controller::setup_goto(const kin::Joints& q, Reply& out) noexcept {
     say(out, "refused: goto: only in Setup (the procedure is in %s)", runner_.status().path.data());
     return false;
   }
-  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q);
+  const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q, true);
   session_.reset_still();
   say(out, "ok goto: moving %.1f s at setup speed", secs);
   return true;

@@ -18,6 +18,7 @@ constexpr std::size_t kWindow = 40;      // route points searched around the las
 constexpr double kSetupTipSpeed = 0.010;  // [m/s] Setup: the tip's speed limit (specs/registration.md §5.3)
 constexpr double kSetupTurnRate = 10.0 * M_PI / 180.0;  // [rad/s] Setup: the flange's turn rate
 constexpr int kSetupSamples = 16;         // FK samples along a setup move's joint path
+constexpr double kSetupLift = 0.015;      // [m] a re-seating move withdraws the tip this far first
 
 double min_jerk(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -129,7 +130,7 @@ void PhaseControllers::set_chain(const kin::ChainParams& chain) noexcept {
 
 // The joint path's tip length and flange turn, sampled: the duration keeps both under the setup
 // limits at the minimum-jerk peak (1.875 × the mean speed), and every joint under the approach speed.
-double PhaseControllers::set_setup_goal(const kin::Joints& from, const kin::Joints& to) noexcept {
+double PhaseControllers::setup_leg_duration(const kin::Joints& from, const kin::Joints& to) noexcept {
   double length = 0.0, turn = 0.0;
   kin::ChainState a, b;
   chain_.forward(from, kShaft, a);
@@ -142,23 +143,59 @@ double PhaseControllers::set_setup_goal(const kin::Joints& from, const kin::Join
   }
   const double span = (to - from).cwiseAbs().maxCoeff();
   const double mean = std::max({length / kSetupTipSpeed, turn / kSetupTurnRate, span / ph_.approach_speed});
-  setup_next_ = to;
-  setup_next_duration_ = std::max(0.3, 1.875 * mean);
+  return std::max(0.3, 1.875 * mean);
+}
+
+bool PhaseControllers::withdrawn(const kin::Joints& q, double back, kin::Joints& out) const noexcept {
+  kin::ChainState s;
+  chain_.forward(q, kShaft, s);
+  const kin::Vec3 tip = s.tip - back * s.shaft_direction;
+  const kin::IkResult r = ik_.solve({tip, tip - kShaft * s.shaft_direction, kShaft}, q);
+  if (!r.usable()) return false;
+  out = r.q;
+  return true;
+}
+
+double PhaseControllers::set_setup_goal(const kin::Joints& from, const kin::Joints& to, bool lift) noexcept {
+  kin::Joints at = from;
+  int n = 0;
+  double total = 0.0;
+  auto leg = [&](const kin::Joints& end) {
+    const double d = setup_leg_duration(at, end);
+    setup_next_[static_cast<std::size_t>(n)] = end;
+    setup_next_duration_[static_cast<std::size_t>(n)] = d;
+    ++n, total += d, at = end;
+  };
+  kin::Joints up, over;
+  if (lift && withdrawn(from, kSetupLift, up)) leg(up);
+  if (lift && withdrawn(to, kSetupLift, over)) leg(over);
+  leg(to);
+  setup_next_legs_ = n;
   setup_pending_ = true;
-  return setup_next_duration_;
+  return total;
 }
 
 void PhaseControllers::setup_motion(const MotionInput& in, MotionDemand& out) noexcept {
   if (in.entered) {  // hold where the arm is
     setup_from_ = setup_goal_ = in.arm.measured_js;
     setup_t_ = setup_duration_ = 0.0;
+    setup_legs_ = setup_leg_ = 0;
   }
-  if (setup_pending_) {  // a new goal: from where the last setpoint was
-    setup_from_ = in.entered ? in.arm.measured_js : q_last_;
-    setup_goal_ = setup_next_;
-    setup_duration_ = setup_next_duration_;
-    setup_t_ = 0.0;
+  if (setup_pending_) {  // a new move: from where the last setpoint was
+    setup_from_ = setup_goal_ = in.entered ? in.arm.measured_js : q_last_;
+    setup_leg_end_ = setup_next_;
+    setup_leg_duration_ = setup_next_duration_;
+    setup_legs_ = setup_next_legs_;
+    setup_leg_ = 0;
+    setup_t_ = setup_duration_ = 0.0;
     setup_pending_ = false;
+  }
+  if (setup_t_ >= setup_duration_ && setup_leg_ < setup_legs_) {  // the next leg, from the last one's end
+    setup_from_ = setup_goal_;
+    setup_goal_ = setup_leg_end_[static_cast<std::size_t>(setup_leg_)];
+    setup_duration_ = setup_leg_duration_[static_cast<std::size_t>(setup_leg_)];
+    setup_t_ = 0.0;
+    ++setup_leg_;
   }
   setup_t_ = std::min(setup_t_ + dt_, std::max(setup_duration_, dt_));
   const double x = setup_duration_ > 0 ? min_jerk(setup_t_ / setup_duration_) : 1.0;

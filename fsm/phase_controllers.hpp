@@ -62,10 +62,12 @@ class PhaseControllers final : public MotionSource {
 
   void update(const MotionInput& in, MotionDemand& out) noexcept override;
   /// Setup, between ticks: from joints `from` (where the arm is) to `to` at setup speed; the
-  /// move starts at the next setup tick. Returns its duration [s].
-  double set_setup_goal(const kin::Joints& from, const kin::Joints& to) noexcept;
+  /// move starts at the next setup tick. With `lift`, as a person re-seats a tip: withdrawn
+  /// kSetupLift along the shaft first, then to `to`'s stand-off on its own axis, then in along
+  /// it (each leg in joint space; a leg whose IK fails is left out). Returns the duration [s].
+  double set_setup_goal(const kin::Joints& from, const kin::Joints& to, bool lift = false) noexcept;
   /// Whether a setup move is under way (its goal not reached yet).
-  bool setup_moving() const { return setup_pending_ || setup_t_ < setup_duration_; }
+  bool setup_moving() const { return setup_pending_ || setup_leg_ < setup_legs_ || setup_t_ < setup_duration_; }
   /// The tool frame in use (a calibration installed), between ticks.
   void set_chain(const kin::ChainParams& chain) noexcept;
   const kin::RcmIk& ik() const { return ik_; }
@@ -76,6 +78,10 @@ class PhaseControllers final : public MotionSource {
  private:
   void approach(const MotionInput& in, MotionDemand& out) noexcept;
   void setup_motion(const MotionInput& in, MotionDemand& out) noexcept;
+  /// One setup leg's duration at setup speed [s] (tip speed, turn rate, joint speed).
+  double setup_leg_duration(const kin::Joints& from, const kin::Joints& to) noexcept;
+  /// `q` with its tip withdrawn `back` [m] along its shaft (warm IK from q); false: no solution.
+  bool withdrawn(const kin::Joints& q, double back, kin::Joints& out) const noexcept;
   void follow_route(const MotionInput& in, MotionDemand& out, bool forward) noexcept;
   void align(const MotionInput& in, MotionDemand& out) noexcept;
   void teleoperate(const MotionInput& in, MotionDemand& out) noexcept;
@@ -104,8 +110,15 @@ class PhaseControllers final : public MotionSource {
   kin::Joints q_from_ = kin::Joints::Zero();
   double t_ = 0.0, duration_ = 0.0;
   // setup moves
-  kin::Joints setup_from_ = kin::Joints::Zero(), setup_goal_ = kin::Joints::Zero(), setup_next_ = kin::Joints::Zero();
-  double setup_t_ = 0.0, setup_duration_ = 0.0, setup_next_duration_ = 0.0;
+  static constexpr int kMaxSetupLegs = 3;
+  kin::Joints setup_from_ = kin::Joints::Zero(), setup_goal_ = kin::Joints::Zero();
+  std::array<kin::Joints, kMaxSetupLegs> setup_next_{};  ///< the legs' ends, in order
+  std::array<double, kMaxSetupLegs> setup_next_duration_{};
+  int setup_next_legs_ = 0;
+  std::array<kin::Joints, kMaxSetupLegs> setup_leg_end_{};
+  std::array<double, kMaxSetupLegs> setup_leg_duration_{};
+  int setup_legs_ = 0, setup_leg_ = 0;  ///< legs of the move under way, the next one to start
+  double setup_t_ = 0.0, setup_duration_ = 0.0;
   bool setup_pending_ = false;
   // route following
   double s_ = 0.0;

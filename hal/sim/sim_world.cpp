@@ -44,7 +44,13 @@ void SimWorld::set_up_phantom() {
     const config::RobotConfig rc = config::load_robot_config(cfg_.robot);
     const kin::JointLimits* lim = rc.find_limits(cfg_.limits);
     if (lim == nullptr) throw std::runtime_error(cfg_.robot + ": no joint-limit set \"" + cfg_.limits + "\"");
-    oracle_ = OracleRobot{rc.chain, *lim, rc.ik, cfg_.phantom.repeatability};
+    // The simulated operator keeps every joint kOperatorClearance inside the active limits, as a
+    // person at the console would: a touch at the limit itself would trip joint_limit_margin
+    // (safety.toml, 1 deg shipped) on the way there.
+    kin::JointLimits inner = *lim;
+    inner.lower.array() += kOperatorClearance;
+    inner.upper.array() -= kOperatorClearance;
+    oracle_ = OracleRobot{rc.chain, inner, rc.ik, cfg_.phantom.repeatability};
     kin::Vec3 centre = kin::Vec3::Zero();
     if (!cfg_.scenario.empty()) {
       fiducials_ = plan::load_scenario(cfg_.scenario).fiducials;

@@ -83,6 +83,8 @@ class SimWorld final : public World {
   const std::vector<plan::Fiducial>& fiducials() const { return fiducials_; }
   static constexpr int kPivotPoses = 8;
   static constexpr int kAxisVariant = 100;
+  /// [rad] how far inside the joint limits the simulated operator keeps every touch (5 deg).
+  static constexpr double kOperatorClearance = 5.0 * 3.14159265358979323846 / 180.0;
 
   // ---- fault injection and the operator's hands and feet (act() by name)
   void drop_arm_link();     ///< the link breaks and stays down (the driver's reconnects fail)
