@@ -11,6 +11,7 @@
 #include "fsm/states.hpp"
 #include "src/plan/planner.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/registration_file.hpp"
 #include "src/telemetry/record.hpp"
 #include "src/telemetry/report.hpp"
 #include "tools/common/cli.hpp"
@@ -55,7 +56,7 @@ usage:
                                       phase and interlocks by name ("Fault/EStop",
                                       "estop_chain|safety_node_fault"), the numbers at the end
                                       (state_id, interlock_mask)
-  pcnl-log report LOG [--path PATH --scenario SCENARIO | --stone-mm X,Y,Z]
+  pcnl-log report LOG [--path PATH --scenario SCENARIO [--registration FILE] | --stone-mm X,Y,Z]
                       [--route FILE.csv] [--plot DIR [--safety FILE]]
                                       the per-phase report: time, tip travel, tip error,
                                       RCM deviation, path deviation, guidance force, depth,
@@ -64,7 +65,11 @@ usage:
                                       --route-out) over the scenario's anatomy, the forces,
                                       the RCM deviation and the phase timeline, each limit
                                       drawn from the safety config (--safety, default
-                                      config/safety.toml, the file config/box.toml names)
+                                      config/safety.toml, the file config/box.toml names);
+                                      a scenario and path in the image frame are drawn and
+                                      measured in the base frame through --registration (the
+                                      registration file of the run's setup, its scenario hash
+                                      checked against SCENARIO's)
 
 Units: --stone-mm is in millimetres in the robot base frame (within +-1000 mm); a value may
 carry a suffix instead (120mm, 0.12m). The report prints mm, s and N. The CSV is SI (tick_us
@@ -88,6 +93,15 @@ examples:
   pcnl-log report out/run/procedure.log --path out/run/plan/path.toml \
       --scenario config/scenarios/phantom.toml --route out/run/route.csv --plot out/run
 )";
+
+/// T_base←image of a registration file made for `scen` (its scenario hash checked).
+reg::Rigid base_from_image(const std::string& file, const plan::Scenario& scen) {
+  const reg::RegistrationRecord r = reg::load_registration(file);
+  if (r.scenario_hash != scen.hash)
+    throw std::runtime_error(file + ": scenario_hash " + plan::hash_hex(r.scenario_hash) + " is not " + scen.file + "'s (" +
+                             plan::hash_hex(scen.hash) + "): a registration for another scenario");
+  return r.base_from_image;
+}
 
 const char* end_name(telemetry::LogEnd e) {
   return e == telemetry::LogEnd::clean ? "clean" : e == telemetry::LogEnd::torn_tail ? "torn_tail" : "corrupt";
@@ -159,7 +173,7 @@ int main(int argc, char** argv) {
     if (cmd != "info" && cmd != "events" && cmd != "csv" && cmd != "report")
       throw cli::UsageError("unknown subcommand '" + cmd + "'; expected info, events, csv or report");
     if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) throw cli::UsageError(cmd + ": LOG is required");
-    const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario", "safety"}, {"json"});
+    const cli::Args args(argc, argv, 3, {"out", "stone-mm", "route", "plot", "path", "scenario", "safety", "registration"}, {"json"});
     const std::string file = argv[2];
     const telemetry::LogContents c = telemetry::read_log(file);
     if (cmd == "info") {
@@ -178,9 +192,14 @@ int main(int argc, char** argv) {
       if (const auto pf = args.value("path")) {
         const auto sc = args.value("scenario");
         if (!sc) throw cli::UsageError("--path needs --scenario (the path is checked against its anatomy)");
-        const plan::PlannedPath path = plan::load_path_file(*pf, plan::load_scenario(*sc));
-        for (int i = 0; i < 3; ++i) stone[i] = path.control.back()[i];
+        const plan::Scenario scen = plan::load_scenario(*sc);
+        const plan::PlannedPath path = plan::load_path_file(*pf, scen);
+        kin::Vec3 s(path.control.back()[0], path.control.back()[1], path.control.back()[2]);
+        if (const auto rf = args.value("registration")) s = base_from_image(*rf, scen)(s);
+        for (int i = 0; i < 3; ++i) stone[i] = s[i];
         have_stone = true;
+      } else if (args.value("registration")) {
+        throw cli::UsageError("--registration needs --path and --scenario (it maps the image-frame plan into the base frame)");
       }
       const telemetry::RunReport rep = telemetry::run_report(c.records, have_stone ? stone : nullptr);
       std::fputs(telemetry::format_report(rep, &fsm::state_path_of_id).c_str(), stdout);
@@ -195,6 +214,7 @@ int main(int argc, char** argv) {
         std::vector<std::string> plot_args = {csv, *dir};
         if (const auto route = args.value("route")) plot_args.insert(plot_args.end(), {"--route", *route});
         if (const auto sc = args.value("scenario")) plot_args.insert(plot_args.end(), {"--scenario", *sc});
+        if (const auto rf = args.value("registration")) plot_args.insert(plot_args.end(), {"--registration", *rf});
         plot_args.insert(plot_args.end(), {"--safety", args.value_or("safety", "config/safety.toml")});  // the limit lines
         if (have_stone) {
           char b[96];

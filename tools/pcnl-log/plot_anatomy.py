@@ -71,14 +71,38 @@ def support(s, d):
     return None
 
 
-def outline(s, i, j):
+def base_from_image(registration):
+    """(R, t [mm]) of a pcnl registration file's [registration.base_from_image] (rotation or
+    quaternion_wxyz, translation_mm), or None when it holds none."""
+    t = registration.get("registration", {}).get("base_from_image")
+    if not t:
+        return None
+    if "rotation" in t:
+        r = np.array(t["rotation"], float)
+    else:
+        w, x, y, z = t["quaternion_wxyz"]
+        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return r, np.array(t["translation_mm"], float)
+
+
+def mapped(p, T):
+    """Point p [mm] through T = (R, t) (image → base), or p itself without T."""
+    return p if T is None else T[0] @ np.asarray(p, float) + T[1]
+
+
+def outline(s, i, j, T=None):
+    """The outline in the view (i, j) of structure s, placed by T = (R, t) when given: the support
+    point of R·S + t along d is R·support(S, Rᵀd) + t."""
     pts = []
     for th in np.linspace(0, 2 * math.pi, 97):
         d = np.zeros(3)
         d[i], d[j] = math.cos(th), math.sin(th)
-        p = support(s, d)
+        p = support(s, d if T is None else T[0].T @ d)
         if p is None:
             return None
+        p = mapped(p, T)
         pts.append((p[i], p[j]))
     return np.array(pts)
 
@@ -95,10 +119,11 @@ def skin_outline(skin):
     return np.array([c + su * hu * u + sv * hv * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))])
 
 
-def draw_anatomy(ax, scen, i, j, names):
-    """Structures (filled by class, named when `names`), the skin patch, entries and targets."""
+def draw_anatomy(ax, scen, i, j, names, T=None):
+    """Structures (filled by class, named when `names`), the skin patch, entries and targets;
+    placed by T = (R, t [mm]) (an image-frame scenario's registration) when given."""
     for s in scen.get("structure", []):
-        o = outline(s, i, j)
+        o = outline(s, i, j, T)
         if o is None:
             continue
         col = CLASS_COLOURS.get(s.get("class"), "#999999")
@@ -108,13 +133,13 @@ def draw_anatomy(ax, scen, i, j, names):
         if names and s.get("class") != "bone":
             ax.annotate(s["name"], (o[:, 0].mean(), o[:, 1].max()), fontsize=7, color=col, ha="center", va="bottom")
     if "skin" in scen:
-        k = skin_outline(scen["skin"])
+        k = np.array([mapped(p, T) for p in skin_outline(scen["skin"])])
         ax.plot(k[:, i], k[:, j], color="#2e86c1", lw=1.6, ls="--")
     for e in scen.get("entry", []):
-        p = e["position_mm"]
+        p = mapped(e["position_mm"], T)
         ax.plot(p[i], p[j], "v", color="#2e86c1", mec="k", mew=0.6, ms=8)
     for t in scen.get("target", []):
-        p = t["position_mm"]
+        p = mapped(t["position_mm"], T)
         ax.plot(p[i], p[j], "*" if t.get("kind") == "stone" else "o", color="#f1c40f" if t.get("kind") == "stone" else "#8e44ad",
                 mec="k", mew=0.5, ms=10 if t.get("kind") == "stone" else 6)
         if names:

@@ -22,7 +22,7 @@ try:
 except ImportError:
     sys.exit("plot_run.py: matplotlib or numpy is missing (apt-get install python3-matplotlib)")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from plot_anatomy import CLASS_COLOURS, draw_anatomy, read_toml, skin_outline  # noqa: E402
+from plot_anatomy import CLASS_COLOURS, base_from_image, draw_anatomy, mapped, read_toml, skin_outline  # noqa: E402
 
 PHASES = ["outside", "incision", "puncture", "navigation", "retraction"]
 COLOURS = ["#bbbbbb", "#4c72b0", "#dd8452", "#55a868", "#c44e52"]
@@ -109,14 +109,14 @@ def time_figure(t, segs, rows, title, path, written):
     finish(fig, path, written)
 
 
-def tip_path(d, route, stone, scen, out, written):
+def tip_path(d, route, stone, scen, out, written, T=None):
     keys = ["tip_x_m", "tip_y_m", "tip_z_m"]  # in ticks.csv and route.csv
     tip = np.stack([d[k] * 1e3 for k in keys], axis=1)
     # the region to show: the anatomy and the route, not the approach from the arm's home
-    boxes = [np.array(e["position_mm"], float) for e in scen.get("entry", [])] + [
-        np.array(t["position_mm"], float) for t in scen.get("target", [])]
+    boxes = [mapped(e["position_mm"], T) for e in scen.get("entry", [])] + [
+        mapped(t["position_mm"], T) for t in scen.get("target", [])]
     if "skin" in scen:
-        boxes += list(skin_outline(scen["skin"]))
+        boxes += [mapped(p, T) for p in skin_outline(scen["skin"])]
     if route:
         boxes += list(np.stack([route[k] * 1e3 for k in keys], axis=1))
     if not boxes:
@@ -125,7 +125,7 @@ def tip_path(d, route, stone, scen, out, written):
     near = np.all((tip >= lo) & (tip <= hi), axis=1)
     fig, ax = plt.subplots(1, 3, figsize=(17, 6))
     for k, (i, j, name) in enumerate(VIEWS):
-        draw_anatomy(ax[k], scen, i, j, names=(k == 1))
+        draw_anatomy(ax[k], scen, i, j, names=(k == 1), T=T)
         if route:
             ax[k].plot(route[keys[i]] * 1e3, route[keys[j]] * 1e3, "-", color="#2ca02c", lw=4, alpha=0.4)
         for ph in range(0, 5):
@@ -163,6 +163,7 @@ def main():
     ap.add_argument("--stone", help="X,Y,Z in mm")
     ap.add_argument("--scenario", help="the run's scenario TOML: its anatomy, skin and entries on the tip plot")
     ap.add_argument("--safety", help="the run's safety.toml: its limits drawn as lines")
+    ap.add_argument("--registration", help="the run's registration file: an image-frame scenario drawn in the base frame")
     a = ap.parse_args()
     d = read(a.ticks)
     if not d:
@@ -171,6 +172,10 @@ def main():
     route = read(a.route) if a.route else None
     stone = [float(x) for x in a.stone.split(",")] if a.stone else None
     scen = read_toml(a.scenario, "anatomy on the tip plot")
+    T = base_from_image(read_toml(a.registration, "registration of the anatomy")) if a.registration else None
+    if scen.get("frame", {}).get("name") == "image" and T is None:
+        print(f"plot_run.py: {a.scenario} is in the image frame and no --registration places it: the anatomy is drawn "
+              "where the image puts it, not where the robot found it", file=sys.stderr)
     safety = read_toml(a.safety, "limit lines")
     rcm_limit = safety.get("rcm", {}).get("max_deviation_mm")
     force_limit = safety.get("force", {}).get("guidance_max_n")
@@ -184,7 +189,7 @@ def main():
     drawn = [x for x in drawn if x]
     print(f"limits drawn from {a.safety}: " + ", ".join(drawn) if drawn else "no limit lines (no --safety limits)")
     if scen:
-        print(f"anatomy of {a.scenario}: {len(scen.get('structure', []))} structures, the skin patch, "
+        print(f"anatomy of {a.scenario}{' (placed by ' + a.registration + ')' if T is not None else ''}: {len(scen.get('structure', []))} structures, the skin patch, "
               f"{len(scen.get('entry', []))} entries")
     segs = phase_segments(t, d["phase"])
     # path deviation means something once the tool is on its route: through the entry point or
@@ -193,7 +198,7 @@ def main():
     masked = lambda v: np.where(on_route, v, np.nan)
     written = []
 
-    tip_path(d, route, stone, scen, a.out, written)
+    tip_path(d, route, stone, scen, a.out, written, T)
 
     fmag = np.sqrt(d["f_x_n"] ** 2 + d["f_y_n"] ** 2 + d["f_z_n"] ** 2)
     force_lines = ([(force_limit, f"safety clamp {fmt(force_limit)} N (interlock)", LIMIT)] if force_limit is not None

@@ -1,12 +1,14 @@
 #!/bin/sh
 # make run: the whole simulated procedure on this host, end to end, in real time.
 #   1. plan the phantom's access path (pcnl-plan) in the phantom's image frame
-#   2. record an expert's demonstration on the simulated box (pcnld, virtual time), after its setup
+#   2. the three setup steps on the simulated box (pcnld, virtual time): tool calibration (8 pivot
+#      poses in the divot), registration (the fit fiducials), verification (the check fiducial),
+#      saved to calibration.toml and registration.toml; then an expert's demonstration
 #   3. build the guidance field from it (pcnl-field)
 #   4. start meca500-sim on loopback and pcnld with the simulated Falcon, operator and CAN node
-#   5. the three setup steps from the console (pcnl-step): tool calibration (8 pivot poses in the
-#      divot), registration (the fit fiducials), verification (the check fiducial); then step the
-#      four phases: incision, puncture, navigation, retraction
+#   5. from the console (pcnl-step): the calibration and the verified registration that step 2's
+#      setup saved (calibrate use, register use: the same simulated phantom and tool), then step
+#      the four phases: incision, puncture, navigation, retraction
 #   6. the per-phase report and the plots (pcnl-log)
 # The phantom is planned in its image frame (a copy of the scenario with [frame] name = "image"),
 # so the procedure cannot start before the registration has taken it into the robot's frame; the
@@ -52,14 +54,16 @@ fiducials() {  # role → the names of the scenario's fiducials with that role, 
        inf && /^role *=/ { sub(/^role *= *"/, ""); sub(/".*/, ""); r = $0 }
        END { if (inf && n != "" && r == want) print n }' "$IMG"
 }
+ABS=$(pwd)/$OUT
 setup_lines() {
   echo "setup"
   for k in 0 1 2 3 4 5 6 7; do printf 'sim touch divot %s\nwait still 120\ncalibrate add\n' "$k"; done
-  echo "calibrate solve"; echo "step"
+  echo "calibrate solve"; echo "calibrate save $ABS/calibration.toml"; echo "step"
   fiducials fit | while IFS= read -r f; do printf 'sim touch %s\nwait still 120\nregister touch %s\n' "$f" "$f"; done
   echo "register solve"; echo "step"
   c=$(fiducials check | head -n 1)
   printf 'sim touch %s\nwait still 120\nregister verify %s\n' "$c" "$c"
+  echo "register save $ABS/registration.toml"
   echo "sim truth"; echo "step"; echo "wait Standby 10"
 }
 setup_lines > "$OUT/setup.lines"
@@ -69,7 +73,7 @@ step "1/6 planning the access path (pcnl-plan plan $IMG, the phantom in its imag
 PATH_FILE=$OUT/plan/path.toml
 CAND=$(sed -n 's/^candidate = \([0-9]*\)$/\1/p' "$PATH_FILE")
 
-step "2/6 an expert's demonstration on the simulated box (virtual time, after its setup)"
+step "2/6 setup (tool calibration, registration, verification) and an expert's demonstration on the simulated box (virtual time)"
 { echo "wait Standby 10"; cat "$OUT/setup.lines"; sed "s/@CANDIDATE@/$CAND/" tools/pcnld/demo.script; } > "$OUT/demo.script"
 "$BIN/pcnld" --config "$BOX" --virtual-time --operator expert --seed 7 --path "$PATH_FILE" \
   --socket "" --log "$OUT/demo.log" --demo-dir "$OUT/demos" --script "$OUT/demo.script" > "$OUT/demo.out" 2>&1 ||
@@ -91,15 +95,14 @@ SOCK=$OUT/pcnld.sock
   --socket "$SOCK" --log "$OUT/procedure.log" --route-out "$OUT/route.csv" > "$OUT/pcnld.out" 2>&1 &
 ctl_pid=$!
 
-step "5/6 the three setup steps, then the procedure, from the console (pcnl-step --socket $SOCK)"
+step "5/6 setup from step 2's files, then the procedure, from the console (pcnl-step --socket $SOCK)"
 ST="$BIN/pcnl-step --socket $SOCK --timeout 10"
 for _ in $(seq 100); do [ -S "$SOCK" ] && break; sleep 0.1; done
 $ST "wait Standby 30"
-echo "(setup: the simulated operator seats the tip in the divot in 8 poses, touches each fiducial, then the check)"
-set --
-while IFS= read -r line; do set -- "$@" "$line"; done < "$OUT/setup.lines"
-$ST "$@" > "$OUT/setup.out" 2>&1 || { cat "$OUT/setup.out"; exit 1; }
-grep -E "^(ok|refused|error)" "$OUT/setup.out" | grep -vE "^ok (wait|sim touch|setup|step)" | sed 's/^/  /' | cut -c1-400
+echo "(setup: the calibration and the verified registration of step 2, on the same simulated phantom)"
+$ST setup "calibrate use $ABS/calibration.toml" "register use $ABS/registration.toml" step "wait Standby 10" \
+  > "$OUT/setup.out" 2>&1 || { cat "$OUT/setup.out"; exit 1; }
+grep -E "^(ok|refused|error) (calibrate|register)" "$OUT/setup.out" | sed 's/^/  /' | cut -c1-400
 $ST "select-path $CAND" step "wait AwaitIncision 60"
 echo "(the surgeon makes the incision at the entry point, then steps)"
 $ST step "wait AtCalyx 60" step "wait Teleop 30"
@@ -113,7 +116,8 @@ kill "$ctl_pid"; wait "$ctl_pid" 2>/dev/null || true; ctl_pid=""
 grep -E "stopped|real time|up \(" "$OUT/pcnld.out" || true
 
 step "6/6 the per-phase report (pcnl-log report $OUT/procedure.log)"
-"$BIN/pcnl-log" report "$OUT/procedure.log" --path "$PATH_FILE" --scenario "$SCEN" --route "$OUT/route.csv" --plot "$OUT"
+"$BIN/pcnl-log" report "$OUT/procedure.log" --path "$PATH_FILE" --scenario "$IMG" --registration "$OUT/registration.toml" \
+  --route "$OUT/route.csv" --plot "$OUT"
 end=$(date +%s.%N)
 secs=$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.0f", b - a }')
 printf '\nmake run: done in %s s; log, report plots and plan under %s/\n' "$secs" "$OUT"
