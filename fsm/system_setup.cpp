@@ -429,6 +429,9 @@ void System::run_registration_use(SetupJob& job) const {
   job.registration.fle_estimated = rec->quality.fle_estimated_mm * 1e-3;
   for (const auto& [name, tre] : rec->quality.predicted_tre_mm)
     job.registration.target_tre_max = std::max(job.registration.target_tre_max, tre * 1e-3);
+  job.check = reg::CheckResult{};
+  job.check.status = reg::RegStatus::accepted;
+  job.check.error = rec->quality.check_error_mm * 1e-3;
   job.file_hash = rec->hash;
   char b[512];
   std::snprintf(b, sizeof b, "ok register use: %s (verified %s, FRE %.3f mm, check %.3f mm, hash %016llx): Verified",
@@ -508,7 +511,7 @@ void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
       tool_in_use_ = job.tool, tool_calibrated_ = true;
       registration_hash_ = job.file_hash;
       geometry_mutex_.unlock();
-      if (use) c.session().install_registration(job.registration);
+      if (use) c.session().install_registration(job.registration, job.check);
       anatomy_.swap(job.anatomy);
       if (anatomy_) anatomy_->guard_shaft = !plan_;
       c.runner().set_anatomy(anatomy_.get());

@@ -275,9 +275,10 @@ SessionReply SetupSession::solve_registration(const TargetSet& targets) noexcept
   return r;
 }
 
-void SetupSession::install_registration(const PairedPointResult& r) noexcept {
+void SetupSession::install_registration(const PairedPointResult& r, const CheckResult& check) noexcept {
   reg_ = r;
   reg_solved_ = true;
+  check_ = check;
   verified_ = true;
 }
 

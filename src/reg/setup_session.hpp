@@ -140,8 +140,9 @@ class SetupSession {
   SessionReply solve_registration(const TargetSet& targets) noexcept;
   bool registration_solved() const { return reg_solved_; }
   const PairedPointResult& registration() const { return reg_; }
-  /// Installs a registration from a file (`register use`): solved and verified.
-  void install_registration(const PairedPointResult& r) noexcept;
+  /// Installs a registration from a file (`register use`): solved and verified, with the
+  /// verification's figures the file recorded.
+  void install_registration(const PairedPointResult& r, const CheckResult& check) noexcept;
 
   // ---------------------------------------------------------------- verification
   /// The check fiducial `k` touched now: verify_check; recorded (with its error) when accepted

@@ -11,6 +11,10 @@
 #include <gtest/gtest.h>
 
 #include "hal/telemetry/log_writer.hpp"
+#include "src/plan/planner.hpp"
+#include "src/plan/scenario.hpp"
+#include "src/reg/registration_file.hpp"
+#include "test/support/plan_fixture.hpp"
 #include "test/support/process.hpp"
 
 namespace {
@@ -136,6 +140,58 @@ TEST(PcnlLog, TheStoneIsTypedInMillimetresOrWithASuffix) {
   bad = tool("report " + file + " --stone-mm 3,4,2m");
   EXPECT_EQ(bad.status, 2);
   EXPECT_TRUE(has(bad.out, "--stone-mm: '2m': expected a value in [-1000, 1000] mm, found 2000 mm")) << bad.out;
+}
+
+// GIVEN a log whose tip stays at the origin and a registration that takes the planned stone to the
+// origin WHEN the report is given the path, its scenario and the registration THEN the stone is
+// measured in the base frame (0 mm); a registration made for another scenario is refused, naming
+// both hashes, and --registration without --path is a usage error.
+TEST(PcnlLog, GivenARegistrationTheStoneIsMeasuredInTheBaseFrameAndAnotherScenariosIsRefused) {
+  const pcnl::testing::PlanFixture& plan = pcnl::testing::small_plan("pcnl-log-registration");
+  const std::string scen_file = std::string(std::getenv("PCNL_CONFIG_DIR")) + "/scenarios/phantom.toml";
+  const pcnl::plan::Scenario scen = pcnl::plan::load_scenario(scen_file);
+  const pcnl::plan::PlannedPath path = pcnl::plan::load_path_file(plan.path, scen);
+  const pcnl::kin::Vec3 stone(path.control.back()[0], path.control.back()[1], path.control.back()[2]);
+  const std::string log = write_log("cli-registration.log", 100);
+  const std::string base = "report " + log + " --path " + plan.path + " --scenario " + scen_file;
+
+  const ToolRun plain = tool(base);
+  ASSERT_EQ(plain.status, 0) << plain.out;
+  char far[64];
+  std::snprintf(far, sizeof far, "stone: closest approach %.2f mm", stone.norm() * 1e3);
+  EXPECT_TRUE(has(plain.out, far)) << far << "\n" << plain.out;
+
+  pcnl::reg::RegistrationRecord rec;
+  rec.created = "2026-12-18T09:00:00Z";
+  rec.scenario = scen.name;
+  rec.scenario_hash = scen.hash;
+  rec.base_from_image.translation = -stone;
+  int k = 0;
+  for (const auto& x : {std::array<double, 3>{100, 0, 0}, {0, 100, 0}, {0, 0, 100}, {100, 100, 50}}) {
+    pcnl::reg::RegistrationFiducialRecord f;
+    f.name = "F" + std::to_string(++k);
+    f.image_mm = x;
+    for (int i = 0; i < 3; ++i) f.robot_mm[i] = x[i] - stone[i] * 1e3;
+    rec.fiducials.push_back(f);
+  }
+  const std::string good = ::testing::TempDir() + "/cli-registration.toml";
+  pcnl::reg::write_registration(good, rec);
+  const ToolRun placed = tool(base + " --registration " + good);
+  ASSERT_EQ(placed.status, 0) << placed.out;
+  EXPECT_TRUE(has(placed.out, "stone: closest approach 0.00 mm")) << placed.out;
+
+  rec.scenario_hash = scen.hash ^ 1u;
+  const std::string other = ::testing::TempDir() + "/cli-registration-other.toml";
+  pcnl::reg::write_registration(other, rec);
+  const ToolRun refused = tool(base + " --registration " + other);
+  EXPECT_EQ(refused.status, 2) << refused.out;
+  EXPECT_TRUE(has(refused.out, "a registration for another scenario")) << refused.out;
+  EXPECT_TRUE(has(refused.out, pcnl::plan::hash_hex(scen.hash))) << refused.out;
+  EXPECT_TRUE(has(refused.out, pcnl::plan::hash_hex(scen.hash ^ 1u))) << refused.out;
+
+  const ToolRun usage = tool("report " + log + " --registration " + good);
+  EXPECT_EQ(usage.status, 2) << usage.out;
+  EXPECT_TRUE(has(usage.out, "--registration needs --path and --scenario")) << usage.out;
 }
 
 TEST(PcnlLog, ACutLogReadsUpToTheCutAndABadFileIsRefused) {
