@@ -164,6 +164,7 @@ class Controller {
   void emit_devices() noexcept;
   void setup_command(const control::Command& c, Reply& out) noexcept;
   void calibrate_command(const control::Command& c, Reply& out) noexcept;
+  void calibrate_axis_command(const control::Command& c, Reply& out) noexcept;
   void register_command(const control::Command& c, Reply& out) noexcept;
   void jog_command(const control::Command& c, Reply& out) noexcept;
   /// FK of joints q with the tool in use: the tip and the flange pose.

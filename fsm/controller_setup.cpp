@@ -154,15 +154,20 @@ void Controller::calibrate_command(const control::Command& c, Reply& out) noexce
                static_cast<int>(verb.size()), verb.data(), runner_.status().path.data());
   }
   const bool solved = m.is_in(&PM::cal_solved);
+  if (verb == "axis") return calibrate_axis_command(c, out);
+  // While the second point is collected the tip's calibration holds: the machine stays in Solved.
+  const bool reopen = solved && !session_.axis_collecting();
   if (verb == "add") {
     const reg::StillVerdict s = session_.still();
     kin::ChainState fk;
     forward(s.q_mean, fk);
     const reg::SessionReply r = session_.add_pose(s, reg::FlangePose{fk.flange_rotation, fk.flange_position}, now_ns_);
     if (!r.ok) return say(out, "refused: %s", r.text.data());
-    if (solved) runner_.command_signal(kCalReopen);
+    const bool axis = session_.axis_collecting();
+    if (reopen) runner_.command_signal(kCalReopen);
     say(out, "ok calibrate add: %s", r.text.data());
-    setup_event(SetupAction::pose, session_.pose_count() - 1, s.speed, 0, out.data() + 3);
+    setup_event(axis ? SetupAction::axis_pose : SetupAction::pose, (axis ? session_.axis_pose_count() : session_.pose_count()) - 1,
+                s.speed, 0, out.data() + 3);
     return;
   }
   if (verb == "drop") {
@@ -172,7 +177,7 @@ void Controller::calibrate_command(const control::Command& c, Reply& out) noexce
                  w.w[1].data());
     const reg::SessionReply r = session_.drop_pose(static_cast<int>(k));
     if (!r.ok) return say(out, "refused: %s", r.text.data());
-    if (solved) runner_.command_signal(kCalReopen);
+    if (reopen) runner_.command_signal(kCalReopen);
     say(out, "ok calibrate drop: %s", r.text.data());
     setup_event(SetupAction::pose_dropped, static_cast<int>(k) - 1, 0.0, 0, out.data() + 3);
     return;
@@ -188,6 +193,36 @@ void Controller::calibrate_command(const control::Command& c, Reply& out) noexce
     return say(out, "error: calibrate %.*s: run off the loop by pcnld's console (fsm::System)", static_cast<int>(verb.size()),
                verb.data());
   say(out, "error: calibrate: unknown '%.*s'", static_cast<int>(verb.size()), verb.data());
+}
+
+// `calibrate axis start ADVANCE_MM | add | solve` (§2.2 B, §7): the second pose set with the
+// needle slid through its clamp; the solve runs off the loop (fsm/system_setup.cpp).
+void Controller::calibrate_axis_command(const control::Command& cmd, Reply& out) noexcept {
+  const Words w = words_of(cmd.text.data());
+  const std::string_view sub = w.n > 1 ? w.w[1] : std::string_view();
+  if (sub == "start") {
+    if (!runner_.machine().is_in(&PM::cal_solved))
+      return say(out, "refused: calibrate axis start: no accepted tip calibration yet (calibrate solve first: the axis's first point is that tip)");
+    const double adv = number(w.w[2]);
+    if (std::isnan(adv))
+      return say(out, "error: calibrate axis start: expected the measured advance in mm (%.0f to %.0f), found '%.*s'",
+                 mm(reg::kMinAxisAdvance), mm(reg::kMaxAxisAdvance), static_cast<int>(w.w[2].size()), w.w[2].data());
+    const reg::SessionReply r = session_.start_axis(adv * 1e-3);
+    if (!r.ok) return say(out, "refused: %s", r.text.data());
+    say(out, "ok calibrate axis start: %s", r.text.data());
+    setup_event(SetupAction::axis_start, -1, adv * 1e-3, 0, out.data() + 3);
+    return;
+  }
+  if (sub == "add") {
+    if (!session_.axis_collecting())
+      return say(out, "refused: calibrate axis add: no second point started (calibrate axis start ADVANCE_MM first)");
+    control::Command c;
+    c.kind = control::CommandKind::calibrate;
+    std::snprintf(c.text.data(), c.text.size(), "add");
+    return calibrate_command(c, out);
+  }
+  if (sub == "solve") return say(out, "error: calibrate axis solve: run off the loop by pcnld's console (fsm::System)");
+  say(out, "error: calibrate axis: expected start ADVANCE_MM, add or solve, found '%.*s'", static_cast<int>(sub.size()), sub.data());
 }
 
 // ---------------------------------------------------------------------------- register
@@ -365,7 +400,7 @@ void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
   const kin::ToolFrame used = chain_.tool_frame();
   const double axis_deg = std::acos(std::clamp(used.axis_in_flange.dot(t.tool.axis_in_flange), -1.0, 1.0)) * 180.0 / M_PI;
   put(" tool_tip_error_mm %.3f tool_axis_error_deg %.3f (%s)", mm((used.tip_in_flange - t.tool.tip_in_flange).norm()), axis_deg,
-      chain_.has_frame ? "calibrated tip, design axis" : "design tool");
+      !chain_.has_frame ? "design tool" : s.axis_calibrated() ? "calibrated tip, two-point axis" : "calibrated tip, design axis");
   if (s.registration_solved()) {
     const reg::RigidTransform& e = s.registration().base_from_image;
     const double rot = Eigen::AngleAxisd(e.rotation.transpose() * t.base_from_image.rotation).angle() * 180.0 / M_PI;
@@ -405,6 +440,11 @@ std::size_t Controller::setup_text(char* out, std::size_t size) const noexcept {
     const int k = std::snprintf(out + w, size - static_cast<std::size_t>(w), fmt, a...);
     if (k > 0) w += k;
   };
+  if (s.axis_collecting())
+    put("; axis: %d poses held with the needle slid %.2f mm, not solved", s.axis_pose_count(), mm(s.axis_advance()));
+  else if (s.axis_calibrated())
+    put("; two-point axis %.3f° from the design, σ %.3f°", s.axis().angle_to_design * 180.0 / M_PI, s.axis().sigma * 180.0 / M_PI);
+  else if (s.calibrated()) put("; design axis");
   int fits = 0;
   for (int k = 0; k < s.fiducial_count(); ++k) fits += s.fiducial(k).role == reg::FiducialRole::fit;
   if (s.registration_solved())

@@ -25,7 +25,7 @@ namespace pcnl::fsm {
 struct LoadedPlan;
 
 struct SetupJob {
-  enum class Kind : std::uint8_t { none, cal_solve, cal_save, cal_use, reg_verify, reg_save, reg_use };
+  enum class Kind : std::uint8_t { none, cal_solve, cal_axis_solve, cal_save, cal_use, reg_verify, reg_save, reg_use };
   Kind kind = Kind::none;
   control::Command command;
   std::string file;  ///< save, use: as typed (absolute); "" for save: the default name beside the log
@@ -34,6 +34,10 @@ struct SetupJob {
   reg::PivotPoses poses{};
   std::array<kin::Joints, reg::kMaxPivotPoses> pose_q{};
   std::array<std::int64_t, reg::kMaxPivotPoses> pose_t{};
+  reg::PivotPoses axis_poses{};  ///< cal_axis_solve: the second point's (the tip's in `poses`)
+  std::array<kin::Joints, reg::kMaxPivotPoses> axis_q{};
+  std::array<std::int64_t, reg::kMaxPivotPoses> axis_t{};
+  double advance = 0.0;  ///< [m] the measured slide
   reg::PairedPointResult registration{};
   std::array<reg::FiducialTouch, reg::kMaxSessionFiducials> touches{};
   int check_index = -1;
@@ -44,6 +48,8 @@ struct SetupJob {
   bool ok = false;
   std::string reply;  ///< "ok …", "refused: …", "error: …"
   reg::PivotResult pivot;
+  reg::PivotResult axis_pivot;  ///< cal_axis_solve: the far tip's
+  reg::AxisResult axis;
   std::unique_ptr<reg::CalibrationRecord> calibration;
   std::unique_ptr<reg::RegistrationRecord> record;
   std::unique_ptr<LoadedPlan> plan;              ///< the route in the base frame, after the registration

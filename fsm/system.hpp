@@ -168,6 +168,9 @@ class System {
   std::unique_ptr<LoadedPlan> make_plan(const plan::PlannedPath& path, const std::string& file, const plan::Scenario& scenario,
                                         const kin::ChainParams& chain) const;
   void run_calibration_solve(SetupJob& job) const;
+  void run_axis_solve(SetupJob& job) const;
+  std::unique_ptr<reg::CalibrationRecord> calibration_record(const SetupJob& job, const reg::PivotResult& tip, const char* axis_method,
+                                                             double axis_vs_design) const;
   void run_calibration_use(SetupJob& job) const;
   void run_registration_verify(SetupJob& job) const;
   void run_registration_use(SetupJob& job) const;

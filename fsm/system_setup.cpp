@@ -72,7 +72,7 @@ SetupJob::~SetupJob() = default;
 bool is_setup_job(const control::Command& c) noexcept {
   const std::string_view t(c.text.data());
   const auto verb = [&](std::string_view v) { return t == v || t.substr(0, v.size() + 1) == std::string(v) + " "; };
-  if (c.kind == control::CommandKind::calibrate) return verb("solve") || verb("save") || verb("use");
+  if (c.kind == control::CommandKind::calibrate) return verb("solve") || verb("save") || verb("use") || verb("axis solve");
   if (c.kind == control::CommandKind::reg) return verb("verify") || verb("save") || verb("use");
   return false;
 }
@@ -163,6 +163,28 @@ bool System::begin_setup_job(const control::Command& c, SetupJob& job, Reply& ou
     return false;
   };
   if (c.kind == control::CommandKind::calibrate) {
+    if (verb == "axis") {  // is_setup_job: "axis solve"
+      if (!m.is_in(&PM::tool_calibration)) return refuse("only in Setup/ToolCalibration");
+      const reg::SessionReply r = s.can_solve_axis();
+      if (!r.ok) {
+        std::snprintf(out.data(), out.size(), "refused: %s", r.text.data());
+        return false;
+      }
+      job.kind = SetupJob::Kind::cal_axis_solve;
+      job.poses = s.poses();
+      job.axis_poses = s.axis_poses();
+      job.advance = s.axis_advance();
+      for (int k = 0; k < s.pose_count(); ++k) {
+        job.pose_q[static_cast<std::size_t>(k)] = s.pose_joints(k);
+        job.pose_t[static_cast<std::size_t>(k)] = s.pose_time(k);
+      }
+      for (int k = 0; k < s.axis_pose_count(); ++k) {
+        job.axis_q[static_cast<std::size_t>(k)] = s.axis_pose_joints(k);
+        job.axis_t[static_cast<std::size_t>(k)] = s.axis_pose_time(k);
+      }
+      job.tool = s.tool();
+      return true;
+    }
     if (verb == "solve") {
       if (!m.is_in(&PM::tool_calibration)) return refuse("only in Setup/ToolCalibration");
       const reg::SessionReply r = s.can_solve_calibration();
@@ -235,6 +257,7 @@ void System::run_setup_job(SetupJob& job) const {
   try {
     switch (job.kind) {
       case SetupJob::Kind::cal_solve: run_calibration_solve(job); break;
+      case SetupJob::Kind::cal_axis_solve: run_axis_solve(job); break;
       case SetupJob::Kind::cal_use: run_calibration_use(job); break;
       case SetupJob::Kind::reg_verify: run_registration_verify(job); break;
       case SetupJob::Kind::reg_use: run_registration_use(job); break;
@@ -252,9 +275,9 @@ void System::run_setup_job(SetupJob& job) const {
 void System::run_calibration_solve(SetupJob& job) const {
   const reg::DesignTool design = reg::design_tool(robot_.chain.tool);
   // The tip's acceptance only (§2.3): the design-line check of axis_method "design" (§2.2 A) would
-  // refuse a tool whose tip is off the mount's line, and the two-point axis calibration (§2.2 B)
-  // is not in the console yet — so the axis stays the design one and the reply says how far the
-  // tip lies off its line.
+  // refuse a tool whose tip is off the mount's line, so the axis stays the design one until the
+  // two-point axis calibration (§2.2 B, `calibrate axis …`, run_axis_solve) and the reply says how
+  // far the tip lies off its line.
   job.pivot = reg::calibrate_pivot(job.poses, cal_limits_, design, reg::AxisMethod::two_point);
   const reg::PivotResult& p = job.pivot;
   const bool off_line = p.accepted() && p.design_line_distance > cal_limits_.design_line_tolerance;
@@ -265,24 +288,7 @@ void System::run_calibration_solve(SetupJob& job) const {
   job.tool.axis_in_flange = design.axis;
   job.tool.tip_in_flange = p.tip;
   job.tool.x_in_flange = reg::roll_reference(design.axis);
-  auto rec = std::make_unique<reg::CalibrationRecord>();
-  const std::int64_t now = utc_now();
-  rec->created = reg::format_utc(now);
-  rec->tool = cfg_.phases.tool;
-  rec->tool_id = cfg_.phases.tool;
-  rec->robot = robot_.file;
-  rec->robot_serial = "";
-  rec->method = "pivot";
-  rec->axis_method = "design";
-  reg::set_result(*rec, p, design.axis, job.tool.x_in_flange, 0.0);
-  rec->quality.length_mm = robot_.chain.tool.length * 1e3;
-  for (int k = 0; k < job.poses.count; ++k) {
-    reg::CalibrationPoseRecord r;
-    for (int j = 0; j < 6; ++j) r.joints_deg[static_cast<std::size_t>(j)] = kin::rad_to_deg(job.pose_q[static_cast<std::size_t>(k)][j]);
-    r.stage = "tip";
-    r.time = rec->created;
-    rec->poses.push_back(r);
-  }
+  auto rec = calibration_record(job, p, "design", 0.0);
   job.file = job.file.empty() ? default_file("calibration") : job.file;
   reg::write_calibration(job.file, *rec);
   rec->hash = reg::calibration_hash(*rec);
@@ -296,9 +302,82 @@ void System::run_calibration_solve(SetupJob& job) const {
                 kin::rad_to_deg(p.geometry.spread), p.geometry.conditioning, p.tip_sigma[0] * 1e3, p.design_distance * 1e3,
                 p.warning.empty() ? "" : "; warning: ", p.warning.c_str(),
                 off_line ? "; warning: the tip is off the design shaft line beyond design_line_tolerance_mm: the axis is the "
-                           "design one (no two-point axis calibration)"
+                           "design one until a two-point axis calibration (calibrate axis start ADVANCE_MM)"
                          : "",
                 job.file.c_str());
+  job.reply = b;
+  job.ok = true;
+}
+
+// The calibration file of a tip solve (stage "tip" poses) and, with axis_method "two-point", of
+// the second point's solve (stage "axis" poses); the tool frame is the job's.
+std::unique_ptr<reg::CalibrationRecord> System::calibration_record(const SetupJob& job, const reg::PivotResult& tip,
+                                                                   const char* axis_method, double axis_vs_design) const {
+  auto rec = std::make_unique<reg::CalibrationRecord>();
+  rec->created = reg::format_utc(utc_now());
+  rec->tool = cfg_.phases.tool;
+  rec->tool_id = cfg_.phases.tool;
+  rec->robot = robot_.file;
+  rec->robot_serial = "";
+  rec->method = "pivot";
+  rec->axis_method = axis_method;
+  reg::set_result(*rec, tip, job.tool.axis_in_flange, job.tool.x_in_flange, axis_vs_design);
+  rec->quality.length_mm = robot_.chain.tool.length * 1e3;
+  const bool two_point = std::string_view(axis_method) == "two-point";
+  for (int stage = 0; stage < (two_point ? 2 : 1); ++stage) {
+    const int n = stage ? job.axis_poses.count : job.poses.count;
+    for (int k = 0; k < n; ++k) {
+      const kin::Joints& q = (stage ? job.axis_q : job.pose_q)[static_cast<std::size_t>(k)];
+      reg::CalibrationPoseRecord r;
+      for (int j = 0; j < 6; ++j) r.joints_deg[static_cast<std::size_t>(j)] = kin::rad_to_deg(q[j]);
+      r.stage = stage ? "axis" : "tip";
+      r.time = rec->created;
+      rec->poses.push_back(r);
+    }
+  }
+  return rec;
+}
+
+// The two-point axis (§2.2 B): the tip's poses solved again (they are the ones `calibrate solve`
+// accepted), the second point's against the design tip advanced by Δ, then calibrate_axis. The
+// tool in use becomes the near tip, the two-point axis and its roll reference.
+void System::run_axis_solve(SetupJob& job) const {
+  const reg::DesignTool design = reg::design_tool(robot_.chain.tool);
+  job.pivot = reg::calibrate_pivot(job.poses, cal_limits_, design, reg::AxisMethod::two_point);
+  job.axis_pivot = reg::calibrate_pivot(job.axis_poses, cal_limits_, reg::advanced(design, job.advance), reg::AxisMethod::two_point);
+  job.axis = reg::calibrate_axis(job.pivot, job.axis_pivot, job.advance, design, cal_limits_);
+  const reg::PivotResult& near = job.pivot;
+  const reg::PivotResult& far = job.axis_pivot;
+  const reg::AxisResult& a = job.axis;
+  if (!a.accepted()) {
+    job.reply = "refused: calibrate axis solve: " + a.reason;
+    if (near.accepted() && far.accepted()) {
+      char b[200];
+      std::snprintf(b, sizeof b, " (baseline %.3f mm for an advance of %.3f mm, axis σ %.3f°, %.3f° from the design axis)",
+                    a.baseline * 1e3, job.advance * 1e3, kin::rad_to_deg(a.sigma), kin::rad_to_deg(a.angle_to_design));
+      job.reply += b;
+    }
+    return;
+  }
+  job.tool.tip_in_flange = near.tip;
+  job.tool.axis_in_flange = a.axis;
+  job.tool.x_in_flange = a.roll_reference;
+  auto rec = calibration_record(job, near, "two-point", a.angle_to_design);
+  job.file = job.file.empty() ? default_file("calibration") : job.file;
+  reg::write_calibration(job.file, *rec);
+  rec->hash = reg::calibration_hash(*rec);
+  job.file_hash = rec->hash;
+  job.calibration = std::move(rec);
+  const kin::Vec3& u = a.axis;
+  char b[640];
+  std::snprintf(b, sizeof b,
+                "ok calibrate axis solve: axis (%.5f, %.5f, %.5f) in the flange, %.3f° from the design axis, σ %.3f°; baseline "
+                "%.3f mm for an advance of %.3f mm; far tip %d poses, residual %.3f mm RMS, tip σ %.3f mm%s%s; the tool is the "
+                "calibrated tip (%.3f, %.3f, %.3f) mm on the two-point axis; written to %s",
+                u.x(), u.y(), u.z(), kin::rad_to_deg(a.angle_to_design), kin::rad_to_deg(a.sigma), a.baseline * 1e3,
+                job.advance * 1e3, far.poses, far.residual_rms * 1e3, far.tip_sigma[0] * 1e3,
+                far.warning.empty() ? "" : "; warning: ", far.warning.c_str(), near.tip.x() * 1e3, near.tip.y() * 1e3,
+                near.tip.z() * 1e3, job.file.c_str());
   job.reply = b;
   job.ok = true;
 }
@@ -522,6 +601,27 @@ void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
       }
       reg_rec_.swap(job.record);
       c.runner().command_signal(kVerified, use ? 1 : 0);
+      return;
+    }
+    case SetupJob::Kind::cal_axis_solve: {
+      c.setup_event(SetupAction::axis, -1, job.axis.angle_to_design, job.file_hash, text);
+      if (!job.ok) {
+        c.session().install_axis(std::move(job.axis_pivot), job.axis, job.tool);  // the refused figures, for show
+        return;
+      }
+      if (!m.is_in(&PM::tool_calibration) || !c.session().calibrated()) {
+        std::snprintf(out.data(), out.size(), "refused: calibrate axis: the procedure left Setup/ToolCalibration meanwhile");
+        return;
+      }
+      c.session().install_axis(std::move(job.axis_pivot), job.axis, job.tool);
+      c.install_tool(job.tool, true);
+      cal_rec_.swap(job.calibration);
+      reg_rec_.reset();
+      if (geometry_mutex_.try_lock()) {
+        tool_in_use_ = job.tool, tool_calibrated_ = true, geometry_registered_ = false;
+        geometry_mutex_.unlock();
+      }
+      c.runner().command_signal(kCalibrated, 0);
       return;
     }
     case SetupJob::Kind::cal_save:

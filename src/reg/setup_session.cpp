@@ -133,35 +133,44 @@ void SetupSession::fiducial_names(char* out, std::size_t n) const noexcept {
 // ======================================================================== tool calibration
 
 SessionReply SetupSession::add_pose(const StillVerdict& s, const FlangePose& flange, std::int64_t t_ns) noexcept {
+  PivotPoses& set = axis_active_ ? axis_poses_ : poses_;
+  const char* which = axis_active_ ? "axis pose" : "pose";
   if (!s.still) return refused("calibrate add: %s", s.why.data());
-  if (poses_.count >= kMaxPivotPoses) return refused("calibrate add: %d poses already (the most a solve takes): drop one first", kMaxPivotPoses);
-  const int k = poses_.count;
-  poses_.add(flange);
-  pose_q_[static_cast<std::size_t>(k)] = s.q_mean;
-  pose_t_[static_cast<std::size_t>(k)] = t_ns;
+  if (set.count >= kMaxPivotPoses) return refused("calibrate add: %d %ss already (the most a solve takes): drop one first", kMaxPivotPoses, which);
+  const int k = set.count;
+  set.add(flange);
+  (axis_active_ ? axis_q_ : pose_q_)[static_cast<std::size_t>(k)] = s.q_mean;
+  (axis_active_ ? axis_t_ : pose_t_)[static_cast<std::size_t>(k)] = t_ns;
   SessionReply r = ok_reply();
-  say(r.text, "pose %d recorded (still %.0f ms, %d samples, tip %.3f mm/s); %d pose%s held", k + 1, s.span * 1e3, s.samples,
-      mm(s.speed), k + 1, k ? "s" : "");
+  say(r.text, "%s %d recorded (still %.0f ms, %d samples, tip %.3f mm/s); %d %s%s held", which, k + 1, s.span * 1e3, s.samples,
+      mm(s.speed), k + 1, which, k ? "s" : "");
   return r;
 }
 
 SessionReply SetupSession::drop_pose(int one_based) noexcept {
-  if (one_based < 1 || one_based > poses_.count)
-    return poses_.count ? refused("calibrate drop %d: expected a pose from 1 to %d", one_based, poses_.count)
-                        : refused("calibrate drop %d: no poses held", one_based);
-  for (int k = one_based - 1; k + 1 < poses_.count; ++k) {
+  PivotPoses& set = axis_active_ ? axis_poses_ : poses_;
+  auto& q = axis_active_ ? axis_q_ : pose_q_;
+  auto& t = axis_active_ ? axis_t_ : pose_t_;
+  const char* which = axis_active_ ? "axis pose" : "pose";
+  if (one_based < 1 || one_based > set.count)
+    return set.count ? refused("calibrate drop %d: expected a%s %s from 1 to %d", one_based, axis_active_ ? "n" : "", which, set.count)
+                     : refused("calibrate drop %d: no %ss held", one_based, which);
+  for (int k = one_based - 1; k + 1 < set.count; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    poses_.pose[i] = poses_.pose[i + 1];
-    pose_q_[i] = pose_q_[i + 1];
-    pose_t_[i] = pose_t_[i + 1];
+    set.pose[i] = set.pose[i + 1];
+    q[i] = q[i + 1];
+    t[i] = t[i + 1];
   }
-  --poses_.count;
+  --set.count;
   SessionReply r = ok_reply();
-  say(r.text, "pose %d dropped; %d held", one_based, poses_.count);
+  say(r.text, "%s %d dropped; %d held", which, one_based, set.count);
   return r;
 }
 
-void SetupSession::clear_poses() noexcept { poses_.count = 0; }
+void SetupSession::clear_poses() noexcept {
+  poses_.count = 0;
+  stop_axis();
+}
 
 SessionReply SetupSession::can_solve_calibration() const noexcept {
   if (poses_.count < cal_lim_.min_poses)
@@ -171,6 +180,8 @@ SessionReply SetupSession::can_solve_calibration() const noexcept {
 }
 
 void SetupSession::install_calibration(PivotResult&& r, const kin::ToolFrame& tool) noexcept {
+  stop_axis();
+  axis_calibrated_ = false;
   pivot_ = std::move(r);
   calibrated_ = pivot_.accepted();
   if (calibrated_) tool_ = tool;
@@ -181,6 +192,56 @@ void SetupSession::install_calibration(PivotResult&& r, const kin::ToolFrame& to
 
 void SetupSession::invalidate_calibration() noexcept {
   calibrated_ = false;
+  axis_calibrated_ = false;
+  stop_axis();
+  for (int k = 0; k < n_fid_; ++k) touch_[static_cast<std::size_t>(k)] = FiducialTouch{};
+  unsolve();
+}
+
+// ======================================================================== the two-point axis
+
+SessionReply SetupSession::start_axis(double advance) noexcept {
+  if (!calibrated_)
+    return refused("calibrate axis start: no accepted tip calibration yet (calibrate solve first: the axis's first point is that tip)");
+  if (!(advance >= kMinAxisAdvance && advance <= kMaxAxisAdvance))
+    return refused("calibrate axis start: the advance %.3g mm is outside %.0f to %.0f mm (the needle slid through its clamp, measured)",
+                   mm(advance), mm(kMinAxisAdvance), mm(kMaxAxisAdvance));
+  axis_active_ = true;
+  axis_advance_ = advance;
+  axis_poses_.count = 0;
+  still_.reset();
+  SessionReply r = ok_reply();
+  say(r.text, "the second point: the needle slid %.2f mm; no axis poses held; seat the tip in the divot and calibrate add per pose",
+      mm(advance));
+  return r;
+}
+
+void SetupSession::stop_axis() noexcept {
+  axis_active_ = false;
+  axis_poses_.count = 0;
+}
+
+SessionReply SetupSession::can_solve_axis() const noexcept {
+  if (!calibrated_) return refused("calibrate axis solve: no accepted tip calibration yet (calibrate solve first)");
+  if (!axis_active_) return refused("calibrate axis solve: no second point started (calibrate axis start ADVANCE_MM first)");
+  if (axis_poses_.count < cal_lim_.min_poses)
+    return refused("calibrate axis solve: need ≥ %d axis poses (have %d): seat the advanced tip in the divot, tilt the tool, calibrate add",
+                   cal_lim_.min_poses, axis_poses_.count);
+  return ok_reply();
+}
+
+void SetupSession::install_axis(PivotResult&& far, const AxisResult& axis, const kin::ToolFrame& tool) noexcept {
+  axis_pivot_ = std::move(far);
+  axis_.status = axis.status;
+  axis_.axis = axis.axis;
+  axis_.roll_reference = axis.roll_reference;
+  axis_.baseline = axis.baseline;
+  axis_.sigma = axis.sigma;
+  axis_.angle_to_design = axis.angle_to_design;  // the reason (empty when accepted) is not copied: no allocation
+  axis_calibrated_ = axis.accepted() && calibrated_;
+  if (!axis_calibrated_) return;  // refused: the axis poses stay, to add to or drop from
+  axis_active_ = false;
+  tool_ = tool;
   for (int k = 0; k < n_fid_; ++k) touch_[static_cast<std::size_t>(k)] = FiducialTouch{};
   unsolve();
 }

@@ -27,6 +27,10 @@ inline constexpr int kMaxSessionFiducials = 24;
 /// Samples the still detector keeps: 300 ms at up to 3.4 kHz.
 inline constexpr int kStillCapacity = 1024;
 
+/// The two-point axis's measured advance Δ (specs/registration.md §2.2 B), [m].
+inline constexpr double kMinAxisAdvance = 20e-3;
+inline constexpr double kMaxAxisAdvance = 50e-3;
+
 /// §5.3 recording rule, SI.
 struct StillRule {
   double max_speed = 0.2e-3;  ///< [m/s] FK tip speed over the window
@@ -106,10 +110,10 @@ class SetupSession {
   void reset_still() noexcept { still_.reset(); }
 
   // ---------------------------------------------------------------- tool calibration
-  /// Records a pivot pose at the averaged still joints; `flange` is FK of those joints.
-  /// Refused when not still or full.
+  /// Records a pivot pose at the averaged still joints; `flange` is FK of those joints: into the
+  /// axis set while axis_collecting(), else the tip's. Refused when not still or full.
   SessionReply add_pose(const StillVerdict& s, const FlangePose& flange, std::int64_t t_ns) noexcept;
-  SessionReply drop_pose(int one_based) noexcept;
+  SessionReply drop_pose(int one_based) noexcept;  ///< from the set add_pose records into
   void clear_poses() noexcept;
   int pose_count() const { return poses_.count; }
   const PivotPoses& poses() const { return poses_; }
@@ -126,6 +130,29 @@ class SetupSession {
   bool calibrated() const { return calibrated_; }
   const PivotResult& calibration() const { return pivot_; }
   const kin::ToolFrame& tool() const { return tool_; }
+
+  // ---------------------------------------------------------------- the two-point axis (§2.2 B)
+  /// The needle slid `advance` [m] through its clamp after an accepted tip calibration: the second
+  /// pose set starts empty and add_pose records into it. Refused: no tip calibration, advance
+  /// outside [20, 50] mm.
+  SessionReply start_axis(double advance) noexcept;
+  /// Back to the tip's pose set (calibrate start|clear, a new tip calibration, invalidate).
+  void stop_axis() noexcept;
+  bool axis_collecting() const { return axis_active_; }
+  double axis_advance() const { return axis_advance_; }
+  int axis_pose_count() const { return axis_poses_.count; }
+  const PivotPoses& axis_poses() const { return axis_poses_; }
+  const kin::Joints& axis_pose_joints(int k) const { return axis_q_[static_cast<std::size_t>(k)]; }
+  std::int64_t axis_pose_time(int k) const { return axis_t_[static_cast<std::size_t>(k)]; }
+  /// Whether `calibrate axis solve` may start, with the §5.2 text when not.
+  SessionReply can_solve_axis() const noexcept;
+  /// Moves an accepted two-point solve in: the far tip's pivot and the axis; the tool frame
+  /// becomes `tool` (the near tip, the two-point axis, its roll reference). Touches start over.
+  void install_axis(PivotResult&& far, const AxisResult& axis, const kin::ToolFrame& tool) noexcept;
+  /// Whether the tool in use carries a two-point axis (else the design axis).
+  bool axis_calibrated() const { return axis_calibrated_; }
+  const AxisResult& axis() const { return axis_; }
+  const PivotResult& axis_pivot() const { return axis_pivot_; }
 
   // ---------------------------------------------------------------- registration
   /// Records the touch of fiducial `k` at the calibrated tip. Refused: no accepted calibration,
@@ -171,6 +198,15 @@ class SetupSession {
   PivotResult pivot_{};
   bool calibrated_ = false;
   kin::ToolFrame tool_{};
+
+  PivotPoses axis_poses_{};
+  std::array<kin::Joints, kMaxPivotPoses> axis_q_{};
+  std::array<std::int64_t, kMaxPivotPoses> axis_t_{};
+  bool axis_active_ = false;
+  double axis_advance_ = 0.0;  ///< [m]
+  bool axis_calibrated_ = false;
+  PivotResult axis_pivot_{};
+  AxisResult axis_{};
 
   std::array<SessionFiducial, kMaxSessionFiducials> fid_{};
   int n_fid_ = 0;

@@ -41,7 +41,8 @@ const char* event_kind_name(std::uint8_t kind) noexcept {
 
 const char* setup_action_name(std::uint8_t a) noexcept {
   static constexpr const char* kNames[] = {"pose",         "pose_dropped", "calibration", "touch", "touch_dropped", "registration",
-                                           "verify",       "save",         "use",         "invalidate", "suspect"};
+                                           "verify",       "save",         "use",         "invalidate", "suspect",
+                                           "axis_start",   "axis_pose",    "axis"};
   return a < std::size(kNames) ? kNames[a] : "?";
 }
 
