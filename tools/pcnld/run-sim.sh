@@ -58,7 +58,12 @@ ABS=$(pwd)/$OUT
 setup_lines() {
   echo "setup"
   for k in 0 1 2 3 4 5 6 7; do printf 'sim touch divot %s\nwait still 120\ncalibrate add\n' "$k"; done
-  echo "calibrate solve"; echo "calibrate save $ABS/calibration.toml"; echo "step"
+  echo "calibrate solve"
+  # the two-point axis (specs/registration.md §2.2 B): the needle slid 40 mm through its clamp
+  echo "calibrate axis start 40"
+  for k in 100 101 102 103 104 105 106 107; do printf 'sim touch divot %s\nwait still 120\ncalibrate add\n' "$k"; done
+  echo "calibrate axis solve"
+  echo "calibrate save $ABS/calibration.toml"; echo "step"
   fiducials fit | while IFS= read -r f; do printf 'sim touch %s\nwait still 120\nregister touch %s\n' "$f" "$f"; done
   echo "register solve"; echo "step"
   c=$(fiducials check | head -n 1)
@@ -78,7 +83,7 @@ step "2/6 setup (tool calibration, registration, verification) and an expert's d
 "$BIN/pcnld" --config "$BOX" --virtual-time --operator expert --seed 7 --path "$PATH_FILE" \
   --socket "" --log "$OUT/demo.log" --demo-dir "$OUT/demos" --script "$OUT/demo.script" > "$OUT/demo.out" 2>&1 ||
   { cat "$OUT/demo.out"; exit 1; }
-grep -E "demonstration|stopped|^ok (calibrate solve|register solve|register verify|sim truth)" "$OUT/demo.out"
+grep -E "demonstration|stopped|^(ok|refused:) (calibrate solve|calibrate axis solve|register solve|register verify|sim truth)" "$OUT/demo.out"
 
 step "3/6 the guidance field from the demonstration (pcnl-field build)"
 "$BIN/pcnl-field" build --demos "$OUT/demos/demo-001.csv" --out "$OUT/field.bin" | tail -n 2
