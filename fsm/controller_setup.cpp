@@ -398,9 +398,11 @@ void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
     if (k > 0) w += k;
   };
   const kin::ToolFrame used = chain_.tool_frame();
+  // Two-point: solved here, or from a file (`calibrate use`) whose axis is not the design one.
+  const bool two_point = s.axis_calibrated() || (chain_.has_frame && (used.axis_in_flange - reg::design_tool(design_.tool).axis).norm() > 1e-9);
   const double axis_deg = std::acos(std::clamp(used.axis_in_flange.dot(t.tool.axis_in_flange), -1.0, 1.0)) * 180.0 / M_PI;
   put(" tool_tip_error_mm %.3f tool_axis_error_deg %.3f (%s)", mm((used.tip_in_flange - t.tool.tip_in_flange).norm()), axis_deg,
-      !chain_.has_frame ? "design tool" : s.axis_calibrated() ? "calibrated tip, two-point axis" : "calibrated tip, design axis");
+      !chain_.has_frame ? "design tool" : two_point ? "calibrated tip, two-point axis" : "calibrated tip, design axis");
   if (s.registration_solved()) {
     const reg::RigidTransform& e = s.registration().base_from_image;
     const double rot = Eigen::AngleAxisd(e.rotation.transpose() * t.base_from_image.rotation).angle() * 180.0 / M_PI;

@@ -163,41 +163,28 @@ bool System::begin_setup_job(const control::Command& c, SetupJob& job, Reply& ou
     return false;
   };
   if (c.kind == control::CommandKind::calibrate) {
-    if (verb == "axis") {  // is_setup_job: "axis solve"
+    const bool axis = verb == "axis";  // is_setup_job: "axis solve"
+    if (axis || verb == "solve") {
       if (!m.is_in(&PM::tool_calibration)) return refuse("only in Setup/ToolCalibration");
-      const reg::SessionReply r = s.can_solve_axis();
+      const reg::SessionReply r = axis ? s.can_solve_axis() : s.can_solve_calibration();
       if (!r.ok) {
         std::snprintf(out.data(), out.size(), "refused: %s", r.text.data());
         return false;
       }
-      job.kind = SetupJob::Kind::cal_axis_solve;
+      job.kind = axis ? SetupJob::Kind::cal_axis_solve : SetupJob::Kind::cal_solve;
       job.poses = s.poses();
-      job.axis_poses = s.axis_poses();
-      job.advance = s.axis_advance();
       for (int k = 0; k < s.pose_count(); ++k) {
         job.pose_q[static_cast<std::size_t>(k)] = s.pose_joints(k);
         job.pose_t[static_cast<std::size_t>(k)] = s.pose_time(k);
       }
+      if (!axis) return true;
+      job.axis_poses = s.axis_poses();
+      job.advance = s.axis_advance();
       for (int k = 0; k < s.axis_pose_count(); ++k) {
         job.axis_q[static_cast<std::size_t>(k)] = s.axis_pose_joints(k);
         job.axis_t[static_cast<std::size_t>(k)] = s.axis_pose_time(k);
       }
       job.tool = s.tool();
-      return true;
-    }
-    if (verb == "solve") {
-      if (!m.is_in(&PM::tool_calibration)) return refuse("only in Setup/ToolCalibration");
-      const reg::SessionReply r = s.can_solve_calibration();
-      if (!r.ok) {
-        std::snprintf(out.data(), out.size(), "refused: %s", r.text.data());
-        return false;
-      }
-      job.kind = SetupJob::Kind::cal_solve;
-      job.poses = s.poses();
-      for (int k = 0; k < s.pose_count(); ++k) {
-        job.pose_q[static_cast<std::size_t>(k)] = s.pose_joints(k);
-        job.pose_t[static_cast<std::size_t>(k)] = s.pose_time(k);
-      }
       return true;
     }
     if (verb == "use") {

@@ -19,8 +19,10 @@ struct Verb {
   int min, max;
 };
 constexpr Verb kCalibrateVerbs[] = {{"start", 0, 1}, {"add", 0, 0},   {"drop", 1, 1}, {"clear", 0, 0},     {"solve", 0, 0},
-                                    {"show", 0, 1},  {"save", 0, 1},  {"use", 1, 1},  {"invalidate", 0, 0}};
-constexpr const char* kCalibrateList = "start [DIVOT], add, drop N, clear, solve, show [--json], save [FILE], use FILE, invalidate";
+                                    {"show", 0, 1},  {"save", 0, 1},  {"use", 1, 1},  {"invalidate", 0, 0},
+                                    {"axis", 1, 2}};  // axis start ADVANCE_MM | add | solve: the words checked by the controller
+constexpr const char* kCalibrateList =
+    "start [DIVOT], add, drop N, clear, solve, axis start ADVANCE_MM|add|solve, show [--json], save [FILE], use FILE, invalidate";
 // A fiducial's name may hold spaces ("front left rim"): its words are the rest of the line.
 constexpr Verb kRegisterVerbs[] = {{"touch", 1, 8}, {"drop", 1, 8}, {"solve", 0, 0}, {"verify", 0, 8},
                                    {"show", 0, 1},  {"save", 0, 1}, {"use", 1, 1}};
