@@ -169,6 +169,7 @@ class System {
                                         const kin::ChainParams& chain) const;
   void run_calibration_solve(SetupJob& job) const;
   void run_axis_solve(SetupJob& job) const;
+  void install_calibrated_tool(SetupJob& job, int arg) noexcept;
   std::unique_ptr<reg::CalibrationRecord> calibration_record(const SetupJob& job, const reg::PivotResult& tip, const char* axis_method,
                                                              double axis_vs_design) const;
   void run_calibration_use(SetupJob& job) const;

@@ -527,6 +527,20 @@ void System::run_save(SetupJob& job) const {
 
 // ---------------------------------------------------------------------------- finish (loop)
 
+// An accepted calibration (tip solve, two-point axis solve, file) becomes the tool in use: the
+// chain, the record (the old one stays in the job), the geometry's tool; the registration made
+// with the old tool is gone. `arg` of kCalibrated: 1 from a file (on to Registration).
+void System::install_calibrated_tool(SetupJob& job, int arg) noexcept {
+  ctrl_->install_tool(job.tool, true);
+  cal_rec_.swap(job.calibration);
+  reg_rec_.reset();
+  if (geometry_mutex_.try_lock()) {
+    tool_in_use_ = job.tool, tool_calibrated_ = true, geometry_registered_ = false;
+    geometry_mutex_.unlock();
+  }
+  ctrl_->runner().command_signal(kCalibrated, arg);
+}
+
 void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
   std::snprintf(out.data(), out.size(), "%s", job.reply.c_str());
   Controller& c = *ctrl_;
@@ -546,14 +560,7 @@ void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
         return;
       }
       c.session().install_calibration(std::move(job.pivot), job.tool);
-      c.install_tool(job.tool, true);
-      cal_rec_.swap(job.calibration);
-      reg_rec_.reset();
-      if (geometry_mutex_.try_lock()) {
-        tool_in_use_ = job.tool, tool_calibrated_ = true, geometry_registered_ = false;
-        geometry_mutex_.unlock();
-      }
-      c.runner().command_signal(kCalibrated, use ? 1 : 0);
+      install_calibrated_tool(job, use ? 1 : 0);
       return;
     }
     case SetupJob::Kind::reg_verify:
@@ -601,14 +608,7 @@ void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
         return;
       }
       c.session().install_axis(std::move(job.axis_pivot), job.axis, job.tool);
-      c.install_tool(job.tool, true);
-      cal_rec_.swap(job.calibration);
-      reg_rec_.reset();
-      if (geometry_mutex_.try_lock()) {
-        tool_in_use_ = job.tool, tool_calibrated_ = true, geometry_registered_ = false;
-        geometry_mutex_.unlock();
-      }
-      c.runner().command_signal(kCalibrated, 0);
+      install_calibrated_tool(job, 0);
       return;
     }
     case SetupJob::Kind::cal_save:
