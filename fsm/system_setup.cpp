@@ -493,6 +493,15 @@ void System::run_registration_use(SetupJob& job) const {
   job.registration.fre_rms = rec->quality.fre_rms_mm * 1e-3;
   job.registration.fre_max = rec->quality.fre_max_mm * 1e-3;
   job.registration.fle_estimated = rec->quality.fle_estimated_mm * 1e-3;
+  // The fit's geometry (centroid, principal axes) from the file's fit fiducials, as the solve had it.
+  reg::Points fit(3, 0);
+  for (const auto& f : rec->fiducials) {
+    if (f.role != "fit" || fit.cols() >= reg::kMaxFiducials) continue;
+    fit.conservativeResize(3, fit.cols() + 1);
+    fit.col(fit.cols() - 1) = kin::Vec3(f.image_mm[0], f.image_mm[1], f.image_mm[2]) * 1e-3;
+  }
+  job.registration.n = static_cast<int>(fit.cols());
+  job.registration.geometry = reg::fiducial_geometry(fit);
   for (const auto& [name, tre] : rec->quality.predicted_tre_mm)
     job.registration.target_tre_max = std::max(job.registration.target_tre_max, tre * 1e-3);
   job.check = reg::CheckResult{};

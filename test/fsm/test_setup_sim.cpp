@@ -149,18 +149,42 @@ TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAn
   EXPECT_EQ(reg->calibration_hash, cal->hash);
   EXPECT_TRUE(reg->verified);
   int files = 0;
+  std::string cal_file, reg_file;
   for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(rig.sys->log_file()).parent_path())) {
     const std::string name = e.path().filename().string();
     if (name.rfind("calibration-", 0) == 0) {
       EXPECT_EQ(reg::load_calibration(e.path().string()).hash, cal->hash);
+      cal_file = e.path().string();
       ++files;
     }
     if (name.rfind("registration-", 0) == 0) {
       EXPECT_EQ(reg::load_registration(e.path().string()).hash, reg->hash);
+      reg_file = e.path().string();
       ++files;
     }
   }
   EXPECT_EQ(files, 2);
+
+  // The same box started again (same phantom): `calibrate use` and `register use` of those files
+  // put back the same tool and registration, with the figures the solve had (the truth's errors
+  // are the first run's, the centroid from the file's fit fiducials), and Verified.
+  {
+    testing::SimRig again("setup-e2e-use", true, &image_scenario);
+    Operator o{again};
+    ASSERT_TRUE(again.run_until("Standby", 3000)) << again.state();
+    ASSERT_EQ(o.say(control::CommandKind::setup, "").rfind("ok", 0), 0u);
+    std::string r = o.say(control::CommandKind::calibrate, "use " + cal_file);
+    ASSERT_EQ(r.rfind("ok calibrate use", 0), 0u) << r;
+    r = o.say(control::CommandKind::reg, "use " + reg_file);
+    ASSERT_EQ(r.rfind("ok register use", 0), 0u) << r;
+    EXPECT_EQ(again.state(), "Setup/Verification/Verified");
+    const std::string used = o.truth();
+    for (const char* key : {"tool_tip_error_mm", "rotation_error_deg", "centroid_error_mm"})
+      EXPECT_NEAR(figure(used, key), figure(t, key), 2e-3) << key << "\n" << used << "\n" << t;
+    ASSERT_EQ(o.say(control::CommandKind::step, "").rfind("ok", 0), 0u);
+    EXPECT_EQ(again.state(), "Standby");
+    EXPECT_TRUE(again.ctrl->runner().machine().registered());
+  }
 
   // The tip commanded to each target through the registration and the calibrated tool
   const kin::RcmIk ik(rig.ctrl->chain_params(), rig.sys->robot().find_limits(rig.cfg.limits) ? *rig.sys->robot().find_limits(rig.cfg.limits)
