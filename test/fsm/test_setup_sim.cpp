@@ -173,10 +173,10 @@ TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAn
     Operator o{again};
     ASSERT_TRUE(again.run_until("Standby", 3000)) << again.state();
     ASSERT_EQ(o.say(control::CommandKind::setup, "").rfind("ok", 0), 0u);
-    std::string r = o.say(control::CommandKind::calibrate, "use " + cal_file);
-    ASSERT_EQ(r.rfind("ok calibrate use", 0), 0u) << r;
-    r = o.say(control::CommandKind::reg, "use " + reg_file);
-    ASSERT_EQ(r.rfind("ok register use", 0), 0u) << r;
+    std::string reply = o.say(control::CommandKind::calibrate, "use " + cal_file);
+    ASSERT_EQ(reply.rfind("ok calibrate use", 0), 0u) << reply;
+    reply = o.say(control::CommandKind::reg, "use " + reg_file);
+    ASSERT_EQ(reply.rfind("ok register use", 0), 0u) << reply;
     EXPECT_EQ(again.state(), "Setup/Verification/Verified");
     const std::string used = o.truth();
     for (const char* key : {"tool_tip_error_mm", "rotation_error_deg", "centroid_error_mm"})
