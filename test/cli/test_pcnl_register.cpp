@@ -407,7 +407,7 @@ TEST_F(PcnlRegister, GIVEN_help_or_bad_usage_WHEN_run_THEN_exit_0_or_2_with_what
   }
   const std::pair<std::string, std::string> cases[] = {
       {"pivot --poses x.csv --frobnicate", "unknown option --frobnicate"},
-      {"register", "unknown subcommand 'register'; expected pivot, points or montecarlo"},
+      {"register", "unknown subcommand 'register'; expected pivot, points, solve, check, predict or montecarlo"},
       {"pivot", "expected exactly one of --poses FILE or --joints FILE"},
       {"pivot --poses a.csv --joints b.csv", "expected exactly one of --poses FILE or --joints FILE"},
       {"pivot --poses a.csv --pose-frame tcp", "--pose-frame: expected frf or flange, found 'tcp'"},

@@ -3,7 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <set>
+#include <map>
 
 #include "tools/common/cli.hpp"
 
@@ -132,6 +132,20 @@ std::vector<Row<N>> read_rows(const std::string& path, const char* header, int m
 
 constexpr double kMaxMm = 2000, kMaxDeg = 360, kMaxJointDeg = 36000;
 
+/// Field 0 of a row as a name: 1–47 bytes, not seen before in the file.
+std::string unique_name(const std::string& path, int line, const Field& f, std::map<std::string, int>& seen, const char* what) {
+  const std::string name = f.text;
+  if (name.empty() || name.size() > 47) {
+    throw InputError(where(path, line, f.column) + what + ": expected 1 to 47 characters, found \"" + name + "\"");
+  }
+  const auto [it, fresh] = seen.emplace(name, line);
+  if (!fresh) {
+    throw InputError(where(path, line, f.column) + what + ": expected each name once, found \"" + name +
+                     "\" again (first on line " + std::to_string(it->second) + ")");
+  }
+  return name;
+}
+
 }  // namespace
 
 std::vector<PoseRow> read_poses(const std::string& path, int max_rows) {
@@ -147,24 +161,32 @@ std::vector<JointRow> read_joints(const std::string& path, int max_rows) {
 std::vector<NamedPoint> read_points(const std::string& path, int max_rows) {
   CsvFile csv(path, kPointHeader);
   std::vector<NamedPoint> out;
-  std::set<std::string> seen;
+  std::map<std::string, int> seen;
   std::vector<Field> f;
   while (csv.row(f)) {
     csv.check_count(static_cast<int>(out.size()) + 1, max_rows, 1);
     NamedPoint p;
     p.line = csv.line();
-    p.name = f[0].text;
-    if (p.name.empty() || p.name.size() > 47) {
-      throw InputError(where(path, p.line, f[0].column) + "name: expected 1 to 47 characters, found \"" + p.name + "\"");
-    }
-    if (!seen.insert(p.name).second) {
-      int first = 0;
-      for (const NamedPoint& q : out) first = q.name == p.name ? q.line : first;
-      throw InputError(where(path, p.line, f[0].column) + "name: expected each name once, found \"" + p.name +
-                       "\" again (first on line " + std::to_string(first) + ")");
-    }
+    p.name = unique_name(path, p.line, f[0], seen, "name");
     for (std::size_t k = 0; k < 3; ++k) p.mm[k] = csv.number(f, k + 1, -kMaxMm, kMaxMm);
     out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<TouchRow> read_touches(const std::string& path, int max_rows) {
+  CsvFile csv(path, kTouchHeader);
+  std::vector<TouchRow> out;
+  std::map<std::string, int> seen;
+  std::vector<Field> f;
+  while (csv.row(f)) {
+    csv.check_count(static_cast<int>(out.size()) + 1, max_rows, 1);
+    TouchRow t;
+    t.line = csv.line();
+    t.column = f[0].column;
+    t.fiducial = unique_name(path, t.line, f[0], seen, "fiducial");
+    for (std::size_t k = 0; k < 6; ++k) t.q_deg[k] = csv.number(f, k + 1, -kMaxJointDeg, kMaxJointDeg);
+    out.push_back(t);
   }
   return out;
 }

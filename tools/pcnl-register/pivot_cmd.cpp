@@ -11,6 +11,7 @@
 #include "src/reg/calibration_file.hpp"
 #include "src/reg/pivot.hpp"
 #include "src/reg/reg_config.hpp"
+#include "src/reg/setup_session.hpp"
 #include "src/reg/transform.hpp"
 #include "tools/common/plot.hpp"
 #include "tools/pcnl-register/csv_input.hpp"
@@ -62,30 +63,77 @@ reg::DesignTool turned(const reg::DesignTool& d, const Mat3& r) { return {r * d.
 
 struct Input {
   reg::PivotPoses poses;
+  reg::PivotPoses axis_poses;    ///< --axis: the second point's poses (two-point axis, §2.2 B)
   bool frf = false;              ///< the poses are T_base←FRF (else T_base←flange)
   std::string what;              ///< "flange poses in Mecademic's FRF", …
   std::vector<JointRow> joints;  ///< --joints: the records, for --out
+  std::vector<JointRow> axis_joints;  ///< --joints with --axis: the second point's records
 };
 
-Input read_input(const cli::Args& a, const kin::Chain& chain) {
-  const auto poses = a.value("poses"), joints = a.value("joints");  // exactly one (pivot_cmd)
-  Input in;
-  if (poses) {
-    in.frf = a.value_or("pose-frame", "frf") == "frf";  // checked by pivot_cmd
-    in.what = in.frf ? "flange poses in Mecademic's FRF" : "flange poses in the DH flange frame";
-    for (const PoseRow& r : read_poses(*poses, reg::kMaxPivotPoses)) in.poses.add(reg::meca_pose(r.v));
-    return in;
+/// The flange poses of one file (--poses: as reported, turned by nothing; --joints: FK), the
+/// joint records kept for --out.
+void read_file(const std::string& file, bool cartesian, const kin::Chain& chain, reg::PivotPoses& poses,
+               std::vector<JointRow>* joints) {
+  if (cartesian) {
+    for (const PoseRow& r : read_poses(file, reg::kMaxPivotPoses)) poses.add(reg::meca_pose(r.v));
+    return;
   }
-  in.what = "joint records, FK by the robot config's DH chain: the DH flange frame";
-  in.joints = read_joints(*joints, reg::kMaxPivotPoses);
-  for (const JointRow& r : in.joints) {
+  *joints = read_joints(file, reg::kMaxPivotPoses);
+  for (const JointRow& r : *joints) {
     kin::Joints q;
     for (int k = 0; k < kin::kJoints; ++k) q[k] = kin::deg_to_rad(r.v[static_cast<std::size_t>(k) + 1]);
     kin::ChainState s;
     chain.forward(q, 0.0, s);
-    in.poses.add({s.flange_rotation, s.flange_position});
+    poses.add({s.flange_rotation, s.flange_position});
   }
+}
+
+Input read_input(const cli::Args& a, const kin::Chain& chain) {
+  const auto poses = a.value("poses"), joints = a.value("joints"), axis = a.value("axis");  // exactly one (pivot_cmd)
+  Input in;
+  if (poses) {
+    in.frf = a.value_or("pose-frame", "frf") == "frf";  // checked by pivot_cmd
+    in.what = in.frf ? "flange poses in Mecademic's FRF" : "flange poses in the DH flange frame";
+  } else {
+    in.what = "joint records, FK by the robot config's DH chain: the DH flange frame";
+  }
+  read_file(poses ? *poses : *joints, !!poses, chain, in.poses, &in.joints);
+  if (axis) read_file(*axis, !!poses, chain, in.axis_poses, &in.axis_joints);
   return in;
+}
+
+/// The two-point axis of --axis (§2.2 B): the second point's pivot and the axis from both.
+struct AxisSolve {
+  bool asked = false;
+  double advance = 0.0;  ///< [m] Δ, --advance-mm
+  reg::PivotResult far;
+  reg::AxisResult axis;
+};
+
+bool accepted(const reg::PivotResult& r, const AxisSolve& ax) { return r.accepted() && (!ax.asked || ax.axis.accepted()); }
+
+std::string reason_of(const reg::PivotResult& r, const AxisSolve& ax) {
+  if (!r.accepted()) return r.reason;
+  return ax.asked && !ax.axis.accepted() ? "two-point axis: " + ax.axis.reason : "";
+}
+
+std::string axis_json(const AxisSolve& ax, const Input& in, const Mat3& flange_frf) {
+  if (!ax.asked) return "null";
+  const reg::AxisResult& a = ax.axis;
+  const bool ok = a.accepted();
+  const bool measured = a.baseline > 0.0;  // both tips solved
+  const Vec3 u_flange = in.frf ? Vec3(flange_frf * a.axis) : a.axis;
+  const auto v = [&](const Vec3& u) { return ok ? Json::array({u.x(), u.y(), u.z()}) : std::string("null"); };
+  Json j;
+  j.str("status", ok ? "accepted" : "refused").raw("reason", ok ? "null" : Json::quote(a.reason));
+  j.raw("axis_in_flange", v(a.axis)).raw("axis_in_dh_flange", v(u_flange)).raw("x_in_flange", v(a.roll_reference));
+  j.num("advance_mm", ax.advance * 1e3).num("baseline_mm", measured ? a.baseline * 1e3 : kNone);
+  j.num("sigma_deg", ok ? kin::rad_to_deg(a.sigma) : kNone).num("angle_to_design_deg", measured ? kin::rad_to_deg(a.angle_to_design) : kNone);
+  const reg::PivotResult& f = ax.far;
+  j.str("far_status", f.accepted() ? "accepted" : "refused").raw("far_reason", f.accepted() ? "null" : Json::quote(f.reason));
+  j.integer("far_poses", f.poses).raw("far_tip_in_flange_mm", solved(f) ? Json::mm3(f.tip) : "null");
+  j.num("far_rms_residual_mm", solved(f) ? f.residual_rms * 1e3 : kNone).num("far_max_residual_mm", solved(f) ? f.residual_max * 1e3 : kNone);
+  return j.text();
 }
 
 std::vector<double> mm_list(const std::array<double, reg::kMaxPivotPoses>& v, int n) {
@@ -94,15 +142,18 @@ std::vector<double> mm_list(const std::array<double, reg::kMaxPivotPoses>& v, in
   return out;
 }
 
-void print_json(const reg::PivotResult& r, const Input& in, const Mat3& flange_frf, const reg::CalibrationLimits& lim) {
+void print_json(const reg::PivotResult& r, const AxisSolve& ax, const Input& in, const Mat3& flange_frf,
+                const reg::CalibrationLimits& lim) {
   const bool ok = solved(r);
   const Vec3 tip_flange = in.frf ? Vec3(flange_frf * r.tip) : r.tip;
   const Vec3 tip_frf = flange_frf.transpose() * tip_flange;
+  const bool all = accepted(r, ax);
   Json j;
-  j.str("status", r.accepted() ? "accepted" : "refused");
-  j.raw("reason", r.accepted() ? "null" : Json::quote(r.reason));
+  j.str("status", all ? "accepted" : "refused");
+  j.raw("reason", all ? "null" : Json::quote(reason_of(r, ax)));
   j.raw("warning", r.warning.empty() ? "null" : Json::quote(r.warning));
-  j.str("check", check_name(r.failed)).integer("poses", r.poses);
+  j.str("check", r.accepted() && !all ? "axis" : check_name(r.failed)).integer("poses", r.poses);
+  j.str("axis_method", ax.asked ? "two-point" : "design");
   j.str("tip_frame", in.frf ? "FRF" : "flange");
   j.str("tip_frame_note", in.frf ? "the poses' frame: Mecademic's flange reference frame (FRF) when the poses come from the robot"
                                  : "the DH flange frame 6 of the robot config (meca500.toml)");
@@ -131,13 +182,34 @@ void print_json(const reg::PivotResult& r, const Input& in, const Mat3& flange_f
   l.num("min_conditioning", lim.min_conditioning).num("max_residual_rms_mm", stated(lim.max_residual_rms * 1e3));
   l.num("max_residual_mm", stated(lim.max_residual * 1e3)).num("max_tip_sigma_mm", stated(lim.max_tip_sigma * 1e3));
   j.raw("limits", l.text());
+  j.raw("axis", axis_json(ax, in, flange_frf));
   std::printf("%s\n", j.text().c_str());
 }
 
-void print_text(const reg::PivotResult& r, const Input& in, const std::string& file, const Mat3& flange_frf,
+void print_axis_text(const AxisSolve& ax, const Input& in, const Mat3& flange_frf) {
+  if (!ax.asked) return;
+  const reg::AxisResult& a = ax.axis;
+  const reg::PivotResult& f = ax.far;
+  std::printf("\n  two-point axis (second point advanced %s mm, %d poses)\n", mm(ax.advance, 2).c_str(), f.poses);
+  std::printf("  status        %s\n", a.accepted() ? "accepted" : ("REFUSED: " + a.reason).c_str());
+  if (solved(f)) {
+    std::printf("  far tip       %s mm, residual %s mm RMS (max %s)\n", mm3(f.tip.x(), f.tip.y(), f.tip.z()).c_str(),
+                mm(f.residual_rms).c_str(), mm(f.residual_max).c_str());
+  }
+  if (a.baseline > 0.0) {
+    std::printf("  baseline      %s mm for an advance of %s mm; %.3f deg from the design axis\n", mm(a.baseline).c_str(),
+                mm(ax.advance).c_str(), kin::rad_to_deg(a.angle_to_design));
+  }
+  if (!a.accepted()) return;
+  const Vec3 u = in.frf ? Vec3(flange_frf * a.axis) : a.axis;
+  std::printf("  axis          (%.6f, %.6f, %.6f) in the DH flange frame, sigma %.3f deg\n", u.x(), u.y(), u.z(),
+              kin::rad_to_deg(a.sigma));
+}
+
+void print_text(const reg::PivotResult& r, const AxisSolve& ax, const Input& in, const std::string& file, const Mat3& flange_frf,
                 const reg::CalibrationLimits& lim) {
   std::printf("pivot calibration: %d poses from %s (%s)\n", r.poses, file.c_str(), in.what.c_str());
-  std::printf("  status        %s\n", r.accepted() ? "accepted" : ("REFUSED: " + r.reason).c_str());
+  std::printf("  status        %s\n", accepted(r, ax) ? "accepted" : ("REFUSED: " + reason_of(r, ax)).c_str());
   if (!r.warning.empty()) std::printf("  warning       %s\n", r.warning.c_str());
   std::printf("  spread        %.1f deg (need >= %.0f)\n", kin::rad_to_deg(r.geometry.spread), kin::rad_to_deg(lim.min_spread));
   std::printf("  conditioning  %.3f (need >= %.2f)\n", r.geometry.conditioning, lim.min_conditioning);
@@ -167,12 +239,14 @@ void print_text(const reg::PivotResult& r, const Input& in, const std::string& f
     std::printf("  %4d  %12.4f  %16.4f%s\n", i + 1, r.residual[k] * 1e3, r.loo[k] * 1e3,
                 i == r.outlier ? "  <- stands apart" : "");
   }
+  print_axis_text(ax, in, flange_frf);
 }
 
 /// The calibration file of an accepted solve from joint records: tip and divot as solved (DH
-/// flange frame), the design axis (no second point) with its roll reference.
-void write_out(const std::string& path, const reg::PivotResult& r, const Input& in, const config::RobotConfig& rc,
-               const reg::DesignTool& design, const cli::Args& a) {
+/// flange frame), the design axis (no second point) or the two-point axis, with its roll
+/// reference; the second point's records as stage "axis" poses.
+void write_out(const std::string& path, const reg::PivotResult& r, const AxisSolve& ax, const Input& in,
+               const config::RobotConfig& rc, const reg::DesignTool& design, const cli::Args& a) {
   reg::CalibrationRecord rec;
   rec.created = utc_now();
   rec.tool = a.value_or("tool-name", "tool");
@@ -180,16 +254,22 @@ void write_out(const std::string& path, const reg::PivotResult& r, const Input& 
   rec.robot = rc.model;
   rec.robot_serial = a.value_or("robot-serial", "");
   rec.method = "pivot";
-  rec.axis_method = "design";
-  reg::set_result(rec, r, design.axis, reg::roll_reference(design.axis), 0.0);
+  rec.axis_method = ax.asked ? "two-point" : "design";
+  if (ax.asked) {
+    reg::set_result(rec, r, ax.axis.axis, ax.axis.roll_reference, ax.axis.angle_to_design);
+  } else {
+    reg::set_result(rec, r, design.axis, reg::roll_reference(design.axis), 0.0);
+  }
   rec.quality.length_mm = rc.chain.tool.length * 1e3;
-  for (const JointRow& j : in.joints) {
-    reg::CalibrationPoseRecord p;
-    for (std::size_t k = 0; k < 6; ++k) p.joints_deg[k] = j.v[k + 1];
-    p.stage = "tip";
-    // A time since the Unix epoch is the record's own; a relative one says only the order.
-    p.time = j.v[0] >= 1e9 ? utc_time(j.v[0]) : rec.created;
-    rec.poses.push_back(p);
+  for (int stage = 0; stage < (ax.asked ? 2 : 1); ++stage) {
+    for (const JointRow& j : stage ? in.axis_joints : in.joints) {
+      reg::CalibrationPoseRecord p;
+      for (std::size_t k = 0; k < 6; ++k) p.joints_deg[k] = j.v[k + 1];
+      p.stage = stage ? "axis" : "tip";
+      // A time since the Unix epoch is the record's own; a relative one says only the order.
+      p.time = j.v[0] >= 1e9 ? utc_time(j.v[0]) : rec.created;
+      rec.poses.push_back(p);
+    }
   }
   reg::write_calibration(path, rec);
 }
@@ -227,6 +307,12 @@ int pivot_cmd(const cli::Args& a) {
   }
   const std::string frame = a.value_or("pose-frame", "frf");
   if (frame != "frf" && frame != "flange") throw cli::UsageError("--pose-frame: expected frf or flange, found '" + frame + "'");
+  if (!!a.value("axis") != !!a.value("advance-mm")) {
+    throw cli::UsageError("--axis FILE2 and --advance-mm D go together: the second point's poses and how far it was advanced");
+  }
+  AxisSolve ax;
+  ax.asked = !!a.value("axis");
+  if (ax.asked) ax.advance = a.quantity_or("advance-mm", cli::Dim::length, 0.0, {reg::kMinAxisAdvance, reg::kMaxAxisAdvance});
   if (out && a.value("poses")) {
     throw cli::UsageError(
         "--out needs --joints: a calibration file keeps each pose's joints (specs/registration.md §5.4), and the "
@@ -240,22 +326,29 @@ int pivot_cmd(const cli::Args& a) {
   const std::string dir = plot_dir(a);  // made once the input has been read
   const reg::DesignTool design = reg::design_tool(rc.chain.tool);
   const reg::DesignTool design_in_poses = in.frf ? turned(design, flange_frf.transpose()) : design;
-  const reg::PivotResult r = reg::calibrate_pivot(in.poses, lim, design_in_poses, reg::AxisMethod::design);
+  // With a second point the tip's acceptance alone decides the first solve (as pcnld's
+  // `calibrate solve`): the design line of §2.2 A does not apply to a measured axis.
+  const reg::PivotResult r =
+      reg::calibrate_pivot(in.poses, lim, design_in_poses, ax.asked ? reg::AxisMethod::two_point : reg::AxisMethod::design);
+  if (ax.asked) {  // as pcnld's `calibrate axis solve` (fsm/system_setup.cpp run_axis_solve)
+    ax.far = reg::calibrate_pivot(in.axis_poses, lim, reg::advanced(design_in_poses, ax.advance), reg::AxisMethod::two_point);
+    ax.axis = reg::calibrate_axis(r, ax.far, ax.advance, design_in_poses, lim);
+  }
   const std::string file = *a.value(a.value("poses") ? "poses" : "joints");
   if (a.flag("json")) {
-    print_json(r, in, flange_frf, lim);
+    print_json(r, ax, in, flange_frf, lim);
   } else {
-    print_text(r, in, file, flange_frf, lim);
+    print_text(r, ax, in, file, flange_frf, lim);
   }
   if (out) {
-    if (r.accepted()) {
-      write_out(*out, r, in, rc, design, a);
+    if (accepted(r, ax)) {
+      write_out(*out, r, ax, in, rc, design, a);
       std::fprintf(stderr, "%s: wrote %s\n", kTool, out->c_str());
     } else {
       std::fprintf(stderr, "%s: refused: %s not written\n", kTool, out->c_str());
     }
   }
-  const int status = r.accepted() ? 0 : 1;
+  const int status = accepted(r, ax) ? 0 : 1;
   if (!dir.empty() && plot(r, lim, dir) != 0) return 2;
   return status;
 }

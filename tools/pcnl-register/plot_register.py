@@ -7,6 +7,10 @@ usage: plot_register.py pivot|points|montecarlo DATA_DIR OUT_DIR
               -> OUT_DIR/fiducials.png, OUT_DIR/tre_map.png
   montecarlo  DATA_DIR/mc_samples.csv, mc_summary.csv
               -> OUT_DIR/mc_tre_histogram.png, OUT_DIR/mc_fre_tre.png
+  predict     DATA_DIR/predict_fiducials.csv, predict_points.csv, predict_summary.csv,
+              predict_map.csv[, predict_path.csv]
+              -> OUT_DIR/predict_tre_target<k>.png (k = 1, 2, ... over the targets),
+                 OUT_DIR/predict_tre_path.png (with a path)
 Every length is in mm, as pcnl-register writes it."""
 import csv
 import math
@@ -139,6 +143,92 @@ def points(data, out):
     fig.savefig(os.path.join(out, "tre_map.png"), dpi=110)
 
 
+def grid_of(cells):
+    """a, b axes and z[b][a] of one plane's rows (a_mm, b_mm, tre_mm)."""
+    a_vals = sorted({number(r["a_mm"]) for r in cells})
+    b_vals = sorted({number(r["b_mm"]) for r in cells})
+    z = [[math.nan] * len(a_vals) for _ in b_vals]
+    ai = {v: i for i, v in enumerate(a_vals)}
+    bi = {v: i for i, v in enumerate(b_vals)}
+    for r in cells:
+        z[bi[number(r["b_mm"])]][ai[number(r["a_mm"])]] = number(r["tre_mm"])
+    return a_vals, b_vals, z
+
+
+def predict(data, out):
+    fid = read(os.path.join(data, "predict_fiducials.csv"))
+    pts = read(os.path.join(data, "predict_points.csv"))
+    s = read(os.path.join(data, "predict_summary.csv"))[0]
+    grid = read(os.path.join(data, "predict_map.csv"))
+    path_file = os.path.join(data, "predict_path.csv")
+    path = read(path_file) if os.path.exists(path_file) else []
+    fle, limit = number(s["fle_mm"]), number(s["max_tre_mm"])
+    targets = [p for p in pts if p["kind"] == "target"]
+    entries = [p for p in pts if p["kind"] == "entry"]
+    xyz = lambda r: (number(r["x_mm"]), number(r["y_mm"]), number(r["z_mm"]))  # noqa: E731
+    for k, t in enumerate(targets, start=1):
+        tx, ty, tz = xyz(t)
+        fig, axes = plt.subplots(1, 2, figsize=(13, 6.4))
+        planes = [("xy", 0, 1, f"plane z = {tz:g} mm", "x [mm]", "y [mm]"),
+                  ("xz", 0, 2, f"plane y = {ty:g} mm", "x [mm]", "z [mm]")]
+        for ax, (plane, ia, ib, title, la, lb) in zip(axes, planes):
+            a_vals, b_vals, z = grid_of([r for r in grid if r["index"] == t["index"] and r["plane"] == plane])
+            m = ax.pcolormesh(a_vals, b_vals, z, shading="auto", cmap="viridis")
+            cs = ax.contour(a_vals, b_vals, z, colors="white", linewidths=0.6, alpha=0.85)
+            ax.clabel(cs, fontsize=7, fmt="%.2f")
+            if any(v >= limit for row in z for v in row if not math.isnan(v)):
+                ax.contour(a_vals, b_vals, z, levels=[limit], colors="#e74c3c", linewidths=1.5)
+            fig.colorbar(m, ax=ax, label="predicted TRE [mm]")
+            groups = [("used", lambda r: r["role"] == "fit" and r["used"] == "1", "^", "#f5b041", "fit fiducials used"),
+                      ("left", lambda r: r["role"] == "fit" and r["used"] != "1", "^", "none", "fit fiducials left out"),
+                      ("check", lambda r: r["role"] == "check", "s", "#5dade2", "check fiducials")]
+            for _, keep, marker, face, label in groups:
+                sel = [xyz(r) for r in fid if keep(r)]
+                if sel:
+                    ax.scatter([c[ia] for c in sel], [c[ib] for c in sel], marker=marker, s=60, facecolors=face,
+                               edgecolors="black" if face != "none" else "#f5b041", linewidths=1.4, zorder=3, label=label)
+            spots = {}
+            for r in fid:
+                c = xyz(r)
+                spots.setdefault((round(c[ia], 1), round(c[ib], 1)), []).append(r["name"])
+            for (a, b), here in spots.items():
+                ax.annotate(", ".join(here), (a, b), xytext=(4, 4), textcoords="offset points", fontsize=7, color="white",
+                            rotation=25)
+            if path:
+                ax.plot([xyz(r)[ia] for r in path], [xyz(r)[ib] for r in path], color="#ec7063", lw=1.6, label="path (projected)")
+            if entries:
+                ax.scatter([xyz(e)[ia] for e in entries], [xyz(e)[ib] for e in entries], marker="o", s=40, color="white",
+                           edgecolor="black", zorder=4, label="entries")
+            ax.scatter([(tx, ty, tz)[ia]], [(tx, ty, tz)[ib]], marker="*", s=180, color="#e74c3c", edgecolor="white", zorder=5,
+                       label=f"{t['name']}: {number(t['tre_mm']):.3f} mm")
+            ax.set_title(f"{title} (through {t['name']})", fontsize=10)
+            ax.set_xlabel(la)
+            ax.set_ylabel(lb)
+            ax.set_aspect("equal")
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
+        fig.suptitle(f"Predicted TRE (eq. 46, FLE {fle:g} mm, {s['fiducials']} of {s['candidates']} fit fiducials), "
+                     f"scenario frame — {s['status']}")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, f"predict_tre_target{k}.png"), dpi=110)
+        plt.close(fig)
+    if path:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        sv = [number(r["s_mm"]) for r in path]
+        tre = [number(r["tre_mm"]) for r in path]
+        ax.plot(sv, tre, color="#2e86c1", lw=2, label="predicted TRE along the path")
+        ax.axhline(limit, color="#c0392b", ls="--", lw=1.2, label=f"max_predicted_tre_mm {limit:g} mm")
+        worst = max(range(len(tre)), key=lambda i: tre[i])
+        ax.scatter([sv[worst]], [tre[worst]], color="#c0392b", zorder=3, label=f"max {tre[worst]:.3f} mm at {sv[worst]:.1f} mm")
+        ax.set_xlabel("arc length from the entry [mm]")
+        ax.set_ylabel("predicted TRE [mm]")
+        ax.set_ylim(0, max(max(tre), limit) * 1.15)
+        ax.set_title(f"Predicted TRE along the path (FLE {fle:g} mm)")
+        ax.legend(fontsize=8, loc="lower right")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "predict_tre_path.png"), dpi=110)
+        plt.close(fig)
+
+
 def montecarlo(data, out):
     samples = read(os.path.join(data, "mc_samples.csv"))
     summary = read(os.path.join(data, "mc_summary.csv"))
@@ -178,12 +268,12 @@ def montecarlo(data, out):
 
 
 def main():
-    if len(sys.argv) != 4 or sys.argv[1] not in ("pivot", "points", "montecarlo"):
+    if len(sys.argv) != 4 or sys.argv[1] not in ("pivot", "points", "montecarlo", "predict"):
         sys.stderr.write(__doc__)
         return 2
     kind, data, out = sys.argv[1:]
     os.makedirs(out, exist_ok=True)
-    {"pivot": pivot, "points": points, "montecarlo": montecarlo}[kind](data, out)
+    {"pivot": pivot, "points": points, "montecarlo": montecarlo, "predict": predict}[kind](data, out)
     return 0
 
 

@@ -61,14 +61,7 @@ Pairing pair_by_name(const std::vector<NamedPoint>& image, const std::string& im
   return out;
 }
 
-/// The figures beside the library's result that the output and the plots show.
-struct Figures {
-  double fle = 0.0;  ///< [m] the given FLE (--fle-mm, else fle_assumed)
-  bool has_target = false;
-  Vec3 target = Vec3::Zero();        ///< [m] image frame; the centroid without --target
-  double tre = 0.0;                  ///< [m] eq. 46 at the target for `fle`
-  std::vector<double> fre_expected;  ///< [m] √(FLE² − TRE²(x_k)): FWM's expected residual of each fiducial
-};
+}  // namespace
 
 Figures figures(const reg::PairedPointResult& r, const reg::FiducialSet& f, double fle, const std::optional<Vec3>& target) {
   Figures g;
@@ -83,6 +76,8 @@ Figures figures(const reg::PairedPointResult& r, const reg::FiducialSet& f, doub
   }
   return g;
 }
+
+namespace {
 
 std::string name_or_null(const reg::FiducialSet& f, int k) {
   if (k < 0) return "null";
@@ -104,12 +99,22 @@ bool configuration_remark(const reg::PairedPointResult& r) {
          r.check == C::coplanar || r.check == C::predicted_tre;
 }
 
-void print_json(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figures& g) {
+}  // namespace
+
+Verdict verdict(const reg::PairedPointResult& r) {
+  Verdict v;
+  v.accepted = r.status != reg::RegStatus::refused;
+  if (r.status == reg::RegStatus::refused) v.reason = r.reason.data();
+  if (r.status == reg::RegStatus::warning) v.warning = r.reason.data();
+  return v;
+}
+
+Json points_json(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figures& g, const Verdict& v) {
   const bool fit = r.fitted;
   Json j;
-  j.str("status", status_text(r));
-  j.raw("reason", r.status == reg::RegStatus::refused ? Json::quote(r.reason.data()) : "null");
-  j.raw("warning", r.status == reg::RegStatus::warning ? Json::quote(r.reason.data()) : "null");
+  j.str("status", v.accepted ? "accepted" : "refused");
+  j.raw("reason", v.accepted ? "null" : Json::quote(v.reason));
+  j.raw("warning", v.warning.empty() ? "null" : Json::quote(v.warning));
   j.str("check", reg::reg_check_name(r.check)).integer("fiducials", r.n);
   if (fit) {
     std::vector<std::string> rows;
@@ -136,12 +141,11 @@ void print_json(const reg::PairedPointResult& r, const reg::FiducialSet& f, cons
   const Vec3 l = r.geometry.lambda.cwiseMax(0.0).cwiseSqrt();
   j.raw("principal_spread_mm", Json::mm3(l));  // √λ: RMS extent along the principal axes
   j.raw("advice", configuration_remark(r) ? Json::quote(reg::kLayoutAdvice) : "null");
-  std::printf("%s\n", j.text().c_str());
+  return j;
 }
 
-void print_text(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figures& g, const std::string& image,
-                const std::string& robot) {
-  std::printf("paired-point registration: %d fiducials, %s (image) to %s (robot)\n", r.n, image.c_str(), robot.c_str());
+void print_points_text(const reg::PairedPointResult& r, const reg::FiducialSet& f, const Figures& g, const std::string& title) {
+  std::printf("%s\n", title.c_str());
   std::printf("  status        %s\n",
               r.status == reg::RegStatus::refused ? ("REFUSED: " + std::string(r.reason.data())).c_str() : "accepted");
   if (r.status == reg::RegStatus::warning) std::printf("  warning       %s\n", r.reason.data());
@@ -171,6 +175,8 @@ void print_text(const reg::PairedPointResult& r, const reg::FiducialSet& f, cons
                 g.fre_expected[i] * 1e3, loo.c_str(), exp.c_str(), k == r.outlier ? "  <- outlier" : "");
   }
 }
+
+namespace {
 
 /// The predicted TRE over two orthogonal planes through the target (x–y and x–z of the image
 /// frame), the fiducials and the per-fiducial figures, then the script.
@@ -246,9 +252,11 @@ int points_cmd(const cli::Args& a) {
   const reg::PairedPointResult r = reg::register_points(pairs.set, targets, lim);
   const Figures g = figures(r, pairs.set, lim.fle_assumed, target);
   if (a.flag("json")) {
-    print_json(r, pairs.set, g);
+    std::printf("%s\n", points_json(r, pairs.set, g, verdict(r)).text().c_str());
   } else {
-    print_text(r, pairs.set, g, *image_file, *robot_file);
+    print_points_text(r, pairs.set, g,
+                      "paired-point registration: " + std::to_string(r.n) + " fiducials, " + *image_file + " (image) to " +
+                          *robot_file + " (robot)");
   }
   const int status = r.status == reg::RegStatus::refused ? 1 : 0;
   if (!dir.empty() && plot(r, pairs.set, g, lim, dir) != 0) return 2;
