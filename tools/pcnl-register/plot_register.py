@@ -216,12 +216,17 @@ def predict(data, out):
         sv = [number(r["s_mm"]) for r in path]
         tre = [number(r["tre_mm"]) for r in path]
         ax.plot(sv, tre, color="#2e86c1", lw=2, label="predicted TRE along the path")
-        ax.axhline(limit, color="#c0392b", ls="--", lw=1.2, label=f"max_predicted_tre_mm {limit:g} mm")
         worst = max(range(len(tre)), key=lambda i: tre[i])
         ax.scatter([sv[worst]], [tre[worst]], color="#c0392b", zorder=3, label=f"max {tre[worst]:.3f} mm at {sv[worst]:.1f} mm")
+        if limit <= 2 * max(tre):  # on the scale of the curve
+            ax.axhline(limit, color="#c0392b", ls="--", lw=1.2, label=f"max_predicted_tre_mm {limit:g} mm")
+            ax.set_ylim(0, max(max(tre), limit) * 1.15)
+        else:  # far above: the curve would be a flat line under it
+            ax.set_ylim(0, max(tre) * 1.4)
+            ax.text(0.01, 0.97, f"max_predicted_tre_mm {limit:g} mm (off the scale, {limit / max(tre):.1f}× the max)",
+                    transform=ax.transAxes, va="top", fontsize=8, color="#c0392b")
         ax.set_xlabel("arc length from the entry [mm]")
         ax.set_ylabel("predicted TRE [mm]")
-        ax.set_ylim(0, max(max(tre), limit) * 1.15)
         ax.set_title(f"Predicted TRE along the path (FLE {fle:g} mm)")
         ax.legend(fontsize=8, loc="lower right")
         fig.tight_layout()
