@@ -79,6 +79,15 @@ std::vector<double> json_numbers(const std::string& json, const std::string& key
   return out;
 }
 
+/// Each (arguments, text) runs with exit status 2 and says the text: bad input, named.
+void expect_exit_2(const std::vector<std::pair<std::string, std::string>>& cases) {
+  for (const auto& [args, want] : cases) {
+    const ToolRun r = tool(args);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
+    EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
+  }
+}
+
 const std::string& phantom_file() {
   static const std::string f = pcnl::testing::repo_path("config/scenarios/phantom.toml");
   return f;
@@ -256,18 +265,13 @@ TEST_F(PcnlRegisterOffline, GIVEN_a_second_point_that_moved_40mm_but_an_advance_
 
 TEST_F(PcnlRegisterOffline, GIVEN_axis_options_with_bad_values_WHEN_pivot_THEN_exit_2_naming_the_option) {
   const std::string poses = file("axis-bad.csv", "time_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n0,0,0,0,0,0,0\n");
-  const std::pair<std::string, std::string> cases[] = {
+  expect_exit_2({
       {"pivot --joints " + poses + " --axis " + poses, "--axis FILE2 and --advance-mm D go together"},
       {"pivot --joints " + poses + " --advance-mm 40", "--axis FILE2 and --advance-mm D go together"},
       {"pivot --joints " + poses + " --axis " + poses + " --advance-mm 60", "--advance-mm: '60': expected a value in [20, 50] mm"},
       {"pivot --joints " + poses + " --axis " + poses + " --advance-mm x", "--advance-mm: 'x'"},
       {"pivot --joints " + poses + " --axis " + dir_ + "/nowhere.csv --advance-mm 40", "nowhere.csv: cannot open the file"},
-  };
-  for (const auto& [args, want] : cases) {
-    const ToolRun r = tool(args);
-    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
-    EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
-  }
+  });
 }
 
 // ------------------------------------------------------------------------------ solve
@@ -374,7 +378,7 @@ TEST_F(PcnlRegisterOffline, GIVEN_bad_touches_or_options_WHEN_solved_THEN_exit_2
   const std::string number = file("t-number.csv", "fiducial,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\nleft rim,0,abc,0,0,0,0\n");
   const std::string twice =
       file("t-twice.csv", "fiducial,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\nleft rim,0,0,0,0,0,0\nleft rim,1,0,0,0,0,0\n");
-  const std::pair<std::string, std::string> cases[] = {
+  expect_exit_2({
       {base + unknown, "t-unknown.csv:2:1: fiducial: expected one of"},
       {base + header, "t-header.csv:1:1: expected the header \"fiducial,q1_deg"},
       {base + number, "t-number.csv:2:12: q2_deg: expected a number, found \"abc\""},
@@ -382,12 +386,7 @@ TEST_F(PcnlRegisterOffline, GIVEN_bad_touches_or_options_WHEN_solved_THEN_exit_2
       {"solve --scenario " + phantom_file() + " --touches " + unknown, "solve: expected --scenario S.toml, --calibration"},
       {base + unknown + " --out ''", "--out: expected a file name"},
       {"solve --scenario " + phantom_file() + " --calibration " + dir_ + "/nowhere.toml --touches " + unknown, "nowhere.toml"},
-  };
-  for (const auto& [args, want] : cases) {
-    const ToolRun r = tool(args);
-    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
-    EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
-  }
+  });
 }
 
 // ------------------------------------------------------------------------------ check
@@ -458,17 +457,12 @@ TEST_F(PcnlRegisterOffline, GIVEN_an_edited_registration_or_missing_options_WHEN
   const std::string edited =
       file("reg-edited.toml", std::regex_replace(ss.str(), std::regex("fre_rms_mm = [0-9.e-]+"), "fre_rms_mm = 0.01"));
   const std::string tail = " --scenario " + phantom_file() + " --calibration " + cal + " --path " + path;
-  const std::pair<std::string, std::string> cases[] = {
+  expect_exit_2({
       {"check " + edited + tail, "registration.hash: expected"},
       {"check --scenario " + phantom_file(), "check: expected the registration file first"},
       {"check " + reg_file + " --scenario " + phantom_file() + " --calibration " + cal, "check: expected reg.toml, --scenario"},
       {"check " + reg_file + tail + " --frobnicate", "unknown option --frobnicate"},
-  };
-  for (const auto& [args, want] : cases) {
-    const ToolRun r = tool(args);
-    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
-    EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
-  }
+  });
 }
 
 // ------------------------------------------------------------------------------ predict
@@ -525,19 +519,14 @@ TEST_F(PcnlRegisterOffline, GIVEN_an_fle_of_5mm_WHEN_predicted_THEN_refused_exit
 
 TEST_F(PcnlRegisterOffline, GIVEN_bad_predict_options_WHEN_run_THEN_exit_2_naming_the_option_and_what_was_expected) {
   const std::string s = " --scenario " + phantom_file();
-  const std::pair<std::string, std::string> cases[] = {
+  expect_exit_2({
       {"predict" + s + " --choose 9", "--choose: expected a value in [4, 6]"},
       {"predict" + s + " --choose 3", "--choose: expected a value in [4, 6]"},
       {"predict" + s + " --choose four", "--choose: expected a whole number, found 'four'"},
       {"predict" + s + " --fle-mm -1", "--fle-mm: '-1': expected a value in [0, 10] mm"},
       {"predict --fle-mm 0.5", "predict: expected --scenario S.toml"},
       {"predict" + s + " --path " + dir_ + "/nowhere.toml", "nowhere.toml"},
-  };
-  for (const auto& [args, want] : cases) {
-    const ToolRun r = tool(args);
-    EXPECT_EQ(r.status, 2) << args << "\n" << r.out;
-    EXPECT_TRUE(has(r.out, want)) << args << "\n" << r.out;
-  }
+  });
 }
 
 TEST_F(PcnlRegisterOffline, GIVEN_plot_and_a_path_WHEN_predicted_THEN_a_map_per_target_and_the_tre_along_the_path_are_drawn) {

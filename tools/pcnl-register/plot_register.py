@@ -108,14 +108,7 @@ def points(data, out):
               ("xz", 0, 2, f"plane y = {ty:g} mm (through the {s['target']})", "x [mm]", "z [mm]")]
     limit = number(s["max_tre_mm"])
     for ax, (plane, ia, ib, title, la, lb) in zip(axes, planes):
-        cells = [r for r in grid if r["plane"] == plane]
-        a_vals = sorted({number(r["a_mm"]) for r in cells})
-        b_vals = sorted({number(r["b_mm"]) for r in cells})
-        z = [[math.nan] * len(a_vals) for _ in b_vals]
-        ai = {v: i for i, v in enumerate(a_vals)}
-        bi = {v: i for i, v in enumerate(b_vals)}
-        for r in cells:
-            z[bi[number(r["b_mm"])]][ai[number(r["a_mm"])]] = number(r["tre_mm"])
+        a_vals, b_vals, z = grid_of([r for r in grid if r["plane"] == plane])
         m = ax.pcolormesh(a_vals, b_vals, z, shading="auto", cmap="viridis")
         cs = ax.contour(a_vals, b_vals, z, colors="white", linewidths=0.6, alpha=0.8)
         ax.clabel(cs, fontsize=7, fmt="%.2f")
