@@ -21,7 +21,8 @@ endif
 DEB_PACKAGES := g++ make pkg-config \
   libeigen3-dev libtomlplusplus-dev libccd-dev libftdi1-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
-  libreadline-dev python3-matplotlib
+  libreadline-dev python3-matplotlib \
+  zlib1g-dev libnifti2-dev python3-nibabel python3-scipy
 PKG_CONFIG := pkg-config
 
 # ---------------------------------------------------------------------------- cross build
@@ -65,7 +66,7 @@ ifneq ($(CROSS),)
   # the cross test installs it when it can and skips the run when it cannot.
   DEB_PACKAGES := g++-$(CROSS) make pkg-config libeigen3-dev libftdi1-dev python3-matplotlib \
     $(addsuffix :$(DEB_ARCH),libtomlplusplus-dev libccd-dev libftdi1-2 libusb-1.0-0-dev libgtest-dev \
-      libgmock-dev libbenchmark-dev liborocos-kdl-dev libreadline-dev)
+      libgmock-dev libbenchmark-dev liborocos-kdl-dev libreadline-dev zlib1g-dev libnifti2-dev)
 endif
 
 # ---------------------------------------------------------------------------- flags
@@ -108,6 +109,14 @@ LIB        := $(BUILD)/libpcnl.a
 # Code shared by the tools (argument parsing, printing): tools/common/*.cpp.
 TOOLCOMMON_SRCS := $(wildcard tools/common/*.cpp)
 TOOLCOMMON_OBJS := $(TOOLCOMMON_SRCS:%.cpp=$(BUILD)/obj/%.o)
+
+# The image importers (NRRD with zlib, NIfTI with niftilib, STL/OBJ): host-tool code, never in the
+# box's library (specs/imaging-anatomy.md: the box loads only SDF files). Linked by the tools
+# that list them in TOOL_OBJS_<name> and by the imaging suite.
+IMAGING_SRCS := $(wildcard tools/imaging/*.cpp)
+IMAGING_OBJS := $(IMAGING_SRCS:%.cpp=$(BUILD)/obj/%.o)
+IMAGING_LIBS := -lnifti2 -lznz -lz
+$(IMAGING_OBJS): CPPFLAGS += -isystem /usr/include/nifti
 
 # Every directory tools/<name>/ with a main.cpp is a program build/<conf>/bin/<name>.
 TOOL_NAMES := $(patsubst tools/%/main.cpp,%,$(wildcard tools/*/main.cpp))
@@ -156,12 +165,14 @@ objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
 # Libraries only one tool needs: TOOL_LIBS_<name>.
 TOOL_LIBS_pcnl-step := -lreadline
 
-$(BUILD)/bin/%: $$(call objs_of,tools/$$*) $(TOOLCOMMON_OBJS) $(LIB)
+$(BUILD)/bin/%: $$(call objs_of,tools/$$*) $$(TOOL_OBJS_$$*) $(TOOLCOMMON_OBJS) $(LIB)
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TOOL_LIBS_$*) -o $@
 
 # Objects from outside test/ one suite links (the tools are not a library): TEST_OBJS_<suite>.
 TEST_OBJS_unit := $(addprefix $(BUILD)/obj/tools/pcnl-assess/,teleop_sim.o study.o)
+TEST_OBJS_imaging := $(IMAGING_OBJS)
+TEST_LIBS_imaging := $(IMAGING_LIBS)
 TEST_OBJS_cli  := $(addprefix $(BUILD)/obj/tools/pcnl-step/,console.o connection.o json.o status.o) \
                   $(BUILD)/obj/tools/common/cli.o
 # The fuzz targets, each with its entry point renamed pcnl_fuzz_<target>, for the replay suite.
@@ -174,7 +185,7 @@ $(BUILD)/obj/fuzz-replay/%.o: test/fuzz/%.cpp
 
 $(BUILD)/test/%: $$(call objs_of,test/$$*) $$(TEST_OBJS_$$*) $(TESTSUP_OBJS) $(LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TEST_LIBS) -o $@
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TEST_LIBS) $(TEST_LIBS_$*) -o $@
 
 $(BENCH_BIN): $(BENCH_OBJS) $(TESTSUP_OBJS) $(LIB)
 	@mkdir -p $(@D)
