@@ -57,7 +57,6 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
 namespace {
 
 using Bytes = std::vector<std::uint8_t>;
-constexpr std::size_t kPeek = 548;  // the NIfTI-2 header and its extender
 
 std::uint64_t fnv1a(const Bytes& b, std::uint64_t h = config::kFnv1aOffset) {
   return config::fnv1a64(std::string_view(reinterpret_cast<const char*>(b.data()), b.size()), h);
@@ -65,26 +64,16 @@ std::uint64_t fnv1a(const Bytes& b, std::uint64_t h = config::kFnv1aOffset) {
 
 bool is_gzip(const Bytes& b) { return b.size() >= 2 && b[0] == 0x1f && b[1] == 0x8b; }
 
-/// The first kPeek bytes and the total size of what niftilib will read: the bytes themselves,
-/// or their inflation (one gzip member, trailer checked). A short or damaged stream is refused
-/// here: niftilib would zero-fill the missing voxels with a warning on stderr.
-struct Content {
-  Bytes head;
-  std::uint64_t size = 0;
-};
-
-Content content_of(const Bytes& raw, const std::string& file) {
-  Content c;
-  if (!is_gzip(raw)) {
-    c.head.assign(raw.begin(), raw.begin() + static_cast<std::ptrdiff_t>(std::min(raw.size(), kPeek)));
-    c.size = raw.size();
-    return c;
-  }
+/// What niftilib will read: the file's bytes, or their inflation (one gzip member, trailer
+/// checked). Kept whole: the data section is checked against what niftilib delivers.
+Bytes content_of(const Bytes& raw, const std::string& file) {
+  if (!is_gzip(raw)) return raw;
   z_stream z{};
   if (inflateInit2(&z, 15 + 16) != Z_OK) throw NiftiError(file, "gzip", "expected zlib to start, found it did not");
   std::unique_ptr<z_stream, int (*)(z_stream*)> guard(&z, inflateEnd);
   z.next_in = const_cast<Bytef*>(raw.data());
   z.avail_in = static_cast<uInt>(raw.size());  // NIfTI files handled here are < 4 GiB compressed
+  Bytes out;
   std::vector<Bytef> buf(1 << 16);
   int rc = Z_OK;
   while (rc != Z_STREAM_END) {
@@ -94,14 +83,11 @@ Content content_of(const Bytes& raw, const std::string& file) {
     if (rc != Z_OK && rc != Z_STREAM_END)
       throw NiftiError(file, "gzip", std::string("expected an intact gzip stream, found ") +
                                          (rc == Z_BUF_ERROR ? "it ends early (truncated)" : (z.msg ? z.msg : "an error")));
-    const std::size_t got = buf.size() - z.avail_out;
-    if (c.head.size() < kPeek)
-      c.head.insert(c.head.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(std::min(got, kPeek - c.head.size())));
-    c.size += got;
+    out.insert(out.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(buf.size() - z.avail_out));
   }
   if (z.avail_in != 0)
     throw NiftiError(file, "gzip", "expected one gzip member, found " + std::to_string(z.avail_in) + " bytes after it");
-  return c;
+  return out;
 }
 
 std::uint32_t bswap32(std::uint32_t v) {
@@ -246,16 +232,53 @@ void convert_data(const nifti_image& nim, int datatype, const anatomy::Grid3& g,
   }
 }
 
-/// The image bytes niftilib will read must all be there; extra bytes only warn.
-void check_data_size(const Content& c, double vox_offset, std::uint64_t need, const std::string& data_file,
-                     std::vector<std::string>& warnings) {
+/// The voxel bytes niftilib will read must all be there (it zero-fills a short file); extra
+/// bytes only warn. Returns the data section's offset.
+std::size_t check_data_size(const Bytes& c, double vox_offset, std::uint64_t need, const std::string& data_file,
+                            std::vector<std::string>& warnings) {
   const auto offset = static_cast<std::uint64_t>(vox_offset);
-  if (c.size < offset + need)
+  if (c.size() < offset + need)
     throw NiftiError(data_file, "data",
                      "expected " + std::to_string(need) + " bytes of voxels from byte " + std::to_string(offset) + ", found " +
-                         std::to_string(c.size > offset ? c.size - offset : 0) + " (truncated)");
-  if (c.size > offset + need)
-    warnings.push_back(data_file + ": data: " + std::to_string(c.size - offset - need) + " bytes after the voxels, ignored");
+                         std::to_string(c.size() > offset ? c.size() - offset : 0) + " (truncated)");
+  if (c.size() > offset + need)
+    warnings.push_back(data_file + ": data: " + std::to_string(c.size() - offset - need) + " bytes after the voxels, ignored");
+  return static_cast<std::size_t>(offset);
+}
+
+/// Floats are labels only if finite; niftilib would turn NaN and ±Inf into 0 (background)
+/// without a word, so they are looked for in the file's own bytes first.
+template <class F, class U>
+void check_finite(const std::uint8_t* p, std::size_t count, bool big_endian, const anatomy::Grid3& g, const std::string& file) {
+  for (std::size_t n = 0; n < count; ++n) {
+    U bits = 0;
+    for (std::size_t b = 0; b < sizeof(U); ++b)
+      bits |= static_cast<U>(static_cast<U>(p[n * sizeof(U) + b]) << (8 * (big_endian ? sizeof(U) - 1 - b : b)));
+    F v;
+    std::memcpy(&v, &bits, sizeof v);
+    if (!std::isfinite(v)) {
+      const std::size_t nx = static_cast<std::size_t>(g.dims[0]), ny = static_cast<std::size_t>(g.dims[1]);
+      throw NiftiError(file, "data", "expected labels: integers 0…65535, found " + std::string(std::isnan(v) ? "NaN" : "infinity") +
+                                         " at voxel (" + std::to_string(n % nx) + ", " + std::to_string(n / nx % ny) + ", " +
+                                         std::to_string(n / (nx * ny)) + ")");
+    }
+  }
+}
+
+/// niftilib's voxels (native order) must be the file's bytes: it finds the image file by name
+/// and takes x.nii's voxels when asked for x.nii.gz with both present.
+void check_same_voxels(const nifti_image& nim, const std::uint8_t* file_bytes, std::uint64_t need, int bytes_per_voxel,
+                       bool big_endian, const std::string& file) {
+  const auto* got = static_cast<const std::uint8_t*>(nim.data);
+  const auto w = static_cast<std::size_t>(bytes_per_voxel);
+  const bool swap = big_endian && w > 1;
+  for (std::size_t n = 0; n < need; ++n) {
+    const std::size_t src = swap ? (n / w) * w + (w - 1 - n % w) : n;
+    if (got[n] != file_bytes[src])
+      throw NiftiError(file, "data",
+                       "expected niftilib to deliver this file's voxels, found others from byte " + std::to_string(n) +
+                           " (is an x.nii beside an x.nii.gz, or an x.img beside an x.img.gz? niftilib picks by name)");
+  }
 }
 
 }  // namespace
@@ -263,8 +286,8 @@ void check_data_size(const Content& c, double vox_offset, std::uint64_t need, co
 NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   nifti_set_debug_level(0);
   const Bytes raw = detail::read_file_bytes(path);
-  const Content content = content_of(raw, path);
-  const Kind kind = kind_of(content.head, path);
+  const Bytes content = content_of(raw, path);
+  const Kind kind = kind_of(content, path);
   const detail::NiftiHeader h = library_header(path, kind);
   if (!kind.pair && !(h.vox_offset >= (kind.version == 1 ? 348 : 540) && std::floor(h.vox_offset) == h.vox_offset))
     throw NiftiError(path, "vox_offset", "expected a whole byte offset past the header, found " + std::to_string(h.vox_offset));
@@ -291,23 +314,25 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
     throw NiftiError(path, "header", std::string("expected niftilib to read this file, found it reading ") + nim->fname);
   const std::uint64_t need = layout.grid.voxels() * static_cast<std::uint64_t>(layout.bytes_per_voxel);
   std::uint64_t hash = fnv1a(raw);
-  if (!kind.pair) {
-    // niftilib looks for the voxels by name and takes x.nii before x.nii.gz: insist on this file.
-    if (std::strcmp(nim->iname, path.c_str()) != 0)
-      throw NiftiError(path, "data", std::string("expected the voxels from this file, found niftilib reading ") + nim->iname +
-                                         " (remove or rename the other file)");
-    check_data_size(content, h.vox_offset, need, path, out.warnings);
-  } else {
-    const std::string image = nim->iname;
-    const Bytes img = detail::read_file_bytes(image);
-    check_data_size(content_of(img, image), h.vox_offset, need, image, out.warnings);
+  Bytes image_content;  // a pair's .img (inflated)
+  std::string data_file = path;
+  if (kind.pair) {
+    data_file = nim->iname;
+    const Bytes img = detail::read_file_bytes(data_file);
+    image_content = content_of(img, data_file);
     hash = fnv1a(img, hash);
   }
+  const Bytes& data_bytes = kind.pair ? image_content : content;
+  const std::size_t offset = check_data_size(data_bytes, h.vox_offset, need, data_file, out.warnings);
+  const std::uint8_t* voxels = data_bytes.data() + offset;
+  if (h.datatype == 16) check_finite<float, std::uint32_t>(voxels, layout.grid.voxels(), kind.big_endian, layout.grid, data_file);
+  if (h.datatype == 64) check_finite<double, std::uint64_t>(voxels, layout.grid.voxels(), kind.big_endian, layout.grid, data_file);
   if (nim->nx != layout.dims[0] || nim->ny != layout.dims[1] || nim->nz != layout.dims[2] || nim->datatype != h.datatype ||
       nim->nbyper != layout.bytes_per_voxel)
     throw NiftiError(path, "header", "expected niftilib to see the dimensions and datatype checked, found others");
   if (nifti_image_load(nim.get()) < 0 || !nim->data)
     throw NiftiError(path, "data", "expected niftilib to read " + std::to_string(need) + " bytes of voxels, found it failed");
+  check_same_voxels(*nim, voxels, need, layout.bytes_per_voxel, kind.big_endian, data_file);
 
   out.volume.grid = layout.grid;
   out.volume.layers = 1;

@@ -8,8 +8,11 @@
 // qform/sform rule with `nifti_xform` = auto | sform | qform. Then nifti_image_read reads the
 // data (one call for both versions). Geometry: p_LPS = F (M n + q) in mm, F = diag(−1, −1, 1).
 // Every refusal throws NiftiError "FILE: FIELD: expected …, found …" and returns nothing.
-// niftilib's own messages are silenced (nifti_set_debug_level(0)); where it would quietly
-// zero-fill a short file or take the voxels of x.nii for x.nii.gz, the reader refuses instead.
+// niftilib's own messages are silenced (nifti_set_debug_level(0)). Where niftilib 3.0.1 would
+// quietly change the labels the reader refuses instead: a short file (zero-filled), NaN or ±Inf
+// floats (set to 0), and x.nii beside x.nii.gz (it reads x.nii's voxels under x.nii.gz's header,
+// even reporting x.nii.gz as the image file): niftilib's voxels are compared byte for byte with
+// the file's own.
 //
 // Writing (tests now, pcnl-phantom later): NIfTI-1 `.nii` / `.nii.gz` through niftilib
 // (nifti_make_new_nim; sform = qform, both codes 1 SCANNER_ANAT; the qform from the quatern
