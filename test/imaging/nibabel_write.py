@@ -4,7 +4,7 @@ here from the angles (not from pcnl): 37 × 41 × 29 voxels, spacing (0.7, 0.9, 
 R_z(20°)·R_x(−35°), origin (−120.25, 33.5, 17.75) LPS, value i + 37 j + 37·41 k, uint16.
 NIfTI stores RAS, so the affine is F·[A o] with F = diag(−1, −1, 1).
 
-usage: nibabel_write.py MODE PATH, MODE one of
+usage: nibabel_write.py MODE PATH [MODE PATH …], MODE one of
   sform   NIfTI-1, sform code 1; qform code 0 (its fields hold a shifted affine: must be ignored)
   qform   NIfTI-1, qform code 1; sform code 0 (its rows hold a shifted affine: must be ignored)
   big     NIfTI-1, big-endian >u2, both forms, codes 1
@@ -14,7 +14,6 @@ import sys
 import nibabel as nib
 import numpy as np
 
-mode, path = sys.argv[1], sys.argv[2]
 z, x = np.radians(20.0), np.radians(-35.0)
 rz = np.array([[np.cos(z), -np.sin(z), 0], [np.sin(z), np.cos(z), 0], [0, 0, 1]])
 rx = np.array([[1, 0, 0], [0, np.cos(x), -np.sin(x)], [0, np.sin(x), np.cos(x)]])
@@ -30,19 +29,25 @@ shifted[:3, 3] += [5.0, -7.0, 3.0]
 i, j, k = np.indices((37, 41, 29))
 data = (i + 37 * j + 37 * 41 * k).astype(np.uint16)
 
-# The header is built first and the image made with affine None, so nibabel keeps these forms
-# (an image affine would make it rewrite them on save).
-hdr = nib.Nifti2Header() if mode == "nifti2" else nib.Nifti1Header(endianness=">" if mode == "big" else "<")
-hdr.set_data_dtype(">u2" if mode == "big" else np.uint16)
-hdr.set_xyzt_units("mm")
-if mode == "sform":
-    hdr.set_sform(affine, code=1)
-    hdr.set_qform(shifted, code=0)
-elif mode == "qform":
-    hdr.set_qform(affine, code=1)
-    hdr.set_sform(shifted, code=0)
-else:
-    hdr.set_sform(affine, code=1)
-    hdr.set_qform(affine, code=1)
-img = (nib.Nifti2Image if mode == "nifti2" else nib.Nifti1Image)(data, None, header=hdr)
-nib.save(img, path)
+
+def write(mode, path):
+    # The header is built first and the image made with affine None, so nibabel keeps these forms
+    # (an image affine would make it rewrite them on save).
+    hdr = nib.Nifti2Header() if mode == "nifti2" else nib.Nifti1Header(endianness=">" if mode == "big" else "<")
+    hdr.set_data_dtype(">u2" if mode == "big" else np.uint16)
+    hdr.set_xyzt_units("mm")
+    if mode == "sform":
+        hdr.set_sform(affine, code=1)
+        hdr.set_qform(shifted, code=0)
+    elif mode == "qform":
+        hdr.set_qform(affine, code=1)
+        hdr.set_sform(shifted, code=0)
+    else:
+        hdr.set_sform(affine, code=1)
+        hdr.set_qform(affine, code=1)
+    img = (nib.Nifti2Image if mode == "nifti2" else nib.Nifti1Image)(data, None, header=hdr)
+    nib.save(img, path)
+
+
+for m, p in zip(sys.argv[1::2], sys.argv[2::2]):
+    write(m, p)

@@ -302,6 +302,15 @@ TEST_F(NiftiRows, GivenMetresMicrometresOrUnknownUnits_WhenRead_ThenTheGridIsInM
   }
 }
 
+TEST_F(NiftiRows, GivenBytesAfterTheVoxels_WhenRead_ThenAcceptedWithAWarning) {
+  small_raw().write(path("tail.nii"));
+  std::ofstream(path("tail.nii"), std::ios::binary | std::ios::app) << "xyz";
+  const NiftiImage img = read_nifti(path("tail.nii"));
+  EXPECT_EQ(img.volume.at(3, 2, 1), 23);
+  ASSERT_EQ(img.warnings.size(), 1u);  // no units warning: the base file says mm
+  EXPECT_NE(img.warnings[0].find("3 bytes after the voxels"), std::string::npos) << img.warnings[0];
+}
+
 TEST_F(NiftiRows, GivenTheXformNames_WhenParsed_ThenTheThreeChoicesAndARefusal) {
   EXPECT_EQ(parse_nifti_xform("auto"), NiftiXform::automatic);
   EXPECT_EQ(parse_nifti_xform("sform"), NiftiXform::sform);
@@ -343,25 +352,31 @@ struct NibabelView {
   std::string json;
 };
 
-NibabelView nibabel_read(const std::string& file) {
-  const auto run = pcnl::testing::run_shell("/usr/bin/python3 " + pcnl::testing::repo_path("test/imaging/nibabel_read.py") +
-                                            " " + file);
+/// nibabel's view of each file (one python start for all: it is the slow part).
+std::vector<NibabelView> nibabel_read(const std::vector<std::string>& files) {
+  std::string cmd = "/usr/bin/python3 " + pcnl::testing::repo_path("test/imaging/nibabel_read.py");
+  for (const auto& f : files) cmd += " " + f;
+  const auto run = pcnl::testing::run_shell(cmd);
   EXPECT_EQ(run.status, 0) << run.out;
-  NibabelView v;
-  v.json = run.out;
-  const auto at = run.out.find("\"affine\": ");
-  const auto end = run.out.find("]]", at);
-  if (at == std::string::npos || end == std::string::npos) {
-    ADD_FAILURE() << run.out;
-    return v;
+  std::vector<NibabelView> views;
+  std::istringstream lines(run.out);
+  for (std::string line; std::getline(lines, line);) {
+    NibabelView v;
+    v.json = line;
+    const auto at = line.find("\"affine\": ");
+    const auto end = line.find("]]", at);
+    if (at == std::string::npos || end == std::string::npos) continue;
+    std::string numbers = line.substr(at + 10, end - at - 10);
+    for (char& ch : numbers)
+      if (ch == '[' || ch == ']' || ch == ',') ch = ' ';
+    std::istringstream in(numbers);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) in >> v.affine(r, c);
+    views.push_back(v);
   }
-  std::string numbers = run.out.substr(at + 10, end - at - 10);
-  for (char& ch : numbers)
-    if (ch == '[' || ch == ']' || ch == ',') ch = ' ';
-  std::istringstream in(numbers);
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) in >> v.affine(r, c);
-  return v;
+  EXPECT_EQ(views.size(), files.size()) << run.out;
+  views.resize(files.size());
+  return views;
 }
 
 /// nibabel's affine mapped to LPS by F, as a grid of the oblique volume's size.
@@ -381,15 +396,21 @@ TEST_F(NiftiNibabel, GivenOurFiles_WhenNibabelReadsThem_ThenItsAffineMappedByFAn
     int version;
     double tol;
   } cases[] = {{"ours1.nii", 1, 1e-4}, {"ours1.nii.gz", 1, 1e-4}, {"ours2.nii", 2, 1e-9}};
+  std::vector<std::string> files;
   for (const auto& c : cases) {
     write_nifti(oblique_volume(), path(c.name), {.version = c.version});
-    const NibabelView nb = nibabel_read(path(c.name));
+    files.push_back(path(c.name));
+  }
+  const std::vector<NibabelView> views = nibabel_read(files);
+  for (std::size_t n = 0; n < files.size(); ++n) {
+    const auto& c = cases[n];
+    const NibabelView& nb = views[n];
     EXPECT_NE(nb.json.find("\"values_ok\": true"), std::string::npos) << nb.json;
     EXPECT_NE(nb.json.find("\"version\": " + std::to_string(c.version)), std::string::npos) << nb.json;
     EXPECT_NE(nb.json.find("\"sform_code\": 1, \"qform_code\": 1"), std::string::npos) << nb.json;
     EXPECT_LE(voxel_error(lps_of(nb.affine), oblique_grid()), c.tol) << c.name;
     // And nibabel's view equals ours voxel by voxel (the same file, two readers).
-    EXPECT_LE(voxel_error(lps_of(nb.affine), read_nifti(path(c.name)).volume.grid), c.tol) << c.name;
+    EXPECT_LE(voxel_error(lps_of(nb.affine), read_nifti(files[n]).volume.grid), c.tol) << c.name;
   }
 }
 
@@ -401,14 +422,13 @@ TEST_F(NiftiNibabel, GivenNibabelsFiles_WhenRead_ThenTheObliqueVolume) {
     bool qform_used, big_endian;
   } cases[] = {{"sform", 1e-4, false, false}, {"qform", 1e-4, true, false}, {"big", 1e-4, false, true},
                {"nifti2", 1e-9, false, false}};
+  std::string cmd = "/usr/bin/python3 " + pcnl::testing::repo_path("test/imaging/nibabel_write.py");
+  for (const auto& c : cases) cmd += std::string(" ") + c.mode + " " + path(std::string("nb_") + c.mode + ".nii");
+  const auto run = pcnl::testing::run_shell(cmd);
+  ASSERT_EQ(run.status, 0) << run.out;
   for (const auto& c : cases) {
-    const std::string file = path(std::string("nb_") + c.mode + ".nii");
-    const auto run = pcnl::testing::run_shell("/usr/bin/python3 " +
-                                              pcnl::testing::repo_path("test/imaging/nibabel_write.py") + " " + c.mode +
-                                              " " + file);
-    ASSERT_EQ(run.status, 0) << run.out;
-    const NiftiImage img = read_nifti(file);
     SCOPED_TRACE(c.mode);
+    const NiftiImage img = read_nifti(path(std::string("nb_") + c.mode + ".nii"));
     expect_oblique(img, c.tol);
     EXPECT_EQ(img.qform_used, c.qform_used);
     EXPECT_EQ(img.big_endian, c.big_endian);
