@@ -81,7 +81,7 @@ RawNifti oblique_raw(int version) {
 }
 
 TEST_F(NiftiFrames, GivenTheObliqueVolumeWrittenAsNifti1_WhenRead_ThenEveryVoxelIsAtOPlusAnWithin1e4mm) {
-  for (const char* name : {"oblique.nii", "oblique.nii.gz"}) {
+  for (const char* name : {"oblique.nii", "oblique_gz.nii.gz"}) {
     const std::uint64_t written = write_nifti(oblique_volume(), path(name));
     const NiftiImage img = read_nifti(path(name));
     expect_oblique(img, 1e-4);
@@ -395,7 +395,7 @@ TEST_F(NiftiNibabel, GivenOurFiles_WhenNibabelReadsThem_ThenItsAffineMappedByFAn
     const char* name;
     int version;
     double tol;
-  } cases[] = {{"ours1.nii", 1, 1e-4}, {"ours1.nii.gz", 1, 1e-4}, {"ours2.nii", 2, 1e-9}};
+  } cases[] = {{"ours1.nii", 1, 1e-4}, {"ours1_gz.nii.gz", 1, 1e-4}, {"ours2.nii", 2, 1e-9}};
   std::vector<std::string> files;
   for (const auto& c : cases) {
     write_nifti(oblique_volume(), path(c.name), {.version = c.version});

@@ -239,6 +239,20 @@ TEST_F(NiftiRefusal, GivenXniiBesideXniigz_WhenXniigzIsRead_ThenRefusedRatherTha
   EXPECT_EQ(read_nifti(path("x.nii")).volume.at(0, 0, 0), 9);
 }
 
+TEST_F(NiftiRefusal, GivenXimgBesideXimggz_WhenTheHeaderIsRead_ThenRefusedNamingBoth) {
+  RawNifti r = small_raw();
+  r.pair = true;
+  r.write(path("y.hdr"));
+  RawNifti::save(path("y.img.gz"), r.data);
+  try {
+    (void)read_nifti(path("y.hdr"));
+    ADD_FAILURE() << "accepted";
+  } catch (const NiftiError& e) {
+    EXPECT_EQ(e.field(), "data");
+    EXPECT_NE(std::string(e.what()).find("y.img.gz"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(NiftiRefusal, GivenAMissingFile_WhenRead_ThenRefusedNamingTheFile) {
   try {
     (void)read_nifti(path("absent.nii"));

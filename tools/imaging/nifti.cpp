@@ -3,6 +3,7 @@
 #include "tools/imaging/nifti.hpp"
 
 #include <nifti2_io.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -281,6 +282,30 @@ void check_same_voxels(const nifti_image& nim, const std::uint8_t* file_bytes, s
   }
 }
 
+/// niftilib finds voxels by trying names (x.nii before x.nii.gz, x.img before x.img.gz): with
+/// both present it would mix two files. Refused by name here; check_same_voxels is the net.
+void check_no_sibling(const std::string& path, bool pair) {
+  const auto ends = [&](const char* suffix) {
+    const std::size_t n = std::strlen(suffix);
+    return path.size() > n && path.compare(path.size() - n, n, suffix) == 0;
+  };
+  std::string a, b;
+  if (!pair && ends(".nii.gz")) {
+    a = path;
+    b = path.substr(0, path.size() - 3);
+  } else if (pair && (ends(".hdr") || ends(".hdr.gz"))) {
+    const std::string stem = path.substr(0, path.size() - (ends(".gz") ? 7 : 4));
+    a = stem + ".img";
+    b = stem + ".img.gz";
+    if (::access(a.c_str(), F_OK) != 0) return;
+  } else {
+    return;
+  }
+  if (::access(b.c_str(), F_OK) == 0)
+    throw NiftiError(path, "data", "expected one image file, found both " + a + " and " + b +
+                                       " (niftilib would take the voxels of " + (pair ? a : b) + "): remove or rename one");
+}
+
 }  // namespace
 
 NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
@@ -307,6 +332,7 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   out.mm_per_unit = layout.mm_per_unit;
   out.warnings = std::move(layout.warnings);
 
+  check_no_sibling(path, kind.pair);
   NimPtr nim(nifti_image_read(path.c_str(), 0));
   if (!nim || !nim->iname || !nim->fname)
     throw NiftiError(path, "header", "expected niftilib to read it, found it refused the file");
