@@ -44,6 +44,11 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw NiftiError(path, "file", std::string("expected a readable file, found: ") + std::strerror(errno));
   std::vector<std::uint8_t> bytes;
+  if (std::fseek(f, 0, SEEK_END) == 0) {
+    const long size = std::ftell(f);
+    if (size > 0) bytes.reserve(static_cast<std::size_t>(size));
+    std::rewind(f);
+  }
   std::uint8_t buf[1 << 16];
   std::size_t got;
   while ((got = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + got);
@@ -65,10 +70,9 @@ std::uint64_t fnv1a(const Bytes& b, std::uint64_t h = config::kFnv1aOffset) {
 
 bool is_gzip(const Bytes& b) { return b.size() >= 2 && b[0] == 0x1f && b[1] == 0x8b; }
 
-/// What niftilib will read: the file's bytes, or their inflation (one gzip member, trailer
-/// checked). Kept whole: the data section is checked against what niftilib delivers.
-Bytes content_of(const Bytes& raw, const std::string& file) {
-  if (!is_gzip(raw)) return raw;
+/// What niftilib will read of a gzip file: the inflation (one gzip member, trailer checked),
+/// kept whole: the data section is checked against what niftilib delivers.
+Bytes inflate_all(const Bytes& raw, const std::string& file) {
   z_stream z{};
   if (inflateInit2(&z, 15 + 16) != Z_OK) throw NiftiError(file, "gzip", "expected zlib to start, found it did not");
   std::unique_ptr<z_stream, int (*)(z_stream*)> guard(&z, inflateEnd);
@@ -273,6 +277,7 @@ void check_same_voxels(const nifti_image& nim, const std::uint8_t* file_bytes, s
   const auto* got = static_cast<const std::uint8_t*>(nim.data);
   const auto w = static_cast<std::size_t>(bytes_per_voxel);
   const bool swap = big_endian && w > 1;
+  if (!swap && std::memcmp(got, file_bytes, need) == 0) return;
   for (std::size_t n = 0; n < need; ++n) {
     const std::size_t src = swap ? (n / w) * w + (w - 1 - n % w) : n;
     if (got[n] != file_bytes[src])
@@ -311,7 +316,8 @@ void check_no_sibling(const std::string& path, bool pair) {
 NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   nifti_set_debug_level(0);
   const Bytes raw = detail::read_file_bytes(path);
-  const Bytes content = content_of(raw, path);
+  const Bytes inflated = is_gzip(raw) ? inflate_all(raw, path) : Bytes();
+  const Bytes& content = is_gzip(raw) ? inflated : raw;
   const Kind kind = kind_of(content, path);
   const detail::NiftiHeader h = library_header(path, kind);
   if (!kind.pair && !(h.vox_offset >= (kind.version == 1 ? 348 : 540) && std::floor(h.vox_offset) == h.vox_offset))
@@ -344,9 +350,9 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   std::string data_file = path;
   if (kind.pair) {
     data_file = nim->iname;
-    const Bytes img = detail::read_file_bytes(data_file);
-    image_content = content_of(img, data_file);
+    Bytes img = detail::read_file_bytes(data_file);
     hash = fnv1a(img, hash);
+    image_content = is_gzip(img) ? inflate_all(img, data_file) : std::move(img);
   }
   const Bytes& data_bytes = kind.pair ? image_content : content;
   const std::size_t offset = check_data_size(data_bytes, h.vox_offset, need, data_file, out.warnings);
