@@ -198,6 +198,14 @@ TEST_F(NiftiRefusal, GivenAChosenFormThatIsAbsent_WhenRead_ThenRefusedNamingItsC
   expect_refused(r, "nos.nii", "sform_code", NiftiXform::sform);
 }
 
+TEST_F(NiftiRefusal, GivenVoxelsInsideTheHeader_WhenRead_ThenRefusedNamingVoxOffset) {
+  RawNifti r = small_raw();
+  r.vox_offset = 100;
+  expect_refused(r, "offset.nii", "vox_offset");
+  r.vox_offset = 352.5;
+  expect_refused(r, "half.nii", "vox_offset");
+}
+
 TEST_F(NiftiRefusal, GivenAShortFile_WhenRead_ThenRefusedNamingTheData) {
   // niftilib alone zero-fills missing voxels with a warning on stderr.
   RawNifti r = small_raw();

@@ -311,21 +311,15 @@ void check_no_sibling(const std::string& path, bool pair) {
                                        " (niftilib would take the voxels of " + (pair ? a : b) + "): remove or rename one");
 }
 
-}  // namespace
+void check_vox_offset(const detail::NiftiHeader& h, const Kind& kind, const std::string& path) {
+  const double least = kind.pair ? 0 : (kind.version == 1 ? 348 : 540);
+  if (!(h.vox_offset >= least && std::floor(h.vox_offset) == h.vox_offset))
+    throw NiftiError(path, "vox_offset",
+                     "expected a whole byte offset ≥ " + std::to_string(static_cast<int>(least)) +
+                         (kind.pair ? "" : " (past the header)") + ", found " + std::to_string(h.vox_offset));
+}
 
-NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
-  nifti_set_debug_level(0);
-  const Bytes raw = detail::read_file_bytes(path);
-  const Bytes inflated = is_gzip(raw) ? inflate_all(raw, path) : Bytes();
-  const Bytes& content = is_gzip(raw) ? inflated : raw;
-  const Kind kind = kind_of(content, path);
-  const detail::NiftiHeader h = library_header(path, kind);
-  if (!kind.pair && !(h.vox_offset >= (kind.version == 1 ? 348 : 540) && std::floor(h.vox_offset) == h.vox_offset))
-    throw NiftiError(path, "vox_offset", "expected a whole byte offset past the header, found " + std::to_string(h.vox_offset));
-  if (kind.pair && !(h.vox_offset >= 0 && std::floor(h.vox_offset) == h.vox_offset))
-    throw NiftiError(path, "vox_offset", "expected a whole byte offset ≥ 0, found " + std::to_string(h.vox_offset));
-  detail::NiftiLayout layout = detail::check_nifti_header(h, xform, path);
-
+NiftiImage summary_of(const Kind& kind, const detail::NiftiHeader& h, detail::NiftiLayout& layout) {
   NiftiImage out;
   out.version = kind.version;
   out.pair = kind.pair;
@@ -337,13 +331,35 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   out.disagreement_mm = layout.disagreement_mm;
   out.mm_per_unit = layout.mm_per_unit;
   out.warnings = std::move(layout.warnings);
+  return out;
+}
 
+/// niftilib's image of `path`, header only, after the sibling check.
+NimPtr open_image(const std::string& path, const Kind& kind) {
   check_no_sibling(path, kind.pair);
   NimPtr nim(nifti_image_read(path.c_str(), 0));
   if (!nim || !nim->iname || !nim->fname)
     throw NiftiError(path, "header", "expected niftilib to read it, found it refused the file");
   if (std::strcmp(nim->fname, path.c_str()) != 0)
     throw NiftiError(path, "header", std::string("expected niftilib to read this file, found it reading ") + nim->fname);
+  return nim;
+}
+
+}  // namespace
+
+NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
+  nifti_set_debug_level(0);
+  const Bytes raw = detail::read_file_bytes(path);
+  const Bytes inflated = is_gzip(raw) ? inflate_all(raw, path) : Bytes();
+  const Bytes& content = is_gzip(raw) ? inflated : raw;
+  const Kind kind = kind_of(content, path);
+  const detail::NiftiHeader h = library_header(path, kind);
+  check_vox_offset(h, kind, path);
+  detail::NiftiLayout layout = detail::check_nifti_header(h, xform, path);
+  NiftiImage out = summary_of(kind, h, layout);
+
+  // The data: every byte present, floats finite, then niftilib's read checked against the file.
+  NimPtr nim = open_image(path, kind);
   const std::uint64_t need = layout.grid.voxels() * static_cast<std::uint64_t>(layout.bytes_per_voxel);
   std::uint64_t hash = fnv1a(raw);
   Bytes image_content;  // a pair's .img (inflated)
@@ -355,8 +371,7 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
     image_content = is_gzip(img) ? inflate_all(img, data_file) : std::move(img);
   }
   const Bytes& data_bytes = kind.pair ? image_content : content;
-  const std::size_t offset = check_data_size(data_bytes, h.vox_offset, need, data_file, out.warnings);
-  const std::uint8_t* voxels = data_bytes.data() + offset;
+  const std::uint8_t* voxels = data_bytes.data() + check_data_size(data_bytes, h.vox_offset, need, data_file, out.warnings);
   if (h.datatype == 16) check_finite<float, std::uint32_t>(voxels, layout.grid.voxels(), kind.big_endian, layout.grid, data_file);
   if (h.datatype == 64) check_finite<double, std::uint64_t>(voxels, layout.grid.voxels(), kind.big_endian, layout.grid, data_file);
   if (nim->nx != layout.dims[0] || nim->ny != layout.dims[1] || nim->nz != layout.dims[2] || nim->datatype != h.datatype ||
@@ -370,7 +385,7 @@ NiftiImage read_nifti(const std::string& path, NiftiXform xform) {
   out.volume.layers = 1;
   out.volume.source = path;
   out.volume.fnv1a = hash;
-  convert_data(*nim, h.datatype, layout.grid, path, out.volume.values);
+  convert_data(*nim, h.datatype, layout.grid, data_file, out.volume.values);
   return out;
 }
 
