@@ -216,6 +216,18 @@ TEST_F(NiftiFrames, GivenALeftHandedGridAsAQformWithQfacMinusOne_WhenRead_ThenIt
   expect_oblique(read_nifti(path("left.nii")), 1e-9, left);
 }
 
+TEST_F(NiftiWrite, GivenALeftHandedGrid_WhenWrittenAndRead_ThenNiftilibsQfacMinusOneRoundTrips) {
+  LabelVolume v = oblique_volume();
+  v.grid.axes.col(2) *= -1;
+  for (int version : {1, 2}) {
+    write_nifti(v, path("left" + std::to_string(version) + ".nii"), {.version = version});
+    for (NiftiXform x : {NiftiXform::automatic, NiftiXform::qform}) {
+      const NiftiImage img = read_nifti(path("left" + std::to_string(version) + ".nii"), x);
+      expect_oblique(img, version == 1 ? 1e-4 : 1e-9, v.grid);
+    }
+  }
+}
+
 TEST_F(NiftiRows, GivenQfacZero_WhenRead_ThenReadAsOne) {
   RawNifti r = oblique_raw(2);
   r.set_qform(oblique_grid());

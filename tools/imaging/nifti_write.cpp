@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -130,9 +131,14 @@ void write_nifti2(nifti_image& nim, const std::string& tmp, bool gz, const std::
   gzFile f = gzopen(tmp.c_str(), gz ? "wb6" : "wbT");
   if (!f) refuse(path, std::string("expected to create ") + tmp + ", found: " + std::strerror(errno));
   const char extender[4] = {0, 0, 0, 0};
-  const auto bytes = static_cast<unsigned>(nim.nvox * nim.nbyper);
-  const bool ok = gzwrite(f, &hdr, sizeof hdr) == static_cast<int>(sizeof hdr) && gzwrite(f, extender, 4) == 4 &&
-                  gzwrite(f, nim.data, bytes) == static_cast<int>(bytes);
+  bool ok = gzwrite(f, &hdr, sizeof hdr) == static_cast<int>(sizeof hdr) && gzwrite(f, extender, 4) == 4;
+  const auto* data = static_cast<const char*>(nim.data);
+  const auto total = static_cast<std::size_t>(nim.nvox) * static_cast<std::size_t>(nim.nbyper);
+  for (std::size_t at = 0; ok && at < total;) {  // gzwrite takes an unsigned count: 1 GiB at a time
+    const auto n = static_cast<unsigned>(std::min<std::size_t>(total - at, std::size_t{1} << 30));
+    ok = gzwrite(f, data + at, n) == static_cast<int>(n);
+    at += n;
+  }
   if (gzclose(f) != Z_OK || !ok) refuse(path, "expected to write " + tmp + ", found a write error");
 }
 
