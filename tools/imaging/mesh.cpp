@@ -14,6 +14,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include <Eigen/Geometry>
+
 #include "src/config/fnv1a.hpp"
 
 namespace pcnl::imaging {
