@@ -474,6 +474,16 @@ TEST(Rasterize, GIVEN_meshes_with_every_vertex_on_a_node_row_WHEN_rasterised_THE
     return std::fabs(p[0] - 10.3) + std::fabs(p[1] - 10.0) + std::fabs(p[2] - 9.0) < 6;
   });
   EXPECT_GT(n, 200u);
+  // Centred on a node: 4·6² + 2 nodes lie on its oblique faces, decided by the perturbation
+  // n + (ε³, ε, ε²) — evaluated here with ε = 10⁻³ (exact enough for coefficients ±1).
+  Mesh on = octa;
+  for (Vec3& p : on.vertices) p = g.to_lps(g.to_index(p) - Vec3(0.3, 0, 0));
+  std::size_t on_surface = 0;
+  expect_mask(on, g, [&](const Index3& p) {
+    on_surface += std::abs(p[0] - 10) + std::abs(p[1] - 10) + std::abs(p[2] - 9) == 6;
+    return std::fabs(p[0] - 10.0 + 1e-9) + std::fabs(p[1] - 10.0 + 1e-3) + std::fabs(p[2] - 9.0 + 1e-6) < 6;
+  });
+  EXPECT_EQ(on_surface, 4u * 6u * 6u + 2u);
   // A non-convex union of 2 × 2 × 2-node cells, i faces at x.3, j and k faces on node planes.
   const Vec3 size(2, 2, 2), off(4.3, 5, 6);
   const auto in_cells = [&](const Index3& p) {
