@@ -22,7 +22,7 @@ DEB_PACKAGES := g++ make pkg-config \
   libeigen3-dev libtomlplusplus-dev libccd-dev libftdi1-dev \
   libgtest-dev libgmock-dev libbenchmark-dev liborocos-kdl-dev \
   libreadline-dev python3-matplotlib \
-  zlib1g-dev libnifti2-dev python3-nibabel python3-scipy
+  zlib1g-dev libnifti2-dev python3-nibabel python3-scipy teem-apps
 PKG_CONFIG := pkg-config
 
 # ---------------------------------------------------------------------------- cross build
