@@ -198,6 +198,17 @@ TEST(NrrdData, GivenGzipDataTruncatedWithTrailingBytesOrABadCrcWhenReadThenEachI
   EXPECT_NE(refusal(dir + "/longer.nrrd").find("found more"), std::string::npos) << refusal(dir + "/longer.nrrd");
 }
 
+TEST(NrrdData, GivenAHeaderClaimingTwoGigabytesOverAFewGzipBytesWhenReadThenItIsRefusedAsTruncated) {
+  const std::string dir = fresh_dir("claim");
+  const auto d = small_data();
+  auto lines = replaced(replaced(replaced(small_header(), "encoding:", "encoding: gzip"), "sizes:", "sizes: 1000 1000 1000"),
+                        "type:", "type: ushort");
+  lines.push_back("endian: little");
+  put_file(dir + "/claim.nrrd", joined(lines), gzip(d.data(), d.size()));
+  const std::string msg = refusal(dir + "/claim.nrrd");
+  EXPECT_NE(msg.find(": data: expected 2000000000 bytes after inflation, found 24"), std::string::npos) << msg;
+}
+
 TEST(NrrdData, GivenADetachedGzipFileThatIsDamagedWhenReadThenTheMessageNamesTheDataFile) {
   const std::string dir = fresh_dir("nhdrgz");
   const auto d = small_data();

@@ -1,6 +1,6 @@
 #include "tools/imaging/gzip.hpp"
 
-#include <limits>
+#include <algorithm>
 #include <string>
 
 #include <zlib.h>
@@ -38,7 +38,10 @@ std::vector<std::uint8_t> gunzip(const std::uint8_t* data, std::size_t size, std
   Inflater inf;
   z_stream& z = inf.z();
   // One spare byte: a stream longer than expected fills it and is refused without inflating on.
-  std::vector<std::uint8_t> out(expected + 1);
+  // The buffer grows as the stream delivers (a header claiming gigabytes over a few compressed
+  // bytes costs nothing before it is refused).
+  const std::size_t limit = expected + 1;
+  std::vector<std::uint8_t> out(std::min(limit, std::max<std::size_t>(std::size_t{1} << 16, 4 * size)));
   std::size_t in_done = 0, out_done = 0;
   int rc = Z_OK;
   while (rc != Z_STREAM_END) {
@@ -47,6 +50,7 @@ std::vector<std::uint8_t> gunzip(const std::uint8_t* data, std::size_t size, std
       z.avail_in = chunk(size - in_done);
       in_done += z.avail_in;
     }
+    if (out_done == out.size()) out.resize(std::min(limit, 2 * out.size()));
     z.next_out = out.data() + out_done;
     z.avail_out = chunk(out.size() - out_done);
     const uInt before = z.avail_out;
