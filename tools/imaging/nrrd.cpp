@@ -11,7 +11,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <set>
 
 #include "src/config/fnv1a.hpp"
@@ -36,8 +35,13 @@ std::vector<std::uint8_t> read_bytes(const std::string& path, const std::string&
   std::ifstream in(path, std::ios::binary);
   const std::string which = path == file ? std::string() : " " + path;
   if (!in) throw NrrdError(file, field, "cannot open" + which + ": " + std::strerror(errno));
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw NrrdError(file, field, "read error" + which);
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.seekg(0, std::ios::beg);
+  if (size < 0) throw NrrdError(file, field, "cannot tell the size of" + which);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  in.read(reinterpret_cast<char*>(bytes.data()), size);
+  if (in.gcount() != size) throw NrrdError(file, field, "read error" + which);
   return bytes;
 }
 
@@ -313,10 +317,17 @@ DataLayout layout(const NrrdHeader& h, const std::string& file, const SampleType
   return d;
 }
 
-std::vector<std::uint8_t> data_bytes(const std::vector<std::uint8_t>& header_file, const NrrdHeader& h,
-                                     const std::string& file, const DataLayout& d, std::size_t expected,
-                                     std::uint64_t& hash) {
-  std::vector<std::uint8_t> detached;
+// The samples' bytes: in `held` when inflated or detached, else pointing into the header file.
+struct Samples {
+  std::vector<std::uint8_t> held;
+  const std::uint8_t* p = nullptr;
+  std::size_t n = 0;
+};
+
+Samples data_bytes(const std::vector<std::uint8_t>& header_file, const NrrdHeader& h, const std::string& file,
+                   const DataLayout& d, std::size_t expected, std::uint64_t& hash) {
+  Samples out;
+  std::vector<std::uint8_t>& detached = out.held;
   const std::uint8_t* p = header_file.data() + h.data_offset;
   std::size_t n = header_file.size() - h.data_offset;
   std::string where = "data";
@@ -331,7 +342,10 @@ std::vector<std::uint8_t> data_bytes(const std::vector<std::uint8_t>& header_fil
   }
   if (d.gzip) {
     try {
-      return gunzip(p, n, expected);
+      out.held = gunzip(p, n, expected);
+      out.p = out.held.data();
+      out.n = out.held.size();
+      return out;
     } catch (const GzipError& e) {
       throw NrrdError(file, where, e.what());
     }
@@ -343,7 +357,9 @@ std::vector<std::uint8_t> data_bytes(const std::vector<std::uint8_t>& header_fil
   if (n != expected)
     throw NrrdError(file, where,
                     format_text("expected %zu bytes, found %zu (%s)", expected, n, n < expected ? "truncated" : "trailing bytes"));
-  return {p, p + n};
+  out.p = p;
+  out.n = n;
+  return out;
 }
 
 std::string element_at(const anatomy::Grid3& g, int layers, std::size_t e) {
@@ -372,10 +388,10 @@ T load(const std::uint8_t* p, bool swap) {
 }
 
 template <class T>
-void convert(const std::vector<std::uint8_t>& raw, bool swap, anatomy::LabelVolume& v, const std::string& file) {
-  v.values.resize(raw.size() / sizeof(T));
+void convert(const Samples& raw, bool swap, anatomy::LabelVolume& v, const std::string& file) {
+  v.values.resize(raw.n / sizeof(T));
   for (std::size_t e = 0; e < v.values.size(); ++e) {
-    const T x = load<T>(raw.data() + e * sizeof(T), swap);
+    const T x = load<T>(raw.p + e * sizeof(T), swap);
     if constexpr (std::is_floating_point_v<T>) {
       if (!(x >= 0 && x <= 65535 && std::floor(x) == x))
         throw NrrdError(file, "type",
@@ -389,7 +405,7 @@ void convert(const std::vector<std::uint8_t>& raw, bool swap, anatomy::LabelVolu
   }
 }
 
-void to_labels(const std::vector<std::uint8_t>& raw, const SampleType& t, bool big, anatomy::LabelVolume& v,
+void to_labels(const Samples& raw, const SampleType& t, bool big, anatomy::LabelVolume& v,
                const std::string& file) {
   const bool swap = big != (std::endian::native == std::endian::big) && t.bytes > 1;
   if (t.is_float) {
@@ -438,7 +454,7 @@ NrrdImage read_nrrd(const std::string& path) {
   const DataLayout d = layout(h, path, type);
   std::uint64_t hash = config::fnv1a64(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
   const std::size_t samples = v.grid.voxels() * static_cast<std::size_t>(v.layers);
-  const std::vector<std::uint8_t> raw = data_bytes(bytes, h, path, d, samples * static_cast<std::size_t>(type.bytes), hash);
+  const Samples raw = data_bytes(bytes, h, path, d, samples * static_cast<std::size_t>(type.bytes), hash);
   to_labels(raw, type, d.big_endian, v, path);
   v.source = path;
   v.fnv1a = hash;
