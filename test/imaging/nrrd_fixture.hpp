@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "test/support/process.hpp"
 #include "tools/imaging/nrrd.hpp"
 
 namespace pcnl::imaging::testing {
@@ -85,6 +86,9 @@ inline std::string refusal(const std::string& path) {
   }
   return "";
 }
+
+/// teem-unu (Debian teem-apps), the independent NRRD writer, is installed.
+inline bool have_unu() { return pcnl::testing::run_shell("command -v teem-unu").status == 0; }
 
 /// Success when reading `path` is refused with a message starting "PATH: FIELD: ".
 inline ::testing::AssertionResult refused_naming(const std::string& path, const std::string& field) {

@@ -321,8 +321,6 @@ TEST(NrrdCells, GivenExactlyIntegralFloatDataWhenReadThenItIsAcceptedAndAFractio
 
 // ---------------------------------------------------------------- an independent writer: teem
 
-bool have_unu() { return pcnl::testing::run_shell("command -v teem-unu").status == 0; }
-
 TEST(NrrdTeem, GivenOurRawFileWhenUnuSavesItAsGzipAndBigEndianThenWeReadIdenticalVoxelsAndFrame) {
   if (!have_unu()) GTEST_SKIP() << "teem-unu not installed (Debian teem-apps): the independent NRRD writer is skipped";
   const std::string dir = fresh_dir("unu");

@@ -92,6 +92,28 @@ TEST(SegNrrd, GivenATwoLayerSegmentationWithOverlapsWhenReadThenEveryMaskIsExact
     EXPECT_GT(inside, 0u) << g.name;
   }
   EXPECT_EQ(r.segments[0].extent, (std::array<std::int32_t, 6>{4, 20, 5, 30, 3, 20}));
+  const auto truth = pcnl::anatomy::testing::oblique_grid();  // the frame survives the 4-D layout
+  EXPECT_LE((r.grid.axes - truth.axes).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LE((r.grid.origin - truth.origin).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(SegNrrd, GivenOurLayeredFileRewrittenByUnuWhenReadThenLayersSegmentsAndFrameAreUnchanged) {
+  if (!have_unu()) GTEST_SKIP() << "teem-unu not installed (Debian teem-apps): the independent NRRD writer is skipped";
+  const std::string dir = fresh_dir("unu");
+  Masks m;
+  const LabelVolume v = layered(m);
+  write_nrrd(v, dir + "/ours.seg.nrrd");
+  const auto run = pcnl::testing::run_shell("cd " + dir + " && teem-unu save -f nrrd -e raw -en big -i ours.seg.nrrd -o unu.seg.nrrd");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const NrrdImage ours = read_nrrd(dir + "/ours.seg.nrrd"), theirs = read_nrrd(dir + "/unu.seg.nrrd");
+  EXPECT_EQ(theirs.volume.layers, 2);
+  EXPECT_EQ(theirs.volume.values, ours.volume.values);
+  EXPECT_EQ(theirs.volume.grid.axes, ours.volume.grid.axes);
+  EXPECT_EQ(theirs.volume.grid.origin, ours.volume.grid.origin);
+  ASSERT_EQ(theirs.volume.segments.size(), 3u);
+  EXPECT_EQ(theirs.volume.segments[2].name, "stone");
+  EXPECT_EQ(theirs.volume.segments[2].color, ours.volume.segments[2].color);
+  EXPECT_TRUE(theirs.warnings.empty());
 }
 
 TEST(SegNrrd, GivenAThreeDimensionalSegmentationWhenReadThenItHasOneLayerAndItsSegments) {
