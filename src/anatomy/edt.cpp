@@ -124,7 +124,8 @@ void run(std::size_t items, int workers, Scratches<T>& scratch,
   });
 }
 
-/// The x pass from the mask: f = 0 on the set, ∞ elsewhere, one row per item.
+/// The x pass from the mask (f = 0 on the set, ∞ elsewhere): the nearest set voxel of the row by
+/// a forward and a backward sweep, value h²(p − q)² exactly as the envelope computes it.
 template <class T>
 void pass_x(const Grid3& g, const std::vector<std::uint8_t>& mask, bool to_nonzero, double h2, std::vector<T>& buf,
             int workers, Scratches<T>& scratch) {
@@ -132,10 +133,28 @@ void pass_x(const Grid3& g, const std::vector<std::uint8_t>& mask, bool to_nonze
   const std::size_t rows = static_cast<std::size_t>(g.dims[1]) * static_cast<std::size_t>(g.dims[2]);
   run<T>(rows, workers, scratch, [&](std::size_t row, Scratch<T>& s) {
     const std::size_t base = row * static_cast<std::size_t>(nx);
+    const std::uint8_t* m = mask.data() + base;
+    int* nearest = s.v.data();
+    int last = -1;
     for (int i = 0; i < nx; ++i) {
-      s.in[static_cast<std::size_t>(i)] = ((mask[base + static_cast<std::size_t>(i)] != 0) == to_nonzero) ? T{0} : infinity_of<T>();
+      if ((m[i] != 0) == to_nonzero) last = i;
+      nearest[i] = last;
     }
-    envelope(s.in.data(), buf.data() + base, nx, h2, s);
+    last = -1;
+    T* out = buf.data() + base;
+    for (int i = nx - 1; i >= 0; --i) {
+      if ((m[i] != 0) == to_nonzero) last = i;
+      const int before = nearest[i];
+      const int q = before < 0 ? last : last < 0 ? before : (i - before <= last - i ? before : last);
+      if (q < 0) {
+        out[i] = infinity_of<T>();
+      } else if constexpr (std::is_same_v<T, double>) {
+        const double dq = i - q;
+        out[i] = h2 * dq * dq;
+      } else {
+        out[i] = static_cast<T>((i - q) * (i - q));
+      }
+    }
   });
 }
 
@@ -209,11 +228,15 @@ SignedDistance signed_unchecked(const Grid3& g, const std::vector<std::uint8_t>&
   const double h = g.spacing()[0];
   const double clamp = o.clamp_mm;
   auto fill = [&](const auto& buf, bool set_nonzero, double sign, double scale2) {
-    for (std::size_t i = 0; i < buf.size(); ++i) {
-      if ((mask[i] != 0) == set_nonzero) continue;  // its own distance to the set is 0
-      const double d2 = buf[i] == infinity_of<std::decay_t<decltype(buf[0])>>() ? kInfD : double(buf[i]) * scale2;
-      out.phi[i] = sign * std::fmin(std::sqrt(d2), clamp);
-    }
+    parallel::ForOptions po;
+    po.threads = o.threads;
+    parallel::parallel_for(buf.size(), po, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t i = b; i < e; ++i) {
+        if ((mask[i] != 0) == set_nonzero) continue;  // its own distance to the set is 0
+        const double d2 = buf[i] == infinity_of<std::decay_t<decltype(buf[0])>>() ? kInfD : double(buf[i]) * scale2;
+        out.phi[i] = sign * std::fmin(std::sqrt(d2), clamp);
+      }
+    });
   };
   if (out.algorithm == EdtAlgorithm::felzenszwalb_integer) {
     std::vector<std::int32_t> buf;

@@ -70,10 +70,11 @@ SdfSample SdfLookup::sample(const Vec3& p) const noexcept {
   std::int64_t n[3];
   double t[3];
   for (int a = 0; a < 3; ++a) {
-    const double top = last_[a] - 1.0;
-    const double fl = std::fmin(std::floor(xi[a]), top);  // ξ = N − 1 uses the last cell with t = 1
-    n[a] = static_cast<std::int64_t>(fl);
-    t[a] = xi[a] - fl;
+    // ξ ≥ 0 here, so truncation is the floor; ξ = N − 1 uses the last cell with t = 1.
+    const std::int64_t top = static_cast<std::int64_t>(last_[a]) - 1;
+    const std::int64_t fl = static_cast<std::int64_t>(xi[a]);
+    n[a] = fl < top ? fl : top;
+    t[a] = xi[a] - double(n[a]);
   }
   double c[8];
   const std::int64_t at = n[0] + sy_ * n[1] + sz_ * n[2];
