@@ -123,8 +123,10 @@ BENCH_SRCS := $(wildcard test/bench/*.cpp)
 BENCH_OBJS := $(BENCH_SRCS:%.cpp=$(BUILD)/obj/%.o)
 BENCH_BIN  := $(BUILD)/bench/pcnl-bench
 
-# Objects reached through the pattern rules are not intermediate files: keep them.
-.SECONDARY:
+# Objects reached through the pattern rules are kept (never deleted as intermediates); a missing
+# one is rebuilt even when the archive or binary that holds it is newer (no empty .SECONDARY:,
+# which would treat every target as intermediate and skip it).
+.PRECIOUS: $(BUILD)/obj/%.o
 
 .DEFAULT_GOAL := all
 .PHONY: all build tools tests bench test run deps help clean fuzz fuzz-build

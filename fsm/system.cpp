@@ -1,6 +1,5 @@
 #include "fsm/system.hpp"
 
-#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
@@ -8,6 +7,7 @@
 #include "fsm/fatal_path.hpp"
 #include "hal/telemetry/log_files.hpp"
 #include "src/config/config_error.hpp"
+#include "src/config/format_text.hpp"
 #include "src/field/field_config.hpp"
 #include "src/field/field_file.hpp"
 #include "src/plan/anatomy_regions.hpp"
@@ -17,16 +17,6 @@
 namespace pcnl::fsm {
 
 namespace {
-
-std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string format(const char* fmt, ...) {
-  char b[512];
-  va_list ap;
-  va_start(ap, fmt);
-  std::vsnprintf(b, sizeof b, fmt, ap);
-  va_end(ap);
-  return b;
-}
 
 double seconds_since(const hal::Clock& c, std::int64_t t0) { return static_cast<double>(c.now_ns() - t0) * 1e-9; }
 
@@ -62,7 +52,7 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
     anatomy_ = std::make_unique<safety::Anatomy>(plan::anatomy_regions(*scenario_, safety_.region_query.max_iterations));
     anatomy_->guard_shaft = !plan_;  // tip only along a planned (curved) route: see guard_shaft
     ctrl_->runner().set_anatomy(anatomy_.get());
-    note(format("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
+    note(config::format_text("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
   }
   if (plan_) box_.world->set_reference(plan_->reference);
   configure_setup();
@@ -84,11 +74,11 @@ void System::load_limits() {
   safety_ = safety::load_safety_limits(cfg_.safety);
   const safety::SafetyLimits file = safety_;
   if (safety::apply_tick_budget(safety_, cfg_.loop.tick_budget))
-    note(format("tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees",
+    note(config::format_text("tick budget %.1f ms from %s (safety.toml says %.1f ms): a host without real-time guarantees",
                 safety_.tick_budget * 1e3, cfg_.file.c_str(), file.tick_budget * 1e3));
   if (safety::apply_stall_tolerance(safety_, cfg_.loop.stall_tolerance))
     note(
-        format("device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
+        config::format_text("device deadlines at least %.0f ms from %s (safety.toml: haptic %.0f, arm %.0f, CAN node %.0f ms): "
                "a simulated box on a host without real-time guarantees",
                cfg_.loop.stall_tolerance * 1e3, cfg_.file.c_str(), file.haptic_max_age * 1e3, file.arm_max_age * 1e3,
                file.can_node_max_age * 1e3));
@@ -137,11 +127,11 @@ std::unique_ptr<LoadedPlan> System::make_plan(const plan::PlannedPath& path, con
   p->route = std::make_unique<plan::AccessRoute>(
       plan::prepare_access(plan::sample_path(path.control, 400), scenario.skin.normal, ik, ao));
   const plan::AccessRoute& r = *p->route;
-  p->lines.push_back(format("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", p->candidate,
+  p->lines.push_back(config::format_text("path #%d %s → %s: route of %zu points (%.1f mm to the calyx), %s; prepared in %.3f s", p->candidate,
                             path.entry.c_str(), path.target.c_str(), r.route.size(), r.route.back().s * 1e3,
                             r.compensated ? "bending-compensated" : "rigid tool", seconds_since(wall, t0)));
   if (r.compensated)
-    p->lines.push_back(format("  compensation: largest predicted deflection %.2f mm, pivot offset %.2f mm, model error %.3f mm",
+    p->lines.push_back(config::format_text("  compensation: largest predicted deflection %.2f mm, pivot offset %.2f mm, model error %.3f mm",
                               r.max_deflection * 1e3, r.max_offset * 1e3, r.max_model_error * 1e3));
   p->tips.reserve(r.route.size());
   for (const plan::RoutePoint& q : r.route) p->tips.push_back(q.tip);
@@ -225,24 +215,24 @@ void System::load_field() {
 void System::check_field_along(const LoadedPlan& p, std::vector<std::string>& lines) const {
   const double limit = field_cfg_.force_factor * safety_.guidance_force_max;
   const field::RouteCheck c = field::check_route(grid_, p.route->nav, field_cfg_.route_margin, limit);
-  const std::string route = format("the navigation route of path #%d in %s (%zu points, calyx → stone)", p.candidate,
+  const std::string route = config::format_text("the navigation route of path #%d in %s (%zu points, calyx → stone)", p.candidate,
                                    p.file.empty() ? "the given plan" : p.file.c_str(), p.route->nav.size());
   const std::string at =
-      format("point %zu (%.1f, %.1f, %.1f) mm", c.index, c.point.x() * 1e3, c.point.y() * 1e3, c.point.z() * 1e3);
+      config::format_text("point %zu (%.1f, %.1f, %.1f) mm", c.index, c.point.x() * 1e3, c.point.y() * 1e3, c.point.z() * 1e3);
   if (c.fault == field::RouteCheck::Fault::outside)
     throw config::ConfigError(
         cfg_.field, "", 0, 0,
-        format("does not cover %s with the %.1f mm margin (%s [load] route_margin_mm): %s is %.1f mm inside "
+        config::format_text("does not cover %s with the %.1f mm margin (%s [load] route_margin_mm): %s is %.1f mm inside "
                "the grid",
                route.c_str(), field_cfg_.route_margin * 1e3, field_cfg_file_.c_str(), at.c_str(), c.depth * 1e3));
   if (c.fault == field::RouteCheck::Fault::force)
     throw config::ConfigError(
         cfg_.field, "", 0, 0,
-        format("expected forces along %s at most %.1f N (%s [load] force_factor %.3g × the clamp guidance_max_n %.3g N of "
+        config::format_text("expected forces along %s at most %.1f N (%s [load] force_factor %.3g × the clamp guidance_max_n %.3g N of "
                "%s), found %.4g N at %s: built in the wrong units?",
                route.c_str(), limit, field_cfg_file_.c_str(), field_cfg_.force_factor, safety_.guidance_force_max,
                cfg_.safety.c_str(), c.largest_force, at.c_str()));
-  lines.push_back(format("guidance field %s: covers %s with %.1f mm to spare, largest |F| %.2f N", cfg_.field.c_str(),
+  lines.push_back(config::format_text("guidance field %s: covers %s with %.1f mm to spare, largest |F| %.2f N", cfg_.field.c_str(),
                          route.c_str(), c.depth * 1e3, c.largest_force));
 }
 
@@ -255,7 +245,7 @@ void System::open_log(const std::string& file) {
     run_log_ = true;
     if (!s.last_failed.empty()) note("log: kept " + s.last_failed + ", the last run that did not close cleanly");
     if (!s.removed.empty())
-      note(format("log: removed the %zu oldest run logs (%.0f MB, %s to %s) to keep [log] keep_mb %.0f MB", s.removed.size(),
+      note(config::format_text("log: removed the %zu oldest run logs (%.0f MB, %s to %s) to keep [log] keep_mb %.0f MB", s.removed.size(),
                   static_cast<double>(s.removed_bytes) * 1e-6, s.removed.front().c_str(), s.removed.back().c_str(),
                   cfg_.log_keep * 1e-6));
     for (const std::string& p : s.problems) note("log: " + p);
@@ -317,13 +307,13 @@ std::string on_each(const NamedDevice (&devices)[hal::kDeviceCount], hal::World&
   for (const auto& [d, what] : devices) {
     const std::int64_t t0 = wall.now_ns();
     if (step(*d) != hal::HalStatus::ok) {
-      note(format("%s did not come up: %s", what, d->last_error()));
+      note(config::format_text("%s did not come up: %s", what, d->last_error()));
       failed_one(*d);
       failed += (failed.empty() ? "" : ", ") + std::string(what);
       continue;
     }
     world.settle();
-    note(format("%s %s (%.2f s)", what, done, seconds_since(wall, t0)));
+    note(config::format_text("%s %s (%.2f s)", what, done, seconds_since(wall, t0)));
   }
   return failed;
 }
@@ -425,12 +415,12 @@ void System::shutdown() {
 }
 
 std::string System::loop_line() const {
-  return format("loop at %.0f Hz on %s time; log %s", 1.0 / cfg_.loop.period, box_.pacer->time_base(), log_file_.c_str());
+  return config::format_text("loop at %.0f Hz on %s time; log %s", 1.0 / cfg_.loop.period, box_.pacer->time_base(), log_file_.c_str());
 }
 
 std::string System::summary() const {
   const RunnerStatus st = ctrl_->runner().status();
-  return format(
+  return config::format_text(
       "stopped in %s after %llu ticks (%.1f s); tick max %.1f µs, %llu over budget; log %s (%llu records, %llu dropped; "
       "%llu events, %llu dropped)",
       st.path.data(), static_cast<unsigned long long>(ctrl_->ticks()), seconds_since(*box_.clock, t_start_),

@@ -1,12 +1,11 @@
 #include "src/reg/calibration_file.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <stdexcept>
 
 #include "src/config/fnv1a.hpp"
 #include "src/config/toml_table.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/record_text.hpp"
 #include "src/reg/transform.hpp"
 
 namespace pcnl::reg {
@@ -43,38 +42,6 @@ void emit(const CalibrationRecord& r, Sink& out) {
   }
 }
 
-/// The canonical text the hash runs over: `key=value;`, numbers %.17g.
-struct CanonicalSink {
-  std::string s;
-  void section(const char* name) { s += std::string("[") + name + "];"; }
-  void str(const char* k, const std::string& v) { s += std::string(k) + "=" + v + ";"; }
-  void integer(const char* k, int v) { s += std::string(k) + "=" + std::to_string(v) + ";"; }
-  void num(const char* k, double v) { s += std::string(k) + "=" + exact_number(v) + ";"; }
-  void vec(const char* k, const double* v, int n) { s += std::string(k) + "=" + exact_vector(v, n) + ";"; }
-  void after_created() {}
-};
-
-std::string quoted(const std::string& v) {
-  std::string q = "\"";
-  for (const char ch : v) {
-    if (ch == '"' || ch == '\\') q += '\\', q += ch;
-    else if (static_cast<unsigned char>(ch) < 0x20) q += "\\u00" + plan::hash_hex(static_cast<unsigned char>(ch)).substr(14);
-    else q += ch;
-  }
-  return q + "\"";
-}
-
-struct TomlSink {
-  std::string s;
-  std::uint64_t hash = 0;
-  void section(const char* name) { s += std::string(s.empty() ? "" : "\n") + "[" + name + "]\n"; }
-  void str(const char* k, const std::string& v) { s += std::string(k) + " = " + quoted(v) + "\n"; }
-  void integer(const char* k, int v) { s += std::string(k) + " = " + std::to_string(v) + "\n"; }
-  void num(const char* k, double v) { s += std::string(k) + " = " + exact_number(v) + "\n"; }
-  void vec(const char* k, const double* v, int n) { s += std::string(k) + " = " + exact_vector(v, n) + "\n"; }
-  void after_created() { s += "hash = \"" + plan::hash_hex(hash) + "\"\n"; }
-};
-
 std::array<double, 3> mm(const Vec3& v) { return {v.x() * 1e3, v.y() * 1e3, v.z() * 1e3}; }
 std::array<double, 3> arr(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -96,26 +63,20 @@ void set_result(CalibrationRecord& rec, const PivotResult& tip, const Vec3& axis
 }
 
 std::uint64_t calibration_hash(const CalibrationRecord& rec) {
-  CanonicalSink c;
+  CanonicalText c(false);
   emit(rec, c);
   return config::fnv1a64(c.s);
 }
 
 std::string calibration_text(const CalibrationRecord& rec) {
-  TomlSink t;
-  t.hash = calibration_hash(rec);
-  t.s = "# Tool calibration (specs/registration.md §5.4). Written by pcnl; the hash covers every field.\n";
+  TomlText t("# Tool calibration (specs/registration.md §5.4). Written by pcnl; the hash covers every field.\n",
+             calibration_hash(rec));
   emit(rec, t);
   return t.s;
 }
 
 void write_calibration(const std::string& path, const CalibrationRecord& rec) {
-  const std::string text = calibration_text(rec);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot open the file for writing the calibration");
-  out << text;
-  out.close();
-  if (!out) throw std::runtime_error(path + ": cannot write the calibration");
+  write_record_file(path, calibration_text(rec), "the calibration");
 }
 
 }  // namespace pcnl::reg

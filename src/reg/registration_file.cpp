@@ -2,15 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <sstream>
-#include <stdexcept>
-
-#include <toml++/toml.h>
 
 #include "src/config/fnv1a.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/record_text.hpp"
 
 namespace pcnl::reg {
 
@@ -64,52 +60,6 @@ void emit(const RegistrationRecord& r, Sink& out) {
     out.num("residual_mm", f.residual_mm), out.num("loo_mm", f.loo_mm);
   }
 }
-
-/// A TOML basic string (double quotes; toml++ escapes quotes, backslashes and control
-/// characters; UTF-8 kept).
-std::string toml_string(const std::string& v) {
-  std::ostringstream o;
-  const toml::value<std::string> node(v);
-  o << toml::toml_formatter(node, toml::format_flags::allow_unicode_strings);
-  return o.str();
-}
-
-/// The canonical text the hash runs over: `key=value;`, numbers %.17g, maps in name order.
-struct Canonical {
-  std::string s;
-  void section(const char* n) { s += std::string("[") + n + "];"; }
-  void str(const char* k, const std::string& v) { s += std::string(k) + "=" + toml_string(v) + ";"; }
-  void integer(const char* k, int v) { s += std::string(k) + "=" + std::to_string(v) + ";"; }
-  void boolean(const char* k, bool v) { s += std::string(k) + (v ? "=true;" : "=false;"); }
-  void num(const char* k, double v) { s += std::string(k) + "=" + exact_number(v) + ";"; }
-  void vec(const char* k, const double* v, int n) { s += std::string(k) + "=" + exact_vector(v, n) + ";"; }
-  void map(const char* k, const std::map<std::string, double>& m) {
-    s += std::string(k) + "={";
-    for (const auto& [n, v] : m) s += toml_string(n) + "=" + exact_number(v) + ",";
-    s += "};";
-  }
-  void transform(const Rigid& t) { s += transform_toml(t, RotationStorage::matrix); }
-  void after_created() {}
-};
-
-struct Toml {
-  std::string s;
-  std::uint64_t hash = 0;
-  void section(const char* n) { s += std::string(s.empty() ? "" : "\n") + "[" + n + "]\n"; }
-  void str(const char* k, const std::string& v) { s += std::string(k) + " = " + toml_string(v) + "\n"; }
-  void integer(const char* k, int v) { s += std::string(k) + " = " + std::to_string(v) + "\n"; }
-  void boolean(const char* k, bool v) { s += std::string(k) + (v ? " = true\n" : " = false\n"); }
-  void num(const char* k, double v) { s += std::string(k) + " = " + exact_number(v) + "\n"; }
-  void vec(const char* k, const double* v, int n) { s += std::string(k) + " = " + exact_vector(v, n) + "\n"; }
-  void map(const char* k, const std::map<std::string, double>& m) {
-    s += std::string(k) + " = {";
-    const char* sep = " ";
-    for (const auto& [n, v] : m) s += sep + toml_string(n) + " = " + exact_number(v), sep = ", ";
-    s += m.empty() ? "}\n" : " }\n";
-  }
-  void transform(const Rigid& t) { s += transform_toml(t, RotationStorage::matrix); }
-  void after_created() { s += "hash = \"" + plan::hash_hex(hash) + "\"\n"; }
-};
 
 }  // namespace
 
@@ -171,26 +121,20 @@ void add_check(RegistrationRecord& rec, const std::string& name, const Vec3& ima
 }
 
 std::uint64_t registration_hash(const RegistrationRecord& rec) {
-  Canonical c;
+  CanonicalText c(true);
   emit(rec, c);
   return config::fnv1a64(c.s);
 }
 
 std::string registration_text(const RegistrationRecord& rec) {
-  Toml t;
-  t.hash = registration_hash(rec);
-  t.s = "# Image-to-robot registration (specs/registration.md §5.4). Written by pcnl; the hash covers every field.\n";
+  TomlText t("# Image-to-robot registration (specs/registration.md §5.4). Written by pcnl; the hash covers every field.\n",
+             registration_hash(rec));
   emit(rec, t);
   return t.s;
 }
 
 void write_registration(const std::string& path, const RegistrationRecord& rec) {
-  const std::string text = registration_text(rec);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot open the file for writing the registration");
-  out << text;
-  out.close();
-  if (!out) throw std::runtime_error(path + ": cannot write the registration");
+  write_record_file(path, registration_text(rec), "the registration");
 }
 
 }  // namespace pcnl::reg

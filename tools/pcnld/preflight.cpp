@@ -1,6 +1,5 @@
 #include "tools/pcnld/preflight.hpp"
 
-#include <cstdarg>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -10,6 +9,7 @@
 #include "hal/rt/host_checks.hpp"
 #include "src/bend/bend_config.hpp"
 #include "src/config/robot_config.hpp"
+#include "src/config/format_text.hpp"
 #include "src/field/field_config.hpp"
 #include "src/field/field_file.hpp"
 #include "src/plan/planner.hpp"
@@ -23,17 +23,7 @@ namespace pcnl::pcnld {
 
 namespace {
 
-std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string format(const char* fmt, ...) {
-  char b[1024];
-  va_list ap;
-  va_start(ap, fmt);
-  std::vsnprintf(b, sizeof b, fmt, ap);
-  va_end(ap);
-  return b;
-}
-
-std::string ms(double s) { return format("%.3f ms", s * 1e3); }
+std::string ms(double s) { return config::format_text("%.3f ms", s * 1e3); }
 
 // "FILE sha256 HEX", or "FILE (sha256: why)".
 std::string file_and_hash(const std::string& file) {
@@ -66,8 +56,8 @@ class ConfigRows {
       limits = safety::load_safety_limits(cfg_.safety);
       const double file_budget = limits->tick_budget;
       const bool box = safety::apply_tick_budget(*limits, cfg_.loop.tick_budget);
-      return format("tick budget %s%s", ms(limits->tick_budget).c_str(),
-                    box ? format(" (loop.tick_budget_ms; the file says %s)", ms(file_budget).c_str()).c_str() : "");
+      return config::format_text("tick budget %s%s", ms(limits->tick_budget).c_str(),
+                    box ? config::format_text(" (loop.tick_budget_ms; the file says %s)", ms(file_budget).c_str()).c_str() : "");
     });
     check("config bending", cfg_.bending, [&] {
       const bend::BendConfig b = bend::load_bend_config(cfg_.bending);
@@ -83,7 +73,7 @@ class ConfigRows {
     check("config path", cfg_.path, [&] {
       if (!scenario) throw std::runtime_error("not checked: the scenario did not load");
       const plan::PlannedPath p = plan::load_path_file(cfg_.path, *scenario);
-      return format("candidate #%d %s -> %s; its scenario hash %s matches", p.candidate, p.entry.c_str(), p.target.c_str(),
+      return config::format_text("candidate #%d %s -> %s; its scenario hash %s matches", p.candidate, p.entry.c_str(), p.target.c_str(),
                     p.scenario_hash.c_str());
     });
     check("config field", cfg_.field, [&] {
@@ -134,9 +124,9 @@ CheckRow device_row(const DeviceEntry& e, hal::World& world, const std::string& 
     const double up = static_cast<double>(wall.now_ns() - t0) * 1e-9;
     if (e.d->deactivate() != hal::HalStatus::ok) {
       row.verdict = Verdict::fail;
-      row.detail = format("up in %.2f s, then not back to its safe state: %s", up, e.d->last_error());
+      row.detail = config::format_text("up in %.2f s, then not back to its safe state: %s", up, e.d->last_error());
     } else {
-      row.detail = format("up in %.2f s, back down to its safe state", up);
+      row.detail = config::format_text("up in %.2f s, back down to its safe state", up);
     }
   }
   e.d->cleanup();
@@ -168,9 +158,9 @@ void clock_rows(std::vector<CheckRow>& rows) {
   // The loop's deadlines are a period apart (0.25 ms at the fastest): a coarse clock cannot
   // pace them.
   rows.push_back({"clock resolution", c.resolution <= 1e-6 ? Verdict::pass : Verdict::fail,
-                  format("CLOCK_MONOTONIC resolution %.0f ns (at most 1000 ns expected)", c.resolution * 1e9)});
+                  config::format_text("CLOCK_MONOTONIC resolution %.0f ns (at most 1000 ns expected)", c.resolution * 1e9)});
   rows.push_back({"clock steady", c.backward == 0 ? Verdict::pass : Verdict::fail,
-                  format("%llu back-to-back reads of CLOCK_MONOTONIC, %llu stepped back, largest gap %s",
+                  config::format_text("%llu back-to-back reads of CLOCK_MONOTONIC, %llu stepped back, largest gap %s",
                          static_cast<unsigned long long>(c.reads), static_cast<unsigned long long>(c.backward),
                          ms(c.largest_step).c_str())});
 }
@@ -187,7 +177,7 @@ void rights_rows(const config::LoopConfig& loop, bool required, std::vector<Chec
   const hal::CpuIsolation iso = hal::cpu_isolation(loop.cpu);
   std::string d = pin.detail;
   if (loop.cpu >= 0)
-    d += iso.readable ? format("; %s (/sys/devices/system/cpu/isolated: \"%s\")", iso.isolated ? "isolated" : "not isolated",
+    d += iso.readable ? config::format_text("; %s (/sys/devices/system/cpu/isolated: \"%s\")", iso.isolated ? "isolated" : "not isolated",
                                iso.list.c_str())
                       : "; /sys/devices/system/cpu/isolated unreadable";
   rows.push_back({"rt cpu", pin.granted && iso.isolated ? Verdict::pass : missing, d});
@@ -198,7 +188,7 @@ void rights_rows(const config::LoopConfig& loop, bool required, std::vector<Chec
 CheckRow latency_row(double period, double budget, double seconds) {
   const hal::LatencySummary s = hal::measure_wakeup_latency(period, seconds);
   return {"latency", s.max <= budget ? Verdict::pass : Verdict::fail,
-          format("%.1f s of %llu deadlines %s apart: wake-up late by median %s, p99 %s, p99.9 %s, max %s; tick budget %s; "
+          config::format_text("%.1f s of %llu deadlines %s apart: wake-up late by median %s, p99 %s, p99.9 %s, max %s; tick budget %s; "
                  "overruns (woke after the next deadline) %llu",
                  seconds, static_cast<unsigned long long>(s.ticks), ms(period).c_str(), ms(s.median).c_str(), ms(s.p99).c_str(),
                  ms(s.p999).c_str(), ms(s.max).c_str(), ms(budget).c_str(), static_cast<unsigned long long>(s.overruns))};
@@ -237,7 +227,7 @@ Preflight run_preflight(const PreflightOptions& o) {
     return p;
   }
   const bool required = cfg->realtime_required();
-  p.heading = format("preflight of \"%s\" (%s): %s", cfg->name.c_str(), o.config_file.c_str(),
+  p.heading = config::format_text("preflight of \"%s\" (%s): %s", cfg->name.c_str(), o.config_file.c_str(),
                      required ? "a real device (not every device simulated), so a missing real-time right is a failure"
                               : "every device simulated, so a missing real-time right is a warning");
   const std::optional<safety::SafetyLimits> limits = ConfigRows(*cfg, p.rows).run();
