@@ -381,6 +381,24 @@ TEST_F(PcnlRegister, GIVEN_200_trials_WHEN_simulated_THEN_every_figure_agrees_wi
   }
 }
 
+TEST_F(PcnlRegister, GIVEN_a_scenario_WHEN_simulated_THEN_its_fit_fiducials_are_compared_at_its_targets_and_entries) {
+  const std::string scenario = pcnl::testing::repo_path("config/scenarios/patient.toml");
+  const ToolRun a = tool("montecarlo --scenario " + scenario + " --trials 400 --seed 3 --json");
+  ASSERT_EQ(a.status, 0) << a.out;
+  EXPECT_EQ(json_string(a.out, "status"), "agrees");
+  EXPECT_TRUE(has(a.out, "\"layout\":\"scenario\"")) << a.out;
+  EXPECT_TRUE(has(a.out, "\"point\":\"target ")) << a.out;
+  EXPECT_TRUE(has(a.out, "\"point\":\"entry ")) << a.out;
+  EXPECT_FALSE(has(a.out, "check layout")) << "the scenario's layout alone";
+  EXPECT_FALSE(has(a.out, "\"agrees\":false")) << a.out;
+  // The patient's seven fit fiducials.
+  EXPECT_TRUE(has(a.out, "\"n\":7")) << a.out;
+  for (const std::string bad : {"--scenario " + scenario + " --fiducials 5", std::string("--scenario /nonexistent.toml")}) {
+    const ToolRun r = tool("montecarlo " + bad);
+    EXPECT_EQ(r.status, 2) << bad << "\n" << r.out;
+  }
+}
+
 // ------------------------------------------------------------------------------ plots, usage
 
 TEST_F(PcnlRegister, GIVEN_plot_WHEN_each_subcommand_runs_THEN_its_pngs_are_written) {

@@ -35,7 +35,8 @@ usage:
                       [--tool-id ID] [--robot-serial SN] [--json] [--config FILE]
   pcnl-register predict --scenario S.toml [--fle-mm 0.5] [--choose K] [--path path.toml]
                         [--plot DIR] [--json] [--config FILE]
-  pcnl-register montecarlo [--trials 1000] [--fle-mm 0.3] [--seed 1] [--fiducials N] [--json]
+  pcnl-register montecarlo [--scenario S.toml | --fiducials N] [--trials 1000] [--fle-mm 0.3]
+                           [--seed 1] [--json]
                            [--plot DIR]
 
 pivot: the tip of the tool on the flange and the divot in the base from N >= 4 still poses with
@@ -139,7 +140,9 @@ montecarlo: simulated registrations (a uniformly random true pose per trial, iso
   (0, 0, -80) mm and at two off-centre points, the RMS FRE against sqrt(1 - 2/N)·FLE, and
   Pearson rho(FRE, TRE). Layouts: the check-value layout of specs/registration.md §3.4 (N = 6)
   and a spread layout (box corners, the first four a tetrahedron) of N = 4, 6 and 8; with
-  --fiducials N (4 to 16) the spread layout of N alone. Each ratio must agree within 20 % and
+  --fiducials N (4 to 16) the spread layout of N alone; with --scenario S.toml the scenario's
+  fit fiducials, compared at its targets and entries (the first target is the one of rho,
+  the histogram and the scatter). Each ratio must agree within 20 % and
   |rho| stay below max(0.1, 3/sqrt(trials)). Seeded and deterministic (layout k uses seed + k).
   --trials T (10 to 10^7, default 1000), --fle-mm F (default 0.3), --seed S (default 1).
 
@@ -175,6 +178,7 @@ examples:
   pcnl-register predict --scenario config/scenarios/phantom.toml --fle-mm 0.5 --choose 4 \
                         --path out/phantom/path.toml --plot out/predict
   pcnl-register montecarlo --trials 1000 --fle-mm 0.3 --seed 1 --plot out/mc
+  pcnl-register montecarlo --scenario config/scenarios/patient.toml --fle-mm 0.5
 )";
 
 }  // namespace
@@ -195,7 +199,7 @@ int main(int argc, char** argv) {
       return register_tool::points_cmd(cli::Args(argc, argv, 2, {"image", "robot", "target", "fle-mm", "config", "plot"}, flags));
     }
     if (cmd == "montecarlo") {
-      return register_tool::montecarlo_cmd(cli::Args(argc, argv, 2, {"trials", "fle-mm", "seed", "fiducials", "plot"}, flags));
+      return register_tool::montecarlo_cmd(cli::Args(argc, argv, 2, {"trials", "fle-mm", "seed", "fiducials", "scenario", "plot"}, flags));
     }
     if (cmd == "solve") {
       return register_tool::solve_cmd(

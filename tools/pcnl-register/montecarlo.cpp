@@ -8,10 +8,13 @@
 #include <fstream>
 #include <random>
 
-#include "src/reg/paired_point.hpp"
+#include "src/plan/scenario.hpp"
 #include "src/reg/fiducial_sim.hpp"
+#include "src/reg/paired_point.hpp"
 #include "tools/common/plot.hpp"
+#include "tools/pcnl-register/csv_input.hpp"
 #include "tools/pcnl-register/report.hpp"
+#include "tools/pcnl-register/scenario_input.hpp"
 
 namespace pcnl::register_tool {
 
@@ -24,9 +27,18 @@ constexpr const char* kTool = "pcnl-register";
 constexpr double kTolerance = 0.20;  ///< relative, on every ratio
 constexpr int kMaxSpread = 16;
 
-/// The unit test's points (§3.4's target, two off-centre), as test/unit/test_paired_point_montecarlo.cpp.
-const auto& kPoints = reg::sim::check_points();
-constexpr std::size_t kPointCount = reg::sim::kCheckPointCount;
+/// A point where the TRE is compared: the unit test's (§3.4's target, two off-centre, as
+/// test/unit/test_paired_point_montecarlo.cpp), or a scenario's targets and entries.
+struct Point {
+  std::string name;
+  Vec3 r;  ///< [m] image frame
+};
+
+std::vector<Point> check_points() {
+  std::vector<Point> p;
+  for (const reg::sim::CheckPoint& c : reg::sim::check_points()) p.push_back({c.name, c.r});
+  return p;
+}
 
 /// The spread layout's first `n` points [m]: the corners of a 120 × 100 × 60 mm box above the
 /// target (z from −60 to 0 mm), ordered so that the first four form a tetrahedron, then face
@@ -43,10 +55,11 @@ reg::Points spread_layout(int n) {
 struct Layout {
   std::string name;
   reg::Points image;
+  std::vector<Point> points;  ///< the first is "the target" of the FRE–TRE correlation
 };
 
 struct Outcome {
-  std::array<double, kPointCount> expected{}, observed{};
+  std::vector<double> expected, observed;
   double fre_expected = 0.0, fre_observed = 0.0;
   double rho = 0.0;
   std::vector<double> fre, tre;  ///< [m] per trial; TRE at the target
@@ -85,7 +98,8 @@ Outcome simulate(const Layout& l, long trials, double fle, std::uint64_t seed, P
   std::mt19937_64 rng(seed);
   const reg::FiducialGeometry g = reg::fiducial_geometry(l.image);
   Outcome o;
-  std::array<double, kPointCount> sum2{};
+  const std::size_t points = l.points.size();
+  std::vector<double> sum2(points, 0.0);
   double fre2 = 0.0;
   std::array<double, reg::kMaxFiducials> rk{};
   for (long t = 0; t < trials; ++t) {
@@ -95,22 +109,49 @@ Outcome simulate(const Layout& l, long trials, double fle, std::uint64_t seed, P
     const double fre = reg::fiducial_residuals(est, f.image, f.robot, rk.data());
     fre2 += fre * fre;
     o.fre.push_back(fre);
-    for (std::size_t i = 0; i < kPointCount; ++i) {
-      const double e = reg::sim::error_at(est, truth, kPoints[i].r);
+    for (std::size_t i = 0; i < points; ++i) {
+      const double e = reg::sim::error_at(est, truth, l.points[i].r);
       sum2[i] += e * e;
       if (i == 0) o.tre.push_back(e);
     }
     progress.at(++done, l.name);
   }
   const auto n = static_cast<double>(trials);
-  for (std::size_t i = 0; i < kPointCount; ++i) {
-    o.expected[i] = reg::predicted_tre(g, kPoints[i].r, fle);
-    o.observed[i] = std::sqrt(sum2[i] / n);
+  for (std::size_t i = 0; i < points; ++i) {
+    o.expected.push_back(reg::predicted_tre(g, l.points[i].r, fle));
+    o.observed.push_back(std::sqrt(sum2[i] / n));
   }
   o.fre_expected = reg::expected_fre(static_cast<int>(l.image.cols()), fle);
   o.fre_observed = std::sqrt(fre2 / n);
   o.rho = reg::sim::pearson(o.fre, o.tre);
   return o;
+}
+
+/// A scenario's fit fiducials (image frame), its targets and then its entries: the registration
+/// pcnld's Setup would make on it.
+Layout scenario_layout(const std::string& file) {
+  const plan::Scenario s = plan::load_scenario(file);
+  std::vector<Vec3> fit;
+  for (const plan::Fiducial& f : s.fiducials) {
+    if (f.role == plan::Fiducial::Role::fit) fit.push_back(f.position);
+  }
+  if (fit.size() < 4) {
+    throw InputError(file + ": expected at least 4 [[fiducial]] tables with role \"fit\", found " + std::to_string(fit.size()));
+  }
+  if (fit.size() > static_cast<std::size_t>(reg::kMaxFiducials)) {
+    throw InputError(file + ": expected at most " + std::to_string(reg::kMaxFiducials) + " fit fiducials, found " +
+                     std::to_string(fit.size()));
+  }
+  Layout l{"scenario", reg::Points(3, static_cast<Eigen::Index>(fit.size())), {}};
+  for (std::size_t k = 0; k < fit.size(); ++k) l.image.col(static_cast<Eigen::Index>(k)) = fit[k];
+  NamedTargets t;
+  scenario_targets(s, true, t);
+  if (t.set.points.cols() == 0) throw InputError(file + ": expected targets or entries, found none");
+  for (Eigen::Index k = 0; k < t.set.points.cols(); ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    l.points.push_back({std::string(t.entry[i] ? "entry " : "target ") + t.names[i], t.set.points.col(k)});
+  }
+  return l;
 }
 
 bool within(double ratio) { return std::abs(ratio - 1.0) <= kTolerance; }
@@ -154,9 +195,10 @@ void print_text(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
     const Outcome& o = outcomes[l];
     const auto n = static_cast<int>(layouts[l].image.cols());
     const char* name = layouts[l].name.c_str();
-    for (std::size_t i = 0; i < kPointCount; ++i) {
+    for (std::size_t i = 0; i < o.expected.size(); ++i) {
       const double ratio = o.observed[i] / o.expected[i];
-      std::printf("%-14s %-6.2f %-3d %-26s %12.4f %12.4f %7.3f  %s\n", name, fle * 1e3, n, kPoints[i].name, o.expected[i] * 1e3,
+      std::printf("%-14s %-6.2f %-3d %-26s %12.4f %12.4f %7.3f  %s\n", name, fle * 1e3, n, layouts[l].points[i].name.c_str(),
+                  o.expected[i] * 1e3,
                   o.observed[i] * 1e3, ratio, within(ratio) ? "yes" : "NO");
     }
     const double fr = o.fre_observed / o.fre_expected;
@@ -173,10 +215,10 @@ void print_json(const std::vector<Layout>& layouts, const std::vector<Outcome>& 
   for (std::size_t l = 0; l < layouts.size(); ++l) {
     const Outcome& o = outcomes[l];
     std::vector<std::string> pts;
-    for (std::size_t i = 0; i < kPointCount; ++i) {
+    for (std::size_t i = 0; i < o.expected.size(); ++i) {
       const double ratio = o.observed[i] / o.expected[i];
       Json j;
-      j.str("point", kPoints[i].name).raw("point_mm", Json::mm3(kPoints[i].r));
+      j.str("point", layouts[l].points[i].name).raw("point_mm", Json::mm3(layouts[l].points[i].r));
       j.num("expected_mm", o.expected[i] * 1e3).num("observed_mm", o.observed[i] * 1e3).num("ratio", ratio);
       j.boolean("agrees", within(ratio));
       pts.push_back(j.text());
@@ -205,12 +247,15 @@ int montecarlo_cmd(const cli::Args& a) {
   const double fle = a.quantity_or("fle-mm", cli::Dim::length, 0.3e-3, {1e-6, 10e-3});
   const auto seed = static_cast<unsigned long>(whole_option(a, "seed", 1, 0, 0x7fffffffffffffffL));
   std::vector<Layout> layouts;
-  if (a.value("fiducials")) {
+  if (const auto scenario = a.value("scenario")) {
+    if (a.value("fiducials")) throw cli::UsageError("montecarlo: --fiducials and --scenario exclude each other");
+    layouts.push_back(scenario_layout(*scenario));
+  } else if (a.value("fiducials")) {
     const int n = static_cast<int>(whole_option(a, "fiducials", 6, 4, kMaxSpread));
-    layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n)});
+    layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n), check_points()});
   } else {
-    layouts.push_back({"check layout", reg::sim::check_layout()});
-    for (const int n : {4, 6, 8}) layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n)});
+    layouts.push_back({"check layout", reg::sim::check_layout(), check_points()});
+    for (const int n : {4, 6, 8}) layouts.push_back({"spread N=" + std::to_string(n), spread_layout(n), check_points()});
   }
   const std::string dir = plot_dir(a);  // made once the options have been read
   std::vector<Outcome> outcomes;
@@ -221,7 +266,7 @@ int montecarlo_cmd(const cli::Args& a) {
   }
   bool agrees = true;
   for (const Outcome& o : outcomes) {
-    for (std::size_t i = 0; i < kPointCount; ++i) agrees = agrees && within(o.observed[i] / o.expected[i]);
+    for (std::size_t i = 0; i < o.expected.size(); ++i) agrees = agrees && within(o.observed[i] / o.expected[i]);
     agrees = agrees && within(o.fre_observed / o.fre_expected) && std::abs(o.rho) < rho_bound(trials);
   }
   if (a.flag("json")) {
