@@ -315,8 +315,14 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}", static_cast<unsigned long long>(dropped_),
         static_cast<unsigned long long>(events_dropped_));
   char setup[1024];
-  setup_json(setup, sizeof setup);
-  w.put(",\"setup\":%s", setup);
+  const std::size_t n = setup_json(setup, sizeof setup);
+  // The setup object with the predicted TRE along the selected path (null until evaluated).
+  const reg::PathTre& tre = m.path_tre();
+  w.put(",\"setup\":%.*s,\"path_tre_max_mm\":", static_cast<int>(n > 0 && setup[n - 1] == '}' ? n - 1 : n), setup);
+  w.num(tre.evaluated ? tre.max * 1e3 : nan, "%.4f");
+  w.put(",\"path_tre_at_mm\":");
+  w.num(tre.evaluated ? tre.at_s * 1e3 : nan, "%.1f");
+  w.put("}");
   latched_detail(w, m.latch());
   w.put("}");
 }

@@ -42,6 +42,7 @@
 
 #include "fsm/hsm.hpp"
 #include "hal/device.hpp"
+#include "src/reg/path_tre.hpp"
 #include "src/safety/interlocks.hpp"
 
 namespace pcnl::fsm {
@@ -145,6 +146,12 @@ class ProcedureMachine : public Hsm {
   bool registration_skipped() const { return registration_skipped_; }
   /// Interrupted Setup (Paused or Fault from it): resume returns into its sub-state.
   bool setup_interrupted() const { return setup_interrupted_; }
+  /// The predicted TRE (eq. 46) along the loaded path under the registration in force, computed
+  /// off the tick when a path or a registration is installed (reg::predicted_tre_along); Standby's
+  /// step refuses a verified registration's procedure while it is unknown or above its limit.
+  /// Cleared when a new plan is loaded (ProcedureRunner::load_plan). Never allocates.
+  void set_path_tre(const reg::PathTre& p) noexcept { path_tre_ = p; }
+  const reg::PathTre& path_tre() const { return path_tre_; }
 
   // ------------------------------------------------------------------ the console
   /// Why `step` would be refused now, or nullptr when it would advance. Written into an
@@ -240,9 +247,10 @@ class ProcedureMachine : public Hsm {
   FaultCause fault_cause_ = FaultCause::none;
   safety::Reaction fault_reaction_ = safety::Reaction::none;
   std::uint32_t completed_ = 0;
+  reg::PathTre path_tre_{};
   bool refused_ = false;
   std::array<char, 256> refusal_{};
-  mutable std::array<char, 192> why_{};
+  mutable std::array<char, 256> why_{};
 };
 
 }  // namespace pcnl::fsm

@@ -73,6 +73,14 @@ const char* ProcedureMachine::why_not_step() const noexcept {
           "Setup");
     if (suspect_ && !registration_skipped_)
       return say("the registration is suspect after an e-stop or collision: setup, then register verify (one check touch)");
+    if (registered_ && !registration_skipped_) {
+      if (!path_tre_.evaluated)
+        return say("the predicted TRE along the selected path is not known: load-plan FILE again, or register use FILE");
+      if (path_tre_.exceeds()) {
+        reg::path_tre_refusal(path_tre_, why_.data(), why_.size());
+        return why_.data();
+      }
+    }
     if (latch_.latched()) return say("an interlock is latched: reset first");
     return blocker_for_motion(&approach);
   }

@@ -90,7 +90,7 @@ struct Registration {
 
 struct RunnerStatus {
   std::array<char, 96> path{};      ///< "Procedure/Navigation/Teleop"
-  std::array<char, 192> why_not{};  ///< why step is refused now ("" when it would advance)
+  std::array<char, 256> why_not{};  ///< why step is refused now ("" when it would advance)
   MotionMode mode = MotionMode::none;
   safety::InterlockMask latched = 0;
   std::uint32_t trips = 0;
@@ -124,11 +124,17 @@ class ProcedureRunner {
   /// with the tool inside when the arm has lost its homing (homing moves every joint).
   CommandResult activate() noexcept;
   /// `candidates` in the plan; `offered`: the one the loaded path file holds (-1: any).
+  /// A new plan: the predicted TRE along the old one no longer applies (set_path_tre again).
   CommandResult load_plan(int candidates, int offered = -1) noexcept {
     machine_.offer_plan(offered);
-    return command(kPlanLoaded, candidates);
+    const CommandResult r = command(kPlanLoaded, candidates);
+    if (r.accepted) machine_.set_path_tre(reg::PathTre{});
+    return r;
   }
   CommandResult select_plan(int index) noexcept { return command(kPlanSelected, index); }
+  /// The predicted TRE along the loaded path under the registration in force (computed off the
+  /// tick by whoever installed either: fsm::System), for Standby's step guard. Between ticks.
+  void set_path_tre(const reg::PathTre& p) noexcept { machine_.set_path_tre(p); }
   /// The registration in force: its entry point [m, base frame] from now on; in Boot or Standby
   /// it posts kRegistered (a verified one, or a base-frame skip). In Setup it only stores the
   /// entry: the step from Verified posts the registration.

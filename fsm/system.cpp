@@ -182,6 +182,7 @@ void System::install_plan(std::unique_ptr<LoadedPlan>& plan, Reply& out) noexcep
   box_.world->set_reference(plan->reference);
   if (anatomy_) anatomy_->guard_shaft = false;  // along a planned route: as the constructor's
   plan_.swap(plan);
+  update_path_tre();
   const LoadedPlan& p = *plan_;
   std::snprintf(out.data(), out.size(),
                 "ok load-plan: path #%d %s → %s from %s, re-checked against %s; route of %zu points (%.1f mm to the calyx): "

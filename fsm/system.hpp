@@ -181,6 +181,9 @@ class System {
   void prepare_registered_geometry(SetupJob& job, const reg::Rigid& base_from_image, const kin::ToolFrame& tool,
                                    std::uint64_t registration_hash) const;
   std::string default_file(const char* stem) const;
+  /// Between ticks: eq. 46 along the loaded plan's path (entry → stone, base frame) under the
+  /// registration in force, into the runner for Standby's step guard (fsm/system_setup.cpp).
+  void update_path_tre() noexcept;
   /// `path` (scenario frame) taken into the base frame by `t` and prepared with `tool`.
   std::unique_ptr<LoadedPlan> make_registered_plan(const plan::PlannedPath& path, const std::string& file, const reg::Rigid& t,
                                                    const kin::ToolFrame& tool, bool calibrated) const;

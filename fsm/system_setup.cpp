@@ -14,6 +14,7 @@
 #include "src/config/config_error.hpp"
 #include "src/plan/anatomy_regions.hpp"
 #include "src/reg/chain.hpp"
+#include "src/reg/path_tre.hpp"
 #include "src/reg/reg_config.hpp"
 #include "src/reg/registration_limits.hpp"
 #include "src/reg/utc_time.hpp"
@@ -493,6 +494,7 @@ void System::run_registration_use(SetupJob& job) const {
   job.registration.fre_rms = rec->quality.fre_rms_mm * 1e-3;
   job.registration.fre_max = rec->quality.fre_max_mm * 1e-3;
   job.registration.fle_estimated = rec->quality.fle_estimated_mm * 1e-3;
+  job.registration.fle = std::max(reg_limits_.fle_assumed, job.registration.fle_estimated);
   // The fit's geometry (centroid, principal axes) from the file's fit fiducials, as the solve had it.
   reg::Points fit(3, 0);
   for (const auto& f : rec->fiducials) {
@@ -536,6 +538,27 @@ void System::run_save(SetupJob& job) const {
 
 // ---------------------------------------------------------------------------- finish (loop)
 
+// The path from the entry through the route's inside points and the navigation reference to the
+// stone, all in the base frame once registered, against the registration's geometry carried into
+// that frame by the same transform (eq. 46 is invariant under it). Bounded by the route's size;
+// no heap. Without a plan or a fitted registration: not evaluated (the guard says so).
+void System::update_path_tre() noexcept {
+  ProcedureRunner& runner = ctrl_->runner();
+  const reg::PairedPointResult& r = ctrl_->session().registration();
+  if (!plan_ || !plan_->route || !geometry_registered_ || !r.fitted || r.geometry.n <= 0) {
+    runner.set_path_tre(reg::PathTre{});
+    return;
+  }
+  const reg::FiducialGeometry g = reg::moved_geometry(r.geometry, geometry_from_scenario_);
+  reg::PathTre p = reg::begin_path_tre(g, reg_limits_.fle_assumed, r.fle_estimated, reg_limits_.max_predicted_tre);
+  const plan::AccessRoute& route = *plan_->route;
+  reg::add_path_sample(p, g, route.entry);
+  for (const plan::RoutePoint& q : route.route)
+    if (q.inside) reg::add_path_sample(p, g, q.tip);
+  for (const kin::Vec3& q : route.nav) reg::add_path_sample(p, g, q);
+  runner.set_path_tre(p);
+}
+
 // An accepted calibration (tip solve, two-point axis solve, file) becomes the tool in use: the
 // chain, the record (the old one stays in the job), the geometry's tool; the registration made
 // with the old tool is gone. `arg` of kCalibrated: 1 from a file (on to Registration).
@@ -547,6 +570,7 @@ void System::install_calibrated_tool(SetupJob& job, int arg) noexcept {
     tool_in_use_ = job.tool, tool_calibrated_ = true, geometry_registered_ = false;
     geometry_mutex_.unlock();
   }
+  ctrl_->runner().set_path_tre(reg::PathTre{});
   ctrl_->runner().command_signal(kCalibrated, arg);
 }
 
@@ -603,6 +627,7 @@ void System::finish_setup_job(SetupJob& job, Reply& out) noexcept {
         plan_.swap(job.plan);  // the plan replaced stays in the job, destroyed off the loop
       }
       reg_rec_.swap(job.record);
+      update_path_tre();
       c.runner().command_signal(kVerified, use ? 1 : 0);
       return;
     }

@@ -145,6 +145,9 @@ TEST(SetupStates, GivenAVerifiedRegistrationWhenAnEstopHappensThenStandbysStepNe
   ASSERT_TRUE(env.runner.command_signal(kVerified).accepted);
   ASSERT_TRUE(env.runner.step().accepted);
   EXPECT_FALSE(env.runner.machine().suspect());
+  reg::PathTre within;  // the predicted TRE along the path, as the System installs it (test_setup_guard.cpp)
+  within.evaluated = true, within.max = 0.5e-3, within.limit = 2e-3;
+  env.runner.set_path_tre(within);
   EXPECT_TRUE(env.runner.step().accepted) << env.runner.status().why_not.data();
   EXPECT_EQ(path(env), "Procedure/Incision/Approach");
 }

@@ -16,6 +16,7 @@
 #include "fsm/states.hpp"
 #include "src/kinematics/rcm_ik.hpp"
 #include "src/reg/calibration_file.hpp"
+#include "src/reg/path_tre.hpp"
 #include "src/reg/registration_file.hpp"
 #include "test/support/sim_box.hpp"
 
@@ -184,6 +185,9 @@ TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAn
     ASSERT_EQ(o.say(control::CommandKind::step, "").rfind("ok", 0), 0u);
     EXPECT_EQ(again.state(), "Standby");
     EXPECT_TRUE(again.ctrl->runner().machine().registered());
+    EXPECT_TRUE(again.ctrl->runner().machine().path_tre().evaluated) << "register use evaluates the path's TRE too";
+    EXPECT_EQ(std::string(again.ctrl->runner().status().why_not.data()).find("predicted TRE"), std::string::npos)
+        << again.ctrl->runner().status().why_not.data();
   }
 
   // The tip commanded to each target through the registration and the calibrated tool
@@ -208,6 +212,16 @@ TEST(SetupOnTheSimulatedBox, GivenTheImageFramePhantomWhenCalibratedRegisteredAn
   ASSERT_EQ(s.say(control::CommandKind::step, "").rfind("ok", 0), 0u);
   EXPECT_EQ(rig.state(), "Standby");
   EXPECT_TRUE(rig.ctrl->runner().machine().registered());
+  // the predicted TRE along the loaded path (eq. 46, entry → stone), evaluated off the tick by the
+  // verification, within the limit; the status shows it
+  const reg::PathTre& tre = rig.ctrl->runner().machine().path_tre();
+  ASSERT_TRUE(tre.evaluated);
+  std::printf("predicted TRE along the path: max %.3f mm at %.1f mm of %.1f mm (entry %.3f, target %.3f; FLE %.3f mm %s)\n",
+              tre.max * 1e3, tre.at_s * 1e3, tre.length * 1e3, tre.entry * 1e3, tre.target * 1e3, tre.fle * 1e3,
+              tre.fle_estimated ? "estimated" : "assumed");
+  EXPECT_LE(tre.max, tre.limit);
+  EXPECT_GT(tre.samples, 10);
+  EXPECT_NE(s.say(control::CommandKind::status, "").find("\"path_tre_max_mm\":"), std::string::npos);
 }
 
 // ---------------------------------------------------------------------------- the two-point axis
