@@ -371,7 +371,7 @@ void System::run_axis_solve(SetupJob& job) const {
 }
 
 void System::run_calibration_use(SetupJob& job) const {
-  auto rec = std::make_unique<reg::CalibrationRecord>(reg::load_calibration(job.file));
+  auto rec = std::make_unique<reg::CalibrationRecord>(reg::load_calibration(job.file, utc_now()));
   reg::ChainInputs in;
   in.cal = rec.get();
   in.tool_id = rec->tool_id;
@@ -470,7 +470,7 @@ void System::run_registration_verify(SetupJob& job) const {
 }
 
 void System::run_registration_use(SetupJob& job) const {
-  auto rec = std::make_unique<reg::RegistrationRecord>(reg::load_registration(job.file));
+  auto rec = std::make_unique<reg::RegistrationRecord>(reg::load_registration(job.file, utc_now()));
   reg::ChainInputs in;
   in.cal = cal_rec_.get();
   in.reg = rec.get();

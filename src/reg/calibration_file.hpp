@@ -65,8 +65,12 @@ std::string calibration_text(const CalibrationRecord& rec);
 void write_calibration(const std::string& path, const CalibrationRecord& rec);
 
 /// Reads and checks a calibration file: every key, its type and range, the format and version,
-/// the hash. Throws config::ConfigError naming file, key and value.
+/// the hash, every time a real UTC one (src/reg/utc_time.hpp). Throws config::ConfigError naming
+/// file, key and value. With `now_s` (UTC seconds, the caller's clock) a time more than
+/// kClockSkew after it is refused too; without, nothing is compared with now (offline reading).
 CalibrationRecord load_calibration(const std::string& path);
 CalibrationRecord parse_calibration(const std::string& text, const std::string& name);
+CalibrationRecord load_calibration(const std::string& path, std::int64_t now_s);
+CalibrationRecord parse_calibration(const std::string& text, const std::string& name, std::int64_t now_s);
 
 }  // namespace pcnl::reg

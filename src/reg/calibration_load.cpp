@@ -1,11 +1,11 @@
 // The loader of the tool calibration file (calibration_file.hpp): strict keys, types and ranges,
 // then the hash recomputed over what was read and compared with the stored one.
-#include <cctype>
 #include <cmath>
 
 #include "src/config/toml_table.hpp"
 #include "src/plan/scenario.hpp"
 #include "src/reg/calibration_file.hpp"
+#include "src/reg/utc_time.hpp"
 
 namespace pcnl::reg {
 
@@ -20,18 +20,6 @@ std::string one_of(TomlTable& t, std::string_view key, const char* a, const char
   return v;
 }
 
-/// UTC ISO 8601 to the second: 2026-05-04T09:12:44Z.
-std::string utc_time(TomlTable& t, std::string_view key) {
-  const std::string v = t.string(key);
-  const char* shape = "dddd-dd-ddTdd:dd:ddZ";
-  bool ok = v.size() == 20;
-  for (std::size_t i = 0; ok && i < v.size(); ++i) {
-    ok = shape[i] == 'd' ? std::isdigit(static_cast<unsigned char>(v[i])) != 0 : v[i] == shape[i];
-  }
-  if (!ok) t.fail(key, "expected a UTC time like \"2026-05-04T09:12:44Z\", found \"" + v + "\"");
-  return v;
-}
-
 std::array<double, 3> unit_vector(TomlTable& t, std::string_view key) {
   const auto v = t.numbers_in<3>(key, Range{-1.0, 1.0, ""});
   const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -39,13 +27,21 @@ std::array<double, 3> unit_vector(TomlTable& t, std::string_view key) {
   return v;
 }
 
-void read_identity(TomlTable& c, CalibrationRecord& r) {
+/// A UTC time at `key`, refused when not a real one or (with a clock) in the future.
+std::string utc_time(TomlTable& t, std::string_view key, const std::int64_t* now_s) {
+  std::int64_t s = 0;
+  std::string v = read_utc(t, key, s);
+  refuse_future(t, key, s, now_s);
+  return v;
+}
+
+void read_identity(TomlTable& c, CalibrationRecord& r, const std::int64_t* now_s) {
   const std::string format = c.string("format");
   if (format != kCalibrationFormat) {
     c.fail("format", std::string("expected \"") + kCalibrationFormat + "\", found \"" + format + "\"");
   }
   r.version = static_cast<int>(c.integer("version", kCalibrationVersion, kCalibrationVersion));
-  r.created = utc_time(c, "created");
+  r.created = utc_time(c, "created", now_s);
   r.tool = c.string("tool"), r.tool_id = c.string("tool_id");
   r.robot = c.string("robot"), r.robot_serial = c.string("robot_serial");
   r.method = one_of(c, "method", "pivot", "design");
@@ -76,13 +72,13 @@ void read_quality(TomlTable& q, CalibrationQuality& k) {
   q.finish();
 }
 
-void read_poses(TomlTable& c, CalibrationRecord& r) {
+void read_poses(TomlTable& c, CalibrationRecord& r, const std::int64_t* now_s) {
   int tip_poses = 0;
   for (TomlTable& p : c.tables_or_empty("pose")) {
     CalibrationPoseRecord rec;
     rec.joints_deg = p.numbers_in<6>("joints_deg", Range{-36000, 36000, "deg"});
     rec.stage = one_of(p, "stage", "tip", "axis");
-    rec.time = utc_time(p, "time");
+    rec.time = utc_time(p, "time", now_s);
     p.finish();
     tip_poses += rec.stage == "tip";
     r.poses.push_back(rec);
@@ -93,16 +89,16 @@ void read_poses(TomlTable& c, CalibrationRecord& r) {
   }
 }
 
-CalibrationRecord read(const config::TomlDocument& doc) {
+CalibrationRecord read(const config::TomlDocument& doc, const std::int64_t* now_s) {
   TomlTable root = TomlTable::root(doc);
   TomlTable c = root.table("calibration");
   CalibrationRecord r;
-  read_identity(c, r);
+  read_identity(c, r, now_s);
   const std::string stored = c.string("hash");
   read_geometry(c, r);
   TomlTable q = c.table("quality");
   read_quality(q, r.quality);
-  read_poses(c, r);
+  read_poses(c, r, now_s);
   c.finish();
   root.finish();
   r.hash = calibration_hash(r);
@@ -115,9 +111,15 @@ CalibrationRecord read(const config::TomlDocument& doc) {
 
 }  // namespace
 
-CalibrationRecord load_calibration(const std::string& path) { return read(config::TomlDocument::parse_file(path)); }
+CalibrationRecord load_calibration(const std::string& path) { return read(config::TomlDocument::parse_file(path), nullptr); }
 CalibrationRecord parse_calibration(const std::string& text, const std::string& name) {
-  return read(config::TomlDocument::parse_string(text, name));
+  return read(config::TomlDocument::parse_string(text, name), nullptr);
+}
+CalibrationRecord load_calibration(const std::string& path, std::int64_t now_s) {
+  return read(config::TomlDocument::parse_file(path), &now_s);
+}
+CalibrationRecord parse_calibration(const std::string& text, const std::string& name, std::int64_t now_s) {
+  return read(config::TomlDocument::parse_string(text, name), &now_s);
 }
 
 }  // namespace pcnl::reg

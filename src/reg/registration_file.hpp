@@ -94,9 +94,13 @@ std::string registration_text(const RegistrationRecord& rec);
 void write_registration(const std::string& path, const RegistrationRecord& rec);
 
 /// Reads and checks a registration file: every key, its type and range, the format and version,
-/// the hash. Throws config::ConfigError naming file, key and value.
+/// the hash, every time a real UTC one (src/reg/utc_time.hpp). Throws config::ConfigError naming
+/// file, key and value. With `now_s` (UTC seconds, the caller's clock) a time more than
+/// kClockSkew after it is refused too; without, nothing is compared with now (offline reading).
 RegistrationRecord load_registration(const std::string& path);
 RegistrationRecord parse_registration(const std::string& text, const std::string& name);
+RegistrationRecord load_registration(const std::string& path, std::int64_t now_s);
+RegistrationRecord parse_registration(const std::string& text, const std::string& name, std::int64_t now_s);
 
 /// `t` [m] moved by a few ulps (≤ 1e-15 m) to a value the file's mm reads back to bit for bit:
 /// m = fl(t'·1e3) with fl(m·1e-3) = t' and fl(t'·1e3) = m again, so a written transform loads

@@ -18,10 +18,10 @@ constexpr Range kPositionMm{-1000, 1000, "mm"};  // the body box (plan::kBodyBox
 constexpr Range kErrorMm{0, 1000, "mm"};
 constexpr Range kJointDeg{-36000, 36000, "deg"};
 
-std::string utc_time(TomlTable& t, std::string_view key) {
-  const std::string v = t.string(key);
-  std::int64_t s = 0;
-  if (!parse_utc(v, s)) t.fail(key, "expected a UTC time like \"2026-05-04T09:12:44Z\", found \"" + v + "\"");
+/// A UTC time at `key` into `seconds`, refused when not a real one or (with a clock) in the future.
+std::string utc_time(TomlTable& t, std::string_view key, std::int64_t& seconds, const std::int64_t* now_s) {
+  std::string v = read_utc(t, key, seconds);
+  refuse_future(t, key, seconds, now_s);
   return v;
 }
 
@@ -38,22 +38,22 @@ bool required_bool(TomlTable& t, std::string_view key) {
   return t.boolean_or(key, false);
 }
 
-void read_identity(TomlTable& r, RegistrationRecord& out) {
+void read_identity(TomlTable& r, RegistrationRecord& out, const std::int64_t* now_s) {
   const std::string format = r.string("format");
   if (format != kRegistrationFormat) {
     r.fail("format", std::string("expected \"") + kRegistrationFormat + "\", found \"" + format + "\"");
   }
   out.version = static_cast<int>(r.integer("version", kRegistrationVersion, kRegistrationVersion));
-  out.created = utc_time(r, "created");
+  std::int64_t created = 0;
+  out.created = utc_time(r, "created", created, now_s);
   out.scenario = r.string("scenario");
   out.scenario_hash = hash_value(r, "scenario_hash");
   out.calibration_hash = hash_value(r, "calibration_hash");
   out.image_convention = read_convention(r, "image_convention");
   out.verified = required_bool(r, "verified");
   if (out.verified) {
-    out.verified_at = utc_time(r, "verified_at");
-    std::int64_t created = 0, verified = 0;
-    parse_utc(out.created, created), parse_utc(out.verified_at, verified);
+    std::int64_t verified = 0;
+    out.verified_at = utc_time(r, "verified_at", verified, now_s);
     if (verified < created) {
       r.fail("verified_at", "expected a time not before created (" + out.created + "), found \"" + out.verified_at + "\"");
     }
@@ -104,11 +104,11 @@ void read_fiducials(TomlTable& r, RegistrationRecord& out) {
   }
 }
 
-RegistrationRecord read(const config::TomlDocument& doc) {
+RegistrationRecord read(const config::TomlDocument& doc, const std::int64_t* now_s) {
   TomlTable root = TomlTable::root(doc);
   TomlTable r = root.table("registration");
   RegistrationRecord out;
-  read_identity(r, out);
+  read_identity(r, out, now_s);
   const std::string stored = r.string("hash");
   {
     TomlTable t = r.table("base_from_image");
@@ -130,9 +130,15 @@ RegistrationRecord read(const config::TomlDocument& doc) {
 
 }  // namespace
 
-RegistrationRecord load_registration(const std::string& path) { return read(config::TomlDocument::parse_file(path)); }
+RegistrationRecord load_registration(const std::string& path) { return read(config::TomlDocument::parse_file(path), nullptr); }
 RegistrationRecord parse_registration(const std::string& text, const std::string& name) {
-  return read(config::TomlDocument::parse_string(text, name));
+  return read(config::TomlDocument::parse_string(text, name), nullptr);
+}
+RegistrationRecord load_registration(const std::string& path, std::int64_t now_s) {
+  return read(config::TomlDocument::parse_file(path), &now_s);
+}
+RegistrationRecord parse_registration(const std::string& text, const std::string& name, std::int64_t now_s) {
+  return read(config::TomlDocument::parse_string(text, name), &now_s);
 }
 
 }  // namespace pcnl::reg

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "src/config/toml_table.hpp"
+
 namespace pcnl::reg {
 
 namespace {
@@ -66,6 +68,18 @@ std::string format_utc(std::int64_t t) {
                 static_cast<long long>(d), static_cast<long long>(rem / 3600), static_cast<long long>(rem % 3600 / 60),
                 static_cast<long long>(rem % 60));
   return b;
+}
+
+std::string read_utc(config::TomlTable& t, std::string_view key, std::int64_t& seconds) {
+  const std::string v = t.string(key);
+  if (!parse_utc(v, seconds)) t.fail(key, "expected an ISO 8601 UTC time YYYY-MM-DDThh:mm:ssZ, found \"" + v + "\"");
+  return v;
+}
+
+void refuse_future(const config::TomlTable& t, std::string_view key, std::int64_t seconds, const std::int64_t* now_s) {
+  if (now_s == nullptr || seconds <= *now_s + kClockSkew) return;
+  t.fail(key, "expected a time not after now (" + format_utc(*now_s) + ") + " + std::to_string(kClockSkew / 60) +
+                  " min, found \"" + format_utc(seconds) + "\": is the clock right?");
 }
 
 }  // namespace pcnl::reg

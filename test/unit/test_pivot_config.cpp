@@ -202,7 +202,7 @@ TEST(CalibrationFile, AWrongFormatStageOrPoseCountIsRefused) {
   EXPECT_THAT(err(replaced(text, "stage = \"axis\"", "stage = \"shaft\"")), HasSubstr("expected \"tip\" or \"axis\""));
   EXPECT_THAT(err(replaced(text, "poses = 8", "poses = 7")), HasSubstr("calibration.pose"));
   EXPECT_THAT(err(replaced(text, "created = \"2026-05-04T09:12:44Z\"", "created = \"2026-05-04 09:12\"")),
-              HasSubstr("calibration.created: expected a UTC time"));
+              HasSubstr("calibration.created: expected an ISO 8601 UTC time YYYY-MM-DDThh:mm:ssZ"));
 }
 
 TEST(CalibrationFile, TheResultOfAPivotFillsTheRecordInMillimetresAndDegrees) {
