@@ -47,12 +47,10 @@ reg::PathTre along(const reg::FiducialGeometry& g, const std::vector<Vec3>& path
 void verified_standby(ProcedureEnv& env) {
   ASSERT_TRUE(env.walk_to(Place::standby));
   ASSERT_TRUE(env.runner.command_signal(kSetup).accepted);
-  ASSERT_TRUE(env.runner.command_signal(kCalibrated).accepted);
-  ASSERT_TRUE(env.runner.step().accepted);
-  ASSERT_TRUE(env.runner.command_signal(kRegSolved).accepted);
-  ASSERT_TRUE(env.runner.step().accepted);
-  ASSERT_TRUE(env.runner.command_signal(kVerified).accepted);
-  ASSERT_TRUE(env.runner.step().accepted);
+  for (const Signal passed : {kCalibrated, kRegSolved, kVerified}) {  // each check passed, then step on
+    ASSERT_TRUE(env.runner.command_signal(passed).accepted) << passed;
+    ASSERT_TRUE(env.runner.step().accepted) << passed;
+  }
   ASSERT_TRUE(env.runner.machine().is_in(&ProcedureMachine::standby));
   ASSERT_TRUE(env.runner.select_plan(1).accepted);
 }
