@@ -393,7 +393,7 @@ TEST_F(PcnlRegister, GIVEN_a_scenario_WHEN_simulated_THEN_its_fit_fiducials_are_
   EXPECT_FALSE(has(a.out, "\"agrees\":false")) << a.out;
   // The patient's seven fit fiducials.
   EXPECT_TRUE(has(a.out, "\"n\":7")) << a.out;
-  for (const std::string bad : {"--scenario " + scenario + " --fiducials 5", std::string("--scenario /nonexistent.toml")}) {
+  for (const std::string& bad : {"--scenario " + scenario + " --fiducials 5", std::string("--scenario /nonexistent.toml")}) {
     const ToolRun r = tool("montecarlo " + bad);
     EXPECT_EQ(r.status, 2) << bad << "\n" << r.out;
   }

@@ -55,8 +55,10 @@ int check_cmd(const std::string& registration_file, const cli::Args& a) {
   const reg::CalibrationLimits cal_lim = reg::load_calibration_limits(limits_file);
   const reg::RegistrationLimits lim = reg::load_registration_limits(limits_file);
   const plan::Scenario scenario = plan::load_scenario(*scenario_file);
-  const reg::CalibrationRecord cal = reg::load_calibration(*cal_file);
-  const reg::RegistrationRecord rec = reg::load_registration(registration_file);
+  const std::int64_t now = static_cast<std::int64_t>(std::time(nullptr));
+  // As pcnld's `use` loads them: a time ahead of the clock is refused.
+  const reg::CalibrationRecord cal = reg::load_calibration(*cal_file, now);
+  const reg::RegistrationRecord rec = reg::load_registration(registration_file, now);
   const std::uint64_t path_hash = path_scenario_hash(*path_file);
 
   reg::ChainInputs in;
@@ -65,7 +67,7 @@ int check_cmd(const std::string& registration_file, const cli::Args& a) {
   in.scenario_hash = scenario.hash;
   in.path_scenario_hash = path_hash;
   in.tool_id = a.value_or("tool-id", cal.tool_id), in.robot_serial = a.value_or("robot-serial", cal.robot_serial);
-  in.now_s = static_cast<std::int64_t>(std::time(nullptr));
+  in.now_s = now;
   in.max_age_min = lim.max_age / 60.0;
   in.cal_max_age_days = cal_lim.max_age_days;
   const reg::ChainVerdict v = reg::check_chain(in);

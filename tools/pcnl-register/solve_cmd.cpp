@@ -108,7 +108,8 @@ int solve_cmd(const cli::Args& a) {
   const reg::RegistrationLimits lim = reg::load_registration_limits(limits_file);
   const config::RobotConfig rc = config::load_robot_config(cli::config_file(kTool, a, "robot", "meca500.toml"));
   const plan::Scenario scenario = plan::load_scenario(*scenario_file);
-  const reg::CalibrationRecord cal = reg::load_calibration(*cal_file);
+  const std::int64_t now = static_cast<std::int64_t>(std::time(nullptr));
+  const reg::CalibrationRecord cal = reg::load_calibration(*cal_file, now);  // refuses a time ahead of the clock
   const kin::ToolFrame tool = reg::calibrated_tool(cal);
   const kin::Chain chain(reg::with_tool(rc.chain, tool));
   const std::vector<Touch> touches =
@@ -116,7 +117,6 @@ int solve_cmd(const cli::Args& a) {
   if (scenario.fiducials.empty()) throw InputError(*scenario_file + ": expected [[fiducial]] tables, found none");
 
   // The calibration as `calibrate use` takes it: for this tool and robot, not dated ahead, not too old.
-  const std::int64_t now = static_cast<std::int64_t>(std::time(nullptr));
   reg::ChainInputs ci;
   ci.cal = &cal;
   ci.tool_id = cal.tool_id, ci.robot_serial = cal.robot_serial;
