@@ -159,9 +159,10 @@ TickReport Controller::tick(std::int64_t now_ns) noexcept {
   const std::int64_t t0 = tick_clock_.now_ns();
   if (ticks_ == 0) start_ns_ = now_ns;
   now_ns_ = now_ns;
+  setup_before_tick();
   const TickReport r = runner_.tick(now_ns, last_duration_);
   const ProcedureMachine& m = runner_.machine();
-  if (m.is_in(&ProcedureMachine::setup)) session_.feed(now_ns, runner_.snapshot().q_measured, runner_.snapshot().tip_measured);
+  setup_after_tick(now_ns);
   if (m.suspect() && !was_suspect_) session_.mark_suspect();  // an e-stop or collision: verify again
   was_suspect_ = m.suspect();
   if (!moves(r.mode) && r.mode != MotionMode::align) {

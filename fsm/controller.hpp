@@ -21,6 +21,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <string_view>
 
 #include "fsm/phase_controllers.hpp"
 #include "fsm/procedure_runner.hpp"
@@ -86,6 +87,11 @@ class Controller {
   void configure_setup(const reg::CalibrationLimits& cal, const reg::RegistrationLimits& reg, const reg::StillRule& still,
                        const reg::SessionFiducial* fiducials, int n, const reg::TargetSet& targets,
                        const kin::ChainParams& design) noexcept;
+  /// Before start(): [setup] of registration.toml (the setup teleop's scale, speeds, pivot
+  /// button), and each fiducial's approach (unit, scenario frame, the direction the tip comes
+  /// from; in the order of configure_setup's fiducials; null: none, `register goto` then uses the
+  /// tool axis of the last touch).
+  void configure_setup_motion(const reg::SetupConfig& cfg, const kin::Vec3* approaches, int n) noexcept;
   /// A base-frame scenario on a simulated box (or [setup] allow_base_frame_scenario): its route
   /// is registered as it is, without Setup (specs/registration.md §5.4). Before start().
   void set_base_frame_skip(bool skip) noexcept { base_frame_skip_ = skip; }
@@ -96,8 +102,15 @@ class Controller {
   /// Setup's figures as one JSON object ("points held, residual/FRE, predicted TRE, guard") into
   /// out; returns its length. Also status's "setup" member.
   std::size_t setup_json(char* out, std::size_t size) const noexcept;
-  /// In Setup: no setup move under way and the tool still long enough to record (§5.3).
-  bool setup_still() const noexcept { return runner_.machine().is_in(&ProcedureMachine::setup) && !phases_.setup_moving() && session_.still().still; }
+  /// In Setup: no setup move under way, the handle not commanding motion and the tool still
+  /// long enough to record (§5.3).
+  bool setup_still() const noexcept {
+    return runner_.machine().is_in(&ProcedureMachine::setup) && !phases_.setup_moving() && !phases_.setup_teleop_engaged() &&
+           session_.still().still;
+  }
+  /// Whether the handle may drive the tool now: Setup's Collecting/Touching sub-states (and the
+  /// two-point axis's second pose set, collected in ToolCalibration/Solved).
+  bool setup_teleop_allowed() const noexcept;
   /// The status line's setup text: "calibration 8 poses, 0.21 mm RMS; registration 6/6 fit, FRE …".
   std::size_t setup_text(char* out, std::size_t size) const noexcept;
   /// Between ticks: the tool frame in use from the next tick on (the runner's FK, the
@@ -167,6 +180,17 @@ class Controller {
   void calibrate_axis_command(const control::Command& c, Reply& out) noexcept;
   void register_command(const control::Command& c, Reply& out) noexcept;
   void jog_command(const control::Command& c, Reply& out) noexcept;
+  void register_goto(int k, std::string_view name, Reply& out) noexcept;
+  /// The tick's Setup part (fsm/controller_setup.cpp), before and after the runner's tick: whether
+  /// the handle may drive; the still detector fed (reset while the handle commands motion); a
+  /// pivot-mode toggle logged. No heap.
+  void setup_before_tick() noexcept;
+  void setup_after_tick(std::int64_t now_ns) noexcept;
+  /// A console move refused while the handle commands motion (the two never fight): true and
+  /// the reply when refused.
+  bool handle_busy(const char* what, Reply& out) const noexcept;
+  /// The tool in use's axis text: "two-point axis 0.164° from the design (…)" or "design axis".
+  std::size_t axis_text(char* out, std::size_t size) const noexcept;
   /// FK of joints q with the tool in use: the tip and the flange pose.
   void forward(const kin::Joints& q, kin::ChainState& out) const noexcept;
 
@@ -195,6 +219,9 @@ class Controller {
   kin::ChainParams design_, chain_;
   bool was_suspect_ = false;
   bool base_frame_skip_ = true;
+  std::array<kin::Vec3, reg::kMaxSessionFiducials> approach_{};  ///< unit, scenario frame
+  int approaches_ = 0;
+  std::uint32_t pivot_toggles_seen_ = 0;
 };
 
 }  // namespace pcnl::fsm

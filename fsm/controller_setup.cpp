@@ -1,7 +1,11 @@
 // The controller's Setup commands (specs/registration.md §5, §7), between ticks on the loop
 // thread: `setup`, `calibrate add|drop|clear|start|show|invalidate`, `register touch|drop|solve|show`,
 // `register verify` (the check here; the geometry is prepared off the loop by fsm::System),
-// `jog tip|tilt`, and the simulation's `sim touch`. The session (src/reg/setup_session.hpp) holds
+// `register goto N` (a provisional fit of ≥ 3 fit touches predicts N; the tool moves to a 5 mm
+// stand-off on its approach), `jog tip|tilt`, and the simulation's `sim touch`. The handle moves
+// the tool too (fsm/phase_controllers.hpp, "Setup teleop"): a console move while the handle is
+// engaged is refused, and a move under way ignores the handle — the two never drive together;
+// recording (calibrate add, register touch, verify) waits until the handle rests (§5.3). The session (src/reg/setup_session.hpp) holds
 // the records and says why not; the machine moves only when a solve or a check passed. The
 // solves that build text (calibrate solve) and the files (save, use) run off the loop:
 // fsm/system_setup.cpp. Every touch, solve and verification is an event of the log. Nothing here
@@ -29,6 +33,7 @@ using telemetry::SetupAction;
 constexpr double kJogMaxStep = 5e-3;                     // [m] jog tip: each axis at most
 constexpr double kJogMaxTilt = 5.0 * M_PI / 180.0;       // [rad] jog tilt: each angle at most
 constexpr double kSetupShaft = 0.03;                     // [m] the shaft point behind the tip for a jog's IK
+constexpr double kGotoStandoff = 5e-3;                   // [m] register goto stops this far out along the approach
 
 /// The words of a command's text (at most 4), as views into it.
 struct Words {
@@ -76,6 +81,15 @@ void say(Reply& out, const char* fmt, ...) {
 
 double mm(double m) { return m * 1e3; }
 
+/// [deg] the installed tool's axis from the design axis when a calibrated frame carries an axis
+/// of its own (a two-point file: `calibrate use`), else 0 (design axis, or no calibration).
+double file_axis_deg(const kin::ChainParams& chain, const kin::ChainParams& design) noexcept {
+  if (!chain.has_frame) return 0.0;
+  const kin::Vec3 u = chain.tool_frame().axis_in_flange, d = reg::design_tool(design.tool).axis;
+  if ((u - d).norm() <= 1e-9) return 0.0;
+  return std::atan2(u.cross(d).norm(), u.dot(d)) * 180.0 / M_PI;
+}
+
 }  // namespace
 
 void Controller::configure_setup(const reg::CalibrationLimits& cal, const reg::RegistrationLimits& reg,
@@ -88,6 +102,43 @@ void Controller::configure_setup(const reg::CalibrationLimits& cal, const reg::R
 }
 
 void Controller::forward(const kin::Joints& q, kin::ChainState& out) const noexcept { runner_.chain().forward(q, 0.0, out); }
+
+void Controller::configure_setup_motion(const reg::SetupConfig& cfg, const kin::Vec3* approaches, int n) noexcept {
+  phases_.set_setup_config(cfg);
+  approaches_ = approaches ? std::clamp(n, 0, reg::kMaxSessionFiducials) : 0;
+  for (int k = 0; k < approaches_; ++k) {
+    const kin::Vec3& a = approaches[k];
+    approach_[static_cast<std::size_t>(k)] = a.norm() > 1e-9 ? kin::Vec3(a.normalized()) : kin::Vec3::Zero();
+  }
+}
+
+bool Controller::setup_teleop_allowed() const noexcept {
+  const ProcedureMachine& m = runner_.machine();
+  return m.is_in(&PM::cal_collecting) || m.is_in(&PM::reg_touching) || m.is_in(&PM::ver_touching) ||
+         (m.is_in(&PM::cal_solved) && session_.axis_collecting());
+}
+
+void Controller::setup_before_tick() noexcept { phases_.allow_setup_teleop(setup_teleop_allowed()); }
+
+void Controller::setup_after_tick(std::int64_t now_ns) noexcept {
+  if (phases_.pivot_toggles() != pivot_toggles_seen_) {
+    pivot_toggles_seen_ = phases_.pivot_toggles();
+    const bool on = phases_.pivot_mode();
+    setup_event(SetupAction::pivot_mode, on ? 1 : 0, 0.0, 0,
+                on ? "pivot mode on: the tip holds, the handle swings the shaft about it"
+                   : "pivot mode off: the handle moves the tip");
+  }
+  if (!runner_.machine().is_in(&PM::setup)) return;
+  // §5.3: no recording while the handle commands motion; the window starts once it rests.
+  if (phases_.setup_teleop_engaged()) session_.reset_still();
+  else session_.feed(now_ns, runner_.snapshot().q_measured, runner_.snapshot().tip_measured);
+}
+
+bool Controller::handle_busy(const char* what, Reply& out) const noexcept {
+  if (!phases_.setup_teleop_engaged()) return false;
+  say(out, "refused: %s: the handle is moving the tool; let it rest (0.3 s) or hold the clutch, then move from the console", what);
+  return true;
+}
 
 void Controller::install_tool(const kin::ToolFrame& tool, bool calibrated) noexcept {
   chain_ = design_;
@@ -158,6 +209,8 @@ void Controller::calibrate_command(const control::Command& c, Reply& out) noexce
   // While the second point is collected the tip's calibration holds: the machine stays in Solved.
   const bool reopen = solved && !session_.axis_collecting();
   if (verb == "add") {
+    if (phases_.setup_teleop_engaged())
+      return say(out, "refused: calibrate add: the handle is commanding motion (§5.3: record only when still, without a teleop command); let it rest");
     const reg::StillVerdict s = session_.still();
     kin::ChainState fk;
     forward(s.q_mean, fk);
@@ -242,7 +295,7 @@ void Controller::register_command(const control::Command& c, Reply& out) noexcep
   const std::string_view name = rest_of(c.text.data());
   const int k = name.empty() ? -1 : session_.find(name);
   char names[256];
-  if ((verb == "touch" || verb == "drop") && k < 0) {
+  if ((verb == "touch" || verb == "drop" || verb == "goto") && k < 0) {
     session_.fiducial_names(names, sizeof names);
     return say(out, "refused: register %.*s %.*s: fiducial unknown; the scenario has %s", static_cast<int>(verb.size()), verb.data(),
                static_cast<int>(name.size()), name.data(), names[0] ? names : "none");
@@ -252,8 +305,11 @@ void Controller::register_command(const control::Command& c, Reply& out) noexcep
       return say(out, "refused: register %.*s: only in Setup/Registration (the procedure is in %s)", static_cast<int>(verb.size()),
                  verb.data(), runner_.status().path.data());
   }
+  if (verb == "goto") return register_goto(k, name, out);
   const bool solved = m.is_in(&PM::reg_solved);
   if (verb == "touch") {
+    if (phases_.setup_teleop_engaged())
+      return say(out, "refused: register touch: the handle is commanding motion (§5.3: record only when still, without a teleop command); let it rest");
     const reg::StillVerdict s = session_.still();
     kin::ChainState fk;
     forward(s.q_mean, fk);
@@ -289,6 +345,57 @@ void Controller::register_command(const control::Command& c, Reply& out) noexcep
   say(out, "error: register: unknown '%.*s'", static_cast<int>(verb.size()), verb.data());
 }
 
+// `register goto N` (§5.3 "assisted"): a provisional fit of the fit touches so far predicts N's
+// robot position; the tool moves (setup speed, re-seating lift) to kGotoStandoff out along N's
+// approach (the scenario's, through the fit's rotation; else the tool axis at the nearest touch)
+// and stops there: the operator completes the touch.
+void Controller::register_goto(int k, std::string_view name, Reply& out) noexcept {
+  const ProcedureMachine& m = runner_.machine();
+  const int nm = static_cast<int>(name.size());
+  if (!m.is_in(&PM::reg_touching) && !m.is_in(&PM::ver_touching))
+    return say(out, "refused: register goto %.*s: only in Setup/Registration/Touching or Setup/Verification/Touching (the procedure is in %s)",
+               nm, name.data(), runner_.status().path.data());
+  const reg::FiducialSet fit = session_.fit_set();
+  if (fit.size() < 3)
+    return say(out, "refused: register goto %.*s: a provisional fit needs 3 fit touches (have %d): touch 3 fit fiducials first", nm,
+               name.data(), fit.size());
+  if (phases_.setup_moving()) return say(out, "refused: register goto: the tool is still moving to the last goal");
+  if (handle_busy("register goto", out)) return;
+  const reg::RigidTransform t = reg::fit_rigid(fit.image, fit.robot);
+  const kin::Vec3 p = t(session_.fiducial(k).image);
+  // The touch nearest the prediction: its joints seed the IK, its shaft the approach when the
+  // scenario gives none.
+  int near = -1;
+  double best = 1e300;
+  for (int i = 0; i < session_.fiducial_count(); ++i) {
+    const reg::FiducialTouch& f = session_.touch_of(i);
+    if (f.touched && (f.robot - p).norm() < best) best = (f.robot - p).norm(), near = i;
+  }
+  kin::Vec3 away = k < approaches_ ? kin::Vec3(t.rotation * approach_[static_cast<std::size_t>(k)]) : kin::Vec3::Zero();
+  const bool scenario_approach = away.norm() > 0.5;
+  if (!scenario_approach && near >= 0) {
+    kin::ChainState fk;
+    runner_.chain().forward(session_.touch_of(near).q, kSetupShaft, fk);
+    away = -fk.shaft_direction;
+  }
+  const kin::Vec3 stand = p + kGotoStandoff * away;
+  const kin::TwoPointTarget target{stand, stand + kSetupShaft * away, kSetupShaft};
+  const kin::Joints q0 = runner_.snapshot().q_measured;
+  kin::IkResult ik = phases_.ik().solve(target, q0);
+  if (!ik.usable() && near >= 0) ik = phases_.ik().solve(target, session_.touch_of(near).q);
+  if (!ik.usable()) ik = phases_.ik().solve_cold(target);
+  if (!ik.usable())
+    return say(out, "refused: register goto %.*s: no joint solution for its stand-off at (%.2f, %.2f, %.2f) mm (%.2f mm off): out of reach or at a joint limit",
+               nm, name.data(), mm(stand.x()), mm(stand.y()), mm(stand.z()), mm(ik.tip_error));
+  const double secs = phases_.set_setup_goal(q0, ik.q, true);
+  session_.reset_still();
+  say(out,
+      "ok register goto %.*s: moving %.1f s at setup speed to %.0f mm out along its %s from its predicted position (%.2f, %.2f, %.2f) mm "
+      "(a provisional fit of %d touches); complete the touch (jog tip, the handle), then register %s %.*s",
+      nm, name.data(), secs, mm(kGotoStandoff), scenario_approach ? "approach" : "tool axis at the nearest touch", mm(p.x()), mm(p.y()),
+      mm(p.z()), fit.size(), m.is_in(&PM::ver_touching) ? "verify" : "touch", nm, name.data());
+}
+
 // ---------------------------------------------------------------------------- jog
 
 void Controller::jog_command(const control::Command& c, Reply& out) noexcept {
@@ -296,6 +403,7 @@ void Controller::jog_command(const control::Command& c, Reply& out) noexcept {
   const ProcedureMachine& m = runner_.machine();
   if (!m.is_in(&PM::setup)) return say(out, "refused: jog: only in Setup (the procedure is in %s)", runner_.status().path.data());
   if (phases_.setup_moving()) return say(out, "refused: jog: the tool is still moving to the last goal");
+  if (handle_busy("jog", out)) return;
   const bool tip = w.w[0] == "tip";
   double v[3] = {0, 0, 0};
   for (int i = 0; i < (tip ? 3 : 2); ++i) {
@@ -356,6 +464,7 @@ void Controller::sim_touch(hal::World& world, const char* args, Reply& out) noex
   const ProcedureMachine& m = runner_.machine();
   if (!m.is_in(&PM::setup))
     return say(out, "refused: sim touch: only in Setup (the procedure is in %s)", runner_.status().path.data());
+  if (handle_busy("sim touch", out)) return;
   kin::Joints q = kin::Joints::Zero();
   switch (world.touch_pose(target, variant, q)) {
     case hal::WorldStatus::ok: break;
@@ -379,6 +488,7 @@ bool Controller::setup_goto(const kin::Joints& q, Reply& out) noexcept {
     say(out, "refused: goto: only in Setup (the procedure is in %s)", runner_.status().path.data());
     return false;
   }
+  if (handle_busy("goto", out)) return false;
   const double secs = phases_.set_setup_goal(runner_.snapshot().q_measured, q, true);
   session_.reset_still();
   say(out, "ok goto: moving %.1f s at setup speed", secs);
@@ -398,8 +508,7 @@ void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
     if (k > 0) w += k;
   };
   const kin::ToolFrame used = chain_.tool_frame();
-  // Two-point: solved here, or from a file (`calibrate use`) whose axis is not the design one.
-  const bool two_point = s.axis_calibrated() || (chain_.has_frame && (used.axis_in_flange - reg::design_tool(design_.tool).axis).norm() > 1e-9);
+  const bool two_point = s.axis_calibrated() || file_axis_deg(chain_, design_) > 0;
   const double axis_deg = std::acos(std::clamp(used.axis_in_flange.dot(t.tool.axis_in_flange), -1.0, 1.0)) * 180.0 / M_PI;
   put(" tool_tip_error_mm %.3f tool_axis_error_deg %.3f (%s)", mm((used.tip_in_flange - t.tool.tip_in_flange).norm()), axis_deg,
       !chain_.has_frame ? "design tool" : two_point ? "calibrated tip, two-point axis" : "calibrated tip, design axis");
@@ -428,6 +537,21 @@ void Controller::sim_truth(const hal::World& world, Reply& out) const noexcept {
 
 // ---------------------------------------------------------------------------- what the console shows
 
+// The axis of the tool in use: solved here (two-point, with σ), from a file (`calibrate use`:
+// the file's axis is installed in the chain; one off the design axis is the file's two-point
+// axis, and its angle to the design is the file's axis_vs_design_deg), or the design one.
+std::size_t Controller::axis_text(char* out, std::size_t size) const noexcept {
+  const reg::SetupSession& s = session_;
+  const double file_deg = file_axis_deg(chain_, design_);
+  int w = 0;
+  if (s.axis_calibrated())
+    w = std::snprintf(out, size, "two-point axis %.3f° from the design, σ %.3f°", s.axis().angle_to_design * 180.0 / M_PI,
+                      s.axis().sigma * 180.0 / M_PI);
+  else if (file_deg > 0) w = std::snprintf(out, size, "two-point axis %.3f° from the design (calibration file)", file_deg);
+  else w = std::snprintf(out, size, "design axis");
+  return w < 0 ? 0 : std::min(size - 1, static_cast<std::size_t>(w));
+}
+
 std::size_t Controller::setup_text(char* out, std::size_t size) const noexcept {
   const reg::SetupSession& s = session_;
   const reg::PivotResult& p = s.calibration();
@@ -444,9 +568,11 @@ std::size_t Controller::setup_text(char* out, std::size_t size) const noexcept {
   };
   if (s.axis_collecting())
     put("; axis: %d poses held with the needle slid %.2f mm, not solved", s.axis_pose_count(), mm(s.axis_advance()));
-  else if (s.axis_calibrated())
-    put("; two-point axis %.3f° from the design, σ %.3f°", s.axis().angle_to_design * 180.0 / M_PI, s.axis().sigma * 180.0 / M_PI);
-  else if (s.calibrated()) put("; design axis");
+  else if (s.calibrated()) {
+    char a[160];
+    axis_text(a, sizeof a);
+    put("; %s", a);
+  }
   int fits = 0;
   for (int k = 0; k < s.fiducial_count(); ++k) fits += s.fiducial(k).role == reg::FiducialRole::fit;
   if (s.registration_solved())
@@ -468,11 +594,12 @@ std::size_t Controller::setup_json(char* out, std::size_t size) const noexcept {
       out, size,
       "{\"poses\":%d,\"calibrated\":%s,\"residual_rms_mm\":%.4f,\"residual_max_mm\":%.4f,\"tip_in_flange_mm\":[%.4f,%.4f,%.4f],"
       "\"fit_touched\":%d,\"solved\":%s,\"fre_rms_mm\":%.4f,\"fre_max_mm\":%.4f,\"predicted_tre_mm\":%.4f,"
-      "\"verified\":%s,\"check_error_mm\":%.4f,\"still\":%s,\"guard\":\"%s\"}",
+      "\"verified\":%s,\"check_error_mm\":%.4f,\"still\":%s,\"handle_driving\":%s,\"pivot_mode\":%s,\"guard\":\"%s\"}",
       s.pose_count(), s.calibrated() ? "true" : "false", mm(p.residual_rms), mm(p.residual_max), mm(s.tool().tip_in_flange.x()),
       mm(s.tool().tip_in_flange.y()), mm(s.tool().tip_in_flange.z()), s.fit_touched(), s.registration_solved() ? "true" : "false",
       mm(r.fre_rms), mm(r.fre_max), mm(r.target_tre_max), s.verified() ? "true" : "false", mm(s.check().error),
-      setup_still() ? "true" : "false", guard);
+      setup_still() ? "true" : "false", phases_.setup_teleop_engaged() ? "true" : "false", phases_.pivot_mode() ? "true" : "false",
+      guard);
   return w < 0 ? 0 : std::min(size - 1, static_cast<std::size_t>(w));
 }
 

@@ -15,10 +15,18 @@ constexpr double kMinNavDepth = 0.005;   // [m] teleoperation never pulls the ti
 constexpr double kSettledJoint = 0.004;  // [rad] approach done: every joint this close
 constexpr int kStillTicks = 50;          // aligned: still for this many ticks
 constexpr std::size_t kWindow = 40;      // route points searched around the last nearest one
-constexpr double kSetupTipSpeed = 0.010;  // [m/s] Setup: the tip's speed limit (specs/registration.md §5.3)
-constexpr double kSetupTurnRate = 10.0 * M_PI / 180.0;  // [rad/s] Setup: the flange's turn rate
+// Setup's speeds are [setup] max_tip_speed_mm_s and max_pivot_rate_deg_s (src/reg/setup_config.hpp).
 constexpr int kSetupSamples = 16;         // FK samples along a setup move's joint path
 constexpr double kSetupLift = 0.015;      // [m] a re-seating move withdraws the tip this far first
+// Setup teleop's handle (device frame): what counts as a deliberate motion and as rest.
+constexpr double kHandFilter = 0.1;   // [s] low-pass of the hand: tremor (8–12 Hz) is not motion
+constexpr double kEngage = 0.002;     // [m] the hand this far from its resting point engages
+constexpr double kIdleMove = 3e-4;    // [m] the hand within this of where it stopped, for kIdleTime, rests …
+constexpr double kIdleTime = 0.3;     // [s] … (a slow drift rests too: its resting point moves with it)
+constexpr int kIdleCap = 1 << 20;     // idle ticks counted up to this (no overflow)
+constexpr double kPivotLever = 0.05;  // [m] pivot mode: the hand moves the shaft this far behind the tip
+constexpr double kMaxLag = 1e-3;      // [m] translate mode: the tip trails the hand's target by this + the dead-band's scaled catch-up
+constexpr double kSetupJointSpeed = 30.0 * M_PI / 180.0;  // [rad/s] teleop's joints (safety.toml's joint speed limits ≥ 45°/s)
 
 double min_jerk(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -142,7 +150,7 @@ double PhaseControllers::setup_leg_duration(const kin::Joints& from, const kin::
     a = b;
   }
   const double span = (to - from).cwiseAbs().maxCoeff();
-  const double mean = std::max({length / kSetupTipSpeed, turn / kSetupTurnRate, span / ph_.approach_speed});
+  const double mean = std::max({length / setup_cfg_.max_tip_speed, turn / setup_cfg_.max_pivot_rate, span / ph_.approach_speed});
   return std::max(0.3, 1.875 * mean);
 }
 
@@ -176,11 +184,19 @@ double PhaseControllers::set_setup_goal(const kin::Joints& from, const kin::Join
 }
 
 void PhaseControllers::setup_motion(const MotionInput& in, MotionDemand& out) noexcept {
+  const bool button = (in.haptic.buttons >> setup_cfg_.pivot_button) & 1u;
   if (in.entered) {  // hold where the arm is
     setup_from_ = setup_goal_ = in.arm.measured_js;
     setup_t_ = setup_duration_ = 0.0;
     setup_legs_ = setup_leg_ = 0;
+    hand_f_ = in.haptic.measured_cp;
+    pivot_ = false;
+    pivot_held_ = button;  // a button held on entry is not a press
+    setup_handle_rests();
   }
+  hand_f_ += std::min(1.0, dt_ / kHandFilter) * (in.haptic.measured_cp - hand_f_);
+  const bool press = button && !pivot_held_;
+  pivot_held_ = button;
   if (setup_pending_) {  // a new move: from where the last setpoint was
     setup_from_ = setup_goal_ = in.entered ? in.arm.measured_js : q_last_;
     setup_leg_end_ = setup_next_;
@@ -197,16 +213,110 @@ void PhaseControllers::setup_motion(const MotionInput& in, MotionDemand& out) no
     setup_t_ = 0.0;
     ++setup_leg_;
   }
-  setup_t_ = std::min(setup_t_ + dt_, std::max(setup_duration_, dt_));
-  const double x = setup_duration_ > 0 ? min_jerk(setup_t_ / setup_duration_) : 1.0;
-  const kin::Joints q = setup_from_ + x * (setup_goal_ - setup_from_);
-  chain_.forward(q, kShaft, fk_);
+  const bool moving = setup_t_ < setup_duration_;
+  if (!moving && setup_teleop_allowed_) {
+    setup_teleop(in, press);
+  } else {  // a console move (or no teleop here): the handle is ignored, its anchors follow it
+    setup_handle_rests();
+    setup_t_ = std::min(setup_t_ + dt_, std::max(setup_duration_, dt_));
+    const double x = setup_duration_ > 0 ? min_jerk(setup_t_ / setup_duration_) : 1.0;
+    q_last_ = setup_from_ + x * (setup_goal_ - setup_from_);
+  }
+  chain_.forward(q_last_, kShaft, fk_);
   out.has_target = true;
-  out.q_target = q;
+  out.q_target = q_last_;
   out.tip_target = fk_.tip;
-  q_last_ = q;
   live_.planned = fk_.tip;
   live_.aim = fk_.tip;
+  live_.teleop = tele_engaged_;
+  live_.pivot = pivot_;
+}
+
+void PhaseControllers::setup_handle_rests() noexcept {
+  tele_engaged_ = false;
+  rest_ = idle_ref_ = hand_f_;
+  idle_ticks_ = 0;
+}
+
+void PhaseControllers::setup_teleop(const MotionInput& in, bool pivot_press) noexcept {
+  const kin::Vec3& hand = in.haptic.measured_cp;
+  if (pivot_press) {  // the mode changes; the new one anchors afresh
+    pivot_ = !pivot_;
+    ++pivot_toggles_;
+    setup_handle_rests();
+  }
+  // At rest: the (filtered) hand within kIdleMove of where it stopped, for kIdleTime.
+  if ((hand_f_ - idle_ref_).norm() > kIdleMove) idle_ref_ = hand_f_, idle_ticks_ = 0;
+  else idle_ticks_ = std::min(idle_ticks_ + 1, kIdleCap);
+  const bool resting = static_cast<double>(idle_ticks_) * dt_ >= kIdleTime;
+  if (!tele_engaged_) {
+    if (live_.clutch) rest_ = hand_f_;
+    else if (resting) rest_ = idle_ref_;
+    if (live_.clutch || (hand_f_ - rest_).norm() <= kEngage) return;  // at rest: hold q_last_
+    // Engaged: from where the last setpoint put the tool, the hand measured from where it rested.
+    chain_.forward(q_last_, kShaft, fk_);
+    tele_engaged_ = true;
+    tip_cmd_ = tip_anchor_ = fk_.tip;
+    u_cmd_ = u_anchor_ = fk_.shaft_direction;
+    dev_anchor_ = rest_;
+  }
+  const kin::Vec3 tip_before = tip_cmd_, u_before = u_cmd_;
+  bool caught_up = true;
+  if (live_.clutch) {  // decoupled: the tool holds, the anchors follow the hand
+    dev_anchor_ = hand;
+    tip_anchor_ = tip_cmd_;
+    u_anchor_ = u_cmd_;
+  } else if (!pivot_) {
+    const kin::Vec3 want = tip_anchor_ + setup_cfg_.teleop_scale * (map_.device_to_base * (hand - dev_anchor_));
+    const kin::Vec3 d = want - tip_cmd_;
+    const double step = setup_cfg_.max_tip_speed * dt_;
+    tip_cmd_ = d.norm() <= step ? want : kin::Vec3(tip_cmd_ + step * d.normalized());
+    // The tip may trail the hand by kMaxLag (the dead-band's own catch-up fits); a hand that ran
+    // further ahead re-anchors, so that the tip does not carry on long after the hand stopped.
+    const kin::Vec3 lag = want - tip_cmd_;
+    const double max_lag = kMaxLag + 2.0 * setup_cfg_.teleop_scale * kEngage;
+    if (lag.norm() > max_lag) tip_anchor_ -= (lag.norm() - max_lag) * lag.normalized();
+  } else {
+    kin::Vec3 d = map_.device_to_base * (hand - dev_anchor_);
+    d -= d.dot(u_anchor_) * u_anchor_;  // along the shaft the hand does nothing
+    const kin::Vec3 want = (kPivotLever * u_anchor_ - d).normalized();
+    const kin::Vec3 axis = u_cmd_.cross(want);
+    const double angle = std::atan2(axis.norm(), u_cmd_.dot(want));
+    const double step = setup_cfg_.max_pivot_rate * dt_;
+    if (angle <= step || axis.norm() < 1e-12) {
+      u_cmd_ = want;
+    } else {  // turns at the rate limit toward the hand's direction
+      u_cmd_ = (Eigen::AngleAxisd(step, axis.normalized()) * u_cmd_).normalized();
+      caught_up = false;
+    }
+  }
+  kin::IkResult r = ik_.solve({tip_cmd_, tip_cmd_ - kShaft * u_cmd_, kShaft}, q_last_);
+  // Every joint within kSetupJointSpeed: near a wrist singularity a small turn of the tool is a
+  // large one of the wrist; this tick's step shrinks to fit (one more solve), the tool slows.
+  const double q_step = kSetupJointSpeed * dt_;
+  const double span = r.usable() ? (r.q - q_last_).cwiseAbs().maxCoeff() : 0.0;
+  if (span > q_step) {
+    const double f = q_step / span;
+    tip_cmd_ = tip_before + f * (tip_cmd_ - tip_before);
+    u_cmd_ = (u_before + f * (u_cmd_ - u_before)).normalized();
+    r = ik_.solve({tip_cmd_, tip_cmd_ - kShaft * u_cmd_, kShaft}, q_last_);
+    caught_up = false;
+    if (r.usable() && (r.q - q_last_).cwiseAbs().maxCoeff() > 2.0 * q_step) {  // still too fast: wait here
+      tip_cmd_ = tip_before, u_cmd_ = u_before;
+      r.q = q_last_;
+    }
+  }
+  live_.ik = r.status;
+  live_.solved = true;
+  if (r.usable()) {
+    q_last_ = r.q;
+  } else {  // out of reach: hold the last reachable pose, the hand anchored there
+    tip_cmd_ = tip_anchor_ = tip_before;
+    u_cmd_ = u_anchor_ = u_before;
+    dev_anchor_ = hand;
+  }
+  setup_from_ = setup_goal_ = q_last_;  // a hold after the teleop holds here
+  if (caught_up && resting) tele_engaged_ = false, rest_ = idle_ref_;  // lets go: the hand rests
 }
 
 // ----------------------------------------------------------------------------- the route

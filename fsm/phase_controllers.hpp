@@ -15,12 +15,27 @@
 //   teleop        RCM-constrained teleoperation inside the kidney with the guidance field's force
 //   retract       straight back to the calyx, then back along the route to the stand-off pose,
 //                 where the RCM is released; done there
-//   setup         Setup's motion: holds where the arm is, and moves only to a goal the console
-//                 set (jog, a simulated touch's goto) in joint space at setup speed — tip
-//                 ≤ 10 mm/s, flange ≤ 10°/s along the whole joint path (minimum jerk)
+//   setup         Setup's motion: holds where the arm is, and moves to a goal the console set
+//                 (jog, register goto, a simulated touch) in joint space at setup speed — tip
+//                 ≤ [setup] max_tip_speed_mm_s, flange ≤ max_pivot_rate_deg_s along the whole
+//                 joint path (minimum jerk). In the Collecting/Touching sub-states (the
+//                 controller allows it) the Falcon moves the tool too — see "Setup teleop" below
 // Teleoperation: tip = anchor + scale · R · (handle − handle anchor), rate-limited; the clutch
 // button decouples (the tip holds, the anchors follow the hand). Outside the body the tip is
 // kept on the entry axis; inside, the shaft passes through the registered entry point.
+// Setup teleop (specs/registration.md §5.3): the handle engages once it leaves a dead-band of
+// kEngage (2 mm) around where it rested (the hand low-passed over 0.1 s: tremor is not motion; it
+// rests when within 0.3 mm of where it stopped for 0.3 s, so a slow drift rests too and never
+// engages), and lets go once it has rested again and the tool has caught up. The map is measured
+// from the resting point, so 10 mm of handle are 2 mm of tip at scale 0.2, dead-band included. Engaged, translate mode moves the tip by [setup] teleop_scale · R · (handle − anchor)
+// at ≤ max_tip_speed (trailing by ≤ 1 mm + the dead-band's catch-up; a hand further ahead re-anchors; the orientation is kept:
+// no RCM yet);
+// pivot mode (the pivot button's press toggles it) holds the tip and swings the shaft: the hand
+// moves the shaft kPivotLever behind the tip (its displacement ⟂ the shaft), two-point IK with
+// x = [p_tip; p_tip − ℓ·u(handle)], ≤ max_pivot_rate. A console move under way ignores the handle
+// (its anchors follow the hand, so nothing jumps at the end); the controller refuses a console
+// move while the handle is engaged. An IK failure holds the last reachable pose and re-anchors
+// there (the handle cannot push the tool past its reach), so Setup's teleop never trips ik_failure.
 // No heap, no exceptions, bounded loops; route and field are set between ticks.
 #pragma once
 
@@ -30,6 +45,7 @@
 #include "src/kinematics/chain.hpp"
 #include "src/kinematics/rcm_ik.hpp"
 #include "src/plan/access.hpp"
+#include "src/reg/setup_config.hpp"
 
 namespace pcnl::fsm {
 
@@ -43,6 +59,7 @@ struct PhaseLive {
   kin::Vec3 aim = kin::Vec3::Zero();      ///< [m] where the task wants the tip (the operator's goal)
   bool clutch = false, guidance = false, autonomous = false, at_stone = false, aligning = false;
   bool teleop = false;                          ///< the operator drives the tip now
+  bool pivot = false;                           ///< Setup: pivot mode (the tip holds, the shaft swings)
   kin::IkStatus ik = kin::IkStatus::converged;  ///< this tick's solve (when one ran)
   bool solved = false;                          ///< an IK solve ran this tick
 };
@@ -68,6 +85,17 @@ class PhaseControllers final : public MotionSource {
   double set_setup_goal(const kin::Joints& from, const kin::Joints& to, bool lift = false) noexcept;
   /// Whether a setup move is under way (its goal not reached yet).
   bool setup_moving() const { return setup_pending_ || setup_leg_ < setup_legs_ || setup_t_ < setup_duration_; }
+  /// Between ticks: Setup's scale, speeds and pivot button ([setup] of registration.toml).
+  void set_setup_config(const reg::SetupConfig& c) noexcept { setup_cfg_ = c; }
+  const reg::SetupConfig& setup_config() const { return setup_cfg_; }
+  /// Between ticks (the controller, before every tick): whether the handle may drive the tool in
+  /// Setup now (its Collecting/Touching sub-states); otherwise the handle is ignored.
+  void allow_setup_teleop(bool allowed) noexcept { setup_teleop_allowed_ = allowed; }
+  /// The handle commands motion now: engaged and not yet at rest (recording waits: §5.3).
+  bool setup_teleop_engaged() const { return tele_engaged_; }
+  bool pivot_mode() const { return pivot_; }
+  /// Pivot-mode toggles so far (the controller logs each one as an event).
+  std::uint32_t pivot_toggles() const { return pivot_toggles_; }
   /// The tool frame in use (a calibration installed), between ticks.
   void set_chain(const kin::ChainParams& chain) noexcept;
   const kin::RcmIk& ik() const { return ik_; }
@@ -78,6 +106,10 @@ class PhaseControllers final : public MotionSource {
  private:
   void approach(const MotionInput& in, MotionDemand& out) noexcept;
   void setup_motion(const MotionInput& in, MotionDemand& out) noexcept;
+  /// Setup teleop, one tick: the handle's engagement, the mode's target, the warm IK.
+  void setup_teleop(const MotionInput& in, bool pivot_press) noexcept;
+  /// The handle at rest: the anchors follow it (a move under way, teleop not allowed).
+  void setup_handle_rests() noexcept;
   /// One setup leg's duration at setup speed [s] (tip speed, turn rate, joint speed).
   double setup_leg_duration(const kin::Joints& from, const kin::Joints& to) noexcept;
   /// `q` with its tip withdrawn `back` [m] along its shaft (warm IK from q); false: no solution.
@@ -120,6 +152,15 @@ class PhaseControllers final : public MotionSource {
   int setup_legs_ = 0, setup_leg_ = 0;  ///< legs of the move under way, the next one to start
   double setup_t_ = 0.0, setup_duration_ = 0.0;
   bool setup_pending_ = false;
+  // setup teleop
+  reg::SetupConfig setup_cfg_{};
+  bool setup_teleop_allowed_ = false, tele_engaged_ = false, pivot_ = false, pivot_held_ = false;
+  std::uint32_t pivot_toggles_ = 0;
+  kin::Vec3 hand_f_ = kin::Vec3::Zero();    ///< [m] device frame, the hand low-passed
+  kin::Vec3 rest_ = kin::Vec3::Zero();      ///< [m] device frame, where the hand rests
+  kin::Vec3 idle_ref_ = kin::Vec3::Zero();  ///< [m] device frame, the hand when it last moved
+  kin::Vec3 u_cmd_ = kin::Vec3::UnitZ(), u_anchor_ = kin::Vec3::UnitZ();  ///< shaft direction, base
+  int idle_ticks_ = 0;
   // route following
   double s_ = 0.0;
   std::size_t cursor_ = 0;

@@ -12,6 +12,7 @@
 #include "src/field/field_file.hpp"
 #include "src/plan/anatomy_regions.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/setup_config.hpp"
 #include "src/safety/box_rules.hpp"
 
 namespace pcnl::fsm {
@@ -66,6 +67,23 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
   }
   if (plan_) box_.world->set_reference(plan_->reference);
   configure_setup();
+  configure_setup_motion();
+}
+
+// [setup] of registration.toml beside the box config (src/reg/setup_config.hpp): the setup
+// teleop, each fiducial's approach for `register goto`, and allow_base_frame_scenario — a
+// base-frame scenario skips registration on real devices only when it is true, said at start.
+void System::configure_setup_motion() {
+  const std::string file = (std::filesystem::path(cfg_.file).parent_path() / "registration.toml").string();
+  const reg::SetupConfig sc = std::filesystem::exists(file) ? reg::load_setup_config(file) : reg::SetupConfig{};
+  std::vector<kin::Vec3> approaches;
+  if (scenario_)
+    for (const plan::Fiducial& f : scenario_->fiducials) approaches.push_back(f.approach);
+  ctrl_->configure_setup_motion(sc, approaches.data(), static_cast<int>(approaches.size()));
+  if (!sc.allow_base_frame_scenario) return;
+  note("setup: [setup] allow_base_frame_scenario = true (" + file +
+       "): a base-frame scenario is used without calibration or registration, on real devices too");
+  if (!(scenario_ && scenario_->frame == plan::Frame::image)) ctrl_->set_base_frame_skip(true);
 }
 
 System::~System() { shutdown(); }

@@ -165,6 +165,7 @@ class System {
   void open_log(const std::string& file);
   void log_loaded_files();
   void configure_setup();
+  void configure_setup_motion();  ///< [setup] of registration.toml (fsm/system.cpp)
   std::unique_ptr<LoadedPlan> make_plan(const plan::PlannedPath& path, const std::string& file, const plan::Scenario& scenario,
                                         const kin::ChainParams& chain) const;
   void run_calibration_solve(SetupJob& job) const;

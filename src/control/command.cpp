@@ -24,9 +24,9 @@ constexpr Verb kCalibrateVerbs[] = {{"start", 0, 1}, {"add", 0, 0},   {"drop", 1
 constexpr const char* kCalibrateList =
     "start [DIVOT], add, drop N, clear, solve, axis start ADVANCE_MM|add|solve, show [--json], save [FILE], use FILE, invalidate";
 // A fiducial's name may hold spaces ("front left rim"): its words are the rest of the line.
-constexpr Verb kRegisterVerbs[] = {{"touch", 1, 8}, {"drop", 1, 8}, {"solve", 0, 0}, {"verify", 0, 8},
+constexpr Verb kRegisterVerbs[] = {{"touch", 1, 8}, {"goto", 1, 8}, {"drop", 1, 8}, {"solve", 0, 0}, {"verify", 0, 8},
                                    {"show", 0, 1},  {"save", 0, 1}, {"use", 1, 1}};
-constexpr const char* kRegisterList = "touch NAME, drop NAME, solve, verify [NAME], show [--json], save [FILE], use FILE";
+constexpr const char* kRegisterList = "touch NAME, goto NAME, drop NAME, solve, verify [NAME], show [--json], save [FILE], use FILE";
 constexpr Verb kJogVerbs[] = {{"tip", 3, 3}, {"tilt", 2, 2}};
 constexpr const char* kJogList = "tip DX DY DZ (mm, base), tilt A B (deg about the tip)";
 

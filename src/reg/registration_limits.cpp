@@ -13,6 +13,7 @@ RegistrationLimits read(const config::TomlDocument& doc) {
   TomlTable root = TomlTable::root(doc);
   // The tool calibration's table shares the file; its own loader checks it.
   if (root.has("calibration")) root.table("calibration");
+  if (root.has("setup")) root.table("setup");  // src/reg/setup_config.cpp's
   TomlTable t = root.table("registration");
   RegistrationLimits l;
   l.min_fiducials = static_cast<int>(t.integer_in("min_fiducials", {4, 16, "fiducials"}));

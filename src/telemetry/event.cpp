@@ -42,7 +42,7 @@ const char* event_kind_name(std::uint8_t kind) noexcept {
 const char* setup_action_name(std::uint8_t a) noexcept {
   static constexpr const char* kNames[] = {"pose",         "pose_dropped", "calibration", "touch", "touch_dropped", "registration",
                                            "verify",       "save",         "use",         "invalidate", "suspect",
-                                           "axis_start",   "axis_pose",    "axis"};
+                                           "axis_start",   "axis_pose",    "axis",        "pivot_mode"};
   return a < std::size(kNames) ? kNames[a] : "?";
 }
 

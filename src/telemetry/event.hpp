@@ -29,7 +29,7 @@
 //   lost           value: how many events the ring had to drop (full) before this one
 //   setup          (appended: 10) a Setup step (specs/registration.md §5): subject: SetupAction
 //                  (0 pose, 1 pose dropped, 2 calibration solve, 3 touch, 4 touch dropped,
-//                  5 registration solve, 6 verify, 7 save, 8 use, 9 invalidate, 10 suspect, 11 axis_start, 12 axis_pose, 13 axis);
+//                  5 registration solve, 6 verify, 7 save, 8 use, 9 invalidate, 10 suspect, 11 axis_start, 12 axis_pose, 13 axis, 14 pivot_mode: index 1 on, 0 off);
 //                  value: the figure in m (residual RMS, FRE, check error; 0 when none); index:
 //                  the pose or fiducial (-1); hash: the file's (save, use); text: the reply
 #pragma once
@@ -45,7 +45,7 @@ enum class EventKind : std::uint8_t { state, trip, latch_cleared, device_up, dev
 inline constexpr int kEventKindCount = 11;
 /// EventRecord::subject of a setup event.
 enum class SetupAction : std::uint8_t { pose, pose_dropped, calibration, touch, touch_dropped, registration, verify, save, use, invalidate, suspect,
-                                      axis_start, axis_pose, axis };
+                                      axis_start, axis_pose, axis, pivot_mode };
 const char* setup_action_name(std::uint8_t a) noexcept;
 /// "state", "trip", "latch_cleared", … ("?" beyond lost).
 const char* event_kind_name(std::uint8_t kind) noexcept;

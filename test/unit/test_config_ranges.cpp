@@ -18,6 +18,7 @@
 #include "src/config/toml_table.hpp"
 #include "src/field/field_config.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/setup_config.hpp"
 #include "src/safety/safety_config.hpp"
 #include "test/support/kin_fixtures.hpp"
 
@@ -48,6 +49,7 @@ void load(const std::string& file, const std::string& text) {
   else if (file == "config/bending.toml") bend::parse_bend_config(text, file);
   else if (file == "config/field.toml") field::parse_field_config(text, file);
   else if (file == "config/scenarios/phantom.toml") plan::parse_scenario(text, file);
+  else if (file == "config/registration.toml") reg::parse_setup_config(text, file);
   else parse_box_config(text, file);
 }
 
@@ -242,6 +244,12 @@ const RangeCase kCases[] = {
     {"config/scenarios/phantom.toml", "corridor_radius_mm = 30", "corridor_radius_mm = {}", "planner.corridor_radius_mm", 1, 200,
      "mm"},
     {"config/scenarios/phantom.toml", "samples = 100", "samples = {}", "planner.samples", 20, 400, "samples", true},
+    // registration.toml [setup] (src/reg/setup_config.cpp; its other tables have their own tests)
+    {"config/registration.toml", "teleop_scale = 0.2", "teleop_scale = {}", "setup.teleop_scale", 0.05, 1, ""},
+    {"config/registration.toml", "max_tip_speed_mm_s = 10", "max_tip_speed_mm_s = {}", "setup.max_tip_speed_mm_s", 1, 20, "mm/s"},
+    {"config/registration.toml", "max_pivot_rate_deg_s = 10", "max_pivot_rate_deg_s = {}", "setup.max_pivot_rate_deg_s", 1, 20,
+     "deg/s"},
+    {"config/registration.toml", "pivot_button = 1", "pivot_button = {}", "setup.pivot_button", 0, 7, "", true},
     {"config/scenarios/phantom.toml", "influence_mm = 15", "influence_mm = {}", "planner.influence_mm", 1, 100, "mm", false,
      kInfluence},
     {"config/scenarios/phantom.toml", "population = 200", "population = {}", "planner.population", 8, 10000, "", true},
