@@ -15,6 +15,7 @@
 
 #include "fsm/controller.hpp"
 #include "fsm/states.hpp"
+#include "fsm/system.hpp"
 #include "hal/clock.hpp"
 #include "hal/fake/fake_devices.hpp"
 #include "src/config/config_error.hpp"
@@ -491,6 +492,42 @@ TEST(SetupConfig, GivenABadValueWhenLoadedThenFileLineColKeyRangeAndValueAreName
   }
   const std::string extra = setup_error(shipped + "\n[setup.more]\n");
   EXPECT_NE(extra.find("unknown key"), std::string::npos) << extra;
+}
+
+/// The notes pcnld prints at start for sim.toml with registration.toml's allow_base_frame_scenario.
+std::vector<std::string> start_notes(bool allow, bool& skip) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / (allow ? "pcnl-setup-allow" : "pcnl-setup-deny");
+  std::filesystem::create_directories(dir);
+  const std::string reg = testing::replaced(testing::repo_text(kFile), "allow_base_frame_scenario = false",
+                                            allow ? "allow_base_frame_scenario = true" : "allow_base_frame_scenario = false");
+  std::FILE* f = std::fopen((dir / "registration.toml").string().c_str(), "w");
+  std::fputs(reg.c_str(), f);
+  std::fclose(f);
+  config::BoxConfig cfg = config::load_box_config(testing::repo_path("config/sim.toml"));
+  EXPECT_EQ(config::override_box_config(cfg, "virtual-time", ""), "");
+  std::filesystem::copy_file(testing::repo_path("config/sim.toml"), dir / "sim.toml", std::filesystem::copy_options::overwrite_existing);
+  cfg.file = (dir / "sim.toml").string();  // registration.toml is read beside the box config (its paths stay the repo's)
+  std::vector<std::string> notes;
+  SystemOptions o;
+  o.log_file = (dir / "run.log").string();
+  o.report = [&](const std::string& line) { notes.push_back(line); };
+  System sys(std::move(cfg), o);
+  skip = sys.controller().base_frame_skip();
+  return notes;
+}
+
+TEST(SetupConfig, GivenAllowBaseFrameScenarioWhenPcnldStartsThenItSaysSoAndSkipsRegistrationForABaseFrameScenario) {
+  bool skip = false;
+  auto said = [](const std::vector<std::string>& notes) {
+    for (const std::string& n : notes)
+      if (n.find("allow_base_frame_scenario = true") != std::string::npos) return true;
+    return false;
+  };
+  const std::vector<std::string> allowed = start_notes(true, skip);
+  EXPECT_TRUE(said(allowed));
+  EXPECT_TRUE(skip);
+  const std::vector<std::string> denied = start_notes(false, skip);
+  EXPECT_FALSE(said(denied)) << "false is the default: nothing to say";
 }
 
 // ------------------------------------------------------------------------------- on the simulated box
