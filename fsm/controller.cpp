@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 
+#include "fsm/json_writer.hpp"
 #include "fsm/states.hpp"
 
 namespace pcnl::fsm {
@@ -18,39 +19,11 @@ void copy3(std::array<double, 3>& out, const kin::Vec3& v) {
   for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = v[i];
 }
 
-// Appends to a fixed buffer; never overflows, truncates.
-struct Writer {
-  char* p;
-  std::size_t size, len = 0;
-  void put(const char* fmt, ...) __attribute__((format(printf, 2, 3))) {
-    if (len + 1 >= size) return;
-    va_list ap;
-    va_start(ap, fmt);
-    const int n = std::vsnprintf(p + len, size - len, fmt, ap);
-    va_end(ap);
-    if (n > 0) len = std::min(size - 1, len + static_cast<std::size_t>(n));
-  }
-  void str(const char* s) {  // a JSON string
-    put("\"");
-    for (; *s && len + 8 < size; ++s) {
-      const unsigned char c = static_cast<unsigned char>(*s);
-      if (c == '"' || c == '\\') put("\\%c", c);
-      else if (c < 0x20) put("\\u%04x", c);
-      else put("%c", c);
-    }
-    put("\"");
-  }
-  void num(double v, const char* fmt = "%.3f") {
-    if (std::isfinite(v)) put(fmt, v);
-    else put("null");
-  }
-};
-
 // Each latched interlock with what it measured when it tripped: SI figures for programs, the
 // text in the units people read (safety::describe). Last in the object and entry by entry: an
 // entry that would not fit with the closing brackets is left out and counted
 // ("latched_detail_omitted"), so the reply stays valid JSON however much is latched.
-void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
+void latched_detail(JsonWriter& w, const safety::InterlockLatch& latch) {
   w.put(",\"latched_detail\":[");
   bool first = true;
   int omitted = 0;
@@ -62,7 +35,7 @@ void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
     char b[48], text[160], entry[512];
     std::snprintf(b, sizeof b, "%.*s", static_cast<int>(n.size()), n.data());
     safety::describe(k, t, text, sizeof text);
-    Writer e{entry, sizeof entry};
+    JsonWriter e{entry, sizeof entry};
     e.put("%s{\"interlock\":", first ? "" : ",");
     e.str(b);
     e.put(",\"value_si\":");
@@ -246,7 +219,7 @@ DeviceInfo Controller::device_info(int d) const noexcept {
 }
 
 void Controller::status_json(char* out, std::size_t size) const noexcept {
-  Writer w{out, size};
+  JsonWriter w{out, size};
   const RunnerStatus st = runner_.status();
   const ProcedureMachine& m = runner_.machine();
   const safety::Snapshot& s = runner_.snapshot();
@@ -316,14 +289,8 @@ void Controller::status_json(char* out, std::size_t size) const noexcept {
   w.put(",\"log_dropped\":%llu,\"events_dropped\":%llu}", static_cast<unsigned long long>(dropped_),
         static_cast<unsigned long long>(events_dropped_));
   char setup[1024];
-  const std::size_t n = setup_json(setup, sizeof setup);
-  // The setup object with the predicted TRE along the selected path (null until evaluated).
-  const reg::PathTre& tre = m.path_tre();
-  w.put(",\"setup\":%.*s,\"path_tre_max_mm\":", static_cast<int>(n > 0 && setup[n - 1] == '}' ? n - 1 : n), setup);
-  w.num(tre.evaluated ? tre.max * 1e3 : nan, "%.4f");
-  w.put(",\"path_tre_at_mm\":");
-  w.num(tre.evaluated ? tre.at_s * 1e3 : nan, "%.1f");
-  w.put("}");
+  setup_json(setup, sizeof setup);
+  w.put(",\"setup\":%s", setup);
   latched_detail(w, m.latch());
   w.put("}");
 }

@@ -16,11 +16,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string_view>
 
 #include <Eigen/Geometry>
 
 #include "fsm/controller.hpp"
+#include "fsm/json_writer.hpp"
 #include "fsm/states.hpp"
 
 namespace pcnl::fsm {
@@ -589,18 +591,27 @@ std::size_t Controller::setup_json(char* out, std::size_t size) const noexcept {
   const reg::SetupSession& s = session_;
   const reg::PivotResult& p = s.calibration();
   const reg::PairedPointResult& r = s.registration();
-  const char* guard = runner_.status().why_not.data();
-  const int w = std::snprintf(
-      out, size,
-      "{\"poses\":%d,\"calibrated\":%s,\"residual_rms_mm\":%.4f,\"residual_max_mm\":%.4f,\"tip_in_flange_mm\":[%.4f,%.4f,%.4f],"
-      "\"fit_touched\":%d,\"solved\":%s,\"fre_rms_mm\":%.4f,\"fre_max_mm\":%.4f,\"predicted_tre_mm\":%.4f,"
-      "\"verified\":%s,\"check_error_mm\":%.4f,\"still\":%s,\"handle_driving\":%s,\"pivot_mode\":%s,\"guard\":\"%s\"}",
-      s.pose_count(), s.calibrated() ? "true" : "false", mm(p.residual_rms), mm(p.residual_max), mm(s.tool().tip_in_flange.x()),
-      mm(s.tool().tip_in_flange.y()), mm(s.tool().tip_in_flange.z()), s.fit_touched(), s.registration_solved() ? "true" : "false",
-      mm(r.fre_rms), mm(r.fre_max), mm(r.target_tre_max), s.verified() ? "true" : "false", mm(s.check().error),
-      setup_still() ? "true" : "false", phases_.setup_teleop_engaged() ? "true" : "false", phases_.pivot_mode() ? "true" : "false",
-      guard);
-  return w < 0 ? 0 : std::min(size - 1, static_cast<std::size_t>(w));
+  JsonWriter w{out, size};
+  if (size > 0) out[0] = '\0';
+  w.put("{\"poses\":%d,\"calibrated\":%s,\"residual_rms_mm\":%.4f,\"residual_max_mm\":%.4f,\"tip_in_flange_mm\":[%.4f,%.4f,%.4f],",
+        s.pose_count(), s.calibrated() ? "true" : "false", mm(p.residual_rms), mm(p.residual_max), mm(s.tool().tip_in_flange.x()),
+        mm(s.tool().tip_in_flange.y()), mm(s.tool().tip_in_flange.z()));
+  w.put("\"fit_touched\":%d,\"solved\":%s,\"fre_rms_mm\":%.4f,\"fre_max_mm\":%.4f,\"predicted_tre_mm\":%.4f,", s.fit_touched(),
+        s.registration_solved() ? "true" : "false", mm(r.fre_rms), mm(r.fre_max), mm(r.target_tre_max));
+  w.put("\"verified\":%s,\"check_error_mm\":%.4f,\"still\":%s,\"handle_driving\":%s,\"pivot_mode\":%s,",
+        s.verified() ? "true" : "false", mm(s.check().error), setup_still() ? "true" : "false",
+        phases_.setup_teleop_engaged() ? "true" : "false", phases_.pivot_mode() ? "true" : "false");
+  // The predicted TRE along the selected path (null until evaluated, off the tick).
+  const reg::PathTre& tre = runner_.machine().path_tre();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  w.put("\"path_tre_max_mm\":");
+  w.num(tre.evaluated ? tre.max * 1e3 : nan, "%.4f");
+  w.put(",\"path_tre_at_mm\":");
+  w.num(tre.evaluated ? tre.at_s * 1e3 : nan, "%.1f");
+  w.put(",\"guard\":");
+  w.str(runner_.status().why_not.data());  // escaped: a guard text may quote a name
+  w.put("}");
+  return w.len;
 }
 
 }  // namespace pcnl::fsm
