@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 
+#include "fsm/json_writer.hpp"
 #include "fsm/states.hpp"
 
 namespace pcnl::fsm {
@@ -18,39 +19,11 @@ void copy3(std::array<double, 3>& out, const kin::Vec3& v) {
   for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = v[i];
 }
 
-// Appends to a fixed buffer; never overflows, truncates.
-struct Writer {
-  char* p;
-  std::size_t size, len = 0;
-  void put(const char* fmt, ...) __attribute__((format(printf, 2, 3))) {
-    if (len + 1 >= size) return;
-    va_list ap;
-    va_start(ap, fmt);
-    const int n = std::vsnprintf(p + len, size - len, fmt, ap);
-    va_end(ap);
-    if (n > 0) len = std::min(size - 1, len + static_cast<std::size_t>(n));
-  }
-  void str(const char* s) {  // a JSON string
-    put("\"");
-    for (; *s && len + 8 < size; ++s) {
-      const unsigned char c = static_cast<unsigned char>(*s);
-      if (c == '"' || c == '\\') put("\\%c", c);
-      else if (c < 0x20) put("\\u%04x", c);
-      else put("%c", c);
-    }
-    put("\"");
-  }
-  void num(double v, const char* fmt = "%.3f") {
-    if (std::isfinite(v)) put(fmt, v);
-    else put("null");
-  }
-};
-
 // Each latched interlock with what it measured when it tripped: SI figures for programs, the
 // text in the units people read (safety::describe). Last in the object and entry by entry: an
 // entry that would not fit with the closing brackets is left out and counted
 // ("latched_detail_omitted"), so the reply stays valid JSON however much is latched.
-void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
+void latched_detail(JsonWriter& w, const safety::InterlockLatch& latch) {
   w.put(",\"latched_detail\":[");
   bool first = true;
   int omitted = 0;
@@ -62,7 +35,7 @@ void latched_detail(Writer& w, const safety::InterlockLatch& latch) {
     char b[48], text[160], entry[512];
     std::snprintf(b, sizeof b, "%.*s", static_cast<int>(n.size()), n.data());
     safety::describe(k, t, text, sizeof text);
-    Writer e{entry, sizeof entry};
+    JsonWriter e{entry, sizeof entry};
     e.put("%s{\"interlock\":", first ? "" : ",");
     e.str(b);
     e.put(",\"value_si\":");
@@ -159,9 +132,10 @@ TickReport Controller::tick(std::int64_t now_ns) noexcept {
   const std::int64_t t0 = tick_clock_.now_ns();
   if (ticks_ == 0) start_ns_ = now_ns;
   now_ns_ = now_ns;
+  setup_before_tick();
   const TickReport r = runner_.tick(now_ns, last_duration_);
   const ProcedureMachine& m = runner_.machine();
-  if (m.is_in(&ProcedureMachine::setup)) session_.feed(now_ns, runner_.snapshot().q_measured, runner_.snapshot().tip_measured);
+  setup_after_tick(now_ns);
   if (m.suspect() && !was_suspect_) session_.mark_suspect();  // an e-stop or collision: verify again
   was_suspect_ = m.suspect();
   if (!moves(r.mode) && r.mode != MotionMode::align) {
@@ -245,7 +219,7 @@ DeviceInfo Controller::device_info(int d) const noexcept {
 }
 
 void Controller::status_json(char* out, std::size_t size) const noexcept {
-  Writer w{out, size};
+  JsonWriter w{out, size};
   const RunnerStatus st = runner_.status();
   const ProcedureMachine& m = runner_.machine();
   const safety::Snapshot& s = runner_.snapshot();
