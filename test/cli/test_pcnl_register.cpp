@@ -243,11 +243,7 @@ TEST_F(PcnlRegister, GIVEN_joint_records_turning_the_wrist_WHEN_solved_with_out_
   EXPECT_NEAR(rec.tip_in_flange_mm[2], -70.0, 1e-6);
   EXPECT_NEAR(rec.quality.residual_rms_mm, json_number(r.out, "rms_residual_mm"), 1e-12);
   EXPECT_TRUE(std::regex_match(rec.created, std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)"))) << rec.created;
-  // The Cartesian poses carry no joints: no file from them.
-  const ToolRun no = tool("pivot --poses " + dir_ + "/clean.csv --out " + dir_ + "/cal2.toml");
-  EXPECT_EQ(no.status, 2);
-  EXPECT_TRUE(has(no.out, "--out needs --joints")) << no.out;
-  EXPECT_FALSE(std::filesystem::exists(dir_ + "/cal2.toml"));
+  // --poses with --out (joints by the pose IK): test_pcnl_register_offline.cpp.
 }
 
 // ------------------------------------------------------------------------------ points

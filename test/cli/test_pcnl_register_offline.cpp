@@ -32,6 +32,7 @@
 #include "src/reg/paired_point.hpp"
 #include "src/reg/registration_file.hpp"
 #include "src/reg/registration_limits.hpp"
+#include "src/reg/transform.hpp"
 #include "test/support/kin_fixtures.hpp"
 #include "test/support/process.hpp"
 
@@ -557,6 +558,108 @@ TEST_F(PcnlRegisterOffline, GIVEN_help_WHEN_run_THEN_every_subcommand_is_listed_
   const ToolRun bad = tool("frobnicate");
   EXPECT_EQ(bad.status, 2);
   EXPECT_TRUE(has(bad.out, "expected pivot, points, solve, check, predict or montecarlo")) << bad.out;
+}
+
+// ------------------------------------------------------------------------------ pivot --poses --out
+
+/// R_flange←FRF as pivot derives it: FK at zero against the zero check pose (0, 90, 0) deg.
+Eigen::Matrix3d flange_from_frf(const kin::Chain& chain) {
+  kin::ChainState zero;
+  chain.forward(kin::Joints::Zero(), 0.0, zero);
+  return zero.flange_rotation.transpose() * reg::mobile_xyz(0.0, M_PI / 2, 0.0);
+}
+
+/// The Meca500's report of a DH flange pose (R, p): the FRF pose {x, y, z [mm], α, β, γ [deg]},
+/// R_base←FRF = R·R_flange←FRF.
+std::array<double, 6> meca_report(const kin::Chain& chain, const Eigen::Matrix3d& r, const Vec3& p) {
+  const Vec3 e = (r * flange_from_frf(chain)).eulerAngles(0, 1, 2);  // R = Rx(α)·Ry(β)·Rz(γ)
+  return {p.x() * 1e3, p.y() * 1e3, p.z() * 1e3, kin::rad_to_deg(e[0]), kin::rad_to_deg(e[1]), kin::rad_to_deg(e[2])};
+}
+
+/// One pivot set of the world's oracle (`advance` [m]: the second point) as joint records and as
+/// the FRF poses FK gives them, with the true flange states.
+struct PivotSet {
+  std::string joints = "time_s,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n";
+  std::string poses = "x_mm,y_mm,z_mm,alpha_deg,beta_deg,gamma_deg\n";
+  std::vector<kin::ChainState> truth;
+};
+
+PivotSet pivot_set(const World& w, const kin::Chain& chain, std::uint64_t seed, double advance) {
+  std::mt19937_64 rng(seed);
+  PivotSet p;
+  for (int k = 0; k < 8; ++k) {
+    kin::Joints q;
+    EXPECT_TRUE(sim::pivot_joints(w.truth, w.robot, k, 8, rng, 0.0, q, advance)) << k;
+    kin::ChainState s;
+    chain.forward(q, 0.0, s);
+    p.truth.push_back(s);
+    p.joints += std::to_string(k) + joints_text(q) + "\n";
+    const std::array<double, 6> m = meca_report(chain, s.flange_rotation, s.flange_position);
+    const reg::Rigid back = reg::meca_pose(m);  // the report reads back as the pose
+    EXPECT_LT((back.rotation - s.flange_rotation * flange_from_frf(chain)).norm(), 1e-12) << k;
+    EXPECT_LT((back.translation - s.flange_position).norm(), 1e-15) << k;
+    char b[256];
+    std::snprintf(b, sizeof b, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", m[0], m[1], m[2], m[3], m[4], m[5]);
+    p.poses += b;
+  }
+  return p;
+}
+
+TEST_F(PcnlRegisterOffline, GIVEN_FRF_poses_made_by_FK_of_known_joints_WHEN_pivot_poses_axis_out_THEN_the_file_loads_its_tool_is_the_joints_ones_and_its_joints_give_the_poses_and_an_unreachable_row_is_exit_2_named) {
+  const World w = world(7, 0.0);
+  const kin::Chain chain(pcnl::testing::robot_config().chain);
+  const PivotSet near = pivot_set(w, chain, 71, 0.0), far = pivot_set(w, chain, 72, sim::kAxisAdvance);
+  const std::string jcal = dir_ + "/cal-ik-joints.toml", pcal = dir_ + "/cal-ik-poses.toml";
+  const ToolRun rj = tool("pivot --joints " + file("ik-near-j.csv", near.joints) + " --axis " + file("ik-far-j.csv", far.joints) +
+                          " --advance-mm 40 --out " + jcal + " --json");
+  ASSERT_EQ(rj.status, 0) << rj.out;
+  const std::string pnear = file("ik-near-p.csv", near.poses), pfar = file("ik-far-p.csv", far.poses);
+  const ToolRun rp = tool("pivot --poses " + pnear + " --axis " + pfar + " --advance-mm 40 --out " + pcal + " --tool-id N7 --json");
+  ASSERT_EQ(rp.status, 0) << rp.out;
+  EXPECT_EQ(json_string(rp.out, "tip_frame"), "FRF");
+
+  const reg::CalibrationRecord jrec = reg::load_calibration(jcal), prec = reg::load_calibration(pcal);
+  EXPECT_EQ(prec.hash, reg::calibration_hash(prec));
+  EXPECT_EQ(prec.tool_id, "N7");
+  EXPECT_EQ(prec.axis_method, "two-point");
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_NEAR(prec.tip_in_flange_mm[k], jrec.tip_in_flange_mm[k], 1e-6) << k;  // the DH flange frame, not the FRF
+    EXPECT_NEAR(prec.divot_in_base_mm[k], jrec.divot_in_base_mm[k], 1e-6) << k;
+    EXPECT_NEAR(prec.axis_in_flange[k], jrec.axis_in_flange[k], 1e-9) << k;  // turned from the FRF too
+    EXPECT_NEAR(prec.x_in_flange[k], jrec.x_in_flange[k], 1e-9) << k;
+  }
+  EXPECT_NEAR(prec.quality.residual_rms_mm, jrec.quality.residual_rms_mm, 1e-6);
+  std::vector<kin::ChainState> truth = near.truth;
+  truth.insert(truth.end(), far.truth.begin(), far.truth.end());
+  ASSERT_EQ(prec.poses.size(), truth.size());
+  const pcnl::config::RobotConfig& rc = pcnl::testing::robot_config();
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    kin::Joints q;
+    for (int k = 0; k < 6; ++k) q[k] = kin::deg_to_rad(prec.poses[i].joints_deg[static_cast<std::size_t>(k)]);
+    EXPECT_TRUE(rc.find_limits("default")->contains(q)) << i;
+    EXPECT_EQ(prec.poses[i].stage, i < near.truth.size() ? "tip" : "axis");
+    kin::ChainState s;
+    chain.forward(q, 0.0, s);
+    // The IK's tolerance (1e-9 m, 1e-9 rad) and the file's 17 digits.
+    EXPECT_LT((s.flange_position - truth[i].flange_position).norm(), 2e-9) << i;
+    EXPECT_LT(Eigen::AngleAxisd(s.flange_rotation.transpose() * truth[i].flange_rotation).angle(), 2e-9) << i;
+  }
+
+  // Row 3 (line 4 of the file) moved to x = 2000 mm: beyond the arm's reach.
+  std::vector<std::string> lines;
+  std::stringstream ss(near.poses);
+  for (std::string l; std::getline(ss, l);) lines.push_back(l);
+  lines[3] = "2000" + lines[3].substr(lines[3].find(','));
+  std::string moved;
+  for (const std::string& l : lines) moved += l + "\n";
+  const std::string ffile = file("ik-poses-moved.csv", moved), fcal = dir_ + "/cal-ik-moved.toml";
+  const ToolRun rf = tool("pivot --poses " + ffile + " --axis " + pfar + " --advance-mm 40 --out " + fcal + " --json");
+  EXPECT_EQ(rf.status, 2) << rf.out;
+  EXPECT_TRUE(has(rf.out, ffile + ":4:1:")) << rf.out;
+  EXPECT_TRUE(has(rf.out, "out of reach")) << rf.out;
+  EXPECT_FALSE(std::filesystem::exists(fcal));
+  // Without --out no IK runs: the same file solves (and is refused by its residuals, exit 1).
+  EXPECT_EQ(tool("pivot --poses " + ffile + " --json").status, 1);
 }
 
 }  // namespace

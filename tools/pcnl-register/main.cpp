@@ -23,6 +23,7 @@ const char* kUsage = R"(pcnl-register — tool calibration and image-to-robot re
 
 usage:
   pcnl-register pivot --poses FILE [--axis FILE2 --advance-mm D] [--pose-frame frf|flange]
+                      [--out cal.toml] [--tool-name NAME] [--tool-id ID] [--robot-serial SN]
                       [--json] [--plot DIR] [--config registration.toml] [--robot meca500.toml]
   pcnl-register pivot --joints FILE [--axis FILE2 --advance-mm D] [--out cal.toml]
                       [--tool-name NAME] [--tool-id ID] [--robot-serial SN] [--json] [--plot DIR]
@@ -68,11 +69,14 @@ pivot: the tip of the tool on the flange and the divot in the base from N >= 4 s
                  solve`). Without it the axis is the design one and the tip must lie on the
                  design shaft line (design_line_tolerance_mm).
   --advance-mm D the measured advance of the second point, 20 to 50 mm (with --axis only)
-  --out FILE     with --joints and an accepted solve: write the calibration file (format
-                 pcnl-tool-calibration, created now, UTC; tip, divot, the design or two-point
-                 axis, the quality figures, each pose's joints, stage "tip" or "axis"; hashed),
-                 the file pcnld's `calibrate use FILE` takes. Not with --poses: the file keeps
-                 joints, and Cartesian poses have none.
+  --out FILE     with an accepted solve: write the calibration file (format
+                 pcnl-tool-calibration, created now, UTC; tip, divot and the design or two-point
+                 axis in the DH flange frame, the quality figures, each pose's joints, stage
+                 "tip" or "axis"; hashed), the file pcnld's `calibrate use FILE` takes. With
+                 --poses each pose's joints come from a 6-DoF pose IK of the robot config's
+                 chain (damped least squares from the zero joints, then other seeds; to 1e-9 m
+                 and 1e-9 rad, within its default limits); a pose without one is refused
+                 (exit 2, naming the file's line).
   Output: tip and divot [mm], RMS and worst residual [mm], per-axis sigma, spread [deg],
   conditioning, the tip's 1 sigma along its principal axes, distance from the design, each
   pose's residual and leave-one-out deviation, the pose standing apart (or none).

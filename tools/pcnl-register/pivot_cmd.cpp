@@ -15,6 +15,7 @@
 #include "src/reg/transform.hpp"
 #include "tools/common/plot.hpp"
 #include "tools/pcnl-register/csv_input.hpp"
+#include "tools/pcnl-register/pose_ik.hpp"
 #include "tools/pcnl-register/report.hpp"
 
 namespace pcnl::register_tool {
@@ -66,16 +67,50 @@ struct Input {
   reg::PivotPoses axis_poses;    ///< --axis: the second point's poses (two-point axis, §2.2 B)
   bool frf = false;              ///< the poses are T_base←FRF (else T_base←flange)
   std::string what;              ///< "flange poses in Mecademic's FRF", …
-  std::vector<JointRow> joints;  ///< --joints: the records, for --out
-  std::vector<JointRow> axis_joints;  ///< --joints with --axis: the second point's records
+  std::vector<JointRow> joints;  ///< --joints: the records; --poses with --out: each pose's IK joints
+  std::vector<JointRow> axis_joints;  ///< the same of --axis: the second point's
 };
 
+/// How --poses with --out finds each pose's joints: the 6-DoF pose IK (pose_ik.hpp) within the
+/// robot config's `default` limits, the poses turned from the FRF into the DH flange frame first.
+struct PoseJoints {
+  const kin::JointLimits* limits = nullptr;  ///< nullptr: no --out, no IK
+  bool frf = false;
+  Mat3 flange_frf = Mat3::Identity();
+};
+
+JointRow pose_joints(const std::string& file, const PoseRow& r, const reg::Rigid& pose, const kin::Chain& chain,
+                     const PoseJoints& pj) {
+  // R_base←flange = R_base←FRF·R_flange←FRFᵀ, the same origin.
+  const reg::Rigid flange = pj.frf ? reg::Rigid{pose.rotation * pj.flange_frf.transpose(), pose.translation} : pose;
+  const PoseIk ik = pose_ik(chain, *pj.limits, flange);
+  if (!ik.converged) {
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  "%s:%d:1: --out: expected a flange pose the robot reaches with joints within the robot config's "
+                  "default limits (to 1e-9 m and 1e-9 rad), found (%.3f, %.3f, %.3f) mm, (%.3f, %.3f, %.3f) deg %s "
+                  "(closest: %.3f mm and %.4f deg off)",
+                  file.c_str(), r.line, r.v[0], r.v[1], r.v[2], r.v[3], r.v[4], r.v[5],
+                  ik.outside_limits ? "reached only outside the limits" : "out of reach", ik.position_error * 1e3,
+                  kin::rad_to_deg(ik.rotation_error));
+    throw InputError(b);
+  }
+  JointRow j;
+  j.line = r.line;
+  for (int k = 0; k < kin::kJoints; ++k) j.v[static_cast<std::size_t>(k) + 1] = kin::rad_to_deg(ik.q[k]);
+  return j;  // time 0: relative, the file gives the pose its creation time
+}
+
 /// The flange poses of one file (--poses: as reported, turned by nothing; --joints: FK), the
-/// joint records kept for --out.
-void read_file(const std::string& file, bool cartesian, const kin::Chain& chain, reg::PivotPoses& poses,
-               std::vector<JointRow>* joints) {
+/// joint records kept for --out (--poses: by the pose IK when `pj` asks for it).
+void read_file(const std::string& file, bool cartesian, const kin::Chain& chain, const PoseJoints& pj,
+               reg::PivotPoses& poses, std::vector<JointRow>* joints) {
   if (cartesian) {
-    for (const PoseRow& r : read_poses(file, reg::kMaxPivotPoses)) poses.add(reg::meca_pose(r.v));
+    for (const PoseRow& r : read_poses(file, reg::kMaxPivotPoses)) {
+      const reg::Rigid pose = reg::meca_pose(r.v);
+      poses.add(pose);
+      if (pj.limits) joints->push_back(pose_joints(file, r, pose, chain, pj));
+    }
     return;
   }
   *joints = read_joints(file, reg::kMaxPivotPoses);
@@ -88,7 +123,7 @@ void read_file(const std::string& file, bool cartesian, const kin::Chain& chain,
   }
 }
 
-Input read_input(const cli::Args& a, const kin::Chain& chain) {
+Input read_input(const cli::Args& a, const kin::Chain& chain, const Mat3& flange_frf, const kin::JointLimits* ik_limits) {
   const auto poses = a.value("poses"), joints = a.value("joints"), axis = a.value("axis");  // exactly one (pivot_cmd)
   Input in;
   if (poses) {
@@ -97,8 +132,9 @@ Input read_input(const cli::Args& a, const kin::Chain& chain) {
   } else {
     in.what = "joint records, FK by the robot config's DH chain: the DH flange frame";
   }
-  read_file(poses ? *poses : *joints, !!poses, chain, in.poses, &in.joints);
-  if (axis) read_file(*axis, !!poses, chain, in.axis_poses, &in.axis_joints);
+  const PoseJoints pj{ik_limits, in.frf, flange_frf};
+  read_file(poses ? *poses : *joints, !!poses, chain, pj, in.poses, &in.joints);
+  if (axis) read_file(*axis, !!poses, chain, pj, in.axis_poses, &in.axis_joints);
   return in;
 }
 
@@ -242,11 +278,15 @@ void print_text(const reg::PivotResult& r, const AxisSolve& ax, const Input& in,
   print_axis_text(ax, in, flange_frf);
 }
 
-/// The calibration file of an accepted solve from joint records: tip and divot as solved (DH
-/// flange frame), the design axis (no second point) or the two-point axis, with its roll
-/// reference; the second point's records as stage "axis" poses.
-void write_out(const std::string& path, const reg::PivotResult& r, const AxisSolve& ax, const Input& in,
-               const config::RobotConfig& rc, const reg::DesignTool& design, const cli::Args& a) {
+/// The calibration file of an accepted solve: tip and divot as solved, in the DH flange frame
+/// (poses in the FRF turned into it), the design axis (no second point) or the two-point axis,
+/// with its roll reference; each pose's joints (the records, or the pose IK's for --poses), the
+/// second point's as stage "axis" poses.
+void write_out(const std::string& path, const reg::PivotResult& solve, const AxisSolve& ax, const Input& in,
+               const config::RobotConfig& rc, const reg::DesignTool& design, const Mat3& flange_frf, const cli::Args& a) {
+  const Mat3 turn = in.frf ? flange_frf : Mat3::Identity();  // R_flange←poses' frame
+  reg::PivotResult r = solve;
+  r.tip = turn * r.tip;  // the divot is in the base, the residuals and sigmas do not turn
   reg::CalibrationRecord rec;
   rec.created = utc_now();
   rec.tool = a.value_or("tool-name", "tool");
@@ -256,7 +296,9 @@ void write_out(const std::string& path, const reg::PivotResult& r, const AxisSol
   rec.method = "pivot";
   rec.axis_method = ax.asked ? "two-point" : "design";
   if (ax.asked) {
-    reg::set_result(rec, r, ax.axis.axis, ax.axis.roll_reference, ax.axis.angle_to_design);
+    // The roll reference of the axis in the DH flange frame (the FRF's x projected would be another).
+    const Vec3 u = turn * ax.axis.axis;
+    reg::set_result(rec, r, u, reg::roll_reference(u), ax.axis.angle_to_design);
   } else {
     reg::set_result(rec, r, design.axis, reg::roll_reference(design.axis), 0.0);
   }
@@ -313,16 +355,12 @@ int pivot_cmd(const cli::Args& a) {
   AxisSolve ax;
   ax.asked = !!a.value("axis");
   if (ax.asked) ax.advance = a.quantity_or("advance-mm", cli::Dim::length, 0.0, {reg::kMinAxisAdvance, reg::kMaxAxisAdvance});
-  if (out && a.value("poses")) {
-    throw cli::UsageError(
-        "--out needs --joints: a calibration file keeps each pose's joints (specs/registration.md §5.4), and the "
-        "Cartesian poses of --poses have none");
-  }
   const reg::CalibrationLimits lim = reg::load_calibration_limits(cli::config_file(kTool, a, "config", "registration.toml"));
   const config::RobotConfig rc = config::load_robot_config(cli::config_file(kTool, a, "robot", "meca500.toml"));
   const kin::Chain chain(rc.chain);
   const Mat3 flange_frf = flange_from_frf(chain);
-  const Input in = read_input(a, chain);
+  // --poses with --out: each pose's joints by the pose IK, within the default limits.
+  const Input in = read_input(a, chain, flange_frf, out && a.value("poses") ? rc.find_limits("default") : nullptr);
   const std::string dir = plot_dir(a);  // made once the input has been read
   const reg::DesignTool design = reg::design_tool(rc.chain.tool);
   const reg::DesignTool design_in_poses = in.frf ? turned(design, flange_frf.transpose()) : design;
@@ -342,7 +380,7 @@ int pivot_cmd(const cli::Args& a) {
   }
   if (out) {
     if (accepted(r, ax)) {
-      write_out(*out, r, ax, in, rc, design, a);
+      write_out(*out, r, ax, in, rc, design, flange_frf, a);
       std::fprintf(stderr, "%s: wrote %s\n", kTool, out->c_str());
     } else {
       std::fprintf(stderr, "%s: refused: %s not written\n", kTool, out->c_str());
