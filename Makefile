@@ -135,7 +135,7 @@ BENCH_BIN  := $(BUILD)/bench/pcnl-bench
 # Objects reached through the pattern rules are kept (never deleted as intermediates); a missing
 # one is rebuilt even when the archive or binary that holds it is newer (no empty .SECONDARY:,
 # which would treat every target as intermediate and skip it).
-.PRECIOUS: $(BUILD)/obj/%.o
+.PRECIOUS: $(BUILD)/obj/%.o $(BUILD)/obj/test/%.o $(BUILD)/obj/fuzz-replay/%.o
 
 .DEFAULT_GOAL := all
 .PHONY: all build tools tests bench test run deps help clean fuzz fuzz-build
