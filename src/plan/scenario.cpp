@@ -19,8 +19,6 @@ using config::format_number;
 using config::TomlTable;
 constexpr double kMm = 1e-3;
 
-const char* kClassNames[kTissueClasses] = {"bone", "organ", "vessel", "tissue_surface"};
-
 using config::Range;
 
 // The ranges of a scenario's numbers (docs/config-ranges.md; the shipped files' comments say the
@@ -80,8 +78,21 @@ void read_tool(TomlTable t, Scenario& s) {
   t.finish();
 }
 
+// The four convex classes' margins are required; `bowel` (new with imaging) defaults to the
+// organ margin and `collecting_system` to 2 mm; the other classes are never obstacles by
+// default and have no key (0 unless a structure gives margin_mm).
 void read_margins(TomlTable t, Scenario& s) {
-  for (int c = 0; c < kTissueClasses; ++c) s.margins[c] = mm_in(t, kClassNames[c], kMarginMm);
+  for (int c = 0; c < kTissueClasses; ++c) {
+    const auto k = static_cast<TissueClass>(c);
+    if (!anatomy::has_margin_key(k)) continue;
+    if (k == TissueClass::bowel) {
+      s.margins[c] = mm_or(t, name(k), s.margins[static_cast<int>(TissueClass::organ)], kMarginMm);
+    } else if (k == TissueClass::collecting_system) {
+      s.margins[c] = mm_or(t, name(k), 2e-3, kMarginMm);
+    } else {
+      s.margins[c] = mm_in(t, name(k), kMarginMm);
+    }
+  }
   t.finish();
 }
 
@@ -102,10 +113,11 @@ void read_planner(TomlTable t, Scenario& s) {
 
 TissueClass read_class(TomlTable& t) {
   const std::string c = t.string("class");
-  for (int k = 0; k < kTissueClasses; ++k) {
-    if (c == kClassNames[k]) return static_cast<TissueClass>(k);
-  }
-  t.fail("class", "expected \"bone\", \"organ\", \"vessel\" or \"tissue_surface\", found \"" + c + "\"");
+  TissueClass k{};
+  if (anatomy::parse_class(c, k)) return k;
+  std::string all;
+  for (int i = 0; i < kTissueClasses; ++i) all += std::string(i ? ", \"" : "\"") + name(static_cast<TissueClass>(i)) + "\"";
+  t.fail("class", "expected one of " + all + " (or \"lung_pleura\"), found \"" + c + "\"");
 }
 
 void unique(TomlTable& t, std::set<std::string>& seen, const std::string& name, const char* what) {
@@ -296,7 +308,6 @@ Scenario read(const config::TomlDocument& doc) {
 
 }  // namespace
 
-const char* name(TissueClass c) { return kClassNames[static_cast<int>(c)]; }
 const char* name(Fiducial::Role r) { return r == Fiducial::Role::fit ? "fit" : "check"; }
 const char* name(Frame f) { return f == Frame::base ? "base" : "image"; }
 

@@ -29,8 +29,15 @@
 #include <string>
 #include <vector>
 
+#include <memory>
+
+#include "src/anatomy/tissue.hpp"
 #include "src/kinematics/types.hpp"
 #include "src/safety/forbidden_region.hpp"
+
+namespace pcnl::anatomy {
+struct Sdf;  // src/anatomy/sdf.hpp: the imaged anatomy's distance fields
+}
 
 namespace pcnl::reg {
 enum class Convention;  // src/reg/transform.hpp: lps (0), ras; kept out of this header's includes (toml++)
@@ -40,9 +47,11 @@ namespace pcnl::plan {
 
 using Vec3 = kin::Vec3;
 
-enum class TissueClass : std::uint8_t { bone, organ, vessel, tissue_surface };
-inline constexpr int kTissueClasses = 4;
-const char* name(TissueClass c);
+/// The label table's classes (src/anatomy/tissue.hpp); the first four are the convex
+/// scenarios' bone, organ, vessel, tissue_surface.
+using TissueClass = anatomy::TissueClass;
+using anatomy::kTissueClasses;
+using anatomy::name;
 
 /// [m] Every position of a scenario (and of a path planned in it) lies within ±kBodyBox of the
 /// robot base on each axis: a patient on the table beside a Meca500 (reach 0.33 m), with room to
@@ -53,8 +62,16 @@ struct Structure {
   std::string name;
   TissueClass tissue = TissueClass::organ;
   bool obstacle = true;         ///< false: shown, never avoided (the kidney the path enters)
-  safety::ConvexRegion region;  ///< base frame [m]
+  safety::ConvexRegion region;  ///< scenario frame [m]; unused for an imaged structure
   double margin = 0.0;          ///< [m] required clearance beyond the tool's radius
+  /// An imaged structure (specs/imaging-anatomy.md §3: label, segment or mask file) has no
+  /// convex region: its voxels are in the distance fields of Scenario::sdf, and `field` is the
+  /// index of the field that holds it (its class's, or its own for a target or the entry
+  /// surface), −1 when it has none (soft tissue). Obstacles are guarded through ψ, the folded
+  /// safety field (Scenario::safety_field), which already holds the margin.
+  bool imaged = false;
+  anatomy::Role role = anatomy::Role::obstacle;  ///< imaged: its role; convex: obstacle or traversed
+  int field = -1;
 };
 
 struct Entry {
@@ -126,6 +143,13 @@ struct Scenario {
   Frame frame = Frame::base;                          ///< [frame] name (missing: base)
   reg::Convention convention{};                       ///< LPS (0) or as declared (image frame); the data are LPS after loading
   std::vector<Fiducial> fiducials;                    ///< file order
+  /// Imaged anatomy ([imaging], specs/imaging-anatomy.md): the SDF file's fields in the image
+  /// frame (LPS mm; query them in metres with SdfLookup(sdf, field, I, 0)), shared by copies of
+  /// the scenario (a registered copy too: the lookup takes the transform); null without imaging.
+  /// Every clearance is the minimum over the convex structures and ψ.
+  std::shared_ptr<const anatomy::Sdf> sdf;
+  std::string sdf_file;   ///< as loaded (absolute or relative to the working directory)
+  int safety_field = -1;  ///< ψ's index in sdf->fields (role safety), −1 without imaging
   std::uint64_t hash = 0;
 
   int entry_index(const std::string& name) const;     ///< -1 if absent

@@ -92,10 +92,10 @@ TEST(Scenario, LoadsBothShippedScenariosInSiUnits) {
   EXPECT_NEAR(ph.tool.max_curvature, 1 / 0.150, 1e-9);
   EXPECT_NEAR(ph.skin.stiffness, 400.0, 1e-9);  // N/m
   const Scenario pt = load_scenario(repo_path("config/scenarios/patient.toml"));
-  bool classes[kTissueClasses] = {};
+  bool classes[4] = {};  // the convex scenarios' classes: bone, organ, vessel, tissue_surface
   bool hull = false, ellipsoid = false, capsule = false, box = false;
   for (const Structure& s : pt.structures) {
-    classes[static_cast<int>(s.tissue)] = true;
+    if (static_cast<int>(s.tissue) < 4) classes[static_cast<int>(s.tissue)] = true;
     hull |= s.region.shape == safety::Shape::hull;
     ellipsoid |= s.region.shape == safety::Shape::ellipsoid;
     capsule |= s.region.shape == safety::Shape::capsule;
@@ -164,7 +164,7 @@ radius_mm = 5
       {replaced(ok, "shape = \"capsule\"", "shape = \"cone\""),
        "structure[1].shape: expected \"sphere\", \"box\", \"capsule\", \"cylinder\", \"ellipsoid\" or \"hull\", found \"cone\""},
       {replaced(ok, "class = \"bone\"", "class = \"cartilage\""),
-       "structure[1].class: expected \"bone\", \"organ\", \"vessel\" or \"tissue_surface\", found \"cartilage\""},
+       "structure[1].class: expected one of \"bone\", \"organ\", \"vessel\", \"tissue_surface\", \"bowel\", \"collecting_system\", \"stone\", \"kidney\", \"body\", \"soft_tissue\" (or \"lung_pleura\"), found \"cartilage\""},
       {replaced(ok, "position_mm = [200, 0, 140]", "position_mm = [200, 0, 150]"),
        "entry[1].position_mm: expected a point on the skin plane (within 1 mm), found it 10 mm off"},
       {replaced(ok, "position_mm = [200, 0, 140]", "position_mm = [240, 0, 140]"),
