@@ -37,8 +37,11 @@ PhantomTruth draw_phantom(const config::PhantomConfig& cfg, const kin::ToolFrame
   const double angle = cfg.max_rotation * u01(rng);
   const Mat3 r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   const Vec3 shift = random_unit(rng) * cfg.max_translation * std::cbrt(u01(rng));
-  // Turned about the centre, then shifted: p_base = R·(p − c) + c + shift (nominal: identity).
-  t.base_from_image = reg::Rigid{r, centre - r * centre + shift};
+  // Placed nominally (p_n = P·p + t_P), then turned about the placed centre and shifted:
+  // p_base = R·(p_n − c_n) + c_n + shift (nominal: P = I, t_P = 0).
+  const Mat3& pr = cfg.placement_rotation;
+  const Vec3 cn = pr * centre + cfg.placement_translation;
+  t.base_from_image = reg::Rigid{r * pr, r * (cfg.placement_translation - cn) + cn + shift};
   // The real tool: the tip off by tool_error in a random direction, the axis turned about a
   // random direction ⟂ to it.
   t.tool = design;

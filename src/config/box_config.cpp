@@ -131,6 +131,22 @@ void read_phantom(TomlTable t, PhantomConfig& p) {
     const auto d = t.numbers_in<3>("divot_mm", Range{-800, 800, "mm"});
     p.divot = kin::Vec3(d[0], d[1], d[2]) * kMm;
   }
+  // The nominal placement: where the image's x and y axes point in the base frame (z = x × y),
+  // and where its origin lies. Both axes or neither; they must be unit and orthogonal.
+  if (t.has("image_x_in_base") || t.has("image_y_in_base")) {
+    const auto x = t.numbers_in<3>("image_x_in_base", Range{-1, 1, ""});
+    const auto y = t.numbers_in<3>("image_y_in_base", Range{-1, 1, ""});
+    const kin::Vec3 ex(x[0], x[1], x[2]), ey(y[0], y[1], y[2]);
+    if (std::abs(ex.norm() - 1) > 1e-6) t.fail("image_x_in_base", "expected a unit vector, found length " + config::format_number(ex.norm()));
+    if (std::abs(ey.norm() - 1) > 1e-6) t.fail("image_y_in_base", "expected a unit vector, found length " + config::format_number(ey.norm()));
+    if (std::abs(ex.dot(ey)) > 1e-6)
+      t.fail("image_y_in_base", "expected a vector orthogonal to image_x_in_base, found a dot product of " + config::format_number(ex.dot(ey)));
+    p.placement_rotation.col(0) = ex, p.placement_rotation.col(1) = ey, p.placement_rotation.col(2) = ex.cross(ey);
+  }
+  if (t.has("image_origin_mm")) {
+    const auto o = t.numbers_in<3>("image_origin_mm", Range{-800, 800, "mm"});
+    p.placement_translation = kin::Vec3(o[0], o[1], o[2]) * kMm;
+  }
   t.finish();
 }
 

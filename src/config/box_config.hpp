@@ -96,6 +96,12 @@ struct PhantomConfig {
   double touch_error_rms = 0.3e-3;                                 ///< [m] 3-D RMS of the tip's seating error per touch
   double repeatability = 1.4e-6;                                   ///< [m] per-axis σ of the reported flange position
   kin::Vec3 divot = kin::Vec3(0.140, -0.140, 0.020);                ///< [m] base frame: the calibration divot on the table
+  /// The nominal placement of the image frame on the table, before the random turn and shift:
+  /// p_base = placement_rotation·p_image + placement_translation (identity: an image-frame
+  /// scenario laid out in the robot's frame, as config/scenarios/phantom.toml). A CT's LPS frame
+  /// (patient prone: posterior up) needs a real turn: `image_x_in_base`, `image_y_in_base`.
+  kin::Mat3 placement_rotation = kin::Mat3::Identity();
+  kin::Vec3 placement_translation = kin::Vec3::Zero();  ///< [m]
 };
 
 struct BoxConfig {

@@ -99,6 +99,43 @@ TEST(SimPhantom, GIVEN_a_bad_sim_phantom_key_WHEN_loaded_THEN_it_is_refused_at_t
   EXPECT_NEAR(c.phantom.tool_error, 0.003, 1e-15) << "defaults for the keys not given";
 }
 
+TEST(SimPhantom, GIVEN_a_placement_WHEN_the_truth_is_drawn_THEN_the_image_is_placed_then_turned_about_its_placed_centre) {
+  const std::string head = "[box]\nrobot = \"r\"\nsafety = \"s\"\nbending = \"b\"\n[arm]\n[haptic]\n[safety_node]\n";
+  // A prone CT's LPS frame on the table: x lateral-to-medial → −x, posterior (+y) → up (+z), superior → +y.
+  const config::BoxConfig c = config::parse_box_config(
+      head + "[sim.phantom]\nimage_x_in_base = [-1, 0, 0]\nimage_y_in_base = [0, 0, 1]\nimage_origin_mm = [140, 25, 40]\n", "box.toml");
+  const kin::Mat3& pr = c.phantom.placement_rotation;
+  EXPECT_NEAR((pr.col(2) - Vec3(0, 1, 0)).norm(), 0, 1e-15) << "z = x × y";
+  EXPECT_NEAR(pr.determinant(), 1.0, 1e-15);
+  const Vec3 centre(-0.075, 0.100, -0.040);
+  for (const double deg : {0.0, 10.0}) {
+    config::PhantomConfig p = c.phantom;
+    p.max_rotation = kin::deg_to_rad(deg);
+    p.max_translation = deg > 0 ? 0.02 : 0.0;
+    const PhantomTruth t = draw_phantom(p, testing::robot_config().chain.tool_frame(), centre);
+    const Vec3 nominal = pr * centre + c.phantom.placement_translation;  // (0.215, -0.015, 0.140)
+    EXPECT_NEAR((nominal - Vec3(0.215, -0.015, 0.140)).norm(), 0, 1e-15);
+    EXPECT_LE((t.base_from_image(centre) - nominal).norm(), p.max_translation + 1e-12);
+    EXPECT_LE(angle(t.base_from_image.rotation * pr.transpose()), p.max_rotation + 1e-12);
+    if (deg == 0) {
+      EXPECT_NEAR((t.base_from_image.rotation - pr).norm(), 0, 1e-15);
+    }
+  }
+  auto why = [&](const std::string& table) {
+    try {
+      config::parse_box_config(head + table, "box.toml");
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(why("[sim.phantom]\nimage_x_in_base = [1, 0, 0]\nimage_y_in_base = [0.6, 0.8, 0]\n").find("orthogonal to image_x_in_base"),
+            std::string::npos);
+  EXPECT_NE(why("[sim.phantom]\nimage_x_in_base = [0.5, 0, 0]\nimage_y_in_base = [0, 1, 0]\n").find("image_x_in_base: expected a unit vector"),
+            std::string::npos);
+  EXPECT_NE(why("[sim.phantom]\nimage_x_in_base = [1, 0, 0]\n").find("image_y_in_base"), std::string::npos) << "both or neither";
+}
+
 TEST(SimPhantom, GIVEN_a_seed_WHEN_the_truth_is_drawn_THEN_it_is_inside_the_configured_bounds_and_repeats) {
   const config::PhantomConfig& p = sim_config().phantom;
   const kin::ToolFrame design = testing::robot_config().chain.tool_frame();
