@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "src/anatomy/sdf.hpp"
 #include "src/config/config_error.hpp"
 #include "src/config/robot_config.hpp"
 #include "src/plan/planner.hpp"
@@ -276,6 +277,12 @@ void print_plan_text(const plan::Scenario& s, const plan::PlanResult& r, int cho
 
 /// "" when the arm reaches the whole of candidate `c` (25 tips along it, the shaft through its
 /// entry), else where it leaves the reach and why.
+/// An image-frame scenario's coordinates are the patient's (LPS), not the robot's: its reach
+/// is checked on the box once the registration has taken the path into the base frame (the
+/// joint route of every phase, System::make_registered_plan), never here.
+bool reach_checkable(const plan::Scenario& s) { return s.frame == plan::Frame::base; }
+constexpr const char* kReachLater = "reach: not checked here (the scenario is in the image frame): the box checks it after registration";
+
 std::string reach_problem(const kin::RcmIk& ik, const plan::Candidate& c) {
   std::string why;
   const int bad = plan::first_unreachable(ik, c.control.front(), plan::sample_path(c.control, 25), &why);
@@ -293,7 +300,7 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const kin::RcmIk ik = robot_ik(a);
   const Vec3 e0 = entry < 0 ? s.skin.center : s.entries[static_cast<std::size_t>(entry)].position;
   std::string why;
-  if (plan::first_unreachable(ik, e0, {s.targets[static_cast<std::size_t>(target)].position}, &why) >= 0) {
+  if (reach_checkable(s) && plan::first_unreachable(ik, e0, {s.targets[static_cast<std::size_t>(target)].position}, &why) >= 0) {
     std::fprintf(stderr, "pcnl-plan: %s: the arm cannot reach target \"%s\" through \"%s\": IK %s\n", file.c_str(),
                  target_name.c_str(), entry_name.c_str(), why.c_str());
     return 1;
@@ -326,7 +333,8 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const std::string dir = a.value_or("out", "out/plan-" + s.name);
   cli::make_directories(dir);
   plan::write_pareto_file(dir + "/pareto.toml", s, r, chosen);
-  const std::string unreachable = reach_problem(ik, r.front[static_cast<std::size_t>(chosen)]);
+  const std::string unreachable = reach_checkable(s) ? reach_problem(ik, r.front[static_cast<std::size_t>(chosen)]) : "";
+  if (!reach_checkable(s) && !json) std::printf("  %s\n", kReachLater);
   plan::write_path_file(dir + "/path.toml", s, r, chosen, pick.text);
   if (json) print_plan_json(s, set, r, chosen, pick, unreachable.empty(), dir);
   else print_plan_text(s, r, chosen, marks, pick, dir);
@@ -350,10 +358,16 @@ int check_cmd(const std::string& file, const cli::Args& a) {
               mm(1.0 / s.tool.max_curvature, 0).c_str());
   std::printf("  %zu structures:\n", s.structures.size());
   for (const plan::Structure& st : s.structures) {
-    std::printf("    %-22s %-14s %-9s %s\n", st.name.c_str(), plan::name(st.tissue), safety::shape_name(st.region.shape),
-                st.obstacle ? ("margin " + mm(st.margin) + " mm").c_str() : "not an obstacle");
+    const std::string what = st.obstacle ? "margin " + mm(st.margin) + " mm" : st.imaged ? anatomy::name(st.role) : "not an obstacle";
+    std::printf("    %-22s %-17s %-9s %s\n", st.name.c_str(), plan::name(st.tissue),
+                st.imaged ? "imaged" : safety::shape_name(st.region.shape), what.c_str());
   }
+  if (s.sdf) std::printf("  distance fields: %s (%zu fields)\n", s.sdf_file.c_str(), s.sdf->fields.size());
   int bad = 0;
+  if (!reach_checkable(s)) {
+    std::printf("  %s\n", kReachLater);
+    return 0;
+  }
   for (const plan::Entry& e : s.entries) {
     for (const plan::Target& t : s.targets) {
       std::string why;
@@ -414,7 +428,8 @@ int choose_cmd(const std::string& file, const cli::Args& a) {
   }
   const std::string parent = std::filesystem::path(file).parent_path().string();
   const std::string dir = a.value_or("out", parent.empty() ? "." : parent);
-  const std::string unreachable = reach_problem(robot_ik(a), r.front[static_cast<std::size_t>(index)]);
+  const std::string unreachable = reach_checkable(s) ? reach_problem(robot_ik(a), r.front[static_cast<std::size_t>(index)]) : "";
+  if (!reach_checkable(s)) std::printf("  %s\n", kReachLater);
   cli::make_directories(dir);
   plan::write_path_file(dir + "/path.toml", s, r, index, "index " + std::to_string(index));
   const plan::Candidate& c = r.front[static_cast<std::size_t>(index)];

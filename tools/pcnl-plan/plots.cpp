@@ -25,6 +25,7 @@ int write_plan_plots(const plan::Scenario& s, const plan::PlanResult& r, int cho
     o << "structure,class,obstacle,view,a_mm,b_mm\n";
     const int views[3][2] = {{0, 1}, {0, 2}, {1, 2}};
     for (const plan::Structure& st : s.structures) {
+      if (st.imaged) continue;  // no convex outline: `pcnl-anatomy plot` draws the labelmap's slices
       for (int v = 0; v < 3; ++v) {
         for (int k = 0; k <= 96; ++k) {
           const double th = 2 * M_PI * k / 96;
