@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "src/anatomy/label_table.hpp"
 #include "src/bend/bend_config.hpp"
 #include "src/config/box_config.hpp"
 #include "src/config/robot_config.hpp"
@@ -50,6 +51,7 @@ void load(const std::string& file, const std::string& text) {
   else if (file == "config/field.toml") field::parse_field_config(text, file);
   else if (file == "config/scenarios/phantom.toml") plan::parse_scenario(text, file);
   else if (file == "config/registration.toml") reg::parse_setup_config(text, file);
+  else if (file == "config/anatomy/labels.example.toml") anatomy::parse_label_table(text, file);
   else parse_box_config(text, file);
 }
 
@@ -281,6 +283,16 @@ const RangeCase kCases[] = {
      "deg"},
     {"config/scenarios/phantom.toml", "margin_mm = 2", "margin_mm = {}", "structure[9].margin_mm", 0, 50, "mm", false,
      kClearance},
+    // anatomy/labels.example.toml: a label table (pcnl-anatomy import --labels)
+    {"config/anatomy/labels.example.toml", "roi_margin_mm = 20", "roi_margin_mm = {}", "imaging.roi_margin_mm", 0, 200, "mm"},
+    {"config/anatomy/labels.example.toml", "clamp_mm = 40", "clamp_mm = {}", "imaging.clamp_mm", 5, 63, "mm"},
+    {"config/anatomy/labels.example.toml", "ignore = [6]", "ignore = [{}]", "imaging.ignore[1]", 0, 65535, "", true},
+    {"config/anatomy/labels.example.toml", "bone = 5", "bone = {}", "margins_mm.bone", 0, 50, "mm"},
+    {"config/anatomy/labels.example.toml", "bowel = 3", "bowel = {}", "margins_mm.bowel", 0, 50, "mm"},
+    {"config/anatomy/labels.example.toml", "collecting_system = 2", "collecting_system = {}", "margins_mm.collecting_system", 0,
+     50, "mm"},
+    {"config/anatomy/labels.example.toml", "margin_mm = 6", "margin_mm = {}", "structure[14].margin_mm", 0, 50, "mm"},
+    {"config/anatomy/labels.example.toml", "label = 1\n", "label = {}\n", "structure[1].label", 0, 65535, "", true},
 };
 
 std::string range_of(const RangeCase& c) {
@@ -384,6 +396,7 @@ TEST(ConfigRanges, GIVEN_the_shipped_files_WHEN_loading_THEN_each_loads) {
   EXPECT_NO_THROW(bend::load_bend_config(testing::repo_path("config/bending.toml")));
   EXPECT_NO_THROW(field::load_field_config(testing::repo_path("config/field.toml")));
   EXPECT_NO_THROW(plan::load_scenario(testing::repo_path("config/scenarios/phantom.toml")));
+  EXPECT_NO_THROW(anatomy::load_label_table(testing::repo_path("config/anatomy/labels.example.toml")));
   EXPECT_NO_THROW(plan::load_scenario(testing::repo_path("config/scenarios/patient.toml")));
 }
 
