@@ -1,5 +1,7 @@
 #include "src/plan/scenario.hpp"
 
+#include "src/plan/scenario_imaging.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -70,6 +72,19 @@ void read_skin(TomlTable t, Scenario& s) {
   t.finish();
 }
 
+// With [entry_patch] the skin's geometry comes from the body's distance field; [skin] then says
+// only how it behaves.
+void read_skin_mechanics(TomlTable t, Scenario& s) {
+  SkinPatch& k = s.skin;
+  k.stiffness = t.number_in("stiffness_n_per_mm", {1e-6, 100, "N/mm"}) * 1e3;
+  k.max_stretch = mm_in(t, "max_stretch_mm", {0.1, 50, "mm"});
+  k.max_entry_angle = kin::deg_to_rad(t.number_in_or("max_entry_angle_deg", 60.0, {1, 89, "deg"}));
+  for (const char* geometry : {"center_mm", "normal", "u_axis", "half_size_mm"}) {
+    if (t.has(geometry)) t.fail(geometry, "expected no skin geometry with [entry_patch] (the patch is fitted on the skin of the images)");
+  }
+  t.finish();
+}
+
 void read_tool(TomlTable t, Scenario& s) {
   s.tool.name = t.string("name");
   s.tool.radius = mm_in(t, "radius_mm", {0.05, 10, "mm"});
@@ -124,10 +139,17 @@ void unique(TomlTable& t, std::set<std::string>& seen, const std::string& name, 
   if (!seen.insert(name).second) t.fail("name", std::string("expected a unique ") + what + " name, found \"" + name + "\" twice");
 }
 
-void read_structures(TomlTable& root, Scenario& s) {
+void read_structures(TomlTable& root, Scenario& s, detail::ImagingRead& im) {
   std::set<std::string> names;
   std::vector<TomlTable> structures = root.tables_or_empty("structure");
   for (TomlTable& t : structures) {
+    if (anatomy::is_imaged(t)) {
+      if (!im.present) t.fail("name", "expected [imaging] naming the labelmaps for an imaged structure, found none");
+      Structure st = detail::next_imaged_structure(im);  // read, checked and finished by the label table
+      unique(t, names, st.name, "structure");
+      s.structures.push_back(st);
+      continue;
+    }
     Structure st;
     st.region = safety::read_region(t);
     st.name = st.region.name.data();
@@ -145,7 +167,7 @@ void read_structures(TomlTable& root, Scenario& s) {
 /// included).
 void check_clear(const Scenario& s, TomlTable& t, const char* key, const Vec3& p) {
   for (const Structure& st : s.structures) {
-    if (!st.obstacle) continue;
+    if (!st.obstacle || st.imaged) continue;  // imaged ones: ψ, once the fields are loaded
     const double d = safety::distance(st.region, p) - s.tool.radius;
     if (d < st.margin) {
       t.fail(key, "expected a point clear of every obstacle by its margin, found it " +
@@ -155,7 +177,7 @@ void check_clear(const Scenario& s, TomlTable& t, const char* key, const Vec3& p
   }
 }
 
-void read_entries(TomlTable& root, Scenario& s) {
+void read_entries(TomlTable& root, Scenario& s, detail::ImagingRead& im) {
   const SkinPatch& k = s.skin;
   std::set<std::string> entry_names;
   std::vector<TomlTable> entries = root.tables_or_empty("entry");
@@ -165,6 +187,12 @@ void read_entries(TomlTable& root, Scenario& s) {
     e.name = t.string("name");
     unique(t, entry_names, e.name, "entry");
     e.position = vec_in_body(t, "position_mm");
+    if (im.present) im.entries.push_back({s.entries.size(), t});  // ψ, and with a fitted patch the skin, later
+    if (im.patch) {  // the patch is not fitted yet: the entry is put on the skin and checked then
+      t.finish();
+      s.entries.push_back(e);
+      continue;
+    }
     const Vec3 r = e.position - k.center;
     const double off = r.dot(k.normal);
     if (std::abs(off) > 1e-3)
@@ -180,7 +208,7 @@ void read_entries(TomlTable& root, Scenario& s) {
   }
 }
 
-void read_targets(TomlTable& root, Scenario& s) {
+void read_targets(TomlTable& root, Scenario& s, detail::ImagingRead& im) {
   const SkinPatch& k = s.skin;
   std::set<std::string> target_names;
   std::vector<TomlTable> targets = root.tables_or_empty("target");
@@ -191,10 +219,27 @@ void read_targets(TomlTable& root, Scenario& s) {
     unique(t, target_names, g.name, "target");
     g.kind = t.string("kind");
     if (g.kind != "stone" && g.kind != "calyx") t.fail("kind", "expected \"stone\" or \"calyx\", found \"" + g.kind + "\"");
-    g.position = vec_in_body(t, "position_mm");
-    const double depth = -(g.position - k.center).dot(k.normal);
-    if (depth < 5e-3) t.fail("position_mm", "expected a point at least 5 mm under the skin, found it " + mm(depth) + " under");
-    check_clear(s, t, "position_mm", g.position);
+    const bool derived = t.has("from_structure");
+    if (derived && !im.present) t.fail("from_structure", "expected [imaging] for a target taken from a structure's voxels, found none");
+    if (derived && t.has("position_mm")) t.fail("position_mm", "expected either position_mm or from_structure, found both");
+    std::string point, approach;
+    if (derived) {
+      point = t.string_or("point", "");
+      approach = t.string_or("approach", "");
+      if (!approach.empty() && approach != "infundibulum") t.fail("approach", "expected \"infundibulum\", found \"" + approach + "\"");
+      if (!approach.empty() && t.has("approach_axis")) t.fail("approach", "expected either approach or approach_axis, found both");
+      if (!approach.empty()) g.max_approach_angle = kin::deg_to_rad(t.number_in("max_approach_deg", {1, 90, "deg"}));
+    } else {
+      g.position = vec_in_body(t, "position_mm");
+    }
+    if (im.present) {
+      im.targets.push_back({s.targets.size(), t, derived ? t.string("from_structure") : std::string(), point, !approach.empty()});
+    }
+    if (!derived && !im.patch) {  // with a fitted patch the depth is checked once it is there
+      const double depth = -(g.position - k.center).dot(k.normal);
+      if (depth < 5e-3) t.fail("position_mm", "expected a point at least 5 mm under the skin, found it " + mm(depth) + " under");
+    }
+    if (!derived) check_clear(s, t, "position_mm", g.position);
     if (t.has("approach_axis")) {
       g.has_approach = true;
       g.approach_axis = unit(t, "approach_axis");
@@ -288,7 +333,10 @@ Scenario read(const config::TomlDocument& doc) {
   }
   read_frame(root, s);
   read_tool(root.table("tool"), s);
-  read_skin(root.table("skin"), s);
+  const bool patch = root.has("entry_patch");
+  if (patch && !root.has("imaging")) root.fail("entry_patch", "expected [imaging] for an entry patch (it is fitted on the skin of the images), found none");
+  if (patch) read_skin_mechanics(root.table("skin"), s);
+  else read_skin(root.table("skin"), s);
   read_margins(root.table("margins_mm"), s);
   if (root.has("planner")) read_planner(root.table("planner"), s);
   if (s.planner.influence < *std::max_element(s.margins.begin(), s.margins.end()) + 1e-3) {
@@ -296,12 +344,19 @@ Scenario read(const config::TomlDocument& doc) {
     p.fail("influence_mm", "expected at least the largest margin + 1 mm (" +
                                mm(*std::max_element(s.margins.begin(), s.margins.end()) + 1e-3) + ")");
   }
-  read_structures(root, s);
-  read_entries(root, s);
-  read_targets(root, s);
+  detail::ImagingRead im;
+  if (root.has("imaging")) detail::read_label_table(doc, root, s, im);
+  read_structures(root, s, im);
+  if (patch) detail::read_entry_patch(root.table("entry_patch"), im);
+  read_entries(root, s, im);
+  read_targets(root, s, im);
   read_fiducials(root, s);
   root.finish();
-  if (s.frame == Frame::image && s.convention == reg::Convention::ras) ras_to_lps(s);
+  if (s.frame == Frame::image && s.convention == reg::Convention::ras) {
+    ras_to_lps(s);
+    im.patch_center = reg::lps_from_ras() * im.patch_center;
+  }
+  if (im.present) detail::resolve_imaging(s, im);
   s.hash = scenario_hash(s);
   return s;
 }
@@ -358,6 +413,7 @@ std::uint64_t scenario_hash(const Scenario& s) {
     c += "target:" + t.name + ";" + t.kind + ";", vec(t.position), vec(t.approach_axis), num(t.max_approach_angle);
   }
   for (const Structure& st : s.structures) {
+    if (st.imaged) continue;  // in imaging_hash_text
     const safety::ConvexRegion& r = st.region;
     c += "structure:" + st.name + ";" + name(st.tissue) + (st.obstacle ? ";o;" : ";-;");
     c += std::to_string(static_cast<int>(r.shape)) + ";";
@@ -371,6 +427,8 @@ std::uint64_t scenario_hash(const Scenario& s) {
     c += std::string("frame:") + name(s.frame) + ";" + reg::name(s.convention) + ";";
     for (const Fiducial& f : s.fiducials) c += "fiducial:" + f.name + ";" + name(f.role) + ";", vec(f.position), vec(f.approach);
   }
+  // Imaging only when there is some: every scenario before it hashes as it did.
+  if (s.sdf) c += detail::imaging_hash_text(s);
   // The offset basis is a digit short of FNV's 14695981039346656037 (kFnv1aOffset); kept, since
   // every path file carries a hash made with it.
   return config::fnv1a64(c, 1469598103934665603ull);

@@ -150,6 +150,11 @@ struct Scenario {
   std::shared_ptr<const anatomy::Sdf> sdf;
   std::string sdf_file;   ///< as loaded (absolute or relative to the working directory)
   int safety_field = -1;  ///< ψ's index in sdf->fields (role safety), −1 without imaging
+  std::uint64_t sdf_hash = 0;        ///< FNV-1a 64 of the SDF file's bytes (in the scenario hash)
+  std::uint64_t sdf_input_hash = 0;  ///< its header's hash of the label table and the pinned input files
+  /// What loading found worth saying but not refusing (a branched stone's centroid outside it,
+  /// a curved entry patch, a missing bowel label, …), for the tools and the box to print.
+  std::vector<std::string> notes;
   std::uint64_t hash = 0;
 
   int entry_index(const std::string& name) const;     ///< -1 if absent
