@@ -122,7 +122,7 @@ def skin_outline(skin):
 def draw_anatomy(ax, scen, i, j, names, T=None):
     """Structures (filled by class, named when `names`), the skin patch, entries and targets;
     placed by T = (R, t [mm]) (an image-frame scenario's registration) when given."""
-    for s in scen.get("structure", []):
+    for s in scen.get("structure", []):  # imaged ones (label, segment, file) have no shape: no outline
         o = outline(s, i, j, T)
         if o is None:
             continue
@@ -132,13 +132,15 @@ def draw_anatomy(ax, scen, i, j, names, T=None):
         ax.plot(o[:, 0], o[:, 1], color=col, lw=0.7, ls="-" if obstacle else ":")
         if names and s.get("class") != "bone":
             ax.annotate(s["name"], (o[:, 0].mean(), o[:, 1].max()), fontsize=7, color=col, ha="center", va="bottom")
-    if "skin" in scen:
+    if "center_mm" in scen.get("skin", {}):  # an imaged scenario's skin is its images' ([entry_patch]): not drawn here
         k = np.array([mapped(p, T) for p in skin_outline(scen["skin"])])
         ax.plot(k[:, i], k[:, j], color="#2e86c1", lw=1.6, ls="--")
     for e in scen.get("entry", []):
         p = mapped(e["position_mm"], T)
         ax.plot(p[i], p[j], "v", color="#2e86c1", mec="k", mew=0.6, ms=8)
     for t in scen.get("target", []):
+        if "position_mm" not in t:  # taken from the images' voxels (from_structure): pcnl-anatomy plot shows it
+            continue
         p = mapped(t["position_mm"], T)
         ax.plot(p[i], p[j], "*" if t.get("kind") == "stone" else "o", color="#f1c40f" if t.get("kind") == "stone" else "#8e44ad",
                 mec="k", mew=0.5, ms=10 if t.get("kind") == "stone" else 6)
