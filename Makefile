@@ -166,6 +166,8 @@ objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
 .SECONDEXPANSION:
 # Libraries only one tool needs: TOOL_LIBS_<name>.
 TOOL_LIBS_pcnl-step := -lreadline
+TOOL_OBJS_pcnl-phantom := $(IMAGING_OBJS)
+TOOL_LIBS_pcnl-phantom := $(IMAGING_LIBS)
 
 $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $$(TOOL_OBJS_$$*) $(TOOLCOMMON_OBJS) $(LIB)
 	@mkdir -p $(@D)
@@ -173,7 +175,7 @@ $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $$(TOOL_OBJS_$$*) $(TOOLCOMMON_OBJS) 
 
 # Objects from outside test/ one suite links (the tools are not a library): TEST_OBJS_<suite>.
 TEST_OBJS_unit := $(addprefix $(BUILD)/obj/tools/pcnl-assess/,teleop_sim.o study.o)
-TEST_OBJS_imaging := $(IMAGING_OBJS)
+TEST_OBJS_imaging := $(IMAGING_OBJS) $(addprefix $(BUILD)/obj/tools/pcnl-phantom/,anatomy.o phantom.o)
 TEST_LIBS_imaging := $(IMAGING_LIBS)
 TEST_OBJS_cli  := $(addprefix $(BUILD)/obj/tools/pcnl-step/,console.o connection.o json.o status.o) \
                   $(BUILD)/obj/tools/common/cli.o
