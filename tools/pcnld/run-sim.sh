@@ -1,23 +1,26 @@
 #!/bin/sh
 # make run: the whole simulated procedure on this host, end to end, in real time.
-#   1. plan the phantom's access path (pcnl-plan) in the phantom's image frame
-#   2. the three setup steps on the simulated box (pcnld, virtual time): tool calibration (8 pivot
+#   1. the synthetic patient's images (pcnl-phantom: a prone right-kidney CT segmentation in LPS,
+#      specs/imaging-anatomy.md §5) and their distance fields (pcnl-anatomy import)
+#   2. plan the access path on them (pcnl-plan) in the image frame; the three slices with the path
+#      (pcnl-anatomy plot)
+#   3. the three setup steps on the simulated box (pcnld, virtual time): tool calibration (8 pivot
 #      poses in the divot), registration (the fit fiducials), verification (the check fiducial),
 #      saved to calibration.toml and registration.toml; then an expert's demonstration
-#   3. build the guidance field from it (pcnl-field)
-#   4. start meca500-sim on loopback and pcnld with the simulated Falcon, operator and CAN node
-#   5. from the console (pcnl-step): the calibration and the verified registration that step 2's
+#   4. build the guidance field from it (pcnl-field)
+#   5. start meca500-sim on loopback and pcnld with the simulated Falcon, operator and CAN node
+#   6. from the console (pcnl-step): the calibration and the verified registration that step 3's
 #      setup saved (calibrate use, register use: the same simulated phantom and tool), then step
 #      the four phases: incision, puncture, navigation, retraction
-#   6. the per-phase report and the plots (pcnl-log)
-# The phantom is planned in its image frame (a copy of the scenario with [frame] name = "image"),
-# so the procedure cannot start before the registration has taken it into the robot's frame; the
-# simulated box hides the true placement ([sim.phantom]) and the true tool, and `sim truth` shows
-# the estimates against them. Everything goes under out/run/.
+#   7. the per-phase report and the plots (pcnl-log)
+# The patient lies on the table as [sim.phantom] places it (its LPS frame turned so that the skin
+# over the lower pole faces up, then a seeded random turn and shift the registration must find);
+# the simulated box hides that placement and the true tool, and `sim truth` shows the estimates
+# against them. The tick guards the tip and the shaft against the images' safety field once the
+# registration has taken it into the robot's frame. Everything goes under out/run/.
 set -eu
 BIN=${1:-build/release/bin}
 OUT=${OUT:-out/run}
-SCEN=config/scenarios/phantom.toml
 start=$(date +%s.%N)
 rm -rf "$OUT" && mkdir -p "$OUT"
 sim_pid=""; ctl_pid=""
@@ -28,18 +31,23 @@ cleanup() {
 trap cleanup EXIT INT TERM
 step() { printf '\n== %s\n' "$*"; }
 
-# The phantom in its image frame, and a box config beside it that names it (the other files: config/).
+step "1/7 the synthetic patient's images (pcnl-phantom) and their distance fields (pcnl-anatomy import)"
+PAT=$OUT/patient
+"$BIN/pcnl-phantom" --out "$PAT" --format nrrd | tail -n 3
+IMG=$PAT/phantom.toml
+"$BIN/pcnl-anatomy" import --labels "$IMG" --out "$PAT/phantom.sdf" | tail -n 12
+
+# A box config beside the patient that names it (the other files: config/), and the patient's
+# placement on the table: its LPS axes in the robot's base frame (x lateral-medial, posterior and
+# superior: the skin of the flank over the lower pole faces up, superior along +y).
 CFG=$(cd config && pwd)
-IMG=$OUT/box/phantom-image.toml
 mkdir -p "$OUT/box"
-if grep -q '^\[frame\]' "$SCEN"; then
-  awk '/^\[frame\]/ { print; print "name = \"image\""; print "convention = \"LPS\""; skip = 1; next }
-       /^\[/ { skip = 0 } skip && /^(name|convention)[ =]/ { next } { print }' "$SCEN" > "$IMG"
-else
-  { cat "$SCEN"; printf '\n[frame]\nname = "image"\nconvention = "LPS"\n'; } > "$IMG"
-fi
 sed -e "s|^robot *=.*|robot    = \"$CFG/meca500.toml\"|" -e "s|^safety *=.*|safety   = \"$CFG/safety.toml\"|" \
     -e "s|^bending *=.*|bending  = \"$CFG/bending.toml\"|" -e "s|^scenario *=.*|scenario = \"$(pwd)/$IMG\"|" \
+    -e 's|^\[sim.phantom\].*|&\
+image_x_in_base = [-0.642788, 0, -0.766044]   # the placement of the patient on the table (make run)\
+image_y_in_base = [-0.766044, 0, 0.642788]\
+image_origin_mm = [175, 45, -2.4]|' \
     config/sim.toml > "$OUT/box/sim.toml"
 cp config/field.toml config/registration.toml "$OUT/box/"
 BOX=$OUT/box/sim.toml
@@ -73,22 +81,23 @@ setup_lines() {
 }
 setup_lines > "$OUT/setup.lines"
 
-step "1/6 planning the access path (pcnl-plan plan $IMG, the phantom in its image frame)"
-"$BIN/pcnl-plan" plan "$IMG" --out "$OUT/plan" | tail -n 3
+step "2/7 planning the access path on the images (pcnl-plan plan $IMG, in the image frame)"
+"$BIN/pcnl-plan" plan "$IMG" --out "$OUT/plan" | tail -n 4
 PATH_FILE=$OUT/plan/path.toml
 CAND=$(sed -n 's/^candidate = \([0-9]*\)$/\1/p' "$PATH_FILE")
+"$BIN/pcnl-anatomy" plot "$IMG" --path "$PATH_FILE" --view prone --out "$OUT/plan/slices.png"
 
-step "2/6 setup (tool calibration, registration, verification) and an expert's demonstration on the simulated box (virtual time)"
+step "3/7 setup (tool calibration, registration, verification) and an expert's demonstration on the simulated box (virtual time)"
 { echo "wait Standby 10"; cat "$OUT/setup.lines"; sed "s/@CANDIDATE@/$CAND/" tools/pcnld/demo.script; } > "$OUT/demo.script"
 "$BIN/pcnld" --config "$BOX" --virtual-time --operator expert --seed 7 --path "$PATH_FILE" \
   --socket "" --log "$OUT/demo.log" --demo-dir "$OUT/demos" --script "$OUT/demo.script" > "$OUT/demo.out" 2>&1 ||
   { cat "$OUT/demo.out"; exit 1; }
 grep -E "demonstration|stopped|^(ok|refused:) (calibrate solve|calibrate axis solve|register solve|register verify|sim truth)" "$OUT/demo.out"
 
-step "3/6 the guidance field from the demonstration (pcnl-field build)"
+step "4/7 the guidance field from the demonstration (pcnl-field build)"
 "$BIN/pcnl-field" build --demos "$OUT/demos/demo-001.csv" --out "$OUT/field.bin" | tail -n 2
 
-step "4/6 meca500-sim on loopback, pcnld on real time (simulated Falcon + novice operator, CAN node)"
+step "5/7 meca500-sim on loopback, pcnld on real time (simulated Falcon + novice operator, CAN node)"
 "$BIN/meca500-sim" --port 0 --interval-s 0.001 > "$OUT/meca500-sim.out" 2>&1 &
 sim_pid=$!
 for _ in $(seq 50); do grep -q '^port ' "$OUT/meca500-sim.out" 2>/dev/null && break; sleep 0.1; done
@@ -100,11 +109,11 @@ SOCK=$OUT/pcnld.sock
   --socket "$SOCK" --log "$OUT/procedure.log" --route-out "$OUT/route.csv" > "$OUT/pcnld.out" 2>&1 &
 ctl_pid=$!
 
-step "5/6 setup from step 2's files, then the procedure, from the console (pcnl-step --socket $SOCK)"
+step "6/7 setup from step 3's files, then the procedure, from the console (pcnl-step --socket $SOCK)"
 ST="$BIN/pcnl-step --socket $SOCK --timeout 10"
 for _ in $(seq 100); do [ -S "$SOCK" ] && break; sleep 0.1; done
 $ST "wait Standby 30"
-echo "(setup: the calibration and the verified registration of step 2, on the same simulated phantom)"
+echo "(setup: the calibration and the verified registration of step 3, on the same simulated phantom)"
 $ST setup "calibrate use $ABS/calibration.toml" "register use $ABS/registration.toml" step "wait Standby 10" \
   > "$OUT/setup.out" 2>&1 || { cat "$OUT/setup.out"; exit 1; }
 grep -E "^(ok|refused|error) (calibrate|register)" "$OUT/setup.out" | sed 's/^/  /' | cut -c1-400
@@ -120,7 +129,7 @@ $ST step "wait Complete 60"
 kill "$ctl_pid"; wait "$ctl_pid" 2>/dev/null || true; ctl_pid=""
 grep -E "stopped|real time|up \(" "$OUT/pcnld.out" || true
 
-step "6/6 the per-phase report (pcnl-log report $OUT/procedure.log)"
+step "7/7 the per-phase report (pcnl-log report $OUT/procedure.log)"
 "$BIN/pcnl-log" report "$OUT/procedure.log" --path "$PATH_FILE" --scenario "$IMG" --registration "$OUT/registration.toml" \
   --route "$OUT/route.csv" --plot "$OUT"
 end=$(date +%s.%N)
