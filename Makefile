@@ -166,6 +166,8 @@ objs_of = $(patsubst %.cpp,$(BUILD)/obj/%.o,$(wildcard $(1)/*.cpp))
 .SECONDEXPANSION:
 # Libraries only one tool needs: TOOL_LIBS_<name>.
 TOOL_LIBS_pcnl-step := -lreadline
+TOOL_OBJS_pcnl-anatomy := $(IMAGING_OBJS)
+TOOL_LIBS_pcnl-anatomy := $(IMAGING_LIBS)
 
 $(BUILD)/bin/%: $$(call objs_of,tools/$$*) $$(TOOL_OBJS_$$*) $(TOOLCOMMON_OBJS) $(LIB)
 	@mkdir -p $(@D)
