@@ -212,6 +212,9 @@ bool Tube::contains(const Vec3& p) const {
   if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
   const double r = std::max(semi_a, semi_b);
   const std::size_t n = points.size();
+  // Flat caps: nothing beyond the planes through the end points normal to the end segments.
+  if (closed_ends && ((p - points[0]).dot(points[1] - points[0]) < 0 || (p - points[n - 1]).dot(points[n - 1] - points[n - 2]) > 0))
+    return false;
   for (std::size_t i = 0; i + 1 < n; ++i) {
     const Vec3& a = points[i];
     const Vec3 d = points[i + 1] - a;
@@ -220,7 +223,6 @@ bool Tube::contains(const Vec3& p) const {
     if ((p.array() < slo.array()).any() || (p.array() > shi.array()).any()) continue;
     const double len2 = d.squaredNorm();
     double t = len2 > 0 ? (p - a).dot(d) / len2 : 0.0;
-    if (closed_ends && ((i == 0 && t < 0) || (i + 2 == n && t > 1))) continue;  // beyond a flat cap
     t = std::clamp(t, 0.0, 1.0);
     Vec3 v = p - (a + t * d);
     if (semi_a == semi_b) {
@@ -582,8 +584,8 @@ TriMesh tube_mesh(const Tube& t, int segments) {
   const auto c1 = static_cast<std::int32_t>(m.vertices.size());
   m.vertices.push_back(t.points.back());
   for (int j = 0; j < segments; ++j) {
-    m.triangles.push_back({c0, v(0, j + 1), v(0, j)});
-    m.triangles.push_back({c1, v(n - 1, j), v(n - 1, j + 1)});
+    m.triangles.push_back({c0, v(0, j), v(0, j + 1)});
+    m.triangles.push_back({c1, v(n - 1, j + 1), v(n - 1, j)});
   }
   orient_outward(m);
   return m;

@@ -168,7 +168,7 @@ anatomy::Grid3 variant_grid(const Options& o) {
   Vec3 h(0.8, 0.8, 0.8);
   if (o.variant == Variant::mm1) h = Vec3(1, 1, 1);
   if (o.variant == Variant::aniso) h = Vec3(0.78, 0.78, 2.5);
-  if (o.variant == Variant::custom) h = Vec3::Constant(o.voxel_mm);
+  if (o.variant == Variant::custom || o.variant == Variant::oblique) h = Vec3::Constant(o.voxel_mm);
   for (int a = 0; a < 3; ++a) g.dims[a] = static_cast<std::int32_t>(std::floor(size[a] / h[a] + 1e-9));
   g.axes = h.asDiagonal();
   g.origin = lo + 0.5 * h;

@@ -22,7 +22,7 @@ struct Options {
   bool nrrd = true, nifti = true;       ///< --format nrrd | nifti | all
   std::uint64_t seed = 0;
   Variant variant = Variant::standard;
-  double voxel_mm = 0.8;                ///< Variant::custom: isotropic spacing
+  double voxel_mm = 0.8;                ///< Variant::custom and oblique: isotropic spacing
   bool retrorenal = false;
   std::optional<double> fat_mm, skin_calyx_mm;
   int threads = 2;
