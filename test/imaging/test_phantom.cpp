@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "src/config/fnv1a.hpp"
+#include "test/support/kin_fixtures.hpp"
+#include "test/support/process.hpp"
 #include "tools/imaging/mesh.hpp"
 #include "tools/imaging/nifti.hpp"
 #include "tools/imaging/nrrd.hpp"
@@ -661,6 +663,68 @@ TEST_F(Phantom, GivenTheObliqueVariantWhenGeneratedCoarseThenTheAnatomyStaysInLp
   for (const std::uint16_t x : vol().values) ++cb[x];
   for (const std::uint16_t x : {kCortex, kMedulla, kRib11, kRib12})
     EXPECT_NEAR(static_cast<double>(ca[x]), static_cast<double>(cb[x]), 0.08 * static_cast<double>(cb[x])) << x;
+}
+
+// ------------------------------------------------------------------------------ independent readers
+
+bool have_nibabel() { return std::system("/usr/bin/python3 -c 'import nibabel' >/dev/null 2>&1") == 0; }
+
+/// The 16 numbers after `"key": ` in `json` (a 4 × 4 matrix, row by row).
+Eigen::Matrix4d matrix_after(const std::string& json, const std::string& key) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Constant(std::nan(""));
+  const auto at = json.find("\"" + key + "\": [[");
+  if (at == std::string::npos) return m;
+  std::string numbers = json.substr(at + key.size() + 4, json.find("]]", at) - at - key.size() - 4);
+  for (char& ch : numbers)
+    if (ch == '[' || ch == ']' || ch == ',') ch = ' ';
+  std::istringstream in(numbers);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) in >> m(r, c);
+  return m;
+}
+
+TEST_F(Phantom, GivenTheNiftiFilesWhenNibabelReadsThemThenItsAffineMappedByFIsTheNrrdsAndTheVoxelsAgree) {
+  if (!have_nibabel()) GTEST_SKIP() << "python3-nibabel is not installed (make deps installs it): not cross-checked";
+  const Generated oblique = make("oblique-nibabel", 0, false, Variant::oblique, 4.0);
+  for (const Generated* g : {static_cast<const Generated*>(base_), &oblique}) {
+    SCOPED_TRACE(g->dir);
+    const auto run = pcnl::testing::run_shell("/usr/bin/python3 " + pcnl::testing::repo_path("test/imaging/nibabel_phantom.py") +
+                                              " " + g->dir);
+    ASSERT_EQ(run.status, 0) << run.out;
+    const std::string& j = run.out;
+    // Python's own parse of the NRRD header equals the generator's grid (bit-exact: %.17g).
+    const Eigen::Matrix4d nrrd = matrix_after(j, "nrrd_affine");
+    const Grid3& grid = g->result.labels.grid;
+    EXPECT_LE((nrrd.topLeftCorner<3, 3>() - grid.axes).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LE((nrrd.topRightCorner<3, 1>() - grid.origin).cwiseAbs().maxCoeff(), 1e-12);
+    // nibabel: NIfTI-1 (float32 forms) to 1e-4 mm, NIfTI-2 to 1e-9 mm; voxels equal.
+    const auto n2 = j.find("\"nifti2\"");
+    ASSERT_NE(n2, std::string::npos);
+    const std::string j1 = j.substr(0, n2), j2 = j.substr(n2);
+    const Eigen::Matrix4d a1 = matrix_after(j1, "affine_lps"), a2 = matrix_after(j2, "affine_lps");
+    EXPECT_LE((a1 - nrrd).cwiseAbs().maxCoeff(), 1e-4);
+    EXPECT_LE((a2 - nrrd).cwiseAbs().maxCoeff(), 1e-9);
+    for (const std::string* part : {&j1, &j2}) {
+      EXPECT_NE(part->find("\"voxels_equal_nrrd\": true"), std::string::npos) << *part;
+      EXPECT_NE(part->find("\"sform_code\": 1, \"qform_code\": 1"), std::string::npos) << *part;
+      EXPECT_NE(part->find("\"dtype\": \"uint8\""), std::string::npos) << *part;
+    }
+    EXPECT_NE(j1.find("\"version\": 1"), std::string::npos);
+    EXPECT_NE(j2.find("\"version\": 2"), std::string::npos);
+    EXPECT_NE(j.find("\"truth_skin_calyx_mm\": 9"), std::string::npos) << "truth.json parses, 95 mm";
+  }
+}
+
+TEST_F(Phantom, GivenTeemUnuWhenItResavesTheNrrdRawThenOurReaderReadsTheSameVoxels) {
+  if (pcnl::testing::run_shell("command -v teem-unu").status != 0) GTEST_SKIP() << "teem-unu (teem-apps) is not installed";
+  const std::string out = base_->dir + "/unu-raw.nrrd";
+  const auto run = pcnl::testing::run_shell("teem-unu save -f nrrd -e raw -i " + base_->dir + "/phantom.nrrd -o " + out);
+  ASSERT_EQ(run.status, 0) << run.out;
+  const pcnl::imaging::NrrdImage img = pcnl::imaging::read_nrrd(out);
+  EXPECT_LE(grid_distance(img.volume.grid, vol().grid), 1e-9);
+  EXPECT_TRUE(img.volume.values == vol().values);
+  EXPECT_NE(bytes_of(out), bytes_of(base_->dir + "/phantom.nrrd")) << "unu wrote its own file";
+  fs::remove(out);
 }
 
 }  // namespace
