@@ -109,6 +109,21 @@ void each_voxel(const LabelVolume& v, F f) {
       for (std::int32_t i = 0; i < v.grid.dims[0]; ++i) f(i, j, k, v.values[v.grid.linear(i, j, k)]);
 }
 
+/// Mean and principal axes of points (columns by increasing variance).
+struct Principal {
+  Vec3 mean;
+  pcnl::anatomy::Mat3 axes;
+};
+Principal principal(const std::vector<Vec3>& pts) {
+  Vec3 m = Vec3::Zero();
+  for (const Vec3& p : pts) m += p;
+  m /= static_cast<double>(pts.size());
+  pcnl::anatomy::Mat3 cov = pcnl::anatomy::Mat3::Zero();
+  for (const Vec3& p : pts) cov += (p - m) * (p - m).transpose();
+  const Eigen::SelfAdjointEigenSolver<pcnl::anatomy::Mat3> es(cov);
+  return {m, es.eigenvectors()};
+}
+
 double grid_distance(const Grid3& a, const Grid3& b) {
   return std::max((a.axes - b.axes).cwiseAbs().maxCoeff(), (a.origin - b.origin).cwiseAbs().maxCoeff());
 }
@@ -273,13 +288,9 @@ TEST_F(Phantom, GivenTheKidneyWhenItsVoxelsArePrincipalAxedThenThePolesAre51And7
     const Vec3 p = vol().grid.to_lps(Vec3(i, j, k));
     if (a.kidney_signed_distance(p) <= 0) pts.push_back(p);
   });
-  Vec3 c = Vec3::Zero();
-  for (const Vec3& p : pts) c += p;
-  c /= static_cast<double>(pts.size());
-  pcnl::anatomy::Mat3 cov = pcnl::anatomy::Mat3::Zero();
-  for (const Vec3& p : pts) cov += (p - c) * (p - c).transpose();
-  Eigen::SelfAdjointEigenSolver<pcnl::anatomy::Mat3> es(cov);
-  Vec3 axis = es.eigenvectors().col(2);
+  const Principal pa = principal(pts);
+  const Vec3 c = pa.mean;
+  Vec3 axis = pa.axes.col(2);
   if (axis.z() < 0) axis = -axis;
   double top = -1e9, bottom = 1e9;
   for (const Vec3& p : pts) {
@@ -559,13 +570,7 @@ TEST_F(Phantom, GivenPhantomTomlWhenParsedThenEveryKeyTheLoaderReadsIsThere) {
     }
   }
   ASSERT_GT(skin.size(), 100u);
-  Vec3 m = Vec3::Zero();
-  for (const Vec3& p : skin) m += p;
-  m /= static_cast<double>(skin.size());
-  pcnl::anatomy::Mat3 cov = pcnl::anatomy::Mat3::Zero();
-  for (const Vec3& p : skin) cov += (p - m) * (p - m).transpose();
-  Eigen::SelfAdjointEigenSolver<pcnl::anatomy::Mat3> es(cov);
-  EXPECT_LT(std::acos(std::fabs(es.eigenvectors().col(0).dot(n))) * 180 / M_PI, 5.0);
+  EXPECT_LT(std::acos(std::fabs(principal(skin).axes.col(0).dot(n))) * 180 / M_PI, 5.0) << "the patch's plane normal";
 
   // Fiducials: ≥ 4 fit + 1 check on the skin of the back, spread > 100 mm, approach = outward normal.
   const toml::array* f = t["fiducial"].as_array();
