@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "src/plan/bspline.hpp"
+#include "src/plan/path_bound.hpp"
 
 namespace pcnl::plan {
 
@@ -59,14 +60,16 @@ struct Sweep {
   double kappa_max = 0, stretch = 0, slack = 1e300, above = -1e300, closest = 1e300;
   int closest_k = -1;
 
-  void add(const Vec3& C, const Vec3& D1, const Vec3& D2, double w, const std::vector<double>& clearances) {
+  /// `imaged`: the tool's clearance beyond ψ's margins [m], in the proximity only (not a structure).
+  void add(const Vec3& C, const Vec3& D1, const Vec3& D2, double w, const std::vector<double>& clearances,
+           double imaged = HUGE_VAL) {
     const double speed = D1.norm();
     const double kappa = speed > 1e-15 ? D1.cross(D2).norm() / (speed * speed * speed) : 0.0;
     const double ds = w * speed;
     f[0] += kappa * kappa * ds;
     f[3] += ds;
     kappa_max = std::max(kappa_max, kappa);
-    double cmin = 1e300;
+    double cmin = std::min(1e300, imaged);
     for (std::size_t k = 0; k < clearances.size(); ++k) {
       const double c = clearances[k];
       if (c < cmin) cmin = c;
@@ -94,7 +97,8 @@ struct Sweep {
 
 const char* constraint_name(int k) { return k >= 0 && k < kPathConstraints ? kConstraints[k] : "?"; }
 
-PathProblem::PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings)
+PathProblem::PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings,
+                         const reg::Rigid& scenario_from_image)
     : s_(s), set_(settings), entry_(entry), target_(target), m_(settings.control_points) {
   if (target < 0 || target >= static_cast<int>(s.targets.size())) throw std::invalid_argument("path problem: no such target");
   if (entry >= static_cast<int>(s.entries.size())) throw std::invalid_argument("path problem: no such entry");
@@ -105,7 +109,7 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
   nv_ = (entry < 0 ? 2 : 0) + 3 * m_;
   for (std::size_t k = 0; k < s.structures.size(); ++k) {
     const Structure& st = s.structures[k];
-    if (!st.obstacle) continue;
+    if (!st.obstacle || st.imaged) continue;  // imaged: in ψ, no region
     const Vec3 c = middle(st.region);
     Obstacle o{
         &st.region, static_cast<int>(k),         c,  bounding_radius(st.region, c) + s.tool.radius + set_.influence, st.margin,
@@ -117,10 +121,24 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
     }
     obstacles_.push_back(o);
   }
+  if (s.sdf && s.safety_field >= 0) {
+    const kin::Mat3& R = scenario_from_image.rotation;
+    const Vec3& t = scenario_from_image.translation;
+    psi_.emplace(*s.sdf, s.safety_field, R, t);
+    for (std::size_t f = 0; f < s.sdf->fields.size(); ++f) {
+      if (s.sdf->fields[f].role != anatomy::FieldRole::obstacle) continue;
+      int holder = -1;
+      for (std::size_t k = 0; k < s.structures.size() && holder < 0; ++k) {
+        if (s.structures[k].imaged && s.structures[k].field == static_cast<int>(f)) holder = static_cast<int>(k);
+      }
+      classes_.push_back({anatomy::SdfLookup(*s.sdf, static_cast<int>(f), R, t), holder});
+    }
+  }
   // The basis functions at the quadrature nodes, from the B-spline itself (linearity).
   const int ns = set_.samples, groups = ns / 4;
   B0_.resize(ns, nctrl_), B1_.resize(ns, nctrl_), B2_.resize(ns, nctrl_), w_.resize(ns);
-  std::vector<double> u(static_cast<std::size_t>(ns));
+  std::vector<double>& u = u_;
+  u.resize(static_cast<std::size_t>(ns));
   for (int g = 0; g < groups; ++g) {
     for (int i = 0; i < 4; ++i) {
       const double a = static_cast<double>(g) / groups, b = static_cast<double>(g + 1) / groups;
@@ -207,13 +225,24 @@ double PathProblem::clearance_bound(const Obstacle& o, const Vec3& p) const {
   return std::max(sphere, o.a_min * ((o.to_unit * (p - o.center)).norm() - 1.0) - s_.tool.radius);
 }
 
+double PathProblem::psi_lower(const Vec3& p) const {
+  const anatomy::SdfSample q = psi_->sample(p);
+  return q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm;
+}
+
 void PathProblem::evaluate(const double* x, double* f, double* g) const {
   Ctrl P;
   const Vec3 E = decode(x, P);
   Sweep sw{*this, s_, E};
-  // Fixed buffer for the per-obstacle clearances: no allocation in the loop.
+  // Fixed buffers for the per-obstacle clearances and ψ's samples: no allocation in the loop.
   thread_local std::vector<double> cl;
+  thread_local std::vector<CurveSample> cs;
   cl.resize(obstacles_.size());
+  if (psi_) {
+    cs.resize(static_cast<std::size_t>(set_.samples) + 2);
+    cs.front() = {0.0, psi_lower(E)};
+    cs.back() = {1.0, psi_lower(goal_)};
+  }
   // Clearance changes at most as fast as the tip moves, so between samples h apart it can dip
   // by at most h/2 below the samples': the margin is required with that much to spare, which
   // makes the sparse check conservative (the dense metrics() then confirm it).
@@ -231,15 +260,30 @@ void PathProblem::evaluate(const double* x, double* f, double* g) const {
       cl[o] = clearance(obstacles_[o], C);
       sw.slack = std::min(sw.slack, cl[o] - obstacles_[o].margin);
     }
-    sw.add(C, D1, D2, w_[k], cl);
+    double imaged = HUGE_VAL;
+    if (psi_) {
+      const anatomy::SdfSample q = psi_->sample(C);
+      cs[static_cast<std::size_t>(k) + 1] = {u_[static_cast<std::size_t>(k)],
+                                             q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm};
+      imaged = q.inside ? q.d_nom * kMm - s_.tool.radius : 0.0;
+    }
+    sw.add(C, D1, D2, w_[k], cl, imaged);
   }
   gap = std::max(gap, (goal_ - prev).norm());
   sw.slack -= 0.5 * gap;
+  if (psi_) {
+    Vec3 pts[kMaxCtrl];
+    for (int j = 0; j < nctrl_; ++j) pts[j] = P.row(j).transpose();
+    const double speed = hodograph_bound(pts, nctrl_) / kMm;  // [mm per unit u]
+    const CertifiedMinimum m = certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
+                                                 [&](double u) { return psi_lower(curve_point(pts, nctrl_, u)); });
+    sw.slack = std::min(sw.slack, m.value * kMm);
+  }
   f[0] = sw.f[0], f[1] = sw.f[1], f[3] = sw.f[3];
   f[2] = 0.5 * s_.skin.stiffness * sw.stretch * sw.stretch;
   const Vec3 first = (P.row(1) - P.row(0)).transpose(), last = (P.row(m_ + 1) - P.row(m_)).transpose();
   const Target& tg = s_.targets[static_cast<std::size_t>(target_)];
-  g[0] = obstacles_.empty() ? -1.0 : -sw.slack / kMm;
+  g[0] = obstacles_.empty() && !psi_ ? -1.0 : -sw.slack / kMm;
   g[1] = sw.kappa_max / s_.tool.max_curvature - 1.0;
   g[2] = (sw.stretch - s_.skin.max_stretch) / kMm;
   g[3] = (angle(first, -s_.skin.normal) - s_.skin.max_entry_angle) / kDeg;
@@ -256,6 +300,15 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cu
   Sweep sw{*this, s_, E};
   std::vector<double> cl(s_.structures.size(), 1e300);
   const int groups = std::max(1, dense / 4);
+  std::vector<CurveSample> cs;  // ψ's samples, u = 0 and 1 included
+  int outside = 0;
+  auto psi_sample = [&](double u, const Vec3& p) {
+    const anatomy::SdfSample q = psi_->sample(p);
+    outside += q.inside ? 0 : 1;
+    cs.push_back({u, q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm});
+    return q;
+  };
+  if (psi_) psi_sample(0.0, E);
   for (int gi = 0; gi < groups; ++gi) {
     for (int i = 0; i < 4; ++i) {
       const double a = static_cast<double>(gi) / groups, b = static_cast<double>(gi + 1) / groups;
@@ -273,23 +326,43 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cu
         ck = safety::distance(*o.region, C) - s_.tool.radius;
         sw.slack = std::min(sw.slack, ck - o.margin);
       }
-      sw.add(C, c.d1(u), c.d2(u), w, cl);
+      double imaged = HUGE_VAL, nearest = HUGE_VAL;
+      int nearest_k = -1;
+      if (psi_) {
+        const anatomy::SdfSample q = psi_sample(u, C);
+        imaged = q.inside ? q.d_nom * kMm - s_.tool.radius : 0.0;
+        for (const ClassField& cf : classes_) {
+          const anatomy::SdfSample d = cf.lookup.sample(C);
+          if (d.inside && d.d_nom * kMm - s_.tool.radius < nearest) nearest = d.d_nom * kMm - s_.tool.radius, nearest_k = cf.structure;
+        }
+      }
+      sw.add(C, c.d1(u), c.d2(u), w, cl, imaged);
+      if (nearest < sw.closest) sw.closest = nearest, sw.closest_k = nearest_k;
     }
   }
+  if (psi_) {
+    psi_sample(1.0, ctrl.back());
+    const double speed = hodograph_bound(ctrl.data(), static_cast<int>(ctrl.size())) / kMm;
+    const CertifiedMinimum cm = certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
+                                                  [&](double u) { return psi_lower(c.point(u)); });
+    sw.slack = std::min(sw.slack, cm.value * kMm);
+  }
+  const bool guarded = !obstacles_.empty() || psi_.has_value();
   PathMetrics m;
   m.bending_energy = sw.f[0];
   m.max_curvature = sw.kappa_max;
   m.proximity = sw.f[1];
   m.length = sw.f[3];
-  m.closest_approach = sw.closest_k >= 0 ? sw.closest : HUGE_VAL;
+  m.closest_approach = sw.closest < 1e300 ? sw.closest : HUGE_VAL;
   m.closest_structure = sw.closest_k;
   m.min_margin_slack = sw.slack;
+  m.outside_samples = outside;
   m.entry_stretch = sw.stretch;
   m.entry_strain = 0.5 * s_.skin.stiffness * sw.stretch * sw.stretch;
   m.entry_angle = angle(ctrl[1] - ctrl[0], -s_.skin.normal);
   const Target& tg = s_.targets[static_cast<std::size_t>(target_)];
   m.approach_angle = tg.has_approach ? angle(ctrl.back() - ctrl[ctrl.size() - 2], tg.approach_axis) : 0.0;
-  m.constraints = {sw.closest_k >= 0 ? -sw.slack / kMm : -1.0,
+  m.constraints = {guarded ? -sw.slack / kMm : -1.0,
                    sw.kappa_max / s_.tool.max_curvature - 1.0,
                    (sw.stretch - s_.skin.max_stretch) / kMm,
                    (m.entry_angle - s_.skin.max_entry_angle) / kDeg,

@@ -22,21 +22,51 @@
 // nodes is computed once, so an evaluation is small matrix products plus distance queries with
 // a bounding-sphere cull. metrics() re-checks one path densely for the report, and metrics_of()
 // a path file's control points at load (path_file.cpp).
+//
+// Imaged anatomy (specs/imaging-anatomy.md §4.6; a scenario with `sdf` and `safety_field` ≥ 0;
+// it may have convex structures too, and every figure is then the minimum over both):
+//   - ψ = min over obstacle classes of (φ_c − m_c) [mm], margins folded in, is queried through
+//     anatomy::SdfLookup in the scenario's frame (image frame unless `scenario_from_image` says
+//     otherwise: p_scn = R·(10⁻³ p_LPS) + t, SI). Imaged structures have no region: they are not
+//     in the convex list.
+//   - constraint 0 on ψ: L = c_lo(ψ) − r at the quadrature nodes and at u = 0 and 1 (E and G),
+//     the certified minimum m of path_bound.hpp (Lipschitz bound with the hodograph's speed bound,
+//     arcs below 0 bisected ≤ 6 levels unless a sample already misses); g0 = −m [mm], or the
+//     convex g0 if that is larger. A sample outside the SDF's node hull (inside = false) is not
+//     clear: L = −kOutsideMm, a violation larger than any depth inside an obstacle can give (ψ ≥
+//     −64 mm − margin), so a path leaving the ROI ranks below every path crossing an obstacle.
+//     The scenario's entry patch and targets lie inside the ROI (the importer crops it so).
+//   - objective 1 on ψ: c = d_nom(ψ) − r, the nominal clearance of the tool beyond the margin;
+//     so for an imaged obstacle the influence distance counts from the structure grown by its
+//     margin (the surface the constraint keeps the tool outside), for a convex one from the
+//     structure itself, as before; they agree for a zero margin. Outside the ROI c = 0.
+//   - the target is treated as in the convex version: no exception near it; G is a sample like
+//     any other, so a target closer to an obstacle than its margin admits no feasible path (the
+//     scenario loader refuses such targets).
+//   - metrics: the certified slack on the dense samples (min_margin_slack = min(convex, m)); the
+//     closest approach keeps its meaning, tool surface to the nearest obstacle without margin:
+//     min over the obstacle class fields (role obstacle) of d_nom − r; closest_structure is the
+//     first structure whose `field` is the class field that gave it (−1 if none).
 #pragma once
 
 #include <array>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "src/anatomy/sdf_lookup.hpp"
 #include "src/opt/nsga2.hpp"
 #include "src/plan/scenario.hpp"
+#include "src/reg/rigid.hpp"
 
 namespace pcnl::plan {
 
 inline constexpr int kPathObjectives = 4;
 inline constexpr int kPathConstraints = 6;
 const char* constraint_name(int k);  ///< "clearance", "curvature", ...
+/// [mm] L of a sample outside the SDF's node hull (not clear; see above).
+inline constexpr double kOutsideMm = 100.0;
 
 struct PathMetrics {
   double bending_energy = 0;    ///< ∫κ² ds [1/m]
@@ -44,7 +74,8 @@ struct PathMetrics {
   double proximity = 0;         ///< objective 1 [m]
   double closest_approach = 0;  ///< [m] tool surface to the nearest obstacle
   int closest_structure = -1;   ///< index into Scenario::structures
-  double min_margin_slack = 0;  ///< [m] smallest (clearance − margin) over obstacles
+  double min_margin_slack = 0;  ///< [m] smallest (clearance − margin) over obstacles (ψ: certified)
+  int outside_samples = 0;      ///< dense samples outside the SDF's node hull (each one violates)
   double entry_stretch = 0;     ///< δ [m]
   double entry_strain = 0;      ///< ½·k_s·δ² [J]
   double entry_angle = 0;       ///< [rad] first direction vs the inward normal
@@ -57,8 +88,13 @@ struct PathMetrics {
 
 class PathProblem {
  public:
-  /// entry < 0: the planner chooses the entry on the skin patch.
-  PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings);
+  /// entry < 0: the planner chooses the entry on the skin patch. `scenario_from_image`
+  /// (T_scenario←image, SI) places the SDF's image frame in the scenario's frame: identity for a
+  /// scenario in the image frame (as loaded), a registration for a copy moved to the base frame.
+  /// Throws std::invalid_argument for bad indices or settings, anatomy::SdfError for a
+  /// safety_field out of range or a transform that is not rigid.
+  PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings,
+              const reg::Rigid& scenario_from_image = {});
 
   int variables() const { return nv_; }
   /// Bounds, the evaluation, and the straight segment as a seed.
@@ -106,6 +142,13 @@ class PathProblem {
   /// A lower bound on that clearance: the bounding sphere's, and the ellipsoid's own.
   double clearance_bound(const Obstacle& o, const Vec3& p) const;
   double stretch_at(const Vec3& E, const Vec3& c, const Vec3& d) const;
+  /// [mm] L = c_lo(ψ) − r at p, −kOutsideMm outside the ROI.
+  double psi_lower(const Vec3& p) const;
+
+  struct ClassField {
+    anatomy::SdfLookup lookup;
+    int structure;  ///< the first structure held by the field, −1 if none
+  };
 
   const Scenario& s_;
   PlannerSettings set_;
@@ -115,6 +158,9 @@ class PathProblem {
   // Basis at the quadrature nodes: row s is (N_j(u_s)) for each derivative order.
   Eigen::MatrixXd B0_, B1_, B2_;
   Eigen::VectorXd w_;  ///< Gauss–Legendre weights in u
+  std::vector<double> u_;  ///< the quadrature nodes, ascending
+  std::optional<anatomy::SdfLookup> psi_;  ///< ψ, when the scenario has imaged anatomy
+  std::vector<ClassField> classes_;        ///< the obstacle class fields (metrics only)
 };
 
 }  // namespace pcnl::plan
