@@ -230,6 +230,27 @@ double PathProblem::psi_lower(const Vec3& p) const {
   return q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm;
 }
 
+CertifiedMinimum PathProblem::certify(const Ctrl& P, const std::vector<CurveSample>& cs) const {
+  Vec3 pts[kMaxCtrl];
+  for (int j = 0; j < nctrl_; ++j) pts[j] = P.row(j).transpose();
+  const double speed = hodograph_bound(pts, nctrl_) / kMm;  // [mm per unit u]
+  return certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
+                           [&](double u) { return psi_lower(curve_point(pts, nctrl_, u)); });
+}
+
+CertifiedMinimum PathProblem::imaged_certificate(const double* x) const {
+  if (!psi_) return {};
+  Ctrl P;
+  const Vec3 E = decode(x, P);
+  std::vector<CurveSample> cs{{0.0, psi_lower(E)}};
+  for (int k = 0; k < set_.samples; ++k) {
+    const Vec3 C = (B0_.row(k) * P.topRows(nctrl_)).transpose();
+    cs.push_back({u_[static_cast<std::size_t>(k)], psi_lower(C)});
+  }
+  cs.push_back({1.0, psi_lower(goal_)});
+  return certify(P, cs);
+}
+
 void PathProblem::evaluate(const double* x, double* f, double* g) const {
   Ctrl P;
   const Vec3 E = decode(x, P);
@@ -271,14 +292,7 @@ void PathProblem::evaluate(const double* x, double* f, double* g) const {
   }
   gap = std::max(gap, (goal_ - prev).norm());
   sw.slack -= 0.5 * gap;
-  if (psi_) {
-    Vec3 pts[kMaxCtrl];
-    for (int j = 0; j < nctrl_; ++j) pts[j] = P.row(j).transpose();
-    const double speed = hodograph_bound(pts, nctrl_) / kMm;  // [mm per unit u]
-    const CertifiedMinimum m = certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
-                                                 [&](double u) { return psi_lower(curve_point(pts, nctrl_, u)); });
-    sw.slack = std::min(sw.slack, m.value * kMm);
-  }
+  if (psi_) sw.slack = std::min(sw.slack, certify(P, cs).value * kMm);
   f[0] = sw.f[0], f[1] = sw.f[1], f[3] = sw.f[3];
   f[2] = 0.5 * s_.skin.stiffness * sw.stretch * sw.stretch;
   const Vec3 first = (P.row(1) - P.row(0)).transpose(), last = (P.row(m_ + 1) - P.row(m_)).transpose();

@@ -57,6 +57,7 @@
 
 #include "src/anatomy/sdf_lookup.hpp"
 #include "src/opt/nsga2.hpp"
+#include "src/plan/path_bound.hpp"
 #include "src/plan/scenario.hpp"
 #include "src/reg/rigid.hpp"
 
@@ -120,6 +121,10 @@ class PathProblem {
   enum class Cull { bounded, none };
   PathMetrics metrics_of(const std::vector<Vec3>& ctrl, int dense = 2000, Cull cull = Cull::bounded) const;
 
+  /// ψ's certified minimum m [mm] as evaluate() computes it for x (value, bisection evaluations,
+  /// deepest level), for reports and benchmarks; value +∞ without imaged anatomy.
+  CertifiedMinimum imaged_certificate(const double* x) const;
+
   const Scenario& scenario() const { return s_; }
   bool free_entry() const { return entry_ < 0; }
 
@@ -144,6 +149,8 @@ class PathProblem {
   double stretch_at(const Vec3& E, const Vec3& c, const Vec3& d) const;
   /// [mm] L = c_lo(ψ) − r at p, −kOutsideMm outside the ROI.
   double psi_lower(const Vec3& p) const;
+  /// The certified minimum over ψ's samples cs (u = 0 … 1) of the path with control points P.
+  CertifiedMinimum certify(const Ctrl& P, const std::vector<CurveSample>& cs) const;
 
   struct ClassField {
     anatomy::SdfLookup lookup;
