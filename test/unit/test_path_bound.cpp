@@ -82,6 +82,8 @@ struct Grazing {
   anatomy::SdfLookup look{cube(), 0};
   std::vector<CurveSample> samples;
   double speed = 0, max_step = 0;
+  double truth = HUGE_VAL;  ///< [mm] min over the segment of dist − m (10⁵ samples)
+  double c_lo = HUGE_VAL;   ///< [mm] min over the segment of c_lo (10⁵ samples)
   double lower(double u) const {
     const anatomy::SdfSample s = look.sample(curve_point(ctrl.data(), 5, u));
     return s.inside ? s.c_lo : -1e9;
@@ -93,27 +95,21 @@ struct Grazing {
       samples.push_back({u, lower(u)});
     }
     max_step = speed / (n - 1.0);
+    const BSpline c(ctrl);
+    for (int i = 0; i <= 100000; ++i) {
+      const double u = i / 100000.0;
+      truth = std::min(truth, box_distance(c.point(u)) - kMargin);
+      c_lo = std::min(c_lo, lower(u));
+    }
   }
   CertifiedMinimum run(const BoundOptions& o) const {
     return certified_minimum(samples.data(), static_cast<int>(samples.size()), speed, [&](double u) { return lower(u); }, o);
   }
 };
 
-/// min over the segment of the truth dist − m, and of c_lo, by 10⁵ samples.
-void dense_minima(const Grazing& st, double& truth, double& c_lo) {
-  truth = c_lo = HUGE_VAL;
-  const BSpline c(st.ctrl);
-  for (int i = 0; i <= 100000; ++i) {
-    const double u = i / 100000.0;
-    truth = std::min(truth, box_distance(c.point(u)) - kMargin);
-    c_lo = std::min(c_lo, st.lower(u));
-  }
-}
-
 TEST(PathBound, GivenASegmentGrazingACubeWhenBoundedWithoutBisectionThenItIsBelowTheTruthWithinHalfAStepAndTheGrid) {
   const Grazing st;
-  double truth = 0, c_lo = 0;
-  dense_minima(st, truth, c_lo);
+  const double truth = st.truth, c_lo = st.c_lo;
   EXPECT_NEAR(truth, kGap - kMargin, 1e-9) << "the segment runs kGap above the face over the cube";
   BoundOptions o;
   o.levels = 0;
@@ -129,8 +125,7 @@ TEST(PathBound, GivenASegmentGrazingACubeWhenBoundedWithoutBisectionThenItIsBelo
 
 TEST(PathBound, GivenSixLevelsOfBisectionWhenBoundedThenItReachesTheMinimumOfCloTo50Micrometres) {
   const Grazing st;
-  double truth = 0, c_lo = 0;
-  dense_minima(st, truth, c_lo);
+  const double truth = st.truth, c_lo = st.c_lo;
   BoundOptions o;
   o.target = HUGE_VAL;  // bisect every arc to the full depth
   o.skip_missed = false;
@@ -145,8 +140,7 @@ TEST(PathBound, GivenSixLevelsOfBisectionWhenBoundedThenItReachesTheMinimumOfClo
 
 TEST(PathBound, GivenATargetThePlainBoundMissesWhenBisectedThenItIsCertifiedWithFewEvaluations) {
   const Grazing st;
-  double truth = 0, c_lo = 0;
-  dense_minima(st, truth, c_lo);
+  const double truth = st.truth, c_lo = st.c_lo;
   BoundOptions plain;
   plain.levels = 0;
   plain.target = c_lo - 0.1;
