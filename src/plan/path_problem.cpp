@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "src/plan/bspline.hpp"
 #include "src/plan/path_bound.hpp"
@@ -124,7 +125,12 @@ PathProblem::PathProblem(const Scenario& s, int entry, int target, const Planner
   if (s.sdf && s.safety_field >= 0) {
     const kin::Mat3& R = scenario_from_image.rotation;
     const Vec3& t = scenario_from_image.translation;
-    psi_.emplace(*s.sdf, s.safety_field, R, t);
+    psi_.emplace(*s.sdf, s.safety_field, R, t);  // refuses an index out of range
+    const anatomy::SdfField& psi = s.sdf->fields[static_cast<std::size_t>(s.safety_field)];
+    if (psi.role != anatomy::FieldRole::safety || psi.rounding != anatomy::Rounding::floor) {
+      throw std::invalid_argument("path problem: field " + psi.name +
+                                  " is not a floor-rounded safety field (its values would not bound the clearance)");
+    }
     for (std::size_t f = 0; f < s.sdf->fields.size(); ++f) {
       if (s.sdf->fields[f].role != anatomy::FieldRole::obstacle) continue;
       int holder = -1;

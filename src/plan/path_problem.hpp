@@ -92,8 +92,9 @@ class PathProblem {
   /// entry < 0: the planner chooses the entry on the skin patch. `scenario_from_image`
   /// (T_scenario←image, SI) places the SDF's image frame in the scenario's frame: identity for a
   /// scenario in the image frame (as loaded), a registration for a copy moved to the base frame.
-  /// Throws std::invalid_argument for bad indices or settings, anatomy::SdfError for a
-  /// safety_field out of range or a transform that is not rigid.
+  /// Throws std::invalid_argument for bad indices or settings or a safety_field that is not a
+  /// floor-rounded field of role safety, anatomy::SdfError for a safety_field out of range or a
+  /// transform that is not rigid.
   PathProblem(const Scenario& s, int entry, int target, const PlannerSettings& settings,
               const reg::Rigid& scenario_from_image = {});
 
@@ -122,7 +123,7 @@ class PathProblem {
   PathMetrics metrics_of(const std::vector<Vec3>& ctrl, int dense = 2000, Cull cull = Cull::bounded) const;
 
   /// ψ's certified minimum m [mm] as evaluate() computes it for x (value, bisection evaluations,
-  /// deepest level), for reports and benchmarks; value +∞ without imaged anatomy.
+  /// deepest level), for reports and benchmarks (allocates); value +∞ without imaged anatomy.
   CertifiedMinimum imaged_certificate(const double* x) const;
 
   const Scenario& scenario() const { return s_; }

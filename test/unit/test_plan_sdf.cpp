@@ -9,7 +9,8 @@
 //   - with every obstacle removed (ψ = D_max everywhere) the front contains the straight EG;
 //   - a mixed scenario (a convex sphere and the imaged classes) takes the minimum of both;
 //   - a rigid transform of the whole problem leaves every clearance unchanged to 1e-9 mm;
-//   - a path leaving the ROI is infeasible by more than any depth; no heap once warm.
+//   - a path leaving the ROI is infeasible by more than any depth; a field that is not the
+//     floor-rounded safety field, or a non-rigid frame, is refused; no heap once warm.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -318,6 +319,18 @@ TEST(PlanSdf, GivenAPathLeavingTheRoiWhenCheckedThenItIsInfeasibleByMoreThanAnyD
   EXPECT_GT(m.outside_samples, 0);
   EXPECT_FALSE(m.feasible);
   EXPECT_GE(m.constraints[0], kOutsideMm) << "worse than the deepest point inside any obstacle";
+}
+
+TEST(PlanSdf, GivenAFieldThatIsNotTheSafetyFieldWhenTheProblemIsBuiltThenItIsRefused) {
+  Scenario s = imaged_scenario();
+  s.safety_field = 0;  // the bone class field: no margins folded in
+  EXPECT_THROW(PathProblem(s, 0, 0, s.planner), std::invalid_argument);
+  s.safety_field = 3;  // past the last field
+  EXPECT_THROW(PathProblem(s, 0, 0, s.planner), anatomy::SdfError);
+  s.safety_field = 2;
+  reg::Rigid scaled;
+  scaled.rotation *= 1.001;  // not a rotation: distances would change
+  EXPECT_THROW(PathProblem(s, 0, 0, s.planner, scaled), anatomy::SdfError);
 }
 
 TEST(PlanSdf, GivenImagedAnatomyWhenEvaluatedThenNoHeapAllocationOnceWarm) {
