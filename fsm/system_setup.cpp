@@ -408,8 +408,10 @@ void System::prepare_registered_geometry(SetupJob& job, const reg::Rigid& base_f
                                          std::uint64_t registration_hash) const {
   const bool image = scenario_->frame == plan::Frame::image;
   job.base_from_image = image ? base_from_image : reg::Rigid{};
+  // The convex structures moved into the base frame; ψ (imaging) queried there through the registration.
   job.anatomy = std::make_unique<safety::Anatomy>(
-      plan::anatomy_regions(registered_scenario(*scenario_, job.base_from_image), safety_.region_query.max_iterations));
+      plan::anatomy_regions(registered_scenario(*scenario_, job.base_from_image), safety_.region_query.max_iterations,
+                            job.base_from_image.rotation, job.base_from_image.translation));
   if (!plan_) return;
   job.plan = make_registered_plan(plan_->path, plan_->file, job.base_from_image, tool, true);
   job.plan->candidate = plan_->candidate;

@@ -31,6 +31,21 @@ bool outside_box_slabs(const ConvexRegion& r, const kin::Vec3& a, const kin::Vec
 // decided by it exactly, without the MPR loop.
 bool closed_form(Shape s) { return s == Shape::sphere || s == Shape::box || s == Shape::capsule || s == Shape::cylinder; }
 
+// The obstacle class nearest where a trace stopped: argmin_c (φ_c − m_c), the class that set ψ
+// there (up to interpolation). One lookup per kept class, on a trip only.
+void name_class(const ImagedAnatomy& im, AnatomyHit& h) {
+  if (h.trace.verdict == anatomy::ShaftVerdict::outside) return;
+  double best = 1e300;
+  for (int c = 0; c < im.class_count; ++c) {
+    const ImagedClass& k = im.classes[static_cast<std::size_t>(c)];
+    if (!k.field) continue;
+    const anatomy::SdfSample smp = k.field->sample(h.trace.point);
+    if (!smp.inside || !(smp.value - k.margin_mm < best)) continue;
+    best = smp.value - k.margin_mm;
+    h.tissue_class = k.tissue_class, h.field = k.field_index;
+  }
+}
+
 }  // namespace
 
 void bounding_sphere(const ConvexRegion& r, kin::Vec3& center, double& radius) noexcept {
@@ -75,9 +90,34 @@ AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Ve
     }
     const RegionHit h = intersect(z.region, shaft, margin, a.max_iterations);
     if (h == RegionHit::outside) continue;
-    return {k, h, distance(z.region, tip, a.max_iterations) - a.tool_radius, margin};
+    AnatomyHit hit;
+    hit.zone = k, hit.hit = h, hit.tip_clearance = distance(z.region, tip, a.max_iterations) - a.tool_radius;
+    hit.margin = margin;
+    return hit;
   }
-  return {};
+  return check_imaged(a, entry, tip, withdrawing);
+}
+
+AnatomyHit check_imaged(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing) noexcept {
+  const ImagedAnatomy& im = a.imaged;
+  if (!im.set()) return {};
+  anatomy::ShaftTraceSettings st;
+  st.radius_mm = 1e3 * a.tool_radius - (withdrawing ? im.withdraw_relief_mm : 0.0);
+  st.step_min_mm = im.step_min_mm;
+  st.mm_per_unit = 1e3;  // the base frame is in metres
+  st.max_lookups = im.max_lookups;
+  // From the tip: its own sample comes first (a tip in trouble is told in one lookup), and
+  // entry = tip is the single-point check.
+  AnatomyHit h;
+  h.trace = anatomy::trace_shaft(*im.psi, tip, entry, st);
+  if (h.trace.clear()) return {};
+  h.zone = kImagedZone;
+  const bool met = h.trace.verdict == anatomy::ShaftVerdict::violated || h.trace.verdict == anatomy::ShaftVerdict::tight;
+  h.hit = met ? RegionHit::inside : RegionHit::undecided;
+  h.tip_clearance = 1e-3 * h.trace.c_lo;
+  h.margin = 1e-3 * st.radius_mm;
+  name_class(im, h);
+  return h;
 }
 
 }  // namespace pcnl::safety

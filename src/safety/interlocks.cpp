@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "src/anatomy/tissue.hpp"
+
 namespace pcnl::safety {
 
 namespace {
@@ -126,7 +128,7 @@ class Checker {
     }
     if (!anatomy_ || !under_skin(*anatomy_, p)) return;
     const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p, s_.withdrawing);
-    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, kAnatomyIndexBase + a.zone);
+    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, a.trip_index());
   }
 
   const Snapshot& s_;
@@ -136,6 +138,25 @@ class Checker {
   const Anatomy* anatomy_;
   Evaluation e_{};
 };
+
+// The imaged anatomy's trip (kImagedIndexBase): the verdict and the class that set ψ there.
+void describe_imaged(const TripInfo& t, char* p, std::size_t left) {
+  const anatomy::ShaftVerdict v = imaged_trip_verdict(t.index);
+  const int c = imaged_trip_class(t.index);
+  const char* what = c < anatomy::kTissueClasses ? anatomy::name(static_cast<anatomy::TissueClass>(c)) : "obstacle";
+  switch (v) {
+    case anatomy::ShaftVerdict::outside:
+      std::snprintf(p, left, "tool leaves the imaged anatomy's grid (its clearance is unknown there)");
+      return;
+    case anatomy::ShaftVerdict::undecided:
+      std::snprintf(p, left, "imaged anatomy undecided along the shaft within its lookups (near the %s: %.2f mm beyond the margins, required %.2f mm)",
+                    what, t.value * 1e3, t.limit * 1e3);
+      return;
+    default:
+      std::snprintf(p, left, "tool within the margin of the imaged %s (%s: guaranteed %.2f mm beyond the margins, required %.2f mm)",
+                    what, anatomy::name(v), t.value * 1e3, t.limit * 1e3);
+  }
+}
 
 }  // namespace
 
@@ -187,6 +208,10 @@ void describe(Interlock i, const TripInfo& t, char* out, std::size_t size) noexc
       std::snprintf(p, left, "shaft %.2f mm from the entry point, limit %.2f mm", t.value * 1e3, t.limit * 1e3);
       break;
     case Interlock::forbidden_region:
+      if (is_imaged_trip(t.index)) {
+        describe_imaged(t, p, left);
+        break;
+      }
       if (t.index >= kAnatomyIndexBase) {
         std::snprintf(p, left, "tool within the margin of anatomy structure %d (tip clearance %.2f mm, margin %.2f mm)",
                       t.index - kAnatomyIndexBase + 1, t.value * 1e3, t.limit * 1e3);

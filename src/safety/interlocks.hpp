@@ -2,9 +2,9 @@
 // setpoints), the limits of config/safety.toml and the mask of interlocks the current state
 // arms. No I/O, clock, heap or exceptions; the worst case is bounded (16 checks, at most
 // 2 × kMaxRegions GJK queries of bounded iterations, and with an anatomy, 2 × kMaxAnatomy
-// bounded MPR queries: src/safety/anatomy.hpp). The latch that keeps trips until an
-// operator reset lives here too, so that its rule ("refused while the cause persists") is as
-// testable as the checks.
+// bounded MPR queries and 2 × (K + kMaxImagedClasses) ψ lookups: src/safety/anatomy.hpp). The
+// latch that keeps trips until an operator reset lives here too, so that its rule ("refused
+// while the cause persists") is as testable as the checks.
 #pragma once
 
 #include <array>
@@ -77,7 +77,9 @@ struct Evaluation {
 /// forbidden_region check also guards its zones whenever a tip (measured or target) is under
 /// the skin: the shaft from the entry point (the tip alone without one) to that tip; a trip's
 /// index is then kAnatomyIndexBase + the zone, its value the tip's clearance [m], its limit the
-/// zone's margin.
+/// zone's margin; for the imaged anatomy (ψ) imaged_trip_index(verdict, class), its value the
+/// guaranteed clearance beyond the margins where the trace stopped [m], its limit the required
+/// one (the tool's radius; less m_min while withdrawing).
 Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed,
                     const Anatomy* anatomy = nullptr) noexcept;
 

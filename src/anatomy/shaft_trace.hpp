@@ -1,0 +1,67 @@
+// Sphere tracing of a shaft on the safety field ψ (specs/imaging-anatomy.md §4.6 "Shaft at
+// 1 kHz"; Hart, The Visual Computer 12 (1996)): whether every point of a segment (or of a
+// polyline: a bent tool's sampled shape) keeps a guaranteed clearance ≥ r from every obstacle
+// beyond its margin, decided in at most K lookups. Pure: no heap, no exceptions, no I/O.
+//
+// dist(·, U) is 1-Lipschitz, and so is ψ (margins folded in). At arc position s the lookup gives
+// L = c_lo(ψ) ≤ min_c (dist(p, U_c) − m_c), guaranteed (§4.2):
+//   L < r           not clear: violated if d_nom < r too, else tight (within the grid allowance);
+//   L ≥ r           every point within L − r of p is clear: step Δ = max(L − r, δ_min);
+//   Δ forced to δ_min  the next L′ must give ½(L + L′ − Δ) ≥ r (the Lipschitz bound between two
+//                   samples Δ apart), else tight;
+//   s = ℓ           the end (the tip) itself sampled and clear: clear.
+// K lookups without reaching the end: undecided; a sample off ψ's node hull: outside. Only
+// `clear` means clear. Steps are in arc length, so a polyline is traced across its vertices as
+// one curve (a point within arc Δ is within Euclidean Δ); the caller adds the polyline's largest
+// deviation from the modelled bent shape to r.
+//
+// Units: ψ's values and r are mm; the query frame is the lookup's (image: mm, base: m), so the
+// settings carry the frame's length unit in mm (1 for the image frame, 1000 for the base frame).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+
+#include "src/anatomy/grid.hpp"
+#include "src/anatomy/sdf_lookup.hpp"
+
+namespace pcnl::anatomy {
+
+enum class ShaftVerdict : std::uint8_t { clear = 0, tight = 1, violated = 2, undecided = 3, outside = 4 };
+inline constexpr int kShaftVerdicts = 5;
+const char* name(ShaftVerdict v) noexcept;  ///< "clear", "tight", "violated", "undecided", "outside"
+
+/// The most lookups one trace may make (the tick's budget: 64 × ~30 ns).
+inline constexpr int kMaxShaftLookups = 64;
+
+struct ShaftTraceSettings {
+  double radius_mm = 0.0;       ///< [mm] r: the tool's radius (+ a polyline's deviation); may be < 0 (withdrawal)
+  double step_min_mm = 0.4;     ///< [mm] δ_min = ½ h_min of ψ's grid
+  double mm_per_unit = 1.0;     ///< [mm] per length unit of the lookup's query frame (image 1, base 1000)
+  int max_lookups = kMaxShaftLookups;  ///< K, 1 … kMaxShaftLookups (clamped into it)
+};
+
+/// δ_min = ½ h_min of `sdf`'s grid and the rest as given.
+ShaftTraceSettings shaft_settings(const Sdf& sdf, double radius_mm, double mm_per_unit, int max_lookups = kMaxShaftLookups);
+
+struct ShaftTrace {
+  ShaftVerdict verdict = ShaftVerdict::undecided;
+  int lookups = 0;              ///< ψ lookups made (≤ K)
+  double s_mm = 0.0;            ///< [mm] arc position of the last sample (from the first point)
+  Vec3 point = Vec3::Zero();    ///< the last sample, query frame
+  double min_c_lo = std::numeric_limits<double>::infinity();  ///< [mm] smallest L seen (inside samples)
+  double c_lo = 0.0;            ///< [mm] L at the last sample (0 when it was outside)
+  double d_nom = 0.0;           ///< [mm] d_nom at the last sample
+
+  bool clear() const { return verdict == ShaftVerdict::clear; }
+};
+
+/// The segment from `from` (the entry, RCM point) to `to` (the tip), query frame; from = to
+/// checks the tip alone (one lookup). A non-finite point or unit: outside, no lookup.
+ShaftTrace trace_shaft(const SdfLookup& psi, const Vec3& from, const Vec3& to, const ShaftTraceSettings& s) noexcept;
+
+/// The polyline points[0] … points[count − 1] (count ≥ 1), traced as one curve by arc length.
+/// count < 1 or a null pointer: undecided, no lookup; a non-finite vertex: outside, no lookup.
+ShaftTrace trace_polyline(const SdfLookup& psi, const Vec3* points, int count, const ShaftTraceSettings& s) noexcept;
+
+}  // namespace pcnl::anatomy
