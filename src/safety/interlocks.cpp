@@ -153,7 +153,7 @@ void describe_imaged(const TripInfo& t, char* p, std::size_t left) {
                     what, t.value * 1e3, t.limit * 1e3);
       return;
     default:
-      std::snprintf(p, left, "tool within the margin of the imaged %s (%s: guaranteed %.2f mm beyond the margins, required %.2f mm)",
+      std::snprintf(p, left, "tool within the margin of the imaged %s (%s: clearance less margin %.2f mm guaranteed, %.2f mm required)",
                     what, anatomy::name(v), t.value * 1e3, t.limit * 1e3);
   }
 }

@@ -25,86 +25,20 @@
 #include "src/anatomy/edt.hpp"
 #include "src/anatomy/shaft_trace.hpp"
 #include "test/support/alloc_counter.hpp"
+#include "test/support/imaged_world.hpp"
 
 namespace pcnl::anatomy {
 namespace {
 
-constexpr double kBoneMargin = 3.0, kCollectingMargin = 1.5;  // [mm]
-
-/// Every labelled cell with an unlabelled (or missing) 6-neighbour: from outside the union, the
-/// nearest point of U lies on one of them.
-std::vector<Index3> boundary_cells(const Grid3& g, const std::vector<std::uint8_t>& m) {
-  auto at = [&](int i, int j, int k) {
-    return i >= 0 && j >= 0 && k >= 0 && i < g.dims[0] && j < g.dims[1] && k < g.dims[2] && m[g.linear(i, j, k)] != 0;
-  };
-  std::vector<Index3> out;
-  for (int k = 0; k < g.dims[2]; ++k)
-    for (int j = 0; j < g.dims[1]; ++j)
-      for (int i = 0; i < g.dims[0]; ++i)
-        if (at(i, j, k) && !(at(i - 1, j, k) && at(i + 1, j, k) && at(i, j - 1, k) && at(i, j + 1, k) &&
-                             at(i, j, k - 1) && at(i, j, k + 1)))
-          out.push_back({i, j, k});
-  return out;
-}
-
-/// Two obstacle classes on one grid, ψ folded from them, and the brute-force truth.
-struct World {
-  Grid3 g;
-  std::vector<std::uint8_t> bone, collecting;  // a box, a ball
-  std::vector<Index3> bone_cells, collecting_cells;
-  Sdf sdf;
-
-  explicit World(const Grid3& grid) : g(grid), bone(g.voxels(), 0), collecting(g.voxels(), 0) {
-    for (int k = 0; k < g.dims[2]; ++k)
-      for (int j = 0; j < g.dims[1]; ++j)
-        for (int i = 0; i < g.dims[0]; ++i) {
-          if (i >= 20 && i <= 27 && j >= 15 && j <= 24 && k >= 10 && k <= 25) bone[g.linear(i, j, k)] = 1;
-          if (Vec3(i - 11.3, j - 28.6, k - 18.2).norm() <= 4.2) collecting[g.linear(i, j, k)] = 1;
-        }
-    bone_cells = boundary_cells(g, bone), collecting_cells = boundary_cells(g, collecting);
-    EdtOptions o;
-    o.clamp_mm = 40.0;
-    const SignedDistance a = signed_distance(g, bone, o), b = signed_distance(g, collecting, o);
-    sdf.grid = g;
-    sdf.clamp_mm = o.clamp_mm;
-    sdf.fields.push_back(safety_field("psi", {&a.phi, &b.phi}, {kBoneMargin, kCollectingMargin}, Encoding::int16));
-    sdf.fields.push_back(make_field("bone", a.phi, Encoding::f32));
-    sdf.fields.push_back(make_field("collecting_system", b.phi, Encoding::f32));
-  }
-  /// [mm] the exact distance from x (LPS) to the cells of one mask (0 inside one).
-  double dist(const Vec3& x, const std::vector<std::uint8_t>& m, const std::vector<Index3>& cells) const {
-    const Vec3 xi = g.to_index(x);
-    const long i = std::lround(xi[0]), j = std::lround(xi[1]), k = std::lround(xi[2]);
-    if (i >= 0 && j >= 0 && k >= 0 && i < g.dims[0] && j < g.dims[1] && k < g.dims[2] && m[g.linear(i, j, k)] != 0) return 0.0;
-    double best = std::numeric_limits<double>::infinity();
-    for (const Index3& c : cells) {
-      const Vec3 lo(c[0] - 0.5, c[1] - 0.5, c[2] - 0.5);
-      const Vec3 nearest = xi.cwiseMax(lo).cwiseMin(lo + Vec3::Ones());
-      best = std::fmin(best, (g.axes * (xi - nearest)).squaredNorm());
-    }
-    return std::sqrt(best);
-  }
-  /// [mm] the true clearance less margin: min over the classes of dist − m_c.
-  double truth(const Vec3& x) const {
-    return std::fmin(dist(x, bone, bone_cells) - kBoneMargin, dist(x, collecting, collecting_cells) - kCollectingMargin);
-  }
-  Vec3 at(double i, double j, double k) const { return g.to_lps(Vec3(i, j, k)); }
-};
-
-Grid3 grid(const Vec3& h, double turn) {
-  Grid3 g;
-  g.dims = {48, 40, 36};
-  g.axes = Eigen::AngleAxisd(turn, Vec3(0.2, 0.9, -0.4).normalized()).toRotationMatrix() * h.asDiagonal();
-  g.origin = Vec3(-60.25, 12.5, -33.75);
-  return g;
-}
+using pcnl::testing::ImagedWorld;
+using World = ImagedWorld;
 
 const World& iso() {
-  static const World w(grid(Vec3(0.8, 0.8, 0.8), 0.0));
+  static const World w(pcnl::testing::imaged_grid(Vec3(0.8, 0.8, 0.8), 0.0));
   return w;
 }
 const World& oblique() {
-  static const World w(grid(Vec3(0.7, 0.9, 1.2), 0.4));
+  static const World w(pcnl::testing::imaged_grid(Vec3(0.7, 0.9, 1.2), 0.4));
   return w;
 }
 
