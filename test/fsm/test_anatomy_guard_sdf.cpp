@@ -137,6 +137,35 @@ TEST(AnatomyGuardSdf, GivenAnImagedVesselBesideTheRouteWhenInsertingThenItTripsW
               at_trip, kMarginMm, 2 * v.sdf->half_diagonal());
 }
 
+// DISABLED: the way out is refused today. After a trip within the margin, abort_from_fault
+// (fsm/procedure.cpp) resets the latch against the Fault tick's evaluation, which is not a
+// withdrawing one (Snapshot::withdrawing is set only in MotionMode::retract), so the margin
+// still trips and the abort answers "holding in Fault, the cause persists" — for the convex
+// zones as for ψ (same path). The withdrawal's own check (r − m_min, test_anatomy_imaged)
+// would let it out. Enable once the abort's reset is judged as a withdrawal.
+TEST(AnatomyGuardSdf, DISABLED_GivenAnInsertionTripWithinTheMarginWhenAbortedThenTheToolIsWithdrawnWithoutATrip) {
+  testing::SimRig rig("anatomy_guard_sdf_trip_abort");
+  const Vessel v(rig.route, beside_route(rig.route, phantom().tool.radius, 1e-3));
+  const safety::Anatomy a = v.anatomy(phantom());
+  rig.ctrl->runner().set_anatomy(&a);
+  start_puncture(rig);
+  ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << rig.state();
+  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+  const std::string r = rig.command(control::CommandKind::abort);
+  ASSERT_EQ(r.rfind("ok abort", 0), 0u) << r;
+  bool outside = false;
+  for (int k = 0; k < 60000 && !outside; ++k) {
+    rig.tick();
+    const std::string st = rig.state();
+    outside = st.find("Withdrawing") == std::string::npos && st.find("Fault") == std::string::npos;
+  }
+  EXPECT_TRUE(outside) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), 0u) << rig.state();
+}
+
 TEST(AnatomyGuardSdf, GivenAnImagedVesselClearOfTheRouteWhenAbortedMidPunctureThenNeitherInsertionNorWithdrawalTrips) {
   testing::SimRig rig("anatomy_guard_sdf_abort");
   const double r = phantom().tool.radius;
