@@ -251,7 +251,15 @@ ImportResult import_anatomy(const LabelTable& t, const ImportOptions& o) {
   for (std::size_t f = 0; f < plans.size(); ++f) {
     const FieldPlan& p = plans[f];
     if (o.progress) o.progress("field " + p.name, 0.4 + 0.55 * double(f) / double(plans.size()));
-    const detail::Planes planes = detail::planes_for(in, p.members);
+    // The entry field is the body's outline, filled: every voxel of any structure. A skin label
+    // is often a 2 mm shell (Slicer's skin segment, the phantom's `body`), whose field would have
+    // an inner zero set too; the skin the entry patch is fitted on is the outer one.
+    std::vector<int> members = p.members;
+    if (p.role == FieldRole::entry) {
+      members.clear();
+      for (std::size_t i = 0; i < t.structures.size(); ++i) members.push_back(static_cast<int>(i));
+    }
+    const detail::Planes planes = detail::planes_for(in, members);
     for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = detail::contains(in, planes, k) ? 1 : 0;
     const anatomy::SignedDistance d =
         res.whole ? anatomy::signed_distance(in.grid, mask, eo) : anatomy::signed_distance_roi(in.grid, mask, res.roi, eo);

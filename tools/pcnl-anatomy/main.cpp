@@ -13,6 +13,7 @@
 #include "src/config/config_error.hpp"
 #include "tools/common/cli.hpp"
 #include "tools/imaging/import.hpp"
+#include "tools/pcnl-anatomy/plot_cmd.hpp"
 #include "tools/pcnl-anatomy/report.hpp"
 
 namespace {
@@ -50,12 +51,13 @@ outside it there are no distances (JSON: "inside_grid": false, "distance_mm": nu
 
 std::string usage() {
   return std::string("pcnl-anatomy — a patient's segmentation into the distance fields the box loads\n\n") + kImportUsage + "\n" +
-         kProbeUsage +
+         kProbeUsage + "\n" + anatomy_tool::kPlotUsage +
          "\nexit status: 0 ok, 1 refused input (the message names the file and the field), 2 bad usage.\n"
          "\nexamples:\n"
          "  pcnl-anatomy import ct/segmentation.seg.nrrd --labels case.toml --out case.sdf\n"
          "  pcnl-anatomy probe case.sdf -65 10 -20\n"
-         "  pcnl-anatomy probe case.sdf 65 -10 -20 --ras --json\n";
+         "  pcnl-anatomy probe case.sdf 65 -10 -20 --ras --json\n"
+         "  pcnl-anatomy plot case.toml --path out/plan/path.toml --view prone --out slices.png\n";
 }
 
 constexpr cli::Range kCoordinate{-2.0, 2.0};  // [m] as parse_quantity takes it
@@ -124,6 +126,12 @@ int run_probe(int argc, char** argv) {
   return 0;
 }
 
+int run_plot(int argc, char** argv) {
+  if (argc < 3 || std::strncmp(argv[2], "--", 2) == 0) throw cli::UsageError("plot: SCENARIO is required");
+  const cli::Args args(argc, argv, 3, {"out", "path", "target", "view", "half-width-mm"}, {"help", "mm", "m"});
+  return anatomy_tool::plot_cmd(argv[2], args);
+}
+
 /// Refused input: status 1 with the message (it names the file and the field).
 int refused(const std::exception& e) {
   std::fprintf(stderr, "pcnl-anatomy: %s\n", e.what());
@@ -138,16 +146,18 @@ int main(int argc, char** argv) {
     const std::string cmd = argv[1];
     for (int i = 2; i < argc; ++i) {
       const std::string a = argv[i];
-      if ((a == "--help" || a == "-h") && (cmd == "import" || cmd == "probe")) {
-        std::fputs(cmd == "import" ? kImportUsage : kProbeUsage, stdout);
+      if ((a == "--help" || a == "-h") && (cmd == "import" || cmd == "probe" || cmd == "plot")) {
+        std::fputs(cmd == "import" ? kImportUsage : cmd == "probe" ? kProbeUsage : anatomy_tool::kPlotUsage, stdout);
         return 0;
       }
     }
   }
   return cli::run_main("pcnl-anatomy", full.c_str(), argc, argv, [&]() -> int {
     const std::string cmd = argv[1];
-    if (cmd != "import" && cmd != "probe") throw cli::UsageError("unknown subcommand '" + cmd + "'; expected import or probe");
+    if (cmd != "import" && cmd != "probe" && cmd != "plot")
+      throw cli::UsageError("unknown subcommand '" + cmd + "'; expected import, probe or plot");
     try {
+      if (cmd == "plot") return run_plot(argc, argv);
       return cmd == "import" ? run_import(argc, argv) : run_probe(argc, argv);
     } catch (const cli::UsageError&) {
       throw;

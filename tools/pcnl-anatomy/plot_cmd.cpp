@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,7 +37,8 @@ marked with its clearance against margin + tool radius + grid allowance. Edge le
 S/I) come from the plotted axes: radiological convention, axial seen from the feet; --view prone
 turns the axial 180 degrees (posterior up, as the surgeon stands).
   --target NAME       the target the slices pass through (default: the path's, else the first)
-  --half-width-mm W   each plane spans +-W mm about the target, 10 to 300 (default 90)
+  --half-width-mm W   each plane spans +-W mm about the target, 10 to 300 (default 90, or the
+                      whole path and 10 mm)
 )";
 
 namespace {
@@ -83,14 +85,14 @@ struct Plane {
 
 }  // namespace
 
-int plot_cmd(const cli::Args& a) {
-  const auto scen_file = a.value("scenario");
+int plot_cmd(const std::string& scenario, const cli::Args& a) {
+  const std::optional<std::string> scen_file = scenario;
   const auto out = a.value("out");
-  if (!scen_file) throw cli::UsageError("plot: SCENARIO is required\n" + std::string(kPlotUsage));
   if (!out) throw cli::UsageError("plot: --out PNG is required");
   const std::string view = a.value_or("view", "supine");
   if (view != "supine" && view != "prone") throw cli::UsageError("--view: expected supine or prone, found '" + view + "'");
-  const double half_mm = a.quantity_or("half-width-mm", cli::Dim::length, 0.090, {0.010, 0.300}) * 1e3;
+  const bool half_given = a.value("half-width-mm").has_value();
+  double half_mm = a.quantity_or("half-width-mm", cli::Dim::length, 0.090, {0.010, 0.300}) * 1e3;
 
   const plan::Scenario s = plan::load_scenario(*scen_file);
   if (!s.sdf) throw cli::UsageError("plot: " + *scen_file + " has no [imaging]: nothing to slice (pcnl-plan plot draws convex scenarios)");
@@ -108,6 +110,8 @@ int plot_cmd(const cli::Args& a) {
   const int ti = s.target_index(target_name);
   if (ti < 0) throw cli::UsageError("--target: no target \"" + target_name + "\" in " + *scen_file);
   const Vec3 target = s.targets[static_cast<std::size_t>(ti)].position * 1e3;
+  if (!half_given)  // the whole path in view
+    for (const Vec3& p : path) half_mm = std::max(half_mm, (p * 1e3 - target).norm() + 10.0);
 
   // The labels: each voxel's structure (the last in table order that holds it: a stone over its calyx).
   det::Inputs in = det::read_inputs(table, {});

@@ -9,6 +9,8 @@
 // plotted axis vectors (tools/pcnl-anatomy/plot_slices.py).
 #pragma once
 
+#include <string>
+
 #include "tools/common/cli.hpp"
 
 namespace pcnl::anatomy_tool {
@@ -16,6 +18,6 @@ namespace pcnl::anatomy_tool {
 extern const char* const kPlotUsage;
 
 /// Runs the subcommand; 0 drawn, 1 refused input or a failed plot, 2 usage (cli::UsageError).
-int plot_cmd(const cli::Args& a);
+int plot_cmd(const std::string& scenario, const cli::Args& a);
 
 }  // namespace pcnl::anatomy_tool

@@ -93,7 +93,7 @@ def main(argv):
     path = np.array([[float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])] for r in read_csv(os.path.join(d, "path.csv"))])
     marks = read_csv(os.path.join(d, "marks.csv"))
     planes = meta["planes"]
-    fig, axes = plt.subplots(1, len(planes), figsize=(5.2 * len(planes), 5.8))
+    fig, axes = plt.subplots(1, len(planes), figsize=(5.2 * len(planes), 7.0))
     axes = np.atleast_1d(axes)
     present = set()
     for ax, pl in zip(axes, planes):
@@ -122,7 +122,8 @@ def main(argv):
             style = {"entry": ("v", "#2e86c1", 9), "target": ("*", "#f1c40f", 13), "closest": ("X", "#e74c3c", 9)}.get(m["kind"], ("o", "k", 6))
             ax.plot(p @ eu, p @ ev, style[0], color=style[1], mec="k", mew=0.6, ms=style[2])
             if m["kind"] == "closest" and m.get("note"):
-                ax.annotate(m["note"], (p @ eu, p @ ev), fontsize=7, xytext=(6, 6), textcoords="offset points",
+                ax.annotate(m["note"], (p @ eu, p @ ev), fontsize=7, xytext=(0.03, 0.06), textcoords="axes fraction",
+                            arrowprops=dict(arrowstyle="-", color="#e74c3c", lw=0.6),
                             bbox=dict(boxstyle="round,pad=0.2", fc="white", alpha=0.8))
         ax.set_xlim(extent[0], extent[1])
         ax.set_ylim(extent[2], extent[3])
@@ -136,10 +137,10 @@ def main(argv):
     handles = [Patch(color=colours[i], label=f"{legend[i]['name']} ({legend[i]['class']}, {legend[i]['role']})") for i in sorted(present)]
     if len(path):
         handles.append(plt.Line2D([], [], color="k", lw=1.8, label="planned path (solid: within ±2 mm of the plane)"))
-    fig.legend(handles=handles, loc="lower center", ncol=min(4, max(1, len(handles))), fontsize=7, frameon=False)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.005), ncol=min(5, max(1, len(handles))), fontsize=7, frameon=False)
     fig.suptitle(f"{meta.get('title', '')}\nradiological convention ({meta.get('view', 'supine')} view): axial from the feet, "
                  "coronal from the front, sagittal anterior left; letters from the plotted axes", fontsize=9)
-    fig.tight_layout(rect=(0, 0.09, 1, 0.93))
+    fig.tight_layout(rect=(0, 0.21, 1, 0.93))
     fig.savefig(out, dpi=130)
     print(f"plot: {out}")
     return 0
