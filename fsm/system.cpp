@@ -55,7 +55,7 @@ System::System(config::BoxConfig cfg, SystemOptions options) : cfg_(std::move(cf
     ctrl_->runner().set_anatomy(anatomy_.get());
     note(config::format_text("anatomy: %d structures of %s guarded in the tick", anatomy_->count, cfg_.scenario.c_str()));
   }
-  if (plan_) box_.world->set_reference(plan_->reference);
+  if (plan_ && plan_->route) box_.world->set_reference(plan_->reference);
   configure_setup();
   configure_setup_motion();
 }
@@ -115,8 +115,23 @@ void System::prepare_route(const plan::PlannedPath* planned) {
     return;
   }
   if (!scenario_) throw config::ConfigError(cfg_.file, "box.scenario", 0, 0, "needed to check the path " + cfg_.path);
-  plan_ = planned ? make_plan(*planned, "") : make_plan(plan::load_path_file(cfg_.path, *scenario_), cfg_.path);
+  const plan::PlannedPath path = planned ? *planned : plan::load_path_file(cfg_.path, *scenario_);
+  const std::string file = planned ? "" : cfg_.path;
+  // An image-frame path is in the patient's coordinates: its access route (IK along it, the
+  // stand-off pose, the bending compensation) exists only once the registration has placed it
+  // in the robot's frame (prepare_registered_geometry); until then the plan is the checked path.
+  plan_ = scenario_->frame == plan::Frame::image ? unprepared_plan(path, file) : make_plan(path, file);
   for (const std::string& line : plan_->lines) note(line);
+}
+
+std::unique_ptr<LoadedPlan> System::unprepared_plan(const plan::PlannedPath& path, const std::string& file) const {
+  auto p = std::make_unique<LoadedPlan>();
+  p->path = path;
+  p->file = file, p->candidate = path.candidate, p->entry = path.entry, p->target = path.target;
+  p->lines.push_back(config::format_text("path #%d %s → %s: checked against %s (image frame); its access route is prepared once the "
+                                         "registration has placed it in the robot's frame",
+                                         p->candidate, path.entry.c_str(), path.target.c_str(), cfg_.scenario.c_str()));
+  return p;
 }
 
 // The access route along a checked path (timed here: preparation is numerics and reads no
@@ -221,8 +236,9 @@ void System::load_field() {
         "the field " + cfg_.field + " is checked with [load] of " + field_cfg_file_ + ", which does not exist");
   field_cfg_ = field::load_field_config(field_cfg_file_);
   lookup_ = std::make_unique<field::FieldLookup>(grid_, field::OutsidePolicy::zero_force, 0.9 * safety_.guidance_force_max);
-  if (!plan_) {
-    note("guidance field " + cfg_.field + " (no route to check it along yet: load-plan checks it)");
+  if (!plan_ || !plan_->route) {
+    note("guidance field " + cfg_.field + (plan_ ? " (no route to check it along before the registration: it is checked then)"
+                                                 : " (no route to check it along yet: load-plan checks it)"));
     return;
   }
   check_field_along(*plan_, plan_->lines);

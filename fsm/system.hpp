@@ -186,6 +186,8 @@ class System {
   /// registration in force, into the runner for Standby's step guard (fsm/system_setup.cpp).
   void update_path_tre() noexcept;
   /// `path` (scenario frame) taken into the base frame by `t` and prepared with `tool`.
+  /// An image-frame plan before registration: the checked path, no route yet.
+  std::unique_ptr<LoadedPlan> unprepared_plan(const plan::PlannedPath& path, const std::string& file) const;
   std::unique_ptr<LoadedPlan> make_registered_plan(const plan::PlannedPath& path, const std::string& file, const reg::Rigid& t,
                                                    const kin::ToolFrame& tool, bool calibrated) const;
 

@@ -475,6 +475,9 @@ Result generate(const Options& o) {
     s += "\n";
   }
   for (int st = 0; st < 3; ++st) {
+    // The pelvis stone sits inside the pelvis, an obstacle (collecting system, margin 2 mm): it is
+    // no target for a percutaneous tract planned against the pelvis; truth.json keeps it.
+    if (std::string(stone_truth[st].name) == "pelvis stone") continue;
     s += "[[target]]\nname = \"" + std::string(stone_truth[st].name) + "\"\nkind = \"stone\"\nfrom_structure = \"" +
          stone_structure[static_cast<std::size_t>(st)] + "\"\npoint = \"" + (st == 2 ? "deepest" : "centroid") + "\"\n\n";
   }
