@@ -191,9 +191,9 @@ $(BUILD)/test/%: $$(call objs_of,test/$$*) $$(TEST_OBJS_$$*) $(TESTSUP_OBJS) $(L
 	@mkdir -p $(@D)
 	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(TEST_LIBS) $(TEST_LIBS_$*) -o $@
 
-$(BENCH_BIN): $(BENCH_OBJS) $(TESTSUP_OBJS) $(LIB)
+$(BENCH_BIN): $(BENCH_OBJS) $(IMAGING_OBJS) $(TESTSUP_OBJS) $(LIB)
 	@mkdir -p $(@D)
-	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(BENCH_LIBS) -o $@
+	$(CXX) $(LDFLAGS) $^ $(PKG_LIBS) $(BENCH_LIBS) $(IMAGING_LIBS) -o $@
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 

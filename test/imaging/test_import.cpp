@@ -63,6 +63,22 @@ TEST(Import, GIVEN_a_mapped_labelmap_WHEN_imported_THEN_fields_follow_the_roles_
             r.warnings.end());
 }
 
+TEST(Import, GIVEN_pieces_touching_at_a_corner_and_a_u_shape_WHEN_imported_THEN_26_connected_components_are_counted) {
+  const std::string dir = case_dir("imp");
+  LabelVolume v = scene();
+  box(v, kStoneLo, kStoneHi, 2);         // the stone's hole closed: kidney again
+  box(v, {11, 11, 11}, {13, 13, 13}, 3);  // A
+  box(v, {13, 13, 13}, {14, 14, 14}, 3);  // B: touches A only at a corner
+  box(v, {24, 24, 24}, {26, 26, 26}, 3);  // C: apart
+  box(v, {15, 20, 12}, {16, 26, 13}, 3);  // a U: two legs along j …
+  box(v, {19, 20, 12}, {20, 26, 13}, 3);
+  box(v, {15, 26, 12}, {20, 27, 13}, 3);  // … joined at the far end (found after both legs)
+  const ImportResult r = import_anatomy(write_case(dir, v, kSceneTable));
+  EXPECT_EQ(structure(r, "stone").components, 3);  // A + B, C, the U
+  EXPECT_EQ(structure(r, "stone").voxels, 8u + 1u + 8u + 6u + 6u + 5u);
+  EXPECT_EQ(structure(r, "body").components, 1);
+}
+
 TEST(Import, GIVEN_the_scene_WHEN_imported_THEN_every_field_equals_a_direct_EDT_of_its_mask_and_psi_the_floor_of_the_min) {
   const std::string dir = case_dir("imp");
   const LabelVolume v = scene();

@@ -247,14 +247,44 @@ ImportResult import_anatomy(const LabelTable& t, const ImportOptions& o) {
   std::vector<double> psi;
   double psi_margin = 0;
   std::vector<std::string> psi_members;
-  std::vector<std::uint8_t> mask(in.grid.voxels());
+  // The EDT's region: the ROI grown by ⌈clamp_mm / h_a⌉ voxels, cut at the grid — the region
+  // signed_distance_roi takes; masks are built on it alone.
+  const Vec3 h = in.grid.spacing();
+  anatomy::Index3 glo{}, gsize{};
+  for (int a = 0; a < 3; ++a) {
+    const int g = static_cast<int>(std::min(double(in.grid.dims[a]), std::ceil(t.imaging.clamp_mm / h[a])));
+    glo[a] = std::max(0, res.roi.lo[a] - g);
+    gsize[a] = std::min(in.grid.dims[a], res.roi.lo[a] + res.roi.size[a] + g) - glo[a];
+  }
+  const Grid3 grown = in.grid.crop(glo, gsize);
+  const anatomy::Roi inner{{res.roi.lo[0] - glo[0], res.roi.lo[1] - glo[1], res.roi.lo[2] - glo[2]}, res.roi.size};
+  std::vector<std::uint8_t> mask(grown.voxels());
   for (std::size_t f = 0; f < plans.size(); ++f) {
     const FieldPlan& p = plans[f];
     if (o.progress) o.progress("field " + p.name, 0.4 + 0.55 * double(f) / double(plans.size()));
-    const detail::Planes planes = detail::planes_for(in, p.members);
-    for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = detail::contains(in, planes, k) ? 1 : 0;
-    const anatomy::SignedDistance d =
-        res.whole ? anatomy::signed_distance(in.grid, mask, eo) : anatomy::signed_distance_roi(in.grid, mask, res.roi, eo);
+    // A field whose voxels all lie farther than D_max from the ROI along some axis is +clamp_mm
+    // at every ROI node: no transform needed.
+    bool far = false;
+    for (int a = 0; a < 3 && !res.whole; ++a) {
+      int lo = in.grid.dims[a], hi = -1;
+      for (const int m : p.members) {
+        lo = std::min(lo, res.structures[static_cast<std::size_t>(m)].lo[a]);
+        hi = std::max(hi, res.structures[static_cast<std::size_t>(m)].hi[a]);
+      }
+      const int gap = std::max({0, res.roi.lo[a] - hi, lo - (res.roi.lo[a] + res.roi.size[a] - 1)});
+      far = far || double(gap) * h[a] > t.imaging.clamp_mm;
+    }
+    anatomy::SignedDistance d;
+    if (far) {
+      d.phi.assign(sdf.grid.voxels(), t.imaging.clamp_mm);
+    } else {
+      const detail::Planes planes = detail::planes_for(in, p.members);
+      for (int k = 0; k < gsize[2]; ++k)
+        for (int j = 0; j < gsize[1]; ++j)
+          for (int i = 0; i < gsize[0]; ++i)
+            mask[grown.linear(i, j, k)] = detail::contains(in, planes, in.grid.linear(glo[0] + i, glo[1] + j, glo[2] + k)) ? 1 : 0;
+      d = res.whole ? anatomy::signed_distance(grown, mask, eo) : anatomy::signed_distance_roi(grown, mask, inner, eo);
+    }
     anatomy::SdfField field = anatomy::make_field(p.name, d.phi, anatomy::Encoding::int16, p.rounding);
     field.tissue_class = static_cast<std::uint8_t>(p.tissue);
     field.role = p.role;

@@ -3,7 +3,7 @@
 // figures for the report (voxels, box, centroid, 26-connected components).
 #include <algorithm>
 #include <cstdio>
-#include <deque>
+#include <array>
 
 #include "tools/imaging/import_inputs.hpp"
 
@@ -106,56 +106,108 @@ void check_overlap(const LabelTable& t, const Inputs& in) {
   }
 }
 
-/// Voxels, box, centroid and 26-connected components of one structure.
-void measure(const Inputs& in, const Planes& planes, StructureReport& r) {
-  const anatomy::Grid3& g = in.grid;
-  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
-  Vec3 sum = Vec3::Zero();
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        if (!contains(in, planes, g.linear(i, j, k))) continue;
-        if (r.voxels++ == 0) r.lo = {i, j, k}, r.hi = {i, j, k};
-        r.lo = {std::min(r.lo[0], i), std::min(r.lo[1], j), std::min(r.lo[2], k)};
-        r.hi = {std::max(r.hi[0], i), std::max(r.hi[1], j), std::max(r.hi[2], k)};
-        sum += Vec3(i, j, k);
-      }
-  if (r.voxels == 0) return;
-  r.centroid_mm = g.to_lps(sum / double(r.voxels));
-  r.lo_mm = Vec3::Constant(1e300), r.hi_mm = Vec3::Constant(-1e300);
-  for (int c = 0; c < 8; ++c) {
-    const Vec3 p = g.to_lps(Vec3(c & 1 ? r.hi[0] : r.lo[0], c & 2 ? r.hi[1] : r.lo[1], c & 4 ? r.hi[2] : r.lo[2]));
-    r.lo_mm = r.lo_mm.cwiseMin(p), r.hi_mm = r.hi_mm.cwiseMax(p);
-  }
-  // Components: flood fill inside the box.
-  const int bx = r.hi[0] - r.lo[0] + 1, by = r.hi[1] - r.lo[1] + 1, bz = r.hi[2] - r.lo[2] + 1;
-  std::vector<std::uint8_t> seen(static_cast<std::size_t>(bx) * static_cast<std::size_t>(by) * static_cast<std::size_t>(bz), 0);
-  auto local = [&](int i, int j, int k) {
-    return static_cast<std::size_t>(i - r.lo[0]) +
-           static_cast<std::size_t>(bx) * (static_cast<std::size_t>(j - r.lo[1]) + static_cast<std::size_t>(by) * static_cast<std::size_t>(k - r.lo[2]));
+/// Voxels, box and centroid of every structure, in one pass over the grid.
+void measure_all(const Inputs& in, std::vector<StructureReport>& reps) {
+  struct PlaneList {
+    int volume, layer;
+    std::vector<std::vector<int>> of;  // value → structures
   };
-  std::deque<anatomy::Index3> queue;
-  for (int k = r.lo[2]; k <= r.hi[2]; ++k)
-    for (int j = r.lo[1]; j <= r.hi[1]; ++j)
-      for (int i = r.lo[0]; i <= r.hi[0]; ++i) {
-        if (seen[local(i, j, k)] || !contains(in, planes, g.linear(i, j, k))) continue;
-        ++r.components;
-        seen[local(i, j, k)] = 1;
-        queue.push_back({i, j, k});
-        while (!queue.empty()) {
-          const anatomy::Index3 q = queue.front();
-          queue.pop_front();
-          for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-              for (int dx = -1; dx <= 1; ++dx) {
-                const int a = q[0] + dx, b = q[1] + dy, c = q[2] + dz;
-                if (a < r.lo[0] || a > r.hi[0] || b < r.lo[1] || b > r.hi[1] || c < r.lo[2] || c > r.hi[2]) continue;
-                if (seen[local(a, b, c)] || !contains(in, planes, g.linear(a, b, c))) continue;
-                seen[local(a, b, c)] = 1;
-                queue.push_back({a, b, c});
-              }
-        }
+  std::vector<PlaneList> lists;
+  for (std::size_t s = 0; s < in.bindings.size(); ++s) {
+    const Binding& b = in.bindings[s];
+    const int layers = in.volumes[static_cast<std::size_t>(b.volume)].layers;
+    for (int l = 0; l < layers; ++l) {
+      if (b.layer >= 0 && l != b.layer) continue;
+      auto it = std::find_if(lists.begin(), lists.end(), [&](const PlaneList& p) { return p.volume == b.volume && p.layer == l; });
+      if (it == lists.end()) it = lists.insert(lists.end(), PlaneList{b.volume, l, std::vector<std::vector<int>>(kValues)});
+      if (b.nonzero) {
+        for (std::size_t x = 1; x < kValues; ++x) it->of[x].push_back(static_cast<int>(s));
+      } else {
+        it->of[b.value].push_back(static_cast<int>(s));
       }
+    }
+  }
+  const anatomy::Grid3& g = in.grid;
+  const std::size_t n = g.voxels();
+  std::vector<std::size_t> last(reps.size(), n);  // a voxel counts once per structure (any-layer labels)
+  std::vector<std::array<double, 3>> sum(reps.size(), {0, 0, 0});
+  const auto nx = static_cast<std::size_t>(g.dims[0]), ny = static_cast<std::size_t>(g.dims[1]);
+  for (std::size_t k = 0; k < n; ++k) {
+    for (const PlaneList& p : lists) {
+      const LabelVolume& v = in.volumes[static_cast<std::size_t>(p.volume)];
+      const std::vector<int>& who = p.of[v.values[static_cast<std::size_t>(p.layer) + static_cast<std::size_t>(v.layers) * k]];
+      for (const int s : who) {
+        const auto si = static_cast<std::size_t>(s);
+        if (last[si] == k) continue;
+        last[si] = k;
+        StructureReport& r = reps[si];
+        const int i = static_cast<int>(k % nx), j = static_cast<int>((k / nx) % ny), kk = static_cast<int>(k / (nx * ny));
+        if (r.voxels++ == 0) r.lo = {i, j, kk}, r.hi = {i, j, kk};
+        r.lo = {std::min(r.lo[0], i), std::min(r.lo[1], j), std::min(r.lo[2], kk)};
+        r.hi = {std::max(r.hi[0], i), std::max(r.hi[1], j), std::max(r.hi[2], kk)};
+        sum[si][0] += i, sum[si][1] += j, sum[si][2] += kk;
+      }
+    }
+  }
+  for (std::size_t s = 0; s < reps.size(); ++s) {
+    StructureReport& r = reps[s];
+    if (r.voxels == 0) continue;
+    r.centroid_mm = g.to_lps(Vec3(sum[s][0], sum[s][1], sum[s][2]) / double(r.voxels));
+    r.lo_mm = Vec3::Constant(1e300), r.hi_mm = Vec3::Constant(-1e300);
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 p = g.to_lps(Vec3(c & 1 ? r.hi[0] : r.lo[0], c & 2 ? r.hi[1] : r.lo[1], c & 4 ? r.hi[2] : r.lo[2]));
+      r.lo_mm = r.lo_mm.cwiseMin(p), r.hi_mm = r.hi_mm.cwiseMax(p);
+    }
+  }
+}
+
+/// 26-connected components of one structure inside its box: runs along i, joined by union-find
+/// with the runs of the rows before them (j − 1 in the slice; j − 1 … j + 1 in the slice before)
+/// whose i-range touches theirs grown by one voxel.
+int components(const Inputs& in, const Planes& planes, const StructureReport& r) {
+  const anatomy::Grid3& g = in.grid;
+  struct Run {
+    int i0, i1;  // inclusive
+  };
+  const int by = r.hi[1] - r.lo[1] + 1, bz = r.hi[2] - r.lo[2] + 1;
+  std::vector<Run> runs;
+  std::vector<std::size_t> row_start(static_cast<std::size_t>(by) * static_cast<std::size_t>(bz) + 1, 0);
+  for (int k = 0; k < bz; ++k)
+    for (int j = 0; j < by; ++j) {
+      row_start[static_cast<std::size_t>(j + by * k)] = runs.size();
+      bool open = false;
+      for (int i = r.lo[0]; i <= r.hi[0]; ++i) {
+        const bool on = contains(in, planes, g.linear(i, r.lo[1] + j, r.lo[2] + k));
+        if (on && !open) runs.push_back({i, i});
+        if (on) runs.back().i1 = i;
+        open = on;
+      }
+    }
+  row_start.back() = runs.size();
+  std::vector<std::size_t> parent(runs.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  auto find = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto join_row = [&](std::size_t a, int j, int k) {
+    if (j < 0 || j >= by || k < 0) return;
+    const std::size_t row = static_cast<std::size_t>(j + by * k);
+    for (std::size_t b = row_start[row]; b < row_start[row + 1]; ++b) {
+      if (runs[b].i1 < runs[a].i0 - 1 || runs[b].i0 > runs[a].i1 + 1) continue;
+      const std::size_t ra = find(a), rb = find(b);
+      if (ra != rb) parent[ra] = rb;
+    }
+  };
+  for (int k = 0; k < bz; ++k)
+    for (int j = 0; j < by; ++j)
+      for (std::size_t a = row_start[static_cast<std::size_t>(j + by * k)]; a < row_start[static_cast<std::size_t>(j + by * k) + 1]; ++a) {
+        join_row(a, j - 1, k);
+        for (int dj = -1; dj <= 1; ++dj) join_row(a, j + dj, k - 1);
+      }
+  int count = 0;
+  for (std::size_t i = 0; i < runs.size(); ++i) count += find(i) == i;
+  return count;
 }
 
 }  // namespace
@@ -172,7 +224,13 @@ std::vector<StructureReport> map_structures(const LabelTable& t, Inputs& in) {
     r.tissue = s.tissue;
     r.role = s.role;
     r.margin_mm = s.margin_mm;
-    measure(in, planes_for(in, {static_cast<int>(i)}), r);
+    out.push_back(std::move(r));
+  }
+  measure_all(in, out);
+  for (std::size_t i = 0; i < t.structures.size(); ++i) {
+    const ImagedStructure& s = t.structures[i];
+    StructureReport& r = out[i];
+    if (r.voxels > 0) r.components = components(in, planes_for(in, {static_cast<int>(i)}), r);
     if (r.voxels == 0) {
       if (s.role == Role::target || s.role == Role::entry) {
         table_fail(t, s, "", std::string("expected voxels for a ") + name(s.role) + " structure, found none: its " + r.selector +
@@ -181,7 +239,6 @@ std::vector<StructureReport> map_structures(const LabelTable& t, Inputs& in) {
       in.warnings.push_back(t.file + ":" + std::to_string(s.line) + ": " + s.key + " (\"" + s.name + "\"): " + r.selector +
                             " is empty in " + r.file + ": no field");
     }
-    out.push_back(std::move(r));
   }
   check_overlap(t, in);
   return out;
