@@ -53,24 +53,32 @@ std::string quoted_list(const char* const* names, int n) {
   return s;
 }
 
-TissueClass read_class(TomlTable& t) {
+/// "expected one of \"a\", \"b\" …, found \"x\"" at `key`.
+template <class T, int N>
+[[noreturn]] void fail_choice(TomlTable& t, const char* key, const std::string& found, const char* extra = "") {
+  std::string all;
+  for (int i = 0; i < N; ++i) all += std::string(i ? ", \"" : "\"") + name(static_cast<T>(i)) + "\"";
+  t.fail(key, "expected one of " + all + extra + ", found \"" + found + "\"");
+}
+
+}  // namespace
+
+TissueClass read_tissue_class(TomlTable& t) {
   const std::string c = t.string("class");
   TissueClass k{};
-  if (parse_class(c, k)) return k;
-  std::string all;
-  for (int i = 0; i < kTissueClasses; ++i) all += std::string(i ? ", \"" : "\"") + name(static_cast<TissueClass>(i)) + "\"";
-  t.fail("class", "expected one of " + all + " (or \"lung_pleura\"), found \"" + c + "\"");
+  if (!parse_class(c, k)) fail_choice<TissueClass, kTissueClasses>(t, "class", c, " (or \"lung_pleura\")");
+  return k;
 }
 
 Role read_role(TomlTable& t, TissueClass c) {
   if (!t.has("role")) return default_role(c);
   const std::string r = t.string("role");
   Role k{};
-  if (parse_role(r, k)) return k;
-  std::string all;
-  for (int i = 0; i < kRoles; ++i) all += std::string(i ? ", \"" : "\"") + name(static_cast<Role>(i)) + "\"";
-  t.fail("role", "expected one of " + all + ", found \"" + r + "\"");
+  if (!parse_role(r, k)) fail_choice<Role, kRoles>(t, "role", r);
+  return k;
 }
+
+namespace {
 
 bool is_mesh(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
@@ -229,7 +237,7 @@ ImagedStructure read_imaged_structure(TomlTable& t, const std::array<double, kTi
   if (st.name.size() > kMaxName)
     t.fail("name", "expected at most " + std::to_string(kMaxName) + " bytes (it may name a distance field), found " +
                        std::to_string(st.name.size()));
-  st.tissue = read_class(t);
+  st.tissue = read_tissue_class(t);
   st.role = read_role(t, st.tissue);
   st.margin_given = t.has("margin_mm");
   st.margin_mm = st.margin_given ? t.number_in("margin_mm", kMarginMm) : margins_mm[static_cast<std::size_t>(st.tissue)];

@@ -102,6 +102,12 @@ struct LabelTable {
 /// scenario's bone 5, organ 3, vessel 3, tissue_surface 1; bowel = organ; collecting_system 2.
 inline constexpr std::array<double, kTissueClasses> kDefaultMarginsMm{5, 3, 3, 1, 3, 2, 0, 0, 0, 0};
 
+/// `class` of a [[structure]] table (tissue.hpp's names, "lung_pleura" too): refused with the
+/// list of choices. The scenario loader's convex structures can use it as well.
+TissueClass read_tissue_class(config::TomlTable& t);
+/// `role`, default default_role(c): refused with the list of choices.
+Role read_role(config::TomlTable& t, TissueClass c);
+
 /// Whether a [[structure]] table is imaged: it has label, segment, segment_id or file.
 bool is_imaged(const config::TomlTable& t);
 

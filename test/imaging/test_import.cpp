@@ -10,6 +10,7 @@
 
 #include "src/anatomy/sdf_file.hpp"
 #include "test/imaging/test_import_fixture.hpp"
+#include "tools/imaging/mesh.hpp"
 #include "tools/imaging/nifti.hpp"
 
 namespace {
@@ -192,15 +193,6 @@ TEST(ImportRoi, GIVEN_no_entry_patch_WHEN_imported_THEN_the_roi_reaches_the_skin
 
 // ------------------------------------------------------------------- layers, merged, NIfTI
 
-anatomy::Segment seg(const char* name, int value, int layer) {
-  anatomy::Segment s;
-  s.name = name;
-  s.id = std::string("Segment_") + name;
-  s.label_value = static_cast<std::uint16_t>(value);
-  s.layer = layer;
-  return s;
-}
-
 const char* const kSegTable = R"([imaging]
 labelmaps = ["seg.seg.nrrd"]
 [[structure]]
@@ -274,6 +266,39 @@ TEST(ImportNifti, GIVEN_the_scene_as_nifti_WHEN_imported_THEN_the_fields_equal_t
   ASSERT_EQ(n.sdf.fields.size(), r.sdf.fields.size());
   for (std::size_t f = 0; f < n.sdf.fields.size(); ++f) EXPECT_EQ(n.sdf.fields[f].i16, r.sdf.fields[f].i16) << n.sdf.fields[f].name;
   EXPECT_LT((n.grid.origin - r.grid.origin).norm(), 1e-4);
+}
+
+TEST(ImportMasks, GIVEN_an_stl_mask_and_a_nifti_mask_WHEN_imported_THEN_each_is_its_structure_and_pinned_like_a_labelmap) {
+  const std::string dir = case_dir("mask");
+  const LabelVolume v = scene();
+  // A closed box surface with faces half-way between nodes 4|5 and 8|9: nodes 5…8 inside.
+  Mesh m;
+  for (int c = 0; c < 8; ++c) m.vertices.push_back(v.grid.to_lps(Vec3(c & 1 ? 8.5 : 4.5, c & 2 ? 8.5 : 4.5, c & 4 ? 8.5 : 4.5)));
+  m.triangles = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4}, {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  save_mesh_file(write_stl_ascii(m), dir + "/colon.stl");
+  LabelVolume small_bowel = blank(kDims);
+  box(small_bowel, {30, 5, 5}, {33, 8, 8}, 255);
+  write_nifti(small_bowel, dir + "/bowel.nii.gz");
+  std::string table = kSceneTable;
+  table += "[[structure]]\nname = \"colon\"\nfile = \"colon.stl\"\nclass = \"bowel\"\n"
+           "[[structure]]\nname = \"small bowel\"\nfile = \"bowel.nii.gz\"\nclass = \"bowel\"\n";
+  const ImportResult r = import_anatomy(write_case(dir, v, table));
+  EXPECT_EQ(structure(r, "colon").voxels, 64u);
+  EXPECT_EQ(structure(r, "colon").lo, (anatomy::Index3{5, 5, 5}));
+  EXPECT_EQ(structure(r, "small bowel").voxels, 27u);
+  EXPECT_EQ(structure(r, "colon").field, "bowel");
+  EXPECT_EQ(r.files.size(), 3u);
+  // The mesh's hash is pinned like any file's.
+  std::string pinned = table;
+  pinned.replace(pinned.find("[[structure]]"), 0, "[imaging.fnv1a]\n\"colon.stl\" = \"00000000000000ff\"\n");
+  const std::string e = error_of(write_case(dir, v, pinned));
+  EXPECT_EQ(e.rfind(dir + "/colon.stl: fnv1a: expected 00000000000000ff", 0), 0u) << e;
+  // Without SPACE= and without mesh_space: refused by the mesh reader.
+  MeshWriteOptions bare;
+  bare.declare_space = false;
+  save_mesh_file(write_stl_ascii(m, bare), dir + "/colon.stl");
+  const std::string s = error_of(write_case(dir, v, table));
+  EXPECT_TRUE(s.find("colon.stl") != std::string::npos && s.find("mesh_space") != std::string::npos) << s;
 }
 
 TEST(ImportFile, GIVEN_an_import_WHEN_written_THEN_the_file_loads_back_with_the_same_fields_and_hash) {

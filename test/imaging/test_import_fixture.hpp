@@ -138,6 +138,16 @@ inline std::vector<double> direct_phi(const anatomy::Grid3& g, const std::vector
   return out;
 }
 
+/// A Slicer segment: name, ID "Segment_NAME", value in its layer.
+inline anatomy::Segment seg(const char* name, int value, int layer) {
+  anatomy::Segment s;
+  s.name = name;
+  s.id = std::string("Segment_") + name;
+  s.label_value = static_cast<std::uint16_t>(value);
+  s.layer = layer;
+  return s;
+}
+
 inline std::string error_of(const anatomy::LabelTable& t) {
   try {
     import_anatomy(t);

@@ -89,15 +89,6 @@ segment = "rib"
 class = "bone"
 )";
 
-anatomy::Segment seg(const char* name, int value, int layer) {
-  anatomy::Segment s;
-  s.name = name;
-  s.id = name;
-  s.label_value = static_cast<std::uint16_t>(value);
-  s.layer = layer;
-  return s;
-}
-
 TEST(ImportRefusal, GIVEN_an_empty_target_segment_WHEN_imported_THEN_it_is_refused_and_an_empty_obstacle_only_warns) {
   const std::string dir = case_dir("ref");
   LabelVolume v = blank(kDims);
