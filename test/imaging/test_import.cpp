@@ -87,7 +87,8 @@ TEST(Import, GIVEN_the_scene_WHEN_imported_THEN_every_field_equals_a_direct_EDT_
   const ImportResult r = import_anatomy(t);
   const double clamp = t.imaging.clamp_mm;
   const std::pair<const char*, std::vector<std::uint16_t>> cases[] = {
-      {"body", {1}}, {"kidney", {2}}, {"stone", {3}}, {"bone", {4}}, {"organ", {5}}};
+      // the entry filled: the body box with the organs in it
+      {"body", {1, 2, 3, 4, 5}}, {"kidney", {2}}, {"stone", {3}}, {"bone", {4}}, {"organ", {5}}};
   for (const auto& [name, values] : cases) {
     const std::vector<double> phi = direct_phi(v.grid, mask_of(v, values), clamp, r.roi);
     const anatomy::SdfField& f = field(r, name);

@@ -144,6 +144,37 @@ void plausibility(const std::vector<StructureReport>& rep, std::vector<std::stri
   if (!bowel) warnings.emplace_back("no bowel structure: a retrorenal colon cannot be excluded");
 }
 
+/// The entry structure filled: its voxels and every voxel not reachable from the grid's faces
+/// through non-entry voxels (6-connected) — the organs a plain labelmap cuts out of the body label
+/// are inside the patient, so the entry field's zero set is the outer skin only.
+std::vector<std::uint8_t> filled(const Inputs& in, const detail::Planes& planes) {
+  const Grid3& g = in.grid;
+  std::vector<std::uint8_t> m(g.voxels());
+  for (std::size_t k = 0; k < m.size(); ++k) m[k] = detail::contains(in, planes, k) ? 1 : 0;
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  std::vector<std::size_t> stack;
+  auto visit = [&](int i, int j, int k) {
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return;
+    std::uint8_t& x = m[g.linear(i, j, k)];
+    if (x != 0) return;
+    x = 2;  // outside
+    stack.push_back(g.linear(i, j, k));
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) visit(i, j, k);
+  const auto sx = static_cast<std::size_t>(nx), sy = static_cast<std::size_t>(ny);
+  while (!stack.empty()) {
+    const std::size_t q = stack.back();
+    stack.pop_back();
+    const int i = static_cast<int>(q % sx), j = static_cast<int>((q / sx) % sy), k = static_cast<int>(q / (sx * sy));
+    visit(i - 1, j, k), visit(i + 1, j, k), visit(i, j - 1, k), visit(i, j + 1, k), visit(i, j, k - 1), visit(i, j, k + 1);
+  }
+  for (std::uint8_t& x : m) x = x == 2 ? 0 : 1;
+  return m;
+}
+
 /// The ROI (import.hpp): targets and the entry patch, ⊕ roi_margin_mm, cut at the grid.
 anatomy::Roi choose_roi(const LabelTable& t, const Inputs& in, const std::vector<StructureReport>& rep, const ImportOptions& o,
                         bool& whole, std::vector<std::string>& warnings) {
@@ -279,10 +310,13 @@ ImportResult import_anatomy(const LabelTable& t, const ImportOptions& o) {
       d.phi.assign(sdf.grid.voxels(), t.imaging.clamp_mm);
     } else {
       const detail::Planes planes = detail::planes_for(in, p.members);
+      const std::vector<std::uint8_t> full = p.role == FieldRole::entry ? filled(in, planes) : std::vector<std::uint8_t>();
       for (int k = 0; k < gsize[2]; ++k)
         for (int j = 0; j < gsize[1]; ++j)
-          for (int i = 0; i < gsize[0]; ++i)
-            mask[grown.linear(i, j, k)] = detail::contains(in, planes, in.grid.linear(glo[0] + i, glo[1] + j, glo[2] + k)) ? 1 : 0;
+          for (int i = 0; i < gsize[0]; ++i) {
+            const std::size_t n = in.grid.linear(glo[0] + i, glo[1] + j, glo[2] + k);
+            mask[grown.linear(i, j, k)] = full.empty() ? (detail::contains(in, planes, n) ? 1 : 0) : full[n];
+          }
       d = res.whole ? anatomy::signed_distance(grown, mask, eo) : anatomy::signed_distance_roi(grown, mask, inner, eo);
     }
     anatomy::SdfField field = anatomy::make_field(p.name, d.phi, anatomy::Encoding::int16, p.rounding);

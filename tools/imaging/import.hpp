@@ -13,7 +13,9 @@
 //    voxel's LPS position. An empty structure is a warning, an error for a target or the entry.
 //    A voxel in both a target and an obstacle (layered files, or two files) is refused with the
 //    count.
-// 3. fields: each target and each entry structure its own field (named after it); obstacles one
+// 3. fields: each target and each entry structure its own field (named after it; the entry's
+//    mask filled — every voxel the grid's faces cannot reach without crossing it is inside, so
+//    organs cut out of a body label do not make inner skins); obstacles one
 //    field per class (named after the class), except a structure whose margin_mm differs from its
 //    class's, which gets its own; traversed structures one display field per class (nearest
 //    rounding); soft tissue and role "ignore" none. EDT (src/anatomy/edt) on the ROI ⊕ clamp_mm,
