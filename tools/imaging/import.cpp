@@ -144,6 +144,37 @@ void plausibility(const std::vector<StructureReport>& rep, std::vector<std::stri
   if (!bowel) warnings.emplace_back("no bowel structure: a retrorenal colon cannot be excluded");
 }
 
+/// The entry structure filled: its voxels and every voxel not reachable from the grid's faces
+/// through non-entry voxels (6-connected) — the organs a plain labelmap cuts out of the body label
+/// are inside the patient, so the entry field's zero set is the outer skin only.
+std::vector<std::uint8_t> filled(const Inputs& in, const detail::Planes& planes) {
+  const Grid3& g = in.grid;
+  std::vector<std::uint8_t> m(g.voxels());
+  for (std::size_t k = 0; k < m.size(); ++k) m[k] = detail::contains(in, planes, k) ? 1 : 0;
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  std::vector<std::size_t> stack;
+  auto visit = [&](int i, int j, int k) {
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return;
+    std::uint8_t& x = m[g.linear(i, j, k)];
+    if (x != 0) return;
+    x = 2;  // outside
+    stack.push_back(g.linear(i, j, k));
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) visit(i, j, k);
+  const auto sx = static_cast<std::size_t>(nx), sy = static_cast<std::size_t>(ny);
+  while (!stack.empty()) {
+    const std::size_t q = stack.back();
+    stack.pop_back();
+    const int i = static_cast<int>(q % sx), j = static_cast<int>((q / sx) % sy), k = static_cast<int>(q / (sx * sy));
+    visit(i - 1, j, k), visit(i + 1, j, k), visit(i, j - 1, k), visit(i, j + 1, k), visit(i, j, k - 1), visit(i, j, k + 1);
+  }
+  for (std::uint8_t& x : m) x = x == 2 ? 0 : 1;
+  return m;
+}
+
 /// The ROI (import.hpp): targets and the entry patch, ⊕ roi_margin_mm, cut at the grid.
 anatomy::Roi choose_roi(const LabelTable& t, const Inputs& in, const std::vector<StructureReport>& rep, const ImportOptions& o,
                         bool& whole, std::vector<std::string>& warnings) {
@@ -247,22 +278,47 @@ ImportResult import_anatomy(const LabelTable& t, const ImportOptions& o) {
   std::vector<double> psi;
   double psi_margin = 0;
   std::vector<std::string> psi_members;
-  std::vector<std::uint8_t> mask(in.grid.voxels());
+  // The EDT's region: the ROI grown by ⌈clamp_mm / h_a⌉ voxels, cut at the grid — the region
+  // signed_distance_roi takes; masks are built on it alone.
+  const Vec3 h = in.grid.spacing();
+  anatomy::Index3 glo{}, gsize{};
+  for (int a = 0; a < 3; ++a) {
+    const int g = static_cast<int>(std::min(double(in.grid.dims[a]), std::ceil(t.imaging.clamp_mm / h[a])));
+    glo[a] = std::max(0, res.roi.lo[a] - g);
+    gsize[a] = std::min(in.grid.dims[a], res.roi.lo[a] + res.roi.size[a] + g) - glo[a];
+  }
+  const Grid3 grown = in.grid.crop(glo, gsize);
+  const anatomy::Roi inner{{res.roi.lo[0] - glo[0], res.roi.lo[1] - glo[1], res.roi.lo[2] - glo[2]}, res.roi.size};
+  std::vector<std::uint8_t> mask(grown.voxels());
   for (std::size_t f = 0; f < plans.size(); ++f) {
     const FieldPlan& p = plans[f];
     if (o.progress) o.progress("field " + p.name, 0.4 + 0.55 * double(f) / double(plans.size()));
-    // The entry field is the body's outline, filled: every voxel of any structure. A skin label
-    // is often a 2 mm shell (Slicer's skin segment, the phantom's `body`), whose field would have
-    // an inner zero set too; the skin the entry patch is fitted on is the outer one.
-    std::vector<int> members = p.members;
-    if (p.role == FieldRole::entry) {
-      members.clear();
-      for (std::size_t i = 0; i < t.structures.size(); ++i) members.push_back(static_cast<int>(i));
+    // A field whose voxels all lie farther than D_max from the ROI along some axis is +clamp_mm
+    // at every ROI node: no transform needed.
+    bool far = false;
+    for (int a = 0; a < 3 && !res.whole; ++a) {
+      int lo = in.grid.dims[a], hi = -1;
+      for (const int m : p.members) {
+        lo = std::min(lo, res.structures[static_cast<std::size_t>(m)].lo[a]);
+        hi = std::max(hi, res.structures[static_cast<std::size_t>(m)].hi[a]);
+      }
+      const int gap = std::max({0, res.roi.lo[a] - hi, lo - (res.roi.lo[a] + res.roi.size[a] - 1)});
+      far = far || double(gap) * h[a] > t.imaging.clamp_mm;
     }
-    const detail::Planes planes = detail::planes_for(in, members);
-    for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = detail::contains(in, planes, k) ? 1 : 0;
-    const anatomy::SignedDistance d =
-        res.whole ? anatomy::signed_distance(in.grid, mask, eo) : anatomy::signed_distance_roi(in.grid, mask, res.roi, eo);
+    anatomy::SignedDistance d;
+    if (far) {
+      d.phi.assign(sdf.grid.voxels(), t.imaging.clamp_mm);
+    } else {
+      const detail::Planes planes = detail::planes_for(in, p.members);
+      const std::vector<std::uint8_t> full = p.role == FieldRole::entry ? filled(in, planes) : std::vector<std::uint8_t>();
+      for (int k = 0; k < gsize[2]; ++k)
+        for (int j = 0; j < gsize[1]; ++j)
+          for (int i = 0; i < gsize[0]; ++i) {
+            const std::size_t n = in.grid.linear(glo[0] + i, glo[1] + j, glo[2] + k);
+            mask[grown.linear(i, j, k)] = full.empty() ? (detail::contains(in, planes, n) ? 1 : 0) : full[n];
+          }
+      d = res.whole ? anatomy::signed_distance(grown, mask, eo) : anatomy::signed_distance_roi(grown, mask, inner, eo);
+    }
     anatomy::SdfField field = anatomy::make_field(p.name, d.phi, anatomy::Encoding::int16, p.rounding);
     field.tissue_class = static_cast<std::uint8_t>(p.tissue);
     field.role = p.role;
