@@ -231,17 +231,20 @@ double PathProblem::clearance_bound(const Obstacle& o, const Vec3& p) const {
   return std::max(sphere, o.a_min * ((o.to_unit * (p - o.center)).norm() - 1.0) - s_.tool.radius);
 }
 
-double PathProblem::psi_lower(const Vec3& p) const {
-  const anatomy::SdfSample q = psi_->sample(p);
+double PathProblem::lower_of(const anatomy::SdfSample& q) const {
   return q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm;
 }
 
-CertifiedMinimum PathProblem::certify(const Ctrl& P, const std::vector<CurveSample>& cs) const {
-  Vec3 pts[kMaxCtrl];
-  for (int j = 0; j < nctrl_; ++j) pts[j] = P.row(j).transpose();
-  const double speed = hodograph_bound(pts, nctrl_) / kMm;  // [mm per unit u]
+double PathProblem::psi_lower(const Vec3& p) const { return lower_of(psi_->sample(p)); }
+
+double PathProblem::proximity_of(const anatomy::SdfSample& q) const {
+  return q.inside ? q.d_nom * kMm - s_.tool.radius : 0.0;
+}
+
+CertifiedMinimum PathProblem::certify(const Vec3* ctrl, int n, const std::vector<CurveSample>& cs) const {
+  const double speed = hodograph_bound(ctrl, n) / kMm;  // [mm per unit u]
   return certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
-                           [&](double u) { return psi_lower(curve_point(pts, nctrl_, u)); });
+                           [&](double u) { return psi_lower(curve_point(ctrl, n, u)); });
 }
 
 CertifiedMinimum PathProblem::imaged_certificate(const double* x) const {
@@ -250,11 +253,11 @@ CertifiedMinimum PathProblem::imaged_certificate(const double* x) const {
   const Vec3 E = decode(x, P);
   std::vector<CurveSample> cs{{0.0, psi_lower(E)}};
   for (int k = 0; k < set_.samples; ++k) {
-    const Vec3 C = (B0_.row(k) * P.topRows(nctrl_)).transpose();
-    cs.push_back({u_[static_cast<std::size_t>(k)], psi_lower(C)});
+    cs.push_back({u_[static_cast<std::size_t>(k)], psi_lower((B0_.row(k) * P.topRows(nctrl_)).transpose())});
   }
   cs.push_back({1.0, psi_lower(goal_)});
-  return certify(P, cs);
+  const std::vector<Vec3> ctrl = control_points(x);
+  return certify(ctrl.data(), nctrl_, cs);
 }
 
 void PathProblem::evaluate(const double* x, double* f, double* g) const {
@@ -290,15 +293,18 @@ void PathProblem::evaluate(const double* x, double* f, double* g) const {
     double imaged = HUGE_VAL;
     if (psi_) {
       const anatomy::SdfSample q = psi_->sample(C);
-      cs[static_cast<std::size_t>(k) + 1] = {u_[static_cast<std::size_t>(k)],
-                                             q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm};
-      imaged = q.inside ? q.d_nom * kMm - s_.tool.radius : 0.0;
+      cs[static_cast<std::size_t>(k) + 1] = {u_[static_cast<std::size_t>(k)], lower_of(q)};
+      imaged = proximity_of(q);
     }
     sw.add(C, D1, D2, w_[k], cl, imaged);
   }
   gap = std::max(gap, (goal_ - prev).norm());
   sw.slack -= 0.5 * gap;
-  if (psi_) sw.slack = std::min(sw.slack, certify(P, cs).value * kMm);
+  if (psi_) {
+    Vec3 pts[kMaxCtrl];
+    for (int j = 0; j < nctrl_; ++j) pts[j] = P.row(j).transpose();
+    sw.slack = std::min(sw.slack, certify(pts, nctrl_, cs).value * kMm);
+  }
   f[0] = sw.f[0], f[1] = sw.f[1], f[3] = sw.f[3];
   f[2] = 0.5 * s_.skin.stiffness * sw.stretch * sw.stretch;
   const Vec3 first = (P.row(1) - P.row(0)).transpose(), last = (P.row(m_ + 1) - P.row(m_)).transpose();
@@ -325,7 +331,7 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cu
   auto psi_sample = [&](double u, const Vec3& p) {
     const anatomy::SdfSample q = psi_->sample(p);
     outside += q.inside ? 0 : 1;
-    cs.push_back({u, q.inside ? q.c_lo - s_.tool.radius / kMm : -kOutsideMm});
+    cs.push_back({u, lower_of(q)});
     return q;
   };
   if (psi_) psi_sample(0.0, E);
@@ -350,10 +356,11 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cu
       int nearest_k = -1;
       if (psi_) {
         const anatomy::SdfSample q = psi_sample(u, C);
-        imaged = q.inside ? q.d_nom * kMm - s_.tool.radius : 0.0;
+        imaged = proximity_of(q);
         for (const ClassField& cf : classes_) {
           const anatomy::SdfSample d = cf.lookup.sample(C);
-          if (d.inside && d.d_nom * kMm - s_.tool.radius < nearest) nearest = d.d_nom * kMm - s_.tool.radius, nearest_k = cf.structure;
+          const double clear = d.d_nom * kMm - s_.tool.radius;  // the tool's surface to the class, no margin
+          if (d.inside && clear < nearest) nearest = clear, nearest_k = cf.structure;
         }
       }
       sw.add(C, c.d1(u), c.d2(u), w, cl, imaged);
@@ -362,10 +369,7 @@ PathMetrics PathProblem::metrics_of(const std::vector<Vec3>& ctrl, int dense, Cu
   }
   if (psi_) {
     psi_sample(1.0, ctrl.back());
-    const double speed = hodograph_bound(ctrl.data(), static_cast<int>(ctrl.size())) / kMm;
-    const CertifiedMinimum cm = certified_minimum(cs.data(), static_cast<int>(cs.size()), speed,
-                                                  [&](double u) { return psi_lower(c.point(u)); });
-    sw.slack = std::min(sw.slack, cm.value * kMm);
+    sw.slack = std::min(sw.slack, certify(ctrl.data(), static_cast<int>(ctrl.size()), cs).value * kMm);
   }
   const bool guarded = !obstacles_.empty() || psi_.has_value();
   PathMetrics m;

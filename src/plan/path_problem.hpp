@@ -148,10 +148,14 @@ class PathProblem {
   /// A lower bound on that clearance: the bounding sphere's, and the ellipsoid's own.
   double clearance_bound(const Obstacle& o, const Vec3& p) const;
   double stretch_at(const Vec3& E, const Vec3& c, const Vec3& d) const;
-  /// [mm] L = c_lo(ψ) − r at p, −kOutsideMm outside the ROI.
+  /// [mm] L = c_lo(ψ) − r of a ψ sample (at p), −kOutsideMm outside the ROI.
+  double lower_of(const anatomy::SdfSample& q) const;
   double psi_lower(const Vec3& p) const;
-  /// The certified minimum over ψ's samples cs (u = 0 … 1) of the path with control points P.
-  CertifiedMinimum certify(const Ctrl& P, const std::vector<CurveSample>& cs) const;
+  /// [m] the proximity's clearance d_nom(ψ) − r of a ψ sample, 0 outside the ROI (not clear).
+  double proximity_of(const anatomy::SdfSample& q) const;
+  /// The certified minimum over ψ's samples cs (u = 0 … 1) of the path with control points
+  /// ctrl[0 … n−1] (bisection evaluates the spline itself).
+  CertifiedMinimum certify(const Vec3* ctrl, int n, const std::vector<CurveSample>& cs) const;
 
   struct ClassField {
     anatomy::SdfLookup lookup;
