@@ -149,6 +149,29 @@ TEST_F(Phantom, GivenAnotherSeedWhenGeneratedThenTheAnatomyAndItsFilesDiffer) {
   EXPECT_NE(other_->result.fat_mm, base_->result.fat_mm);
 }
 
+TEST_F(Phantom, GivenTwelveSeedsWhenSampledThenEachHasThreeSeparateStonesEveryLabelAndAPlausibleFat) {
+  Options o;
+  o.variant = Variant::custom;
+  o.voxel_mm = kH;
+  const Grid3 g = variant_grid(o);
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    SCOPED_TRACE(seed);
+    const Anatomy a = anatomy(seed);
+    EXPECT_GE(a.fat_mm(), 5);
+    EXPECT_LE(a.fat_mm(), 60);
+    EXPECT_NEAR(a.skin_calyx_mm(), 95, 1e-6);
+    const LabelVolume v = sample(a, g, 2, {});
+    std::vector<std::int32_t> rank;
+    const std::vector<Component> stones = components(v, kStone, rank);
+    ASSERT_EQ(stones.size(), 3u);
+    // Largest first: the lower posterior calyx's stone, then the branched one, then the pelvis's.
+    EXPECT_LE((stones[0].centroid - a.stone_lower().c).norm(), 0.5 * kH);
+    EXPECT_LE((stones[2].centroid - a.stone_pelvis().c).norm(), 0.5 * kH);
+    std::set<std::uint16_t> present(v.values.begin(), v.values.end());
+    for (const LabelInfo& l : label_table()) EXPECT_TRUE(present.count(l.value)) << l.segment;
+  }
+}
+
 // ------------------------------------------------------------------------------ readers
 
 TEST_F(Phantom, GivenEveryLabelmapWhenReadByOurReadersThenVoxelsAndAffineAreTheGenerators) {

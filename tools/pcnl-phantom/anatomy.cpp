@@ -283,15 +283,33 @@ Anatomy::Anatomy(const Params& p) : p_(p) {
   stone_pelvis_ = {lps(pelvis), 0.5 * p.stone_pelvis_diameter};
   {
     // A V: sphere A in the lower anterior cup, B on its infundibulum branched_arm_mm back toward
-    // the pelvis, C branched_arm_mm from B at branched_angle_deg from B→A (turned about the
-    // kidney's long axis × B→A): rods join B–A and B–C. Its centroid lies between the arms.
+    // the pelvis, C branched_arm_mm from B at branched_angle_deg from B→A; rods join B–A and B–C.
+    // Its centroid lies between the arms. C's side (turned about B→A in 30° steps) is the one
+    // farthest from the other two stones with C at least its radius + 1 mm inside the capsule.
     const Calyx& la = calyces_[5];
     const Vec3 a = la.cup, b = la.cup - p.branched_arm_mm * la.axis;
     const Vec3 ba = (a - b).normalized();
-    const Vec3 w = (k_.col(2) - k_.col(2).dot(ba) * ba).normalized();  // toward the kidney's back
-    const double ang = p.branched_angle_deg * kDeg;
-    const Vec3 cpt = b + p.branched_arm_mm * (std::cos(ang) * ba + std::sin(ang) * w);
-    branched_ = {Sphere{a, 0.5 * p.branched_diameters[0]}, Sphere{b, 0.5 * p.branched_diameters[1]},
+    const Vec3 w0 = (k_.col(2) - k_.col(2).dot(ba) * ba).normalized(), w1 = ba.cross(w0);
+    const double ang = p.branched_angle_deg * kDeg, rc = 0.5 * p.branched_diameters[2];
+    Vec3 cpt = b;
+    double best = -1e300;
+    for (int step = 0; step < 12; ++step) {
+      const double phi = step * 30 * kDeg;
+      const Vec3 w = std::cos(phi) * w0 + std::sin(phi) * w1;
+      const Vec3 c_try = b + p.branched_arm_mm * (std::cos(ang) * ba + std::sin(ang) * w);
+      if (kidney_signed_distance(c_try) > -(rc + 1)) continue;
+      double gap = 1e300;
+      for (int s = 0; s <= 10; ++s) {
+        const Vec3 x = b + 0.1 * s * (c_try - b);
+        const double rx = s == 10 ? rc : p.branched_rod_radius;
+        for (const Sphere& o : {stone_lower_, stone_pelvis_}) gap = std::min(gap, (x - o.c).norm() - o.r - rx);
+      }
+      if (gap > best) best = gap, cpt = c_try;
+    }
+    // A stays ≥ 3 mm from the lower posterior calyx's stone next door (the two lower cups are
+    // ~14 mm apart): a jittered anatomy shrinks A (to 6 mm at least) rather than merge them.
+    const double ra = std::clamp((a - stone_lower_.c).norm() - stone_lower_.r - 3.0, 3.0, 0.5 * p.branched_diameters[0]);
+    branched_ = {Sphere{a, ra}, Sphere{b, 0.5 * p.branched_diameters[1]},
                  Sphere{cpt, 0.5 * p.branched_diameters[2]}};
     branched_rods_ = make_tube({a, b, cpt}, p.branched_rod_radius, p.branched_rod_radius);
     branched_rods_.closed_ends = false;
@@ -438,7 +456,7 @@ bool Anatomy::in_vertebra(const Vec3& p) const {
 
 double Anatomy::lung_dome(double x, double y) const {
   const double dx = x - p_.dome_center_x, dy = y - p_.dome_center_y;
-  return p_.dome_top_z - (dx * dx + dy * dy) / p_.dome_curvature_mm;
+  return std::max(p_.lung_floor_z, p_.dome_top_z - (dx * dx + dy * dy) / p_.dome_curvature_mm);
 }
 
 std::uint8_t Anatomy::body_label(const Vec3& p) const {

@@ -96,6 +96,7 @@ struct Params {
   // lung and pleura
   double thorax_wall_mm = 12, lung_medial_x = -28;
   double dome_top_z = 70, dome_center_x = -75, dome_center_y = -30, dome_curvature_mm = 180;
+  double lung_floor_z = 20;               ///< the lung's base never below (posteriorly: T12/L1)
   double recess_mm = 5, rib12_level_z = 5;
   // skin-to-calyx
   double target_skin_calyx_mm = 95;

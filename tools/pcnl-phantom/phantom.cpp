@@ -78,16 +78,22 @@ struct Stats {
   Vec3 sum = Vec3::Zero();
 };
 
-/// Stone components (26-connectivity), largest first: voxel count, centroid.
-struct Component {
-  std::size_t voxels = 0;
-  Vec3 centroid = Vec3::Zero();
-  std::size_t seed = 0;  // one voxel of it
-  std::int32_t id = 0;   // order found
-};
+std::vector<anatomy::Segment> segments(bool layered) {
+  std::vector<anatomy::Segment> out;
+  for (const LabelInfo& l : label_table()) {
+    anatomy::Segment s;
+    s.name = l.segment;
+    s.id = format_text("Segment_%u", static_cast<unsigned>(l.value));
+    s.label_value = l.value;
+    s.layer = layered && l.value == kStone ? 1 : 0;
+    s.color = l.color;
+    s.tags = format_text("pcnl_label:%u|pcnl_class:%s", static_cast<unsigned>(l.value), anatomy::name(l.tissue));
+    out.push_back(s);
+  }
+  return out;
+}
 
-/// Components of `value` (26-connectivity), largest first; mark[n] = the rank of voxel n's
-/// component, −1 elsewhere.
+}  // namespace
 
 std::vector<Component> components(const anatomy::LabelVolume& v, std::uint16_t value, std::vector<std::int32_t>& mark) {
   const auto& d = v.grid.dims;
@@ -132,23 +138,6 @@ std::vector<Component> components(const anatomy::LabelVolume& v, std::uint16_t v
     if (m >= 0) m = rank[static_cast<std::size_t>(m)];
   return out;
 }
-
-std::vector<anatomy::Segment> segments(bool layered) {
-  std::vector<anatomy::Segment> out;
-  for (const LabelInfo& l : label_table()) {
-    anatomy::Segment s;
-    s.name = l.segment;
-    s.id = format_text("Segment_%u", static_cast<unsigned>(l.value));
-    s.label_value = l.value;
-    s.layer = layered && l.value == kStone ? 1 : 0;
-    s.color = l.color;
-    s.tags = format_text("pcnl_label:%u|pcnl_class:%s", static_cast<unsigned>(l.value), anatomy::name(l.tissue));
-    out.push_back(s);
-  }
-  return out;
-}
-
-}  // namespace
 
 std::string variant_name(const Options& o) {
   switch (o.variant) {
@@ -419,7 +408,8 @@ Result generate(const Options& o) {
   t += "    \"renal_artery\": {\"radius_mm\": " + g(p.artery_radius) + ", \"points_mm\": " + points_json(a.artery().points) + "},\n";
   t += "    \"renal_vein\": {\"radius_mm\": " + g(p.vein_radius) + ", \"points_mm\": " + points_json(a.vein().points) + "},\n";
   t += "    \"lung\": {\"thorax_wall_mm\": " + g(p.thorax_wall_mm) + ", \"medial_x_mm\": " + g(p.lung_medial_x) +
-       ", \"dome\": \"z >= top - ((x - cx)^2 + (y - cy)^2) / k\", \"dome_top_z_mm\": " + g(p.dome_top_z) +
+       ", \"dome\": \"z >= max(floor, top - ((x - cx)^2 + (y - cy)^2) / k)\", \"dome_top_z_mm\": " + g(p.dome_top_z) +
+       ", \"floor_z_mm\": " + g(p.lung_floor_z) +
        ", \"dome_center_xy_mm\": [" + g(p.dome_center_x) + ", " + g(p.dome_center_y) + "], \"dome_k_mm\": " +
        g(p.dome_curvature_mm) + "},\n";
   t += "    \"pleural_recess\": {\"wedge_mm\": " + g(p.recess_mm) + ", \"down_to_z_mm\": " + g(p.rib12_level_z) + "}\n";

@@ -46,6 +46,18 @@ struct Result {
 /// the file on failure.
 Result generate(const Options& o);
 
+/// A connected component (26-connectivity) of one label value.
+struct Component {
+  std::size_t voxels = 0;
+  Vec3 centroid = Vec3::Zero();  ///< mean of the voxel centres, LPS mm
+  std::size_t seed = 0;          ///< one voxel of it (linear index)
+  std::int32_t id = 0;           ///< order found
+};
+
+/// The components of `value` in a plain labelmap, largest first (ties: the order found, i.e.
+/// by linear index); mark[n] = the rank of voxel n's component, −1 elsewhere.
+std::vector<Component> components(const anatomy::LabelVolume& v, std::uint16_t value, std::vector<std::int32_t>& mark);
+
 /// The labelmap alone (no files): for tests and the benchmark.
 anatomy::LabelVolume sample(const Anatomy& a, const anatomy::Grid3& g, int threads,
                             const std::function<void(double)>& progress, std::vector<std::uint16_t>* under_stone = nullptr);
