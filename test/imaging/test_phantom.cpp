@@ -83,9 +83,9 @@ class Phantom : public ::testing::Test {
 
   static const LabelVolume& vol() { return base_->result.labels; }
   static Anatomy anatomy(std::uint64_t seed = 0, bool retrorenal = false) {
-    Params p = jittered(Params{}, seed);
+    Params p;
     p.retrorenal = retrorenal;
-    return Anatomy(p);
+    return make_anatomy(p, seed);
   }
 };
 Generated *Phantom::base_, *Phantom::again_, *Phantom::other_, *Phantom::retro_;
@@ -408,7 +408,7 @@ TEST_F(Phantom, GivenAFatThicknessInsteadWhenGeneratedThenTheDistanceIsMeasuredA
   EXPECT_NEAR(s.skin_calyx_mm, 110, 1e-6);
   EXPECT_GT(s.fat_mm, base_->result.fat_mm);
   o.skin_calyx_mm = 40;  // would need negative fat
-  EXPECT_THROW(generate(o), std::runtime_error);
+  EXPECT_THROW(generate(o), FatRangeError);
 }
 
 TEST_F(Phantom, GivenTheRetrorenalVariantWhenLookingBehindTheLowerPoleThenColonLiesBehindItsLateralHalfOnly) {

@@ -151,9 +151,9 @@ const LabelInfo* find_label(std::uint8_t value) {
 
 // ------------------------------------------------------------------------------ parameters
 
-Params jittered(Params p, std::uint64_t seed) {
+Params jittered(Params p, std::uint64_t seed, int draw) {
   if (seed == 0) return p;
-  Rng r(seed);
+  Rng r(seed + 0xd1b54a32d192ed03ull * static_cast<std::uint64_t>(draw));
   p.kidney_center = r.jitter(p.kidney_center, 4);
   for (int a = 0; a < 3; ++a) p.kidney_semi[a] *= r.uniform(0.94, 1.06);
   p.coronal_deg = r.jitter(p.coronal_deg, 4);
@@ -374,7 +374,7 @@ Anatomy::Anatomy(const Params& p) : p_(p) {
   } else {
     double lo = 0, hi = 200;
     if (distance(hi) < p.target_skin_calyx_mm || distance(lo) > p.target_skin_calyx_mm)
-      throw std::runtime_error(format_text("skin-to-calyx %.6g mm: expected a distance reachable with 0 to 200 mm of fat "
+      throw FatRangeError(format_text("skin-to-calyx %.6g mm: expected a distance reachable with 0 to 200 mm of fat "
                                            "(%.4g to %.4g mm)",
                                            p.target_skin_calyx_mm, distance(lo), distance(hi)));
     for (int it = 0; it < 200; ++it) {
@@ -383,11 +383,31 @@ Anatomy::Anatomy(const Params& p) : p_(p) {
     }
     fat_ = 0.5 * (lo + hi);
     if (fat_ < 5 || fat_ > 60)
-      throw std::runtime_error(format_text("skin-to-calyx %.6g mm: needs %.3g mm of fat, expected 5 to 60 mm (spec §5)",
+      throw FatRangeError(format_text("skin-to-calyx %.6g mm: needs %.3g mm of fat, expected 5 to 60 mm (spec §5)",
                                            p.target_skin_calyx_mm, fat_));
   }
   skin_calyx_ = distance(fat_);
   skin_exit_ = lp.cup + skin_calyx_ * lp.axis;
+}
+
+Anatomy make_anatomy(const Params& base, std::uint64_t seed, int* draw) {
+  const auto jitter = [&](int d) {
+    Params p = jittered(Params{}, seed, d);
+    p.retrorenal = base.retrorenal;
+    p.fat_mm = base.fat_mm;
+    p.target_skin_calyx_mm = base.target_skin_calyx_mm;
+    return p;
+  };
+  const int draws = seed == 0 ? 1 : 16;
+  for (int d = 0;; ++d) {
+    try {
+      Anatomy a(jitter(d));
+      if (draw) *draw = d;
+      return a;
+    } catch (const FatRangeError&) {
+      if (d + 1 >= draws) throw;
+    }
+  }
 }
 
 Vec3 Anatomy::kidney_pole(bool upper) const {

@@ -15,6 +15,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -68,7 +69,7 @@ struct Params {
   double ureter_radius = 2.5;
   // calyces
   double calyx_offset_mm = 38, cup_depth_mm = 16, infundibulum_radius = 3.5, cup_radius = 5;
-  double branch_offset_mm = 10;           ///< where the upper/lower infundibula leave the pelvis
+  double branch_offset_mm = 0;           ///< where the upper/lower infundibula leave the pelvis
   double posterior_row_deg = 20, anterior_row_deg = 60;
   // stones
   double stone_lower_diameter = 12, stone_pelvis_diameter = 8;
@@ -104,8 +105,14 @@ struct Params {
   bool retrorenal = false;
 };
 
-/// The nominal parameters jittered by `seed` (0: nominal, unchanged).
-Params jittered(Params p, std::uint64_t seed);
+/// The parameters jittered by `seed` (0: unchanged); `draw` picks another jitter of the same seed.
+Params jittered(Params p, std::uint64_t seed, int draw = 0);
+
+/// A fat thickness the spec's range (5–60 mm) cannot give the asked skin-to-calyx distance.
+class FatRangeError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// A polyline tube (round or elliptic section).
 struct Tube {
@@ -203,5 +210,10 @@ struct TriMesh {
 };
 TriMesh kidney_mesh(const Anatomy& a, int rings = 48, int segments = 96);
 TriMesh tube_mesh(const Tube& t, int segments = 32);
+
+/// The anatomy of `seed` over `base` (retrorenal, fat or skin-to-calyx as set there): jittered,
+/// and for a seed ≠ 0 drawn again (up to 16 times, deterministically) while the solved fat falls
+/// outside 5–60 mm; `draw` says which draw it is. Throws FatRangeError when none fits.
+Anatomy make_anatomy(const Params& base, std::uint64_t seed, int* draw = nullptr);
 
 }  // namespace pcnl::phantom

@@ -203,11 +203,13 @@ anatomy::LabelVolume sample(const Anatomy& a, const anatomy::Grid3& g, int threa
 
 Result generate(const Options& o) {
   using clock = std::chrono::steady_clock;
-  Params p = jittered(Params{}, o.seed);
-  p.retrorenal = o.retrorenal;
-  if (o.fat_mm) p.fat_mm = *o.fat_mm;
-  if (o.skin_calyx_mm) p.target_skin_calyx_mm = *o.skin_calyx_mm;
-  const Anatomy a(p);
+  Params base;
+  base.retrorenal = o.retrorenal;
+  if (o.fat_mm) base.fat_mm = *o.fat_mm;
+  if (o.skin_calyx_mm) base.target_skin_calyx_mm = *o.skin_calyx_mm;
+  int draw = 0;
+  const Anatomy a = make_anatomy(base, o.seed, &draw);
+  const Params& p = a.params();
   const anatomy::Grid3 grid = variant_grid(o);
   const std::string variant = variant_name(o);
 
@@ -288,10 +290,10 @@ Result generate(const Options& o) {
     r.files.push_back(name);
   }
 
-  // The entry patch over the lower pole: the skin exit of the calyx axis, its height kept 60 mm
+  // The entry patch over the lower pole: the skin exit of the calyx axis, its height kept 55 mm
   // inside the box so the 50 mm patch stays in the field of view.
   const Vec3 exit = a.skin_exit();
-  const Vec3 patch = a.skin_point(exit.x(), exit.y(), std::clamp(exit.z(), -60.0, 20.0));
+  const Vec3 patch = a.skin_point(exit.x(), exit.y(), std::clamp(exit.z(), -65.0, 15.0));
   const Vec3 patch_n = a.skin_normal(patch);
   // Fiducials on the skin of the right back, at angles about the body's axis (90° = straight
   // back, 180° = the right side) that keep them inside the field of view, spread over ~150 mm.
@@ -310,7 +312,7 @@ Result generate(const Options& o) {
   const Calyx& lp = a.lower_posterior();
   std::string t = "{\n";
   t += "  \"generator\": \"pcnl-phantom\",\n";
-  t += format_text("  \"seed\": %llu,\n", static_cast<unsigned long long>(o.seed));
+  t += format_text("  \"seed\": %llu,\n  \"jitter_draw\": %d,\n", static_cast<unsigned long long>(o.seed), draw);
   t += "  \"variant\": \"" + variant + "\",\n";
   t += std::string("  \"retrorenal\": ") + (o.retrorenal ? "true" : "false") + ",\n";
   t += "  \"frame\": \"LPS\",\n  \"units\": \"mm\",\n  \"patient_position\": \"prone\",\n";
