@@ -391,6 +391,22 @@ TEST_F(Phantom, GivenTheLowerPosteriorCalyxWhenMarchingAlongItsAxisThenTheSkinIs
   EXPECT_EQ(at(vol(), a.lower_posterior().cup), kStone) << "the 12 mm stone sits in the cup";
 }
 
+TEST_F(Phantom, GivenTheNominalAnatomyWhenSampledThenTheWholeBodyOutlineIsInsideTheFieldOfView) {
+  // Skin clear of the box's posterior (+y) and right (-x) faces: the prone back and the right
+  // flank, where entries and fiducials lie, are in the image (the box cuts the abdomen in front,
+  // y < -80 mm, by design: nothing is planned there).
+  const Grid3& g = vol().grid;
+  std::size_t on_border = 0;
+  each_voxel(vol(), [&](int i, int j, int, std::uint16_t x) {
+    if ((i == 0 || j == g.dims[1] - 1) && (x == kBody || x == kFat)) ++on_border;
+  });
+  EXPECT_EQ(on_border, 0u) << "skin or fat voxels on the box's posterior or right face";
+  // The calyx axis points from the cup at the pelvis centre (the approach rule of spec §3).
+  const Anatomy a = anatomy();
+  const Vec3 to_pelvis = (a.pelvis_center() - a.lower_posterior().cup).normalized();
+  EXPECT_GT(to_pelvis.dot(-a.lower_posterior().axis), std::cos(1e-6));
+}
+
 TEST_F(Phantom, GivenAFatThicknessInsteadWhenGeneratedThenTheDistanceIsMeasuredAndMatchesTheVoxels) {
   Options o;
   o.out = ::testing::TempDir() + "pcnl-phantom-test/fat";
