@@ -62,13 +62,10 @@ void SdfLookup::bind(const Sdf& sdf, int field) {
   sz_ = sy_ * sdf.grid.dims[1];
 }
 
-SdfSample SdfLookup::sample(const Vec3& p) const noexcept {
-  SdfSample s;
-  const Vec3 xi = k_ * p + b_;
+bool SdfLookup::cell(const Vec3& xi, double (&t)[3], double (&c)[8]) const noexcept {
   // NaN fails every comparison: a non-finite point is outside too.
-  if (!(xi[0] >= 0 && xi[0] <= last_[0] && xi[1] >= 0 && xi[1] <= last_[1] && xi[2] >= 0 && xi[2] <= last_[2])) return s;
+  if (!(xi[0] >= 0 && xi[0] <= last_[0] && xi[1] >= 0 && xi[1] <= last_[1] && xi[2] >= 0 && xi[2] <= last_[2])) return false;
   std::int64_t n[3];
-  double t[3];
   for (int a = 0; a < 3; ++a) {
     // ξ ≥ 0 here, so truncation is the floor; ξ = N − 1 uses the last cell with t = 1.
     const std::int64_t top = static_cast<std::int64_t>(last_[a]) - 1;
@@ -76,13 +73,34 @@ SdfSample SdfLookup::sample(const Vec3& p) const noexcept {
     n[a] = fl < top ? fl : top;
     t[a] = xi[a] - double(n[a]);
   }
-  double c[8];
   const std::int64_t at = n[0] + sy_ * n[1] + sz_ * n[2];
   if (f32_ != nullptr) {
     corners(f32_, at, sy_, sz_, c);
   } else {
     corners(i16_, at, sy_, sz_, c);
   }
+  return true;
+}
+
+SdfClearance SdfLookup::clearance_at_index(const Vec3& xi) const noexcept {
+  SdfClearance s;
+  double t[3], c[8];
+  if (!cell(xi, t, c)) return s;
+  const double u = t[0], v = t[1], w = t[2];
+  const double c00 = c[0] + u * (c[1] - c[0]), c10 = c[2] + u * (c[3] - c[2]);
+  const double c01 = c[4] + u * (c[5] - c[4]), c11 = c[6] + u * (c[7] - c[6]);
+  const double c0 = c00 + v * (c10 - c00), c1 = c01 + v * (c11 - c01);
+  const double value = lsb_ * (c0 + w * (c1 - c0));
+  s.c_lo = value - std::sqrt(u * (1 - u) * h2_[0] + v * (1 - v) * h2_[1] + w * (1 - w) * h2_[2]) - half_diagonal_;
+  s.d_nom = value - half_min_;
+  s.inside = true;
+  return s;
+}
+
+SdfSample SdfLookup::sample(const Vec3& p) const noexcept {
+  SdfSample s;
+  double t[3], c[8];
+  if (!cell(k_ * p + b_, t, c)) return s;
   const double u = t[0], v = t[1], w = t[2];
   const double c00 = c[0] + u * (c[1] - c[0]), c10 = c[2] + u * (c[3] - c[2]);
   const double c01 = c[4] + u * (c[5] - c[4]), c11 = c[6] + u * (c[7] - c[6]);

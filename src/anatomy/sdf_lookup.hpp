@@ -34,6 +34,13 @@ struct SdfSample {
   bool inside = false;             ///< on the node hull; otherwise nothing else is set
 };
 
+/// The clearances alone (SdfLookup::clearance): what a sphere trace reads, without the gradient.
+struct SdfClearance {
+  double c_lo = 0.0;   ///< [mm] guaranteed lower bound on dist(x, U)
+  double d_nom = 0.0;  ///< [mm] nominal distance
+  bool inside = false;  ///< on the node hull; otherwise c_lo and d_nom are not set
+};
+
 /// The floor applied to ‖∇I_φ‖ when normalising the gradient (§4.2).
 inline constexpr double kGradientFloor = 0.2;
 /// How far RᵀR may be from I (and det R from 1) for T_base←image to count as rigid.
@@ -50,6 +57,10 @@ class SdfLookup {
   SdfLookup(const Sdf& sdf, int field, const Mat3& rotation, const Vec3& translation_m);
 
   SdfSample sample(const Vec3& p) const noexcept;
+  /// c_lo and d_nom of sample(p), bit-identical, without the gradient (the shaft trace's query).
+  SdfClearance clearance(const Vec3& p) const noexcept { return clearance_at_index(index_of(p)); }
+  /// The same at a continuous index ξ (a trace steps along a line in index space).
+  SdfClearance clearance_at_index(const Vec3& xi) const noexcept;
   /// The continuous index of p (ξ = K p + b).
   Vec3 index_of(const Vec3& p) const noexcept { return k_ * p + b_; }
   const Mat3& k() const { return k_; }
@@ -57,6 +68,8 @@ class SdfLookup {
 
  private:
   void bind(const Sdf& sdf, int field);
+  /// The cell of ξ (false off the node hull) with its fractions t and corner values c.
+  bool cell(const Vec3& xi, double (&t)[3], double (&c)[8]) const noexcept;
   Mat3 k_ = Mat3::Identity();
   Vec3 b_ = Vec3::Zero();
   Mat3 grad_ = Mat3::Identity();  // ∇ in the query frame per mm = grad_ · ∇ξ

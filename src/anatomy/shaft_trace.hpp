@@ -66,8 +66,8 @@ ShaftTrace trace_shaft(const SdfLookup& psi, const Vec3& from, const Vec3& to, c
 /// count < 1 or a null pointer: undecided, no lookup; a non-finite vertex: outside, no lookup.
 ShaftTrace trace_polyline(const SdfLookup& psi, const Vec3* points, int count, const ShaftTraceSettings& s) noexcept;
 
-// The trace itself, on any lookup type with SdfLookup's sample() (the tests count lookups
-// through a wrapper); trace_shaft and trace_polyline are it on SdfLookup.
+// The trace itself, on any lookup type with SdfLookup's index_of() and clearance_at_index()
+// (the tests count lookups through a wrapper); trace_shaft and trace_polyline are it on SdfLookup.
 namespace detail {
 
 // [mm] taken off every free step: the sample positions and L carry rounding of ~1e-12 mm, and a
@@ -76,33 +76,42 @@ inline constexpr double kStepSlack = 1e-9;
 // [mm] the smallest δ_min honoured (a zero or NaN setting would stall the trace until K).
 inline constexpr double kMinStep = 1e-6;
 
-/// The straight segment from → to by arc length s [mm].
+/// The straight segment from → to by arc length s [mm], stepped in index space: ξ is linear
+/// along it, so a sample costs one multiply-add per axis before the lookup (no K·p).
 struct Segment {
-  Vec3 from, dir;  // dir: to − from
-  Vec3 to;
-  double length;   // [mm]
-  Vec3 at(double s) const { return s >= length ? to : Vec3(from + (s / length) * dir); }
+  Vec3 from, dir, to;      // query frame; dir = to − from
+  Vec3 xi_from, dxi, xi_to;  // ξ of from, ξ(to) − ξ(from), ξ of to
+  double length, per_mm;   // [mm], 1 / length
+  template <class Lookup>
+  Segment(const Lookup& psi, const Vec3& a, const Vec3& b, double mm_per_unit)
+      : from(a), dir(b - a), to(b), xi_from(psi.index_of(a)), dxi(psi.index_of(b) - xi_from), xi_to(psi.index_of(b)),
+        length(dir.norm() * mm_per_unit), per_mm(length > 0 ? 1.0 / length : 0.0) {}
+  Vec3 xi(double s) const { return s >= length ? xi_to : Vec3(xi_from + (s * per_mm) * dxi); }
+  Vec3 point(double s) const { return s >= length ? to : Vec3(from + (s * per_mm) * dir); }
 };
 
 /// A polyline by arc length [mm]; s never decreases between calls, so the piece only advances.
+template <class Lookup>
 struct Polyline {
+  const Lookup& psi;
   const Vec3* p;
   int n;
   double mm_per_unit;
   double length = 0;  // [mm]
   int piece = 0;      // current piece p[piece] → p[piece + 1]
   double start = 0;   // [mm] arc position of p[piece]
-  Polyline(const Vec3* points, int count, double unit) : p(points), n(count), mm_per_unit(unit) {
+  Polyline(const Lookup& look, const Vec3* points, int count, double unit) : psi(look), p(points), n(count), mm_per_unit(unit) {
     for (int k = 0; k + 1 < n; ++k) length += piece_length(k);
   }
   double piece_length(int k) const { return (p[k + 1] - p[k]).norm() * mm_per_unit; }
-  Vec3 at(double s) {
+  Vec3 point(double s) {
     if (n == 1 || s >= length) return p[n - 1];
     while (piece + 2 < n && s > start + piece_length(piece)) start += piece_length(piece++);
     const double len = piece_length(piece);
     if (!(len > 0)) return p[piece];
     return p[piece] + (std::fmin(s - start, len) / len) * (p[piece + 1] - p[piece]);
   }
+  Vec3 xi(double s) { return psi.index_of(point(s)); }
 };
 
 template <class Lookup, class Curve>
@@ -113,42 +122,34 @@ ShaftTrace trace(const Lookup& psi, Curve& curve, double length, const ShaftTrac
   const double step_min = st.step_min_mm > kMinStep ? st.step_min_mm : kMinStep;  // NaN → kMinStep
   double s = 0.0, prev = 0.0, gap = 0.0;
   bool forced = false;
+  const auto stop = [&](ShaftVerdict v) {
+    t.verdict = v, t.s_mm = s, t.point = curve.point(s);
+    return t;
+  };
   for (int k = 0; k < k_max; ++k) {
-    const Vec3 p = curve.at(s);
-    const SdfSample smp = psi.sample(p);
+    const SdfClearance smp = psi.clearance_at_index(curve.xi(s));
     ++t.lookups;
-    t.s_mm = s, t.point = p;
     if (!smp.inside) {
-      t.verdict = ShaftVerdict::outside, t.c_lo = 0.0, t.d_nom = 0.0;
-      return t;
+      t.c_lo = 0.0, t.d_nom = 0.0;
+      return stop(ShaftVerdict::outside);
     }
     const double l = smp.c_lo;
     t.c_lo = l, t.d_nom = smp.d_nom, t.min_c_lo = std::fmin(t.min_c_lo, l);
-    if (!(l >= r)) {  // NaN r or L: not clear either
-      t.verdict = smp.d_nom < r ? ShaftVerdict::violated : ShaftVerdict::tight;
-      return t;
-    }
-    if (forced && !(0.5 * (prev + l - gap) >= r)) {  // the arc between the two samples is not certified
-      t.verdict = ShaftVerdict::tight;
-      return t;
-    }
-    if (s >= length) {
-      t.verdict = ShaftVerdict::clear;
-      return t;
-    }
+    if (!(l >= r)) return stop(smp.d_nom < r ? ShaftVerdict::violated : ShaftVerdict::tight);  // NaN: not clear either
+    if (forced && !(0.5 * (prev + l - gap) >= r)) return stop(ShaftVerdict::tight);  // the arc between is not certified
+    if (s >= length) return stop(ShaftVerdict::clear);
     double step = l - r - kStepSlack;
     forced = step < step_min;
     if (forced) step = step_min;
     const double next = std::fmin(s + step, length);
     gap = next - s, prev = l, s = next;
   }
-  t.verdict = ShaftVerdict::undecided;
-  return t;
+  return stop(ShaftVerdict::undecided);
 }
 
 template <class Lookup>
 ShaftTrace trace_segment(const Lookup& psi, const Vec3& from, const Vec3& to, const ShaftTraceSettings& s) noexcept {
-  Segment seg{from, to - from, to, (to - from).norm() * s.mm_per_unit};
+  Segment seg(psi, from, to, s.mm_per_unit);
   if (!std::isfinite(seg.length)) {  // a non-finite end (or unit): nothing on it can be decided
     ShaftTrace t;
     t.verdict = ShaftVerdict::outside;
@@ -160,7 +161,7 @@ ShaftTrace trace_segment(const Lookup& psi, const Vec3& from, const Vec3& to, co
 template <class Lookup>
 ShaftTrace trace_polyline(const Lookup& psi, const Vec3* points, int count, const ShaftTraceSettings& s) noexcept {
   if (points == nullptr || count < 1) return {};
-  Polyline line(points, count, s.mm_per_unit);
+  Polyline<Lookup> line(psi, points, count, s.mm_per_unit);
   if (!std::isfinite(line.length)) {  // a non-finite vertex (or unit): nothing on it can be decided
     ShaftTrace t;
     t.verdict = ShaftVerdict::outside;

@@ -48,8 +48,28 @@ ShaftTraceSettings settings(const World& w, double r, int k = kMaxShaftLookups) 
 struct Counting {
   const SdfLookup& look;
   mutable int n = 0;
-  SdfSample sample(const Vec3& p) const noexcept { return ++n, look.sample(p); }
+  Vec3 index_of(const Vec3& p) const noexcept { return look.index_of(p); }
+  SdfClearance clearance_at_index(const Vec3& xi) const noexcept { return ++n, look.clearance_at_index(xi); }
 };
+
+TEST(ShaftTrace, GivenRandomPointsWhenTheClearanceAloneIsLookedUpThenItIsBitIdenticalToTheFullSample) {
+  for (const World* w : {&iso(), &oblique()}) {
+    for (int f = 0; f < 3; ++f) {
+      const SdfLookup look(w->sdf, f);
+      std::mt19937_64 rng(29);
+      std::uniform_real_distribution<double> u(-1.0, 48.0);
+      for (int n = 0; n < 20000; ++n) {
+        const Vec3 x = w->at(u(rng), u(rng), u(rng));
+        const SdfSample s = look.sample(x);
+        const SdfClearance c = look.clearance(x);
+        ASSERT_EQ(s.inside, c.inside);
+        if (!s.inside) continue;
+        ASSERT_EQ(s.c_lo, c.c_lo);
+        ASSERT_EQ(s.d_nom, c.d_nom);
+      }
+    }
+  }
+}
 
 TEST(ShaftTrace, GivenASegmentFarFromEveryObstacleWhenTracedThenClearAndTheTrueClearanceIsAtLeastR) {
   const World& w = iso();
