@@ -83,9 +83,9 @@ class Phantom : public ::testing::Test {
 
   static const LabelVolume& vol() { return base_->result.labels; }
   static Anatomy anatomy(std::uint64_t seed = 0, bool retrorenal = false) {
-    Params p = jittered(Params{}, seed);
+    Params p;
     p.retrorenal = retrorenal;
-    return Anatomy(p);
+    return make_anatomy(p, seed);
   }
 };
 Generated *Phantom::base_, *Phantom::again_, *Phantom::other_, *Phantom::retro_;
@@ -147,6 +147,29 @@ TEST_F(Phantom, GivenAnotherSeedWhenGeneratedThenTheAnatomyAndItsFilesDiffer) {
   // Still the spec's skin-to-calyx distance: the fat is solved per anatomy.
   EXPECT_NEAR(other_->result.skin_calyx_mm, 95.0, 1e-6);
   EXPECT_NE(other_->result.fat_mm, base_->result.fat_mm);
+}
+
+TEST_F(Phantom, GivenTwelveSeedsWhenSampledThenEachHasThreeSeparateStonesEveryLabelAndAPlausibleFat) {
+  Options o;
+  o.variant = Variant::custom;
+  o.voxel_mm = kH;
+  const Grid3 g = variant_grid(o);
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    SCOPED_TRACE(seed);
+    const Anatomy a = anatomy(seed);
+    EXPECT_GE(a.fat_mm(), 5);
+    EXPECT_LE(a.fat_mm(), 60);
+    EXPECT_NEAR(a.skin_calyx_mm(), 95, 1e-6);
+    const LabelVolume v = sample(a, g, 2, {});
+    std::vector<std::int32_t> rank;
+    const std::vector<Component> stones = components(v, kStone, rank);
+    ASSERT_EQ(stones.size(), 3u);
+    // Largest first: the lower posterior calyx's stone, then the branched one, then the pelvis's.
+    EXPECT_LE((stones[0].centroid - a.stone_lower().c).norm(), 0.5 * kH);
+    EXPECT_LE((stones[2].centroid - a.stone_pelvis().c).norm(), 0.5 * kH);
+    std::set<std::uint16_t> present(v.values.begin(), v.values.end());
+    for (const LabelInfo& l : label_table()) EXPECT_TRUE(present.count(l.value)) << l.segment;
+  }
 }
 
 // ------------------------------------------------------------------------------ readers
@@ -368,6 +391,22 @@ TEST_F(Phantom, GivenTheLowerPosteriorCalyxWhenMarchingAlongItsAxisThenTheSkinIs
   EXPECT_EQ(at(vol(), a.lower_posterior().cup), kStone) << "the 12 mm stone sits in the cup";
 }
 
+TEST_F(Phantom, GivenTheNominalAnatomyWhenSampledThenTheWholeBodyOutlineIsInsideTheFieldOfView) {
+  // Skin clear of the box's posterior (+y) and right (-x) faces: the prone back and the right
+  // flank, where entries and fiducials lie, are in the image (the box cuts the abdomen in front,
+  // y < -80 mm, by design: nothing is planned there).
+  const Grid3& g = vol().grid;
+  std::size_t on_border = 0;
+  each_voxel(vol(), [&](int i, int j, int, std::uint16_t x) {
+    if ((i == 0 || j == g.dims[1] - 1) && (x == kBody || x == kFat)) ++on_border;
+  });
+  EXPECT_EQ(on_border, 0u) << "skin or fat voxels on the box's posterior or right face";
+  // The calyx axis points from the cup at the pelvis centre (the approach rule of spec §3).
+  const Anatomy a = anatomy();
+  const Vec3 to_pelvis = (a.pelvis_center() - a.lower_posterior().cup).normalized();
+  EXPECT_GT(to_pelvis.dot(-a.lower_posterior().axis), std::cos(1e-6));
+}
+
 TEST_F(Phantom, GivenAFatThicknessInsteadWhenGeneratedThenTheDistanceIsMeasuredAndMatchesTheVoxels) {
   Options o;
   o.out = ::testing::TempDir() + "pcnl-phantom-test/fat";
@@ -385,7 +424,7 @@ TEST_F(Phantom, GivenAFatThicknessInsteadWhenGeneratedThenTheDistanceIsMeasuredA
   EXPECT_NEAR(s.skin_calyx_mm, 110, 1e-6);
   EXPECT_GT(s.fat_mm, base_->result.fat_mm);
   o.skin_calyx_mm = 40;  // would need negative fat
-  EXPECT_THROW(generate(o), std::runtime_error);
+  EXPECT_THROW(generate(o), FatRangeError);
 }
 
 TEST_F(Phantom, GivenTheRetrorenalVariantWhenLookingBehindTheLowerPoleThenColonLiesBehindItsLateralHalfOnly) {

@@ -78,16 +78,22 @@ struct Stats {
   Vec3 sum = Vec3::Zero();
 };
 
-/// Stone components (26-connectivity), largest first: voxel count, centroid.
-struct Component {
-  std::size_t voxels = 0;
-  Vec3 centroid = Vec3::Zero();
-  std::size_t seed = 0;  // one voxel of it
-  std::int32_t id = 0;   // order found
-};
+std::vector<anatomy::Segment> segments(bool layered) {
+  std::vector<anatomy::Segment> out;
+  for (const LabelInfo& l : label_table()) {
+    anatomy::Segment s;
+    s.name = l.segment;
+    s.id = format_text("Segment_%u", static_cast<unsigned>(l.value));
+    s.label_value = l.value;
+    s.layer = layered && l.value == kStone ? 1 : 0;
+    s.color = l.color;
+    s.tags = format_text("pcnl_label:%u|pcnl_class:%s", static_cast<unsigned>(l.value), anatomy::name(l.tissue));
+    out.push_back(s);
+  }
+  return out;
+}
 
-/// Components of `value` (26-connectivity), largest first; mark[n] = the rank of voxel n's
-/// component, −1 elsewhere.
+}  // namespace
 
 std::vector<Component> components(const anatomy::LabelVolume& v, std::uint16_t value, std::vector<std::int32_t>& mark) {
   const auto& d = v.grid.dims;
@@ -132,23 +138,6 @@ std::vector<Component> components(const anatomy::LabelVolume& v, std::uint16_t v
     if (m >= 0) m = rank[static_cast<std::size_t>(m)];
   return out;
 }
-
-std::vector<anatomy::Segment> segments(bool layered) {
-  std::vector<anatomy::Segment> out;
-  for (const LabelInfo& l : label_table()) {
-    anatomy::Segment s;
-    s.name = l.segment;
-    s.id = format_text("Segment_%u", static_cast<unsigned>(l.value));
-    s.label_value = l.value;
-    s.layer = layered && l.value == kStone ? 1 : 0;
-    s.color = l.color;
-    s.tags = format_text("pcnl_label:%u|pcnl_class:%s", static_cast<unsigned>(l.value), anatomy::name(l.tissue));
-    out.push_back(s);
-  }
-  return out;
-}
-
-}  // namespace
 
 std::string variant_name(const Options& o) {
   switch (o.variant) {
@@ -214,11 +203,13 @@ anatomy::LabelVolume sample(const Anatomy& a, const anatomy::Grid3& g, int threa
 
 Result generate(const Options& o) {
   using clock = std::chrono::steady_clock;
-  Params p = jittered(Params{}, o.seed);
-  p.retrorenal = o.retrorenal;
-  if (o.fat_mm) p.fat_mm = *o.fat_mm;
-  if (o.skin_calyx_mm) p.target_skin_calyx_mm = *o.skin_calyx_mm;
-  const Anatomy a(p);
+  Params base;
+  base.retrorenal = o.retrorenal;
+  if (o.fat_mm) base.fat_mm = *o.fat_mm;
+  if (o.skin_calyx_mm) base.target_skin_calyx_mm = *o.skin_calyx_mm;
+  int draw = 0;
+  const Anatomy a = make_anatomy(base, o.seed, &draw);
+  const Params& p = a.params();
   const anatomy::Grid3 grid = variant_grid(o);
   const std::string variant = variant_name(o);
 
@@ -299,10 +290,10 @@ Result generate(const Options& o) {
     r.files.push_back(name);
   }
 
-  // The entry patch over the lower pole: the skin exit of the calyx axis, its height kept 60 mm
+  // The entry patch over the lower pole: the skin exit of the calyx axis, its height kept 55 mm
   // inside the box so the 50 mm patch stays in the field of view.
   const Vec3 exit = a.skin_exit();
-  const Vec3 patch = a.skin_point(exit.x(), exit.y(), std::clamp(exit.z(), -60.0, 20.0));
+  const Vec3 patch = a.skin_point(exit.x(), exit.y(), std::clamp(exit.z(), -65.0, 15.0));
   const Vec3 patch_n = a.skin_normal(patch);
   // Fiducials on the skin of the right back, at angles about the body's axis (90° = straight
   // back, 180° = the right side) that keep them inside the field of view, spread over ~150 mm.
@@ -321,7 +312,7 @@ Result generate(const Options& o) {
   const Calyx& lp = a.lower_posterior();
   std::string t = "{\n";
   t += "  \"generator\": \"pcnl-phantom\",\n";
-  t += format_text("  \"seed\": %llu,\n", static_cast<unsigned long long>(o.seed));
+  t += format_text("  \"seed\": %llu,\n  \"jitter_draw\": %d,\n", static_cast<unsigned long long>(o.seed), draw);
   t += "  \"variant\": \"" + variant + "\",\n";
   t += std::string("  \"retrorenal\": ") + (o.retrorenal ? "true" : "false") + ",\n";
   t += "  \"frame\": \"LPS\",\n  \"units\": \"mm\",\n  \"patient_position\": \"prone\",\n";
@@ -419,7 +410,8 @@ Result generate(const Options& o) {
   t += "    \"renal_artery\": {\"radius_mm\": " + g(p.artery_radius) + ", \"points_mm\": " + points_json(a.artery().points) + "},\n";
   t += "    \"renal_vein\": {\"radius_mm\": " + g(p.vein_radius) + ", \"points_mm\": " + points_json(a.vein().points) + "},\n";
   t += "    \"lung\": {\"thorax_wall_mm\": " + g(p.thorax_wall_mm) + ", \"medial_x_mm\": " + g(p.lung_medial_x) +
-       ", \"dome\": \"z >= top - ((x - cx)^2 + (y - cy)^2) / k\", \"dome_top_z_mm\": " + g(p.dome_top_z) +
+       ", \"dome\": \"z >= max(floor, top - ((x - cx)^2 + (y - cy)^2) / k)\", \"dome_top_z_mm\": " + g(p.dome_top_z) +
+       ", \"floor_z_mm\": " + g(p.lung_floor_z) +
        ", \"dome_center_xy_mm\": [" + g(p.dome_center_x) + ", " + g(p.dome_center_y) + "], \"dome_k_mm\": " +
        g(p.dome_curvature_mm) + "},\n";
   t += "    \"pleural_recess\": {\"wedge_mm\": " + g(p.recess_mm) + ", \"down_to_z_mm\": " + g(p.rib12_level_z) + "}\n";
