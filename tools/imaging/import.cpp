@@ -144,8 +144,8 @@ void plausibility(const std::vector<StructureReport>& rep, std::vector<std::stri
   if (!bowel) warnings.emplace_back("no bowel structure: a retrorenal colon cannot be excluded");
 }
 
-/// The entry structure filled: its voxels and every voxel not reachable from the grid's faces
-/// through non-entry voxels (6-connected) — the organs a plain labelmap cuts out of the body label
+/// A set filled: its voxels and every voxel not reachable from the grid's faces through voxels
+/// outside it (6-connected) — the organs a plain labelmap cuts out of the body label
 /// are inside the patient, so the entry field's zero set is the outer skin only.
 std::vector<std::uint8_t> filled(const Inputs& in, const detail::Planes& planes) {
   const Grid3& g = in.grid;
@@ -310,7 +310,12 @@ ImportResult import_anatomy(const LabelTable& t, const ImportOptions& o) {
       d.phi.assign(sdf.grid.voxels(), t.imaging.clamp_mm);
     } else {
       const detail::Planes planes = detail::planes_for(in, p.members);
-      const std::vector<std::uint8_t> full = p.role == FieldRole::entry ? filled(in, planes) : std::vector<std::uint8_t>();
+      // The entry field: every labelled voxel (a skin label is often a shell open at the grid's
+      // top and bottom faces, the trunk running through them), its holes filled.
+      std::vector<int> every(t.structures.size());
+      for (std::size_t i = 0; i < every.size(); ++i) every[i] = static_cast<int>(i);
+      const std::vector<std::uint8_t> full =
+          p.role == FieldRole::entry ? filled(in, detail::planes_for(in, every)) : std::vector<std::uint8_t>();
       for (int k = 0; k < gsize[2]; ++k)
         for (int j = 0; j < gsize[1]; ++j)
           for (int i = 0; i < gsize[0]; ++i) {
