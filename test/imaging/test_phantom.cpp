@@ -158,7 +158,7 @@ TEST_F(Phantom, GivenTwelveSeedsWhenSampledThenEachHasThreeSeparateStonesEveryLa
     SCOPED_TRACE(seed);
     const Anatomy a = anatomy(seed);
     EXPECT_GE(a.fat_mm(), 5);
-    EXPECT_LE(a.fat_mm(), 60);
+    EXPECT_LE(a.fat_mm(), a.box_fat_limit()) << "the back's skin inside the field of view";
     EXPECT_NEAR(a.skin_calyx_mm(), 95, 1e-6);
     const LabelVolume v = sample(a, g, 2, {});
     std::vector<std::int32_t> rank;
@@ -401,6 +401,8 @@ TEST_F(Phantom, GivenTheNominalAnatomyWhenSampledThenTheWholeBodyOutlineIsInside
     if ((i == 0 || j == g.dims[1] - 1) && (x == kBody || x == kFat)) ++on_border;
   });
   EXPECT_EQ(on_border, 0u) << "skin or fat voxels on the box's posterior or right face";
+  EXPECT_TRUE(base_->result.skin_inside_box);
+  EXPECT_NE(bytes_of(base_->dir + "/truth.json").find("\"skin_inside_box\": true"), std::string::npos);
   // The calyx axis points from the cup at the pelvis centre (the approach rule of spec §3).
   const Anatomy a = anatomy();
   const Vec3 to_pelvis = (a.pelvis_center() - a.lower_posterior().cup).normalized();

@@ -399,15 +399,27 @@ Anatomy make_anatomy(const Params& base, std::uint64_t seed, int* draw) {
     return p;
   };
   const int draws = seed == 0 ? 1 : 16;
-  for (int d = 0;; ++d) {
+  std::optional<Anatomy> first;
+  int first_draw = 0;
+  for (int d = 0; d < draws; ++d) {
     try {
       Anatomy a(jitter(d));
-      if (draw) *draw = d;
-      return a;
+      if (seed == 0 || base.fat_mm || a.fat_mm() <= a.box_fat_limit()) {
+        if (draw) *draw = d;
+        return a;
+      }
+      if (!first) first = a, first_draw = d;
     } catch (const FatRangeError&) {
-      if (d + 1 >= draws) throw;
+      if (d + 1 >= draws && !first) throw;
     }
   }
+  if (draw) *draw = first_draw;
+  return *first;
+}
+
+double Anatomy::box_fat_limit() const {
+  return std::min(p_.body_center.x() - p_.muscle_semi_x - kBoxLo.x(), kBoxHi.y() - p_.body_center.y() - p_.muscle_semi_y) -
+         p_.skin_mm - 1.0;
 }
 
 Vec3 Anatomy::kidney_pole(bool upper) const {

@@ -29,6 +29,10 @@ namespace pcnl::phantom {
 using anatomy::Mat3;
 using anatomy::Vec3;
 
+/// The box every variant's grid covers (spec §5): x ∈ [−170, 30], y ∈ [−80, 120], z ∈ [−120, 80] mm.
+inline const Vec3 kBoxLo{-170, -80, -120};
+inline const Vec3 kBoxHi{30, 120, 80};
+
 /// One row of the label table (§5): value, Slicer segment name, scenario structure name, class,
 /// the role when it differs from the class default, and the plot colour.
 struct LabelInfo {
@@ -145,6 +149,9 @@ class Anatomy {
   std::uint8_t label(const Vec3& p, std::uint8_t* without_stone = nullptr) const;
 
   const Params& params() const { return p_; }
+  /// The largest fat that keeps the skin of the back (+y) and the right flank (−x) a millimetre
+  /// inside the box.
+  double box_fat_limit() const;
   double fat_mm() const { return fat_; }
   /// Skin-to-calyx distance along the lower posterior calyx's axis for this fat [mm].
   double skin_calyx_mm() const { return skin_calyx_; }
@@ -213,7 +220,9 @@ TriMesh tube_mesh(const Tube& t, int segments = 32);
 
 /// The anatomy of `seed` over `base` (retrorenal, fat or skin-to-calyx as set there): jittered,
 /// and for a seed ≠ 0 drawn again (up to 16 times, deterministically) while the solved fat falls
-/// outside 5–60 mm; `draw` says which draw it is. Throws FatRangeError when none fits.
+/// outside 5–60 mm or puts the skin of the back or the right flank outside the box (the first
+/// draw within 5–60 mm if none fits the box); `draw` says which draw it is. Throws
+/// FatRangeError when no draw is within 5–60 mm.
 Anatomy make_anatomy(const Params& base, std::uint64_t seed, int* draw = nullptr);
 
 }  // namespace pcnl::phantom

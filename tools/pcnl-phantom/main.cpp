@@ -143,6 +143,10 @@ int main(int argc, char** argv) {
     const phantom::Result r = phantom::generate(o);
     std::printf("  skin-to-calyx %.3f mm along the lower posterior calyx's axis, fat %.3f mm%s\n", r.skin_calyx_mm, r.fat_mm,
                 o.fat_mm ? " (given)" : " (solved)");
+    if (!r.skin_inside_box)
+      std::printf("  note: with %.3f mm of fat the skin of the back and the right flank lie outside the %g x %g x %g mm "
+                  "box (the field of view)\n",
+                  r.fat_mm, 200.0, 200.0, 200.0);
     std::printf("  sampled in %.2f s, files in %.2f s\n", r.sample_seconds, r.write_seconds);
     for (const std::string& f : r.files) {
       const auto p = std::filesystem::path(o.out) / f;

@@ -152,7 +152,7 @@ std::string variant_name(const Options& o) {
 
 anatomy::Grid3 variant_grid(const Options& o) {
   // The box x ∈ [−170, 30], y ∈ [−80, 120], z ∈ [−120, 80] mm (LPS), first centre half a voxel in.
-  const Vec3 lo(-170, -80, -120), size(200, 200, 200);
+  const Vec3 lo = kBoxLo, size = kBoxHi - kBoxLo;
   anatomy::Grid3 g;
   Vec3 h(0.8, 0.8, 0.8);
   if (o.variant == Variant::mm1) h = Vec3(1, 1, 1);
@@ -220,6 +220,7 @@ Result generate(const Options& o) {
 
   Result r;
   r.fat_mm = a.fat_mm();
+  r.skin_inside_box = a.fat_mm() <= a.box_fat_limit();
   r.skin_calyx_mm = a.skin_calyx_mm();
   const auto t0 = clock::now();
   std::vector<std::uint16_t> under;
@@ -322,6 +323,7 @@ Result generate(const Options& o) {
   t += "  \"target_skin_calyx_mm\": " + g(p.target_skin_calyx_mm) + ",\n";
   t += "  \"skin_calyx_mm\": " + g(a.skin_calyx_mm()) + ",\n";
   t += "  \"fat_mm\": " + g(a.fat_mm()) + ",\n";
+  t += std::string("  \"skin_inside_box\": ") + (a.fat_mm() <= a.box_fat_limit() ? "true" : "false") + ",\n";
   t += std::string("  \"fat_solved\": ") + (p.fat_mm ? "false" : "true") + ",\n";
   t += "  \"lower_posterior_calyx\": {\"infundibulum_start_mm\": " + vec_json(lp.start) + ", \"cup_center_mm\": " +
        vec_json(lp.cup) + ", \"cup_radius_mm\": " + g(lp.cup_radius) + ", \"axis\": " + vec_json(lp.axis) +

@@ -39,6 +39,7 @@ struct Result {
   anatomy::LabelVolume labels;          ///< plain labelmap (values of the table)
   std::vector<std::string> files;       ///< written, in order
   double fat_mm = 0, skin_calyx_mm = 0;
+  bool skin_inside_box = true;          ///< the back's and right flank's skin inside the box
   double sample_seconds = 0, write_seconds = 0;
 };
 
