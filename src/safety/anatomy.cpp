@@ -72,6 +72,11 @@ void bounding_sphere(const ConvexRegion& r, kin::Vec3& center, double& radius) n
 bool under_skin(const Anatomy& a, const kin::Vec3& tip) noexcept { return (tip - a.skin_point).dot(a.skin_normal) < 0.0; }
 
 AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing) noexcept {
+  const AnatomyHit h = check_convex(a, entry, tip, withdrawing);
+  return h.zone >= 0 ? h : check_imaged(a, entry, tip, withdrawing);
+}
+
+AnatomyHit check_convex(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing) noexcept {
   ConvexRegion shaft;
   shaft.shape = Shape::capsule;
   shaft.p0 = entry, shaft.p1 = tip, shaft.radius = a.tool_radius;
@@ -95,14 +100,15 @@ AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Ve
     hit.margin = margin;
     return hit;
   }
-  return check_imaged(a, entry, tip, withdrawing);
+  return {};
 }
 
-AnatomyHit check_imaged(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing) noexcept {
+AnatomyHit check_imaged(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing,
+                        double widen) noexcept {
   const ImagedAnatomy& im = a.imaged;
   if (!im.set()) return {};
   anatomy::ShaftTraceSettings st;
-  st.radius_mm = 1e3 * a.tool_radius - (withdrawing ? im.withdraw_relief_mm : 0.0);
+  st.radius_mm = 1e3 * (a.tool_radius + widen) - (withdrawing ? im.withdraw_relief_mm : 0.0);
   st.step_min_mm = im.step_min_mm;
   st.mm_per_unit = 1e3;  // the base frame is in metres
   st.max_lookups = im.max_lookups;

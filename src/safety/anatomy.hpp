@@ -142,8 +142,20 @@ struct AnatomyHit {
 /// undecided for undecided and outside). Bounded, no allocation.
 AnatomyHit check_anatomy(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing = false) noexcept;
 
-/// ψ alone along the shaft from `entry` to `tip` (traced from the tip), as check_anatomy does it;
-/// zone −1 when clear or when the imaged anatomy is not set.
-AnatomyHit check_imaged(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing = false) noexcept;
+/// The convex zones alone (check_anatomy without ψ).
+AnatomyHit check_convex(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing = false) noexcept;
+
+/// ψ alone along the shaft from `entry` to `tip` (traced from the tip), as check_anatomy does it,
+/// with the required clearance widened by `widen` [m] (see kFusedTipGap); zone −1 when clear or
+/// when the imaged anatomy is not set.
+AnatomyHit check_imaged(const Anatomy& a, const kin::Vec3& entry, const kin::Vec3& tip, bool withdrawing = false,
+                        double widen = 0.0) noexcept;
+
+/// [m] Up to this distance between the measured and the target tip, one ψ trace decides both
+/// shafts of a tick (they share the entry): the target's, with r widened by that distance —
+/// every point of the measured shaft lies within it of the target shaft's point at the same
+/// fraction, and the clearance less margin is 1-Lipschitz. It trips at most this much early;
+/// farther apart (a tracking fault) each shaft is traced alone.
+inline constexpr double kFusedTipGap = 0.2e-3;
 
 }  // namespace pcnl::safety

@@ -79,8 +79,10 @@ class Checker {
       if (s_.has_target) workspace(s_.tip_target);
     }
     if (armed(Interlock::forbidden_region)) {
-      forbidden(s_.tip_measured);
-      if (s_.has_target) forbidden(s_.tip_target);
+      const bool fused = can_fuse_imaged();
+      forbidden(s_.tip_measured, fused);
+      if (s_.has_target) forbidden(s_.tip_target, fused);
+      if (fused) fused_imaged();  // after the convex findings: the first one is kept
     }
     if (armed(Interlock::force_clamp)) {
       const double f = s_.guidance_force.norm();
@@ -119,7 +121,20 @@ class Checker {
       if (p[k] > lim_.workspace_max[k]) return trip(Interlock::workspace_box, p[k], lim_.workspace_max[k], k);
     }
   }
-  void forbidden(const kin::Vec3& p) {
+  // One ψ trace for both tips when both are under the skin and close (safety::kFusedTipGap): the
+  // target's shaft with r widened by their distance. Not clear: it trips, at most that gap early.
+  bool can_fuse_imaged() const {
+    if (!anatomy_ || !anatomy_->imaged.set() || !s_.has_target) return false;
+    return (s_.tip_measured - s_.tip_target).norm() <= kFusedTipGap && under_skin(*anatomy_, s_.tip_measured) &&
+           under_skin(*anatomy_, s_.tip_target);
+  }
+  void fused_imaged() {
+    const kin::Vec3& t = s_.tip_target;
+    const AnatomyHit a = check_imaged(*anatomy_, shaft_from(t), t, s_.withdrawing, (s_.tip_measured - t).norm());
+    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, a.trip_index());
+  }
+  kin::Vec3 shaft_from(const kin::Vec3& p) const { return s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p; }
+  void forbidden(const kin::Vec3& p, bool imaged_done) {
     for (int r = 0; r < lim_.region_count; ++r) {
       const RegionHit h = query(lim_.regions[r], p, lim_.region_query);
       if (h != RegionHit::outside) {
@@ -127,7 +142,8 @@ class Checker {
       }
     }
     if (!anatomy_ || !under_skin(*anatomy_, p)) return;
-    const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p, s_.withdrawing);
+    AnatomyHit a = check_convex(*anatomy_, shaft_from(p), p, s_.withdrawing);
+    if (a.zone < 0 && !imaged_done) a = check_imaged(*anatomy_, shaft_from(p), p, s_.withdrawing);
     if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, a.trip_index());
   }
 

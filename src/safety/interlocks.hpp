@@ -79,7 +79,8 @@ struct Evaluation {
 /// index is then kAnatomyIndexBase + the zone, its value the tip's clearance [m], its limit the
 /// zone's margin; for the imaged anatomy (ψ) imaged_trip_index(verdict, class), its value the
 /// guaranteed clearance beyond the margins where the trace stopped [m], its limit the required
-/// one (the tool's radius; less m_min while withdrawing).
+/// one (the tool's radius; less m_min while withdrawing). ψ is traced once for both tips when
+/// they are within kFusedTipGap (src/safety/anatomy.hpp), after the convex findings.
 Evaluation evaluate(const Snapshot& s, const SafetyLimits& lim, const kin::JointLimits& joints, InterlockMask armed,
                     const Anatomy* anatomy = nullptr) noexcept;
 

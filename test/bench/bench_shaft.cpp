@@ -5,7 +5,8 @@
 //     three obstacle classes near a straight access route (a rib, the colon, the pelvis), queried
 //     in the base frame through a rigid T_base←image: the shaft from the entry to tips along the
 //     route (2000 positions, as the insertion's ticks), the tip alone, and one tick's whole
-//     forbidden_region evaluation (measured and target tip);
+//     forbidden_region evaluation (measured and target tip: one fused trace) beside the same
+//     without an anatomy;
 //   - the worst case: K = 64 lookups used up (a 100 mm shaft at a steady 0.25–0.65 mm above r
 //     on a 256³ int16 field), every lookup a step of at most δ_min;
 //   - the convex check_anatomy (shaft and tip) on the phantom scenario's zones, the same kind of
@@ -107,8 +108,9 @@ BENCHMARK(BM_ShaftPsiRoute);
 void BM_ShaftPsiTip(benchmark::State& state) { shaft_on_roi(state, false); }
 BENCHMARK(BM_ShaftPsiTip);
 
-/// One tick's forbidden_region evaluation with only ψ (measured and target tip, shaft on).
-void BM_ShaftPsiTickEvaluate(benchmark::State& state) {
+/// One tick's forbidden_region evaluation (safety.toml's regions, and with `psi` the ψ guard:
+/// measured and target tip 45 µm apart, shaft on — one fused trace).
+void tick_evaluate(benchmark::State& state, bool psi) {
   const Roi& r = roi();
   plan::Scenario s;
   s.tool.radius = 1e-3;
@@ -132,14 +134,18 @@ void BM_ShaftPsiTickEvaluate(benchmark::State& state) {
   int trips = 0;
   for (auto _ : state) {
     const safety::Evaluation e = safety::evaluate(snaps[k++ % snaps.size()], lim, joints,
-                                                  safety::bit(safety::Interlock::forbidden_region), &a);
+                                                  safety::bit(safety::Interlock::forbidden_region), psi ? &a : nullptr);
     trips += e.trips(safety::Interlock::forbidden_region) ? 1 : 0;
     benchmark::DoNotOptimize(e);
   }
   state.counters["tripped"] = benchmark::Counter(trips / static_cast<double>(state.iterations()));
-  state.SetLabel("2 traces (measured + target tip), budget <= 2 us per tick");
+  state.SetLabel(psi ? "with psi (the difference to the next row is the imaged check), budget <= 2 us per tick"
+                     : "without an anatomy");
 }
+void BM_ShaftPsiTickEvaluate(benchmark::State& state) { tick_evaluate(state, true); }
 BENCHMARK(BM_ShaftPsiTickEvaluate);
+void BM_ShaftNoAnatomyTickEvaluate(benchmark::State& state) { tick_evaluate(state, false); }
+BENCHMARK(BM_ShaftNoAnatomyTickEvaluate);
 
 /// The worst case: a 100 mm shaft whose every step is at most δ_min, K = 64 used up.
 void BM_ShaftPsiWorstCaseK64(benchmark::State& state) {

@@ -244,6 +244,44 @@ TEST(AnatomyImaged, GivenRandomToolPositionsWhenAWithdrawalIsNotTrippedThenNoCla
   EXPECT_GT(tripped, 100);
 }
 
+// One trace decides both tips of a tick when they are within kFusedTipGap: sound by brute force.
+TEST(AnatomyImaged, GivenMeasuredAndTargetTipsCloseTogetherWhenNothingTripsThenBothShaftsAreClearByBruteForce) {
+  const Registered& reg = turned();
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int passed = 0, tripped = 0;
+  for (int n = 0; n < 1500; ++n) {
+    const Vec3 g(18 + 14 * u(rng), 6 + 28 * u(rng), 6 + 24 * u(rng));           // tips about the bone box
+    const Vec3 off = 0.2 / 0.8 * Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);  // ≤ 0.17 mm in index units
+    const Vec3 e(g[0], 2.0, g[2]);
+    Snapshot s = at(reg.at(g[0], g[1], g[2]), true, reg.at(e[0], e[1], e[2]));
+    s.tip_target = reg.at(g[0] + off[0], g[1] + off[1], g[2] + off[2]);
+    ASSERT_LE((s.tip_target - s.tip_measured).norm(), kFusedTipGap);
+    if (eval(s, reg.a).trips(Interlock::forbidden_region)) {
+      ++tripped;
+      continue;
+    }
+    ++passed;
+    for (const Vec3& tip : {g, Vec3(g + off)}) {
+      const Vec3 a = world().at(e[0], e[1], e[2]), b = world().at(tip[0], tip[1], tip[2]);
+      const int steps = static_cast<int>((b - a).norm() / 0.25) + 1;
+      for (int k = 0; k <= steps; ++k)
+        ASSERT_GE(world().truth(a + (static_cast<double>(k) / steps) * (b - a)), 1e3 * kToolRadius) << n << " at " << k;
+    }
+  }
+  EXPECT_GT(passed, 100);
+  EXPECT_GT(tripped, 100);
+}
+
+TEST(AnatomyImaged, GivenATargetTipFarFromTheMeasuredOneWhenOnlyTheMeasuredIsInTheMarginThenItTrips) {
+  const Registered& reg = turned();
+  Snapshot s = at(reg.at(28.6, 20, 18));   // within the bone's margin
+  s.tip_target = reg.at(40, 20, 18);       // 9 mm away, clear: no fused trace
+  EXPECT_TRUE(eval(s, reg.a).trips(Interlock::forbidden_region));
+  s.tip_measured = reg.at(40, 20, 18), s.tip_target = reg.at(28.6, 20, 18);
+  EXPECT_TRUE(eval(s, reg.a).trips(Interlock::forbidden_region));
+}
+
 TEST(AnatomyImaged, GivenACopyOfTheAnatomyWhenTheScenarioIsGoneThenTheCopyStillGuards) {
   Anatomy copy;
   {
