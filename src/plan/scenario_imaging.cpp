@@ -279,7 +279,12 @@ void resolve_imaging(Scenario& s, ImagingRead& im) {
         }
         Vec3 axis;
         if (pelvis >= 0) {
-          axis = anatomy::inside_centroid(f, pelvis) - tp.point;
+          // The pelvis's deepest point (its largest inscribed ball), not the label's centroid: the
+          // ureter shares the label and would pull a centroid caudally, off the infundibulum
+          // (59° on the phantom; 0.2° this way).
+          const std::vector<anatomy::Component> pc = anatomy::components(f, pelvis);
+          if (pc.empty()) t.fail("approach", "expected voxels in the collecting system's obstacle field, found none");
+          axis = pc.front().deepest - tp.point;
         } else if (kidney >= 0) {
           axis = anatomy::principal_axis(f, st.field, c);
           if (axis.dot(anatomy::inside_centroid(f, kidney) - tp.point) < 0) axis = -axis;

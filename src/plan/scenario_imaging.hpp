@@ -12,8 +12,9 @@
 //     obstacles are guarded through ψ, the file's one safety field;
 //   - [[target]] from_structure = "NAME" | "NAME#k" (k-th largest 26-connected component), point =
 //     "centroid" (stones' default) | "deepest" (calyces' default) | "component:N"'s centroid,
-//     approach = "infundibulum" (from the point toward the collecting system's obstacle voxels:
-//     the pelvis) or approach_axis = [x, y, z]; src/anatomy/targets.hpp computes them;
+//     approach = "infundibulum" (from the point toward the deepest point of the collecting
+//     system's obstacle field: the pelvis, not its label's centroid, which a ureter in the same
+//     label pulls caudally) or approach_axis = [x, y, z]; src/anatomy/targets.hpp computes them;
 //   - [entry_patch] from_structure (the entry structure), center_mm, radius_mm: the SkinPatch is
 //     fitted on that field's zero set; [skin] then holds only the mechanics (stiffness,
 //     max_stretch, max_entry_angle); [[entry]] positions are moved onto the skin and must lie in
