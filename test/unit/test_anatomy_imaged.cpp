@@ -88,6 +88,16 @@ Evaluation eval(const Snapshot& s, const Anatomy& a) {
 
 const TripInfo& info(const Evaluation& e) { return e.info[static_cast<int>(Interlock::forbidden_region)]; }
 
+/// The smallest f [mm] along the shaft between the grid indices a and b, every 0.25 mm (brute force).
+template <class F>
+double min_along(const Vec3& a_index, const Vec3& b_index, F f) {
+  const Vec3 a = world().at(a_index[0], a_index[1], a_index[2]), b = world().at(b_index[0], b_index[1], b_index[2]);
+  const int steps = static_cast<int>((b - a).norm() / 0.25) + 1;
+  double m = 1e300;
+  for (int k = 0; k <= steps; ++k) m = std::fmin(m, f(Vec3(a + (static_cast<double>(k) / steps) * (b - a))));
+  return m;
+}
+
 std::string text(const TripInfo& t) {
   char b[256];
   describe(Interlock::forbidden_region, t, b, sizeof b);
@@ -206,7 +216,7 @@ TEST(AnatomyImaged, GivenAnInsertionThatTrippedWhenWithdrawingAlongItsTrackThenN
     const Evaluation e = eval(at(entry + w * dir, true, entry, true), reg.a);
     ASSERT_FALSE(e.trips(Interlock::forbidden_region)) << "withdrawal tripped " << (s - w) * 1e3 << " mm back: " << text(info(e));
   }
-  // Contact: the tool's surface 0.3 mm into the pelvis's voxels' reach (dist < r).
+  // Contact: the pelvis's voxels 0.72 mm from the tip, within the tool's radius.
   const Vec3 contact = reg.at(11.3, 28.6, 23.4);
   ASSERT_LT(world().dist_collecting(world().at(11.3, 28.6, 23.4)), 1e3 * kToolRadius);
   EXPECT_TRUE(eval(at(contact, true, entry, true), reg.a).trips(Interlock::forbidden_region));
@@ -232,13 +242,8 @@ TEST(AnatomyImaged, GivenRandomToolPositionsWhenAWithdrawalIsNotTrippedThenNoCla
       continue;
     }
     ++passed;
-    const Vec3 tip = world().at(g[0], g[1], g[2]), top = world().at(e[0], e[1], e[2]);
-    const int steps = static_cast<int>((tip - top).norm() / 0.25) + 1;  // the shaft every 0.25 mm
-    for (int k = 0; k <= steps; ++k) {
-      const Vec3 x = top + (static_cast<double>(k) / steps) * (tip - top);
-      ASSERT_GE(world().dist_bone(x), 1e3 * kToolRadius) << n << " at " << k << " of " << steps;
-      ASSERT_GE(world().dist_collecting(x), 1e3 * kToolRadius) << n << " at " << k << " of " << steps;
-    }
+    const auto contact = [](const Vec3& x) { return std::fmin(world().dist_bone(x), world().dist_collecting(x)); };
+    ASSERT_GE(min_along(e, g, contact), 1e3 * kToolRadius) << n;
   }
   EXPECT_GT(passed, 100);
   EXPECT_GT(tripped, 100);
@@ -262,12 +267,8 @@ TEST(AnatomyImaged, GivenMeasuredAndTargetTipsCloseTogetherWhenNothingTripsThenB
       continue;
     }
     ++passed;
-    for (const Vec3& tip : {g, Vec3(g + off)}) {
-      const Vec3 a = world().at(e[0], e[1], e[2]), b = world().at(tip[0], tip[1], tip[2]);
-      const int steps = static_cast<int>((b - a).norm() / 0.25) + 1;
-      for (int k = 0; k <= steps; ++k)
-        ASSERT_GE(world().truth(a + (static_cast<double>(k) / steps) * (b - a)), 1e3 * kToolRadius) << n << " at " << k;
-    }
+    for (const Vec3& tip : {g, Vec3(g + off)})
+      ASSERT_GE(min_along(e, tip, [](const Vec3& x) { return world().truth(x); }), 1e3 * kToolRadius) << n;
   }
   EXPECT_GT(passed, 100);
   EXPECT_GT(tripped, 100);
