@@ -120,6 +120,10 @@ void Controller::start() {
   if (route_) {
     runner_.load_plan(candidate_ + 1, candidate_);
     if (base_frame_skip_) runner_.set_registration({route_->entry, false});
+  } else if (candidate_ >= 0) {
+    // An image-frame plan: the path is checked and offered; its route comes with the
+    // registration (install_registered_route), which Standby needs before any step.
+    runner_.load_plan(candidate_ + 1, candidate_);
   }
 }
 

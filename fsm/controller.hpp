@@ -64,7 +64,8 @@ class Controller {
              const safety::SafetyLimits& limits, const config::TeleopConfig& teleop, const config::PhaseConfig& phases,
              double period, const hal::Clock& tick_clock, TelemetrySink* sink);
 
-  /// Before start(): the route to follow (prepared off the loop) and its candidate index, the
+  /// Before start(): the route to follow (prepared off the loop; null with a candidate ≥ 0: an
+  /// image-frame plan, offered now, its route installed with the registration) and its candidate index, the
   /// guidance field (null: none), the registered entry point.
   void set_route(const plan::AccessRoute* route, int candidate) noexcept;
   void set_field(const field::FieldLookup* field) noexcept { phases_.set_field(field); }

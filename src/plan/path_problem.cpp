@@ -81,13 +81,16 @@ struct Sweep {
       const double q = di / std::max(cmin, kMinClearance) - 1.0;
       f[1] += q * q * ds;
     }
-    above = std::max(above, (C - s.skin.center).dot(s.skin.normal));
+    // The skin plane through E, parallel to the patch: the patch itself for a convex scenario
+    // (its entries lie on it), the tangent plane at the entry for a patch fitted on an imaged,
+    // curved skin (E on the skin may lie a few mm off the fitted plane).
+    above = std::max(above, (C - E).dot(s.skin.normal));
     // The straight tool tangent to the path at C: where it crosses the skin plane.
     const Vec3& n = s.skin.normal;
     const double dn = D1.dot(n);
     double delta = kStretchCap;
     if (dn < -std::cos(85 * kDeg) * speed) {
-      const Vec3 X = C - ((C - s.skin.center).dot(n) / dn) * D1;
+      const Vec3 X = C - ((C - E).dot(n) / dn) * D1;
       delta = std::min((X - E).norm(), kStretchCap);
     }
     stretch = std::max(stretch, delta);

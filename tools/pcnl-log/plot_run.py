@@ -114,8 +114,8 @@ def tip_path(d, route, stone, scen, out, written, T=None):
     tip = np.stack([d[k] * 1e3 for k in keys], axis=1)
     # the region to show: the anatomy and the route, not the approach from the arm's home
     boxes = [mapped(e["position_mm"], T) for e in scen.get("entry", [])] + [
-        mapped(t["position_mm"], T) for t in scen.get("target", [])]
-    if "skin" in scen:
+        mapped(t["position_mm"], T) for t in scen.get("target", []) if "position_mm" in t]  # not a voxel-derived one
+    if "center_mm" in scen.get("skin", {}):  # an imaged scenario's skin comes from its images
         boxes += [mapped(p, T) for p in skin_outline(scen["skin"])]
     if route:
         boxes += list(np.stack([route[k] * 1e3 for k in keys], axis=1))

@@ -67,7 +67,15 @@ examples:
   pcnl-phantom --out /tmp/p --voxel-mm 2 --retrorenal --skin-calyx-mm 110
 )";
 
+// A bar on a terminal; a line per quarter otherwise (a log or a pipe keeps no carriage returns).
 void progress_bar(double f) {
+  static const bool tty = isatty(fileno(stderr)) != 0;
+  if (!tty) {
+    static int said = -1;
+    const int quarter = static_cast<int>(f * 4 + 1e-9);
+    if (quarter > said) std::fprintf(stderr, "  sampling %3d %%\n", quarter * 25), said = quarter;
+    return;
+  }
   const int width = 40, done = static_cast<int>(f * width + 0.5);
   std::fprintf(stderr, "\r  sampling [%.*s%*s] %3.0f %%", done, "########################################", width - done, "",
                100.0 * f);

@@ -57,7 +57,8 @@ usage:
                        simulated box)
   --duration S         stop after S seconds of box time, 0 to 1e7 (default 0: until stopped)
   --no-realtime        do not lock memory or ask for SCHED_FIFO (a development host)
-  --route-out FILE     write the prepared route (planned tip, IK targets, tilt, predicted
+  --route-out FILE     write the prepared route at start and the route in use at the end (an
+                       image-frame plan has one only once registered): planned tip, IK targets, tilt, predicted
                        deflection per point) as CSV in SI, each column naming its unit
                        (s_m, tip_x_m, ik_tip_x_m, shaft_x_m, tilt_rad, deflection_m, inside)
   --check              the preflight: do not start the procedure; load the config and every file
@@ -199,6 +200,8 @@ int run(int argc, char** argv) {
   console.stop();
   sys.shutdown();
   console.finish();
+  // The route in use at the end: an image-frame plan's route exists only once registered.
+  if (auto f = args.value("route-out"); f && sys.route()) pcnld::write_route_csv(*sys.route(), *f);
   say(sys.summary());
   if (rc == 0) mark_closed(sys);
   return rc;

@@ -45,9 +45,9 @@ mkdir -p "$OUT/box"
 sed -e "s|^robot *=.*|robot    = \"$CFG/meca500.toml\"|" -e "s|^safety *=.*|safety   = \"$CFG/safety.toml\"|" \
     -e "s|^bending *=.*|bending  = \"$CFG/bending.toml\"|" -e "s|^scenario *=.*|scenario = \"$(pwd)/$IMG\"|" \
     -e 's|^\[sim.phantom\].*|&\
-image_x_in_base = [-0.642788, 0, -0.766044]   # the placement of the patient on the table (make run)\
-image_y_in_base = [-0.766044, 0, 0.642788]\
-image_origin_mm = [175, 45, -2.4]|' \
+image_x_in_base = [-0.609385, -0.229993, -0.758784]   # the placement of the patient on the table (make run)\
+image_y_in_base = [-0.792874, 0.176767, 0.583184]\
+image_origin_mm = [149.3, 36.1, -33.9]|' \
     config/sim.toml > "$OUT/box/sim.toml"
 cp config/field.toml config/registration.toml "$OUT/box/"
 BOX=$OUT/box/sim.toml
