@@ -147,7 +147,10 @@ TEST_F(PcnlAnatomy, GIVEN_help_WHEN_asked_THEN_the_tool_and_each_subcommand_prin
 TEST_F(PcnlAnatomy, GIVEN_bad_arguments_WHEN_run_THEN_exit_2_with_the_reason) {
   const std::pair<const char*, const char*> cases[] = {
       {"", "usage:"},
-      {"plot x", "unknown subcommand 'plot'"},
+      {"plot x", "--out PNG is required"},
+      {"plot", "SCENARIO is required"},
+      {"plot x --out y.png --view sideways", "--view: expected supine or prone"},
+      {"slice x", "unknown subcommand 'slice'"},
       {"import --out x.sdf", "--labels FILE is required"},
       {"import --labels t.toml --bogus 1", "unknown option --bogus"},
       {"probe", "FILE.sdf is required"},

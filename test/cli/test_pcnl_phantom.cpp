@@ -36,7 +36,7 @@ TEST(PcnlPhantom, GivenACoarseGridWhenRunThenItWritesEveryFileAndShowsProgress) 
   std::filesystem::remove_all(d);
   const ToolRun r = phantom("--out " + d + " --voxel-mm 5 --seed 3");
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_TRUE(has(r.out, "sampling [")) << r.out;
+  EXPECT_TRUE(has(r.out, "sampling 100 %")) << r.out;  // a line per quarter: not a terminal
   EXPECT_TRUE(has(r.out, "skin-to-calyx 95.000 mm")) << r.out;
   for (const char* f : {"phantom.nrrd", "phantom.seg.nrrd", "phantom-layers.seg.nrrd", "phantom.nii.gz", "phantom-n2.nii",
                         "kidney_right.stl", "rib_right_11.stl", "rib_right_12.stl", "colon.stl", "truth.json", "phantom.toml"}) {
