@@ -34,6 +34,7 @@ ProcedureMachine::ProcedureMachine(const std::array<Reaction, safety::kInterlock
 
 InterlockMask ProcedureMachine::observe(const safety::Evaluation& e, bool pedal_enabled, std::int64_t now_ns) noexcept {
   current_ = e;
+  withdrawal_ = e;  // until the runner judges this tick as the withdrawal would
   if (pedal_enabled && !pedal_) pedal_needs_press_ = false;  // a fresh press
   pedal_ = pedal_enabled;
   const InterlockMask fresh = latch_.update(e, now_ns);
@@ -170,27 +171,50 @@ const char* ProcedureMachine::blocker_for_retraction() const {
   return nullptr;
 }
 
-// A reset of the latch was refused: name the first interlock that still trips.
-Ret ProcedureMachine::refuse_persisting(InterlockMask still, const char* fmt) {
+// A reset of the latch was refused: name the first interlock that still trips, as `judged` saw it.
+Ret ProcedureMachine::refuse_persisting(InterlockMask still, const char* fmt, const safety::Evaluation& judged) {
   for (int k = 0; k < safety::kInterlockCount; ++k) {
     if (!(still & (InterlockMask{1} << k))) continue;
     char what[160];
-    safety::describe(static_cast<safety::Interlock>(k), current_.info[k], what, sizeof what);
+    safety::describe(static_cast<safety::Interlock>(k), judged.info[k], what, sizeof what);
     return refuse_fmt(fmt, what);
   }
   return refuse_fmt(fmt, "an interlock is still latched");
 }
 
+safety::Evaluation ProcedureMachine::as_withdrawal() const noexcept {
+  constexpr InterlockMask kRegion = bit(Interlock::forbidden_region);
+  safety::Evaluation e = current_;
+  e.tripped = (current_.tripped & ~kRegion) | (withdrawal_.tripped & kRegion);
+  e.info[static_cast<int>(Interlock::forbidden_region)] = withdrawal_.info[static_cast<int>(Interlock::forbidden_region)];
+  return e;
+}
+
 // In Fault: with the tool outside, abandon; inside, clear the fault and retract if nothing
-// stands in the way, else hold and say why.
+// stands in the way, else hold and say why. The latch is reset against this tick judged as the
+// withdrawal judges it: the anatomy trips only on contact, so a trip within the margin does not
+// keep the tool in the patient (the withdrawal retraces the insertion's track, which was clear
+// up to the trip), while a tool in contact stays held: the withdrawal would trip at once, and
+// the controller moves no tool that touches a structure.
 Ret ProcedureMachine::abort_from_fault() {
   if (!tool_inside_) {
     aborted_ = true;
     return handled();  // reset returns to Standby
   }
   if (const char* why = blocker_for_retraction()) return refuse(why);  // before the latch: no side effect
-  if (const InterlockMask still = latch_.try_reset(current_))
-    return refuse_persisting(still, "abort: holding in Fault, the cause persists: %s");
+  const safety::Evaluation judged = as_withdrawal();
+  if (const InterlockMask still = latch_.try_reset(judged)) {
+    const safety::TripInfo& t = judged.info[static_cast<int>(Interlock::forbidden_region)];
+    if ((still & bit(Interlock::forbidden_region)) != 0 && t.index >= safety::kAnatomyIndexBase) {
+      return refuse_persisting(bit(Interlock::forbidden_region),
+                               "abort: holding in Fault, the cause persists even as the withdrawal judges it (only "
+                               "contact trips): %s. The controller moves no tool in contact with the anatomy (or not "
+                               "judged clear of it) and has no other way out (reset is refused too): the arm holds the "
+                               "tool where it is",
+                               judged);
+    }
+    return refuse_persisting(still, "abort: holding in Fault, the cause persists: %s", judged);
+  }
   aborted_ = false;
   fault_cause_ = FaultCause::none;
   fault_reaction_ = Reaction::none;

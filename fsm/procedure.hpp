@@ -30,7 +30,9 @@
 // everywhere in Fault too: with the tool inside it clears the fault (as reset would) and
 // retracts along the route under the interlocks, which needs the arm and the node but not the
 // Falcon; when it cannot (the cause persists, the arm is down, the pedal) it holds and the
-// refusal says exactly why. With the tool outside it abandons the procedure: reset then
+// refusal says exactly why. Its latch reset judges the anatomy as the withdrawal does (only
+// contact trips): an anatomy trip within the margin is left along the route, a tool in contact
+// is held (no exit moves it). With the tool outside it abandons the procedure: reset then
 // returns to Standby.
 // A device going down trips its heartbeat interlock's reaction. After any Fault, motion
 // re-engages only on a fresh press of the enable pedal (a 0 → 1 edge after the fault).
@@ -107,6 +109,13 @@ class ProcedureMachine : public Hsm {
   /// One tick's interlock evaluation and pedal state: latches new trips and dispatches one
   /// trip signal for each, most severe first. Returns the newly latched interlocks.
   safety::InterlockMask observe(const safety::Evaluation& e, bool pedal_enabled, std::int64_t now_ns) noexcept;
+  /// The same tick's checks judged as the withdrawal judges them (Snapshot::withdrawing: the
+  /// anatomy trips only on contact), for the latch reset of an abort (and the hint of a refused
+  /// reset): the withdrawal along the route is the way out of an anatomy trip within the margin.
+  /// The caller (ProcedureRunner) evaluates the last tick's snapshot again, between ticks, right
+  /// before the command. Until then, and after every observe(), it is the tick's own evaluation
+  /// (the insertion's judgement: the stricter one). Only its forbidden_region verdict is used.
+  void judge_as_withdrawal(const safety::Evaluation& e) noexcept { withdrawal_ = e; }
 
   /// Dispatches a console command or another event and reports whether the machine took it.
   /// On refusal, refusal() holds the reason. Never allocates.
@@ -220,7 +229,9 @@ class ProcedureMachine : public Hsm {
   Ret abort_from_fault();
   /// After a refused latch reset: refuses with `fmt` ("… the cause persists: %s") and the first
   /// interlock of `still` (those that still trip), described.
-  Ret refuse_persisting(safety::InterlockMask still, const char* fmt);
+  Ret refuse_persisting(safety::InterlockMask still, const char* fmt, const safety::Evaluation& judged);
+  /// current_ with the forbidden_region verdict of withdrawal_ (contact only for the anatomy).
+  safety::Evaluation as_withdrawal() const noexcept;
   void note_device(const Event& e);
   Ret on_device_down(const Event& e);
   safety::Reaction device_reaction(std::int32_t device) const;
@@ -230,6 +241,7 @@ class ProcedureMachine : public Hsm {
   std::array<safety::Reaction, safety::kInterlockCount> reactions_;
   safety::InterlockLatch latch_;
   safety::Evaluation current_{};
+  safety::Evaluation withdrawal_{};  ///< judge_as_withdrawal()
   bool pedal_ = false;
   bool pedal_needs_press_ = false;  ///< set on entering Fault, cleared by a 0 → 1 pedal edge
   bool aborted_ = false;
@@ -249,7 +261,7 @@ class ProcedureMachine : public Hsm {
   std::uint32_t completed_ = 0;
   reg::PathTre path_tre_{};
   bool refused_ = false;
-  std::array<char, 256> refusal_{};
+  std::array<char, 512> refusal_{};
   mutable std::array<char, 256> why_{};
 };
 

@@ -166,6 +166,17 @@ CommandResult ProcedureRunner::command(Signal sig, std::int32_t arg) noexcept {
   return result(ok, machine_.refusal());
 }
 
+void ProcedureRunner::judge_as_withdrawal() noexcept {
+  // The last tick's snapshot judged again as the withdrawal's ticks will judge it (the anatomy:
+  // only contact trips), with what the machine checks now: one more bounded evaluation, between
+  // ticks, only in Fault with the tool inside (abort's way out), never on the tick.
+  if (!machine_.is_in(&ProcedureMachine::fault) || !machine_.tool_inside()) return;
+  if (!machine_.latch().latched() || anatomy_ == nullptr) return;
+  safety::Snapshot w = snap_;
+  w.withdrawing = true;
+  machine_.judge_as_withdrawal(safety::evaluate(w, limits_, joint_limits_, machine_.checked(), anatomy_));
+}
+
 CommandResult ProcedureRunner::reset() noexcept {
   // Every reset request acknowledges the node's faults: the node clears FAULT_LATCHED only on
   // that edge, and a latched node fault would otherwise refuse the reset forever. The arm is
@@ -175,6 +186,7 @@ CommandResult ProcedureRunner::reset() noexcept {
     fault_ack_pending_ = true;
     dev_.arm.request_fault_reset();
   }
+  judge_as_withdrawal();  // for the refusal's hint only: reset itself judges as the insertion
   return command(kReset);
 }
 
@@ -183,6 +195,7 @@ CommandResult ProcedureRunner::abort() noexcept {
     fault_ack_pending_ = true;
     dev_.arm.request_fault_reset();
   }
+  judge_as_withdrawal();
   return command(kAbort);
 }
 

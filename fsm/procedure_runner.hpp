@@ -75,7 +75,7 @@ struct TickReport {
 
 struct CommandResult {
   bool accepted = false;
-  std::array<char, 256> text{};  ///< the refusal, or ""
+  std::array<char, 512> text{};  ///< the refusal, or ""
   const char* message() const { return text.data(); }
 };
 
@@ -113,7 +113,8 @@ class ProcedureRunner {
   CommandResult hold() noexcept { return command(kHold); }
   CommandResult resume() noexcept { return command(kResume); }
   /// In Fault with the tool inside, abort clears the fault as reset does (node acknowledge, the
-  /// arm's own error reset) before it retracts.
+  /// arm's own error reset) before it retracts; its latch reset judges the anatomy as the
+  /// withdrawal does (only contact trips: the last tick's snapshot evaluated again, bounded).
   CommandResult abort() noexcept;
   CommandResult estop() noexcept { return command(kEstop); }
   /// Accepted only when no latched interlock still trips; then acknowledges the node's faults.
@@ -160,6 +161,8 @@ class ProcedureRunner {
   void read_devices() noexcept;
   void device_events() noexcept;
   void write_outputs(MotionMode before, const MotionDemand& demand) noexcept;
+  /// Before abort and reset in Fault with the tool inside: ProcedureMachine::judge_as_withdrawal.
+  void judge_as_withdrawal() noexcept;
 
   RunnerDevices dev_;
   kin::Chain chain_;

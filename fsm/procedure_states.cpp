@@ -331,8 +331,17 @@ Ret ProcedureMachine::fault(Hsm& h, const Event& e) {
     case kHold: return m.handled();  // a safe state already holds
     case kAbort: return m.abort_from_fault();
     case kReset: {
-      if (const InterlockMask still = m.latch_.try_reset(m.current_))
-        return m.refuse_persisting(still, "reset refused, the cause persists: %s");
+      if (const InterlockMask still = m.latch_.try_reset(m.current_)) {
+        // An anatomy trip within the margin: resume would go on inserting into it; the way out
+        // is the withdrawal, whose own check (contact only) passes here.
+        const bool way_out = m.tool_inside_ && (still & safety::bit(safety::Interlock::forbidden_region)) != 0 &&
+                             (m.latch_.latched() & m.as_withdrawal().tripped) == 0;
+        return m.refuse_persisting(still,
+                                   way_out ? "reset refused, the cause persists: %s; abort withdraws the tool along its "
+                                             "route (the withdrawal trips only on contact)"
+                                           : "reset refused, the cause persists: %s",
+                                   m.current_);
+      }
       const bool aborted = m.aborted_;
       m.aborted_ = false;
       m.fault_cause_ = FaultCause::none;

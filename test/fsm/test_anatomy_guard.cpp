@@ -18,8 +18,10 @@ namespace {
 
 using kin::Vec3;
 
-/// A 2 mm sphere 1 mm beside the route (surface to tool surface), at 60 % of its inside part.
-safety::AnatomyZone beside_route(const plan::AccessRoute& route, double tool_radius, double margin) {
+/// A 2 mm sphere 1 mm beside the route (surface to tool surface), at 60 % of its inside part;
+/// its withdraw_margin the margin unless given (a scenario's zone has 0: plan::anatomy_regions).
+safety::AnatomyZone beside_route(const plan::AccessRoute& route, double tool_radius, double margin,
+                                 double withdraw_margin = -1.0) {
   std::size_t first = 0;
   while (first < route.route.size() && !route.route[first].inside) ++first;
   const std::size_t i = first + (route.route.size() - 1 - first) * 6 / 10;
@@ -29,7 +31,8 @@ safety::AnatomyZone beside_route(const plan::AccessRoute& route, double tool_rad
   z.region.shape = safety::Shape::sphere;
   z.region.radius = 2e-3;
   z.region.center = route.route[i].tip + (2e-3 + tool_radius + 1e-3) * side;
-  z.margin = z.withdraw_margin = margin;
+  z.margin = margin;
+  z.withdraw_margin = withdraw_margin < 0 ? margin : withdraw_margin;
   safety::bounding_sphere(z.region, z.bound_center, z.bound_radius);
   return z;
 }
@@ -71,6 +74,118 @@ TEST(AnatomyGuard, GivenAStructureOnTheRouteWhenInsertingThenItTripsWithTheClear
   const double measured = safety::distance(a.zones[zone].region, rig.ctrl->runner().snapshot().tip_measured) - a.tool_radius;
   EXPECT_GT(measured, 0.0) << "the measured tip never reached the structure";
   EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
+}
+
+/// Standby → path → Incision → (incised) Puncture.
+void start_puncture(testing::SimRig& rig) {
+  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
+  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
+  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
+  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
+}
+
+/// After a Fault motion needs a fresh press of the enable pedal.
+void press_pedal_again(testing::SimRig& rig) {
+  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+}
+
+/// The phantom's zones (withdraw_margin 0, as the scenario builds them) and a 3 mm-margin sphere
+/// 1 mm beside the route, the autonomous insertion run into its trip (Fault/SafeHold).
+struct TripWithinTheMargin {
+  static constexpr double kMargin = 3e-3;  // a vessel's
+  testing::SimRig& rig;
+  safety::Anatomy a{};
+  int zone = -1;
+
+  /// Gone before the rig's shutdown ticks, which must not check it (a tool held in Fault would).
+  ~TripWithinTheMargin() { rig.ctrl->runner().set_anatomy(nullptr); }
+
+  void run() {
+    a = plan::anatomy_regions(plan::load_scenario(testing::repo_path("config/scenarios/phantom.toml")), 32);
+    zone = a.count;
+    a.zones[a.count++] = beside_route(rig.route, a.tool_radius, kMargin, 0.0);
+    a.guard_shaft = false;  // as System sets it along a planned route
+    rig.ctrl->runner().set_anatomy(&a);
+    start_puncture(rig);
+    ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << "the insertion passed the structure: " << rig.state();
+    ASSERT_EQ(rig.ctrl->runner().machine().latch().latched(), safety::bit(safety::Interlock::forbidden_region));
+    ASSERT_EQ(rig.ctrl->runner().machine().latch().info(safety::Interlock::forbidden_region).index,
+              safety::kAnatomyIndexBase + zone);
+    ASSERT_GT(clearance(), 0.0) << "the insertion reached the structure";
+    press_pedal_again(rig);
+  }
+  /// [m] the measured tool surface to the sphere.
+  double clearance() const {
+    return safety::distance(a.zones[zone].region, rig.ctrl->runner().snapshot().tip_measured) - a.tool_radius;
+  }
+};
+
+// The way out of an insertion trip within a zone's margin: reset is refused (resume would insert
+// on into it) and says so; abort judges the zone as the withdrawal does (contact only) and
+// withdraws along the insertion's track, never touching the structure nor tripping.
+TEST(AnatomyGuard, GivenAnInsertionTripWithinTheMarginWhenAbortedThenTheToolIsWithdrawnWithoutATrip) {
+  testing::SimRig rig("anatomy_guard_trip_abort");
+  TripWithinTheMargin t{rig};
+  ASSERT_NO_FATAL_FAILURE(t.run());
+  const double at_trip = t.clearance();
+  ASSERT_LE(at_trip, t.kMargin) << "held outside the margin: the abort would pass without the withdrawal's judgement";
+  std::string r = rig.command(control::CommandKind::reset);
+  EXPECT_EQ(r.rfind("refused: reset refused, the cause persists: forbidden_region: tool within the margin of anatomy", 0), 0u)
+      << r;
+  EXPECT_NE(r.find("abort withdraws the tool along its route"), std::string::npos) << r;
+  for (int k = 0; k < 50; ++k) rig.tick();  // the reset's fault acknowledge settles
+  r = rig.command(control::CommandKind::abort);
+  ASSERT_EQ(r, "ok abort: Procedure/Retraction/Withdrawing");
+  double closest = at_trip;
+  std::uint32_t trips = rig.ctrl->runner().machine().latch().trip_count();
+  for (int k = 0; k < 60000 && rig.state().find("Complete") == std::string::npos; ++k) {
+    rig.tick();
+    if (rig.state().find("Fault") != std::string::npos) break;
+    closest = std::min(closest, t.clearance());
+  }
+  ASSERT_NE(rig.state().find("Procedure/Retraction/Complete"), std::string::npos) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), 0u);
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().trip_count(), trips) << "the withdrawal tripped";
+  EXPECT_FALSE(rig.ctrl->runner().machine().tool_inside());
+  EXPECT_GT(closest, 0.0) << "the withdrawal touched the structure";
+  EXPECT_GE(closest, at_trip - 0.2e-3) << "the withdrawal closed in on the structure beyond the insertion's track";
+  std::printf("tool surface to the sphere: %.3f mm at the trip (margin %.1f mm), closest while withdrawing %.3f mm\n",
+              at_trip * 1e3, t.kMargin * 1e3, closest * 1e3);
+}
+
+// Contact is not left by the controller: the structure moved onto the tool while it held (a
+// tissue shift), the withdrawal's own check trips, so abort holds, says why and that no other
+// way out exists, and changes nothing; reset gives no hint of an abort.
+TEST(AnatomyGuard, GivenTheToolInContactWithAZoneWhenAbortedThenItHoldsAndSaysNoExitMovesIt) {
+  testing::SimRig rig("anatomy_guard_contact_abort");
+  TripWithinTheMargin t{rig};
+  ASSERT_NO_FATAL_FAILURE(t.run());
+  safety::AnatomyZone& z = t.a.zones[t.zone];
+  z.region.center = rig.ctrl->runner().snapshot().tip_measured;  // the tip 2 mm deep in the sphere
+  safety::bounding_sphere(z.region, z.bound_center, z.bound_radius);
+  for (int k = 0; k < 5; ++k) rig.tick();
+  ASSERT_LT(t.clearance(), 0.0);
+  const std::string r = rig.command(control::CommandKind::abort);
+  EXPECT_EQ(r.rfind("refused: abort: holding in Fault, the cause persists even as the withdrawal judges it (only contact "
+                    "trips): forbidden_region: tool within the margin of anatomy structure",
+                    0),
+            0u)
+      << r;
+  EXPECT_NE(r.find("margin 0.00 mm"), std::string::npos) << "the withdrawal's margin named: " << r;
+  EXPECT_NE(r.find("has no other way out (reset is refused too): the arm holds the tool where it is"), std::string::npos) << r;
+  std::printf("%s\n", r.c_str());
+  EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), safety::bit(safety::Interlock::forbidden_region));
+  const std::string reset = rig.command(control::CommandKind::reset);
+  EXPECT_EQ(reset.rfind("refused: reset refused, the cause persists: ", 0), 0u) << reset;
+  EXPECT_EQ(reset.find("abort"), std::string::npos) << "a hint of an abort that would be refused: " << reset;
+  for (int k = 0; k < 200; ++k) rig.tick();
+  EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
+  EXPECT_TRUE(rig.ctrl->runner().machine().tool_inside());
 }
 
 /// The smallest (clearance − margin) [m] of the tip the guard sees to the scenario's zones.

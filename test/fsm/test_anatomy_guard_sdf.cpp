@@ -98,6 +98,13 @@ const plan::Scenario& phantom() {
   return s;
 }
 
+/// Declared right after the rig: the anatomy (and the Sdf its lookups point into) is gone before
+/// the rig's shutdown ticks, which must not check it (a tool held in Fault would).
+struct DetachAnatomy {
+  testing::SimRig& rig;
+  ~DetachAnatomy() { rig.ctrl->runner().set_anatomy(nullptr); }
+};
+
 /// Standby → path → Incision → (incised) Puncture.
 void start_puncture(testing::SimRig& rig) {
   ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
@@ -137,14 +144,12 @@ TEST(AnatomyGuardSdf, GivenAnImagedVesselBesideTheRouteWhenInsertingThenItTripsW
               at_trip, kMarginMm, 2 * v.sdf->half_diagonal());
 }
 
-// DISABLED: the way out is refused today. After a trip within the margin, abort_from_fault
-// (fsm/procedure.cpp) resets the latch against the Fault tick's evaluation, which is not a
-// withdrawing one (Snapshot::withdrawing is set only in MotionMode::retract), so the margin
-// still trips and the abort answers "holding in Fault, the cause persists" — for the convex
-// zones as for ψ (same path). The withdrawal's own check (r − m_min, test_anatomy_imaged)
-// would let it out. Enable once the abort's reset is judged as a withdrawal.
-TEST(AnatomyGuardSdf, DISABLED_GivenAnInsertionTripWithinTheMarginWhenAbortedThenTheToolIsWithdrawnWithoutATrip) {
+// The way out of a trip within the margin: abort resets the latch against the Fault tick judged
+// as the withdrawal judges it (r − m_min: only contact trips), and the withdrawal retraces the
+// insertion's track without a trip.
+TEST(AnatomyGuardSdf, GivenAnInsertionTripWithinTheMarginWhenAbortedThenTheToolIsWithdrawnWithoutATrip) {
   testing::SimRig rig("anatomy_guard_sdf_trip_abort");
+  const DetachAnatomy detach{rig};
   const Vessel v(rig.route, beside_route(rig.route, phantom().tool.radius, 1e-3));
   const safety::Anatomy a = v.anatomy(phantom());
   rig.ctrl->runner().set_anatomy(&a);
@@ -154,16 +159,58 @@ TEST(AnatomyGuardSdf, DISABLED_GivenAnInsertionTripWithinTheMarginWhenAbortedThe
   for (int k = 0; k < 50; ++k) rig.tick();
   ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
   for (int k = 0; k < 50; ++k) rig.tick();
+  const double r_mm = 1e3 * phantom().tool.radius;
+  const double at_trip = v.dist(rig.ctrl->runner().snapshot().tip_measured) - r_mm;
+  ASSERT_LE(at_trip, kMarginMm + 2 * v.sdf->half_diagonal()) << "held outside the margin: nothing to judge";
   const std::string r = rig.command(control::CommandKind::abort);
   ASSERT_EQ(r.rfind("ok abort", 0), 0u) << r;
+  const std::uint32_t trips = rig.ctrl->runner().machine().latch().trip_count();
+  double closest = at_trip;
   bool outside = false;
   for (int k = 0; k < 60000 && !outside; ++k) {
     rig.tick();
+    closest = std::min(closest, v.dist(rig.ctrl->runner().snapshot().tip_measured) - r_mm);
     const std::string st = rig.state();
     outside = st.find("Withdrawing") == std::string::npos && st.find("Fault") == std::string::npos;
   }
   EXPECT_TRUE(outside) << rig.state();
+  EXPECT_NE(rig.state().find("Complete"), std::string::npos) << rig.state();
   EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), 0u) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().trip_count(), trips) << "the withdrawal tripped";
+  EXPECT_GT(closest, 0.0) << "the withdrawal touched the vessel's voxels";
+  std::printf("tool surface to the vessel's voxels: %.2f mm at the trip, closest while withdrawing %.2f mm\n", at_trip, closest);
+}
+
+// Contact is not left by the controller: the imaged vessel moved onto the tool while it held (its
+// voxels now around the tip), the withdrawal's own check (r − m_min) trips, so abort holds,
+// names the vessel, says no other way out exists, and changes nothing.
+TEST(AnatomyGuardSdf, GivenTheToolInsideAnImagedVesselWhenAbortedThenItHoldsAndSaysNoExitMovesIt) {
+  testing::SimRig rig("anatomy_guard_sdf_contact_abort");
+  const DetachAnatomy detach{rig};
+  const Vessel v(rig.route, beside_route(rig.route, phantom().tool.radius, 1e-3));
+  safety::Anatomy a = v.anatomy(phantom());
+  rig.ctrl->runner().set_anatomy(&a);
+  start_puncture(rig);
+  ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << rig.state();
+  const Vessel onto(rig.route, rig.ctrl->runner().snapshot().tip_measured);  // a tissue shift, between ticks
+  a = onto.anatomy(phantom());
+  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
+  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_EQ(onto.dist(rig.ctrl->runner().snapshot().tip_measured), 0.0) << "the tip is not in the vessel's voxels";
+  const std::string r = rig.command(control::CommandKind::abort);
+  EXPECT_EQ(r.rfind("refused: abort: holding in Fault, the cause persists even as the withdrawal judges it (only contact "
+                    "trips): forbidden_region: tool within the margin of the imaged vessel (violated",
+                    0),
+            0u)
+      << r;
+  EXPECT_NE(r.find("has no other way out (reset is refused too): the arm holds the tool where it is"), std::string::npos) << r;
+  std::printf("%s\n", r.c_str());
+  EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
+  EXPECT_EQ(rig.ctrl->runner().machine().latch().latched(), safety::bit(safety::Interlock::forbidden_region));
+  for (int k = 0; k < 200; ++k) rig.tick();
+  EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
 }
 
 TEST(AnatomyGuardSdf, GivenAnImagedVesselClearOfTheRouteWhenAbortedMidPunctureThenNeitherInsertionNorWithdrawalTrips) {
