@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "src/plan/anatomy_regions.hpp"
+#include "test/fsm/test_anatomy_guard_rig.hpp"
 #include "test/support/kin_fixtures.hpp"
 #include "test/support/sim_box.hpp"
 
@@ -76,22 +77,8 @@ TEST(AnatomyGuard, GivenAStructureOnTheRouteWhenInsertingThenItTripsWithTheClear
   EXPECT_NE(rig.state().find("Fault/SafeHold"), std::string::npos) << rig.state();
 }
 
-/// Standby → path → Incision → (incised) Puncture.
-void start_puncture(testing::SimRig& rig) {
-  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
-  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
-  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
-  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
-  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
-}
-
-/// After a Fault motion needs a fresh press of the enable pedal.
-void press_pedal_again(testing::SimRig& rig) {
-  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
-  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
-}
+using testing_guard::press_pedal_again;
+using testing_guard::start_puncture;
 
 /// The phantom's zones (withdraw_margin 0, as the scenario builds them) and a 3 mm-margin sphere
 /// 1 mm beside the route, the autonomous insertion run into its trip (Fault/SafeHold).
@@ -110,13 +97,13 @@ struct TripWithinTheMargin {
     a.zones[a.count++] = beside_route(rig.route, a.tool_radius, kMargin, 0.0);
     a.guard_shaft = false;  // as System sets it along a planned route
     rig.ctrl->runner().set_anatomy(&a);
-    start_puncture(rig);
+    ASSERT_NO_FATAL_FAILURE(start_puncture(rig));
     ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << "the insertion passed the structure: " << rig.state();
     ASSERT_EQ(rig.ctrl->runner().machine().latch().latched(), safety::bit(safety::Interlock::forbidden_region));
     ASSERT_EQ(rig.ctrl->runner().machine().latch().info(safety::Interlock::forbidden_region).index,
               safety::kAnatomyIndexBase + zone);
     ASSERT_GT(clearance(), 0.0) << "the insertion reached the structure";
-    press_pedal_again(rig);
+    ASSERT_NO_FATAL_FAILURE(press_pedal_again(rig));
   }
   /// [m] the measured tool surface to the sphere.
   double clearance() const {

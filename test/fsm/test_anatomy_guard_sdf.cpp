@@ -16,6 +16,7 @@
 
 #include "src/anatomy/edt.hpp"
 #include "src/plan/anatomy_regions.hpp"
+#include "test/fsm/test_anatomy_guard_rig.hpp"
 #include "test/support/alloc_counter.hpp"
 #include "test/support/kin_fixtures.hpp"
 #include "test/support/sim_box.hpp"
@@ -98,21 +99,9 @@ const plan::Scenario& phantom() {
   return s;
 }
 
-/// Declared right after the rig: the anatomy (and the Sdf its lookups point into) is gone before
-/// the rig's shutdown ticks, which must not check it (a tool held in Fault would).
-struct DetachAnatomy {
-  testing::SimRig& rig;
-  ~DetachAnatomy() { rig.ctrl->runner().set_anatomy(nullptr); }
-};
-
-/// Standby → path → Incision → (incised) Puncture.
-void start_puncture(testing::SimRig& rig) {
-  ASSERT_TRUE(rig.run_until("Standby", 3000)) << rig.state();
-  ASSERT_EQ(rig.command(control::CommandKind::select_path, testing::SimRig::kCandidate).rfind("ok", 0), 0u);
-  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
-  ASSERT_TRUE(rig.run_until("AwaitIncision", 30000)) << rig.state();
-  ASSERT_EQ(rig.command(control::CommandKind::step).rfind("ok", 0), 0u);
-}
+using testing_guard::DetachAnatomy;
+using testing_guard::press_pedal_again;
+using testing_guard::start_puncture;
 
 TEST(AnatomyGuardSdf, GivenAnImagedVesselBesideTheRouteWhenInsertingThenItTripsWithinTheMarginBeforeContactAndNamesIt) {
   testing::SimRig rig("anatomy_guard_sdf");
@@ -121,7 +110,7 @@ TEST(AnatomyGuardSdf, GivenAnImagedVesselBesideTheRouteWhenInsertingThenItTripsW
   const safety::Anatomy a = v.anatomy(phantom());  // outlives the rig's use of it
   ASSERT_TRUE(a.imaged.set());
   rig.ctrl->runner().set_anatomy(&a);
-  start_puncture(rig);
+  ASSERT_NO_FATAL_FAILURE(start_puncture(rig));
   double before = 1e300;
   for (int k = 0; k < 30000 && rig.state().find("Fault") == std::string::npos; ++k) {
     rig.tick();
@@ -153,12 +142,9 @@ TEST(AnatomyGuardSdf, GivenAnInsertionTripWithinTheMarginWhenAbortedThenTheToolI
   const Vessel v(rig.route, beside_route(rig.route, phantom().tool.radius, 1e-3));
   const safety::Anatomy a = v.anatomy(phantom());
   rig.ctrl->runner().set_anatomy(&a);
-  start_puncture(rig);
+  ASSERT_NO_FATAL_FAILURE(start_puncture(rig));
   ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << rig.state();
-  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
-  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_NO_FATAL_FAILURE(press_pedal_again(rig));
   const double r_mm = 1e3 * phantom().tool.radius;
   const double at_trip = v.dist(rig.ctrl->runner().snapshot().tip_measured) - r_mm;
   ASSERT_LE(at_trip, kMarginMm + 2 * v.sdf->half_diagonal()) << "held outside the margin: nothing to judge";
@@ -190,14 +176,11 @@ TEST(AnatomyGuardSdf, GivenTheToolInsideAnImagedVesselWhenAbortedThenItHoldsAndS
   const Vessel v(rig.route, beside_route(rig.route, phantom().tool.radius, 1e-3));
   safety::Anatomy a = v.anatomy(phantom());
   rig.ctrl->runner().set_anatomy(&a);
-  start_puncture(rig);
+  ASSERT_NO_FATAL_FAILURE(start_puncture(rig));
   ASSERT_TRUE(rig.run_until("Fault/SafeHold", 30000)) << rig.state();
   const Vessel onto(rig.route, rig.ctrl->runner().snapshot().tip_measured);  // a tissue shift, between ticks
   a = onto.anatomy(phantom());
-  ASSERT_EQ(rig.sys->world().act("pedal release"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
-  ASSERT_EQ(rig.sys->world().act("pedal press"), hal::WorldStatus::ok);
-  for (int k = 0; k < 50; ++k) rig.tick();
+  ASSERT_NO_FATAL_FAILURE(press_pedal_again(rig));
   ASSERT_EQ(onto.dist(rig.ctrl->runner().snapshot().tip_measured), 0.0) << "the tip is not in the vessel's voxels";
   const std::string r = rig.command(control::CommandKind::abort);
   EXPECT_EQ(r.rfind("refused: abort: holding in Fault, the cause persists even as the withdrawal judges it (only contact "
@@ -219,7 +202,7 @@ TEST(AnatomyGuardSdf, GivenAnImagedVesselClearOfTheRouteWhenAbortedMidPunctureTh
   const Vessel v(rig.route, beside_route(rig.route, r, 1e-3 * (kMarginMm + 3.0)));
   const safety::Anatomy a = v.anatomy(phantom());
   rig.ctrl->runner().set_anatomy(&a);
-  start_puncture(rig);
+  ASSERT_NO_FATAL_FAILURE(start_puncture(rig));
   const double part = 0.7 * rig.route.route.back().s;
   double closest = 1e300;
   for (int k = 0; k < 60000 && rig.state().find("Inserting") == std::string::npos; ++k) rig.tick();
