@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "src/anatomy/tissue.hpp"
+
 namespace pcnl::safety {
 
 namespace {
@@ -77,8 +79,10 @@ class Checker {
       if (s_.has_target) workspace(s_.tip_target);
     }
     if (armed(Interlock::forbidden_region)) {
-      forbidden(s_.tip_measured);
-      if (s_.has_target) forbidden(s_.tip_target);
+      const bool fused = can_fuse_imaged();
+      forbidden(s_.tip_measured, fused);
+      if (s_.has_target) forbidden(s_.tip_target, fused);
+      if (fused) fused_imaged();  // after the convex findings: the first one is kept
     }
     if (armed(Interlock::force_clamp)) {
       const double f = s_.guidance_force.norm();
@@ -117,7 +121,20 @@ class Checker {
       if (p[k] > lim_.workspace_max[k]) return trip(Interlock::workspace_box, p[k], lim_.workspace_max[k], k);
     }
   }
-  void forbidden(const kin::Vec3& p) {
+  // One ψ trace for both tips when both are under the skin and close (safety::kFusedTipGap): the
+  // target's shaft with r widened by their distance. Not clear: it trips, at most that gap early.
+  bool can_fuse_imaged() const {
+    if (!anatomy_ || !anatomy_->imaged.set() || !s_.has_target) return false;
+    return (s_.tip_measured - s_.tip_target).norm() <= kFusedTipGap && under_skin(*anatomy_, s_.tip_measured) &&
+           under_skin(*anatomy_, s_.tip_target);
+  }
+  void fused_imaged() {
+    const kin::Vec3& t = s_.tip_target;
+    const AnatomyHit a = check_imaged(*anatomy_, shaft_from(t), t, s_.withdrawing, (s_.tip_measured - t).norm());
+    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, a.trip_index());
+  }
+  kin::Vec3 shaft_from(const kin::Vec3& p) const { return s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p; }
+  void forbidden(const kin::Vec3& p, bool imaged_done) {
     for (int r = 0; r < lim_.region_count; ++r) {
       const RegionHit h = query(lim_.regions[r], p, lim_.region_query);
       if (h != RegionHit::outside) {
@@ -125,8 +142,9 @@ class Checker {
       }
     }
     if (!anatomy_ || !under_skin(*anatomy_, p)) return;
-    const AnatomyHit a = check_anatomy(*anatomy_, s_.has_entry && anatomy_->guard_shaft ? s_.entry_point : p, p, s_.withdrawing);
-    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, kAnatomyIndexBase + a.zone);
+    AnatomyHit a = check_convex(*anatomy_, shaft_from(p), p, s_.withdrawing);
+    if (a.zone < 0 && !imaged_done) a = check_imaged(*anatomy_, shaft_from(p), p, s_.withdrawing);
+    if (a.zone >= 0) trip(Interlock::forbidden_region, a.tip_clearance, a.margin, a.trip_index());
   }
 
   const Snapshot& s_;
@@ -136,6 +154,25 @@ class Checker {
   const Anatomy* anatomy_;
   Evaluation e_{};
 };
+
+// The imaged anatomy's trip (kImagedIndexBase): the verdict and the class that set ψ there.
+void describe_imaged(const TripInfo& t, char* p, std::size_t left) {
+  const anatomy::ShaftVerdict v = imaged_trip_verdict(t.index);
+  const int c = imaged_trip_class(t.index);
+  const char* what = c < anatomy::kTissueClasses ? anatomy::name(static_cast<anatomy::TissueClass>(c)) : "obstacle";
+  switch (v) {
+    case anatomy::ShaftVerdict::outside:
+      std::snprintf(p, left, "tool leaves the imaged anatomy's grid (its clearance is unknown there)");
+      return;
+    case anatomy::ShaftVerdict::undecided:
+      std::snprintf(p, left, "imaged anatomy undecided along the shaft within its lookups (near the %s: %.2f mm beyond the margins, required %.2f mm)",
+                    what, t.value * 1e3, t.limit * 1e3);
+      return;
+    default:
+      std::snprintf(p, left, "tool within the margin of the imaged %s (%s: clearance less margin %.2f mm guaranteed, %.2f mm required)",
+                    what, anatomy::name(v), t.value * 1e3, t.limit * 1e3);
+  }
+}
 
 }  // namespace
 
@@ -187,6 +224,10 @@ void describe(Interlock i, const TripInfo& t, char* out, std::size_t size) noexc
       std::snprintf(p, left, "shaft %.2f mm from the entry point, limit %.2f mm", t.value * 1e3, t.limit * 1e3);
       break;
     case Interlock::forbidden_region:
+      if (is_imaged_trip(t.index)) {
+        describe_imaged(t, p, left);
+        break;
+      }
       if (t.index >= kAnatomyIndexBase) {
         std::snprintf(p, left, "tool within the margin of anatomy structure %d (tip clearance %.2f mm, margin %.2f mm)",
                       t.index - kAnatomyIndexBase + 1, t.value * 1e3, t.limit * 1e3);
