@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -297,10 +298,12 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const int target = target_option(s, file, target_name);
   const std::string entry_name = a.value_or("entry", s.entries.front().name);
   const int entry = entry_option(s, file, entry_name);
-  const kin::RcmIk ik = robot_ik(a);
+  // The robot config only where its reach means something (not for an image-frame scenario).
+  std::optional<kin::RcmIk> ik;
+  if (reach_checkable(s)) ik.emplace(robot_ik(a));
   const Vec3 e0 = entry < 0 ? s.skin.center : s.entries[static_cast<std::size_t>(entry)].position;
   std::string why;
-  if (reach_checkable(s) && plan::first_unreachable(ik, e0, {s.targets[static_cast<std::size_t>(target)].position}, &why) >= 0) {
+  if (ik && plan::first_unreachable(*ik, e0, {s.targets[static_cast<std::size_t>(target)].position}, &why) >= 0) {
     std::fprintf(stderr, "pcnl-plan: %s: the arm cannot reach target \"%s\" through \"%s\": IK %s\n", file.c_str(),
                  target_name.c_str(), entry_name.c_str(), why.c_str());
     return 1;
@@ -333,7 +336,7 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
   const std::string dir = a.value_or("out", "out/plan-" + s.name);
   cli::make_directories(dir);
   plan::write_pareto_file(dir + "/pareto.toml", s, r, chosen);
-  const std::string unreachable = reach_checkable(s) ? reach_problem(ik, r.front[static_cast<std::size_t>(chosen)]) : "";
+  const std::string unreachable = ik ? reach_problem(*ik, r.front[static_cast<std::size_t>(chosen)]) : "";
   if (!reach_checkable(s) && !json) std::printf("  %s\n", kReachLater);
   plan::write_path_file(dir + "/path.toml", s, r, chosen, pick.text);
   if (json) print_plan_json(s, set, r, chosen, pick, unreachable.empty(), dir);
@@ -351,7 +354,6 @@ int plan_cmd(const std::string& file, const cli::Args& a, const Pick& pick) {
 
 int check_cmd(const std::string& file, const cli::Args& a) {
   const plan::Scenario s = plan::load_scenario(file);
-  const kin::RcmIk ik = robot_ik(a);
   std::printf("%s: scenario \"%s\" (hash %s)\n  %s\n", file.c_str(), s.name.c_str(), plan::hash_hex(s.hash).c_str(),
               s.description.c_str());
   std::printf("  tool: %s, radius %s mm, bend radius >= %s mm\n", s.tool.name.c_str(), mm(s.tool.radius, 2).c_str(),
@@ -368,6 +370,7 @@ int check_cmd(const std::string& file, const cli::Args& a) {
     std::printf("  %s\n", kReachLater);
     return 0;
   }
+  const kin::RcmIk ik = robot_ik(a);
   for (const plan::Entry& e : s.entries) {
     for (const plan::Target& t : s.targets) {
       std::string why;
