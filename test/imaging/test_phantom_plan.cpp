@@ -1,14 +1,20 @@
-// Planning on the synthetic patient's images (specs/imaging-anatomy.md §7.12): the phantom at
+// Planning on the synthetic patient's images (specs/imaging-anatomy.md §7.11, §7.12): the phantom at
 // 2 mm (default and retrorenal colon), imported into distance fields, loaded as its scenario,
 // planned; the knee path's clearance checked by brute force — every 0.05 mm along the spline,
 // the exact distance from the point to every voxel cell of every obstacle label — against the
-// tool's radius plus the structure's margin. The check never reads the distance fields: a
+// tool's radius plus the structure's margin; and the targets and the entry patch the loader took
+// from the voxels against truth.json (the stone's centroid within half a voxel, the branched
+// stone's point inside it, the calyx's approach within 10° of the infundibulum, the patch normal
+// within 5° of the skin's). The check never reads the distance fields: a
 // wrong field, a wrong bound or a wrong label table would show here.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -48,6 +54,46 @@ double cell_distance(const anatomy::LabelVolume& v, std::uint16_t label, const V
   return best;
 }
 
+/// The three numbers after `"key": [` in truth.json's text, after the first occurrence of `after`.
+Vec3 truth_vec(const std::string& text, const std::string& after, const std::string& key) {
+  const std::size_t from = text.find(after);
+  const std::string tail = text.substr(from == std::string::npos ? 0 : from);
+  std::smatch m;
+  const std::regex re("\"" + key + "\": \\[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\\]");
+  if (!std::regex_search(tail, m, re)) ADD_FAILURE() << "truth.json: no " << key << " after " << after;
+  return m.size() == 4 ? Vec3(std::stod(m[1]), std::stod(m[2]), std::stod(m[3])) : Vec3::Zero();
+}
+
+double degrees_between(const Vec3& a, const Vec3& b) { return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / M_PI; }
+
+/// §7.11: the scenario's targets and patch, taken from the voxels at load, against the analytic truth.
+void check_targets(const plan::Scenario& s, const phantom::Result& ph, const std::string& dir) {
+  std::stringstream t;
+  t << std::ifstream(dir + "/truth.json").rdbuf();
+  const std::string truth = t.str();
+  const double h = ph.labels.grid.spacing().maxCoeff();
+  const int stone = s.target_index("lower posterior calyx stone"), calyx = s.target_index("lower posterior calyx"),
+            branched = s.target_index("branched stone");
+  ASSERT_TRUE(stone >= 0 && calyx >= 0 && branched >= 0);
+  const Vec3 cup = truth_vec(truth, "\"lower_posterior_calyx\"", "cup_center_mm");
+  const double off = (s.targets[static_cast<std::size_t>(stone)].position * 1e3 - cup).norm();
+  std::printf("stone centroid %.3f mm from the analytic centre (voxel %.1f mm)\n", off, h);
+  EXPECT_LE(off, h / 2);
+  // The branched stone's point lies inside it: its voxel is a stone voxel.
+  const Vec3 xi = ph.labels.grid.to_index(s.targets[static_cast<std::size_t>(branched)].position * 1e3);
+  const std::uint16_t v = ph.labels.values[ph.labels.grid.linear(std::lround(xi.x()), std::lround(xi.y()), std::lround(xi.z()))];
+  EXPECT_EQ(v, 14) << "the branched stone's target point is in a stone voxel";
+  // The calyx's approach runs down the infundibulum: opposite the truth's pelvis → cup axis.
+  const Vec3 axis = truth_vec(truth, "\"lower_posterior_calyx\"", "axis");
+  const double a = degrees_between(s.targets[static_cast<std::size_t>(calyx)].approach_axis, -axis);
+  std::printf("calyx approach %.2f° from the analytic infundibulum\n", a);
+  EXPECT_LE(a, 10.0);
+  const Vec3 normal = truth_vec(truth, "\"entry_patch\"", "normal");
+  const double n = degrees_between(s.skin.normal, normal);
+  std::printf("entry patch normal %.2f° from the analytic skin normal\n", n);
+  EXPECT_LE(n, 5.0);
+}
+
 void plan_and_check(bool retrorenal) {
   const std::string dir = ::testing::TempDir() + (retrorenal ? "/pcnl-phantom-plan-rr" : "/pcnl-phantom-plan");
   std::filesystem::remove_all(dir);
@@ -62,6 +108,7 @@ void plan_and_check(bool retrorenal) {
   const anatomy::LabelTable table = anatomy::load_label_table(scen);
   imaging::import_to_file(table, dir + "/phantom.sdf");
   const plan::Scenario s = plan::load_scenario(scen);
+  if (!retrorenal) check_targets(s, ph, dir);
   plan::PlannerSettings set = s.planner;
   set.population = 60, set.generations = 40;
   // The retrorenal colon lies behind the lower pole where the subcostal entry (on the calyx's
